@@ -93,6 +93,7 @@ pub mod dmc;
 pub mod dmc_fuzzy;
 pub mod filter;
 pub mod fuzzy;
+pub mod ilc;
 pub mod lag;
 pub mod pid;
 pub mod repetitive;

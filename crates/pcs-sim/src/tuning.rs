@@ -12,6 +12,9 @@
 //!   from a scenario (its sample time, its delays, its span and joint spacing) plus the settings,
 //!   run through [`crate::run::run_plant`].
 //! * [`sigma_per_span`]: the learning curve (σ of the 20 Hz force over each span).
+//! * [`IlcSettings`] and [`run_ilc`]: trip-to-trip iterative learning control
+//!   (`pcs_control::ilc`) on the scenario's unchanged line: `trips` learning trips, each followed
+//!   by the offline update of the line map, then the measured trip.
 
 use crate::build;
 use crate::metrics;
@@ -19,10 +22,11 @@ use crate::run::{run_plant, Recording, RunOutput};
 use crate::scenario::Scenario;
 use crate::SimError;
 use pcs_control::pid::{Pid, PidParams};
+use pcs_control::ilc::{Ilc, IlcParams, SharedIlc, TripReport};
 use pcs_control::repetitive::{Repetitive, RepetitiveParams, ResponsePoint};
 use pcs_control::{ControlInput, Controller, Gains};
 use pcs_model::catenary::Catenary;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 /// Cost of a run that diverged or lost contact, N (any σ of a working run is far below it).
 pub const UNSTABLE_COST: f64 = 1.0e3;
@@ -153,6 +157,140 @@ pub fn run_repetitive(
     let plant = build::plant(s, catenary)?;
     let c = Repetitive::try_new(repetitive_params(s, r))?;
     run_plant(s, &plant, Box::new(c), recording)
+}
+
+/// Settings of the trip-to-trip ILC (`[control.repetitive]` with `learning = "trips"`) that a
+/// scenario does not carry as such: delays, sample time, the line and the torque limit come from
+/// the scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IlcSettings {
+    /// Learning gain γ per trip (0..=2).
+    pub learning_gain: f64,
+    /// Q rises from 0 at DC to 1 here, Hz.
+    pub low_cut_hz: f64,
+    /// Q = 1 up to here, Hz.
+    pub pass_hz: f64,
+    /// Q = 0 from here, Hz.
+    pub stop_hz: f64,
+    /// Bands where Q = 0, Hz.
+    pub notches_hz: Vec<(f64, f64)>,
+    /// Node spacing of the line map, m.
+    pub grid_m: f64,
+    /// Learning trips before the measured trip.
+    pub trips: u32,
+    /// The plant response curve (from [`frequency_response`] on the nominal plant).
+    pub response: Vec<ResponsePoint>,
+}
+
+impl IlcSettings {
+    /// The named settings with a measured response curve: γ = 0.5, Q from 0.5 Hz, flat to
+    /// 15 Hz, zero from 20 Hz, no notch, grid 0.1 m, 8 learning trips.
+    pub fn with_response(response: Vec<ResponsePoint>) -> Self {
+        let d = IlcParams::default_for(1e-3, 0.0, 1.0, 0.0, 0.0);
+        IlcSettings {
+            learning_gain: d.learning_gain,
+            low_cut_hz: d.low_cut_hz,
+            pass_hz: d.pass_hz,
+            stop_hz: d.stop_hz,
+            notches_hz: d.notches_hz,
+            grid_m: d.grid_m,
+            trips: 8,
+            response,
+        }
+    }
+}
+
+/// The ILC parameters for a scenario: a map from the train's start to the end of the line.
+pub fn ilc_params(s: &Scenario, r: &IlcSettings) -> IlcParams {
+    let c = s.catenary_values();
+    let length = (c.spans as f64 * c.span_m - s.train.start_m).max(r.grid_m);
+    let mut p = IlcParams::default_for(
+        s.sample_time_s(),
+        s.train.start_m,
+        length,
+        s.control.sensor_delay_ms * 1e-3,
+        s.control.actuator_delay_ms * 1e-3,
+    );
+    p.grid_m = r.grid_m;
+    p.learning_gain = r.learning_gain;
+    p.low_cut_hz = r.low_cut_hz;
+    p.pass_hz = r.pass_hz;
+    p.stop_hz = r.stop_hz;
+    p.notches_hz = r.notches_hz.clone();
+    p.response = r.response.clone();
+    p.output_limit_nm = s.control.torque_limit_nm;
+    p
+}
+
+/// One trip of a trip-to-trip ILC run.
+#[derive(Debug, Clone)]
+pub struct IlcTrip {
+    /// Trip index (0: the first, uncontrolled trip).
+    pub trip: u32,
+    /// The run's statistics (over the scenario's window), or the error of a failed run.
+    pub run: Result<RunOutput, String>,
+    /// The offline update after the trip (`None` for the measured last trip or a failed run).
+    pub update: Option<TripReport>,
+}
+
+/// Result of [`run_ilc`].
+#[derive(Debug, Clone)]
+pub struct IlcOutcome {
+    /// Every trip, the learning ones first, the measured one last.
+    pub trips: Vec<IlcTrip>,
+    /// The measured (last) trip.
+    pub measured: RunOutput,
+    /// The line map played on the measured trip, N m per node.
+    pub map: Vec<f64>,
+}
+
+/// Trip-to-trip ILC on a scenario: `r.trips` learning trips (the first with an empty map), each
+/// followed by the offline update, then the measured trip with `recording`. The sensor noise is
+/// drawn anew on each trip (seed `noise_seed + trip`). A learning trip that fails (diverged)
+/// leaves the map as it was. Errors only when the measured trip fails.
+pub fn run_ilc(
+    s: &Scenario,
+    catenary: Arc<Catenary>,
+    r: &IlcSettings,
+    recording: Recording,
+) -> Result<IlcOutcome, SimError> {
+    let plant = build::plant(s, catenary)?;
+    let shared = Arc::new(Mutex::new(Ilc::try_new(ilc_params(s, r))?));
+    let mut trips = Vec::with_capacity(r.trips as usize + 1);
+    for j in 0..=r.trips {
+        let mut sj = s.clone();
+        sj.control.noise_seed = s.control.noise_seed.wrapping_add(j as u64);
+        if let Ok(mut c) = shared.lock() {
+            c.begin_trip();
+        }
+        let last = j == r.trips;
+        let rec = if last { recording } else { Recording::Minimal };
+        let out = run_plant(&sj, &plant, Box::new(SharedIlc(shared.clone())), rec);
+        if last {
+            let map = shared.lock().map(|c| c.map().to_vec()).unwrap_or_default();
+            let measured = out?;
+            trips.push(IlcTrip {
+                trip: j,
+                run: Ok(measured.clone()),
+                update: None,
+            });
+            return Ok(IlcOutcome {
+                trips,
+                measured,
+                map,
+            });
+        }
+        let update = match &out {
+            Ok(_) => shared.lock().ok().and_then(|mut c| c.end_trip()),
+            Err(_) => None,
+        };
+        trips.push(IlcTrip {
+            trip: j,
+            run: out.map_err(|e| e.to_string()),
+            update,
+        });
+    }
+    unreachable!("the loop returns on its last trip")
 }
 
 /// Runs a PID with the given gains (the scenario's other PID settings) on a scenario.

@@ -1,12 +1,13 @@
 //! `pcsim beyond`: issue 8, beyond the paper. Runs the fair baselines (the paper's controllers and
-//! a PID tuned per delay), the position-indexed repetitive controller and its robustness cases on
-//! the default paper plant with a torque limit, and writes CSV tables, SVG figures and a Markdown
-//! summary. See `docs/beyond.md`.
+//! a PID tuned per delay), the online position-indexed repetitive controller and the trip-to-trip
+//! ILC (the named controller of issue 8) and its robustness cases on the default paper plant and
+//! line with a torque limit, and writes CSV tables, SVG figures and a Markdown summary. See
+//! `docs/beyond.md`.
 //!
-//! Files in `--out`: `response.csv` (the plant's torque → force response used by the controller),
-//! `sigma_vs_delay.csv`, `tuned_pid.csv`, `robustness.csv`, `learning_curve.csv`,
-//! `traces_20_20.csv`, `sigma_{sensor,actuator,both}.svg`, `traces_20_20.svg`,
-//! `learning_curve.svg`, `summary.md`.
+//! Files in `--out`: `response.csv` (the plant's torque → force response used by the
+//! controllers), `sigma_vs_delay.csv`, `tuned_pid.csv`, `robustness.csv`,
+//! `robustness_trips.csv`, `learning_curve.csv`, `traces_20_20.csv`,
+//! `sigma_{sensor,actuator,both}.svg`, `traces_20_20.svg`, `learning_curve.svg`, `summary.md`.
 
 use crate::cli::CliError;
 use crate::io;
@@ -17,7 +18,7 @@ use pcs_model::catenary::Catenary;
 use pcs_sim::build;
 use pcs_sim::run::{self, Recording, RunOutput};
 use pcs_sim::scenario::{ActsOn, ControllerKind, PantographPreset, Scenario};
-use pcs_sim::tuning::{self, PidSearch, RepetitiveSettings};
+use pcs_sim::tuning::{self, IlcSettings, PidSearch, RepetitiveSettings};
 use pcs_sim::SimError;
 use rayon::prelude::*;
 use std::fmt::Write as _;
@@ -36,16 +37,16 @@ pub struct BeyondArgs {
     /// Actuator torque limit for every controller, N m (`control.torque_limit_nm`).
     #[arg(long = "torque-limit-nm", default_value_t = 200.0)]
     pub torque_limit_nm: f64,
-    /// Learning distance before the statistics window, in 204 m periods.
-    #[arg(long, default_value_t = 5)]
-    pub passes: u32,
+    /// Learning trips of the ILC before the measured trip.
+    #[arg(long, default_value_t = 8)]
+    pub trips: u32,
     /// Runs of the Nelder–Mead PID search per delay case (quick: 16).
     #[arg(long = "pid-budget", default_value_t = 40)]
     pub pid_budget: usize,
 }
 
 /// The controllers compared, in table order.
-const CONTROLLERS: [&str; 7] = [
+const CONTROLLERS: [&str; 8] = [
     "none",
     "pid",
     "fuzzy-pid",
@@ -53,23 +54,18 @@ const CONTROLLERS: [&str; 7] = [
     "dmc-fuzzy-pid",
     "tuned-pid",
     "repetitive",
+    "ilc",
 ];
 
-/// Learning distance per pass, m (the LCM of the default 8.5 m spans and 12 m joints).
-const PASS_M: f64 = 204.0;
+/// Frequencies of the response identification, Hz: every 0.25 Hz from 0.25 to 25 Hz.
+pub fn response_freqs() -> Vec<f64> {
+    (1..=100).map(|i| i as f64 * 0.25).collect()
+}
 
 fn scenario(sets: &[(&str, String)]) -> Result<Scenario, CliError> {
     let mut v: Vec<(&str, String)> = vec![("pantograph.preset", "multibody".to_string())];
     v.extend(sets.iter().cloned());
     Scenario::from_toml_with_overrides(None, &v).map_err(|e| CliError::Input(e.to_string()))
-}
-
-/// A scenario lengthened for learning over about `passes · 204 m` before its window.
-fn long(s: &Scenario, passes: u32) -> Scenario {
-    let c = s.catenary_values();
-    let period = tuning::lcm_m(c.span_m, c.joint_spacing_m);
-    let n = ((passes as f64 * PASS_M) / period).ceil().max(1.0) as u32;
-    tuning::with_learning_passes(s, period, n)
 }
 
 fn with_delays(s: &Scenario, sensor_ms: f64, actuator_ms: f64) -> Scenario {
@@ -97,11 +93,13 @@ fn run_named(
     name: &str,
     tuned: Gains,
     rep: &RepetitiveSettings,
+    ilc: &IlcSettings,
     recording: Recording,
 ) -> Result<RunOutput, SimError> {
     match name {
         "tuned-pid" => tuning::run_pid(s, cat, tuned, recording),
         "repetitive" => tuning::run_repetitive(s, cat, rep, recording),
+        "ilc" => tuning::run_ilc(s, cat, ilc, recording).map(|o| o.measured),
         other => {
             let mut s = s.clone();
             s.control.controller = ControllerKind::ALL
@@ -166,11 +164,10 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
     let quick = args.quick;
     let limit = args.torque_limit_nm.to_string();
     let base = scenario(&[("control.torque_limit_nm", limit.clone())])?;
-    let short_cat = build::catenary(&base)?;
+    let cat = build::catenary(&base)?;
 
     // 1. The plant's response, once, on the nominal plant (no delay).
-    let freqs: Vec<f64> = (1..=50).map(|i| i as f64 * 0.5).collect();
-    let resp = tuning::frequency_response(&base, short_cat.clone(), &freqs, 20.0)?;
+    let resp = tuning::frequency_response(&base, cat.clone(), &response_freqs(), 20.0)?;
     let mut csv = String::from("freq_hz,gain_n_per_nm,phase_deg\n");
     for p in &resp {
         let _ = writeln!(
@@ -181,12 +178,14 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
     }
     write(&out.join("response.csv"), &csv)?;
     let rep = RepetitiveSettings::with_response(resp.clone());
+    let mut ilc = IlcSettings::with_response(resp.clone());
+    ilc.trips = args.trips;
     eprintln!(
         "beyond: plant response measured at {} frequencies",
         resp.len()
     );
 
-    // 2. Delay cases.
+    // 2. Delay cases, on the default line.
     let delays: Vec<f64> = if quick {
         vec![0.0, 10.0, 20.0, 30.0]
     } else {
@@ -198,56 +197,50 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
         cases.push(("actuator", d, 0.0, d));
         cases.push(("both", d, d, d));
     }
-    let long_base = long(&base, args.passes);
-    let long_cat = build::catenary(&long_base)?;
     let budget = if quick { 16 } else { args.pid_budget };
     eprintln!(
-        "beyond: {} delay cases, line of {} spans, PID budget {budget} runs per case",
+        "beyond: {} delay cases, line of {} spans, PID budget {budget} runs per case, ILC {} learning trips",
         cases.len(),
-        long_base.catenary.spans
+        base.catenary.spans,
+        ilc.trips
     );
-    let results: Vec<(Vec<Row>, tuning::TunedPid, f64)> = cases
+    let results: Vec<(Vec<Row>, tuning::TunedPid)> = cases
         .par_iter()
         .map(|&(mode, d, ts, ta)| {
-            let short = with_delays(&base, ts, ta);
+            let s = with_delays(&base, ts, ta);
             let tuned = tuning::tune_pid(
-                &short,
-                short_cat.clone(),
+                &s,
+                cat.clone(),
                 &PidSearch {
                     budget,
                     ..PidSearch::default()
                 },
             );
-            let s = with_delays(&long_base, ts, ta);
             let rows = CONTROLLERS
                 .iter()
                 .map(|&c| {
                     let r = run_named(
                         &s,
-                        long_cat.clone(),
+                        cat.clone(),
                         c,
                         tuned.gains,
                         &rep,
+                        &ilc,
                         Recording::Minimal,
                     );
                     row(mode, d, c, &r)
                 })
                 .collect::<Vec<_>>();
-            let long_sigma = rows
-                .iter()
-                .find(|r| r.controller == "tuned-pid")
-                .map_or(f64::NAN, |r| r.sigma_n);
-            (rows, tuned, long_sigma)
+            (rows, tuned)
         })
         .collect();
     let mut csv = String::from(
         "mode,delay_ms,controller,sigma_20hz_n,change_vs_none_pct,contact_loss_pct,torque_max_nm,status\n",
     );
-    let mut tcsv = String::from(
-        "mode,delay_ms,kp_nm_per_n,ki_nm_per_n_s,kd_nm_s_per_n,sigma_short_line_n,sigma_long_line_n,runs\n",
-    );
+    let mut tcsv =
+        String::from("mode,delay_ms,kp_nm_per_n,ki_nm_per_n_s,kd_nm_s_per_n,sigma_n,runs\n");
     let all: Vec<&Row> = results.iter().flat_map(|r| r.0.iter()).collect();
-    for (rows, tuned, long_sigma) in &results {
+    for (rows, tuned) in &results {
         let none = rows[0].sigma_n;
         for r in rows {
             let _ = writeln!(
@@ -265,14 +258,13 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
         }
         let _ = writeln!(
             tcsv,
-            "{},{},{:.6},{:.6},{:.7},{},{},{}",
+            "{},{},{:.6},{:.6},{:.7},{},{}",
             rows[0].mode,
             rows[0].delay_ms,
             tuned.gains.kp,
             tuned.gains.ki,
             tuned.gains.kd,
             f3(tuned.sigma_n),
-            f3(*long_sigma),
             tuned.evaluations
         );
     }
@@ -298,16 +290,35 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
         }
         write(&out.join(format!("sigma_{mode}.svg")), &plot.render())?;
     }
+    // Does the ILC beat every other controller in every case (a contact-losing or diverged run
+    // of another controller counts as beaten)?
+    let mut beaten = 0usize;
+    let mut not_beaten: Vec<String> = Vec::new();
+    for (rows, _) in &results {
+        let Some(il) = rows.iter().find(|r| r.controller == "ilc") else {
+            continue;
+        };
+        for r in rows.iter().filter(|r| r.controller != "ilc") {
+            let ok = il.status == "ok"
+                && il.loss_pct == 0.0
+                && (r.status != "ok" || r.loss_pct > 0.0 || il.sigma_n < r.sigma_n);
+            if ok {
+                beaten += 1;
+            } else {
+                not_beaten.push(format!("{} {} ms {}", r.mode, r.delay_ms, r.controller));
+            }
+        }
+    }
     eprintln!("beyond: delay sweep done");
 
     // 3. Traces and learning curve at 20 + 20 ms.
-    let s22 = with_delays(&long_base, 20.0, 20.0);
+    let s22 = with_delays(&base, 20.0, 20.0);
     let tuned22 = results
         .iter()
         .find(|r| r.0[0].mode == "both" && r.0[0].delay_ms == 20.0)
         .map(|r| r.1.gains)
         .unwrap_or_default();
-    let trace_names = ["none", "dmc-fuzzy-pid", "tuned-pid", "repetitive"];
+    let trace_names = ["none", "dmc-fuzzy-pid", "tuned-pid", "repetitive", "ilc"];
     let mut s22f = s22.clone();
     s22f.output.trace_every = 4;
     let traces: Vec<(&str, Result<RunOutput, SimError>)> = trace_names
@@ -315,7 +326,7 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
         .map(|&c| {
             (
                 c,
-                run_named(&s22f, long_cat.clone(), c, tuned22, &rep, Recording::Full),
+                run_named(&s22f, cat.clone(), c, tuned22, &rep, &ilc, Recording::Full),
             )
         })
         .collect();
@@ -348,80 +359,106 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
     }
     write(&out.join("traces_20_20.svg"), &plot.render())?;
     write(&out.join("traces_20_20.csv"), &tr_csv)?;
-    let rep22 = tuning::run_repetitive(&s22, long_cat.clone(), &rep, Recording::Minimal)?;
-    let none22 = run::run_on(&s22, long_cat.clone(), Recording::Minimal)?;
-    let lc_rep = tuning::sigma_per_span(&s22, &rep22)?;
-    let lc_none = tuning::sigma_per_span(&s22, &none22)?;
-    let mut lc_csv = String::from("span_index,position_start_m,sigma_none_n,sigma_repetitive_n\n");
-    let span = s22.catenary_values().span_m;
-    for ((i, a), (_, b)) in lc_none.iter().zip(&lc_rep) {
-        let _ = writeln!(lc_csv, "{i},{:.3},{a:.4},{b:.4}", *i as f64 * span);
+    let mut ilc_long = ilc.clone();
+    ilc_long.trips = ilc.trips.max(if quick { 8 } else { 20 });
+    let lc = tuning::run_ilc(&s22, cat.clone(), &ilc_long, Recording::Minimal)?;
+    let none22 = run::run_on(&s22, cat.clone(), Recording::Minimal)?;
+    let mut lc_csv = String::from(
+        "trip,sigma_20hz_n,reduction_pct,contact_loss_pct,torque_max_nm,recorded_error_rms_n,map_max_nm,growing_bands_hz\n",
+    );
+    let mut lc_pts = Vec::new();
+    for t in &lc.trips {
+        let (sg, loss, tq) = match &t.run {
+            Ok(o) => (o.stats.std_n, o.stats.contact_loss_pct, o.torque_max_nm),
+            Err(_) => (f64::NAN, f64::NAN, f64::NAN),
+        };
+        let (erms, mmax, grow) = match &t.update {
+            Some(u) => (
+                f3(u.error_rms_n),
+                f3(u.map_max_nm),
+                u.growing_bands
+                    .iter()
+                    .map(|b| b.to_string())
+                    .collect::<Vec<_>>()
+                    .join(" "),
+            ),
+            None => ("".into(), "".into(), "".into()),
+        };
+        let _ = writeln!(
+            lc_csv,
+            "{},{},{},{},{},{erms},{mmax},{grow}",
+            t.trip,
+            f3(sg),
+            f3(100.0 * (1.0 - sg / none22.stats.std_n)),
+            f3(loss),
+            f3(tq)
+        );
+        if sg.is_finite() {
+            lc_pts.push((t.trip as f64, sg));
+        }
     }
     write(&out.join("learning_curve.csv"), &lc_csv)?;
-    // One point per 204 m pass (24 spans): the σ over the pass, which is what the window sees.
-    let per_pass = |lc: &[(usize, f64)]| -> Vec<(f64, f64)> {
-        lc.chunks(24)
-            .map(|ch| {
-                let ms = ch.iter().map(|(_, s)| s * s).sum::<f64>() / ch.len() as f64;
-                (ch[0].0 as f64 * span, ms.sqrt())
-            })
-            .collect()
-    };
     let plot = LinePlot::new(
-        "Learning curve at 20 + 20 ms: σ per span (thin) and RMS per 204 m pass (thick)",
-        "position, m",
+        "ILC learning curve at 20 + 20 ms: σ of the window per trip",
+        "trip (0: first trip, empty map)",
         "σ (20 Hz), N",
     )
-    .series(
-        Series::new(
-            "none, per span",
-            lc_none
-                .iter()
-                .map(|(i, s)| (*i as f64 * span, *s))
-                .collect(),
-        )
-        .line_width(0.8),
-    )
-    .series(
-        Series::new(
-            "repetitive, per span",
-            lc_rep.iter().map(|(i, s)| (*i as f64 * span, *s)).collect(),
-        )
-        .line_width(0.8),
-    )
-    .series(Series::new("none, per pass", per_pass(&lc_none)).line_width(2.5))
-    .series(Series::new("repetitive, per pass", per_pass(&lc_rep)).line_width(2.5))
-    .vline(w0, "window");
+    .series(Series::new("ilc", lc_pts))
+    .hline(none22.stats.std_n, "no control")
+    .hline(0.5 * none22.stats.std_n, "−50 %");
     write(&out.join("learning_curve.svg"), &plot.render())?;
     eprintln!("beyond: traces and learning curve done");
 
     // 4. Robustness at 20 + 20 ms, without retuning (the response curve of the nominal plant).
-    let rob = robustness(args, &base, &rep)?;
-    let mut rcsv = String::from("case,sigma_none_n,sigma_repetitive_n,reduction_pct,contact_loss_pct,torque_max_nm,status\n");
+    let rob = robustness(args, &base, &ilc)?;
+    let mut rcsv = String::from("case,sigma_none_n,contact_loss_none_pct,sigma_ilc_n,reduction_pct,contact_loss_ilc_pct,torque_max_nm,trips_to_50pct,max_convergence_factor,growing_bands_hz,status\n");
+    let mut tcsv = String::from("case,trip,sigma_20hz_n,contact_loss_pct\n");
     for r in &rob {
         let _ = writeln!(
             rcsv,
-            "{},{},{},{},{},{},{}",
-            r.0,
-            f3(r.1),
-            f3(r.2),
-            f3(100.0 * (1.0 - r.2 / r.1)),
-            f3(r.3),
-            f3(r.4),
-            r.5
+            "{},{},{},{},{},{},{},{},{},{},{}",
+            r.name,
+            f3(r.none_sigma),
+            f3(r.none_loss),
+            f3(r.sigma),
+            f3(100.0 * (1.0 - r.sigma / r.none_sigma)),
+            f3(r.loss),
+            f3(r.torque_max),
+            r.trips_to_half.map_or("-".into(), |t| t.to_string()),
+            f3(r.convergence),
+            r.growing,
+            r.status
         );
+        for (j, (sg, loss)) in r.per_trip.iter().enumerate() {
+            let _ = writeln!(tcsv, "{},{j},{},{}", r.name, f3(*sg), f3(*loss));
+        }
     }
     write(&out.join("robustness.csv"), &rcsv)?;
+    write(&out.join("robustness_trips.csv"), &tcsv)?;
 
     // 5. Summary.
     let mut md = String::new();
     let _ = writeln!(md, "# pcsim beyond: summary\n");
     let _ = writeln!(
         md,
-        "Default paper plant (multibody, hinge torque, hu2025-case2, 200 km/h, f0 = 108.8 N), torque limit {limit} N m on every controller, line of {} spans with the window after {} × 204 m of learning (`pcsim beyond{}`).\n",
-        long_base.catenary.spans,
-        args.passes,
+        "Default paper plant and line (multibody, hinge torque, hu2025-case2, {} spans, 200 km/h, f0 = 108.8 N), torque limit {limit} N m on every controller; ILC: {} learning trips, γ = {}, Q flat {}–{} Hz, zero from {} Hz (`pcsim beyond{}`).\n",
+        base.catenary.spans,
+        ilc.trips,
+        ilc.learning_gain,
+        ilc.low_cut_hz,
+        ilc.pass_hz,
+        ilc.stop_hz,
         if quick { " --quick" } else { "" }
+    );
+    let _ = writeln!(
+        md,
+        "ILC beats the other controller in {beaten} of {} (case, controller) pairs{}.\n",
+        beaten + not_beaten.len(),
+        if not_beaten.is_empty() {
+            String::new()
+        } else {
+            format!("; not in: {}", not_beaten.join(", "))
+        }
     );
     for mode in ["sensor", "actuator", "both"] {
         let _ = writeln!(md, "## σ (20 Hz, N) vs {mode} delay\n");
@@ -454,18 +491,35 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
         }
         let _ = writeln!(md);
     }
-    let _ = writeln!(md, "## Robustness at 20 + 20 ms (no retuning)\n");
-    let _ = writeln!(md, "| case | σ none N | σ repetitive N | reduction % | loss % | max torque N m |\n|---|---|---|---|---|---|");
+    let _ = writeln!(md, "## ILC learning curve at 20 + 20 ms\n\n| trip | σ N | reduction % | max torque N m |\n|---|---|---|---|");
+    for t in &lc.trips {
+        if let Ok(o) = &t.run {
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} | {} |",
+                t.trip,
+                f3(o.stats.std_n),
+                f3(100.0 * (1.0 - o.stats.std_n / none22.stats.std_n)),
+                f3(o.torque_max_nm)
+            );
+        }
+    }
+    let _ = writeln!(md, "\n## Robustness at 20 + 20 ms (no retuning)\n");
+    let _ = writeln!(md, "| case | σ none N (loss %) | σ ilc N (loss %) | reduction % | max torque N m | trips to −50 % | max |Q(1 − γΔ)| | growing bands Hz |\n|---|---|---|---|---|---|---|---|");
     for r in &rob {
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {} |",
-            r.0,
-            f3(r.1),
-            f3(r.2),
-            f3(100.0 * (1.0 - r.2 / r.1)),
-            f3(r.3),
-            f3(r.4)
+            "| {} | {} ({}) | {} ({}) | {} | {} | {} | {} | {} |",
+            r.name,
+            f3(r.none_sigma),
+            f3(r.none_loss),
+            f3(r.sigma),
+            f3(r.loss),
+            f3(100.0 * (1.0 - r.sigma / r.none_sigma)),
+            f3(r.torque_max),
+            r.trips_to_half.map_or("-".into(), |t| t.to_string()),
+            f3(r.convergence),
+            r.growing
         );
     }
     write(&out.join("summary.md"), &md)?;
@@ -473,12 +527,46 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
     Ok(())
 }
 
-type RobRow = (String, f64, f64, f64, f64, String);
+/// One robustness case.
+#[derive(Debug, Clone, Default)]
+struct RobRow {
+    name: String,
+    none_sigma: f64,
+    none_loss: f64,
+    sigma: f64,
+    loss: f64,
+    torque_max: f64,
+    /// First trip whose σ is at most half the uncontrolled σ.
+    trips_to_half: Option<usize>,
+    /// max over f of |Q(1 − γ P_case/P_nominal)| from the case's own measured response (NaN in
+    /// quick mode).
+    convergence: f64,
+    /// Bands flagged as growing at the last update.
+    growing: String,
+    per_trip: Vec<(f64, f64)>,
+    status: String,
+}
+
+impl RobRow {
+    fn failed(name: &str, m: String) -> Self {
+        RobRow {
+            name: name.to_string(),
+            none_sigma: f64::NAN,
+            none_loss: f64::NAN,
+            sigma: f64::NAN,
+            loss: f64::NAN,
+            torque_max: f64::NAN,
+            convergence: f64::NAN,
+            status: m,
+            ..RobRow::default()
+        }
+    }
+}
 
 fn robustness(
     args: &BeyondArgs,
     base: &Scenario,
-    rep: &RepetitiveSettings,
+    ilc: &IlcSettings,
 ) -> Result<Vec<RobRow>, CliError> {
     let c = base.catenary_values();
     let keq = c.k_eq_n_per_m;
@@ -516,6 +604,7 @@ fn robustness(
         cases.truncate(5);
     }
     let limit = base.control.torque_limit_nm.unwrap_or(200.0).to_string();
+    let quick = args.quick;
     let mut rows: Vec<RobRow> = cases
         .par_iter()
         .map(|(name, sets)| {
@@ -525,7 +614,10 @@ fn robustness(
                 ("control.actuator_delay_ms", "20".into()),
             ];
             v.extend(sets.iter().cloned());
-            guarded(name, || one_robust(name, &v, args.passes, rep, None))
+            guarded(name, || match scenario(&v) {
+                Ok(s) => one_robust(name, s, ilc, quick),
+                Err(e) => RobRow::failed(name, e.to_string()),
+            })
         })
         .collect();
     // Second plant: the lumped dsa250 with the force on its lower frame, masses ±20 %, with its
@@ -546,10 +638,9 @@ fn robustness(
     };
     let nominal = lumped(1.0)?;
     let cat = build::catenary(&nominal)?;
-    let freqs: Vec<f64> = (1..=50).map(|i| i as f64 * 0.5).collect();
-    let resp = tuning::frequency_response(&nominal, cat, &freqs, 20.0)?;
-    let mut rep_l = rep.clone();
-    rep_l.response = resp;
+    let resp = tuning::frequency_response(&nominal, cat, &response_freqs(), 20.0)?;
+    let mut ilc_l = ilc.clone();
+    ilc_l.response = resp;
     let factors: &[f64] = if args.quick { &[1.0] } else { &[1.0, 0.8, 1.2] };
     let lrows: Vec<RobRow> = factors
         .par_iter()
@@ -560,10 +651,8 @@ fn robustness(
                 format!("dsa250 masses ×{f}")
             };
             match lumped(f) {
-                Ok(s) => guarded(&name, || {
-                    one_robust(&name, &[], args.passes, &rep_l, Some(s))
-                }),
-                Err(e) => (name, f64::NAN, f64::NAN, f64::NAN, f64::NAN, e.to_string()),
+                Ok(s) => guarded(&name, || one_robust(&name, s, &ilc_l, quick)),
+                Err(e) => RobRow::failed(&name, e.to_string()),
             }
         })
         .collect();
@@ -571,52 +660,99 @@ fn robustness(
     Ok(rows)
 }
 
-/// Runs a robustness case, turning a panic of the model code (seen once in the catenary's
-/// eigen-solver on a long line) into a row that says so instead of aborting the whole command.
+/// Runs a robustness case, turning a panic of the model code into a row that says so instead of
+/// aborting the whole command.
 fn guarded(name: &str, f: impl FnOnce() -> RobRow) -> RobRow {
-    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).unwrap_or_else(|_| {
-        (
-            name.to_string(),
-            f64::NAN,
-            f64::NAN,
-            f64::NAN,
-            f64::NAN,
-            "panic in the model code (see stderr)".into(),
-        )
-    })
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f))
+        .unwrap_or_else(|_| RobRow::failed(name, "panic in the model code (see stderr)".into()))
 }
 
-fn one_robust(
-    name: &str,
-    sets: &[(&str, String)],
-    passes: u32,
-    rep: &RepetitiveSettings,
-    given: Option<Scenario>,
-) -> RobRow {
-    let fail = |m: String| (name.to_string(), f64::NAN, f64::NAN, f64::NAN, f64::NAN, m);
-    let s = match given {
-        Some(s) => s,
-        None => match scenario(sets) {
-            Ok(s) => s,
-            Err(e) => return fail(e.to_string()),
-        },
-    };
-    let s = long(&s, passes);
+/// The predicted convergence factor `max_f |Q(f) (1 − γ P_case(f)/P_model(f))|` over the
+/// identified frequencies.
+fn convergence_factor(
+    ilc: &IlcSettings,
+    case: &[pcs_control::repetitive::ResponsePoint],
+) -> f64 {
+    let mut p = pcs_control::ilc::IlcParams::default_for(1e-3, 0.0, 1.0, 0.0, 0.0);
+    p.low_cut_hz = ilc.low_cut_hz;
+    p.pass_hz = ilc.pass_hz;
+    p.stop_hz = ilc.stop_hz;
+    p.notches_hz = ilc.notches_hz.clone();
+    p.response = ilc.response.clone();
+    let mut worst = 0.0f64;
+    for c in case {
+        let q = p.q(c.freq_hz);
+        if q == 0.0 {
+            continue;
+        }
+        let (ir, ii) = p.inverse_response(c.freq_hz);
+        let ph = c.phase_deg.to_radians();
+        let (pr, pi) = (c.gain_n_per_nm * ph.cos(), c.gain_n_per_nm * ph.sin());
+        // Δ = P_case / P_model = P_case · (1/P_model).
+        let (dr, di) = (pr * ir - pi * ii, pr * ii + pi * ir);
+        let g = ilc.learning_gain;
+        worst = worst.max(q * (1.0 - g * dr).hypot(g * di));
+    }
+    worst
+}
+
+fn one_robust(name: &str, s: Scenario, ilc: &IlcSettings, quick: bool) -> RobRow {
+    let fail = |m: String| RobRow::failed(name, m);
     let cat = match build::catenary(&s) {
         Ok(c) => c,
         Err(e) => return fail(e.to_string()),
     };
-    let none = run::run_on(&s, cat.clone(), Recording::Minimal);
-    let r = tuning::run_repetitive(&s, cat, rep, Recording::Minimal);
-    match (none, r) {
-        (Ok(n), Ok(r)) => (
-            name.to_string(),
-            n.stats.std_n,
-            r.stats.std_n,
-            r.stats.contact_loss_pct,
-            r.torque_max_nm,
-            "ok".into(),
-        ),
-        (Err(e), _) | (_, Err(e)) => fail(e.to_string()),
+    let none = match run::run_on(&s, cat.clone(), Recording::Minimal) {
+        Ok(n) => n,
+        Err(e) => return fail(e.to_string()),
+    };
+    let convergence = if quick {
+        f64::NAN
+    } else {
+        match tuning::frequency_response(&s, cat.clone(), &response_freqs(), 20.0) {
+            Ok(r) => convergence_factor(ilc, &r),
+            Err(_) => f64::NAN,
+        }
+    };
+    let o = match tuning::run_ilc(&s, cat, ilc, Recording::Minimal) {
+        Ok(o) => o,
+        Err(e) => return fail(e.to_string()),
+    };
+    let per_trip: Vec<(f64, f64)> = o
+        .trips
+        .iter()
+        .map(|t| match &t.run {
+            Ok(r) => (r.stats.std_n, r.stats.contact_loss_pct),
+            Err(_) => (f64::NAN, f64::NAN),
+        })
+        .collect();
+    let trips_to_half = per_trip
+        .iter()
+        .position(|(sg, loss)| *sg <= 0.5 * none.stats.std_n && *loss == 0.0);
+    let growing = o
+        .trips
+        .iter()
+        .rev()
+        .find_map(|t| t.update.as_ref())
+        .map(|u| {
+            u.growing_bands
+                .iter()
+                .map(|b| b.to_string())
+                .collect::<Vec<_>>()
+                .join(" ")
+        })
+        .unwrap_or_default();
+    RobRow {
+        name: name.to_string(),
+        none_sigma: none.stats.std_n,
+        none_loss: none.stats.contact_loss_pct,
+        sigma: o.measured.stats.std_n,
+        loss: o.measured.stats.contact_loss_pct,
+        torque_max: o.measured.torque_max_nm,
+        trips_to_half,
+        convergence,
+        growing,
+        per_trip,
+        status: "ok".into(),
     }
 }

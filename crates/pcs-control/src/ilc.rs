@@ -1,0 +1,653 @@
+//! Trip-to-trip iterative learning control (ILC) on a *line map*: a feedforward torque table
+//! indexed by the position along the whole line, played during a trip and updated offline,
+//! between trips, from the whole recorded error of the previous trip.
+//!
+//! ## Idea
+//! A railway line is driven over and over, and the pantograph's excitation (supports, droppers,
+//! busbar joints, the start transient) is the same on every trip at the same position. During a
+//! trip the controller plays `u(x + v τa)` from the map — ahead of the actuator delay, so the
+//! torque acts where it was meant to — and records the error it sees at the position where it was
+//! measured, `x − v τs`. After the trip the whole record is known, so the update may be
+//! *non-causal* and zero-phase:
+//!
+//! ```text
+//! U_{j+1}(f) = Q(f) · ( U_j(f) − γ · E_j(f) / P(f) )           (per spatial frequency)
+//! ```
+//!
+//! with `U`, `E` the Fourier transforms over position of map and error (a spatial frequency κ
+//! is the time frequency `f = v κ / 2π` at the trip's speed `v`), `P(f)` the plant's torque →
+//! force response measured once (N per N m, as for [`crate::repetitive`]), `γ` the learning gain
+//! and `Q` a zero-phase filter: 0 at DC rising to 1 at `low_cut_hz`, 1 up to `pass_hz`, a raised
+//! cosine down to 0 at `stop_hz`, and 0 in optional notch bands (where the measured phase is not
+//! trusted). The delays are no part of `P`: they are exact position shifts.
+//!
+//! ## Convergence
+//! With `e_j = d + P_true u_j` for a repeating disturbance `d`, the error at each frequency obeys
+//! `E_{j+1} = Q(1 − γ P_true/P) E_j + (1 − Q) d` (up to the `Q`-filtering of `U_j`): it converges
+//! where `|Q (1 − γ Δ)| < 1`, `Δ = P_true/P = r e^{iφ}`, i.e. for `Q = 1` where
+//! `γ r < 2 cos φ` — a phase error below 90° and a small enough γ. With `Q = 1` and an exact
+//! model the error falls by `(1 − γ)` per trip; the limit error is `(1 − Q) d / (1 − Q + QγΔ)`.
+//! [`TripReport::growing_bands`] flags the 1 Hz bands whose error grew since the previous trip
+//! (the sign of a band that does not converge).
+//!
+//! [`Ilc::step`] allocates nothing (map and record are allocated at construction); the update
+//! ([`Ilc::end_trip`]) allocates and runs between trips. Sign convention of the crate: the output
+//! is a hinge torque, positive raises the head.
+
+use crate::repetitive::ResponsePoint;
+use crate::{ControlError, ControlInput, Controller};
+use std::f64::consts::PI;
+use std::sync::{Arc, Mutex};
+
+/// Most nodes of a line map.
+pub const MAX_MAP_NODES: usize = 1 << 21;
+/// Most notch bands.
+pub const MAX_NOTCHES: usize = 16;
+/// Width of the bands of [`TripReport::band_error_rms_n`], Hz.
+pub const BAND_HZ: f64 = 1.0;
+
+/// Parameters of [`Ilc`]. Start from [`IlcParams::default_for`] and override.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IlcParams {
+    /// Sample period Ts, s (`> 0`, ≤ 10).
+    pub sample_time_s: f64,
+    /// Position of the map's first node, m (finite).
+    pub start_m: f64,
+    /// Length of the map, m (`> 0`; at most [`MAX_MAP_NODES`] nodes).
+    pub length_m: f64,
+    /// Node spacing of the map, m (`> 0`, ≤ 10). Default 0.1 m.
+    pub grid_m: f64,
+    /// Learning gain γ per trip, dimensionless (`0 < γ ≤ 2`). Default 0.5.
+    pub learning_gain: f64,
+    /// Q rises from 0 at DC to 1 at this frequency, Hz (`0 ≤ low_cut < pass`). Default 0.5 Hz.
+    pub low_cut_hz: f64,
+    /// Q = 1 up to this frequency, Hz (`> 0`). Default 15 Hz.
+    pub pass_hz: f64,
+    /// Q = 0 from this frequency on, Hz (`> pass_hz`, ≤ 1e4). Default 20 Hz.
+    pub stop_hz: f64,
+    /// Bands `(from, to)` in Hz where Q = 0 (`0 ≤ from < to`, at most [`MAX_NOTCHES`]).
+    pub notches_hz: Vec<(f64, f64)>,
+    /// Sensor delay τs, s (`0..=10`): the error seen now was measured at `x − v τs`.
+    pub sensor_lag_s: f64,
+    /// Actuator delay τa, s (`0..=10`): the torque is read from the map at `x + v τa`.
+    pub output_lead_s: f64,
+    /// The plant's torque → force response (`1..=256` points, frequencies strictly increasing;
+    /// see [`crate::repetitive::RepetitiveParams::inverse_response`]).
+    pub response: Vec<ResponsePoint>,
+    /// Torque limit, N m (`None`: unlimited): the output is clamped to `[−L, L]`, and so is the
+    /// map after each update (anti-windup). `> 0`.
+    pub output_limit_nm: Option<f64>,
+}
+
+impl IlcParams {
+    /// Defaults for a sample time (s), a map from `start_m` over `length_m` (m) and known sensor
+    /// and actuator delays (s): grid 0.1 m, γ = 0.5, Q from 0.5 Hz, flat to 15 Hz, zero from
+    /// 20 Hz, no notch, a flat unit response, no limit.
+    pub fn default_for(
+        sample_time_s: f64,
+        start_m: f64,
+        length_m: f64,
+        sensor_delay_s: f64,
+        actuator_delay_s: f64,
+    ) -> Self {
+        IlcParams {
+            sample_time_s,
+            start_m,
+            length_m,
+            grid_m: 0.1,
+            learning_gain: 0.5,
+            low_cut_hz: 0.5,
+            pass_hz: 15.0,
+            stop_hz: 20.0,
+            notches_hz: Vec::new(),
+            sensor_lag_s: sensor_delay_s,
+            output_lead_s: actuator_delay_s,
+            response: vec![ResponsePoint {
+                freq_hz: 0.0,
+                gain_n_per_nm: 1.0,
+                phase_deg: 0.0,
+            }],
+            output_limit_nm: None,
+        }
+    }
+
+    /// Number of map nodes.
+    pub fn nodes(&self) -> usize {
+        (self.length_m / self.grid_m).ceil() as usize + 1
+    }
+
+    /// Checks every field; the errors name `control.ilc.<field>`.
+    pub fn validate(&self) -> Result<(), ControlError> {
+        let f = |name: &str| format!("control.ilc.{name}");
+        let pos = |name: &str, v: f64, max: f64| -> Result<(), ControlError> {
+            if v.is_finite() && v > 0.0 && v <= max {
+                Ok(())
+            } else {
+                Err(ControlError::out_of_range(
+                    &f(name),
+                    v,
+                    &format!("> 0 and <= {max}"),
+                ))
+            }
+        };
+        pos("sample_time_s", self.sample_time_s, 10.0)?;
+        if !self.start_m.is_finite() {
+            return Err(ControlError::out_of_range(
+                &f("start_m"),
+                self.start_m,
+                "finite",
+            ));
+        }
+        pos("length_m", self.length_m, 1.0e7)?;
+        pos("grid_m", self.grid_m, 10.0)?;
+        if self.nodes() > MAX_MAP_NODES {
+            return Err(ControlError::out_of_range(
+                &f("grid_m"),
+                self.grid_m,
+                &format!(
+                    "at least length_m / {} = {} m",
+                    MAX_MAP_NODES - 1,
+                    self.length_m / (MAX_MAP_NODES - 1) as f64
+                ),
+            ));
+        }
+        pos("learning_gain", self.learning_gain, 2.0)?;
+        pos("pass_hz", self.pass_hz, 1.0e4)?;
+        if !(self.stop_hz.is_finite() && self.stop_hz > self.pass_hz && self.stop_hz <= 1.0e4) {
+            return Err(ControlError::out_of_range(
+                &f("stop_hz"),
+                self.stop_hz,
+                &format!("> pass_hz = {} and <= 10000", self.pass_hz),
+            ));
+        }
+        if !(self.low_cut_hz.is_finite()
+            && self.low_cut_hz >= 0.0
+            && self.low_cut_hz < self.pass_hz)
+        {
+            return Err(ControlError::out_of_range(
+                &f("low_cut_hz"),
+                self.low_cut_hz,
+                &format!(">= 0 and < pass_hz = {}", self.pass_hz),
+            ));
+        }
+        if self.notches_hz.len() > MAX_NOTCHES {
+            return Err(ControlError::out_of_range(
+                &f("notches_hz"),
+                format!("{} bands", self.notches_hz.len()),
+                "at most 16 bands",
+            ));
+        }
+        for (i, &(a, b)) in self.notches_hz.iter().enumerate() {
+            if !(a.is_finite() && b.is_finite() && a >= 0.0 && b > a) {
+                return Err(ControlError::out_of_range(
+                    &format!("control.ilc.notches_hz[{i}]"),
+                    format!("[{a}, {b}]"),
+                    "0 <= from < to, finite",
+                ));
+            }
+        }
+        for (name, v) in [
+            ("sensor_lag_s", self.sensor_lag_s),
+            ("output_lead_s", self.output_lead_s),
+        ] {
+            if !(v.is_finite() && (0.0..=10.0).contains(&v)) {
+                return Err(ControlError::out_of_range(&f(name), v, "0..=10 s"));
+            }
+        }
+        // The response curve has the repetitive controller's rules; re-use its checks, with
+        // this controller's field names.
+        let mut rp = crate::repetitive::RepetitiveParams::default_for(1e-3, 0.0, 0.0);
+        rp.response = self.response.clone();
+        rp.validate().map_err(|e| match e {
+            ControlError::OutOfRange { name, value, range } => ControlError::OutOfRange {
+                name: name.replace("control.repetitive.", "control.ilc."),
+                value,
+                range,
+            },
+        })?;
+        if let Some(l) = self.output_limit_nm {
+            if !(l.is_finite() && l > 0.0) {
+                return Err(ControlError::out_of_range(
+                    "control.torque_limit_nm",
+                    l,
+                    "finite and > 0",
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The zero-phase learning filter Q at `freq_hz` (Hz, its absolute value is used), in [0, 1].
+    pub fn q(&self, freq_hz: f64) -> f64 {
+        let f = freq_hz.abs();
+        if self.notches_hz.iter().any(|&(a, b)| f >= a && f <= b) {
+            return 0.0;
+        }
+        if f >= self.stop_hz {
+            0.0
+        } else if f > self.pass_hz {
+            0.5 * (1.0 + (PI * (f - self.pass_hz) / (self.stop_hz - self.pass_hz)).cos())
+        } else if f < self.low_cut_hz {
+            0.5 * (1.0 - (PI * f / self.low_cut_hz).cos())
+        } else {
+            1.0
+        }
+    }
+
+    /// `1 / P(f)` as (re, im), N m per N (see
+    /// [`crate::repetitive::RepetitiveParams::inverse_response`]).
+    pub fn inverse_response(&self, freq_hz: f64) -> (f64, f64) {
+        inverse_response(&self.response, freq_hz)
+    }
+}
+
+fn inverse_response(r: &[ResponsePoint], freq_hz: f64) -> (f64, f64) {
+    let (g, ph) = if freq_hz <= r[0].freq_hz {
+        (r[0].gain_n_per_nm, r[0].phase_deg)
+    } else if freq_hz >= r[r.len() - 1].freq_hz {
+        let l = r[r.len() - 1];
+        (l.gain_n_per_nm, l.phase_deg)
+    } else {
+        let i = r.partition_point(|p| p.freq_hz <= freq_hz);
+        let (a, b) = (r[i - 1], r[i]);
+        let t = (freq_hz - a.freq_hz) / (b.freq_hz - a.freq_hz);
+        (
+            a.gain_n_per_nm + t * (b.gain_n_per_nm - a.gain_n_per_nm),
+            a.phase_deg + t * (b.phase_deg - a.phase_deg),
+        )
+    };
+    let ph = -ph.to_radians();
+    (ph.cos() / g, ph.sin() / g)
+}
+
+/// What one offline update saw and did ([`Ilc::end_trip`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TripReport {
+    /// Index of the trip just finished (0: the first).
+    pub trip: usize,
+    /// Samples recorded on the map.
+    pub samples: usize,
+    /// Mean speed of the trip, m/s.
+    pub speed_m_s: f64,
+    /// RMS of the recorded error over the covered nodes, N.
+    pub error_rms_n: f64,
+    /// RMS of the recorded error in each 1 Hz band `[k, k + 1)` Hz up to `stop_hz`, N (Parseval
+    /// over the covered nodes).
+    pub band_error_rms_n: Vec<f64>,
+    /// Bands (their lower edge, Hz) where Q > 0 and the error grew by more than 10 % since the
+    /// previous trip: a sign of non-convergence there (empty on the first trip).
+    pub growing_bands: Vec<f64>,
+    /// RMS of the new map over the covered nodes, N m.
+    pub map_rms_nm: f64,
+    /// Largest |value| of the new map, N m.
+    pub map_max_nm: f64,
+}
+
+/// The trip-to-trip ILC controller (see the module docs).
+#[derive(Debug, Clone)]
+pub struct Ilc {
+    params: IlcParams,
+    map: Vec<f64>,
+    err_sum: Vec<f64>,
+    err_n: Vec<u32>,
+    prev_x: Option<f64>,
+    first: Option<(f64, f64)>,
+    last: (f64, f64),
+    trips: usize,
+    prev_bands: Vec<f64>,
+}
+
+impl Ilc {
+    /// Builds the controller with an empty (zero) map; every parameter is checked
+    /// ([`IlcParams::validate`]).
+    pub fn try_new(params: IlcParams) -> Result<Self, ControlError> {
+        params.validate()?;
+        let n = params.nodes();
+        Ok(Ilc {
+            params,
+            map: vec![0.0; n],
+            err_sum: vec![0.0; n],
+            err_n: vec![0; n],
+            prev_x: None,
+            first: None,
+            last: (0.0, 0.0),
+            trips: 0,
+            prev_bands: Vec::new(),
+        })
+    }
+
+    /// Builds the controller with a given map (N m per node, [`IlcParams::nodes`] values).
+    pub fn with_map(params: IlcParams, map: &[f64]) -> Result<Self, ControlError> {
+        let mut c = Ilc::try_new(params)?;
+        if map.len() != c.map.len() || map.iter().any(|v| !v.is_finite()) {
+            return Err(ControlError::out_of_range(
+                "control.ilc.map",
+                format!("{} values", map.len()),
+                &format!("{} finite values (one per node)", c.map.len()),
+            ));
+        }
+        c.map.copy_from_slice(map);
+        Ok(c)
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &IlcParams {
+        &self.params
+    }
+
+    /// The map, N m, at nodes `start_m + i · grid_m`.
+    pub fn map(&self) -> &[f64] {
+        &self.map
+    }
+
+    /// Trips finished (updates done).
+    pub fn trips(&self) -> usize {
+        self.trips
+    }
+
+    /// The map's torque at position `x_m` (m), N m: linear interpolation, 0 outside the map.
+    #[inline]
+    pub fn feedforward_at(&self, x_m: f64) -> f64 {
+        let p = &self.params;
+        let s = (x_m - p.start_m) / p.grid_m;
+        if !(s >= 0.0) {
+            return 0.0;
+        }
+        let i = s.floor() as usize;
+        if i + 1 >= self.map.len() {
+            return if i + 1 == self.map.len() && s == i as f64 {
+                self.map[i]
+            } else {
+                0.0
+            };
+        }
+        let t = s - i as f64;
+        self.map[i] + t * (self.map[i + 1] - self.map[i])
+    }
+
+    /// Records an error `e_n` (N) measured at position `x_m` (m) at time `t_s` (s) on the
+    /// nearest node. Allocation-free.
+    #[inline]
+    pub fn record(&mut self, x_m: f64, e_n: f64, t_s: f64) {
+        let p = &self.params;
+        let s = ((x_m - p.start_m) / p.grid_m).round();
+        if s >= 0.0 && (s as usize) < self.map.len() && e_n.is_finite() {
+            let i = s as usize;
+            self.err_sum[i] += e_n;
+            self.err_n[i] += 1;
+            if self.first.is_none() {
+                self.first = Some((t_s, x_m));
+            }
+            self.last = (t_s, x_m);
+        }
+    }
+
+    /// Clears the record of the current trip (the map is kept).
+    pub fn begin_trip(&mut self) {
+        self.err_sum.iter_mut().for_each(|v| *v = 0.0);
+        self.err_n.iter_mut().for_each(|v| *v = 0);
+        self.prev_x = None;
+        self.first = None;
+    }
+
+    /// The recorded error per node, N: the mean of its samples; nodes without samples between
+    /// recorded ones are interpolated linearly, those outside are 0. Also the covered node range.
+    pub fn recorded_error(&self) -> (Vec<f64>, Option<(usize, usize)>) {
+        let n = self.map.len();
+        let mut e = vec![0.0; n];
+        let mut last: Option<usize> = None;
+        let mut first: Option<usize> = None;
+        for i in 0..n {
+            if self.err_n[i] == 0 {
+                continue;
+            }
+            e[i] = self.err_sum[i] / self.err_n[i] as f64;
+            if let Some(j) = last {
+                for k in j + 1..i {
+                    let t = (k - j) as f64 / (i - j) as f64;
+                    e[k] = e[j] + t * (e[i] - e[j]);
+                }
+            }
+            first.get_or_insert(i);
+            last = Some(i);
+        }
+        (e, first.zip(last))
+    }
+
+    /// The offline update after a trip (module docs), then [`Ilc::begin_trip`]. Returns `None`
+    /// (and changes nothing but the record) when the trip recorded fewer than two samples or no
+    /// speed.
+    pub fn end_trip(&mut self) -> Option<TripReport> {
+        let (e, range) = self.recorded_error();
+        let samples: usize = self.err_n.iter().map(|&c| c as usize).sum();
+        let (Some((i0, i1)), Some((t0, x0))) = (range, self.first) else {
+            self.begin_trip();
+            return None;
+        };
+        let (t1, x1) = self.last;
+        if samples < 2 || t1 <= t0 || x1 <= x0 {
+            self.begin_trip();
+            return None;
+        }
+        let v = (x1 - x0) / (t1 - t0);
+        let p = &self.params;
+        let n = self.map.len();
+        let npad = (2 * n).next_power_of_two();
+        let mut ue: Vec<(f64, f64)> = vec![(0.0, 0.0); npad];
+        // One complex FFT for two real signals: z = u + i e.
+        for i in 0..n {
+            ue[i] = (self.map[i], e[i]);
+        }
+        fft(&mut ue, false);
+        let df = v / (npad as f64 * p.grid_m);
+        let bands = (p.stop_hz / BAND_HZ).ceil() as usize;
+        let mut band_e2 = vec![0.0; bands];
+        let mut out: Vec<(f64, f64)> = vec![(0.0, 0.0); npad];
+        for k in 0..npad {
+            let kn = (npad - k) % npad;
+            let (zr, zi) = ue[k];
+            let (cr, ci) = (ue[kn].0, -ue[kn].1);
+            // U = (Z + conj Z[−k]) / 2, E = (Z − conj Z[−k]) / (2i).
+            let (ur, ui) = (0.5 * (zr + cr), 0.5 * (zi + ci));
+            let (er, ei) = (0.5 * (zi - ci), -0.5 * (zr - cr));
+            let signed = if k <= npad / 2 {
+                k as f64
+            } else {
+                k as f64 - npad as f64
+            };
+            let f = signed * df;
+            let b = (f.abs() / BAND_HZ) as usize;
+            if b < bands {
+                band_e2[b] += er * er + ei * ei;
+            }
+            let q = p.q(f);
+            if q == 0.0 {
+                continue;
+            }
+            let (lr, mut li) = inverse_response(&p.response, f.abs());
+            if f < 0.0 {
+                li = -li;
+            }
+            let g = p.learning_gain;
+            let (dr, di) = (er * lr - ei * li, er * li + ei * lr);
+            out[k] = (q * (ur - g * dr), q * (ui - g * di));
+        }
+        fft(&mut out, true);
+        let lim = p.output_limit_nm.unwrap_or(f64::INFINITY);
+        for i in 0..n {
+            self.map[i] = out[i].0.clamp(-lim, lim);
+        }
+        // Parseval: Σ|E_k|² = npad Σ e², so the band RMS over the covered nodes is
+        // sqrt(Σ_band |E_k|² / (npad · covered)).
+        let covered = (i1 - i0 + 1) as f64;
+        let band_rms: Vec<f64> = band_e2
+            .iter()
+            .map(|s| (s / (npad as f64 * covered)).sqrt())
+            .collect();
+        let mut growing = Vec::new();
+        if self.prev_bands.len() == band_rms.len() {
+            for (b, (&now, &before)) in band_rms.iter().zip(&self.prev_bands).enumerate() {
+                let fb = b as f64 * BAND_HZ;
+                if p.q(fb + 0.5 * BAND_HZ) > 0.0 && now > 1.1 * before && now > 1e-9 {
+                    growing.push(fb);
+                }
+            }
+        }
+        let err_rms = (e[i0..=i1].iter().map(|x| x * x).sum::<f64>() / covered).sqrt();
+        let map_rms = (self.map[i0..=i1].iter().map(|x| x * x).sum::<f64>() / covered).sqrt();
+        let map_max = self.map.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let report = TripReport {
+            trip: self.trips,
+            samples,
+            speed_m_s: v,
+            error_rms_n: err_rms,
+            band_error_rms_n: band_rms.clone(),
+            growing_bands: growing,
+            map_rms_nm: map_rms,
+            map_max_nm: map_max,
+        };
+        self.prev_bands = band_rms;
+        self.trips += 1;
+        self.begin_trip();
+        Some(report)
+    }
+}
+
+impl Controller for Ilc {
+    fn step(&mut self, input: &ControlInput) -> f64 {
+        let x = input.position_m;
+        let ts = self.params.sample_time_s;
+        let v = match self.prev_x {
+            Some(px) => ((x - px) / ts).max(0.0),
+            None => 0.0,
+        };
+        let first = self.prev_x.is_none();
+        self.prev_x = Some(x);
+        if !first {
+            let xm = x - v * self.params.sensor_lag_s;
+            self.record(xm, input.error_n, input.time_s - self.params.sensor_lag_s);
+        }
+        let u = self.feedforward_at(x + v * self.params.output_lead_s);
+        match self.params.output_limit_nm {
+            Some(l) => u.clamp(-l, l),
+            None => u,
+        }
+    }
+
+    /// Clears the trip record; the learned map is kept (it is what a trip-to-trip learner is).
+    fn reset(&mut self) {
+        self.begin_trip();
+    }
+}
+
+/// An [`Ilc`] shared between the run that drives it (as a `Box<dyn Controller>`) and the code
+/// that updates it between trips. [`Controller::step`] takes the lock (uncontended, no
+/// allocation); a poisoned lock yields zero torque.
+#[derive(Debug, Clone)]
+pub struct SharedIlc(pub Arc<Mutex<Ilc>>);
+
+impl Controller for SharedIlc {
+    fn step(&mut self, input: &ControlInput) -> f64 {
+        match self.0.lock() {
+            Ok(mut c) => c.step(input),
+            Err(_) => 0.0,
+        }
+    }
+    fn reset(&mut self) {
+        if let Ok(mut c) = self.0.lock() {
+            c.reset();
+        }
+    }
+}
+
+/// In-place radix-2 complex FFT (`inverse`: with the 1/n factor). `x.len()` must be a power of
+/// two.
+pub fn fft(x: &mut [(f64, f64)], inverse: bool) {
+    let n = x.len();
+    if n <= 1 {
+        return;
+    }
+    debug_assert!(n.is_power_of_two());
+    let mut j = 0usize;
+    for i in 1..n {
+        let mut bit = n >> 1;
+        while j & bit != 0 {
+            j ^= bit;
+            bit >>= 1;
+        }
+        j |= bit;
+        if i < j {
+            x.swap(i, j);
+        }
+    }
+    let sign = if inverse { 1.0 } else { -1.0 };
+    let mut len = 2;
+    while len <= n {
+        let ang = sign * 2.0 * PI / len as f64;
+        let half = len / 2;
+        for start in (0..n).step_by(len) {
+            for k in 0..half {
+                let (s, c) = (ang * k as f64).sin_cos();
+                let (ar, ai) = x[start + k];
+                let (br, bi) = x[start + k + half];
+                let (tr, ti) = (br * c - bi * s, br * s + bi * c);
+                x[start + k] = (ar + tr, ai + ti);
+                x[start + k + half] = (ar - tr, ai - ti);
+            }
+        }
+        len <<= 1;
+    }
+    if inverse {
+        let s = 1.0 / n as f64;
+        x.iter_mut().for_each(|v| {
+            v.0 *= s;
+            v.1 *= s;
+        });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fft_of_a_cosine_has_two_lines() {
+        let n = 16;
+        let mut x: Vec<(f64, f64)> = (0..n)
+            .map(|i| ((2.0 * PI * 3.0 * i as f64 / n as f64).cos(), 0.0))
+            .collect();
+        fft(&mut x, false);
+        for (k, v) in x.iter().enumerate() {
+            let expect = if k == 3 || k == 13 { 8.0 } else { 0.0 };
+            assert!((v.0 - expect).abs() < 1e-9 && v.1.abs() < 1e-9, "{k} {v:?}");
+        }
+        fft(&mut x, true);
+        for (i, v) in x.iter().enumerate() {
+            assert!((v.0 - (2.0 * PI * 3.0 * i as f64 / n as f64).cos()).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn q_filter_shape() {
+        let p = IlcParams::default_for(1e-3, 0.0, 100.0, 0.0, 0.0);
+        assert_eq!(p.q(0.0), 0.0);
+        assert!((p.q(0.25) - 0.5).abs() < 1e-12);
+        assert_eq!(p.q(10.0), 1.0);
+        assert!((p.q(17.5) - 0.5).abs() < 1e-12);
+        assert_eq!(p.q(-25.0), 0.0);
+        let mut p = p;
+        p.notches_hz = vec![(3.0, 5.0)];
+        assert_eq!(p.q(4.0), 0.0);
+    }
+
+    #[test]
+    fn map_interpolates_and_is_zero_outside() {
+        let p = IlcParams::default_for(1e-3, 10.0, 1.0, 0.0, 0.0);
+        let map: Vec<f64> = (0..p.nodes()).map(|i| i as f64).collect();
+        let c = Ilc::with_map(p, &map).unwrap();
+        assert!((c.feedforward_at(10.25) - 2.5).abs() < 1e-12);
+        assert_eq!(c.feedforward_at(9.99), 0.0);
+        assert_eq!(c.feedforward_at(11.5), 0.0);
+        assert!((c.feedforward_at(11.0) - 10.0).abs() < 1e-9);
+    }
+}
