@@ -104,6 +104,17 @@ pub fn error_weights_alpha(n: usize, alpha: f64) -> Vec<f64> {
 }
 
 /// Dynamic Matrix Control, paper Eqs. (8)–(14). See the [module docs](self).
+///
+/// ## Storage (why each step is one pass)
+/// The prediction vector lives in a ring buffer `buf` with a moving origin: logical element `j`
+/// (the prediction `ỹ(k+j+1|k)`) is `buf[(origin + j) mod N]`. The shift `S` of Eq. (14) is then
+/// O(1): the origin moves on by one and the old last element is copied into the freed slot (the
+/// last element is repeated). The correction `h ε` of Eq. (13) is kept pending after
+/// [`Dmc::correct`] (a read between `correct` and `commit` adds `h_{j+1} ε` to the one element it
+/// reads) and is applied by [`Dmc::commit`] in the same pass as the move, `ỹ_N1 = (ỹ + h ε) +
+/// a Δu`, element by element, in the same order of floating-point operations as the textbook
+/// three-pass form, so the results are bit-identical to it. When all `h_i` (`i ≥ 2`) are equal
+/// (the default `h = 1`) the pass reads no `h` at all.
 #[derive(Debug, Clone)]
 pub struct Dmc {
     params: DmcParams,
@@ -111,10 +122,22 @@ pub struct Dmc {
     a: Vec<f64>,
     /// Correction vector `h`, dimensionless.
     h: Vec<f64>,
+    /// Correction weights of the shifted prediction, dimensionless: `hs[j] = h[min(j + 1, N − 1)]`
+    /// (0-based), the weight that Eq. (13) puts on the element that the shift moves to `j`.
+    hs: Vec<f64>,
+    /// `Some(c)` when every entry of `hs` equals `c` (bit for bit): the fused pass uses `c ε`.
+    hs_uniform: Option<f64>,
     /// First row of `(AᵀQA + R)⁻¹AᵀQ`, N m / N, `P` entries.
     gain: Vec<f64>,
-    /// Prediction vector, N: `ỹ_N0(k)` between `correct` and `commit`, `ỹ_N1(k)` after `commit`.
-    pred: Vec<f64>,
+    /// Index of the first nonzero entry of `gain` (the entries before it are exact zeros).
+    gain_start: usize,
+    /// Ring buffer of the prediction vector, N (see the type docs): `ỹ_N1(k−1)` shifted once
+    /// (correction pending) between `correct` and `commit`, `ỹ_N1(k)` after `commit`.
+    buf: Vec<f64>,
+    /// Physical index of logical element 0 in `buf`.
+    origin: usize,
+    /// A correction `h ε` is pending (set by `correct`, applied by `commit`).
+    pending: bool,
     /// Corrected estimate of the present output `ỹ_cor(k|k)`, N.
     current: f64,
     /// Last prediction error `ε(k) = y(k) − ỹ_1(k|k−1)`, N.
@@ -257,11 +280,22 @@ impl Dmc {
                 ),
             )
         })?;
+        let hs: Vec<f64> = (0..n).map(|j| h[(j + 1).min(n - 1)]).collect();
+        let hs_uniform = hs
+            .iter()
+            .all(|v| v.to_bits() == hs[0].to_bits())
+            .then_some(hs[0]);
+        let gain_start = gain.iter().position(|&g| g != 0.0).unwrap_or(p);
         Ok(Dmc {
             a: a.clone(),
             h,
+            hs,
+            hs_uniform,
             gain,
-            pred: vec![0.0; n],
+            gain_start,
+            buf: vec![0.0; n],
+            origin: 0,
+            pending: false,
             current: 0.0,
             pred_error: 0.0,
             u: 0.0,
@@ -290,42 +324,113 @@ impl Dmc {
         &self.gain
     }
 
+    /// Physical index in `buf` of logical element `j < N`.
+    #[inline]
+    fn phys(&self, j: usize) -> usize {
+        let p = self.origin + j;
+        if p >= self.buf.len() {
+            p - self.buf.len()
+        } else {
+            p
+        }
+    }
+
+    /// Logical element `j < N` of the prediction vector, N, with the pending correction.
+    #[inline]
+    fn element(&self, j: usize) -> f64 {
+        let y = self.buf[self.phys(j)];
+        if self.pending {
+            y + self.hs[j] * self.pred_error
+        } else {
+            y
+        }
+    }
+
+    /// Applies a pending correction without a move (only when `correct` is called twice in a
+    /// row; the normal path fuses it into `commit`).
+    fn flush(&mut self) {
+        if self.pending {
+            let eps = self.pred_error;
+            let o = self.origin;
+            let n = self.buf.len();
+            let (head, tail) = self.buf.split_at_mut(o);
+            for (y, h) in tail.iter_mut().zip(&self.hs[..n - o]) {
+                *y += h * eps;
+            }
+            for (y, h) in head.iter_mut().zip(&self.hs[n - o..]) {
+                *y += h * eps;
+            }
+            self.pending = false;
+        }
+    }
+
     /// Feedback correction and shift (Eqs. 13–14) with the measured output `y(k)` (the error
     /// `e = Fc − f0`, N). Returns the prediction error `ε(k) = y(k) − ỹ_1(k|k−1)`, N.
     ///
-    /// Call exactly once per sample, before [`Dmc::optimal_move`] and [`Dmc::commit`].
+    /// Call exactly once per sample, before [`Dmc::optimal_move`] and [`Dmc::commit`]. O(1): the
+    /// shift moves the ring's origin and the correction `h ε` is applied by [`Dmc::commit`].
+    #[inline]
     pub fn correct(&mut self, y: f64) -> f64 {
-        let eps = y - self.pred[0];
-        let n = self.pred.len();
-        self.current = self.pred[0] + self.h[0] * eps;
-        // ỹ_N0[i] = ỹ_cor[i+1] = ỹ_N1[i+1] + h[i+1] ε; the last element is repeated (S).
-        for i in 0..n - 1 {
-            self.pred[i] = self.pred[i + 1] + self.h[i + 1] * eps;
-        }
-        self.pred[n - 1] += self.h[n - 1] * eps;
+        self.flush();
+        let n = self.buf.len();
+        let first = self.buf[self.origin];
+        let eps = y - first;
+        self.current = first + self.h[0] * eps;
+        // ỹ_N0[j] = ỹ_N1[j+1] + h[j+1] ε; the last element is repeated (S): the slot of the
+        // old element 0 becomes the new element N−1 and gets a copy of the old element N−1.
+        let last = self.buf[self.phys(n - 1)];
+        let old = self.origin;
+        self.origin = self.phys(1);
+        self.buf[old] = last;
         self.pred_error = eps;
+        self.pending = true;
         eps
     }
 
     /// DMC's optimal move `Δu*(k) = dᵀ(w_P − ỹ_P0(k))` with `w_P = 0` (Eq. 12, first row), N m.
     ///
     /// Valid between [`Dmc::correct`] and [`Dmc::commit`] (it reads the free response `ỹ_P0`).
+    /// The leading zeros of `dᵀ` (the delay) are skipped; the sum runs in index order.
+    #[inline]
     pub fn optimal_move(&self) -> f64 {
-        -self
-            .gain
-            .iter()
-            .zip(&self.pred)
-            .map(|(d, y)| d * y)
+        -(self.gain_start..self.gain.len())
+            .map(|j| self.gain[j] * self.element(j))
             .sum::<f64>()
     }
 
     /// Records the move actually applied, `Δu(k)` (N m): `u(k) = u(k−1) + Δu(k)` and
     /// `ỹ_N1(k) = ỹ_N0(k) + a Δu(k)` (Eq. 8). Call once per sample after [`Dmc::correct`].
+    /// One pass over the `N` elements (the pending correction of Eq. 13 is applied in it).
+    #[inline]
     pub fn commit(&mut self, delta_u: f64) {
         self.u += delta_u;
         self.last_move = delta_u;
-        for (y, a) in self.pred.iter_mut().zip(&self.a) {
-            *y += a * delta_u;
+        let o = self.origin;
+        let k = self.buf.len() - o;
+        let (head, tail) = self.buf.split_at_mut(o);
+        let (a_tail, a_head) = self.a.split_at(k);
+        if self.pending {
+            let eps = self.pred_error;
+            match self.hs_uniform {
+                Some(c) => {
+                    let ce = c * eps;
+                    fused_uniform(tail, a_tail, ce, delta_u);
+                    fused_uniform(head, a_head, ce, delta_u);
+                }
+                None => {
+                    let (h_tail, h_head) = self.hs.split_at(k);
+                    fused(tail, a_tail, h_tail, eps, delta_u);
+                    fused(head, a_head, h_head, eps, delta_u);
+                }
+            }
+            self.pending = false;
+        } else {
+            for (y, a) in tail.iter_mut().zip(a_tail) {
+                *y += a * delta_u;
+            }
+            for (y, a) in head.iter_mut().zip(a_head) {
+                *y += a * delta_u;
+            }
         }
     }
 
@@ -345,7 +450,7 @@ impl Dmc {
         if i == 0 {
             self.current
         } else {
-            self.pred[i.min(self.pred.len()) - 1]
+            self.element(i.min(self.buf.len()) - 1)
         }
     }
 
@@ -382,11 +487,29 @@ impl Controller for Dmc {
     }
 
     fn reset(&mut self) {
-        self.pred.fill(0.0);
+        self.buf.fill(0.0);
+        self.origin = 0;
+        self.pending = false;
         self.current = 0.0;
         self.pred_error = 0.0;
         self.u = 0.0;
         self.last_move = 0.0;
+    }
+}
+
+/// `y = (y + h ε) + a Δu` element by element (Eqs. 13 and 8 fused; vectorisable).
+#[inline]
+fn fused(y: &mut [f64], a: &[f64], h: &[f64], eps: f64, du: f64) {
+    for ((y, &a), &h) in y.iter_mut().zip(a).zip(h) {
+        *y = (*y + h * eps) + a * du;
+    }
+}
+
+/// [`fused`] with every `h ε` equal to `ce`.
+#[inline]
+fn fused_uniform(y: &mut [f64], a: &[f64], ce: f64, du: f64) {
+    for (y, &a) in y.iter_mut().zip(a) {
+        *y = (*y + ce) + a * du;
     }
 }
 

@@ -176,11 +176,14 @@ impl FuzzyScheduler {
     #[inline]
     pub fn infer(&self, e: f64, ec: f64) -> [f64; 3] {
         let w = self.firing(e, ec);
-        [
-            self.defuzzify(&w[0]),
-            self.defuzzify(&w[1]),
-            self.defuzzify(&w[2]),
-        ]
+        match self.defuzz {
+            Defuzz::Centroid101 => self.centroid_discrete3(&w),
+            Defuzz::Exact => [
+                self.centroid_exact(&w[0]),
+                self.centroid_exact(&w[1]),
+                self.centroid_exact(&w[2]),
+            ],
+        }
     }
 
     /// Centroid of `μ(y) = max_T min(w[T], μ_T(y))` by the configured method; 0 when no rule
@@ -217,6 +220,57 @@ impl FuzzyScheduler {
         } else {
             0.0
         }
+    }
+
+    /// [`Defuzz::Centroid101`] of the three outputs at once, bit-identical to three calls of
+    /// `centroid_discrete`: each output's sums run over the grid in the same order, but the six
+    /// running sums are interleaved in one loop, so the adds of the three outputs overlap
+    /// instead of waiting on one another. Grid points where no output's aggregate is nonzero
+    /// are skipped (adding `±0` to a sum changes it only in the sign of an exact zero).
+    fn centroid_discrete3(&self, w: &[[f64; 7]; 3]) -> [f64; 3] {
+        let mut mu = [[0.0f64; CENTROID_POINTS]; 3];
+        let (mut lo_all, mut hi_all) = (CENTROID_POINTS, 0);
+        for (wk, muk) in w.iter().zip(mu.iter_mut()) {
+            for ((&wt, &(lo, hi)), samples) in wk.iter().zip(&self.support).zip(&self.samples) {
+                if wt <= 0.0 || lo >= hi {
+                    continue;
+                }
+                lo_all = lo_all.min(lo);
+                hi_all = hi_all.max(hi);
+                // min then max by comparison (no NaN can occur: samples and strengths are
+                // finite), which compiles to plain vector min/max instructions.
+                for (m, &x) in muk[lo..hi].iter_mut().zip(&samples[lo..hi]) {
+                    let v = if wt < x { wt } else { x };
+                    *m = if v > *m { v } else { *m };
+                }
+            }
+        }
+        let mut num = [0.0f64; 3];
+        let mut den = [0.0f64; 3];
+        if lo_all < hi_all {
+            let [m0, m1, m2] = &mu;
+            let r = lo_all..hi_all;
+            for (((&y, &a), &b), &c) in self.ys[r.clone()]
+                .iter()
+                .zip(&m0[r.clone()])
+                .zip(&m1[r.clone()])
+                .zip(&m2[r])
+            {
+                num[0] += y * a;
+                den[0] += a;
+                num[1] += y * b;
+                den[1] += b;
+                num[2] += y * c;
+                den[2] += c;
+            }
+        }
+        let mut out = [0.0; 3];
+        for k in 0..3 {
+            if den[k] > 0.0 {
+                out[k] = num[k] / den[k];
+            }
+        }
+        out
     }
 
     fn centroid_exact(&self, w: &[f64; 7]) -> f64 {
