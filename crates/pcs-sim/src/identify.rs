@@ -3,9 +3,12 @@
 //! The plant is time-varying: the contact point moves along spans whose stiffness varies. One
 //! model is made by averaging: from the uncontrolled steady running, `INSTANTS` copies of the
 //! state are taken at step instants spread evenly over one span at the start of the statistics
-//! window; each copy is run on twice, with and without a torque step of `AMPLITUDE_NM` (through
-//! the actuator lag, if any), and the difference of the contact forces, sampled every Ts and
-//! divided by the amplitude, is that instant's response. The model is their mean, shifted by the
+//! window; each copy is run on with a torque step of `AMPLITUDE_NM` (through the actuator lag, if
+//! any), and the difference between its contact force and that of the unstepped run, sampled
+//! every Ts and divided by the amplitude, is that instant's response. The unstepped run is one
+//! run shared by all instants (it is the steady running itself, continued until the last
+//! instant's response is complete), so the identification costs `1 + INSTANTS` runs of `N`
+//! samples after the approach instead of `2 · INSTANTS`. The model is their mean, shifted by the
 //! loop delay (sensor + actuator), so `a_i = 0` for `i <= τ/Ts`. While the head stays in contact
 //! the plant is linear, so the amplitude only has to be small enough not to lift it.
 
@@ -86,34 +89,58 @@ pub fn step_response(s: &Scenario, plant: &Plant) -> Result<StepResponse, SimErr
     let first = ((w0 - p.start_m) / per_sample).round().max(0.0) as u64;
     let spacing = (span / INSTANTS as f64 / per_sample).round().max(1.0) as u64;
     let tau = s.control.actuator_time_constant_ms * 1e-3;
+    // One unstepped run serves as the reference of every instant: the reference copy of the
+    // state at an instant would follow exactly this trajectory (the plant step is a pure
+    // function of the state), so its forces are recorded once, over the samples
+    // `first + 1 ..= last instant + (N − delay)`, and each stepped copy is compared with them.
+    let m = (n - d) as u64;
+    let last = first + (INSTANTS as u64 - 1) * spacing;
     let mut state = plant.initial_state()?;
-    let mut individual = Vec::with_capacity(INSTANTS);
-    let mut instants_m = Vec::with_capacity(INSTANTS);
     let mut sample = 0u64;
+    while sample < first {
+        for _ in 0..sps {
+            plant.step(&mut state, 0.0)?;
+        }
+        sample += 1;
+    }
+    // base[i] = unstepped force after sample first + 1 + i, N.
+    let mut base = Vec::with_capacity((last + m - first) as usize);
+    let mut starts: Vec<PlantState> = Vec::with_capacity(INSTANTS);
+    let mut instants_m = Vec::with_capacity(INSTANTS);
     for j in 0..INSTANTS as u64 {
         let target = first + j * spacing;
         while sample < target {
             for _ in 0..sps {
                 plant.step(&mut state, 0.0)?;
             }
+            base.push(state.force_n);
             sample += 1;
         }
         instants_m.push(state.position_m);
-        let mut reference: PlantState = state.clone();
-        let mut stepped: PlantState = state.clone();
+        starts.push(state.clone());
+    }
+    while sample < last + m {
+        for _ in 0..sps {
+            plant.step(&mut state, 0.0)?;
+        }
+        base.push(state.force_n);
+        sample += 1;
+    }
+    let mut individual = Vec::with_capacity(INSTANTS);
+    for (j, mut stepped) in starts.into_iter().enumerate() {
+        let offset = (j as u64 * spacing) as usize;
         let mut lag = if tau > 0.0 {
             Some(FirstOrderLag::try_new(tau, p.dt_s, 0.0)?)
         } else {
             None
         };
         let mut r = vec![0.0; n];
-        for ri in r.iter_mut().skip(d) {
+        for (ri, reference) in r.iter_mut().skip(d).zip(&base[offset..]) {
             for _ in 0..sps {
                 let u = lag.as_mut().map_or(AMPLITUDE_NM, |l| l.step(AMPLITUDE_NM));
-                plant.step(&mut reference, 0.0)?;
                 plant.step(&mut stepped, u)?;
             }
-            *ri = (stepped.force_n - reference.force_n) / AMPLITUDE_NM;
+            *ri = (stepped.force_n - reference) / AMPLITUDE_NM;
         }
         individual.push(r);
     }
@@ -127,4 +154,77 @@ pub fn step_response(s: &Scenario, plant: &Plant) -> Result<StepResponse, SimErr
         delay_samples: d,
         sample_time_s: s.sample_time_s(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The textbook identification, written out independently: for every instant, two copies of
+    /// the state, one stepped and one not, each run for the `N − delay` samples of the response.
+    fn two_runs_per_instant(s: &Scenario, plant: &Plant) -> Vec<Vec<f64>> {
+        let n = s.control.dmc.identification_steps.unwrap() as usize;
+        let d = s.sensor_delay_samples() + s.actuator_delay_samples();
+        let sps = s.steps_per_sample();
+        let p = plant.params();
+        let per_sample = p.speed_m_s * p.dt_s * sps as f64;
+        let first = ((s.stats_window_m().0 - p.start_m) / per_sample).round() as usize;
+        let spacing =
+            (plant.catenary().params().span_m / INSTANTS as f64 / per_sample).round() as usize;
+        let tau = s.control.actuator_time_constant_ms * 1e-3;
+        let mut state = plant.initial_state().unwrap();
+        let mut out = Vec::new();
+        let mut sample = 0;
+        for j in 0..INSTANTS {
+            while sample < first + j * spacing {
+                for _ in 0..sps {
+                    plant.step(&mut state, 0.0).unwrap();
+                }
+                sample += 1;
+            }
+            let (mut reference, mut stepped) = (state.clone(), state.clone());
+            let mut lag = FirstOrderLag::try_new(tau, p.dt_s, 0.0).unwrap();
+            let mut r = vec![0.0; n];
+            for ri in r.iter_mut().skip(d) {
+                for _ in 0..sps {
+                    let u = if tau > 0.0 {
+                        lag.step(AMPLITUDE_NM)
+                    } else {
+                        AMPLITUDE_NM
+                    };
+                    plant.step(&mut reference, 0.0).unwrap();
+                    plant.step(&mut stepped, u).unwrap();
+                }
+                *ri = (stepped.force_n - reference.force_n) / AMPLITUDE_NM;
+            }
+            out.push(r);
+        }
+        out
+    }
+
+    #[test]
+    fn shared_reference_run_gives_the_two_runs_per_instant_model_bit_for_bit() {
+        for lag_ms in ["0", "5"] {
+            let s = Scenario::from_toml_with_overrides(
+                None,
+                &[
+                    ("pantograph.preset", "multibody"),
+                    ("control.controller", "dmc"),
+                    ("control.sensor_delay_ms", "3"),
+                    ("control.actuator_delay_ms", "2"),
+                    ("control.actuator_time_constant_ms", lag_ms),
+                    ("control.dmc.identification_steps", "150"),
+                ],
+            )
+            .unwrap();
+            let plant = crate::build::plant(&s, crate::build::catenary(&s).unwrap()).unwrap();
+            let model = step_response(&s, &plant).unwrap();
+            let want = two_runs_per_instant(&s, &plant);
+            assert_eq!(model.individual, want, "lag {lag_ms} ms");
+            assert_eq!(model.delay_samples, 5);
+            assert!(model.mean[..5].iter().all(|&a| a == 0.0));
+            // A torque that raises the head raises the force once the delay has passed.
+            assert!(model.mean[149] > 0.0, "{}", model.mean[149]);
+        }
+    }
 }
