@@ -77,7 +77,20 @@ pub struct IlcParams {
     /// Torque limit, N m (`None`: unlimited): the output is clamped to `[−L, L]`, and so is the
     /// map after each update (anti-windup). `> 0`.
     pub output_limit_nm: Option<f64>,
+    /// Phase guard, degrees (`None`: off; else in (0, 180)): after each trip the plant's response
+    /// in every [`GUARD_BAND_HZ`] band is estimated from the trip-to-trip changes,
+    /// `P̂ = Σ ΔE ΔU* / Σ |ΔU|²`; a band whose map changed (at least [`GUARD_MIN_SHARE`] of the
+    /// largest band's `Σ|ΔU|²`), whose changes are coherent (coherence ≥ ½: explained by the
+    /// map, not by noise) and where `P̂` and the model `P` differ in phase by more than
+    /// this is switched off for good (Q = 0 there: its map content is removed too). Default 60°.
+    pub phase_guard_deg: Option<f64>,
 }
+
+/// Width of the bands of the phase guard, Hz.
+pub const GUARD_BAND_HZ: f64 = 0.5;
+/// The phase guard judges only bands whose map change `Σ|ΔU|²` is at least this share of the
+/// largest band's.
+pub const GUARD_MIN_SHARE: f64 = 0.01;
 
 impl IlcParams {
     /// Defaults for a sample time (s), a map from `start_m` over `length_m` (m) and known sensor
@@ -108,6 +121,7 @@ impl IlcParams {
                 phase_deg: 0.0,
             }],
             output_limit_nm: None,
+            phase_guard_deg: Some(60.0),
         }
     }
 
@@ -214,6 +228,15 @@ impl IlcParams {
                 ));
             }
         }
+        if let Some(g) = self.phase_guard_deg {
+            if !(g.is_finite() && g > 0.0 && g < 180.0) {
+                return Err(ControlError::out_of_range(
+                    &f("phase_guard_deg"),
+                    g,
+                    "> 0 and < 180 degrees",
+                ));
+            }
+        }
         Ok(())
     }
 
@@ -277,6 +300,8 @@ pub struct TripReport {
     /// Bands (their lower edge, Hz) where Q > 0 and the error grew by more than 10 % since the
     /// previous trip: a sign of non-convergence there (empty on the first trip).
     pub growing_bands: Vec<f64>,
+    /// Bands (their lower edge, Hz) that the phase guard has switched off so far.
+    pub guarded_bands: Vec<f64>,
     /// RMS of the new map over the covered nodes, N m.
     pub map_rms_nm: f64,
     /// Largest |value| of the new map, N m.
@@ -295,6 +320,10 @@ pub struct Ilc {
     last: (f64, f64),
     trips: usize,
     prev_bands: Vec<f64>,
+    /// Spectra (U, E) of the previous update, per FFT bin.
+    prev_spec: Vec<((f64, f64), (f64, f64))>,
+    /// Bands switched off by the phase guard.
+    guarded: Vec<bool>,
 }
 
 impl Ilc {
@@ -313,6 +342,8 @@ impl Ilc {
             last: (0.0, 0.0),
             trips: 0,
             prev_bands: Vec::new(),
+            prev_spec: Vec::new(),
+            guarded: Vec::new(),
         })
     }
 
@@ -440,16 +471,72 @@ impl Ilc {
         }
         fft(&mut ue, false);
         let df = v / (npad as f64 * p.grid_m);
+        // Split the two spectra: U = (Z + conj Z[−k]) / 2, E = (Z − conj Z[−k]) / (2i).
+        let spec: Vec<((f64, f64), (f64, f64))> = (0..npad)
+            .map(|k| {
+                let kn = (npad - k) % npad;
+                let (zr, zi) = ue[k];
+                let (cr, ci) = (ue[kn].0, -ue[kn].1);
+                ((0.5 * (zr + cr), 0.5 * (zi + ci)), (0.5 * (zi - ci), -0.5 * (zr - cr)))
+            })
+            .collect();
+        let gbands = (p.stop_hz / GUARD_BAND_HZ).ceil() as usize + 1;
+        if self.guarded.len() != gbands {
+            self.guarded = vec![false; gbands];
+        }
+        if let (Some(lim_deg), true) = (p.phase_guard_deg, self.prev_spec.len() == npad) {
+            // Per band: Σ ΔE ΔU* and Σ |ΔU|² over the positive bins, and the model's Σ P |ΔU|².
+            let mut acc = vec![(0.0, 0.0, 0.0, 0.0, 0.0, 0.0); gbands];
+            for k in 1..npad / 2 {
+                let f = k as f64 * df;
+                let b = (f / GUARD_BAND_HZ) as usize;
+                if b >= gbands {
+                    break;
+                }
+                let ((ur, ui), (er, ei)) = spec[k];
+                let ((pur, pui), (per, pei)) = self.prev_spec[k];
+                let (dur, dui, der, dei) = (ur - pur, ui - pui, er - per, ei - pei);
+                let w = dur * dur + dui * dui;
+                let (lr, li) = inverse_response(&p.response, f);
+                let gm = 1.0 / (lr * lr + li * li);
+                // P = conj(1/P) / |1/P|².
+                let (pr, pi) = (lr * gm, -li * gm);
+                let a = &mut acc[b];
+                a.0 += der * dur + dei * dui;
+                a.1 += dei * dur - der * dui;
+                a.2 += w;
+                a.3 += pr * w;
+                a.4 += pi * w;
+                a.5 += der * der + dei * dei;
+            }
+            let cos_lim = lim_deg.to_radians().cos();
+            // Bands whose map hardly changed (edge leakage) are not judged.
+            let du_max = acc.iter().fold(0.0f64, |m, a| m.max(a.2));
+            for (b, a) in acc.iter().enumerate() {
+                if a.2 < GUARD_MIN_SHARE * du_max {
+                    continue;
+                }
+                // Only bands where the change of the error is explained by the change of the map
+                // (coherence |Σ ΔE ΔU*|² / (Σ|ΔE|² Σ|ΔU|²) ≥ ½), not by noise, are judged.
+                let coh = (a.0 * a.0 + a.1 * a.1) / (a.5 * a.2);
+                if a.2 <= 0.0 || a.5 <= 0.0 || coh < 0.5 || self.guarded[b] {
+                    continue;
+                }
+                // Phase of P̂ against the model's (both |ΔU|²-weighted band means).
+                let (hr, hi) = (a.0 / a.2, a.1 / a.2);
+                let (mr, mi) = (a.3 / a.2, a.4 / a.2);
+                let dot = hr * mr + hi * mi;
+                let norm = hr.hypot(hi) * mr.hypot(mi);
+                if norm > 0.0 && dot < cos_lim * norm {
+                    self.guarded[b] = true;
+                }
+            }
+        }
         let bands = (p.stop_hz / BAND_HZ).ceil() as usize;
         let mut band_e2 = vec![0.0; bands];
         let mut out: Vec<(f64, f64)> = vec![(0.0, 0.0); npad];
         for k in 0..npad {
-            let kn = (npad - k) % npad;
-            let (zr, zi) = ue[k];
-            let (cr, ci) = (ue[kn].0, -ue[kn].1);
-            // U = (Z + conj Z[−k]) / 2, E = (Z − conj Z[−k]) / (2i).
-            let (ur, ui) = (0.5 * (zr + cr), 0.5 * (zi + ci));
-            let (er, ei) = (0.5 * (zi - ci), -0.5 * (zr - cr));
+            let ((ur, ui), (er, ei)) = spec[k];
             let signed = if k <= npad / 2 {
                 k as f64
             } else {
@@ -460,7 +547,12 @@ impl Ilc {
             if b < bands {
                 band_e2[b] += er * er + ei * ei;
             }
-            let q = p.q(f);
+            let gb = (f.abs() / GUARD_BAND_HZ) as usize;
+            let q = if gb < self.guarded.len() && self.guarded[gb] {
+                0.0
+            } else {
+                p.q(f)
+            };
             if q == 0.0 {
                 continue;
             }
@@ -503,10 +595,18 @@ impl Ilc {
             error_rms_n: err_rms,
             band_error_rms_n: band_rms.clone(),
             growing_bands: growing,
+            guarded_bands: self
+                .guarded
+                .iter()
+                .enumerate()
+                .filter(|(_, g)| **g)
+                .map(|(b, _)| b as f64 * GUARD_BAND_HZ)
+                .collect(),
             map_rms_nm: map_rms,
             map_max_nm: map_max,
         };
         self.prev_bands = band_rms;
+        self.prev_spec = spec;
         self.trips += 1;
         self.begin_trip();
         Some(report)

@@ -4,9 +4,10 @@
 //! parameters, and where the scenario's choices are mapped onto the crates below.
 
 use crate::scenario::{
-    ActsOn, ControllerKind, Defuzz, DmcWiring, FuzzyRules, Membership, RepetitivePeriods, Scenario,
+    ActsOn, ControllerKind, Defuzz, DmcWiring, FuzzyRules, Membership, RepetitiveLearning,
+    RepetitivePeriods, Scenario,
 };
-use crate::tuning::{self, Periods, RepetitiveSettings};
+use crate::tuning::{self, IlcSettings, Periods, RepetitiveSettings};
 use crate::SimError;
 use pcs_control::dmc::{ControlWeight, DmcParams};
 use pcs_control::dmc_fuzzy::{DmcFuzzyPid, DmcFuzzyWiring};
@@ -243,8 +244,13 @@ pub fn dmc_params(s: &Scenario, step_response: &[f64]) -> DmcParams {
     p
 }
 
-/// Spacing of the identification frequencies of the repetitive controller's response, Hz.
+/// Spacing of the identification frequencies of the repetitive controller's response, Hz
+/// (online learning).
 pub const RESPONSE_STEP_HZ: f64 = 0.5;
+
+/// Spacing of the identification frequencies for trip learning, Hz (finer: the response is
+/// inverted up to `stop_hz`, across the plant's resonances).
+pub const TRIP_RESPONSE_STEP_HZ: f64 = 0.25;
 
 /// Most identification frequencies (up to 50 Hz; the response is held constant beyond the last).
 pub const MAX_RESPONSE_FREQS: usize = 100;
@@ -255,11 +261,17 @@ pub const RESPONSE_AMPLITUDE_NM: f64 = 20.0;
 /// The frequencies (Hz) at which the repetitive controller's plant response is identified:
 /// every [`RESPONSE_STEP_HZ`] from 0.5 Hz up to the first point at or above
 /// `control.repetitive.max_freq_hz` (only harmonics up to it learn), at most
-/// [`MAX_RESPONSE_FREQS`] points. 30 points for the default 15 Hz.
+/// [`MAX_RESPONSE_FREQS`] points. 30 points for the default 15 Hz. With trip learning: every
+/// [`TRIP_RESPONSE_STEP_HZ`] up to `control.repetitive.stop_hz` (80 points for 20 Hz), at most
+/// [`MAX_RESPONSE_FREQS`].
 pub fn response_freqs_hz(s: &Scenario) -> Vec<f64> {
-    let top = s.control.repetitive.max_freq_hz;
-    let n = ((top / RESPONSE_STEP_HZ).ceil().max(1.0) as usize).min(MAX_RESPONSE_FREQS);
-    (1..=n).map(|i| i as f64 * RESPONSE_STEP_HZ).collect()
+    let r = &s.control.repetitive;
+    let (top, step) = match r.learning {
+        RepetitiveLearning::Online => (r.max_freq_hz, RESPONSE_STEP_HZ),
+        RepetitiveLearning::Trips => (r.stop_hz, TRIP_RESPONSE_STEP_HZ),
+    };
+    let n = ((top / step).ceil().max(1.0) as usize).min(MAX_RESPONSE_FREQS);
+    (1..=n).map(|i| i as f64 * step).collect()
 }
 
 /// Identifies the plant's torque → force response for the repetitive controller of a scenario
@@ -286,6 +298,22 @@ pub fn repetitive_settings(s: &Scenario, response: &[ResponsePoint]) -> Repetiti
             RepetitivePeriods::SpanAndJoint => Periods::SpanAndJoint,
         },
         feedback_gain: r.feedback_gain,
+        response: response.to_vec(),
+    }
+}
+
+/// The trip-learning settings of a scenario (`[control.repetitive]`) with a measured response.
+pub fn ilc_settings(s: &Scenario, response: &[ResponsePoint]) -> IlcSettings {
+    let r = &s.control.repetitive;
+    IlcSettings {
+        learning_gain: r.trip_gain,
+        low_cut_hz: r.low_cut_hz,
+        pass_hz: r.pass_hz,
+        stop_hz: r.stop_hz,
+        notches_hz: r.notches_hz.iter().map(|[a, b]| (*a, *b)).collect(),
+        grid_m: r.grid_m,
+        trips: r.trips,
+        phase_guard_deg: r.phase_guard_deg,
         response: response.to_vec(),
     }
 }
@@ -327,7 +355,17 @@ pub fn controller_with(
                     "needs an identified frequency response",
                 )
             })?;
-            Box::new(Repetitive::try_new(repetitive_params(s, r))?)
+            match s.control.repetitive.learning {
+                RepetitiveLearning::Online => {
+                    Box::new(Repetitive::try_new(repetitive_params(s, r))?)
+                }
+                // The learning trips run here, on the scenario's own line and plant (its
+                // catenary is built once more: ~0.03 s on the default line).
+                RepetitiveLearning::Trips => {
+                    let p = plant(s, catenary(s)?)?;
+                    Box::new(tuning::learn_ilc(s, &p, &ilc_settings(s, r))?.0)
+                }
+            }
         }
         kind @ (ControllerKind::Dmc | ControllerKind::DmcFuzzyPid) => {
             let a = step_response.ok_or_else(|| {

@@ -630,6 +630,32 @@ pub enum RepetitivePeriods {
     SpanAndJoint,
 }
 
+/// How the repetitive controller learns (`control.repetitive.learning`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RepetitiveLearning {
+    /// Trip-to-trip iterative learning control on a map of the whole line
+    /// (`pcs_control::ilc`): `trips` learning trips over the same line, each followed by an
+    /// offline zero-phase update, then the measured run. The named controller of issue 8.
+    #[default]
+    Trips,
+    /// Online learning within the run over one period of the line (`pcs_control::repetitive`).
+    Online,
+}
+
+impl RepetitiveLearning {
+    /// Every choice, in documentation order.
+    pub const ALL: [RepetitiveLearning; 2] = [RepetitiveLearning::Trips, RepetitiveLearning::Online];
+
+    /// The name used in scenario files.
+    pub fn name(self) -> &'static str {
+        match self {
+            RepetitiveLearning::Trips => "trips",
+            RepetitiveLearning::Online => "online",
+        }
+    }
+}
+
 impl RepetitivePeriods {
     /// Every choice, in documentation order.
     pub const ALL: [RepetitivePeriods; 3] = [
@@ -655,7 +681,27 @@ impl RepetitivePeriods {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RepetitiveConfig {
-    /// Learning gain γ per pass, dimensionless, in (0, 2]: the fraction of each harmonic's error
+    /// How it learns: trip to trip (the default) or online within the run.
+    pub learning: RepetitiveLearning,
+    /// Trip learning: learning trips before the measured run, 0..=1000.
+    pub trips: u32,
+    /// Trip learning: learning gain γ per trip, dimensionless, in (0, 2].
+    pub trip_gain: f64,
+    /// Trip learning: Q rises from 0 at DC to 1 at this frequency, Hz, in [0, pass_hz).
+    pub low_cut_hz: f64,
+    /// Trip learning: Q = 1 up to this frequency, Hz, in (0, 1e4].
+    pub pass_hz: f64,
+    /// Trip learning: Q = 0 from this frequency on, Hz, in (pass_hz, 1e4].
+    pub stop_hz: f64,
+    /// Trip learning: bands `[from, to]` in Hz where Q = 0 (at most 16; 0 <= from < to).
+    pub notches_hz: Vec<[f64; 2]>,
+    /// Trip learning: node spacing of the line map, m, in (0, 10].
+    pub grid_m: f64,
+    /// Trip learning: phase guard, degrees, in [0, 180) (0: off): a band whose response,
+    /// estimated from the trip-to-trip changes, differs in phase from the model by more than
+    /// this stops learning.
+    pub phase_guard_deg: f64,
+    /// Online learning: learning gain γ per pass, dimensionless, in (0, 2]: the fraction of each harmonic's error
     /// removed per pass on the nominal plant.
     pub learning_gain: f64,
     /// Forgetting factor λ per pass, dimensionless, in [0, 1).
@@ -671,10 +717,20 @@ pub struct RepetitiveConfig {
 }
 
 impl Default for RepetitiveConfig {
-    /// The named controller of `docs/beyond.md`: γ 0.2, λ 0.01, 128 harmonics up to 15 Hz over
-    /// the LCM period, no feedback.
+    /// The named controller of `docs/beyond.md`: trip-to-trip learning, 8 trips, γ 0.5 per
+    /// trip, Q flat 0.5–15 Hz, zero from 20 Hz and over 16–19 Hz, grid 0.1 m, phase guard 60°; online settings
+    /// γ 0.2, λ 0.01, 128 harmonics up to 15 Hz over the LCM period, no feedback.
     fn default() -> Self {
         RepetitiveConfig {
+            learning: RepetitiveLearning::Trips,
+            trips: 8,
+            trip_gain: 0.5,
+            low_cut_hz: 0.5,
+            pass_hz: 15.0,
+            stop_hz: 20.0,
+            notches_hz: vec![[16.0, 19.0]],
+            grid_m: 0.1,
+            phase_guard_deg: 60.0,
             learning_gain: 0.2,
             forgetting: 0.01,
             harmonics: 128,

@@ -178,13 +178,17 @@ pub struct IlcSettings {
     pub grid_m: f64,
     /// Learning trips before the measured trip.
     pub trips: u32,
+    /// Phase guard, degrees (0: off; see `pcs_control::ilc::IlcParams::phase_guard_deg`).
+    pub phase_guard_deg: f64,
     /// The plant response curve (from [`frequency_response`] on the nominal plant).
     pub response: Vec<ResponsePoint>,
 }
 
 impl IlcSettings {
     /// The named settings with a measured response curve: γ = 0.5, Q from 0.5 Hz, flat to
-    /// 15 Hz, zero from 20 Hz, no notch, grid 0.1 m, 8 learning trips.
+    /// 15 Hz, zero from 20 Hz, phase guard 60°, a notch over 16–19 Hz (the head/contact resonance of the
+    /// multibody plant near 17.5 Hz, whose phase moves by more than 90° for kc × 0.8, k_eq × 0.8
+    /// or a 9 m span: `docs/beyond.md`), grid 0.1 m, 8 learning trips.
     pub fn with_response(response: Vec<ResponsePoint>) -> Self {
         let d = IlcParams::default_for(1e-3, 0.0, 1.0, 0.0, 0.0);
         IlcSettings {
@@ -192,9 +196,10 @@ impl IlcSettings {
             low_cut_hz: d.low_cut_hz,
             pass_hz: d.pass_hz,
             stop_hz: d.stop_hz,
-            notches_hz: d.notches_hz,
+            notches_hz: vec![(16.0, 19.0)],
             grid_m: d.grid_m,
             trips: 8,
+            phase_guard_deg: d.phase_guard_deg.unwrap_or(0.0),
             response,
         }
     }
@@ -219,6 +224,7 @@ pub fn ilc_params(s: &Scenario, r: &IlcSettings) -> IlcParams {
     p.notches_hz = r.notches_hz.clone();
     p.response = r.response.clone();
     p.output_limit_nm = s.control.torque_limit_nm;
+    p.phase_guard_deg = (r.phase_guard_deg > 0.0).then_some(r.phase_guard_deg);
     p
 }
 
@@ -244,42 +250,30 @@ pub struct IlcOutcome {
     pub map: Vec<f64>,
 }
 
-/// Trip-to-trip ILC on a scenario: `r.trips` learning trips (the first with an empty map), each
-/// followed by the offline update, then the measured trip with `recording`. The sensor noise is
-/// drawn anew on each trip (seed `noise_seed + trip`). A learning trip that fails (diverged)
-/// leaves the map as it was. Errors only when the measured trip fails.
-pub fn run_ilc(
+/// The learning trips of a trip-to-trip ILC on a scenario: `r.trips` trips (the first with an
+/// empty map), each followed by the offline update. The sensor noise is drawn anew on each trip
+/// (seed `noise_seed + 1 + trip`; the measured run keeps `noise_seed`). A trip that fails
+/// (diverged) leaves the map as it was. Returns the learned controller (record cleared) and the
+/// trips.
+pub fn learn_ilc(
     s: &Scenario,
-    catenary: Arc<Catenary>,
+    plant: &pcs_model::plant::Plant,
     r: &IlcSettings,
-    recording: Recording,
-) -> Result<IlcOutcome, SimError> {
-    let plant = build::plant(s, catenary)?;
+) -> Result<(Ilc, Vec<IlcTrip>), SimError> {
     let shared = Arc::new(Mutex::new(Ilc::try_new(ilc_params(s, r))?));
     let mut trips = Vec::with_capacity(r.trips as usize + 1);
-    for j in 0..=r.trips {
+    for j in 0..r.trips {
         let mut sj = s.clone();
-        sj.control.noise_seed = s.control.noise_seed.wrapping_add(j as u64);
+        sj.control.noise_seed = s.control.noise_seed.wrapping_add(1 + j as u64);
         if let Ok(mut c) = shared.lock() {
             c.begin_trip();
         }
-        let last = j == r.trips;
-        let rec = if last { recording } else { Recording::Minimal };
-        let out = run_plant(&sj, &plant, Box::new(SharedIlc(shared.clone())), rec);
-        if last {
-            let map = shared.lock().map(|c| c.map().to_vec()).unwrap_or_default();
-            let measured = out?;
-            trips.push(IlcTrip {
-                trip: j,
-                run: Ok(measured.clone()),
-                update: None,
-            });
-            return Ok(IlcOutcome {
-                trips,
-                measured,
-                map,
-            });
-        }
+        let out = run_plant(
+            &sj,
+            plant,
+            Box::new(SharedIlc(shared.clone())),
+            Recording::Minimal,
+        );
         let update = match &out {
             Ok(_) => shared.lock().ok().and_then(|mut c| c.end_trip()),
             Err(_) => None,
@@ -290,7 +284,36 @@ pub fn run_ilc(
             update,
         });
     }
-    unreachable!("the loop returns on its last trip")
+    let mut c = match Arc::try_unwrap(shared) {
+        Ok(m) => m.into_inner().unwrap_or_else(|e| e.into_inner()),
+        Err(a) => a.lock().map(|c| c.clone()).unwrap_or_else(|e| e.into_inner().clone()),
+    };
+    c.begin_trip();
+    Ok((c, trips))
+}
+
+/// Trip-to-trip ILC on a scenario: the learning trips of [`learn_ilc`], then the measured trip
+/// with `recording` (the scenario's own noise seed). Errors only when the measured trip fails.
+pub fn run_ilc(
+    s: &Scenario,
+    catenary: Arc<Catenary>,
+    r: &IlcSettings,
+    recording: Recording,
+) -> Result<IlcOutcome, SimError> {
+    let plant = build::plant(s, catenary)?;
+    let (c, mut trips) = learn_ilc(s, &plant, r)?;
+    let map = c.map().to_vec();
+    let measured = run_plant(s, &plant, Box::new(c), recording)?;
+    trips.push(IlcTrip {
+        trip: r.trips,
+        run: Ok(measured.clone()),
+        update: None,
+    });
+    Ok(IlcOutcome {
+        trips,
+        measured,
+        map,
+    })
 }
 
 /// Runs a PID with the given gains (the scenario's other PID settings) on a scenario.

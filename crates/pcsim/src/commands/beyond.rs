@@ -411,7 +411,7 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
 
     // 4. Robustness at 20 + 20 ms, without retuning (the response curve of the nominal plant).
     let rob = robustness(args, &base, &ilc)?;
-    let mut rcsv = String::from("case,sigma_none_n,contact_loss_none_pct,sigma_ilc_n,reduction_pct,contact_loss_ilc_pct,torque_max_nm,trips_to_50pct,max_convergence_factor,growing_bands_hz,status\n");
+    let mut rcsv = String::from("case,sigma_none_n,contact_loss_none_pct,sigma_ilc_n,reduction_pct,contact_loss_ilc_pct,torque_max_nm,trips_to_50pct,max_convergence_factor,bands_hz,status\n");
     let mut tcsv = String::from("case,trip,sigma_20hz_n,contact_loss_pct\n");
     for r in &rob {
         let _ = writeln!(
@@ -505,7 +505,7 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
         }
     }
     let _ = writeln!(md, "\n## Robustness at 20 + 20 ms (no retuning)\n");
-    let _ = writeln!(md, "| case | σ none N (loss %) | σ ilc N (loss %) | reduction % | max torque N m | trips to −50 % | max |Q(1 − γΔ)| | growing bands Hz |\n|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "| case | σ none N (loss %) | σ ilc N (loss %) | reduction % | max torque N m | trips to −50 % | max |Q(1 − γΔ)| | flagged bands Hz |\n|---|---|---|---|---|---|---|---|");
     for r in &rob {
         let _ = writeln!(
             md,
@@ -735,11 +735,17 @@ fn one_robust(name: &str, s: Scenario, ilc: &IlcSettings, quick: bool) -> RobRow
         .rev()
         .find_map(|t| t.update.as_ref())
         .map(|u| {
-            u.growing_bands
-                .iter()
-                .map(|b| b.to_string())
-                .collect::<Vec<_>>()
-                .join(" ")
+            let j = |v: &[f64]| v.iter().map(|b| b.to_string()).collect::<Vec<_>>().join(" ");
+            match (u.growing_bands.is_empty(), u.guarded_bands.is_empty()) {
+                (true, true) => String::new(),
+                (false, true) => format!("growing {}", j(&u.growing_bands)),
+                (true, false) => format!("guarded {}", j(&u.guarded_bands)),
+                (false, false) => format!(
+                    "growing {}; guarded {}",
+                    j(&u.growing_bands),
+                    j(&u.guarded_bands)
+                ),
+            }
         })
         .unwrap_or_default();
     RobRow {

@@ -1,0 +1,169 @@
+//! Validation of the trip-to-trip ILC on a known discrete LTI plant with a disturbance that
+//! repeats on every trip, against the analytic limits of `pcs_control::ilc`.
+
+use pcs_control::delay::DelayLine;
+use pcs_control::ilc::{Ilc, IlcParams, TripReport};
+use pcs_control::repetitive::ResponsePoint;
+use pcs_control::{ControlInput, Controller};
+use std::f64::consts::PI;
+
+const TS: f64 = 1e-3;
+const V: f64 = 50.0;
+const LEN_M: f64 = 200.0;
+const ALPHA: f64 = 0.9;
+const GAIN: f64 = -0.4;
+/// Sensor and actuator delays, s.
+const TAU: f64 = 0.02;
+
+/// The plant y_k = α y_{k−1} + g (1 − α) u_k: its response at f (Hz) as (gain, phase in degrees).
+fn plant_response(f: f64) -> (f64, f64) {
+    let w = 2.0 * PI * f * TS;
+    // H = g (1 − α) / (1 − α e^{−iw})
+    let (dr, di) = (1.0 - ALPHA * w.cos(), ALPHA * w.sin());
+    let num = GAIN * (1.0 - ALPHA);
+    let (hr, hi) = (num * dr / (dr * dr + di * di), -num * di / (dr * dr + di * di));
+    (hr.hypot(hi), hi.atan2(hr).to_degrees())
+}
+
+/// The analytic response on a 0.25 Hz grid, its phase shifted by `phase_error_deg`.
+fn model(phase_error_deg: f64) -> Vec<ResponsePoint> {
+    let mut out: Vec<ResponsePoint> = Vec::new();
+    for i in 0..=120 {
+        let f = i as f64 * 0.25;
+        let (g, mut ph) = plant_response(f);
+        if let Some(prev) = out.last() {
+            while ph - prev.phase_deg > 180.0 {
+                ph -= 360.0;
+            }
+            while ph - prev.phase_deg < -180.0 {
+                ph += 360.0;
+            }
+        }
+        out.push(ResponsePoint {
+            freq_hz: f,
+            gain_n_per_nm: g,
+            phase_deg: ph + if i == 0 { 0.0 } else { phase_error_deg },
+        });
+    }
+    out
+}
+
+/// The repeating disturbance at time t (s): 2 and 5 Hz inside Q's pass band, 30 Hz outside.
+fn disturbance(t: f64) -> f64 {
+    10.0 * (2.0 * PI * 2.0 * t).sin()
+        + 4.0 * (2.0 * PI * 5.0 * t + 0.7).cos()
+        + 3.0 * (2.0 * PI * 30.0 * t).sin()
+}
+
+fn params(gamma: f64, phase_error_deg: f64, guard: Option<f64>) -> IlcParams {
+    let mut p = IlcParams::default_for(TS, 0.0, LEN_M, TAU, TAU);
+    p.grid_m = 0.05;
+    p.learning_gain = gamma;
+    p.response = model(phase_error_deg);
+    p.phase_guard_deg = guard;
+    p
+}
+
+/// One trip through the delays; returns the RMS error over the middle half of the trip (2 s: whole periods of every component).
+fn trip(c: &mut Ilc) -> f64 {
+    let n = (LEN_M / (V * TS)) as usize;
+    let d = (TAU / TS).round() as usize;
+    let mut sensor = DelayLine::new(d, 0.0);
+    let mut actuator = DelayLine::new(d, 0.0);
+    let (mut y, mut acc, mut cnt) = (0.0, 0.0, 0usize);
+    for k in 0..n {
+        let t = k as f64 * TS;
+        let e = disturbance(t) + y;
+        if k >= n / 4 && k < 3 * n / 4 {
+            acc += e * e;
+            cnt += 1;
+        }
+        let u = c.step(&ControlInput {
+            error_n: sensor.push(e),
+            time_s: t,
+            position_m: V * t,
+        });
+        let ua = actuator.push(u);
+        y = ALPHA * y + GAIN * (1.0 - ALPHA) * ua;
+    }
+    (acc / cnt as f64).sqrt()
+}
+
+fn learn(p: IlcParams, trips: usize) -> (Vec<f64>, Vec<TripReport>) {
+    let mut c = Ilc::try_new(p).unwrap();
+    let mut rms = Vec::new();
+    let mut reports = Vec::new();
+    for _ in 0..trips {
+        rms.push(trip(&mut c));
+        reports.push(c.end_trip().expect("a trip with samples"));
+    }
+    rms.push(trip(&mut c));
+    (rms, reports)
+}
+
+/// The analytic limit: only the 30 Hz component (Q = 0 there) is left, RMS 3/√2.
+const LIMIT: f64 = 2.121_320_343_559_642;
+
+#[test]
+fn exact_model_converges_to_the_out_of_band_error() {
+    let (rms, _) = learn(params(0.5, 0.0, Some(60.0)), 10);
+    let initial = (100.0f64 / 2.0 + 16.0 / 2.0 + 9.0 / 2.0).sqrt();
+    assert!((rms[0] - initial).abs() < 0.1, "{rms:?}");
+    // In-band error × (1 − γ) per trip: after one trip √(0.25·58 + 4.5).
+    let one = (0.25 * 58.0f64 + 4.5).sqrt();
+    assert!((rms[1] - one).abs() < 0.1, "{} vs {one}", rms[1]);
+    let last = *rms.last().unwrap();
+    assert!((last - LIMIT).abs() < 0.05, "{rms:?}");
+}
+
+#[test]
+fn phase_error_below_90_degrees_converges_at_reduced_gain() {
+    // |1 − 0.3 e^{−i50°}| = 0.84 per trip.
+    let (rms, reports) = learn(params(0.3, 50.0, Some(60.0)), 40);
+    let last = *rms.last().unwrap();
+    assert!((last - LIMIT).abs() < 0.05, "{rms:?}");
+    let g: Vec<_> = reports.iter().map(|r| r.guarded_bands.clone()).collect();
+    assert!(g.iter().all(|r| r.is_empty()), "{g:?}");
+}
+
+#[test]
+fn phase_error_above_90_degrees_diverges_and_is_flagged() {
+    // |1 − 0.3 e^{−i120°}| = 1.18 per trip: the in-band error grows.
+    let (rms, reports) = learn(params(0.3, 120.0, None), 12);
+    assert!(rms[12] > 2.0 * rms[0], "{rms:?}");
+    assert!(
+        reports[5].growing_bands.contains(&2.0) && reports[5].growing_bands.contains(&5.0),
+        "{:?}",
+        reports[5].growing_bands
+    );
+    // The phase guard sees the trip-to-trip response disagree with the model and stops learning
+    // in those bands: the error stays near its uncontrolled level instead of growing.
+    let (rms, reports) = learn(params(0.3, 120.0, Some(60.0)), 12);
+    assert!(rms[12] < 1.3 * rms[0], "{rms:?}");
+    let g = &reports.last().unwrap().guarded_bands;
+    assert!(g.contains(&2.0) && g.contains(&5.0), "{g:?}");
+}
+
+#[test]
+fn bad_settings_name_their_field() {
+    let mut p = params(0.5, 0.0, None);
+    p.learning_gain = 2.5;
+    let e = Ilc::try_new(p).unwrap_err().to_string();
+    assert!(e.contains("control.ilc.learning_gain") && e.contains("2.5"), "{e}");
+    let mut p = params(0.5, 0.0, None);
+    p.stop_hz = 10.0;
+    let e = Ilc::try_new(p).unwrap_err().to_string();
+    assert!(e.contains("control.ilc.stop_hz") && e.contains("pass_hz = 15"), "{e}");
+    let mut p = params(0.5, 0.0, None);
+    p.notches_hz = vec![(5.0, 4.0)];
+    let e = Ilc::try_new(p).unwrap_err().to_string();
+    assert!(e.contains("control.ilc.notches_hz[0]"), "{e}");
+    let mut p = params(0.5, 0.0, None);
+    p.response[3].gain_n_per_nm = 0.0;
+    let e = Ilc::try_new(p).unwrap_err().to_string();
+    assert!(e.contains("control.ilc.response[3].gain_n_per_nm"), "{e}");
+    let mut p = params(0.5, 0.0, Some(200.0));
+    p.grid_m = 0.05;
+    let e = Ilc::try_new(p).unwrap_err().to_string();
+    assert!(e.contains("control.ilc.phase_guard_deg"), "{e}");
+}
