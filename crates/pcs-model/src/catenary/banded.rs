@@ -50,6 +50,10 @@ impl SymBand {
     }
     /// `y = A x`.
     pub fn mul_vec(&self, x: &[f64], y: &mut [f64]) {
+        if self.bw == 3 && self.n >= 7 {
+            self.mul_vec_bw3(x, y);
+            return;
+        }
         let w = self.bw + 1;
         for i in 0..self.n {
             let row = &self.data[i * w..i * w + w];
@@ -61,6 +65,37 @@ impl SymBand {
                 y[i - kk] += a * xi;
             }
             y[i] = s;
+        }
+    }
+}
+
+impl SymBand {
+    /// `y = A x` for half-bandwidth 3, row by row as a gather (each `y_i` written once, so no
+    /// store-to-load chains): `y_i = Σ_k A_i,i−k x_i−k + Σ_k A_i+k,i x_i+k`.
+    fn mul_vec_bw3(&self, x: &[f64], y: &mut [f64]) {
+        let (n, a) = (self.n, &self.data);
+        let edge = |i: usize| {
+            let mut s = a[4 * i] * x[i];
+            for k in 1..4 {
+                if i >= k {
+                    s += a[4 * i + k] * x[i - k];
+                }
+                if i + k < n {
+                    s += a[4 * (i + k) + k] * x[i + k];
+                }
+            }
+            s
+        };
+        for i in (0..3).chain(n - 3..n) {
+            y[i] = edge(i);
+        }
+        for i in 3..n - 3 {
+            let r = &a[4 * i..4 * i + 4];
+            y[i] = r[0] * x[i]
+                + (r[1] * x[i - 1] + r[2] * x[i - 2] + r[3] * x[i - 3])
+                + (a[4 * (i + 1) + 1] * x[i + 1]
+                    + a[4 * (i + 2) + 2] * x[i + 2]
+                    + a[4 * (i + 3) + 3] * x[i + 3]);
         }
     }
 }
@@ -402,8 +437,23 @@ fn counts(k: &SymBand, m: &SymBand, sig: &[f64; LANES], tiny: f64) -> [usize; LA
     }
 }
 
+/// `aᵀb` with four independent partial sums (a single running sum is a chain of dependent
+/// additions, four times slower, and the eigen-solver spends most of its vector phase here).
 fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+    let mut acc = [0.0f64; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (x, y) in ca.zip(cb) {
+        for l in 0..4 {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 /// An isolating interval: (lo, hi, count below lo, count below hi).
@@ -474,11 +524,17 @@ pub fn lowest_eigenpairs(k: &SymBand, m: &SymBand, count: usize) -> EigenPairs {
     intervals.sort_by_key(|iv| iv.2);
 
     // Refinement: one estimate per eigenvalue index (a multiple interval gives its midpoint).
-    let estimates: Vec<f64> = parallel_chunks(&intervals, |part| {
-        let single: Vec<Interval> = part.iter().copied().filter(|iv| iv.3 - iv.2 == 1).collect();
-        let mut refined = refine_all(k, m, &single, tiny).into_iter();
+    let ix: Vec<usize> = (0..intervals.len()).collect();
+    let estimates: Vec<f64> = parallel_chunks(&ix, |part| {
+        let single: Vec<usize> = part
+            .iter()
+            .copied()
+            .filter(|&i| intervals[i].3 - intervals[i].2 == 1)
+            .collect();
+        let mut refined = refine_all(k, m, &intervals, &single, tiny).into_iter();
         part.iter()
-            .flat_map(|&iv| {
+            .map(|&i| intervals[i])
+            .flat_map(|iv| {
                 let copies = iv.3.min(count).saturating_sub(iv.2);
                 let v = if iv.3 - iv.2 == 1 {
                     refined.next().expect("one value per single interval")
@@ -499,19 +555,45 @@ pub fn lowest_eigenpairs(k: &SymBand, m: &SymBand, count: usize) -> EigenPairs {
     }
     let mut pairs: Vec<Pair> = parallel_chunks(&groups, |part| {
         let mut ws = Workspace::new(k, m);
-        part.iter()
-            .flat_map(|&(a, b)| ws.group_vectors(&estimates[a..b], a))
-            .collect()
+        if k.bw != 3 {
+            return part
+                .iter()
+                .flat_map(|&(a, b)| ws.group_vectors(&estimates[a..b], a))
+                .collect();
+        }
+        // Single eigenvalues go through the interleaved lanes, [`LANES`] at a time; a
+        // near-degenerate group needs its members in sequence (each orthogonalised against the
+        // ones before inside the iteration), so it takes the one-at-a-time path. Every lane's
+        // arithmetic is its own, so the result does not depend on how singles are batched.
+        let mut lanes = LaneWorkspace::new(k, m);
+        let mut out: Vec<(usize, Pair)> = Vec::new();
+        let mut batch: Vec<usize> = Vec::with_capacity(LANES);
+        for &(a, b) in part {
+            if b - a == 1 {
+                batch.push(a);
+                if batch.len() == LANES {
+                    out.extend(lanes.vectors(&estimates, &batch));
+                    batch.clear();
+                }
+            } else {
+                out.extend((a..b).zip(ws.group_vectors(&estimates[a..b], a)));
+            }
+        }
+        if !batch.is_empty() {
+            out.extend(lanes.vectors(&estimates, &batch));
+        }
+        out.sort_by_key(|(j, _)| *j);
+        out.into_iter().map(|(_, p)| p).collect()
     });
     // Rayleigh quotients inside a near-degenerate group may come out of order by rounding.
     pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let vectors = symmetric_orthogonalisation(&pairs);
+    let vectors = symmetric_orthogonalisation(m, &pairs);
     let values = pairs.into_iter().map(|p| p.0).collect();
     EigenPairs { values, vectors }
 }
 
-/// (eigenvalue, φ, Mφ).
-type Pair = (f64, Vec<f64>, Vec<f64>);
+/// (eigenvalue, φ).
+type Pair = (f64, Vec<f64>);
 
 /// Neighbours (by index, each side) whose M-inner products are corrected after inverse iteration.
 const ORTHO_WINDOW: usize = 12;
@@ -524,20 +606,23 @@ const ORTHO_WINDOW: usize = 12;
 /// line's modes 100 and 101 (Δλ = 4.5 rad²/s²). The correction uses the uncorrected vectors only,
 /// so it is parallel and deterministic, and leaves second-order residuals (≈ 1e-13). Mixing
 /// two modes by 1e-7 is harmless: their K-coupling is (λ_j − λ_k)·1e-7.
-fn symmetric_orthogonalisation(pairs: &[Pair]) -> Vec<Vec<f64>> {
+fn symmetric_orthogonalisation(m: &SymBand, pairs: &[Pair]) -> Vec<Vec<f64>> {
     let nm = pairs.len();
     let idx: Vec<usize> = (0..nm).collect();
     parallel_chunks(&idx, |part| {
+        let mut mphi = vec![0.0; m.order()];
         part.iter()
             .map(|&j| {
                 let mut v = pairs[j].1.clone();
+                // φ_kᵀ M φ_j = (M φ_j)ᵀ φ_k: one product per vector instead of storing M φ_k.
+                m.mul_vec(&pairs[j].1, &mut mphi);
                 let lo = j.saturating_sub(ORTHO_WINDOW);
                 let hi = (j + ORTHO_WINDOW).min(nm - 1);
                 for (kk, pk) in pairs.iter().enumerate().take(hi + 1).skip(lo) {
                     if kk == j {
                         continue;
                     }
-                    let e = 0.5 * dot(&pairs[j].1, &pk.2);
+                    let e = 0.5 * dot(&mphi, &pk.1);
                     v.iter_mut().zip(&pk.1).for_each(|(a, b)| *a -= e * b);
                 }
                 v
@@ -584,27 +669,43 @@ fn isolate(k: &SymBand, m: &SymBand, root: Interval, count: usize, tiny: f64) ->
         }
     };
     classify(root, &mut pending);
-    while !pending.is_empty() {
-        let mut next = Vec::with_capacity(2 * pending.len());
-        for batch in pending.chunks(LANES) {
-            let mut sig = [0.0; LANES];
-            for l in 0..LANES {
+    // The counts at the midpoints of a list of intervals, [`LANES`] per streaming pass.
+    let midpoint_counts = |part: &[Interval]| -> Vec<(f64, usize)> {
+        let mut out = Vec::with_capacity(part.len());
+        for batch in part.chunks(LANES) {
+            let sig: [f64; LANES] = std::array::from_fn(|l| {
                 let iv = batch[l.min(batch.len() - 1)];
-                sig[l] = 0.5 * (iv.0 + iv.1);
-            }
+                0.5 * (iv.0 + iv.1)
+            });
             let c = counts(k, m, &sig, tiny);
-            for (l, &(lo, hi, c_lo, c_hi)) in batch.iter().enumerate() {
-                // Inertia counts are monotone in exact arithmetic; a rounding-perturbed count
-                // outside its parent's bracket is clamped so the tree stays consistent.
-                let cm = c[l].clamp(c_lo, c_hi);
-                classify((lo, sig[l], c_lo, cm), &mut next);
-                classify((sig[l], hi, cm, c_hi), &mut next);
-            }
+            out.extend((0..batch.len()).map(|l| (sig[l], c[l])));
+        }
+        out
+    };
+    while !pending.is_empty() {
+        // Wide levels of the tree are split over threads; each count is its own lane's
+        // arithmetic, so the tree does not depend on the split.
+        let mids = if pending.len() >= PARALLEL_LEVEL {
+            parallel_chunks(&pending, midpoint_counts)
+        } else {
+            midpoint_counts(&pending)
+        };
+        let mut next = Vec::with_capacity(2 * pending.len());
+        for (&(lo, hi, c_lo, c_hi), &(mid, c)) in pending.iter().zip(&mids) {
+            // Inertia counts are monotone in exact arithmetic; a rounding-perturbed count
+            // outside its parent's bracket is clamped so the tree stays consistent.
+            let cm = c.clamp(c_lo, c_hi);
+            classify((lo, mid, c_lo, cm), &mut next);
+            classify((mid, hi, cm, c_hi), &mut next);
         }
         pending = next;
     }
     done
 }
+
+/// Levels of the bisection tree with at least this many intervals are evaluated on threads
+/// (below it, starting threads costs more than the counts).
+const PARALLEL_LEVEL: usize = 32;
 
 /// Newton steps shorter than this (relative) end the refinement: Newton on the determinant is
 /// quadratic, but its rounding floor is near 1e-11 (the logarithmic derivative loses accuracy as
@@ -615,6 +716,7 @@ const NEWTON_TOL: f64 = 1e-9;
 #[derive(Clone, Copy)]
 struct Newton {
     slot: usize,
+    interval: usize,
     lo: f64,
     hi: f64,
     c_lo: usize,
@@ -650,10 +752,10 @@ impl Newton {
 /// The single eigenvalues of the isolating intervals `ivs`, each to about 1e-11 relative, the
 /// Newton iterations of [`LANES`] eigenvalues sharing each streaming pass. Every eigenvalue's
 /// iterates depend on its own interval only, so the result does not depend on the batching.
-fn refine_all(k: &SymBand, m: &SymBand, ivs: &[Interval], tiny: f64) -> Vec<f64> {
-    let mut out = vec![0.0; ivs.len()];
+fn refine_all(k: &SymBand, m: &SymBand, all: &[Interval], which: &[usize], tiny: f64) -> Vec<f64> {
+    let mut out = vec![0.0; which.len()];
     if k.bw != 3 {
-        for (o, &(lo0, hi0, c_lo, _)) in out.iter_mut().zip(ivs) {
+        for (o, &(lo0, hi0, c_lo, _)) in out.iter_mut().zip(which.iter().map(|&i| &all[i])) {
             let (mut lo, mut hi) = (lo0, hi0);
             while hi - lo > 4.0 * f64::EPSILON * hi {
                 let mid = 0.5 * (lo + hi);
@@ -674,10 +776,11 @@ fn refine_all(k: &SymBand, m: &SymBand, ivs: &[Interval], tiny: f64) -> Vec<f64>
     let mut next = 0;
     loop {
         for lane in lanes.iter_mut().filter(|l| l.is_none()) {
-            if next < ivs.len() {
-                let (lo, hi, c_lo, _) = ivs[next];
+            if next < which.len() {
+                let (lo, hi, c_lo, _) = all[which[next]];
                 *lane = Some(Newton {
                     slot: next,
+                    interval: which[next],
                     lo,
                     hi,
                     c_lo,
@@ -694,7 +797,8 @@ fn refine_all(k: &SymBand, m: &SymBand, ivs: &[Interval], tiny: f64) -> Vec<f64>
         let (c, slope) = counts_and_slopes_bw3(k, m, &sig, tiny);
         for (l, lane) in lanes.iter_mut().enumerate() {
             if let Some(nw) = lane {
-                if let Some(v) = nw.update(c[l], slope[l]) {
+                let defl = deflation(all, nw.interval, nw.sigma);
+                if let Some(v) = nw.update(c[l], slope[l] - defl) {
                     out[nw.slot] = v;
                     *lane = None;
                 }
@@ -702,6 +806,26 @@ fn refine_all(k: &SymBand, m: &SymBand, ivs: &[Interval], tiny: f64) -> Vec<f64>
         }
     }
     out
+}
+
+/// Intervals on each side whose eigenvalues are deflated from Newton's logarithmic derivative.
+const DEFLATE_WINDOW: usize = 16;
+
+/// `Σ_j m_j / (σ − μ_j)` over the neighbouring intervals of interval `t` (μ_j their midpoints,
+/// m_j the number of eigenvalues they hold): the part of `d/dσ ln|det(K − σM)|` that the
+/// neighbours contribute, approximately. Subtracting it leaves Newton a function dominated by
+/// the one eigenvalue in interval `t`, so it converges from the midpoint in fewer steps; near the
+/// root the term is smooth, so the quadratic convergence and the safeguard are unchanged.
+fn deflation(all: &[Interval], t: usize, sigma: f64) -> f64 {
+    let lo = t.saturating_sub(DEFLATE_WINDOW);
+    let hi = (t + DEFLATE_WINDOW + 1).min(all.len());
+    (lo..hi)
+        .filter(|&j| j != t)
+        .map(|j| {
+            let (a, b, c_lo, c_hi) = all[j];
+            (c_hi - c_lo) as f64 / (sigma - 0.5 * (a + b))
+        })
+        .sum()
 }
 
 /// Component `i` of the start vector of eigenvalue `j`: a hashed value in [0.5, 1.5), so that
@@ -749,7 +873,8 @@ impl<'a> Workspace<'a> {
     /// index `first` (which seeds the start vectors).
     fn group_vectors(&mut self, est: &[f64], first: usize) -> Vec<Pair> {
         let n = self.k.n;
-        let mut found: Vec<Pair> = Vec::with_capacity(est.len());
+        // (eigenvalue, φ, Mφ) of the members found so far.
+        let mut found: Vec<(f64, Vec<f64>, Vec<f64>)> = Vec::with_capacity(est.len());
         let mut last_shift = f64::NAN;
         for (c, &sigma) in est.iter().enumerate() {
             if sigma != last_shift {
@@ -791,7 +916,162 @@ impl<'a> Workspace<'a> {
             let rq = dot(&x, &self.kx);
             found.push((rq, x, self.mx.clone()));
         }
-        found
+        found.into_iter().map(|(rq, x, _)| (rq, x)).collect()
+    }
+}
+
+/// Scratch of the interleaved vector phase (half-bandwidth 3): [`LANES`] factorisations of
+/// `K − σ_l M` stored row-interleaved, `fac[(i·LANES + l)·4 ..]` = `[1/D_i, L_i,i−1, L_i,i−2,
+/// L_i,i−3]` of lane l, and one iterate per lane.
+struct LaneWorkspace<'a> {
+    k: &'a SymBand,
+    m: &'a SymBand,
+    tiny: f64,
+    fac: Vec<f64>,
+    x: [Vec<f64>; LANES],
+    mx: [Vec<f64>; LANES],
+}
+
+impl<'a> LaneWorkspace<'a> {
+    fn new(k: &'a SymBand, m: &'a SymBand) -> Self {
+        let n = k.n;
+        LaneWorkspace {
+            k,
+            m,
+            tiny: tiny_pivot(k),
+            fac: vec![0.0; n * LANES * 4],
+            x: std::array::from_fn(|_| vec![0.0; n]),
+            mx: std::array::from_fn(|_| vec![0.0; n]),
+        }
+    }
+
+    /// LDLᵀ of `K − σ_l M` for every lane in one pass, written with `U_ij = L_ij D_j` so that
+    /// each row costs one division (the same recurrence as [`counts_bw3`]).
+    fn factor(&mut self, sig: &[f64; LANES]) {
+        let tiny = self.tiny;
+        let (mut r1, mut r2, mut r3) = ([1.0f64; LANES], [1.0f64; LANES], [1.0f64; LANES]);
+        let (mut u11, mut u12, mut u21) = ([0.0f64; LANES], [0.0f64; LANES], [0.0f64; LANES]);
+        let rows = self.k.data.chunks_exact(4).zip(self.m.data.chunks_exact(4));
+        for ((kr, mr), f) in rows.zip(self.fac.chunks_exact_mut(4 * LANES)) {
+            for l in 0..LANES {
+                let s = sig[l];
+                let a0 = kr[0] - s * mr[0];
+                let a1 = kr[1] - s * mr[1];
+                let a2 = kr[2] - s * mr[2];
+                let a3 = kr[3] - s * mr[3];
+                let l3 = a3 * r3[l];
+                let u2 = a2 - l3 * u21[l];
+                let l2 = u2 * r2[l];
+                let u1 = a1 - l3 * u12[l] - l2 * u11[l];
+                let l1 = u1 * r1[l];
+                let mut d = a0 - l3 * a3 - l2 * u2 - l1 * u1;
+                if d.abs() < tiny {
+                    d = if d < 0.0 { -tiny } else { tiny };
+                }
+                let r = 1.0 / d;
+                f[4 * l] = r;
+                f[4 * l + 1] = l1;
+                f[4 * l + 2] = l2;
+                f[4 * l + 3] = l3;
+                u21[l] = u11[l];
+                u12[l] = u2;
+                u11[l] = u1;
+                r3[l] = r2[l];
+                r2[l] = r1[l];
+                r1[l] = r;
+            }
+        }
+    }
+
+    /// `x_l ← (K − σ_l M)⁻¹ mx_l` for every lane, the lanes' recurrences interleaved.
+    fn solve(&mut self) {
+        let n = self.k.n;
+        let f = &self.fac;
+        // Forward (unit L) and diagonal: y_i = (b_i − Σ L_ij y_j) / D_i is split so that the
+        // recurrence carries the undivided values.
+        let (mut y1, mut y2, mut y3) = ([0.0f64; LANES], [0.0f64; LANES], [0.0f64; LANES]);
+        for i in 0..n {
+            let row = &f[i * 4 * LANES..(i + 1) * 4 * LANES];
+            for l in 0..LANES {
+                let r = &row[4 * l..4 * l + 4];
+                let y = self.mx[l][i] - r[3] * y3[l] - r[2] * y2[l] - r[1] * y1[l];
+                y3[l] = y2[l];
+                y2[l] = y1[l];
+                y1[l] = y;
+                self.x[l][i] = y * r[0];
+            }
+        }
+        // Backward (unit Lᵀ).
+        let (mut x1, mut x2, mut x3) = ([0.0f64; LANES], [0.0f64; LANES], [0.0f64; LANES]);
+        for i in (0..n).rev() {
+            // L_{i+1,i}, L_{i+2,i}, L_{i+3,i} (zero beyond the last row).
+            let lij = |d: usize, l: usize| {
+                if i + d < n {
+                    f[((i + d) * LANES + l) * 4 + d]
+                } else {
+                    0.0
+                }
+            };
+            for l in 0..LANES {
+                let v = self.x[l][i] - lij(1, l) * x1[l] - lij(2, l) * x2[l] - lij(3, l) * x3[l];
+                x3[l] = x2[l];
+                x2[l] = x1[l];
+                x1[l] = v;
+                self.x[l][i] = v;
+            }
+        }
+    }
+
+    /// Eigenpairs of the single eigenvalues `idx` (at most [`LANES`]), from their estimates.
+    /// Eigenpairs of the single eigenvalues `idx` (at most [`LANES`]), from their estimates.
+    ///
+    /// Inverse iteration from a hashed right-hand side `b`: `x₁ = A⁻¹b`, `x₂ = A⁻¹Mx₁` (each
+    /// M-normalised), `A = K − σM`. The Rayleigh quotient of `x₂` needs no product with K:
+    /// `Kx₂ = σMx₂ + Mx₁`, so `x₂ᵀKx₂ / x₂ᵀMx₂ = σ + x₂ᵀMx₁ / x₂ᵀMx₂`.
+    fn vectors(&mut self, est: &[f64], idx: &[usize]) -> Vec<(usize, Pair)> {
+        let nb = idx.len();
+        debug_assert!((1..=LANES).contains(&nb));
+        let sig: [f64; LANES] = std::array::from_fn(|l| est[idx[l.min(nb - 1)]]);
+        self.factor(&sig);
+        for l in 0..LANES {
+            let j = idx[l.min(nb - 1)];
+            self.mx[l]
+                .iter_mut()
+                .enumerate()
+                .for_each(|(i, v)| *v = start_component(i, j));
+        }
+        let mut rq = sig;
+        for it in 0..INVERSE_SOLVES {
+            self.solve();
+            for l in 0..LANES {
+                // x ← A⁻¹(M x_prev) now holds the new iterate; mx still holds M x_prev.
+                let cross = dot(&self.x[l], &self.mx[l]);
+                self.m.mul_vec(&self.x[l], &mut self.mx[l]);
+                let norm2 = dot(&self.x[l], &self.mx[l]);
+                if it + 1 == INVERSE_SOLVES {
+                    rq[l] = sig[l] + cross / norm2;
+                }
+                let inv = 1.0 / norm2.sqrt();
+                self.x[l].iter_mut().for_each(|v| *v *= inv);
+                self.mx[l].iter_mut().for_each(|v| *v *= inv);
+            }
+        }
+        (0..nb)
+            .map(|l| {
+                let x = &mut self.x[l];
+                let (imax, _) = x.iter().enumerate().fold((0, 0.0f64), |acc, (i, v)| {
+                    if v.abs() > acc.1 {
+                        (i, v.abs())
+                    } else {
+                        acc
+                    }
+                });
+                if x[imax] < 0.0 {
+                    x.iter_mut().for_each(|v| *v = -*v);
+                }
+                (idx[l], (rq[l], x.clone()))
+            })
+            .collect()
     }
 }
 

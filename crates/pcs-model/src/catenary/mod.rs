@@ -424,14 +424,22 @@ impl Catenary {
         }
         let nm = eig.values.len();
         let nodes = mesh.x.len();
+        // Node-major copies of the mode shapes (the hot loop reads all modes at one node).
+        // Node-outer order: sequential writes, and the reads stay within one cache line of each
+        // of the NM vectors for several nodes.
         let mut w = vec![0.0; nodes * nm];
         let mut th = vec![0.0; nodes * nm];
-        for (n, v) in eig.vectors.iter().enumerate() {
-            for node in 0..nodes {
+        for node in 0..nodes {
+            let (wrow, throw) = (
+                &mut w[node * nm..(node + 1) * nm],
+                &mut th[node * nm..(node + 1) * nm],
+            );
+            let it = dofs.th[node];
+            for ((wv, tv), v) in wrow.iter_mut().zip(throw.iter_mut()).zip(&eig.vectors) {
                 if let Some(i) = dofs.w[node] {
-                    w[node * nm + n] = v[i];
+                    *wv = v[i];
                 }
-                th[node * nm + n] = v[dofs.th[node]];
+                *tv = v[it];
             }
         }
         let omega: Vec<f64> = eig.values.iter().map(|&l| l.max(0.0).sqrt()).collect();
@@ -626,14 +634,36 @@ impl Catenary {
                 &self.w[(e + 1) * nm..(e + 2) * nm],
                 &self.th[(e + 1) * nm..(e + 2) * nm],
             ];
+            // The ten distinct entries of the symmetric 4×4 modal sum, accumulated together in
+            // one pass over the modes (ten independent sums instead of sixteen serial ones).
+            let mut modal = [0.0f64; 10];
+            for n in 0..nm {
+                let c = [cols[0][n], cols[1][n], cols[2][n], cols[3][n]];
+                let cs = [
+                    c[0] * inv_w2[n],
+                    c[1] * inv_w2[n],
+                    c[2] * inv_w2[n],
+                    c[3] * inv_w2[n],
+                ];
+                let mut t = 0;
+                for a in 0..4 {
+                    for b in a..4 {
+                        modal[t] += cs[a] * c[b];
+                        t += 1;
+                    }
+                }
+            }
+            let tri = |a: usize, b: usize| {
+                let (a, b) = if a <= b { (a, b) } else { (b, a) };
+                a * 4 - a * (a + 1) / 2 + b
+            };
             for a in 0..4 {
                 for b in 0..4 {
                     let exact = match (idx[a], idx[b]) {
                         (Some(i), Some(j)) => z.get(i, j),
                         _ => 0.0,
                     };
-                    let modal: f64 = (0..nm).map(|n| cols[a][n] * cols[b][n] * inv_w2[n]).sum();
-                    out.push(exact - modal);
+                    out.push(exact - modal[tri(a, b)]);
                 }
             }
         }
