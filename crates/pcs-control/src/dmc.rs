@@ -497,19 +497,52 @@ impl Controller for Dmc {
     }
 }
 
-/// `y = (y + h ε) + a Δu` element by element (Eqs. 13 and 8 fused; vectorisable).
-#[inline]
-fn fused(y: &mut [f64], a: &[f64], h: &[f64], eps: f64, du: f64) {
-    for ((y, &a), &h) in y.iter_mut().zip(a).zip(h) {
-        *y = (*y + h * eps) + a * du;
+/// Defines an element-wise kernel that runs with 4-lane AVX2 vectors when the CPU has them
+/// (checked at run time; the test is a cached flag) and with the x86-64 baseline's 2-lane SSE2
+/// otherwise (other architectures: the baseline build). It is the same scalar loop compiled
+/// twice: only the vector width differs, never the floating-point operations (no fused
+/// multiply-add is enabled and the loops have no reductions, so nothing is reassociated), so
+/// both variants give bit-identical results. AVX-512 is deliberately not used: on several
+/// Xeon generations it lowers the clock of the core, which would slow the plant integration
+/// that shares the core with the controller.
+macro_rules! widest_simd {
+    ($(#[$m:meta])* fn $name:ident($($arg:ident: $ty:ty),*) $body:block) => {
+        $(#[$m])*
+        #[inline]
+        fn $name($($arg: $ty),*) {
+            #[inline(always)]
+            fn body($($arg: $ty),*) $body
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx2")]
+                fn avx2($($arg: $ty),*) {
+                    body($($arg),*)
+                }
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: the CPU supports AVX2 (checked at run time just above).
+                    return unsafe { avx2($($arg),*) };
+                }
+            }
+            body($($arg),*)
+        }
+    };
+}
+
+widest_simd! {
+    /// `y = (y + h ε) + a Δu` element by element (Eqs. 13 and 8 fused).
+    fn fused(y: &mut [f64], a: &[f64], h: &[f64], eps: f64, du: f64) {
+        for ((y, &a), &h) in y.iter_mut().zip(a).zip(h) {
+            *y = (*y + h * eps) + a * du;
+        }
     }
 }
 
-/// [`fused`] with every `h ε` equal to `ce`.
-#[inline]
-fn fused_uniform(y: &mut [f64], a: &[f64], ce: f64, du: f64) {
-    for (y, &a) in y.iter_mut().zip(a) {
-        *y = (*y + ce) + a * du;
+widest_simd! {
+    /// [`fused`] with every `h ε` equal to `ce`.
+    fn fused_uniform(y: &mut [f64], a: &[f64], ce: f64, du: f64) {
+        for (y, &a) in y.iter_mut().zip(a) {
+            *y = (*y + ce) + a * du;
+        }
     }
 }
 

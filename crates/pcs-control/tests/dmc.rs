@@ -602,3 +602,117 @@ mod dmc_fuzzy {
         assert_eq!(DmcFuzzyWiring::default(), DmcFuzzyWiring::PredictedError);
     }
 }
+
+/// The textbook form of Eqs. (8), (13) and (14), written out with a plain vector: correction of
+/// every element, physical shift, then the move's effect, three passes. Used to check the ring
+/// buffer with the fused pass of [`Dmc`] bit for bit.
+mod textbook {
+    pub struct Predictor {
+        pub a: Vec<f64>,
+        pub h: Vec<f64>,
+        pub gain: Vec<f64>,
+        pub pred: Vec<f64>,
+        pub current: f64,
+        pub u: f64,
+    }
+
+    impl Predictor {
+        pub fn correct(&mut self, y: f64) -> f64 {
+            let n = self.pred.len();
+            let eps = y - self.pred[0];
+            self.current = self.pred[0] + self.h[0] * eps;
+            let cor: Vec<f64> = (0..n).map(|i| self.pred[i] + self.h[i] * eps).collect();
+            // S: shift by one, the last element repeated.
+            for i in 0..n {
+                self.pred[i] = cor[(i + 1).min(n - 1)];
+            }
+            eps
+        }
+        pub fn optimal_move(&self) -> f64 {
+            -self
+                .gain
+                .iter()
+                .zip(&self.pred)
+                .map(|(d, y)| d * y)
+                .sum::<f64>()
+        }
+        pub fn commit(&mut self, du: f64) {
+            self.u += du;
+            for (y, a) in self.pred.iter_mut().zip(&self.a) {
+                *y += a * du;
+            }
+        }
+        pub fn predicted(&self, i: usize) -> f64 {
+            if i == 0 {
+                self.current
+            } else {
+                self.pred[i.min(self.pred.len()) - 1]
+            }
+        }
+    }
+}
+
+#[test]
+fn ring_buffer_with_fused_pass_equals_the_textbook_form_bit_for_bit() {
+    let mut seed = 0x2545_f491_4f6c_dd1du64;
+    let mut rnd = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let (n, d) = (97, 6);
+    let a = fopdt_step(0.97, 0.05, d, n);
+    let h_random: Vec<f64> = (0..n).map(|_| 0.5 + rnd()).collect();
+    for h in [
+        None,
+        Some(pcs_control::dmc::error_weights_alpha(n, 0.6)),
+        Some(h_random),
+    ] {
+        let mut p = DmcParams::with_defaults(a.clone(), d);
+        p.error_weights = h.clone();
+        let mut dmc = Dmc::try_new(p).unwrap();
+        let mut tb = textbook::Predictor {
+            a: a.clone(),
+            h: h.clone().unwrap_or(vec![1.0; n]),
+            gain: dmc.gain_row().to_vec(),
+            pred: vec![0.0; n],
+            current: 0.0,
+            u: 0.0,
+        };
+        let same = |x: f64, y: f64, what: &str, k: usize| {
+            assert_eq!(x.to_bits(), y.to_bits(), "{what} at sample {k}: {x} vs {y}");
+        };
+        for k in 0..3 * n {
+            let y = 40.0 * (rnd() - 0.5);
+            same(dmc.correct(y), tb.correct(y), "prediction error", k);
+            // A second correction without a move in between (the pending one is applied first).
+            if k % 37 == 5 {
+                same(
+                    dmc.correct(y + 1.0),
+                    tb.correct(y + 1.0),
+                    "2nd correction",
+                    k,
+                );
+            }
+            for i in [0, 1, 2, d, d + 1, n / 2, n - 1, n, n + 5] {
+                same(dmc.predicted(i), tb.predicted(i), "free prediction", k);
+            }
+            let mv = dmc.optimal_move();
+            same(mv, tb.optimal_move(), "optimal move", k);
+            let applied = mv * (0.5 + rnd());
+            dmc.commit(applied);
+            tb.commit(applied);
+            if k % 11 == 3 {
+                // A second move in the same sample (notify_applied after commit).
+                let u = dmc.output() + rnd() - 0.5;
+                dmc.notify_applied(u);
+                tb.commit(u - tb.u);
+            }
+            for i in [1, d + 1, n - 1, n] {
+                same(dmc.predicted(i), tb.predicted(i), "prediction", k);
+            }
+            same(dmc.output(), tb.u, "output", k);
+        }
+    }
+}

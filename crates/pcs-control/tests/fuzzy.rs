@@ -420,3 +420,95 @@ fn bench_update_cost() {
     }
     assert!(costs[0] < 10e-6 && costs[2] < 10e-6, "{costs:?}");
 }
+
+/// A straightforward Mamdani inference with MATLAB's 101-point centroid, written from the
+/// definitions (min for AND and implication, max for aggregation, `Σ y μ / Σ μ` over
+/// `y_i = −3 + 6 i / 100`, every point, one output at a time). The membership functions are the
+/// library's, which have their own hand-value tests.
+fn reference_infer(rules: &RuleBase, kind: MembershipKind, e: f64, ec: f64) -> [f64; 3] {
+    let clamp = |x: f64| if x.is_nan() { 0.0 } else { x.clamp(-3.0, 3.0) };
+    let terms = kind.terms();
+    let (e, ec) = (clamp(e), clamp(ec));
+    let mut out = [0.0; 3];
+    for (k, o) in out.iter_mut().enumerate() {
+        let table = rules.table(k).unwrap();
+        let mut w = [0.0f64; 7];
+        for r in 0..7 {
+            for c in 0..7 {
+                let t = table[r][c].index();
+                w[t] = w[t].max(terms[r].eval(e).min(terms[c].eval(ec)));
+            }
+        }
+        let (mut num, mut den) = (0.0, 0.0);
+        for i in 0..=100 {
+            let y = -3.0 + 6.0 * i as f64 / 100.0;
+            let mu = (0..7)
+                .map(|t| w[t].min(terms[t].eval(y)))
+                .fold(0.0, f64::max);
+            num += y * mu;
+            den += mu;
+        }
+        *o = if den > 0.0 { num / den } else { 0.0 };
+    }
+    out
+}
+
+#[test]
+fn fast_inference_equals_the_straightforward_reference() {
+    let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+    let mut rnd = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    // Random points over [−4.5, 4.5]² (a third of them saturated), the universe edges and
+    // beyond, the term peaks, and non-finite inputs.
+    let mut pts: Vec<(f64, f64)> = (0..4000)
+        .map(|_| (9.0 * rnd() - 4.5, 9.0 * rnd() - 4.5))
+        .collect();
+    let special = [
+        -3.0,
+        3.0,
+        -3.0 - 1e-12,
+        3.0 + 1e-12,
+        1e300,
+        -1e300,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NAN,
+        -2.0,
+        -1.0,
+        0.0,
+        1.0,
+        2.0,
+        2.9999999,
+    ];
+    for &x in &special {
+        for &y in &special {
+            pts.push((x, y));
+        }
+    }
+    for rules in [RuleBase::traditional(), RuleBase::improved()] {
+        for kind in [MembershipKind::LiuJinkun, MembershipKind::Triangles] {
+            let s = FuzzyScheduler::new(rules, kind, Defuzz::Centroid101);
+            let mut identical = 0;
+            for &(e, ec) in &pts {
+                let fast = s.infer(e, ec);
+                let want = reference_infer(&rules, kind, e, ec);
+                for k in 0..3 {
+                    let tol = 1e-12 * want[k].abs().max(1e-300);
+                    assert!(
+                        (fast[k] - want[k]).abs() <= tol,
+                        "{kind:?} ({e}, {ec}) output {k}: {} vs {}",
+                        fast[k],
+                        want[k]
+                    );
+                    identical += usize::from(fast[k] == want[k]);
+                }
+            }
+            // The fast path keeps every sum's order of operations, so it is in fact exact.
+            assert_eq!(identical, 3 * pts.len(), "{kind:?}");
+        }
+    }
+}

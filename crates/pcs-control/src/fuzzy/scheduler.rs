@@ -229,22 +229,7 @@ impl FuzzyScheduler {
     /// are skipped (adding `±0` to a sum changes it only in the sign of an exact zero).
     fn centroid_discrete3(&self, w: &[[f64; 7]; 3]) -> [f64; 3] {
         let mut mu = [[0.0f64; CENTROID_POINTS]; 3];
-        let (mut lo_all, mut hi_all) = (CENTROID_POINTS, 0);
-        for (wk, muk) in w.iter().zip(mu.iter_mut()) {
-            for ((&wt, &(lo, hi)), samples) in wk.iter().zip(&self.support).zip(&self.samples) {
-                if wt <= 0.0 || lo >= hi {
-                    continue;
-                }
-                lo_all = lo_all.min(lo);
-                hi_all = hi_all.max(hi);
-                // min then max by comparison (no NaN can occur: samples and strengths are
-                // finite), which compiles to plain vector min/max instructions.
-                for (m, &x) in muk[lo..hi].iter_mut().zip(&samples[lo..hi]) {
-                    let v = if wt < x { wt } else { x };
-                    *m = if v > *m { v } else { *m };
-                }
-            }
-        }
+        let (lo_all, hi_all) = aggregate3(&mut mu, w, &self.support, &self.samples);
         let mut num = [0.0f64; 3];
         let mut den = [0.0f64; 3];
         if lo_all < hi_all {
@@ -357,6 +342,35 @@ impl FuzzyScheduler {
         }
         v
     }
+}
+
+/// Aggregation of the three outputs: `mu[k] = max_T min(w[k][T], μ_T)` on the grid, each
+/// term over its support only. Returns the union `lo..hi` of the supports of the firing
+/// terms (`mu` is zero outside it). The min and max are comparisons rather than
+/// `f64::min`/`max` (no NaN can occur: samples and strengths are finite), so they compile
+/// to plain vector min/max instructions.
+#[inline]
+fn aggregate3(
+    mu: &mut [[f64; CENTROID_POINTS]; 3],
+    w: &[[f64; 7]; 3],
+    support: &[(usize, usize); 7],
+    samples: &[[f64; CENTROID_POINTS]; 7],
+) -> (usize, usize) {
+    let (mut lo_all, mut hi_all) = (CENTROID_POINTS, 0);
+    for (wk, muk) in w.iter().zip(mu.iter_mut()) {
+        for ((&wt, &(lo, hi)), samples) in wk.iter().zip(support).zip(samples) {
+            if wt <= 0.0 || lo >= hi {
+                continue;
+            }
+            lo_all = lo_all.min(lo);
+            hi_all = hi_all.max(hi);
+            for (m, &x) in muk[lo..hi].iter_mut().zip(&samples[lo..hi]) {
+                let v = if wt < x { wt } else { x };
+                *m = if v > *m { v } else { *m };
+            }
+        }
+    }
+    (lo_all, hi_all)
 }
 
 /// Point `i` of MATLAB's 101-point output grid.
