@@ -477,7 +477,10 @@ impl Ilc {
                 let kn = (npad - k) % npad;
                 let (zr, zi) = ue[k];
                 let (cr, ci) = (ue[kn].0, -ue[kn].1);
-                ((0.5 * (zr + cr), 0.5 * (zi + ci)), (0.5 * (zi - ci), -0.5 * (zr - cr)))
+                (
+                    (0.5 * (zr + cr), 0.5 * (zi + ci)),
+                    (0.5 * (zi - ci), -0.5 * (zr - cr)),
+                )
             })
             .collect();
         let gbands = (p.stop_hz / GUARD_BAND_HZ).ceil() as usize + 1;

@@ -21,7 +21,10 @@ fn plant_response(f: f64) -> (f64, f64) {
     // H = g (1 − α) / (1 − α e^{−iw})
     let (dr, di) = (1.0 - ALPHA * w.cos(), ALPHA * w.sin());
     let num = GAIN * (1.0 - ALPHA);
-    let (hr, hi) = (num * dr / (dr * dr + di * di), -num * di / (dr * dr + di * di));
+    let (hr, hi) = (
+        num * dr / (dr * dr + di * di),
+        -num * di / (dr * dr + di * di),
+    );
     (hr.hypot(hi), hi.atan2(hr).to_degrees())
 }
 
@@ -149,11 +152,17 @@ fn bad_settings_name_their_field() {
     let mut p = params(0.5, 0.0, None);
     p.learning_gain = 2.5;
     let e = Ilc::try_new(p).unwrap_err().to_string();
-    assert!(e.contains("control.ilc.learning_gain") && e.contains("2.5"), "{e}");
+    assert!(
+        e.contains("control.ilc.learning_gain") && e.contains("2.5"),
+        "{e}"
+    );
     let mut p = params(0.5, 0.0, None);
     p.stop_hz = 10.0;
     let e = Ilc::try_new(p).unwrap_err().to_string();
-    assert!(e.contains("control.ilc.stop_hz") && e.contains("pass_hz = 15"), "{e}");
+    assert!(
+        e.contains("control.ilc.stop_hz") && e.contains("pass_hz = 15"),
+        "{e}"
+    );
     let mut p = params(0.5, 0.0, None);
     p.notches_hz = vec![(5.0, 4.0)];
     let e = Ilc::try_new(p).unwrap_err().to_string();

@@ -262,13 +262,12 @@ pub const RESPONSE_AMPLITUDE_NM: f64 = 20.0;
 /// every [`RESPONSE_STEP_HZ`] from 0.5 Hz up to the first point at or above
 /// `control.repetitive.max_freq_hz` (only harmonics up to it learn), at most
 /// [`MAX_RESPONSE_FREQS`] points. 30 points for the default 15 Hz. With trip learning: every
-/// [`TRIP_RESPONSE_STEP_HZ`] up to `control.repetitive.stop_hz` (80 points for 20 Hz), at most
+/// [`TRIP_RESPONSE_STEP_HZ`] up to `control.ilc.stop_hz` (80 points for 20 Hz), at most
 /// [`MAX_RESPONSE_FREQS`].
 pub fn response_freqs_hz(s: &Scenario) -> Vec<f64> {
-    let r = &s.control.repetitive;
-    let (top, step) = match r.learning {
-        RepetitiveLearning::Online => (r.max_freq_hz, RESPONSE_STEP_HZ),
-        RepetitiveLearning::Trips => (r.stop_hz, TRIP_RESPONSE_STEP_HZ),
+    let (top, step) = match s.control.ilc.learning {
+        RepetitiveLearning::Online => (s.control.repetitive.max_freq_hz, RESPONSE_STEP_HZ),
+        RepetitiveLearning::Trips => (s.control.ilc.stop_hz, TRIP_RESPONSE_STEP_HZ),
     };
     let n = ((top / step).ceil().max(1.0) as usize).min(MAX_RESPONSE_FREQS);
     (1..=n).map(|i| i as f64 * step).collect()
@@ -302,9 +301,9 @@ pub fn repetitive_settings(s: &Scenario, response: &[ResponsePoint]) -> Repetiti
     }
 }
 
-/// The trip-learning settings of a scenario (`[control.repetitive]`) with a measured response.
+/// The trip-learning settings of a scenario (`[control.ilc]`) with a measured response.
 pub fn ilc_settings(s: &Scenario, response: &[ResponsePoint]) -> IlcSettings {
-    let r = &s.control.repetitive;
+    let r = &s.control.ilc;
     IlcSettings {
         learning_gain: r.trip_gain,
         low_cut_hz: r.low_cut_hz,
@@ -355,7 +354,7 @@ pub fn controller_with(
                     "needs an identified frequency response",
                 )
             })?;
-            match s.control.repetitive.learning {
+            match s.control.ilc.learning {
                 RepetitiveLearning::Online => {
                     Box::new(Repetitive::try_new(repetitive_params(s, r))?)
                 }

@@ -475,6 +475,8 @@ pub struct ControlConfig {
     pub dmc: DmcConfig,
     /// `[control.repetitive]`.
     pub repetitive: RepetitiveConfig,
+    /// `[control.ilc]`.
+    pub ilc: IlcConfig,
 }
 
 impl Default for ControlConfig {
@@ -499,6 +501,7 @@ impl Default for ControlConfig {
             fuzzy: FuzzyConfig::default(),
             dmc: DmcConfig::default(),
             repetitive: RepetitiveConfig::default(),
+            ilc: IlcConfig::default(),
         }
     }
 }
@@ -630,22 +633,25 @@ pub enum RepetitivePeriods {
     SpanAndJoint,
 }
 
-/// How the repetitive controller learns (`control.repetitive.learning`).
+/// How the repetitive controller learns (`control.ilc.learning`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum RepetitiveLearning {
     /// Trip-to-trip iterative learning control on a map of the whole line
     /// (`pcs_control::ilc`): `trips` learning trips over the same line, each followed by an
-    /// offline zero-phase update, then the measured run. The named controller of issue 8.
-    #[default]
+    /// offline zero-phase update, then the measured run. The named controller of issue 8
+    /// (`pcsim beyond` and `pcsim reproduce` use it).
     Trips,
-    /// Online learning within the run over one period of the line (`pcs_control::repetitive`).
+    /// Online learning within the run over one period of the line (`pcs_control::repetitive`);
+    /// the default, so that a scenario written before `[control.ilc]` existed runs as before.
+    #[default]
     Online,
 }
 
 impl RepetitiveLearning {
     /// Every choice, in documentation order.
-    pub const ALL: [RepetitiveLearning; 2] = [RepetitiveLearning::Trips, RepetitiveLearning::Online];
+    pub const ALL: [RepetitiveLearning; 2] =
+        [RepetitiveLearning::Trips, RepetitiveLearning::Online];
 
     /// The name used in scenario files.
     pub fn name(self) -> &'static str {
@@ -681,27 +687,7 @@ impl RepetitivePeriods {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RepetitiveConfig {
-    /// How it learns: trip to trip (the default) or online within the run.
-    pub learning: RepetitiveLearning,
-    /// Trip learning: learning trips before the measured run, 0..=1000.
-    pub trips: u32,
-    /// Trip learning: learning gain γ per trip, dimensionless, in (0, 2].
-    pub trip_gain: f64,
-    /// Trip learning: Q rises from 0 at DC to 1 at this frequency, Hz, in [0, pass_hz).
-    pub low_cut_hz: f64,
-    /// Trip learning: Q = 1 up to this frequency, Hz, in (0, 1e4].
-    pub pass_hz: f64,
-    /// Trip learning: Q = 0 from this frequency on, Hz, in (pass_hz, 1e4].
-    pub stop_hz: f64,
-    /// Trip learning: bands `[from, to]` in Hz where Q = 0 (at most 16; 0 <= from < to).
-    pub notches_hz: Vec<[f64; 2]>,
-    /// Trip learning: node spacing of the line map, m, in (0, 10].
-    pub grid_m: f64,
-    /// Trip learning: phase guard, degrees, in [0, 180) (0: off): a band whose response,
-    /// estimated from the trip-to-trip changes, differs in phase from the model by more than
-    /// this stops learning.
-    pub phase_guard_deg: f64,
-    /// Online learning: learning gain γ per pass, dimensionless, in (0, 2]: the fraction of each harmonic's error
+    /// Learning gain γ per pass, dimensionless, in (0, 2]: the fraction of each harmonic's error
     /// removed per pass on the nominal plant.
     pub learning_gain: f64,
     /// Forgetting factor λ per pass, dimensionless, in [0, 1).
@@ -717,12 +703,57 @@ pub struct RepetitiveConfig {
 }
 
 impl Default for RepetitiveConfig {
-    /// The named controller of `docs/beyond.md`: trip-to-trip learning, 8 trips, γ 0.5 per
-    /// trip, Q flat 0.5–15 Hz, zero from 20 Hz and over 16–19 Hz, grid 0.1 m, phase guard 60°; online settings
-    /// γ 0.2, λ 0.01, 128 harmonics up to 15 Hz over the LCM period, no feedback.
+    /// The online settings of `docs/beyond.md`: γ 0.2, λ 0.01, 128 harmonics up to 15 Hz over
+    /// the LCM period, no feedback.
     fn default() -> Self {
         RepetitiveConfig {
-            learning: RepetitiveLearning::Trips,
+            learning_gain: 0.2,
+            forgetting: 0.01,
+            harmonics: 128,
+            max_freq_hz: 15.0,
+            periods: RepetitivePeriods::Lcm,
+            feedback_gain: 0.0,
+        }
+    }
+}
+
+/// `[control.ilc]`: how `controller = "repetitive"` learns, and the settings of trip-to-trip
+/// learning (`pcs_control::ilc`, `docs/beyond.md`). With `learning = "trips"` every
+/// run first makes `trips` learning trips over the same line, each followed by the offline
+/// update of the line map; with `"online"` the `[control.repetitive]` settings learn within the
+/// run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct IlcConfig {
+    /// How it learns: trip to trip or online within the run (the default).
+    pub learning: RepetitiveLearning,
+    /// Learning trips before the measured run, 0..=1000.
+    pub trips: u32,
+    /// Learning gain γ per trip, dimensionless, in (0, 2].
+    pub trip_gain: f64,
+    /// Q rises from 0 at DC to 1 at this frequency, Hz, in [0, pass_hz).
+    pub low_cut_hz: f64,
+    /// Q = 1 up to this frequency, Hz, in (0, 1e4].
+    pub pass_hz: f64,
+    /// Q = 0 from this frequency on, Hz, in (pass_hz, 1e4].
+    pub stop_hz: f64,
+    /// Bands `[from, to]` in Hz where Q = 0 (at most 16; 0 <= from < to).
+    pub notches_hz: Vec<[f64; 2]>,
+    /// Node spacing of the line map, m, in (0, 10].
+    pub grid_m: f64,
+    /// Phase guard, degrees, in [0, 180) (0: off): a band whose response,
+    /// estimated from the trip-to-trip changes, differs in phase from the model by more than
+    /// this stops learning.
+    pub phase_guard_deg: f64,
+}
+
+impl Default for IlcConfig {
+    /// Online learning by default (as before this section existed); the trip settings of the
+    /// named controller of `docs/beyond.md`: 8 trips, γ 0.5 per
+    /// trip, Q flat 0.5–15 Hz, zero from 20 Hz and over 16–19 Hz, grid 0.1 m, phase guard 60°.
+    fn default() -> Self {
+        IlcConfig {
+            learning: RepetitiveLearning::Online,
             trips: 8,
             trip_gain: 0.5,
             low_cut_hz: 0.5,
@@ -731,12 +762,6 @@ impl Default for RepetitiveConfig {
             notches_hz: vec![[16.0, 19.0]],
             grid_m: 0.1,
             phase_guard_deg: 60.0,
-            learning_gain: 0.2,
-            forgetting: 0.01,
-            harmonics: 128,
-            max_freq_hz: 15.0,
-            periods: RepetitivePeriods::Lcm,
-            feedback_gain: 0.0,
         }
     }
 }

@@ -21,8 +21,8 @@ use crate::metrics;
 use crate::run::{run_plant, Recording, RunOutput};
 use crate::scenario::Scenario;
 use crate::SimError;
-use pcs_control::pid::{Pid, PidParams};
 use pcs_control::ilc::{Ilc, IlcParams, SharedIlc, TripReport};
+use pcs_control::pid::{Pid, PidParams};
 use pcs_control::repetitive::{Repetitive, RepetitiveParams, ResponsePoint};
 use pcs_control::{ControlInput, Controller, Gains};
 use pcs_model::catenary::Catenary;
@@ -286,7 +286,10 @@ pub fn learn_ilc(
     }
     let mut c = match Arc::try_unwrap(shared) {
         Ok(m) => m.into_inner().unwrap_or_else(|e| e.into_inner()),
-        Err(a) => a.lock().map(|c| c.clone()).unwrap_or_else(|e| e.into_inner().clone()),
+        Err(a) => a
+            .lock()
+            .map(|c| c.clone())
+            .unwrap_or_else(|e| e.into_inner().clone()),
     };
     c.begin_trip();
     Ok((c, trips))

@@ -1,8 +1,8 @@
 //! `pcsim scenario`: the complete scenario as commented TOML that parses back to itself.
 
 use super::{
-    target_force_n, ActsOn, CatenaryPreset, ControllerKind, PantographPreset, RepetitiveLearning, RepetitivePeriods,
-    Scenario, DEFAULT_SPANS,
+    target_force_n, ActsOn, CatenaryPreset, ControllerKind, PantographPreset, RepetitiveLearning,
+    RepetitivePeriods, Scenario, DEFAULT_SPANS,
 };
 
 /// A TOML float that parses back to the same `f64` (Rust's `{:?}` is the shortest exact form).
@@ -721,13 +721,72 @@ pub(super) fn commented(s: &Scenario) -> String {
     o.section(
         "control.repetitive",
         "Position-indexed repetitive controller (controller = \"repetitive\", beyond the paper:\n\
-         docs/beyond.md). By default it learns trip to trip (learning = \"trips\"): a map of the\n\
-         torque along the whole line is played ahead of the actuator delay, and updated after\n\
-         each of `trips` learning trips over the same line from the whole recorded error\n\
-         (zero-phase, through the inverse plant response and the filter Q); then the measured\n\
-         run. learning = \"online\" learns within the run over one period of the line. Its\n\
-         delays, sample time and torque limit (torque_limit_nm) are those above; the plant's\n\
-         torque -> force response is identified by the simulation before the run.",
+         docs/beyond.md), online learning (control.ilc.learning set to \"online\"): it learns, pass\n\
+         after pass, the torque pattern over one period of the line and plays it ahead of the\n\
+         actuator delay. Its delays, sample time and torque limit (torque_limit_nm) are those\n\
+         above; the plant's torque -> force response at the learned harmonics is identified by\n\
+         the simulation before the run.",
+    );
+    num(
+        &mut o,
+        "learning_gain",
+        "Learning gain γ per pass, dimensionless. In (0, 2].",
+        rp.learning_gain,
+        drp.learning_gain,
+    );
+    num(
+        &mut o,
+        "forgetting",
+        "Forgetting factor λ per pass, dimensionless. In [0, 1).",
+        rp.forgetting,
+        drp.forgetting,
+    );
+    o.key(
+        "harmonics",
+        &format!(
+            "Harmonics per period. Integer in 1..=4096. Default: {}.",
+            drp.harmonics
+        ),
+        rp.harmonics.to_string(),
+    );
+    num(
+        &mut o,
+        "max_freq_hz",
+        "Highest harmonic frequency that learns and plays, Hz. In (0, 1e4].",
+        rp.max_freq_hz,
+        drp.max_freq_hz,
+    );
+    let names: Vec<&str> = RepetitivePeriods::ALL.iter().map(|p| p.name()).collect();
+    o.key(
+        "periods",
+        &format!(
+            "Periods learned. Choices: {}. \"lcm\": one table over the least common multiple of\n\
+             span and joint spacing (204 m by default); \"span\": one over the span;\n\
+             \"span-and-joint\": one over the span plus one over the joint spacing. Default: {}.",
+            choices(&names),
+            q(drp.periods.name())
+        ),
+        q(rp.periods.name()),
+    );
+    num(
+        &mut o,
+        "feedback_gain",
+        "Proportional feedback gain, N m per N. >= 0 (0: off).",
+        rp.feedback_gain,
+        drp.feedback_gain,
+    );
+
+    // [control.ilc]
+    let ip = &co.ilc;
+    let dip = &dco.ilc;
+    o.section(
+        "control.ilc",
+        "How controller = \"repetitive\" learns, and trip-to-trip learning (beyond the paper:\n\
+         docs/beyond.md, pcs_control::ilc). With learning set to \"trips\" a map of the torque along\n\
+         the whole line is played ahead of the actuator delay and updated after each of `trips`\n\
+         learning trips over the same line from the whole recorded error (zero-phase, through\n\
+         the inverse plant response and the filter Q); then the measured run is made.\n\
+         \"online\" uses [control.repetitive] within the run.",
     );
     let lnames: Vec<&str> = RepetitiveLearning::ALL.iter().map(|p| p.name()).collect();
     o.key(
@@ -735,46 +794,46 @@ pub(super) fn commented(s: &Scenario) -> String {
         &format!(
             "How it learns. Choices: {}. Default: {}.",
             choices(&lnames),
-            q(drp.learning.name())
+            q(dip.learning.name())
         ),
-        q(rp.learning.name()),
+        q(ip.learning.name()),
     );
     o.key(
         "trips",
         &format!(
-            "Trip learning: learning trips before the measured run. Integer in 0..=1000.\n\
+            "Learning trips before the measured run. Integer in 0..=1000.\n\
              Default: {}.",
-            drp.trips
+            dip.trips
         ),
-        rp.trips.to_string(),
+        ip.trips.to_string(),
     );
     num(
         &mut o,
         "trip_gain",
-        "Trip learning: learning gain γ per trip, dimensionless. In (0, 2].",
-        rp.trip_gain,
-        drp.trip_gain,
+        "Learning gain γ per trip, dimensionless. In (0, 2].",
+        ip.trip_gain,
+        dip.trip_gain,
     );
     num(
         &mut o,
         "low_cut_hz",
-        "Trip learning: Q rises from 0 at DC to 1 here, Hz. In [0, pass_hz).",
-        rp.low_cut_hz,
-        drp.low_cut_hz,
+        "Q rises from 0 at DC to 1 here, Hz. In [0, pass_hz).",
+        ip.low_cut_hz,
+        dip.low_cut_hz,
     );
     num(
         &mut o,
         "pass_hz",
-        "Trip learning: Q = 1 up to here, Hz. In (0, 1e4].",
-        rp.pass_hz,
-        drp.pass_hz,
+        "Q = 1 up to here, Hz. In (0, 1e4].",
+        ip.pass_hz,
+        dip.pass_hz,
     );
     num(
         &mut o,
         "stop_hz",
-        "Trip learning: Q = 0 from here on (raised cosine from pass_hz), Hz. In (pass_hz, 1e4].",
-        rp.stop_hz,
-        drp.stop_hz,
+        "Q = 0 from here on (raised cosine from pass_hz), Hz. In (pass_hz, 1e4].",
+        ip.stop_hz,
+        dip.stop_hz,
     );
     let bands = |v: &[[f64; 2]]| {
         format!(
@@ -788,75 +847,27 @@ pub(super) fn commented(s: &Scenario) -> String {
     o.key(
         "notches_hz",
         &format!(
-            "Trip learning: bands [from, to] where Q = 0, Hz (0 <= from < to; at most 16).\n\
+            "Bands [from, to] where Q = 0, Hz (0 <= from < to; at most 16).\n\
              Default: {}.",
-            bands(&drp.notches_hz)
+            bands(&dip.notches_hz)
         ),
-        bands(&rp.notches_hz),
+        bands(&ip.notches_hz),
     );
     num(
         &mut o,
         "grid_m",
-        "Trip learning: node spacing of the line map, m. In (0, 10].",
-        rp.grid_m,
-        drp.grid_m,
+        "Node spacing of the line map, m. In (0, 10].",
+        ip.grid_m,
+        dip.grid_m,
     );
     num(
         &mut o,
         "phase_guard_deg",
-        "Trip learning: phase guard, degrees. In [0, 180) (0: off). A 0.5 Hz band whose\n\
+        "Phase guard, degrees. In [0, 180) (0: off). A 0.5 Hz band whose\n\
          response, estimated from the trip-to-trip changes, differs in phase from the\n\
          identified one by more than this stops learning.",
-        rp.phase_guard_deg,
-        drp.phase_guard_deg,
-    );
-    num(
-        &mut o,
-        "learning_gain",
-        "Online learning: learning gain γ per pass, dimensionless. In (0, 2].",
-        rp.learning_gain,
-        drp.learning_gain,
-    );
-    num(
-        &mut o,
-        "forgetting",
-        "Online learning: forgetting factor λ per pass, dimensionless. In [0, 1).",
-        rp.forgetting,
-        drp.forgetting,
-    );
-    o.key(
-        "harmonics",
-        &format!(
-            "Online learning: harmonics per period. Integer in 1..=4096. Default: {}.",
-            drp.harmonics
-        ),
-        rp.harmonics.to_string(),
-    );
-    num(
-        &mut o,
-        "max_freq_hz",
-        "Online learning: highest harmonic frequency that learns and plays, Hz. In (0, 1e4].",
-        rp.max_freq_hz,
-        drp.max_freq_hz,
-    );
-    let names: Vec<&str> = RepetitivePeriods::ALL.iter().map(|p| p.name()).collect();
-    o.key(
-        "periods",
-        &format!(
-            "Online learning: periods learned. Choices: {}. \"lcm\": one table over the least common multiple of\n\
-             span and joint spacing (204 m by default); \"span\": one over the span;\n\
-             \"span-and-joint\": one over the span plus one over the joint spacing. Default: {}.",
-            choices(&names),
-            q(drp.periods.name())
-        ),
-        q(rp.periods.name()),
-    );
-    num(
-        &mut o,
-        "feedback_gain",
-        "Online learning: proportional feedback gain, N m per N. >= 0 (0: off).",
-        rp.feedback_gain,
-        drp.feedback_gain,
+        ip.phase_guard_deg,
+        dip.phase_guard_deg,
     );
 
     // [output]

@@ -453,49 +453,50 @@ impl Scenario {
             }
         }
         self.validate_dmc()?;
-        self.validate_repetitive()
+        self.validate_repetitive()?;
+        self.validate_ilc()
     }
 
-    fn validate_repetitive(&self) -> R {
-        let r = &self.control.repetitive;
+    fn validate_ilc(&self) -> R {
+        let r = &self.control.ilc;
         if r.trips > 1000 {
             return Err(ScenarioError::field(
-                "control.repetitive.trips",
+                "control.ilc.trips",
                 r.trips,
                 "must be an integer in 0..=1000",
             ));
         }
         if !(r.trip_gain.is_finite() && r.trip_gain > 0.0 && r.trip_gain <= 2.0) {
             return Err(ScenarioError::field(
-                "control.repetitive.trip_gain",
+                "control.ilc.trip_gain",
                 r.trip_gain,
                 "must be in (0, 2]",
             ));
         }
         if !(r.pass_hz.is_finite() && r.pass_hz > 0.0 && r.pass_hz <= 1e4) {
             return Err(ScenarioError::field(
-                "control.repetitive.pass_hz",
+                "control.ilc.pass_hz",
                 r.pass_hz,
                 "must be in (0, 1e4] Hz",
             ));
         }
         if !(r.stop_hz.is_finite() && r.stop_hz > r.pass_hz && r.stop_hz <= 1e4) {
             return Err(ScenarioError::field(
-                "control.repetitive.stop_hz",
+                "control.ilc.stop_hz",
                 r.stop_hz,
                 format!("must be in (pass_hz = {}, 1e4] Hz", r.pass_hz),
             ));
         }
         if !(r.low_cut_hz.is_finite() && r.low_cut_hz >= 0.0 && r.low_cut_hz < r.pass_hz) {
             return Err(ScenarioError::field(
-                "control.repetitive.low_cut_hz",
+                "control.ilc.low_cut_hz",
                 r.low_cut_hz,
                 format!("must be in [0, pass_hz = {}) Hz", r.pass_hz),
             ));
         }
         if r.notches_hz.len() > pcs_control::ilc::MAX_NOTCHES {
             return Err(ScenarioError::field(
-                "control.repetitive.notches_hz",
+                "control.ilc.notches_hz",
                 format!("{} bands", r.notches_hz.len()),
                 "must have at most 16 bands",
             ));
@@ -503,7 +504,7 @@ impl Scenario {
         for (i, [a, b]) in r.notches_hz.iter().enumerate() {
             if !(a.is_finite() && b.is_finite() && *a >= 0.0 && b > a) {
                 return Err(ScenarioError::field(
-                    &format!("control.repetitive.notches_hz[{i}]"),
+                    &format!("control.ilc.notches_hz[{i}]"),
                     format!("[{a}, {b}]"),
                     "must be [from, to] with 0 <= from < to, Hz",
                 ));
@@ -511,18 +512,23 @@ impl Scenario {
         }
         if !(r.phase_guard_deg.is_finite() && (0.0..180.0).contains(&r.phase_guard_deg)) {
             return Err(ScenarioError::field(
-                "control.repetitive.phase_guard_deg",
+                "control.ilc.phase_guard_deg",
                 r.phase_guard_deg,
                 "must be in [0, 180) degrees (0: off)",
             ));
         }
         if !(r.grid_m.is_finite() && r.grid_m > 0.0 && r.grid_m <= 10.0) {
             return Err(ScenarioError::field(
-                "control.repetitive.grid_m",
+                "control.ilc.grid_m",
                 r.grid_m,
                 "must be in (0, 10] m",
             ));
         }
+        Ok(())
+    }
+
+    fn validate_repetitive(&self) -> R {
+        let r = &self.control.repetitive;
         if !(r.learning_gain.is_finite() && r.learning_gain > 0.0 && r.learning_gain <= 2.0) {
             return Err(ScenarioError::field(
                 "control.repetitive.learning_gain",

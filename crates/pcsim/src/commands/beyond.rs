@@ -669,10 +669,7 @@ fn guarded(name: &str, f: impl FnOnce() -> RobRow) -> RobRow {
 
 /// The predicted convergence factor `max_f |Q(f) (1 − γ P_case(f)/P_model(f))|` over the
 /// identified frequencies.
-fn convergence_factor(
-    ilc: &IlcSettings,
-    case: &[pcs_control::repetitive::ResponsePoint],
-) -> f64 {
+fn convergence_factor(ilc: &IlcSettings, case: &[pcs_control::repetitive::ResponsePoint]) -> f64 {
     let mut p = pcs_control::ilc::IlcParams::default_for(1e-3, 0.0, 1.0, 0.0, 0.0);
     p.low_cut_hz = ilc.low_cut_hz;
     p.pass_hz = ilc.pass_hz;
@@ -735,7 +732,12 @@ fn one_robust(name: &str, s: Scenario, ilc: &IlcSettings, quick: bool) -> RobRow
         .rev()
         .find_map(|t| t.update.as_ref())
         .map(|u| {
-            let j = |v: &[f64]| v.iter().map(|b| b.to_string()).collect::<Vec<_>>().join(" ");
+            let j = |v: &[f64]| {
+                v.iter()
+                    .map(|b| b.to_string())
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            };
             match (u.growing_bands.is_empty(), u.guarded_bands.is_empty()) {
                 (true, true) => String::new(),
                 (false, true) => format!("growing {}", j(&u.growing_bands)),

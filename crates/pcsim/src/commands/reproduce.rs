@@ -117,7 +117,9 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
         }
         None => None,
     };
-    let base = study::base_scenario();
+    let mut base = study::base_scenario();
+    // The repetitive column is the trip-to-trip ILC, the named controller of issue 8.
+    base.control.ilc.learning = pcs_sim::scenario::RepetitiveLearning::Trips;
     let delays: &[f64] = if args.quick {
         &study::QUICK_DELAYS_MS
     } else {
@@ -840,7 +842,9 @@ fn long_line(st: &Study) -> Result<LongLine, CliError> {
     s.control.actuator_delay_ms = HEADLINE_DELAY_MS;
     let c = s.catenary_values();
     let period_m = tuning::lcm_m(c.span_m, c.joint_spacing_m);
-    let long = tuning::with_learning_passes(&s, period_m, LONG_LINE_PASSES);
+    let mut long = tuning::with_learning_passes(&s, period_m, LONG_LINE_PASSES);
+    // This run measures the online setting (learning within the run), which needs the long line.
+    long.control.ilc.learning = pcs_sim::scenario::RepetitiveLearning::Online;
     long.validate()
         .map_err(|e| CliError::Input(e.to_string()))?;
     let cat = pcs_sim::build::catenary(&long)?;
@@ -887,8 +891,8 @@ fn beyond_section(st: &Study, long: &LongLine) -> Vec<Block> {
     let c = s.catenary_values();
     let period = tuning::lcm_m(c.span_m, c.joint_spacing_m);
     v.push(Block::Paragraph(format!(
-        "Not part of the paper and not used by any claim (issue 8, docs/beyond.md). The repetitive controller (control.controller = \"repetitive\", pcs_control::repetitive) learns, pass after pass, the torque pattern over one period of the line indexed by the train's position ({period} m, the LCM of the {} m span and the {} m joint spacing; {} harmonics, learning up to {} Hz, γ = {} and λ = {} per pass, no feedback) and plays it ahead of the actuator delay. It divides its update by the plant's torque → force response, identified once in this run ({} frequencies, 0.5–{} Hz, sines of 20 N m; pcs_sim::build::repetitive_response). It is a column of Tables 2–4 and results.csv and a dashed curve in Fig. 8 and is added to Figs. 13–14, with the same plant, delays and (absent) torque limit as the paper's controllers.",
-        c.span_m, c.joint_spacing_m, r.harmonics, r.max_freq_hz, r.learning_gain, r.forgetting,
+        "Not part of the paper and not used by any claim (issue 8, docs/beyond.md). The repetitive controller (control.controller = \"repetitive\", here with control.ilc.learning = \"trips\": trip-to-trip iterative learning control, pcs_control::ilc) holds a map of the torque along the whole line, indexed by the train's position, and plays it ahead of the actuator delay; after each of {} learning trips over the same line it updates the map offline from the whole recorded error (zero-phase: through the inverse of the plant's torque → force response, γ = {} per trip, Q flat {}–{} Hz, zero from {} Hz and over {:?} Hz, phase guard {}°), then the measured run is made. The response is identified once in this run ({} frequencies, up to {} Hz, sines of 20 N m; pcs_sim::build::repetitive_response). It is a column of Tables 2–4 and results.csv and a dashed curve in Fig. 8 and is added to Figs. 13–14, with the same plant, line, delays and (absent) torque limit as the paper's controllers.",
+        s.control.ilc.trips, s.control.ilc.trip_gain, s.control.ilc.low_cut_hz, s.control.ilc.pass_hz, s.control.ilc.stop_hz, s.control.ilc.notches_hz, s.control.ilc.phase_guard_deg,
         st.models.frequency_response.as_ref().map_or(0, |x| x.len()),
         st.models.frequency_response.as_ref().and_then(|x| x.last()).map_or(0.0, |p| p.freq_hz),
     )));
@@ -902,7 +906,7 @@ fn beyond_section(st: &Study, long: &LongLine) -> Vec<Block> {
     };
     let h = HEADLINE_DELAY_MS;
     v.push(Block::Paragraph(format!(
-        "On the default line it has not learned: the statistics window starts {:.0} m after the train's start ({w0:.0} m − {:.0} m), less than one {period} m period, so the window is seen during the first pass. Measured here (uncontrolled σ {}): without delay {}, at {h} ms + {h} ms {}; over the whole grid its σ ranges {}. That is the honest result on the paper's line: no reduction to speak of.",
+        "On the default line (window from {:.0} m after the start at {:.0} m; every learning trip runs the same line), measured here (uncontrolled σ {}): without delay {}, at {h} ms + {h} ms {}; over the whole grid its σ ranges {}. The delays are exact position shifts of the map, so its σ hardly depends on them.",
         w0 - s.train.start_m,
         s.train.start_m,
         s0.map_or("n/a".into(), |z| format!("{z:.3} N")),
@@ -929,7 +933,10 @@ fn beyond_section(st: &Study, long: &LongLine) -> Vec<Block> {
         "largest torque (N m)",
     ]);
     let z = long.none.as_ref().ok().map(|x| x.0);
-    for (name, r) in [("no control", &long.none), ("repetitive", &long.repetitive)] {
+    for (name, r) in [
+        ("no control", &long.none),
+        ("repetitive (online)", &long.repetitive),
+    ] {
         let [a, b, c] = cell(r);
         let ch = match (r, z) {
             (Ok((x, _, _)), Some(z)) => format!("{:+.2}", 100.0 * (x - z) / z),
@@ -938,13 +945,14 @@ fn beyond_section(st: &Study, long: &LongLine) -> Vec<Block> {
         t.push([name.to_string(), a, ch, b, c]);
     }
     v.push(Block::Paragraph(format!(
-        "Lengthened line, measured in this run ({:.2} s): {} spans instead of {}, the train starts at {} m as usual and runs {LONG_LINE_PASSES} × {period} m before the same 24-span window (from {:.0} m; pcs_sim::tuning::with_learning_passes), at {h} ms sensor + {h} ms actuator delay, with the response identified on the default line and no torque limit.",
+        "The online setting (control.ilc.learning = \"online\": {} harmonics over one {period} m period, learning within the run up to {} Hz, γ = {} and λ = {} per pass) cannot learn on the default line, whose window begins less than one period after the start; on a lengthened line, measured in this run ({:.2} s): {} spans instead of {}, the train starts at {} m as usual and runs {LONG_LINE_PASSES} × {period} m before the same 24-span window (from {:.0} m; pcs_sim::tuning::with_learning_passes), at {h} ms sensor + {h} ms actuator delay, with the response identified on the default line and no torque limit.",
+        r.harmonics, r.max_freq_hz, r.learning_gain, r.forgetting,
         long.wall_s, long.spans, c.spans, s.train.start_m, long.window_start_m
     )));
     v.push(Block::table(
         t,
         Some(&format!(
-            "Repetitive control after {LONG_LINE_PASSES} learning passes, {h} ms + {h} ms delay"
+            "Online repetitive setting after {LONG_LINE_PASSES} learning passes on the lengthened line, {h} ms + {h} ms delay"
         )),
     ));
     v.push(Block::Paragraph("More in `pcsim beyond` and docs/beyond.md: every delay 0–30 ms in each mode against the paper's controllers and a PID tuned per delay, all with a 200 N m torque limit, robustness to k_eq, kc, speed, span and noise, and the learning curve over the passes.".into()));
