@@ -52,9 +52,15 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
         ("control.gain_scale", "0.1"),
     ])?;
     let plant = pcs_sim::build::plant(&dmcf, cat.clone())?;
-    let t0 = Instant::now();
-    let model = pcs_sim::identify::step_response(&dmcf, &plant)?;
-    let t_ident = t0.elapsed().as_secs_f64();
+    let mut t_idents = Vec::new();
+    let mut model = None;
+    for _ in 0..n {
+        let t0 = Instant::now();
+        model = Some(pcs_sim::identify::step_response(&dmcf, &plant)?);
+        t_idents.push(t0.elapsed().as_secs_f64());
+    }
+    let model = model.expect("at least one identification");
+    let t_ident = median(t_idents);
     // The four configurations are run round-robin, so that a burst of load on this shared
     // machine hits all of them alike and the ratios stay meaningful.
     let configs: [(&Scenario, Option<&pcs_sim::identify::StepResponse>); 4] = [
@@ -146,6 +152,15 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
     row(
         "DMC step-response identification, s",
         format!("{t_ident:.3}"),
+    );
+    // A `pcsim run` with a DMC controller identifies its model first: the honest whole cost.
+    row(
+        "  share of a DMC-Fuzzy-PID run (identification + loop)",
+        format!("{:.0} %", t_ident / (t_ident + w_dmcf) * 100.0),
+    );
+    row(
+        "  (identification + DMC-Fuzzy-PID loop) / uncontrolled",
+        format!("{:.2}", (t_ident + w_dmcf) / w_mb),
     );
     row(
         "improved fuzzy PID update, full inference, µs",
