@@ -30,6 +30,16 @@
 //! [`TripReport::growing_bands`] flags the 1 Hz bands whose error grew since the previous trip
 //! (the sign of a band that does not converge).
 //!
+//! ## Safeguard
+//! Where the model is wrong (or the plant leaves the linear regime, e.g. the contact opens), an
+//! update can make the next trip worse. The trip-level [`Safeguard`] (on by default) compares
+//! each trip's measure (given by the caller, e.g. the windowed 20 Hz σ, with its contact loss)
+//! with the best trip so far; a trip worse by more than a tolerance, or with more loss of
+//! contact, is rejected: the best map is restored, γ is halved (not below a floor; a rejection
+//! at the floor freezes the learning) and the update is made again from the best trip's record.
+//! So the best trip's measure never increases, and [`Ilc::restore_best`] gives the map that
+//! achieved it.
+//!
 //! [`Ilc::step`] allocates nothing (map and record are allocated at construction); the update
 //! ([`Ilc::end_trip`]) allocates and runs between trips. Sign convention of the crate: the output
 //! is a hinge torque, positive raises the head.
@@ -84,6 +94,67 @@ pub struct IlcParams {
     /// map, not by noise) and where `P̂` and the model `P` differ in phase by more than
     /// this is switched off for good (Q = 0 there: its map content is removed too). Default 60°.
     pub phase_guard_deg: Option<f64>,
+    /// Trip-level safeguard (`None`: off; see [`Safeguard`]). Default on, with
+    /// [`Safeguard::default`].
+    pub safeguard: Option<Safeguard>,
+}
+
+/// The trip-level safeguard of [`Ilc`] (standard in practical ILC: a monotone-in-the-best
+/// iteration with step halving).
+///
+/// After each trip its *measure* (a number where smaller is better: the caller's score given to
+/// [`Ilc::end_trip_scored`], e.g. the windowed 20 Hz σ of the contact force, or else the RMS of
+/// the recorded error) and its contact loss are compared with the best trip so far. The trip is
+/// **rejected** when its measure exceeds the best one by more than `tolerance` (relative), when
+/// it lost contact more than the best trip, or when it failed (a non-finite measure). On a
+/// rejection the map is restored to the best trip's map and the learning gain is halved, and the
+/// update is made from the best trip's record with the halved gain. The gain is not halved below
+/// `γ / 2^max_halvings`; a rejection at that floor **freezes** the learning (the map stays the
+/// best one). A trip is the new best when it is accepted and lexicographically better in
+/// (contact loss, measure). [`Ilc::restore_best`] puts the best map back (for the evaluation).
+/// The gain is never raised again.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Safeguard {
+    /// Relative tolerance on the measure, dimensionless (`0..=1`). Default 0.02: a trip more than
+    /// 2 % worse than the best one is rejected.
+    pub tolerance: f64,
+    /// Most halvings of the learning gain (`0..=20`); the floor is `γ / 2^max_halvings`.
+    /// Default 4 (γ = 0.5 → floor 0.03125).
+    pub max_halvings: u32,
+}
+
+impl Default for Safeguard {
+    fn default() -> Self {
+        Safeguard {
+            tolerance: 0.02,
+            max_halvings: 4,
+        }
+    }
+}
+
+/// A trip's score for the safeguard ([`Ilc::end_trip_scored`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TripScore {
+    /// The trip's measure, any unit, smaller is better (non-finite: the trip failed).
+    pub measure: f64,
+    /// Share of the trip (or its window) without contact, %.
+    pub contact_loss_pct: f64,
+}
+
+/// What the safeguard did after a trip ([`TripReport::safeguard`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SafeguardAction {
+    /// The safeguard is off.
+    Off,
+    /// The trip was accepted and is the best so far (the first trip always is).
+    Best,
+    /// The trip was accepted (within the tolerance of the best) but is not the best.
+    Accepted,
+    /// The trip was rejected: the map was restored to the best one, the gain halved and the
+    /// update made from the best trip.
+    Rejected,
+    /// Rejected at the gain floor (or earlier frozen): the map stays the best one, no update.
+    Frozen,
 }
 
 /// Width of the bands of the phase guard, Hz.
@@ -122,6 +193,7 @@ impl IlcParams {
             }],
             output_limit_nm: None,
             phase_guard_deg: Some(60.0),
+            safeguard: Some(Safeguard::default()),
         }
     }
 
@@ -237,6 +309,22 @@ impl IlcParams {
                 ));
             }
         }
+        if let Some(sg) = self.safeguard {
+            if !(sg.tolerance.is_finite() && (0.0..=1.0).contains(&sg.tolerance)) {
+                return Err(ControlError::out_of_range(
+                    &f("safeguard_tolerance"),
+                    sg.tolerance,
+                    "0..=1 (a fraction)",
+                ));
+            }
+            if sg.max_halvings > 20 {
+                return Err(ControlError::out_of_range(
+                    &f("safeguard_halvings"),
+                    sg.max_halvings,
+                    "0..=20",
+                ));
+            }
+        }
         Ok(())
     }
 
@@ -306,6 +394,28 @@ pub struct TripReport {
     pub map_rms_nm: f64,
     /// Largest |value| of the new map, N m.
     pub map_max_nm: f64,
+    /// The trip's measure used by the safeguard (the caller's score, or `error_rms_n`).
+    pub measure: f64,
+    /// What the safeguard did ([`SafeguardAction::Off`] when it is off).
+    pub safeguard: SafeguardAction,
+    /// The best trip so far (after this one), when the safeguard is on.
+    pub best_trip: Option<usize>,
+    /// The learning gain of this update (after any halving), dimensionless (0 when frozen).
+    pub learning_gain: f64,
+}
+
+/// Spectra (U, E) per FFT bin of a map and its recorded error.
+type Spectra = Vec<((f64, f64), (f64, f64))>;
+
+/// The best trip so far (safeguard).
+#[derive(Debug, Clone)]
+struct BestTrip {
+    trip: usize,
+    measure: f64,
+    loss_pct: f64,
+    map: Vec<f64>,
+    spec: Spectra,
+    df: f64,
 }
 
 /// The trip-to-trip ILC controller (see the module docs).
@@ -321,9 +431,16 @@ pub struct Ilc {
     trips: usize,
     prev_bands: Vec<f64>,
     /// Spectra (U, E) of the previous update, per FFT bin.
-    prev_spec: Vec<((f64, f64), (f64, f64))>,
+    prev_spec: Spectra,
     /// Bands switched off by the phase guard.
     guarded: Vec<bool>,
+    /// The current learning gain (halved by the safeguard).
+    gain: f64,
+    /// Halvings done by the safeguard.
+    halvings: u32,
+    /// The safeguard froze the learning.
+    frozen: bool,
+    best: Option<BestTrip>,
 }
 
 impl Ilc {
@@ -333,6 +450,7 @@ impl Ilc {
         params.validate()?;
         let n = params.nodes();
         Ok(Ilc {
+            gain: params.learning_gain,
             params,
             map: vec![0.0; n],
             err_sum: vec![0.0; n],
@@ -344,6 +462,9 @@ impl Ilc {
             prev_bands: Vec::new(),
             prev_spec: Vec::new(),
             guarded: Vec::new(),
+            halvings: 0,
+            frozen: false,
+            best: None,
         })
     }
 
@@ -374,6 +495,33 @@ impl Ilc {
     /// Trips finished (updates done).
     pub fn trips(&self) -> usize {
         self.trips
+    }
+
+    /// The current learning gain, dimensionless (the safeguard halves it on a rejection).
+    pub fn learning_gain(&self) -> f64 {
+        self.gain
+    }
+
+    /// Whether the safeguard has frozen the learning.
+    pub fn frozen(&self) -> bool {
+        self.frozen
+    }
+
+    /// The best trip so far and its measure (safeguard on and at least one trip scored).
+    pub fn best_trip(&self) -> Option<(usize, f64)> {
+        self.best.as_ref().map(|b| (b.trip, b.measure))
+    }
+
+    /// Puts the best trip's map back (the map the best trip played). Returns `false` (and
+    /// changes nothing) when there is no best trip (safeguard off, or no trip scored yet).
+    pub fn restore_best(&mut self) -> bool {
+        match &self.best {
+            Some(b) => {
+                self.map.copy_from_slice(&b.map);
+                true
+            }
+            None => false,
+        }
     }
 
     /// The map's torque at position `x_m` (m), N m: linear interpolation, 0 outside the map.
@@ -445,136 +593,115 @@ impl Ilc {
         (e, first.zip(last))
     }
 
-    /// The offline update after a trip (module docs), then [`Ilc::begin_trip`]. Returns `None`
-    /// (and changes nothing but the record) when the trip recorded fewer than two samples or no
-    /// speed.
+    /// The offline update after a trip (module docs), then [`Ilc::begin_trip`], with the
+    /// safeguard (if on) judging the trip by the RMS of its recorded error and no contact loss.
+    /// See [`Ilc::end_trip_scored`].
     pub fn end_trip(&mut self) -> Option<TripReport> {
+        self.end_trip_scored(None)
+    }
+
+    /// The offline update after a trip (module docs), then [`Ilc::begin_trip`]. `score` is the
+    /// trip's measure for the safeguard ([`Safeguard`]; `None`: the RMS of the recorded error,
+    /// no contact loss). Returns `None` (and changes nothing but the record) when the trip
+    /// recorded fewer than two samples or no speed, unless the safeguard rejects it (a failed
+    /// trip with a non-finite score): then the best map is restored and the gain halved as for
+    /// any rejection.
+    pub fn end_trip_scored(&mut self, score: Option<TripScore>) -> Option<TripReport> {
         let (e, range) = self.recorded_error();
         let samples: usize = self.err_n.iter().map(|&c| c as usize).sum();
-        let (Some((i0, i1)), Some((t0, x0))) = (range, self.first) else {
+        let record = match (range, self.first) {
+            (Some((i0, i1)), Some((t0, x0))) => {
+                let (t1, x1) = self.last;
+                (samples >= 2 && t1 > t0 && x1 > x0).then_some((i0, i1, (x1 - x0) / (t1 - t0)))
+            }
+            _ => None,
+        };
+        let failed = score.is_some_and(|s| !s.measure.is_finite());
+        let Some((i0, i1, v)) = record else {
+            if failed && self.params.safeguard.is_some() && self.best.is_some() {
+                self.reject();
+            }
             self.begin_trip();
             return None;
         };
-        let (t1, x1) = self.last;
-        if samples < 2 || t1 <= t0 || x1 <= x0 {
-            self.begin_trip();
-            return None;
-        }
-        let v = (x1 - x0) / (t1 - t0);
-        let p = &self.params;
+        let covered = (i1 - i0 + 1) as f64;
+        let err_rms = (e[i0..=i1].iter().map(|x| x * x).sum::<f64>() / covered).sqrt();
+        let (measure, loss) = match score {
+            Some(s) => (s.measure, s.contact_loss_pct),
+            None => (err_rms, 0.0),
+        };
         let n = self.map.len();
         let npad = (2 * n).next_power_of_two();
-        let mut ue: Vec<(f64, f64)> = vec![(0.0, 0.0); npad];
-        // One complex FFT for two real signals: z = u + i e.
-        for i in 0..n {
-            ue[i] = (self.map[i], e[i]);
-        }
-        fft(&mut ue, false);
-        let df = v / (npad as f64 * p.grid_m);
-        // Split the two spectra: U = (Z + conj Z[−k]) / 2, E = (Z − conj Z[−k]) / (2i).
-        let spec: Vec<((f64, f64), (f64, f64))> = (0..npad)
-            .map(|k| {
-                let kn = (npad - k) % npad;
-                let (zr, zi) = ue[k];
-                let (cr, ci) = (ue[kn].0, -ue[kn].1);
-                (
-                    (0.5 * (zr + cr), 0.5 * (zi + ci)),
-                    (0.5 * (zi - ci), -0.5 * (zr - cr)),
-                )
-            })
-            .collect();
-        let gbands = (p.stop_hz / GUARD_BAND_HZ).ceil() as usize + 1;
-        if self.guarded.len() != gbands {
-            self.guarded = vec![false; gbands];
-        }
-        if let (Some(lim_deg), true) = (p.phase_guard_deg, self.prev_spec.len() == npad) {
-            // Per band: Σ ΔE ΔU* and Σ |ΔU|² over the positive bins, and the model's Σ P |ΔU|².
-            let mut acc = vec![(0.0, 0.0, 0.0, 0.0, 0.0, 0.0); gbands];
-            for k in 1..npad / 2 {
-                let f = k as f64 * df;
-                let b = (f / GUARD_BAND_HZ) as usize;
-                if b >= gbands {
-                    break;
-                }
-                let ((ur, ui), (er, ei)) = spec[k];
-                let ((pur, pui), (per, pei)) = self.prev_spec[k];
-                let (dur, dui, der, dei) = (ur - pur, ui - pui, er - per, ei - pei);
-                let w = dur * dur + dui * dui;
-                let (lr, li) = inverse_response(&p.response, f);
-                let gm = 1.0 / (lr * lr + li * li);
-                // P = conj(1/P) / |1/P|².
-                let (pr, pi) = (lr * gm, -li * gm);
-                let a = &mut acc[b];
-                a.0 += der * dur + dei * dui;
-                a.1 += dei * dur - der * dui;
-                a.2 += w;
-                a.3 += pr * w;
-                a.4 += pi * w;
-                a.5 += der * der + dei * dei;
-            }
-            let cos_lim = lim_deg.to_radians().cos();
-            // Bands whose map hardly changed (edge leakage) are not judged.
-            let du_max = acc.iter().fold(0.0f64, |m, a| m.max(a.2));
-            for (b, a) in acc.iter().enumerate() {
-                if a.2 < GUARD_MIN_SHARE * du_max {
-                    continue;
-                }
-                // Only bands where the change of the error is explained by the change of the map
-                // (coherence |Σ ΔE ΔU*|² / (Σ|ΔE|² Σ|ΔU|²) ≥ ½), not by noise, are judged.
-                let coh = (a.0 * a.0 + a.1 * a.1) / (a.5 * a.2);
-                if a.2 <= 0.0 || a.5 <= 0.0 || coh < 0.5 || self.guarded[b] {
-                    continue;
-                }
-                // Phase of P̂ against the model's (both |ΔU|²-weighted band means).
-                let (hr, hi) = (a.0 / a.2, a.1 / a.2);
-                let (mr, mi) = (a.3 / a.2, a.4 / a.2);
-                let dot = hr * mr + hi * mi;
-                let norm = hr.hypot(hi) * mr.hypot(mi);
-                if norm > 0.0 && dot < cos_lim * norm {
-                    self.guarded[b] = true;
+        let spec = self.spectra(&e);
+        let df = v / (npad as f64 * self.params.grid_m);
+        self.phase_guard(&spec, df);
+
+        // The safeguard's judgement of the trip just made (with the current map).
+        let action = match (self.params.safeguard, &self.best) {
+            (None, _) => SafeguardAction::Off,
+            _ if self.frozen => SafeguardAction::Frozen,
+            (Some(_), None) if measure.is_finite() => SafeguardAction::Best,
+            (Some(_), None) => SafeguardAction::Rejected,
+            (Some(sg), Some(b)) => {
+                if measure.is_finite()
+                    && measure <= b.measure * (1.0 + sg.tolerance)
+                    && loss <= b.loss_pct
+                {
+                    if loss < b.loss_pct || measure < b.measure {
+                        SafeguardAction::Best
+                    } else {
+                        SafeguardAction::Accepted
+                    }
+                } else {
+                    SafeguardAction::Rejected
                 }
             }
-        }
+        };
+        let action = match action {
+            SafeguardAction::Best => {
+                self.best = Some(BestTrip {
+                    trip: self.trips,
+                    measure,
+                    loss_pct: loss,
+                    map: self.map.clone(),
+                    spec: spec.clone(),
+                    df,
+                });
+                self.update(&spec, df);
+                action
+            }
+            SafeguardAction::Off | SafeguardAction::Accepted => {
+                self.update(&spec, df);
+                action
+            }
+            SafeguardAction::Rejected => {
+                if self.best.is_some() {
+                    self.reject()
+                } else {
+                    // A first trip that failed: nothing to restore; keep the map, halve.
+                    self.halve();
+                    SafeguardAction::Rejected
+                }
+            }
+            SafeguardAction::Frozen => SafeguardAction::Frozen,
+        };
+
+        let p = &self.params;
         let bands = (p.stop_hz / BAND_HZ).ceil() as usize;
         let mut band_e2 = vec![0.0; bands];
-        let mut out: Vec<(f64, f64)> = vec![(0.0, 0.0); npad];
-        for k in 0..npad {
-            let ((ur, ui), (er, ei)) = spec[k];
+        for (k, &(_, (er, ei))) in spec.iter().enumerate() {
             let signed = if k <= npad / 2 {
                 k as f64
             } else {
                 k as f64 - npad as f64
             };
-            let f = signed * df;
-            let b = (f.abs() / BAND_HZ) as usize;
+            let b = ((signed * df).abs() / BAND_HZ) as usize;
             if b < bands {
                 band_e2[b] += er * er + ei * ei;
             }
-            let gb = (f.abs() / GUARD_BAND_HZ) as usize;
-            let q = if gb < self.guarded.len() && self.guarded[gb] {
-                0.0
-            } else {
-                p.q(f)
-            };
-            if q == 0.0 {
-                continue;
-            }
-            let (lr, mut li) = inverse_response(&p.response, f.abs());
-            if f < 0.0 {
-                li = -li;
-            }
-            let g = p.learning_gain;
-            let (dr, di) = (er * lr - ei * li, er * li + ei * lr);
-            out[k] = (q * (ur - g * dr), q * (ui - g * di));
-        }
-        fft(&mut out, true);
-        let lim = p.output_limit_nm.unwrap_or(f64::INFINITY);
-        for i in 0..n {
-            self.map[i] = out[i].0.clamp(-lim, lim);
         }
         // Parseval: Σ|E_k|² = npad Σ e², so the band RMS over the covered nodes is
         // sqrt(Σ_band |E_k|² / (npad · covered)).
-        let covered = (i1 - i0 + 1) as f64;
         let band_rms: Vec<f64> = band_e2
             .iter()
             .map(|s| (s / (npad as f64 * covered)).sqrt())
@@ -588,7 +715,6 @@ impl Ilc {
                 }
             }
         }
-        let err_rms = (e[i0..=i1].iter().map(|x| x * x).sum::<f64>() / covered).sqrt();
         let map_rms = (self.map[i0..=i1].iter().map(|x| x * x).sum::<f64>() / covered).sqrt();
         let map_max = self.map.iter().fold(0.0f64, |m, x| m.max(x.abs()));
         let report = TripReport {
@@ -607,12 +733,169 @@ impl Ilc {
                 .collect(),
             map_rms_nm: map_rms,
             map_max_nm: map_max,
+            measure,
+            safeguard: action,
+            best_trip: self.best.as_ref().map(|b| b.trip),
+            learning_gain: if self.frozen { 0.0 } else { self.gain },
         };
         self.prev_bands = band_rms;
         self.prev_spec = spec;
         self.trips += 1;
         self.begin_trip();
         Some(report)
+    }
+
+    /// Halves the gain; at the floor, freezes instead. Returns whether it froze.
+    fn halve(&mut self) -> bool {
+        let max = self.params.safeguard.map_or(0, |s| s.max_halvings);
+        if self.halvings >= max {
+            self.frozen = true;
+        } else {
+            self.halvings += 1;
+            self.gain *= 0.5;
+        }
+        self.frozen
+    }
+
+    /// A rejection: the best map back, the gain halved and the update from the best trip (or
+    /// frozen at the floor).
+    fn reject(&mut self) -> SafeguardAction {
+        let Some(b) = self.best.take() else {
+            return SafeguardAction::Rejected;
+        };
+        self.map.copy_from_slice(&b.map);
+        let action = if self.halve() {
+            SafeguardAction::Frozen
+        } else {
+            self.update(&b.spec, b.df);
+            SafeguardAction::Rejected
+        };
+        self.best = Some(b);
+        action
+    }
+
+    /// The spectra (U, E) of the current map and a recorded error, zero padded to twice the
+    /// map's length (a power of two).
+    fn spectra(&self, e: &[f64]) -> Spectra {
+        let n = self.map.len();
+        let npad = (2 * n).next_power_of_two();
+        let mut ue: Vec<(f64, f64)> = vec![(0.0, 0.0); npad];
+        // One complex FFT for two real signals: z = u + i e.
+        for i in 0..n {
+            ue[i] = (self.map[i], e[i]);
+        }
+        fft(&mut ue, false);
+        // Split the two spectra: U = (Z + conj Z[−k]) / 2, E = (Z − conj Z[−k]) / (2i).
+        (0..npad)
+            .map(|k| {
+                let kn = (npad - k) % npad;
+                let (zr, zi) = ue[k];
+                let (cr, ci) = (ue[kn].0, -ue[kn].1);
+                (
+                    (0.5 * (zr + cr), 0.5 * (zi + ci)),
+                    (0.5 * (zi - ci), -0.5 * (zr - cr)),
+                )
+            })
+            .collect()
+    }
+
+    /// The phase guard (see [`IlcParams::phase_guard_deg`]) from this trip's spectra against
+    /// the previous trip's.
+    fn phase_guard(&mut self, spec: &Spectra, df: f64) {
+        let p = &self.params;
+        let npad = spec.len();
+        let gbands = (p.stop_hz / GUARD_BAND_HZ).ceil() as usize + 1;
+        if self.guarded.len() != gbands {
+            self.guarded = vec![false; gbands];
+        }
+        let (Some(lim_deg), true) = (p.phase_guard_deg, self.prev_spec.len() == npad) else {
+            return;
+        };
+        // Per band: Σ ΔE ΔU* and Σ |ΔU|² over the positive bins, and the model's Σ P |ΔU|².
+        let mut acc = vec![(0.0, 0.0, 0.0, 0.0, 0.0, 0.0); gbands];
+        for k in 1..npad / 2 {
+            let f = k as f64 * df;
+            let b = (f / GUARD_BAND_HZ) as usize;
+            if b >= gbands {
+                break;
+            }
+            let ((ur, ui), (er, ei)) = spec[k];
+            let ((pur, pui), (per, pei)) = self.prev_spec[k];
+            let (dur, dui, der, dei) = (ur - pur, ui - pui, er - per, ei - pei);
+            let w = dur * dur + dui * dui;
+            let (lr, li) = inverse_response(&p.response, f);
+            let gm = 1.0 / (lr * lr + li * li);
+            // P = conj(1/P) / |1/P|².
+            let (pr, pi) = (lr * gm, -li * gm);
+            let a = &mut acc[b];
+            a.0 += der * dur + dei * dui;
+            a.1 += dei * dur - der * dui;
+            a.2 += w;
+            a.3 += pr * w;
+            a.4 += pi * w;
+            a.5 += der * der + dei * dei;
+        }
+        let cos_lim = lim_deg.to_radians().cos();
+        // Bands whose map hardly changed (edge leakage) are not judged.
+        let du_max = acc.iter().fold(0.0f64, |m, a| m.max(a.2));
+        for (b, a) in acc.iter().enumerate() {
+            if a.2 < GUARD_MIN_SHARE * du_max {
+                continue;
+            }
+            // Only bands where the change of the error is explained by the change of the map
+            // (coherence |Σ ΔE ΔU*|² / (Σ|ΔE|² Σ|ΔU|²) ≥ ½), not by noise, are judged.
+            let coh = (a.0 * a.0 + a.1 * a.1) / (a.5 * a.2);
+            if a.2 <= 0.0 || a.5 <= 0.0 || coh < 0.5 || self.guarded[b] {
+                continue;
+            }
+            // Phase of P̂ against the model's (both |ΔU|²-weighted band means).
+            let (hr, hi) = (a.0 / a.2, a.1 / a.2);
+            let (mr, mi) = (a.3 / a.2, a.4 / a.2);
+            let dot = hr * mr + hi * mi;
+            let norm = hr.hypot(hi) * mr.hypot(mi);
+            if norm > 0.0 && dot < cos_lim * norm {
+                self.guarded[b] = true;
+            }
+        }
+    }
+
+    /// The map update `U ← Q (U − γ E / P)` from spectra (U, E) at bin spacing `df` (Hz), with
+    /// the current gain and guarded bands; the new map is clamped to the torque limit (the
+    /// projection onto realisable maps: anti-windup in the iteration domain).
+    fn update(&mut self, spec: &Spectra, df: f64) {
+        let p = &self.params;
+        let npad = spec.len();
+        let mut out: Vec<(f64, f64)> = vec![(0.0, 0.0); npad];
+        for k in 0..npad {
+            let ((ur, ui), (er, ei)) = spec[k];
+            let signed = if k <= npad / 2 {
+                k as f64
+            } else {
+                k as f64 - npad as f64
+            };
+            let f = signed * df;
+            let gb = (f.abs() / GUARD_BAND_HZ) as usize;
+            let q = if gb < self.guarded.len() && self.guarded[gb] {
+                0.0
+            } else {
+                p.q(f)
+            };
+            if q == 0.0 {
+                continue;
+            }
+            let (lr, mut li) = inverse_response(&p.response, f.abs());
+            if f < 0.0 {
+                li = -li;
+            }
+            let g = self.gain;
+            let (dr, di) = (er * lr - ei * li, er * li + ei * lr);
+            out[k] = (q * (ur - g * dr), q * (ui - g * di));
+        }
+        fft(&mut out, true);
+        let lim = p.output_limit_nm.unwrap_or(f64::INFINITY);
+        for (m, o) in self.map.iter_mut().zip(&out) {
+            *m = o.0.clamp(-lim, lim);
+        }
     }
 }
 

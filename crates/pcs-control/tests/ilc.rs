@@ -2,7 +2,7 @@
 //! repeats on every trip, against the analytic limits of `pcs_control::ilc`.
 
 use pcs_control::delay::DelayLine;
-use pcs_control::ilc::{Ilc, IlcParams, TripReport};
+use pcs_control::ilc::{Ilc, IlcParams, Safeguard, SafeguardAction, TripReport};
 use pcs_control::repetitive::ResponsePoint;
 use pcs_control::{ControlInput, Controller};
 use std::f64::consts::PI;
@@ -64,6 +64,8 @@ fn params(gamma: f64, phase_error_deg: f64, guard: Option<f64>) -> IlcParams {
     p.learning_gain = gamma;
     p.response = model(phase_error_deg);
     p.phase_guard_deg = guard;
+    // The analytic tests below are about the update itself; the safeguard has its own tests.
+    p.safeguard = None;
     p
 }
 
@@ -175,4 +177,175 @@ fn bad_settings_name_their_field() {
     p.grid_m = 0.05;
     let e = Ilc::try_new(p).unwrap_err().to_string();
     assert!(e.contains("control.ilc.phase_guard_deg"), "{e}");
+}
+
+/// The model's gain too small by 0.3 (|Δ| = 3.33): with γ = 1, |1 − γΔ| = 2.33 per trip, the
+/// in-band error grows; with γ = 0.5 it is 0.67 and converges.
+fn underestimated_gain_model(gamma: f64, safeguard: Option<Safeguard>) -> IlcParams {
+    let mut p = params(gamma, 0.0, None);
+    for r in p.response.iter_mut() {
+        r.gain_n_per_nm *= 0.3;
+    }
+    p.safeguard = safeguard;
+    p
+}
+
+#[test]
+fn safeguard_halves_a_gain_that_makes_the_error_grow() {
+    // Without the safeguard the error grows: trip 1 ≈ √(2.33²·58 + 4.5) ≈ 17.9 N against 8.9 N.
+    let (rms, _) = learn(underestimated_gain_model(1.0, None), 4);
+    let initial = (100.0f64 / 2.0 + 16.0 / 2.0 + 9.0 / 2.0).sqrt();
+    assert!((rms[0] - initial).abs() < 0.1, "{rms:?}");
+    assert!(rms[1] > 1.8 * rms[0] && rms[4] > 10.0 * rms[0], "{rms:?}");
+
+    // With it: trip 1 is rejected (far worse than trip 0), γ is halved to 0.5, the update is made
+    // again from trip 0, and from then on every trip is better (|1 − 0.5·3.33| = 0.67 per trip).
+    let mut c = Ilc::try_new(underestimated_gain_model(1.0, Some(Safeguard::default()))).unwrap();
+    let mut rms = Vec::new();
+    let mut reports = Vec::new();
+    for _ in 0..14 {
+        rms.push(trip(&mut c));
+        reports.push(c.end_trip().unwrap());
+    }
+    let actions: Vec<_> = reports.iter().map(|r| r.safeguard).collect();
+    assert_eq!(actions[0], SafeguardAction::Best);
+    assert_eq!(actions[1], SafeguardAction::Rejected, "{actions:?}");
+    assert_eq!(reports[1].learning_gain, 0.5);
+    assert_eq!(reports[1].best_trip, Some(0));
+    assert!(
+        actions[2..].iter().all(|a| *a == SafeguardAction::Best),
+        "{actions:?}"
+    );
+    // Trip 2 plays trip 0's map updated with γ = 0.5: the in-band error × 0.67.
+    let two = ((0.667f64 * 0.667) * 58.0 + 4.5).sqrt();
+    assert!((rms[2] - two).abs() < 0.15, "{} vs {two}", rms[2]);
+    // It converges to the analytic limit and the best map is never worse than the start.
+    c.restore_best();
+    let last = trip(&mut c);
+    assert!(
+        last < rms[0] && (last - LIMIT).abs() < 0.1,
+        "{last} {rms:?}"
+    );
+}
+
+#[test]
+fn safeguard_freezes_a_learning_that_never_improves() {
+    // 120° of phase error: |1 − γ e^{−i120°}| > 1 for every γ > 0, so every update is worse than
+    // the empty map. Rejections halve γ 4 times (0.3 → 0.01875), the 5th freezes the learning;
+    // the best map stays the empty one: exactly no control. (Tolerance 0 here: at the smallest
+    // gains the error grows by less than 2 % per trip, which the default tolerance accepts.)
+    let mut p = params(0.3, 120.0, None);
+    p.safeguard = Some(Safeguard {
+        tolerance: 0.0,
+        max_halvings: 4,
+    });
+    let mut c = Ilc::try_new(p).unwrap();
+    let start = trip(&mut c);
+    let mut reports = vec![c.end_trip().unwrap()];
+    for _ in 0..8 {
+        trip(&mut c);
+        reports.push(c.end_trip().unwrap());
+    }
+    let actions: Vec<_> = reports.iter().map(|r| r.safeguard).collect();
+    assert!(
+        actions[1..5]
+            .iter()
+            .all(|a| *a == SafeguardAction::Rejected),
+        "{actions:?}"
+    );
+    assert!(
+        actions[5..].iter().all(|a| *a == SafeguardAction::Frozen),
+        "{actions:?}"
+    );
+    assert!((reports[4].learning_gain - 0.3 / 16.0).abs() < 1e-15);
+    assert!(c.frozen() && c.best_trip().map(|b| b.0) == Some(0));
+    assert!(c.map().iter().all(|&u| u == 0.0));
+    let end = trip(&mut c);
+    assert_eq!(end.to_bits(), start.to_bits());
+
+    // With the default 2 % tolerance some slightly worse trips are accepted on the way, but the
+    // best map is still the empty one: restored, it is exactly no control.
+    let mut p = params(0.3, 120.0, None);
+    p.safeguard = Some(Safeguard::default());
+    let mut c = Ilc::try_new(p).unwrap();
+    let mut worst = 0.0f64;
+    for _ in 0..12 {
+        worst = worst.max(trip(&mut c));
+        c.end_trip().unwrap();
+    }
+    // No trip is worse than the first, rejected one (γ = 0.3: |1 − 0.3 e^{−i120°}| = 1.18 in band).
+    let first_rejected = (1.18f64 * 1.18 * 58.0 + 4.5).sqrt();
+    assert!(worst < first_rejected + 0.1, "{worst} vs {first_rejected}");
+    assert!(c.restore_best() && c.best_trip().map(|b| b.0) == Some(0));
+    assert_eq!(trip(&mut c).to_bits(), start.to_bits());
+}
+
+#[test]
+fn safeguard_judges_the_callers_score_and_contact_loss() {
+    use pcs_control::ilc::TripScore;
+    // An exact model that converges: a score that says "worse" (or more contact loss) rejects.
+    let mut c = Ilc::try_new(underestimated_gain_model(0.15, Some(Safeguard::default()))).unwrap();
+    let score = |m: f64, l: f64| {
+        Some(TripScore {
+            measure: m,
+            contact_loss_pct: l,
+        })
+    };
+    trip(&mut c);
+    assert_eq!(
+        c.end_trip_scored(score(10.0, 1.0)).unwrap().safeguard,
+        SafeguardAction::Best
+    );
+    trip(&mut c);
+    // Within 2 %: accepted, not the best.
+    assert_eq!(
+        c.end_trip_scored(score(10.19, 1.0)).unwrap().safeguard,
+        SafeguardAction::Accepted
+    );
+    trip(&mut c);
+    // Better σ but more contact loss: rejected.
+    let r = c.end_trip_scored(score(5.0, 1.5)).unwrap();
+    assert_eq!(
+        (r.safeguard, r.best_trip),
+        (SafeguardAction::Rejected, Some(0))
+    );
+    trip(&mut c);
+    // Less contact loss at a slightly larger σ (within the tolerance): the new best.
+    let r = c.end_trip_scored(score(10.1, 0.5)).unwrap();
+    assert_eq!((r.safeguard, r.best_trip), (SafeguardAction::Best, Some(3)));
+    trip(&mut c);
+    // A failed trip (non-finite score) is rejected.
+    let r = c.end_trip_scored(score(f64::NAN, 0.0)).unwrap();
+    assert_eq!(r.safeguard, SafeguardAction::Rejected);
+    assert!((r.learning_gain - 0.15 / 4.0).abs() < 1e-15);
+}
+
+#[test]
+fn bad_safeguard_settings_name_their_field() {
+    let mut p = params(0.5, 0.0, None);
+    p.safeguard = Some(Safeguard {
+        tolerance: 1.5,
+        max_halvings: 4,
+    });
+    let e = Ilc::try_new(p).unwrap_err().to_string();
+    assert!(
+        e.contains("control.ilc.safeguard_tolerance") && e.contains("1.5") && e.contains("0..=1"),
+        "{e}"
+    );
+    let mut p = params(0.5, 0.0, None);
+    p.safeguard = Some(Safeguard {
+        tolerance: 0.02,
+        max_halvings: 21,
+    });
+    let e = Ilc::try_new(p).unwrap_err().to_string();
+    assert!(
+        e.contains("control.ilc.safeguard_halvings") && e.contains("21") && e.contains("0..=20"),
+        "{e}"
+    );
+    let mut p = params(0.5, 0.0, None);
+    p.safeguard = Some(Safeguard {
+        tolerance: f64::NAN,
+        max_halvings: 4,
+    });
+    assert!(Ilc::try_new(p).is_err());
 }
