@@ -49,6 +49,7 @@ impl SymBand {
         self.data[i * (self.bw + 1) + (i - j)] += v;
     }
     /// `y = A x`.
+    #[inline(always)]
     pub fn mul_vec(&self, x: &[f64], y: &mut [f64]) {
         if self.bw == 3 && self.n >= 7 {
             self.mul_vec_bw3(x, y);
@@ -72,6 +73,7 @@ impl SymBand {
 impl SymBand {
     /// `y = A x` for half-bandwidth 3, row by row as a gather (each `y_i` written once, so no
     /// store-to-load chains): `y_i = Σ_k A_i,i−k x_i−k + Σ_k A_i+k,i x_i+k`.
+    #[inline(always)]
     fn mul_vec_bw3(&self, x: &[f64], y: &mut [f64]) {
         let (n, a) = (self.n, &self.data);
         let edge = |i: usize| {
@@ -335,6 +337,25 @@ fn tiny_pivot(k: &SymBand) -> f64 {
 /// storing the factor: only the last three rows of the LDLᵀ recurrence are kept. Written with
 /// `U_ij = L_ij D_j`, so each row costs one division.
 fn counts_bw3(k: &SymBand, m: &SymBand, sig: &[f64; LANES], tiny: f64) -> [usize; LANES] {
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx2")]
+        fn avx2(k: &SymBand, m: &SymBand, sig: &[f64; LANES], tiny: f64) -> [usize; LANES] {
+            counts_bw3_body(k, m, sig, tiny)
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked at run time just above).
+            return unsafe { avx2(k, m, sig, tiny) };
+        }
+    }
+    counts_bw3_body(k, m, sig, tiny)
+}
+
+/// The body of [`counts_bw3`], compiled twice: for the baseline target and with AVX2 (the
+/// lanes then fill one 256-bit register). No fused multiply–add is enabled, so both builds do
+/// the same IEEE operations and give bit-identical results.
+#[inline(always)]
+fn counts_bw3_body(k: &SymBand, m: &SymBand, sig: &[f64; LANES], tiny: f64) -> [usize; LANES] {
     let mut neg = [0usize; LANES];
     // 1/D of rows i−1, i−2, i−3; U_{i−1,i−2}, U_{i−1,i−3}, U_{i−2,i−3}.
     let (mut r1, mut r2, mut r3) = ([1.0f64; LANES], [1.0f64; LANES], [1.0f64; LANES]);
@@ -373,6 +394,34 @@ fn counts_bw3(k: &SymBand, m: &SymBand, sig: &[f64; LANES], tiny: f64) -> [usize
 /// differentiating the LDLᵀ recurrence (∂A/∂σ = −M). Newton's step on the determinant is `−1/S`.
 /// Each lane's arithmetic is independent of the others'.
 fn counts_and_slopes_bw3(
+    k: &SymBand,
+    m: &SymBand,
+    sig: &[f64; LANES],
+    tiny: f64,
+) -> ([usize; LANES], [f64; LANES]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx2")]
+        fn avx2(
+            k: &SymBand,
+            m: &SymBand,
+            sig: &[f64; LANES],
+            tiny: f64,
+        ) -> ([usize; LANES], [f64; LANES]) {
+            counts_and_slopes_bw3_body(k, m, sig, tiny)
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked at run time just above).
+            return unsafe { avx2(k, m, sig, tiny) };
+        }
+    }
+    counts_and_slopes_bw3_body(k, m, sig, tiny)
+}
+
+/// The body of [`counts_and_slopes_bw3`], compiled for the baseline target and with AVX2 (see
+/// [`counts_bw3_body`]).
+#[inline(always)]
+fn counts_and_slopes_bw3_body(
     k: &SymBand,
     m: &SymBand,
     sig: &[f64; LANES],
@@ -437,23 +486,31 @@ fn counts(k: &SymBand, m: &SymBand, sig: &[f64; LANES], tiny: f64) -> [usize; LA
     }
 }
 
-/// `aᵀb` with four independent partial sums (a single running sum is a chain of dependent
-/// additions, four times slower, and the eigen-solver spends most of its vector phase here).
+/// `aᵀb` with independent partial sums (a single running sum is a chain of dependent
+/// additions, many times slower, and the eigen-solver spends much of its vector phase here).
+#[inline(always)]
 fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let mut acc = [0.0f64; 4];
-    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
-    let tail: f64 = ca
-        .remainder()
-        .iter()
-        .zip(cb.remainder())
-        .map(|(x, y)| x * y)
-        .sum();
-    for (x, y) in ca.zip(cb) {
-        for l in 0..4 {
+    // Sixteen partial sums: four 256-bit accumulators, so the additions of one do not wait
+    // for the others' (fixed order: deterministic).
+    let mut acc = [0.0f64; 16];
+    let len = a.len().min(b.len());
+    let n16 = len / 16 * 16;
+    for (x, y) in a[..n16].chunks_exact(16).zip(b[..n16].chunks_exact(16)) {
+        let x: &[f64; 16] = x.try_into().expect("chunks of 16");
+        let y: &[f64; 16] = y.try_into().expect("chunks of 16");
+        for l in 0..16 {
             acc[l] += x[l] * y[l];
         }
     }
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+    let mut tail = 0.0;
+    for i in n16..len {
+        tail += a[i] * b[i];
+    }
+    let mut s4 = [0.0f64; 4];
+    for l in 0..4 {
+        s4[l] = (acc[l] + acc[l + 4]) + (acc[l + 8] + acc[l + 12]);
+    }
+    (s4[0] + s4[1]) + (s4[2] + s4[3]) + tail
 }
 
 /// An isolating interval: (lo, hi, count below lo, count below hi).
@@ -485,13 +542,44 @@ const ORTHO_GAP: f64 = 1e-4;
 /// Steps 2 and 3 run on threads over contiguous chunks of intervals/groups; the arithmetic of a
 /// chunk does not depend on the split, so the result is bit-identical whatever the thread count.
 pub fn lowest_eigenpairs(k: &SymBand, m: &SymBand, count: usize) -> EigenPairs {
+    let em = lowest_eigenpairs_rows(k, m, count, 0);
+    let nm = em.values.len();
+    let vectors = (0..nm)
+        .map(|j| (0..k.order()).map(|i| em.rows[i * nm + j]).collect())
+        .collect();
+    EigenPairs {
+        values: em.values,
+        vectors,
+    }
+}
+
+/// Eigenpairs as one row-major matrix: row i holds component i of every mode.
+#[derive(Debug, Clone)]
+pub struct EigenRows {
+    /// Eigenvalues λ = ω², ascending, (rad/s)².
+    pub values: Vec<f64>,
+    /// `rows[i · NM + j]` = component i of mode j (M-normalised), for i < n; then the requested
+    /// number of extra rows of zeros.
+    pub rows: Vec<f64>,
+}
+
+/// As [`lowest_eigenpairs`], but the vectors come as rows (component-major), the layout in which
+/// a modal model reads them (all modes at one degree of freedom), with `extra_rows` rows of
+/// zeros appended (for constrained degrees of freedom). The Löwdin correction writes this
+/// matrix directly, so no per-mode vectors are copied or transposed afterwards.
+pub fn lowest_eigenpairs_rows(
+    k: &SymBand,
+    m: &SymBand,
+    count: usize,
+    extra_rows: usize,
+) -> EigenRows {
     assert_eq!(k.bw, m.bw, "K and M must share a bandwidth");
     let n = k.order();
     let count = count.min(n);
     if count == 0 {
-        return EigenPairs {
+        return EigenRows {
             values: Vec::new(),
-            vectors: Vec::new(),
+            rows: Vec::new(),
         };
     }
     let tiny = tiny_pivot(k);
@@ -575,6 +663,8 @@ pub fn lowest_eigenpairs(k: &SymBand, m: &SymBand, count: usize) -> EigenPairs {
                     out.extend(lanes.vectors(&estimates, &batch));
                     batch.clear();
                 }
+            } else if b - a <= LANES {
+                out.extend(lanes.group(&estimates, a, b));
             } else {
                 out.extend((a..b).zip(ws.group_vectors(&estimates[a..b], a)));
             }
@@ -587,9 +677,9 @@ pub fn lowest_eigenpairs(k: &SymBand, m: &SymBand, count: usize) -> EigenPairs {
     });
     // Rayleigh quotients inside a near-degenerate group may come out of order by rounding.
     pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let vectors = symmetric_orthogonalisation(m, &pairs);
+    let rows = symmetric_orthogonalisation(m, &pairs, extra_rows);
     let values = pairs.into_iter().map(|p| p.0).collect();
-    EigenPairs { values, vectors }
+    EigenRows { values, rows }
 }
 
 /// (eigenvalue, φ).
@@ -606,29 +696,139 @@ const ORTHO_WINDOW: usize = 12;
 /// line's modes 100 and 101 (Δλ = 4.5 rad²/s²). The correction uses the uncorrected vectors only,
 /// so it is parallel and deterministic, and leaves second-order residuals (≈ 1e-13). Mixing
 /// two modes by 1e-7 is harmless: their K-coupling is (λ_j − λ_k)·1e-7.
-fn symmetric_orthogonalisation(m: &SymBand, pairs: &[Pair]) -> Vec<Vec<f64>> {
+///
+/// Done in two parallel passes: the coefficients `c_jk = −½ φ_kᵀ M φ_j` per mode, then the
+/// corrected matrix row by row (`row_i[j] = φ_j[i] + Σ_k c_jk φ_k[i]`), which writes the
+/// component-major result in place with each thread on its own block of rows.
+fn symmetric_orthogonalisation(m: &SymBand, pairs: &[Pair], extra_rows: usize) -> Vec<f64> {
     let nm = pairs.len();
+    let n = m.order();
     let idx: Vec<usize> = (0..nm).collect();
-    parallel_chunks(&idx, |part| {
-        let mut mphi = vec![0.0; m.order()];
-        part.iter()
-            .map(|&j| {
-                let mut v = pairs[j].1.clone();
-                // φ_kᵀ M φ_j = (M φ_j)ᵀ φ_k: one product per vector instead of storing M φ_k.
-                m.mul_vec(&pairs[j].1, &mut mphi);
-                let lo = j.saturating_sub(ORTHO_WINDOW);
-                let hi = (j + ORTHO_WINDOW).min(nm - 1);
-                for (kk, pk) in pairs.iter().enumerate().take(hi + 1).skip(lo) {
-                    if kk == j {
-                        continue;
+    let coef: Vec<[f64; 2 * ORTHO_WINDOW + 1]> = parallel_chunks(&idx, |part| {
+        #[cfg(target_arch = "x86_64")]
+        {
+            #[target_feature(enable = "avx2")]
+            fn avx2(
+                m: &SymBand,
+                pairs: &[Pair],
+                part: &[usize],
+            ) -> Vec<[f64; 2 * ORTHO_WINDOW + 1]> {
+                lowdin_coefficients(m, pairs, part)
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2 (checked at run time just above).
+                return unsafe { avx2(m, pairs, part) };
+            }
+        }
+        lowdin_coefficients(m, pairs, part)
+    });
+    let mut rows = vec![0.0; (n + extra_rows) * nm];
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |t| t.get())
+        .clamp(1, n.max(1));
+    let per = n.div_ceil(threads);
+    let (pairs, coef) = (pairs, &coef[..]);
+    std::thread::scope(|scope| {
+        for (t, block) in rows[..n * nm].chunks_mut(per * nm).enumerate() {
+            scope.spawn(move || {
+                #[cfg(target_arch = "x86_64")]
+                {
+                    #[target_feature(enable = "avx2")]
+                    fn avx2(
+                        p: &[Pair],
+                        c: &[[f64; 2 * ORTHO_WINDOW + 1]],
+                        i0: usize,
+                        b: &mut [f64],
+                    ) {
+                        lowdin_rows(p, c, i0, b)
                     }
-                    let e = 0.5 * dot(&mphi, &pk.1);
-                    v.iter_mut().zip(&pk.1).for_each(|(a, b)| *a -= e * b);
+                    if std::arch::is_x86_feature_detected!("avx2") {
+                        // SAFETY: the CPU supports AVX2 (checked at run time just above).
+                        unsafe { avx2(pairs, coef, t * per, block) };
+                        return;
+                    }
                 }
-                v
-            })
-            .collect()
-    })
+                lowdin_rows(pairs, coef, t * per, block);
+            });
+        }
+    });
+    rows
+}
+
+/// `c[j][k − j + W] = −½ (Mφ_j)ᵀ φ_k` for the neighbours k of each mode j in `part` (zero
+/// for k = j and outside the spectrum). Plain loops, so the AVX2 build inlines them.
+#[inline(always)]
+fn lowdin_coefficients(
+    m: &SymBand,
+    pairs: &[Pair],
+    part: &[usize],
+) -> Vec<[f64; 2 * ORTHO_WINDOW + 1]> {
+    let nm = pairs.len();
+    let mut mphi = vec![0.0; m.order()];
+    let mut out = Vec::with_capacity(part.len());
+    for &j in part {
+        // φ_kᵀ M φ_j = (M φ_j)ᵀ φ_k: one product per vector instead of storing M φ_k.
+        m.mul_vec(&pairs[j].1, &mut mphi);
+        let mut c = [0.0; 2 * ORTHO_WINDOW + 1];
+        let lo = j.saturating_sub(ORTHO_WINDOW);
+        let hi = (j + ORTHO_WINDOW).min(nm - 1);
+        for kk in lo..=hi {
+            if kk != j {
+                c[kk + ORTHO_WINDOW - j] = -0.5 * dot(&mphi, &pairs[kk].1);
+            }
+        }
+        out.push(c);
+    }
+    out
+}
+
+/// Rows `i0 ..` of the corrected, component-major matrix into `block` (whole rows of NM).
+#[inline(always)]
+fn lowdin_rows(pairs: &[Pair], coef: &[[f64; 2 * ORTHO_WINDOW + 1]], i0: usize, block: &mut [f64]) {
+    let nm = pairs.len();
+    const T: usize = 2 * ORTHO_WINDOW + 1;
+    // Coefficients by offset: ct[t·NM + j] = c_j,(j + t − W), so each offset is one contiguous
+    // multiply-add over the row.
+    let mut ct = vec![0.0; T * nm];
+    for (j, c) in coef.iter().enumerate() {
+        for t in 0..T {
+            ct[t * nm + j] = c[t];
+        }
+    }
+    // Tiles of TILE rows: g holds, per row of the tile, [0; W] ++ (φ_0[i] … φ_{NM−1}[i]) ++
+    // [0; W] (the neighbours of every j without bounds tests; coefficients outside the spectrum
+    // are zero anyway). It is filled vector by vector, so each mode is read as one contiguous
+    // run (a row-by-row gather from NM vectors defeats the hardware prefetcher).
+    const TILE: usize = 32;
+    let gw = nm + 2 * ORTHO_WINDOW;
+    let mut g = vec![0.0; TILE * gw];
+    for (tile, rows) in block.chunks_mut(TILE * nm).enumerate() {
+        let r0 = i0 + tile * TILE;
+        let nr = rows.len() / nm;
+        for (j, p) in pairs.iter().enumerate() {
+            for (r, &v) in p.1[r0..r0 + nr].iter().enumerate() {
+                g[r * gw + j + ORTHO_WINDOW] = v;
+            }
+        }
+        for (r, row) in rows.chunks_exact_mut(nm).enumerate() {
+            let gr = &g[r * gw..(r + 1) * gw];
+            row.copy_from_slice(&gr[ORTHO_WINDOW..ORTHO_WINDOW + nm]);
+            for t in 0..T {
+                let (c, w) = (&ct[t * nm..(t + 1) * nm], &gr[t..t + nm]);
+                for j in 0..nm {
+                    row[j] += c[j] * w[j];
+                }
+            }
+        }
+    }
+}
+
+/// `y ← y + a x`.
+#[inline(always)]
+fn axpy(a: f64, x: &[f64], y: &mut [f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += a * xi;
+    }
 }
 
 /// Maps `f` over contiguous chunks of `items` on scoped threads and concatenates in order.
@@ -930,6 +1130,7 @@ struct LaneWorkspace<'a> {
     fac: Vec<f64>,
     x: [Vec<f64>; LANES],
     mx: [Vec<f64>; LANES],
+    kx: Vec<f64>,
 }
 
 impl<'a> LaneWorkspace<'a> {
@@ -942,11 +1143,13 @@ impl<'a> LaneWorkspace<'a> {
             fac: vec![0.0; n * LANES * 4],
             x: std::array::from_fn(|_| vec![0.0; n]),
             mx: std::array::from_fn(|_| vec![0.0; n]),
+            kx: vec![0.0; n],
         }
     }
 
     /// LDLᵀ of `K − σ_l M` for every lane in one pass, written with `U_ij = L_ij D_j` so that
     /// each row costs one division (the same recurrence as [`counts_bw3`]).
+    #[inline(always)]
     fn factor(&mut self, sig: &[f64; LANES]) {
         let tiny = self.tiny;
         let (mut r1, mut r2, mut r3) = ([1.0f64; LANES], [1.0f64; LANES], [1.0f64; LANES]);
@@ -984,6 +1187,7 @@ impl<'a> LaneWorkspace<'a> {
     }
 
     /// `x_l ← (K − σ_l M)⁻¹ mx_l` for every lane, the lanes' recurrences interleaved.
+    #[inline(always)]
     fn solve(&mut self) {
         let n = self.k.n;
         let f = &self.fac;
@@ -1029,6 +1233,97 @@ impl<'a> LaneWorkspace<'a> {
     /// M-normalised), `A = K − σM`. The Rayleigh quotient of `x₂` needs no product with K:
     /// `Kx₂ = σMx₂ + Mx₁`, so `x₂ᵀKx₂ / x₂ᵀMx₂ = σ + x₂ᵀMx₁ / x₂ᵀMx₂`.
     fn vectors(&mut self, est: &[f64], idx: &[usize]) -> Vec<(usize, Pair)> {
+        #[cfg(target_arch = "x86_64")]
+        {
+            #[target_feature(enable = "avx2")]
+            fn avx2(ws: &mut LaneWorkspace, est: &[f64], idx: &[usize]) -> Vec<(usize, Pair)> {
+                ws.vectors_body(est, idx)
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2 (checked at run time just above).
+                return unsafe { avx2(self, est, idx) };
+            }
+        }
+        self.vectors_body(est, idx)
+    }
+
+    /// Eigenpairs of the near-degenerate group `a..b` (at most [`LANES`] members), one lane
+    /// each: the solves are interleaved, and after each solve the members are M-orthogonalised
+    /// in order (twice, Kahan), each against the ones before as they now stand, so the last
+    /// iterate of every member is orthogonal to the final vectors of the members before it.
+    fn group(&mut self, est: &[f64], a: usize, b: usize) -> Vec<(usize, Pair)> {
+        #[cfg(target_arch = "x86_64")]
+        {
+            #[target_feature(enable = "avx2")]
+            fn avx2(ws: &mut LaneWorkspace, est: &[f64], a: usize, b: usize) -> Vec<(usize, Pair)> {
+                ws.group_body(est, a, b)
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2 (checked at run time just above).
+                return unsafe { avx2(self, est, a, b) };
+            }
+        }
+        self.group_body(est, a, b)
+    }
+
+    /// The body of [`Self::group`] (baseline and AVX2 builds, the same bits).
+    #[inline(always)]
+    fn group_body(&mut self, est: &[f64], a: usize, b: usize) -> Vec<(usize, Pair)> {
+        let g = b - a;
+        debug_assert!((2..=LANES).contains(&g));
+        let sig: [f64; LANES] = std::array::from_fn(|l| est[a + l.min(g - 1)]);
+        self.factor(&sig);
+        for l in 0..LANES {
+            let j = a + l.min(g - 1);
+            for (i, v) in self.mx[l].iter_mut().enumerate() {
+                *v = start_component(i, j);
+            }
+        }
+        for _ in 0..INVERSE_SOLVES {
+            self.solve();
+            for l in 0..g {
+                let (done, rest) = self.x.split_at_mut(l);
+                let (mdone, mrest) = self.mx.split_at_mut(l);
+                let (x, mx) = (&mut rest[0], &mut mrest[0]);
+                for _ in 0..2 {
+                    for (v, mv) in done.iter().zip(mdone.iter()) {
+                        axpy(-dot(x, mv), v, x);
+                    }
+                }
+                self.m.mul_vec(x, mx);
+                let inv = 1.0 / dot(x, mx).sqrt();
+                for v in x.iter_mut() {
+                    *v *= inv;
+                }
+                for v in mx.iter_mut() {
+                    *v *= inv;
+                }
+            }
+        }
+        let mut out = Vec::with_capacity(g);
+        for l in 0..g {
+            let x = &mut self.x[l];
+            let mut imax = 0;
+            for i in 1..x.len() {
+                if x[i].abs() > x[imax].abs() {
+                    imax = i;
+                }
+            }
+            if x[imax] < 0.0 {
+                for v in x.iter_mut() {
+                    *v = -*v;
+                }
+            }
+            self.k.mul_vec(x, &mut self.kx);
+            out.push((a + l, (dot(x, &self.kx), x.clone())));
+        }
+        out
+    }
+
+    /// The body of [`Self::vectors`], compiled for the baseline target and with AVX2 (no fused
+    /// multiply–add, so both give the same bits).
+    #[inline(always)]
+    fn vectors_body(&mut self, est: &[f64], idx: &[usize]) -> Vec<(usize, Pair)> {
         let nb = idx.len();
         debug_assert!((1..=LANES).contains(&nb));
         let sig: [f64; LANES] = std::array::from_fn(|l| est[idx[l.min(nb - 1)]]);

@@ -33,7 +33,7 @@ pub mod sag;
 use crate::contact::Affine;
 use crate::lti::{Dense, Discretised};
 use crate::{check_non_negative, check_positive, ModelError, GRAVITY};
-use banded::{lowest_eigenpairs, SymBand};
+use banded::{lowest_eigenpairs_rows, SymBand};
 use profile::WireProfile;
 use sag::StaticSag;
 
@@ -358,10 +358,14 @@ pub struct Catenary {
     omega: Vec<f64>,
     /// Modal damping ratios ζ_n.
     zeta: Vec<f64>,
-    /// Mode-shape displacement at each node, node-major: `w[node * nm + n]`, m per √kg.
-    w: Vec<f64>,
-    /// Mode-shape slope at each node, node-major, 1/√kg.
-    th: Vec<f64>,
+    /// Mode shapes, one row per degree of freedom (all modes at that dof: `phi[i * nm + n]`),
+    /// displacements in m/√kg and slopes in 1/√kg, plus one final row of zeros that stands
+    /// for the displacement at the pinned ends (which has no dof).
+    phi: Vec<f64>,
+    /// Offset into `phi` of each node's displacement row (the zero row at the pinned ends).
+    w_row: Vec<usize>,
+    /// Offset into `phi` of each node's slope row.
+    th_row: Vec<usize>,
     /// Residual (static-correction) flexibility of the truncated modes: per element the 4×4
     /// matrix R_e (row-major, 16 values) on its dofs (w, θ, w, θ) such that the residual point
     /// flexibility is N(x)ᵀ R_e N(x) in m/N (N(x) holds the weights N1, h·N2, N3, h·N4).
@@ -411,7 +415,7 @@ impl Catenary {
                 c
             }
         };
-        let eig = lowest_eigenpairs(&k, &m, count);
+        let eig = lowest_eigenpairs_rows(&k, &m, count, 1);
         if eig.values.len() < count || eig.values.iter().any(|v| !v.is_finite() || *v <= 0.0) {
             return Err(ModelError::Numerical {
                 time_s: 0.0,
@@ -424,24 +428,14 @@ impl Catenary {
         }
         let nm = eig.values.len();
         let nodes = mesh.x.len();
-        // Node-major copies of the mode shapes (the hot loop reads all modes at one node).
-        // Node-outer order: sequential writes, and the reads stay within one cache line of each
-        // of the NM vectors for several nodes.
-        let mut w = vec![0.0; nodes * nm];
-        let mut th = vec![0.0; nodes * nm];
-        for node in 0..nodes {
-            let (wrow, throw) = (
-                &mut w[node * nm..(node + 1) * nm],
-                &mut th[node * nm..(node + 1) * nm],
-            );
-            let it = dofs.th[node];
-            for ((wv, tv), v) in wrow.iter_mut().zip(throw.iter_mut()).zip(&eig.vectors) {
-                if let Some(i) = dofs.w[node] {
-                    *wv = v[i];
-                }
-                *tv = v[it];
-            }
-        }
+        // The solver returns the shapes component-major (all modes at one dof in a row), the
+        // layout the hot loop reads; the extra last row is the zero displacement at the pinned
+        // ends.
+        let w_row = (0..nodes)
+            .map(|node| dofs.w[node].unwrap_or(dofs.n) * nm)
+            .collect();
+        let th_row = (0..nodes).map(|node| dofs.th[node] * nm).collect();
+        let phi = eig.rows;
         let omega: Vec<f64> = eig.values.iter().map(|&l| l.max(0.0).sqrt()).collect();
         let zeta = omega
             .iter()
@@ -472,8 +466,9 @@ impl Catenary {
             mesh,
             omega,
             zeta,
-            w,
-            th,
+            phi,
+            w_row,
+            th_row,
             residual: Vec::new(),
             sag,
             profile,
@@ -501,19 +496,30 @@ impl Catenary {
     /// Mode `n` as a full finite-element vector in the dof numbering of [`Self::matrices`]
     /// (M-normalised: φᵀ M φ = 1; displacements in m/√kg, slopes in 1/√kg).
     pub fn mode_vector(&self, n: usize) -> Vec<f64> {
-        let nm = self.modes();
         let mut v = vec![0.0; self.dofs.n];
         for node in 0..self.mesh.x.len() {
             if let Some(i) = self.dofs.w[node] {
-                v[i] = self.w[node * nm + n];
+                v[i] = self.w_at(node)[n];
             }
-            v[self.dofs.th[node]] = self.th[node * nm + n];
+            v[self.dofs.th[node]] = self.th_at(node)[n];
         }
         v
     }
     /// Number of retained modes NM.
     pub fn modes(&self) -> usize {
         self.omega.len()
+    }
+    /// Displacements of every mode at mesh node `node` (m/√kg; zeros at the pinned ends).
+    #[inline]
+    fn w_at(&self, node: usize) -> &[f64] {
+        let o = self.w_row[node];
+        &self.phi[o..o + self.omega.len()]
+    }
+    /// Slopes of every mode at mesh node `node` (1/√kg).
+    #[inline]
+    fn th_at(&self, node: usize) -> &[f64] {
+        let o = self.th_row[node];
+        &self.phi[o..o + self.omega.len()]
     }
     /// Natural frequencies, Hz.
     pub fn frequencies_hz(&self) -> Vec<f64> {
@@ -593,14 +599,8 @@ impl Catenary {
         let e = self.locate(x, 0);
         let (n, _) = self.shape(e, x);
         let nm = self.modes();
-        let (wi, ti) = (
-            &self.w[e * nm..(e + 1) * nm],
-            &self.th[e * nm..(e + 1) * nm],
-        );
-        let (wj, tj) = (
-            &self.w[(e + 1) * nm..(e + 2) * nm],
-            &self.th[(e + 1) * nm..(e + 2) * nm],
-        );
+        let (wi, ti) = (self.w_at(e), self.th_at(e));
+        let (wj, tj) = (self.w_at(e + 1), self.th_at(e + 1));
         for m in 0..nm {
             out[m] = n[0] * wi[m] + n[1] * ti[m] + n[2] * wj[m] + n[3] * tj[m];
         }
@@ -629,10 +629,10 @@ impl Catenary {
                 Some(self.dofs.th[e + 1]),
             ];
             let cols = [
-                &self.w[e * nm..(e + 1) * nm],
-                &self.th[e * nm..(e + 1) * nm],
-                &self.w[(e + 1) * nm..(e + 2) * nm],
-                &self.th[(e + 1) * nm..(e + 2) * nm],
+                self.w_at(e),
+                self.th_at(e),
+                self.w_at(e + 1),
+                self.th_at(e + 1),
             ];
             // The ten distinct entries of the symmetric 4×4 modal sum, accumulated together in
             // one pass over the modes (ten independent sums instead of sixteen serial ones).
@@ -837,8 +837,7 @@ impl Catenary {
 
     /// Dynamic displacement (about the static state) at mesh node `node`, m.
     pub fn node_displacement(&self, state: &CatenaryState, node: usize) -> f64 {
-        let nm = self.modes();
-        self.w[node * nm..(node + 1) * nm]
+        self.w_at(node)
             .iter()
             .zip(&state.q)
             .map(|(a, b)| a * b)
@@ -851,11 +850,14 @@ impl Catenary {
         let (n, _) = self.shape(e, x);
         let nm = self.modes();
         let mut s = 0.0;
+        let (wi, ti, wj, tj) = (
+            self.w_at(e),
+            self.th_at(e),
+            self.w_at(e + 1),
+            self.th_at(e + 1),
+        );
         for m in 0..nm {
-            let phi = n[0] * self.w[e * nm + m]
-                + n[1] * self.th[e * nm + m]
-                + n[2] * self.w[(e + 1) * nm + m]
-                + n[3] * self.th[(e + 1) * nm + m];
+            let phi = n[0] * wi[m] + n[1] * ti[m] + n[2] * wj[m] + n[3] * tj[m];
             s += phi * state.q[m];
         }
         s
@@ -969,10 +971,10 @@ impl CatenaryIntegrator {
         s.cursor = e;
         let (n, d) = cat.shape(e, x_next);
         let nm = cat.modes();
-        let wi = &cat.w[e * nm..(e + 1) * nm];
-        let ti = &cat.th[e * nm..(e + 1) * nm];
-        let wj = &cat.w[(e + 1) * nm..(e + 2) * nm];
-        let tj = &cat.th[(e + 1) * nm..(e + 2) * nm];
+        let wi = cat.w_at(e);
+        let ti = cat.th_at(e);
+        let wj = cat.w_at(e + 1);
+        let tj = cat.th_at(e + 1);
         let (mut y, mut g) = (0.0, 0.0);
         let (static_h, static_slope) = cat.static_height(x_next);
         if !with_rate {
