@@ -1402,4 +1402,93 @@ mod tests {
         assert!((dot(&e.vectors[3], &mx) - 1.0).abs() < 1e-12);
         assert!(dot(&e.vectors[2], &mx).abs() < 1e-10);
     }
+
+    /// A symmetric positive-definite pencil of half-bandwidth 3 (diagonally dominant, entries
+    /// from a fixed hash), like the beam's but with no structure to hide behind.
+    fn band3_pencil(n: usize) -> (SymBand, SymBand) {
+        let mut k = SymBand::zeros(n, 3);
+        let mut m = SymBand::zeros(n, 3);
+        for i in 0..n {
+            k.add(i, i, 10.0 + start_component(i, 1));
+            m.add(i, i, 4.0 + start_component(i, 2));
+            for d in 1..=3 {
+                if i >= d {
+                    k.add(i, i - d, -start_component(i, 10 + d));
+                    m.add(i, i - d, 0.3 * start_component(i, 20 + d));
+                }
+            }
+        }
+        (k, m)
+    }
+
+    /// The AVX2 builds must give the same bits as the baseline build (no fused multiply–add is
+    /// enabled, lanes are independent): checked on every kernel that has both.
+    #[test]
+    fn simd_and_baseline_builds_agree_bit_for_bit() {
+        let (k, m) = band3_pencil(97);
+        let tiny = tiny_pivot(&k);
+        let sig = [0.7, 1.3, 2.9, 5.1];
+        assert_eq!(
+            counts_bw3(&k, &m, &sig, tiny),
+            counts_bw3_body(&k, &m, &sig, tiny)
+        );
+        let (c1, s1) = counts_and_slopes_bw3(&k, &m, &sig, tiny);
+        let (c2, s2) = counts_and_slopes_bw3_body(&k, &m, &sig, tiny);
+        assert_eq!(c1, c2);
+        assert_eq!(s1.map(f64::to_bits), s2.map(f64::to_bits));
+        let est = [0.81, 0.83, 1.7, 2.2, 2.3];
+        let (mut a, mut b) = (LaneWorkspace::new(&k, &m), LaneWorkspace::new(&k, &m));
+        let bits = |v: Vec<(usize, Pair)>| -> Vec<(usize, u64, Vec<u64>)> {
+            v.into_iter()
+                .map(|(j, (l, x))| (j, l.to_bits(), x.into_iter().map(f64::to_bits).collect()))
+                .collect()
+        };
+        assert_eq!(
+            bits(a.vectors(&est, &[0, 2, 3])),
+            bits(b.vectors_body(&est, &[0, 2, 3]))
+        );
+        assert_eq!(bits(a.group(&est, 0, 2)), bits(b.group_body(&est, 0, 2)));
+        let e = lowest_eigenpairs(&k, &m, 12);
+        let pairs: Vec<Pair> = e.values.iter().copied().zip(e.vectors).collect();
+        let part: Vec<usize> = (0..pairs.len()).collect();
+        let plain = lowdin_coefficients(&m, &pairs, &part);
+        let dispatched = symmetric_orthogonalisation(&m, &pairs, 0);
+        let mut rows = vec![0.0; 97 * pairs.len()];
+        lowdin_rows(&pairs, &plain, 0, &mut rows);
+        assert_eq!(
+            rows.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            dispatched.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+        );
+    }
+
+    /// The lane and group paths against the closed form on a pencil with known spectrum: the
+    /// chain of the test above embedded in half-bandwidth 3 (its extra diagonals zero).
+    #[test]
+    fn lane_paths_match_the_chain_closed_form() {
+        let n = 60;
+        let mut k = SymBand::zeros(n, 3);
+        let mut m = SymBand::zeros(n, 3);
+        for i in 0..n {
+            k.add(i, i, 2.0);
+            m.add(i, i, 1.0);
+            if i + 1 < n {
+                k.add(i + 1, i, -1.0);
+            }
+        }
+        let e = lowest_eigenpairs(&k, &m, 20);
+        for (j, &l) in e.values.iter().enumerate() {
+            let exact =
+                2.0 * (1.0 - ((j + 1) as f64 * std::f64::consts::PI / (n as f64 + 1.0)).cos());
+            assert!(
+                (l - exact).abs() < 1e-12 * exact,
+                "mode {j}: {l} vs {exact}"
+            );
+            let mut mx = vec![0.0; n];
+            m.mul_vec(&e.vectors[j], &mut mx);
+            for (i, v) in e.vectors.iter().enumerate() {
+                let d = dot(v, &mx) - if i == j { 1.0 } else { 0.0 };
+                assert!(d.abs() < 1e-10, "modes {i}, {j}: {d:e}");
+            }
+        }
+    }
 }
