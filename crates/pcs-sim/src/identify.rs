@@ -8,7 +8,9 @@
 //! every Ts and divided by the amplitude, is that instant's response. The unstepped run is one
 //! run shared by all instants (it is the steady running itself, continued until the last
 //! instant's response is complete), so the identification costs `1 + INSTANTS` runs of `N`
-//! samples after the approach instead of `2 · INSTANTS`. The model is their mean, shifted by the
+//! samples after the approach instead of `2 · INSTANTS`. The stepped copies run on the rayon
+//! pool (each spawned when the reference run reaches its instant), their forces combined in
+//! instant order, so the model is bit-identical for any number of threads. The model is their mean, shifted by the
 //! loop delay (sensor + actuator), so `a_i = 0` for `i <= τ/Ts`. While the head stays in contact
 //! the plant is linear, so the amplitude only has to be small enough not to lift it.
 
@@ -103,44 +105,54 @@ pub fn step_response(s: &Scenario, plant: &Plant) -> Result<StepResponse, SimErr
         }
         sample += 1;
     }
+    // The stepped copies are independent of each other and of the reference run, so each is
+    // spawned on the rayon pool as soon as the reference run reaches its instant, while the
+    // reference run goes on (one thread: the same runs one after another). Each stepped run
+    // records its own raw forces into its own slot; the differences are formed afterwards, in
+    // instant order, with the same operations as a sequential identification, so the model is
+    // bit-identical whatever the number of threads.
     // base[i] = unstepped force after sample first + 1 + i, N.
     let mut base = Vec::with_capacity((last + m - first) as usize);
-    let mut starts: Vec<PlantState> = Vec::with_capacity(INSTANTS);
     let mut instants_m = Vec::with_capacity(INSTANTS);
-    for j in 0..INSTANTS as u64 {
-        let target = first + j * spacing;
-        while sample < target {
-            for _ in 0..sps {
-                plant.step(&mut state, 0.0)?;
+    let mut raw: Vec<Result<Vec<f64>, SimError>> = (0..INSTANTS).map(|_| Ok(Vec::new())).collect();
+    let mut reference: Result<(), SimError> = Ok(());
+    rayon::scope(|scope| {
+        let mut slots = raw.iter_mut();
+        let advance_to = |target: u64,
+                          state: &mut PlantState,
+                          sample: &mut u64,
+                          base: &mut Vec<f64>|
+         -> Result<(), SimError> {
+            while *sample < target {
+                for _ in 0..sps {
+                    plant.step(state, 0.0)?;
+                }
+                base.push(state.force_n);
+                *sample += 1;
             }
-            base.push(state.force_n);
-            sample += 1;
-        }
-        instants_m.push(state.position_m);
-        starts.push(state.clone());
-    }
-    while sample < last + m {
-        for _ in 0..sps {
-            plant.step(&mut state, 0.0)?;
-        }
-        base.push(state.force_n);
-        sample += 1;
-    }
-    let mut individual = Vec::with_capacity(INSTANTS);
-    for (j, mut stepped) in starts.into_iter().enumerate() {
-        let offset = (j as u64 * spacing) as usize;
-        let mut lag = if tau > 0.0 {
-            Some(FirstOrderLag::try_new(tau, p.dt_s, 0.0)?)
-        } else {
-            None
+            Ok(())
         };
-        let mut r = vec![0.0; n];
-        for (ri, reference) in r.iter_mut().skip(d).zip(&base[offset..]) {
-            for _ in 0..sps {
-                let u = lag.as_mut().map_or(AMPLITUDE_NM, |l| l.step(AMPLITUDE_NM));
-                plant.step(&mut stepped, u)?;
+        for j in 0..INSTANTS as u64 {
+            if let Err(e) = advance_to(first + j * spacing, &mut state, &mut sample, &mut base) {
+                reference = Err(e);
+                return;
             }
-            *ri = (stepped.force_n - reference) / AMPLITUDE_NM;
+            instants_m.push(state.position_m);
+            let start = state.clone();
+            if let Some(slot) = slots.next() {
+                scope.spawn(move |_| *slot = stepped_forces(plant, start, m as usize, sps, tau));
+            }
+        }
+        reference = advance_to(last + m, &mut state, &mut sample, &mut base);
+    });
+    reference?;
+    let mut individual = Vec::with_capacity(INSTANTS);
+    for (j, forces) in raw.into_iter().enumerate() {
+        let forces = forces?;
+        let offset = (j as u64 * spacing) as usize;
+        let mut r = vec![0.0; n];
+        for ((ri, f), reference) in r.iter_mut().skip(d).zip(&forces).zip(&base[offset..]) {
+            *ri = (f - reference) / AMPLITUDE_NM;
         }
         individual.push(r);
     }
@@ -154,6 +166,32 @@ pub fn step_response(s: &Scenario, plant: &Plant) -> Result<StepResponse, SimErr
         delay_samples: d,
         sample_time_s: s.sample_time_s(),
     })
+}
+
+/// The contact force after each of `samples` samples of `sps` steps from `state` under a torque
+/// step of [`AMPLITUDE_NM`] applied at the start (through the actuator lag of time constant
+/// `tau_s`, s, if positive), N.
+fn stepped_forces(
+    plant: &Plant,
+    mut state: PlantState,
+    samples: usize,
+    sps: u64,
+    tau_s: f64,
+) -> Result<Vec<f64>, SimError> {
+    let mut lag = if tau_s > 0.0 {
+        Some(FirstOrderLag::try_new(tau_s, plant.params().dt_s, 0.0)?)
+    } else {
+        None
+    };
+    let mut out = Vec::with_capacity(samples);
+    for _ in 0..samples {
+        for _ in 0..sps {
+            let u = lag.as_mut().map_or(AMPLITUDE_NM, |l| l.step(AMPLITUDE_NM));
+            plant.step(&mut state, u)?;
+        }
+        out.push(state.force_n);
+    }
+    Ok(out)
 }
 
 #[cfg(test)]

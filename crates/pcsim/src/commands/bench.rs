@@ -1,6 +1,8 @@
 //! `pcsim bench`: the speed figures the issues ask for, measured in one process so that ratios
-//! compare like with like. Each figure is the median of `--repeat` runs on one thread (the time
-//! loop is single-threaded; the eigen-solver may use every core, and its time is reported apart).
+//! compare like with like. Each figure is the median of `--repeat` runs. The time loop is
+//! single-threaded; the eigen-solver and the DMC identification's stepped runs use the rayon
+//! pool (every core), and their times are reported apart. The whole-run rows time what
+//! `pcsim run` does (modes, identification where needed, time loop with the full trace).
 
 use crate::cli::CliError;
 use pcs_control::fuzzy::FuzzyPidConfig;
@@ -61,6 +63,19 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
     }
     let model = model.expect("at least one identification");
     let t_ident = median(t_idents);
+    // The same on a one-thread pool: what the threads save.
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .map_err(|e| CliError::Input(e.to_string()))?;
+    let mut t_idents1 = Vec::new();
+    for _ in 0..n {
+        let t0 = Instant::now();
+        let m1 = one.install(|| pcs_sim::identify::step_response(&dmcf, &plant))?;
+        t_idents1.push(t0.elapsed().as_secs_f64());
+        std::hint::black_box(m1.mean[m1.mean.len() - 1]);
+    }
+    let t_ident1 = median(t_idents1);
     // The four configurations are run round-robin, so that a burst of load on this shared
     // machine hits all of them alike and the ratios stay meaningful.
     let configs: [(&Scenario, Option<&pcs_sim::identify::StepResponse>); 4] = [
@@ -81,6 +96,20 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
             }
         }
     }
+    // Whole runs as `pcsim run` does them (`pcs_sim::run::run` with the full trace: modes, the
+    // DMC identification where the controller needs it, the time loop; file output excluded),
+    // the two configurations alternated for the same reason.
+    let mut whole = [Vec::new(), Vec::new()];
+    for _ in 0..n {
+        for (i, s) in [&mb, &dmcf].into_iter().enumerate() {
+            let t0 = Instant::now();
+            let r = pcs_sim::run::run(s, Recording::Full)?;
+            whole[i].push(t0.elapsed().as_secs_f64());
+            std::hint::black_box(r.stats.std_n);
+        }
+    }
+    let [whole_mb, whole_dmcf] = whole;
+    let (whole_mb, whole_dmcf) = (median(whole_mb), median(whole_dmcf));
     let mut med = walls.into_iter().map(median);
     let (w_lumped, w_mb, w_pid, w_dmcf) = (
         med.next().unwrap_or(f64::NAN),
@@ -117,7 +146,10 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
     let u_dmcf = median((0..n).map(|_| per_update(dmc_ctrl.as_mut())).collect());
     let _ = run_on(&base, cat.clone(), Recording::Minimal)?; // warm path check
 
-    println!("pcsim bench (median of {n}, configurations interleaved; time loop on one thread)");
+    println!(
+        "pcsim bench (median of {n}, configurations interleaved; time loop on one thread, mode build and identification on {} threads)",
+        rayon::current_num_threads()
+    );
     println!("  default scenario: {modes} modes, {steps} steps, {sim:.2} s simulated");
     println!("  {:<52}{:>12}", "measurement", "value");
     let row = |name: &str, v: String| println!("  {name:<52}{v:>12}");
@@ -153,14 +185,23 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
         "DMC step-response identification, s",
         format!("{t_ident:.3}"),
     );
+    row("  the same on one thread, s", format!("{t_ident1:.3}"));
     // A `pcsim run` with a DMC controller identifies its model first: the honest whole cost.
     row(
         "  share of a DMC-Fuzzy-PID run (identification + loop)",
         format!("{:.0} %", t_ident / (t_ident + w_dmcf) * 100.0),
     );
     row(
-        "  (identification + DMC-Fuzzy-PID loop) / uncontrolled",
-        format!("{:.2}", (t_ident + w_dmcf) / w_mb),
+        "whole run (modes + loop), uncontrolled multibody, s",
+        format!("{whole_mb:.4}"),
+    );
+    row(
+        "whole run (modes + identification + loop), DMC-F-PID, s",
+        format!("{whole_dmcf:.4}"),
+    );
+    row(
+        "  whole DMC-Fuzzy-PID run / whole uncontrolled run",
+        format!("{:.2}", whole_dmcf / whole_mb),
     );
     row(
         "improved fuzzy PID update, full inference, µs",
