@@ -704,7 +704,7 @@ fn symmetric_orthogonalisation(m: &SymBand, pairs: &[Pair], extra_rows: usize) -
     let nm = pairs.len();
     let n = m.order();
     let idx: Vec<usize> = (0..nm).collect();
-    let coef: Vec<[f64; 2 * ORTHO_WINDOW + 1]> = parallel_chunks(&idx, |part| {
+    let mut coef: Vec<[f64; 2 * ORTHO_WINDOW + 1]> = parallel_chunks(&idx, |part| {
         #[cfg(target_arch = "x86_64")]
         {
             #[target_feature(enable = "avx2")]
@@ -722,6 +722,7 @@ fn symmetric_orthogonalisation(m: &SymBand, pairs: &[Pair], extra_rows: usize) -
         }
         lowdin_coefficients(m, pairs, part)
     });
+    mirror_coefficients(&mut coef);
     let mut rows = vec![0.0; (n + extra_rows) * nm];
     let threads = std::thread::available_parallelism()
         .map_or(1, |t| t.get())
@@ -770,16 +771,25 @@ fn lowdin_coefficients(
         // φ_kᵀ M φ_j = (M φ_j)ᵀ φ_k: one product per vector instead of storing M φ_k.
         m.mul_vec(&pairs[j].1, &mut mphi);
         let mut c = [0.0; 2 * ORTHO_WINDOW + 1];
-        let lo = j.saturating_sub(ORTHO_WINDOW);
+        // Only the neighbours above j: the matrix is symmetric (φ_kᵀMφ_j = φ_jᵀMφ_k), and the
+        // entries below come from the rows of the modes before (see `mirror_coefficients`).
         let hi = (j + ORTHO_WINDOW).min(nm - 1);
-        for kk in lo..=hi {
-            if kk != j {
-                c[kk + ORTHO_WINDOW - j] = -0.5 * dot(&mphi, &pairs[kk].1);
-            }
+        for kk in j + 1..=hi {
+            c[kk + ORTHO_WINDOW - j] = -0.5 * dot(&mphi, &pairs[kk].1);
         }
         out.push(c);
     }
     out
+}
+
+/// Fills the lower half of each window from the upper halves: `c[j][k] = c[k][j]` for k < j,
+/// so the correction is exactly symmetric.
+fn mirror_coefficients(coef: &mut [[f64; 2 * ORTHO_WINDOW + 1]]) {
+    for j in 0..coef.len() {
+        for d in 1..=ORTHO_WINDOW.min(j) {
+            coef[j][ORTHO_WINDOW - d] = coef[j - d][ORTHO_WINDOW + d];
+        }
+    }
 }
 
 /// Rows `i0 ..` of the corrected, component-major matrix into `block` (whole rows of NM).
@@ -1451,7 +1461,8 @@ mod tests {
         let e = lowest_eigenpairs(&k, &m, 12);
         let pairs: Vec<Pair> = e.values.iter().copied().zip(e.vectors).collect();
         let part: Vec<usize> = (0..pairs.len()).collect();
-        let plain = lowdin_coefficients(&m, &pairs, &part);
+        let mut plain = lowdin_coefficients(&m, &pairs, &part);
+        mirror_coefficients(&mut plain);
         let dispatched = symmetric_orthogonalisation(&m, &pairs, 0);
         let mut rows = vec![0.0; 97 * pairs.len()];
         lowdin_rows(&pairs, &plain, 0, &mut rows);
