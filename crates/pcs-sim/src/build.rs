@@ -313,6 +313,9 @@ pub fn ilc_settings(s: &Scenario, response: &[ResponsePoint]) -> IlcSettings {
         grid_m: r.grid_m,
         trips: r.trips,
         phase_guard_deg: r.phase_guard_deg,
+        safeguard: r.safeguard,
+        safeguard_tolerance: r.safeguard_tolerance,
+        safeguard_halvings: r.safeguard_halvings,
         response: response.to_vec(),
     }
 }

@@ -161,7 +161,9 @@ fn response_cache() -> &'static ResponseCache {
 /// The key of a plant's frequency response: the scenario with every field the identification
 /// ignores (controller, gains, delays, noise, torque limit, the other repetitive settings)
 /// reset, as TOML. Everything that shapes the response (line, pantograph, contact, speed,
-/// numerics, window, actuator lag, anti-alias filter, `max_freq_hz`) stays in it.
+/// numerics, window, actuator lag, anti-alias filter) and what chooses the identification
+/// frequencies (`control.repetitive.max_freq_hz`, `control.ilc.learning`, `control.ilc.stop_hz`:
+/// `build::response_freqs_hz`) stays in it.
 fn response_key(s: &Scenario) -> String {
     let mut k = s.clone();
     let d = crate::scenario::ControlConfig::default();
@@ -182,6 +184,13 @@ fn response_key(s: &Scenario) -> String {
     c.repetitive = crate::scenario::RepetitiveConfig {
         max_freq_hz: c.repetitive.max_freq_hz,
         ..d.repetitive
+    };
+    // The identified frequencies depend on how it learns and, for trip learning, on stop_hz
+    // (`build::response_freqs_hz`); the other ILC settings do not change the identification.
+    c.ilc = crate::scenario::IlcConfig {
+        learning: c.ilc.learning,
+        stop_hz: c.ilc.stop_hz,
+        ..d.ilc
     };
     k.output = Default::default();
     toml::to_string(&k).unwrap_or_default()

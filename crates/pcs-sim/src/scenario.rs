@@ -640,11 +640,11 @@ pub enum RepetitiveLearning {
     /// Trip-to-trip iterative learning control on a map of the whole line
     /// (`pcs_control::ilc`): `trips` learning trips over the same line, each followed by an
     /// offline zero-phase update, then the measured run. The named controller of issue 8
-    /// (`pcsim beyond` and `pcsim reproduce` use it).
-    Trips,
-    /// Online learning within the run over one period of the line (`pcs_control::repetitive`);
-    /// the default, so that a scenario written before `[control.ilc]` existed runs as before.
+    /// (`pcsim beyond` and `pcsim reproduce` use it) and the default.
     #[default]
+    Trips,
+    /// Online learning within the run over one period of the line (`pcs_control::repetitive`,
+    /// settings in `[control.repetitive]`).
     Online,
 }
 
@@ -720,12 +720,12 @@ impl Default for RepetitiveConfig {
 /// `[control.ilc]`: how `controller = "repetitive"` learns, and the settings of trip-to-trip
 /// learning (`pcs_control::ilc`, `docs/beyond.md`). With `learning = "trips"` every
 /// run first makes `trips` learning trips over the same line, each followed by the offline
-/// update of the line map; with `"online"` the `[control.repetitive]` settings learn within the
-/// run.
+/// update of the line map (the default); with `"online"` the `[control.repetitive]` settings
+/// learn within the run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct IlcConfig {
-    /// How it learns: trip to trip or online within the run (the default).
+    /// How it learns: trip to trip (the default) or online within the run.
     pub learning: RepetitiveLearning,
     /// Learning trips before the measured run, 0..=1000.
     pub trips: u32,
@@ -745,15 +745,25 @@ pub struct IlcConfig {
     /// estimated from the trip-to-trip changes, differs in phase from the model by more than
     /// this stops learning.
     pub phase_guard_deg: f64,
+    /// Trip-level safeguard on (`pcs_control::ilc::Safeguard`): a learning trip whose 20 Hz σ
+    /// over the window exceeds the best trip's by more than `safeguard_tolerance`, or that loses
+    /// contact more, is rejected (the best map restored, the trip gain halved); the measured run
+    /// plays the best learning trip's map.
+    pub safeguard: bool,
+    /// Relative tolerance of the safeguard, dimensionless, in [0, 1].
+    pub safeguard_tolerance: f64,
+    /// Most halvings of the trip gain by the safeguard, 0..=20 (the floor is
+    /// `trip_gain / 2^safeguard_halvings`; a rejection at the floor stops the learning).
+    pub safeguard_halvings: u32,
 }
 
 impl Default for IlcConfig {
-    /// Online learning by default (as before this section existed); the trip settings of the
-    /// named controller of `docs/beyond.md`: 8 trips, γ 0.5 per
-    /// trip, Q flat 0.5–15 Hz, zero from 20 Hz and over 16–19 Hz, grid 0.1 m, phase guard 60°.
+    /// Trip learning, the named controller of `docs/beyond.md`: 8 trips, γ 0.5 per trip, Q
+    /// flat 0.5–15 Hz, zero from 20 Hz and over 16–19 Hz, grid 0.1 m, phase guard 60°,
+    /// safeguard on (2 %, at most 4 halvings).
     fn default() -> Self {
         IlcConfig {
-            learning: RepetitiveLearning::Online,
+            learning: RepetitiveLearning::Trips,
             trips: 8,
             trip_gain: 0.5,
             low_cut_hz: 0.5,
@@ -762,6 +772,9 @@ impl Default for IlcConfig {
             notches_hz: vec![[16.0, 19.0]],
             grid_m: 0.1,
             phase_guard_deg: 60.0,
+            safeguard: true,
+            safeguard_tolerance: 0.02,
+            safeguard_halvings: 4,
         }
     }
 }

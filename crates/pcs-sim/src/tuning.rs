@@ -21,7 +21,7 @@ use crate::metrics;
 use crate::run::{run_plant, Recording, RunOutput};
 use crate::scenario::Scenario;
 use crate::SimError;
-use pcs_control::ilc::{Ilc, IlcParams, SharedIlc, TripReport};
+use pcs_control::ilc::{Ilc, IlcParams, Safeguard, SharedIlc, TripReport, TripScore};
 use pcs_control::pid::{Pid, PidParams};
 use pcs_control::repetitive::{Repetitive, RepetitiveParams, ResponsePoint};
 use pcs_control::{ControlInput, Controller, Gains};
@@ -180,6 +180,15 @@ pub struct IlcSettings {
     pub trips: u32,
     /// Phase guard, degrees (0: off; see `pcs_control::ilc::IlcParams::phase_guard_deg`).
     pub phase_guard_deg: f64,
+    /// Trip-level safeguard on (`pcs_control::ilc::Safeguard`): each learning trip is scored by
+    /// its 20 Hz σ over the statistics window and its loss of contact there; a trip worse than
+    /// the best one is rejected (best map restored, γ halved), and the measured trip plays the
+    /// best learning trip's map.
+    pub safeguard: bool,
+    /// Relative tolerance of the safeguard, dimensionless (0..=1).
+    pub safeguard_tolerance: f64,
+    /// Most halvings of γ by the safeguard (0..=20); a rejection beyond freezes the learning.
+    pub safeguard_halvings: u32,
     /// The plant response curve (from [`frequency_response`] on the nominal plant).
     pub response: Vec<ResponsePoint>,
 }
@@ -188,9 +197,11 @@ impl IlcSettings {
     /// The named settings with a measured response curve: γ = 0.5, Q from 0.5 Hz, flat to
     /// 15 Hz, zero from 20 Hz, phase guard 60°, a notch over 16–19 Hz (the head/contact resonance of the
     /// multibody plant near 17.5 Hz, whose phase moves by more than 90° for kc × 0.8, k_eq × 0.8
-    /// or a 9 m span: `docs/beyond.md`), grid 0.1 m, 8 learning trips.
+    /// or a 9 m span: `docs/beyond.md`), grid 0.1 m, 8 learning trips, the safeguard on
+    /// (tolerance 2 %, at most 4 halvings).
     pub fn with_response(response: Vec<ResponsePoint>) -> Self {
         let d = IlcParams::default_for(1e-3, 0.0, 1.0, 0.0, 0.0);
+        let sg = Safeguard::default();
         IlcSettings {
             learning_gain: d.learning_gain,
             low_cut_hz: d.low_cut_hz,
@@ -200,6 +211,9 @@ impl IlcSettings {
             grid_m: d.grid_m,
             trips: 8,
             phase_guard_deg: d.phase_guard_deg.unwrap_or(0.0),
+            safeguard: true,
+            safeguard_tolerance: sg.tolerance,
+            safeguard_halvings: sg.max_halvings,
             response,
         }
     }
@@ -225,6 +239,10 @@ pub fn ilc_params(s: &Scenario, r: &IlcSettings) -> IlcParams {
     p.response = r.response.clone();
     p.output_limit_nm = s.control.torque_limit_nm;
     p.phase_guard_deg = (r.phase_guard_deg > 0.0).then_some(r.phase_guard_deg);
+    p.safeguard = r.safeguard.then_some(Safeguard {
+        tolerance: r.safeguard_tolerance,
+        max_halvings: r.safeguard_halvings,
+    });
     p
 }
 
@@ -252,9 +270,12 @@ pub struct IlcOutcome {
 
 /// The learning trips of a trip-to-trip ILC on a scenario: `r.trips` trips (the first with an
 /// empty map), each followed by the offline update. The sensor noise is drawn anew on each trip
-/// (seed `noise_seed + 1 + trip`; the measured run keeps `noise_seed`). A trip that fails
-/// (diverged) leaves the map as it was. Returns the learned controller (record cleared) and the
-/// trips.
+/// (seed `noise_seed + 1 + trip`; the measured run keeps `noise_seed`). With the safeguard
+/// (`r.safeguard`) each trip is scored by its 20 Hz σ over the window and its contact loss (a
+/// failed, diverged trip scores as infinitely bad and is rejected), and the returned controller
+/// holds the best learning trip's map (the last update, never played, is discarded); without
+/// it a failed trip leaves the map as it was and the controller holds the last update. Returns
+/// the learned controller (record cleared) and the trips.
 pub fn learn_ilc(
     s: &Scenario,
     plant: &pcs_model::plant::Plant,
@@ -274,9 +295,23 @@ pub fn learn_ilc(
             Box::new(SharedIlc(shared.clone())),
             Recording::Minimal,
         );
-        let update = match &out {
-            Ok(_) => shared.lock().ok().and_then(|mut c| c.end_trip()),
-            Err(_) => None,
+        let score = match &out {
+            Ok(o) => TripScore {
+                measure: o.stats.std_n,
+                contact_loss_pct: o.stats.contact_loss_pct,
+            },
+            Err(_) => TripScore {
+                measure: f64::INFINITY,
+                contact_loss_pct: 100.0,
+            },
+        };
+        let update = if out.is_ok() || r.safeguard {
+            shared
+                .lock()
+                .ok()
+                .and_then(|mut c| c.end_trip_scored(Some(score)))
+        } else {
+            None
         };
         trips.push(IlcTrip {
             trip: j,
@@ -291,6 +326,9 @@ pub fn learn_ilc(
             .map(|c| c.clone())
             .unwrap_or_else(|e| e.into_inner().clone()),
     };
+    if r.safeguard {
+        c.restore_best();
+    }
     c.begin_trip();
     Ok((c, trips))
 }

@@ -1,13 +1,15 @@
-//! `control.controller = "repetitive"` as a first-class controller: built from the scenario's
-//! `[control.repetitive]` section, its plant response identified by the run (once per plant),
+//! `control.controller = "repetitive"` as a first-class controller: trip-to-trip learning
+//! (`[control.ilc]`, the default) or online learning (`control.ilc.learning = "online"`,
+//! `[control.repetitive]`), its plant response identified by the run (once per plant),
 //! deterministic, and the same controller as `pcs_sim::tuning`'s direct construction.
 //! A small, fast plant (the lumped dsa250 on a 40-span line with joints every span, as in
-//! `tests/tuning.rs`); about 1 s in `--release`.
+//! `tests/tuning.rs`); a few seconds in `--release`.
 
 use pcs_sim::build;
 use pcs_sim::run::{self, Models, Recording};
+use pcs_sim::scenario::RepetitiveLearning;
 use pcs_sim::scenario::{ControllerKind, Scenario};
-use pcs_sim::tuning::{self, Periods, RepetitiveSettings};
+use pcs_sim::tuning::{self, IlcSettings, Periods, RepetitiveSettings};
 use std::sync::Arc;
 
 /// The small plant of `tests/tuning.rs`: lumped dsa250, force on the lower frame, 8.5 m spans
@@ -29,9 +31,11 @@ fn small(sets: &[(&str, &str)]) -> Scenario {
     Scenario::from_toml_with_overrides(None, &v).unwrap()
 }
 
+/// The online setting at 20 + 20 ms.
 fn repetitive_20_20(extra: &[(&str, &str)]) -> Scenario {
     let mut v = vec![
         ("control.controller", "repetitive"),
+        ("control.ilc.learning", "online"),
         ("control.repetitive.periods", "span"),
         ("control.sensor_delay_ms", "20"),
         ("control.actuator_delay_ms", "20"),
@@ -42,17 +46,32 @@ fn repetitive_20_20(extra: &[(&str, &str)]) -> Scenario {
 
 #[test]
 fn response_frequencies_cover_the_learned_band() {
-    // Default max_freq_hz = 15 Hz: 0.5, 1.0, …, 15.0 Hz (30 points).
-    let f = build::response_freqs_hz(&Scenario::default());
+    // Trip learning is the default: every 0.25 Hz up to stop_hz = 20 Hz (80 points).
+    let d = Scenario::default();
+    assert_eq!(d.control.ilc.learning, RepetitiveLearning::Trips);
+    let f = build::response_freqs_hz(&d);
+    assert_eq!((f.len(), f[0], f[79]), (80, 0.25, 20.0));
+    // 12.1 Hz rounds up to the next point, 12.25 Hz; capped at 100 points (25 Hz).
+    let s = small(&[
+        ("control.ilc.stop_hz", "12.1"),
+        ("control.ilc.pass_hz", "10"),
+    ]);
+    assert_eq!(build::response_freqs_hz(&s).last().copied(), Some(12.25));
+    let s = small(&[("control.ilc.stop_hz", "1e4")]);
+    let f = build::response_freqs_hz(&s);
+    assert_eq!((f.len(), f.last().copied()), (100, Some(25.0)));
+    // Online: default max_freq_hz = 15 Hz: 0.5, 1.0, …, 15.0 Hz (30 points).
+    let online = |extra: (&str, &str)| small(&[("control.ilc.learning", "online"), extra]);
+    let f = build::response_freqs_hz(&online(("control.repetitive.max_freq_hz", "15")));
     assert_eq!(f.len(), 30);
     assert_eq!((f[0], f[29]), (0.5, 15.0));
     // 12.2 Hz rounds up to the next point, 12.5 Hz; below 0.5 Hz one point.
-    let s = small(&[("control.repetitive.max_freq_hz", "12.2")]);
+    let s = online(("control.repetitive.max_freq_hz", "12.2"));
     assert_eq!(build::response_freqs_hz(&s).last().copied(), Some(12.5));
-    let s = small(&[("control.repetitive.max_freq_hz", "0.1")]);
+    let s = online(("control.repetitive.max_freq_hz", "0.1"));
     assert_eq!(build::response_freqs_hz(&s), vec![0.5]);
     // Capped at 100 points (50 Hz).
-    let s = small(&[("control.repetitive.max_freq_hz", "1e4")]);
+    let s = online(("control.repetitive.max_freq_hz", "1e4"));
     let f = build::response_freqs_hz(&s);
     assert_eq!((f.len(), f.last().copied()), (100, Some(50.0)));
 }
@@ -101,9 +120,11 @@ fn scenario_fields_map_onto_the_controller() {
     assert!((p.output_lead_s - 0.003).abs() < 1e-15);
     assert_eq!(p.output_limit_nm, Some(150.0));
     assert_eq!(p.response, resp.to_vec());
-    // Without a response the builder refuses, naming the field.
+    // Without a response the builder refuses, naming the field (online learning here: it does
+    // not run learning trips at construction).
     let mut s = s;
     s.control.controller = ControllerKind::Repetitive;
+    s.control.ilc.learning = RepetitiveLearning::Online;
     let e = build::controller(&s, None).err().expect("needs a response");
     assert!(e.to_string().contains("control.controller"), "{e}");
     assert!(build::controller_with(&s, None, Some(&resp)).is_ok());
@@ -127,9 +148,24 @@ fn a_repetitive_scenario_runs_learns_and_is_deterministic() {
     other.control.kp = 0.0;
     other.control.torque_limit_nm = None;
     other.control.repetitive.learning_gain = 0.5;
+    other.control.ilc.trip_gain = 0.1;
+    other.control.ilc.trips = 3;
+    other.control.ilc.safeguard = false;
     let r2 = run::cached_repetitive_response(&other, cat.clone()).unwrap();
     assert!(Arc::ptr_eq(&r1, &r2));
     assert_eq!(r1.len(), 30);
+    // How it learns and (for trips) stop_hz choose the identification frequencies: they are
+    // part of the key, so a trip-learning scenario gets its own 80-point curve, and another
+    // stop_hz yet another.
+    let mut trips = s.clone();
+    trips.control.ilc.learning = RepetitiveLearning::Trips;
+    let r3 = run::cached_repetitive_response(&trips, cat.clone()).unwrap();
+    assert_eq!(r3.len(), 80);
+    trips.control.ilc.stop_hz = 10.0;
+    let r4 = run::cached_repetitive_response(&trips, cat.clone()).unwrap();
+    assert_eq!(r4.len(), 40);
+    // The shared points are the same measurement (the identification is deterministic).
+    assert_eq!(r4[3], r3[3]);
 
     // Explicit models give the same run as the cached identification.
     let models = Models {
@@ -171,4 +207,89 @@ fn no_learning_gives_no_control() {
     let n = run::run_on(&none, cat, Recording::Minimal).unwrap();
     assert_eq!(r.stats.std_n.to_bits(), n.stats.std_n.to_bits());
     assert_eq!(r.torque_max_nm, 0.0);
+}
+
+/// Trip learning (the default) at 20 + 20 ms with Q up to 10 Hz (40 identification points, to
+/// keep the test fast).
+fn trips_20_20(extra: &[(&str, &str)]) -> Scenario {
+    let mut v = vec![
+        ("control.controller", "repetitive"),
+        ("control.sensor_delay_ms", "20"),
+        ("control.actuator_delay_ms", "20"),
+        ("control.ilc.pass_hz", "8"),
+        ("control.ilc.stop_hz", "10"),
+        ("control.ilc.trips", "4"),
+    ];
+    v.extend_from_slice(extra);
+    small(&v)
+}
+
+#[test]
+fn trip_learning_is_the_default_runs_learns_and_matches_the_direct_construction() {
+    let s = trips_20_20(&[]);
+    s.validate().unwrap();
+    assert_eq!(s.control.ilc.learning, RepetitiveLearning::Trips);
+    assert!(s.control.ilc.safeguard);
+    let cat = build::catenary(&s).unwrap();
+    let a = run::run_on(&s, cat.clone(), Recording::Minimal).unwrap();
+    let b = run::run_on(&s, cat.clone(), Recording::Minimal).unwrap();
+    assert_eq!(a.stats.std_n.to_bits(), b.stats.std_n.to_bits());
+
+    // The same as tuning::run_ilc with the scenario's settings: the measured trip plays the
+    // best learning trip's map (safeguard on).
+    let resp = run::cached_repetitive_response(&s, cat.clone()).unwrap();
+    let settings: IlcSettings = build::ilc_settings(&s, &resp);
+    assert_eq!((settings.trips, settings.safeguard), (4, true));
+    let o = tuning::run_ilc(&s, cat.clone(), &settings, Recording::Minimal).unwrap();
+    assert_eq!(a.stats.std_n.to_bits(), o.measured.stats.std_n.to_bits());
+    // Without noise the measured trip repeats the best learning trip exactly, and the best is
+    // the smallest σ among the learning trips that kept contact.
+    let learn: Vec<f64> = o.trips[..4]
+        .iter()
+        .map(|t| t.run.as_ref().unwrap().stats.std_n)
+        .collect();
+    let best = learn.iter().cloned().fold(f64::INFINITY, f64::min);
+    assert_eq!(
+        o.measured.stats.std_n.to_bits(),
+        best.to_bits(),
+        "{learn:?}"
+    );
+
+    let mut none = s.clone();
+    none.control.controller = ControllerKind::None;
+    let n = run::run_on(&none, cat, Recording::Minimal).unwrap();
+    eprintln!(
+        "small plant 20+20 ms: none σ {:.3} N, ilc σ {:.3} N ({learn:?}), max torque {:.1} N m",
+        n.stats.std_n, a.stats.std_n, a.torque_max_nm
+    );
+    // Trip 0 is the empty map: no control, bit for bit.
+    assert_eq!(learn[0].to_bits(), n.stats.std_n.to_bits());
+    assert_eq!(a.stats.contact_loss_pct, 0.0);
+    assert!(a.stats.std_n < 0.85 * n.stats.std_n);
+    assert!(a.torque_max_nm <= 200.0 + 1e-9);
+}
+
+#[test]
+fn safeguard_never_ends_worse_than_no_control() {
+    // γ = 2 with Q up to 10 Hz: the update overshoots (|1 − 2Δ| ≈ 1 on the nominal model, more
+    // wherever the plant's gain exceeds the identified one). With the safeguard, the measured
+    // trip is never worse than trip 0 (no control); without it the last update is played.
+    let s = trips_20_20(&[("control.ilc.trip_gain", "2")]);
+    let cat = build::catenary(&s).unwrap();
+    let mut none = s.clone();
+    none.control.controller = ControllerKind::None;
+    let n = run::run_on(&none, cat.clone(), Recording::Minimal).unwrap();
+    let a = run::run_on(&s, cat.clone(), Recording::Minimal).unwrap();
+    let mut off = s.clone();
+    off.control.ilc.safeguard = false;
+    let b = run::run_on(&off, cat, Recording::Minimal).unwrap();
+    eprintln!(
+        "γ = 2: none σ {:.3} N, with safeguard {:.3} N, without {:.3} N",
+        n.stats.std_n, a.stats.std_n, b.stats.std_n
+    );
+    assert!(
+        b.stats.std_n > 2.0 * n.stats.std_n,
+        "the case must make the error grow"
+    );
+    assert!(a.stats.std_n <= n.stats.std_n && a.stats.contact_loss_pct == 0.0);
 }

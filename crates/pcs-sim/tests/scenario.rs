@@ -890,6 +890,80 @@ fn repetitive_settings() {
 }
 
 #[test]
+fn ilc_settings() {
+    use pcs_sim::scenario::{IlcConfig, RepetitiveLearning};
+    // The documented defaults (docs/scenario.md, docs/beyond.md): trip learning with the
+    // safeguard on.
+    let d = Scenario::default().control.ilc;
+    assert_eq!(
+        d,
+        IlcConfig {
+            learning: RepetitiveLearning::Trips,
+            trips: 8,
+            trip_gain: 0.5,
+            low_cut_hz: 0.5,
+            pass_hz: 15.0,
+            stop_hz: 20.0,
+            notches_hz: vec![[16.0, 19.0]],
+            grid_m: 0.1,
+            phase_guard_deg: 60.0,
+            safeguard: true,
+            safeguard_tolerance: 0.02,
+            safeguard_halvings: 4,
+        }
+    );
+    // Online learning stays reachable; the safeguard can be switched off.
+    let s = with(&[
+        ("control.controller", "repetitive"),
+        ("control.ilc.learning", "online"),
+        ("control.ilc.safeguard", "false"),
+        ("control.ilc.safeguard_tolerance", "1"),
+        ("control.ilc.safeguard_halvings", "20"),
+    ])
+    .unwrap();
+    assert_eq!(s.control.ilc.learning, RepetitiveLearning::Online);
+    assert!(!s.control.ilc.safeguard);
+    assert_eq!(
+        (
+            s.control.ilc.safeguard_tolerance,
+            s.control.ilc.safeguard_halvings
+        ),
+        (1.0, 20)
+    );
+    for (key, bad, range) in [
+        ("safeguard_tolerance", "-0.01", "must be in [0, 1]"),
+        ("safeguard_tolerance", "1.5", "must be in [0, 1]"),
+        ("safeguard_tolerance", "nan", "must be in [0, 1]"),
+        ("safeguard_halvings", "21", "must be an integer in 0..=20"),
+        ("trip_gain", "0", "must be in (0, 2]"),
+        ("trips", "1001", "must be an integer in 0..=1000"),
+    ] {
+        let field = format!("control.ilc.{key}");
+        let msg = field_err(&[(field.as_str(), bad)], &field);
+        let shown: f64 = bad.parse().unwrap();
+        assert!(
+            msg.contains(&format!("= {shown} ")) && msg.contains(range),
+            "{msg}"
+        );
+    }
+    let e = err(&[("control.ilc.learning", "offline")]).to_string();
+    assert!(e.contains("learning"), "{e}");
+    let e = err(&[("control.ilc.safeguard", "2")]).to_string();
+    assert!(e.contains("safeguard"), "{e}");
+    // The section is in the commented output, with the new keys.
+    let text = Scenario::default().to_commented_toml();
+    assert!(text.contains("[control.ilc]"));
+    for k in [
+        "learning = \"trips\"",
+        "safeguard = true",
+        "safeguard_tolerance",
+        "safeguard_halvings = 4",
+    ] {
+        assert!(text.contains(k), "{k}: {text}");
+    }
+}
+
+#[test]
 fn every_controller_name_parses() {
     for c in ControllerKind::ALL {
         let s = with(&[("control.controller", c.name())]).unwrap();

@@ -869,6 +869,33 @@ pub(super) fn commented(s: &Scenario) -> String {
         ip.phase_guard_deg,
         dip.phase_guard_deg,
     );
+    o.key(
+        "safeguard",
+        &format!(
+            "Trip-level safeguard: a learning trip whose 20 Hz σ over the window is worse than\n\
+             the best trip's by more than safeguard_tolerance, or that loses contact more, is\n\
+             rejected (best map restored, trip gain halved); the measured run plays the best\n\
+             learning trip's map. true or false. Default: {}.",
+            dip.safeguard
+        ),
+        ip.safeguard.to_string(),
+    );
+    num(
+        &mut o,
+        "safeguard_tolerance",
+        "Relative tolerance of the safeguard, dimensionless. In [0, 1].",
+        ip.safeguard_tolerance,
+        dip.safeguard_tolerance,
+    );
+    o.key(
+        "safeguard_halvings",
+        &format!(
+            "Most halvings of the trip gain by the safeguard (floor trip_gain / 2^n; a\n\
+             rejection at the floor stops the learning). Integer in 0..=20. Default: {}.",
+            dip.safeguard_halvings
+        ),
+        ip.safeguard_halvings.to_string(),
+    );
 
     // [output]
     o.section("output", "Outputs.");

@@ -524,6 +524,20 @@ impl Scenario {
                 "must be in (0, 10] m",
             ));
         }
+        if !(r.safeguard_tolerance.is_finite() && (0.0..=1.0).contains(&r.safeguard_tolerance)) {
+            return Err(ScenarioError::field(
+                "control.ilc.safeguard_tolerance",
+                r.safeguard_tolerance,
+                "must be in [0, 1] (a fraction)",
+            ));
+        }
+        if r.safeguard_halvings > 20 {
+            return Err(ScenarioError::field(
+                "control.ilc.safeguard_halvings",
+                r.safeguard_halvings,
+                "must be an integer in 0..=20",
+            ));
+        }
         Ok(())
     }
 

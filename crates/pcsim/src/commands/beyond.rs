@@ -364,7 +364,7 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
     let lc = tuning::run_ilc(&s22, cat.clone(), &ilc_long, Recording::Minimal)?;
     let none22 = run::run_on(&s22, cat.clone(), Recording::Minimal)?;
     let mut lc_csv = String::from(
-        "trip,sigma_20hz_n,reduction_pct,contact_loss_pct,torque_max_nm,recorded_error_rms_n,map_max_nm,growing_bands_hz\n",
+        "trip,sigma_20hz_n,reduction_pct,contact_loss_pct,torque_max_nm,recorded_error_rms_n,map_max_nm,growing_bands_hz,safeguard,best_trip,next_gain\n",
     );
     let mut lc_pts = Vec::new();
     for t in &lc.trips {
@@ -372,7 +372,7 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
             Ok(o) => (o.stats.std_n, o.stats.contact_loss_pct, o.torque_max_nm),
             Err(_) => (f64::NAN, f64::NAN, f64::NAN),
         };
-        let (erms, mmax, grow) = match &t.update {
+        let (erms, mmax, grow, sga) = match &t.update {
             Some(u) => (
                 f3(u.error_rms_n),
                 f3(u.map_max_nm),
@@ -381,12 +381,18 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
                     .map(|b| b.to_string())
                     .collect::<Vec<_>>()
                     .join(" "),
+                format!(
+                    "{},{},{}",
+                    action_name(u.safeguard),
+                    u.best_trip.map_or("-".into(), |b| b.to_string()),
+                    u.learning_gain
+                ),
             ),
-            None => ("".into(), "".into(), "".into()),
+            None => ("".into(), "".into(), "".into(), "measured,,".into()),
         };
         let _ = writeln!(
             lc_csv,
-            "{},{},{},{},{},{erms},{mmax},{grow}",
+            "{},{},{},{},{},{erms},{mmax},{grow},{sga}",
             t.trip,
             f3(sg),
             f3(100.0 * (1.0 - sg / none22.stats.std_n)),
@@ -411,12 +417,12 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
 
     // 4. Robustness at 20 + 20 ms, without retuning (the response curve of the nominal plant).
     let rob = robustness(args, &base, &ilc)?;
-    let mut rcsv = String::from("case,sigma_none_n,contact_loss_none_pct,sigma_ilc_n,reduction_pct,contact_loss_ilc_pct,torque_max_nm,trips_to_50pct,max_convergence_factor,bands_hz,status\n");
+    let mut rcsv = String::from("case,sigma_none_n,contact_loss_none_pct,sigma_ilc_n,reduction_pct,contact_loss_ilc_pct,torque_max_nm,trips_to_50pct,max_convergence_factor,bands_hz,safeguard,status\n");
     let mut tcsv = String::from("case,trip,sigma_20hz_n,contact_loss_pct\n");
     for r in &rob {
         let _ = writeln!(
             rcsv,
-            "{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{}",
             r.name,
             f3(r.none_sigma),
             f3(r.none_loss),
@@ -427,6 +433,7 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
             r.trips_to_half.map_or("-".into(), |t| t.to_string()),
             f3(r.convergence),
             r.growing,
+            r.safeguard,
             r.status
         );
         for (j, (sg, loss)) in r.per_trip.iter().enumerate() {
@@ -491,12 +498,20 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
         }
         let _ = writeln!(md);
     }
-    let _ = writeln!(md, "## ILC learning curve at 20 + 20 ms\n\n| trip | σ N | reduction % | max torque N m |\n|---|---|---|---|");
+    let _ = writeln!(md, "## ILC learning curve at 20 + 20 ms\n\nThe last row is the measured trip (the best learning trip's map).\n\n| trip | σ N | reduction % | max torque N m | safeguard | best trip | next γ |\n|---|---|---|---|---|---|---|");
     for t in &lc.trips {
         if let Ok(o) = &t.run {
+            let (a, b, g) = match &t.update {
+                Some(u) => (
+                    action_name(u.safeguard).to_string(),
+                    u.best_trip.map_or("-".into(), |b| b.to_string()),
+                    u.learning_gain.to_string(),
+                ),
+                None => ("measured".into(), String::new(), String::new()),
+            };
             let _ = writeln!(
                 md,
-                "| {} | {} | {} | {} |",
+                "| {} | {} | {} | {} | {a} | {b} | {g} |",
                 t.trip,
                 f3(o.stats.std_n),
                 f3(100.0 * (1.0 - o.stats.std_n / none22.stats.std_n)),
@@ -505,11 +520,11 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
         }
     }
     let _ = writeln!(md, "\n## Robustness at 20 + 20 ms (no retuning)\n");
-    let _ = writeln!(md, "| case | σ none N (loss %) | σ ilc N (loss %) | reduction % | max torque N m | trips to −50 % | max |Q(1 − γΔ)| | flagged bands Hz |\n|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "| case | σ none N (loss %) | σ ilc N (loss %) | reduction % | max torque N m | trips to −50 % | max |Q(1 − γΔ)| | flagged bands Hz | safeguard |\n|---|---|---|---|---|---|---|---|---|");
     for r in &rob {
         let _ = writeln!(
             md,
-            "| {} | {} ({}) | {} ({}) | {} | {} | {} | {} | {} |",
+            "| {} | {} ({}) | {} ({}) | {} | {} | {} | {} | {} | {} |",
             r.name,
             f3(r.none_sigma),
             f3(r.none_loss),
@@ -519,7 +534,8 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
             f3(r.torque_max),
             r.trips_to_half.map_or("-".into(), |t| t.to_string()),
             f3(r.convergence),
-            r.growing
+            r.growing,
+            r.safeguard
         );
     }
     write(&out.join("summary.md"), &md)?;
@@ -543,6 +559,8 @@ struct RobRow {
     convergence: f64,
     /// Bands flagged as growing at the last update.
     growing: String,
+    /// What the safeguard did (rejections, best trip, final gain).
+    safeguard: String,
     per_trip: Vec<(f64, f64)>,
     status: String,
 }
@@ -750,8 +768,10 @@ fn one_robust(name: &str, s: Scenario, ilc: &IlcSettings, quick: bool) -> RobRow
             }
         })
         .unwrap_or_default();
+    let safeguard = safeguard_summary(&o.trips);
     RobRow {
         name: name.to_string(),
+        safeguard,
         none_sigma: none.stats.std_n,
         none_loss: none.stats.contact_loss_pct,
         sigma: o.measured.stats.std_n,
@@ -763,4 +783,49 @@ fn one_robust(name: &str, s: Scenario, ilc: &IlcSettings, quick: bool) -> RobRow
         per_trip,
         status: "ok".into(),
     }
+}
+
+/// The name of a safeguard action in the CSV files and the summary.
+fn action_name(a: pcs_control::ilc::SafeguardAction) -> &'static str {
+    use pcs_control::ilc::SafeguardAction as A;
+    match a {
+        A::Off => "off",
+        A::Best => "best",
+        A::Accepted => "accepted",
+        A::Rejected => "rejected",
+        A::Frozen => "frozen",
+    }
+}
+
+/// What the safeguard did over the learning trips: the rejected trips, the best trip (whose map
+/// the measured trip plays) and the last gain.
+fn safeguard_summary(trips: &[tuning::IlcTrip]) -> String {
+    use pcs_control::ilc::SafeguardAction as A;
+    let ups: Vec<_> = trips.iter().filter_map(|t| t.update.as_ref()).collect();
+    let Some(last) = ups.last() else {
+        return String::new();
+    };
+    if last.safeguard == A::Off {
+        return "off".into();
+    }
+    let rejected: Vec<String> = ups
+        .iter()
+        .filter(|u| matches!(u.safeguard, A::Rejected | A::Frozen))
+        .map(|u| u.trip.to_string())
+        .collect();
+    format!(
+        "best trip {}; rejected {}; γ {}{}",
+        last.best_trip.map_or("-".into(), |b| b.to_string()),
+        if rejected.is_empty() {
+            "none".into()
+        } else {
+            rejected.join(" ")
+        },
+        last.learning_gain,
+        if last.safeguard == A::Frozen {
+            " (frozen)"
+        } else {
+            ""
+        }
+    )
 }

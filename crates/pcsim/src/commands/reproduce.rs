@@ -891,8 +891,8 @@ fn beyond_section(st: &Study, long: &LongLine) -> Vec<Block> {
     let c = s.catenary_values();
     let period = tuning::lcm_m(c.span_m, c.joint_spacing_m);
     v.push(Block::Paragraph(format!(
-        "Not part of the paper and not used by any claim (issue 8, docs/beyond.md). The repetitive controller (control.controller = \"repetitive\", here with control.ilc.learning = \"trips\": trip-to-trip iterative learning control, pcs_control::ilc) holds a map of the torque along the whole line, indexed by the train's position, and plays it ahead of the actuator delay; after each of {} learning trips over the same line it updates the map offline from the whole recorded error (zero-phase: through the inverse of the plant's torque → force response, γ = {} per trip, Q flat {}–{} Hz, zero from {} Hz and over {:?} Hz, phase guard {}°), then the measured run is made. The response is identified once in this run ({} frequencies, up to {} Hz, sines of 20 N m; pcs_sim::build::repetitive_response). It is a column of Tables 2–4 and results.csv and a dashed curve in Fig. 8 and is added to Figs. 13–14, with the same plant, line, delays and (absent) torque limit as the paper's controllers.",
-        s.control.ilc.trips, s.control.ilc.trip_gain, s.control.ilc.low_cut_hz, s.control.ilc.pass_hz, s.control.ilc.stop_hz, s.control.ilc.notches_hz, s.control.ilc.phase_guard_deg,
+        "Not part of the paper and not used by any claim (issue 8, docs/beyond.md). The repetitive controller (control.controller = \"repetitive\", here with control.ilc.learning = \"trips\": trip-to-trip iterative learning control, pcs_control::ilc) holds a map of the torque along the whole line, indexed by the train's position, and plays it ahead of the actuator delay; after each of {} learning trips over the same line it updates the map offline from the whole recorded error (zero-phase: through the inverse of the plant's torque → force response, γ = {} per trip, Q flat {}–{} Hz, zero from {} Hz and over {:?} Hz, phase guard {}°, safeguard {}: a trip worse than the best by more than {} % or with more loss of contact is rejected, the best map restored and γ halved), then the measured run is made (with the safeguard: with the best learning trip's map). The response is identified once in this run ({} frequencies, up to {} Hz, sines of 20 N m; pcs_sim::build::repetitive_response). It is a column of Tables 2–4 and results.csv and a dashed curve in Fig. 8 and is added to Figs. 13–14, with the same plant, line, delays and (absent) torque limit as the paper's controllers.",
+        s.control.ilc.trips, s.control.ilc.trip_gain, s.control.ilc.low_cut_hz, s.control.ilc.pass_hz, s.control.ilc.stop_hz, s.control.ilc.notches_hz, s.control.ilc.phase_guard_deg, if s.control.ilc.safeguard { "on" } else { "off" }, 100.0 * s.control.ilc.safeguard_tolerance,
         st.models.frequency_response.as_ref().map_or(0, |x| x.len()),
         st.models.frequency_response.as_ref().and_then(|x| x.last()).map_or(0.0, |p| p.freq_hz),
     )));
@@ -935,7 +935,8 @@ fn beyond_section(st: &Study, long: &LongLine) -> Vec<Block> {
     let z = long.none.as_ref().ok().map(|x| x.0);
     for (name, r) in [
         ("no control", &long.none),
-        ("repetitive (online)", &long.repetitive),
+        // The caption says it is the online setting; tests/reproduce.rs looks for this row.
+        ("repetitive", &long.repetitive),
     ] {
         let [a, b, c] = cell(r);
         let ch = match (r, z) {
