@@ -613,26 +613,30 @@ pub fn lowest_eigenpairs_rows(
 
     // Refinement: one estimate per eigenvalue index (a multiple interval gives its midpoint).
     let ix: Vec<usize> = (0..intervals.len()).collect();
-    let estimates: Vec<f64> = parallel_chunks(&ix, |part| {
-        let single: Vec<usize> = part
-            .iter()
-            .copied()
-            .filter(|&i| intervals[i].3 - intervals[i].2 == 1)
-            .collect();
-        let mut refined = refine_all(k, m, &intervals, &single, tiny).into_iter();
-        part.iter()
-            .map(|&i| intervals[i])
-            .flat_map(|iv| {
-                let copies = iv.3.min(count).saturating_sub(iv.2);
-                let v = if iv.3 - iv.2 == 1 {
-                    refined.next().expect("one value per single interval")
-                } else {
-                    0.5 * (iv.0 + iv.1)
-                };
-                (0..copies).map(move |_| v)
-            })
-            .collect()
-    });
+    let estimates: Vec<f64> = parallel_pieces(
+        &ix,
+        || (),
+        |_, part| {
+            let single: Vec<usize> = part
+                .iter()
+                .copied()
+                .filter(|&i| intervals[i].3 - intervals[i].2 == 1)
+                .collect();
+            let mut refined = refine_all(k, m, &intervals, &single, tiny).into_iter();
+            part.iter()
+                .map(|&i| intervals[i])
+                .flat_map(|iv| {
+                    let copies = iv.3.min(count).saturating_sub(iv.2);
+                    let v = if iv.3 - iv.2 == 1 {
+                        refined.next().expect("one value per single interval")
+                    } else {
+                        0.5 * (iv.0 + iv.1)
+                    };
+                    (0..copies).map(move |_| v)
+                })
+                .collect()
+        },
+    );
     // Groups of near-degenerate eigenvalues: [first, end) index ranges.
     let mut groups: Vec<(usize, usize)> = Vec::new();
     for (j, &v) in estimates.iter().enumerate() {
@@ -641,8 +645,8 @@ pub fn lowest_eigenpairs_rows(
             _ => groups.push((j, j + 1)),
         }
     }
-    let mut pairs: Vec<Pair> = parallel_chunks(&groups, |part| {
-        let mut ws = Workspace::new(k, m);
+    let workspaces = || (Workspace::new(k, m), LaneWorkspace::new(k, m));
+    let mut pairs: Vec<Pair> = parallel_pieces(&groups, workspaces, |(ws, lanes), part| {
         if k.bw != 3 {
             return part
                 .iter()
@@ -653,7 +657,6 @@ pub fn lowest_eigenpairs_rows(
         // near-degenerate group needs its members in sequence (each orthogonalised against the
         // ones before inside the iteration), so it takes the one-at-a-time path. Every lane's
         // arithmetic is its own, so the result does not depend on how singles are batched.
-        let mut lanes = LaneWorkspace::new(k, m);
         let mut out: Vec<(usize, Pair)> = Vec::new();
         let mut batch: Vec<usize> = Vec::with_capacity(LANES);
         for &(a, b) in part {
@@ -840,6 +843,53 @@ fn axpy(a: f64, x: &[f64], y: &mut [f64]) {
         *yi += a * xi;
     }
 }
+
+/// Maps `f` over small contiguous pieces of `items` on scoped threads, each thread taking the
+/// next piece when it is free (so uneven pieces do not leave a thread idle), with one workspace
+/// from `init` per thread; the results are concatenated in item order. `f` must give each item
+/// a result that depends on the item alone (not on the piece it came in), which makes the
+/// output independent of the thread count and of the scheduling.
+fn parallel_pieces<T: Sync, R: Send, W>(
+    items: &[T],
+    init: impl Fn() -> W + Sync,
+    f: impl Fn(&mut W, &[T]) -> Vec<R> + Sync,
+) -> Vec<R> {
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(items.len().max(1));
+    if threads <= 1 {
+        return f(&mut init(), items);
+    }
+    let size = items.len().div_ceil(threads * PIECES_PER_THREAD).max(1);
+    let pieces: Vec<&[T]> = items.chunks(size).collect();
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let (f, init, pieces, next) = (&f, &init, &pieces, &next);
+    let mut done: Vec<(usize, Vec<R>)> = std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..threads)
+            .map(|_| {
+                scope.spawn(move || {
+                    let mut w = init();
+                    let mut mine = Vec::new();
+                    loop {
+                        let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        let Some(piece) = pieces.get(i) else { break };
+                        mine.push((i, f(&mut w, piece)));
+                    }
+                    mine
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().expect("eigen-solver thread panicked"))
+            .collect()
+    });
+    done.sort_by_key(|(i, _)| *i);
+    done.into_iter().flat_map(|(_, r)| r).collect()
+}
+
+/// Pieces per thread in [`parallel_pieces`].
+const PIECES_PER_THREAD: usize = 6;
 
 /// Maps `f` over contiguous chunks of `items` on scoped threads and concatenates in order.
 fn parallel_chunks<T: Sync, R: Send>(items: &[T], f: impl Fn(&[T]) -> Vec<R> + Sync) -> Vec<R> {
