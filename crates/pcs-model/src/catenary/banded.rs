@@ -727,9 +727,7 @@ fn symmetric_orthogonalisation(m: &SymBand, pairs: &[Pair], extra_rows: usize) -
     });
     mirror_coefficients(&mut coef);
     let mut rows = vec![0.0; (n + extra_rows) * nm];
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |t| t.get())
-        .clamp(1, n.max(1));
+    let threads = worker_threads().clamp(1, n.max(1));
     let per = n.div_ceil(threads);
     let (pairs, coef) = (pairs, &coef[..]);
     std::thread::scope(|scope| {
@@ -844,6 +842,20 @@ fn axpy(a: f64, x: &[f64], y: &mut [f64]) {
     }
 }
 
+thread_local! {
+    /// Test hook: a thread count to use instead of the machine's (see [`worker_threads`]).
+    static THREADS: std::cell::Cell<Option<usize>> = const { std::cell::Cell::new(None) };
+}
+
+/// Threads for the parallel phases: the machine's available parallelism, unless a test set
+/// [`THREADS`] on the calling thread.
+fn worker_threads() -> usize {
+    THREADS
+        .with(|t| t.get())
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+        .max(1)
+}
+
 /// Maps `f` over small contiguous pieces of `items` on scoped threads, each thread taking the
 /// next piece when it is free (so uneven pieces do not leave a thread idle), with one workspace
 /// from `init` per thread; the results are concatenated in item order. `f` must give each item
@@ -854,9 +866,7 @@ fn parallel_pieces<T: Sync, R: Send, W>(
     init: impl Fn() -> W + Sync,
     f: impl Fn(&mut W, &[T]) -> Vec<R> + Sync,
 ) -> Vec<R> {
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .min(items.len().max(1));
+    let threads = worker_threads().min(items.len().max(1));
     if threads <= 1 {
         return f(&mut init(), items);
     }
@@ -893,9 +903,7 @@ const PIECES_PER_THREAD: usize = 6;
 
 /// Maps `f` over contiguous chunks of `items` on scoped threads and concatenates in order.
 fn parallel_chunks<T: Sync, R: Send>(items: &[T], f: impl Fn(&[T]) -> Vec<R> + Sync) -> Vec<R> {
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .min(items.len().max(1));
+    let threads = worker_threads().min(items.len().max(1));
     if threads <= 1 {
         return f(items);
     }
@@ -1550,6 +1558,27 @@ mod tests {
                 let d = dot(v, &mx) - if i == j { 1.0 } else { 0.0 };
                 assert!(d.abs() < 1e-10, "modes {i}, {j}: {d:e}");
             }
+        }
+    }
+
+    /// The spectrum is the same bits whatever the number of threads (1, 2, 3, 5): every
+    /// phase's result depends on its own items only, not on how they were split or scheduled.
+    #[test]
+    fn result_is_independent_of_the_thread_count() {
+        let (k, m) = band3_pencil(400);
+        let run = |t: usize| {
+            THREADS.with(|c| c.set(Some(t)));
+            let e = lowest_eigenpairs_rows(&k, &m, 60, 1);
+            THREADS.with(|c| c.set(None));
+            (
+                e.values.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                e.rows.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            )
+        };
+        let one = run(1);
+        assert_eq!(one.0.len(), 60);
+        for t in [2, 3, 5] {
+            assert!(run(t) == one, "{t} threads differ from 1");
         }
     }
 }
