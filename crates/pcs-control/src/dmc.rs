@@ -25,6 +25,11 @@
 use crate::{ControlError, ControlInput, Controller};
 
 /// Default prediction horizon beyond the delay, samples: `P = delay + 20` (capped at `N`).
+///
+/// It suits a response that rises within about 20 samples (the first-order plants of the tests).
+/// A response that rises more slowly needs `P − delay` to cover the rise: with a shorter horizon
+/// DMC can diverge even with the exact model, whatever `R` (the multibody pantograph, whose
+/// response peaks 118 samples after a step, is such a plant; see `docs/control-dmc.md`).
 pub const DEFAULT_HORIZON_BEYOND_DELAY: usize = 20;
 /// Default control horizon, moves: `M = 5` (capped at `P − delay`).
 pub const DEFAULT_CONTROL_HORIZON: usize = 5;

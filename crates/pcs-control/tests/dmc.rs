@@ -716,3 +716,95 @@ fn ring_buffer_with_fused_pass_equals_the_textbook_form_bit_for_bit() {
         }
     }
 }
+
+/// Unit-gain step response `a_1 … a_n` of a discrete plant that rises slowly and rings, like the
+/// multibody pantograph's (docs/control-dmc.md): `lags` first-order lags `(1 − p)/(z − p)` with
+/// `p = e^{−1/τ}` (τ in samples) in series with a second-order resonance of `f` cycles per
+/// sample and damping ratio `zeta` (poles `r e^{±jθ}`, `r = e^{−ζω}`, `θ = ω√(1 − ζ²)`,
+/// `ω = 2πf`, unit DC gain), after `d` samples of delay; computed by running the recursion on a
+/// unit step.
+fn slow_ringing_step(tau: f64, lags: usize, f: f64, zeta: f64, d: usize, n: usize) -> Vec<f64> {
+    let p = (-1.0 / tau).exp();
+    let w = 2.0 * std::f64::consts::PI * f;
+    let r = (-zeta * w).exp();
+    let th = w * (1.0 - zeta * zeta).sqrt();
+    let (a1, a2) = (2.0 * r * th.cos(), -r * r);
+    let g = 1.0 - a1 - a2;
+    let mut x = vec![0.0; lags];
+    let (mut q1, mut q2) = (0.0, 0.0);
+    let mut out = vec![0.0; n];
+    for o in out.iter_mut().skip(d) {
+        let mut inp = 1.0;
+        for xi in x.iter_mut() {
+            // y(k+1) = p y(k) + (1 − p) u(k): the output after this sample.
+            *xi = p * *xi + (1.0 - p) * inp;
+            inp = *xi;
+        }
+        let q = a1 * q1 + a2 * q2 + g * inp;
+        q2 = q1;
+        q1 = q;
+        *o = q;
+    }
+    out
+}
+
+/// DMC against the plant that is exactly its own model (`y(k) = dist + Σ a_{min(k−j, N)} Δu(j)`)
+/// with a unit output step disturbance from `k = 0`. Returns (max |u|, |e| at the end); stops
+/// early once `|u| > 1e6`.
+fn exact_model_disturbance(params: DmcParams, steps: usize) -> (f64, f64) {
+    let a = params.step_response.clone();
+    let n = a.len();
+    let mut c = Dmc::try_new(params).unwrap();
+    let mut moves: Vec<f64> = Vec::with_capacity(steps);
+    let (mut u_prev, mut u_max, mut e) = (0.0, 0.0f64, 0.0);
+    for k in 0..steps {
+        e = 1.0;
+        for (j, du) in moves.iter().enumerate() {
+            e += a[(k - j).min(n) - 1] * du;
+        }
+        let u = c.step(&input(e));
+        moves.push(u - u_prev);
+        u_prev = u;
+        u_max = u_max.max(u.abs());
+        if !(u_max < 1e6) {
+            break;
+        }
+    }
+    (u_max, e.abs())
+}
+
+/// Why the default horizon `P = d + 20` diverges on the multibody pantograph
+/// (docs/control-dmc.md, "DMC on the multibody pantograph"): its step response starts like a
+/// high-order lag (`a_20` is 4 % of `a_N`) and peaks only after 118 samples. On a plant of that
+/// shape (three lags of 15 samples and a 4.3 Hz resonance at 1 kHz: `a_20` is 0.3 % of the final
+/// value, the peak at 163 samples), with the *exact* model, so with no mismatch, no time
+/// variation and no delay error, DMC diverges with `P = d + 20` for every R from ρ = 0.1 to 100,
+/// and is stable once the prediction horizon covers the rise (`P = d + 150`), for the same R.
+#[test]
+fn short_prediction_horizon_diverges_on_a_slowly_rising_plant_even_with_the_exact_model() {
+    for d in [0, 10] {
+        let model = slow_ringing_step(15.0, 3, 4.3e-3, 0.15, d, 1200);
+        assert!(model[d + 19] < 0.01 && model[d] > 0.0);
+        for rho in [0.1, 1.0, 10.0, 100.0] {
+            let mut p = DmcParams::with_defaults(model.clone(), d);
+            assert_eq!(p.prediction_horizon, d + 20);
+            p.control_weight = ControlWeight::Relative(rho);
+            let (u_max, _) = exact_model_disturbance(p.clone(), 3000);
+            assert!(
+                u_max > 1e5,
+                "d {d}, ρ {rho}: max |u| {u_max:.3e} should diverge"
+            );
+            p.prediction_horizon = d + 150;
+            let (u_max, e_end) = exact_model_disturbance(p, 3000);
+            // The steady-state torque is −1 N m (unit gain); a bounded overshoot is allowed.
+            assert!(
+                u_max < 1.5,
+                "d {d}, ρ {rho}, P = d + 150: max |u| {u_max:.3e}"
+            );
+            assert!(
+                e_end < 1e-4,
+                "d {d}, ρ {rho}, P = d + 150: final |e| {e_end:.3e}"
+            );
+        }
+    }
+}

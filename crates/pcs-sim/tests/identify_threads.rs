@@ -1,6 +1,10 @@
-//! The DMC step-response identification runs its stepped copies on the rayon pool: the model must
-//! not depend on the number of threads (bit for bit), and must be a real response, not empty.
+//! The DMC step-response identification: it runs its stepped copies on the rayon pool, so the
+//! model must not depend on the number of threads (bit for bit) and must be a real response; and
+//! what the identified multibody model says about DMC's horizons (docs/control-dmc.md, "DMC on
+//! the multibody pantograph").
 
+use pcs_control::dmc::{ControlWeight, Dmc, DmcParams};
+use pcs_control::{ControlInput, Controller};
 use pcs_sim::identify::{step_response, StepResponse, INSTANTS};
 use pcs_sim::scenario::Scenario;
 
@@ -54,4 +58,135 @@ fn one_thread_and_several_threads_identify_the_same_bits() {
             assert_eq!(many.delay_samples, 3);
         }
     }
+}
+
+/// DMC against the plant that is exactly its own model `a` (an LTI plant: `e(k) = 1 N +
+/// Σ a_{min(k−j, N)} Δu(j)`, a unit output step disturbance from `k = 0`). Returns the largest
+/// |u| (N m) and the final |e| (N); stops once `|u| > 1e6`.
+fn exact_model_disturbance(params: DmcParams, steps: usize) -> (f64, f64) {
+    let a = params.step_response.clone();
+    let n = a.len();
+    let mut c = Dmc::try_new(params).expect("dmc");
+    let mut moves: Vec<f64> = Vec::with_capacity(steps);
+    let (mut u_prev, mut u_max, mut e) = (0.0, 0.0f64, 0.0);
+    for k in 0..steps {
+        e = 1.0;
+        for (j, du) in moves.iter().enumerate() {
+            e += a[(k - j).min(n) - 1] * du;
+        }
+        let u = c.step(&ControlInput {
+            error_n: e,
+            ..Default::default()
+        });
+        moves.push(u - u_prev);
+        u_prev = u;
+        u_max = u_max.max(u.abs());
+        if !(u_max < 1e6) {
+            break;
+        }
+    }
+    (u_max, e.abs())
+}
+
+/// The divergence of `dmc` on the multibody plant is DMC's, not the plant's: with the identified
+/// model as the plant itself (no mismatch, no time variation, no delay error), the default
+/// `P = d + 20` diverges for ρ = 0.1 and 1, and `P = d + 150` (beyond the response's peak at
+/// 118 samples) is stable and removes the disturbance.
+#[test]
+fn default_horizon_diverges_on_the_identified_multibody_model_itself() {
+    let s = Scenario::from_toml_with_overrides(
+        None,
+        &[
+            ("pantograph.preset", "multibody"),
+            ("control.controller", "dmc"),
+        ],
+    )
+    .expect("scenario");
+    let plant =
+        pcs_sim::build::plant(&s, pcs_sim::build::catenary(&s).expect("catenary")).expect("plant");
+    let model = step_response(&s, &plant).expect("identified");
+    let peak = (0..model.mean.len())
+        .max_by(|&i, &j| model.mean[i].total_cmp(&model.mean[j]))
+        .unwrap_or(0);
+    assert!(peak > 60, "the response peaks late: sample {}", peak + 1);
+    for d in [0, 40] {
+        let a = model.with_delay(d).mean;
+        for rho in [0.1, 1.0] {
+            let mut p = DmcParams::with_defaults(a.clone(), d);
+            p.control_weight = ControlWeight::Relative(rho);
+            let (u_max, _) = exact_model_disturbance(p.clone(), 3000);
+            assert!(
+                u_max > 1e5,
+                "d {d}, ρ {rho}, P = d + 20: max |u| {u_max:.3e}"
+            );
+            p.prediction_horizon = d + 150;
+            let (u_max, e_end) = exact_model_disturbance(p, 3000);
+            // Steady state: −1/a_N ≈ −2.2 N m.
+            assert!(
+                u_max < 3.0,
+                "d {d}, ρ {rho}, P = d + 150: max |u| {u_max:.3e}"
+            );
+            assert!(
+                e_end < 1e-3,
+                "d {d}, ρ {rho}, P = d + 150: final |e| {e_end:.3e}"
+            );
+        }
+    }
+}
+
+/// Measurement (docs/control-dmc.md): how well the identified mean model predicts the real,
+/// time-varying plant open loop. From the steady running at the start of the window, a ±1 N m
+/// torque switching sign every 50 ms (seeded) is applied for 3 s; the force change against the
+/// unstepped run is compared with the model's prediction `Σ a_{k−j+1} Δu(j)`.
+/// `cargo test -p pcs-sim --release --test identify_threads -- --ignored --nocapture`
+#[test]
+#[ignore]
+fn measure_open_loop_prediction_error() {
+    let s = Scenario::from_toml_with_overrides(
+        None,
+        &[
+            ("pantograph.preset", "multibody"),
+            ("control.controller", "dmc"),
+        ],
+    )
+    .expect("scenario");
+    let plant =
+        pcs_sim::build::plant(&s, pcs_sim::build::catenary(&s).expect("catenary")).expect("plant");
+    let a = step_response(&s, &plant).expect("identified").mean;
+    let sps = s.steps_per_sample();
+    let mut st = plant.initial_state().expect("state");
+    while st.position_m < s.stats_window_m().0 {
+        plant.step(&mut st, 0.0).expect("step");
+    }
+    let mut base = st.clone();
+    let mut rng = pcs_model::rng::SplitMix64::new(7);
+    let (mut u, mut us) = (0.0, Vec::new());
+    let (mut err2, mut resp2) = (0.0, 0.0);
+    for k in 0..3000 {
+        if k % 50 == 0 {
+            u = if rng.normal() > 0.0 { 1.0 } else { -1.0 };
+        }
+        us.push(u);
+        for _ in 0..sps {
+            plant.step(&mut st, u).expect("step");
+            plant.step(&mut base, 0.0).expect("step");
+        }
+        let (mut pred, mut prev) = (0.0, 0.0);
+        for (j, &uj) in us.iter().enumerate() {
+            pred += a[(k - j).min(a.len() - 1)] * (uj - prev);
+            prev = uj;
+        }
+        let resp = st.force_n - base.force_n;
+        if k >= 200 {
+            err2 += (resp - pred) * (resp - pred);
+            resp2 += resp * resp;
+        }
+    }
+    let n = 2800.0;
+    println!(
+        "rms response {:.3} N, rms model error {:.3} N ({:.0} %)",
+        (resp2 / n).sqrt(),
+        (err2 / n).sqrt(),
+        (err2 / resp2).sqrt() * 100.0
+    );
 }
