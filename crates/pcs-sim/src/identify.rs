@@ -68,6 +68,210 @@ impl StepResponse {
     }
 }
 
+/// The scenario key of the model file, as the user writes it.
+pub const MODEL_FILE_KEY: &str = "control.dmc.step_response_csv";
+
+impl StepResponse {
+    /// The model as the CSV text that `pcsim identify` and `pcsim run` write
+    /// (`step_response.csv`): a header `sample,time_s,mean_n_per_nm` followed by one column per
+    /// step instant, `instant{j}_at_{x:.2}m_n_per_nm`; then one row per sample `i = 1 … N`:
+    /// `i`, `i · Ts` (s), `a_i` and each instant's response (N per N m), each number in the
+    /// shortest form that reads back to the same `f64` (`0` for zero). [`parse_step_response_csv`]
+    /// reads it back bit for bit.
+    pub fn to_csv(&self) -> String {
+        let mut out = String::from("sample,time_s,mean_n_per_nm");
+        for (j, x) in self.instants_m.iter().enumerate() {
+            out.push_str(&format!(",instant{}_at_{:.2}m_n_per_nm", j + 1, x));
+        }
+        out.push('\n');
+        let num = |v: f64| {
+            if v == 0.0 {
+                "0".to_string()
+            } else {
+                format!("{v}")
+            }
+        };
+        for i in 0..self.mean.len() {
+            out.push_str(&num((i + 1) as f64));
+            out.push(',');
+            out.push_str(&num((i + 1) as f64 * self.sample_time_s));
+            out.push(',');
+            out.push_str(&num(self.mean[i]));
+            for r in &self.individual {
+                out.push(',');
+                out.push_str(&num(r.get(i).copied().unwrap_or(f64::NAN)));
+            }
+            out.push('\n');
+        }
+        out
+    }
+}
+
+/// Reads the step-response model of `control.dmc.step_response_csv` (the scenario's path,
+/// already resolved against the scenario file's directory by [`Scenario::load_with_overrides`])
+/// and checks it against the scenario with [`parse_step_response_csv`].
+///
+/// [`Scenario::load_with_overrides`]: crate::scenario::Scenario::load_with_overrides
+pub fn load_step_response_csv(s: &Scenario) -> Result<StepResponse, SimError> {
+    let path = &s.control.dmc.step_response_csv;
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        SimError::field(
+            MODEL_FILE_KEY,
+            format!("`{path}`"),
+            &format!("must name a readable step-response CSV file ({e})"),
+        )
+    })?;
+    parse_step_response_csv(&text, path, s)
+}
+
+/// Parses a step-response model in the format of [`StepResponse::to_csv`] and checks it against
+/// the scenario `s`; `origin` (the file name) is quoted in the errors.
+///
+/// Required: a header with the columns `time_s` and `mean_n_per_nm` (a `sample` column, if
+/// present, must count `1, 2, …`; `instant{j}_at_{x}m_n_per_nm` columns are read as the
+/// instants' responses; other columns are ignored); every row with the header's number of
+/// fields; finite numbers; `time_s = i · Ts` on row `i` (to `1e-6 Ts`: the spacing must be
+/// `control.sample_time_ms`, starting one sample after the step); at least
+/// `max(d + 1, P, N)` samples where `d` is the loop delay in samples and `P`, `N` the
+/// prediction and model horizons when they are set; and `a_i = 0` for `i ≤ d` (the model
+/// includes the loop delay: a nonzero coefficient inside it contradicts the scenario's delays,
+/// so it is an error, not a warning). Every error is a [`SimError`] naming
+/// `control.dmc.step_response_csv`, the offending value and the valid range.
+pub fn parse_step_response_csv(
+    text: &str,
+    origin: &str,
+    s: &Scenario,
+) -> Result<StepResponse, SimError> {
+    let err = |value: String, range: String| SimError::field(MODEL_FILE_KEY, value, &range);
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| (i + 1, l.trim_end_matches('\r')))
+        .filter(|(_, l)| !l.trim().is_empty());
+    let Some((_, header)) = lines.next() else {
+        return Err(err(
+            format!("`{origin}` (empty)"),
+            "must be a step-response CSV with a header line and one row per sample".into(),
+        ));
+    };
+    let names: Vec<String> = header
+        .split(',')
+        .map(|h| h.trim().trim_matches('"').to_string())
+        .collect();
+    let col = |name: &str| names.iter().position(|h| h == name);
+    let (Some(ct), Some(cm)) = (col("time_s"), col("mean_n_per_nm")) else {
+        return Err(err(
+            format!("`{origin}` with the header `{header}`"),
+            "must have the columns `time_s` (s) and `mean_n_per_nm` (N per N m), as in the \
+             step_response.csv that `pcsim run` and `pcsim identify` write"
+                .into(),
+        ));
+    };
+    let cs = col("sample");
+    let mut instants: Vec<(usize, f64)> = Vec::new();
+    for (k, h) in names.iter().enumerate() {
+        if let Some(rest) = h.strip_prefix("instant") {
+            let x = rest
+                .split_once("_at_")
+                .and_then(|(_, x)| x.strip_suffix("m_n_per_nm"))
+                .and_then(|x| x.parse::<f64>().ok())
+                .filter(|x| x.is_finite());
+            if let Some(x) = x {
+                instants.push((k, x));
+            }
+        }
+    }
+    let ts = s.sample_time_s();
+    let mut mean = Vec::new();
+    let mut line_of = Vec::new();
+    let mut individual: Vec<Vec<f64>> = vec![Vec::new(); instants.len()];
+    for (line, row) in lines {
+        let fields: Vec<&str> = row.split(',').map(str::trim).collect();
+        if fields.len() != names.len() {
+            return Err(err(
+                format!("`{origin}` line {line} with {} fields", fields.len()),
+                format!("every row must have the header's {} fields", names.len()),
+            ));
+        }
+        let number = |k: usize| -> Result<f64, SimError> {
+            match fields[k].parse::<f64>() {
+                Ok(v) if v.is_finite() => Ok(v),
+                _ => Err(err(
+                    format!(
+                        "`{origin}` line {line}, column `{}` = `{}`",
+                        names[k], fields[k]
+                    ),
+                    "must be a finite number".into(),
+                )),
+            }
+        };
+        let i = mean.len() + 1;
+        if let Some(c) = cs {
+            let v = number(c)?;
+            if v != i as f64 {
+                return Err(err(
+                    format!("`{origin}` line {line}, sample = {v}"),
+                    format!("must be {i}: the samples count 1, 2, … without gaps"),
+                ));
+            }
+        }
+        let t = number(ct)?;
+        let want = i as f64 * ts;
+        if !((t - want).abs() <= 1e-6 * ts) {
+            return Err(err(
+                format!("`{origin}` line {line}, time_s = {t} s (sample {i})"),
+                format!(
+                    "must be {i} × control.sample_time_ms = {want} s: the model's sample spacing \
+                     must equal the scenario's Ts = {} ms, its first sample one Ts after the step",
+                    s.control.sample_time_ms
+                ),
+            ));
+        }
+        mean.push(number(cm)?);
+        line_of.push(line);
+        for (r, &(k, _)) in individual.iter_mut().zip(&instants) {
+            r.push(number(k)?);
+        }
+    }
+    let d = s.sensor_delay_samples() + s.actuator_delay_samples();
+    let dm = &s.control.dmc;
+    let mut need = (
+        d + 1,
+        format!("the loop delay of {d} samples + 1 (P > τ/Ts needs N > τ/Ts)"),
+    );
+    for (key, v) in [
+        ("control.dmc.prediction_horizon", dm.prediction_horizon),
+        ("control.dmc.model_horizon", dm.model_horizon),
+    ] {
+        if let Some(v) = v.map(|v| v as usize).filter(|&v| v > need.0) {
+            need = (v, format!("{key} = {v}"));
+        }
+    }
+    if mean.len() < need.0 {
+        return Err(err(
+            format!("`{origin}` with {} samples", mean.len()),
+            format!("must have at least {} samples: {}", need.0, need.1),
+        ));
+    }
+    if let Some(i) = mean.iter().take(d).position(|&a| a != 0.0) {
+        return Err(err(
+            format!("`{origin}` line {}: a_{} = {}", line_of[i], i + 1, mean[i]),
+            format!(
+                "must be 0 for i <= {d}, the loop delay (control.sensor_delay_ms + \
+                 control.actuator_delay_ms) / Ts: the model includes the delay; zero those \
+                 samples in the file or lower the delays"
+            ),
+        ));
+    }
+    Ok(StepResponse {
+        mean,
+        individual,
+        instants_m: instants.iter().map(|&(_, x)| x).collect(),
+        delay_samples: d,
+        sample_time_s: ts,
+    })
+}
+
 /// Identifies the step response of the scenario's plant (see the module docs).
 pub fn step_response(s: &Scenario, plant: &Plant) -> Result<StepResponse, SimError> {
     let n = s

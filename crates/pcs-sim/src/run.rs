@@ -68,6 +68,13 @@ pub struct RunOutput {
     pub torque_rms_nm: f64,
     /// Largest |applied torque| over the window, N m.
     pub torque_max_nm: f64,
+    /// The step-response model a DMC controller ran with (identified, passed in, or loaded from
+    /// `control.dmc.step_response_csv`), with the run's loop delay; `None` for the other
+    /// controllers. `pcsim run` writes it as `step_response.csv` ([`StepResponse::to_csv`]),
+    /// which `control.dmc.step_response_csv` reads back.
+    ///
+    /// [`StepResponse::to_csv`]: crate::identify::StepResponse::to_csv
+    pub step_response: Option<crate::identify::StepResponse>,
 }
 
 /// The loop settings of a scenario.
@@ -225,19 +232,29 @@ pub fn cached_repetitive_response(
 
 /// As [`run_on`], with models identified beforehand on the same plant ([`Models::identify`]);
 /// a model the controller needs but `models` lacks is identified here (the frequency response
-/// through [`cached_repetitive_response`]).
+/// through [`cached_repetitive_response`]). A DMC controller whose scenario names a model file
+/// (`control.dmc.step_response_csv`) loads it instead ([`crate::identify::load_step_response_csv`];
+/// the file takes precedence over `models.step_response` and is used as it is, not re-shifted).
 pub fn run_on_with_models(
     s: &Scenario,
     catenary: Arc<Catenary>,
     recording: Recording,
     models: &Models,
 ) -> Result<RunOutput, SimError> {
+    // A model file is read and checked before the plant is built and anything runs.
+    let from_file =
+        if s.control.controller.uses_dmc() && !s.control.dmc.step_response_csv.is_empty() {
+            Some(crate::identify::load_step_response_csv(s)?)
+        } else {
+            None
+        };
     let plant = build::plant(s, catenary.clone())?;
     let step_response = if s.control.controller.uses_dmc() {
         let d = s.sensor_delay_samples() + s.actuator_delay_samples();
-        Some(match &models.step_response {
-            Some(m) => m.with_delay(d).mean,
-            None => crate::identify::step_response(s, &plant)?.mean,
+        Some(match (from_file, &models.step_response) {
+            (Some(m), _) => m,
+            (None, Some(m)) => m.with_delay(d),
+            (None, None) => crate::identify::step_response(s, &plant)?,
         })
     } else {
         None
@@ -254,8 +271,14 @@ pub fn run_on_with_models(
     } else {
         None
     };
-    let controller = build::controller_with(s, step_response.as_deref(), response)?;
-    run_plant(s, &plant, controller, recording)
+    let controller = build::controller_with(
+        s,
+        step_response.as_ref().map(|m| m.mean.as_slice()),
+        response,
+    )?;
+    let mut out = run_plant(s, &plant, controller, recording)?;
+    out.step_response = step_response;
+    Ok(out)
 }
 
 /// Builds the catenary and runs a scenario.
@@ -381,5 +404,6 @@ pub fn run_plant(
             0.0
         },
         torque_max_nm: tq_max,
+        step_response: None,
     })
 }

@@ -616,6 +616,14 @@ pub struct DmcConfig {
     /// Samples of the step-response identification run.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub identification_steps: Option<u32>,
+    /// A step-response model to load instead of identifying one (`control.dmc.step_response_csv`):
+    /// a CSV in the format `pcsim run` and `pcsim identify` write (`step_response.csv`: columns
+    /// `sample`, `time_s` in s, `mean_n_per_nm` in N per N m; more columns are ignored), read by
+    /// [`crate::identify::load_step_response_csv`]. Empty (the default): identify the model from
+    /// the simulated plant. A relative path is relative to the scenario file's directory when the
+    /// key is in the file, to the working directory when it is given by `--set` (or when there
+    /// is no file).
+    pub step_response_csv: String,
 }
 
 /// Which periods of the line the repetitive controller learns over
@@ -862,12 +870,28 @@ impl Scenario {
             })?),
             None => None,
         };
-        Self::from_toml_with_overrides(text.as_deref(), sets).map_err(|e| match (e, path) {
-            (ScenarioError::Parse { message }, Some(p)) => ScenarioError::Parse {
-                message: format!("{}: {message}", p.display()),
-            },
-            (e, _) => e,
-        })
+        let mut scenario =
+            Self::from_toml_with_overrides(text.as_deref(), sets).map_err(|e| match (e, path) {
+                (ScenarioError::Parse { message }, Some(p)) => ScenarioError::Parse {
+                    message: format!("{}: {message}", p.display()),
+                },
+                (e, _) => e,
+            })?;
+        // A model file named in the scenario file is relative to that file's directory; one
+        // given by `--set` stays relative to the working directory.
+        let from_set = sets
+            .iter()
+            .any(|(k, _)| k.as_ref().trim() == "control.dmc.step_response_csv");
+        let csv = &mut scenario.control.dmc.step_response_csv;
+        if let (Some(p), false) = (path, from_set || csv.is_empty()) {
+            let rel = Path::new(csv.as_str());
+            if rel.is_relative() {
+                if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
+                    *csv = dir.join(rel).to_string_lossy().into_owned();
+                }
+            }
+        }
+        Ok(scenario)
     }
 
     /// Parses `text` (or starts from the defaults when `None`), applies the `--set` overrides in

@@ -296,6 +296,12 @@ fn cmd_run(args: &ScenarioArgs, out: &Path) -> Result<(), CliError> {
         .with_context(|| format!("writing {}", out.join("trace.csv").display()))?;
     io::write_json(&out.join("summary.json"), &sum)
         .with_context(|| format!("writing {}", out.join("summary.json").display()))?;
+    // The DMC model the run used, reusable as `control.dmc.step_response_csv`.
+    if let Some(sr) = &r.step_response {
+        let p = out.join("step_response.csv");
+        io::atomic_write(&p, sr.to_csv().as_bytes())
+            .with_context(|| format!("writing {}", p.display()))?;
+    }
     let st = &r.stats;
     println!(
         "pcsim run: {} on {} at {} km/h, controller {}",
@@ -324,6 +330,12 @@ fn cmd_run(args: &ScenarioArgs, out: &Path) -> Result<(), CliError> {
         out.join("summary.json").display(),
         out.join("trace.csv").display()
     );
+    if r.step_response.is_some() {
+        println!(
+            "  wrote {} (the DMC model; reuse it with --set control.dmc.step_response_csv=PATH)",
+            out.join("step_response.csv").display()
+        );
+    }
     Ok(())
 }
 
@@ -334,26 +346,8 @@ fn cmd_identify(args: &ScenarioArgs, out: &Path) -> Result<(), CliError> {
     let sr = pcs_sim::identify::step_response(&s, &plant)?;
     io::ensure_dir(out)?;
     let svg = step_response_svg(&sr);
-    let mut header: Vec<String> = vec!["sample".into(), "time_s".into(), "mean_n_per_nm".into()];
-    for (j, x) in sr.instants_m.iter().enumerate() {
-        header.push(format!("instant{}_at_{:.2}m_n_per_nm", j + 1, x));
-    }
-    let hdr: Vec<&str> = header.iter().map(|h| h.as_str()).collect();
-    let rows = (0..sr.mean.len()).map(|i| {
-        let mut r = vec![
-            (i + 1) as f64,
-            (i + 1) as f64 * sr.sample_time_s,
-            sr.mean[i],
-        ];
-        r.extend(sr.individual.iter().map(|v| v[i]));
-        r
-    });
-    io::write_csv(
-        &out.join("step_response.csv"),
-        &hdr,
-        rows,
-        FloatFormat::RoundTrip,
-    )?;
+    // The format `control.dmc.step_response_csv` reads (`pcs_sim::identify`).
+    io::atomic_write(&out.join("step_response.csv"), sr.to_csv().as_bytes())?;
     io::atomic_write(&out.join("step_response.svg"), svg.as_bytes())?;
     let last = *sr.mean.last().unwrap_or(&0.0);
     println!(

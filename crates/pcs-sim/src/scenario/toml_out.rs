@@ -714,6 +714,14 @@ pub(super) fn commented(s: &Scenario) -> String {
         dm.identification_steps.map(|x| x.to_string()),
         "<integer>   # absent: the controller's default",
     );
+    o.key(
+        "step_response_csv",
+        "Step-response model file to load instead of identifying: a step_response.csv as written \
+         by `pcsim run` or `pcsim identify` (columns sample, time_s, mean_n_per_nm; sampled every \
+         Ts; coefficients zero within the loop delay). Relative to this file's directory (to the \
+         working directory with --set). Default: \"\" (identify the model).",
+        q(&dm.step_response_csv),
+    );
 
     // [control.repetitive]
     let rp = &co.repetitive;
