@@ -2,7 +2,8 @@
 //! compare like with like. Each figure is the median of `--repeat` runs. The time loop is
 //! single-threaded; the eigen-solver and the DMC identification's stepped runs use the rayon
 //! pool (every core), and their times are reported apart. The whole-run rows time what
-//! `pcsim run` does (modes, identification where needed, time loop with the full trace).
+//! `pcsim run` does (modes, identification where needed, time loop with the full trace), and a
+//! DMC-Fuzzy-PID run whose model is read from a file (`control.dmc.step_response_csv`) instead.
 
 use crate::cli::CliError;
 use pcs_control::fuzzy::FuzzyPidConfig;
@@ -98,18 +99,39 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
     }
     // Whole runs as `pcsim run` does them (`pcs_sim::run::run` with the full trace: modes, the
     // DMC identification where the controller needs it, the time loop; file output excluded),
-    // the two configurations alternated for the same reason.
-    let mut whole = [Vec::new(), Vec::new()];
-    for _ in 0..n {
-        for (i, s) in [&mb, &dmcf].into_iter().enumerate() {
-            let t0 = Instant::now();
-            let r = pcs_sim::run::run(s, Recording::Full)?;
-            whole[i].push(t0.elapsed().as_secs_f64());
-            std::hint::black_box(r.stats.std_n);
+    // the configurations alternated for the same reason. The third is DMC-Fuzzy-PID with its
+    // model read from a file (`control.dmc.step_response_csv`, the step_response.csv a DMC run
+    // writes): modes, reading and checking the file, time loop.
+    let model_file = std::env::temp_dir().join(format!(
+        "pcsim-bench-step-response-{}.csv",
+        std::process::id()
+    ));
+    std::fs::write(&model_file, model.to_csv())?;
+    let model_path = model_file.to_string_lossy().into_owned();
+    let dmcf_file = scenario(&[
+        ("pantograph.preset", "multibody"),
+        ("control.controller", "dmc-fuzzy-pid"),
+        ("control.gain_scale", "0.1"),
+        ("control.dmc.step_response_csv", &model_path),
+    ])?;
+    let mut whole = [Vec::new(), Vec::new(), Vec::new()];
+    let mut sigma = [0.0f64; 3];
+    let timed = (|| -> Result<(), CliError> {
+        for _ in 0..n {
+            for (i, s) in [&mb, &dmcf, &dmcf_file].into_iter().enumerate() {
+                let t0 = Instant::now();
+                let r = pcs_sim::run::run(s, Recording::Full)?;
+                whole[i].push(t0.elapsed().as_secs_f64());
+                sigma[i] = std::hint::black_box(r.stats.std_n);
+            }
         }
-    }
-    let [whole_mb, whole_dmcf] = whole;
-    let (whole_mb, whole_dmcf) = (median(whole_mb), median(whole_dmcf));
+        Ok(())
+    })();
+    let _ = std::fs::remove_file(&model_file);
+    timed?;
+    let [whole_mb, whole_dmcf, whole_file] = whole;
+    let (whole_mb, whole_dmcf, whole_file) =
+        (median(whole_mb), median(whole_dmcf), median(whole_file));
     let mut med = walls.into_iter().map(median);
     let (w_lumped, w_mb, w_pid, w_dmcf) = (
         med.next().unwrap_or(f64::NAN),
@@ -202,6 +224,23 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
     row(
         "  whole DMC-Fuzzy-PID run / whole uncontrolled run",
         format!("{:.2}", whole_dmcf / whole_mb),
+    );
+    row(
+        "whole run (modes + model file + loop), DMC-F-PID, s",
+        format!("{whole_file:.4}"),
+    );
+    row(
+        "  whole run, DMC-F-PID with a model file / uncontrolled",
+        format!("{:.2}", whole_file / whole_mb),
+    );
+    row(
+        "  σ with the model file = σ identified (bit for bit)",
+        (if sigma[2].to_bits() == sigma[1].to_bits() {
+            "yes"
+        } else {
+            "NO"
+        })
+        .to_string(),
     );
     row(
         "improved fuzzy PID update, full inference, µs",
