@@ -287,11 +287,14 @@ pub fn write_trace(path: &Path, r: &RunOutput) -> std::io::Result<usize> {
 fn cmd_run(args: &ScenarioArgs, out: &Path) -> Result<(), CliError> {
     let s = args.load()?;
     let t0 = std::time::Instant::now();
-    let r = run::run(&s, Recording::Full)?;
+    let cat = pcs_sim::build::catenary(&s)?;
+    let build_s = t0.elapsed().as_secs_f64();
+    let r = run::run_on(&s, cat, Recording::Full)?;
     let total = t0.elapsed().as_secs_f64();
     io::ensure_dir(out).with_context(|| format!("creating {}", out.display()))?;
     let mut sum = serde_json::to_value(summary(&s, &r)).context("serialising the summary")?;
     sum["total_wall_s"] = serde_json::json!(total);
+    sum["mode_build_s"] = serde_json::json!(build_s);
     write_trace(&out.join("trace.csv"), &r)
         .with_context(|| format!("writing {}", out.join("trace.csv").display()))?;
     io::write_json(&out.join("summary.json"), &sum)
@@ -310,7 +313,7 @@ fn cmd_run(args: &ScenarioArgs, out: &Path) -> Result<(), CliError> {
         s.train.speed_kmh,
         s.control.controller.name()
     );
-    println!("  window {:.1}–{:.1} m, {} modes, {} steps, {:.2} s simulated in {:.3} s (time loop {:.3} s)", st.window_start_m, st.window_end_m, r.modes, r.steps, r.simulated_s, total, r.wall_s);
+    println!("  window {:.1}–{:.1} m, {} modes, {} steps, {:.2} s simulated in {:.3} s (mode build {:.3} s, time loop {:.3} s)", st.window_start_m, st.window_end_m, r.modes, r.steps, r.simulated_s, total, build_s, r.wall_s);
     println!("  {:<28}{:>10}", "statistic", "value");
     for (name, v, unit) in [
         ("mean Fm", st.mean_n, "N"),
