@@ -604,39 +604,51 @@ pub fn frequency_response(
     )?;
     let (w0, w1) = s.stats_window_m();
     let v = s.speed_m_per_s();
-    let mut out = Vec::with_capacity(freqs_hz.len());
-    for &f in freqs_hz {
-        let c = Sine {
-            amplitude_nm,
-            freq_hz: f,
-        };
-        let r = run_plant(&s, &plant, Box::new(c), Recording::Minimal)?;
-        let t_len = (w1 - w0) / v;
-        let periods = (t_len * f).floor().max(1.0);
-        let t_end = (w0 - s.train.start_m) / v + periods / f;
-        let (mut a, mut b, mut n) = (0.0, 0.0, 0usize);
-        for (k, (&x, (&f1, &f0))) in r
-            .trace
-            .position_m
-            .iter()
-            .zip(
-                r.trace
-                    .contact_force_n
+    // One independent run per frequency, on the rayon pool; each run's Fourier coefficients
+    // depend on that run alone, and the phases are unwrapped afterwards in frequency order,
+    // so the result does not depend on the thread count.
+    let coefficients: Vec<Result<(f64, f64), SimError>> = {
+        use rayon::prelude::*;
+        freqs_hz
+            .par_iter()
+            .map(|&f| {
+                let c = Sine {
+                    amplitude_nm,
+                    freq_hz: f,
+                };
+                let r = run_plant(&s, &plant, Box::new(c), Recording::Minimal)?;
+                let t_len = (w1 - w0) / v;
+                let periods = (t_len * f).floor().max(1.0);
+                let t_end = (w0 - s.train.start_m) / v + periods / f;
+                let (mut a, mut b, mut n) = (0.0, 0.0, 0usize);
+                for (k, (&x, (&f1, &f0))) in r
+                    .trace
+                    .position_m
                     .iter()
-                    .zip(&base.trace.contact_force_n),
-            )
-            .enumerate()
-        {
-            let t = k as f64 * s.dt_s();
-            if x < w0 || t >= t_end {
-                continue;
-            }
-            let w = 2.0 * std::f64::consts::PI * f * t;
-            a += (f1 - f0) * w.sin();
-            b += (f1 - f0) * w.cos();
-            n += 1;
-        }
-        let (a, b) = (2.0 * a / n as f64, 2.0 * b / n as f64);
+                    .zip(
+                        r.trace
+                            .contact_force_n
+                            .iter()
+                            .zip(&base.trace.contact_force_n),
+                    )
+                    .enumerate()
+                {
+                    let t = k as f64 * s.dt_s();
+                    if x < w0 || t >= t_end {
+                        continue;
+                    }
+                    let w = 2.0 * std::f64::consts::PI * f * t;
+                    a += (f1 - f0) * w.sin();
+                    b += (f1 - f0) * w.cos();
+                    n += 1;
+                }
+                Ok((2.0 * a / n as f64, 2.0 * b / n as f64))
+            })
+            .collect()
+    };
+    let mut out = Vec::with_capacity(freqs_hz.len());
+    for (&f, ab) in freqs_hz.iter().zip(coefficients) {
+        let (a, b) = ab?;
         let mut phase = b.atan2(a).to_degrees();
         // Unwrap along the curve (the caller lists increasing frequencies).
         if let Some(prev) = out.last().map(|p: &ResponsePoint| p.phase_deg) {

@@ -1406,8 +1406,18 @@ fn findings(st: &Study, claims: &[Claim]) -> Vec<String> {
             .filter_map(|(m, d)| st.sigma(k, m, d).value().map(|x| (x, m, d)))
             .filter(|(x, _, _)| *x < s0)
             .count();
+        let any_unstable = DelayMode::MODES.iter().any(|&m| {
+            st.delays_ms
+                .iter()
+                .any(|&d| st.sigma(k, m, d) == Sigma::Unstable)
+        });
+        let stability = if any_unstable {
+            "the loop goes unstable"
+        } else {
+            "stable at every delay"
+        };
         v.push(format!(
-            "{}: the loop goes unstable ({}); it reduces σ below the uncontrolled value at {best} of {} delayed grid points.",
+            "{}: {stability} ({}); it reduces σ below the uncontrolled value at {best} of {} delayed grid points.",
             label(k),
             parts.join("; "),
             3 * st.delays_ms.len()
