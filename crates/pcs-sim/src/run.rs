@@ -54,7 +54,10 @@ pub struct RunOutput {
     pub trace: Trace,
     /// Contact-force statistics over the window.
     pub stats: ContactStats,
-    /// Largest dynamic uplift of the wire at a support as the pantograph passes it, in the window, mm.
+    /// Largest dynamic uplift of the wire at a support while the pantograph is in the window,
+    /// mm: the larger of the wire's dynamic height at the contact point as the pantograph
+    /// passes each support, and the modal displacement of the two supports on either side of
+    /// the pantograph, sampled every 4 steps.
     pub max_support_uplift_mm: f64,
     /// Plant steps taken.
     pub steps: u64,
@@ -286,6 +289,10 @@ pub fn run(s: &Scenario, recording: Recording) -> Result<RunOutput, SimError> {
     run_on(s, build::catenary(s)?, recording)
 }
 
+/// Steps between samples of the support nodes next to the pantograph for the largest support
+/// uplift (2 ms at the default dt; 0.11 m of travel at 200 km/h).
+const UPLIFT_EVERY: u64 = 4;
+
 /// Runs the closed loop of a scenario on a built plant with a given controller.
 pub fn run_plant(
     s: &Scenario,
@@ -353,6 +360,7 @@ pub fn run_plant(
     }
     let span = cat.params().span_m;
     let dx = plant.params().speed_m_s * plant.params().dt_s;
+    let supports = &cat.mesh().support_nodes;
     let mut max_uplift = 0.0f64;
     let (mut tq_sq, mut tq_n, mut tq_max) = (0.0, 0u64, 0.0f64);
     let t0 = Instant::now();
@@ -364,9 +372,23 @@ pub fn run_plant(
         let x = state.position_m;
         if x >= w0 && x < w1 {
             let r = x.rem_euclid(span);
+            // At the support the pantograph is passing: the wire's dynamic height at the
+            // contact point (with the static correction of the truncated modes).
             if r < dx || span - r < dx {
                 let uplift = state.wire_height_m - cat.static_height(x).0;
                 max_uplift = max_uplift.max(uplift);
+            }
+            // And the two interior supports on either side of the pantograph, every
+            // UPLIFT_EVERY steps (modal displacement of the support node), so an uplift that
+            // peaks before or after the passage is seen too.
+            if k % UPLIFT_EVERY == 0 {
+                let behind = (x / span).floor() as usize;
+                for ks in [behind, behind + 1] {
+                    if ks >= 1 && ks + 1 < supports.len() {
+                        let up = cat.node_displacement(&state.catenary, supports[ks]);
+                        max_uplift = max_uplift.max(up);
+                    }
+                }
             }
             tq_sq += u * u;
             tq_n += 1;

@@ -837,11 +837,14 @@ impl Catenary {
 
     /// Dynamic displacement (about the static state) at mesh node `node`, m.
     pub fn node_displacement(&self, state: &CatenaryState, node: usize) -> f64 {
-        self.w_at(node)
-            .iter()
-            .zip(&state.q)
-            .map(|(a, b)| a * b)
-            .sum()
+        // Four partial sums (by mode index modulo 4, a fixed order): called in the time loop
+        // for the supports next to the pantograph.
+        let (w, q) = (self.w_at(node), &state.q[..self.omega.len()]);
+        let mut acc = [0.0f64; 4];
+        for (m, (a, b)) in w.iter().zip(q).enumerate() {
+            acc[m & 3] += a * b;
+        }
+        (acc[0] + acc[1]) + (acc[2] + acc[3])
     }
 
     /// Dynamic displacement at x, m.
