@@ -44,7 +44,7 @@
 //! ([`Ilc::end_trip`]) allocates and runs between trips. Sign convention of the crate: the output
 //! is a hinge torque, positive raises the head.
 
-use crate::repetitive::ResponsePoint;
+use crate::repetitive::{inverse_response, ResponsePoint};
 use crate::{ControlError, ControlInput, Controller};
 use std::f64::consts::PI;
 use std::sync::{Arc, Mutex};
@@ -350,25 +350,6 @@ impl IlcParams {
     pub fn inverse_response(&self, freq_hz: f64) -> (f64, f64) {
         inverse_response(&self.response, freq_hz)
     }
-}
-
-fn inverse_response(r: &[ResponsePoint], freq_hz: f64) -> (f64, f64) {
-    let (g, ph) = if freq_hz <= r[0].freq_hz {
-        (r[0].gain_n_per_nm, r[0].phase_deg)
-    } else if freq_hz >= r[r.len() - 1].freq_hz {
-        let l = r[r.len() - 1];
-        (l.gain_n_per_nm, l.phase_deg)
-    } else {
-        let i = r.partition_point(|p| p.freq_hz <= freq_hz);
-        let (a, b) = (r[i - 1], r[i]);
-        let t = (freq_hz - a.freq_hz) / (b.freq_hz - a.freq_hz);
-        (
-            a.gain_n_per_nm + t * (b.gain_n_per_nm - a.gain_n_per_nm),
-            a.phase_deg + t * (b.phase_deg - a.phase_deg),
-        )
-    };
-    let ph = -ph.to_radians();
-    (ph.cos() / g, ph.sin() / g)
 }
 
 /// What one offline update saw and did ([`Ilc::end_trip`]).

@@ -214,24 +214,30 @@ impl RepetitiveParams {
     /// The inverse of the response curve at `freq_hz` (Hz), as (re, im) in N m per N: linear
     /// interpolation of gain and phase, held constant beyond the ends.
     pub fn inverse_response(&self, freq_hz: f64) -> (f64, f64) {
-        let r = &self.response;
-        let (g, ph) = if freq_hz <= r[0].freq_hz {
-            (r[0].gain_n_per_nm, r[0].phase_deg)
-        } else if freq_hz >= r[r.len() - 1].freq_hz {
-            let l = r[r.len() - 1];
-            (l.gain_n_per_nm, l.phase_deg)
-        } else {
-            let i = r.partition_point(|p| p.freq_hz <= freq_hz);
-            let (a, b) = (r[i - 1], r[i]);
-            let t = (freq_hz - a.freq_hz) / (b.freq_hz - a.freq_hz);
-            (
-                a.gain_n_per_nm + t * (b.gain_n_per_nm - a.gain_n_per_nm),
-                a.phase_deg + t * (b.phase_deg - a.phase_deg),
-            )
-        };
-        let ph = -ph.to_radians();
-        (ph.cos() / g, ph.sin() / g)
+        inverse_response(&self.response, freq_hz)
     }
+}
+
+/// The inverse of a measured response curve `r` (ascending frequencies, not empty) at
+/// `freq_hz` (Hz), as (re, im) in N m per N: linear interpolation of gain and phase, held
+/// constant beyond the ends. Shared by [`RepetitiveParams`] and [`crate::ilc`].
+pub(crate) fn inverse_response(r: &[ResponsePoint], freq_hz: f64) -> (f64, f64) {
+    let (g, ph) = if freq_hz <= r[0].freq_hz {
+        (r[0].gain_n_per_nm, r[0].phase_deg)
+    } else if freq_hz >= r[r.len() - 1].freq_hz {
+        let l = r[r.len() - 1];
+        (l.gain_n_per_nm, l.phase_deg)
+    } else {
+        let i = r.partition_point(|p| p.freq_hz <= freq_hz);
+        let (a, b) = (r[i - 1], r[i]);
+        let t = (freq_hz - a.freq_hz) / (b.freq_hz - a.freq_hz);
+        (
+            a.gain_n_per_nm + t * (b.gain_n_per_nm - a.gain_n_per_nm),
+            a.phase_deg + t * (b.phase_deg - a.phase_deg),
+        )
+    };
+    let ph = -ph.to_radians();
+    (ph.cos() / g, ph.sin() / g)
 }
 
 /// The harmonic table of one period: `T(x) = Σ_k Re(c_k e^{i 2πk x / L})`.

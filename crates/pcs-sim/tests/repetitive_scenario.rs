@@ -12,24 +12,8 @@ use pcs_sim::scenario::{ControllerKind, Scenario};
 use pcs_sim::tuning::{self, IlcSettings, Periods, RepetitiveSettings};
 use std::sync::Arc;
 
-/// The small plant of `tests/tuning.rs`: lumped dsa250, force on the lower frame, 8.5 m spans
-/// with joints every 8.5 m (so the pattern repeats every span), 40 spans, coarse mesh; the window
-/// starts 26 spans (221 m) after the start.
-fn small(sets: &[(&str, &str)]) -> Scenario {
-    let mut v = vec![
-        ("pantograph.preset", "dsa250"),
-        ("control.acts_on", "lower-frame"),
-        ("catenary.joint_spacing_m", "8.5"),
-        ("catenary.spans", "40"),
-        ("train.start_m", "17"),
-        ("stats.skip_start_spans", "28"),
-        ("stats.skip_end_spans", "4"),
-        ("solver.elements_per_span", "4"),
-        ("control.torque_limit_nm", "200"),
-    ];
-    v.extend_from_slice(sets);
-    Scenario::from_toml_with_overrides(None, &v).unwrap()
-}
+mod common;
+use common::small;
 
 /// The online setting at 20 + 20 ms.
 fn repetitive_20_20(extra: &[(&str, &str)]) -> Scenario {

@@ -7,23 +7,8 @@ use pcs_sim::run::Recording;
 use pcs_sim::scenario::Scenario;
 use pcs_sim::tuning::{self, Periods, RepetitiveSettings};
 
-/// A small, fast plant: the lumped dsa250 with the force on its lower frame, 12-span line of
-/// 8.5 m spans with joints every 8.5 m too (so the pattern repeats every span), coarse mesh.
-fn small(sets: &[(&str, &str)]) -> Scenario {
-    let mut v = vec![
-        ("pantograph.preset", "dsa250"),
-        ("control.acts_on", "lower-frame"),
-        ("catenary.joint_spacing_m", "8.5"),
-        ("catenary.spans", "40"),
-        ("train.start_m", "17"),
-        ("stats.skip_start_spans", "28"),
-        ("stats.skip_end_spans", "4"),
-        ("solver.elements_per_span", "4"),
-        ("control.torque_limit_nm", "200"),
-    ];
-    v.extend_from_slice(sets);
-    Scenario::from_toml_with_overrides(None, &v).unwrap()
-}
+mod common;
+use common::small;
 
 #[test]
 fn lcm_of_span_and_joint_spacing() {

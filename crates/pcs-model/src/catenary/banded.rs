@@ -7,6 +7,48 @@
 //! how many eigenvalues lie below `σ`, so bisection isolates each eigenvalue at O(n) per count,
 //! and a Rayleigh-quotient inverse iteration inside its isolating interval gives the vector.
 
+/// Defines a function (or a `&mut self` method) that runs `$body` compiled with AVX2 when the
+/// CPU has it (checked at run time) and the baseline build otherwise. `$body` must be
+/// `#[inline(always)]`, so that it is compiled into both. Fused multiply–add is not enabled, so
+/// both builds do the same IEEE operations and give the same bits (tested:
+/// `simd_and_baseline_builds_agree_bit_for_bit`).
+macro_rules! dual_build {
+    ($(#[$m:meta])* fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? = $body:path;) => {
+        $(#[$m])*
+        fn $name($($arg: $ty),*) $(-> $ret)? {
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx2")]
+                fn avx2($($arg: $ty),*) $(-> $ret)? {
+                    $body($($arg),*)
+                }
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: the CPU supports AVX2 (checked at run time just above).
+                    return unsafe { avx2($($arg),*) };
+                }
+            }
+            $body($($arg),*)
+        }
+    };
+    ($(#[$m:meta])* method $name:ident(&mut $sty:ty $(, $arg:ident: $ty:ty)* $(,)?) -> $ret:ty = $body:ident;) => {
+        $(#[$m])*
+        fn $name(&mut self, $($arg: $ty),*) -> $ret {
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx2")]
+                fn avx2(ws: &mut $sty, $($arg: $ty),*) -> $ret {
+                    ws.$body($($arg),*)
+                }
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: the CPU supports AVX2 (checked at run time just above).
+                    return unsafe { avx2(self, $($arg),*) };
+                }
+            }
+            self.$body($($arg),*)
+        }
+    };
+}
+
 /// Symmetric banded matrix stored by its lower band: `band[i][k] = A[i][i − k]`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SymBand {
@@ -333,22 +375,11 @@ fn tiny_pivot(k: &SymBand) -> f64 {
             .max(1e-300)
 }
 
-/// Inertia counts of `K − σ_l M` for [`LANES`] shifts at once, for half-bandwidth 3, without
-/// storing the factor: only the last three rows of the LDLᵀ recurrence are kept. Written with
-/// `U_ij = L_ij D_j`, so each row costs one division.
-fn counts_bw3(k: &SymBand, m: &SymBand, sig: &[f64; LANES], tiny: f64) -> [usize; LANES] {
-    #[cfg(target_arch = "x86_64")]
-    {
-        #[target_feature(enable = "avx2")]
-        fn avx2(k: &SymBand, m: &SymBand, sig: &[f64; LANES], tiny: f64) -> [usize; LANES] {
-            counts_bw3_body(k, m, sig, tiny)
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked at run time just above).
-            return unsafe { avx2(k, m, sig, tiny) };
-        }
-    }
-    counts_bw3_body(k, m, sig, tiny)
+dual_build! {
+    /// Inertia counts of `K − σ_l M` for [`LANES`] shifts at once, for half-bandwidth 3, without
+    /// storing the factor: only the last three rows of the LDLᵀ recurrence are kept. Written with
+    /// `U_ij = L_ij D_j`, so each row costs one division.
+    fn counts_bw3(k: &SymBand, m: &SymBand, sig: &[f64; LANES], tiny: f64) -> [usize; LANES] = counts_bw3_body;
 }
 
 /// The body of [`counts_bw3`], compiled twice: for the baseline target and with AVX2 (the
@@ -389,33 +420,17 @@ fn counts_bw3_body(k: &SymBand, m: &SymBand, sig: &[f64; LANES], tiny: f64) -> [
     neg
 }
 
-/// One streaming pass at [`LANES`] shifts (half-bandwidth 3): the inertia counts and the
-/// logarithmic derivatives `S = d/dσ ln|det(K − σM)| = Σ_i D_i'/D_i = −Σ_j 1/(λ_j − σ)`, by
-/// differentiating the LDLᵀ recurrence (∂A/∂σ = −M). Newton's step on the determinant is `−1/S`.
-/// Each lane's arithmetic is independent of the others'.
-fn counts_and_slopes_bw3(
+dual_build! {
+    /// One streaming pass at [`LANES`] shifts (half-bandwidth 3): the inertia counts and the
+    /// logarithmic derivatives `S = d/dσ ln|det(K − σM)| = Σ_i D_i'/D_i = −Σ_j 1/(λ_j − σ)`, by
+    /// differentiating the LDLᵀ recurrence (∂A/∂σ = −M). Newton's step on the determinant is `−1/S`.
+    /// Each lane's arithmetic is independent of the others'.
+    fn counts_and_slopes_bw3(
     k: &SymBand,
     m: &SymBand,
     sig: &[f64; LANES],
     tiny: f64,
-) -> ([usize; LANES], [f64; LANES]) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        #[target_feature(enable = "avx2")]
-        fn avx2(
-            k: &SymBand,
-            m: &SymBand,
-            sig: &[f64; LANES],
-            tiny: f64,
-        ) -> ([usize; LANES], [f64; LANES]) {
-            counts_and_slopes_bw3_body(k, m, sig, tiny)
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked at run time just above).
-            return unsafe { avx2(k, m, sig, tiny) };
-        }
-    }
-    counts_and_slopes_bw3_body(k, m, sig, tiny)
+    ) -> ([usize; LANES], [f64; LANES]) = counts_and_slopes_bw3_body;
 }
 
 /// The body of [`counts_and_slopes_bw3`], compiled for the baseline target and with AVX2 (see
@@ -707,24 +722,7 @@ fn symmetric_orthogonalisation(m: &SymBand, pairs: &[Pair], extra_rows: usize) -
     let nm = pairs.len();
     let n = m.order();
     let idx: Vec<usize> = (0..nm).collect();
-    let mut coef: Vec<[f64; 2 * ORTHO_WINDOW + 1]> = parallel_chunks(&idx, |part| {
-        #[cfg(target_arch = "x86_64")]
-        {
-            #[target_feature(enable = "avx2")]
-            fn avx2(
-                m: &SymBand,
-                pairs: &[Pair],
-                part: &[usize],
-            ) -> Vec<[f64; 2 * ORTHO_WINDOW + 1]> {
-                lowdin_coefficients(m, pairs, part)
-            }
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU supports AVX2 (checked at run time just above).
-                return unsafe { avx2(m, pairs, part) };
-            }
-        }
-        lowdin_coefficients(m, pairs, part)
-    });
+    let mut coef = parallel_chunks(&idx, |part| lowdin_coefficients_dual(m, pairs, part));
     mirror_coefficients(&mut coef);
     let mut rows = vec![0.0; (n + extra_rows) * nm];
     let threads = worker_threads().clamp(1, n.max(1));
@@ -732,39 +730,29 @@ fn symmetric_orthogonalisation(m: &SymBand, pairs: &[Pair], extra_rows: usize) -
     let (pairs, coef) = (pairs, &coef[..]);
     std::thread::scope(|scope| {
         for (t, block) in rows[..n * nm].chunks_mut(per * nm).enumerate() {
-            scope.spawn(move || {
-                #[cfg(target_arch = "x86_64")]
-                {
-                    #[target_feature(enable = "avx2")]
-                    fn avx2(
-                        p: &[Pair],
-                        c: &[[f64; 2 * ORTHO_WINDOW + 1]],
-                        i0: usize,
-                        b: &mut [f64],
-                    ) {
-                        lowdin_rows(p, c, i0, b)
-                    }
-                    if std::arch::is_x86_feature_detected!("avx2") {
-                        // SAFETY: the CPU supports AVX2 (checked at run time just above).
-                        unsafe { avx2(pairs, coef, t * per, block) };
-                        return;
-                    }
-                }
-                lowdin_rows(pairs, coef, t * per, block);
-            });
+            scope.spawn(move || lowdin_rows_dual(pairs, coef, t * per, block));
         }
     });
     rows
 }
 
+/// Löwdin window coefficients: one window per mode.
+type Window = [f64; 2 * ORTHO_WINDOW + 1];
+
+dual_build! {
+    /// [`lowdin_coefficients`], baseline or AVX2 build.
+    fn lowdin_coefficients_dual(m: &SymBand, pairs: &[Pair], part: &[usize]) -> Vec<Window> = lowdin_coefficients;
+}
+
+dual_build! {
+    /// [`lowdin_rows`], baseline or AVX2 build.
+    fn lowdin_rows_dual(pairs: &[Pair], coef: &[Window], i0: usize, block: &mut [f64]) = lowdin_rows;
+}
+
 /// `c[j][k − j + W] = −½ (Mφ_j)ᵀ φ_k` for the neighbours k of each mode j in `part` (zero
 /// for k = j and outside the spectrum). Plain loops, so the AVX2 build inlines them.
 #[inline(always)]
-fn lowdin_coefficients(
-    m: &SymBand,
-    pairs: &[Pair],
-    part: &[usize],
-) -> Vec<[f64; 2 * ORTHO_WINDOW + 1]> {
+fn lowdin_coefficients(m: &SymBand, pairs: &[Pair], part: &[usize]) -> Vec<Window> {
     let nm = pairs.len();
     let mut mphi = vec![0.0; m.order()];
     let mut out = Vec::with_capacity(part.len());
@@ -785,7 +773,7 @@ fn lowdin_coefficients(
 
 /// Fills the lower half of each window from the upper halves: `c[j][k] = c[k][j]` for k < j,
 /// so the correction is exactly symmetric.
-fn mirror_coefficients(coef: &mut [[f64; 2 * ORTHO_WINDOW + 1]]) {
+fn mirror_coefficients(coef: &mut [Window]) {
     for j in 0..coef.len() {
         for d in 1..=ORTHO_WINDOW.min(j) {
             coef[j][ORTHO_WINDOW - d] = coef[j - d][ORTHO_WINDOW + d];
@@ -795,7 +783,7 @@ fn mirror_coefficients(coef: &mut [[f64; 2 * ORTHO_WINDOW + 1]]) {
 
 /// Rows `i0 ..` of the corrected, component-major matrix into `block` (whole rows of NM).
 #[inline(always)]
-fn lowdin_rows(pairs: &[Pair], coef: &[[f64; 2 * ORTHO_WINDOW + 1]], i0: usize, block: &mut [f64]) {
+fn lowdin_rows(pairs: &[Pair], coef: &[Window], i0: usize, block: &mut [f64]) {
     let nm = pairs.len();
     const T: usize = 2 * ORTHO_WINDOW + 1;
     // Coefficients by offset: ct[t·NM + j] = c_j,(j + t − W), so each offset is one contiguous
@@ -1107,6 +1095,25 @@ fn start_component(i: usize, j: usize) -> f64 {
     0.5 + (z >> 11) as f64 / (1u64 << 53) as f64
 }
 
+/// The sign convention of the mode shapes, for reproducible output: flips `x` so that its
+/// largest component (the first, on ties) is positive; returns whether it flipped.
+#[inline(always)]
+fn make_largest_positive(x: &mut [f64]) -> bool {
+    let mut imax = 0;
+    for i in 1..x.len() {
+        if x[i].abs() > x[imax].abs() {
+            imax = i;
+        }
+    }
+    let flip = x.get(imax).is_some_and(|&v| v < 0.0);
+    if flip {
+        for v in x.iter_mut() {
+            *v = -*v;
+        }
+    }
+    flip
+}
+
 /// Per-thread scratch of the vector phase.
 struct Workspace<'a> {
     k: &'a SymBand,
@@ -1168,16 +1175,7 @@ impl<'a> Workspace<'a> {
                 x.iter_mut().for_each(|v| *v /= norm);
                 self.mx.iter_mut().for_each(|v| *v /= norm);
             }
-            // Sign: largest component positive, for reproducible mode shapes.
-            let (imax, _) = x.iter().enumerate().fold((0, 0.0f64), |acc, (i, v)| {
-                if v.abs() > acc.1 {
-                    (i, v.abs())
-                } else {
-                    acc
-                }
-            });
-            if x[imax] < 0.0 {
-                x.iter_mut().for_each(|v| *v = -*v);
+            if make_largest_positive(&mut x) {
                 self.mx.iter_mut().for_each(|v| *v = -*v);
             }
             self.k.mul_vec(&x, &mut self.kx);
@@ -1294,44 +1292,21 @@ impl<'a> LaneWorkspace<'a> {
         }
     }
 
-    /// Eigenpairs of the single eigenvalues `idx` (at most [`LANES`]), from their estimates.
-    /// Eigenpairs of the single eigenvalues `idx` (at most [`LANES`]), from their estimates.
-    ///
-    /// Inverse iteration from a hashed right-hand side `b`: `x₁ = A⁻¹b`, `x₂ = A⁻¹Mx₁` (each
-    /// M-normalised), `A = K − σM`. The Rayleigh quotient of `x₂` needs no product with K:
-    /// `Kx₂ = σMx₂ + Mx₁`, so `x₂ᵀKx₂ / x₂ᵀMx₂ = σ + x₂ᵀMx₁ / x₂ᵀMx₂`.
-    fn vectors(&mut self, est: &[f64], idx: &[usize]) -> Vec<(usize, Pair)> {
-        #[cfg(target_arch = "x86_64")]
-        {
-            #[target_feature(enable = "avx2")]
-            fn avx2(ws: &mut LaneWorkspace, est: &[f64], idx: &[usize]) -> Vec<(usize, Pair)> {
-                ws.vectors_body(est, idx)
-            }
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU supports AVX2 (checked at run time just above).
-                return unsafe { avx2(self, est, idx) };
-            }
-        }
-        self.vectors_body(est, idx)
+    dual_build! {
+        /// Eigenpairs of the single eigenvalues `idx` (at most [`LANES`]), from their estimates.
+        ///
+        /// Inverse iteration from a hashed right-hand side `b`: `x₁ = A⁻¹b`, `x₂ = A⁻¹Mx₁` (each
+        /// M-normalised), `A = K − σM`. The Rayleigh quotient of `x₂` needs no product with K:
+        /// `Kx₂ = σMx₂ + Mx₁`, so `x₂ᵀKx₂ / x₂ᵀMx₂ = σ + x₂ᵀMx₁ / x₂ᵀMx₂`.
+        method vectors(&mut LaneWorkspace<'_>, est: &[f64], idx: &[usize]) -> Vec<(usize, Pair)> = vectors_body;
     }
 
-    /// Eigenpairs of the near-degenerate group `a..b` (at most [`LANES`] members), one lane
-    /// each: the solves are interleaved, and after each solve the members are M-orthogonalised
-    /// in order (twice, Kahan), each against the ones before as they now stand, so the last
-    /// iterate of every member is orthogonal to the final vectors of the members before it.
-    fn group(&mut self, est: &[f64], a: usize, b: usize) -> Vec<(usize, Pair)> {
-        #[cfg(target_arch = "x86_64")]
-        {
-            #[target_feature(enable = "avx2")]
-            fn avx2(ws: &mut LaneWorkspace, est: &[f64], a: usize, b: usize) -> Vec<(usize, Pair)> {
-                ws.group_body(est, a, b)
-            }
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU supports AVX2 (checked at run time just above).
-                return unsafe { avx2(self, est, a, b) };
-            }
-        }
-        self.group_body(est, a, b)
+    dual_build! {
+        /// Eigenpairs of the near-degenerate group `a..b` (at most [`LANES`] members), one lane
+        /// each: the solves are interleaved, and after each solve the members are M-orthogonalised
+        /// in order (twice, Kahan), each against the ones before as they now stand, so the last
+        /// iterate of every member is orthogonal to the final vectors of the members before it.
+        method group(&mut LaneWorkspace<'_>, est: &[f64], a: usize, b: usize) -> Vec<(usize, Pair)> = group_body;
     }
 
     /// The body of [`Self::group`] (baseline and AVX2 builds, the same bits).
@@ -1371,17 +1346,7 @@ impl<'a> LaneWorkspace<'a> {
         let mut out = Vec::with_capacity(g);
         for l in 0..g {
             let x = &mut self.x[l];
-            let mut imax = 0;
-            for i in 1..x.len() {
-                if x[i].abs() > x[imax].abs() {
-                    imax = i;
-                }
-            }
-            if x[imax] < 0.0 {
-                for v in x.iter_mut() {
-                    *v = -*v;
-                }
-            }
+            make_largest_positive(x);
             self.k.mul_vec(x, &mut self.kx);
             out.push((a + l, (dot(x, &self.kx), x.clone())));
         }
@@ -1422,16 +1387,7 @@ impl<'a> LaneWorkspace<'a> {
         (0..nb)
             .map(|l| {
                 let x = &mut self.x[l];
-                let (imax, _) = x.iter().enumerate().fold((0, 0.0f64), |acc, (i, v)| {
-                    if v.abs() > acc.1 {
-                        (i, v.abs())
-                    } else {
-                        acc
-                    }
-                });
-                if x[imax] < 0.0 {
-                    x.iter_mut().for_each(|v| *v = -*v);
-                }
+                make_largest_positive(x);
                 (idx[l], (rq[l], x.clone()))
             })
             .collect()
@@ -1442,12 +1398,11 @@ impl<'a> LaneWorkspace<'a> {
 mod tests {
     use super::*;
 
-    /// Fixed–fixed spring–mass chain: λ_j = 2k/m (1 − cos(jπ/(n+1))).
-    #[test]
-    fn chain_eigenvalues_match_closed_form() {
-        let n = 40;
-        let mut k = SymBand::zeros(n, 1);
-        let mut m = SymBand::zeros(n, 1);
+    /// Fixed–fixed spring–mass chain of `n` unit masses and springs, stored with half-bandwidth
+    /// `bw` (≥ 1; the extra diagonals stay zero).
+    fn chain(n: usize, bw: usize) -> (SymBand, SymBand) {
+        let mut k = SymBand::zeros(n, bw);
+        let mut m = SymBand::zeros(n, bw);
         for i in 0..n {
             k.add(i, i, 2.0);
             m.add(i, i, 1.0);
@@ -1455,10 +1410,22 @@ mod tests {
                 k.add(i + 1, i, -1.0);
             }
         }
+        (k, m)
+    }
+
+    /// The chain's eigenvalue j (from 0): λ_j = 2 (1 − cos((j + 1)π/(n + 1))).
+    fn chain_exact(j: usize, n: usize) -> f64 {
+        2.0 * (1.0 - ((j + 1) as f64 * std::f64::consts::PI / (n as f64 + 1.0)).cos())
+    }
+
+    /// Fixed–fixed spring–mass chain: λ_j = 2k/m (1 − cos(jπ/(n+1))).
+    #[test]
+    fn chain_eigenvalues_match_closed_form() {
+        let n = 40;
+        let (k, m) = chain(n, 1);
         let e = lowest_eigenpairs(&k, &m, 10);
         for (j, &l) in e.values.iter().enumerate() {
-            let exact =
-                2.0 * (1.0 - ((j + 1) as f64 * std::f64::consts::PI / (n as f64 + 1.0)).cos());
+            let exact = chain_exact(j, n);
             assert!(
                 (l - exact).abs() < 1e-12 * exact,
                 "mode {j}: {l} vs {exact}"
@@ -1535,19 +1502,10 @@ mod tests {
     #[test]
     fn lane_paths_match_the_chain_closed_form() {
         let n = 60;
-        let mut k = SymBand::zeros(n, 3);
-        let mut m = SymBand::zeros(n, 3);
-        for i in 0..n {
-            k.add(i, i, 2.0);
-            m.add(i, i, 1.0);
-            if i + 1 < n {
-                k.add(i + 1, i, -1.0);
-            }
-        }
+        let (k, m) = chain(n, 3);
         let e = lowest_eigenpairs(&k, &m, 20);
         for (j, &l) in e.values.iter().enumerate() {
-            let exact =
-                2.0 * (1.0 - ((j + 1) as f64 * std::f64::consts::PI / (n as f64 + 1.0)).cos());
+            let exact = chain_exact(j, n);
             assert!(
                 (l - exact).abs() < 1e-12 * exact,
                 "mode {j}: {l} vs {exact}"

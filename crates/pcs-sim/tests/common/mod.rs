@@ -1,0 +1,24 @@
+//! Helpers shared by several test files (each includes this module with `mod common;`).
+
+use pcs_sim::scenario::Scenario;
+
+/// A small, fast plant shared by the repetitive/ILC tests: the lumped dsa250 with the force on
+/// its lower frame, 40 spans of 8.5 m with joints every 8.5 m too (so the pattern repeats every
+/// span), a coarse mesh (4 elements per span) and a 200 N m torque limit; the train starts at
+/// 17 m and the window skips 28 spans at the start and 4 at the end. `sets` are further
+/// `--set` overrides.
+pub fn small(sets: &[(&str, &str)]) -> Scenario {
+    let mut v = vec![
+        ("pantograph.preset", "dsa250"),
+        ("control.acts_on", "lower-frame"),
+        ("catenary.joint_spacing_m", "8.5"),
+        ("catenary.spans", "40"),
+        ("train.start_m", "17"),
+        ("stats.skip_start_spans", "28"),
+        ("stats.skip_end_spans", "4"),
+        ("solver.elements_per_span", "4"),
+        ("control.torque_limit_nm", "200"),
+    ];
+    v.extend_from_slice(sets);
+    Scenario::from_toml_with_overrides(None, &v).unwrap()
+}
