@@ -472,7 +472,10 @@ fn cmd_identify(args: &ScenarioArgs, out: &Path) -> Result<(), CliError> {
     let plant = pcs_sim::build::plant(&s, cat)?;
     let sr = pcs_sim::identify::step_response(&s, &plant)?;
     io::ensure_dir(out)?;
-    let svg = step_response_svg(&sr);
+    let svg = crate::figures::fuzzy::step_response(
+        &sr,
+        "Identified DMC step response: contact force per unit hinge-torque step",
+    );
     // The format `control.dmc.step_response_csv` reads (`pcs_sim::identify`).
     io::atomic_write(&out.join("step_response.csv"), sr.to_csv().as_bytes())?;
     io::atomic_write(&out.join("step_response.svg"), svg.as_bytes())?;
@@ -486,51 +489,6 @@ fn cmd_identify(args: &ScenarioArgs, out: &Path) -> Result<(), CliError> {
         out.display()
     );
     Ok(())
-}
-
-/// Plot of an identified step response: each instant and their mean.
-pub fn step_response_svg(sr: &pcs_sim::identify::StepResponse) -> String {
-    use crate::svg::{LinePlot, Series};
-    let t: Vec<f64> = (1..=sr.mean.len())
-        .map(|i| i as f64 * sr.sample_time_s * 1e3)
-        .collect();
-    let mut plot = LinePlot::new(
-        "DMC step-response model: contact force per unit hinge-torque step",
-        "time after the step (ms)",
-        "ΔFc / Δu (N per N m)",
-    );
-    for (j, r) in sr.individual.iter().enumerate() {
-        plot = plot.series(
-            Series::from_xy(format!("step at {:.2} m", sr.instants_m[j]), &t, r).line_width(0.8),
-        );
-    }
-    plot = plot.series(
-        Series::from_xy("mean (the model)", &t, &sr.mean)
-            .color("#000000")
-            .line_width(2.0),
-    );
-    plot.render()
-}
-
-/// The rule surface of one output of a rule base as an SVG (E on x, EC on y).
-pub fn rule_surface_svg(
-    rules: pcs_control::fuzzy::RuleBase,
-    output: usize,
-    n: usize,
-    title: &str,
-) -> String {
-    use pcs_control::fuzzy::{Defuzz, FuzzyScheduler, MembershipKind};
-    let sched = FuzzyScheduler::new(rules, MembershipKind::LiuJinkun, Defuzz::Centroid101);
-    let pts = sched.surface(output, n);
-    let axis: Vec<f64> = (0..n).map(|i| pts[i * n].0).collect();
-    let z: Vec<Vec<f64>> = (0..n)
-        .map(|i| (0..n).map(|j| pts[i * n + j].2).collect())
-        .collect();
-    let zl = ["ΔKp", "ΔKi", "ΔKd"][output.min(2)];
-    crate::svg::SurfacePlot::new(title, axis.clone(), axis, z)
-        .labels("E", "EC", zl)
-        .z_range(-3.0, 3.0)
-        .render()
 }
 
 fn cmd_surface(n: usize, out: &Path) -> Result<(), CliError> {
@@ -563,7 +521,7 @@ fn cmd_surface(n: usize, out: &Path) -> Result<(), CliError> {
             FloatFormat::Fixed(6),
         )?;
         for (k, g) in ["dkp", "dki", "dkd"].iter().enumerate() {
-            let svg = rule_surface_svg(
+            let svg = crate::figures::fuzzy::rule_surface(
                 rules,
                 k,
                 n.min(41),
@@ -572,20 +530,13 @@ fn cmd_surface(n: usize, out: &Path) -> Result<(), CliError> {
             io::atomic_write(&out.join(format!("surface_{name}_{g}.svg")), svg.as_bytes())?;
         }
     }
-    let fig9 = crate::svg::side_by_side(&[
-        rule_surface_svg(
-            RuleBase::traditional(),
-            0,
-            n.min(41),
+    let fig9 = crate::figures::fuzzy::fig09(
+        n.min(41),
+        [
             "(a) traditional ΔKp rule base",
-        ),
-        rule_surface_svg(
-            RuleBase::improved(),
-            0,
-            n.min(41),
             "(b) improved ΔKp rule base",
-        ),
-    ]);
+        ],
+    );
     io::atomic_write(&out.join("fig09.svg"), fig9.as_bytes())?;
     println!(
         "wrote the rule surfaces ({n}×{n} grid, Liu Jinkun memberships, 101-point centroid) to {}",

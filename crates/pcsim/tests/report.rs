@@ -24,7 +24,7 @@ fn small_report() -> Report {
     s.push(Block::figure("fig03", plot, "Fig. 3. Contact force."));
     s.push(Block::figure(
         "fig01",
-        pcsim::diagrams::fig01_delay_loop(),
+        pcsim::figures::diagrams::fig01_delay_loop(),
         "Fig. 1. The loop.",
     ));
     s.push(Block::Heading("Table".into()));

@@ -1,8 +1,11 @@
-//! Validation of the hand-written SVG plots: well-formed XML, pixel mapping, log axes,
-//! decimation, determinism, degenerate input.
+//! Validation of the hand-written SVG charts: well-formed XML, pixel mapping, log axes,
+//! decimation, determinism, degenerate input, and the publication rules: no text outside the
+//! drawing, σ axes from 0, values beyond a fixed axis marked, points without a value marked
+//! with their reason, markers on isolated points, legend colours that match the curves.
 
-use pcsim::diagrams;
-use pcsim::svg::*;
+use pcsim::charts::check::{describe, text_overflows};
+use pcsim::charts::*;
+use pcsim::figures::diagrams;
 
 /// A small XML well-formedness check: balanced, properly nested tags, quoted attributes, only
 /// the five predefined entities (or numeric ones), no raw `<` or `&` in text.
@@ -102,6 +105,26 @@ fn assert_complete(s: &str) {
     if let Err(e) = check_xml(s) {
         panic!("not well-formed: {e}");
     }
+    let out = text_overflows(s).expect("readable by the text check");
+    assert!(
+        out.is_empty(),
+        "text outside the drawing:\n{}",
+        describe(&out)
+    );
+}
+
+/// The `cx`/`cy` of every circle drawn with `fill`.
+fn circles(s: &str, fill: &str) -> Vec<(f64, f64)> {
+    s.lines()
+        .filter(|l| l.starts_with("<circle") && l.contains(&format!("fill=\"{fill}\"")))
+        .map(|l| {
+            let num = |k: &str| -> f64 {
+                let i = l.find(&format!(" {k}=\"")).unwrap() + k.len() + 3;
+                l[i..i + l[i..].find('"').unwrap()].parse().unwrap()
+            };
+            (num("cx"), num("cy"))
+        })
+        .collect()
 }
 
 #[test]
@@ -115,33 +138,39 @@ fn the_checker_itself_catches_errors() {
 
 #[test]
 fn a_known_point_lands_on_its_pixel() {
-    // 800 × 500, no legend: plot area x ∈ [72, 780], y ∈ [40, 444].
-    // (2.5, 25) on x ∈ [0, 10], y ∈ [0, 100] → x = 72 + 0.25·708 = 249, y = 444 − 0.25·404 = 343.
+    // (2.5, 25) on x ∈ [0, 10], y ∈ [0, 100] is a quarter of the way along both axes of the
+    // plot area, whatever the margins.
     let p = LinePlot::new("t", "x (m)", "y (N)")
         .size(800.0, 500.0)
         .x_range(0.0, 10.0)
         .y_range(0.0, 100.0)
         .legend(LegendPos::None)
         .series(Series::new("a", vec![(2.5, 25.0)]).style(Style::Markers));
-    assert_eq!(
-        p.plot_area(),
-        Rect {
-            x0: 72.0,
-            y0: 40.0,
-            x1: 780.0,
-            y1: 444.0
-        }
-    );
+    let a = p.plot_area();
+    // Margins: room for the rotated y label and the widest tick label ("100"), the x labels.
+    assert!(a.x0 > 50.0 && a.x0 < 75.0, "{a:?}");
+    assert!(a.x1 > 770.0 && a.x1 <= 784.0, "{a:?}");
+    assert!(a.y0 >= 40.0 && a.y1 <= 445.0 && a.y1 > 430.0, "{a:?}");
     let s = p.render();
     assert_complete(&s);
+    let c = circles(&s, PALETTE[0]);
+    assert_eq!(c.len(), 1, "{s}");
     assert!(
-        s.contains("<circle cx=\"249.00\" cy=\"343.00\" r=\"3\"/>"),
-        "{s}"
+        (c[0].0 - (a.x0 + 0.25 * a.w())).abs() < 0.006,
+        "{c:?} {a:?}"
     );
-    // With an outside legend the plot area loses 170 px: x = 72 + 0.25·538 = 206.5.
-    let s = p.legend(LegendPos::Right).render();
-    assert!(s.contains("<circle cx=\"206.50\" cy=\"343.00\" r=\"3\"/>"));
+    assert!(
+        (c[0].1 - (a.y1 - 0.25 * a.h())).abs() < 0.006,
+        "{c:?} {a:?}"
+    );
+    // With a legend beside it the plot area is narrower, and the point moves with it.
+    let q = p.clone().legend(LegendPos::Right);
+    let b = q.plot_area();
+    assert!(b.x1 < a.x1 - 40.0);
+    let c = circles(&q.render(), PALETTE[0]);
+    assert!((c[0].0 - (b.x0 + 0.25 * b.w())).abs() < 0.006);
     // Ticks at 0, 2, …, 10 (1-2-5 steps) with labels.
+    let s = q.render();
     for t in [">0<", ">2<", ">4<", ">10<", ">100<"] {
         assert!(s.contains(&format!("{t}/text>")), "missing tick {t}");
     }
@@ -149,8 +178,7 @@ fn a_known_point_lands_on_its_pixel() {
 
 #[test]
 fn log_axes_place_decades_evenly() {
-    // x ∈ [1, 1000] on log axis: x = 10 is a third of the way: 72 + 708/3 = 308.
-    // y ∈ [0.01, 1]: y = 0.1 is half way: 444 − 202 = 242.
+    // x ∈ [1, 1000] on a log axis: x = 10 is a third of the way; y ∈ [0.01, 1]: 0.1 is half.
     let p = LinePlot::new("", "f (Hz)", "|S|")
         .size(800.0, 500.0)
         .x_log()
@@ -159,14 +187,14 @@ fn log_axes_place_decades_evenly() {
         .y_range(0.01, 1.0)
         .legend(LegendPos::None)
         .series(Series::new("s", vec![(10.0, 0.1), (-1.0, 0.5), (5.0, 0.0)]).style(Style::Markers));
+    let a = p.plot_area();
     let s = p.render();
     assert_complete(&s);
-    assert!(
-        s.contains("<circle cx=\"308.00\" cy=\"242.00\" r=\"3\"/>"),
-        "{s}"
-    );
     // Non-positive values are not drawable on a log axis: exactly one marker.
-    assert_eq!(s.matches("r=\"3\"/>").count(), 1);
+    let c = circles(&s, PALETTE[0]);
+    assert_eq!(c.len(), 1);
+    assert!((c[0].0 - (a.x0 + a.w() / 3.0)).abs() < 0.006);
+    assert!((c[0].1 - (a.y1 - a.h() / 2.0)).abs() < 0.006);
     for t in [
         ">1</text>",
         ">10</text>",
@@ -177,6 +205,17 @@ fn log_axes_place_decades_evenly() {
     ] {
         assert!(s.contains(t), "missing {t}");
     }
+    // A wide log axis labels decades as powers of ten.
+    let s = LinePlot::new("", "f (Hz)", "|P| (N per N m)")
+        .x_log()
+        .y_log()
+        .series(Series::new("", vec![(1.0, 1e-9), (100.0, 10.0)]))
+        .render();
+    assert_complete(&s);
+    assert!(
+        s.contains(">10⁻⁹</text>") && s.contains(">10¹</text>"),
+        "{s}"
+    );
 }
 
 #[test]
@@ -193,18 +232,19 @@ fn decimation_keeps_the_extremes() {
     assert!(d.contains(&(77_777.0, -4.25)));
     assert_eq!(d.first(), pts.first());
     assert_eq!(d.last(), pts.last());
-    // And in a rendered plot the spike reaches its pixel: y range [−5, 10] on 500 px height
-    // (plot y ∈ [40, 444]): 7.5 → 444 − 12.5/15·404 = 107.33.
-    let s = LinePlot::new("", "t (s)", "F (N)")
+    // In a rendered plot the spike reaches its pixel: 7.5 on y ∈ [−5, 10] is 12.5/15 up.
+    let p = LinePlot::new("", "t (s)", "F (N)")
         .size(800.0, 500.0)
         .y_range(-5.0, 10.0)
         .legend(LegendPos::None)
-        .series(Series::new("", pts))
-        .render();
+        .series(Series::new("", pts));
+    let a = p.plot_area();
+    let s = p.render();
     assert_complete(&s);
     assert!(s.len() < 200_000, "not decimated: {} bytes", s.len());
+    let y = format!(" {:.2}", a.y1 - 12.5 / 15.0 * a.h());
     assert!(
-        s.contains(" 107.33L") || s.contains(" 107.33\""),
+        s.contains(&format!("{y}L")) || s.contains(&format!("{y}\"")),
         "spike lost"
     );
 }
@@ -218,6 +258,10 @@ fn output_is_deterministic() {
                 vec![(0.0, 10.1), (10.0, 12.2), (20.0, 15.3)],
             ))
             .series(Series::new("fuzzy", vec![(0.0, 9.0), (10.0, 11.0), (20.0, f64::NAN)]).dashed())
+            .series(Series::from_results(
+                "DMC",
+                [(0.0, Ok(8.0)), (10.0, Err("diverged"))],
+            ))
             .hline(13.0, "no control")
             .vline(10.0, "v/s")
             .render()
@@ -285,42 +329,254 @@ fn text_is_escaped() {
 }
 
 #[test]
-fn bars_sit_on_zero_and_carry_labels() {
-    // 800 × 500 with a legend: plot x ∈ [72, 610], y ∈ [40, 444]; y range fixed to [0, 20].
-    // One category, one series: the bar spans 0.1·538 + 1 … ; its top at y = 444 − 10/20·404 = 242.
-    let mut b = BarChart::new("σ", "σ (N)", vec!["PID".into()])
+fn bars_sit_on_zero_and_carry_labels_or_their_reason() {
+    let b = BarChart::new("σ", "σ (N)", vec!["PID".into(), "fuzzy PID".into()])
         .size(800.0, 500.0)
         .decimals(1)
-        .series(BarSeries::new("20 + 20 ms", vec![10.0]))
+        .series(BarSeries::from_results(
+            "20 + 20 ms",
+            [Ok(10.0), Err("diverged")],
+        ))
         .hline(12.0, "no control");
-    b.y_range = Some((0.0, 20.0));
     let s = b.render();
     assert_complete(&s);
-    assert!(
-        s.contains("y=\"242.00\" width=\"428.40\" height=\"202.00\""),
-        "{s}"
-    );
     assert!(s.contains(">10.0</text>"));
     assert!(s.contains(">no control</text>"));
     assert!(s.contains(">PID</text>"));
+    // No bar for the second category, its reason written in its place; one series: no legend.
+    assert_eq!(s.matches("fill=\"#0072B2\"/>").count(), 1, "{s}");
+    assert!(s.contains(">diverged</text>"));
+    assert!(!s.contains(">20 + 20 ms</text>"));
+    // A bar above a fixed range is cut at the edge, marked and labelled with its value.
+    let s = BarChart::new("σ", "σ (N)", vec!["PID".into()])
+        .y_range(0.0, 20.0)
+        .series(BarSeries::new("", vec![308.8]))
+        .render();
+    assert_complete(&s);
+    assert!(
+        s.contains(">308.80</text>") && s.contains("<polygon"),
+        "{s}"
+    );
 }
 
 #[test]
-fn stacked_panels_share_the_x_axis() {
+fn stacked_panels_share_the_x_axis_and_the_colours() {
     let s = LinePlot::new("Fig. 15", "t (s)", "Kp (N m/N)")
-        .series(Series::new("Kp", vec![(0.0, 3.7), (1.0, 3.9)]))
+        .size(720.0, 640.0)
+        .series(Series::new("a", vec![(0.0, 3.7), (1.0, 3.9)]))
+        .series(Series::new("b", vec![(0.0, 3.0), (1.0, 3.1)]))
         .lower_panel(
-            Panel::new("Ki (N m/(N s))").series(Series::new("Ki", vec![(0.0, 7.5), (1.0, 7.4)])),
+            Panel::new("Ki (N m/(N s))")
+                .series(Series::new("", vec![(0.0, 7.5), (1.0, 7.4)]))
+                .series(Series::new("", vec![(0.0, 7.0), (1.0, 7.1)])),
+        )
+        .lower_panel(
+            Panel::new("Kd (N m s/N)").series(Series::new("", vec![(0.0, 0.0049), (1.0, 0.0051)])),
         )
         .render();
     assert_complete(&s);
-    // The x label appears once, both y labels appear.
+    // The x label appears once, every y label appears.
     assert_eq!(s.matches(">t (s)</text>").count(), 1);
-    assert!(s.contains(">Kp (N m/N)</text>") && s.contains(">Ki (N m/(N s))</text>"));
+    for l in ["Kp (N m/N)", "Ki (N m/(N s))", "Kd (N m s/N)"] {
+        assert!(s.contains(&format!(">{l}</text>")), "{l}");
+    }
+    // The i-th curve of every panel has the colour of the i-th legend entry.
+    let strokes: Vec<&str> = s
+        .lines()
+        .filter(|l| l.starts_with("<path"))
+        .map(|l| {
+            let i = l.find("stroke=\"").unwrap() + 8;
+            &l[i..i + 7]
+        })
+        .collect();
+    assert_eq!(
+        strokes,
+        vec![PALETTE[0], PALETTE[1], PALETTE[0], PALETTE[1], PALETTE[0]]
+    );
+    // A narrow range (the Kd panel) still has at least two labelled ticks.
+    let kd = s.matches(">0.00").count();
+    assert!(kd >= 2, "{kd} labels on the Kd axis");
 }
 
 #[test]
-fn side_by_side_places_the_second_after_the_first() {
+fn sigma_axes_start_at_zero_and_points_without_value_are_marked() {
+    let p = LinePlot::new("σ", "delay (ms)", "σ (N)")
+        .y_from_zero()
+        .series(Series::from_results(
+            "PID",
+            [
+                (0.0, Ok(23.0)),
+                (10.0, Ok(25.0)),
+                (20.0, Err("diverged")),
+                (30.0, Ok(26.0)),
+                (40.0, Err("contact-loss")),
+            ],
+        ));
+    let s = p.render();
+    assert_complete(&s);
+    assert!(s.contains(">0</text>"), "σ axis from 0");
+    assert!(!s.contains(">\u{2212}"), "no negative σ tick");
+    // Two reasons, two glyphs in the legend, each named.
+    assert!(
+        s.contains(">no value: diverged</text>") && s.contains(">no value: contact-loss</text>")
+    );
+    assert!(s.contains(">no value</text>"), "the strip is labelled");
+    // No segment across the gap: the line from 0 to 10 stops; markers at 0, 10 and 30 and
+    // the legend's sample.
+    let c = circles(&s, PALETTE[0]);
+    assert_eq!(c.len(), 4, "{c:?}");
+    let d = s.lines().find(|l| l.starts_with("<path")).unwrap();
+    assert_eq!(d.matches('M').count(), 1, "{d}");
+    assert_eq!(d.matches('L').count(), 1, "{d}");
+}
+
+#[test]
+fn values_beyond_a_fixed_axis_are_marked_with_their_value() {
+    let s = LinePlot::new("σ", "delay (ms)", "σ (N)")
+        .y_range(0.0, 40.0)
+        .series(
+            Series::new("PID", vec![(0.0, 23.0), (10.0, 308.8), (20.0, 25.0)])
+                .style(Style::LineMarkers),
+        )
+        .render();
+    assert_complete(&s);
+    assert!(s.contains(">309</text>"), "{s}");
+    assert!(s.contains(">beyond the axis (value written)</text>"));
+    // A continuous curve beyond the axis: its extreme is marked once.
+    let pts: Vec<(f64, f64)> = (0..1000)
+        .map(|i| {
+            (
+                i as f64,
+                if (400..450).contains(&i) {
+                    100.0 + i as f64
+                } else {
+                    1.0
+                },
+            )
+        })
+        .collect();
+    let s = LinePlot::new("", "x (m)", "F (N)")
+        .y_range(0.0, 10.0)
+        .series(Series::new("", pts))
+        .render();
+    assert_complete(&s);
+    assert_eq!(s.matches(">549</text>").count(), 1, "{s}");
+}
+
+#[test]
+fn isolated_points_get_markers() {
+    let s = LinePlot::new("", "x", "y (N)")
+        .series(Series::new(
+            "a",
+            vec![
+                (0.0, 1.0),
+                (1.0, f64::NAN),
+                (2.0, 2.0),
+                (3.0, f64::NAN),
+                (4.0, 3.0),
+                (5.0, 3.5),
+            ],
+        ))
+        .render();
+    assert_complete(&s);
+    // The points at 0 and 2 stand alone; 4–5 is a segment.
+    assert_eq!(circles(&s, PALETTE[0]).len(), 2);
+}
+
+#[test]
+fn long_titles_labels_and_legends_stay_inside() {
+    let names: Vec<String> = (0..14)
+        .map(|i| format!("a long legend entry number {i} with words"))
+        .collect();
+    let mut p = LinePlot::new(
+        "A very long title that would never fit on one line of a figure of this width, so it wraps onto a second line",
+        "a long x-axis label that says what the axis is and in which unit it is given (m)",
+        "a long y-axis label with a unit that needs two lines (N)",
+    )
+    .size(520.0, 360.0);
+    for (i, n) in names.iter().enumerate() {
+        p = p.series(Series::new(
+            n.clone(),
+            vec![(0.0, i as f64), (1.0, 123456.0 + i as f64)],
+        ));
+    }
+    let s = p.render();
+    assert_complete(&s);
+    // The legend went below the plot: the figure grew.
+    let h: f64 = s[s.find("height=\"").unwrap() + 8..]
+        .split('"')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(h > 360.0, "{h}");
+    let s = BarChart::new(
+        "Bars with a title long enough to need wrapping at this small size",
+        "σ of the contact force, 20 Hz low-pass (N)",
+        vec![
+            "improved fuzzy PID".into(),
+            "DMC-Fuzzy-PID with a long name".into(),
+        ],
+    )
+    .size(300.0, 260.0)
+    .series(BarSeries::new("a", vec![1.0, 2.0]))
+    .series(BarSeries::new("b", vec![1.5, f64::NAN]))
+    .render();
+    assert_complete(&s);
+}
+
+#[test]
+fn line_marks_draw_supports_joints_and_the_window() {
+    let pts: Vec<(f64, f64)> = (0..=400)
+        .map(|i| (i as f64 * 0.1, 100.0 + (i as f64 * 0.3).sin()))
+        .collect();
+    let marks = LineMarks {
+        supports: (0..=6).map(|k| k as f64 * 8.5).collect(),
+        joints: vec![12.0, 24.0, 36.0],
+        window: Some((8.5, 34.0)),
+    };
+    let s = LinePlot::new("", "position x (m)", "Fc (N)")
+        .series(Series::new("Fc", pts))
+        .line_marks(marks)
+        .render();
+    assert_complete(&s);
+    for l in [
+        "support (grid line)",
+        "busbar joint",
+        "outside the statistics window",
+    ] {
+        assert!(s.contains(&format!(">{l}</text>")), "{l}");
+    }
+    // Supports at 0, 8.5, …, 34 within the data (0–40 m) are the grid and the tick labels.
+    for t in [
+        ">0</text>",
+        ">8.5</text>",
+        ">17</text>",
+        ">25.5</text>",
+        ">34</text>",
+    ] {
+        assert!(s.contains(t), "{t}");
+    }
+    // Five supports in range, and the legend's sample.
+    assert_eq!(
+        s.matches("stroke=\"#9a9a9a\" stroke-width=\"1.20\"")
+            .count(),
+        6
+    );
+    assert_eq!(
+        s.matches("fill=\"#555555\"/>").count(),
+        4,
+        "three joints and the legend's"
+    );
+    assert_eq!(
+        s.matches("fill=\"#ececec\"/>").count(),
+        2,
+        "shaded before and after the window"
+    );
+}
+
+#[test]
+fn composites_fit_the_report_column() {
     let a = SurfacePlot::new(
         "a",
         vec![0.0, 1.0],
@@ -328,15 +584,29 @@ fn side_by_side_places_the_second_after_the_first() {
         vec![vec![0.0, 1.0], vec![1.0, 2.0]],
     )
     .render();
-    let s = side_by_side(&[a.clone(), a, "not svg".into()]);
+    let s = side_by_side(&[a.clone(), a.clone(), "not svg".into()]);
     assert_complete(&s);
-    // 520 + 10 + 520 = 1050 wide; the second starts at x = 530.
-    assert!(s.contains("width=\"1050.00\" height=\"440.00\""));
-    assert!(s.contains("<svg x=\"530.00\" y=\"0\""));
+    // 490 + 10 + 490 = 990 wide; the second starts at x = 500.
+    assert!(
+        s.contains("width=\"990.00\" height=\"420.00\""),
+        "{}",
+        &s[..200]
+    );
+    assert!(s.contains("<svg x=\"500.00\" y=\"0.00\""));
+    // Three do not fit in 1000 px: fit() starts a second row.
+    let s = fit(&[a.clone(), a.clone(), a.clone()]);
+    assert_complete(&s);
+    assert!(
+        s.contains("width=\"990.00\" height=\"850.00\""),
+        "{}",
+        &s[..200]
+    );
+    let s = stack(&[a.clone(), a]);
+    assert!(s.contains("width=\"490.00\" height=\"850.00\""));
 }
 
 #[test]
-fn diagrams_are_well_formed() {
+fn diagrams_are_well_formed_and_fit_the_report_column() {
     for s in [
         diagrams::fig01_delay_loop(),
         diagrams::fig02_model_sketch(),
@@ -349,5 +619,12 @@ fn diagrams_are_well_formed() {
         ),
     ] {
         assert_complete(&s);
+        let w: f64 = s[s.find("width=\"").unwrap() + 7..]
+            .split('"')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
+        assert!(w <= REPORT_WIDTH, "{w}");
     }
 }

@@ -7,7 +7,6 @@
 
 use crate::cli::{CliError, ScenarioArgs};
 use crate::io::{self, format_float, FloatFormat};
-use crate::svg::{LegendPos, LinePlot, Panel, Series};
 use anyhow::Context;
 use pcs_sim::analysis::{self, Analysis, AnalysisConfig, Position};
 use std::path::{Path, PathBuf};
@@ -178,87 +177,22 @@ pub fn write_files(a: &Analysis, out: &Path) -> Result<(), CliError> {
     )
     .with_context(|| format!("writing {}", path.display()))?;
     let path = out.join("plant_frf.svg");
-    io::atomic_write(&path, plant_svg(a).as_bytes())
+    io::atomic_write(&path, crate::figures::analysis::plant(a).as_bytes())
         .with_context(|| format!("writing {}", path.display()))?;
     let path = out.join("sensitivity.svg");
-    io::atomic_write(&path, sensitivity_svg(a).as_bytes())
-        .with_context(|| format!("writing {}", path.display()))?;
-    Ok(())
-}
-
-/// Marks v/s and its harmonics inside the grid (at most 6 lines, labelled `v/s`, `2v/s`, …)
-/// and fixes the x range to the grid.
-fn mark_harmonics(mut plot: LinePlot, a: &Analysis) -> LinePlot {
-    let (lo, hi) = (a.freq_hz[0], *a.freq_hz.last().unwrap_or(&a.freq_hz[0]));
-    plot = plot.x_range(lo, hi);
-    for n in 1..=6 {
-        let f = n as f64 * a.span_passing_hz;
-        if f >= lo && f <= hi {
-            let label = if n == 1 {
-                format!("v/s = {:.2} Hz", a.span_passing_hz)
-            } else {
-                format!("{n}v/s")
-            };
-            plot = plot.vline(f, label);
-        }
-    }
-    plot
-}
-
-/// The plant's frequency response: |P| (log–log) over the phase, one curve per position.
-pub fn plant_svg(a: &Analysis) -> String {
-    let mut plot = LinePlot::new(
-        "Plant P = ΔFc/Δu: contact force per hinge torque, linearised standing pantograph",
-        "frequency f (Hz)",
-        "|P| (N per N m)",
+    io::atomic_write(
+        &path,
+        crate::figures::analysis::sensitivity(
+            a,
+            &format!(
+                "Sensitivity |S| = |1/(1 + L)| of {} for total delays τ = τs + τa",
+                a.controller
+            ),
+        )
+        .as_bytes(),
     )
-    .x_log()
-    .y_log();
-    let mut lower = Panel::new("phase of P (°)");
-    for (pi, p) in a.plant.iter().enumerate() {
-        let (pos, x) = a.positions[pi];
-        let name = format!("{} (x = {:.2} m)", pos.label(), x);
-        let mag: Vec<f64> = p.iter().map(|z| z.abs()).collect();
-        let ph: Vec<f64> = p.iter().map(|z| z.arg().to_degrees()).collect();
-        plot = plot.series(Series::from_xy(name, &a.freq_hz, &mag));
-        lower = lower.series(Series::from_xy("", &a.freq_hz, &ph));
-    }
-    plot = mark_harmonics(plot, a);
-    plot.lower_panel(lower.y_range(-180.0, 180.0)).render()
-}
-
-/// |S| against frequency, one curve per delay (at the first position solid, others dashed).
-pub fn sensitivity_svg(a: &Analysis) -> String {
-    let title = format!(
-        "Sensitivity |S| = |1/(1 + L)| of {} for total delays τ = τs + τa",
-        a.controller
-    );
-    let mut plot = LinePlot::new(title, "frequency f (Hz)", "|S| (-)")
-        .x_log()
-        .y_log()
-        .legend(LegendPos::Right);
-    const COLOURS: [&str; 8] = [
-        "#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
-    ];
-    for l in &a.loops {
-        let di = a
-            .delays_ms
-            .iter()
-            .position(|&d| d == l.delay_ms)
-            .unwrap_or(0);
-        let name = format!(
-            "τ = {} ms, {}",
-            l.delay_ms,
-            a.positions[l.position].0.label()
-        );
-        let mut sr = Series::from_xy(name, &a.freq_hz, &l.s_mag).color(COLOURS[di % COLOURS.len()]);
-        if l.position > 0 {
-            sr = sr.dashed().line_width(0.9);
-        }
-        plot = plot.series(sr);
-    }
-    plot = plot.hline(1.0, "|S| = 1");
-    mark_harmonics(plot, a).render()
+    .with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
 }
 
 fn print_table(a: &Analysis, out: &Path) {

@@ -11,7 +11,6 @@
 
 use crate::cli::CliError;
 use crate::io;
-use crate::svg::{LinePlot, Series};
 use anyhow::Context;
 use pcs_control::Gains;
 use pcs_model::catenary::Catenary;
@@ -273,25 +272,41 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
     write(&out.join("sigma_vs_delay.csv"), &csv)?;
     write(&out.join("tuned_pid.csv"), &tcsv)?;
     for mode in ["sensor", "actuator", "both"] {
-        let mut plot = LinePlot::new(
-            format!("20 Hz σ of the contact force vs {mode} delay (torque limit {limit} N m)"),
+        let curves = CONTROLLERS
+            .iter()
+            .map(|c| {
+                let pts = all
+                    .iter()
+                    .filter(|r| r.mode == mode && r.controller == *c)
+                    .map(|r| {
+                        let v = if r.status == "ok" {
+                            crate::figures::no_value(Some(r.sigma_n), "no σ")
+                        } else {
+                            Err(r.status.clone())
+                        };
+                        (r.delay_ms, v)
+                    })
+                    .collect();
+                (c.to_string(), pts)
+            })
+            .collect();
+        let none_sigma = all
+            .iter()
+            .find(|r| r.mode == mode && r.controller == "none" && r.status == "ok")
+            .map(|r| r.sigma_n);
+        let svg = crate::figures::beyond::sigma_vs_delay(
+            &format!(
+                "σ of the 20 Hz contact force against the {mode} delay (torque limit {limit} N m)"
+            ),
             if mode == "both" {
-                "delay of the sensor and of the actuator, ms"
+                "delay of the sensor and of the actuator, each (ms)"
             } else {
-                "delay, ms"
+                "delay (ms)"
             },
-            "σ, N",
+            curves,
+            none_sigma,
         );
-        for c in CONTROLLERS {
-            let pts: Vec<(f64, f64)> = all
-                .iter()
-                // σ of ok runs only; the others are missing points.
-                .filter(|r| r.mode == mode && r.controller == c && r.status == "ok")
-                .map(|r| (r.delay_ms, r.sigma_n.min(60.0)))
-                .collect();
-            plot = plot.series(Series::new(c, pts));
-        }
-        write(&out.join(format!("sigma_{mode}.svg")), &plot.render())?;
+        write(&out.join(format!("sigma_{mode}.svg")), &svg)?;
     }
     // Does the ILC beat every other controller in every case (a contact-losing or diverged run
     // of another controller counts as beaten)?
@@ -334,11 +349,7 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
         })
         .collect();
     let (w0, w1) = s22.stats_window_m();
-    let mut plot = LinePlot::new(
-        "Contact force (20 Hz) at 20 ms sensor + 20 ms actuator delay",
-        "position, m",
-        "force, N",
-    );
+    let mut curves: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
     let mut tr_csv = String::from("controller,position_m,force_20hz_n,torque_nm\n");
     for (c, r) in &traces {
         if let Ok(o) = r {
@@ -357,10 +368,15 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
                     );
                 }
             }
-            plot = plot.series(Series::new(*c, pts));
+            curves.push((c.to_string(), pts));
         }
     }
-    write(&out.join("traces_20_20.svg"), &plot.render())?;
+    let svg = crate::figures::beyond::traces(
+        "Contact force (20 Hz) at 20 ms sensor + 20 ms actuator delay",
+        curves,
+        Some(crate::figures::line_marks(&cat, (w0, w1))),
+    );
+    write(&out.join("traces_20_20.svg"), &svg)?;
     write(&out.join("traces_20_20.csv"), &tr_csv)?;
     let mut ilc_long = ilc.clone();
     ilc_long.trips = ilc.trips.max(if quick { 8 } else { 20 });
@@ -402,20 +418,22 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
             f3(loss),
             f3(tq)
         );
-        if sg.is_finite() {
-            lc_pts.push((t.trip as f64, sg));
-        }
+        lc_pts.push((
+            t.trip as f64,
+            if t.run.is_ok() {
+                crate::figures::no_value(Some(sg), "no σ")
+            } else {
+                Err(crate::figures::DIVERGED.to_string())
+            },
+        ));
     }
     write(&out.join("learning_curve.csv"), &lc_csv)?;
-    let plot = LinePlot::new(
-        "ILC learning curve at 20 + 20 ms: σ of the window per trip",
-        "trip (0: first trip, empty map)",
-        "σ (20 Hz), N",
-    )
-    .series(Series::new("ilc", lc_pts))
-    .hline(none22.stats.std_n, "no control")
-    .hline(0.5 * none22.stats.std_n, "−50 %");
-    write(&out.join("learning_curve.svg"), &plot.render())?;
+    let svg = crate::figures::beyond::learning_curve(
+        "ILC learning curve at 20 ms + 20 ms delay: σ of the statistics window per trip",
+        lc_pts,
+        none22.stats.std_n,
+    );
+    write(&out.join("learning_curve.svg"), &svg)?;
     eprintln!("beyond: traces and learning curve done");
 
     // 4. Robustness at 20 + 20 ms, without retuning (the response curve of the nominal plant).

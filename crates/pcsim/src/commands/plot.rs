@@ -2,14 +2,17 @@
 //!
 //! * `--sweep DIR`: σ of the 20 Hz force against the delay, one panel per delay mode (the
 //!   paper's Fig. 8 for any sweep), with the uncontrolled σ as a reference line, from
-//!   `DIR/results.csv`; rows whose verdict is not `ok` are left out and listed.
+//!   `DIR/results.csv`; a row whose verdict is not `ok` has no σ: it is marked at the top edge
+//!   with its verdict and listed.
 //! * `--trace FILE` (repeatable): a column of several `trace.csv` files against position or time
-//!   (the paper's Figs. 3–7, 10, 13 for any runs), labelled by their directory names.
+//!   (the paper's Figs. 3–7, 10, 13 for any runs), labelled by their directory names; against
+//!   position with the line's supports, joints and statistics window read from the
+//!   `summary.json` next to each trace.
 
+use crate::charts::LineMarks;
 use crate::cli::CliError;
 use crate::io;
-use crate::svg::{LinePlot, Series};
-use pcs_sim::case::DelayMode;
+use pcs_sim::scenario::Scenario;
 use std::path::{Path, PathBuf};
 
 /// Arguments of `pcsim plot`.
@@ -42,55 +45,30 @@ pub fn plot(a: &PlotArgs) -> Result<(), CliError> {
     if let Some(dir) = &a.sweep {
         let path = dir.join("results.csv");
         let rows = super::sweep::read_rows(&path).map_err(CliError::Input)?;
-        let base = rows
-            .iter()
-            .find(|r| r.delay_mode == DelayMode::None && r.controller.name() == "none");
-        let mut svgs = Vec::new();
-        let mut skipped = Vec::new();
-        for mode in DelayMode::MODES {
-            let mut p = LinePlot::new(
-                format!("σ of the contact force, delay mode: {}", mode.name()),
-                "delay d (ms)",
-                "σ, 20 Hz (N)",
-            )
-            .size(520.0, 360.0);
-            let mut names: Vec<&str> = Vec::new();
-            for r in &rows {
-                let n = r.controller.name();
-                if n != "none" && !names.contains(&n) {
-                    names.push(n);
-                }
-            }
-            for name in names {
-                let mut pts: Vec<(f64, f64)> = rows
-                    .iter()
-                    .filter(|r| {
-                        r.controller.name() == name
-                            && (r.delay_mode == DelayMode::None || r.delay_mode == mode)
-                    })
-                    .filter_map(|r| {
-                        let d = r.sensor_delay_ms.max(r.actuator_delay_ms);
-                        if r.stable() && r.std_n.is_finite() {
-                            Some((d, r.std_n))
-                        } else {
-                            skipped.push(format!("{name} {} {d} ms ({})", mode.name(), r.verdict));
-                            None
-                        }
-                    })
-                    .collect();
-                pts.sort_by(|x, y| x.0.total_cmp(&y.0));
-                p = p.series(Series::new(name, pts));
-            }
-            if let Some(b) = base.filter(|b| b.stable()) {
-                p = p.hline(b.std_n, "no control");
-            }
-            svgs.push(p.render());
-        }
         let out = dir.join("sigma_vs_delay.svg");
-        io::atomic_write(&out, crate::svg::side_by_side(&svgs).as_bytes())?;
+        io::atomic_write(
+            &out,
+            crate::figures::sweep::sigma_vs_delay(&rows).as_bytes(),
+        )?;
         println!("wrote {}", out.display());
+        let skipped: Vec<String> = rows
+            .iter()
+            .filter_map(|r| {
+                crate::figures::sweep::row_reason(r).map(|why| {
+                    format!(
+                        "{} {} {} ms ({why})",
+                        r.controller.name(),
+                        r.delay_mode.name(),
+                        r.sensor_delay_ms.max(r.actuator_delay_ms)
+                    )
+                })
+            })
+            .collect();
         if !skipped.is_empty() {
-            println!("left out (verdict not ok): {}", skipped.join(", "));
+            println!(
+                "marked without σ (verdict not ok) at the top edge: {}",
+                skipped.join(", ")
+            );
         }
     }
     if !a.trace.is_empty() {
@@ -100,27 +78,43 @@ pub fn plot(a: &PlotArgs) -> Result<(), CliError> {
                 a.x
             )));
         }
-        let mut p = LinePlot::new(
-            format!("{} against {}", a.column, a.x),
-            a.x.clone(),
-            a.column.clone(),
-        )
-        .size(860.0, 420.0);
+        let mut series = Vec::new();
+        let mut marks: Vec<Option<LineMarks>> = Vec::new();
         for f in &a.trace {
             let (xs, ys) = read_columns(f, &a.x, &a.column)?;
             let label = f.parent().and_then(|d| d.file_name()).map_or_else(
                 || f.display().to_string(),
                 |n| n.to_string_lossy().to_string(),
             );
-            p = p.series(Series::from_xy(label, &xs, &ys));
+            series.push((label, xs, ys));
+            marks.push(line_marks_of(f));
+        }
+        // The line's supports, joints and window, when every trace ran on the same line.
+        let marks = if a.x == "position_m" && marks.windows(2).all(|w| w[0] == w[1]) {
+            marks.into_iter().next().flatten()
+        } else {
+            None
+        };
+        if a.x == "position_m" && marks.is_none() {
+            eprintln!("note: no supports drawn (no readable summary.json next to the traces, or the traces ran on different lines)");
         }
         if let Some(dir) = a.out.parent() {
             io::ensure_dir(dir)?;
         }
-        io::atomic_write(&a.out, p.render().as_bytes())?;
+        let svg = crate::figures::sweep::traces(&a.x, &a.column, series, marks);
+        io::atomic_write(&a.out, svg.as_bytes())?;
         println!("wrote {}", a.out.display());
     }
     Ok(())
+}
+
+/// The supports, joints and statistics window of the line a trace ran on, from the scenario
+/// in the `summary.json` next to it (`None` if there is none or it cannot be read).
+fn line_marks_of(trace: &Path) -> Option<LineMarks> {
+    let text = std::fs::read_to_string(trace.parent()?.join("summary.json")).ok()?;
+    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
+    let s: Scenario = serde_json::from_value(v.get("scenario")?.clone()).ok()?;
+    Some(crate::figures::line_marks_from_scenario(&s))
 }
 
 fn read_columns(path: &Path, xcol: &str, ycol: &str) -> Result<(Vec<f64>, Vec<f64>), CliError> {

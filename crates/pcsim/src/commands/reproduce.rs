@@ -10,12 +10,12 @@
 //! formats and the claim criteria are in `docs/reproduce.md`.
 
 use crate::cli::CliError;
+use crate::figures::study::label;
 use crate::io::{self, OutputDir};
 use crate::report::{Block, Report, Table};
-use crate::svg::{BarChart, BarSeries, LegendPos, LinePlot, Panel, Series, Style, SurfacePlot};
 use anyhow::Context;
-use pcs_control::fuzzy::{format_rule_table, Defuzz, FuzzyScheduler, MembershipKind, RuleBase};
-use pcs_sim::run::{self, Models, Recording, RunOutput};
+use pcs_control::fuzzy::{format_rule_table, RuleBase};
+use pcs_sim::run::{self, Models, Recording};
 use pcs_sim::scenario::{ActsOn, ControllerKind, PantographPreset, Scenario};
 use pcs_sim::study::{
     self, CaseResult, Claim, DelayMode, Sigma, Study, StudyGrid, HEADLINE_DELAY_MS,
@@ -60,19 +60,6 @@ pub struct ReproduceArgs {
 
 fn default_jobs() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())
-}
-
-/// The label of a controller in figures and tables.
-fn label(k: ControllerKind) -> &'static str {
-    match k {
-        ControllerKind::None => "no control",
-        ControllerKind::Pid => "PID",
-        ControllerKind::FuzzyPid => "fuzzy PID",
-        ControllerKind::ImprovedFuzzyPid => "improved fuzzy PID",
-        ControllerKind::Dmc => "DMC",
-        ControllerKind::DmcFuzzyPid => "DMC-Fuzzy-PID",
-        ControllerKind::Repetitive => "repetitive",
-    }
 }
 
 /// The controlled columns of the tables and findings: the paper's four, then the repetitive
@@ -206,7 +193,7 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
 
     let out =
         OutputDir::new(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
-    let figs = figures(&st, sensitivity);
+    let figs = crate::figures::study::all(&st, sensitivity);
     for (id, svg, _) in &figs {
         out.write(format!("figures/{id}.svg"), svg.as_bytes())
             .with_context(|| format!("writing figures/{id}.svg"))?;
@@ -285,232 +272,8 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
 
 // ---------------------------------------------------------------- figures
 
-/// The x stretch drawn in the time-domain figures: four spans from the start of the window, m.
-fn trace_window(st: &Study) -> (f64, f64) {
-    let (w0, _) = st.base.stats_window_m();
-    let span = st.base.catenary_values().span_m;
-    (w0, w0 + 4.0 * span)
-}
-
-/// The label of a trace in a figure: its name, with the verdict when it is not `ok` (and where
-/// a run stopped).
-fn trace_label(name: &str, r: Option<&CaseResult>) -> String {
-    match r {
-        None => format!("{name}: not run"),
-        Some(r) if r.verdict.is_ok() => name.to_string(),
-        Some(r) => match r.run.as_ref().and_then(|o| o.failure.as_ref()) {
-            Some(f) => format!("{name}: diverged at x = {:.1} m", f.position_m),
-            None => format!("{name}: {}", r.verdict),
-        },
-    }
-}
-
-/// The trace of a run over `x` (the force, or the torque), whatever its verdict: a run that is not
-/// `ok` is drawn as evidence, its label says its verdict, and a run that stopped early ends
-/// where it stopped.
-fn trace_series(name: &str, r: Option<&CaseResult>, x: (f64, f64), torque: bool) -> Series {
-    let label = trace_label(name, r);
-    match r.and_then(|r| r.run.as_deref()) {
-        Some(o) if !o.trace.contact_force_filtered_n.is_empty() => {
-            let t = &o.trace;
-            let y = if torque {
-                &t.control_torque_nm
-            } else {
-                &t.contact_force_filtered_n
-            };
-            let pts = t
-                .position_m
-                .iter()
-                .zip(y)
-                .filter(|(p, _)| **p >= x.0 && **p <= x.1)
-                .map(|(p, v)| (*p, *v))
-                .collect();
-            Series::new(label, pts)
-        }
-        _ => Series::new(label, Vec::new()),
-    }
-}
-
-fn force_plot(title: &str, st: &Study, lines: &[(String, Option<&CaseResult>)]) -> String {
-    let x = trace_window(st);
-    let mut p = LinePlot::new(title, "position x (m)", "contact force Fc, 20 Hz (N)")
-        .size(820.0, 420.0)
-        .x_range(x.0, x.1)
-        .hline(st.base.target_force_n(), "f0");
-    for (i, (name, r)) in lines.iter().enumerate() {
-        let mut s = trace_series(name, *r, x, false);
-        if i == 0 {
-            s = s.color("#777777").dashed();
-        }
-        p = p.series(s);
-    }
-    p.render()
-}
-
-fn none(st: &Study) -> Option<&CaseResult> {
-    st.uncontrolled()
-}
-
-/// The caption sentence listing the points of `pts` whose runs are not `ok` (so have no σ, or a
-/// trace that is not a valid measurement), with their verdicts.
-fn not_ok_list(st: &Study, pts: &[(ControllerKind, DelayMode, f64)]) -> String {
-    let v: Vec<String> = pts
-        .iter()
-        .filter_map(|&(k, m, d)| match st.sigma(k, m, d) {
-            Sigma::NotOk(v) => Some(format!(
-                "{} {}{v}",
-                label(k),
-                if d == 0.0 || m == DelayMode::None {
-                    String::new()
-                } else {
-                    format!("{} {d} ms: ", m.name())
-                }
-            )),
-            _ => None,
-        })
-        .collect();
-    if v.is_empty() {
-        String::new()
-    } else {
-        format!(
-            " Runs whose verdict is not ok (no σ; a trace is drawn as evidence only): {}.",
-            v.join(", ")
-        )
-    }
-}
-
-/// Fig. 8: PID σ against delay in the three modes, with the uncontrolled σ.
-fn fig08(st: &Study) -> String {
-    let mut p = LinePlot::new(
-        "Fig. 8: σ of the contact force with PID (and repetitive) against the delay",
-        "delay (ms)",
-        "σ of Fc, 20 Hz (N)",
-    )
-    .size(720.0, 420.0);
-    let all: Vec<f64> = std::iter::once(0.0)
-        .chain(st.delays_ms.iter().copied())
-        .collect();
-    for m in DelayMode::MODES {
-        let pts = all
-            .iter()
-            .map(|&d| {
-                (
-                    d,
-                    st.sigma(ControllerKind::Pid, m, d)
-                        .value()
-                        .unwrap_or(f64::NAN),
-                )
-            })
-            .collect();
-        p = p
-            .series(Series::new(format!("PID, {} delay", m.name()), pts).style(Style::LineMarkers));
-    }
-    // Beyond the paper: the repetitive controller's σ in the same modes (dashed).
-    let rep_all: Vec<f64> = std::iter::once(0.0)
-        .chain(st.repetitive_delays_ms.iter().copied())
-        .collect();
-    for m in DelayMode::MODES {
-        let pts = rep_all
-            .iter()
-            .map(|&d| {
-                (
-                    d,
-                    st.sigma(ControllerKind::Repetitive, m, d)
-                        .value()
-                        .unwrap_or(f64::NAN),
-                )
-            })
-            .collect();
-        p = p.series(
-            Series::new(format!("repetitive, {} delay", m.name()), pts)
-                .style(Style::LineMarkers)
-                .dashed(),
-        );
-    }
-    if let Some(s0) = none(st).and_then(|r| r.ok_std_n()) {
-        p = p.hline(s0, format!("no control {s0:.2} N"));
-    }
-    p.render()
-}
-
-fn bar_chart(title: &str, st: &Study, ks: &[ControllerKind], mode: DelayMode, d: f64) -> String {
-    let cats: Vec<String> = ks.iter().map(|k| label(*k).to_string()).collect();
-    let vals = ks
-        .iter()
-        .map(|k| st.sigma(*k, mode, d).value().unwrap_or(f64::NAN))
-        .collect();
-    let mut b = BarChart::new(title, "σ of Fc, 20 Hz (N)", cats).series(BarSeries::new("σ", vals));
-    if let Some(s0) = none(st).and_then(|r| r.ok_std_n()) {
-        b = b.hline(s0, format!("no control {s0:.2} N"));
-    }
-    b.render()
-}
-
-fn surface(rules: RuleBase, title: &str) -> String {
-    let sch = FuzzyScheduler::new(rules, MembershipKind::LiuJinkun, Defuzz::Centroid101);
-    let n = 31;
-    let pts = sch.surface(0, n);
-    let axis: Vec<f64> = (0..n).map(|j| pts[j].1).collect();
-    let z: Vec<Vec<f64>> = (0..n)
-        .map(|i| (0..n).map(|j| pts[i * n + j].2).collect())
-        .collect();
-    SurfacePlot::new(title, axis.clone(), axis, z)
-        .labels("E", "EC", "ΔKp")
-        .z_range(-3.0, 3.0)
-        .render()
-}
-
-fn fig15(st: &Study) -> String {
-    let r = st.get(
-        ControllerKind::DmcFuzzyPid,
-        DelayMode::Both,
-        HEADLINE_DELAY_MS,
-    );
-    let run: Option<&RunOutput> = r.and_then(|r| r.run.as_deref());
-    let title = match (r, run.and_then(|o| o.failure.as_ref())) {
-        (Some(r), _) if r.verdict.is_ok() => {
-            "Fig. 15: gains of DMC-Fuzzy-PID at 20 ms + 20 ms delay".to_string()
-        }
-        (_, Some(f)) => format!(
-            "Fig. 15: gains of DMC-Fuzzy-PID at 20 ms + 20 ms delay, up to t = {:.2} s, where the run stopped (diverged)",
-            f.time_s
-        ),
-        (Some(r), None) => format!(
-            "Fig. 15: gains of DMC-Fuzzy-PID at 20 ms + 20 ms delay (verdict: {})",
-            r.verdict
-        ),
-        (None, None) => "Fig. 15: gains of DMC-Fuzzy-PID at 20 ms + 20 ms delay (not run)".into(),
-    };
-    let mut p = LinePlot::new(title, "time t (s)", "Kp (N m/N), Ki (N m/(N s))").size(820.0, 480.0);
-    let mut lower = Panel::new("Kd (N m s/N)");
-    match run {
-        Some(o) if !o.trace.gains.is_empty() => {
-            let t = &o.trace.time_s;
-            let g = &o.trace.gains;
-            let col = |k: usize| -> Vec<f64> { g.iter().map(|x| x[k]).collect() };
-            p = p
-                .series(Series::from_xy("Kp", t, &col(0)))
-                .series(Series::from_xy("Ki", t, &col(1)));
-            lower = lower.series(Series::from_xy("Kd", t, &col(2)).color("#009E73"));
-        }
-        _ => {
-            p = p.series(Series::new("DMC-Fuzzy-PID: no trace", Vec::new()));
-        }
-    }
-    p.lower_panel(lower).render()
-}
-
-fn fig_s1(st: &Study) -> String {
-    let svgs: Vec<String> = st
-        .step_responses
-        .iter()
-        .map(|(_, _, _, sr)| crate::cli::step_response_svg(sr))
-        .collect();
-    crate::svg::side_by_side(&svgs)
-}
-
-/// The sensitivity |S(jω)| of the paper's PID on the paper's plant at 0, 10 and 20 ms total
-/// delay, at a support and at mid-span (from `pcs_sim::analysis`).
+/// Fig. S2: the sensitivity |S(jω)| of the paper's PID on the paper's plant at 0, 10 and 20 ms
+/// total delay, at a support and at mid-span (from `pcs_sim::analysis`).
 fn sensitivity_figure(base: &Scenario) -> Result<String, CliError> {
     use pcs_sim::analysis::{analyze, AnalysisConfig, Position};
     let mut s = base.clone();
@@ -524,233 +287,10 @@ fn sensitivity_figure(base: &Scenario) -> Result<String, CliError> {
         ..AnalysisConfig::default()
     };
     let a = analyze(&s, &cfg)?;
-    let mut p = LinePlot::new(
+    Ok(crate::figures::analysis::sensitivity(
+        &a,
         "Fig. S2: sensitivity |S(jω)| of PID on the paper's plant (|S| > 1 amplifies)",
-        "frequency f (Hz)",
-        "|S| at a support",
-    )
-    .x_log()
-    .y_log()
-    .size(820.0, 520.0)
-    .hline(1.0, "|S| = 1");
-    let mut lower = Panel::new("|S| at mid-span").y_log().hline(1.0, "");
-    for l in &a.loops {
-        let name = format!("τ = {} ms", l.delay_ms);
-        let series = Series::from_xy(name, &a.freq_hz, &l.s_mag);
-        if l.position == 0 {
-            p = p.series(series);
-        } else {
-            lower = lower.series(
-                series.color(
-                    crate::svg::PALETTE[a
-                        .delays_ms
-                        .iter()
-                        .position(|d| *d == l.delay_ms)
-                        .unwrap_or(0)
-                        % 8],
-                ),
-            );
-        }
-    }
-    let f = a.span_passing_hz;
-    for h in 1..=3 {
-        p = p.vline(
-            h as f64 * f,
-            if h == 1 {
-                "v/s".to_string()
-            } else {
-                format!("{h}v/s")
-            },
-        );
-    }
-    Ok(p.lower_panel(lower).render())
-}
-
-/// Every figure as (id, svg, caption), in report order.
-fn figures(st: &Study, sensitivity: Option<String>) -> Vec<(String, String, String)> {
-    use ControllerKind as K;
-    use DelayMode as M;
-    let h = HEADLINE_DELAY_MS;
-    let mut v: Vec<(String, String, String)> = Vec::new();
-    let mut add = |id: &str, svg: String, cap: String| v.push((id.to_string(), svg, cap));
-    add("fig01", crate::diagrams::fig01_delay_loop(), "Fig. 1: the delayed control loop (sensor delay τs, sampled controller with zero-order hold, actuator delay τa).".into());
-    // The sketch's label "π-profile: …" reads as a `file:` URL to the external-reference
-    // checkers (report::external_references, scripts/check-report.sh); the colon is written as
-    // the XML character reference `&#58;`, which renders the same.
-    let fig02 = crate::diagrams::fig02_model_sketch().replace("profile:", "profile&#58;");
-    add("fig02", fig02, "Fig. 2: the coupled model: multibody pantograph, penalty contact, rigid catenary (modal beam on suspensions).".into());
-    let pid0 = st.get(K::Pid, M::None, 0.0);
-    add(
-        "fig03",
-        force_plot(
-            "Fig. 3: contact force with and without PID (no delay)",
-            st,
-            &[("no control".into(), none(st)), ("PID".into(), pid0)],
-        ),
-        format!("Fig. 3: 20 Hz contact force over the first four spans of the statistics window, uncontrolled and with the PID (Kp {}, Ki {}, Kd {}{}), no delay.{}", st.base.control.kp, st.base.control.ki, st.base.control.kd, if st.base.control.gain_scale == 1.0 { String::new() } else { format!(", output × {}", st.base.control.gain_scale) }, not_ok_list(st, &[(K::Pid, M::None, 0.0)])),
-    );
-    let x = trace_window(st);
-    add(
-        "fig04",
-        LinePlot::new(
-            "Fig. 4: control torque of PID (no delay)",
-            "position x (m)",
-            "hinge torque u (N m)",
-        )
-        .size(820.0, 380.0)
-        .x_range(x.0, x.1)
-        .legend(LegendPos::None)
-        .series(trace_series("PID torque", pid0, x, true))
-        .render(),
-        format!(
-            "Fig. 4: torque the PID applies (positive raises the head), same stretch as Fig. 3.{}",
-            not_ok_list(st, &[(K::Pid, M::None, 0.0)])
-        ),
-    );
-    for (id, m) in [
-        ("fig05", M::Sensor),
-        ("fig06", M::Actuator),
-        ("fig07", M::Both),
-    ] {
-        let mut lines = vec![
-            ("no control".to_string(), none(st)),
-            ("PID 0 ms".to_string(), pid0),
-        ];
-        let mut pts = Vec::new();
-        for d in study::FIGURE_DELAYS_MS {
-            if st.delays_ms.contains(&d) {
-                lines.push((format!("PID {d} ms"), st.get(K::Pid, m, d)));
-                pts.push((K::Pid, m, d));
-            }
-        }
-        let what = match m {
-            M::Sensor => "sensor",
-            M::Actuator => "actuator",
-            _ => "sensor and actuator (each)",
-        };
-        add(
-            id,
-            force_plot(
-                &format!("Fig. {}: PID with {what} delay", &id[4..]),
-                st,
-                &lines,
-            ),
-            format!(
-                "Fig. {}: 20 Hz contact force with PID and a {what} delay of 10, 20, 30 ms.{}",
-                &id[4..],
-                not_ok_list(st, &pts)
-            ),
-        );
-    }
-    let pid_pts: Vec<_> = DelayMode::MODES
-        .iter()
-        .flat_map(|&m| st.delays_ms.iter().map(move |&d| (K::Pid, m, d)))
-        .collect();
-    let rep_pts: Vec<_> = DelayMode::MODES
-        .iter()
-        .flat_map(|&m| {
-            st.repetitive_delays_ms
-                .iter()
-                .map(move |&d| (K::Repetitive, m, d))
-        })
-        .collect();
-    add("fig08", fig08(st), format!("Fig. 8: σ of the 20 Hz contact force with PID against the delay, per delay mode; dashed: the repetitive controller (beyond the paper, not in the paper's figure); the line is the uncontrolled σ.{}{}", not_ok_list(st, &pid_pts), not_ok_list(st, &rep_pts)));
-    add(
-        "fig09",
-        crate::svg::side_by_side(&[
-            surface(RuleBase::traditional(), "(a) traditional ΔKp rules"),
-            surface(RuleBase::improved(), "(b) improved ΔKp rules (Table 1)"),
-        ]),
-        "Fig. 9: ΔKp rule surfaces over E, EC ∈ [−3, 3] (Liu Jinkun membership functions, 101-point centroid); traditional (a) and the paper's improved base (b).".into(),
-    );
-    add(
-        "fig10",
-        force_plot(
-            "Fig. 10: PID, fuzzy PID and improved fuzzy PID (no delay)",
-            st,
-            &[
-                ("no control".into(), none(st)),
-                ("PID".into(), pid0),
-                ("fuzzy PID".into(), st.get(K::FuzzyPid, M::None, 0.0)),
-                (
-                    "improved fuzzy PID".into(),
-                    st.get(K::ImprovedFuzzyPid, M::None, 0.0),
-                ),
-            ],
-        ),
-        format!(
-            "Fig. 10: 20 Hz contact force with the three PID variants, no delay.{}",
-            not_ok_list(
-                st,
-                &[
-                    (K::Pid, M::None, 0.0),
-                    (K::FuzzyPid, M::None, 0.0),
-                    (K::ImprovedFuzzyPid, M::None, 0.0)
-                ]
-            )
-        ),
-    );
-    let three = [K::Pid, K::FuzzyPid, K::ImprovedFuzzyPid];
-    add(
-        "fig11",
-        bar_chart("Fig. 11: σ without delay", st, &three, M::None, 0.0),
-        format!(
-            "Fig. 11: σ of the 20 Hz contact force without delay (a missing bar: the run's verdict is not ok); the line is the uncontrolled σ.{}",
-            not_ok_list(
-                st,
-                &[
-                    (K::Pid, M::None, 0.0),
-                    (K::FuzzyPid, M::None, 0.0),
-                    (K::ImprovedFuzzyPid, M::None, 0.0)
-                ]
-            )
-        ),
-    );
-    add(
-        "fig12",
-        crate::svg::side_by_side(&[
-            crate::diagrams::fig12_predicted_error(),
-            crate::diagrams::fig12_dmc_plus_correction(),
-        ]),
-        "Fig. 12: DMC-Fuzzy-PID. Left: the default wiring used in this study (the fuzzy PID acts on the DMC-predicted error ỹ(k+d|k)); right: the alternative reading (DMC move plus a fuzzy-PID correction), see docs/control-dmc.md.".into(),
-    );
-    let fig13 = [K::Pid, K::ImprovedFuzzyPid, K::DmcFuzzyPid, K::Repetitive];
-    let pts13: Vec<_> = fig13.iter().map(|&k| (k, M::Both, h)).collect();
-    add(
-        "fig13",
-        force_plot(
-            "Fig. 13: controllers at 20 ms sensor + 20 ms actuator delay",
-            st,
-            &[
-                ("no control".into(), none(st)),
-                ("PID".into(), st.get(K::Pid, M::Both, h)),
-                (
-                    "improved fuzzy PID".into(),
-                    st.get(K::ImprovedFuzzyPid, M::Both, h),
-                ),
-                ("DMC-Fuzzy-PID".into(), st.get(K::DmcFuzzyPid, M::Both, h)),
-                ("repetitive".into(), st.get(K::Repetitive, M::Both, h)),
-            ],
-        ),
-        format!(
-            "Fig. 13: 20 Hz contact force at 20 ms sensor + 20 ms actuator delay; the repetitive controller (beyond the paper) is added to the paper's three.{}",
-            not_ok_list(st, &pts13)
-        ),
-    );
-    add("fig14", bar_chart("Fig. 14: σ at 20 ms + 20 ms delay", st, &fig13, M::Both, h), format!("Fig. 14: σ at 20 ms sensor + 20 ms actuator delay (a missing bar: the run's verdict is not ok), with the repetitive controller (beyond the paper) added; the line is the uncontrolled σ.{}", not_ok_list(st, &pts13)));
-    add(
-        "fig15",
-        fig15(st),
-        format!(
-            "Fig. 15: Kp, Ki, Kd scheduled by DMC-Fuzzy-PID over the run at 20 ms + 20 ms (up to the failure when the run stopped early).{}",
-            not_ok_list(st, &[(K::DmcFuzzyPid, M::Both, h)])
-        ),
-    );
-    add("figS1", fig_s1(st), "Fig. S1: identified DMC step-response models (contact force per N m of hinge-torque step; each step instant and their mean) without delay and at 20 ms + 20 ms; the first τ/Ts samples are zero.".into());
-    if let Some(svg) = sensitivity {
-        add("figS2", svg, "Fig. S2: sensitivity |S(jω)| of the paper's PID on the paper's plant (linearised at a support and at mid-span) for total delays of 0, 10, 20 ms. Where |S| > 1 feedback amplifies the force fluctuation; the marked span-passing frequency v/s and its harmonics carry most of it (the linear analysis of `pcsim analyze`, docs/analysis.md).".into());
-    }
-    v
+    ))
 }
 
 // ---------------------------------------------------------------- tables
@@ -779,11 +319,9 @@ fn table1() -> Table {
     t
 }
 
-/// Table 1 in the paper's layout: cells ΔKp/ΔKi/ΔKd, improved then traditional.
-fn table1_markdown() -> String {
-    let terms = ["NB", "NM", "NS", "ZO", "PS", "PM", "PB"];
-    let mut s = String::from("# Table 1: fuzzy rules, cells ΔKp/ΔKi/ΔKd (rows E, columns EC)\n\n");
-    for (name, rb) in [
+/// The two rule bases of Table 1: (heading, base).
+fn table1_bases() -> [(&'static str, RuleBase); 2] {
+    [
         (
             "Improved rule base (the paper's Table 1)",
             RuleBase::improved(),
@@ -792,23 +330,54 @@ fn table1_markdown() -> String {
             "Traditional rule base (Liu Jinkun)",
             RuleBase::traditional(),
         ),
-    ] {
-        let mut t = Table::new(
-            std::iter::once("E \\ EC".to_string()).chain(terms.iter().map(|x| x.to_string())),
-        );
-        for i in 0..7 {
-            let mut r = vec![terms[i].to_string()];
-            for j in 0..7 {
-                r.push(format!(
-                    "{}/{}/{}",
-                    rb.dkp[i][j].name(),
-                    rb.dki[i][j].name(),
-                    rb.dkd[i][j].name()
-                ));
-            }
-            t.push(r);
+    ]
+}
+
+/// One rule base as the paper's 7 × 7 grid: rows E, columns EC, cells ΔKp/ΔKi/ΔKd.
+fn table1_grid(rb: &RuleBase) -> Table {
+    let terms = ["NB", "NM", "NS", "ZO", "PS", "PM", "PB"];
+    let mut t = Table::new(
+        std::iter::once("E \\ EC".to_string()).chain(terms.iter().map(|x| x.to_string())),
+    );
+    for i in 0..7 {
+        let mut r = vec![terms[i].to_string()];
+        for j in 0..7 {
+            r.push(format!(
+                "{}/{}/{}",
+                rb.dkp[i][j].name(),
+                rb.dki[i][j].name(),
+                rb.dkd[i][j].name()
+            ));
         }
-        s.push_str(&format!("## {name}\n\n{}\n", t.to_markdown()));
+        t.push(r);
+    }
+    t
+}
+
+/// How many of the 49 entries of each output differ between the improved and the traditional
+/// base: [ΔKp, ΔKi, ΔKd].
+fn table1_differences() -> [usize; 3] {
+    let (a, b) = (RuleBase::improved(), RuleBase::traditional());
+    let mut n = [0; 3];
+    for (k, c) in n.iter_mut().enumerate() {
+        if let (Some(x), Some(y)) = (a.table(k), b.table(k)) {
+            *c = (0..7)
+                .flat_map(|i| (0..7).map(move |j| (i, j)))
+                .filter(|&(i, j)| x[i][j] != y[i][j])
+                .count();
+        }
+    }
+    n
+}
+
+/// Table 1 in the paper's layout: cells ΔKp/ΔKi/ΔKd, improved then traditional.
+fn table1_markdown() -> String {
+    let mut s = String::from("# Table 1: fuzzy rules, cells ΔKp/ΔKi/ΔKd (rows E, columns EC)\n\n");
+    for (name, rb) in table1_bases() {
+        s.push_str(&format!(
+            "## {name}\n\n{}\n",
+            table1_grid(&rb).to_markdown()
+        ));
         s.push_str(&format!(
             "One-line form: ΔKp `{}`; ΔKi `{}`; ΔKd `{}`\n\n",
             format_rule_table(&rb.dkp),
@@ -1268,7 +837,7 @@ fn report(
         let sec = rep.section("Verification (computed in this run)");
         let mut t = Table::new(["check", "expected", "measured", "result"]);
         let f0 = s.target_force_n();
-        if let Some(o) = none(st).and_then(|r| r.run.as_deref()) {
+        if let Some(o) = st.uncontrolled().and_then(|r| r.run.as_deref()) {
             let d = o.stats.mean_n - f0;
             t.push([
                 "uncontrolled mean contact force vs f0".to_string(),
@@ -1283,7 +852,7 @@ fn report(
         }
         // Identities of the model: compared on the runs themselves (bit for bit, whatever their
         // verdicts), not on σ as a measurement.
-        match (none(st), st.zero_gain_pid()) {
+        match (st.uncontrolled(), st.zero_gain_pid()) {
             (Some(a), b) if a.std_n.is_finite() && b.std_n.is_finite() => t.push([
                 "PID with Kp = Ki = Kd = 0 vs no control".to_string(),
                 "σ bit-identical".to_string(),
@@ -1386,24 +955,18 @@ fn report(
         let sec = rep.section("Tables");
         for (name, t, cap) in tables {
             if name == "table1" {
-                let mut short = Table::new([
-                    "rule base",
-                    "output",
-                    "rows E = NB … PB (columns EC = NB … PB)",
-                ]);
-                for (n, rb) in [
-                    ("improved", RuleBase::improved()),
-                    ("traditional", RuleBase::traditional()),
-                ] {
-                    for (k, o) in ["ΔKp", "ΔKi", "ΔKd"].iter().enumerate() {
-                        short.push([
-                            n.to_string(),
-                            o.to_string(),
-                            rb.table(k).map(format_rule_table).unwrap_or_default(),
-                        ]);
-                    }
+                let d = table1_differences();
+                for (i, (_, rb)) in table1_bases().iter().enumerate() {
+                    let c = if i == 0 {
+                        "Table 1: the improved rule base (the paper's Table 1); rows E, columns EC, cells ΔKp/ΔKi/ΔKd.".to_string()
+                    } else {
+                        format!(
+                            "Table 1 for comparison: the traditional rule base (Liu Jinkun); {} of its 49 ΔKp entries, {} ΔKi and {} ΔKd entries differ from the improved base (Fig. 9 shows the ΔKp surfaces).",
+                            d[0], d[1], d[2]
+                        )
+                    };
+                    sec.push(Block::table(table1_grid(rb), Some(&c)));
                 }
-                sec.push(Block::table(short, Some(cap)));
             } else {
                 sec.push(Block::table(t.clone(), Some(cap)));
             }
@@ -1491,7 +1054,7 @@ fn report(
             .and_then(ok_sigma);
         let studied = match (
             st.sigma(K::Pid, M::None, 0.0),
-            none(st).and_then(|r| r.ok_std_n()),
+            st.uncontrolled().and_then(|r| r.ok_std_n()),
         ) {
             (Sigma::Value(v), Some(z0)) => format!(
                 "{} it ({z0:.2} N → {v:.2} N)",
@@ -1520,10 +1083,10 @@ fn report(
 fn findings(st: &Study, claims: &[Claim]) -> Vec<String> {
     use DelayMode as M;
     let mut v = Vec::new();
-    let Some(s0) = none(st).and_then(|r| r.ok_std_n()) else {
+    let Some(s0) = st.uncontrolled().and_then(|r| r.ok_std_n()) else {
         return vec![format!(
             "The uncontrolled run's verdict is {}: there is no reference σ, so no finding on σ can be drawn.",
-            none(st).map_or("not run".to_string(), |r| r.verdict.to_string())
+            st.uncontrolled().map_or("not run".to_string(), |r| r.verdict.to_string())
         )];
     };
     let (mut red, mut rai, mut bad) = (Vec::new(), Vec::new(), Vec::new());

@@ -1,250 +1,11 @@
-//! Static block diagrams and sketches as SVG: the paper's Fig. 1 (the delayed control loop),
-//! Fig. 2 (the coupled model), Fig. 12 (two readings of DMC-Fuzzy-PID) and a planar-linkage
-//! drawing for the pantograph frame ([`frame_drawing`]).
-//!
-//! Drawn from boxes, labelled arrows (arrowheads are polygons, so no `<marker>` ids that could
-//! clash when many SVGs are inlined in one page) and summing junctions. The signs at the
-//! junctions follow the paper: e = Fc − f0 (Eq. 4).
+//! The paper's block diagrams and sketches: Fig. 1 (the delayed control loop), Fig. 2 (the
+//! coupled model), Fig. 12 (two readings of DMC-Fuzzy-PID) and a planar-linkage drawing for
+//! the pantograph frame ([`frame_drawing`]). Each is at most 900 px wide, so it is shown at
+//! 1:1 (12 px labels) in a report column. The signs at the junctions follow the paper:
+//! e = Fc − f0 (Eq. 4).
 
-use crate::svg::xml_escape;
-use std::fmt::Write;
-
-const FONT: &str = "font-family=\"DejaVu Sans, Arial, Helvetica, sans-serif\"";
-
-/// A tiny drawing canvas (coordinates in px, y down).
-struct Canvas {
-    w: f64,
-    h: f64,
-    body: String,
-}
-
-fn f(v: f64) -> String {
-    let v = if v.abs() < 0.005 || !v.is_finite() {
-        0.0
-    } else {
-        v
-    };
-    format!("{v:.2}")
-}
-
-impl Canvas {
-    fn new(w: f64, h: f64) -> Self {
-        Canvas {
-            w,
-            h,
-            body: String::new(),
-        }
-    }
-
-    fn text(&mut self, x: f64, y: f64, size: f64, anchor: &str, t: &str) {
-        let _ = writeln!(
-            self.body,
-            "<text x=\"{}\" y=\"{}\" font-size=\"{}\" {FONT} text-anchor=\"{anchor}\">{}</text>",
-            f(x),
-            f(y),
-            f(size),
-            xml_escape(t)
-        );
-    }
-
-    fn italic(&mut self, x: f64, y: f64, size: f64, anchor: &str, t: &str) {
-        let _ = writeln!(
-            self.body,
-            "<text x=\"{}\" y=\"{}\" font-size=\"{}\" font-style=\"italic\" {FONT} text-anchor=\"{anchor}\">{}</text>",
-            f(x),
-            f(y),
-            f(size),
-            xml_escape(t)
-        );
-    }
-
-    /// A box centred at (cx, cy) with one or more centred text lines.
-    fn boxed(&mut self, cx: f64, cy: f64, w: f64, h: f64, fill: &str, lines: &[&str]) {
-        let _ = writeln!(
-            self.body,
-            "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" rx=\"4\" fill=\"{fill}\" stroke=\"#000000\" stroke-width=\"1.2\"/>",
-            f(cx - w / 2.0),
-            f(cy - h / 2.0),
-            f(w),
-            f(h)
-        );
-        let n = lines.len() as f64;
-        for (i, l) in lines.iter().enumerate() {
-            let y = cy + (i as f64 - (n - 1.0) / 2.0) * 15.0 + 4.5;
-            self.text(cx, y, 12.0, "middle", l);
-        }
-    }
-
-    fn dashed_box(&mut self, x: f64, y: f64, w: f64, h: f64, label: &str) {
-        let _ = writeln!(
-            self.body,
-            "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"#555555\" stroke-dasharray=\"6 4\"/>",
-            f(x),
-            f(y),
-            f(w),
-            f(h)
-        );
-        self.italic(x + 8.0, y + 15.0, 12.0, "start", label);
-    }
-
-    fn line(&mut self, pts: &[(f64, f64)], width: f64, colour: &str) {
-        let mut p = String::new();
-        for (i, (x, y)) in pts.iter().enumerate() {
-            if i > 0 {
-                p.push(' ');
-            }
-            let _ = write!(p, "{} {}", f(*x), f(*y));
-        }
-        let _ = writeln!(
-            self.body,
-            "<polyline points=\"{p}\" fill=\"none\" stroke=\"{colour}\" stroke-width=\"{}\" stroke-linejoin=\"round\"/>",
-            f(width)
-        );
-    }
-
-    fn head(&mut self, from: (f64, f64), to: (f64, f64)) {
-        let (dx, dy) = (to.0 - from.0, to.1 - from.1);
-        let l = (dx * dx + dy * dy).sqrt().max(1e-9);
-        let (ux, uy) = (dx / l, dy / l);
-        let (bx, by) = (to.0 - 9.0 * ux, to.1 - 9.0 * uy);
-        let _ = writeln!(
-            self.body,
-            "<polygon points=\"{} {} {} {} {} {}\" fill=\"#000000\"/>",
-            f(to.0),
-            f(to.1),
-            f(bx - 4.0 * uy),
-            f(by + 4.0 * ux),
-            f(bx + 4.0 * uy),
-            f(by - 4.0 * ux)
-        );
-    }
-
-    /// A polyline arrow ending with an arrowhead at the last point.
-    fn arrow(&mut self, pts: &[(f64, f64)]) {
-        self.line(pts, 1.3, "#000000");
-        let n = pts.len();
-        if n >= 2 {
-            self.head(pts[n - 2], pts[n - 1]);
-        }
-    }
-
-    /// A two-headed arrow.
-    fn arrow2(&mut self, a: (f64, f64), b: (f64, f64)) {
-        self.line(&[a, b], 1.3, "#000000");
-        self.head(a, b);
-        self.head(b, a);
-    }
-
-    /// A summing junction at (cx, cy) with radius 11 and signs placed at given offsets.
-    fn sum(&mut self, cx: f64, cy: f64, signs: &[(&str, f64, f64)]) {
-        let _ = writeln!(
-            self.body,
-            "<circle cx=\"{}\" cy=\"{}\" r=\"11\" fill=\"#ffffff\" stroke=\"#000000\" stroke-width=\"1.2\"/>",
-            f(cx),
-            f(cy)
-        );
-        self.line(
-            &[(cx - 7.8, cy - 7.8), (cx + 7.8, cy + 7.8)],
-            1.0,
-            "#000000",
-        );
-        self.line(
-            &[(cx - 7.8, cy + 7.8), (cx + 7.8, cy - 7.8)],
-            1.0,
-            "#000000",
-        );
-        for (s, dx, dy) in signs {
-            self.text(cx + dx, cy + dy, 13.0, "middle", s);
-        }
-    }
-
-    fn dot(&mut self, x: f64, y: f64) {
-        let _ = writeln!(
-            self.body,
-            "<circle cx=\"{}\" cy=\"{}\" r=\"2.8\" fill=\"#000000\"/>",
-            f(x),
-            f(y)
-        );
-    }
-
-    /// A zig-zag spring between two points (vertical or slanted), labelled.
-    fn spring(&mut self, a: (f64, f64), b: (f64, f64), label: &str) {
-        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
-        let l = (dx * dx + dy * dy).sqrt().max(1e-9);
-        let (ux, uy) = (dx / l, dy / l);
-        let (nx, ny) = (-uy, ux);
-        let mut pts = vec![a, (a.0 + 0.2 * dx, a.1 + 0.2 * dy)];
-        let zig = 6;
-        for k in 0..zig {
-            let t = 0.2 + 0.6 * (k as f64 + 0.5) / zig as f64;
-            let s = if k % 2 == 0 { 6.0 } else { -6.0 };
-            pts.push((a.0 + t * dx + s * nx, a.1 + t * dy + s * ny));
-        }
-        pts.push((a.0 + 0.8 * dx, a.1 + 0.8 * dy));
-        pts.push(b);
-        self.line(&pts, 1.2, "#000000");
-        let m = ((a.0 + b.0) / 2.0 + 12.0 * nx.abs(), (a.1 + b.1) / 2.0 + 4.0);
-        self.text(m.0 + 4.0, m.1, 12.0, "start", label);
-    }
-
-    /// A dashpot between two points on a vertical line, labelled.
-    fn damper(&mut self, a: (f64, f64), b: (f64, f64), label: &str) {
-        let my = (a.1 + b.1) / 2.0;
-        let x = a.0;
-        self.line(&[a, (x, my - 4.0)], 1.2, "#000000");
-        self.line(&[(x - 7.0, my - 4.0), (x + 7.0, my - 4.0)], 1.2, "#000000");
-        self.line(
-            &[
-                (x - 9.0, my - 10.0),
-                (x - 9.0, my + 6.0),
-                (x + 9.0, my + 6.0),
-                (x + 9.0, my - 10.0),
-            ],
-            1.2,
-            "#000000",
-        );
-        self.line(&[(x, my + 6.0), b], 1.2, "#000000");
-        self.text(x + 13.0, my + 4.0, 12.0, "start", label);
-    }
-
-    /// Ground hatch along a horizontal line from x0 to x1 at y; hatch below (`down`) or above.
-    fn ground(&mut self, x0: f64, x1: f64, y: f64, down: bool) {
-        self.line(&[(x0, y), (x1, y)], 1.6, "#000000");
-        let s = if down { 1.0 } else { -1.0 };
-        let mut x = x0 + 4.0;
-        while x <= x1 {
-            self.line(&[(x, y), (x - 7.0, y + s * 8.0)], 0.9, "#000000");
-            x += 8.0;
-        }
-    }
-
-    fn finish(self, title: &str) -> String {
-        let mut s = String::new();
-        let _ = writeln!(
-            s,
-            "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{}\" viewBox=\"0 0 {} {}\">",
-            f(self.w),
-            f(self.h),
-            f(self.w),
-            f(self.h)
-        );
-        let _ = writeln!(
-            s,
-            "<rect x=\"0\" y=\"0\" width=\"{}\" height=\"{}\" fill=\"#ffffff\"/>",
-            f(self.w),
-            f(self.h)
-        );
-        let _ = writeln!(
-            s,
-            "<text x=\"{}\" y=\"22.00\" font-size=\"15\" font-weight=\"bold\" {FONT} text-anchor=\"middle\">{}</text>",
-            f(self.w / 2.0),
-            xml_escape(title)
-        );
-        s.push_str(&self.body);
-        s.push_str("</svg>\n");
-        s
-    }
-}
+use crate::charts::diagram::Canvas;
+use crate::charts::doc::{Anchor, Rect, Text};
 
 const PLANT: &str = "#e8f1fa";
 const CTRL: &str = "#fdf0e0";
@@ -257,7 +18,7 @@ const DELAY: &str = "#eeeeee";
 pub fn fig01_delay_loop() -> String {
     let mut c = Canvas::new(900.0, 380.0);
     c.dashed_box(150.0, 45.0, 700.0, 120.0, "plant");
-    c.text(20.0, 100.0, 13.0, "start", "x(t) = v t");
+    c.text(20.0, 100.0, 13.0, Anchor::Start, "x(t) = v t");
     c.arrow(&[(90.0, 105.0), (178.0, 105.0)]);
     c.boxed(
         260.0,
@@ -284,9 +45,9 @@ pub fn fig01_delay_loop() -> String {
         &["pantograph", "(multibody, Eq. 1)"],
     );
     c.arrow2((342.0, 105.0), (428.0, 105.0));
-    c.text(385.0, 98.0, 12.0, "middle", "Fc");
+    c.text(385.0, 98.0, 12.0, Anchor::Middle, "Fc");
     c.arrow2((572.0, 105.0), (648.0, 105.0));
-    c.text(610.0, 98.0, 12.0, "middle", "Fc");
+    c.text(610.0, 98.0, 12.0, Anchor::Middle, "Fc");
     // Fc(t) out of the contact, down to the sensor.
     c.dot(500.0, 165.0);
     c.arrow(&[
@@ -295,15 +56,21 @@ pub fn fig01_delay_loop() -> String {
         (160.0, 165.0),
         (160.0, 252.0),
     ]);
-    c.text(330.0, 159.0, 12.0, "middle", "Fc(t)");
+    c.text(330.0, 159.0, 12.0, Anchor::Middle, "Fc(t)");
     c.boxed(160.0, 280.0, 150.0, 54.0, DELAY, &["sensor delay τs"]);
     c.arrow(&[(235.0, 280.0), (329.0, 280.0)]);
-    c.text(280.0, 272.0, 11.0, "middle", "Fc(t − τs)");
+    c.text(280.0, 272.0, 11.0, Anchor::Middle, "Fc(t − τs)");
     c.sum(340.0, 280.0, &[("+", -17.0, -6.0), ("−", -12.0, 28.0)]);
-    c.text(340.0, 345.0, 12.0, "middle", "f0 = 70 + 0.00097 v² (Eq. 5)");
+    c.text(
+        340.0,
+        345.0,
+        12.0,
+        Anchor::Middle,
+        "f0 = 70 + 0.00097 v² (Eq. 5)",
+    );
     c.arrow(&[(340.0, 330.0), (340.0, 292.0)]);
     c.arrow(&[(351.0, 280.0), (390.0, 280.0)]);
-    c.text(370.0, 272.0, 12.0, "middle", "e");
+    c.text(370.0, 272.0, 12.0, Anchor::Middle, "e");
     c.boxed(
         480.0,
         280.0,
@@ -313,7 +80,7 @@ pub fn fig01_delay_loop() -> String {
         &["controller", "(sampled every Ts, ZOH)"],
     );
     c.arrow(&[(570.0, 280.0), (645.0, 280.0)]);
-    c.text(607.0, 272.0, 12.0, "middle", "u(t)");
+    c.text(607.0, 272.0, 12.0, Anchor::Middle, "u(t)");
     c.boxed(730.0, 280.0, 170.0, 54.0, DELAY, &["actuator delay τa"]);
     c.arrow(&[
         (815.0, 280.0),
@@ -322,7 +89,7 @@ pub fn fig01_delay_loop() -> String {
         (760.0, 210.0),
         (760.0, 133.0),
     ]);
-    c.text(865.0, 200.0, 12.0, "end", "torque u(t − τa)");
+    c.text(865.0, 200.0, 12.0, Anchor::End, "torque u(t − τa)");
     c.finish("Fig. 1. The delayed active-control loop")
 }
 
@@ -331,83 +98,99 @@ pub fn fig01_delay_loop() -> String {
 /// lumped masses; the moving contact spring kc joins the rail to the pantograph head (a lumped
 /// head m1 on k1, c1 over a frame driven by the control torque u on the lower-arm hinge).
 pub fn fig02_model_sketch() -> String {
-    let mut c = Canvas::new(900.0, 470.0);
-    c.ground(40.0, 860.0, 60.0, false);
-    c.text(860.0, 52.0, 11.0, "end", "tunnel roof (ground)");
-    let rail_y = 170.0;
+    let mut c = Canvas::new(900.0, 480.0);
+    c.ground(40.0, 860.0, 64.0, false);
+    c.text(860.0, 48.0, 11.0, Anchor::End, "tunnel roof (ground)");
+    let rail_y = 174.0;
     // Conductor rail as a beam.
-    let _ = writeln!(
-        c.body,
-        "<rect x=\"40.00\" y=\"{}\" width=\"820.00\" height=\"10.00\" fill=\"#b9c7d6\" stroke=\"#000000\"/>",
-        f(rail_y)
+    c.rect(
+        Rect {
+            x0: 40.0,
+            y0: rail_y,
+            x1: 860.0,
+            y1: rail_y + 10.0,
+        },
+        "#b9c7d6",
+        Some("#000000"),
     );
     c.text(
         860.0,
-        rail_y + 28.0,
+        rail_y + 30.0,
         12.0,
-        "end",
-        "conductor rail + π-profile: Euler–Bernoulli beam (modal, Eq. 2)",
+        Anchor::End,
+        "conductor rail + π-profile, an Euler–Bernoulli beam (modal, Eq. 2)",
     );
     for (i, x) in [100.0, 320.0, 540.0, 760.0].iter().enumerate() {
-        c.spring((*x, 60.0), (*x, 105.0), if i == 0 { "k_eq" } else { "" });
-        c.boxed(*x, 120.0, 44.0, 28.0, PLANT, &["m_eq"]);
-        c.line(&[(*x, 134.0), (*x, rail_y)], 1.2, "#000000");
+        c.spring((*x, 64.0), (*x, 109.0), if i == 0 { "k_eq" } else { "" });
+        c.boxed(*x, 124.0, 44.0, 28.0, PLANT, &["m_eq"]);
+        c.line(&[(*x, 138.0), (*x, rail_y)], 1.2, "#000000");
     }
-    c.text(210.0, 148.0, 11.0, "middle", "span s");
-    c.arrow2((100.0, 154.0), (320.0, 154.0));
+    c.text(210.0, 152.0, 11.0, Anchor::Middle, "span s");
+    c.arrow2((100.0, 158.0), (320.0, 158.0));
     for x in [430.0, 650.0] {
-        let _ = writeln!(
-            c.body,
-            "<rect x=\"{}\" y=\"{}\" width=\"14.00\" height=\"18.00\" fill=\"#555555\"/>",
-            f(x - 7.0),
-            f(rail_y - 4.0)
+        c.rect(
+            Rect {
+                x0: x - 7.0,
+                y0: rail_y - 4.0,
+                x1: x + 7.0,
+                y1: rail_y + 14.0,
+            },
+            "#555555",
+            None,
         );
     }
-    c.text(650.0, rail_y - 10.0, 11.0, "middle", "m_j (busbar joint)");
+    c.text(
+        430.0,
+        rail_y - 10.0,
+        11.0,
+        Anchor::Middle,
+        "m_j (busbar joints)",
+    );
     // Pantograph at x(t) = v t.
     let px = 250.0;
     c.spring(
         (px, rail_y + 10.0),
-        (px, 250.0),
+        (px, 254.0),
         "kc (penalty contact, moves with x = v t)",
     );
-    c.arrow(&[(px + 40.0, 262.0), (px + 110.0, 262.0)]);
-    c.text(px + 116.0, 266.0, 12.0, "start", "v");
-    c.boxed(px, 262.0, 120.0, 24.0, "#f6d8b8", &["pan head m1"]);
-    c.spring((px - 25.0, 274.0), (px - 25.0, 330.0), "");
-    c.text(px - 45.0, 306.0, 12.0, "end", "k1");
-    c.damper((px + 25.0, 274.0), (px + 25.0, 330.0), "c1");
-    c.line(&[(px - 40.0, 330.0), (px + 40.0, 330.0)], 2.0, "#000000");
-    // Frame: upper arm and lower arm, hinged on the base.
-    let (top, knee, base) = ((px, 330.0), (px + 90.0, 375.0), (px - 30.0, 430.0));
+    c.arrow(&[(px + 64.0, 266.0), (px + 120.0, 266.0)]);
+    c.text(px + 126.0, 270.0, 12.0, Anchor::Start, "v");
+    c.boxed(px, 266.0, 120.0, 24.0, "#f6d8b8", &["pan head m1"]);
+    c.spring((px - 25.0, 278.0), (px - 25.0, 334.0), "");
+    c.text(px - 45.0, 310.0, 12.0, Anchor::End, "k1");
+    c.damper((px + 25.0, 278.0), (px + 25.0, 334.0), "c1");
+    c.line(&[(px - 40.0, 334.0), (px + 40.0, 334.0)], 2.0, "#000000");
+    // Frame: upper arm and lower arm, hinged on the base; the control torque on that hinge.
+    let (top, knee, base) = ((px, 334.0), (px + 90.0, 379.0), (px - 30.0, 434.0));
     c.line(&[top, knee], 4.0, "#444444");
     c.line(&[knee, base], 4.0, "#444444");
     for p in [top, knee, base] {
         c.dot(p.0, p.1);
     }
-    c.text(px + 60.0, 345.0, 11.0, "start", "upper arm");
-    c.text(px + 40.0, 420.0, 11.0, "start", "lower arm");
+    c.torque(base, 20.0, 200.0, 20.0);
+    c.text(px + 60.0, 349.0, 11.0, Anchor::Start, "upper arm");
+    c.text(px + 40.0, 424.0, 11.0, Anchor::Start, "lower arm");
     c.text(
-        px - 40.0,
-        410.0,
         12.0,
-        "end",
+        404.0,
+        12.0,
+        Anchor::Start,
         "torque u on the lower-arm hinge",
     );
-    c.ground(px - 80.0, px + 60.0, 432.0, true);
-    c.text(px + 70.0, 452.0, 11.0, "start", "car roof");
+    c.ground(px - 80.0, px + 60.0, 436.0, true);
+    c.text(px + 70.0, 458.0, 11.0, Anchor::Start, "car roof");
     c.text(
         620.0,
-        320.0,
+        324.0,
         12.0,
-        "middle",
+        Anchor::Middle,
         "pantograph: multibody frame (Eq. 1)",
     );
     c.text(
         620.0,
-        338.0,
+        342.0,
         12.0,
-        "middle",
+        Anchor::Middle,
         "or a lumped model with head m1/k1/c1",
     );
     c.finish("Fig. 2. Coupling model of the pantograph and the rigid catenary")
@@ -420,11 +203,11 @@ pub fn fig02_model_sketch() -> String {
 /// (Eq. 13), as in a Smith predictor.
 pub fn fig12_predicted_error() -> String {
     let mut c = Canvas::new(900.0, 400.0);
-    c.text(30.0, 95.0, 12.0, "start", "f0");
+    c.text(30.0, 95.0, 12.0, Anchor::Start, "f0");
     c.arrow(&[(48.0, 91.0), (119.0, 91.0)]);
     c.sum(130.0, 91.0, &[("−", -18.0, -6.0), ("+", 10.0, 30.0)]);
     c.arrow(&[(141.0, 91.0), (210.0, 91.0)]);
-    c.text(176.0, 84.0, 12.0, "middle", "ẽ(k)");
+    c.text(176.0, 84.0, 12.0, Anchor::Middle, "ẽ(k)");
     c.boxed(250.0, 91.0, 80.0, 40.0, CTRL, &["d/dt"]);
     c.dot(176.0, 91.0);
     c.arrow(&[
@@ -440,7 +223,7 @@ pub fn fig12_predicted_error() -> String {
         (335.0, 60.0),
         (335.0, 71.0),
     ]);
-    c.text(300.0, 54.0, 12.0, "middle", "dẽ/dt");
+    c.text(300.0, 54.0, 12.0, Anchor::Middle, "dẽ/dt");
     c.boxed(
         400.0,
         91.0,
@@ -450,11 +233,11 @@ pub fn fig12_predicted_error() -> String {
         &["fuzzy scheduler", "(improved rules)"],
     );
     c.arrow(&[(465.0, 91.0), (540.0, 91.0), (540.0, 150.0)]);
-    c.text(545.0, 120.0, 11.0, "start", "ΔKp, ΔKi, ΔKd (Eq. 7)");
+    c.text(545.0, 120.0, 11.0, Anchor::Start, "ΔKp, ΔKi, ΔKd (Eq. 7)");
     c.arrow(&[(176.0, 140.0), (176.0, 175.0), (490.0, 175.0)]);
     c.boxed(540.0, 175.0, 100.0, 50.0, CTRL, &["PID"]);
     c.arrow(&[(590.0, 175.0), (640.0, 175.0)]);
-    c.text(615.0, 168.0, 12.0, "middle", "u(k)");
+    c.text(615.0, 168.0, 12.0, Anchor::Middle, "u(k)");
     c.dot(615.0, 175.0);
     c.boxed(715.0, 175.0, 150.0, 40.0, DELAY, &["actuator delay τa"]);
     c.arrow(&[
@@ -472,7 +255,7 @@ pub fn fig12_predicted_error() -> String {
         &["plant", "catenary +", "pantograph"],
     );
     c.arrow(&[(640.0, 265.0), (580.0, 265.0)]);
-    c.text(612.0, 258.0, 12.0, "middle", "Fc");
+    c.text(612.0, 258.0, 12.0, Anchor::Middle, "Fc");
     c.boxed(505.0, 265.0, 150.0, 40.0, DELAY, &["sensor delay τs"]);
     c.arrow(&[
         (505.0, 285.0),
@@ -480,7 +263,7 @@ pub fn fig12_predicted_error() -> String {
         (440.0, 300.0),
         (440.0, 313.0),
     ]);
-    c.text(512.0, 306.0, 12.0, "start", "y(k) measured");
+    c.text(512.0, 306.0, 12.0, Anchor::Start, "y(k) measured");
     c.boxed(
         330.0,
         340.0,
@@ -498,7 +281,7 @@ pub fn fig12_predicted_error() -> String {
         (420.0, 215.0),
         (420.0, 313.0),
     ]);
-    c.text(425.0, 230.0, 11.0, "start", "u(k) fed back");
+    c.text(425.0, 230.0, 11.0, Anchor::Start, "u(k) fed back");
     c.arrow(&[
         (180.0, 340.0),
         (60.0, 340.0),
@@ -506,7 +289,7 @@ pub fn fig12_predicted_error() -> String {
         (130.0, 135.0),
         (130.0, 102.0),
     ]);
-    c.text(65.0, 240.0, 11.0, "start", "ỹ(k+d+1|k)");
+    c.text(65.0, 240.0, 11.0, Anchor::Start, "ỹ(k+d+1|k)");
     c.finish("Fig. 12 (default). DMC-Fuzzy-PID: fuzzy PID on the DMC-predicted error")
 }
 
@@ -515,7 +298,7 @@ pub fn fig12_predicted_error() -> String {
 /// measured force feed the DMC predictor.
 pub fn fig12_dmc_plus_correction() -> String {
     let mut c = Canvas::new(900.0, 360.0);
-    c.text(30.0, 95.0, 12.0, "start", "f0");
+    c.text(30.0, 95.0, 12.0, Anchor::Start, "f0");
     c.arrow(&[(48.0, 91.0), (170.0, 91.0)]);
     c.boxed(
         260.0,
@@ -526,10 +309,10 @@ pub fn fig12_dmc_plus_correction() -> String {
         &["DMC optimiser", "Δu = first row of Eq. 12"],
     );
     c.arrow(&[(350.0, 91.0), (519.0, 91.0)]);
-    c.text(435.0, 84.0, 12.0, "middle", "u*(k)");
+    c.text(435.0, 84.0, 12.0, Anchor::Middle, "u*(k)");
     c.sum(530.0, 91.0, &[("+", -18.0, -8.0), ("+", 12.0, 30.0)]);
     c.arrow(&[(541.0, 91.0), (640.0, 91.0)]);
-    c.text(572.0, 84.0, 12.0, "middle", "u(k)");
+    c.text(572.0, 84.0, 12.0, Anchor::Middle, "u(k)");
     c.dot(610.0, 91.0);
     c.boxed(715.0, 91.0, 150.0, 40.0, DELAY, &["actuator delay τa"]);
     c.arrow(&[(790.0, 91.0), (840.0, 91.0), (840.0, 200.0), (790.0, 200.0)]);
@@ -542,7 +325,7 @@ pub fn fig12_dmc_plus_correction() -> String {
         &["plant", "catenary +", "pantograph"],
     );
     c.arrow(&[(715.0, 227.0), (715.0, 256.0)]);
-    c.text(722.0, 244.0, 12.0, "start", "Fc");
+    c.text(722.0, 244.0, 12.0, Anchor::Start, "Fc");
     c.boxed(715.0, 276.0, 150.0, 40.0, DELAY, &["sensor delay τs"]);
     c.arrow(&[
         (640.0, 276.0),
@@ -553,13 +336,13 @@ pub fn fig12_dmc_plus_correction() -> String {
     ]);
     c.dot(300.0, 320.0);
     c.arrow(&[(300.0, 320.0), (300.0, 287.0)]);
-    c.text(460.0, 314.0, 12.0, "middle", "y(k) measured");
-    c.text(225.0, 200.0, 11.0, "end", "correction (Eq. 13)");
+    c.text(460.0, 314.0, 12.0, Anchor::Middle, "y(k) measured");
+    c.text(225.0, 200.0, 11.0, Anchor::End, "correction (Eq. 13)");
     c.sum(300.0, 276.0, &[("+", 14.0, 26.0), ("−", -14.0, -14.0)]);
-    c.text(300.0, 228.0, 12.0, "middle", "f0");
+    c.text(300.0, 228.0, 12.0, Anchor::Middle, "f0");
     c.arrow(&[(300.0, 234.0), (300.0, 265.0)]);
     c.arrow(&[(311.0, 276.0), (400.0, 276.0)]);
-    c.text(355.0, 269.0, 12.0, "middle", "e = y − f0");
+    c.text(355.0, 269.0, 12.0, Anchor::Middle, "e = y − f0");
     c.boxed(
         480.0,
         276.0,
@@ -575,13 +358,13 @@ pub fn fig12_dmc_plus_correction() -> String {
         (530.0, 140.0),
         (530.0, 102.0),
     ]);
-    c.text(595.0, 200.0, 11.0, "end", "Δu_c(k)");
+    c.text(595.0, 200.0, 11.0, Anchor::End, "Δu_c(k)");
     c.arrow(&[(610.0, 91.0), (610.0, 50.0), (260.0, 50.0), (260.0, 64.0)]);
     c.text(
         420.0,
         44.0,
         11.0,
-        "middle",
+        Anchor::Middle,
         "u(k) fed back to the predictor",
     );
     c.finish("Fig. 12 (alternative). DMC optimal move plus fuzzy-PID correction")
@@ -608,7 +391,7 @@ pub fn frame_drawing(
         .map(|i| points[i])
         .collect();
     if finite.is_empty() {
-        c.text(w / 2.0, h / 2.0, 14.0, "middle", "no data");
+        c.put(&Text::new(w / 2.0, h / 2.0, "no data").size(14.0).middle());
         return c.finish("Pantograph frame");
     }
     let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
@@ -646,29 +429,24 @@ pub fn frame_drawing(
                 (a.0 + b.0) / 2.0 + 8.0,
                 (a.1 + b.1) / 2.0 - 6.0,
                 12.0,
-                "start",
+                Anchor::Start,
                 label,
             );
         }
     }
     for p in &finite {
         let q = px(*p);
-        let _ = writeln!(
-            c.body,
-            "<circle cx=\"{}\" cy=\"{}\" r=\"5\" fill=\"#ffffff\" stroke=\"#000000\" stroke-width=\"1.5\"/>",
-            f(q.0),
-            f(q.1)
-        );
+        c.joint(q.0, q.1);
     }
     for &(i, label) in labels {
         if ok(i) {
             let q = px(points[i]);
-            c.text(q.0 - 9.0, q.1 - 9.0, 12.0, "end", label);
+            c.text(q.0 - 9.0, q.1 - 9.0, 12.0, Anchor::End, label);
         }
     }
     // Scale bar: 0.1 m, 0.2 m, 0.5 m, … whichever fits in about a fifth of the width.
     let target = (w - 2.0 * m) / 5.0 / scale;
-    let bar = crate::svg::nice_step(0.0, target, 1).min(target * 2.0);
+    let bar = crate::charts::nice_step(0.0, target, 1).min(target * 2.0);
     if bar.is_finite() && bar > 0.0 {
         let l = bar * scale;
         c.line(&[(m, h - 20.0), (m + l, h - 20.0)], 2.0, "#000000");
@@ -676,7 +454,7 @@ pub fn frame_drawing(
             m + l + 6.0,
             h - 16.0,
             11.0,
-            "start",
+            Anchor::Start,
             &format!("{} m", trim(bar)),
         );
     }
