@@ -58,6 +58,17 @@ cat >"$work/check.js" <<'EOF'
 (function () {
   var out = [], dump = [], n = 0;
   var tol = 0.5;
+  // The viewport of an <svg> element in client coordinates: its viewBox (or width × height)
+  // through its screen CTM. (getBoundingClientRect of a nested <svg> is the box of its content,
+  // which would grow with the very text that leaves it.)
+  function viewport(svg) {
+    var m = svg.getScreenCTM();
+    var vb = svg.viewBox && svg.viewBox.baseVal;
+    var x = 0, y = 0, w = svg.width.baseVal.value, h = svg.height.baseVal.value;
+    if (vb && vb.width > 0 && vb.height > 0) { x = vb.x; y = vb.y; w = vb.width; h = vb.height; }
+    var a = new DOMPoint(x, y).matrixTransform(m), b = new DOMPoint(x + w, y + h).matrixTransform(m);
+    return { left: Math.min(a.x, b.x), right: Math.max(a.x, b.x), top: Math.min(a.y, b.y), bottom: Math.max(a.y, b.y) };
+  }
   var texts = document.querySelectorAll('text');
   for (var i = 0; i < texts.length; i++) {
     var t = texts[i];
@@ -74,7 +85,7 @@ cat >"$work/check.js" <<'EOF'
     var boxes = [inner, outer];
     for (var k = 0; k < boxes.length; k++) {
       if (!boxes[k]) continue;
-      var r = boxes[k].getBoundingClientRect();
+      var r = viewport(boxes[k]);
       if (b.left < r.left - tol || b.right > r.right + tol || b.top < r.top - tol || b.bottom > r.bottom + tol) {
         out.push('OUTSIDE ' + where + ': "' + t.textContent + '" box x ' + b.left.toFixed(1) + '..' + b.right.toFixed(1) +
           ', y ' + b.top.toFixed(1) + '..' + b.bottom.toFixed(1) + ' leaves its ' + (k === 0 ? '' : 'outermost ') + 'svg x ' +

@@ -13,6 +13,11 @@ const SMALL: [&str; 8] = [
     "stats.skip_end_spans=2",
 ];
 
+fn inside(svg: &str) {
+    let o = pcsim::charts::check::text_overflows(svg).unwrap();
+    assert!(o.is_empty(), "{}", pcsim::charts::check::describe(&o));
+}
+
 fn pcsim(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_pcsim"))
         .args(args)
@@ -50,8 +55,9 @@ fn plots_a_sweep_and_traces_and_refuses_a_missing_column() {
         .success());
     let svg = std::fs::read_to_string(sw.join("sigma_vs_delay.svg")).unwrap();
     assert!(
-        svg.starts_with("<svg") && svg.contains("delay mode: both") && svg.contains("no control")
+        svg.starts_with("<svg") && svg.contains("both delay (N)") && svg.contains("no control")
     );
+    inside(&svg);
 
     let run = dir.join("run");
     let mut r = vec!["run", "--out", run.to_str().unwrap()];
@@ -86,9 +92,15 @@ fn plots_a_sweep_and_traces_and_refuses_a_missing_column() {
         out.to_str().unwrap(),
     ]);
     assert!(ok.status.success());
-    assert!(std::fs::read_to_string(&out)
-        .unwrap()
-        .contains("contact_force_filtered_n"));
+    let svg = std::fs::read_to_string(&out).unwrap();
+    // Words with units, not the column name; the line's supports and joints from summary.json.
+    assert!(
+        svg.contains(">contact force Fc, 20 Hz low-pass (N)</text>"),
+        "{svg}"
+    );
+    assert!(svg.contains(">position x (m)</text>"));
+    assert!(svg.contains(">busbar joint</text>") && svg.contains(">support (grid line)</text>"));
+    inside(&svg);
     let bad = pcsim(&[
         "plot",
         "--trace",

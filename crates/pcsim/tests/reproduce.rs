@@ -87,6 +87,31 @@ fn quick_study_writes_everything_and_is_thread_count_independent() {
             svg.contains("<svg") && svg.trim_end().ends_with("</svg>"),
             "{id} is not an SVG"
         );
+        // Fit to publish: no text outside its box, within the report's column.
+        let o = pcsim::charts::check::text_overflows(&svg).unwrap();
+        assert!(o.is_empty(), "{id}: {}", pcsim::charts::check::describe(&o));
+        let w = pcsim::charts::doc::root_attr(&svg, "width").unwrap();
+        assert!(w <= pcsim::charts::REPORT_WIDTH, "{id} is {w} px wide");
+    }
+    // The same in Chromium with the real font, over report.html and every figure file
+    // (skipped without Chromium unless PCSIM_REQUIRE_CHROMIUM is set, as in CI).
+    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scripts/check-report.sh");
+    let out = std::process::Command::new("bash")
+        .arg(&script)
+        .arg(&b)
+        .output()
+        .unwrap();
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    match out.status.code() {
+        Some(77) if std::env::var_os("PCSIM_REQUIRE_CHROMIUM").is_none() => {
+            eprintln!("skipped the browser check of the report: {text}")
+        }
+        Some(0) => assert!(text.contains("text element(s) inside their SVG"), "{text}"),
+        c => panic!("check-report.sh on the study ({c:?}):\n{text}"),
     }
 
     // results.csv: byte-identical whatever the thread count; one row per grid case.

@@ -788,16 +788,21 @@ impl LinePlot {
     pub fn render(&self) -> String {
         let l = self.layout();
         let mut s = Svg::new(self.width, l.height);
+        // The title centred over the plot area, moved in as far as it needs to stay inside.
+        let half = l
+            .title
+            .iter()
+            .map(|t| text_width(t, TITLE_FONT, true) / 2.0)
+            .fold(0.0, f64::max);
+        let cx = ((l.area.x0 + l.area.x1) / 2.0)
+            .min(self.width - 10.0 - half)
+            .max(10.0 + half);
         for (i, line) in l.title.iter().enumerate() {
             s.text(
-                &Text::new(
-                    self.width / 2.0,
-                    14.0 + 15.0 + 19.0 * i as f64,
-                    line.clone(),
-                )
-                .size(TITLE_FONT)
-                .bold()
-                .middle(),
+                &Text::new(cx, 14.0 + 15.0 + 19.0 * i as f64, line.clone())
+                    .size(TITLE_FONT)
+                    .bold()
+                    .middle(),
             );
         }
         let xm = Map::new(&l.xt, self.x_scale, l.area.x0, l.area.x1);
@@ -864,12 +869,13 @@ impl LinePlot {
             // Data.
             let mut drawn = false;
             let rows = self.strip_row(p);
+            let mut off_marks: Vec<(f64, bool)> = Vec::new();
             for (si, sr) in p.series.iter().enumerate() {
                 let colour = sr
                     .color
                     .clone()
                     .unwrap_or_else(|| PALETTE[si % PALETTE.len()].to_string());
-                drawn |= draw_series(&mut s, sr, &colour, &xm, &ym, &r, self, p);
+                drawn |= draw_series(&mut s, sr, &colour, &xm, &ym, &r, self, p, &mut off_marks);
                 for (x, reason) in &sr.missing {
                     if !self.in_x(*x) {
                         continue;
@@ -1163,6 +1169,7 @@ fn draw_series(
     r: &Rect,
     plot: &LinePlot,
     p: &Panel,
+    off_marks: &mut Vec<(f64, bool)>,
 ) -> bool {
     let (xs, ys) = (plot.x_scale, p.y_scale);
     // Pixel runs between gaps (non-finite or not drawable on a log axis).
@@ -1257,13 +1264,20 @@ fn draw_series(
         for (x, y) in mark {
             let up = y > hi;
             let px = xm.map(x).clamp(r.x0 + 5.0, r.x1 - 5.0);
-            let py = if up { r.y0 + 6.0 } else { r.y1 - 6.0 };
+            // Marks of other series near the same x stack away from the edge.
+            let k = off_marks
+                .iter()
+                .filter(|(q, u)| *u == up && (q - px).abs() < 40.0)
+                .count();
+            off_marks.push((px, up));
+            let d = 12.0 * k as f64;
+            let py = if up { r.y0 + 6.0 + d } else { r.y1 - 6.0 - d };
             draw_off_scale(s, (px, py), up, colour);
             let label = trim_num(y, if y.abs() >= 100.0 { 0 } else { 2 });
             let lw = text_width(&label, 10.0, false);
             let t = Text::new(0.0, py + 3.5, label)
                 .size(10.0)
-                .fill("#222222")
+                .fill(colour)
                 .halo();
             let t = if px + 7.0 + lw <= r.x1 - 2.0 {
                 Text { x: px + 7.0, ..t }

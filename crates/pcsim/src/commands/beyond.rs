@@ -296,7 +296,12 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
             .map(|r| r.sigma_n);
         let svg = crate::figures::beyond::sigma_vs_delay(
             &format!(
-                "σ of the 20 Hz contact force against the {mode} delay (torque limit {limit} N m)"
+                "σ of the 20 Hz contact force against the {} (torque limit {limit} N m)",
+                if mode == "both" {
+                    "delay of the sensor and of the actuator".to_string()
+                } else {
+                    format!("{mode} delay")
+                }
             ),
             if mode == "both" {
                 "delay of the sensor and of the actuator, each (ms)"

@@ -961,7 +961,7 @@ fn report(
                         "Table 1: the improved rule base (the paper's Table 1); rows E, columns EC, cells ΔKp/ΔKi/ΔKd.".to_string()
                     } else {
                         format!(
-                            "Table 1 for comparison: the traditional rule base (Liu Jinkun); {} of its 49 ΔKp entries, {} ΔKi and {} ΔKd entries differ from the improved base (Fig. 9 shows the ΔKp surfaces).",
+                            "Table 1 for comparison: the traditional rule base (Liu Jinkun); entries that differ from the improved base: ΔKp {} of 49, ΔKi {}, ΔKd {} (Fig. 9 shows the ΔKp surfaces).",
                             d[0], d[1], d[2]
                         )
                     };

@@ -3,6 +3,9 @@
 
 use crate::charts::{nice_step, LineMarks, LinePlot, Series, Style};
 
+/// Points of one curve: (x, the value or the reason there is none).
+pub type Points = Vec<(f64, Result<f64, String>)>;
+
 /// σ against the delay, one curve per controller. The axis starts at 0; when some σ exceed
 /// four times the uncontrolled σ the axis stops there and those values are marked at the top
 /// edge with their value (the controllers that help stay readable); a point without a value
@@ -10,7 +13,7 @@ use crate::charts::{nice_step, LineMarks, LinePlot, Series, Style};
 pub fn sigma_vs_delay(
     title: &str,
     x_label: &str,
-    curves: Vec<(String, Vec<(f64, Result<f64, String>)>)>,
+    curves: Vec<(String, Points)>,
     none_sigma_n: Option<f64>,
 ) -> String {
     let max = curves

@@ -338,8 +338,9 @@ pub fn all(st: &Study, sensitivity: Option<String>) -> Vec<(String, String, Stri
             id,
             force_plot(&format!("Fig. {}: PID with {what} delay", &id[4..]), st, &lines),
             format!(
-                "Fig. {}: 20 Hz contact force with PID and a {what} delay of 10, 20, 30 ms, same stretch as Fig. 3.{}",
+                "Fig. {}: 20 Hz contact force with PID and {} {what} delay of 10, 20, 30 ms, same stretch as Fig. 3.{}",
                 &id[4..],
+                if what.starts_with('a') { "an" } else { "a" },
                 not_ok_list(st, &pts)
             ),
         );
