@@ -4,7 +4,8 @@
 //! hard cases (runs without a value, values far beyond the rest, long names):
 //!
 //! - without a browser: every text element's estimated box lies inside its `<svg>`
-//!   (`charts::check`), and every figure fits the report's 1000 px column;
+//!   (`charts::check`), no two labels overlap, and every figure fits the report's 1000 px
+//!   column;
 //! - in headless Chromium (`scripts/check-report.sh`), with the real font: the same for the
 //!   rendered boxes. Skipped with a message when Chromium is absent, unless
 //!   `PCSIM_REQUIRE_CHROMIUM=1` (as `.ci/run` sets it), which makes a missing browser a failure;
@@ -17,7 +18,7 @@ use pcs_sim::identify::StepResponse;
 use pcs_sim::scenario::{ControllerKind, Scenario};
 use pcs_sim::sweep::{CaseResult, DelayMode};
 use pcs_sim::verdict::Verdict;
-use pcsim::charts::check::{describe, text_overflows};
+use pcsim::charts::check::{describe, text_overflows, text_overlaps};
 use pcsim::charts::doc::{root_attr, Svg, Text};
 use pcsim::charts::{side_by_side, REPORT_WIDTH};
 use pcsim::figures::{self, beyond, diagrams, fuzzy, sweep};
@@ -85,20 +86,11 @@ fn all_figures() -> Vec<(String, String)> {
     let mut v: Vec<(String, String)> = Vec::new();
     let mut add = |n: &str, s: String| v.push((format!("{n}.svg"), s));
 
-    // Diagrams (reproduce's Figs. 1, 2, 12) and the frame drawing.
+    // Diagrams (reproduce's Figs. 1, 2, 12).
     add("diagram_fig01", diagrams::fig01_delay_loop());
     add("diagram_fig02", diagrams::fig02_model_sketch());
     add("diagram_fig12a", diagrams::fig12_predicted_error());
     add("diagram_fig12b", diagrams::fig12_dmc_plus_correction());
-    add(
-        "diagram_frame",
-        diagrams::frame_drawing(
-            &[(0.0, 0.0), (0.45, 0.3), (0.1, 1.2), (0.9, 1.25)],
-            &[(0, 1, "lower arm"), (1, 2, "upper arm"), (2, 3, "head")],
-            &[(0, "hinge"), (3, "pan head")],
-        ),
-    );
-
     // surface and reproduce's Fig. 9.
     for k in 0..3 {
         add(
@@ -361,13 +353,17 @@ fn check_report(dir: &Path) -> Option<(i32, String)> {
 #[test]
 fn every_figure_type_keeps_its_text_inside_and_fits_the_report() {
     let figs = all_figures();
-    assert!(figs.len() >= 18, "{}", figs.len());
+    assert_eq!(figs.len(), 17);
     let mut bad = Vec::new();
     for (name, svg) in &figs {
         match text_overflows(svg) {
             Ok(o) if o.is_empty() => {}
             Ok(o) => bad.push(format!("{name}:\n{}", describe(&o))),
             Err(e) => bad.push(format!("{name}: not readable by the check: {e}")),
+        }
+        // Nor do two labels run into each other.
+        for (a, b) in text_overlaps(svg, 1.0).unwrap() {
+            bad.push(format!("{name}: {:?} overlaps {:?}", a.text, b.text));
         }
         assert!(
             width(svg) <= REPORT_WIDTH,

@@ -90,6 +90,8 @@ fn quick_study_writes_everything_and_is_thread_count_independent() {
         // Fit to publish: no text outside its box, within the report's column.
         let o = pcsim::charts::check::text_overflows(&svg).unwrap();
         assert!(o.is_empty(), "{id}: {}", pcsim::charts::check::describe(&o));
+        let o = pcsim::charts::check::text_overlaps(&svg, 1.0).unwrap();
+        assert!(o.is_empty(), "{id}: labels overlap: {o:?}");
         let w = pcsim::charts::doc::root_attr(&svg, "width").unwrap();
         assert!(w <= pcsim::charts::REPORT_WIDTH, "{id} is {w} px wide");
     }

@@ -3,7 +3,7 @@
 //! drawing, σ axes from 0, values beyond a fixed axis marked, points without a value marked
 //! with their reason, markers on isolated points, legend colours that match the curves.
 
-use pcsim::charts::check::{describe, text_overflows};
+use pcsim::charts::check::{describe, text_overflows, text_overlaps};
 use pcsim::charts::*;
 use pcsim::figures::diagrams;
 
@@ -111,6 +111,8 @@ fn assert_complete(s: &str) {
         "text outside the drawing:\n{}",
         describe(&out)
     );
+    let o = text_overlaps(s, 1.0).unwrap();
+    assert!(o.is_empty(), "labels overlap: {o:?}");
 }
 
 /// The `cx`/`cy` of every circle drawn with `fill`.

@@ -5,7 +5,7 @@ use super::axis::{make_ticks, AxisSpec, Map, Scale};
 use super::doc::{Rect, Svg, Text};
 use super::legend::{draw_off_scale, Entry, Legend, Swatch};
 use super::line::{Extent, RefLine};
-use super::text::{minus, wrap};
+use super::text::{minus, text_width, wrap, wrap_balanced};
 use super::PALETTE;
 
 /// One group member of a [`BarChart`]: a value per category.
@@ -201,22 +201,51 @@ impl BarChart {
                 if b > 0.0 { b + d } else { b },
             )
         });
-        // Category labels wrap to their slot; the bottom margin follows.
-        let slot_guess = (w - 80.0 - right) / nc.max(1) as f64;
-        let cats: Vec<Vec<String>> = self
-            .categories
-            .iter()
-            .map(|c| wrap(c, 11.0, false, slot_guess - 6.0))
-            .collect();
-        let cat_lines = cats.iter().map(|c| c.len()).max().unwrap_or(1);
-        let y1 = self.height - 24.0 - 13.0 * cat_lines as f64;
         let spec = AxisSpec {
             range: self.y_range,
             scale: Scale::Linear,
             ..Default::default()
         };
+        // Category labels wrap to their slot (and shrink to 9 px if a word is wider than it);
+        // the bottom margin follows. Two passes: the slot depends on the left margin, which
+        // depends on the tick labels, which depend on the height left.
+        let mut y1 = self.height - 37.0;
+        let mut layout = None;
+        for _ in 0..3 {
+            let yt = make_ticks(&spec, ext, y1 - top, 40.0, &|_| 15.0);
+            let ylab = wrap_balanced(&self.y_label, 13.0, false, (y1 - top - 4.0).max(40.0));
+            let x0 =
+                (8.0 + 16.0 * ylab.len() as f64 + 8.0 + yt.max_label_width(11.0) + 8.0).max(48.0);
+            let x1 = (w - right).max(x0 + 40.0);
+            let slot = (x1 - x0) / nc.max(1) as f64 - 6.0;
+            let widest_word = self
+                .categories
+                .iter()
+                .flat_map(|c| c.split(' '))
+                .map(|wd| text_width(wd, 11.0, false))
+                .fold(0.0, f64::max);
+            let cat_size = if widest_word > slot {
+                (11.0 * slot / widest_word).max(9.0)
+            } else {
+                11.0
+            };
+            let cats: Vec<Vec<String>> = self
+                .categories
+                .iter()
+                .map(|c| wrap(c, cat_size, false, slot))
+                .collect();
+            let lines = cats.iter().map(|c| c.len()).max().unwrap_or(1);
+            let new_y1 = self.height - 24.0 - (cat_size + 2.0) * lines as f64;
+            let done = (new_y1 - y1).abs() < 0.01;
+            y1 = new_y1;
+            layout = Some((cats, cat_size));
+            if done {
+                break;
+            }
+        }
+        let (cats, cat_size) = layout.unwrap_or_default();
         let yt = make_ticks(&spec, ext, y1 - top, 40.0, &|_| 15.0);
-        let ylab = wrap(&self.y_label, 13.0, false, (y1 - top - 4.0).max(40.0));
+        let ylab = wrap_balanced(&self.y_label, 13.0, false, (y1 - top - 4.0).max(40.0));
         let x0 = (8.0 + 16.0 * ylab.len() as f64 + 8.0 + yt.max_label_width(11.0) + 8.0).max(48.0);
         let r = Rect {
             x0,
@@ -316,9 +345,10 @@ impl BarChart {
                     s.text(
                         &Text::new(
                             r.x0 + (ci as f64 + 0.5) * cw,
-                            r.y1 + 17.0 + 13.0 * li as f64,
+                            r.y1 + 17.0 + (cat_size + 2.0) * li as f64,
                             l.clone(),
                         )
+                        .size(cat_size)
                         .middle(),
                     );
                 }

@@ -659,10 +659,12 @@ impl LinePlot {
             .zip(&panels)
             .map(|(&(a, b), p)| {
                 let rows = self.strip_rows(p);
+                // Glyph rows of 11 px, and 8 px below the strip so that its label stays clear
+                // of the panel's top tick label.
                 let h = if rows == 0 {
                     0.0
                 } else {
-                    6.0 + 11.0 * rows as f64
+                    12.0 + 11.0 * rows as f64
                 };
                 let h = h.min((b - a) * 0.4);
                 strips.push(if rows == 0 {
@@ -672,7 +674,7 @@ impl LinePlot {
                         x0,
                         y0: a,
                         x1,
-                        y1: a + h - 3.0,
+                        y1: a + h - 8.0,
                     })
                 });
                 Rect {
@@ -884,7 +886,7 @@ impl LinePlot {
                     let k = rows[si].unwrap_or(0);
                     let g = Glyph::nth(reasons.iter().position(|q| q == reason).unwrap_or(0));
                     if let Some(st) = l.strips[pi] {
-                        draw_glyph(&mut s, g, (px, st.y0 + 8.5 + 11.0 * k as f64), &colour);
+                        draw_glyph(&mut s, g, (px, st.y0 + 7.5 + 11.0 * k as f64), &colour);
                     }
                     drawn = true;
                 }
