@@ -20,6 +20,7 @@ use pcs_sim::sweep::{CaseResult, DelayMode};
 use pcs_sim::verdict::Verdict;
 use pcsim::charts::check::{describe, text_overflows, text_overlaps};
 use pcsim::charts::doc::{root_attr, Svg, Text};
+use pcsim::charts::text::text_width;
 use pcsim::charts::{side_by_side, REPORT_WIDTH};
 use pcsim::figures::{self, beyond, diagrams, fuzzy, sweep};
 use std::path::{Path, PathBuf};
@@ -322,15 +323,17 @@ fn width(svg: &str) -> f64 {
     root_attr(svg, "width").expect("a width")
 }
 
-/// Runs `scripts/check-report.sh DIR`: `Some(exit code, stdout + stderr)`, or `None` when it
-/// skipped (no Chromium) and a browser is not required.
-fn check_report(dir: &Path) -> Option<(i32, String)> {
+/// Runs `scripts/check-report.sh DIR` (with `CHECK_REPORT_DUMP` when `dump` is given):
+/// `Some(exit code, stdout + stderr)`, or `None` when it skipped (no Chromium) and a browser is
+/// not required.
+fn check_report(dir: &Path, dump: Option<&Path>) -> Option<(i32, String)> {
     let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scripts/check-report.sh");
-    let out = Command::new("bash")
-        .arg(&script)
-        .arg(dir)
-        .output()
-        .expect("bash runs");
+    let mut cmd = Command::new("bash");
+    cmd.arg(&script).arg(dir);
+    if let Some(d) = dump {
+        cmd.env("CHECK_REPORT_DUMP", d);
+    }
+    let out = cmd.output().expect("bash runs");
     let text = format!(
         "{}{}",
         String::from_utf8_lossy(&out.stdout),
@@ -400,12 +403,43 @@ fn every_figure_type_keeps_its_text_inside_and_fits_the_report() {
 #[test]
 fn every_figure_type_keeps_its_text_inside_in_chromium() {
     let dir = scratch("all");
+    let figs = dir.join("figs");
+    std::fs::create_dir_all(&figs).unwrap();
     for (name, svg) in all_figures() {
-        std::fs::write(dir.join(name), svg).unwrap();
+        std::fs::write(figs.join(name), svg).unwrap();
     }
-    if let Some((code, text)) = check_report(&dir) {
+    let dump = dir.join("dump.tsv");
+    if let Some((code, text)) = check_report(&figs, Some(&dump)) {
         assert_eq!(code, 0, "check-report failed:\n{text}");
         assert!(text.contains("text element(s) inside their SVG"), "{text}");
+        // The width estimate the layout and the browser-free check use is never below the
+        // length Chromium renders, for any text of any figure.
+        let rows = std::fs::read_to_string(&dump).unwrap();
+        let mut n = 0;
+        let mut lowest = f64::INFINITY;
+        for line in rows.lines() {
+            let f: Vec<&str> = line.split('\t').collect();
+            assert_eq!(f.len(), 6, "{line}");
+            let t = f[1]
+                .replace("&lt;", "<")
+                .replace("&gt;", ">")
+                .replace("&quot;", "\"")
+                .replace("&amp;", "&");
+            let rendered: f64 = f[2].parse().unwrap();
+            let size: f64 = f[4].trim_end_matches("px").parse().unwrap();
+            let est = text_width(&t, size, f[5] == "700" || f[5] == "bold");
+            assert!(
+                est >= rendered,
+                "{}: {t:?} rendered {rendered} px, estimated {est}",
+                f[0]
+            );
+            if rendered > 0.0 {
+                lowest = lowest.min(est / rendered);
+            }
+            n += 1;
+        }
+        assert!(n > 300, "{n} text elements");
+        eprintln!("{n} text elements: estimate / rendered length ≥ {lowest:.4}");
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -440,7 +474,7 @@ fn both_checks_fail_on_text_outside_its_box() {
     for (name, svg) in &broken {
         std::fs::write(dir.join(name), svg).unwrap();
     }
-    if let Some((code, text)) = check_report(&dir) {
+    if let Some((code, text)) = check_report(&dir, None) {
         assert_eq!(code, 1, "check-report passed a broken figure:\n{text}");
         assert!(
             text.contains("OUTSIDE past_the_edge.svg: \"a legend entry past the edge\""),

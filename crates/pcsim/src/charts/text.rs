@@ -57,9 +57,9 @@ pub fn advance_em(c: char, bold: bool) -> f64 {
     }
 }
 
-/// Safety factor on the summed advances: Chromium's rendered lengths of every text element of
-/// every figure type were within −0.02 px and +4.3 % of the plain sum (881 elements, DejaVu
-/// Sans 2.37), so 2 % more is never narrower than the rendering.
+/// Safety factor on the summed advances: Chromium's rendered lengths of the 1036 text elements
+/// of every figure type were within −0.016 px and +4.2 % of the plain sum (DejaVu Sans 2.37), so
+/// 2 % more is never narrower than the rendering (`tests/figures.rs` checks it in Chromium).
 pub const WIDTH_MARGIN: f64 = 1.02;
 
 /// Estimated width in px of `s` at font size `size` px: DejaVu Sans advances, rounded up per
