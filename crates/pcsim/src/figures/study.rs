@@ -223,7 +223,7 @@ fn fig15(st: &Study) -> String {
         ),
         (None, None) => "Fig. 15: gains of DMC-Fuzzy-PID at 20 ms + 20 ms delay (not run)".into(),
     };
-    let mut p = LinePlot::new(title, "time t (s)", "Kp (N m/N)")
+    let mut p = LinePlot::new(title.clone(), "time t (s)", "Kp (N m/N)")
         .size(900.0, 560.0)
         .legend(crate::charts::LegendPos::None);
     p.main_fraction = 1.0 / 3.0;
@@ -245,17 +245,18 @@ fn fig15(st: &Study) -> String {
                     .color(crate::charts::PALETTE[2])
                     .line_width(1.0),
             );
+            p.lower_panel(ki).lower_panel(kd).render()
         }
-        _ => {
-            p = p
-                .legend(crate::charts::LegendPos::Right)
-                .series(Series::absent(
-                    "DMC-Fuzzy-PID",
-                    reason(case).unwrap_or_else(|| "no trace".into()),
-                ));
-        }
+        // No run to show: one panel that says so, not three empty ones.
+        // The title says why (not run, or the verdict of a run that left no gains).
+        _ => LinePlot::new(title, "time t (s)", "gains Kp, Ki, Kd")
+            .size(900.0, 300.0)
+            .series(Series::absent(
+                "DMC-Fuzzy-PID",
+                reason(case).unwrap_or_else(|| "no trace".into()),
+            ))
+            .render(),
     }
-    p.lower_panel(ki).lower_panel(kd).render()
 }
 
 fn fig_s1(st: &Study) -> String {
