@@ -128,7 +128,9 @@ fn renders_in_headless_chromium() {
     let stdout = String::from_utf8_lossy(&out.stdout);
     let stderr = String::from_utf8_lossy(&out.stderr);
     match out.status.code() {
-        Some(77) => eprintln!("skipped: {stderr}"),
+        Some(77) if std::env::var_os("PCSIM_REQUIRE_CHROMIUM").is_none() => {
+            eprintln!("skipped: {stderr}")
+        }
         Some(0) => {
             assert!(stdout.contains("OK: 2 figure(s) rendered"), "{stdout}");
             assert!(dir.join("report.png").metadata().unwrap().len() > 1000);
