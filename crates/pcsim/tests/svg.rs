@@ -115,6 +115,18 @@ fn assert_complete(s: &str) {
     assert!(o.is_empty(), "labels overlap: {o:?}");
 }
 
+/// The content of every `<text>` element, in order.
+fn texts(s: &str) -> Vec<String> {
+    s.lines()
+        .filter(|l| l.starts_with("<text"))
+        .filter_map(|l| {
+            let a = l.find('>')? + 1;
+            let b = l.rfind("</text>")?;
+            Some(l[a..b].to_string())
+        })
+        .collect()
+}
+
 /// The `cx`/`cy` of every circle drawn with `fill`.
 fn circles(s: &str, fill: &str) -> Vec<(f64, f64)> {
     s.lines()
@@ -629,4 +641,94 @@ fn diagrams_are_well_formed_and_fit_the_report_column() {
             .unwrap();
         assert!(w <= REPORT_WIDTH, "{w}");
     }
+}
+
+#[test]
+fn coincident_series_stay_visible_and_are_named() {
+    // Two delay modes that give the same run: the second has the first's values to the bit
+    // (points, gap and no-value reason); a third differs by a hair.
+    let pts = |eps: f64| {
+        vec![
+            (0.0, Ok(23.0)),
+            (10.0, Ok(25.0 + eps)),
+            (20.0, Err("contact-loss")),
+            (30.0, Ok(26.0)),
+        ]
+    };
+    let s = LinePlot::new("σ", "delay (ms)", "σ (N)")
+        .y_from_zero()
+        .series(Series::from_results("PID, sensor delay", pts(0.0)))
+        .series(Series::from_results("PID, actuator delay", pts(0.0)))
+        .series(Series::from_results("PID, both delay", pts(1e-9)))
+        .render();
+    assert_complete(&s);
+    // The legend (wrapped lines joined).
+    let words = texts(&s).join(" ");
+    assert!(
+        words.contains("PID, actuator delay (same as PID, sensor delay)"),
+        "{words}"
+    );
+    assert!(
+        s.contains(">PID, both delay</text>"),
+        "not the same: no note"
+    );
+    assert!(!words.contains("both delay (same as"));
+    // The second curve is drawn over the first in equal dashes, so both colours show; the
+    // others are solid.
+    let paths: Vec<&str> = s.lines().filter(|l| l.starts_with("<path")).collect();
+    assert_eq!(paths.len(), 3, "{paths:?}");
+    assert!(paths[1].contains(PALETTE[1]) && paths[1].contains("stroke-dasharray=\"5 5\""));
+    assert!(!paths[0].contains("dasharray") && !paths[2].contains("dasharray"));
+    // Its markers are dots inside the first series' markers, at the same points (three data
+    // points each, plus the legend samples: the second's sample is drawn over the first's
+    // colour).
+    let big = circles(&s, PALETTE[0]);
+    let dots = circles(&s, PALETTE[1]);
+    assert_eq!(big.len(), 3 + 2, "{big:?}");
+    assert_eq!(dots.len(), 3 + 1, "{dots:?}");
+    for d in &dots[..3] {
+        assert!(
+            big.contains(d),
+            "dot {d:?} not on a marker of the first series"
+        );
+    }
+    // Each no-value point keeps its own glyph row, one per series.
+    assert!(s.contains(">no value: contact-loss</text>"));
+
+    // In a stacked plot the note is given only when the series coincide in every panel.
+    let stacked = |same_below: bool| {
+        LinePlot::new("σ", "delay (ms)", "σ, sensor (N)")
+            .series(Series::from_results("a", pts(0.0)))
+            .series(Series::from_results("b", pts(0.0)))
+            .lower_panel(
+                Panel::new("σ, actuator (N)")
+                    .series(Series::from_results("", pts(0.0)))
+                    .series(Series::from_results(
+                        "",
+                        pts(if same_below { 0.0 } else { 1.0 }),
+                    )),
+            )
+            .render()
+    };
+    assert!(stacked(true).contains(">b (same as a)</text>"));
+    let s = stacked(false);
+    assert!(s.contains(">b</text>") && !s.contains("same as"), "{s}");
+    // ...but the upper panel still draws it visibly over the first.
+    assert!(s.contains("stroke-dasharray=\"5 5\""));
+}
+
+#[test]
+fn a_bar_chart_without_any_value_keeps_its_scale_from_zero() {
+    let s = BarChart::new("σ", "σ (N)", vec!["PID".into(), "fuzzy PID".into()])
+        .series(BarSeries::from_results(
+            "σ",
+            [Err("growing"), Err("contact-loss")],
+        ))
+        .hline(8.96, "no control 8.96 N")
+        .render();
+    assert_complete(&s);
+    assert!(s.contains(">growing</text>") && s.contains(">contact-loss</text>"));
+    assert!(s.contains(">no control 8.96 N</text>"), "{s}");
+    assert!(s.contains(">0</text>"), "σ axis from 0");
+    assert!(!s.contains(">\u{2212}"), "no negative σ tick: {s}");
 }

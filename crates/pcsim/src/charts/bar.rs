@@ -187,11 +187,11 @@ impl BarChart {
             }
         }
         ext.add(0.0);
-        if any {
-            for h in &self.hlines {
-                if h.value.is_finite() {
-                    ext.add(h.value);
-                }
+        // Reference lines are always in range: with no bar at all (every category without a
+        // value) the uncontrolled σ still gives the scale the reasons are read against.
+        for h in &self.hlines {
+            if h.value.is_finite() {
+                ext.add(h.value);
             }
         }
         let ext = ext.get().map(|(a, b)| {
@@ -201,9 +201,12 @@ impl BarChart {
                 if b > 0.0 { b + d } else { b },
             )
         });
+        // Bars grow from 0, so the axis holds 0 (and starts there for values ≥ 0, even when
+        // there is none).
         let spec = AxisSpec {
             range: self.y_range,
             scale: Scale::Linear,
+            from_zero: true,
             ..Default::default()
         };
         // Category labels wrap to their slot (and shrink to 9 px if a word is wider than it);

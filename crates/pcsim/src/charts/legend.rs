@@ -109,6 +109,16 @@ pub fn draw_marker(s: &mut Svg, c: (f64, f64), colour: &str) {
     s.circle(c, 3.2, colour, Some(("#ffffff", 0.8)));
 }
 
+/// The dash of a series drawn over an earlier series with the same values: equal dashes and
+/// gaps, so that the two colours alternate along the shared line.
+pub const OVERLAY_DASH: &str = "5 5";
+
+/// The marker of a series drawn over an earlier one with the same values: a dot inside the
+/// earlier series' marker, so that both colours show at each point.
+pub fn draw_overlay_marker(s: &mut Svg, c: (f64, f64), colour: &str) {
+    s.circle(c, 1.7, colour, None);
+}
+
 /// What a legend entry shows left of its text.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Swatch {
@@ -120,6 +130,9 @@ pub enum Swatch {
         dashed: bool,
         /// Marker at the middle.
         marker: bool,
+        /// The colour of a series this one coincides with, drawn underneath as in the plot
+        /// (solid, then this colour in [`OVERLAY_DASH`] on top, the marker as a dot inside).
+        under: Option<String>,
     },
     /// A marker alone.
     Marker(String),
@@ -267,6 +280,7 @@ fn draw_swatch(s: &mut Svg, sw: &Swatch, x: f64, cy: f64) {
             colour,
             dashed,
             marker,
+            under: None,
         } => {
             s.line(
                 (x, cy),
@@ -277,6 +291,19 @@ fn draw_swatch(s: &mut Svg, sw: &Swatch, x: f64, cy: f64) {
             );
             if *marker {
                 draw_marker(s, (mid, cy), colour);
+            }
+        }
+        Swatch::Line {
+            colour,
+            marker,
+            under: Some(u),
+            ..
+        } => {
+            s.line((x, cy), (x + SWATCH, cy), u, 2.0, None);
+            s.line((x, cy), (x + SWATCH, cy), colour, 2.0, Some(OVERLAY_DASH));
+            if *marker {
+                draw_marker(s, (mid, cy), u);
+                draw_overlay_marker(s, (mid, cy), colour);
             }
         }
         Swatch::Marker(c) => draw_marker(s, (mid, cy), c),

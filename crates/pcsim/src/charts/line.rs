@@ -8,13 +8,22 @@
 //! - a value beyond a fixed axis range is a filled triangle at that edge with the value written
 //!   next to it (never a silent cap).
 //!
+//! A series with exactly the values of an earlier series of its panel (the same points, gaps and
+//! no-value reasons, e.g. two delay modes that give the same run) would hide under it. It is
+//! drawn over it in equal dashes and gaps ([`OVERLAY_DASH`]), so that both colours alternate
+//! along the shared line, its markers as dots inside the earlier ones, and its legend entry says
+//! "(same as …)" with a swatch drawn the same way.
+//!
 //! Layout is measured, not guessed: the title and axis labels wrap, margins follow the widest
 //! tick label, the legend goes beside the plot or, when that would make the plot too narrow, in
 //! columns under it, and the figure grows to hold it.
 
 use super::axis::{make_ticks, valid_for, AxisSpec, Map, Scale, Tick, Ticks};
 use super::doc::{Rect, Svg, Text};
-use super::legend::{draw_glyph, draw_marker, draw_off_scale, Entry, Glyph, Legend, Swatch};
+use super::legend::{
+    draw_glyph, draw_marker, draw_off_scale, draw_overlay_marker, Entry, Glyph, Legend, Swatch,
+    OVERLAY_DASH,
+};
 use super::text::{text_width, trim_num, wrap_balanced};
 use super::PALETTE;
 use std::fmt::Write;
@@ -127,6 +136,45 @@ impl Series {
         self.width = w;
         self
     }
+}
+
+impl Series {
+    /// Whether `self` draws exactly what `other` draws: the same points (x and y to the bit,
+    /// gaps in the same places), the same no-value points and reasons, and something to draw.
+    pub fn same_values(&self, other: &Series) -> bool {
+        let same_bits = |a: f64, b: f64| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
+        self.absent.is_none()
+            && other.absent.is_none()
+            && (!self.points.is_empty() || !self.missing.is_empty())
+            && self.points.len() == other.points.len()
+            && self
+                .points
+                .iter()
+                .zip(&other.points)
+                .all(|(a, b)| same_bits(a.0, b.0) && same_bits(a.1, b.1))
+            && self.missing.len() == other.missing.len()
+            && self
+                .missing
+                .iter()
+                .zip(&other.missing)
+                .all(|(a, b)| same_bits(a.0, b.0) && a.1 == b.1)
+    }
+}
+
+/// For each series of `p`, the first earlier series of the panel with the same values
+/// ([`Series::same_values`]), if any.
+fn coincident(p: &Panel) -> Vec<Option<usize>> {
+    (0..p.series.len())
+        .map(|j| (0..j).find(|&i| p.series[j].same_values(&p.series[i])))
+        .collect()
+}
+
+/// The colour series `i` of a panel is drawn in.
+fn series_colour(p: &Panel, i: usize) -> String {
+    p.series[i]
+        .color
+        .clone()
+        .unwrap_or_else(|| PALETTE[i % PALETTE.len()].to_string())
 }
 
 /// A labelled reference line at a fixed data value.
@@ -444,21 +492,29 @@ impl LinePlot {
 
     fn legend_entries(&self) -> Vec<Entry> {
         let mut v: Vec<Entry> = Vec::new();
-        for p in self.panels() {
+        let panels = self.panels();
+        for p in &panels {
+            let same = coincident(p);
             for (i, s) in p.series.iter().enumerate() {
                 if s.name.is_empty() {
                     continue;
                 }
-                let colour = s
-                    .color
-                    .clone()
-                    .unwrap_or_else(|| PALETTE[i % PALETTE.len()].to_string());
+                let colour = series_colour(p, i);
+                // "(same as …)" only when it holds in every panel that has this series (the
+                // lower panels of a stacked plot repeat the series of the first, unnamed).
+                let under = same[i].filter(|&k| {
+                    !p.series[k].name.is_empty()
+                        && panels
+                            .iter()
+                            .all(|q| q.series.len() <= i || coincident(q)[i] == Some(k))
+                });
                 let e = match &s.absent {
                     Some(r) if s.points.is_empty() => Entry {
                         swatch: Swatch::Line {
                             colour,
                             dashed: true,
                             marker: false,
+                            under: None,
                         },
                         text: format!("{}: no curve ({r})", s.name),
                     },
@@ -467,8 +523,12 @@ impl LinePlot {
                             colour,
                             dashed: s.dashed,
                             marker: s.style != Style::Line,
+                            under: under.map(|k| series_colour(p, k)),
                         },
-                        text: s.name.clone(),
+                        text: match under {
+                            Some(k) => format!("{} (same as {})", s.name, p.series[k].name),
+                            None => s.name.clone(),
+                        },
                     },
                 };
                 if !v.contains(&e) {
@@ -776,11 +836,11 @@ impl LinePlot {
                 }
             }
         }
-        if ys.get().is_some() {
-            for h in &p.hlines {
-                if valid_for(p.y_scale, h.value) {
-                    ys.add(h.value);
-                }
+        // Reference lines are in range even without data (a plot whose every point has no
+        // value still shows, e.g., the uncontrolled σ).
+        for h in &p.hlines {
+            if valid_for(p.y_scale, h.value) {
+                ys.add(h.value);
             }
         }
         ys.get()
@@ -871,13 +931,23 @@ impl LinePlot {
             // Data.
             let mut drawn = false;
             let rows = self.strip_row(p);
+            let same = coincident(p);
             let mut off_marks: Vec<(f64, bool)> = Vec::new();
             for (si, sr) in p.series.iter().enumerate() {
-                let colour = sr
-                    .color
-                    .clone()
-                    .unwrap_or_else(|| PALETTE[si % PALETTE.len()].to_string());
-                drawn |= draw_series(&mut s, sr, &colour, &xm, &ym, &r, self, p, &mut off_marks);
+                let colour = series_colour(p, si);
+                let overlay = same[si].is_some();
+                drawn |= draw_series(
+                    &mut s,
+                    sr,
+                    &colour,
+                    overlay,
+                    &xm,
+                    &ym,
+                    &r,
+                    self,
+                    p,
+                    &mut off_marks,
+                );
                 for (x, reason) in &sr.missing {
                     if !self.in_x(*x) {
                         continue;
@@ -1160,12 +1230,14 @@ pub(crate) fn clip(a: (f64, f64), b: (f64, f64), r: &Rect) -> Option<((f64, f64)
     Some((pa, pb))
 }
 
-/// Draws one series; returns whether anything of it is visible.
+/// Draws one series (`overlay`: over an earlier series with the same values, in
+/// [`OVERLAY_DASH`] with dot markers); returns whether anything of it is visible.
 #[allow(clippy::too_many_arguments)]
 fn draw_series(
     s: &mut Svg,
     sr: &Series,
     colour: &str,
+    overlay: bool,
     xm: &Map,
     ym: &Map,
     r: &Rect,
@@ -1227,13 +1299,24 @@ fn draw_series(
             } else {
                 1.5
             };
-            s.path(&d, colour, wd, if sr.dashed { Some("6 4") } else { None });
+            let dash = if overlay {
+                Some(OVERLAY_DASH)
+            } else if sr.dashed {
+                Some("6 4")
+            } else {
+                None
+            };
+            s.path(&d, colour, wd, dash);
         }
     }
     for run in &runs {
         for &(x, y) in run {
             if (sr.style != Style::Line || run.len() == 1) && r.contains(x, y) {
-                draw_marker(s, (x, y), colour);
+                if overlay {
+                    draw_overlay_marker(s, (x, y), colour);
+                } else {
+                    draw_marker(s, (x, y), colour);
+                }
                 visible = true;
             }
         }
