@@ -204,7 +204,8 @@ fn all_figures() -> Vec<(String, String)> {
     );
     let marks = figures::line_marks_from_scenario(&small_scenario());
     let (w0, _) = small_scenario().stats_window_m();
-    let traces: Vec<(String, Vec<(f64, f64)>)> = ctrl[..5]
+    // A run that lost contact (its 20 Hz force dips below 0 N), and one that did not complete.
+    let mut traces: Vec<(String, beyond::Trace)> = ctrl[..5]
         .iter()
         .enumerate()
         .map(|(i, c)| {
@@ -213,13 +214,19 @@ fn all_figures() -> Vec<(String, String)> {
                     let x = w0 - 8.5 + k as f64 * 0.02;
                     (
                         x,
-                        108.8 + (5.0 + 10.0 * i as f64) * (x * 0.74 + i as f64).sin(),
+                        108.8 + (5.0 + 30.0 * i as f64) * (x * 0.74 + i as f64).sin(),
                     )
                 })
                 .collect();
-            (c.to_string(), pts)
+            let name = if i == 4 {
+                format!("{c}: contact-loss")
+            } else {
+                c.to_string()
+            };
+            (name, Ok(pts))
         })
         .collect();
+    traces.push(("ilc".into(), Err("diverged".into())));
     add(
         "beyond_traces_20_20",
         beyond::traces(

@@ -44,7 +44,7 @@ fn plots_a_sweep_and_traces_and_refuses_a_missing_column() {
         "--out",
         sw.to_str().unwrap(),
         // A gentle PID, so that its rows are `ok` and drawn (the paper's gains lose contact on
-        // this pantograph, and rows that are not ok are left out of the figure).
+        // this pantograph, and rows that are not ok have no σ: only their verdicts are marked).
         "--set",
         "control.gain_scale=0.05",
     ];
@@ -100,6 +100,44 @@ fn plots_a_sweep_and_traces_and_refuses_a_missing_column() {
     );
     assert!(svg.contains(">position x (m)</text>"));
     assert!(svg.contains(">busbar joint</text>") && svg.contains(">support (grid line)</text>"));
+    inside(&svg);
+    // A run of the paper's PID on this pantograph: its trace is drawn, its label says its
+    // verdict when that is not ok (read from the summary.json next to the trace).
+    let run_pid = dir.join("run-pid");
+    let mut r = vec![
+        "run",
+        "--out",
+        run_pid.to_str().unwrap(),
+        "--set",
+        "control.controller=pid",
+    ];
+    r.extend(SMALL);
+    assert!(pcsim(&r).status.success());
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run_pid.join("summary.json")).unwrap())
+            .unwrap();
+    let verdict = summary["verdict"].as_str().unwrap().to_string();
+    let out2 = dir.join("traces2.svg");
+    let ok = pcsim(&[
+        "plot",
+        "--trace",
+        trace.to_str().unwrap(),
+        "--trace",
+        run_pid.join("trace.csv").to_str().unwrap(),
+        "--out",
+        out2.to_str().unwrap(),
+    ]);
+    assert!(ok.status.success());
+    let svg = std::fs::read_to_string(&out2).unwrap();
+    if verdict == "ok" {
+        assert!(svg.contains(">run-pid</text>"), "{svg}");
+    } else {
+        assert!(
+            svg.contains(&format!(">run-pid: {verdict}</text>")),
+            "{svg}"
+        );
+    }
+    assert!(svg.contains(">run</text>"), "{svg}");
     inside(&svg);
     let bad = pcsim(&[
         "plot",

@@ -14,7 +14,7 @@ use std::process::Command;
 const EXPECTED: &[(&str, u64)] = &[
     ("reproduce/results.csv", 0xfbd73f1b754a9096),
     ("reproduce/claims.json", 0x04563a9d01ced049),
-    ("reproduce/report.md", 0x889880e9564cd210),
+    ("reproduce/report.md", 0x039cb8928df50c8a),
     ("sweep/results.csv", 0xd9f5729e0e4410b4),
     ("run/trace.csv", 0xf656b6f2125bc626),
     ("run/summary.json", 0x590868b1cf7c67f0),

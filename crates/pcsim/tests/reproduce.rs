@@ -270,6 +270,128 @@ fn quick_study_writes_everything_and_is_thread_count_independent() {
     let _ = std::fs::remove_dir_all(&root);
 }
 
+/// The study's figures and captions say what happened to every run: every verdict of a point
+/// without σ is named in its figure, the caption of a force figure says which drawn traces go
+/// below 0 N (checked against the traces themselves), and curves with the same values are
+/// named as such.
+#[test]
+fn figures_name_every_verdict_and_every_trace_below_zero() {
+    use pcs_sim::scenario::ControllerKind as K;
+    use pcs_sim::study::{DelayMode as M, Sigma, StudyGrid, FIGURE_DELAYS_MS, HEADLINE_DELAY_MS};
+    let base = pcsim::commands::reproduce::study_base(None, &small()).unwrap();
+    let st = pcs_sim::study::run_study(&base, &StudyGrid::quick(), 2, &|_, _| {}).unwrap();
+    let figs = pcsim::figures::study::all(&st, None);
+    let fig = |id: &str| -> (&str, &str) {
+        let f = figs.iter().find(|f| f.0 == id).unwrap();
+        (f.1.as_str(), f.2.as_str())
+    };
+    let verdict_of = |k, m, d| match st.sigma(k, m, d) {
+        Sigma::NotOk(v) => Some(v.name()),
+        _ => None,
+    };
+    // Fig. 8: a glyph entry for every verdict of a PID or repetitive point without σ, and no
+    // other; the caption says what happened at every delay.
+    let (svg, cap) = fig("fig08");
+    let mut seen = Vec::new();
+    for k in [K::Pid, K::Repetitive] {
+        let delays = if k == K::Repetitive {
+            &st.repetitive_delays_ms
+        } else {
+            &st.delays_ms
+        };
+        for m in M::MODES {
+            for &d in std::iter::once(&0.0).chain(delays.iter()) {
+                if let Some(v) = verdict_of(k, m, d) {
+                    assert!(svg.contains(&format!(">no value: {v}</text>")), "{v}");
+                    seen.push(v);
+                }
+            }
+        }
+    }
+    assert_eq!(svg.matches(">no value: ").count(), {
+        seen.sort_unstable();
+        seen.dedup();
+        seen.len()
+    });
+    for k in [K::Pid, K::Repetitive] {
+        let words = pcsim::figures::study::verdicts_by_delay(&st, k);
+        assert!(cap.contains(&words), "{cap}\n{words}");
+    }
+    // PID with sensor and with actuator delay are the same runs (claim C10): named as such.
+    let same = st
+        .delays_ms
+        .iter()
+        .all(|&d| st.sigma(K::Pid, M::Sensor, d) == st.sigma(K::Pid, M::Actuator, d));
+    assert!(same, "sensor and actuator delay differ for PID");
+    assert!(svg.contains("(same as"), "fig08 legend lacks the note");
+    assert!(cap.contains("PID with actuator delay has exactly the values of PID with sensor delay"));
+    // Figs. 11 and 14: the verdict of every controller without σ is written in its slot.
+    for (id, pts) in [
+        (
+            "fig11",
+            vec![
+                (K::Pid, M::None, 0.0),
+                (K::FuzzyPid, M::None, 0.0),
+                (K::ImprovedFuzzyPid, M::None, 0.0),
+            ],
+        ),
+        (
+            "fig14",
+            [K::Pid, K::ImprovedFuzzyPid, K::DmcFuzzyPid, K::Repetitive]
+                .map(|k| (k, M::Both, HEADLINE_DELAY_MS))
+                .to_vec(),
+        ),
+    ] {
+        let (svg, _) = fig(id);
+        for (k, m, d) in pts {
+            if let Some(v) = verdict_of(k, m, d) {
+                assert!(svg.contains(&format!(">{v}</text>")), "{id}: {k:?} {v}");
+            }
+        }
+    }
+    // Figs. 5–7: the caption names exactly the drawn traces whose 20 Hz force goes below 0 N.
+    let x = pcsim::figures::study::trace_window(&st);
+    let lowest = |r: Option<&pcs_sim::case::CaseResult>| -> Option<f64> {
+        let t = &r?.run.as_deref()?.trace;
+        t.position_m
+            .iter()
+            .zip(&t.contact_force_filtered_n)
+            .filter(|(p, v)| **p >= x.0 && **p <= x.1 && v.is_finite())
+            .map(|(_, v)| *v)
+            .reduce(f64::min)
+    };
+    let mut any_below = false;
+    for (id, m) in [
+        ("fig05", M::Sensor),
+        ("fig06", M::Actuator),
+        ("fig07", M::Both),
+    ] {
+        let (_, cap) = fig(id);
+        let mut below = Vec::new();
+        if lowest(st.uncontrolled()).is_some_and(|v| v < 0.0) {
+            below.push("no control".to_string());
+        }
+        if lowest(st.get(K::Pid, M::None, 0.0)).is_some_and(|v| v < 0.0) {
+            below.push("PID 0 ms".to_string());
+        }
+        for d in FIGURE_DELAYS_MS {
+            if lowest(st.get(K::Pid, m, d)).is_some_and(|v| v < 0.0) {
+                below.push(format!("PID {d} ms"));
+            }
+        }
+        assert_eq!(cap.contains("Below 0 N:"), !below.is_empty(), "{id}: {cap}");
+        for b in &below {
+            assert!(cap.contains(&format!("{b} (lowest ")), "{id}: {b}: {cap}");
+        }
+        any_below |= !below.is_empty();
+    }
+    // On this plant the paper's PID loses contact with a delay, so the note is exercised.
+    assert!(
+        any_below,
+        "no PID trace below 0 N: the test no longer checks the note"
+    );
+}
+
 #[test]
 fn the_study_on_a_scenario_file_with_overrides() {
     let root = temp_dir("scenario");

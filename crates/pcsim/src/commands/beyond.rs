@@ -18,6 +18,7 @@ use pcs_sim::build;
 use pcs_sim::run::{self, Recording, RunOutput};
 use pcs_sim::scenario::{ActsOn, ControllerKind, PantographPreset, Scenario};
 use pcs_sim::tuning::{self, IlcSettings, PidSearch, RepetitiveSettings};
+use pcs_sim::verdict::Verdict;
 use pcs_sim::SimError;
 use rayon::prelude::*;
 use std::fmt::Write as _;
@@ -86,6 +87,16 @@ struct Row {
     status: String,
 }
 
+/// The verdict of a run that returned an error: `diverged` when it stopped (a numerical
+/// failure or the end stop), `invalid` when the case could not be built.
+fn verdict_of_error(e: &SimError) -> Verdict {
+    if e.failure_kind().is_some() {
+        Verdict::Diverged
+    } else {
+        Verdict::Invalid
+    }
+}
+
 fn run_named(
     s: &Scenario,
     cat: Arc<Catenary>,
@@ -135,11 +146,7 @@ fn row(
             sigma_n: f64::NAN,
             loss_pct: f64::NAN,
             torque_max_nm: f64::NAN,
-            status: if e.is_numerical() {
-                pcs_sim::verdict::Verdict::Diverged.name().into()
-            } else {
-                pcs_sim::verdict::Verdict::Invalid.name().into()
-            },
+            status: verdict_of_error(e).name().into(),
         },
     }
 }
@@ -354,9 +361,13 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
         })
         .collect();
     let (w0, w1) = s22.stats_window_m();
-    let mut curves: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
+    let mut curves: Vec<(String, crate::figures::beyond::Trace)> = Vec::new();
     let mut tr_csv = String::from("controller,position_m,force_20hz_n,torque_nm\n");
     for (c, r) in &traces {
+        // A run that did not complete has no trace: a legend entry with its verdict.
+        if let Err(e) = r {
+            curves.push((c.to_string(), Err(verdict_of_error(e).name().to_string())));
+        }
         if let Ok(o) = r {
             let t = &o.trace;
             let mut pts = Vec::new();
@@ -373,7 +384,13 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
                     );
                 }
             }
-            curves.push((c.to_string(), pts));
+            // A trace whose verdict is not ok is evidence, not a measurement: its label says so.
+            let label = if o.verdict().is_ok() {
+                c.to_string()
+            } else {
+                format!("{c}: {}", o.verdict())
+            };
+            curves.push((label, Ok(pts)));
         }
     }
     let svg = crate::figures::beyond::traces(
@@ -423,12 +440,13 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
             f3(loss),
             f3(tq)
         );
+        // σ of a trip whose verdict is ok; any other trip is its verdict in the figure.
         lc_pts.push((
             t.trip as f64,
-            if t.run.is_ok() {
-                crate::figures::no_value(Some(sg), "no σ")
-            } else {
-                Err(crate::figures::DIVERGED.to_string())
+            match &t.run {
+                Ok(o) if o.verdict().is_ok() => crate::figures::no_value(Some(sg), "no σ"),
+                Ok(o) => Err(o.verdict().name().to_string()),
+                Err(_) => Err(Verdict::Diverged.name().to_string()),
             },
         ));
     }

@@ -5,9 +5,9 @@
 //!   `DIR/results.csv`; a row whose verdict is not `ok` has no σ: it is marked at the top edge
 //!   with its verdict and listed.
 //! * `--trace FILE` (repeatable): a column of several `trace.csv` files against position or time
-//!   (the paper's Figs. 3–7, 10, 13 for any runs), labelled by their directory names; against
-//!   position with the line's supports, joints and statistics window read from the
-//!   `summary.json` next to each trace.
+//!   (the paper's Figs. 3–7, 10, 13 for any runs), labelled by their directory names (and the
+//!   run's verdict when it is not `ok`); against position with the line's supports, joints and
+//!   statistics window, both read from the `summary.json` next to each trace.
 
 use crate::charts::LineMarks;
 use crate::cli::CliError;
@@ -82,12 +82,21 @@ pub fn plot(a: &PlotArgs) -> Result<(), CliError> {
         let mut marks: Vec<Option<LineMarks>> = Vec::new();
         for f in &a.trace {
             let (xs, ys) = read_columns(f, &a.x, &a.column)?;
-            let label = f.parent().and_then(|d| d.file_name()).map_or_else(
+            let name = f.parent().and_then(|d| d.file_name()).map_or_else(
                 || f.display().to_string(),
                 |n| n.to_string_lossy().to_string(),
             );
+            let summary = summary_of(f);
+            // A run whose verdict is not ok is drawn as evidence, its verdict in the label.
+            let label = match summary
+                .as_ref()
+                .and_then(|v| v.get("verdict")?.as_str().map(str::to_string))
+            {
+                Some(v) if v != "ok" => format!("{name}: {v}"),
+                _ => name,
+            };
             series.push((label, xs, ys));
-            marks.push(line_marks_of(f));
+            marks.push(summary.as_ref().and_then(line_marks_of));
         }
         // The line's supports, joints and window, when every trace ran on the same line.
         let marks = if a.x == "position_m" && marks.windows(2).all(|w| w[0] == w[1]) {
@@ -108,12 +117,16 @@ pub fn plot(a: &PlotArgs) -> Result<(), CliError> {
     Ok(())
 }
 
-/// The supports, joints and statistics window of the line a trace ran on, from the scenario
-/// in the `summary.json` next to it (`None` if there is none or it cannot be read).
-fn line_marks_of(trace: &Path) -> Option<LineMarks> {
+/// The `summary.json` next to a trace (`None` if there is none or it cannot be read).
+fn summary_of(trace: &Path) -> Option<serde_json::Value> {
     let text = std::fs::read_to_string(trace.parent()?.join("summary.json")).ok()?;
-    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
-    let s: Scenario = serde_json::from_value(v.get("scenario")?.clone()).ok()?;
+    serde_json::from_str(&text).ok()
+}
+
+/// The supports, joints and statistics window of the line a trace ran on, from the scenario
+/// in its summary (`None` if it cannot be read).
+fn line_marks_of(summary: &serde_json::Value) -> Option<LineMarks> {
+    let s: Scenario = serde_json::from_value(summary.get("scenario")?.clone()).ok()?;
     Some(crate::figures::line_marks_from_scenario(&s))
 }
 

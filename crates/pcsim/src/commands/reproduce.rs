@@ -1238,6 +1238,13 @@ pub fn headline_markdown(st: &Study, claims: &[Claim], figure: &str, quick: bool
     let mut notes = vec![format!(
         "The first table shows the {shown} claims that the paper states with a number or a figure of σ; {held} of the paper's 10 claims hold (all ten, with their criteria, in the report `out/reproduce/report.html`). A cell that is not a number is the run's verdict (contact-loss, growing, diverged): the run has no σ that a claim may use ([docs/outputs.md](docs/outputs.md))."
     )];
+    // What the figure shows at every delay, in words (a run that is not ok has no point, only
+    // a glyph for its verdict).
+    notes.push(format!(
+        "The figure: σ of the 20 Hz contact force against the delay of the sensor, the actuator or each, with the uncontrolled σ as a line; only a run whose verdict is ok has a point, any other is a glyph for its verdict in the \"no value\" strip above the plot. PID: {}. Repetitive (dashed): {}.",
+        crate::figures::study::verdicts_by_delay(st, ControllerKind::Pid),
+        crate::figures::study::verdicts_by_delay(st, ControllerKind::Repetitive)
+    ));
     if let Some(n) = dmc_equals_improved_note(st) {
         notes.push(n);
     }

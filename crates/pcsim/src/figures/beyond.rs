@@ -41,12 +41,12 @@ pub fn sigma_vs_delay(
     plot.render()
 }
 
-/// Contact-force traces against position with the line's supports, joints and window.
-pub fn traces(
-    title: &str,
-    curves: Vec<(String, Vec<(f64, f64)>)>,
-    marks: Option<LineMarks>,
-) -> String {
+/// A trace's points, or the reason there is none (the verdict of a run that did not complete).
+pub type Trace = Result<Vec<(f64, f64)>, String>;
+
+/// Contact-force traces against position with the line's supports, joints and window; a run
+/// without a trace is a legend entry with its reason.
+pub fn traces(title: &str, curves: Vec<(String, Trace)>, marks: Option<LineMarks>) -> String {
     let mut plot = LinePlot::new(
         title,
         "position x (m)",
@@ -54,7 +54,10 @@ pub fn traces(
     )
     .size(900.0, 440.0);
     for (name, pts) in curves {
-        plot = plot.series(Series::new(name, pts));
+        plot = plot.series(match pts {
+            Ok(pts) => Series::new(name, pts),
+            Err(reason) => Series::absent(name, reason),
+        });
     }
     if let Some(m) = marks {
         plot = plot.line_marks(m);

@@ -9,8 +9,10 @@
 //! | [`sweep`] | σ against delay from a sweep's results; overlaid run traces | `pcsim plot` |
 //! | [`fuzzy`] | rule surfaces (Fig. 9), identified step responses | `pcsim surface`, `identify`, `reproduce` |
 //!
-//! Conventions every figure keeps: axis labels are words with units, σ axes start at 0, a run
-//! without a value is marked with its reason ([`no_value`]), force-against-position plots show
+//! Conventions every figure keeps: axis labels are words with units, σ axes start at 0, only a
+//! run whose verdict is `ok` has a σ in a figure and any other is marked with its verdict (a
+//! glyph per verdict in the "no value" strip, or in place of a bar; a trace of such a run is
+//! drawn as evidence with the verdict in its label), force-against-position plots show
 //! the supports as the x grid, the busbar joints and the statistics window ([`line_marks`]),
 //! and composites fit the report's 1000 px column ([`crate::charts::fit`]).
 
@@ -25,11 +27,11 @@ use crate::charts::LineMarks;
 use pcs_model::catenary::Catenary;
 use pcs_sim::scenario::Scenario;
 
-/// The label of a point whose run diverged (no σ).
-pub const DIVERGED: &str = "diverged";
-
-/// `Ok(value)` or `Err(reason)` for a chart point: the one place where a result without a
-/// usable value becomes the reason shown in the figure.
+/// `Ok(value)` or `Err(reason)` for a chart point whose value may be missing or not finite.
+/// A run whose verdict is not `ok` never gets here with its σ: the figure modules turn it into
+/// `Err(verdict)` first (`study::point`, `sweep::row_reason`, the σ curves and learning curve
+/// of `pcsim beyond`), so the reason a figure shows is the run's verdict (`contact-loss`,
+/// `growing`, `diverged`, `invalid`).
 pub fn no_value(v: Option<f64>, reason: &str) -> Result<f64, String> {
     match v {
         Some(x) if x.is_finite() => Ok(x),
@@ -133,7 +135,8 @@ mod tests {
         assert_eq!(column_label("rail_gap_mm"), "rail gap (mm)");
         assert_eq!(column_label("uplift_n"), "uplift (N)");
         assert_eq!(column_label("odd"), "odd");
-        assert_eq!(no_value(Some(f64::NAN), DIVERGED), Err("diverged".into()));
+        assert_eq!(no_value(Some(f64::NAN), "no σ"), Err("no σ".into()));
+        assert_eq!(no_value(Some(2.5), "no σ"), Ok(2.5));
     }
 
     #[test]

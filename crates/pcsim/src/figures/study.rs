@@ -83,20 +83,70 @@ fn trace_series(name: &str, r: Option<&CaseResult>, x: (f64, f64), torque: bool)
             } else {
                 &t.contact_force_filtered_n
             };
-            let pts = t
+            let pts: Vec<(f64, f64)> = t
                 .position_m
                 .iter()
                 .zip(y)
                 .filter(|(p, _)| **p >= x.0 && **p <= x.1)
                 .map(|(p, v)| (*p, *v))
                 .collect();
-            Series::new(trace_label(name, r), pts)
+            match &o.failure {
+                // Stopped before the stretch drawn: nothing to draw, the legend says where.
+                Some(f) if pts.is_empty() && f.position_m < x.0 => Series::absent(
+                    name,
+                    format!("diverged at x = {:.1} m, before this stretch", f.position_m),
+                ),
+                _ => Series::new(trace_label(name, r), pts),
+            }
         }
         _ => Series::absent(name, reason(r).unwrap_or_else(|| "no trace".into())),
     }
 }
 
-fn force_plot(title: &str, st: &Study, lines: &[(String, Option<&CaseResult>)]) -> String {
+/// The lowest 20 Hz force of a case over the stretch `x`, N (`None`: no trace there).
+fn lowest_force(r: Option<&CaseResult>, x: (f64, f64)) -> Option<f64> {
+    let t = &r?.run.as_deref()?.trace;
+    t.position_m
+        .iter()
+        .zip(&t.contact_force_filtered_n)
+        .filter(|(p, v)| **p >= x.0 && **p <= x.1 && v.is_finite())
+        .map(|(_, v)| *v)
+        .reduce(f64::min)
+}
+
+/// The caption sentence for force plots in which a drawn 20 Hz trace goes below 0 N (a run
+/// that loses contact): what that is, and which traces; empty when none does.
+fn below_zero_note(st: &Study, lines: &[(String, Option<&CaseResult>)]) -> String {
+    let x = trace_window(st);
+    let v: Vec<String> = lines
+        .iter()
+        .filter_map(|(name, r)| {
+            lowest_force(*r, x).filter(|m| *m < 0.0).map(|m| {
+                let dec = if m > -10.0 { 1 } else { 0 };
+                format!(
+                    "{name} (lowest {} N)",
+                    crate::charts::text::trim_num(m, dec)
+                )
+            })
+        })
+        .collect();
+    if v.is_empty() {
+        String::new()
+    } else {
+        format!(
+            " Below 0 N: {}. Where contact is lost the contact force is 0 N (the contact cannot pull); its 20 Hz low-pass, the quantity plotted and the one the statistics use, overshoots that clipped signal and dips below 0 N. A negative value is the filter's honest output, not a tensile force.",
+            v.join(", ")
+        )
+    }
+}
+
+/// A force-against-position figure of `lines` (the first, the uncontrolled run, dashed grey)
+/// and its caption note on traces below 0 N ([`below_zero_note`]).
+fn force_plot(
+    title: &str,
+    st: &Study,
+    lines: &[(String, Option<&CaseResult>)],
+) -> (String, String) {
     let x = trace_window(st);
     let mut p = LinePlot::new(
         title,
@@ -114,7 +164,7 @@ fn force_plot(title: &str, st: &Study, lines: &[(String, Option<&CaseResult>)]) 
         }
         p = p.series(s);
     }
-    p.render()
+    (p.render(), below_zero_note(st, lines))
 }
 
 fn none(st: &Study) -> Option<&CaseResult> {
@@ -149,11 +199,185 @@ fn not_ok_list(st: &Study, pts: &[(ControllerKind, DelayMode, f64)]) -> String {
     }
 }
 
+/// The delays of controller `k`'s grid: 0 ms and the study's delays (the repetitive
+/// controller's own).
+fn delays_of(st: &Study, k: ControllerKind) -> Vec<f64> {
+    let d = if k == ControllerKind::Repetitive {
+        &st.repetitive_delays_ms
+    } else {
+        &st.delays_ms
+    };
+    std::iter::once(0.0).chain(d.iter().copied()).collect()
+}
+
+/// What happened at every delay of controller `k`, per delay mode, in words: runs grouped by
+/// verdict over consecutive delays of the grid, e.g. "sensor and actuator delay: growing at
+/// 0 ms, contact-loss at 5–15 ms, diverged at 20–30 ms; both: …" (modes with the same sequence
+/// are named together; "ok" means the run has a σ).
+pub fn verdicts_by_delay(st: &Study, k: ControllerKind) -> String {
+    let delays = delays_of(st, k);
+    let cell = |m: DelayMode, d: f64| match st.sigma(k, m, d) {
+        Sigma::Value(_) => "ok".to_string(),
+        Sigma::NotOk(v) => v.name().to_string(),
+        Sigma::Missing => "not run".to_string(),
+    };
+    let ms = |a: f64, b: f64| {
+        if a == b {
+            format!("{a} ms")
+        } else {
+            format!("{a}–{b} ms")
+        }
+    };
+    let mut groups: Vec<(Vec<&str>, String)> = Vec::new();
+    for m in DelayMode::MODES {
+        let cells: Vec<String> = delays.iter().map(|&d| cell(m, d)).collect();
+        let mut parts: Vec<String> = Vec::new();
+        let mut i = 0;
+        while i < cells.len() {
+            let mut j = i;
+            while j + 1 < cells.len() && cells[j + 1] == cells[i] {
+                j += 1;
+            }
+            parts.push(if i == 0 && j + 1 == cells.len() {
+                format!("{} at every delay", cells[i])
+            } else {
+                format!("{} at {}", cells[i], ms(delays[i], delays[j]))
+            });
+            i = j + 1;
+        }
+        let text = parts.join(", ");
+        match groups.iter_mut().find(|g| g.1 == text) {
+            Some(g) => g.0.push(m.name()),
+            None => groups.push((vec![m.name()], text)),
+        }
+    }
+    groups
+        .iter()
+        .map(|(names, text)| {
+            let n = match names.as_slice() {
+                [a] => format!("{a} delay"),
+                [a, b] => format!("{a} and {b} delay"),
+                _ => "every delay mode".to_string(),
+            };
+            format!("{n}: {text}")
+        })
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
+/// The largest difference of controller `k`'s σ between the delay modes at one delay, N, over
+/// the delays where at least two modes have a σ (`None`: no such delay).
+fn mode_spread(st: &Study, k: ControllerKind) -> Option<f64> {
+    delays_of(st, k)
+        .into_iter()
+        .filter(|&d| d > 0.0)
+        .filter_map(|d| {
+            let v: Vec<f64> = DelayMode::MODES
+                .iter()
+                .filter_map(|&m| st.sigma(k, m, d).value())
+                .collect();
+            (v.len() >= 2).then(|| {
+                v.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+                    - v.iter().copied().fold(f64::INFINITY, f64::min)
+            })
+        })
+        .reduce(f64::max)
+}
+
+/// The caption of Fig. 8: what the marks mean, what happened at every delay of each
+/// controller, and how far apart curves are that (nearly) coincide.
+fn fig08_caption(st: &Study) -> String {
+    let mut c = "Fig. 8: σ of the 20 Hz contact force with PID against the delay, per delay mode; dashed: the repetitive controller (beyond the paper, not in the paper's figure); the line is the uncontrolled σ. Only a run whose verdict is ok has a σ; any other run is a glyph for its verdict in the \"no value\" strip above the plot, one row per curve.".to_string();
+    for (k, name) in [
+        (ControllerKind::Pid, "PID"),
+        (ControllerKind::Repetitive, "Repetitive"),
+    ] {
+        c.push_str(&format!(" {name}: {}.", verdicts_by_delay(st, k)));
+    }
+    // Curves with exactly the same values (the chart draws the later one over the earlier in
+    // equal dashes and says "same as" in the legend).
+    let mut same = Vec::new();
+    for (k, name) in [
+        (ControllerKind::Pid, "PID"),
+        (ControllerKind::Repetitive, "repetitive"),
+    ] {
+        let delays = delays_of(st, k);
+        let seq = |m| -> Vec<Sigma> { delays.iter().map(|&d| st.sigma(k, m, d)).collect() };
+        // As the chart pairs them: each curve with the first earlier one of the same values.
+        for (j, &b) in DelayMode::MODES.iter().enumerate() {
+            if let Some(&a) = DelayMode::MODES[..j].iter().find(|&&a| seq(a) == seq(b)) {
+                same.push((name, b, a));
+            }
+        }
+    }
+    if !same.is_empty() {
+        let list: Vec<String> = same
+            .iter()
+            .map(|(n, b, a)| {
+                format!(
+                    "{n} with {} delay has exactly the values of {n} with {} delay",
+                    b.name(),
+                    a.name()
+                )
+            })
+            .collect();
+        c.push_str(&format!(
+            " {} (the same runs: the loop is time-invariant, claim C10); such a curve is drawn over the other in equal dashes, its marks as dots inside the other's, and its legend entry says \"same as\".",
+            capitalise(&list.join("; "))
+        ));
+    }
+    // Curves that nearly coincide: how far apart they are, so that a reader knows that the
+    // one visible line is all three.
+    let top = [ControllerKind::Pid, ControllerKind::Repetitive]
+        .iter()
+        .flat_map(|&k| {
+            DelayMode::MODES
+                .iter()
+                .flat_map(move |&m| delays_of(st, k).into_iter().map(move |d| (k, m, d)))
+        })
+        .filter_map(|(k, m, d)| st.sigma(k, m, d).value())
+        .chain(none(st).and_then(|r| r.ok_std_n()))
+        .fold(0.0, f64::max);
+    for (k, name) in [
+        (ControllerKind::Pid, "PID"),
+        (ControllerKind::Repetitive, "repetitive controller"),
+    ] {
+        if let Some(sp) = mode_spread(st, k) {
+            c.push_str(&format!(
+                " The {name}'s σ differs between the delay modes by at most {sp:.3} N at any delay{}.",
+                if sp > 0.0 && sp < 0.02 * top {
+                    ", less than 2 % of the axis: its curves nearly coincide"
+                } else {
+                    ""
+                }
+            ));
+        }
+    }
+    c
+}
+
+fn capitalise(s: &str) -> String {
+    let mut c = s.chars();
+    c.next()
+        .map_or_else(String::new, |f| f.to_uppercase().chain(c).collect())
+}
+
 /// Fig. 8: PID σ against delay in the three modes (and the repetitive controller, dashed),
 /// with the uncontrolled σ; a run without σ is a glyph at the top edge.
 pub fn fig08(st: &Study) -> String {
+    // Said in the title when PID has no point at all: the plot area alone would not show it.
+    let pid_none = DelayMode::MODES.iter().all(|&m| {
+        delays_of(st, ControllerKind::Pid)
+            .iter()
+            .all(|&d| st.sigma(ControllerKind::Pid, m, d).value().is_none())
+    });
+    let title = if pid_none {
+        "Fig. 8: σ of the contact force with PID (and repetitive) against the delay; no PID run has a σ (verdicts above the plot)"
+    } else {
+        "Fig. 8: σ of the contact force with PID (and repetitive) against the delay"
+    };
     let mut p = LinePlot::new(
-        "Fig. 8: σ of the contact force with PID (and repetitive) against the delay",
+        title,
         "delay of the sensor, the actuator or each (ms)",
         "σ of Fc, 20 Hz low-pass (N)",
     )
@@ -287,14 +511,15 @@ pub fn all(st: &Study, sensitivity: Option<String>) -> Vec<(String, String, Stri
     add("fig01", diagrams::fig01_delay_loop(), "Fig. 1: the delayed control loop (sensor delay τs, sampled controller with zero-order hold, actuator delay τa).".into());
     add("fig02", diagrams::fig02_model_sketch(), "Fig. 2: the coupled model: multibody pantograph, penalty contact, rigid catenary (modal beam on suspensions).".into());
     let pid0 = st.get(K::Pid, M::None, 0.0);
+    let (svg, below) = force_plot(
+        "Fig. 3: contact force with and without PID (no delay)",
+        st,
+        &[("no control".into(), none(st)), ("PID".into(), pid0)],
+    );
     add(
         "fig03",
-        force_plot(
-            "Fig. 3: contact force with and without PID (no delay)",
-            st,
-            &[("no control".into(), none(st)), ("PID".into(), pid0)],
-        ),
-        format!("Fig. 3: 20 Hz contact force from one span before the statistics window over its first four spans ({grid}), uncontrolled and with the PID (Kp {}, Ki {}, Kd {}{}), no delay.{}", st.base.control.kp, st.base.control.ki, st.base.control.kd, if st.base.control.gain_scale == 1.0 { String::new() } else { format!(", output × {}", st.base.control.gain_scale) }, not_ok_list(st, &[(K::Pid, M::None, 0.0)])),
+        svg,
+        format!("Fig. 3: 20 Hz contact force from one span before the statistics window over its first four spans ({grid}), uncontrolled and with the PID (Kp {}, Ki {}, Kd {}{}), no delay.{}{below}", st.base.control.kp, st.base.control.ki, st.base.control.kd, if st.base.control.gain_scale == 1.0 { String::new() } else { format!(", output × {}", st.base.control.gain_scale) }, not_ok_list(st, &[(K::Pid, M::None, 0.0)])),
     );
     let x = trace_window(st);
     add(
@@ -307,7 +532,7 @@ pub fn all(st: &Study, sensitivity: Option<String>) -> Vec<(String, String, Stri
         .size(900.0, 400.0)
         .x_range(x.0, x.1)
         .line_marks(marks(st))
-        .series(trace_series("", pid0, x, true))
+        .series(trace_series("PID", pid0, x, true))
         .render(),
         format!(
             "Fig. 4: torque the PID applies (positive raises the head), same stretch as Fig. 3.{}",
@@ -335,30 +560,23 @@ pub fn all(st: &Study, sensitivity: Option<String>) -> Vec<(String, String, Stri
             M::Actuator => "actuator",
             _ => "sensor and actuator (each)",
         };
+        let (svg, below) = force_plot(
+            &format!("Fig. {}: PID with {what} delay", &id[4..]),
+            st,
+            &lines,
+        );
         add(
             id,
-            force_plot(&format!("Fig. {}: PID with {what} delay", &id[4..]), st, &lines),
+            svg,
             format!(
-                "Fig. {}: 20 Hz contact force with PID and {} {what} delay of 10, 20, 30 ms, same stretch as Fig. 3.{}",
+                "Fig. {}: 20 Hz contact force with PID and {} {what} delay of 10, 20, 30 ms, same stretch as Fig. 3.{}{below}",
                 &id[4..],
                 if what.starts_with('a') { "an" } else { "a" },
                 not_ok_list(st, &pts)
             ),
         );
     }
-    let pid_pts: Vec<_> = DelayMode::MODES
-        .iter()
-        .flat_map(|&m| st.delays_ms.iter().map(move |&d| (K::Pid, m, d)))
-        .collect();
-    let rep_pts: Vec<_> = DelayMode::MODES
-        .iter()
-        .flat_map(|&m| {
-            st.repetitive_delays_ms
-                .iter()
-                .map(move |&d| (K::Repetitive, m, d))
-        })
-        .collect();
-    add("fig08", fig08(st), format!("Fig. 8: σ of the 20 Hz contact force with PID against the delay, per delay mode; dashed: the repetitive controller (beyond the paper, not in the paper's figure); the line is the uncontrolled σ; a run without σ (verdict not ok) is marked at the top edge with its verdict.{}{}", not_ok_list(st, &pid_pts), not_ok_list(st, &rep_pts)));
+    add("fig08", fig08(st), fig08_caption(st));
     add(
         "fig09",
         fuzzy::fig09(31, ["(a) traditional ΔKp rules", "(b) improved ΔKp rules (Table 1)"]),
@@ -369,20 +587,24 @@ pub fn all(st: &Study, sensitivity: Option<String>) -> Vec<(String, String, Stri
         (K::FuzzyPid, M::None, 0.0),
         (K::ImprovedFuzzyPid, M::None, 0.0),
     ];
+    let (svg, below) = force_plot(
+        "Fig. 10: PID, fuzzy PID and improved fuzzy PID (no delay)",
+        st,
+        &[
+            ("no control".into(), none(st)),
+            ("PID".into(), pid0),
+            ("fuzzy PID".into(), st.get(K::FuzzyPid, M::None, 0.0)),
+            (
+                "improved fuzzy PID".into(),
+                st.get(K::ImprovedFuzzyPid, M::None, 0.0),
+            ),
+        ],
+    );
     add(
         "fig10",
-        force_plot(
-            "Fig. 10: PID, fuzzy PID and improved fuzzy PID (no delay)",
-            st,
-            &[
-                ("no control".into(), none(st)),
-                ("PID".into(), pid0),
-                ("fuzzy PID".into(), st.get(K::FuzzyPid, M::None, 0.0)),
-                ("improved fuzzy PID".into(), st.get(K::ImprovedFuzzyPid, M::None, 0.0)),
-            ],
-        ),
+        svg,
         format!(
-            "Fig. 10: 20 Hz contact force with the three PID variants, no delay, same stretch as Fig. 3.{}",
+            "Fig. 10: 20 Hz contact force with the three PID variants, no delay, same stretch as Fig. 3.{}{below}",
             not_ok_list(st, &pts10)
         ),
     );
@@ -402,21 +624,25 @@ pub fn all(st: &Study, sensitivity: Option<String>) -> Vec<(String, String, Stri
     );
     let fig13 = [K::Pid, K::ImprovedFuzzyPid, K::DmcFuzzyPid, K::Repetitive];
     let pts13: Vec<_> = fig13.iter().map(|&k| (k, M::Both, h)).collect();
+    let (svg, below) = force_plot(
+        "Fig. 13: controllers at 20 ms sensor + 20 ms actuator delay",
+        st,
+        &[
+            ("no control".into(), none(st)),
+            ("PID".into(), st.get(K::Pid, M::Both, h)),
+            (
+                "improved fuzzy PID".into(),
+                st.get(K::ImprovedFuzzyPid, M::Both, h),
+            ),
+            ("DMC-Fuzzy-PID".into(), st.get(K::DmcFuzzyPid, M::Both, h)),
+            ("repetitive".into(), st.get(K::Repetitive, M::Both, h)),
+        ],
+    );
     add(
         "fig13",
-        force_plot(
-            "Fig. 13: controllers at 20 ms sensor + 20 ms actuator delay",
-            st,
-            &[
-                ("no control".into(), none(st)),
-                ("PID".into(), st.get(K::Pid, M::Both, h)),
-                ("improved fuzzy PID".into(), st.get(K::ImprovedFuzzyPid, M::Both, h)),
-                ("DMC-Fuzzy-PID".into(), st.get(K::DmcFuzzyPid, M::Both, h)),
-                ("repetitive".into(), st.get(K::Repetitive, M::Both, h)),
-            ],
-        ),
+        svg,
         format!(
-            "Fig. 13: 20 Hz contact force at 20 ms sensor + 20 ms actuator delay, same stretch as Fig. 3; the repetitive controller (beyond the paper) is added to the paper's three.{}",
+            "Fig. 13: 20 Hz contact force at 20 ms sensor + 20 ms actuator delay, same stretch as Fig. 3; the repetitive controller (beyond the paper) is added to the paper's three.{}{below}",
             not_ok_list(st, &pts13)
         ),
     );
