@@ -4,6 +4,7 @@
 //! 4 a run stopped because the loop drove the pantograph onto its stop (a physical event), 130
 //! stopped by Ctrl-C (a sweep keeps every finished case; `--resume` completes it).
 
+use crate::formats::{tables, Format};
 use crate::io::{self, FloatFormat};
 use anyhow::Context;
 use clap::{Parser, Subcommand};
@@ -55,15 +56,68 @@ impl ScenarioArgs {
     }
 }
 
+/// How `pcsim run` writes its trace.
+#[derive(Debug, Clone, clap::Args)]
+pub struct TraceArgs {
+    /// Trace file formats: `none` (summary.json only; the run records only what its statistics
+    /// need), or a comma-separated list of `csv` (trace.csv), `npz` (trace.npz, NumPy) and
+    /// `mat` (trace.mat, MATLAB). summary.json is always written.
+    #[arg(long = "trace", value_name = "FORMATS", default_value = "csv")]
+    pub formats: String,
+    /// Record every N-th plant step in the trace (the same as `--set output.trace_every=N`).
+    #[arg(long = "trace-every", value_name = "N")]
+    pub every: Option<u32>,
+}
+
+impl TraceArgs {
+    /// The formats to write (empty for `none`).
+    pub fn formats(&self) -> Result<Vec<Format>, CliError> {
+        Format::parse_list("--trace", &self.formats, true).map_err(CliError::Input)
+    }
+
+    /// The scenario options with `--trace-every` added as the last override. Refused when the
+    /// same key is also given with `--set` (at another value), or when no trace is written.
+    pub fn scenario_args(
+        &self,
+        args: &ScenarioArgs,
+        formats: &[Format],
+    ) -> Result<ScenarioArgs, CliError> {
+        let Some(n) = self.every else {
+            return Ok(args.clone());
+        };
+        if formats.is_empty() {
+            return Err(CliError::Input(format!(
+                "--trace-every {n} has no effect with --trace none: no trace is written; drop one of them"
+            )));
+        }
+        for a in &args.set {
+            if let Ok((k, v)) = pcs_sim::scenario::parse_set(a) {
+                if k == "output.trace_every" && v.trim() != n.to_string() {
+                    return Err(CliError::Input(format!(
+                        "--trace-every {n} contradicts --set output.trace_every={}; give one of them",
+                        v.trim()
+                    )));
+                }
+            }
+        }
+        let mut out = args.clone();
+        out.set.push(format!("output.trace_every={n}"));
+        Ok(out)
+    }
+}
+
 #[derive(Debug, Subcommand)]
 enum Command {
-    /// Run one scenario: print a summary and write summary.json and trace.csv.
+    /// Run one scenario: print a summary and write summary.json and the trace (trace.csv by
+    /// default; see --trace).
     Run {
         #[command(flatten)]
         scenario: ScenarioArgs,
         /// Output directory.
         #[arg(long, default_value = "out/run")]
         out: PathBuf,
+        #[command(flatten)]
+        trace: TraceArgs,
     },
     /// Identify the DMC step-response model of a scenario's plant; write the responses as CSV
     /// and SVG.
@@ -190,7 +244,11 @@ pub fn main() -> i32 {
 
 fn dispatch(cli: Cli) -> Result<(), CliError> {
     match cli.command {
-        Command::Run { scenario, out } => cmd_run(&scenario, &out),
+        Command::Run {
+            scenario,
+            out,
+            trace,
+        } => cmd_run(&scenario, &out, &trace),
         Command::Identify { scenario, out } => cmd_identify(&scenario, &out),
         Command::Reproduce(a) => crate::commands::reproduce::reproduce(&a),
         Command::Analyze(a) => crate::commands::analyze::analyze(&a),
@@ -256,8 +314,32 @@ pub struct Summary<'a> {
     pub modes: usize,
     /// Controller name.
     pub controller: &'a str,
+    /// The trace files written beside the summary.
+    pub trace: TraceSummary,
     /// The complete scenario that was run.
     pub scenario: &'a Scenario,
+}
+
+/// The trace files of a run, in `summary.json`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct TraceSummary {
+    /// The trace files written (`trace.csv`, `trace.npz`, `trace.mat`; none for `--trace none`).
+    pub files: Vec<String>,
+    /// Rows in each trace file (0 when none is written).
+    pub rows: usize,
+    /// Plant steps per row (`output.trace_every`).
+    pub every: u32,
+}
+
+impl TraceSummary {
+    /// The trace files of `formats` for a run of `rows` rows, one every `every` steps.
+    pub fn new(formats: &[Format], rows: usize, every: u32) -> TraceSummary {
+        TraceSummary {
+            files: formats.iter().map(|f| format!("trace.{f}")).collect(),
+            rows: if formats.is_empty() { 0 } else { rows },
+            every,
+        }
+    }
 }
 
 /// What stopped a run early, in `summary.json`.
@@ -274,8 +356,8 @@ pub struct FailureSummary {
     pub message: String,
 }
 
-/// Builds the summary document of a run.
-pub fn summary<'a>(s: &'a Scenario, r: &'a RunOutput) -> Summary<'a> {
+/// Builds the summary document of a run that wrote the trace files `trace`.
+pub fn summary<'a>(s: &'a Scenario, r: &'a RunOutput, trace: TraceSummary) -> Summary<'a> {
     let a = &r.assessment;
     Summary {
         verdict: a.verdict,
@@ -302,71 +384,130 @@ pub fn summary<'a>(s: &'a Scenario, r: &'a RunOutput) -> Summary<'a> {
         wall_s: r.wall_s,
         modes: r.modes,
         controller: s.control.controller.name(),
+        trace,
         scenario: s,
     }
 }
 
-/// Writes `trace.csv` of a full-recording run.
+/// Writes `trace.csv` of a full-recording run (the columns of [`tables::trace_columns`], floats
+/// in Rust's shortest round-trip form); returns the number of rows.
 pub fn write_trace(path: &Path, r: &RunOutput) -> std::io::Result<usize> {
-    let t = &r.trace;
-    let mut header = vec![
-        "time_s",
-        "position_m",
-        "contact_force_n",
-        "contact_force_filtered_n",
-        "head_displacement_m",
-        "wire_displacement_m",
-        "control_torque_nm",
-        "controller_input_n",
-    ];
-    let mb = !t.lower_arm_angle_rad.is_empty();
-    let gains = !t.gains.is_empty();
-    if mb {
-        header.push("lower_arm_angle_rad");
-    }
-    if gains {
-        header.extend(["kp_nm_per_n", "ki_nm_per_n_s", "kd_nm_s_per_n"]);
-    }
-    let n = t.time_s.len().min(t.contact_force_n.len());
-    let rows = (0..n).map(|i| {
-        let mut row = vec![
-            t.time_s[i],
-            t.position_m[i],
-            t.contact_force_n[i],
-            t.contact_force_filtered_n[i],
-            t.head_displacement_m[i],
-            t.wire_displacement_m[i],
-            t.control_torque_nm[i],
-            t.controller_input_n[i],
-        ];
-        if mb {
-            row.push(t.lower_arm_angle_rad[i]);
+    let cols = tables::trace_columns(r);
+    let header: Vec<&str> = cols.iter().map(|(n, _)| *n).collect();
+    let n = cols.first().map_or(0, |(_, c)| c.len());
+    io::atomic_write_with(path, |w| {
+        w.write_all(io::csv_line(&header).as_bytes())?;
+        // One reused line buffer, floats formatted in place: the bytes of `io::write_csv`.
+        let mut line = String::with_capacity(32 * cols.len());
+        for i in 0..n {
+            line.clear();
+            for (k, (_, c)) in cols.iter().enumerate() {
+                if k > 0 {
+                    line.push(',');
+                }
+                io::push_float(&mut line, c[i], FloatFormat::RoundTrip);
+            }
+            line.push('\n');
+            w.write_all(line.as_bytes())?;
         }
-        if gains {
-            row.extend(t.gains[i]);
-        }
-        row
-    });
-    io::write_csv(path, &header, rows, FloatFormat::RoundTrip)
+        Ok(())
+    })?;
+    Ok(n)
 }
 
-fn cmd_run(args: &ScenarioArgs, out: &Path) -> Result<(), CliError> {
-    let s = args.load()?;
+/// Writes the trace of a run in one format to `DIR/trace.<format>` (the `.npz` and `.mat` with
+/// the statistics and the scenario of `sum`).
+pub fn write_trace_as(
+    dir: &Path,
+    format: Format,
+    sum: &Summary<'_>,
+    r: &RunOutput,
+) -> std::io::Result<PathBuf> {
+    let path = dir.join(format!("trace.{format}"));
+    match format {
+        Format::Csv => {
+            write_trace(&path, r)?;
+        }
+        Format::Npz | Format::Mat => {
+            tables::write_dataset(&path, &tables::trace_dataset(sum, r), format)?;
+        }
+    }
+    Ok(path)
+}
+
+/// Rows a full trace of `s` would have (the steps to the end of the line, one row every
+/// `output.trace_every`, and the start).
+fn expected_trace_rows(s: &Scenario) -> u64 {
+    let len = s.catenary_values().length_m() - 1e-9;
+    let steps = ((len - s.train.start_m).max(0.0) / (s.speed_m_per_s() * s.dt_s())).floor();
+    steps as u64 / u64::from(s.output.trace_every.max(1)) + 1
+}
+
+fn cmd_run(args: &ScenarioArgs, out: &Path, trace: &TraceArgs) -> Result<(), CliError> {
+    let formats = trace.formats()?;
+    let s = trace.scenario_args(args, &formats)?.load()?;
+    if formats.contains(&Format::Mat) {
+        // A MAT-file variable holds at most 2 GiB: refuse before running, not after.
+        let rows = expected_trace_rows(&s);
+        let bytes = 8 * rows + 256;
+        if bytes > crate::formats::mat::MAX_VARIABLE_BYTES {
+            return Err(CliError::Input(format!(
+                "--trace mat: the trace would have {rows} rows, {bytes} bytes per column, over \
+                 the {} bytes a MAT-file variable holds; raise output.trace_every \
+                 (--trace-every) to at least {}, or use --trace npz",
+                crate::formats::mat::MAX_VARIABLE_BYTES,
+                (8 * rows * u64::from(s.output.trace_every.max(1)))
+                    .div_ceil(crate::formats::mat::MAX_VARIABLE_BYTES - 256)
+            )));
+        }
+    }
+    // Without a trace file the run records only the force and position its statistics need.
+    let recording = if formats.is_empty() {
+        Recording::Minimal
+    } else {
+        Recording::Full
+    };
     let t0 = std::time::Instant::now();
     let cat = pcs_sim::build::catenary(&s)?;
     let build_s = t0.elapsed().as_secs_f64();
     // A run that stops early keeps its output up to the failure (written below, then the exit
     // code says what stopped it).
-    let r = run::attempt(&s, cat, Recording::Full, &run::Models::default())?;
+    let r = run::attempt(&s, cat, recording, &run::Models::default())?;
     let total = t0.elapsed().as_secs_f64();
     io::ensure_dir(out).with_context(|| format!("creating {}", out.display()))?;
-    let mut sum = serde_json::to_value(summary(&s, &r)).context("serialising the summary")?;
+    let rows = r.trace.time_s.len().min(r.trace.contact_force_n.len());
+    let ts = TraceSummary::new(&formats, rows, s.output.trace_every);
+    let doc = summary(&s, &r, ts);
+    // The trace files first, each atomically; summary.json last, so a summary always describes
+    // trace files that are complete.
+    let mut written = Vec::new();
+    for &f in &formats {
+        let p = write_trace_as(out, f, &doc, &r)
+            .with_context(|| format!("writing {}", out.join(format!("trace.{f}")).display()))?;
+        written.push(p);
+    }
+    let mut sum = serde_json::to_value(&doc).context("serialising the summary")?;
     sum["total_wall_s"] = serde_json::json!(total);
     sum["mode_build_s"] = serde_json::json!(build_s);
-    write_trace(&out.join("trace.csv"), &r)
-        .with_context(|| format!("writing {}", out.join("trace.csv").display()))?;
     io::write_json(&out.join("summary.json"), &sum)
         .with_context(|| format!("writing {}", out.join("summary.json").display()))?;
+    // A trace of an earlier run in another format would pass for this run's: remove it.
+    for f in Format::ALL.into_iter().filter(|f| !formats.contains(f)) {
+        let p = out.join(format!("trace.{f}"));
+        if p.is_file() {
+            std::fs::remove_file(&p)
+                .with_context(|| format!("removing {} of an earlier run", p.display()))?;
+            eprintln!(
+                "note: removed {} of an earlier run (this run wrote {})",
+                p.display(),
+                if formats.is_empty() {
+                    "no trace".to_string()
+                } else {
+                    doc.trace.files.join(", ")
+                }
+            );
+        }
+    }
     // The DMC model the run used, reusable as `control.dmc.step_response_csv`.
     if let Some(sr) = &r.step_response {
         let p = out.join("step_response.csv");
@@ -423,11 +564,16 @@ fn cmd_run(args: &ScenarioArgs, out: &Path) -> Result<(), CliError> {
             a.limits.growth
         );
     }
+    let traces: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
     println!(
-        "  wrote {} and {}{}",
+        "  wrote {}{}{}",
         out.join("summary.json").display(),
-        out.join("trace.csv").display(),
-        if r.failure.is_some() {
+        if traces.is_empty() {
+            " (no trace: --trace none)".to_string()
+        } else {
+            format!(" and {}", traces.join(", "))
+        },
+        if r.failure.is_some() && !traces.is_empty() {
             " (up to the failure)"
         } else {
             ""

@@ -128,26 +128,37 @@ pub enum FloatFormat {
 
 /// Formats one float for CSV (deterministic; `NaN`, `inf`, `-inf` for non-finite values).
 pub fn format_float(v: f64, fmt: FloatFormat) -> String {
+    let mut s = String::new();
+    push_float(&mut s, v, fmt);
+    s
+}
+
+/// Appends one float formatted as [`format_float`] does to `out`, without an allocation of its
+/// own (the trace and table writers format millions of values).
+pub fn push_float(out: &mut String, v: f64, fmt: FloatFormat) {
+    use std::fmt::Write as _;
     if v.is_nan() {
-        return "NaN".into();
+        out.push_str("NaN");
+        return;
     }
     if v.is_infinite() {
-        return if v > 0.0 { "inf".into() } else { "-inf".into() };
+        out.push_str(if v > 0.0 { "inf" } else { "-inf" });
+        return;
     }
     match fmt {
         FloatFormat::RoundTrip => {
             if v == 0.0 {
-                "0".into()
+                out.push('0');
             } else {
-                format!("{v}")
+                let _ = write!(out, "{v}");
             }
         }
         FloatFormat::Fixed(d) => {
-            let s = format!("{v:.d$}");
+            let start = out.len();
+            let _ = write!(out, "{v:.d$}");
+            let s = &out[start..];
             if s.starts_with('-') && s[1..].chars().all(|c| c == '0' || c == '.') {
-                s[1..].to_string()
-            } else {
-                s
+                out.remove(start);
             }
         }
     }
@@ -173,7 +184,7 @@ where
                 if k > 0 {
                     line.push(',');
                 }
-                line.push_str(&format_float(*v, fmt));
+                push_float(&mut line, *v, fmt);
             }
             line.push('\n');
             w.write_all(line.as_bytes())?;

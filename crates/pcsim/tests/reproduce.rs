@@ -38,6 +38,7 @@ fn args(out: &Path, jobs: usize, quick: bool, readme: Option<PathBuf>) -> Reprod
         readme,
         scenario: None,
         set: small(),
+        format: Default::default(),
     }
 }
 
@@ -412,6 +413,7 @@ fn the_study_on_a_scenario_file_with_overrides() {
         readme: None,
         scenario: Some(file.clone()),
         set: vec!["control.gain_scale=0.2".into()],
+        format: Default::default(),
     };
     if let Err(e) = reproduce(&a) {
         panic!("reproduce failed: {e}");
@@ -504,6 +506,7 @@ fn full_study() {
         readme: None,
         scenario: None,
         set: Vec::new(),
+        format: Default::default(),
     };
     if let Err(e) = reproduce(&args) {
         panic!("reproduce failed: {e}");

@@ -56,6 +56,9 @@ pub struct ReproduceArgs {
     /// figure to docs/figures/headline.svg next to it.
     #[arg(long)]
     pub readme: Option<PathBuf>,
+    /// The formats of the results table (`--format`).
+    #[command(flatten)]
+    pub format: crate::commands::sweep::ResultsFormatArgs,
 }
 
 fn default_jobs() -> usize {
@@ -137,6 +140,7 @@ pub fn split_headline(text: &str) -> Option<(&str, &str)> {
 /// Runs the study and writes every output (see the module docs).
 pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
     let t0 = Instant::now();
+    let formats = args.format.formats()?;
     let readme_text = match &args.readme {
         Some(p) => {
             let text = std::fs::read_to_string(p)
@@ -213,6 +217,11 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
         st.grid().map(|r| r.to_record()).collect::<Vec<_>>(),
     )
     .context("writing results.csv")?;
+    crate::commands::sweep::write_results_binary(
+        out.root(),
+        &st.grid().collect::<Vec<_>>(),
+        &formats,
+    )?;
     out.write_json("claims.json", &claims)
         .context("writing claims.json")?;
     let elapsed = t0.elapsed().as_secs_f64();

@@ -12,6 +12,7 @@
 //! only complete files, and `--resume` runs only the cases that have no case file.
 
 use crate::cli::{CliError, ScenarioArgs};
+use crate::formats::{tables, Format};
 use crate::io;
 use anyhow::Context;
 use pcs_sim::sweep::{self, Case, CaseResult, Shard, SweepObserver, SweepSpec, HEADER};
@@ -48,6 +49,64 @@ pub struct SweepArgs {
     /// Run at most N cases in this invocation (then stop; finish later with `--resume`).
     #[arg(long, value_name = "N")]
     pub limit: Option<usize>,
+    /// The formats of the results table (`--format`).
+    #[command(flatten)]
+    pub format: ResultsFormatArgs,
+}
+
+/// The file formats of a results table (`pcsim sweep`, `merge`, `reproduce`).
+#[derive(Debug, Clone, clap::Args)]
+pub struct ResultsFormatArgs {
+    /// Formats of the results table: a comma-separated list of csv, npz (results.npz, NumPy),
+    /// mat (results.mat, MATLAB). results.csv is always written (merge and plot --sweep read
+    /// it); the others are written beside it.
+    #[arg(long = "format", value_name = "FORMATS", default_value = "csv")]
+    pub format: String,
+}
+
+impl Default for ResultsFormatArgs {
+    fn default() -> Self {
+        ResultsFormatArgs {
+            format: "csv".into(),
+        }
+    }
+}
+
+impl ResultsFormatArgs {
+    /// The formats, csv always among them.
+    pub fn formats(&self) -> Result<Vec<Format>, CliError> {
+        let mut f = Format::parse_list("--format", &self.format, false).map_err(CliError::Input)?;
+        if !f.contains(&Format::Csv) {
+            f.insert(0, Format::Csv);
+        }
+        Ok(f)
+    }
+}
+
+/// Writes `DIR/results.npz` and `DIR/results.mat` for the binary formats in `formats` (the CSV
+/// is written by the caller) and removes those of an earlier run in a format not asked for
+/// now; returns the paths written.
+pub fn write_results_binary(
+    dir: &Path,
+    rows: &[&CaseResult],
+    formats: &[Format],
+) -> Result<Vec<PathBuf>, CliError> {
+    let written = tables::write_results_binary(dir, rows, formats)
+        .with_context(|| format!("writing the results table in {}", dir.display()))?;
+    remove_stale_results(dir, formats)?;
+    Ok(written)
+}
+
+/// Removes `DIR/results.npz` / `.mat` of an earlier run when `formats` does not hold them.
+fn remove_stale_results(dir: &Path, formats: &[Format]) -> Result<(), CliError> {
+    for f in [Format::Npz, Format::Mat] {
+        let p = dir.join(format!("results.{f}"));
+        if !formats.contains(&f) && p.is_file() {
+            std::fs::remove_file(&p)
+                .with_context(|| format!("removing {} of an earlier run", p.display()))?;
+        }
+    }
+    Ok(())
 }
 
 /// `pcsim merge`: join the `results.csv` of shard directories into one.
@@ -59,6 +118,9 @@ pub struct MergeArgs {
     /// The shard directories (each with `sweep.json` and `results.csv`).
     #[arg(required = true, value_name = "SHARD_DIR")]
     pub shards: Vec<PathBuf>,
+    /// The formats of the results table (`--format`).
+    #[command(flatten)]
+    pub format: ResultsFormatArgs,
 }
 
 /// The manifest `sweep.json`.
@@ -304,6 +366,7 @@ impl SweepObserver for CaseWriter<'_> {
 /// parallel, writes each case file as it finishes and `results.csv` at the end. Cases whose
 /// verdict is not `ok` are rows (exit 0, with a warning); bad input is exit code 2.
 pub fn sweep(args: &SweepArgs) -> Result<(), CliError> {
+    let formats = args.format.formats()?;
     let spec = match &args.spec {
         Some(p) => SweepSpec::load(p).map_err(input)?,
         None => SweepSpec::default(),
@@ -384,6 +447,7 @@ pub fn sweep(args: &SweepArgs) -> Result<(), CliError> {
             std::fs::remove_file(&results)
                 .with_context(|| format!("removing {}", results.display()))?;
         }
+        remove_stale_results(out, &[])?;
     }
     io::write_json(&out.join("sweep.json"), &manifest)
         .with_context(|| format!("writing {}", out.join("sweep.json").display()))?;
@@ -443,6 +507,7 @@ pub fn sweep(args: &SweepArgs) -> Result<(), CliError> {
     sweep::finalize(&mut rows);
     let results = out.join("results.csv");
     write_rows(&results, &rows)?;
+    let extra = write_results_binary(out, &rows.iter().collect::<Vec<_>>(), &formats)?;
     let verdicts: Vec<String> = pcs_sim::verdict::Verdict::ALL
         .iter()
         .filter_map(|&v| {
@@ -456,7 +521,11 @@ pub fn sweep(args: &SweepArgs) -> Result<(), CliError> {
         all.len(),
         verdicts.join(", "),
         ran.len(),
-        results.display()
+        std::iter::once(&results)
+            .chain(&extra)
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
     );
     let not_ok = rows.iter().filter(|r| !r.stable()).count();
     if not_ok > 0 {
@@ -472,6 +541,7 @@ pub fn sweep(args: &SweepArgs) -> Result<(), CliError> {
 /// in case order (the baseline, run in every shard, once), recomputes `change_pct` and writes
 /// `DIR/results.csv` and `DIR/sweep.json`.
 pub fn merge(args: &MergeArgs) -> Result<(), CliError> {
+    let formats = args.format.formats()?;
     let mut first: Option<(PathBuf, Manifest)> = None;
     let mut parts = Vec::new();
     for dir in &args.shards {
@@ -510,6 +580,7 @@ pub fn merge(args: &MergeArgs) -> Result<(), CliError> {
     io::ensure_dir(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     let results = args.out.join("results.csv");
     write_rows(&results, &rows)?;
+    let extra = write_results_binary(&args.out, &rows.iter().collect::<Vec<_>>(), &formats)?;
     let manifest = Manifest {
         shard: Shard::ALL.to_string(),
         ..m0
@@ -520,7 +591,11 @@ pub fn merge(args: &MergeArgs) -> Result<(), CliError> {
         "pcsim merge: {} cases from {} shard directories; wrote {}",
         rows.len(),
         args.shards.len(),
-        results.display()
+        std::iter::once(&results)
+            .chain(&extra)
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
     );
     Ok(())
 }
