@@ -435,32 +435,9 @@ pub fn write_trace_as(
     Ok(path)
 }
 
-/// Rows a full trace of `s` would have (the steps to the end of the line, one row every
-/// `output.trace_every`, and the start).
-fn expected_trace_rows(s: &Scenario) -> u64 {
-    let len = s.catenary_values().length_m() - 1e-9;
-    let steps = ((len - s.train.start_m).max(0.0) / (s.speed_m_per_s() * s.dt_s())).floor();
-    steps as u64 / u64::from(s.output.trace_every.max(1)) + 1
-}
-
 fn cmd_run(args: &ScenarioArgs, out: &Path, trace: &TraceArgs) -> Result<(), CliError> {
     let formats = trace.formats()?;
     let s = trace.scenario_args(args, &formats)?.load()?;
-    if formats.contains(&Format::Mat) {
-        // A MAT-file variable holds at most 2 GiB: refuse before running, not after.
-        let rows = expected_trace_rows(&s);
-        let bytes = 8 * rows + 256;
-        if bytes > crate::formats::mat::MAX_VARIABLE_BYTES {
-            return Err(CliError::Input(format!(
-                "--trace mat: the trace would have {rows} rows, {bytes} bytes per column, over \
-                 the {} bytes a MAT-file variable holds; raise output.trace_every \
-                 (--trace-every) to at least {}, or use --trace npz",
-                crate::formats::mat::MAX_VARIABLE_BYTES,
-                (8 * rows * u64::from(s.output.trace_every.max(1)))
-                    .div_ceil(crate::formats::mat::MAX_VARIABLE_BYTES - 256)
-            )));
-        }
-    }
     // Without a trace file the run records only the force and position its statistics need.
     let recording = if formats.is_empty() {
         Recording::Minimal

@@ -11,7 +11,7 @@
 //! |---|---|---|
 //! | floats, integers | `double` | n × 1 (a column), 1 × 1 for a scalar |
 //! | booleans | `logical` | n × 1, 1 × 1 |
-//! | text | `char` (UTF-16) | 1 × length, 0 × 0 when empty |
+//! | text | `char` (stored as UTF-8) | 1 × length in characters, 0 × 0 when empty |
 //! | a column of texts | `cell` of `char` | n × 1 |
 //!
 //! Integers become doubles because MATLAB computes with doubles; every integer the program
@@ -26,11 +26,11 @@ use std::io::{self, Write};
 
 const MI_INT8: u32 = 1;
 const MI_UINT8: u32 = 2;
-const MI_UINT16: u32 = 4;
 const MI_INT32: u32 = 5;
 const MI_UINT32: u32 = 6;
 const MI_DOUBLE: u32 = 9;
 const MI_MATRIX: u32 = 14;
+const MI_UTF8: u32 = 16;
 const MX_CELL: u32 = 1;
 const MX_CHAR: u32 = 4;
 const MX_DOUBLE: u32 = 6;
@@ -105,9 +105,9 @@ fn sub(n: u64) -> u64 {
     8 + padded(n)
 }
 
-/// UTF-16 code units of a text (MATLAB's `char`).
-fn utf16_len(s: &str) -> u64 {
-    s.encode_utf16().count() as u64
+/// Characters of a text: the length of its `char` array.
+fn char_len(s: &str) -> u64 {
+    s.chars().count() as u64
 }
 
 /// Bytes of the body of a matrix element (everything after its tag) for one array.
@@ -116,7 +116,7 @@ fn array_body_len(name_len: usize, kind: &Array) -> u64 {
     head + match kind {
         Array::Double(n) => sub(8 * n),
         Array::Logical(n) => sub(*n),
-        Array::Char(s) => sub(2 * utf16_len(s)),
+        Array::Char(s) => sub(s.len() as u64),
         Array::Cell(texts) => texts
             .iter()
             .map(|s| 8 + array_body_len(0, &Array::Char(s)))
@@ -197,15 +197,13 @@ fn write_doubles(w: &mut dyn Write, values: impl Iterator<Item = f64>, n: u64) -
 }
 
 fn write_char(w: &mut dyn Write, name: &str, s: &str) -> io::Result<()> {
-    let units: Vec<u16> = s.encode_utf16().collect();
-    let n = units.len() as u64;
+    let n = char_len(s);
     tag(w, MI_MATRIX, array_body_len(name.len(), &Array::Char(s)))?;
     let dims = if n == 0 { [0, 0] } else { [1, n] };
     matrix_head(w, MX_CHAR, 0, dims, name)?;
-    tag(w, MI_UINT16, 2 * n)?;
-    let bytes: Vec<u8> = units.iter().flat_map(|u| u.to_le_bytes()).collect();
-    w.write_all(&bytes)?;
-    pad(w, 2 * n)
+    tag(w, MI_UTF8, s.len() as u64)?;
+    w.write_all(s.as_bytes())?;
+    pad(w, s.len() as u64)
 }
 
 fn write_variable(w: &mut dyn Write, name: &str, data: &Data) -> io::Result<()> {

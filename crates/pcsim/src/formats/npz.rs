@@ -28,6 +28,13 @@ pub fn write_npz(w: &mut dyn Write, ds: &Dataset) -> io::Result<()> {
     write_zip(w, ds, false)
 }
 
+/// As [`write_npz`], with the Zip64 structures written for every member and the archive even
+/// where they are not needed (readers must accept them; tests use this to check the path that
+/// archives of 4 GiB and more take).
+pub fn write_npz_forcing_zip64(w: &mut dyn Write, ds: &Dataset) -> io::Result<()> {
+    write_zip(w, ds, true)
+}
+
 /// The NPY type string of a variable (`<f8`, `<i8`, `|b1`, `<Un`).
 pub fn descr(data: &Data) -> String {
     match data {
@@ -177,7 +184,7 @@ fn field32(v: u64, zip64: bool) -> u32 {
 
 /// Writes the archive; `force_zip64` writes every Zip64 structure even for small members (the
 /// tests use it to check the 4 GiB path on small data).
-pub(crate) fn write_zip(w: &mut dyn Write, ds: &Dataset, force_zip64: bool) -> io::Result<()> {
+fn write_zip(w: &mut dyn Write, ds: &Dataset, force_zip64: bool) -> io::Result<()> {
     let mut out = Counting { w, n: 0 };
     let mut members = Vec::with_capacity(ds.entries().len());
     for (name, data) in ds.entries() {
@@ -403,8 +410,10 @@ mod tests {
                 .map(|c| u64::from_le_bytes(c.try_into().unwrap()))
                 .collect();
             assert_eq!(back, col.map(f64::to_bits));
-            assert_eq!(&m[1].1[64..], &(-7i64).to_le_bytes());
-            assert_eq!(&m[2].1[64..], &[1, 0]);
+            let hi = npy_header("<i8", None).len();
+            assert_eq!(&m[1].1[hi..], &(-7i64).to_le_bytes());
+            let hb = npy_header("|b1", Some(2)).len();
+            assert_eq!(&m[2].1[hb..], &[1, 0]);
         }
     }
 }
