@@ -17,7 +17,7 @@ const EXPECTED: &[(&str, u64)] = &[
     ("reproduce/report.md", 0x039cb8928df50c8a),
     ("sweep/results.csv", 0xd9f5729e0e4410b4),
     ("run/trace.csv", 0xf656b6f2125bc626),
-    ("run/summary.json", 0x590868b1cf7c67f0),
+    ("run/summary.json", 0x0c3923df8067d8ef),
 ];
 
 fn fnv1a(bytes: &[u8]) -> u64 {

@@ -853,7 +853,8 @@ pub const FIELDS: &[Field] = &[
          the floor stops the learning).", "", |s| s.control.ilc.safeguard_halvings.into()),
     // [output]
     req("output.trace_every", Ty::Int, "", ints(1, 1_000_000),
-        "Write every n-th step to trace.csv (1: every step).", "",
+        "Record every n-th plant step in the trace of `pcsim run` (trace.csv, .npz or .mat; 1: \
+         every step; `--trace-every N` sets it, `--trace none` records no trace).", "",
         |s| s.output.trace_every.into()),
 ];
 
