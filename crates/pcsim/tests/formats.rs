@@ -253,7 +253,10 @@ fn npz_and_mat_hold_the_csv_and_the_summary() {
         assert_eq!(v.len(), c.len(), "{h}");
         assert!(v.iter().zip(c).all(|(a, b)| same(*a, *b)), "npz {h}");
         let m = mat_doubles(&mat, h).unwrap_or_else(|| panic!("mat {h}"));
-        assert!(m.iter().zip(c).all(|(a, b)| a.to_bits() == b.to_bits() || same(*a, *b)));
+        assert!(m
+            .iter()
+            .zip(c)
+            .all(|(a, b)| a.to_bits() == b.to_bits() || same(*a, *b)));
         assert_eq!(m.len(), c.len(), "mat {h}");
     }
     assert_eq!(z["columns"], Npy::Text(header.clone(), false));
@@ -367,7 +370,10 @@ fn a_stopped_run_writes_every_format_whole() {
     };
     assert_eq!(t.len(), cols[0].len());
     let fail_t = s["failure"]["time_s"].as_f64().unwrap();
-    assert!(*t.last().unwrap() < fail_t, "the trace ends before the failure");
+    assert!(
+        *t.last().unwrap() < fail_t,
+        "the trace ends before the failure"
+    );
     assert_eq!(z["failure_kind"], Npy::Text(vec!["end-stop".into()], true));
     assert_eq!(z["verdict"], Npy::Text(vec!["diverged".into()], true));
     let Npy::F64(sd, true) = &z["std_n"] else {
@@ -396,7 +402,13 @@ fn no_trace_writes_the_summary_only_and_removes_stale_traces() {
         serde_json::json!({"files": [], "rows": 0, "every": 1})
     );
     // The statistics do not depend on what is recorded.
-    for k in ["std_n", "mean_n", "max_n", "growth_ratio", "max_support_uplift_mm"] {
+    for k in [
+        "std_n",
+        "mean_n",
+        "max_n",
+        "growth_ratio",
+        "max_support_uplift_mm",
+    ] {
         assert_eq!(with[k], without[k], "{k}");
     }
     let _ = std::fs::remove_dir_all(&d);
@@ -431,7 +443,13 @@ fn bad_trace_options_are_refused_with_nothing_written() {
         &["--trace-every", "2", "--set", "output.trace_every=2"],
     );
     assert_eq!(r.code, 0, "{}", r.stderr);
-    let r = pcsim(&["sweep", "--out", d.join("sw").to_str().unwrap(), "--format", "pdf"]);
+    let r = pcsim(&[
+        "sweep",
+        "--out",
+        d.join("sw").to_str().unwrap(),
+        "--format",
+        "pdf",
+    ]);
     assert_eq!(r.code, 2);
     assert!(r.stderr.contains("--format = \"pdf\""), "{}", r.stderr);
     let _ = std::fs::remove_dir_all(&d);
@@ -460,7 +478,10 @@ fn zip64_archives_load_in_numpy() {
     std::fs::write(&p, &bytes).unwrap();
     assert_eq!(read_npz(&p)["s"], Npy::Text(vec!["σ ok".into()], true));
     if !py.exists() {
-        eprintln!("skipped: no venv at {} (scripts/python-env.sh)", py.display());
+        eprintln!(
+            "skipped: no venv at {} (scripts/python-env.sh)",
+            py.display()
+        );
         return;
     }
     let code = "import sys, numpy as np\n\
@@ -478,5 +499,75 @@ fn zip64_archives_load_in_numpy() {
         "numpy: {}",
         String::from_utf8_lossy(&o.stderr)
     );
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn sweeps_write_the_results_table_in_the_formats_asked_for() {
+    let d = scratch("sweep");
+    let spec = d.join("spec.toml");
+    std::fs::write(
+        &spec,
+        "controllers = [\"pid\"]\nmodes = [\"sensor\"]\ndelays_ms = [0, 20]\n\
+         set = [\"control.gain_scale=0.1\"]\n",
+    )
+    .unwrap();
+    let out = d.join("sw");
+    let sweep = |formats: &str| {
+        let mut a = vec![
+            "sweep",
+            "--spec",
+            spec.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--format",
+            formats,
+        ];
+        a.extend_from_slice(&SMALL);
+        pcsim(&a)
+    };
+    let r = sweep("npz,mat");
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let listed = files(&out);
+    for f in ["results.csv", "results.mat", "results.npz"] {
+        assert!(listed.contains(&f.to_string()), "{listed:?}");
+    }
+    let rows = pcsim::commands::sweep::read_rows(&out.join("results.csv")).unwrap();
+    let z = read_npz(&out.join("results.npz"));
+    let names: Vec<&str> = z.keys().map(String::as_str).collect();
+    let mut header = pcs_sim::case::HEADER.to_vec();
+    header.sort();
+    assert_eq!(names, header);
+    assert_eq!(
+        z["case"],
+        Npy::I64(rows.iter().map(|r| r.case as i64).collect(), false)
+    );
+    let Npy::F64(sd, false) = &z["std_n"] else {
+        panic!()
+    };
+    assert!(sd.iter().zip(&rows).all(|(a, r)| same(*a, r.std_n)));
+    assert_eq!(
+        z["verdict"],
+        Npy::Text(
+            rows.iter().map(|r| r.verdict.name().to_string()).collect(),
+            false
+        )
+    );
+    let mat = std::fs::read(out.join("results.mat")).unwrap();
+    assert_eq!(
+        mat_doubles(&mat, "case_index").unwrap(),
+        rows.iter().map(|r| r.case as f64).collect::<Vec<_>>()
+    );
+    assert!(
+        mat_doubles(&mat, "case").is_none(),
+        "`case` is a MATLAB keyword"
+    );
+    // The next sweep into the directory without them removes the earlier binary tables.
+    let r = sweep("csv");
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let listed = files(&out);
+    assert!(!listed
+        .iter()
+        .any(|f| f.starts_with("results.") && f != "results.csv"));
     let _ = std::fs::remove_dir_all(&d);
 }

@@ -297,12 +297,17 @@ mod tests {
             .push("ok", Data::Bools(vec![true, false, true]))
             .push("verdict", Data::Text("contact-loss".into()))
             .push("empty", Data::Text(String::new()))
-            .push("reason", Data::Texts(vec!["".into(), "σ grows ×1.57".into()]));
+            .push(
+                "reason",
+                Data::Texts(vec!["".into(), "σ grows ×1.57".into()]),
+            );
         let mut bytes = Vec::new();
         write_mat(&mut bytes, &ds, "test").unwrap();
         let els = walk(&bytes);
-        let got: Vec<(&str, u32, [i32; 2])> =
-            els.iter().map(|(n, c, d, _)| (n.as_str(), *c, *d)).collect();
+        let got: Vec<(&str, u32, [i32; 2])> = els
+            .iter()
+            .map(|(n, c, d, _)| (n.as_str(), *c, *d))
+            .collect();
         assert_eq!(
             got,
             [

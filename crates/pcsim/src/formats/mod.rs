@@ -142,7 +142,10 @@ impl<'a> Dataset<'a> {
     /// names are the program's own, so that is a programming error.
     pub fn push(&mut self, name: impl Into<String>, data: Data<'a>) -> &mut Self {
         let name = name.into();
-        assert!(valid_name(&name), "variable name {name:?} is not an identifier");
+        assert!(
+            valid_name(&name),
+            "variable name {name:?} is not an identifier"
+        );
         assert!(
             self.get(&name).is_none(),
             "variable name {name:?} is used twice"

@@ -223,7 +223,9 @@ fn write_zip(w: &mut dyn Write, ds: &Dataset, force_zip64: bool) -> io::Result<(
         out.write_all(&header)?;
         emit(data, &mut |b| out.write_all(b))?;
         if out.n != offset + 30 + fname.len() as u64 + if big { 20 } else { 0 } + size {
-            return Err(io::Error::other("npz: a member's size does not match its data"));
+            return Err(io::Error::other(
+                "npz: a member's size does not match its data",
+            ));
         }
         members.push(Member {
             name: fname,

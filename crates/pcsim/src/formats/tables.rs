@@ -24,7 +24,10 @@ pub fn trace_columns(r: &RunOutput) -> Vec<(&'static str, Cow<'_, [f64]>)> {
         ("time_s", s(&t.time_s, n)),
         ("position_m", s(&t.position_m, n)),
         ("contact_force_n", s(&t.contact_force_n, n)),
-        ("contact_force_filtered_n", s(&t.contact_force_filtered_n, n)),
+        (
+            "contact_force_filtered_n",
+            s(&t.contact_force_filtered_n, n),
+        ),
         ("head_displacement_m", s(&t.head_displacement_m, n)),
         ("wire_displacement_m", s(&t.wire_displacement_m, n)),
         ("control_torque_nm", s(&t.control_torque_nm, n)),
@@ -38,7 +41,10 @@ pub fn trace_columns(r: &RunOutput) -> Vec<(&'static str, Cow<'_, [f64]>)> {
             .into_iter()
             .enumerate()
         {
-            cols.push((name, Cow::Owned(t.gains.iter().take(n).map(|g| g[k]).collect())));
+            cols.push((
+                name,
+                Cow::Owned(t.gains.iter().take(n).map(|g| g[k]).collect()),
+            ));
         }
     }
     cols
@@ -68,7 +74,10 @@ pub fn trace_dataset<'a>(sum: &Summary<'_>, r: &'a RunOutput) -> Dataset<'a> {
         .push("completed", Data::Bool(sum.completed))
         .push("failure_kind", text(fail.map_or("", |f| f.kind)))
         .push("failure_time_s", f(fail.map_or(f64::NAN, |f| f.time_s)))
-        .push("failure_position_m", f(fail.map_or(f64::NAN, |f| f.position_m)))
+        .push(
+            "failure_position_m",
+            f(fail.map_or(f64::NAN, |f| f.position_m)),
+        )
         .push(
             "failure_message",
             text(fail.map_or("", |f| f.message.as_str())),
