@@ -267,10 +267,9 @@ fn undamped_free_vibration_conserves_energy() {
     let integ = cat.integrator(5e-4);
     let mut s = cat.state_under_static_force(2.3 * p.span_m, 150.0);
     let energy = |s: &pcs_model::catenary::CatenaryState| -> f64 {
-        s.q.iter()
-            .zip(&s.v)
-            .zip(&omega)
-            .map(|((q, v), w)| 0.5 * (v * v + w * w * q * q))
+        (0..s.modes())
+            .map(|n| (s.modal_displacement(n), s.modal_velocity(n), omega[n]))
+            .map(|(q, v, w)| 0.5 * (v * v + w * w * q * q))
             .sum()
     };
     // The first step ramps the released force to zero; free vibration from then on.
@@ -390,4 +389,59 @@ fn short_run_converges_in_modes_and_step() {
     assert!(s0 > 1.0, "σ {s0} N is implausibly small");
     assert!((s_modes / s0 - 1.0).abs() < 0.005);
     assert!((s_dt / s0 - 1.0).abs() < 0.005);
+}
+
+/// The step commits its force lazily (in the next step's pass). A run whose state is made
+/// explicit after every step, or that switches to another integrator half way, must give the
+/// same wire responses, node displacements and modal state, bit for bit, in both contact paths.
+#[test]
+fn deferred_commit_gives_the_same_bits_as_an_explicit_state() {
+    let mut p = base(6);
+    p.modes = ModeSelection::Count(23); // not a multiple of four: a partial last block
+
+    let cat = Catenary::try_new(p.clone()).unwrap();
+    let nm = cat.modes();
+    let (speed, dt) = (55.6, 5e-4);
+    let (a, b) = (cat.integrator(dt), cat.integrator(dt));
+    let node = cat.mesh().support_nodes[3];
+    for with_rate in [false, true] {
+        // explicit: every step starts from an explicit state; switch: integrator `b` from
+        // step 100 on (its coefficients are equal but not shared with `a`'s states).
+        let run = |explicit: bool, switch: bool| -> Vec<u64> {
+            let x0 = 1.3 * p.span_m;
+            let mut s = cat.state_under_static_force(x0, 110.0);
+            let mut out = Vec::new();
+            for k in 1..=300u32 {
+                let integ = if switch && k >= 100 { &b } else { &a };
+                let x = x0 + speed * dt * k as f64;
+                let w = integ.predict(&cat, &mut s, x, speed, with_rate);
+                let f = 110.0 + 2e4 * w.height0 + 5.0 * (0.05 * k as f64).sin();
+                integ.commit(&mut s, f);
+                if explicit {
+                    let _ = s.modal_state_mut();
+                }
+                out.extend([w.height0, w.height_per_n, w.rate0, w.rate_per_n].map(f64::to_bits));
+                out.push(cat.node_displacement(&s, node).to_bits());
+                out.push(cat.displacement_at(&s, x).to_bits());
+            }
+            out.extend((0..nm).map(|n| s.modal_displacement(n).to_bits()));
+            out.extend((0..nm).map(|n| s.modal_velocity(n).to_bits()));
+            out
+        };
+        let lazy = run(false, false);
+        assert_eq!(lazy, run(true, false), "contact damping {with_rate}");
+        assert_eq!(lazy, run(false, true), "contact damping {with_rate}");
+        // A state cloned between steps continues as the original does.
+        let x0 = 1.3 * p.span_m;
+        let mut s = cat.state_under_static_force(x0, 110.0);
+        for k in 1..=10u32 {
+            a.predict(&cat, &mut s, x0 + speed * dt * k as f64, speed, with_rate);
+            a.commit(&mut s, 100.0 + k as f64);
+        }
+        let mut t = s.clone();
+        let x = x0 + speed * dt * 11.0;
+        let w1 = a.predict(&cat, &mut s, x, speed, with_rate);
+        let w2 = a.predict(&cat, &mut t, x, speed, with_rate);
+        assert_eq!(w1, w2);
+    }
 }

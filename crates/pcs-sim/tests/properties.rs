@@ -208,11 +208,14 @@ fn the_unforced_catenary_loses_energy_monotonically_as_the_analytic_decay() {
             let mut st = cat.state_under_static_force(x, 0.0);
             let q0 = 1.0e-3;
             for &n in &excite {
-                st.q[n] = q0 / (1.0 + n as f64);
+                st.modal_state_mut().0[n] = q0 / (1.0 + n as f64);
             }
             let energy = |st: &pcs_model::catenary::CatenaryState| -> f64 {
                 (0..nm)
-                    .map(|n| 0.5 * (st.v[n] * st.v[n] + omega[n] * omega[n] * st.q[n] * st.q[n]))
+                    .map(|n| {
+                        let (q, v) = (st.modal_displacement(n), st.modal_velocity(n));
+                        0.5 * (v * v + omega[n] * omega[n] * q * q)
+                    })
                     .sum()
             };
             let e0 = energy(&st);
@@ -237,11 +240,11 @@ fn the_unforced_catenary_loses_energy_monotonically_as_the_analytic_decay() {
                     );
                     let scale = q0 / (1.0 + n as f64);
                     assert!(
-                        (st.q[n] - q).abs() <= 1e-9 * scale
-                            && (st.v[n] - v).abs() <= 1e-9 * scale * omega[n],
+                        (st.modal_displacement(n) - q).abs() <= 1e-9 * scale
+                            && (st.modal_velocity(n) - v).abs() <= 1e-9 * scale * omega[n],
                         "{preset} mode {n} step {k}: q {} vs {q}, v {} vs {v}",
-                        st.q[n],
-                        st.v[n]
+                        st.modal_displacement(n),
+                        st.modal_velocity(n)
                     );
                 }
             }

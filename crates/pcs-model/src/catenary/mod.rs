@@ -27,6 +27,8 @@
 //! varying linearly over the step ([`crate::lti`]), so no mode, however stiff, limits the step.
 
 pub mod banded;
+pub mod floor;
+mod kernel;
 pub mod profile;
 pub mod sag;
 
@@ -36,6 +38,7 @@ use crate::{check_non_negative, check_positive, ModelError, GRAVITY};
 use banded::{lowest_eigenpairs_rows, SymBand};
 use profile::WireProfile;
 use sag::StaticSag;
+use std::sync::Arc;
 
 /// How many modes to keep.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -348,19 +351,6 @@ fn assemble(p: &CatenaryParams, mesh: &Mesh, dofs: &Dofs) -> (SymBand, SymBand) 
         }
     }
     (k, m)
-}
-
-/// Per-mode transition coefficients for one step (exact, first-order-hold force).
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-struct ModeStep {
-    p11: f64,
-    p12: f64,
-    p21: f64,
-    p22: f64,
-    g0q: f64,
-    g0v: f64,
-    g1q: f64,
-    g1v: f64,
 }
 
 /// The immutable catenary model: mesh, modes, static sag and irregularities.
@@ -852,18 +842,38 @@ impl Catenary {
     }
 
     /// Dynamic displacement (about the static state) at mesh node `node`, m.
+    ///
+    /// # Panics
+    /// Between `predict` and `commit` of a step.
     pub fn node_displacement(&self, state: &CatenaryState, node: usize) -> f64 {
         // Four partial sums (by mode index modulo 4, a fixed order): called in the time loop
         // for the supports next to the pantograph.
-        let (w, q) = (self.w_at(node), &state.q[..self.omega.len()]);
-        let mut acc = [0.0f64; 4];
-        for (m, (a, b)) in w.iter().zip(q).enumerate() {
-            acc[m & 3] += a * b;
+        let w = self.w_at(node);
+        match state.phase {
+            Phase::Explicit => kernel::node_sum(
+                w,
+                &[],
+                kernel::Start::Explicit {
+                    q: &state.q,
+                    v: &state.v,
+                    fp: &state.fprev,
+                },
+                &[],
+            ),
+            Phase::Implicit(f) => kernel::node_sum(
+                w,
+                state
+                    .coeffs
+                    .as_deref()
+                    .expect("an implicit state has coefficients"),
+                kernel::Start::Implicit { f },
+                &state.free,
+            ),
+            Phase::Predicted => panic!("the catenary state was read between predict and commit"),
         }
-        (acc[0] + acc[1]) + (acc[2] + acc[3])
     }
 
-    /// Dynamic displacement at x, m.
+    /// Dynamic displacement at x, m. Panics between `predict` and `commit` of a step.
     pub fn displacement_at(&self, state: &CatenaryState, x: f64) -> f64 {
         let e = self.locate(x, 0);
         let (n, _) = self.shape(e, x);
@@ -877,38 +887,37 @@ impl Catenary {
         );
         for m in 0..nm {
             let phi = n[0] * wi[m] + n[1] * ti[m] + n[2] * wj[m] + n[3] * tj[m];
-            s += phi * state.q[m];
+            s += phi * state.modal_displacement(m);
         }
         s
     }
 
     /// Precomputes the per-step transition coefficients for step `dt` (s).
     pub fn integrator(&self, dt: f64) -> CatenaryIntegrator {
-        let coeffs = self
-            .omega
-            .iter()
-            .zip(&self.zeta)
-            .map(|(&om, &z)| {
-                let mut a = Dense::zeros(2, 2);
-                a.set(0, 1, 1.0);
-                a.set(1, 0, -om * om);
-                a.set(1, 1, -2.0 * z * om);
-                let mut b = Dense::zeros(2, 1);
-                b.set(1, 0, 1.0);
-                let d = Discretised::new(&a, &b, dt);
-                ModeStep {
-                    p11: d.phi.get(0, 0),
-                    p12: d.phi.get(0, 1),
-                    p21: d.phi.get(1, 0),
-                    p22: d.phi.get(1, 1),
-                    g0q: d.gamma0.get(0, 0),
-                    g0v: d.gamma0.get(1, 0),
-                    g1q: d.gamma1.get(0, 0),
-                    g1v: d.gamma1.get(1, 0),
-                }
-            })
-            .collect();
-        CatenaryIntegrator { coeffs, dt }
+        let nm = self.modes();
+        let mut blocks = vec![kernel::CoeffBlock::default(); nm.div_ceil(kernel::LANES)];
+        for (m, (&om, &z)) in self.omega.iter().zip(&self.zeta).enumerate() {
+            let mut a = Dense::zeros(2, 2);
+            a.set(0, 1, 1.0);
+            a.set(1, 0, -om * om);
+            a.set(1, 1, -2.0 * z * om);
+            let mut b = Dense::zeros(2, 1);
+            b.set(1, 0, 1.0);
+            let d = Discretised::new(&a, &b, dt);
+            let (blk, l) = (&mut blocks[m / kernel::LANES], m % kernel::LANES);
+            blk.p11[l] = d.phi.get(0, 0);
+            blk.p12[l] = d.phi.get(0, 1);
+            blk.p21[l] = d.phi.get(1, 0);
+            blk.p22[l] = d.phi.get(1, 1);
+            blk.g0q[l] = d.gamma0.get(0, 0);
+            blk.g0v[l] = d.gamma0.get(1, 0);
+            blk.g1q[l] = d.gamma1.get(0, 0);
+            blk.g1v[l] = d.gamma1.get(1, 0);
+        }
+        CatenaryIntegrator {
+            blocks: blocks.into(),
+            dt,
+        }
     }
 
     /// A state at rest in the static equilibrium under an upward force `f` (N) at `x` (m):
@@ -927,9 +936,9 @@ impl Catenary {
             q,
             v: vec![0.0; nm],
             fprev,
-            qp: vec![0.0; nm],
-            vp: vec![0.0; nm],
-            phi,
+            free: vec![kernel::FreeBlock::default(); nm.div_ceil(kernel::LANES)],
+            phase: Phase::Explicit,
+            coeffs: None,
             cursor: self.locate(x, 0),
         }
     }
@@ -946,25 +955,124 @@ pub struct SpectrumCheck {
     pub worst_pair: (usize, usize),
 }
 
-/// Mutable modal state of a catenary run, with the scratch buffers of the step.
+/// Mutable modal state of a catenary run.
+///
+/// Between steps the state is held in one of two forms. At construction it is *explicit*: the
+/// modal displacements, velocities and forces. After a step it is *implicit*: the free response
+/// of the last step and its force, which the next step commits in the same pass as its prediction
+/// (so a step makes one pass over the modes instead of two, see `kernel`). Both forms give the
+/// same modal state to the bit; [`CatenaryState::modal_displacement`] and
+/// [`CatenaryState::modal_velocity`] read it in either form.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CatenaryState {
-    /// Modal displacements q_n, m √kg.
-    pub q: Vec<f64>,
-    /// Modal velocities, m √kg / s.
-    pub v: Vec<f64>,
-    /// Modal force at the start of the step, φ_n(x_n) F_n, N/√kg.
+    /// Explicit start state (valid in [`Phase::Explicit`]): modal displacements q_n (m √kg),
+    /// velocities (m √kg / s) and forces φ_n(x) F (N/√kg).
+    q: Vec<f64>,
+    v: Vec<f64>,
     fprev: Vec<f64>,
-    qp: Vec<f64>,
-    vp: Vec<f64>,
-    phi: Vec<f64>,
+    /// Free response and mode shapes of the last predicted step, in blocks of four modes.
+    free: Vec<kernel::FreeBlock>,
+    phase: Phase,
+    /// The coefficients the implicit state was committed with (shared with its integrator).
+    coeffs: Option<Arc<[kernel::CoeffBlock]>>,
     cursor: usize,
+}
+
+/// Which form a [`CatenaryState`] is in.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Phase {
+    /// q, v, fprev hold the state.
+    Explicit,
+    /// The state is the free response in `free` plus the committed force (N), not yet applied.
+    Implicit(f64),
+    /// Between `predict` and `commit`: the step's start state has been consumed.
+    Predicted,
+}
+
+impl CatenaryState {
+    /// Number of modes.
+    pub fn modes(&self) -> usize {
+        self.q.len()
+    }
+
+    /// The state of mode `n` as `(q, q̇, modal force)`.
+    ///
+    /// # Panics
+    /// Between [`CatenaryIntegrator::predict`] and [`CatenaryIntegrator::commit`] (the state of
+    /// a half-made step is not defined).
+    fn mode(&self, n: usize) -> [f64; 3] {
+        match self.phase {
+            Phase::Explicit => [self.q[n], self.v[n], self.fprev[n]],
+            Phase::Implicit(f) => {
+                let c = self
+                    .coeffs
+                    .as_deref()
+                    .expect("an implicit state has coefficients");
+                kernel::committed(c, &self.free, f, n)
+            }
+            Phase::Predicted => {
+                panic!("the catenary state was read between predict and commit")
+            }
+        }
+    }
+
+    /// Modal displacement q_n, m √kg. Panics between `predict` and `commit`.
+    pub fn modal_displacement(&self, n: usize) -> f64 {
+        self.mode(n)[0]
+    }
+
+    /// Modal velocity q̇_n, m √kg / s. Panics between `predict` and `commit`.
+    pub fn modal_velocity(&self, n: usize) -> f64 {
+        self.mode(n)[1]
+    }
+
+    /// The modal displacements and velocities, for setting an initial state by hand (the modal
+    /// forces are kept). Makes the state explicit first. Panics between `predict` and `commit`.
+    pub fn modal_state_mut(&mut self) -> (&mut [f64], &mut [f64]) {
+        self.make_explicit();
+        (&mut self.q, &mut self.v)
+    }
+
+    /// Applies a committed force (implicit → explicit form): the commit pass of a two-pass step.
+    fn make_explicit(&mut self) {
+        if let Phase::Implicit(_) = self.phase {
+            for n in 0..self.q.len() {
+                let [q, v, f] = self.mode(n);
+                self.q[n] = q;
+                self.v[n] = v;
+                self.fprev[n] = f;
+            }
+            self.phase = Phase::Explicit;
+        }
+        assert!(
+            self.phase == Phase::Explicit,
+            "the catenary state was read between predict and commit"
+        );
+    }
+
+    /// Readies the state for the next pass with coefficients `c`: returns the committed force
+    /// if the pass can start from the implicit form, `None` if it starts from the explicit one.
+    fn prepare(&mut self, c: &Arc<[kernel::CoeffBlock]>) -> Option<f64> {
+        match self.phase {
+            Phase::Implicit(f) if self.coeffs.as_ref().is_some_and(|k| Arc::ptr_eq(k, c)) => Some(f),
+            Phase::Predicted => panic!(
+                "CatenaryIntegrator::predict called twice without commit (a step is predict, then commit)"
+            ),
+            _ => {
+                // Explicit, or committed by another integrator (another dt): apply it first.
+                self.make_explicit();
+                None
+            }
+        }
+    }
 }
 
 /// The catenary's step for a fixed dt: predict the wire response, then commit the force.
 #[derive(Debug, Clone)]
 pub struct CatenaryIntegrator {
-    coeffs: Vec<ModeStep>,
+    /// Transition coefficients in blocks of [`kernel::LANES`] modes (the last block padded
+    /// with zeros); shared with the states it commits.
+    blocks: Arc<[kernel::CoeffBlock]>,
     dt: f64,
 }
 
@@ -977,6 +1085,9 @@ impl CatenaryIntegrator {
     /// First half of a step: the wire height and rate at `x_next` (the contact point at the end
     /// of the step) as affine functions of the end-of-step contact force. `speed` (m/s) adds the
     /// convective rate v·∂y/∂x, needed only with contact damping (`with_rate`).
+    ///
+    /// A step is `predict`, then [`Self::commit`], once each: `predict` consumes the state at the
+    /// start of the step (it panics if called again before `commit`).
     #[inline]
     pub fn predict(
         &self,
@@ -989,35 +1100,29 @@ impl CatenaryIntegrator {
         let e = cat.locate(x_next, s.cursor);
         s.cursor = e;
         let (n, d) = cat.shape(e, x_next);
-        let nm = cat.modes();
-        let wi = cat.w_at(e);
-        let ti = cat.th_at(e);
-        let wj = cat.w_at(e + 1);
-        let tj = cat.th_at(e + 1);
-        let (mut y, mut g) = (0.0, 0.0);
+        let rows = kernel::Rows {
+            wi: cat.w_at(e),
+            ti: cat.th_at(e),
+            wj: cat.w_at(e + 1),
+            tj: cat.th_at(e + 1),
+        };
         let (static_h, static_slope) = cat.static_height(x_next);
+        let at = kernel::Contact {
+            n,
+            rate: with_rate.then_some((d, speed)),
+        };
+        let start = match s.prepare(&self.blocks) {
+            Some(f) => kernel::Start::Implicit { f },
+            None => kernel::Start::Explicit {
+                q: &s.q,
+                v: &s.v,
+                fp: &s.fprev,
+            },
+        };
+        let [y, g, r, gr] = kernel::predict(&self.blocks, &rows, &at, start, &mut s.free);
+        s.phase = Phase::Predicted;
+        let g = g + cat.residual_at(e, x_next);
         if !with_rate {
-            // Four independent partial sums let the compiler keep several modes in flight (the
-            // order of summation is fixed, so the result is deterministic).
-            let mut ys = [0.0f64; 4];
-            let mut gs = [0.0f64; 4];
-            let coeffs = &self.coeffs[..nm];
-            let (q, v, fp) = (&s.q[..nm], &s.v[..nm], &s.fprev[..nm]);
-            let (sphi, sqp, svp) = (&mut s.phi[..nm], &mut s.qp[..nm], &mut s.vp[..nm]);
-            for m in 0..nm {
-                let c = &coeffs[m];
-                let phi = n[0] * wi[m] + n[1] * ti[m] + n[2] * wj[m] + n[3] * tj[m];
-                let qp = c.p11 * q[m] + c.p12 * v[m] + c.g0q * fp[m];
-                let vp = c.p21 * q[m] + c.p22 * v[m] + c.g0v * fp[m];
-                sphi[m] = phi;
-                sqp[m] = qp;
-                svp[m] = vp;
-                ys[m & 3] += phi * qp;
-                gs[m & 3] += phi * phi * c.g1q;
-            }
-            y = (ys[0] + ys[1]) + (ys[2] + ys[3]);
-            g = (gs[0] + gs[1]) + (gs[2] + gs[3]);
-            let g = g + cat.residual_at(e, x_next);
             return Affine {
                 height0: static_h + y,
                 height_per_n: g,
@@ -1025,22 +1130,6 @@ impl CatenaryIntegrator {
                 rate_per_n: 0.0,
             };
         }
-        let (mut r, mut gr) = (0.0, 0.0);
-        for m in 0..nm {
-            let c = &self.coeffs[m];
-            let phi = n[0] * wi[m] + n[1] * ti[m] + n[2] * wj[m] + n[3] * tj[m];
-            let dphi = d[0] * wi[m] + d[1] * ti[m] + d[2] * wj[m] + d[3] * tj[m];
-            let qp = c.p11 * s.q[m] + c.p12 * s.v[m] + c.g0q * s.fprev[m];
-            let vp = c.p21 * s.q[m] + c.p22 * s.v[m] + c.g0v * s.fprev[m];
-            s.phi[m] = phi;
-            s.qp[m] = qp;
-            s.vp[m] = vp;
-            y += phi * qp;
-            g += phi * phi * c.g1q;
-            r += phi * vp + speed * dphi * qp;
-            gr += phi * phi * c.g1v + speed * dphi * phi * c.g1q;
-        }
-        let g = g + cat.residual_at(e, x_next);
         Affine {
             height0: static_h + y,
             height_per_n: g,
@@ -1049,17 +1138,24 @@ impl CatenaryIntegrator {
         }
     }
 
-    /// Second half of a step: applies the solved end-of-step contact force `f` (N).
+    /// Second half of a step: applies the solved end-of-step contact force `f` (N). The force
+    /// is applied to the modes in the next step's pass (the state reads the same either way).
+    ///
+    /// # Panics
+    /// Without a [`Self::predict`] of the step before it.
     #[inline]
     pub fn commit(&self, s: &mut CatenaryState, f: f64) {
-        let nm = self.coeffs.len();
-        let (phi, qp, vp) = (&s.phi[..nm], &s.qp[..nm], &s.vp[..nm]);
-        let (q, v, fp) = (&mut s.q[..nm], &mut s.v[..nm], &mut s.fprev[..nm]);
-        for (m, c) in self.coeffs.iter().enumerate() {
-            let fm = phi[m] * f;
-            q[m] = qp[m] + c.g1q * fm;
-            v[m] = vp[m] + c.g1v * fm;
-            fp[m] = fm;
+        assert!(
+            matches!(s.phase, Phase::Predicted | Phase::Implicit(_)),
+            "CatenaryIntegrator::commit without predict (a step is predict, then commit)"
+        );
+        if !s
+            .coeffs
+            .as_ref()
+            .is_some_and(|k| Arc::ptr_eq(k, &self.blocks))
+        {
+            s.coeffs = Some(Arc::clone(&self.blocks));
         }
+        s.phase = Phase::Implicit(f);
     }
 }

@@ -4,10 +4,15 @@
 //! pool (every core), and their times are reported apart. The whole-run rows time what
 //! `pcsim run` does (modes, identification where needed, time loop with the full trace), and a
 //! DMC-Fuzzy-PID run whose model is read from a file (`control.dmc.step_response_csv`) instead.
+//!
+//! The second table is per mode-step (one mode advanced by one time step): the modal kernel
+//! alone and the time loops, each beside the floor of the kernel estimated on this machine in
+//! the same run (`pcs_model::catenary::floor`, `docs/performance.md`).
 
 use crate::cli::CliError;
 use pcs_control::fuzzy::FuzzyPidConfig;
 use pcs_control::{ControlInput, Controller};
+use pcs_model::catenary::{floor, Catenary};
 use pcs_sim::run::{run_on, run_on_with_model, Recording};
 use pcs_sim::scenario::Scenario;
 use std::time::Instant;
@@ -27,6 +32,80 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 fn scenario(pairs: &[(&str, &str)]) -> Result<Scenario, CliError> {
     Scenario::from_toml_with_overrides(None, pairs).map_err(|e| CliError::Input(e.to_string()))
+}
+
+/// The catenary's modal kernel alone (no pantograph): `steps` steps over the line at the
+/// scenario's speed and step, the force a smooth function of time; returns the wall time and a
+/// checksum.
+fn kernel_alone(cat: &Catenary, s: &Scenario, with_rate: bool, steps: usize) -> (f64, f64) {
+    let (dt, speed) = (s.dt_s(), s.speed_m_per_s());
+    let integ = cat.integrator(dt);
+    let x0 = 0.25 * cat.length_m();
+    let mut st = cat.state_under_static_force(x0, 100.0);
+    let mut acc = 0.0;
+    let t0 = Instant::now();
+    for k in 1..=steps {
+        let x = x0 + speed * dt * k as f64;
+        let wire = integ.predict(cat, &mut st, x, speed, with_rate);
+        let f = 100.0 + 10.0 * (k as f64 * 0.01).sin() + 1e3 * wire.height0.clamp(-0.01, 0.01);
+        integ.commit(&mut st, f);
+        acc += wire.height_per_n + wire.rate_per_n;
+    }
+    (t0.elapsed().as_secs_f64(), std::hint::black_box(acc))
+}
+
+/// The floor of one mode-step on this machine (ns) for `modes` modes, and its three parts:
+/// arithmetic at the probed peak, memory traffic over the kernel's working set, and the
+/// serial-sum latency. Each probe is the fastest of `n` timings.
+struct Floor {
+    arithmetic_ns: f64,
+    memory_ns: f64,
+    serial_ns: f64,
+    working_set_kib: f64,
+}
+
+impl Floor {
+    fn probe(modes: usize, n: usize) -> Self {
+        let best = |f: &mut dyn FnMut() -> f64| -> f64 {
+            (0..n.max(3))
+                .map(|_| {
+                    let t0 = Instant::now();
+                    std::hint::black_box(f());
+                    t0.elapsed().as_secs_f64()
+                })
+                .fold(f64::INFINITY, f64::min)
+        };
+        let iters = 2_000_000;
+        let per_mul = best(&mut || floor::arithmetic_probe(iters))
+            / (iters * floor::ARITHMETIC_PROBE_MULTIPLIES) as f64;
+        let adds = 8_000_000;
+        let per_add = best(&mut || floor::add_latency_probe(adds)) / adds as f64;
+        let blocks = modes.div_ceil(4);
+        let ro = vec![1.0f64; 48 * blocks];
+        let mut rw = vec![0.0f64; 12 * blocks];
+        let passes = 2000;
+        let per_mode = best(&mut || {
+            let mut c = 0.0;
+            for _ in 0..passes {
+                c += floor::stream_probe(&ro, &mut rw);
+            }
+            c
+        }) / (passes * 4 * blocks) as f64;
+        let bytes = floor::FRICTIONLESS.bytes_read as usize * modes;
+        Floor {
+            arithmetic_ns: per_mul * 1e9,
+            memory_ns: per_mode * 1e9,
+            serial_ns: per_add * 1e9,
+            working_set_kib: bytes as f64 / 1024.0,
+        }
+    }
+
+    /// The floor of a mode-step of cost `c`, ns.
+    fn of(&self, c: &floor::ModeStepCost) -> f64 {
+        (c.multiplies as f64 * self.arithmetic_ns)
+            .max(self.memory_ns)
+            .max(c.serial_adds as f64 * self.serial_ns)
+    }
 }
 
 /// Runs the benchmarks and prints a table.
@@ -54,6 +133,7 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
         ("control.controller", "dmc-fuzzy-pid"),
         ("control.gain_scale", "0.1"),
     ])?;
+    let damped = scenario(&[("contact.damping_n_s_per_m", "50")])?;
     let plant = pcs_sim::build::plant(&dmcf, cat.clone())?;
     let mut t_idents = Vec::new();
     let mut model = None;
@@ -79,11 +159,12 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
     let t_ident1 = median(t_idents1);
     // The four configurations are run round-robin, so that a burst of load on this shared
     // machine hits all of them alike and the ratios stay meaningful.
-    let configs: [(&Scenario, Option<&pcs_sim::identify::StepResponse>); 4] = [
+    let configs: [(&Scenario, Option<&pcs_sim::identify::StepResponse>); 5] = [
         (&base, None),
         (&mb, None),
         (&pid, None),
         (&dmcf, Some(&model)),
+        (&damped, None),
     ];
     let mut walls = vec![Vec::new(); configs.len()];
     let (mut steps, mut sim) = (0, 0.0);
@@ -133,12 +214,21 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
     let (whole_mb, whole_dmcf, whole_file) =
         (median(whole_mb), median(whole_dmcf), median(whole_file));
     let mut med = walls.into_iter().map(median);
-    let (w_lumped, w_mb, w_pid, w_dmcf) = (
+    let (w_lumped, w_mb, w_pid, w_dmcf, w_damped) = (
+        med.next().unwrap_or(f64::NAN),
         med.next().unwrap_or(f64::NAN),
         med.next().unwrap_or(f64::NAN),
         med.next().unwrap_or(f64::NAN),
         med.next().unwrap_or(f64::NAN),
     );
+    // The modal kernel alone, both paths interleaved, and the floor probes.
+    let (mut k_plain, mut k_rate) = (Vec::new(), Vec::new());
+    let kernel_steps = steps as usize;
+    for _ in 0..n {
+        k_plain.push(kernel_alone(&cat, &base, false, kernel_steps).0);
+        k_rate.push(kernel_alone(&cat, &base, true, kernel_steps).0);
+    }
+    let floor = Floor::probe(modes, n);
     // Controller updates.
     let ts = base.sample_time_s();
     let per_update = |c: &mut dyn Controller| -> f64 {
@@ -254,6 +344,62 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
     row(
         &format!("DMC-Fuzzy-PID update (N = {}), µs", model.mean.len()),
         format!("{:.3}", u_dmcf * 1e6),
+    );
+    let per = |wall: f64, steps: usize| wall / steps as f64 / modes as f64 * 1e9;
+    let (f_plain, f_rate) = (
+        floor.of(&floor::FRICTIONLESS),
+        floor.of(&floor::CONTACT_DAMPING),
+    );
+    println!();
+    println!(
+        "  per mode-step ({modes} modes; floor of the modal kernel on this machine, see docs/performance.md)"
+    );
+    println!(
+        "  {:<52}{:>10}{:>10}{:>10}",
+        "measurement", "ns", "floor ns", "ratio"
+    );
+    let prow = |name: &str, ns: f64, fl: f64| {
+        println!("  {name:<52}{ns:>10.3}{fl:>10.3}{:>10.2}", ns / fl);
+    };
+    prow(
+        "modal kernel alone, frictionless",
+        per(median(k_plain), kernel_steps),
+        f_plain,
+    );
+    prow(
+        "modal kernel alone, contact damping",
+        per(median(k_rate), kernel_steps),
+        f_rate,
+    );
+    let steps = steps as usize;
+    prow("time loop, lumped dsa250", per(w_lumped, steps), f_plain);
+    prow(
+        "time loop, lumped dsa250, contact damping 50 N s/m",
+        per(w_damped, steps),
+        f_rate,
+    );
+    prow("time loop, multibody", per(w_mb, steps), f_plain);
+    row(
+        "  multibody pantograph's own step (multibody − lumped), ns",
+        format!("{:.0}", (w_mb - w_lumped) / steps as f64 * 1e9),
+    );
+    println!("  floor parts (fastest of {n} probes):");
+    row(
+        "  one multiply in the kernel's mix at peak rate, ns",
+        format!("{:.4}", floor.arithmetic_ns),
+    );
+    row(
+        &format!(
+            "  memory: {} + {} bytes per mode over {:.1} KiB, ns",
+            floor::FRICTIONLESS.bytes_read,
+            floor::FRICTIONLESS.bytes_written,
+            floor.working_set_kib
+        ),
+        format!("{:.3}", floor.memory_ns),
+    );
+    row(
+        "  one add latency (serial sums), ns",
+        format!("{:.3}", floor.serial_ns),
     );
     Ok(())
 }
