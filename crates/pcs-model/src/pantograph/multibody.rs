@@ -148,8 +148,9 @@ impl Default for MultibodyParams {
 
 /// Mutable state of one multibody pantograph run. All fields are fixed-size.
 ///
-/// The dependent coordinates (`phi_rad`, `psi_rad` and their rates) are kept consistent with the
-/// lower-arm angle by [`MultibodyPantograph::step`]; build states with
+/// The independent coordinate is the lower-arm angle `θ`; the dependent coordinates (`φ`, `ψ`
+/// and their rates) follow from `θ` and `θ̇` in closed form and are not stored: read them with
+/// [`MultibodyPantograph::dependent_coordinates`]. Build states with
 /// [`MultibodyPantograph::equilibrium`] or [`MultibodyPantograph::state_at`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct MultibodyState {
@@ -161,14 +162,6 @@ pub struct MultibodyState {
     pub theta_dot_rad_s: f64,
     /// Lower-arm angular acceleration at this instant (with `control_torque_nm`), rad/s².
     pub theta_ddot_rad_s2: f64,
-    /// Upper-arm angle relative to the lower arm `φ`, rad.
-    pub phi_rad: f64,
-    /// Rate of `φ`, rad/s.
-    pub phi_dot_rad_s: f64,
-    /// Push-rod absolute angle `ψ`, rad.
-    pub psi_rad: f64,
-    /// Rate of `ψ`, rad/s.
-    pub psi_dot_rad_s: f64,
     /// Absolute height of the pan-head contact surface `y_p`, m.
     pub head_height_m: f64,
     /// Pan-head vertical velocity, m/s.
@@ -265,7 +258,7 @@ impl Frame {
 
     /// Closed-form kinematics at `θ` (assembly mode: `C` to the right of the line `B → E`);
     /// `None` if the loop cannot close. No trigonometry beyond `sin θ, cos θ`.
-    #[inline]
+    #[inline(always)]
     fn kin(&self, theta: f64) -> Option<Kin> {
         let (st, ct) = theta.sin_cos();
         let ut = [ct, st];
@@ -637,6 +630,7 @@ impl MultibodyPantograph {
         self.linearised(0.0).frequencies_hz()
     }
 
+    #[inline]
     fn kin_or_err(&self, theta: f64, time_s: f64) -> Result<Kin, ModelError> {
         if !(theta >= self.p.min_lower_arm_angle_rad && theta <= self.p.max_lower_arm_angle_rad) {
             let stop = if theta < self.p.min_lower_arm_angle_rad {
@@ -700,10 +694,6 @@ impl MultibodyPantograph {
             theta_rad,
             theta_dot_rad_s,
             theta_ddot_rad_s2: 0.0,
-            phi_rad: 0.0,
-            phi_dot_rad_s: 0.0,
-            psi_rad: 0.0,
-            psi_dot_rad_s: 0.0,
             head_height_m,
             head_velocity_m_s,
             head_accel_m_s2: 0.0,
@@ -720,7 +710,6 @@ impl MultibodyPantograph {
             head_velocity_m_s,
             contact_force_n,
         );
-        Self::store_dependent(&mut s, &k);
         if !Self::finite(&s) {
             return Err(ModelError::out_of_range(
                 "multibody state",
@@ -731,14 +720,21 @@ impl MultibodyPantograph {
         Ok(s)
     }
 
-    #[inline]
-    fn store_dependent(s: &mut MultibodyState, k: &Kin) {
+    /// The dependent coordinates of the state, from the closed-form loop closure at its
+    /// lower-arm angle: `[φ, φ̇, ψ, ψ̇]` (upper-arm angle relative to the lower arm, push-rod
+    /// absolute angle, rad, and their rates, rad/s). NaN if the loop cannot close at that angle
+    /// (a state outside the mechanism's range).
+    pub fn dependent_coordinates(&self, s: &MultibodyState) -> [f64; 4] {
+        let Some(k) = self.f.kin(s.theta_rad) else {
+            return [f64::NAN; 4];
+        };
         let alpha = k.ua[1].atan2(k.ua[0]);
-        s.phi_rad = alpha - s.theta_rad;
-        s.psi_rad = k.up[1].atan2(k.up[0]);
-        s.phi_dot_rad_s = (k.a1 - 1.0) * s.theta_dot_rad_s;
-        s.psi_dot_rad_s = k.p1 * s.theta_dot_rad_s;
-        s.frame_inertia_kg_m2 = k.m;
+        [
+            alpha - s.theta_rad,
+            (k.a1 - 1.0) * s.theta_dot_rad_s,
+            k.up[1].atan2(k.up[0]),
+            k.p1 * s.theta_dot_rad_s,
+        ]
     }
 
     #[inline]
@@ -935,7 +931,7 @@ impl MultibodyPantograph {
         s.head_accel_m_s2 = b1;
         s.contact_force_n = fc;
         s.control_torque_nm = u;
-        Self::store_dependent(s, &k);
+        s.frame_inertia_kg_m2 = k.m;
         if !Self::finite(s) {
             return Err(self.numerical(s, "the state became non-finite"));
         }
@@ -966,13 +962,14 @@ impl MultibodyPantograph {
         s.theta_rad
     }
 
-    /// Norm of the loop-closure residual `|Φ(θ, φ, ψ)|` of the stored coordinates, m.
+    /// Norm of the loop-closure residual `|Φ(θ, φ, ψ)|` of the state's coordinates, m.
     pub fn constraint_residual_m(&self, s: &MultibodyState) -> f64 {
         let f = &self.f;
-        let al = s.theta_rad + s.phi_rad - self.p.lever_bend_rad;
+        let [phi, _, psi, _] = self.dependent_coordinates(s);
+        let al = s.theta_rad + phi - self.p.lever_bend_rad;
         let (st, ct) = s.theta_rad.sin_cos();
         let (sa, ca) = al.sin_cos();
-        let (sp, cp) = s.psi_rad.sin_cos();
+        let (sp, cp) = psi.sin_cos();
         let rx = f.l1 * ct - f.c * ca - f.l3 * cp - f.b[0];
         let ry = f.l1 * st - f.c * sa - f.l3 * sp - f.b[1];
         rx.hypot(ry)
