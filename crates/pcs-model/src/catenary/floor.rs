@@ -9,9 +9,14 @@
 //! * its multiplies and adds issued at the machine's peak rate for that mix
 //!   ([`arithmetic_probe`]),
 //! * its bytes streamed at the bandwidth of the cache level that holds the working set
-//!   (`modes × bytes per mode`, [`stream_probe`]),
+//!   (`modes × bytes per mode`, [`StreamProbe`]),
 //! * with contact damping, one floating-point add latency per mode: the four sums are kept
-//!   serial in mode order so that the results do not change ([`add_latency_probe`]).
+//!   serial in mode order so that the results do not change ([`latency_probe`]).
+//!
+//! The multibody pantograph adds a per-step cost that no throughput can hide: its implicit step
+//! is a chain of two Newton iterations, each a sine and cosine, two square roots, six divisions
+//! and some forty dependent adds and multiplies from one iterate to the next
+//! ([`MULTIBODY_CHAIN`]); its floor is that chain's latency ([`latency_probe`]).
 //!
 //! The probes are compiled like the kernel: with AVX2 when the CPU has it (checked at run time),
 //! else for baseline x86-64; they only have to be timed.
@@ -51,6 +56,92 @@ pub const CONTACT_DAMPING: ModeStepCost = ModeStepCost {
     bytes_read: 120,
     bytes_written: 24,
 };
+
+/// The dependency chain of one step of the multibody pantograph, from the start of the step to
+/// its converged force (two Newton iterations in contact, the usual case). Per iteration, each
+/// operation needing the one before: the lower-arm angle (3 adds and multiplies), `sin θ, cos θ`,
+/// the elbow and its squared distance to the push-rod hinge (4), its square root and reciprocal,
+/// the circle intersection (3) and its square root, the lever and push-rod directions and the
+/// transmission determinant (6) and its reciprocal, the angle rate `dα/dθ` (2); then the head
+/// lever arm and the head's free response (7), its height (a division), the contact force (3 and
+/// a division), the head acceleration (1 and a division), the head height (2), the residual of
+/// the frame equation (7), the Newton step (a division) and the update (1). Only operations on
+/// that one path are counted, so the chain's latency is a lower bound of the step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LatencyChain {
+    /// `sin_cos` calls.
+    pub sin_cos: u32,
+    /// Square roots.
+    pub sqrt: u32,
+    /// Divisions.
+    pub div: u32,
+    /// Adds and multiplies (each one add latency).
+    pub add_or_mul: u32,
+}
+
+/// [`LatencyChain`] of a multibody step: two Newton iterations of one `sin_cos`, two square
+/// roots, six divisions and 41 adds and multiplies (40 in the last, which stops at the step).
+pub const MULTIBODY_CHAIN: LatencyChain = LatencyChain {
+    sin_cos: 2,
+    sqrt: 4,
+    div: 12,
+    add_or_mul: 81,
+};
+
+/// Which operation [`latency_probe`] chains.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LatencyOp {
+    /// `x ← x + d`.
+    Add,
+    /// `x ← c / x`.
+    Div,
+    /// `x ← √x`.
+    Sqrt,
+    /// `x ← sin(x) + cos(x)·0` (the sine and cosine of `f64::sin_cos`, then one add).
+    SinCos,
+}
+
+/// Runs a chain of `n` dependent operations `op`; returns its result. Time it and divide by `n`
+/// for the latency of one operation (for [`LatencyOp::SinCos`] subtract one add latency).
+pub fn latency_probe(op: LatencyOp, n: usize) -> f64 {
+    let d = std::hint::black_box(1e-300);
+    let c = std::hint::black_box(1.0 + 1e-9);
+    let mut x = std::hint::black_box(0.7f64);
+    match op {
+        LatencyOp::Add => {
+            for _ in 0..n {
+                x += d;
+            }
+        }
+        LatencyOp::Div => {
+            for _ in 0..n {
+                x = c / x;
+            }
+        }
+        LatencyOp::Sqrt => {
+            for _ in 0..n {
+                x = x.sqrt();
+            }
+        }
+        LatencyOp::SinCos => {
+            for _ in 0..n {
+                let (s, co) = x.sin_cos();
+                x = s + co * d;
+            }
+        }
+    }
+    x
+}
+
+/// The latency floor of a chain, ns, from the per-operation latencies (ns) of
+/// [`latency_probe`]: `[add, div, sqrt, sin_cos]`.
+pub fn chain_ns(chain: &LatencyChain, latency_ns: [f64; 4]) -> f64 {
+    let [add, div, sqrt, sc] = latency_ns;
+    chain.add_or_mul as f64 * add
+        + chain.div as f64 * div
+        + chain.sqrt as f64 * sqrt
+        + chain.sin_cos as f64 * sc
+}
 
 /// Independent multiply chains of the arithmetic probe.
 const MUL_CHAINS: usize = 8;
@@ -120,56 +211,63 @@ fn arithmetic_body(iterations: usize) -> f64 {
     }
 }
 
-/// Runs a chain of `n` dependent adds; returns its result. Time it and divide by `n` for the
-/// latency of one add.
-pub fn add_latency_probe(n: usize) -> f64 {
-    let d = std::hint::black_box(1e-300);
-    let mut x = std::hint::black_box(1.0f64);
-    for _ in 0..n / 4 {
-        x += d;
-        x += d;
-        x += d;
-        x += d;
-    }
-    x
+/// Four values on a 32-byte boundary (one aligned 256-bit load).
+#[derive(Debug, Clone, Copy, Default)]
+#[repr(C, align(32))]
+struct Quad([f64; 4]);
+
+/// The kernel's memory traffic without its arithmetic, over a working set of the kernel's size:
+/// per block of four modes 12 aligned 256-bit loads from a read-only stream (the coefficients
+/// and the mode shapes) and 3 loads and stores on a read-write stream (the state between steps),
+/// that is [`ModeStepCost::bytes_read`] and [`ModeStepCost::bytes_written`] per mode.
+#[derive(Debug, Clone)]
+pub struct StreamProbe {
+    read_only: Vec<Quad>,
+    read_write: Vec<Quad>,
 }
 
-/// One pass of the kernel's memory traffic without its arithmetic: reads all of `read_only`
-/// and all of `read_write`, and writes `read_write` back; returns a checksum. With
-/// `read_only.len() = 12 · modes` and `read_write.len() = 3 · modes` it moves
-/// [`ModeStepCost::bytes_read`] and [`ModeStepCost::bytes_written`] per mode over a working set of
-/// the kernel's size (per block of four modes: 48 values read-only, 12 read-write).
-pub fn stream_probe(read_only: &[f64], read_write: &mut [f64]) -> f64 {
-    let blocks = read_write.len() / 12;
-    assert!(
-        read_write.len() == 12 * blocks && read_only.len() == 48 * blocks,
-        "stream probe: 48 read-only and 12 read-write values per block of four modes"
-    );
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked just above); lengths checked above.
-            return unsafe { avx2::stream(read_only, read_write) };
+impl StreamProbe {
+    /// Buffers for `modes` modes (rounded up to a multiple of four).
+    pub fn new(modes: usize) -> Self {
+        let blocks = modes.div_ceil(4);
+        StreamProbe {
+            read_only: vec![Quad([1.0; 4]); 12 * blocks],
+            read_write: vec![Quad::default(); 3 * blocks],
         }
     }
-    stream_body(read_only, read_write)
-}
 
-#[inline(always)]
-fn stream_body(read_only: &[f64], read_write: &mut [f64]) -> f64 {
-    let mut acc = [[0.0f64; 4]; 4];
-    for (ro, rw) in read_only
-        .chunks_exact(48)
-        .zip(read_write.chunks_exact_mut(12))
-    {
-        for (k, x) in ro.chunks_exact(4).enumerate() {
-            for l in 0..4 {
-                acc[k % 4][l] = acc[k % 4][l].max(x[l]);
+    /// Modes covered (a multiple of four).
+    pub fn modes(&self) -> usize {
+        self.read_write.len() / 3 * 4
+    }
+
+    /// One pass over the buffers; returns a checksum. Time it and divide by [`Self::modes`].
+    pub fn run(&mut self) -> f64 {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2 (checked just above).
+                return unsafe { avx2::stream(&self.read_only, &mut self.read_write) };
             }
         }
-        for x in rw.chunks_exact_mut(4) {
+        stream_body(&self.read_only, &mut self.read_write)
+    }
+}
+
+fn stream_body(read_only: &[Quad], read_write: &mut [Quad]) -> f64 {
+    let mut acc = [[0.0f64; 4]; 4];
+    for (ro, rw) in read_only
+        .chunks_exact(12)
+        .zip(read_write.chunks_exact_mut(3))
+    {
+        for (k, x) in ro.iter().enumerate() {
             for l in 0..4 {
-                x[l] = x[l].max(acc[0][l]);
+                acc[k % 4][l] = acc[k % 4][l].max(x.0[l]);
+            }
+        }
+        for x in rw.iter_mut() {
+            for l in 0..4 {
+                x.0[l] = x.0[l].max(acc[0][l]);
             }
         }
     }
@@ -207,19 +305,18 @@ mod avx2 {
     /// The kernel's loads and stores, with `max` (not an add, so the arithmetic pipes are free)
     /// to keep every load live.
     #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn stream(read_only: &[f64], read_write: &mut [f64]) -> f64 {
+    pub(super) unsafe fn stream(read_only: &[super::Quad], read_write: &mut [super::Quad]) -> f64 {
         let mut acc = [_mm256_setzero_pd(); 4];
-        let blocks = read_only.len() / 48;
-        let (ro, rw) = (read_only.as_ptr(), read_write.as_mut_ptr());
-        for b in 0..blocks {
-            let r = ro.add(48 * b);
-            for k in 0..12 {
-                acc[k % 4] = _mm256_max_pd(acc[k % 4], _mm256_loadu_pd(r.add(4 * k)));
+        for (ro, rw) in read_only
+            .chunks_exact(12)
+            .zip(read_write.chunks_exact_mut(3))
+        {
+            for (k, x) in ro.iter().enumerate() {
+                acc[k % 4] = _mm256_max_pd(acc[k % 4], _mm256_load_pd(x.0.as_ptr()));
             }
-            let w = rw.add(12 * b);
-            for k in 0..3 {
-                let x = _mm256_loadu_pd(w.add(4 * k));
-                _mm256_storeu_pd(w.add(4 * k), _mm256_max_pd(x, acc[k]));
+            for (k, x) in rw.iter_mut().enumerate() {
+                let v = _mm256_load_pd(x.0.as_ptr());
+                _mm256_store_pd(x.0.as_mut_ptr(), _mm256_max_pd(v, acc[k]));
             }
         }
         let mut t = [0.0; 4];
@@ -241,13 +338,20 @@ mod tests {
         let a = arithmetic_probe(10);
         let want = (MUL_CHAINS * 4) as f64 * (1.0f64 + 1e-12).powi(10);
         assert!((a - want).abs() < 1e-9, "{a} vs {want}");
-        assert_eq!(add_latency_probe(8), 1.0);
-        let ro: Vec<f64> = (0..96).map(|i| i as f64).collect();
-        let mut rw = vec![-1.0; 24];
-        let s = stream_probe(&ro, &mut rw);
-        assert!(s > 0.0);
-        // Every written value is the running max of lane 0's loads, never below the old value.
-        assert!(rw.iter().all(|&x| x >= 0.0));
+        assert_eq!(latency_probe(LatencyOp::Add, 8), 0.7);
+        assert!((latency_probe(LatencyOp::Sqrt, 200) - 1.0).abs() < 1e-15);
+        let d = latency_probe(LatencyOp::Div, 3);
+        assert!((d - (1.0 + 1e-9) / 0.7).abs() < 1e-15);
+        assert!(latency_probe(LatencyOp::SinCos, 3).is_finite());
+        assert_eq!(
+            chain_ns(&MULTIBODY_CHAIN, [1.0, 10.0, 100.0, 1000.0]),
+            81.0 + 120.0 + 400.0 + 2000.0
+        );
+        let mut p = StreamProbe::new(7);
+        assert_eq!(p.modes(), 8);
+        // Each of the four accumulators holds the max of the ones read: 4 lanes of 1.0.
+        assert_eq!(p.run(), 4.0 * 4.0);
+        assert!(p.read_write.iter().all(|q| q.0 == [1.0; 4]));
         // The counts add up: 12 values read-only and 3 read-write per mode, 8 bytes each.
         assert_eq!(FRICTIONLESS.bytes_read, (12 + 3) * 8);
         assert_eq!(FRICTIONLESS.bytes_written, 3 * 8);

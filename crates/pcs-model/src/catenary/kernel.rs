@@ -315,6 +315,20 @@ mod avx2 {
         speed: __m256d,
         sums: &mut [__m256d; 4],
     ) {
+        // The shape rows first: they die as soon as the shape (and slope) is formed, which
+        // keeps the register file free for the rest of the block.
+        let x = [
+            load::<TAIL>(rows.wi, i),
+            load::<TAIL>(rows.ti, i),
+            load::<TAIL>(rows.wj, i),
+            load::<TAIL>(rows.tj, i),
+        ];
+        let phi_new = dot4(*n, x);
+        let sd = if RATE {
+            mul(speed, dot4(*d, x))
+        } else {
+            _mm256_setzero_pd()
+        };
         let (q, v, fm) = if IMPLICIT {
             let fm = mul(lane(&fb.phi), fv);
             (
@@ -330,13 +344,7 @@ mod avx2 {
                 Start::Implicit { .. } => unreachable!("IMPLICIT is false"),
             }
         };
-        let x = [
-            load::<TAIL>(rows.wi, i),
-            load::<TAIL>(rows.ti, i),
-            load::<TAIL>(rows.wj, i),
-            load::<TAIL>(rows.tj, i),
-        ];
-        let phi = dot4(*n, x);
+        let phi = phi_new;
         let qp = add(
             add(mul(lane(&cb.p11), q), mul(lane(&cb.p12), v)),
             mul(lane(&cb.g0q), fm),
@@ -353,7 +361,6 @@ mod avx2 {
             sums[0] = add(sums[0], mul(phi, qp));
             sums[1] = add(sums[1], mul(mul(phi, phi), g1q));
         } else {
-            let sd = mul(speed, dot4(*d, x));
             let pp = mul(phi, phi);
             let ty = mul(phi, qp);
             let tg = mul(pp, g1q);

@@ -13,6 +13,7 @@ use crate::cli::CliError;
 use pcs_control::fuzzy::FuzzyPidConfig;
 use pcs_control::{ControlInput, Controller};
 use pcs_model::catenary::{floor, Catenary};
+use pcs_model::plant::Plant;
 use pcs_sim::run::{run_on, run_on_with_model, Recording};
 use pcs_sim::scenario::Scenario;
 use std::time::Instant;
@@ -20,9 +21,13 @@ use std::time::Instant;
 /// Arguments of `pcsim bench`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct BenchArgs {
-    /// Repetitions of each measurement (the median is reported).
+    /// Repetitions of each measurement (the median is reported; the fastest in the per
+    /// mode-step table).
     #[arg(long, default_value_t = 5)]
     pub repeat: usize,
+    /// Only the per mode-step table: the modal kernel, the plant's steps and the floor.
+    #[arg(long)]
+    pub per_mode_step: bool,
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -34,33 +39,80 @@ fn scenario(pairs: &[(&str, &str)]) -> Result<Scenario, CliError> {
     Scenario::from_toml_with_overrides(None, pairs).map_err(|e| CliError::Input(e.to_string()))
 }
 
+/// CPU time of this thread, s (`clock_gettime(CLOCK_THREAD_CPUTIME_ID)`), so that time the
+/// thread spends preempted on a shared machine is not counted; `None` where not available.
+fn thread_cpu_s() -> Option<f64> {
+    #[cfg(unix)]
+    {
+        let mut t = libc::timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        };
+        // SAFETY: `t` is a valid, writable timespec for the duration of the call.
+        if unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) } == 0 {
+            return Some(t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9);
+        }
+    }
+    None
+}
+
+/// Runs `f` and returns its thread CPU time (wall time where CPU time is not available), s.
+fn cpu_timed<T>(f: impl FnOnce() -> T) -> (f64, T) {
+    let (c0, t0) = (thread_cpu_s(), Instant::now());
+    let out = f();
+    let wall = t0.elapsed().as_secs_f64();
+    match (c0, thread_cpu_s()) {
+        (Some(a), Some(b)) => (b - a, out),
+        _ => (wall, out),
+    }
+}
+
 /// The catenary's modal kernel alone (no pantograph): `steps` steps over the line at the
-/// scenario's speed and step, the force a smooth function of time; returns the wall time and a
-/// checksum.
-fn kernel_alone(cat: &Catenary, s: &Scenario, with_rate: bool, steps: usize) -> (f64, f64) {
+/// scenario's speed and step, the force a smooth function of time; returns the thread CPU time.
+fn kernel_alone(cat: &Catenary, s: &Scenario, with_rate: bool, steps: u64) -> f64 {
     let (dt, speed) = (s.dt_s(), s.speed_m_per_s());
     let integ = cat.integrator(dt);
     let x0 = 0.25 * cat.length_m();
     let mut st = cat.state_under_static_force(x0, 100.0);
-    let mut acc = 0.0;
-    let t0 = Instant::now();
-    for k in 1..=steps {
-        let x = x0 + speed * dt * k as f64;
-        let wire = integ.predict(cat, &mut st, x, speed, with_rate);
-        let f = 100.0 + 10.0 * (k as f64 * 0.01).sin() + 1e3 * wire.height0.clamp(-0.01, 0.01);
-        integ.commit(&mut st, f);
-        acc += wire.height_per_n + wire.rate_per_n;
-    }
-    (t0.elapsed().as_secs_f64(), std::hint::black_box(acc))
+    let (t, acc) = cpu_timed(|| {
+        let mut acc = 0.0;
+        for k in 1..=steps {
+            let x = x0 + speed * dt * k as f64;
+            let wire = integ.predict(cat, &mut st, x, speed, with_rate);
+            let f = 100.0 + 10.0 * (k as f64 * 0.01).sin() + 1e3 * wire.height0.clamp(-0.01, 0.01);
+            integ.commit(&mut st, f);
+            acc += wire.height_per_n + wire.rate_per_n;
+        }
+        acc
+    });
+    std::hint::black_box(acc);
+    t
 }
 
-/// The floor of one mode-step on this machine (ns) for `modes` modes, and its three parts:
-/// arithmetic at the probed peak, memory traffic over the kernel's working set, and the
-/// serial-sum latency. Each probe is the fastest of `n` timings.
+/// The plant's steps alone (catenary, contact, pantograph; no controller, no recording) over
+/// `steps` steps from the static state: the model part of a run's time loop. Thread CPU time, s.
+fn plant_steps(plant: &Plant, steps: u64) -> Result<f64, CliError> {
+    let mut st = plant
+        .initial_state()
+        .map_err(|e| CliError::Input(e.to_string()))?;
+    let (t, r) = cpu_timed(|| -> Result<(), pcs_model::ModelError> {
+        for _ in 0..steps {
+            plant.step(&mut st, 0.0)?;
+        }
+        Ok(())
+    });
+    r.map_err(|e| CliError::Input(e.to_string()))?;
+    std::hint::black_box(st.force_n);
+    Ok(t)
+}
+
+/// The floor parts probed on this machine (fastest of the repeats), ns: one multiply in the
+/// kernel's mix of multiplies and adds at peak rate, one mode's memory traffic over the
+/// kernel's working set, and the latencies `[add, div, sqrt, sin_cos]`.
 struct Floor {
-    arithmetic_ns: f64,
+    multiply_ns: f64,
     memory_ns: f64,
-    serial_ns: f64,
+    latency_ns: [f64; 4],
     working_set_kib: f64,
 }
 
@@ -68,50 +120,179 @@ impl Floor {
     fn probe(modes: usize, n: usize) -> Self {
         let best = |f: &mut dyn FnMut() -> f64| -> f64 {
             (0..n.max(3))
-                .map(|_| {
-                    let t0 = Instant::now();
-                    std::hint::black_box(f());
-                    t0.elapsed().as_secs_f64()
-                })
+                .map(|_| cpu_timed(|| std::hint::black_box(f())).0)
                 .fold(f64::INFINITY, f64::min)
         };
         let iters = 2_000_000;
-        let per_mul = best(&mut || floor::arithmetic_probe(iters))
+        let multiply = best(&mut || floor::arithmetic_probe(iters))
             / (iters * floor::ARITHMETIC_PROBE_MULTIPLIES) as f64;
-        let adds = 8_000_000;
-        let per_add = best(&mut || floor::add_latency_probe(adds)) / adds as f64;
-        let blocks = modes.div_ceil(4);
-        let ro = vec![1.0f64; 48 * blocks];
-        let mut rw = vec![0.0f64; 12 * blocks];
+        let chain = 2_000_000;
+        let mut lat = [0.0; 4];
+        for (l, op) in lat.iter_mut().zip([
+            floor::LatencyOp::Add,
+            floor::LatencyOp::Div,
+            floor::LatencyOp::Sqrt,
+            floor::LatencyOp::SinCos,
+        ]) {
+            *l = best(&mut || floor::latency_probe(op, chain)) / chain as f64 * 1e9;
+        }
+        lat[3] = (lat[3] - lat[0]).max(0.0); // the probe's sin_cos chain has one add per link
+        let mut stream = floor::StreamProbe::new(modes);
         let passes = 2000;
         let per_mode = best(&mut || {
             let mut c = 0.0;
             for _ in 0..passes {
-                c += floor::stream_probe(&ro, &mut rw);
+                c += stream.run();
             }
             c
-        }) / (passes * 4 * blocks) as f64;
+        }) / (passes * stream.modes()) as f64;
+        // The written state is part of what is read: the working set is the bytes read.
         let bytes = floor::FRICTIONLESS.bytes_read as usize * modes;
         Floor {
-            arithmetic_ns: per_mul * 1e9,
+            multiply_ns: multiply * 1e9,
             memory_ns: per_mode * 1e9,
-            serial_ns: per_add * 1e9,
+            latency_ns: lat,
             working_set_kib: bytes as f64 / 1024.0,
         }
     }
 
-    /// The floor of a mode-step of cost `c`, ns.
+    /// The floor of a mode-step of cost `c`, ns: the largest of its multiplies at peak rate,
+    /// its memory traffic and its serial adds.
     fn of(&self, c: &floor::ModeStepCost) -> f64 {
-        (c.multiplies as f64 * self.arithmetic_ns)
+        (c.multiplies as f64 * self.multiply_ns)
             .max(self.memory_ns)
-            .max(c.serial_adds as f64 * self.serial_ns)
+            .max(c.serial_adds as f64 * self.latency_ns[0])
     }
+
+    /// The multibody pantograph's step chain, ns.
+    fn multibody_step_ns(&self) -> f64 {
+        floor::chain_ns(&floor::MULTIBODY_CHAIN, self.latency_ns)
+    }
+}
+
+/// The per mode-step table: the modal kernel alone (both contact paths) and the plant's steps
+/// (lumped, lumped with contact damping, multibody) in thread CPU time, interleaved, beside the
+/// floor probed in the same process; `run_walls` adds the fastest wall times of whole runs'
+/// time loops (lumped, damped, multibody).
+fn per_mode_step(
+    n: usize,
+    cat: &std::sync::Arc<Catenary>,
+    run_walls: Option<[f64; 3]>,
+) -> Result<(), CliError> {
+    let base = scenario(&[])?;
+    let damped = scenario(&[("contact.damping_n_s_per_m", "50")])?;
+    let mb = scenario(&[("pantograph.preset", "multibody")])?;
+    let modes = cat.modes();
+    let probe = pcs_sim::build::plant(&base, cat.clone())?;
+    let steps = probe.steps_until(cat.length_m() - 1e-9);
+    // Per mode-step, in thread CPU time: the modal kernel alone (both paths) and the plant's
+    // steps alone (lumped, lumped with contact damping, multibody), interleaved; then the floor
+    // probes.
+    let plants = [
+        pcs_sim::build::plant(&base, cat.clone())?,
+        pcs_sim::build::plant(&damped, cat.clone())?,
+        pcs_sim::build::plant(&mb, cat.clone())?,
+    ];
+    let mut cpu = vec![Vec::new(); 5];
+    for _ in 0..n {
+        cpu[0].push(kernel_alone(cat, &base, false, steps));
+        cpu[1].push(kernel_alone(cat, &base, true, steps));
+        for (i, p) in plants.iter().enumerate() {
+            cpu[2 + i].push(plant_steps(p, steps)?);
+        }
+    }
+    let floor = Floor::probe(modes, n);
+    let fastest = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
+    let row = |name: &str, v: String| println!("  {name:<52}{v:>12}");
+    let per = |t: f64| t / steps as f64 / modes as f64 * 1e9;
+    let (f_plain, f_rate) = (
+        floor.of(&floor::FRICTIONLESS),
+        floor.of(&floor::CONTACT_DAMPING),
+    );
+    let f_mb = f_plain + floor.multibody_step_ns() / modes as f64;
+    println!();
+    println!(
+        "  per mode-step ({modes} modes), fastest of {n}: thread CPU time, or wall time for a run's whole time loop"
+    );
+    println!(
+        "  {:<52}{:>10}{:>10}{:>8}",
+        "measurement", "ns", "floor ns", "ratio"
+    );
+    let prow = |name: &str, ns: f64, fl: f64| {
+        println!("  {name:<52}{ns:>10.3}{fl:>10.3}{:>8.2}", ns / fl);
+    };
+    prow(
+        "modal kernel alone, frictionless",
+        per(fastest(&cpu[0])),
+        f_plain,
+    );
+    prow(
+        "modal kernel alone, contact damping",
+        per(fastest(&cpu[1])),
+        f_rate,
+    );
+    prow("plant steps, lumped dsa250", per(fastest(&cpu[2])), f_plain);
+    prow(
+        "plant steps, lumped, contact damping 50 N s/m",
+        per(fastest(&cpu[3])),
+        f_rate,
+    );
+    prow("plant steps, multibody", per(fastest(&cpu[4])), f_mb);
+    if let Some(w) = run_walls {
+        prow(
+            "time loop of a run, lumped dsa250 (wall)",
+            per(w[0]),
+            f_plain,
+        );
+        prow(
+            "time loop of a run, lumped, contact damping (wall)",
+            per(w[1]),
+            f_rate,
+        );
+        prow("time loop of a run, multibody (wall)", per(w[2]), f_mb);
+    }
+    row(
+        "  multibody pantograph's own step (multibody − lumped), ns",
+        format!(
+            "{:.0}",
+            (fastest(&cpu[4]) - fastest(&cpu[2])) / steps as f64 * 1e9
+        ),
+    );
+    println!("  floor parts (fastest of {n} probes, thread CPU time; docs/performance.md):");
+    row(
+        "  one multiply at peak rate in the kernel's mix, ns",
+        format!("{:.4}", floor.multiply_ns),
+    );
+    row(
+        &format!(
+            "  memory: {} B read + {} B written per mode, {:.1} KiB",
+            floor::FRICTIONLESS.bytes_read,
+            floor::FRICTIONLESS.bytes_written,
+            floor.working_set_kib
+        ),
+        format!("{:.3}", floor.memory_ns),
+    );
+    let [add, div, sqrt, sc] = floor.latency_ns;
+    row(
+        "  latency add / div / sqrt / sin_cos, ns",
+        format!("{add:.2}/{div:.2}/{sqrt:.2}/{sc:.1}"),
+    );
+    row(
+        "  multibody step chain (latency floor), ns",
+        format!("{:.0}", floor.multibody_step_ns()),
+    );
+    Ok(())
 }
 
 /// Runs the benchmarks and prints a table.
 pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
     let n = args.repeat.max(1);
     let base = scenario(&[])?;
+    if args.per_mode_step {
+        let cat = pcs_sim::build::catenary(&base)?;
+        println!("pcsim bench --per-mode-step (time loop on one thread)");
+        return per_mode_step(n, &cat, None);
+    }
     // Modes.
     let mut t_modes = Vec::new();
     let mut cat = None;
@@ -213,6 +394,7 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
     let [whole_mb, whole_dmcf, whole_file] = whole;
     let (whole_mb, whole_dmcf, whole_file) =
         (median(whole_mb), median(whole_dmcf), median(whole_file));
+    let walls_all = walls.clone();
     let mut med = walls.into_iter().map(median);
     let (w_lumped, w_mb, w_pid, w_dmcf, w_damped) = (
         med.next().unwrap_or(f64::NAN),
@@ -221,14 +403,6 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
         med.next().unwrap_or(f64::NAN),
         med.next().unwrap_or(f64::NAN),
     );
-    // The modal kernel alone, both paths interleaved, and the floor probes.
-    let (mut k_plain, mut k_rate) = (Vec::new(), Vec::new());
-    let kernel_steps = steps as usize;
-    for _ in 0..n {
-        k_plain.push(kernel_alone(&cat, &base, false, kernel_steps).0);
-        k_rate.push(kernel_alone(&cat, &base, true, kernel_steps).0);
-    }
-    let floor = Floor::probe(modes, n);
     // Controller updates.
     let ts = base.sample_time_s();
     let per_update = |c: &mut dyn Controller| -> f64 {
@@ -281,6 +455,14 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
     row(
         "  real-time factor (simulated / wall)",
         format!("{:.0}", sim / w_lumped),
+    );
+    row(
+        "time loop, lumped, contact damping 50 N s/m, s",
+        format!("{w_damped:.4}"),
+    );
+    row(
+        "  damped / frictionless",
+        format!("{:.2}", w_damped / w_lumped),
     );
     row("time loop, multibody, s", format!("{w_mb:.4}"));
     row("  multibody / lumped", format!("{:.2}", w_mb / w_lumped));
@@ -345,61 +527,8 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
         &format!("DMC-Fuzzy-PID update (N = {}), µs", model.mean.len()),
         format!("{:.3}", u_dmcf * 1e6),
     );
-    let per = |wall: f64, steps: usize| wall / steps as f64 / modes as f64 * 1e9;
-    let (f_plain, f_rate) = (
-        floor.of(&floor::FRICTIONLESS),
-        floor.of(&floor::CONTACT_DAMPING),
-    );
-    println!();
-    println!(
-        "  per mode-step ({modes} modes; floor of the modal kernel on this machine, see docs/performance.md)"
-    );
-    println!(
-        "  {:<52}{:>10}{:>10}{:>10}",
-        "measurement", "ns", "floor ns", "ratio"
-    );
-    let prow = |name: &str, ns: f64, fl: f64| {
-        println!("  {name:<52}{ns:>10.3}{fl:>10.3}{:>10.2}", ns / fl);
-    };
-    prow(
-        "modal kernel alone, frictionless",
-        per(median(k_plain), kernel_steps),
-        f_plain,
-    );
-    prow(
-        "modal kernel alone, contact damping",
-        per(median(k_rate), kernel_steps),
-        f_rate,
-    );
-    let steps = steps as usize;
-    prow("time loop, lumped dsa250", per(w_lumped, steps), f_plain);
-    prow(
-        "time loop, lumped dsa250, contact damping 50 N s/m",
-        per(w_damped, steps),
-        f_rate,
-    );
-    prow("time loop, multibody", per(w_mb, steps), f_plain);
-    row(
-        "  multibody pantograph's own step (multibody − lumped), ns",
-        format!("{:.0}", (w_mb - w_lumped) / steps as f64 * 1e9),
-    );
-    println!("  floor parts (fastest of {n} probes):");
-    row(
-        "  one multiply in the kernel's mix at peak rate, ns",
-        format!("{:.4}", floor.arithmetic_ns),
-    );
-    row(
-        &format!(
-            "  memory: {} + {} bytes per mode over {:.1} KiB, ns",
-            floor::FRICTIONLESS.bytes_read,
-            floor::FRICTIONLESS.bytes_written,
-            floor.working_set_kib
-        ),
-        format!("{:.3}", floor.memory_ns),
-    );
-    row(
-        "  one add latency (serial sums), ns",
-        format!("{:.3}", floor.serial_ns),
-    );
+    let fastest = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
+    let run_walls = [0usize, 4, 1].map(|i| fastest(&walls_all[i]));
+    per_mode_step(n, &cat, Some(run_walls))?;
     Ok(())
 }
