@@ -19,6 +19,9 @@ pub struct WireProfile {
     errors: Vec<f64>,
     /// Spline second derivatives at the supports, 1/m.
     curvature: Vec<f64>,
+    /// Whether any support error is non-zero. Without, the spline term is exactly +0 at every x
+    /// (a zero spline added to +0), so `eval` skips it: same bits, less work per time step.
+    has_errors: bool,
 }
 
 impl WireProfile {
@@ -38,12 +41,14 @@ impl WireProfile {
         } else {
             0.0
         };
+        let has_errors = errors.iter().any(|&e| e != 0.0);
         WireProfile {
             wear_amplitude_m: a_w,
             wear_wavenumber,
             span,
             errors,
             curvature,
+            has_errors,
         }
     }
 
@@ -61,10 +66,11 @@ impl WireProfile {
             r += 0.5 * self.wear_amplitude_m * (1.0 - (k * x).cos());
             s += 0.5 * self.wear_amplitude_m * k * (k * x).sin();
         }
-        if self.errors.len() > 1 {
+        if self.has_errors && self.errors.len() > 1 {
             let n = self.errors.len() - 1;
             let h = self.span;
-            let i = ((x / h).floor().max(0.0) as usize).min(n - 1);
+            // Truncation is the floor here: negative and NaN quotients clamp to 0 either way.
+            let i = ((x / h).max(0.0) as usize).min(n - 1);
             let t = (x - i as f64 * h).clamp(0.0, h);
             let (y0, y1) = (self.errors[i], self.errors[i + 1]);
             let (m0, m1) = (self.curvature[i], self.curvature[i + 1]);

@@ -98,7 +98,8 @@ impl StaticSag {
     /// Static height w(x) (m) and slope w'(x) at position `x` (m) along the beam.
     pub fn eval(&self, x: f64) -> (f64, f64) {
         let spans = self.joints.len();
-        let i = ((x / self.span).floor().max(0.0) as usize).min(spans - 1);
+        // Truncation is the floor here: negative and NaN quotients clamp to 0 either way.
+        let i = ((x / self.span).max(0.0) as usize).min(spans - 1);
         let l = self.span;
         let u = (x - i as f64 * l).clamp(0.0, l);
         let (ma, mb) = (self.moments[i], self.moments[i + 1]);
