@@ -551,6 +551,13 @@ impl Catenary {
         &self.profile
     }
 
+    /// Static wire height at x (sag + irregularities), m, without its slope (the same value as
+    /// the first of [`Self::static_height`]).
+    #[inline]
+    pub fn static_height_only(&self, x: f64) -> f64 {
+        self.sag.height(x) + self.profile.height(x)
+    }
+
     /// Static wire height at x (sag + irregularities), m, and its slope.
     #[inline]
     pub fn static_height(&self, x: f64) -> (f64, f64) {
@@ -1106,7 +1113,11 @@ impl CatenaryIntegrator {
             wj: cat.w_at(e + 1),
             tj: cat.th_at(e + 1),
         };
-        let (static_h, static_slope) = cat.static_height(x_next);
+        let (static_h, static_slope) = if with_rate {
+            cat.static_height(x_next)
+        } else {
+            (cat.static_height_only(x_next), 0.0)
+        };
         let at = kernel::Contact {
             n,
             rate: with_rate.then_some((d, speed)),

@@ -59,12 +59,25 @@ impl WireProfile {
 
     /// Height offset r(x) (m) and slope r'(x).
     pub fn eval(&self, x: f64) -> (f64, f64) {
+        self.eval_parts::<true>(x)
+    }
+
+    /// Height offset r(x) (m) alone (the same value as [`Self::eval`]).
+    pub fn height(&self, x: f64) -> f64 {
+        self.eval_parts::<false>(x).0
+    }
+
+    /// The offset and, with `SLOPE`, the slope (else 0), computed independently.
+    #[inline(always)]
+    fn eval_parts<const SLOPE: bool>(&self, x: f64) -> (f64, f64) {
         let mut r = 0.0;
         let mut s = 0.0;
         if self.wear_amplitude_m != 0.0 {
             let k = self.wear_wavenumber;
             r += 0.5 * self.wear_amplitude_m * (1.0 - (k * x).cos());
-            s += 0.5 * self.wear_amplitude_m * k * (k * x).sin();
+            if SLOPE {
+                s += 0.5 * self.wear_amplitude_m * k * (k * x).sin();
+            }
         }
         if self.has_errors && self.errors.len() > 1 {
             let n = self.errors.len() - 1;
@@ -77,7 +90,10 @@ impl WireProfile {
             let a = (h - t) / h;
             let b = t / h;
             r += a * y0 + b * y1 + ((a * a * a - a) * m0 + (b * b * b - b) * m1) * h * h / 6.0;
-            s += (y1 - y0) / h + ((1.0 - 3.0 * a * a) * m0 + (3.0 * b * b - 1.0) * m1) * h / 6.0;
+            if SLOPE {
+                s +=
+                    (y1 - y0) / h + ((1.0 - 3.0 * a * a) * m0 + (3.0 * b * b - 1.0) * m1) * h / 6.0;
+            }
         }
         (r, s)
     }

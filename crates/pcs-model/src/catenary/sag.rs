@@ -97,6 +97,18 @@ impl StaticSag {
 
     /// Static height w(x) (m) and slope w'(x) at position `x` (m) along the beam.
     pub fn eval(&self, x: f64) -> (f64, f64) {
+        self.eval_parts::<true>(x)
+    }
+
+    /// Static height w(x) (m) alone (the same value as [`Self::eval`], without the slope's work).
+    pub fn height(&self, x: f64) -> f64 {
+        self.eval_parts::<false>(x).0
+    }
+
+    /// The height and, with `SLOPE`, the slope (else 0): the two are computed independently,
+    /// so the height is the same either way.
+    #[inline(always)]
+    fn eval_parts<const SLOPE: bool>(&self, x: f64) -> (f64, f64) {
         let spans = self.joints.len();
         // Truncation is the floor here: negative and NaN quotients clamp to 0 either way.
         let i = ((x / self.span).max(0.0) as usize).min(spans - 1);
@@ -108,20 +120,29 @@ impl StaticSag {
         let c = -(ma * l / 3.0 + mb * l / 6.0);
         let mut w =
             (ma * (u * u / 2.0 - u * u * u / (6.0 * l)) + mb * u * u * u / (6.0 * l) + c * u) / ei;
-        let mut s = (ma * (u - u * u / (2.0 * l)) + mb * u * u / (2.0 * l) + c) / ei;
+        let mut s = 0.0;
+        if SLOPE {
+            s = (ma * (u - u * u / (2.0 * l)) + mb * u * u / (2.0 * l) + c) / ei;
+        }
         // Uniform load.
         w += self.p * u * (u * u * u - 2.0 * l * u * u + l * l * l) / (24.0 * ei);
-        s += self.p * (4.0 * u * u * u - 6.0 * l * u * u + l * l * l) / (24.0 * ei);
+        if SLOPE {
+            s += self.p * (4.0 * u * u * u - 6.0 * l * u * u + l * l * l) / (24.0 * ei);
+        }
         // Joint point loads.
         for &(cj, pf) in &self.joints[i] {
             let dj = l - cj;
             if u <= cj {
                 w += pf * dj * u * (l * l - dj * dj - u * u) / (6.0 * ei * l);
-                s += pf * dj * (l * l - dj * dj - 3.0 * u * u) / (6.0 * ei * l);
+                if SLOPE {
+                    s += pf * dj * (l * l - dj * dj - 3.0 * u * u) / (6.0 * ei * l);
+                }
             } else {
                 let v = l - u;
                 w += pf * cj * v * (l * l - cj * cj - v * v) / (6.0 * ei * l);
-                s -= pf * cj * (l * l - cj * cj - 3.0 * v * v) / (6.0 * ei * l);
+                if SLOPE {
+                    s -= pf * cj * (l * l - cj * cj - 3.0 * v * v) / (6.0 * ei * l);
+                }
             }
         }
         (w, s)

@@ -28,6 +28,10 @@ pub struct BenchArgs {
     /// Only the per mode-step table: the modal kernel, the plant's steps and the floor.
     #[arg(long)]
     pub per_mode_step: bool,
+    /// With --per-mode-step: this many catenary modes instead of those below the default
+    /// cut-off (the working set, and so the cache level, grows with the modes).
+    #[arg(long, requires = "per_mode_step")]
+    pub modes: Option<usize>,
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -173,15 +177,20 @@ impl Floor {
 /// The per mode-step table: the modal kernel alone (both contact paths) and the plant's steps
 /// (lumped, lumped with contact damping, multibody) in thread CPU time, interleaved, beside the
 /// floor probed in the same process; `run_walls` adds the fastest wall times of whole runs'
-/// time loops (lumped, damped, multibody).
+/// time loops (lumped, damped, multibody). `extra` are scenario overrides for every plant (they
+/// must match how `cat` was built).
 fn per_mode_step(
     n: usize,
     cat: &std::sync::Arc<Catenary>,
+    extra: &[(&str, &str)],
     run_walls: Option<[f64; 3]>,
 ) -> Result<(), CliError> {
-    let base = scenario(&[])?;
-    let damped = scenario(&[("contact.damping_n_s_per_m", "50")])?;
-    let mb = scenario(&[("pantograph.preset", "multibody")])?;
+    let with = |pairs: &[(&str, &str)]| -> Result<Scenario, CliError> {
+        scenario(&[extra, pairs].concat())
+    };
+    let base = with(&[])?;
+    let damped = with(&[("contact.damping_n_s_per_m", "50")])?;
+    let mb = with(&[("pantograph.preset", "multibody")])?;
     let modes = cat.modes();
     let probe = pcs_sim::build::plant(&base, cat.clone())?;
     let steps = probe.steps_until(cat.length_m() - 1e-9);
@@ -289,9 +298,15 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
     let n = args.repeat.max(1);
     let base = scenario(&[])?;
     if args.per_mode_step {
-        let cat = pcs_sim::build::catenary(&base)?;
+        let modes = args.modes.map(|m| m.to_string());
+        let extra: Vec<(&str, &str)> = modes
+            .as_deref()
+            .map(|m| ("solver.modes", m))
+            .into_iter()
+            .collect();
+        let cat = pcs_sim::build::catenary(&scenario(&extra)?)?;
         println!("pcsim bench --per-mode-step (time loop on one thread)");
-        return per_mode_step(n, &cat, None);
+        return per_mode_step(n, &cat, &extra, None);
     }
     // Modes.
     let mut t_modes = Vec::new();
@@ -529,6 +544,6 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
     );
     let fastest = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
     let run_walls = [0usize, 4, 1].map(|i| fastest(&walls_all[i]));
-    per_mode_step(n, &cat, Some(run_walls))?;
+    per_mode_step(n, &cat, &[], Some(run_walls))?;
     Ok(())
 }
