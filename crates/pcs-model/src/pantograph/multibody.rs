@@ -630,7 +630,7 @@ impl MultibodyPantograph {
         self.linearised(0.0).frequencies_hz()
     }
 
-    #[inline]
+    #[inline(always)]
     fn kin_or_err(&self, theta: f64, time_s: f64) -> Result<Kin, ModelError> {
         if !(theta >= self.p.min_lower_arm_angle_rad && theta <= self.p.max_lower_arm_angle_rad) {
             let stop = if theta < self.p.min_lower_arm_angle_rad {
