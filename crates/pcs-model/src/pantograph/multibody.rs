@@ -24,8 +24,9 @@
 //! `q = (θ, φ, ψ)` are projected onto the constraint's null space `R(θ) = ∂q/∂θ` (coordinate
 //! partitioning: `θ` independent, `φ, ψ` dependent). `Rᵀ Φ_qᵀ = 0` removes the multipliers and
 //! leaves `M(θ) θ̈ + ½ M′(θ) θ̇² = Q`, `M = Rᵀ A R`. The dependent coordinates are not integrated:
-//! after every step (and every Newton iterate) they are recomputed from `θ` in closed form (the
-//! circle intersection of the loop), and their rates from `Φ_q q̇ = 0`, so the drift is round-off
+//! every Newton iterate evaluates the loop at its `θ` in closed form (the circle intersection),
+//! their rates follow from `Φ_q q̇ = 0`, and the state stores only `θ` and its rates (the
+//! dependent angles are computed when asked for), so there is no drift beyond round-off
 //! (`|Φ| ~ 1e-16 m`).
 //!
 //! The integrator is the trapezoidal rule (Newmark β = 1/4, γ = 1/2; second order, A-stable, no
