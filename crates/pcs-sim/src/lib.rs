@@ -1,8 +1,8 @@
 //! # pcs-sim: the closed loop, scenarios and studies
 //!
 //! The paper's Fig. 1 wired together: the plant of `pcs-model`, the sensor delay, the sampled
-//! controller of `pcs-control` with its zero-order hold, and the actuator delay
-//! ([`closed_loop`]); scenario files (serde/TOML) and presets ([`scenario`]) and their mapping
+//! controller of `pcs-control` with its zero-order hold, and the actuator delay, stepped one
+//! controller sample at a time ([`session`]); scenario files (serde/TOML) and presets ([`scenario`]) and their mapping
 //! onto model objects ([`build`]); one run ([`run`]); EN 50317/50318 statistics ([`metrics`]);
 //! the DMC step-response identification ([`identify`]).
 #![warn(missing_docs)]
@@ -10,11 +10,11 @@
 pub mod analysis;
 pub mod build;
 pub mod case;
-pub mod closed_loop;
 pub mod identify;
 pub mod metrics;
 pub mod run;
 pub mod scenario;
+pub mod session;
 pub mod study;
 pub mod sweep;
 pub mod tuning;
@@ -39,6 +39,9 @@ pub enum SimError {
     /// The statistics could not be computed.
     #[error(transparent)]
     Stats(#[from] metrics::StatsError),
+    /// A session was used out of turn (stepped after its end, given a state of another shape).
+    #[error("{0}")]
+    Session(String),
 }
 
 impl SimError {

@@ -1,16 +1,20 @@
 //! One run of a scenario: the closed loop over the plant, its trace and its statistics.
 
 use crate::build;
-use crate::closed_loop::{ControlLoop, LoopConfig};
 use crate::metrics::{self, ContactStats};
 use crate::scenario::Scenario;
+use crate::session::{self, LoopConfig, Observer, Session, StepView};
 use crate::verdict::{self, Assessment, Limits, Verdict};
-use crate::{FailureKind, SimError};
+use crate::SimError;
 use pcs_control::repetitive::ResponsePoint;
+use pcs_control::{ControlInput, Controller};
 use pcs_model::catenary::Catenary;
-use pcs_model::plant::Plant;
+use pcs_model::plant::{Plant, PlantState};
+use std::borrow::Borrow;
 use std::sync::{Arc, Mutex, OnceLock};
 use std::time::Instant;
+
+pub use crate::session::RunFailure;
 
 /// What a run records besides the force and position needed for the statistics.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -101,26 +105,6 @@ impl RunOutput {
             Some(f) => Err(f.error),
             None => Ok(self),
         }
-    }
-}
-
-/// What stopped a run before the end of the line.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RunFailure {
-    /// A physical event (the pantograph on its stop) or a numerical failure.
-    pub kind: FailureKind,
-    /// Time of the failing step, s.
-    pub time_s: f64,
-    /// Pantograph position at the failing step, m.
-    pub position_m: f64,
-    /// The error of the failing step.
-    pub error: SimError,
-}
-
-impl RunFailure {
-    /// The failure in words a user can act on ([`crate::verdict::failure_message`]).
-    pub fn message(&self) -> String {
-        crate::verdict::failure_message(&self.error)
     }
 }
 
@@ -331,12 +315,12 @@ pub fn attempt(
     } else {
         None
     };
-    let controller = build::controller_with(
+    let mut controller = build::controller_with(
         s,
         step_response.as_ref().map(|m| m.mean.as_slice()),
         response,
     )?;
-    let mut out = attempt_plant(s, &plant, controller, recording)?;
+    let mut out = attempt_plant(s, &plant, controller.as_mut(), recording)?;
     out.step_response = step_response;
     Ok(out)
 }
@@ -355,7 +339,7 @@ const UPLIFT_EVERY: u64 = 4;
 pub fn run_plant(
     s: &Scenario,
     plant: &Plant,
-    controller: Box<dyn pcs_control::Controller>,
+    controller: &mut dyn pcs_control::Controller,
     recording: Recording,
 ) -> Result<RunOutput, SimError> {
     attempt_plant(s, plant, controller, recording)?.into_result()
@@ -365,182 +349,266 @@ pub fn run_plant(
 /// ([`RunOutput::failure`], verdict `diverged`); errors are bad input only. Every output carries
 /// its verdict ([`RunOutput::assessment`]); a run whose torque was not identically zero is
 /// judged against the same plant without control ([`verdict::reference_growth_ratio`]).
+///
+/// This is [`session::drive`] over a [`Session`] of the scenario's loop with a [`RunRecorder`].
 pub fn attempt_plant(
     s: &Scenario,
     plant: &Plant,
-    controller: Box<dyn pcs_control::Controller>,
+    controller: &mut dyn pcs_control::Controller,
     recording: Recording,
 ) -> Result<RunOutput, SimError> {
-    let cat = plant.catenary().clone();
-    let (w0, w1) = s.stats_window_m();
-    let end_m = cat.length_m() - 1e-9;
-    let steps = plant.steps_until(end_m);
-    let mut state = plant.initial_state()?;
-    let mut lp = ControlLoop::new(loop_config(s), controller, state.force_n)?;
-    let full = recording == Recording::Full;
-    let every = s.output.trace_every.max(1) as u64;
-    let cap = steps as usize + 1;
-    let mut force = Vec::with_capacity(cap);
-    let mut position = Vec::with_capacity(cap);
-    let has_gains = lp.controller().gains().is_some();
-    let multibody = plant
-        .pantograph()
-        .lower_arm_angle_rad(&state.pantograph)
-        .is_some();
-    // The full columns are preallocated too, so the time loop never reallocates.
-    let rows = if full {
-        steps as usize / every as usize + 1
-    } else {
-        0
-    };
-    let col = |on: bool| Vec::with_capacity(if on { rows } else { 0 });
-    let mut tr = Trace {
-        time_s: col(true),
-        head_displacement_m: col(true),
-        wire_displacement_m: col(true),
-        control_torque_nm: col(true),
-        controller_input_n: col(true),
-        lower_arm_angle_rad: col(multibody),
-        gains: Vec::with_capacity(if has_gains { rows } else { 0 }),
-        ..Trace::default()
-    };
-    let record =
-        |tr: &mut Trace, plant: &Plant, st: &pcs_model::plant::PlantState, lp: &ControlLoop| {
-            tr.time_s.push(st.time_s);
-            tr.head_displacement_m.push(plant.head_height_m(st));
-            tr.wire_displacement_m.push(st.wire_height_m);
-            tr.control_torque_nm.push(lp.applied());
-            tr.controller_input_n.push(lp.controller_input());
-            if multibody {
-                tr.lower_arm_angle_rad.push(
-                    plant
-                        .pantograph()
-                        .lower_arm_angle_rad(&st.pantograph)
-                        .unwrap_or(f64::NAN),
-                );
-            }
-            if has_gains {
-                let g = lp.controller().gains().unwrap_or_default();
-                tr.gains.push([g.kp, g.ki, g.kd]);
-            }
-        };
-    force.push(state.force_n);
-    position.push(state.position_m);
-    if full {
-        record(&mut tr, plant, &state, &lp);
-    }
-    let span = cat.params().span_m;
-    let dx = plant.params().speed_m_s * plant.params().dt_s;
-    let supports = &cat.mesh().support_nodes;
-    let mut max_uplift = 0.0f64;
-    let (mut tq_sq, mut tq_n, mut tq_max) = (0.0, 0u64, 0.0f64);
-    let mut torque_seen = false;
-    let mut failure = None;
+    let mut session = Session::new(plant, loop_config(s))?;
+    let mut recorder = RunRecorder::new(s, &session, controller, recording);
     let t0 = Instant::now();
-    for k in 1..=steps {
-        let u = lp.torque(state.force_n, state.time_s, state.position_m);
-        torque_seen |= u != 0.0;
-        if let Err(e) = plant.step(&mut state, u) {
-            let error = SimError::from(e);
-            let Some(kind) = error.failure_kind() else {
-                return Err(error);
-            };
-            let p = plant.params();
-            let time_s = k as f64 * p.dt_s;
-            failure = Some(RunFailure {
-                kind,
-                time_s,
-                position_m: p.start_m + p.speed_m_s * time_s,
-                error,
-            });
-            break;
+    session::drive(&mut session, controller, &mut recorder)?;
+    let wall_s = t0.elapsed().as_secs_f64();
+    recorder.finish(s, &session, wall_s)
+}
+
+/// The observer of a run: the force and position at every step (for the statistics), the
+/// trace's other columns every `output.trace_every` steps with [`Recording::Full`], the largest
+/// support uplift and the torque figures over the window. Its buffers are allocated up front for
+/// the whole line, so recording never allocates in the loop. [`RunRecorder::finish`] turns it
+/// into the [`RunOutput`].
+#[derive(Debug, Clone)]
+pub struct RunRecorder {
+    full: bool,
+    every: u64,
+    window: (f64, f64),
+    span_m: f64,
+    dx_m: f64,
+    multibody: bool,
+    has_gains: bool,
+    gains: [f64; 3],
+    force: Vec<f64>,
+    position: Vec<f64>,
+    trace: Trace,
+    max_uplift_m: f64,
+    torque_sq: f64,
+    torque_n: u64,
+    torque_max: f64,
+    torque_seen: bool,
+}
+
+impl RunRecorder {
+    /// A recorder for a run of scenario `s` on `session` (not yet stepped) with `controller`;
+    /// records the initial state.
+    pub fn new<P: Borrow<Plant>>(
+        s: &Scenario,
+        session: &Session<P>,
+        controller: &dyn pcs_control::Controller,
+        recording: Recording,
+    ) -> RunRecorder {
+        let plant = session.plant();
+        let state = session.plant_state();
+        let steps = session.end_step();
+        let full = recording == Recording::Full;
+        let every = s.output.trace_every.max(1) as u64;
+        let cap = steps as usize + 1;
+        let has_gains = controller.gains().is_some();
+        let multibody = plant
+            .pantograph()
+            .lower_arm_angle_rad(&state.pantograph)
+            .is_some();
+        // The full columns are preallocated too, so the time loop never reallocates.
+        let rows = if full {
+            steps as usize / every as usize + 1
+        } else {
+            0
+        };
+        let col = |on: bool| Vec::with_capacity(if on { rows } else { 0 });
+        let trace = Trace {
+            time_s: col(true),
+            head_displacement_m: col(true),
+            wire_displacement_m: col(true),
+            control_torque_nm: col(true),
+            controller_input_n: col(true),
+            lower_arm_angle_rad: col(multibody),
+            gains: Vec::with_capacity(if has_gains { rows } else { 0 }),
+            ..Trace::default()
+        };
+        let g = controller.gains().unwrap_or_default();
+        let mut r = RunRecorder {
+            full,
+            every,
+            window: s.stats_window_m(),
+            span_m: plant.catenary().params().span_m,
+            dx_m: plant.params().speed_m_s * plant.params().dt_s,
+            multibody,
+            has_gains,
+            gains: [g.kp, g.ki, g.kd],
+            force: Vec::with_capacity(cap),
+            position: Vec::with_capacity(cap),
+            trace,
+            max_uplift_m: 0.0,
+            torque_sq: 0.0,
+            torque_n: 0,
+            torque_max: 0.0,
+            torque_seen: false,
+        };
+        r.force.push(state.force_n);
+        r.position.push(state.position_m);
+        if full {
+            r.record(plant, state, 0.0, 0.0);
         }
-        force.push(state.force_n);
-        position.push(state.position_m);
+        r
+    }
+
+    #[inline]
+    fn record(&mut self, plant: &Plant, st: &PlantState, torque_nm: f64, input_n: f64) {
+        let tr = &mut self.trace;
+        tr.time_s.push(st.time_s);
+        tr.head_displacement_m.push(plant.head_height_m(st));
+        tr.wire_displacement_m.push(st.wire_height_m);
+        tr.control_torque_nm.push(torque_nm);
+        tr.controller_input_n.push(input_n);
+        if self.multibody {
+            tr.lower_arm_angle_rad.push(
+                plant
+                    .pantograph()
+                    .lower_arm_angle_rad(&st.pantograph)
+                    .unwrap_or(f64::NAN),
+            );
+        }
+        if self.has_gains {
+            tr.gains.push(self.gains);
+        }
+    }
+
+    /// The run's output: statistics over the window, the verdict, the trace (decimated for the
+    /// full columns). `session` is the session the recorder watched, `wall_s` the time of its
+    /// loop.
+    pub fn finish<P: Borrow<Plant>>(
+        self,
+        s: &Scenario,
+        session: &Session<P>,
+        wall_s: f64,
+    ) -> Result<RunOutput, SimError> {
+        let plant = session.plant();
+        let failure = session.failure().cloned();
+        let RunRecorder {
+            full,
+            every,
+            window: (w0, w1),
+            force,
+            position,
+            trace: mut tr,
+            mut max_uplift_m,
+            mut torque_sq,
+            torque_n,
+            mut torque_max,
+            torque_seen,
+            ..
+        } = self;
+        let taken = position.len() as u64 - 1;
+        let cfg = s.stats.metrics();
+        let fs = 1.0 / s.dt_s();
+        let filtered = metrics::filter_force(&force, fs, &cfg)?;
+        let limits = Limits::of(s);
+        let (stats, assessment) = match &failure {
+            None => {
+                let stats =
+                    metrics::contact_stats_filtered(&force, &filtered, &position, (w0, w1))?;
+                let r = verdict::growth_ratio(&filtered, &position, (w0, w1));
+                let r0 = if torque_seen {
+                    verdict::reference_growth_ratio(s, plant)
+                } else {
+                    r
+                };
+                let a = verdict::assess(stats.contact_loss_pct, r, r0, limits);
+                (stats, a)
+            }
+            Some(f) => (
+                metrics::ContactStats::undefined((w0, w1)),
+                Assessment::diverged(f.message(), limits),
+            ),
+        };
+        if full {
+            let e = every as usize;
+            tr.position_m = position.iter().step_by(e).copied().collect();
+            tr.contact_force_n = force.iter().step_by(e).copied().collect();
+            tr.contact_force_filtered_n = filtered.iter().step_by(e).copied().collect();
+        } else {
+            tr.position_m = position;
+            tr.contact_force_n = force;
+        }
+        // A stopped run has no window statistics: the torque and uplift figures are NaN too (the
+        // trace keeps every value up to the failure).
+        if failure.is_some() {
+            max_uplift_m = f64::NAN;
+            torque_sq = f64::NAN;
+            torque_max = f64::NAN;
+        }
+        let cat = plant.catenary();
+        Ok(RunOutput {
+            trace: tr,
+            stats,
+            max_support_uplift_mm: max_uplift_m * 1e3,
+            steps: taken,
+            simulated_s: taken as f64 * s.dt_s(),
+            wall_s,
+            modes: cat.modes(),
+            torque_rms_nm: if torque_n > 0 || torque_sq.is_nan() {
+                (torque_sq / torque_n.max(1) as f64).sqrt()
+            } else {
+                0.0
+            },
+            torque_max_nm: torque_max,
+            step_response: None,
+            assessment,
+            failure,
+        })
+    }
+}
+
+impl Observer for RunRecorder {
+    #[inline]
+    fn sample(&mut self, _input: &ControlInput, _torque_nm: f64, controller: &dyn Controller) {
+        if self.has_gains {
+            let g = controller.gains().unwrap_or_default();
+            self.gains = [g.kp, g.ki, g.kd];
+        }
+    }
+
+    #[inline]
+    fn step(&mut self, v: &StepView<'_>) {
+        let (plant, state, u) = (v.plant, v.state, v.torque_nm);
+        let k = state.step;
+        self.torque_seen |= u != 0.0;
+        self.force.push(state.force_n);
+        self.position.push(state.position_m);
         let x = state.position_m;
+        let (w0, w1) = self.window;
         if x >= w0 && x < w1 {
+            let cat = plant.catenary();
+            let span = self.span_m;
+            let dx = self.dx_m;
             let r = x.rem_euclid(span);
             // At the support the pantograph is passing: the wire's dynamic height at the
             // contact point (with the static correction of the truncated modes).
             if r < dx || span - r < dx {
                 let uplift = state.wire_height_m - cat.static_height(x).0;
-                max_uplift = max_uplift.max(uplift);
+                self.max_uplift_m = self.max_uplift_m.max(uplift);
             }
             // And the two interior supports on either side of the pantograph, every
             // UPLIFT_EVERY steps (modal displacement of the support node), so an uplift that
             // peaks before or after the passage is seen too.
             if k % UPLIFT_EVERY == 0 {
+                let supports = &cat.mesh().support_nodes;
                 let behind = (x / span).floor() as usize;
                 for ks in [behind, behind + 1] {
                     if ks >= 1 && ks + 1 < supports.len() {
                         let up = cat.node_displacement(&state.catenary, supports[ks]);
-                        max_uplift = max_uplift.max(up);
+                        self.max_uplift_m = self.max_uplift_m.max(up);
                     }
                 }
             }
-            tq_sq += u * u;
-            tq_n += 1;
-            tq_max = tq_max.max(u.abs());
+            self.torque_sq += u * u;
+            self.torque_n += 1;
+            self.torque_max = self.torque_max.max(u.abs());
         }
-        if full && k % every == 0 {
-            record(&mut tr, plant, &state, &lp);
+        if self.full && k % self.every == 0 {
+            self.record(plant, state, u, v.controller_input_n);
         }
     }
-    let wall_s = t0.elapsed().as_secs_f64();
-    let taken = position.len() as u64 - 1;
-    let cfg = s.stats.metrics();
-    let fs = 1.0 / s.dt_s();
-    let filtered = metrics::filter_force(&force, fs, &cfg)?;
-    let limits = Limits::of(s);
-    let (stats, assessment) = match &failure {
-        None => {
-            let stats = metrics::contact_stats_filtered(&force, &filtered, &position, (w0, w1))?;
-            let r = verdict::growth_ratio(&filtered, &position, (w0, w1));
-            let r0 = if torque_seen {
-                verdict::reference_growth_ratio(s, plant)
-            } else {
-                r
-            };
-            let a = verdict::assess(stats.contact_loss_pct, r, r0, limits);
-            (stats, a)
-        }
-        Some(f) => (
-            metrics::ContactStats::undefined((w0, w1)),
-            Assessment::diverged(f.message(), limits),
-        ),
-    };
-    if full {
-        let e = every as usize;
-        tr.position_m = position.iter().step_by(e).copied().collect();
-        tr.contact_force_n = force.iter().step_by(e).copied().collect();
-        tr.contact_force_filtered_n = filtered.iter().step_by(e).copied().collect();
-    } else {
-        tr.position_m = position;
-        tr.contact_force_n = force;
-    }
-    // A stopped run has no window statistics: the torque and uplift figures are NaN too (the
-    // trace keeps every value up to the failure).
-    if failure.is_some() {
-        max_uplift = f64::NAN;
-        tq_sq = f64::NAN;
-        tq_max = f64::NAN;
-    }
-    Ok(RunOutput {
-        trace: tr,
-        stats,
-        max_support_uplift_mm: max_uplift * 1e3,
-        steps: taken,
-        simulated_s: taken as f64 * s.dt_s(),
-        wall_s,
-        modes: cat.modes(),
-        torque_rms_nm: if tq_n > 0 || tq_sq.is_nan() {
-            (tq_sq / tq_n.max(1) as f64).sqrt()
-        } else {
-            0.0
-        },
-        torque_max_nm: tq_max,
-        step_response: None,
-        assessment,
-        failure,
-    })
 }

@@ -155,8 +155,8 @@ pub fn run_repetitive(
     recording: Recording,
 ) -> Result<RunOutput, SimError> {
     let plant = build::plant(s, catenary)?;
-    let c = Repetitive::try_new(repetitive_params(s, r))?;
-    run_plant(s, &plant, Box::new(c), recording)
+    let mut c = Repetitive::try_new(repetitive_params(s, r))?;
+    run_plant(s, &plant, &mut c, recording)
 }
 
 /// Settings of the trip-to-trip ILC (`[control.repetitive]` with `learning = "trips"`) that a
@@ -292,7 +292,7 @@ pub fn learn_ilc(
         let out = run_plant(
             &sj,
             plant,
-            Box::new(SharedIlc(shared.clone())),
+            &mut SharedIlc(shared.clone()),
             Recording::Minimal,
         );
         let score = match &out {
@@ -342,9 +342,9 @@ pub fn run_ilc(
     recording: Recording,
 ) -> Result<IlcOutcome, SimError> {
     let plant = build::plant(s, catenary)?;
-    let (c, mut trips) = learn_ilc(s, &plant, r)?;
+    let (mut c, mut trips) = learn_ilc(s, &plant, r)?;
     let map = c.map().to_vec();
-    let measured = run_plant(s, &plant, Box::new(c), recording)?;
+    let measured = run_plant(s, &plant, &mut c, recording)?;
     trips.push(IlcTrip {
         trip: r.trips,
         run: Ok(measured.clone()),
@@ -373,7 +373,7 @@ pub fn run_pid(
         p.derivative_filter_s = ms * 1e-3;
     }
     p.output_limit_nm = s.control.torque_limit_nm;
-    run_plant(s, &plant, Box::new(Pid::try_new(p)?), recording)
+    run_plant(s, &plant, &mut Pid::try_new(p)?, recording)
 }
 
 /// The cost of a run: the 20 Hz σ (N), or [`UNSTABLE_COST`] when it diverged or lost contact.
@@ -596,12 +596,7 @@ pub fn frequency_response(
     s.control.torque_limit_nm = None;
     s.control.sensor_noise_n = 0.0;
     let plant = build::plant(&s, catenary)?;
-    let base = run_plant(
-        &s,
-        &plant,
-        Box::new(pcs_control::NoControl),
-        Recording::Minimal,
-    )?;
+    let base = run_plant(&s, &plant, &mut pcs_control::NoControl, Recording::Minimal)?;
     let (w0, w1) = s.stats_window_m();
     let v = s.speed_m_per_s();
     // One independent run per frequency, on the rayon pool; each run's Fourier coefficients
@@ -612,11 +607,11 @@ pub fn frequency_response(
         freqs_hz
             .par_iter()
             .map(|&f| {
-                let c = Sine {
+                let mut c = Sine {
                     amplitude_nm,
                     freq_hz: f,
                 };
-                let r = run_plant(&s, &plant, Box::new(c), Recording::Minimal)?;
+                let r = run_plant(&s, &plant, &mut c, Recording::Minimal)?;
                 let t_len = (w1 - w0) / v;
                 let periods = (t_len * f).floor().max(1.0);
                 let t_end = (w0 - s.train.start_m) / v + periods / f;

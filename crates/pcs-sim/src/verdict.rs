@@ -305,11 +305,16 @@ pub fn reference_growth_ratio(s: &Scenario, plant: &Plant) -> f64 {
 }
 
 fn compute_reference(u: &Scenario, plant: &Plant) -> f64 {
-    let controller: Box<dyn pcs_control::Controller> = match crate::build::controller(u, None) {
+    let mut controller: Box<dyn pcs_control::Controller> = match crate::build::controller(u, None) {
         Ok(c) => c,
         Err(_) => return f64::NAN,
     };
-    match crate::run::attempt_plant(u, plant, controller, crate::run::Recording::Minimal) {
+    match crate::run::attempt_plant(
+        u,
+        plant,
+        controller.as_mut(),
+        crate::run::Recording::Minimal,
+    ) {
         Ok(o) if o.failure.is_none() => o.assessment.growth_ratio,
         _ => f64::NAN,
     }

@@ -21,9 +21,9 @@
 
 use pcs_model::rng::SplitMix64;
 use pcs_sim::build;
-use pcs_sim::closed_loop::ControlLoop;
 use pcs_sim::run;
 use pcs_sim::scenario::{Scenario, ScenarioError};
+use pcs_sim::session::Session;
 use pcs_sim::SimError;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -900,14 +900,13 @@ fn shrink(s: &Scenario) -> Option<Scenario> {
 }
 
 /// Builds the plant and the controller of a (shrunk) scenario and runs the closed loop for at
-/// most [`LOOP_STEPS`] plant steps. The controllers' models come from cheap stand-ins instead of
+/// the controller samples that cover the first [`LOOP_STEPS`] plant steps. The controllers' models come from cheap stand-ins instead of
 /// identification runs (a first-order step response behind the loop delay, a flat frequency
 /// response), so every controller and every key of its section is built.
 fn build_and_step(s: &Scenario) -> Result<(), SimError> {
     let cat = build::catenary(s)?;
     build::pantograph(s)?;
     let plant = build::plant(s, cat)?;
-    let mut st = plant.initial_state()?;
     let delay = s.sensor_delay_samples() + s.actuator_delay_samples();
     let n = s
         .control
@@ -932,17 +931,17 @@ fn build_and_step(s: &Scenario) -> Result<(), SimError> {
             phase_deg: -10.0 * f,
         })
         .collect();
-    let controller = build::controller_with(s, Some(&step), Some(&response))?;
-    let mut lp = ControlLoop::new(run::loop_config(s), controller, st.force_n)?;
-    for _ in 0..LOOP_STEPS {
-        let u = lp.torque(st.force_n, st.time_s, st.position_m);
-        plant.step(&mut st, u)?;
+    let mut controller = build::controller_with(s, Some(&step), Some(&response))?;
+    let mut session = Session::new(&plant, run::loop_config(s))?;
+    while !session.done() && session.plant_state().step < LOOP_STEPS {
+        let u = controller.step(&session.observe());
+        session.step(u, &mut ())?;
     }
     Ok(())
 }
 
 /// Plant steps of the closed loop run on each input that validates.
-const LOOP_STEPS: usize = 200;
+const LOOP_STEPS: u64 = 200;
 
 fn verbose() -> bool {
     std::env::var_os("PCSIM_FUZZ_VERBOSE").is_some()

@@ -1,0 +1,417 @@
+//! The paper's Fig. 1 around a plant, stepped one controller sample at a time: the one loop
+//! every run goes through (the `pcsim run` command, sweeps, the study, the experiments), and the
+//! loop a program outside drives one sample at a time (a Python session, a co-simulation step).
+//!
+//! A [`Session`] holds the plant (immutable, shared) and a [`SessionState`] (plain data: the
+//! plant state, both delay lines, the anti-alias filter, the noise generator, the actuator lag,
+//! the held torque). Its cycle is
+//!
+//! ```text
+//! while !session.done() {
+//!     let input = session.observe();        // what the controller sees at this sample
+//!     let u = controller.step(&input);      // the controller, outside the session
+//!     session.step(u, &mut observer)?;      // one sample Ts with u held, plant step by step
+//! }
+//! ```
+//!
+//! which is [`drive`]. Timing, for a plant step `dt` and a sample period `Ts = n·dt`: at each
+//! sample instant `t_k = k·Ts` the sensor reads the contact force of the plant at `t_k` (after an
+//! optional 2nd-order Butterworth anti-alias filter that runs at the plant rate, and optional
+//! seeded Gaussian noise); the error `e = Fc − f0` enters the sensor delay line (`τs/Ts` samples)
+//! and its output is [`Session::observe`]. The torque the controller returns enters the actuator
+//! delay line (`τa/Ts` samples); its output, limited to the torque limit, is held over
+//! `[t_k, t_k+1)` (zero-order hold), optionally through a first-order actuator lag at the plant
+//! rate. Both delay lines are shift registers that are part of the state (Drake's
+//! `DiscreteTimeDelay`), filled with the static state: error 0 and torque 0.
+//!
+//! Observers ([`Observer`]) see every controller sample (from [`drive`]) and every plant step
+//! (from [`Session::step`]); the run's trace and statistics are one
+//! ([`crate::run::RunRecorder`]). Nothing in [`Session::observe`] or [`Session::step`]
+//! allocates. The state can be copied out and put back ([`Session::state`],
+//! [`Session::set_state`]) to roll a session back: stepping on from a restored state gives the
+//! same bits as the first time.
+
+use crate::{FailureKind, SimError};
+use pcs_control::delay::DelayLine;
+use pcs_control::filter::Butterworth;
+use pcs_control::lag::{saturate, FirstOrderLag};
+use pcs_control::{ControlInput, Controller};
+use pcs_model::plant::{Plant, PlantState};
+use pcs_model::rng::SplitMix64;
+use std::borrow::Borrow;
+use std::sync::Arc;
+
+/// Settings of the loop around the controller.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LoopConfig {
+    /// Plant steps per controller sample (`Ts / dt`, >= 1).
+    pub steps_per_sample: usize,
+    /// Target force f0, N.
+    pub target_n: f64,
+    /// Sensor delay, samples.
+    pub sensor_delay: usize,
+    /// Actuator delay, samples.
+    pub actuator_delay: usize,
+    /// Actuator time constant, s (0 = no lag).
+    pub actuator_tau_s: f64,
+    /// Actuator torque limit, N m.
+    pub torque_limit_nm: Option<f64>,
+    /// Standard deviation of Gaussian sensor noise, N (0 = none).
+    pub noise_n: f64,
+    /// Seed of the sensor noise.
+    pub noise_seed: u64,
+    /// Cut-off of a 2nd-order Butterworth anti-alias filter before sampling, Hz.
+    pub anti_alias_hz: Option<f64>,
+    /// Plant step, s.
+    pub dt_s: f64,
+}
+
+/// What stopped a run before the end of the line.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunFailure {
+    /// A physical event (the pantograph on its stop) or a numerical failure.
+    pub kind: FailureKind,
+    /// Time of the failing step, s.
+    pub time_s: f64,
+    /// Pantograph position at the failing step, m.
+    pub position_m: f64,
+    /// The error of the failing step.
+    pub error: SimError,
+}
+
+impl RunFailure {
+    /// The failure in words a user can act on ([`crate::verdict::failure_message`]).
+    pub fn message(&self) -> String {
+        crate::verdict::failure_message(&self.error)
+    }
+}
+
+/// One plant step as an observer sees it (after the step).
+#[derive(Debug, Clone, Copy)]
+pub struct StepView<'a> {
+    /// The plant.
+    pub plant: &'a Plant,
+    /// Its state after the step (`state.step` counts the steps taken).
+    pub state: &'a PlantState,
+    /// The torque applied over the step (actuator delay, hold, limit and lag), N m.
+    pub torque_nm: f64,
+    /// The error the controller saw at the sample whose torque is held, N.
+    pub controller_input_n: f64,
+}
+
+/// Watches a session. Both methods default to doing nothing; neither may allocate in a run that
+/// is to keep the loop free of allocation.
+pub trait Observer {
+    /// A controller sample, called by [`drive`] after the controller's step: what it saw, the
+    /// torque it returned (before the actuator delay) and the controller itself (for its
+    /// scheduled gains).
+    fn sample(&mut self, _input: &ControlInput, _torque_nm: f64, _controller: &dyn Controller) {}
+    /// A plant step, called by [`Session::step`] after each step.
+    fn step(&mut self, _view: &StepView<'_>) {}
+}
+
+/// No observer.
+impl Observer for () {}
+
+/// Two observers, each called in turn.
+impl<A: Observer, B: Observer> Observer for (A, B) {
+    fn sample(&mut self, input: &ControlInput, torque_nm: f64, controller: &dyn Controller) {
+        self.0.sample(input, torque_nm, controller);
+        self.1.sample(input, torque_nm, controller);
+    }
+    fn step(&mut self, view: &StepView<'_>) {
+        self.0.step(view);
+        self.1.step(view);
+    }
+}
+
+impl<O: Observer + ?Sized> Observer for &mut O {
+    fn sample(&mut self, input: &ControlInput, torque_nm: f64, controller: &dyn Controller) {
+        (**self).sample(input, torque_nm, controller);
+    }
+    fn step(&mut self, view: &StepView<'_>) {
+        (**self).step(view);
+    }
+}
+
+/// The mutable state of a session, plain data: copy it out with [`Session::state`] and put it
+/// back with [`Session::set_state`] (the roll-back of a co-simulation master).
+#[derive(Debug, Clone)]
+pub struct SessionState {
+    /// The plant's state.
+    pub plant: PlantState,
+    sensor: DelayLine,
+    actuator: DelayLine,
+    lag: Option<FirstOrderLag>,
+    anti_alias: Option<Butterworth>,
+    noise: SplitMix64,
+    /// What the controller sees at the current sample (valid while the session is not done).
+    input: ControlInput,
+    /// The error the controller saw at the sample whose torque is held (0 before the first).
+    seen_n: f64,
+    /// The torque applied over the last plant step, N m.
+    applied_nm: f64,
+    /// What stopped the session, if anything did.
+    failure: Option<RunFailure>,
+    /// Sizes that tie the state to its session: modes, sensor and actuator delay samples.
+    shape: (usize, usize, usize),
+}
+
+impl SessionState {
+    /// What stopped the session before the end of the line, if anything did.
+    pub fn failure(&self) -> Option<&RunFailure> {
+        self.failure.as_ref()
+    }
+}
+
+/// The closed loop of Fig. 1 on a plant, stepped one controller sample at a time (module docs).
+/// `P` is how the session holds its plant: `&Plant` for a run inside a function,
+/// `Arc<Plant>` (the default) for a session that outlives its builder.
+#[derive(Debug, Clone)]
+pub struct Session<P: Borrow<Plant> = Arc<Plant>> {
+    plant: P,
+    cfg: LoopConfig,
+    end_step: u64,
+    state: SessionState,
+}
+
+impl<P: Borrow<Plant>> Session<P> {
+    /// A session from the plant's static state (pantograph at its start, in contact, at rest) to
+    /// the end of the line. Errors name the setting at fault (actuator lag, anti-alias filter,
+    /// the static state).
+    pub fn new(plant: P, cfg: LoopConfig) -> Result<Self, SimError> {
+        if cfg.steps_per_sample == 0 {
+            return Err(SimError::field(
+                "control.sample_time_ms",
+                0,
+                "at least one plant step per controller sample",
+            ));
+        }
+        let p: &Plant = plant.borrow();
+        let end_step = p.steps_until(p.catenary().length_m() - 1e-9);
+        let state0 = p.initial_state()?;
+        let lag = if cfg.actuator_tau_s > 0.0 {
+            Some(FirstOrderLag::try_new(cfg.actuator_tau_s, cfg.dt_s, 0.0)?)
+        } else {
+            None
+        };
+        let anti_alias = match cfg.anti_alias_hz {
+            Some(fc) => {
+                let mut f =
+                    Butterworth::try_new_named("control.anti_alias", 2, fc, 1.0 / cfg.dt_s)?;
+                f.reset_to(state0.force_n);
+                Some(f)
+            }
+            None => None,
+        };
+        let shape = (p.catenary().modes(), cfg.sensor_delay, cfg.actuator_delay);
+        let state = SessionState {
+            sensor: DelayLine::new(cfg.sensor_delay, 0.0),
+            actuator: DelayLine::new(cfg.actuator_delay, 0.0),
+            noise: SplitMix64::new(cfg.noise_seed),
+            lag,
+            anti_alias,
+            input: ControlInput::default(),
+            seen_n: 0.0,
+            applied_nm: 0.0,
+            failure: None,
+            plant: state0,
+            shape,
+        };
+        let mut session = Session {
+            plant,
+            cfg,
+            end_step,
+            state,
+        };
+        if !session.done() {
+            session.take_sample();
+        }
+        Ok(session)
+    }
+
+    /// What the controller sees at the current sample: the measured error `Fc − f0` after the
+    /// anti-alias filter, the noise and the sensor delay (N), the time (s) and the pantograph's
+    /// position (m) of the sample instant. Meaningless once [`Session::done`].
+    #[inline]
+    pub fn observe(&self) -> ControlInput {
+        self.state.input
+    }
+
+    /// Advances one controller sample (`steps_per_sample` plant steps, fewer at the end of the
+    /// line) with the torque `torque_nm` (N m, positive raises the head) entering the actuator
+    /// delay line; `observer` sees each plant step. A run that stops (a numerical failure, the
+    /// pantograph driven onto its stop) returns that error and keeps it in
+    /// [`Session::failure`]; the session is then done. Stepping a session that is done is an
+    /// error.
+    pub fn step(&mut self, torque_nm: f64, observer: &mut dyn Observer) -> Result<(), SimError> {
+        if let Some(f) = &self.state.failure {
+            return Err(SimError::Session(format!(
+                "the session stopped at t = {:.4} s ({}); it takes no more steps",
+                f.time_s,
+                f.kind.name()
+            )));
+        }
+        if self.done() {
+            return Err(SimError::Session(format!(
+                "the pantograph has reached the end of the line after {} steps; the session \
+                 takes no more steps",
+                self.end_step
+            )));
+        }
+        let plant: &Plant = self.plant.borrow();
+        let st = &mut self.state;
+        let held = saturate(st.actuator.push(torque_nm), self.cfg.torque_limit_nm);
+        st.seen_n = st.input.error_n;
+        for i in 0..self.cfg.steps_per_sample {
+            if st.plant.step >= self.end_step {
+                break;
+            }
+            // The anti-alias filter runs at the plant rate; at the sample instant (i = 0) it has
+            // already been fed by `take_sample`.
+            if i > 0 {
+                if let Some(f) = st.anti_alias.as_mut() {
+                    f.filter(st.plant.force_n);
+                }
+            }
+            st.applied_nm = match st.lag.as_mut() {
+                Some(l) => l.step(held),
+                None => held,
+            };
+            let k = st.plant.step + 1;
+            if let Err(e) = plant.step(&mut st.plant, st.applied_nm) {
+                let error = SimError::from(e);
+                if let Some(kind) = error.failure_kind() {
+                    let p = plant.params();
+                    let time_s = k as f64 * p.dt_s;
+                    st.failure = Some(RunFailure {
+                        kind,
+                        time_s,
+                        position_m: p.start_m + p.speed_m_s * time_s,
+                        error: error.clone(),
+                    });
+                }
+                return Err(error);
+            }
+            observer.step(&StepView {
+                plant,
+                state: &st.plant,
+                torque_nm: st.applied_nm,
+                controller_input_n: st.seen_n,
+            });
+        }
+        if !self.done() {
+            self.take_sample();
+        }
+        Ok(())
+    }
+
+    /// The sensor at a sample instant: filter, noise, error, sensor delay.
+    #[inline]
+    fn take_sample(&mut self) {
+        let st = &mut self.state;
+        let force = st.plant.force_n;
+        let measured = match st.anti_alias.as_mut() {
+            Some(f) => f.filter(force),
+            None => force,
+        };
+        let noise = if self.cfg.noise_n > 0.0 {
+            self.cfg.noise_n * st.noise.normal()
+        } else {
+            0.0
+        };
+        let e = measured + noise - self.cfg.target_n;
+        st.input = ControlInput {
+            error_n: st.sensor.push(e),
+            time_s: st.plant.time_s,
+            position_m: st.plant.position_m,
+        };
+    }
+
+    /// Whether the session has ended: the pantograph reached the end of the line, or the run
+    /// stopped ([`Session::failure`]).
+    #[inline]
+    pub fn done(&self) -> bool {
+        self.state.failure.is_some() || self.state.plant.step >= self.end_step
+    }
+
+    /// What stopped the session before the end of the line, if anything did.
+    pub fn failure(&self) -> Option<&RunFailure> {
+        self.state.failure.as_ref()
+    }
+
+    /// The plant.
+    pub fn plant(&self) -> &Plant {
+        self.plant.borrow()
+    }
+
+    /// The plant's state (time, position, contact force, wire height, modal and pantograph
+    /// state).
+    pub fn plant_state(&self) -> &PlantState {
+        &self.state.plant
+    }
+
+    /// The torque applied over the last plant step, N m.
+    pub fn applied_torque_nm(&self) -> f64 {
+        self.state.applied_nm
+    }
+
+    /// The error the controller saw at the sample whose torque is held, N (0 before the first
+    /// step).
+    pub fn controller_input_n(&self) -> f64 {
+        self.state.seen_n
+    }
+
+    /// The loop settings.
+    pub fn config(&self) -> &LoopConfig {
+        &self.cfg
+    }
+
+    /// The plant steps of the whole line (the session is done after this many).
+    pub fn end_step(&self) -> u64 {
+        self.end_step
+    }
+
+    /// The session's state, to copy out (`clone`) and restore with [`Session::set_state`].
+    pub fn state(&self) -> &SessionState {
+        &self.state
+    }
+
+    /// Restores a state copied from this session (or one on the same plant with the same delay
+    /// lines); the session then steps on exactly as it did from that state. A state of another
+    /// shape (mode count, delay lengths) is an error and leaves the session unchanged.
+    pub fn set_state(&mut self, state: &SessionState) -> Result<(), SimError> {
+        if state.shape != self.state.shape {
+            let (m, s, a) = state.shape;
+            let (m0, s0, a0) = self.state.shape;
+            return Err(SimError::Session(format!(
+                "the state has {m} modes and delay lines of {s} + {a} samples; this session \
+                 has {m0} modes and {s0} + {a0} samples"
+            )));
+        }
+        self.state.clone_from(state);
+        Ok(())
+    }
+}
+
+/// Runs `controller` on `session` to the end of the line (or until the run stops): at each
+/// sample, `controller.step(session.observe())`, then `session.step(u)`. `observer` sees every
+/// sample and every plant step. A run that stops early is not an error here (its failure is
+/// [`Session::failure`]); errors are the other errors of a step.
+pub fn drive<P: Borrow<Plant>>(
+    session: &mut Session<P>,
+    controller: &mut dyn Controller,
+    observer: &mut dyn Observer,
+) -> Result<(), SimError> {
+    while !session.done() {
+        let input = session.observe();
+        let u = controller.step(&input);
+        observer.sample(&input, u, controller);
+        if let Err(e) = session.step(u, observer) {
+            if session.failure().is_none() {
+                return Err(e);
+            }
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,89 @@
+//! Nothing in the per-sample path allocates: the session's `observe` and `step`, a controller's
+//! step and the run's recorder (its buffers are sized for the whole line up front). Counted
+//! with a global allocator of this test binary, so this file holds this one test only.
+
+use pcs_sim::build;
+use pcs_sim::run::{self, Recording, RunRecorder};
+use pcs_sim::scenario::Scenario;
+use pcs_sim::session::{Observer, Session};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+struct Counting;
+
+static COUNT: AtomicBool = AtomicBool::new(false);
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if COUNT.load(Ordering::Relaxed) {
+            ALLOCS.fetch_add(1, Ordering::Relaxed);
+        }
+        System.alloc(layout)
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        System.dealloc(ptr, layout)
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        if COUNT.load(Ordering::Relaxed) {
+            ALLOCS.fetch_add(1, Ordering::Relaxed);
+        }
+        System.realloc(ptr, layout, new_size)
+    }
+}
+
+#[global_allocator]
+static A: Counting = Counting;
+
+#[test]
+fn stepping_a_session_never_allocates() {
+    // The counter counts (the test can fail).
+    COUNT.store(true, Ordering::Relaxed);
+    let b = std::hint::black_box(Box::new(1u64));
+    COUNT.store(false, Ordering::Relaxed);
+    drop(b);
+    assert_eq!(ALLOCS.load(Ordering::Relaxed), 1);
+    for (controller, recording) in [
+        ("pid", Recording::Minimal),
+        ("improved-fuzzy-pid", Recording::Full),
+    ] {
+        let s = Scenario::from_toml_with_overrides(
+            None,
+            &[
+                ("catenary.spans", "12"),
+                ("train.start_m", "17"),
+                ("stats.skip_start_spans", "4"),
+                ("stats.skip_end_spans", "2"),
+                ("control.controller", controller),
+                ("control.gain_scale", "0.2"),
+                ("control.sensor_delay_ms", "5"),
+                ("control.actuator_delay_ms", "5"),
+                ("control.sensor_noise_n", "1"),
+                ("control.anti_alias_hz", "150"),
+                ("control.actuator_time_constant_ms", "2"),
+                ("control.torque_limit_nm", "100"),
+            ],
+        )
+        .unwrap();
+        let plant = build::plant(&s, build::catenary(&s).unwrap()).unwrap();
+        let mut session = Session::new(&plant, run::loop_config(&s)).unwrap();
+        let mut c = build::controller(&s, None).unwrap();
+        let mut rec = RunRecorder::new(&s, &session, c.as_ref(), recording);
+        ALLOCS.store(0, Ordering::Relaxed);
+        COUNT.store(true, Ordering::Relaxed);
+        while !session.done() {
+            let input = session.observe();
+            let u = c.step(&input);
+            rec.sample(&input, u, c.as_ref());
+            session.step(u, &mut rec).unwrap();
+        }
+        COUNT.store(false, Ordering::Relaxed);
+        assert_eq!(
+            ALLOCS.load(Ordering::Relaxed),
+            0,
+            "{controller}: allocations in the loop"
+        );
+        let out = rec.finish(&s, &session, 0.0).unwrap();
+        assert_eq!(out.steps, session.end_step());
+    }
+}
