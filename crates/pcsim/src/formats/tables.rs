@@ -193,9 +193,9 @@ pub fn write_dataset(path: &Path, ds: &Dataset, format: Format) -> std::io::Resu
 
 /// Writes the results table as `DIR/results.npz` and/or `DIR/results.mat` for each binary
 /// format in `formats` (the CSV is written by its own code); returns the paths written.
-pub fn write_results_binary<'r>(
+pub fn write_results_binary(
     dir: &Path,
-    rows: &[&'r CaseResult],
+    rows: &[&CaseResult],
     formats: &[Format],
 ) -> std::io::Result<Vec<PathBuf>> {
     let mut written = Vec::new();
