@@ -1,4 +1,4 @@
-//! Linear analysis of the loop (issue 4 item 6): "will feedback help?" before running a sweep.
+//! Linear analysis of the loop: "will feedback help?" before running a sweep.
 //!
 //! The standing pantograph is linearised against the catenary at chosen positions `x` and the
 //! loop of the paper's Fig. 1 is closed in the frequency domain:

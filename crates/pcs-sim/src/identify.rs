@@ -1,4 +1,4 @@
-//! Identification of the step-response model a_1 … a_N for DMC (paper Eq. 8–9, issue 6).
+//! Identification of the step-response model a_1 … a_N for DMC (paper Eq. 8–9).
 //!
 //! The plant is time-varying: the contact point moves along spans whose stiffness varies. One
 //! model is made by averaging: from the uncontrolled steady running, `INSTANTS` copies of the

@@ -207,7 +207,7 @@ const IMPR_DKD: RuleTable = [
 
 impl RuleBase {
     /// The traditional tables of Liu Jinkun, *Advanced PID Control and MATLAB Simulation*
-    /// (as typed in issue 5). They are written for the error `e = r − y`.
+    /// (typed from the book). They are written for the error `e = r − y`.
     pub fn traditional() -> Self {
         RuleBase {
             dkp: TRAD_DKP,

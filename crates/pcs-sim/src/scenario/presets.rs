@@ -45,7 +45,7 @@ pub struct CatenaryPresetValues {
     pub rayleigh_beta_s: f64,
 }
 
-/// Values shared by all catenary presets of issue 2 (support mass, joints, Rayleigh damping).
+/// Values shared by all catenary presets (support mass, joints, Rayleigh damping).
 const COMMON: CatenaryPresetValues = CatenaryPresetValues {
     span_m: 0.0,
     rho_a_kg_per_m: 0.0,
