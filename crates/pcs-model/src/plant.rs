@@ -20,8 +20,11 @@ use std::sync::Arc;
 /// Run parameters of the plant.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlantParams {
-    /// Train speed, m/s.
+    /// Train speed at the start, m/s.
     pub speed_m_s: f64,
+    /// Constant acceleration of the train, m/s² (0: constant speed; negative: braking). The
+    /// speed must stay positive up to the end of the line.
+    pub accel_m_s2: f64,
     /// Start position of the pantograph along the beam, m.
     pub start_m: f64,
     /// Integration step, s.
@@ -68,6 +71,13 @@ impl Plant {
         check_positive("train.speed_kmh", params.speed_m_s * 3.6)?;
         check_positive("solver.dt_s", params.dt_s)?;
         check_positive("contact.stiffness_n_per_m", params.contact.stiffness)?;
+        if !params.accel_m_s2.is_finite() {
+            return Err(ModelError::out_of_range(
+                "train.end_speed_kmh",
+                params.accel_m_s2,
+                "a finite acceleration",
+            ));
+        }
         check_non_negative("contact.damping_n_s_per_m", params.contact.damping)?;
         let len = catenary.length_m();
         if !(params.start_m >= 0.0 && params.start_m < len) {
@@ -77,13 +87,24 @@ impl Plant {
                 &format!("must lie on the line, in [0, {len}) m"),
             ));
         }
+        // The speed must stay positive until the end of the line: v² = v0² + 2 a (x − x0).
+        let v_end_sq =
+            params.speed_m_s * params.speed_m_s + 2.0 * params.accel_m_s2 * (len - params.start_m);
+        if !(v_end_sq > 0.0) {
+            return Err(ModelError::out_of_range(
+                "train.end_speed_kmh",
+                format!("{} m/s² of acceleration", params.accel_m_s2),
+                "the train must still move at the end of the line (speed > 0)",
+            ));
+        }
+        let v_max = params.speed_m_s.max(v_end_sq.sqrt());
         let h_min = catenary.mesh().shortest_element_m();
         check_time_step(
             params.dt_s,
             params.contact.stiffness,
             pantograph.head_mass_kg(),
             h_min,
-            params.speed_m_s,
+            v_max,
         )?;
         let integrator = catenary.integrator(params.dt_s);
         Ok(Plant {
@@ -109,8 +130,28 @@ impl Plant {
 
     /// Number of steps until the pantograph reaches `end_m` (m).
     pub fn steps_until(&self, end_m: f64) -> u64 {
-        let d = (end_m.min(self.catenary.length_m()) - self.params.start_m).max(0.0);
-        (d / (self.params.speed_m_s * self.params.dt_s)).floor() as u64
+        let p = &self.params;
+        let d = (end_m.min(self.catenary.length_m()) - p.start_m).max(0.0);
+        if p.accel_m_s2 == 0.0 {
+            return (d / (p.speed_m_s * p.dt_s)).floor() as u64;
+        }
+        // d = v0 t + a t² / 2 (the speed stays positive up to the line's end: `try_new`).
+        let v0 = p.speed_m_s;
+        let t = 2.0 * d / (v0 + (v0 * v0 + 2.0 * p.accel_m_s2 * d).max(0.0).sqrt());
+        (t / p.dt_s).floor() as u64
+    }
+
+    /// Position of the pantograph at time `t_s` (s) from the start, m.
+    #[inline]
+    pub fn position_at(&self, t_s: f64) -> f64 {
+        let p = &self.params;
+        p.start_m + p.speed_m_s * t_s + 0.5 * p.accel_m_s2 * t_s * t_s
+    }
+
+    /// Speed of the train at time `t_s` (s) from the start, m/s.
+    #[inline]
+    pub fn speed_at(&self, t_s: f64) -> f64 {
+        self.params.speed_m_s + self.params.accel_m_s2 * t_s
     }
 
     /// The static initial state: pantograph at `start_m`, in contact, everything at rest.
@@ -138,12 +179,12 @@ impl Plant {
         let p = &self.params;
         let next = s.step + 1;
         let t = next as f64 * p.dt_s;
-        let x = p.start_m + p.speed_m_s * t;
+        let x = self.position_at(t);
         let wire = self.integrator.predict(
             &self.catenary,
             &mut s.catenary,
             x,
-            p.speed_m_s,
+            self.speed_at(t),
             p.contact.damping > 0.0,
         );
         let f = self

@@ -348,6 +348,7 @@ fn short_run_sigma(modes: ModeSelection, dt: f64) -> (usize, f64) {
         Pantograph::Lumped(pant),
         PlantParams {
             speed_m_s: 200.0 / 3.6,
+            accel_m_s2: 0.0,
             start_m: 17.0,
             dt_s: dt,
             contact: ContactLaw {

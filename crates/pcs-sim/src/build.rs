@@ -12,6 +12,10 @@ use crate::SimError;
 use pcs_control::dmc::{ControlWeight, DmcParams};
 use pcs_control::dmc_fuzzy::{DmcFuzzyPid, DmcFuzzyWiring};
 use pcs_control::fuzzy::{parse_rule_rows, FuzzyPid, FuzzyPidConfig, MembershipKind, RuleBase};
+use pcs_control::line_maps::{LineMaps, Parallel, Schedule, ScheduledMaps, ScheduledMapsParams};
+use pcs_control::narrowband::{
+    closed_loop_response, design_phase_deg, NarrowbandFeedback, NarrowbandParams,
+};
 use pcs_control::pid::{Pid, PidParams};
 use pcs_control::repetitive::{Repetitive, RepetitiveParams, ResponsePoint};
 use pcs_control::{Controller, NoControl};
@@ -62,9 +66,10 @@ pub fn catenary(s: &Scenario) -> Result<Arc<Catenary>, SimError> {
 }
 
 /// The multibody parameters of a scenario (`[pantograph.multibody]`, the scenario's speed and
-/// uplift: the air spring makes the uplift less the aerodynamic force on the head).
+/// uplift: the air spring makes the uplift less the aerodynamic force on the head, taken at the
+/// run's mean speed).
 pub fn multibody_params(s: &Scenario) -> MultibodyParams {
-    let aero = aero_force_n(s.train.speed_kmh);
+    let aero = aero_force_n(s.mean_speed_kmh());
     s.pantograph.multibody.params(aero, s.uplift_n() - aero)
 }
 
@@ -131,6 +136,7 @@ pub fn pantograph(s: &Scenario) -> Result<Pantograph, SimError> {
 pub fn plant(s: &Scenario, catenary: Arc<Catenary>) -> Result<Plant, SimError> {
     let params = PlantParams {
         speed_m_s: s.speed_m_per_s(),
+        accel_m_s2: s.acceleration_m_s2(),
         start_m: s.train.start_m,
         dt_s: s.dt_s(),
         contact: ContactLaw {
@@ -317,8 +323,43 @@ pub fn ilc_settings(s: &Scenario, response: &[ResponsePoint]) -> IlcSettings {
         safeguard: r.safeguard,
         safeguard_tolerance: r.safeguard_tolerance,
         safeguard_halvings: r.safeguard_halvings,
-        response: response.to_vec(),
+        // With the feedback beside it, the map acts on the closed loop: its update inverts the
+        // closed-loop response.
+        response: match narrowband_params(s, response) {
+            Some(p) => closed_loop_response(
+                response,
+                &p,
+                (s.control.sensor_delay_ms + s.control.actuator_delay_ms) * 1e-3,
+            )
+            .unwrap_or_else(|_| response.to_vec()),
+            None => response.to_vec(),
+        },
+        feedback: narrowband_params(s, response),
     }
+}
+
+/// The narrow-band feedback of a scenario's trip learning (`control.ilc.feedback_*`), its phase
+/// designed from the plant response and the scenario's delays
+/// (`pcs_control::narrowband::design_phase_deg`) unless `feedback_phase_deg` is given; `None`
+/// when `feedback_gain_nm_per_n` is 0.
+pub fn narrowband_params(s: &Scenario, response: &[ResponsePoint]) -> Option<NarrowbandParams> {
+    let r = &s.control.ilc;
+    if r.feedback_gain_nm_per_n == 0.0 {
+        return None;
+    }
+    let delay = (s.control.sensor_delay_ms + s.control.actuator_delay_ms) * 1e-3;
+    let phase = match r.feedback_phase_deg {
+        Some(p) => p,
+        None if response.is_empty() => 0.0,
+        None => design_phase_deg(response, r.feedback_hz, delay, 0.0),
+    };
+    Some(NarrowbandParams {
+        sample_time_s: s.sample_time_s(),
+        centre_hz: r.feedback_hz,
+        bandwidth_hz: r.feedback_bandwidth_hz,
+        gain_nm_per_n: r.feedback_gain_nm_per_n,
+        phase_deg: phase,
+    })
 }
 
 /// The repetitive controller's parameters of a scenario with a measured response (its delays,
@@ -333,15 +374,32 @@ pub fn controller(
     s: &Scenario,
     step_response: Option<&[f64]>,
 ) -> Result<Box<dyn Controller>, SimError> {
-    controller_with(s, step_response, None)
+    controller_with(s, step_response, None, None)
 }
 
-/// Builds the controller of a scenario. `step_response` (N per N m, every Ts) is required by the
-/// DMC controllers, `response` (from [`repetitive_response`]) by the repetitive controller.
+/// The parameters with which learned line maps are played in a scenario (its sample time,
+/// actuator delay and torque limit).
+pub fn scheduled_maps_params(s: &Scenario) -> ScheduledMapsParams {
+    ScheduledMapsParams {
+        schedule: match s.control.ilc.schedule_by {
+            crate::scenario::ScheduleBy::MeanSpeed => Schedule::MeanSpeed,
+            crate::scenario::ScheduleBy::Speed => Schedule::Speed,
+        },
+        sample_time_s: s.sample_time_s(),
+        output_lead_s: s.control.actuator_delay_ms * 1e-3,
+        output_limit_nm: s.control.torque_limit_nm,
+    }
+}
+
+/// Builds the controller of a scenario; nothing is simulated here. `step_response` (N per N m,
+/// every Ts) is required by the DMC controllers; `response` (from [`repetitive_response`]) by
+/// the repetitive controller's online learning, and `maps` (learned beforehand by
+/// [`crate::learn::learn_line_maps`] or read from `control.ilc.maps_csv`) by its trip learning.
 pub fn controller_with(
     s: &Scenario,
     step_response: Option<&[f64]>,
     response: Option<&[ResponsePoint]>,
+    maps: Option<&Arc<LineMaps>>,
 ) -> Result<Box<dyn Controller>, SimError> {
     let ts = s.sample_time_s();
     Ok(match s.control.controller {
@@ -351,22 +409,41 @@ pub fn controller_with(
             Box::new(FuzzyPid::try_new(fuzzy_config(s)?, ts)?)
         }
         ControllerKind::Repetitive => {
-            let r = response.ok_or_else(|| {
-                SimError::field(
-                    "control.controller",
-                    "repetitive",
-                    "needs an identified frequency response",
-                )
-            })?;
             match s.control.ilc.learning {
                 RepetitiveLearning::Online => {
+                    let r = response.ok_or_else(|| {
+                        SimError::field(
+                            "control.controller",
+                            "repetitive",
+                            "needs an identified frequency response",
+                        )
+                    })?;
                     Box::new(Repetitive::try_new(repetitive_params(s, r))?)
                 }
-                // The learning trips run here, on the scenario's own line and plant (its
-                // catenary is built once more: ~0.03 s on the default line).
                 RepetitiveLearning::Trips => {
-                    let p = plant(s, catenary(s)?)?;
-                    Box::new(tuning::learn_ilc(s, &p, &ilc_settings(s, r))?.0)
+                    let m = maps.ok_or_else(|| {
+                    SimError::field(
+                        "control.controller",
+                        "repetitive",
+                        "trip learning needs learned line maps (a learning experiment, or control.ilc.maps_csv)",
+                    )
+                })?;
+                    let play =
+                        Box::new(ScheduledMaps::try_new(scheduled_maps_params(s), m.clone())?);
+                    match narrowband_params(s, response.unwrap_or(&[])) {
+                    Some(p) if s.control.ilc.feedback_phase_deg.is_none() && response.is_none() => {
+                        return Err(SimError::field(
+                            "control.ilc.feedback_phase_deg",
+                            "(designed)",
+                            &format!("needs the plant response to design it, or a given phase ({} Hz)", p.centre_hz),
+                        ))
+                    }
+                    Some(p) => Box::new(Parallel::try_new(
+                        vec![play, Box::new(NarrowbandFeedback::try_new(p)?)],
+                        s.control.torque_limit_nm,
+                    )?),
+                    None => play,
+                }
                 }
             }
         }

@@ -4,13 +4,16 @@
 //! controller of `pcs-control` with its zero-order hold, and the actuator delay, stepped one
 //! controller sample at a time ([`session`]); scenario files (serde/TOML) and presets ([`scenario`]) and their mapping
 //! onto model objects ([`build`]); one run ([`run`]); EN 50317/50318 statistics ([`metrics`]);
-//! the DMC step-response identification ([`identify`]).
+//! the DMC step-response identification ([`identify`]); the learning experiments of trip-to-trip
+//! learning ([`learn`]) and their held-out evaluation ([`heldout`]).
 #![warn(missing_docs)]
 
 pub mod analysis;
 pub mod build;
 pub mod case;
+pub mod heldout;
 pub mod identify;
+pub mod learn;
 pub mod metrics;
 pub mod run;
 pub mod scenario;

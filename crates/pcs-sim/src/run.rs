@@ -90,6 +90,28 @@ pub struct RunOutput {
     /// Why the run stopped before the end of the line (`None`: it completed). A stopped run's
     /// trace ends at the last step before the failure; its statistics are NaN.
     pub failure: Option<RunFailure>,
+    /// The statistics of the force as the controller measured it: [`MeasuredStats`].
+    pub measured: MeasuredStats,
+    /// The line maps a trip-learning controller played and the learning trips that produced
+    /// them (no trips when the maps were read from `control.ilc.maps_csv` or handed in);
+    /// `None` for the other controllers. `pcsim run` writes the maps as `line_maps.csv`.
+    pub learned: Option<Arc<crate::learn::LearnedMaps>>,
+}
+
+/// Statistics of the *measured* contact force of a run: the delayed, noisy signal the controller
+/// received (sensor noise and anti-alias filter included), at the controller's sample rate, each
+/// sample placed at the position where its force was measured (`τs` earlier), low-passed with
+/// the statistics filter (`[stats]`) and taken over the same window as [`RunOutput::stats`]. It
+/// is what a learning controller on a line can judge a trip by; the simulated force is not.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct MeasuredStats {
+    /// σ of the low-passed measured force over the window, N (NaN when the window holds no
+    /// measured sample, or the run stopped early).
+    pub std_n: f64,
+    /// Share of the window's measured samples with a measured force `<= 0`, %.
+    pub contact_loss_pct: f64,
+    /// Measured samples in the window.
+    pub samples: usize,
 }
 
 impl RunOutput {
@@ -145,7 +167,7 @@ pub fn run_on_with_model(
 ) -> Result<RunOutput, SimError> {
     let models = Models {
         step_response: model.cloned(),
-        frequency_response: None,
+        ..Models::default()
     };
     run_on_with_models(s, catenary, recording, &models)
 }
@@ -161,6 +183,9 @@ pub struct Models {
     /// The plant's torque → force response at the repetitive controller's frequencies
     /// ([`build::repetitive_response`]; gain in N per N m, phase in degrees).
     pub frequency_response: Option<Vec<ResponsePoint>>,
+    /// Line maps learned beforehand (a learning experiment, [`crate::learn`]) for the
+    /// repetitive controller's trip learning: played as they are instead of learning.
+    pub line_maps: Option<Arc<crate::learn::LearnedMaps>>,
 }
 
 impl Models {
@@ -182,6 +207,7 @@ impl Models {
         Ok(Models {
             step_response: Some(step?),
             frequency_response: Some(freq?),
+            line_maps: None,
         })
     }
 }
@@ -304,24 +330,54 @@ pub fn attempt(
         None
     };
     let cached;
-    let response: Option<&[ResponsePoint]> = if s.control.controller.uses_response() {
+    // Trip learning needs the response only to learn; maps handed in or read from a file
+    // do not.
+    let ilc = &s.control.ilc;
+    let needs_response = s.control.controller.uses_response()
+        && !(ilc.learning == crate::scenario::RepetitiveLearning::Trips
+            && (models.line_maps.is_some() || !ilc.maps_csv.is_empty())
+            && (ilc.feedback_gain_nm_per_n == 0.0 || ilc.feedback_phase_deg.is_some()));
+    let response: Option<&[ResponsePoint]> = if needs_response {
         match &models.frequency_response {
             Some(r) => Some(r.as_slice()),
             None => {
-                cached = cached_repetitive_response(s, catenary)?;
+                cached = cached_repetitive_response(s, catenary.clone())?;
                 Some(cached.as_slice())
             }
         }
     } else {
         None
     };
+    let learned = if s.control.controller == crate::scenario::ControllerKind::Repetitive
+        && s.control.ilc.learning == crate::scenario::RepetitiveLearning::Trips
+    {
+        Some(
+            match (&models.line_maps, s.control.ilc.maps_csv.is_empty()) {
+                (Some(m), _) => m.clone(),
+                (None, false) => Arc::new(crate::learn::load_maps_csv(s)?),
+                (None, true) => {
+                    let r = response.ok_or_else(|| {
+                        SimError::field("control.controller", "repetitive", "needs a response")
+                    })?;
+                    Arc::new(crate::learn::learn_for_run(s, catenary.clone(), r)?)
+                }
+            },
+        )
+    } else {
+        None
+    };
+    if let Some(l) = &learned {
+        crate::learn::check_covers(s, &l.maps)?;
+    }
     let mut controller = build::controller_with(
         s,
         step_response.as_ref().map(|m| m.mean.as_slice()),
         response,
+        learned.as_ref().map(|l| &l.maps),
     )?;
     let mut out = attempt_plant(s, &plant, controller.as_mut(), recording)?;
     out.step_response = step_response;
+    out.learned = learned;
     Ok(out)
 }
 
@@ -376,7 +432,13 @@ pub struct RunRecorder {
     every: u64,
     window: (f64, f64),
     span_m: f64,
-    dx_m: f64,
+    dt_s: f64,
+    /// The measured force at each controller sample (target added back) and the step at which
+    /// it was measured (`τs` before the sample), for [`MeasuredStats`].
+    meas_force: Vec<f64>,
+    meas_at: Vec<usize>,
+    lag_steps: u64,
+    target_n: f64,
     multibody: bool,
     has_gains: bool,
     gains: [f64; 3],
@@ -402,6 +464,7 @@ impl RunRecorder {
         let plant = session.plant();
         let state = session.plant_state();
         let steps = session.end_step();
+        let sps = s.steps_per_sample().max(1);
         let full = recording == Recording::Full;
         let every = s.output.trace_every.max(1) as u64;
         let cap = steps as usize + 1;
@@ -433,7 +496,11 @@ impl RunRecorder {
             every,
             window: s.stats_window_m(),
             span_m: plant.catenary().params().span_m,
-            dx_m: plant.params().speed_m_s * plant.params().dt_s,
+            dt_s: plant.params().dt_s,
+            meas_force: Vec::with_capacity(steps as usize / sps + 2),
+            meas_at: Vec::with_capacity(steps as usize / sps + 2),
+            lag_steps: (s.sensor_delay_samples() * sps) as u64,
+            target_n: s.target_force_n(),
             multibody,
             has_gains,
             gains: [g.kp, g.ki, g.kd],
@@ -498,6 +565,8 @@ impl RunRecorder {
             torque_n,
             mut torque_max,
             torque_seen,
+            meas_force,
+            meas_at,
             ..
         } = self;
         let taken = position.len() as u64 - 1;
@@ -505,7 +574,7 @@ impl RunRecorder {
         let fs = 1.0 / s.dt_s();
         let filtered = metrics::filter_force(&force, fs, &cfg)?;
         let limits = Limits::of(s);
-        let (stats, assessment) = match &failure {
+        let (stats, assessment, measured) = match &failure {
             None => {
                 let stats =
                     metrics::contact_stats_filtered(&force, &filtered, &position, (w0, w1))?;
@@ -516,11 +585,16 @@ impl RunRecorder {
                     r
                 };
                 let a = verdict::assess(stats.contact_loss_pct, r, r0, limits);
-                (stats, a)
+                let m = measured_stats(s, &meas_force, &meas_at, &position, (w0, w1))?;
+                (stats, a, m)
             }
             Some(f) => (
                 metrics::ContactStats::undefined((w0, w1)),
                 Assessment::diverged(f.message(), limits),
+                MeasuredStats {
+                    std_n: f64::NAN,
+                    ..MeasuredStats::default()
+                },
             ),
         };
         if full {
@@ -557,13 +631,61 @@ impl RunRecorder {
             step_response: None,
             assessment,
             failure,
+            measured,
+            learned: None,
         })
     }
 }
 
+/// [`MeasuredStats`] of measured forces `force_n` (N, one per controller sample) measured at the
+/// steps `at` (indices into `position_m`).
+fn measured_stats(
+    s: &Scenario,
+    force_n: &[f64],
+    at: &[usize],
+    position_m: &[f64],
+    window: (f64, f64),
+) -> Result<MeasuredStats, SimError> {
+    if force_n.is_empty() {
+        return Ok(MeasuredStats {
+            std_n: f64::NAN,
+            ..MeasuredStats::default()
+        });
+    }
+    let filtered = metrics::filter_force(force_n, 1.0 / s.sample_time_s(), &s.stats.metrics())?;
+    let (mut lp, mut lost) = (Vec::with_capacity(force_n.len()), 0usize);
+    for ((&f, &g), &i) in force_n.iter().zip(&filtered).zip(at) {
+        let x = position_m[i];
+        if x >= window.0 && x < window.1 {
+            lp.push(g);
+            if f <= 0.0 {
+                lost += 1;
+            }
+        }
+    }
+    Ok(match metrics::mean_std(&lp) {
+        Some((_, sd)) => MeasuredStats {
+            std_n: sd,
+            contact_loss_pct: 100.0 * lost as f64 / lp.len() as f64,
+            samples: lp.len(),
+        },
+        None => MeasuredStats {
+            std_n: f64::NAN,
+            ..MeasuredStats::default()
+        },
+    })
+}
+
 impl Observer for RunRecorder {
     #[inline]
-    fn sample(&mut self, _input: &ControlInput, _torque_nm: f64, controller: &dyn Controller) {
+    fn sample(&mut self, input: &ControlInput, _torque_nm: f64, controller: &dyn Controller) {
+        // The error the controller got at this sample was measured `lag_steps` earlier (before
+        // the start: the delay line's fill value, not a measurement).
+        let n = (self.position.len() - 1) as u64;
+        if n >= self.lag_steps && self.meas_force.len() < self.meas_force.capacity() {
+            self.meas_force.push(input.error_n + self.target_n);
+            self.meas_at.push((n - self.lag_steps) as usize);
+        }
         if self.has_gains {
             let g = controller.gains().unwrap_or_default();
             self.gains = [g.kp, g.ki, g.kd];
@@ -582,8 +704,8 @@ impl Observer for RunRecorder {
         if x >= w0 && x < w1 {
             let cat = plant.catenary();
             let span = self.span_m;
-            let dx = self.dx_m;
             let r = x.rem_euclid(span);
+            let dx = plant.speed_at(state.time_s) * self.dt_s;
             // At the support the pantograph is passing: the wire's dynamic height at the
             // contact point (with the static correction of the truncated modes).
             if r < dx || span - r < dx {

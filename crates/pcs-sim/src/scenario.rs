@@ -361,10 +361,15 @@ impl MultibodyConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TrainConfig {
-    /// Running speed, km/h.
+    /// Running speed, km/h (at the start when `end_speed_kmh` is set).
     pub speed_kmh: f64,
     /// Start position of the pantograph along the line, m (it runs towards the far end).
     pub start_m: f64,
+    /// Speed at the end of the line, km/h (absent: constant speed). The train then accelerates
+    /// (or brakes) uniformly from `speed_kmh` at `start_m` to this speed at the end of the line;
+    /// the aerodynamic uplift and the target force f0 are those of the mean of the two speeds.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub end_speed_kmh: Option<f64>,
 }
 
 impl Default for TrainConfig {
@@ -372,6 +377,7 @@ impl Default for TrainConfig {
         TrainConfig {
             speed_kmh: 200.0,
             start_m: DEFAULT_START_M,
+            end_speed_kmh: None,
         }
     }
 }
@@ -828,6 +834,32 @@ impl RepetitivePeriods {
     }
 }
 
+/// Which speed selects the learned bands when trip-learned maps are played
+/// (`control.ilc.schedule_by`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ScheduleBy {
+    /// The mean speed since the start of the run, distance over time: the speed of the
+    /// constant-speed trip that reaches the current position at the same moment.
+    #[default]
+    MeanSpeed,
+    /// The speed at the moment.
+    Speed,
+}
+
+impl ScheduleBy {
+    /// Every choice, in documentation order.
+    pub const ALL: [ScheduleBy; 2] = [ScheduleBy::MeanSpeed, ScheduleBy::Speed];
+
+    /// The name used in scenario files.
+    pub fn name(self) -> &'static str {
+        match self {
+            ScheduleBy::MeanSpeed => "mean-speed",
+            ScheduleBy::Speed => "speed",
+        }
+    }
+}
+
 /// `[control.repetitive]`: the position-indexed repetitive controller (`pcs_control::repetitive`,
 /// `docs/beyond.md`). Its delays, sample time, periods (from the line) and torque limit
 /// (`control.torque_limit_nm`) come from the rest of the scenario; the plant's torque → force
@@ -875,8 +907,32 @@ impl Default for RepetitiveConfig {
 pub struct IlcConfig {
     /// How it learns: trip to trip (the default) or online within the run.
     pub learning: RepetitiveLearning,
-    /// Learning trips before the measured run, 0..=1000.
+    /// Learning trips per speed band before the measured run, 0..=1000.
     pub trips: u32,
+    /// Spacing of the learned speed bands, km/h, in [0, 50]: a map is learned at the run's mean
+    /// speed ± (k + ½)·step for as many k as cover the run's speeds, and the run plays, at its
+    /// measured speed, the interpolation between the two bands around it (so the run is never
+    /// at a learned speed). 0: one map, learned at the run's own speed and played at any speed.
+    pub speed_step_kmh: f64,
+    /// Learned maps to play instead of learning (empty: learn them): a CSV in the format
+    /// `pcsim run` writes (`line_maps.csv`). A relative path is relative to the scenario file's
+    /// directory when the key is in the file, to the working directory when it is given by
+    /// `--set`.
+    pub maps_csv: String,
+    /// Which speed selects the bands when the maps are played: the mean speed since the start
+    /// of the run (the default) or the speed at the moment.
+    pub schedule_by: ScheduleBy,
+    /// Gain of the delay-compensated narrow-band feedback that acts beside the maps (while
+    /// learning and when played), N m per N, >= 0 (0: off; `pcs_control::narrowband`).
+    pub feedback_gain_nm_per_n: f64,
+    /// Centre frequency of the narrow-band feedback, Hz, > 0 and below half the sample rate.
+    pub feedback_hz: f64,
+    /// Half-power half-width of the narrow-band feedback, Hz, in (0, feedback_hz].
+    pub feedback_bandwidth_hz: f64,
+    /// Phase of the narrow-band feedback, degrees (absent: designed from the plant response and
+    /// the delays so that the loop lags a quarter period at `feedback_hz`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub feedback_phase_deg: Option<f64>,
     /// Learning gain γ per trip, dimensionless, in (0, 2].
     pub trip_gain: f64,
     /// Q rises from 0 at DC to 1 at this frequency, Hz, in [0, pass_hz).
@@ -906,18 +962,26 @@ pub struct IlcConfig {
 }
 
 impl Default for IlcConfig {
-    /// Trip learning, the named controller of `docs/beyond.md`: 8 trips, γ 0.5 per trip, Q
-    /// flat 0.5–15 Hz, zero from 20 Hz and over 16–19 Hz, grid 0.1 m, phase guard 60°,
-    /// safeguard on (2 %, at most 4 halvings).
+    /// Trip learning, the named controller of `docs/beyond.md`: speed bands 1.25 km/h apart
+    /// scheduled by the mean speed, 6 trips per band, γ 0.5 per trip, Q flat 0.5–15 Hz, zero
+    /// from 20 Hz, no notch, grid 0.1 m, phase guard 60°, safeguard on (2 %, at most 4
+    /// halvings), narrow-band feedback 0.5 N m/N at 3.5 Hz (±1.5 Hz).
     fn default() -> Self {
         IlcConfig {
             learning: RepetitiveLearning::Trips,
-            trips: 8,
+            trips: 6,
+            speed_step_kmh: 1.25,
+            maps_csv: String::new(),
+            schedule_by: ScheduleBy::MeanSpeed,
+            feedback_gain_nm_per_n: 0.5,
+            feedback_hz: 3.5,
+            feedback_bandwidth_hz: 1.5,
+            feedback_phase_deg: None,
             trip_gain: 0.5,
             low_cut_hz: 0.5,
             pass_hz: 15.0,
             stop_hz: 20.0,
-            notches_hz: vec![[16.0, 19.0]],
+            notches_hz: Vec::new(),
             grid_m: 0.1,
             phase_guard_deg: 60.0,
             safeguard: true,
@@ -1019,18 +1083,22 @@ impl Scenario {
             })?;
         // A model file named in the scenario file is relative to that file's directory; one
         // given by `--set` stays relative to the working directory.
-        let from_set = sets
-            .iter()
-            .any(|(k, _)| k.as_ref().trim() == "control.dmc.step_response_csv");
-        let csv = &mut scenario.control.dmc.step_response_csv;
-        if let (Some(p), false) = (path, from_set || csv.is_empty()) {
-            let rel = Path::new(csv.as_str());
-            if rel.is_relative() {
-                if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
-                    *csv = dir.join(rel).to_string_lossy().into_owned();
+        let resolve = |key: &str, csv: &mut String| {
+            let from_set = sets.iter().any(|(k, _)| k.as_ref().trim() == key);
+            if let (Some(p), false) = (path, from_set || csv.is_empty()) {
+                let rel = Path::new(csv.as_str());
+                if rel.is_relative() {
+                    if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
+                        *csv = dir.join(rel).to_string_lossy().into_owned();
+                    }
                 }
             }
-        }
+        };
+        resolve(
+            "control.dmc.step_response_csv",
+            &mut scenario.control.dmc.step_response_csv,
+        );
+        resolve("control.ilc.maps_csv", &mut scenario.control.ilc.maps_csv);
         Ok(scenario)
     }
 
@@ -1075,9 +1143,36 @@ impl Scenario {
         })
     }
 
-    /// Target mean contact force f0 = 70 + 0.00097 v², N.
+    /// Target mean contact force f0 = 70 + 0.00097 v², N (v: [`Scenario::mean_speed_kmh`]).
     pub fn target_force_n(&self) -> f64 {
-        target_force_n(self.train.speed_kmh)
+        target_force_n(self.mean_speed_kmh())
+    }
+
+    /// The speed the aerodynamic uplift and the target force are taken at, km/h:
+    /// `train.speed_kmh`, or the mean of it and `train.end_speed_kmh` when the speed varies.
+    pub fn mean_speed_kmh(&self) -> f64 {
+        match self.train.end_speed_kmh {
+            Some(v1) => 0.5 * (self.train.speed_kmh + v1),
+            None => self.train.speed_kmh,
+        }
+    }
+
+    /// The train's constant acceleration, m/s²: 0 at constant speed, else
+    /// `(v1² − v0²) / (2 (L − x0))` from `train.speed_kmh` at `train.start_m` to
+    /// `train.end_speed_kmh` at the end of the line.
+    pub fn acceleration_m_s2(&self) -> f64 {
+        match self.train.end_speed_kmh {
+            Some(v1) => {
+                let (v0, v1) = (self.train.speed_kmh / 3.6, v1 / 3.6);
+                let d = self.catenary_values().length_m() - self.train.start_m;
+                if d > 0.0 {
+                    (v1 * v1 - v0 * v0) / (2.0 * d)
+                } else {
+                    0.0
+                }
+            }
+            None => 0.0,
+        }
     }
 
     /// Static uplift: `pantograph.uplift_n`, or f0 when absent, N.

@@ -282,12 +282,11 @@ impl<P: Borrow<Plant>> Session<P> {
             if let Err(e) = plant.step(&mut st.plant, st.applied_nm) {
                 let error = SimError::from(e);
                 if let Some(kind) = error.failure_kind() {
-                    let p = plant.params();
-                    let time_s = k as f64 * p.dt_s;
+                    let time_s = k as f64 * plant.params().dt_s;
                     st.failure = Some(RunFailure {
                         kind,
                         time_s,
-                        position_m: p.start_m + p.speed_m_s * time_s,
+                        position_m: plant.position_at(time_s),
                         error: error.clone(),
                     });
                 }

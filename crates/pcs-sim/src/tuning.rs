@@ -191,6 +191,9 @@ pub struct IlcSettings {
     pub safeguard_halvings: u32,
     /// The plant response curve (from [`frequency_response`] on the nominal plant).
     pub response: Vec<ResponsePoint>,
+    /// A delay-compensated narrow-band feedback acting beside the map during the learning trips
+    /// (and when the maps are played): `pcs_control::narrowband` (`None`: off).
+    pub feedback: Option<pcs_control::narrowband::NarrowbandParams>,
 }
 
 impl IlcSettings {
@@ -215,6 +218,7 @@ impl IlcSettings {
             safeguard_tolerance: sg.tolerance,
             safeguard_halvings: sg.max_halvings,
             response,
+            feedback: None,
         }
     }
 }
@@ -295,12 +299,13 @@ pub fn learn_ilc(
             &mut SharedIlc(shared.clone()),
             Recording::Minimal,
         );
+        // Judged by what a controller on a line could see: the measured (delayed, noisy) force.
         let score = match &out {
-            Ok(o) => TripScore {
-                measure: o.stats.std_n,
-                contact_loss_pct: o.stats.contact_loss_pct,
+            Ok(o) if o.measured.std_n.is_finite() => TripScore {
+                measure: o.measured.std_n,
+                contact_loss_pct: o.measured.contact_loss_pct,
             },
-            Err(_) => TripScore {
+            _ => TripScore {
                 measure: f64::INFINITY,
                 contact_loss_pct: 100.0,
             },

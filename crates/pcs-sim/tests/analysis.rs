@@ -385,6 +385,7 @@ fn linear_plant_matches_the_time_domain_plant() {
                 pan.clone(),
                 PlantParams {
                     speed_m_s: 1e-6,
+                    accel_m_s2: 0.0,
                     start_m: x,
                     dt_s: dt,
                     contact: law,

@@ -82,6 +82,7 @@ fn keys() -> &'static [(&'static str, Kind)] {
             ("catenary.k_eq_n_per_m", Kind::Float(1.0e4, 1.0e8)),
             ("catenary.joint_offset_m", Kind::Float(0.0, 5.0)),
             ("train.speed_kmh", Kind::Float(80.0, 300.0)),
+            ("train.end_speed_kmh", Kind::Float(80.0, 300.0)),
             ("train.start_m", Kind::Float(0.0, 1.0)),
             ("contact.stiffness_n_per_m", Kind::Float(2.0e4, 2.0e5)),
             ("solver.dt_s", Kind::Float(1.0e-4, 1.0e-3)),
@@ -931,7 +932,22 @@ fn build_and_step(s: &Scenario) -> Result<(), SimError> {
             phase_deg: -10.0 * f,
         })
         .collect();
-    let mut controller = build::controller_with(s, Some(&step), Some(&response))?;
+    // Stand-in learned maps (zero torque) over the bands the run would learn.
+    let speeds = pcs_sim::learn::band_speeds_kmh(
+        s.mean_speed_kmh(),
+        pcs_sim::learn::run_speeds_kmh(s),
+        s.control.ilc.speed_step_kmh,
+    )
+    .unwrap_or_else(|_| vec![s.train.speed_kmh]);
+    let ip = pcs_sim::tuning::ilc_params(s, &build::ilc_settings(s, &response));
+    let nodes = ip.nodes().clamp(2, 1 << 16);
+    let maps = std::sync::Arc::new(pcs_control::line_maps::LineMaps::try_new(
+        ip.start_m,
+        ip.grid_m,
+        speeds.clone(),
+        vec![vec![0.0; nodes]; speeds.len()],
+    )?);
+    let mut controller = build::controller_with(s, Some(&step), Some(&response), Some(&maps))?;
     let mut session = Session::new(&plant, run::loop_config(s))?;
     while !session.done() && session.plant_state().step < LOOP_STEPS {
         let u = controller.step(&session.observe());

@@ -111,7 +111,13 @@ fn scenario_fields_map_onto_the_controller() {
     s.control.ilc.learning = RepetitiveLearning::Online;
     let e = build::controller(&s, None).err().expect("needs a response");
     assert!(e.to_string().contains("control.controller"), "{e}");
-    assert!(build::controller_with(&s, None, Some(&resp)).is_ok());
+    assert!(build::controller_with(&s, None, Some(&resp), None).is_ok());
+    // Trip learning plays learned maps: without them the builder refuses (it never learns).
+    s.control.ilc.learning = RepetitiveLearning::Trips;
+    let e = build::controller_with(&s, None, Some(&resp), None)
+        .err()
+        .expect("needs maps");
+    assert!(e.to_string().contains("learned line maps"), "{e}");
 }
 
 #[test]
@@ -155,6 +161,7 @@ fn a_repetitive_scenario_runs_learns_and_is_deterministic() {
     let models = Models {
         step_response: None,
         frequency_response: Some(r1.as_ref().clone()),
+        line_maps: None,
     };
     let c = run::run_on_with_models(&s, cat.clone(), Recording::Minimal, &models).unwrap();
     assert_eq!(a.stats.std_n.to_bits(), c.stats.std_n.to_bits());
@@ -194,7 +201,7 @@ fn no_learning_gives_no_control() {
 }
 
 /// Trip learning (the default) at 20 + 20 ms with Q up to 10 Hz (40 identification points, to
-/// keep the test fast).
+/// keep the test fast) and without the narrow-band feedback (designed for the paper plant).
 fn trips_20_20(extra: &[(&str, &str)]) -> Scenario {
     let mut v = vec![
         ("control.controller", "repetitive"),
@@ -203,6 +210,7 @@ fn trips_20_20(extra: &[(&str, &str)]) -> Scenario {
         ("control.ilc.pass_hz", "8"),
         ("control.ilc.stop_hz", "10"),
         ("control.ilc.trips", "4"),
+        ("control.ilc.feedback_gain_nm_per_n", "0"),
     ];
     v.extend_from_slice(extra);
     small(&v)
@@ -219,45 +227,83 @@ fn trip_learning_is_the_default_runs_learns_and_matches_the_direct_construction(
     let b = run::run_on(&s, cat.clone(), Recording::Minimal).unwrap();
     assert_eq!(a.stats.std_n.to_bits(), b.stats.std_n.to_bits());
 
-    // The same as tuning::run_ilc with the scenario's settings: the measured trip plays the
-    // best learning trip's map (safeguard on).
+    // The run learned two bands around its own speed (200 km/h ± 0.625), 4 trips each, and
+    // played them at 200 km/h: a speed it never learned at.
+    let learned = a.learned.as_ref().expect("learned maps");
+    assert_eq!(learned.maps.speeds_kmh(), &[199.375, 200.625]);
+    assert_eq!(learned.trips.len(), 8);
+    assert!(learned.trips.iter().all(|t| t.speed_kmh != 200.0));
+
+    // The same as the learning experiment plus the controller built from its maps.
     let resp = run::cached_repetitive_response(&s, cat.clone()).unwrap();
     let settings: IlcSettings = build::ilc_settings(&s, &resp);
     assert_eq!((settings.trips, settings.safeguard), (4, true));
-    let o = tuning::run_ilc(&s, cat.clone(), &settings, Recording::Minimal).unwrap();
-    assert_eq!(a.stats.std_n.to_bits(), o.measured.stats.std_n.to_bits());
-    // Without noise the measured trip repeats the best learning trip exactly, and the best is
-    // the smallest σ among the learning trips that kept contact.
-    let learn: Vec<f64> = o.trips[..4]
-        .iter()
-        .map(|t| t.run.as_ref().unwrap().stats.std_n)
-        .collect();
-    let best = learn.iter().cloned().fold(f64::INFINITY, f64::min);
-    assert_eq!(
-        o.measured.stats.std_n.to_bits(),
-        best.to_bits(),
-        "{learn:?}"
-    );
+    let l = pcs_sim::learn::learn_for_run(&s, cat.clone(), &resp).unwrap();
+    assert_eq!(&l, learned.as_ref());
+    let plant = build::plant(&s, cat.clone()).unwrap();
+    let c = build::controller_with(&s, None, None, Some(&l.maps)).unwrap();
+    let d = run::run_plant(&s, &plant, c, Recording::Minimal).unwrap();
+    assert_eq!(a.stats.std_n.to_bits(), d.stats.std_n.to_bits());
 
     let mut none = s.clone();
     none.control.controller = ControllerKind::None;
-    let n = run::run_on(&none, cat, Recording::Minimal).unwrap();
+    let n = run::run_on(&none, cat.clone(), Recording::Minimal).unwrap();
+    let per_trip: Vec<f64> = learned.trips.iter().map(|t| t.sigma_n).collect();
     eprintln!(
-        "small plant 20+20 ms: none σ {:.3} N, ilc σ {:.3} N ({learn:?}), max torque {:.1} N m",
+        "small plant 20+20 ms: none σ {:.3} N, held out σ {:.3} N (learning trips {per_trip:?}), max torque {:.1} N m",
         n.stats.std_n, a.stats.std_n, a.torque_max_nm
     );
-    // Trip 0 is the empty map: no control, bit for bit.
-    assert_eq!(learn[0].to_bits(), n.stats.std_n.to_bits());
     assert_eq!(a.stats.contact_loss_pct, 0.0);
     assert!(a.stats.std_n < 0.85 * n.stats.std_n);
     assert!(a.torque_max_nm <= 200.0 + 1e-9);
+
+    // One map (speed_step_kmh = 0) is learned at the run's own speed; without sensor noise the
+    // run then repeats the best learning trip, bit for bit, and trip 0 is no control.
+    let one = trips_20_20(&[("control.ilc.speed_step_kmh", "0")]);
+    let o = run::run_on(&one, cat, Recording::Minimal).unwrap();
+    let lo = o.learned.as_ref().unwrap();
+    assert_eq!(lo.maps.speeds_kmh(), &[200.0]);
+    let sig: Vec<f64> = lo.trips.iter().map(|t| t.sigma_n).collect();
+    let best = sig.iter().cloned().fold(f64::INFINITY, f64::min);
+    assert_eq!(o.stats.std_n.to_bits(), best.to_bits(), "{sig:?}");
+    assert_eq!(sig[0].to_bits(), n.stats.std_n.to_bits());
 }
 
 #[test]
-fn safeguard_never_ends_worse_than_no_control() {
+fn learned_maps_written_and_read_back_give_the_same_run() {
+    let s = trips_20_20(&[]);
+    let cat = build::catenary(&s).unwrap();
+    let a = run::run_on(&s, cat.clone(), Recording::Minimal).unwrap();
+    let maps = &a.learned.as_ref().unwrap().maps;
+    let dir = std::env::temp_dir().join(format!("pcsim-maps-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("line_maps.csv");
+    std::fs::write(&path, maps.to_csv()).unwrap();
+    let mut from_file = s.clone();
+    from_file.control.ilc.maps_csv = path.to_string_lossy().into_owned();
+    let b = run::run_on(&from_file, cat.clone(), Recording::Minimal).unwrap();
+    assert_eq!(a.stats.std_n.to_bits(), b.stats.std_n.to_bits());
+    assert!(a.trace.contact_force_n == b.trace.contact_force_n);
+    assert!(b.learned.as_ref().unwrap().trips.is_empty());
+    // Maps of another speed do not cover the run: the error names the key and the speeds.
+    let mut fast = from_file.clone();
+    fast.train.speed_kmh = 250.0;
+    let e = run::run_on(&fast, cat, Recording::Minimal)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("control.ilc.maps_csv") && e.contains("250"),
+        "{e}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn safeguard_keeps_maps_that_measured_no_worse_than_no_control() {
     // γ = 2 with Q up to 10 Hz: the update overshoots (|1 − 2Δ| ≈ 1 on the nominal model, more
-    // wherever the plant's gain exceeds the identified one). With the safeguard, the measured
-    // trip is never worse than trip 0 (no control); without it the last update is played.
+    // wherever the plant's gain exceeds the identified one). With the safeguard each band keeps
+    // a map whose measured σ is no worse than its trip 0 (no control), and the held-out run is
+    // no worse than no control; without it the last update is played.
     let s = trips_20_20(&[("control.ilc.trip_gain", "2")]);
     let cat = build::catenary(&s).unwrap();
     let mut none = s.clone();
@@ -276,4 +322,16 @@ fn safeguard_never_ends_worse_than_no_control() {
         "the case must make the error grow"
     );
     assert!(a.stats.std_n <= n.stats.std_n && a.stats.contact_loss_pct == 0.0);
+    let l = a.learned.as_ref().unwrap();
+    for band in 0..2 {
+        let trips: Vec<_> = l.band_trips(band).collect();
+        let best = trips
+            .iter()
+            .filter_map(|t| t.update.as_ref())
+            .filter(|u| u.best_trip.is_some())
+            .last()
+            .and_then(|u| u.best_trip)
+            .unwrap();
+        assert!(trips[best].measured.std_n <= trips[0].measured.std_n);
+    }
 }

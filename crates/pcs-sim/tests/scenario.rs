@@ -268,6 +268,7 @@ fn commented_toml_parses_back_to_the_same_scenario() {
         ("pantograph.stiffness_n_per_m", "[8000, 6000, 100]"),
         ("pantograph.damping_n_s_per_m", "[1, 2, 3]"),
         ("train.speed_kmh", "160.5"),
+        ("train.end_speed_kmh", "170.25"),
         ("train.start_m", "0.1"),
         ("contact.stiffness_n_per_m", "50000"),
         ("contact.damping_n_s_per_m", "5"),
@@ -321,6 +322,7 @@ fn commented_toml_parses_back_to_the_same_scenario() {
         ("control.repetitive.max_freq_hz", "12.5"),
         ("control.repetitive.periods", "span-and-joint"),
         ("control.repetitive.feedback_gain", "0.1"),
+        ("control.ilc.feedback_phase_deg", "123.5"),
         ("output.trace_every", "10"),
     ])
     .unwrap();
@@ -334,6 +336,26 @@ fn commented_toml_parses_back_to_the_same_scenario() {
     // Every key the schema has appears in the commented output, each after a comment.
     let mut schema = BTreeSet::new();
     collect_keys(&toml::Value::try_from(&full).unwrap(), "", &mut schema);
+    // The multibody overrides exist for the multibody preset only: a second full scenario.
+    let multibody = with(&[
+        ("pantograph.preset", "multibody"),
+        ("pantograph.multibody.head_mass_kg", "8"),
+        ("pantograph.multibody.head_stiffness_n_per_m", "9000"),
+        ("pantograph.multibody.head_damping_n_s_per_m", "2"),
+        ("pantograph.multibody.lower_arm_mass_kg", "19"),
+        ("pantograph.multibody.upper_arm_mass_kg", "9.5"),
+        ("pantograph.multibody.push_rod_mass_kg", "3.2"),
+    ])
+    .unwrap();
+    let mtext = multibody.to_commented_toml();
+    assert_eq!(Scenario::from_toml_str(&mtext).unwrap(), multibody);
+    let mut mkeys = BTreeSet::new();
+    collect_keys(&toml::Value::try_from(&multibody).unwrap(), "", &mut mkeys);
+    schema.extend(
+        mkeys
+            .into_iter()
+            .filter(|k| k.starts_with("pantograph.multibody.")),
+    );
     let printed = printed_keys(&text);
     assert_eq!(schema, printed);
     // ... and also in the default output, where the optional ones are commented out.
@@ -912,20 +934,27 @@ fn repetitive_settings() {
 
 #[test]
 fn ilc_settings() {
-    use pcs_sim::scenario::{IlcConfig, RepetitiveLearning};
-    // The documented defaults (docs/scenario.md, docs/beyond.md): trip learning with the
-    // safeguard on.
+    use pcs_sim::scenario::{IlcConfig, RepetitiveLearning, ScheduleBy};
+    // The documented defaults (docs/scenario.md, docs/beyond.md): trip learning in speed bands
+    // with the safeguard and the narrow-band feedback on.
     let d = Scenario::default().control.ilc;
     assert_eq!(
         d,
         IlcConfig {
             learning: RepetitiveLearning::Trips,
-            trips: 8,
+            trips: 6,
+            speed_step_kmh: 1.25,
+            maps_csv: String::new(),
+            schedule_by: ScheduleBy::MeanSpeed,
+            feedback_gain_nm_per_n: 0.5,
+            feedback_hz: 3.5,
+            feedback_bandwidth_hz: 1.5,
+            feedback_phase_deg: None,
             trip_gain: 0.5,
             low_cut_hz: 0.5,
             pass_hz: 15.0,
             stop_hz: 20.0,
-            notches_hz: vec![[16.0, 19.0]],
+            notches_hz: vec![],
             grid_m: 0.1,
             phase_guard_deg: 60.0,
             safeguard: true,
@@ -958,6 +987,25 @@ fn ilc_settings() {
         ("safeguard_halvings", "21", "must be an integer in 0..=20"),
         ("trip_gain", "0", "must be in (0, 2]"),
         ("trips", "1001", "must be an integer in 0..=1000"),
+        ("speed_step_kmh", "-1", "must be in [0, 50] km/h"),
+        ("speed_step_kmh", "51", "must be in [0, 50] km/h"),
+        (
+            "feedback_gain_nm_per_n",
+            "-0.5",
+            "must be in [0, 1e6] N m per N",
+        ),
+        ("feedback_hz", "600", "below half the sample rate, 500 Hz"),
+        ("feedback_hz", "0", "must be in (0, 10000] Hz"),
+        (
+            "feedback_bandwidth_hz",
+            "4",
+            "must be in (0, feedback_hz = 3.5] Hz",
+        ),
+        (
+            "feedback_phase_deg",
+            "inf",
+            "must be in [-3600, 3600] degrees",
+        ),
     ] {
         let field = format!("control.ilc.{key}");
         let msg = field_err(&[(field.as_str(), bad)], &field);
@@ -979,6 +1027,11 @@ fn ilc_settings() {
         "safeguard = true",
         "safeguard_tolerance",
         "safeguard_halvings = 4",
+        "speed_step_kmh = 1.25",
+        "schedule_by = \"mean-speed\"",
+        "maps_csv = \"\"",
+        "feedback_gain_nm_per_n = 0.5",
+        "# feedback_phase_deg = <number>",
     ] {
         assert!(text.contains(k), "{k}: {text}");
     }
@@ -1196,6 +1249,8 @@ fn the_field_table_has_every_key_once_and_only_keys_that_exist() {
         ("control.dmc.control_horizon", "5"),
         ("control.dmc.control_weight", "0.2"),
         ("control.dmc.identification_steps", "500"),
+        ("train.end_speed_kmh", "210"),
+        ("control.ilc.feedback_phase_deg", "45"),
     ];
     let full = Scenario::from_toml_with_overrides(None, &sets).unwrap();
     let mut serialized = BTreeSet::new();

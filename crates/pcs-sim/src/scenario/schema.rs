@@ -544,7 +544,7 @@ pub const FIELDS: &[Field] = &[
         "Static uplift force (on the multibody frame: the air spring's, plus the aerodynamic force).",
         "uplift / contact.stiffness_n_per_m <= 0.1 m; multibody: >= the aerodynamic force 0.00097 v²",
         "the target f0 = 70 + 0.00097 v² (v in km/h)",
-        |s| (&s.pantograph.uplift_n).into(), Some(|s| target_force_n(s.train.speed_kmh).into())),
+        |s| (&s.pantograph.uplift_n).into(), Some(|s| target_force_n(s.mean_speed_kmh()).into())),
     opt("pantograph.masses_kg", Ty::Floats, "kg", closed(0.01, 1.0e4),
         "Masses from head down.", "lumped presets only; one value per mass of the preset", PRESET,
         |s| s.pantograph.masses_kg.clone().map_or(Value::Absent, Value::Floats),
@@ -637,6 +637,12 @@ pub const FIELDS: &[Field] = &[
         "Start position of the pantograph.",
         "in [0, spans × span) and before the end of the statistics window",
         |s| s.train.start_m.into()),
+    opt("train.end_speed_kmh", Ty::Float, "km/h",
+        closed(super::validate::MIN_SPEED_KMH, super::validate::MAX_SPEED_KMH),
+        "Speed at the end of the line: the train accelerates (or brakes) uniformly from speed_kmh \
+         at start_m to it. The aerodynamic uplift and the target f0 are those of the mean of the \
+         two speeds.", "", "constant speed: speed_kmh",
+        |s| (&s.train.end_speed_kmh).into(), Some(|s| s.train.speed_kmh.into())),
     // [contact]
     req("contact.stiffness_n_per_m", Ty::Float, "N/m", closed(KC_MIN, KC_MAX),
         "Contact stiffness kc.", "the static penetration uplift / kc at most 0.1 m",
@@ -821,7 +827,35 @@ pub const FIELDS: &[Field] = &[
     req("control.ilc.learning", Ty::Choice(&["trips", "online"]), "", Range::Any,
         "How it learns.", "", |s| s.control.ilc.learning.name().into()),
     req("control.ilc.trips", Ty::Int, "", ints(0, 1000),
-        "Learning trips before the measured run.", "", |s| s.control.ilc.trips.into()),
+        "Learning trips per speed band before the measured run.", "",
+        |s| s.control.ilc.trips.into()),
+    req("control.ilc.speed_step_kmh", Ty::Float, "km/h", closed(0.0, 50.0),
+        "Spacing of the learned speed bands: maps are learned at the run's mean speed ± (k + ½)·step, \
+         as many as cover its speeds, and the run plays at its speed the interpolation between the \
+         two bands around it, so it is never at a learned speed. 0: one map, learned at the run's \
+         own speed and played at any speed.", "", |s| s.control.ilc.speed_step_kmh.into()),
+    req("control.ilc.schedule_by", Ty::Choice(&["mean-speed", "speed"]), "", Range::Any,
+        "Which speed selects the bands when the maps are played: the mean speed since the start of \
+         the run (distance over time: the constant-speed trip that arrives at the same moment) or \
+         the speed at the moment.", "", |s| s.control.ilc.schedule_by.name().into()),
+    req("control.ilc.maps_csv", Ty::Text, "", Range::Any,
+        "Learned maps to play instead of learning: a line_maps.csv as written by `pcsim run`. \
+         Relative to this file's directory (to the working directory with --set). \"\": learn.", "",
+        |s| s.control.ilc.maps_csv.as_str().into()),
+    req("control.ilc.feedback_gain_nm_per_n", Ty::Float, "N m per N", closed(0.0, G),
+        "Gain of the delay-compensated narrow-band feedback beside the maps, while learning and \
+         when played (0: off).", "", |s| s.control.ilc.feedback_gain_nm_per_n.into()),
+    req("control.ilc.feedback_hz", Ty::Float, "Hz", open_closed(0.0, 1.0e4),
+        "Centre frequency of the narrow-band feedback.", "below half the sample rate",
+        |s| s.control.ilc.feedback_hz.into()),
+    req("control.ilc.feedback_bandwidth_hz", Ty::Float, "Hz", open_closed(0.0, 1.0e4),
+        "Half-power half-width of the narrow-band feedback.", "at most feedback_hz",
+        |s| s.control.ilc.feedback_bandwidth_hz.into()),
+    opt("control.ilc.feedback_phase_deg", Ty::Float, "degrees", closed(-3600.0, 3600.0),
+        "Phase of the narrow-band feedback.", "",
+        "designed from the identified plant response and the delays so that the loop gain is real \
+         and positive at feedback_hz",
+        |s| (&s.control.ilc.feedback_phase_deg).into(), None),
     req("control.ilc.trip_gain", Ty::Float, "", open_closed(0.0, 2.0),
         "Learning gain γ per trip, dimensionless.", "", |s| s.control.ilc.trip_gain.into()),
     req("control.ilc.low_cut_hz", Ty::Float, "Hz", Range::Any,
@@ -841,10 +875,11 @@ pub const FIELDS: &[Field] = &[
          changes, differs in phase from the identified one by more than this stops learning.", "",
         |s| s.control.ilc.phase_guard_deg.into()),
     req("control.ilc.safeguard", Ty::Bool, "", Range::Any,
-        "Trip-level safeguard: a learning trip whose 20 Hz σ over the window is worse than the \
-         best trip's by more than safeguard_tolerance, or that loses contact more, is rejected \
-         (best map restored, trip gain halved); the measured run plays the best learning trip's \
-         map.", "", |s| s.control.ilc.safeguard.into()),
+        "Trip-level safeguard: a learning trip whose 20 Hz σ of the measured (delayed, noisy) force \
+         over the window is worse than the best trip's of its band by more than \
+         safeguard_tolerance, or that loses contact more, is rejected (best map restored, trip \
+         gain halved); each band keeps its best learning trip's map.", "",
+        |s| s.control.ilc.safeguard.into()),
     req("control.ilc.safeguard_tolerance", Ty::Float, "", closed(0.0, 1.0),
         "Relative tolerance of the safeguard, dimensionless.", "",
         |s| s.control.ilc.safeguard_tolerance.into()),

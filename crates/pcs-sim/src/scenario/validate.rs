@@ -402,7 +402,7 @@ impl Scenario {
                 ),
             ));
         }
-        let aero = crate::build::aero_force_n(self.train.speed_kmh);
+        let aero = crate::build::aero_force_n(self.mean_speed_kmh());
         let static_force = (self.uplift_n() - aero).max(0.0);
         pcs_model::pantograph::multibody::MultibodyPantograph::try_new(m.params(aero, static_force))
             .map(|_| ())
@@ -411,6 +411,11 @@ impl Scenario {
 
     fn validate_train_contact(&self) -> R {
         let v = self.train.speed_kmh;
+        let v = match self.train.end_speed_kmh {
+            // The slower end bounds the run's length in steps.
+            Some(v1) => v.min(v1),
+            None => v,
+        };
         let len = self.catenary_values().length_m();
         // The run is preallocated: refuse runs of absurd length before they start.
         let dt = self.solver.dt_s;
@@ -570,6 +575,21 @@ impl Scenario {
 
     fn validate_ilc(&self) -> R {
         let r = &self.control.ilc;
+        let nyquist = 0.5 / (self.control.sample_time_ms * 1e-3);
+        if !(r.feedback_hz < nyquist) {
+            return Err(ScenarioError::field(
+                "control.ilc.feedback_hz",
+                r.feedback_hz,
+                format!("must be below half the sample rate, {nyquist} Hz"),
+            ));
+        }
+        if !(r.feedback_bandwidth_hz <= r.feedback_hz) {
+            return Err(ScenarioError::field(
+                "control.ilc.feedback_bandwidth_hz",
+                r.feedback_bandwidth_hz,
+                format!("must be in (0, feedback_hz = {}] Hz", r.feedback_hz),
+            ));
+        }
         if !(r.stop_hz.is_finite() && r.stop_hz > r.pass_hz && r.stop_hz <= 1e4) {
             return Err(ScenarioError::field(
                 "control.ilc.stop_hz",

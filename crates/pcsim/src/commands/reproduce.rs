@@ -517,6 +517,7 @@ fn long_line(st: &Study) -> Result<LongLine, CliError> {
     let models = Models {
         step_response: None,
         frequency_response: st.models.frequency_response.clone(),
+        line_maps: None,
     };
     let outs = [ControllerKind::None, ControllerKind::Repetitive]
         .par_iter()

@@ -1,0 +1,629 @@
+//! Speed-scheduled line maps: what trip-to-trip learning over a line produces, and the
+//! controller that plays it.
+//!
+//! A *line map* is a table of hinge torque (N m) against the position along the line, on a
+//! uniform grid: the feedforward that cancels the repeating part of the contact-force error at
+//! one speed ([`crate::ilc`] learns one). The error a line excites depends on the speed more than
+//! a map can follow (on a lightly damped catenary a change of 1 km/h changes the force pattern
+//! noticeably), so [`LineMaps`] holds one map per *speed band*, each learned at its band's speed,
+//! and [`ScheduledMaps`] plays, at the measured speed `v`, the linear interpolation between the
+//! two bands around `v`, read at `x + v τa` (ahead of the actuator delay):
+//!
+//! ```text
+//! u(x, v) = (1 − t) U_k(x + v τa) + t U_{k+1}(x + v τa),   t = (v − v_k) / (v_{k+1} − v_k)
+//! ```
+//!
+//! Beyond the first or the last band the nearest band is held for up to half the neighbouring
+//! spacing; further out nothing is played (nothing was learned there). A single band is played
+//! at every speed (the map of one speed, frozen).
+//!
+//! The maps are independent of the sensor and actuator delays (they are exact position shifts,
+//! applied when the map is played and when the error is recorded) and of the sample time; they
+//! belong to a line and a pantograph type. [`LineMaps::to_csv`] and [`LineMaps::from_csv`] write
+//! and read them losslessly, so what a learning experiment produced can be stored, shared and
+//! handed to a controller's constructor: building a [`ScheduledMaps`] never simulates anything.
+//!
+//! Sign convention of the crate: the output is a hinge torque, positive raises the head.
+
+use crate::{ControlError, ControlInput, Controller};
+use std::sync::Arc;
+
+/// Most speed bands of a [`LineMaps`].
+pub const MAX_SPEED_BANDS: usize = 256;
+
+/// The name the errors of [`LineMaps::from_csv`] carry.
+const CSV_KEY: &str = "control.ilc.maps_csv";
+
+/// One torque map per speed band over a stretch of line (see the module docs).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LineMaps {
+    start_m: f64,
+    grid_m: f64,
+    speeds_kmh: Vec<f64>,
+    maps: Vec<Vec<f64>>,
+}
+
+impl LineMaps {
+    /// Maps from `start_m` (m, finite) on a grid of `grid_m` (m, `> 0`, ≤ 10), one per speed of
+    /// `speeds_kmh` (km/h, `1..=256` values, finite, `> 0`, strictly increasing); every map has
+    /// the same number of nodes (at least 2) and finite values (N m).
+    pub fn try_new(
+        start_m: f64,
+        grid_m: f64,
+        speeds_kmh: Vec<f64>,
+        maps: Vec<Vec<f64>>,
+    ) -> Result<Self, ControlError> {
+        if !start_m.is_finite() {
+            return Err(ControlError::out_of_range(
+                "line maps start_m",
+                start_m,
+                "finite",
+            ));
+        }
+        if !(grid_m.is_finite() && grid_m > 0.0 && grid_m <= 10.0) {
+            return Err(ControlError::out_of_range(
+                "control.ilc.grid_m",
+                grid_m,
+                "> 0 and <= 10 m",
+            ));
+        }
+        let n = speeds_kmh.len();
+        if !(1..=MAX_SPEED_BANDS).contains(&n) {
+            return Err(ControlError::out_of_range(
+                "line maps speed bands",
+                format!("{n} bands"),
+                "1..=256 bands",
+            ));
+        }
+        for (i, &v) in speeds_kmh.iter().enumerate() {
+            if !(v.is_finite() && v > 0.0 && (i == 0 || v > speeds_kmh[i - 1])) {
+                return Err(ControlError::out_of_range(
+                    &format!("line maps speed band {i}"),
+                    format!("{v} km/h"),
+                    "finite, > 0 and strictly increasing",
+                ));
+            }
+        }
+        if maps.len() != n {
+            return Err(ControlError::out_of_range(
+                "line maps",
+                format!("{} maps", maps.len()),
+                &format!("one map per speed band ({n})"),
+            ));
+        }
+        let nodes = maps[0].len();
+        for (k, m) in maps.iter().enumerate() {
+            if m.len() != nodes || nodes < 2 || m.iter().any(|u| !u.is_finite()) {
+                return Err(ControlError::out_of_range(
+                    &format!("line map of the {} km/h band", speeds_kmh[k]),
+                    format!("{} values", m.len()),
+                    &format!("{nodes} finite values (at least 2), as many as every other band"),
+                ));
+            }
+        }
+        Ok(LineMaps {
+            start_m,
+            grid_m,
+            speeds_kmh,
+            maps,
+        })
+    }
+
+    /// Position of the first node, m.
+    pub fn start_m(&self) -> f64 {
+        self.start_m
+    }
+
+    /// Node spacing, m.
+    pub fn grid_m(&self) -> f64 {
+        self.grid_m
+    }
+
+    /// Nodes per map.
+    pub fn nodes(&self) -> usize {
+        self.maps[0].len()
+    }
+
+    /// Position of the last node, m.
+    pub fn end_m(&self) -> f64 {
+        self.start_m + (self.nodes() - 1) as f64 * self.grid_m
+    }
+
+    /// The speed of each band, km/h (ascending).
+    pub fn speeds_kmh(&self) -> &[f64] {
+        &self.speeds_kmh
+    }
+
+    /// The map of band `k` (N m per node).
+    pub fn map(&self, k: usize) -> &[f64] {
+        &self.maps[k]
+    }
+
+    /// The bands played at `speed_kmh` and their weights: `(k, 1 − t, k + 1, t)` between two
+    /// bands, `(k, 1, k, 0)` for a band held alone, `None` outside the covered speeds (see the
+    /// module docs).
+    pub fn weights(&self, speed_kmh: f64) -> Option<(usize, f64, usize, f64)> {
+        let v = &self.speeds_kmh;
+        let n = v.len();
+        if !speed_kmh.is_finite() {
+            return None;
+        }
+        if n == 1 {
+            return Some((0, 1.0, 0, 0.0));
+        }
+        if speed_kmh < v[0] {
+            return (v[0] - speed_kmh <= 0.5 * (v[1] - v[0])).then_some((0, 1.0, 0, 0.0));
+        }
+        if speed_kmh >= v[n - 1] {
+            let hold = speed_kmh == v[n - 1] || speed_kmh - v[n - 1] <= 0.5 * (v[n - 1] - v[n - 2]);
+            return hold.then_some((n - 1, 1.0, n - 1, 0.0));
+        }
+        let k = v.partition_point(|&b| b <= speed_kmh) - 1;
+        let t = (speed_kmh - v[k]) / (v[k + 1] - v[k]);
+        Some((k, 1.0 - t, k + 1, t))
+    }
+
+    /// The torque of one map at position `x_m` (m), N m: linear interpolation between nodes,
+    /// 0 outside the map.
+    #[inline]
+    pub fn map_at(&self, k: usize, x_m: f64) -> f64 {
+        let m = &self.maps[k];
+        let s = (x_m - self.start_m) / self.grid_m;
+        if !(s >= 0.0) {
+            return 0.0;
+        }
+        let i = s.floor() as usize;
+        if i + 1 >= m.len() {
+            return if i + 1 == m.len() && s == i as f64 {
+                m[i]
+            } else {
+                0.0
+            };
+        }
+        let t = s - i as f64;
+        m[i] + t * (m[i + 1] - m[i])
+    }
+
+    /// The scheduled torque at speed `speed_kmh` (km/h) and position `x_m` (m), N m (module docs).
+    #[inline]
+    pub fn torque_at(&self, speed_kmh: f64, x_m: f64) -> f64 {
+        match self.weights(speed_kmh) {
+            Some((a, wa, b, wb)) if wb != 0.0 => {
+                wa * self.map_at(a, x_m) + wb * self.map_at(b, x_m)
+            }
+            Some((a, _, _, _)) => self.map_at(a, x_m),
+            None => 0.0,
+        }
+    }
+
+    /// The maps as CSV: a comment line, the header `position_m,u_<v>kmh_nm,...` (one column per
+    /// band, `<v>` its speed in km/h) and one row per node. Values are written in Rust's
+    /// shortest round-trip form, so [`LineMaps::from_csv`] reads back exactly these maps.
+    pub fn to_csv(&self) -> String {
+        let mut out = String::with_capacity(self.nodes() * (12 + 20 * self.maps.len()));
+        out.push_str(
+            "# pcsim line maps: hinge torque (N m, positive raises the head) against the position along the line (m), one column per learned speed band\n",
+        );
+        out.push_str("position_m");
+        for v in &self.speeds_kmh {
+            out.push_str(&format!(",u_{v}kmh_nm"));
+        }
+        out.push('\n');
+        for i in 0..self.nodes() {
+            out.push_str(&format!("{}", self.start_m + i as f64 * self.grid_m));
+            for m in &self.maps {
+                out.push_str(&format!(",{}", m[i]));
+            }
+            out.push('\n');
+        }
+        out
+    }
+
+    /// Reads maps written by [`LineMaps::to_csv`]: lines starting with `#` are comments; the
+    /// header names `position_m` and one `u_<v>kmh_nm` column per band; positions must be
+    /// uniformly spaced (within 1e-6 of the spacing). Errors name `control.ilc.maps_csv`, the
+    /// line and what is wrong.
+    pub fn from_csv(text: &str) -> Result<Self, ControlError> {
+        let bad = |line: usize, what: &str, range: &str| {
+            ControlError::out_of_range(&format!("{CSV_KEY} (line {line})"), what, range)
+        };
+        let mut lines = text
+            .lines()
+            .enumerate()
+            .map(|(i, l)| (i + 1, l.trim()))
+            .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
+        let (hl, header) = lines
+            .next()
+            .ok_or_else(|| bad(0, "an empty file", "a header and at least two rows"))?;
+        let cols: Vec<&str> = header.split(',').map(str::trim).collect();
+        if cols.first() != Some(&"position_m") || cols.len() < 2 {
+            return Err(bad(
+                hl,
+                header,
+                "a header `position_m,u_<speed>kmh_nm,...` with at least one band",
+            ));
+        }
+        let mut speeds = Vec::with_capacity(cols.len() - 1);
+        for c in &cols[1..] {
+            let v = c
+                .strip_prefix("u_")
+                .and_then(|r| r.strip_suffix("kmh_nm"))
+                .and_then(|v| v.parse::<f64>().ok())
+                .ok_or_else(|| bad(hl, c, "a column named u_<speed>kmh_nm"))?;
+            speeds.push(v);
+        }
+        let mut pos = Vec::new();
+        let mut maps: Vec<Vec<f64>> = vec![Vec::new(); speeds.len()];
+        for (ln, l) in lines {
+            let vals: Vec<&str> = l.split(',').map(str::trim).collect();
+            if vals.len() != cols.len() {
+                return Err(bad(
+                    ln,
+                    &format!("{} values", vals.len()),
+                    &format!("{} values, one per column", cols.len()),
+                ));
+            }
+            let mut row = Vec::with_capacity(vals.len());
+            for v in &vals {
+                match v.parse::<f64>() {
+                    Ok(x) if x.is_finite() => row.push(x),
+                    _ => return Err(bad(ln, v, "a finite number")),
+                }
+            }
+            pos.push(row[0]);
+            for (m, &u) in maps.iter_mut().zip(&row[1..]) {
+                m.push(u);
+            }
+        }
+        if pos.len() < 2 {
+            return Err(bad(
+                hl,
+                &format!("{} rows", pos.len()),
+                "at least two rows (nodes)",
+            ));
+        }
+        let grid = (pos[pos.len() - 1] - pos[0]) / (pos.len() - 1) as f64;
+        for (i, &x) in pos.iter().enumerate() {
+            let expect = pos[0] + i as f64 * grid;
+            if !(grid > 0.0) || (x - expect).abs() > 1e-6 * grid.max(1.0) {
+                return Err(bad(
+                    0,
+                    &format!("position {x} m (row {})", i + 1),
+                    &format!("uniformly spaced positions, {grid} m apart"),
+                ));
+            }
+        }
+        LineMaps::try_new(pos[0], grid, speeds, maps)
+    }
+}
+
+/// Which speed selects the bands ([`ScheduledMapsParams::schedule`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Schedule {
+    /// The mean speed since the trip's first sample, `(x − x₀) / (t − t₀)`: the speed of the
+    /// constant-speed trip that reaches the current position at the same time. On a lightly
+    /// damped line the force at a position depends on when the pantograph arrives there (the
+    /// free vibrations started at the trip's start keep their phase) more than on its speed
+    /// at that moment; at constant speed it is the speed.
+    #[default]
+    MeanSpeed,
+    /// The speed at the moment, `(x − x_prev) / Ts`.
+    Speed,
+}
+
+/// Parameters of [`ScheduledMaps`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScheduledMapsParams {
+    /// Which speed selects the bands.
+    pub schedule: Schedule,
+    /// Sample period Ts, s (`> 0`, ≤ 10): the speed is the position change over one sample.
+    pub sample_time_s: f64,
+    /// Actuator delay τa, s (`0..=10`): the map is read at `x + v τa`.
+    pub output_lead_s: f64,
+    /// Torque limit, N m (`None`: unlimited; else `> 0`): the output is clamped to `[−L, L]`.
+    pub output_limit_nm: Option<f64>,
+}
+
+impl ScheduledMapsParams {
+    /// Checks every field; the errors name the scenario keys.
+    pub fn validate(&self) -> Result<(), ControlError> {
+        if !(self.sample_time_s.is_finite()
+            && self.sample_time_s > 0.0
+            && self.sample_time_s <= 10.0)
+        {
+            return Err(ControlError::out_of_range(
+                "control.sample_time_ms",
+                self.sample_time_s * 1e3,
+                "> 0 and <= 10000 ms",
+            ));
+        }
+        if !(self.output_lead_s.is_finite() && (0.0..=10.0).contains(&self.output_lead_s)) {
+            return Err(ControlError::out_of_range(
+                "control.actuator_delay_ms",
+                self.output_lead_s * 1e3,
+                "0..=10000 ms",
+            ));
+        }
+        if let Some(l) = self.output_limit_nm {
+            if !(l.is_finite() && l > 0.0) {
+                return Err(ControlError::out_of_range(
+                    "control.torque_limit_nm",
+                    l,
+                    "finite and > 0",
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Plays [`LineMaps`] at the measured speed (see the module docs). Pure feedforward: the error
+/// it is given is not used. [`Controller::step`] allocates nothing.
+#[derive(Debug, Clone)]
+pub struct ScheduledMaps {
+    params: ScheduledMapsParams,
+    maps: Arc<LineMaps>,
+    prev_x: Option<f64>,
+    /// Time and position of the trip's first sample.
+    first: Option<(f64, f64)>,
+}
+
+impl ScheduledMaps {
+    /// Builds the controller from learned maps (shared, not copied); parameters are checked.
+    pub fn try_new(params: ScheduledMapsParams, maps: Arc<LineMaps>) -> Result<Self, ControlError> {
+        params.validate()?;
+        Ok(ScheduledMaps {
+            params,
+            maps,
+            prev_x: None,
+            first: None,
+        })
+    }
+
+    /// The maps played.
+    pub fn maps(&self) -> &Arc<LineMaps> {
+        &self.maps
+    }
+}
+
+impl Controller for ScheduledMaps {
+    fn step(&mut self, input: &ControlInput) -> f64 {
+        let x = input.position_m;
+        let ts = self.params.sample_time_s;
+        let v = match self.prev_x {
+            Some(px) => ((x - px) / ts).max(0.0),
+            None => 0.0,
+        };
+        self.prev_x = Some(x);
+        let (t0, x0) = *self.first.get_or_insert((input.time_s, x));
+        let band_speed = match self.params.schedule {
+            Schedule::Speed => v,
+            Schedule::MeanSpeed if input.time_s > t0 => (x - x0) / (input.time_s - t0),
+            Schedule::MeanSpeed => v,
+        };
+        // At the first sample there is no speed yet (0): a single map is read at the position
+        // itself (as the learning controller did), several bands play nothing.
+        let u = self
+            .maps
+            .torque_at(band_speed * 3.6, x + v * self.params.output_lead_s);
+        match self.params.output_limit_nm {
+            Some(l) => u.clamp(-l, l),
+            None => u,
+        }
+    }
+
+    fn reset(&mut self) {
+        self.prev_x = None;
+        self.first = None;
+    }
+}
+
+/// Controllers acting in parallel on the same input: the output is the sum of theirs (e.g. a
+/// feedforward map plus a feedback part), clamped to an optional torque limit. Each part sees
+/// the same [`ControlInput`].
+pub struct Parallel {
+    parts: Vec<Box<dyn Controller>>,
+    output_limit_nm: Option<f64>,
+}
+
+impl Parallel {
+    /// The sum of `parts` (at least one), clamped to `[−L, L]` when `output_limit_nm` is `Some(L)`
+    /// (`L > 0`).
+    pub fn try_new(
+        parts: Vec<Box<dyn Controller>>,
+        output_limit_nm: Option<f64>,
+    ) -> Result<Self, ControlError> {
+        if parts.is_empty() {
+            return Err(ControlError::out_of_range(
+                "control.controller",
+                "no part",
+                "at least one controller",
+            ));
+        }
+        if let Some(l) = output_limit_nm {
+            if !(l.is_finite() && l > 0.0) {
+                return Err(ControlError::out_of_range(
+                    "control.torque_limit_nm",
+                    l,
+                    "finite and > 0",
+                ));
+            }
+        }
+        Ok(Parallel {
+            parts,
+            output_limit_nm,
+        })
+    }
+}
+
+impl Controller for Parallel {
+    fn step(&mut self, input: &ControlInput) -> f64 {
+        let u: f64 = self.parts.iter_mut().map(|c| c.step(input)).sum();
+        match self.output_limit_nm {
+            Some(l) => u.clamp(-l, l),
+            None => u,
+        }
+    }
+
+    fn reset(&mut self) {
+        self.parts.iter_mut().for_each(|c| c.reset());
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn two_bands() -> LineMaps {
+        // Band 190 km/h: u = x − 10; band 200 km/h: u = 2 (x − 10); nodes at 10, 10.5, …, 12.
+        let xs: Vec<f64> = (0..5).map(|i| 0.5 * i as f64).collect();
+        LineMaps::try_new(
+            10.0,
+            0.5,
+            vec![190.0, 200.0],
+            vec![xs.clone(), xs.iter().map(|x| 2.0 * x).collect()],
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn weights_interpolate_hold_and_stop() {
+        let m = two_bands();
+        assert_eq!(m.weights(190.0), Some((0, 1.0, 1, 0.0)));
+        let (a, wa, b, wb) = m.weights(192.5).unwrap();
+        assert_eq!((a, b), (0, 1));
+        assert!((wa - 0.75).abs() < 1e-15 && (wb - 0.25).abs() < 1e-15);
+        // Held for half a spacing beyond the ends, nothing further out.
+        assert_eq!(m.weights(185.0), Some((0, 1.0, 0, 0.0)));
+        assert_eq!(m.weights(184.9), None);
+        assert_eq!(m.weights(205.0), Some((1, 1.0, 1, 0.0)));
+        assert_eq!(m.weights(205.1), None);
+        assert_eq!(m.weights(f64::NAN), None);
+    }
+
+    #[test]
+    fn torque_is_the_hand_computed_blend() {
+        let m = two_bands();
+        // At 11.25 m: band 190 gives 1.25, band 200 gives 2.5; at 195 km/h: 1.875.
+        assert!((m.torque_at(195.0, 11.25) - 1.875).abs() < 1e-12);
+        assert!((m.torque_at(200.0, 11.25) - 2.5).abs() < 1e-12);
+        assert_eq!(m.torque_at(195.0, 9.9), 0.0);
+        assert_eq!(m.torque_at(195.0, 12.1), 0.0);
+        assert!((m.torque_at(190.0, 12.0) - 2.0).abs() < 1e-12);
+        assert_eq!(m.torque_at(250.0, 11.0), 0.0);
+    }
+
+    #[test]
+    fn csv_round_trips_exactly() {
+        let m = LineMaps::try_new(
+            204.0,
+            0.1,
+            vec![198.75, 201.25],
+            vec![
+                vec![0.0, 1.0 / 3.0, -2.5e-7, 7.0],
+                vec![1e-300, -0.1, 3.25, std::f64::consts::PI],
+            ],
+        )
+        .unwrap();
+        let back = LineMaps::from_csv(&m.to_csv()).unwrap();
+        assert_eq!(back.speeds_kmh(), m.speeds_kmh());
+        for k in 0..2 {
+            assert_eq!(back.map(k), m.map(k));
+        }
+        assert_eq!(back.start_m(), 204.0);
+        assert!((back.grid_m() - 0.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn csv_errors_name_the_key_and_line() {
+        let e = LineMaps::from_csv("position_m,u_200kmh_nm\n0,1\n0.1,x\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("control.ilc.maps_csv (line 3)") && e.contains("finite"),
+            "{e}"
+        );
+        let e = LineMaps::from_csv("pos,u\n").unwrap_err().to_string();
+        assert!(e.contains("position_m"), "{e}");
+        let e = LineMaps::from_csv("position_m,u_200kmh_nm\n0,1\n0.1,2\n0.3,3\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("uniformly spaced"), "{e}");
+        let e = LineMaps::from_csv("position_m,u_200kmh_nm,u_190kmh_nm\n0,1,1\n1,2,2\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("strictly increasing"), "{e}");
+    }
+
+    #[test]
+    fn mean_speed_schedule_follows_the_arrival_time() {
+        // Speed 190 km/h for the first second, then 200 km/h: at t = 2 s the mean speed since
+        // the start is 195 km/h, and the blend of the two bands is read (1.5 × (x − 10)).
+        let mut m = two_bands();
+        // Long maps so that the positions stay on them: u = (x − 10) and 2 (x − 10).
+        let xs: Vec<f64> = (0..400).map(|i| 0.5 * i as f64).collect();
+        m.maps = vec![xs.clone(), xs.iter().map(|x| 2.0 * x).collect()];
+        let p = ScheduledMapsParams {
+            schedule: Schedule::MeanSpeed,
+            sample_time_s: 1e-3,
+            output_lead_s: 0.0,
+            output_limit_nm: None,
+        };
+        let mut c = ScheduledMaps::try_new(p, Arc::new(m)).unwrap();
+        let (v1, v2) = (190.0 / 3.6, 200.0 / 3.6);
+        let mut out = 0.0;
+        let mut x = 10.0;
+        for k in 0..=2000 {
+            let t = k as f64 * 1e-3;
+            if k > 0 {
+                x += if t <= 1.0 + 1e-12 { v1 } else { v2 } * 1e-3;
+            }
+            out = c.step(&ControlInput {
+                error_n: 0.0,
+                time_s: t,
+                position_m: x,
+            });
+        }
+        assert!(
+            (out - 1.5 * (x - 10.0)).abs() < 1e-6,
+            "{out} vs {}",
+            1.5 * (x - 10.0)
+        );
+    }
+
+    #[test]
+    fn scheduled_maps_read_ahead_of_the_actuator_delay() {
+        let m = Arc::new(two_bands());
+        let p = ScheduledMapsParams {
+            schedule: Schedule::Speed,
+            sample_time_s: 1e-3,
+            output_lead_s: 0.02,
+            output_limit_nm: Some(2.0),
+        };
+        let mut c = ScheduledMaps::try_new(p, m).unwrap();
+        let v = 195.0 / 3.6;
+        let inp = |x: f64| ControlInput {
+            error_n: 5.0,
+            time_s: 0.0,
+            position_m: x,
+        };
+        // First sample: no speed yet, outside the bands: nothing.
+        assert_eq!(c.step(&inp(10.0)), 0.0);
+        // Second sample at x = 10 + v Ts: read at x + v τa, 195 km/h blend (1.5 × (x − 10)).
+        let x = 10.0 + v * 1e-3;
+        let expect = 1.5 * (x + v * 0.02 - 10.0);
+        assert!((c.step(&inp(x)) - expect).abs() < 1e-9);
+        // A jump of 1.9 m within one sample is a speed far outside the bands: nothing played.
+        assert_eq!(c.step(&inp(x + 1.9)), 0.0);
+        // Clamped to the limit: at 195 km/h and 11.05 m (no lead) the blend is 1.58 N m.
+        let p = ScheduledMapsParams {
+            schedule: Schedule::Speed,
+            sample_time_s: 1e-3,
+            output_lead_s: 0.0,
+            output_limit_nm: Some(1.0),
+        };
+        let mut c = ScheduledMaps::try_new(p, Arc::new(two_bands())).unwrap();
+        c.step(&inp(11.0));
+        assert_eq!(c.step(&inp(11.0 + v * 1e-3)), 1.0);
+    }
+}

@@ -1,0 +1,474 @@
+//! Held-out evaluation of a learning controller: learn once on the nominal line, then run trips
+//! the controller never learned from — other speeds, a speed that varies within the trip,
+//! another line state, another sensor-noise realisation, another pantograph of the same type —
+//! and report only those.
+//!
+//! The learning experiment ([`crate::learn::learn_line_maps`]) runs on the nominal scenario,
+//! its bands covering the held-out speeds; each held-out trip ([`Condition`]) is the nominal
+//! scenario with the condition's changes and a sensor-noise seed of its own
+//! ([`heldout_seed`], never a learning seed) and plays the learned maps unchanged. Beside it:
+//! the same trip without control, and (optionally) the *re-learned* figure — the same
+//! controller learned afresh on the changed plant (its own bands around the condition's speed,
+//! the condition's noise seed for the evaluated trip): what learning again would recover, not
+//! what the learned controller holds.
+//!
+//! No I/O here; `pcsim beyond` writes `heldout.csv` from [`HeldoutStudy::rows`].
+
+use crate::build;
+use crate::learn::{self, LearnedMaps};
+use crate::run::{self, Models, Recording, RunOutput};
+use crate::scenario::Scenario;
+use crate::tuning::IlcSettings;
+use crate::SimError;
+use pcs_control::repetitive::ResponsePoint;
+use pcs_model::catenary::Catenary;
+use std::sync::Arc;
+
+/// The goal of a held-out trip: σ reduced by at least this share against no control, %.
+pub const GOAL_REDUCTION_PCT: f64 = 50.0;
+
+/// Offset of the held-out trips' noise seeds from the nominal scenario's seed.
+pub const HELDOUT_SEED_OFFSET: u64 = 1000;
+
+/// The sensor-noise seed of held-out trip `index` for a nominal seed `base`: `base + 1000 +
+/// index` (wrapping). Never a learning seed ([`learn::learning_seed`]).
+pub fn heldout_seed(base: u64, index: usize) -> u64 {
+    base.wrapping_add(HELDOUT_SEED_OFFSET)
+        .wrapping_add(index as u64)
+}
+
+/// One held-out trip: the nominal scenario with `sets` applied (`--set` pairs).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Condition {
+    /// Name in `heldout.csv`.
+    pub name: String,
+    /// The changes, as `--set` key/value pairs.
+    pub sets: Vec<(String, String)>,
+}
+
+impl Condition {
+    fn new(name: impl Into<String>, sets: &[(&str, String)]) -> Self {
+        Condition {
+            name: name.into(),
+            sets: sets
+                .iter()
+                .map(|(k, v)| (k.to_string(), v.clone()))
+                .collect(),
+        }
+    }
+}
+
+/// The held-out conditions of the study, for a nominal scenario with the multibody pantograph:
+/// speeds 190, 195, 200, 205 and 210 km/h; a speed that varies within the trip (195 → 205 and
+/// 205 → 195 km/h); support-height errors of 1 mm (irregularity seed 7; the nominal line has
+/// none); wear 0.5 mm; sensor noise 2 N; k_eq × 0.9 and × 1.1; the pantograph's masses × 1.1;
+/// contact stiffness × 0.9; and `fleet_units` other units of the same pantograph type (masses
+/// and head stiffness each drawn uniformly within ±10 %, seeds 1, 2, …).
+pub fn conditions(base: &Scenario, fleet_units: usize) -> Vec<Condition> {
+    let c = base.catenary_values();
+    let keq = c.k_eq_n_per_m;
+    let kc = base.contact.stiffness_n_per_m;
+    let mut v: Vec<Condition> = [190.0, 195.0, 200.0, 205.0, 210.0]
+        .iter()
+        .map(|&s: &f64| {
+            Condition::new(
+                format!("speed {s} km/h"),
+                &[("train.speed_kmh", s.to_string())],
+            )
+        })
+        .collect();
+    for (a, b) in [(195.0, 205.0), (205.0, 195.0)] {
+        v.push(Condition::new(
+            format!("speed {a} → {b} km/h within the trip"),
+            &[
+                ("train.speed_kmh", format!("{a}")),
+                ("train.end_speed_kmh", format!("{b}")),
+            ],
+        ));
+    }
+    v.push(Condition::new(
+        "support-height errors 1 mm (unseen seed)",
+        &[
+            ("catenary.irregularity.support_height_sigma_mm", "1".into()),
+            ("catenary.irregularity.seed", "7".into()),
+        ],
+    ));
+    v.push(Condition::new(
+        "wear 0.5 mm",
+        &[("catenary.irregularity.wear_amplitude_mm", "0.5".into())],
+    ));
+    v.push(Condition::new(
+        "sensor noise 2 N",
+        &[("control.sensor_noise_n", "2".into())],
+    ));
+    for f in [0.9, 1.1] {
+        v.push(Condition::new(
+            format!("k_eq ×{f}"),
+            &[("catenary.k_eq_n_per_m", (keq * f).to_string())],
+        ));
+    }
+    v.push(Condition::new(
+        "pantograph masses ×1.1",
+        &multibody_sets(&[1.1, 1.1, 1.1, 1.1], 1.0),
+    ));
+    v.push(Condition::new(
+        "contact stiffness ×0.9",
+        &[("contact.stiffness_n_per_m", (kc * 0.9).to_string())],
+    ));
+    for u in 1..=fleet_units {
+        let (m, k) = fleet_unit(u as u64);
+        v.push(Condition::new(
+            format!(
+                "fleet unit {u}: masses ×{:.3}/{:.3}/{:.3}/{:.3}, head stiffness ×{:.3}",
+                m[0], m[1], m[2], m[3], k
+            ),
+            &multibody_sets(&m, k),
+        ));
+    }
+    v
+}
+
+/// Validation conditions, for choosing the controller's settings: like [`conditions`] but
+/// never the same trips (speeds 193, 198, 203 and 207 km/h; 198 → 202 and 207 → 193 km/h
+/// within the trip; support-height errors of 1 mm with irregularity seed 3; k_eq × 0.95 and
+/// × 1.05; contact stiffness × 1.1; the pantograph's masses × 0.9; fleet units 11 and 12). A
+/// setting is chosen on these; [`conditions`] are only reported.
+pub fn validation_conditions(base: &Scenario) -> Vec<Condition> {
+    let keq = base.catenary_values().k_eq_n_per_m;
+    let kc = base.contact.stiffness_n_per_m;
+    let mut v: Vec<Condition> = [193.0, 198.0, 203.0, 207.0]
+        .iter()
+        .map(|&s: &f64| {
+            Condition::new(
+                format!("speed {s} km/h"),
+                &[("train.speed_kmh", s.to_string())],
+            )
+        })
+        .collect();
+    for (a, b) in [(198.0, 202.0), (207.0, 193.0)] {
+        v.push(Condition::new(
+            format!("speed {a} → {b} km/h within the trip"),
+            &[
+                ("train.speed_kmh", format!("{a}")),
+                ("train.end_speed_kmh", format!("{b}")),
+            ],
+        ));
+    }
+    v.push(Condition::new(
+        "support-height errors 1 mm (seed 3)",
+        &[
+            ("catenary.irregularity.support_height_sigma_mm", "1".into()),
+            ("catenary.irregularity.seed", "3".into()),
+        ],
+    ));
+    for f in [0.95, 1.05] {
+        v.push(Condition::new(
+            format!("k_eq ×{f}"),
+            &[("catenary.k_eq_n_per_m", (keq * f).to_string())],
+        ));
+    }
+    v.push(Condition::new(
+        "contact stiffness ×1.1",
+        &[("contact.stiffness_n_per_m", (kc * 1.1).to_string())],
+    ));
+    v.push(Condition::new(
+        "pantograph masses ×0.9",
+        &multibody_sets(&[0.9, 0.9, 0.9, 0.9], 1.0),
+    ));
+    for u in [11u64, 12] {
+        let (m, k) = fleet_unit(u);
+        v.push(Condition::new(
+            format!("fleet unit {u}"),
+            &multibody_sets(&m, k),
+        ));
+    }
+    v
+}
+
+/// Another unit of the multibody pantograph type: factors on (head, lower arm, upper arm, push
+/// rod) masses and on the head stiffness, each uniform in [0.9, 1.1] from seed `unit`.
+pub fn fleet_unit(unit: u64) -> ([f64; 4], f64) {
+    let mut r = pcs_model::rng::SplitMix64::new(unit);
+    let mut f = || 0.9 + 0.2 * r.uniform();
+    let m = [f(), f(), f(), f()];
+    (m, f())
+}
+
+/// `--set` pairs for a multibody unit with mass factors (head, lower arm, upper arm, push rod)
+/// and a head-stiffness factor on the design values; each arm's moment of inertia scales with
+/// its mass (the same geometry).
+pub fn multibody_sets(mass: &[f64; 4], stiffness: f64) -> Vec<(&'static str, String)> {
+    let d = pcs_model::pantograph::multibody::MultibodyParams::default();
+    let mut v = vec![
+        (
+            "pantograph.multibody.head_mass_kg",
+            (d.head_mass_kg * mass[0]).to_string(),
+        ),
+        (
+            "pantograph.multibody.lower_arm_mass_kg",
+            (d.lower_arm_mass_kg * mass[1]).to_string(),
+        ),
+        (
+            "pantograph.multibody.lower_arm_inertia_kg_m2",
+            (d.lower_arm_inertia_kg_m2 * mass[1]).to_string(),
+        ),
+        (
+            "pantograph.multibody.upper_arm_mass_kg",
+            (d.upper_arm_mass_kg * mass[2]).to_string(),
+        ),
+        (
+            "pantograph.multibody.upper_arm_inertia_kg_m2",
+            (d.upper_arm_inertia_kg_m2 * mass[2]).to_string(),
+        ),
+        (
+            "pantograph.multibody.push_rod_mass_kg",
+            (d.push_rod_mass_kg * mass[3]).to_string(),
+        ),
+        (
+            "pantograph.multibody.push_rod_inertia_kg_m2",
+            (d.push_rod_inertia_kg_m2 * mass[3]).to_string(),
+        ),
+    ];
+    if stiffness != 1.0 {
+        v.push((
+            "pantograph.multibody.head_stiffness_n_per_m",
+            (d.head_stiffness_n_per_m * stiffness).to_string(),
+        ));
+    }
+    v
+}
+
+/// The verdict of a run, in the words of `heldout.csv`: `ok`, `contact-loss` (the window lost
+/// contact), `diverged` (numerical failure) or `invalid` (the scenario was rejected).
+///
+/// Temporary: to be replaced by the project-wide run verdict once it exists; same names.
+pub fn verdict(r: &Result<RunOutput, SimError>) -> &'static str {
+    match r {
+        Ok(o) if o.stats.contact_loss_pct > 0.0 => "contact-loss",
+        Ok(_) => "ok",
+        Err(e) if e.is_numerical() => "diverged",
+        Err(_) => "invalid",
+    }
+}
+
+/// One held-out trip's figures.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HeldoutRow {
+    /// The condition.
+    pub condition: Condition,
+    /// The trip's sensor-noise seed.
+    pub noise_seed: u64,
+    /// σ without control (the same trip), N (NaN: failed).
+    pub sigma_none_n: f64,
+    /// Loss of contact without control, %.
+    pub contact_loss_none_pct: f64,
+    /// σ with the learned controller, N (NaN: failed).
+    pub sigma_n: f64,
+    /// Change of σ against no control, %.
+    pub change_pct: f64,
+    /// Loss of contact with the controller, %.
+    pub contact_loss_pct: f64,
+    /// Largest |torque| in the window, N m.
+    pub torque_max_nm: f64,
+    /// The run verdict ([`verdict`]).
+    pub verdict: &'static str,
+    /// σ with the controller learned afresh on this condition (held out in the same way), N
+    /// (NaN: not run or failed).
+    pub sigma_relearned_n: f64,
+    /// Its change against no control, %.
+    pub relearned_change_pct: f64,
+    /// The failure, when a run failed.
+    pub error: Option<String>,
+}
+
+impl HeldoutRow {
+    /// Whether the trip meets the goal: σ reduced by at least [`GOAL_REDUCTION_PCT`], no loss
+    /// of contact, a completed run.
+    pub fn meets_goal(&self) -> bool {
+        self.verdict == "ok" && self.change_pct <= -GOAL_REDUCTION_PCT
+    }
+
+    /// Whether the trip is no worse than no control (σ not above, no more loss of contact).
+    pub fn not_worse(&self) -> bool {
+        self.verdict != "diverged"
+            && self.verdict != "invalid"
+            && self.sigma_n <= self.sigma_none_n
+            && self.contact_loss_pct <= self.contact_loss_none_pct
+    }
+}
+
+/// A held-out study.
+#[derive(Debug, Clone)]
+pub struct HeldoutStudy {
+    /// What the learning experiment on the nominal line produced.
+    pub learned: Arc<LearnedMaps>,
+    /// One row per condition, in the order given.
+    pub rows: Vec<HeldoutRow>,
+}
+
+/// The speeds (km/h) a condition's trip covers.
+fn condition_speeds(s: &Scenario) -> (f64, f64) {
+    learn::run_speeds_kmh(s)
+}
+
+/// The scenario of a held-out trip: `base` with the condition's changes and the noise seed.
+pub fn condition_scenario(
+    base: &Scenario,
+    c: &Condition,
+    noise_seed: u64,
+) -> Result<Scenario, SimError> {
+    let mut sets: Vec<(String, String)> = c.sets.clone();
+    sets.push(("control.noise_seed".into(), noise_seed.to_string()));
+    let toml = toml::to_string(base)
+        .map_err(|e| SimError::field("scenario", "(nominal)", &format!("serialisable: {e}")))?;
+    Ok(Scenario::from_toml_with_overrides(Some(&toml), &sets)?)
+}
+
+/// Runs the held-out study: learns on `base` (the nominal scenario, controller `repetitive`
+/// with trip learning; its `[control.ilc]` settings, `settings` with the plant response) over
+/// bands covering every condition's speeds, then each condition's trip with the learned maps,
+/// without control and (when `relearn`) with maps learned afresh on the condition. Conditions
+/// run in parallel; the result does not depend on the thread count.
+pub fn run_heldout(
+    base: &Scenario,
+    catenary: Arc<Catenary>,
+    settings: &IlcSettings,
+    conditions: &[Condition],
+    relearn: bool,
+) -> Result<HeldoutStudy, SimError> {
+    use rayon::prelude::*;
+    let scenarios: Vec<Scenario> = conditions
+        .iter()
+        .enumerate()
+        .map(|(i, c)| condition_scenario(base, c, heldout_seed(base.control.noise_seed, i)))
+        .collect::<Result<_, _>>()?;
+    let (mut lo, mut hi) = learn::run_speeds_kmh(base);
+    for s in &scenarios {
+        let (a, b) = condition_speeds(s);
+        lo = lo.min(a);
+        hi = hi.max(b);
+    }
+    let learned = Arc::new(learn::learn_line_maps(
+        base,
+        catenary.clone(),
+        settings,
+        base.mean_speed_kmh(),
+        (lo, hi),
+        base.control.ilc.speed_step_kmh,
+    )?);
+    let response = settings.response.clone();
+    let rows: Vec<HeldoutRow> = conditions
+        .par_iter()
+        .zip(scenarios.par_iter())
+        .map(|(c, s)| one_condition(c, s, base, &catenary, &learned, &response, relearn))
+        .collect();
+    Ok(HeldoutStudy { learned, rows })
+}
+
+fn one_condition(
+    c: &Condition,
+    s: &Scenario,
+    base: &Scenario,
+    nominal_catenary: &Arc<Catenary>,
+    learned: &Arc<LearnedMaps>,
+    response: &[ResponsePoint],
+    relearn: bool,
+) -> HeldoutRow {
+    let same_line = s.catenary == base.catenary;
+    let cat = if same_line {
+        Ok(nominal_catenary.clone())
+    } else {
+        build::catenary(s)
+    };
+    let fail = |e: String| HeldoutRow {
+        condition: c.clone(),
+        noise_seed: s.control.noise_seed,
+        sigma_none_n: f64::NAN,
+        contact_loss_none_pct: f64::NAN,
+        sigma_n: f64::NAN,
+        change_pct: f64::NAN,
+        contact_loss_pct: f64::NAN,
+        torque_max_nm: f64::NAN,
+        verdict: "invalid",
+        sigma_relearned_n: f64::NAN,
+        relearned_change_pct: f64::NAN,
+        error: Some(e),
+    };
+    let cat = match cat {
+        Ok(c) => c,
+        Err(e) => return fail(e.to_string()),
+    };
+    let mut none_s = s.clone();
+    none_s.control.controller = crate::scenario::ControllerKind::None;
+    let none = run::run_on(&none_s, cat.clone(), Recording::Minimal);
+    let models = Models {
+        line_maps: Some(learned.clone()),
+        ..Models::default()
+    };
+    let ctl = run::run_on_with_models(s, cat.clone(), Recording::Minimal, &models);
+    let (sigma_none, loss_none) = match &none {
+        Ok(o) => (o.stats.std_n, o.stats.contact_loss_pct),
+        Err(_) => (f64::NAN, f64::NAN),
+    };
+    let relearned = if relearn {
+        let models = Models {
+            frequency_response: Some(response.to_vec()),
+            ..Models::default()
+        };
+        run::run_on_with_models(s, cat, Recording::Minimal, &models)
+            .map(|o| o.stats.std_n)
+            .unwrap_or(f64::NAN)
+    } else {
+        f64::NAN
+    };
+    let change = |sg: f64| 100.0 * (sg / sigma_none - 1.0);
+    let error = match (&none, &ctl) {
+        (Err(e), _) | (_, Err(e)) => Some(e.to_string()),
+        _ => None,
+    };
+    HeldoutRow {
+        condition: c.clone(),
+        noise_seed: s.control.noise_seed,
+        sigma_none_n: sigma_none,
+        contact_loss_none_pct: loss_none,
+        sigma_n: ctl.as_ref().map_or(f64::NAN, |o| o.stats.std_n),
+        change_pct: ctl.as_ref().map_or(f64::NAN, |o| change(o.stats.std_n)),
+        contact_loss_pct: ctl.as_ref().map_or(f64::NAN, |o| o.stats.contact_loss_pct),
+        torque_max_nm: ctl.as_ref().map_or(f64::NAN, |o| o.torque_max_nm),
+        verdict: verdict(&ctl),
+        sigma_relearned_n: relearned,
+        relearned_change_pct: change(relearned),
+        error,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn heldout_seeds_are_never_learning_seeds() {
+        for base in [0u64, 1, 42, u64::MAX - 3] {
+            for i in 0..100 {
+                let h = heldout_seed(base, i);
+                assert_ne!(h, base);
+                for band in 0..learn::MAX_BANDS {
+                    for trip in 0..100 {
+                        assert_ne!(h, learn::learning_seed(base, band, trip));
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn fleet_units_stay_within_ten_percent() {
+        for u in 1..50 {
+            let (m, k) = fleet_unit(u);
+            for f in m.iter().chain(std::iter::once(&k)) {
+                assert!((0.9..=1.1).contains(f), "{f}");
+            }
+        }
+        assert_ne!(fleet_unit(1), fleet_unit(2));
+    }
+}

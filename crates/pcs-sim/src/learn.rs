@@ -1,0 +1,415 @@
+//! Learning experiments: the trips a learning controller makes over a line before it is used,
+//! and what they produce — the learned [`LineMaps`], an artefact that is handed to the
+//! controller's constructor (`build::controller_with`) and can be written to and read from a
+//! file ([`LineMaps::to_csv`], `control.ilc.maps_csv`). Building a controller never simulates;
+//! this module does, once, before.
+//!
+//! ## What is learned
+//! One line map per *speed band* (`pcs_control::line_maps`): trip-to-trip iterative learning
+//! control (`pcs_control::ilc`) at each band's speed, `trips` learning trips per band (the first
+//! with an empty map, i.e. no control), each followed by the offline update. The bands of a
+//! run are placed *between* speeds: at `v_ref ± (k + ½)·step` around the run's reference speed
+//! `v_ref` (its mean speed), as many as needed so that every speed of the run lies between two
+//! learned bands. So a run is never made at a learned speed: it is held out by construction,
+//! and at the worst place, mid-way between two bands. `step = 0` learns one map at `v_ref`
+//! itself (the "one map" setting: held out only in its sensor noise).
+//!
+//! ## The learning-trip bound
+//! Every learning trip is judged by what a controller on a line could see: the *measured*
+//! contact force, delayed and noisy ([`crate::run::MeasuredStats`]), never the simulated one.
+//! The trip-level safeguard (`pcs_control::ilc::Safeguard`) compares each trip's measured σ and
+//! measured loss of contact with the best trip of its band so far, starting with trip 0, which
+//! plays nothing: a trip worse than the best by more than the tolerance is rejected (the best
+//! map restored, γ halved, frozen at the floor), so the map a learning trip plays is always the
+//! best one so far or one damped update of it, and a band never keeps a map that measured worse
+//! than no control. [`LearningTrip`] keeps both the simulated and the measured figures of every
+//! trip, so that the bound can be checked against the simulated force.
+//!
+//! Each learning trip draws its own sensor noise ([`learning_seed`]: band and trip in the seed),
+//! never the seed of the run that is then evaluated.
+
+use crate::build;
+use crate::run::{run_plant, MeasuredStats, Recording};
+use crate::scenario::Scenario;
+use crate::tuning::{ilc_params, IlcSettings};
+use crate::SimError;
+use pcs_control::ilc::{Ilc, SafeguardAction, SharedIlc, TripReport, TripScore};
+use pcs_control::line_maps::{LineMaps, Parallel};
+use pcs_control::narrowband::NarrowbandFeedback;
+use pcs_model::catenary::Catenary;
+use pcs_model::plant::Plant;
+use std::sync::{Arc, Mutex};
+
+/// Most speed bands one learning experiment makes.
+pub const MAX_BANDS: usize = 64;
+
+/// Offset of the learning trips' noise seeds from the run's own (`"LEARN"` in ASCII, shifted):
+/// far from any small offset a study adds to a seed for its held-out trips.
+pub const LEARNING_SEED_OFFSET: u64 = 0x4C45_4152_4E00_0000;
+
+/// The sensor-noise seed of learning trip `trip` of band `band`, for a run whose own seed is
+/// `base`: `base + LEARNING_SEED_OFFSET + band·2¹⁶ + trip` (wrapping). Distinct for every (band,
+/// trip) with `trip < 2¹⁶`, and never `base + k` for a small `k`.
+pub fn learning_seed(base: u64, band: usize, trip: u32) -> u64 {
+    base.wrapping_add(LEARNING_SEED_OFFSET)
+        .wrapping_add((band as u64) << 16)
+        .wrapping_add(trip as u64)
+}
+
+/// The speeds (km/h) of the bands that cover `[v_min, v_max]` (km/h) around the reference speed
+/// `v_ref`: `v_ref ± (k + ½)·step` for `k = 0, 1, …` until the first band at or below `v_min` and
+/// the first at or above `v_max` (so every covered speed lies between two bands). `step = 0`:
+/// the one band `v_ref`. Errors name `control.ilc.speed_step_kmh` when more than [`MAX_BANDS`]
+/// bands would be needed or a band speed would not be positive.
+pub fn band_speeds_kmh(
+    v_ref: f64,
+    (v_min, v_max): (f64, f64),
+    step: f64,
+) -> Result<Vec<f64>, SimError> {
+    if step == 0.0 {
+        return Ok(vec![v_ref]);
+    }
+    if !(step.is_finite() && step > 0.0) {
+        return Err(SimError::field(
+            "control.ilc.speed_step_kmh",
+            step,
+            "0 (one map) or > 0 km/h",
+        ));
+    }
+    let below = ((v_ref - v_min) / step - 0.5).max(0.0).ceil() as usize;
+    let above = ((v_max - v_ref) / step - 0.5).max(0.0).ceil() as usize;
+    if below + above + 2 > MAX_BANDS {
+        return Err(SimError::field(
+            "control.ilc.speed_step_kmh",
+            step,
+            &format!(
+                "too small for the run's speeds {v_min}..{v_max} km/h: at most {MAX_BANDS} bands (use a larger step)"
+            ),
+        ));
+    }
+    let mut v: Vec<f64> = (0..=below)
+        .rev()
+        .map(|k| v_ref - (k as f64 + 0.5) * step)
+        .chain((0..=above).map(|k| v_ref + (k as f64 + 0.5) * step))
+        .collect();
+    v.dedup();
+    if v[0] <= 0.0 {
+        return Err(SimError::field(
+            "control.ilc.speed_step_kmh",
+            step,
+            &format!("too large: a band would lie at {} km/h (must be > 0)", v[0]),
+        ));
+    }
+    Ok(v)
+}
+
+/// One learning trip.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LearningTrip {
+    /// Index of the speed band.
+    pub band: usize,
+    /// The band's speed, km/h.
+    pub speed_kmh: f64,
+    /// Trip index within the band (0: the first, empty map).
+    pub trip: u32,
+    /// The trip's sensor-noise seed.
+    pub noise_seed: u64,
+    /// σ of the simulated 20 Hz contact force over the window, N (NaN: the trip failed).
+    pub sigma_n: f64,
+    /// Loss of contact of the simulated force in the window, %.
+    pub contact_loss_pct: f64,
+    /// The measured force's statistics, which the safeguard judged the trip by.
+    pub measured: MeasuredStats,
+    /// Largest |torque| in the window, N m.
+    pub torque_max_nm: f64,
+    /// What the offline update did after the trip (`None` when the trip failed without a
+    /// safeguard).
+    pub update: Option<TripReport>,
+    /// The failure, when the trip diverged.
+    pub error: Option<String>,
+}
+
+impl LearningTrip {
+    /// What the safeguard did after this trip.
+    pub fn action(&self) -> Option<SafeguardAction> {
+        self.update.as_ref().map(|u| u.safeguard)
+    }
+}
+
+/// The result of a learning experiment.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LearnedMaps {
+    /// The learned maps (each band's best learning trip's map).
+    pub maps: Arc<LineMaps>,
+    /// Every learning trip, band by band.
+    pub trips: Vec<LearningTrip>,
+}
+
+impl LearnedMaps {
+    /// The trips of band `band`.
+    pub fn band_trips(&self, band: usize) -> impl Iterator<Item = &LearningTrip> {
+        self.trips.iter().filter(move |t| t.band == band)
+    }
+
+    /// The largest simulated σ of a learning trip of band `band` relative to its trip 0 (no
+    /// control), and whether any of its trips lost contact more than trip 0.
+    pub fn worst_against_no_control(&self, band: usize) -> Option<(f64, bool)> {
+        let mut it = self.band_trips(band);
+        let t0 = it.next()?;
+        let mut worst = 1.0f64;
+        let mut lost = false;
+        for t in self.band_trips(band).skip(1) {
+            worst = worst.max(t.sigma_n / t0.sigma_n);
+            lost |= t.contact_loss_pct > t0.contact_loss_pct;
+        }
+        Some((worst, lost))
+    }
+}
+
+/// The learning trips of one band: `r.trips` trips of `s` (its speed, line and plant) on
+/// `plant`, trip `j` with the noise seed `seed(j)`, each followed by the offline update; the
+/// safeguard (when on) judges each trip by its measured force. Returns the learned controller
+/// (holding the best trip's map when the safeguard is on, else the last update; record cleared)
+/// and the trips.
+pub fn learn_band(
+    s: &Scenario,
+    plant: &Plant,
+    r: &IlcSettings,
+    band: usize,
+    seed: impl Fn(u32) -> u64,
+) -> Result<(Ilc, Vec<LearningTrip>), SimError> {
+    let shared = Arc::new(Mutex::new(Ilc::try_new(ilc_params(s, r))?));
+    let mut trips = Vec::with_capacity(r.trips as usize);
+    for j in 0..r.trips {
+        let mut sj = s.clone();
+        sj.control.noise_seed = seed(j);
+        if let Ok(mut c) = shared.lock() {
+            c.begin_trip();
+        }
+        let mut learner: Box<dyn pcs_control::Controller> = match r.feedback {
+            Some(p) => Box::new(Parallel::try_new(
+                vec![
+                    Box::new(SharedIlc(shared.clone())),
+                    Box::new(NarrowbandFeedback::try_new(p)?),
+                ],
+                s.control.torque_limit_nm,
+            )?),
+            None => Box::new(SharedIlc(shared.clone())),
+        };
+        let out = run_plant(&sj, plant, learner.as_mut(), Recording::Minimal);
+        let score = match &out {
+            Ok(o) if o.measured.std_n.is_finite() => TripScore {
+                measure: o.measured.std_n,
+                contact_loss_pct: o.measured.contact_loss_pct,
+            },
+            _ => TripScore {
+                measure: f64::INFINITY,
+                contact_loss_pct: 100.0,
+            },
+        };
+        let update = if out.is_ok() || r.safeguard {
+            shared
+                .lock()
+                .ok()
+                .and_then(|mut c| c.end_trip_scored(Some(score)))
+        } else {
+            None
+        };
+        let trip = match out {
+            Ok(o) => LearningTrip {
+                band,
+                speed_kmh: s.train.speed_kmh,
+                trip: j,
+                noise_seed: sj.control.noise_seed,
+                sigma_n: o.stats.std_n,
+                contact_loss_pct: o.stats.contact_loss_pct,
+                measured: o.measured,
+                torque_max_nm: o.torque_max_nm,
+                update,
+                error: None,
+            },
+            Err(e) => LearningTrip {
+                band,
+                speed_kmh: s.train.speed_kmh,
+                trip: j,
+                noise_seed: sj.control.noise_seed,
+                sigma_n: f64::NAN,
+                contact_loss_pct: f64::NAN,
+                measured: MeasuredStats {
+                    std_n: f64::NAN,
+                    ..MeasuredStats::default()
+                },
+                torque_max_nm: f64::NAN,
+                update,
+                error: Some(e.to_string()),
+            },
+        };
+        trips.push(trip);
+    }
+    let mut c = match Arc::try_unwrap(shared) {
+        Ok(m) => m.into_inner().unwrap_or_else(|e| e.into_inner()),
+        Err(a) => a
+            .lock()
+            .map(|c| c.clone())
+            .unwrap_or_else(|e| e.into_inner().clone()),
+    };
+    if r.safeguard {
+        c.restore_best();
+    }
+    c.begin_trip();
+    Ok((c, trips))
+}
+
+/// The learning experiment of a scenario: the bands of [`band_speeds_kmh`] around the reference
+/// speed `v_ref` covering `speeds` (km/h), each learned by [`learn_band`] on the scenario's line
+/// and plant at the band's constant speed, with the noise seeds of [`learning_seed`] (from the
+/// scenario's own seed). The bands are independent and learned in parallel (the result does not
+/// depend on the thread count). A band whose learning fails makes the experiment fail.
+pub fn learn_line_maps(
+    s: &Scenario,
+    catenary: Arc<Catenary>,
+    r: &IlcSettings,
+    v_ref: f64,
+    speeds: (f64, f64),
+    step_kmh: f64,
+) -> Result<LearnedMaps, SimError> {
+    use rayon::prelude::*;
+    let bands = band_speeds_kmh(v_ref, speeds, step_kmh)?;
+    let base_seed = s.control.noise_seed;
+    let learned: Vec<Result<(Ilc, Vec<LearningTrip>), SimError>> = bands
+        .par_iter()
+        .enumerate()
+        .map(|(b, &v)| {
+            let mut sb = s.clone();
+            sb.train.speed_kmh = v;
+            sb.train.end_speed_kmh = None;
+            sb.validate()?;
+            let plant = build::plant(&sb, catenary.clone())?;
+            learn_band(&sb, &plant, r, b, |j| learning_seed(base_seed, b, j))
+        })
+        .collect();
+    let mut maps = Vec::with_capacity(bands.len());
+    let mut trips = Vec::new();
+    let mut start_grid = None;
+    for l in learned {
+        let (c, t) = l?;
+        start_grid.get_or_insert((c.params().start_m, c.params().grid_m));
+        maps.push(c.map().to_vec());
+        trips.extend(t);
+    }
+    let (start, grid) = start_grid.unwrap_or((s.train.start_m, r.grid_m));
+    Ok(LearnedMaps {
+        maps: Arc::new(LineMaps::try_new(start, grid, bands, maps)?),
+        trips,
+    })
+}
+
+/// The speeds a run covers, km/h: `(v, v)` at constant speed, else its start and end speeds in
+/// ascending order.
+pub fn run_speeds_kmh(s: &Scenario) -> (f64, f64) {
+    let v0 = s.train.speed_kmh;
+    let v1 = s.train.end_speed_kmh.unwrap_or(v0);
+    (v0.min(v1), v0.max(v1))
+}
+
+/// The learning experiment of a run of `s` with the repetitive controller's trip learning
+/// (`[control.ilc]`): [`learn_line_maps`] around the run's mean speed, covering its speeds,
+/// with the bands `control.ilc.speed_step_kmh` apart and the plant response `response`.
+pub fn learn_for_run(
+    s: &Scenario,
+    catenary: Arc<Catenary>,
+    response: &[pcs_control::repetitive::ResponsePoint],
+) -> Result<LearnedMaps, SimError> {
+    learn_line_maps(
+        s,
+        catenary,
+        &build::ilc_settings(s, response),
+        s.mean_speed_kmh(),
+        run_speeds_kmh(s),
+        s.control.ilc.speed_step_kmh,
+    )
+}
+
+/// Reads the maps of `control.ilc.maps_csv` (the scenario's path, already resolved against the
+/// scenario file's directory) and checks them against the run ([`check_covers`]). No learning
+/// trips are attached.
+pub fn load_maps_csv(s: &Scenario) -> Result<LearnedMaps, SimError> {
+    let path = &s.control.ilc.maps_csv;
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        SimError::field(
+            "control.ilc.maps_csv",
+            format!("`{path}`"),
+            &format!("must name a readable line-maps CSV file ({e})"),
+        )
+    })?;
+    let maps = LineMaps::from_csv(&text)?;
+    check_covers(s, &maps)?;
+    Ok(LearnedMaps {
+        maps: Arc::new(maps),
+        trips: Vec::new(),
+    })
+}
+
+/// Checks that maps fit a run of `s`: they cover its statistics window and every speed of the
+/// run lies within their speed bands (errors name `control.ilc.maps_csv`).
+pub fn check_covers(s: &Scenario, maps: &LineMaps) -> Result<(), SimError> {
+    let (w0, w1) = s.stats_window_m();
+    if maps.start_m() > w0 || maps.end_m() < w1 {
+        return Err(SimError::field(
+            "control.ilc.maps_csv",
+            format!("maps over {}..{} m", maps.start_m(), maps.end_m()),
+            &format!(
+                "must cover the run's statistics window {w0}..{w1} m (maps learned on this line)"
+            ),
+        ));
+    }
+    let (v0, v1) = run_speeds_kmh(s);
+    for v in [v0, v1] {
+        if maps.weights(v).is_none() {
+            return Err(SimError::field(
+                "control.ilc.maps_csv",
+                format!("speed bands {:?} km/h", maps.speeds_kmh()),
+                &format!("must cover the run's speed {v} km/h (learn bands around it)"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bands_sit_between_the_speeds_they_cover() {
+        let b = band_speeds_kmh(200.0, (200.0, 200.0), 2.5).unwrap();
+        assert_eq!(b, vec![198.75, 201.25]);
+        let b = band_speeds_kmh(200.0, (190.0, 210.0), 2.5).unwrap();
+        assert_eq!(b.len(), 10);
+        assert_eq!((b[0], b[9]), (188.75, 211.25));
+        // Every held-out speed 190, 195, …, 210 is mid-way between two bands.
+        for v in [190.0, 195.0, 200.0, 205.0, 210.0] {
+            let k = b.iter().rposition(|&x| x <= v).unwrap();
+            assert!((v - b[k] - 1.25).abs() < 1e-9 && (b[k + 1] - v - 1.25).abs() < 1e-9);
+        }
+        assert_eq!(
+            band_speeds_kmh(200.0, (195.0, 205.0), 0.0).unwrap(),
+            vec![200.0]
+        );
+        assert!(band_speeds_kmh(200.0, (100.0, 300.0), 0.5).is_err());
+        assert!(band_speeds_kmh(2.0, (2.0, 2.0), 10.0).is_err());
+        assert!(band_speeds_kmh(200.0, (200.0, 200.0), -1.0).is_err());
+    }
+
+    #[test]
+    fn learning_seeds_never_repeat_and_avoid_the_run_seed() {
+        let mut seen = std::collections::BTreeSet::new();
+        for band in 0..MAX_BANDS {
+            for trip in 0..50 {
+                let s = learning_seed(1, band, trip);
+                assert!(seen.insert(s), "repeated seed {s}");
+                assert!(s.wrapping_sub(1) > 1 << 40, "too close to the run's seed");
+            }
+        }
+    }
+}
