@@ -97,6 +97,42 @@ pub struct IlcParams {
     /// Trip-level safeguard (`None`: off; see [`Safeguard`]). Default on, with
     /// [`Safeguard::default`].
     pub safeguard: Option<Safeguard>,
+    /// In-trip guard (`None`: off; see [`TripGuard`]). Default off.
+    pub trip_guard: Option<TripGuard>,
+}
+
+/// The in-trip guard of [`Ilc`]: the bound on what a learning trip may do, judged from the
+/// measured force while the trip runs.
+///
+/// The first trip the controller makes (with an empty map: no control) is kept as the
+/// *reference*: its measured error, low-passed (2nd-order Butterworth at `cutoff_hz`), on every
+/// node of the map. On every later trip the controller low-passes its measured error the same
+/// way and compares, sample by sample, the sum of its squares over the last `window_s` with the
+/// reference's sum over the same nodes. When the trip's exceeds `(1 + tolerance)²` times the
+/// reference's, the trip is worse than no control was there: the controller *falls back* for
+/// the rest of the trip to the map of the best trip so far (the empty map when there is none
+/// or the safeguard is off), and the trip counts as rejected by the safeguard (its mixed record
+/// is not used for an update). The reference is a measurement (noise included), so the guard
+/// never needs the simulated force.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TripGuard {
+    /// Length of the comparison window, s (`> 0`, ≤ 10). Default 1 s.
+    pub window_s: f64,
+    /// Relative tolerance on the RMS over the window, dimensionless (`0..=1`). Default 0.
+    pub tolerance: f64,
+    /// Cut-off of the low-pass of the measured error, Hz (`> 0`, below half the sample rate).
+    /// Default 20 Hz (the statistics' band).
+    pub cutoff_hz: f64,
+}
+
+impl Default for TripGuard {
+    fn default() -> Self {
+        TripGuard {
+            window_s: 1.0,
+            tolerance: 0.0,
+            cutoff_hz: 20.0,
+        }
+    }
 }
 
 /// The trip-level safeguard of [`Ilc`] (standard in practical ILC: a monotone-in-the-best
@@ -194,6 +230,7 @@ impl IlcParams {
             output_limit_nm: None,
             phase_guard_deg: Some(60.0),
             safeguard: Some(Safeguard::default()),
+            trip_guard: None,
         }
     }
 
@@ -309,6 +346,30 @@ impl IlcParams {
                 ));
             }
         }
+        if let Some(g) = self.trip_guard {
+            if !(g.window_s.is_finite() && g.window_s > 0.0 && g.window_s <= 10.0) {
+                return Err(ControlError::out_of_range(
+                    &f("trip_guard_window_s"),
+                    g.window_s,
+                    "> 0 and <= 10 s",
+                ));
+            }
+            if !(g.tolerance.is_finite() && (0.0..=1.0).contains(&g.tolerance)) {
+                return Err(ControlError::out_of_range(
+                    &f("trip_guard_tolerance"),
+                    g.tolerance,
+                    "0..=1 (a fraction)",
+                ));
+            }
+            let nyq = 0.5 / self.sample_time_s;
+            if !(g.cutoff_hz.is_finite() && g.cutoff_hz > 0.0 && g.cutoff_hz < nyq) {
+                return Err(ControlError::out_of_range(
+                    &f("trip_guard_cutoff_hz"),
+                    g.cutoff_hz,
+                    &format!("> 0 and below half the sample rate, {nyq} Hz"),
+                ));
+            }
+        }
         if let Some(sg) = self.safeguard {
             if !(sg.tolerance.is_finite() && (0.0..=1.0).contains(&sg.tolerance)) {
                 return Err(ControlError::out_of_range(
@@ -383,6 +444,9 @@ pub struct TripReport {
     pub best_trip: Option<usize>,
     /// The learning gain of this update (after any halving), dimensionless (0 when frozen).
     pub learning_gain: f64,
+    /// Where the in-trip guard fell back to the best map during the trip, m (`None`: it did
+    /// not, or it is off).
+    pub guard_fell_back_at_m: Option<f64>,
 }
 
 /// Spectra (U, E) per FFT bin of a map and its recorded error.
@@ -422,6 +486,107 @@ pub struct Ilc {
     /// The safeguard froze the learning.
     frozen: bool,
     best: Option<BestTrip>,
+    /// The in-trip guard's state (when on).
+    guard: Option<GuardState>,
+}
+
+/// The in-trip guard's state ([`TripGuard`]); every buffer is allocated at construction.
+#[derive(Debug, Clone)]
+struct GuardState {
+    params: TripGuard,
+    lp: crate::filter::Butterworth,
+    /// Low-passed measured error of this trip, summed and counted per node.
+    lp_sum: Vec<f64>,
+    lp_n: Vec<u32>,
+    /// The reference trip's low-passed measured error per node (NaN: not measured there).
+    reference: Vec<f64>,
+    has_reference: bool,
+    /// The last `window` samples' (error², reference²), a ring.
+    ring: Vec<(f64, f64)>,
+    next: usize,
+    filled: usize,
+    sum_e: f64,
+    sum_r: f64,
+    /// The map played after a fall-back (the best map at the trip's start).
+    fallback: Vec<f64>,
+    fell_back_at: Option<f64>,
+}
+
+impl GuardState {
+    fn new(params: TripGuard, sample_time_s: f64, nodes: usize) -> Result<Self, ControlError> {
+        let window = ((params.window_s / sample_time_s).round() as usize).max(1);
+        Ok(GuardState {
+            lp: crate::filter::Butterworth::try_new_named(
+                "control.ilc.trip_guard",
+                2,
+                params.cutoff_hz,
+                1.0 / sample_time_s,
+            )?,
+            params,
+            lp_sum: vec![0.0; nodes],
+            lp_n: vec![0; nodes],
+            reference: vec![f64::NAN; nodes],
+            has_reference: false,
+            ring: vec![(0.0, 0.0); window],
+            next: 0,
+            filled: 0,
+            sum_e: 0.0,
+            sum_r: 0.0,
+            fallback: vec![0.0; nodes],
+            fell_back_at: None,
+        })
+    }
+
+    fn begin_trip(&mut self, best: Option<&[f64]>) {
+        self.lp.reset_to(0.0);
+        self.lp_sum.iter_mut().for_each(|v| *v = 0.0);
+        self.lp_n.iter_mut().for_each(|v| *v = 0);
+        self.ring.iter_mut().for_each(|v| *v = (0.0, 0.0));
+        self.next = 0;
+        self.filled = 0;
+        self.sum_e = 0.0;
+        self.sum_r = 0.0;
+        self.fell_back_at = None;
+        match best {
+            Some(m) => self.fallback.copy_from_slice(m),
+            None => self.fallback.iter_mut().for_each(|v| *v = 0.0),
+        }
+    }
+
+    /// One measured error `e` at node `node` (`None`: off the map) and position `x`.
+    #[inline]
+    fn observe(&mut self, e: f64, node: Option<usize>, x: f64) {
+        let y = self.lp.filter(e);
+        let Some(i) = node else { return };
+        self.lp_sum[i] += y;
+        self.lp_n[i] += 1;
+        let r = self.reference[i];
+        if !self.has_reference || !r.is_finite() || self.fell_back_at.is_some() {
+            return;
+        }
+        let (oe, or) = self.ring[self.next];
+        self.sum_e += y * y - oe;
+        self.sum_r += r * r - or;
+        self.ring[self.next] = (y * y, r * r);
+        self.next = (self.next + 1) % self.ring.len();
+        self.filled = (self.filled + 1).min(self.ring.len());
+        let lim = (1.0 + self.params.tolerance).powi(2);
+        if self.filled == self.ring.len() && self.sum_e > lim * self.sum_r.max(0.0) {
+            self.fell_back_at = Some(x);
+        }
+    }
+
+    /// After the first trip: its record becomes the reference.
+    fn take_reference(&mut self) {
+        for (r, (&s, &n)) in self
+            .reference
+            .iter_mut()
+            .zip(self.lp_sum.iter().zip(&self.lp_n))
+        {
+            *r = if n > 0 { s / n as f64 } else { f64::NAN };
+        }
+        self.has_reference = true;
+    }
 }
 
 impl Ilc {
@@ -430,6 +595,7 @@ impl Ilc {
     pub fn try_new(params: IlcParams) -> Result<Self, ControlError> {
         params.validate()?;
         let n = params.nodes();
+        let (params_guard, sample_time) = (params.trip_guard, params.sample_time_s);
         Ok(Ilc {
             gain: params.learning_gain,
             params,
@@ -446,6 +612,10 @@ impl Ilc {
             halvings: 0,
             frozen: false,
             best: None,
+            guard: match params_guard {
+                Some(g) => Some(GuardState::new(g, sample_time, n)?),
+                None => None,
+            },
         })
     }
 
@@ -508,21 +678,7 @@ impl Ilc {
     /// The map's torque at position `x_m` (m), N m: linear interpolation, 0 outside the map.
     #[inline]
     pub fn feedforward_at(&self, x_m: f64) -> f64 {
-        let p = &self.params;
-        let s = (x_m - p.start_m) / p.grid_m;
-        if !(s >= 0.0) {
-            return 0.0;
-        }
-        let i = s.floor() as usize;
-        if i + 1 >= self.map.len() {
-            return if i + 1 == self.map.len() && s == i as f64 {
-                self.map[i]
-            } else {
-                0.0
-            };
-        }
-        let t = s - i as f64;
-        self.map[i] + t * (self.map[i + 1] - self.map[i])
+        map_value(&self.map, self.params.start_m, self.params.grid_m, x_m)
     }
 
     /// Records an error `e_n` (N) measured at position `x_m` (m) at time `t_s` (s) on the
@@ -548,6 +704,19 @@ impl Ilc {
         self.err_n.iter_mut().for_each(|v| *v = 0);
         self.prev_x = None;
         self.first = None;
+        if let Some(g) = self.guard.as_mut() {
+            g.begin_trip(self.best.as_ref().map(|b| b.map.as_slice()));
+        }
+    }
+
+    /// Whether the in-trip guard has fallen back during the current trip, and where (m).
+    pub fn guard_fell_back_at(&self) -> Option<f64> {
+        self.guard.as_ref().and_then(|g| g.fell_back_at)
+    }
+
+    /// Whether the in-trip guard holds its reference (after the first trip).
+    pub fn guard_has_reference(&self) -> bool {
+        self.guard.as_ref().is_some_and(|g| g.has_reference)
     }
 
     /// The recorded error per node, N: the mean of its samples; nodes without samples between
@@ -588,6 +757,14 @@ impl Ilc {
     /// trip with a non-finite score): then the best map is restored and the gain halved as for
     /// any rejection.
     pub fn end_trip_scored(&mut self, score: Option<TripScore>) -> Option<TripReport> {
+        // The in-trip guard: the first trip is its reference; a trip that fell back is
+        // rejected (its record mixes two maps).
+        let fell_back = self.guard_fell_back_at();
+        if let Some(g) = self.guard.as_mut() {
+            if !g.has_reference {
+                g.take_reference();
+            }
+        }
         let (e, range) = self.recorded_error();
         let samples: usize = self.err_n.iter().map(|&c| c as usize).sum();
         let record = match (range, self.first) {
@@ -615,10 +792,14 @@ impl Ilc {
         let npad = (2 * n).next_power_of_two();
         let spec = self.spectra(&e);
         let df = v / (npad as f64 * self.params.grid_m);
-        self.phase_guard(&spec, df);
+        if fell_back.is_none() {
+            self.phase_guard(&spec, df);
+        }
 
         // The safeguard's judgement of the trip just made (with the current map).
         let action = match (self.params.safeguard, &self.best) {
+            _ if fell_back.is_some() && self.frozen => SafeguardAction::Frozen,
+            _ if fell_back.is_some() => SafeguardAction::Rejected,
             (None, _) => SafeguardAction::Off,
             _ if self.frozen => SafeguardAction::Frozen,
             (Some(_), None) if measure.is_finite() => SafeguardAction::Best,
@@ -718,6 +899,7 @@ impl Ilc {
             safeguard: action,
             best_trip: self.best.as_ref().map(|b| b.trip),
             learning_gain: if self.frozen { 0.0 } else { self.gain },
+            guard_fell_back_at_m: fell_back,
         };
         self.prev_bands = band_rms;
         self.prev_spec = spec;
@@ -893,8 +1075,22 @@ impl Controller for Ilc {
         if !first {
             let xm = x - v * self.params.sensor_lag_s;
             self.record(xm, input.error_n, input.time_s - self.params.sensor_lag_s);
+            if let Some(g) = self.guard.as_mut() {
+                let p = &self.params;
+                let s = ((xm - p.start_m) / p.grid_m).round();
+                let node = (s >= 0.0 && (s as usize) < g.lp_n.len()).then_some(s as usize);
+                if input.error_n.is_finite() {
+                    g.observe(input.error_n, node, xm);
+                }
+            }
         }
-        let u = self.feedforward_at(x + v * self.params.output_lead_s);
+        let xo = x + v * self.params.output_lead_s;
+        let u = match self.guard.as_ref() {
+            Some(g) if g.fell_back_at.is_some() => {
+                map_value(&g.fallback, self.params.start_m, self.params.grid_m, xo)
+            }
+            _ => self.feedforward_at(xo),
+        };
         match self.params.output_limit_nm {
             Some(l) => u.clamp(-l, l),
             None => u,
@@ -905,6 +1101,26 @@ impl Controller for Ilc {
     fn reset(&mut self) {
         self.begin_trip();
     }
+}
+
+/// A map's value at `x_m` (m) for nodes at `start_m + i · grid_m`: linear interpolation, 0
+/// outside.
+#[inline]
+fn map_value(map: &[f64], start_m: f64, grid_m: f64, x_m: f64) -> f64 {
+    let s = (x_m - start_m) / grid_m;
+    if !(s >= 0.0) {
+        return 0.0;
+    }
+    let i = s.floor() as usize;
+    if i + 1 >= map.len() {
+        return if i + 1 == map.len() && s == i as f64 {
+            map[i]
+        } else {
+            0.0
+        };
+    }
+    let t = s - i as f64;
+    map[i] + t * (map[i + 1] - map[i])
 }
 
 /// An [`Ilc`] shared between the run that drives it (as a `Box<dyn Controller>`) and the code

@@ -349,3 +349,64 @@ fn bad_safeguard_settings_name_their_field() {
     });
     assert!(Ilc::try_new(p).is_err());
 }
+
+#[test]
+fn trip_guard_falls_back_before_a_trip_gets_worse_than_no_control() {
+    use pcs_control::ilc::TripGuard;
+    let guard = TripGuard {
+        window_s: 0.5,
+        tolerance: 0.0,
+        cutoff_hz: 20.0,
+    };
+    // The model's gain 0.3× the plant's with γ = 1: without the guard trip 1 doubles the error
+    // (`safeguard_halves_a_gain_that_makes_the_error_grow`).
+    let mut p = underestimated_gain_model(1.0, Some(Safeguard::default()));
+    p.trip_guard = Some(guard);
+    let mut c = Ilc::try_new(p).unwrap();
+    let rms0 = trip(&mut c);
+    let r0 = c.end_trip().unwrap();
+    assert!(c.guard_has_reference() && r0.guard_fell_back_at_m.is_none());
+    // Trip 1 plays the harmful update until the guard has seen 0.5 s of it worse than trip 0
+    // (25 m at 50 m/s), then the best map (here the empty one): its middle half (50–150 m) is
+    // no control again.
+    let rms1 = trip(&mut c);
+    let at = c.guard_fell_back_at().expect("the guard falls back");
+    assert!(at > 20.0 && at < 40.0, "fell back at {at} m");
+    let r1 = c.end_trip().unwrap();
+    assert_eq!(r1.guard_fell_back_at_m, Some(at));
+    assert_eq!(r1.safeguard, SafeguardAction::Rejected);
+    assert_eq!((r1.best_trip, r1.learning_gain), (Some(0), 0.5));
+    assert!((rms1 - rms0).abs() < 1e-9 * rms0, "{rms1} vs {rms0}");
+    // Trip 2 plays trip 0's map updated with γ = 0.5 (factor 0.67 in band): better than no
+    // control, so the guard stays quiet, and learning goes on.
+    let rms2 = trip(&mut c);
+    assert!(c.guard_fell_back_at().is_none());
+    let two = ((0.667f64 * 0.667) * 58.0 + 4.5).sqrt();
+    assert!((rms2 - two).abs() < 0.15, "{rms2} vs {two}");
+    assert_eq!(c.end_trip().unwrap().safeguard, SafeguardAction::Best);
+
+    // With an exact model every update is an improvement: the guard never falls back.
+    let mut p = params(0.5, 0.0, Some(60.0));
+    p.trip_guard = Some(guard);
+    let mut c = Ilc::try_new(p).unwrap();
+    for _ in 0..6 {
+        trip(&mut c);
+        assert!(c.guard_fell_back_at().is_none());
+        c.end_trip().unwrap();
+    }
+    // Its settings name their fields.
+    let mut p = params(0.5, 0.0, None);
+    p.trip_guard = Some(TripGuard {
+        window_s: 0.0,
+        ..guard
+    });
+    let e = Ilc::try_new(p).unwrap_err().to_string();
+    assert!(e.contains("control.ilc.trip_guard_window_s"), "{e}");
+    let mut p = params(0.5, 0.0, None);
+    p.trip_guard = Some(TripGuard {
+        cutoff_hz: 600.0,
+        ..guard
+    });
+    let e = Ilc::try_new(p).unwrap_err().to_string();
+    assert!(e.contains("control.ilc.trip_guard_cutoff_hz"), "{e}");
+}

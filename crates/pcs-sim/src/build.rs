@@ -335,6 +335,11 @@ pub fn ilc_settings(s: &Scenario, response: &[ResponsePoint]) -> IlcSettings {
             None => response.to_vec(),
         },
         feedback: narrowband_params(s, response),
+        trip_guard: r.trip_guard.then_some(pcs_control::ilc::TripGuard {
+            window_s: r.trip_guard_window_s,
+            tolerance: r.trip_guard_tolerance,
+            cutoff_hz: s.stats.cutoff_hz,
+        }),
     }
 }
 

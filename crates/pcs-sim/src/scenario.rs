@@ -956,6 +956,15 @@ pub struct IlcConfig {
     pub safeguard: bool,
     /// Relative tolerance of the safeguard, dimensionless, in [0, 1].
     pub safeguard_tolerance: f64,
+    /// In-trip guard of the learning trips (`pcs_control::ilc::TripGuard`): a learning trip
+    /// whose measured 20 Hz error over the last `trip_guard_window_s` exceeds its band's first
+    /// trip (no control) at the same positions by more than `trip_guard_tolerance` falls back
+    /// to the best map for the rest of the trip, and is rejected.
+    pub trip_guard: bool,
+    /// Comparison window of the in-trip guard, s, in (0, 10].
+    pub trip_guard_window_s: f64,
+    /// Relative tolerance of the in-trip guard on the RMS, dimensionless, in [0, 1].
+    pub trip_guard_tolerance: f64,
     /// Most halvings of the trip gain by the safeguard, 0..=20 (the floor is
     /// `trip_gain / 2^safeguard_halvings`; a rejection at the floor stops the learning).
     pub safeguard_halvings: u32,
@@ -986,6 +995,9 @@ impl Default for IlcConfig {
             phase_guard_deg: 60.0,
             safeguard: true,
             safeguard_tolerance: 0.02,
+            trip_guard: true,
+            trip_guard_window_s: 1.0,
+            trip_guard_tolerance: 0.0,
             safeguard_halvings: 4,
         }
     }

@@ -194,6 +194,8 @@ pub struct IlcSettings {
     /// A delay-compensated narrow-band feedback acting beside the map during the learning trips
     /// (and when the maps are played): `pcs_control::narrowband` (`None`: off).
     pub feedback: Option<pcs_control::narrowband::NarrowbandParams>,
+    /// The in-trip guard of the learning trips (`pcs_control::ilc::TripGuard`; `None`: off).
+    pub trip_guard: Option<pcs_control::ilc::TripGuard>,
 }
 
 impl IlcSettings {
@@ -219,6 +221,7 @@ impl IlcSettings {
             safeguard_halvings: sg.max_halvings,
             response,
             feedback: None,
+            trip_guard: None,
         }
     }
 }
@@ -247,6 +250,7 @@ pub fn ilc_params(s: &Scenario, r: &IlcSettings) -> IlcParams {
         tolerance: r.safeguard_tolerance,
         max_halvings: r.safeguard_halvings,
     });
+    p.trip_guard = r.trip_guard;
     p
 }
 

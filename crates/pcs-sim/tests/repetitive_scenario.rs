@@ -304,7 +304,10 @@ fn safeguard_keeps_maps_that_measured_no_worse_than_no_control() {
     // wherever the plant's gain exceeds the identified one). With the safeguard each band keeps
     // a map whose measured σ is no worse than its trip 0 (no control), and the held-out run is
     // no worse than no control; without it the last update is played.
-    let s = trips_20_20(&[("control.ilc.trip_gain", "2")]);
+    let s = trips_20_20(&[
+        ("control.ilc.trip_gain", "2"),
+        ("control.ilc.trip_guard", "false"),
+    ]);
     let cat = build::catenary(&s).unwrap();
     let mut none = s.clone();
     none.control.controller = ControllerKind::None;
@@ -334,4 +337,48 @@ fn safeguard_keeps_maps_that_measured_no_worse_than_no_control() {
             .unwrap();
         assert!(trips[best].measured.std_n <= trips[0].measured.std_n);
     }
+}
+
+#[test]
+fn the_trip_guard_bounds_every_learning_trip_by_no_control() {
+    // γ = 2: without the in-trip guard trip 1 of each band is 1.56–1.58 × worse than no
+    // control (the safeguard only rejects it afterwards). The guard (judged from the measured
+    // force, here with 1 N of sensor noise) falls back to the empty map after 1 s of it; the
+    // catenary (0.2 % damping in its first band) keeps ringing from what was played before,
+    // so the trip stays worse than no control, but by far less (1.17–1.26 × measured).
+    let worst = |guard: &str| {
+        let s = trips_20_20(&[
+            ("control.ilc.trip_gain", "2"),
+            ("control.ilc.trip_guard", guard),
+            ("control.ilc.trips", "5"),
+            ("control.sensor_noise_n", "1"),
+        ]);
+        let cat = build::catenary(&s).unwrap();
+        let o = run::run_on(&s, cat, Recording::Minimal).unwrap();
+        let l = o.learned.unwrap();
+        let w: Vec<f64> = (0..2)
+            .map(|b| l.worst_against_no_control(b).unwrap().0)
+            .collect();
+        let fell: usize = l
+            .trips
+            .iter()
+            .filter(|t| {
+                t.update
+                    .as_ref()
+                    .is_some_and(|u| u.guard_fell_back_at_m.is_some())
+            })
+            .count();
+        (w, fell)
+    };
+    let (off, _) = worst("false");
+    let (on, fell) = worst("true");
+    eprintln!(
+        "γ = 2, worst learning trip / no control: guard off {off:?}, on {on:?} ({fell} fall-backs)"
+    );
+    assert!(off.iter().any(|&w| w > 1.5), "{off:?}");
+    assert!(fell > 0);
+    assert!(
+        on.iter().zip(&off).all(|(&a, &b)| a < 1.3 && a < b),
+        "{on:?} {off:?}"
+    );
 }

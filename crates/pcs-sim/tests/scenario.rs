@@ -959,6 +959,9 @@ fn ilc_settings() {
             phase_guard_deg: 60.0,
             safeguard: true,
             safeguard_tolerance: 0.02,
+            trip_guard: true,
+            trip_guard_window_s: 1.0,
+            trip_guard_tolerance: 0.0,
             safeguard_halvings: 4,
         }
     );
@@ -1006,6 +1009,8 @@ fn ilc_settings() {
             "inf",
             "must be in [-3600, 3600] degrees",
         ),
+        ("trip_guard_window_s", "0", "must be in (0, 10] s"),
+        ("trip_guard_tolerance", "2", "must be in [0, 1]"),
     ] {
         let field = format!("control.ilc.{key}");
         let msg = field_err(&[(field.as_str(), bad)], &field);

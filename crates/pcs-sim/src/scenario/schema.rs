@@ -883,6 +883,16 @@ pub const FIELDS: &[Field] = &[
     req("control.ilc.safeguard_tolerance", Ty::Float, "", closed(0.0, 1.0),
         "Relative tolerance of the safeguard, dimensionless.", "",
         |s| s.control.ilc.safeguard_tolerance.into()),
+    req("control.ilc.trip_guard", Ty::Bool, "", Range::Any,
+        "In-trip guard of the learning trips: a trip whose measured 20 Hz error over the last \
+         trip_guard_window_s exceeds its band's first trip at the same positions by more than \
+         trip_guard_tolerance falls back to the best map for the rest of the trip and is rejected.",
+        "", |s| s.control.ilc.trip_guard.into()),
+    req("control.ilc.trip_guard_window_s", Ty::Float, "s", open_closed(0.0, 10.0),
+        "Comparison window of the in-trip guard.", "", |s| s.control.ilc.trip_guard_window_s.into()),
+    req("control.ilc.trip_guard_tolerance", Ty::Float, "", closed(0.0, 1.0),
+        "Relative tolerance of the in-trip guard on the RMS, dimensionless.", "",
+        |s| s.control.ilc.trip_guard_tolerance.into()),
     req("control.ilc.safeguard_halvings", Ty::Int, "", ints(0, 20),
         "Most halvings of the trip gain by the safeguard (floor trip_gain / 2^n; a rejection at \
          the floor stops the learning).", "", |s| s.control.ilc.safeguard_halvings.into()),
