@@ -221,7 +221,7 @@ impl RepetitiveParams {
 /// The inverse of a measured response curve `r` (ascending frequencies, not empty) at
 /// `freq_hz` (Hz), as (re, im) in N m per N: linear interpolation of gain and phase, held
 /// constant beyond the ends. Shared by [`RepetitiveParams`] and [`crate::ilc`].
-pub(crate) fn inverse_response(r: &[ResponsePoint], freq_hz: f64) -> (f64, f64) {
+pub fn inverse_response(r: &[ResponsePoint], freq_hz: f64) -> (f64, f64) {
     let (g, ph) = if freq_hz <= r[0].freq_hz {
         (r[0].gain_n_per_nm, r[0].phase_deg)
     } else if freq_hz >= r[r.len() - 1].freq_hz {
@@ -238,6 +238,15 @@ pub(crate) fn inverse_response(r: &[ResponsePoint], freq_hz: f64) -> (f64, f64) 
     };
     let ph = -ph.to_radians();
     (ph.cos() / g, ph.sin() / g)
+}
+
+/// A measured response curve `r` (ascending frequencies, not empty) itself at `freq_hz` (Hz), as
+/// (re, im): the inverse of [`inverse_response`] (gain and phase interpolated linearly, held
+/// constant beyond the ends).
+pub fn response_at(r: &[ResponsePoint], freq_hz: f64) -> (f64, f64) {
+    let (lr, li) = inverse_response(r, freq_hz);
+    let g = lr * lr + li * li;
+    (lr / g, -li / g)
 }
 
 /// The harmonic table of one period: `T(x) = Σ_k Re(c_k e^{i 2πk x / L})`.

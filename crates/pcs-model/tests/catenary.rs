@@ -319,6 +319,30 @@ fn irregularity_statistics_match_the_settings() {
     assert!((max_w - aw).abs() < 1e-9 && min_w.abs() < 1e-15);
 }
 
+/// A line given other irregularities by `with_irregularity` is the line built with them: the
+/// same modes and the same heights, bit for bit, without a second eigen-solve.
+#[test]
+fn with_irregularity_equals_a_fresh_build() {
+    let p = base(6);
+    let plain = Catenary::try_new(p.clone()).unwrap();
+    let mut q = p.clone();
+    q.wear_amplitude_m = 0.4e-3;
+    q.wear_wavelength_m = 1.1;
+    q.support_height_sigma_m = 1.0e-3;
+    q.irregularity_seed = 9;
+    let fresh = Catenary::try_new(q).unwrap();
+    let swapped = plain.with_irregularity(0.4e-3, 1.1, 1.0e-3, 9).unwrap();
+    assert_eq!(fresh.frequencies_hz(), swapped.frequencies_hz());
+    for i in 0..200 {
+        let x = i as f64 * 0.25;
+        assert_eq!(
+            fresh.static_height(x).0.to_bits(),
+            swapped.static_height(x).0.to_bits()
+        );
+    }
+    assert!(plain.with_irregularity(-1.0, 1.0, 0.0, 1).is_err());
+}
+
 /// σ of the raw contact force (N) of DSA250 at 200 km/h on a 12-span `hu2025-case2` line over
 /// x in [34, 85] m, 1.1 s after starting at 17 m, for a mode count and a step.
 fn short_run_sigma(modes: ModeSelection, dt: f64) -> (usize, f64) {

@@ -65,6 +65,32 @@ pub fn catenary(s: &Scenario) -> Result<Arc<Catenary>, SimError> {
     Ok(Arc::new(Catenary::try_new(catenary_params(s))?))
 }
 
+/// The catenary of `s`, from `nominal` (the catenary of `base`) without a new eigen-solve when
+/// the two lines differ at most in their irregularities (`Catenary::with_irregularity`), else
+/// built anew.
+pub fn catenary_like(
+    s: &Scenario,
+    base: &Scenario,
+    nominal: &Arc<Catenary>,
+) -> Result<Arc<Catenary>, SimError> {
+    let (a, b) = (&s.catenary, &base.catenary);
+    let mut a_plain = a.clone();
+    a_plain.irregularity = b.irregularity.clone();
+    if a_plain != *b || s.solver != base.solver {
+        return catenary(s);
+    }
+    if a.irregularity == b.irregularity {
+        return Ok(nominal.clone());
+    }
+    let p = catenary_params(s);
+    Ok(Arc::new(nominal.with_irregularity(
+        p.wear_amplitude_m,
+        p.wear_wavelength_m,
+        p.support_height_sigma_m,
+        p.irregularity_seed,
+    )?))
+}
+
 /// The multibody parameters of a scenario (`[pantograph.multibody]`, the scenario's speed and
 /// uplift: the air spring makes the uplift less the aerodynamic force on the head, taken at the
 /// run's mean speed).
@@ -382,6 +408,54 @@ pub fn controller(
     controller_with(s, step_response, None, None)
 }
 
+/// The controller of trip learning: the learned maps (required), the narrow-band feedback
+/// beside them when `control.ilc.feedback_gain_nm_per_n > 0` (its phase designed from
+/// `response` unless given), and the online tables of `[control.repetitive]` when
+/// `control.ilc.online_correction` (from `response`).
+fn trip_controller(
+    s: &Scenario,
+    response: Option<&[ResponsePoint]>,
+    maps: Option<&Arc<LineMaps>>,
+) -> Result<Box<dyn Controller>, SimError> {
+    let m = maps.ok_or_else(|| {
+        SimError::field(
+            "control.controller",
+            "repetitive",
+            "trip learning needs learned line maps (a learning experiment, or control.ilc.maps_csv)",
+        )
+    })?;
+    let mut parts: Vec<Box<dyn Controller>> = vec![Box::new(ScheduledMaps::try_new(
+        scheduled_maps_params(s),
+        m.clone(),
+    )?)];
+    let ilc = &s.control.ilc;
+    if ilc.feedback_gain_nm_per_n > 0.0 && ilc.feedback_phase_deg.is_none() && response.is_none() {
+        return Err(SimError::field(
+            "control.ilc.feedback_phase_deg",
+            "(designed)",
+            "designing the feedback's phase needs the identified frequency response; give the phase",
+        ));
+    }
+    if let Some(p) = narrowband_params(s, response.unwrap_or(&[])) {
+        parts.push(Box::new(NarrowbandFeedback::try_new(p)?));
+    }
+    if ilc.online_correction {
+        let r = response.ok_or_else(|| {
+            SimError::field(
+                "control.ilc.online_correction",
+                true,
+                "needs the identified frequency response",
+            )
+        })?;
+        parts.push(Box::new(Repetitive::try_new(repetitive_params(s, r))?));
+    }
+    Ok(if parts.len() == 1 {
+        parts.pop().expect("one part")
+    } else {
+        Box::new(Parallel::try_new(parts, s.control.torque_limit_nm)?)
+    })
+}
+
 /// The parameters with which learned line maps are played in a scenario (its sample time,
 /// actuator delay and torque limit).
 pub fn scheduled_maps_params(s: &Scenario) -> ScheduledMapsParams {
@@ -413,45 +487,19 @@ pub fn controller_with(
         ControllerKind::FuzzyPid | ControllerKind::ImprovedFuzzyPid => {
             Box::new(FuzzyPid::try_new(fuzzy_config(s)?, ts)?)
         }
-        ControllerKind::Repetitive => {
-            match s.control.ilc.learning {
-                RepetitiveLearning::Online => {
-                    let r = response.ok_or_else(|| {
-                        SimError::field(
-                            "control.controller",
-                            "repetitive",
-                            "needs an identified frequency response",
-                        )
-                    })?;
-                    Box::new(Repetitive::try_new(repetitive_params(s, r))?)
-                }
-                RepetitiveLearning::Trips => {
-                    let m = maps.ok_or_else(|| {
+        ControllerKind::Repetitive => match s.control.ilc.learning {
+            RepetitiveLearning::Online => {
+                let r = response.ok_or_else(|| {
                     SimError::field(
                         "control.controller",
                         "repetitive",
-                        "trip learning needs learned line maps (a learning experiment, or control.ilc.maps_csv)",
+                        "needs an identified frequency response",
                     )
                 })?;
-                    let play =
-                        Box::new(ScheduledMaps::try_new(scheduled_maps_params(s), m.clone())?);
-                    match narrowband_params(s, response.unwrap_or(&[])) {
-                    Some(p) if s.control.ilc.feedback_phase_deg.is_none() && response.is_none() => {
-                        return Err(SimError::field(
-                            "control.ilc.feedback_phase_deg",
-                            "(designed)",
-                            &format!("needs the plant response to design it, or a given phase ({} Hz)", p.centre_hz),
-                        ))
-                    }
-                    Some(p) => Box::new(Parallel::try_new(
-                        vec![play, Box::new(NarrowbandFeedback::try_new(p)?)],
-                        s.control.torque_limit_nm,
-                    )?),
-                    None => play,
-                }
-                }
+                Box::new(Repetitive::try_new(repetitive_params(s, r))?)
             }
-        }
+            RepetitiveLearning::Trips => trip_controller(s, response, maps)?,
+        },
         kind @ (ControllerKind::Dmc | ControllerKind::DmcFuzzyPid) => {
             let a = step_response.ok_or_else(|| {
                 SimError::field(

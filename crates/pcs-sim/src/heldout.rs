@@ -336,18 +336,7 @@ pub fn run_heldout(
     conditions: &[Condition],
     relearn: bool,
 ) -> Result<HeldoutStudy, SimError> {
-    use rayon::prelude::*;
-    let scenarios: Vec<Scenario> = conditions
-        .iter()
-        .enumerate()
-        .map(|(i, c)| condition_scenario(base, c, heldout_seed(base.control.noise_seed, i)))
-        .collect::<Result<_, _>>()?;
-    let (mut lo, mut hi) = learn::run_speeds_kmh(base);
-    for s in &scenarios {
-        let (a, b) = condition_speeds(s);
-        lo = lo.min(a);
-        hi = hi.max(b);
-    }
+    let (lo, hi) = speed_range(base, conditions)?;
     let learned = Arc::new(learn::learn_line_maps(
         base,
         catenary.clone(),
@@ -356,11 +345,43 @@ pub fn run_heldout(
         (lo, hi),
         base.control.ilc.speed_step_kmh,
     )?);
-    let response = settings.response.clone();
+    let relearn = relearn.then_some(settings.response.as_slice());
+    run_heldout_with(base, catenary, learned, conditions, relearn)
+}
+
+/// The speeds (km/h) the nominal scenario and every condition's trip cover: what the learning
+/// experiment's bands must cover.
+pub fn speed_range(base: &Scenario, conditions: &[Condition]) -> Result<(f64, f64), SimError> {
+    let (mut lo, mut hi) = learn::run_speeds_kmh(base);
+    for (i, c) in conditions.iter().enumerate() {
+        let s = condition_scenario(base, c, heldout_seed(base.control.noise_seed, i))?;
+        let (a, b) = condition_speeds(&s);
+        lo = lo.min(a);
+        hi = hi.max(b);
+    }
+    Ok((lo, hi))
+}
+
+/// The held-out trips of `conditions` with maps learned beforehand (by any learning
+/// experiment on `base`'s line); `relearn` (the plant response of `base`) adds the re-learned
+/// figures (the scenario's own trip learning on each condition).
+pub fn run_heldout_with(
+    base: &Scenario,
+    catenary: Arc<Catenary>,
+    learned: Arc<LearnedMaps>,
+    conditions: &[Condition],
+    relearn: Option<&[ResponsePoint]>,
+) -> Result<HeldoutStudy, SimError> {
+    use rayon::prelude::*;
+    let scenarios: Vec<Scenario> = conditions
+        .iter()
+        .enumerate()
+        .map(|(i, c)| condition_scenario(base, c, heldout_seed(base.control.noise_seed, i)))
+        .collect::<Result<_, _>>()?;
     let rows: Vec<HeldoutRow> = conditions
         .par_iter()
         .zip(scenarios.par_iter())
-        .map(|(c, s)| one_condition(c, s, base, &catenary, &learned, &response, relearn))
+        .map(|(c, s)| one_condition(c, s, base, &catenary, &learned, relearn))
         .collect();
     Ok(HeldoutStudy { learned, rows })
 }
@@ -371,15 +392,9 @@ fn one_condition(
     base: &Scenario,
     nominal_catenary: &Arc<Catenary>,
     learned: &Arc<LearnedMaps>,
-    response: &[ResponsePoint],
-    relearn: bool,
+    relearn: Option<&[ResponsePoint]>,
 ) -> HeldoutRow {
-    let same_line = s.catenary == base.catenary;
-    let cat = if same_line {
-        Ok(nominal_catenary.clone())
-    } else {
-        build::catenary(s)
-    };
+    let cat = build::catenary_like(s, base, nominal_catenary);
     let fail = |e: String| HeldoutRow {
         condition: c.clone(),
         noise_seed: s.control.noise_seed,
@@ -410,7 +425,7 @@ fn one_condition(
         Ok(o) => (o.stats.std_n, o.stats.contact_loss_pct),
         Err(_) => (f64::NAN, f64::NAN),
     };
-    let relearned = if relearn {
+    let relearned = if let Some(response) = relearn {
         let models = Models {
             frequency_response: Some(response.to_vec()),
             ..Models::default()

@@ -304,6 +304,173 @@ pub fn learn_line_maps(
     })
 }
 
+/// The line-profile approach (compared with the speed bands in `docs/beyond.md`): learn what
+/// does not depend on the speed — an effective wire-height profile `R(x)` of the line,
+/// identified from the measured force — and compute each band's map through the plant model,
+/// `U_v(κ) = −Q(f) H(f) R(κ) / P(f)` at `f = v κ / 2π`, with `P` the torque → force response
+/// (`r.response`) and `H` the wire-height → force response (`irregularity`, from
+/// `tuning::irregularity_response`), both measured once on the nominal plant.
+///
+/// Learning runs in rounds, `r.trips` of them: in each round every band makes one trip with
+/// the map computed from the current profile (round 0: no profile, no control), recording its
+/// measured error `E_b` by position; then the profile is corrected by the least-squares fit
+/// over the bands, `R ← R + γ Σ_b H̄_b E_b / Σ_b |H_b|²` per spatial frequency (γ =
+/// `r.learning_gain`). The trips of one round are independent and run in parallel. The maps of
+/// the last profile are returned, scheduled like the learned bands.
+pub fn learn_line_profile(
+    s: &Scenario,
+    catenary: Arc<Catenary>,
+    r: &IlcSettings,
+    irregularity: &[pcs_control::repetitive::ResponsePoint],
+    v_ref: f64,
+    speeds: (f64, f64),
+    step_kmh: f64,
+) -> Result<(LearnedMaps, Vec<f64>), SimError> {
+    use pcs_control::ilc::fft;
+    use pcs_control::repetitive::response_at;
+    use rayon::prelude::*;
+    if r.feedback.is_some() {
+        return Err(SimError::field(
+            "control.ilc.feedback_gain_nm_per_n",
+            "> 0",
+            "must be 0 for the line-profile approach (its plant model is the open loop)",
+        ));
+    }
+    let bands = band_speeds_kmh(v_ref, speeds, step_kmh)?;
+    let mut params = ilc_params(s, r);
+    params.safeguard = None;
+    params.phase_guard_deg = None;
+    params.trip_guard = None;
+    let n = params.nodes();
+    let npad = (2 * n).next_power_of_two();
+    let grid = params.grid_m;
+    let limit = s.control.torque_limit_nm.unwrap_or(f64::INFINITY);
+    // Complex value of a response curve at a signed frequency (conjugate below zero).
+    let at = |c: &[pcs_control::repetitive::ResponsePoint], f: f64| {
+        let (re, im) = response_at(c, f.abs());
+        if f < 0.0 {
+            (re, -im)
+        } else {
+            (re, im)
+        }
+    };
+    let signed = |k: usize| {
+        if k <= npad / 2 {
+            k as f64
+        } else {
+            k as f64 - npad as f64
+        }
+    };
+    let map_for = |profile: &[(f64, f64)], v_kmh: f64| -> Vec<f64> {
+        let v = v_kmh / 3.6;
+        let df = v / (npad as f64 * grid);
+        let mut z = vec![(0.0, 0.0); npad];
+        for (k, zk) in z.iter_mut().enumerate() {
+            let f = signed(k) * df;
+            let q = params.q(f);
+            if q == 0.0 {
+                continue;
+            }
+            let (hr, hi) = at(irregularity, f);
+            let (pr, pi) = at(&r.response, f);
+            let (rr, ri) = profile[k];
+            // −Q H R / P.
+            let (nr, ni) = (hr * rr - hi * ri, hr * ri + hi * rr);
+            let p2 = pr * pr + pi * pi;
+            *zk = (-q * (nr * pr + ni * pi) / p2, -q * (ni * pr - nr * pi) / p2);
+        }
+        fft(&mut z, true);
+        z[..n].iter().map(|c| c.0.clamp(-limit, limit)).collect()
+    };
+    let base_seed = s.control.noise_seed;
+    let mut profile = vec![(0.0, 0.0); npad];
+    let mut trips = Vec::new();
+    let scen: Vec<Scenario> = bands
+        .iter()
+        .map(|&v| {
+            let mut sb = s.clone();
+            sb.train.speed_kmh = v;
+            sb.train.end_speed_kmh = None;
+            sb
+        })
+        .collect();
+    for round in 0..r.trips {
+        let outs: Vec<Result<(LearningTrip, Vec<f64>), SimError>> = scen
+            .par_iter()
+            .enumerate()
+            .map(|(b, sb)| {
+                let map = map_for(&profile, bands[b]);
+                let shared = Arc::new(Mutex::new(Ilc::with_map(params.clone(), &map)?));
+                let plant = build::plant(sb, catenary.clone())?;
+                let mut sj = sb.clone();
+                sj.control.noise_seed = learning_seed(base_seed, b, round);
+                let out = run_plant(
+                    &sj,
+                    &plant,
+                    Box::new(SharedIlc(shared.clone())),
+                    Recording::Minimal,
+                )?;
+                let e = shared
+                    .lock()
+                    .map(|c| c.recorded_error().0)
+                    .unwrap_or_default();
+                Ok((
+                    LearningTrip {
+                        band: b,
+                        speed_kmh: bands[b],
+                        trip: round,
+                        noise_seed: sj.control.noise_seed,
+                        sigma_n: out.stats.std_n,
+                        contact_loss_pct: out.stats.contact_loss_pct,
+                        measured: out.measured,
+                        torque_max_nm: out.torque_max_nm,
+                        update: None,
+                        error: None,
+                    },
+                    e,
+                ))
+            })
+            .collect();
+        let mut num = vec![(0.0, 0.0); npad];
+        let mut den = vec![0.0; npad];
+        for (b, o) in outs.into_iter().enumerate() {
+            let (t, e) = o?;
+            trips.push(t);
+            let mut z: Vec<(f64, f64)> = (0..npad)
+                .map(|i| (e.get(i).copied().unwrap_or(0.0), 0.0))
+                .collect();
+            fft(&mut z, false);
+            let df = bands[b] / 3.6 / (npad as f64 * grid);
+            for k in 0..npad {
+                let (hr, hi) = at(irregularity, signed(k) * df);
+                let (er, ei) = z[k];
+                // conj(H) E.
+                num[k].0 += hr * er + hi * ei;
+                num[k].1 += hr * ei - hi * er;
+                den[k] += hr * hr + hi * hi;
+            }
+        }
+        for k in 0..npad {
+            if den[k] > 0.0 {
+                profile[k].0 += r.learning_gain * num[k].0 / den[k];
+                profile[k].1 += r.learning_gain * num[k].1 / den[k];
+            }
+        }
+    }
+    let maps: Vec<Vec<f64>> = bands.iter().map(|&v| map_for(&profile, v)).collect();
+    // The profile itself, m, on the map's nodes.
+    let mut z = profile.clone();
+    fft(&mut z, true);
+    let profile_m: Vec<f64> = z[..n].iter().map(|c| c.0).collect();
+    Ok((
+        LearnedMaps {
+            maps: Arc::new(LineMaps::try_new(params.start_m, grid, bands, maps)?),
+            trips,
+        },
+        profile_m,
+    ))
+}
+
 /// The speeds a run covers, km/h: `(v, v)` at constant speed, else its start and end speeds in
 /// ascending order.
 pub fn run_speeds_kmh(s: &Scenario) -> (f64, f64) {

@@ -336,7 +336,8 @@ pub fn attempt(
     let needs_response = s.control.controller.uses_response()
         && !(ilc.learning == crate::scenario::RepetitiveLearning::Trips
             && (models.line_maps.is_some() || !ilc.maps_csv.is_empty())
-            && (ilc.feedback_gain_nm_per_n == 0.0 || ilc.feedback_phase_deg.is_some()));
+            && (ilc.feedback_gain_nm_per_n == 0.0 || ilc.feedback_phase_deg.is_some())
+            && !ilc.online_correction);
     let response: Option<&[ResponsePoint]> = if needs_response {
         match &models.frequency_response {
             Some(r) => Some(r.as_slice()),

@@ -922,6 +922,9 @@ pub struct IlcConfig {
     /// Which speed selects the bands when the maps are played: the mean speed since the start
     /// of the run (the default) or the speed at the moment.
     pub schedule_by: ScheduleBy,
+    /// On-line correction within the trip: the online repetitive tables of
+    /// `[control.repetitive]` learn, during the run, beside the played maps (off by default).
+    pub online_correction: bool,
     /// Gain of the delay-compensated narrow-band feedback that acts beside the maps (while
     /// learning and when played), N m per N, >= 0 (0: off; `pcs_control::narrowband`).
     pub feedback_gain_nm_per_n: f64,
@@ -982,6 +985,7 @@ impl Default for IlcConfig {
             speed_step_kmh: 1.25,
             maps_csv: String::new(),
             schedule_by: ScheduleBy::MeanSpeed,
+            online_correction: false,
             feedback_gain_nm_per_n: 0.5,
             feedback_hz: 3.5,
             feedback_bandwidth_hz: 1.5,

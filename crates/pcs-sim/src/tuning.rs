@@ -672,6 +672,99 @@ pub fn frequency_response(
     Ok(out)
 }
 
+/// The contact force's response to a sinusoidal contact-wire height irregularity at each
+/// frequency, measured on the scenario (its speed, no control, no delays or noise): for each
+/// `f` the line gets the wear profile `W(x) = (A/2)(1 − cos 2πx/λ)` with `λ = v/f` and
+/// `A = 2 amplitude_m` (on `catenary`'s modes, `Catenary::with_irregularity`), the run without
+/// it is subtracted, and the remainder over the statistics window is projected on the
+/// profile's oscillating part `−(A/2) cos 2πx/λ` (whole wavelengths). The gain is in N per m of
+/// wire height; the phase is the force's against the wire height, in the time convention of
+/// [`frequency_response`] (`x = x₀ + v t`). The plant model of the line-profile approach
+/// (`pcs_sim::learn::learn_line_profile`).
+pub fn irregularity_response(
+    s: &Scenario,
+    catenary: Arc<Catenary>,
+    freqs_hz: &[f64],
+    amplitude_m: f64,
+) -> Result<Vec<ResponsePoint>, SimError> {
+    use rayon::prelude::*;
+    let mut s = s.clone();
+    s.control.controller = crate::scenario::ControllerKind::None;
+    s.control.sensor_delay_ms = 0.0;
+    s.control.actuator_delay_ms = 0.0;
+    s.control.torque_limit_nm = None;
+    s.control.sensor_noise_n = 0.0;
+    let plant = build::plant(&s, catenary.clone())?;
+    let base = run_plant(
+        &s,
+        &plant,
+        Box::new(pcs_control::NoControl),
+        Recording::Minimal,
+    )?;
+    let (w0, w1) = s.stats_window_m();
+    let v = s.speed_m_per_s();
+    let p = catenary.params();
+    let coefficients: Vec<Result<(f64, f64), SimError>> = freqs_hz
+        .par_iter()
+        .map(|&f| {
+            let lambda = v / f;
+            let cat = Arc::new(catenary.with_irregularity(
+                2.0 * amplitude_m,
+                lambda,
+                p.support_height_sigma_m,
+                p.irregularity_seed,
+            )?);
+            let pl = build::plant(&s, cat)?;
+            let r = run_plant(
+                &s,
+                &pl,
+                Box::new(pcs_control::NoControl),
+                Recording::Minimal,
+            )?;
+            let waves = ((w1 - w0) / lambda).floor().max(1.0);
+            let x_end = w0 + waves * lambda;
+            let (mut a, mut b, mut n) = (0.0, 0.0, 0usize);
+            for ((&x, &f1), &f0) in r
+                .trace
+                .position_m
+                .iter()
+                .zip(&r.trace.contact_force_n)
+                .zip(&base.trace.contact_force_n)
+            {
+                if x < w0 || x >= x_end {
+                    continue;
+                }
+                let th = 2.0 * std::f64::consts::PI * x / lambda;
+                a += (f1 - f0) * th.cos();
+                b += (f1 - f0) * th.sin();
+                n += 1;
+            }
+            // Δf ≈ Re(F e^{iθ}) = Fr cos θ − Fi sin θ; the height's phasor is −amplitude.
+            let (fr, fi) = (2.0 * a / n as f64, -2.0 * b / n as f64);
+            Ok((-fr / amplitude_m, -fi / amplitude_m))
+        })
+        .collect();
+    let mut out: Vec<ResponsePoint> = Vec::with_capacity(freqs_hz.len());
+    for (&f, c) in freqs_hz.iter().zip(coefficients) {
+        let (hr, hi) = c?;
+        let mut phase = hi.atan2(hr).to_degrees();
+        if let Some(prev) = out.last().map(|q| q.phase_deg) {
+            while phase - prev > 180.0 {
+                phase -= 360.0;
+            }
+            while phase - prev < -180.0 {
+                phase += 360.0;
+            }
+        }
+        out.push(ResponsePoint {
+            freq_hz: f,
+            gain_n_per_nm: hr.hypot(hi).max(1e-9),
+            phase_deg: phase,
+        });
+    }
+    Ok(out)
+}
+
 /// σ of the 20 Hz force over each whole span the run covers, from its start (the learning
 /// curve): `(span index from x = 0, σ in N)`. The filter runs over the whole run, as for the
 /// statistics.

@@ -946,6 +946,7 @@ fn ilc_settings() {
             speed_step_kmh: 1.25,
             maps_csv: String::new(),
             schedule_by: ScheduleBy::MeanSpeed,
+            online_correction: false,
             feedback_gain_nm_per_n: 0.5,
             feedback_hz: 3.5,
             feedback_bandwidth_hz: 1.5,

@@ -546,6 +546,36 @@ impl Catenary {
     pub fn sag(&self) -> &StaticSag {
         &self.sag
     }
+    /// The same line with other contact-wire irregularities (wear amplitude and wavelength in
+    /// m, support-height σ in m, seed): the irregularities change only the height the
+    /// pantograph meets, not the beam, so the modes are kept (no eigen-solve). Checked as in
+    /// [`Catenary::try_new`].
+    pub fn with_irregularity(
+        &self,
+        wear_amplitude_m: f64,
+        wear_wavelength_m: f64,
+        support_height_sigma_m: f64,
+        seed: u64,
+    ) -> Result<Catenary, ModelError> {
+        let mut params = self.params.clone();
+        params.wear_amplitude_m = wear_amplitude_m;
+        params.wear_wavelength_m = wear_wavelength_m;
+        params.support_height_sigma_m = support_height_sigma_m;
+        params.irregularity_seed = seed;
+        params.validate()?;
+        let mut c = self.clone();
+        c.profile = WireProfile::new(
+            wear_amplitude_m,
+            wear_wavelength_m,
+            support_height_sigma_m,
+            seed,
+            params.spans,
+            params.span_m,
+        );
+        c.params = params;
+        Ok(c)
+    }
+
     /// The irregularity profile.
     pub fn profile(&self) -> &WireProfile {
         &self.profile

@@ -842,6 +842,9 @@ pub const FIELDS: &[Field] = &[
         "Learned maps to play instead of learning: a line_maps.csv as written by `pcsim run`. \
          Relative to this file's directory (to the working directory with --set). \"\": learn.", "",
         |s| s.control.ilc.maps_csv.as_str().into()),
+    req("control.ilc.online_correction", Ty::Bool, "", Range::Any,
+        "On-line correction within the trip: the online tables of [control.repetitive] learn \
+         during the run beside the played maps.", "", |s| s.control.ilc.online_correction.into()),
     req("control.ilc.feedback_gain_nm_per_n", Ty::Float, "N m per N", closed(0.0, G),
         "Gain of the delay-compensated narrow-band feedback beside the maps, while learning and \
          when played (0: off).", "", |s| s.control.ilc.feedback_gain_nm_per_n.into()),
