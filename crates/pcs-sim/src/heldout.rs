@@ -16,9 +16,10 @@
 
 use crate::build;
 use crate::learn::{self, LearnedMaps};
-use crate::run::{self, Models, Recording, RunOutput};
+use crate::run::{self, Models, Recording};
 use crate::scenario::Scenario;
 use crate::tuning::IlcSettings;
+use crate::verdict::Verdict;
 use crate::SimError;
 use pcs_control::repetitive::ResponsePoint;
 use pcs_model::catenary::Catenary;
@@ -238,19 +239,6 @@ pub fn multibody_sets(mass: &[f64; 4], stiffness: f64) -> Vec<(&'static str, Str
     v
 }
 
-/// The verdict of a run, in the words of `heldout.csv`: `ok`, `contact-loss` (the window lost
-/// contact), `diverged` (numerical failure) or `invalid` (the scenario was rejected).
-///
-/// Temporary: to be replaced by the project-wide run verdict once it exists; same names.
-pub fn verdict(r: &Result<RunOutput, SimError>) -> &'static str {
-    match r {
-        Ok(o) if o.stats.contact_loss_pct > 0.0 => "contact-loss",
-        Ok(_) => "ok",
-        Err(e) if e.is_numerical() => "diverged",
-        Err(_) => "invalid",
-    }
-}
-
 /// One held-out trip's figures.
 #[derive(Debug, Clone, PartialEq)]
 pub struct HeldoutRow {
@@ -270,8 +258,9 @@ pub struct HeldoutRow {
     pub contact_loss_pct: f64,
     /// Largest |torque| in the window, N m.
     pub torque_max_nm: f64,
-    /// The run verdict ([`verdict`]).
-    pub verdict: &'static str,
+    /// The run's verdict ([`crate::verdict::Verdict`]; `invalid` when the trip could not be
+    /// built).
+    pub verdict: Verdict,
     /// σ with the controller learned afresh on this condition (held out in the same way), N
     /// (NaN: not run or failed).
     pub sigma_relearned_n: f64,
@@ -285,13 +274,12 @@ impl HeldoutRow {
     /// Whether the trip meets the goal: σ reduced by at least [`GOAL_REDUCTION_PCT`], no loss
     /// of contact, a completed run.
     pub fn meets_goal(&self) -> bool {
-        self.verdict == "ok" && self.change_pct <= -GOAL_REDUCTION_PCT
+        self.verdict == Verdict::Ok && self.change_pct <= -GOAL_REDUCTION_PCT
     }
 
     /// Whether the trip is no worse than no control (σ not above, no more loss of contact).
     pub fn not_worse(&self) -> bool {
-        self.verdict != "diverged"
-            && self.verdict != "invalid"
+        !matches!(self.verdict, Verdict::Diverged | Verdict::Invalid)
             && self.sigma_n <= self.sigma_none_n
             && self.contact_loss_pct <= self.contact_loss_none_pct
     }
@@ -404,7 +392,7 @@ fn one_condition(
         change_pct: f64::NAN,
         contact_loss_pct: f64::NAN,
         torque_max_nm: f64::NAN,
-        verdict: "invalid",
+        verdict: Verdict::Invalid,
         sigma_relearned_n: f64::NAN,
         relearned_change_pct: f64::NAN,
         error: Some(e),
@@ -420,7 +408,8 @@ fn one_condition(
         line_maps: Some(learned.clone()),
         ..Models::default()
     };
-    let ctl = run::run_on_with_models(s, cat.clone(), Recording::Minimal, &models);
+    // A trip that stops early is a result (verdict `diverged`), not an error.
+    let ctl = run::attempt(s, cat.clone(), Recording::Minimal, &models);
     let (sigma_none, loss_none) = match &none {
         Ok(o) => (o.stats.std_n, o.stats.contact_loss_pct),
         Err(_) => (f64::NAN, f64::NAN),
@@ -439,7 +428,7 @@ fn one_condition(
     let change = |sg: f64| 100.0 * (sg / sigma_none - 1.0);
     let error = match (&none, &ctl) {
         (Err(e), _) | (_, Err(e)) => Some(e.to_string()),
-        _ => None,
+        (_, Ok(o)) => o.failure.as_ref().map(|f| f.message()),
     };
     HeldoutRow {
         condition: c.clone(),
@@ -450,7 +439,7 @@ fn one_condition(
         change_pct: ctl.as_ref().map_or(f64::NAN, |o| change(o.stats.std_n)),
         contact_loss_pct: ctl.as_ref().map_or(f64::NAN, |o| o.stats.contact_loss_pct),
         torque_max_nm: ctl.as_ref().map_or(f64::NAN, |o| o.torque_max_nm),
-        verdict: verdict(&ctl),
+        verdict: ctl.as_ref().map_or(Verdict::Invalid, |o| o.verdict()),
         sigma_relearned_n: relearned,
         relearned_change_pct: change(relearned),
         error,

@@ -145,7 +145,74 @@ pub struct LearnedMaps {
     pub trips: Vec<LearningTrip>,
 }
 
+/// The name of a safeguard action in CSV files and reports.
+pub fn action_name(a: SafeguardAction) -> &'static str {
+    match a {
+        SafeguardAction::Off => "off",
+        SafeguardAction::Best => "best",
+        SafeguardAction::Accepted => "accepted",
+        SafeguardAction::Rejected => "rejected",
+        SafeguardAction::Frozen => "frozen",
+    }
+}
+
 impl LearnedMaps {
+    /// The learning trips as CSV (one row per trip; `sigma_20hz_n` of the simulated force, the
+    /// `measured_` columns of the measured force the safeguard judged by).
+    pub fn trips_csv(&self) -> String {
+        let f = |v: f64| {
+            if v.is_finite() {
+                format!("{v:.4}")
+            } else {
+                "nan".into()
+            }
+        };
+        let mut out = String::from(
+            "band,speed_kmh,trip,noise_seed,sigma_20hz_n,contact_loss_pct,measured_sigma_20hz_n,measured_contact_loss_pct,torque_max_nm,safeguard,best_trip,next_gain,guard_fell_back_at_m,error\n",
+        );
+        for t in &self.trips {
+            let u = t.update.as_ref();
+            out.push_str(&format!(
+                "{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+                t.band,
+                t.speed_kmh,
+                t.trip,
+                t.noise_seed,
+                f(t.sigma_n),
+                f(t.contact_loss_pct),
+                f(t.measured.std_n),
+                f(t.measured.contact_loss_pct),
+                f(t.torque_max_nm),
+                u.map_or("", |u| action_name(u.safeguard)),
+                u.and_then(|u| u.best_trip)
+                    .map_or(String::new(), |b| b.to_string()),
+                u.map_or(String::new(), |u| u.learning_gain.to_string()),
+                u.and_then(|u| u.guard_fell_back_at_m)
+                    .map_or(String::new(), |x| format!("{x:.2}")),
+                t.error.as_deref().unwrap_or("").replace(',', ";"),
+            ));
+        }
+        out
+    }
+
+    /// The best learning trip of each band: (band speed km/h, its simulated σ in N, its trip 0's
+    /// σ, no control, in N). Bands without a scored trip are left out.
+    pub fn best_per_band(&self) -> Vec<(f64, f64, f64)> {
+        let mut out = Vec::new();
+        for (b, &v) in self.maps.speeds_kmh().iter().enumerate() {
+            let trips: Vec<&LearningTrip> = self.band_trips(b).collect();
+            let Some(t0) = trips.first() else { continue };
+            let best = trips
+                .iter()
+                .rev()
+                .find_map(|t| t.update.as_ref().and_then(|u| u.best_trip))
+                .and_then(|k| trips.get(k))
+                .map_or(t0.sigma_n, |t| t.sigma_n);
+            out.push((v, best, t0.sigma_n));
+        }
+        out
+    }
+
     /// The trips of band `band`.
     pub fn band_trips(&self, band: usize) -> impl Iterator<Item = &LearningTrip> {
         self.trips.iter().filter(move |t| t.band == band)

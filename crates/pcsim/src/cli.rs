@@ -491,6 +491,17 @@ fn cmd_run(args: &ScenarioArgs, out: &Path, trace: &TraceArgs) -> Result<(), Cli
         io::atomic_write(&p, sr.to_csv().as_bytes())
             .with_context(|| format!("writing {}", p.display()))?;
     }
+    // Learned line maps, reusable as `control.ilc.maps_csv`, and the trips that learned them.
+    if let Some(l) = &r.learned {
+        let p = out.join("line_maps.csv");
+        io::atomic_write(&p, l.maps.to_csv().as_bytes())
+            .with_context(|| format!("writing {}", p.display()))?;
+        if !l.trips.is_empty() {
+            let p = out.join("learning_trips.csv");
+            io::atomic_write(&p, l.trips_csv().as_bytes())
+                .with_context(|| format!("writing {}", p.display()))?;
+        }
+    }
     let st = &r.stats;
     let a = &r.assessment;
     println!(
@@ -560,6 +571,34 @@ fn cmd_run(args: &ScenarioArgs, out: &Path, trace: &TraceArgs) -> Result<(), Cli
         println!(
             "  wrote {} (the DMC model; reuse it with --set control.dmc.step_response_csv=PATH)",
             out.join("step_response.csv").display()
+        );
+    }
+    if let Some(l) = &r.learned {
+        let bands: Vec<String> = l.maps.speeds_kmh().iter().map(|v| format!("{v}")).collect();
+        if l.trips.is_empty() {
+            println!(
+                "  played the maps of {} (bands {} km/h)",
+                s.control.ilc.maps_csv,
+                bands.join(", ")
+            );
+        } else {
+            let best: Vec<String> = l
+                .best_per_band()
+                .iter()
+                .map(|(v, b, n)| format!("{v} km/h {b:.3} N (first trip, no map: {n:.3} N)"))
+                .collect();
+            println!(
+                "  learned {} trips in {} speed bands ({} km/h), none at the run's speed; best learning trip per band: {}",
+                l.trips.len(),
+                bands.len(),
+                bands.join(", "),
+                best.join("; ")
+            );
+            println!("  wrote {}", out.join("learning_trips.csv").display());
+        }
+        println!(
+            "  wrote {} (the learned maps; reuse them with --set control.ilc.maps_csv=PATH)",
+            out.join("line_maps.csv").display()
         );
     }
     match &r.failure {
