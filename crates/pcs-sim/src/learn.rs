@@ -600,10 +600,14 @@ pub fn check_covers(s: &Scenario, maps: &LineMaps) -> Result<(), SimError> {
     let (v0, v1) = run_speeds_kmh(s);
     for v in [v0, v1] {
         if maps.weights(v).is_none() {
+            let b = maps.speeds_kmh();
+            let (lo, hi) = (b[0], b[b.len() - 1]);
             return Err(SimError::field(
                 "control.ilc.maps_csv",
-                format!("speed bands {:?} km/h", maps.speeds_kmh()),
-                &format!("must cover the run's speed {v} km/h (learn bands around it)"),
+                format!("speed bands {b:?} km/h"),
+                &format!(
+                    "must cover the run's speed {v} km/h: these maps play runs between {lo} and {hi} km/h (learn bands around the run's speed)"
+                ),
             ));
         }
     }

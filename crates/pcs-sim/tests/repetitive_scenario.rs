@@ -288,13 +288,37 @@ fn learned_maps_written_and_read_back_give_the_same_run() {
     // Maps of another speed do not cover the run: the error names the key and the speeds.
     let mut fast = from_file.clone();
     fast.train.speed_kmh = 250.0;
-    let e = run::run_on(&fast, cat, Recording::Minimal)
+    let e = run::run_on(&fast, cat.clone(), Recording::Minimal)
+        .unwrap_err()
+        .to_string();
+    let (lo, hi) = (maps.speeds_kmh()[0], *maps.speeds_kmh().last().unwrap());
+    assert!(
+        e.contains("control.ilc.maps_csv")
+            && e.contains("250 km/h")
+            && e.contains(&format!("between {lo} and {hi} km/h")),
+        "{e}"
+    );
+    // A file that is not there: the error names the key and the path, and nothing runs.
+    let mut missing = from_file.clone();
+    missing.control.ilc.maps_csv = dir.join("no_such_maps.csv").to_string_lossy().into_owned();
+    let e = run::run_on(&missing, cat.clone(), Recording::Minimal)
         .unwrap_err()
         .to_string();
     assert!(
-        e.contains("control.ilc.maps_csv") && e.contains("250"),
+        e.contains("control.ilc.maps_csv")
+            && e.contains("no_such_maps.csv")
+            && e.contains("readable line-maps CSV"),
         "{e}"
     );
+    // A file that is not a maps file: the error names the key and the line.
+    let bad = dir.join("bad.csv");
+    std::fs::write(&bad, "position_m,200\n0,abc\n").unwrap();
+    let mut garbled = from_file.clone();
+    garbled.control.ilc.maps_csv = bad.to_string_lossy().into_owned();
+    let e = run::run_on(&garbled, cat, Recording::Minimal)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("control.ilc.maps_csv"), "{e}");
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -380,5 +404,81 @@ fn the_trip_guard_bounds_every_learning_trip_by_no_control() {
     assert!(
         on.iter().zip(&off).all(|(&a, &b)| a < 1.3 && a < b),
         "{on:?} {off:?}"
+    );
+}
+
+#[test]
+fn with_the_default_gain_no_learning_trip_is_worse_than_no_control() {
+    // The default learning gain, the in-trip guard and the safeguard, 1 N of sensor noise: every
+    // learning trip of every band is no worse than that band's trip 0 (no control), in the
+    // simulated force and in the measured one the guards judge by, and none loses contact.
+    let s = trips_20_20(&[("control.ilc.trips", "5"), ("control.sensor_noise_n", "1")]);
+    assert!(s.control.ilc.trip_guard && s.control.ilc.safeguard);
+    let cat = build::catenary(&s).unwrap();
+    let o = run::run_on(&s, cat, Recording::Minimal).unwrap();
+    let l = o.learned.unwrap();
+    for band in 0..l.maps.speeds_kmh().len() {
+        let trips: Vec<_> = l.band_trips(band).collect();
+        let t0 = trips[0];
+        for t in &trips[1..] {
+            assert!(
+                t.sigma_n <= t0.sigma_n && t.measured.std_n <= t0.measured.std_n,
+                "band {band} trip {}: σ {} (measured {}) against no control {} ({})",
+                t.trip,
+                t.sigma_n,
+                t.measured.std_n,
+                t0.sigma_n,
+                t0.measured.std_n
+            );
+            assert_eq!(t.contact_loss_pct, 0.0);
+        }
+    }
+}
+
+#[test]
+fn heldout_trips_use_noise_seeds_the_learning_never_used() {
+    use pcs_sim::heldout::{self, Condition};
+    let s = trips_20_20(&[("control.ilc.trips", "2"), ("control.sensor_noise_n", "1")]);
+    let cat = build::catenary(&s).unwrap();
+    let response = run::cached_repetitive_response(&s, cat.clone()).unwrap();
+    let settings = build::ilc_settings(&s, &response);
+    let cond = |name: &str, k: &str, v: &str| Condition {
+        name: name.into(),
+        sets: vec![(k.into(), v.into())],
+    };
+    let conds = [
+        cond("speed 199 km/h", "train.speed_kmh", "199"),
+        cond("speed 200 km/h", "train.speed_kmh", "200"),
+        cond("sensor noise 2 N", "control.sensor_noise_n", "2"),
+    ];
+    let st = heldout::run_heldout(&s, cat, &settings, &conds, false).unwrap();
+    let learning: Vec<u64> = st.learned.trips.iter().map(|t| t.noise_seed).collect();
+    assert!(!learning.is_empty());
+    assert!(!learning.contains(&s.control.noise_seed));
+    let mut seen = Vec::new();
+    for r in &st.rows {
+        assert!(
+            !learning.contains(&r.noise_seed),
+            "{}: seed {} was a learning seed",
+            r.condition.name,
+            r.noise_seed
+        );
+        assert_ne!(r.noise_seed, s.control.noise_seed);
+        assert!(!seen.contains(&r.noise_seed), "two trips share a seed");
+        seen.push(r.noise_seed);
+        // The trips ran: their own figures, a verdict, and the bands cover their speeds.
+        assert!(r.sigma_n.is_finite() && r.sigma_none_n.is_finite(), "{r:?}");
+        assert!(r.error.is_none(), "{r:?}");
+    }
+    // No learning trip ran at a held-out speed.
+    assert!(st
+        .learned
+        .trips
+        .iter()
+        .all(|t| t.speed_kmh != 199.0 && t.speed_kmh != 200.0));
+    // Trip i's seed is the nominal seed + 1000 + i.
+    assert_eq!(
+        st.rows[1].noise_seed,
+        heldout::heldout_seed(s.control.noise_seed, 1)
     );
 }

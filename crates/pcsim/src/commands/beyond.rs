@@ -4,7 +4,8 @@
 //! line with a torque limit, and writes CSV tables, SVG figures and a Markdown summary. See
 //! `docs/beyond.md`.
 //!
-//! Files in `--out`: `response.csv` (the plant's torque → force response used by the
+//! Files in `--out`: `heldout.csv` (the headline: held-out trips), `heldout_learning_trips.csv`,
+//! `line_maps.csv` (the maps learned for it), `response.csv` (the plant's torque → force response used by the
 //! controllers), `sigma_vs_delay.csv`, `tuned_pid.csv`, `robustness.csv`,
 //! `robustness_trips.csv`, `learning_curve.csv`, `traces_20_20.csv`,
 //! `sigma_{sensor,actuator,both}.svg`, `traces_20_20.svg`, `learning_curve.svg`, `summary.md`.
@@ -14,12 +15,12 @@ use crate::io;
 use anyhow::Context;
 use pcs_control::Gains;
 use pcs_model::catenary::Catenary;
-use pcs_sim::build;
 use pcs_sim::run::{self, Recording, RunOutput};
 use pcs_sim::scenario::{ActsOn, ControllerKind, PantographPreset, Scenario};
 use pcs_sim::tuning::{self, IlcSettings, PidSearch, RepetitiveSettings};
 use pcs_sim::verdict::Verdict;
 use pcs_sim::SimError;
+use pcs_sim::{build, heldout};
 use rayon::prelude::*;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -31,15 +32,17 @@ pub struct BeyondArgs {
     /// Output directory.
     #[arg(long, default_value = "out/beyond")]
     pub out: PathBuf,
-    /// Coarser grid (delays 0, 10, 20, 30 ms; smaller PID budget; fewer robustness cases).
+    /// Coarser grid (delays 0, 10, 20, 30 ms; smaller PID budget; fewer robustness cases; 7 of
+    /// the held-out conditions, no re-learned column).
     #[arg(long)]
     pub quick: bool,
     /// Actuator torque limit for every controller, N m (`control.torque_limit_nm`).
     #[arg(long = "torque-limit-nm", default_value_t = 200.0)]
     pub torque_limit_nm: f64,
-    /// Learning trips of the ILC before the measured trip.
-    #[arg(long, default_value_t = 8)]
-    pub trips: u32,
+    /// Learning trips per speed band (default: the scenario's `control.ilc.trips`); the
+    /// re-learned figures (learning curve, robustness) use the same number.
+    #[arg(long)]
+    pub trips: Option<u32>,
     /// Runs of the Nelder–Mead PID search per delay case (quick: 16).
     #[arg(long = "pid-budget", default_value_t = 40)]
     pub pid_budget: usize,
@@ -109,7 +112,19 @@ fn run_named(
     match name {
         "tuned-pid" => tuning::run_pid(s, cat, tuned, recording),
         "repetitive" => tuning::run_repetitive(s, cat, rep, recording),
-        "ilc" => tuning::run_ilc(s, cat, ilc, recording).map(|o| o.measured),
+        // The named controller as a scenario runs it: learned in speed bands around the run's
+        // speed (never at it), then the run itself, a trip it did not learn from.
+        "ilc" => {
+            let mut s = s.clone();
+            s.control.controller = ControllerKind::Repetitive;
+            s.control.ilc.learning = pcs_sim::scenario::RepetitiveLearning::Trips;
+            s.control.ilc.trips = ilc.trips;
+            let models = run::Models {
+                frequency_response: Some(ilc.response.clone()),
+                ..run::Models::default()
+            };
+            run::run_on_with_models(&s, cat, recording, &models)
+        }
         other => {
             let mut s = s.clone();
             s.control.controller = ControllerKind::ALL
@@ -187,11 +202,36 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
     write(&out.join("response.csv"), &csv)?;
     let rep = RepetitiveSettings::with_response(resp.clone());
     let mut ilc = IlcSettings::with_response(resp.clone());
-    ilc.trips = args.trips;
+    ilc.trips = args.trips.unwrap_or(base.control.ilc.trips);
     eprintln!(
         "beyond: plant response measured at {} frequencies",
         resp.len()
     );
+
+    // 1b. The headline: held-out trips with maps learned once on the nominal line.
+    let hb = heldout_base(&base, ilc.trips);
+    let mut conds = heldout::conditions(&hb, HELDOUT_FLEET_UNITS);
+    if quick {
+        conds = quick_conditions(conds);
+    }
+    eprintln!(
+        "beyond: held-out study, {} conditions{}",
+        conds.len(),
+        if quick {
+            " (quick: a subset, no re-learned column)"
+        } else {
+            ", with the re-learned column"
+        }
+    );
+    let hsettings = build::ilc_settings(&hb, &resp);
+    let held = heldout::run_heldout(&hb, cat.clone(), &hsettings, &conds, !quick)?;
+    write(&out.join("heldout.csv"), &heldout_csv(&held))?;
+    write(
+        &out.join("heldout_learning_trips.csv"),
+        &held.learned.trips_csv(),
+    )?;
+    write(&out.join("line_maps.csv"), &held.learned.maps.to_csv())?;
+    let held_md = heldout_markdown(&held, &hb, quick);
 
     // 2. Delay cases, on the default line.
     let delays: Vec<f64> = if quick {
@@ -490,6 +530,7 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
     // 5. Summary.
     let mut md = String::new();
     let _ = writeln!(md, "# pcsim beyond: summary\n");
+    md.push_str(&held_md);
     let _ = writeln!(
         md,
         "Default paper plant and line (multibody, hinge torque, hu2025-case2, {} spans, 200 km/h, f0 = 108.8 N), torque limit {limit} N m on every controller; ILC: {} learning trips, γ = {}, Q flat {}–{} Hz, zero from {} Hz (`pcsim beyond{}`).\n",
@@ -584,7 +625,167 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
     }
     write(&out.join("summary.md"), &md)?;
     eprintln!("beyond: wrote {}", out.display());
+    println!("{held_md}");
     Ok(())
+}
+
+/// Other units of the pantograph type among the held-out conditions (the fleet view).
+const HELDOUT_FLEET_UNITS: usize = 3;
+
+/// The nominal scenario of the held-out study: `base` with the named controller (trip learning
+/// in speed bands), 20 ms sensor + 20 ms actuator delay, sensor noise 0.5 N and `trips` learning
+/// trips per band.
+fn heldout_base(base: &Scenario, trips: u32) -> Scenario {
+    let mut s = with_delays(base, 20.0, 20.0);
+    s.control.controller = ControllerKind::Repetitive;
+    s.control.ilc.learning = pcs_sim::scenario::RepetitiveLearning::Trips;
+    s.control.ilc.trips = trips;
+    s.control.sensor_noise_n = 0.5;
+    s
+}
+
+/// The conditions of `--quick`: the speeds 190, 200 and 210 km/h, the speed varying within the
+/// trip (195 → 205 km/h), the support-height errors, k_eq × 1.1 and the first fleet unit.
+fn quick_conditions(all: Vec<heldout::Condition>) -> Vec<heldout::Condition> {
+    let keep = |n: &str| {
+        n == "speed 190 km/h"
+            || n == "speed 200 km/h"
+            || n == "speed 210 km/h"
+            || n.starts_with("speed 195 → 205")
+            || n.starts_with("support-height")
+            || n == "k_eq ×1.1"
+            || n.starts_with("fleet unit 1:")
+    };
+    all.into_iter().filter(|c| keep(&c.name)).collect()
+}
+
+/// `heldout.csv`: one row per held-out condition.
+pub fn heldout_csv(h: &heldout::HeldoutStudy) -> String {
+    let mut out = io::csv_line(&[
+        "condition",
+        "noise_seed",
+        "sigma_none_n",
+        "contact_loss_none_pct",
+        "sigma_n",
+        "change_pct",
+        "contact_loss_pct",
+        "torque_max_nm",
+        "verdict",
+        "meets_goal",
+        "not_worse_than_none",
+        "sigma_relearned_n",
+        "relearned_change_pct",
+        "error",
+    ]);
+    for r in &h.rows {
+        out.push_str(&io::csv_line(&[
+            r.condition.name.clone(),
+            r.noise_seed.to_string(),
+            f3(r.sigma_none_n),
+            f3(r.contact_loss_none_pct),
+            f3(r.sigma_n),
+            f3(r.change_pct),
+            f3(r.contact_loss_pct),
+            f3(r.torque_max_nm),
+            r.verdict.name().to_string(),
+            r.meets_goal().to_string(),
+            r.not_worse().to_string(),
+            f3(r.sigma_relearned_n),
+            f3(r.relearned_change_pct),
+            r.error.clone().unwrap_or_default(),
+        ]));
+    }
+    out
+}
+
+/// The held-out section of the summary (and of the terminal output): the goal, the table, the
+/// learning trips beside it.
+fn heldout_markdown(h: &heldout::HeldoutStudy, hb: &Scenario, quick: bool) -> String {
+    let mut md = String::new();
+    let n = h.rows.len();
+    let met = h.rows.iter().filter(|r| r.meets_goal()).count();
+    let worse: Vec<&str> = h
+        .rows
+        .iter()
+        .filter(|r| !r.not_worse())
+        .map(|r| r.condition.name.as_str())
+        .collect();
+    let not_ok: Vec<String> = h
+        .rows
+        .iter()
+        .filter(|r| r.verdict != pcs_sim::verdict::Verdict::Ok)
+        .map(|r| format!("{} ({})", r.condition.name, r.verdict.name()))
+        .collect();
+    let bands = h.learned.maps.speeds_kmh();
+    let _ = writeln!(
+        md,
+        "## Held-out trips: the headline\n\nThe named controller (trip learning in speed bands) learned once on the nominal line (multibody pantograph, 20 ms sensor + 20 ms actuator delay, torque limit {} N m, sensor noise {} N): {} learning trips in {} bands at {} km/h, {} trips per band. Every trip below is one it never learned from, with its own sensor-noise seed{}.\n",
+        hb.control.torque_limit_nm.unwrap_or(f64::INFINITY),
+        hb.control.sensor_noise_n,
+        h.learned.trips.len(),
+        bands.len(),
+        bands.iter().map(|v| format!("{v}")).collect::<Vec<_>>().join(", "),
+        hb.control.ilc.trips,
+        if quick {
+            "; --quick: 7 of the 17 conditions, no re-learned column"
+        } else {
+            ""
+        }
+    );
+    let _ = writeln!(
+        md,
+        "**Goal (σ reduced by at least {} %, no loss of contact, verdict ok): met on {met} of {n} held-out trips.** {}{}\n",
+        heldout::GOAL_REDUCTION_PCT,
+        if worse.is_empty() {
+            "No held-out trip is worse than no control. ".to_string()
+        } else {
+            format!("Worse than no control: {}. ", worse.join(", "))
+        },
+        if not_ok.is_empty() {
+            String::new()
+        } else {
+            format!(
+                "Not ok (their σ is not a valid measurement): {}.",
+                not_ok.join(", ")
+            )
+        }
+    );
+    let _ = writeln!(md, "| held-out trip | σ none N | σ N | change % | loss % | max torque N m | verdict | goal | σ re-learned on it N (change %) |\n|---|---|---|---|---|---|---|---|---|");
+    for r in &h.rows {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} ({}) |",
+            r.condition.name,
+            f3(r.sigma_none_n),
+            f3(r.sigma_n),
+            f3(r.change_pct),
+            f3(r.contact_loss_pct),
+            f3(r.torque_max_nm),
+            r.verdict.name(),
+            if r.meets_goal() { "met" } else { "missed" },
+            f3(r.sigma_relearned_n),
+            f3(r.relearned_change_pct)
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\nThe learning trips beside it (σ of the simulated force; the safeguard judged each trip by the measured force): per band, the first trip (no map) and the best learning trip.\n\n| band km/h | first trip σ N | best learning trip σ N | worst learning trip / first trip |\n|---|---|---|---|"
+    );
+    for (b, (v, best, first)) in h.learned.best_per_band().iter().enumerate() {
+        let worst = h
+            .learned
+            .worst_against_no_control(b)
+            .map_or(f64::NAN, |w| w.0);
+        let _ = writeln!(
+            md,
+            "| {v} | {} | {} | {} |",
+            f3(*first),
+            f3(*best),
+            f3(worst)
+        );
+    }
+    let _ = writeln!(md);
+    md
 }
 
 /// One robustness case.
@@ -872,4 +1073,80 @@ fn safeguard_summary(trips: &[tuning::IlcTrip]) -> String {
             ""
         }
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use pcs_control::line_maps::LineMaps;
+    use pcs_sim::heldout::{Condition, HeldoutRow, HeldoutStudy};
+    use pcs_sim::learn::LearnedMaps;
+    use pcs_sim::verdict::Verdict;
+
+    fn row(name: &str, none: f64, sigma: f64, verdict: Verdict, error: Option<&str>) -> HeldoutRow {
+        HeldoutRow {
+            condition: Condition {
+                name: name.into(),
+                sets: vec![],
+            },
+            noise_seed: 1042,
+            sigma_none_n: none,
+            contact_loss_none_pct: 0.0,
+            sigma_n: sigma,
+            change_pct: 100.0 * (sigma / none - 1.0),
+            contact_loss_pct: if sigma.is_finite() { 0.0 } else { f64::NAN },
+            torque_max_nm: 150.0,
+            verdict,
+            sigma_relearned_n: f64::NAN,
+            relearned_change_pct: f64::NAN,
+            error: error.map(String::from),
+        }
+    }
+
+    #[test]
+    fn heldout_csv_has_the_columns_and_says_each_verdict() {
+        let maps = LineMaps::try_new(0.0, 1.0, vec![199.0, 201.0], vec![vec![0.0; 3]; 2]).unwrap();
+        let study = HeldoutStudy {
+            learned: Arc::new(LearnedMaps {
+                maps: Arc::new(maps),
+                trips: vec![],
+            }),
+            rows: vec![
+                row("speed 190 km/h", 8.0, 2.0, Verdict::Ok, None),
+                row("k_eq ×1.1", 8.0, 5.0, Verdict::Ok, None),
+                row("wear 0.5 mm", 8.0, 2.0, Verdict::Growing, None),
+                row(
+                    "speed 195 → 205 km/h, varying",
+                    8.0,
+                    f64::NAN,
+                    Verdict::Diverged,
+                    Some("stopped at 400 m, x"),
+                ),
+            ],
+        };
+        let csv = heldout_csv(&study);
+        let lines: Vec<&str> = csv.lines().collect();
+        assert_eq!(
+            lines[0],
+            "condition,noise_seed,sigma_none_n,contact_loss_none_pct,sigma_n,change_pct,contact_loss_pct,torque_max_nm,verdict,meets_goal,not_worse_than_none,sigma_relearned_n,relearned_change_pct,error"
+        );
+        assert_eq!(lines.len(), 5);
+        assert_eq!(
+            lines[1],
+            "speed 190 km/h,1042,8.000,0.000,2.000,-75.000,0.000,150.000,ok,true,true,nan,nan,"
+        );
+        // −37.5 %: not the goal, but not worse than no control.
+        assert!(
+            lines[2].ends_with(",ok,false,true,nan,nan,"),
+            "{}",
+            lines[2]
+        );
+        // A σ that is not a valid measurement never meets the goal.
+        assert!(lines[3].contains(",growing,false,"), "{}", lines[3]);
+        // A failed trip: NaN figures, its verdict, its message quoted (it holds a comma).
+        assert_eq!(
+            lines[4],
+            "\"speed 195 → 205 km/h, varying\",1042,8.000,0.000,nan,nan,nan,150.000,diverged,false,false,nan,nan,\"stopped at 400 m, x\""
+        );
+    }
 }
