@@ -171,6 +171,11 @@ pub struct CaseResult {
     pub wall_s: f64,
     /// The run, for a case that recorded its full trace (not written; `None` when read back).
     pub run: Option<Box<RunOutput>>,
+    /// For a controller that learned over trips before the run: the σ (20 Hz, simulated force)
+    /// of the best learning trip of each speed band it learned, lowest and highest over the
+    /// bands, N: the learning-trip figure beside the run's held-out σ (not written; `None` for
+    /// the other controllers and when read back).
+    pub learning_best_std_n: Option<(f64, f64)>,
 }
 
 /// The columns of `results.csv`, in order (units in the names: `_n` newton, `_ms`
@@ -248,6 +253,7 @@ impl CaseResult {
             reason,
             wall_s: 0.0,
             run: None,
+            learning_best_std_n: None,
         }
     }
 
@@ -283,6 +289,15 @@ impl CaseResult {
             reason,
             wall_s: out.wall_s,
             run: None,
+            learning_best_std_n: out.learned.as_ref().and_then(|l| {
+                let best: Vec<f64> = l.best_per_band().iter().map(|b| b.1).collect();
+                (!best.is_empty() && !l.trips.is_empty()).then(|| {
+                    (
+                        best.iter().copied().fold(f64::INFINITY, f64::min),
+                        best.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+                    )
+                })
+            }),
         };
         CaseResult {
             run: (case.recording == Recording::Full).then(|| Box::new(out)),
@@ -379,6 +394,7 @@ impl CaseResult {
             reason: g(16).to_string(),
             wall_s: 0.0,
             run: None,
+            learning_best_std_n: None,
         })
     }
 

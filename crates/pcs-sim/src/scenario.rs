@@ -933,7 +933,7 @@ pub struct IlcConfig {
     /// Half-power half-width of the narrow-band feedback, Hz, in (0, feedback_hz].
     pub feedback_bandwidth_hz: f64,
     /// Phase of the narrow-band feedback, degrees (absent: designed from the plant response and
-    /// the delays so that the loop lags a quarter period at `feedback_hz`).
+    /// the delays so that the loop gain is real and positive at `feedback_hz`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub feedback_phase_deg: Option<f64>,
     /// Learning gain γ per trip, dimensionless, in (0, 2].

@@ -389,11 +389,13 @@ pub const SECTIONS: &[(&str, &str)] = &[
     (
         "control.ilc",
         "How controller = \"repetitive\" learns, and trip-to-trip learning (beyond the paper: \
-         docs/beyond.md). With learning set to \"trips\" a map of the torque along the whole line \
-         is played ahead of the actuator delay and updated after each of `trips` learning trips \
-         over the same line from the whole recorded error (zero-phase, through the inverse plant \
-         response and the filter Q); then the measured run is made. \"online\" uses \
-         [control.repetitive] within the run.",
+         docs/beyond.md). With learning set to \"trips\" maps of the torque along the whole line, \
+         one per speed band around the run's speed (speed_step_kmh), are each learned over \
+         `trips` learning trips over the same line, updated after each trip from the whole \
+         recorded error (zero-phase, through the inverse plant response and the filter Q) and \
+         played ahead of the actuator delay; then the run is made at its own speed, between the \
+         bands, playing their interpolation: a trip the controller never learned from. \
+         \"online\" uses [control.repetitive] within the run.",
     ),
     ("output", "Outputs."),
 ];

@@ -39,8 +39,8 @@ pub struct BeyondArgs {
     /// Actuator torque limit for every controller, N m (`control.torque_limit_nm`).
     #[arg(long = "torque-limit-nm", default_value_t = 200.0)]
     pub torque_limit_nm: f64,
-    /// Learning trips per speed band (default: the scenario's `control.ilc.trips`); the
-    /// re-learned figures (learning curve, robustness) use the same number.
+    /// Learning trips per speed band of the named controller (default: the scenario's
+    /// `control.ilc.trips`) and of the single-map learning-trip figures (default 8).
     #[arg(long)]
     pub trips: Option<u32>,
     /// Runs of the Nelder–Mead PID search per delay case (quick: 16).
@@ -107,6 +107,7 @@ fn run_named(
     tuned: Gains,
     rep: &RepetitiveSettings,
     ilc: &IlcSettings,
+    trips: u32,
     recording: Recording,
 ) -> Result<RunOutput, SimError> {
     match name {
@@ -118,7 +119,7 @@ fn run_named(
             let mut s = s.clone();
             s.control.controller = ControllerKind::Repetitive;
             s.control.ilc.learning = pcs_sim::scenario::RepetitiveLearning::Trips;
-            s.control.ilc.trips = ilc.trips;
+            s.control.ilc.trips = trips;
             let models = run::Models {
                 frequency_response: Some(ilc.response.clone()),
                 ..run::Models::default()
@@ -201,15 +202,19 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
     }
     write(&out.join("response.csv"), &csv)?;
     let rep = RepetitiveSettings::with_response(resp.clone());
+    // The single-map setting (one map at the run's own speed, the earlier settings) for the
+    // learning-trip figures (learning curve, re-learned robustness): 8 trips unless given.
     let mut ilc = IlcSettings::with_response(resp.clone());
-    ilc.trips = args.trips.unwrap_or(base.control.ilc.trips);
+    ilc.trips = args.trips.unwrap_or(8);
+    // The named controller's learning trips per band (the held-out runs).
+    let trips = args.trips.unwrap_or(base.control.ilc.trips);
     eprintln!(
         "beyond: plant response measured at {} frequencies",
         resp.len()
     );
 
     // 1b. The headline: held-out trips with maps learned once on the nominal line.
-    let hb = heldout_base(&base, ilc.trips);
+    let hb = heldout_base(&base, trips);
     let mut conds = heldout::conditions(&hb, HELDOUT_FLEET_UNITS);
     if quick {
         conds = quick_conditions(conds);
@@ -247,9 +252,10 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
     }
     let budget = if quick { 16 } else { args.pid_budget };
     eprintln!(
-        "beyond: {} delay cases, line of {} spans, PID budget {budget} runs per case, ILC {} learning trips",
+        "beyond: {} delay cases, line of {} spans, PID budget {budget} runs per case, ILC {} learning trips per band (single-map figures: {})",
         cases.len(),
         base.catenary.spans,
+        trips,
         ilc.trips
     );
     let results: Vec<(Vec<Row>, tuning::TunedPid)> = cases
@@ -274,6 +280,7 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
                         tuned.gains,
                         &rep,
                         &ilc,
+                        trips,
                         Recording::Minimal,
                     );
                     row(mode, d, c, &r)
@@ -364,10 +371,15 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
     // of another controller counts as beaten)?
     let mut beaten = 0usize;
     let mut not_beaten: Vec<String> = Vec::new();
+    let mut ilc_not_ok: Vec<String> = Vec::new();
     for (rows, _) in &results {
         let Some(il) = rows.iter().find(|r| r.controller == "ilc") else {
             continue;
         };
+        if il.status != "ok" {
+            ilc_not_ok.push(format!("{} {} ms ({})", il.mode, il.delay_ms, il.status));
+            continue;
+        }
         for r in rows.iter().filter(|r| r.controller != "ilc") {
             let ok = il.status == "ok"
                 && il.loss_pct == 0.0
@@ -396,7 +408,16 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
         .map(|&c| {
             (
                 c,
-                run_named(&s22f, cat.clone(), c, tuned22, &rep, &ilc, Recording::Full),
+                run_named(
+                    &s22f,
+                    cat.clone(),
+                    c,
+                    tuned22,
+                    &rep,
+                    &ilc,
+                    trips,
+                    Recording::Full,
+                ),
             )
         })
         .collect();
@@ -533,8 +554,9 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
     md.push_str(&held_md);
     let _ = writeln!(
         md,
-        "Default paper plant and line (multibody, hinge torque, hu2025-case2, {} spans, 200 km/h, f0 = 108.8 N), torque limit {limit} N m on every controller; ILC: {} learning trips, γ = {}, Q flat {}–{} Hz, zero from {} Hz (`pcsim beyond{}`).\n",
+        "Default paper plant and line (multibody, hinge torque, hu2025-case2, {} spans, 200 km/h, f0 = 108.8 N), torque limit {limit} N m on every controller; ilc: the named controller, {} learning trips per speed band with the scenario's [control.ilc] settings; the single-map learning-trip figures below: {} learning trips, γ = {}, Q flat {}–{} Hz, zero from {} Hz (`pcsim beyond{}`).\n",
         base.catenary.spans,
+        trips,
         ilc.trips,
         ilc.learning_gain,
         ilc.low_cut_hz,
@@ -544,7 +566,17 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
     );
     let _ = writeln!(
         md,
-        "ILC beats the other controller in {beaten} of {} (case, controller) pairs{}.\n",
+        "## Delay sweep (the ilc column: held-out runs, learned in bands around the run's speed)\n\nThe ILC's held-out run is ok in {} of {} delay cases{}. Where it is ok it beats the other controller in {beaten} of {} (case, controller) pairs{}.\n",
+        results.len() - ilc_not_ok.len(),
+        results.len(),
+        if ilc_not_ok.is_empty() {
+            String::new()
+        } else {
+            format!(
+                "; not ok (σ not a valid measurement): {}",
+                ilc_not_ok.join(", ")
+            )
+        },
         beaten + not_beaten.len(),
         if not_beaten.is_empty() {
             String::new()
@@ -583,7 +615,7 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
         }
         let _ = writeln!(md);
     }
-    let _ = writeln!(md, "## ILC learning curve at 20 + 20 ms\n\nThe last row is the measured trip (the best learning trip's map).\n\n| trip | σ N | reduction % | max torque N m | safeguard | best trip | next γ |\n|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "## Learning curve at 20 + 20 ms: learning-trip figures, not held out\n\nOne map learned at the run's own speed and noise (the single-map setting with the earlier settings: γ 0.5, Q with a 16–19 Hz notch); the last row replays the best learning trip's map on the same trip, so it is a learning-trip figure.\n\n| trip | σ N | reduction % | max torque N m | safeguard | best trip | next γ |\n|---|---|---|---|---|---|---|");
     for t in &lc.trips {
         if let Ok(o) = &t.run {
             let (a, b, g) = match &t.update {
@@ -604,7 +636,7 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
             );
         }
     }
-    let _ = writeln!(md, "\n## Robustness at 20 + 20 ms (no retuning)\n");
+    let _ = writeln!(md, "\n## Re-learned on each changed plant at 20 + 20 ms: learning-trip figures, not held out\n\nThe single-map setting learned afresh on each plant (the response of the nominal plant, no retuning); what re-learning recovers, not what a learned controller holds (that is the held-out table above).\n");
     let _ = writeln!(md, "| case | σ none N (loss %) | σ ilc N (loss %) | reduction % | max torque N m | trips to −50 % | max |Q(1 − γΔ)| | flagged bands Hz | safeguard |\n|---|---|---|---|---|---|---|---|---|");
     for r in &rob {
         let _ = writeln!(

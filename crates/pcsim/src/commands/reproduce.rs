@@ -555,10 +555,10 @@ fn beyond_section(st: &Study, long: &LongLine) -> Vec<Block> {
     let c = s.catenary_values();
     let period = tuning::lcm_m(c.span_m, c.joint_spacing_m);
     v.push(Block::Paragraph(format!(
-        "Not part of the paper and not used by any claim (docs/beyond.md). The repetitive controller (control.controller = \"repetitive\", here with control.ilc.learning = \"{}\"{}) holds a map of the torque along the whole line, indexed by the train's position, and plays it ahead of the actuator delay; after each of {} learning trips over the same line it updates the map offline from the whole recorded error (zero-phase: through the inverse of the plant's torque → force response, γ = {} per trip, Q flat {}–{} Hz, zero from {} Hz and over {:?} Hz, phase guard {}°, safeguard {}: a trip worse than the best by more than {} % or with more loss of contact is rejected, the best map restored and γ halved), then the measured run is made (with the safeguard: with the best learning trip's map). The response is identified once in this run ({} frequencies, up to {} Hz, sines of 20 N m). It is a column of Tables 2–4 and results.csv and a dashed curve in Fig. 8 and is added to Figs. 13–14, with the same plant, line, delays and (absent) torque limit as the paper's controllers.",
+        "Not part of the paper and not used by any claim (docs/beyond.md). The repetitive controller (control.controller = \"repetitive\", here with control.ilc.learning = \"{}\"{}) holds maps of the torque along the whole line, indexed by the train's position, one per speed band, and plays them ahead of the actuator delay, interpolated at the run's speed; in each band, after each of {} learning trips over the same line it updates the map offline from the whole recorded error (zero-phase: through the inverse of the plant's torque → force response, γ = {} per trip, Q flat {}–{} Hz, zero from {} Hz and over {:?} Hz, phase guard {}°, safeguard {}: a trip worse than the best by more than {} % or with more loss of contact is rejected, the best map restored and γ halved), then the run itself is made: a held-out trip, at a speed between the bands (control.ilc.speed_step_kmh = {} km/h apart, never at a learned speed) and with its own sensor-noise seed. The tables and figures use the held-out run's σ; the table below puts the best learning trips beside it. The response is identified once in this run ({} frequencies, up to {} Hz, sines of 20 N m). It is a column of Tables 2–4 and results.csv and a dashed curve in Fig. 8 and is added to Figs. 13–14, with the same plant, line, delays and (absent) torque limit as the paper's controllers.",
         s.control.ilc.learning.name(),
         if s.control.ilc.learning == pcs_sim::scenario::RepetitiveLearning::Trips { ": trip-to-trip iterative learning control" } else { "" },
-        s.control.ilc.trips, s.control.ilc.trip_gain, s.control.ilc.low_cut_hz, s.control.ilc.pass_hz, s.control.ilc.stop_hz, s.control.ilc.notches_hz, s.control.ilc.phase_guard_deg, if s.control.ilc.safeguard { "on" } else { "off" }, 100.0 * s.control.ilc.safeguard_tolerance,
+        s.control.ilc.trips, s.control.ilc.trip_gain, s.control.ilc.low_cut_hz, s.control.ilc.pass_hz, s.control.ilc.stop_hz, s.control.ilc.notches_hz, s.control.ilc.phase_guard_deg, if s.control.ilc.safeguard { "on" } else { "off" }, 100.0 * s.control.ilc.safeguard_tolerance, s.control.ilc.speed_step_kmh,
         st.models.frequency_response.as_ref().map_or(0, |x| x.len()),
         st.models.frequency_response.as_ref().and_then(|x| x.last()).map_or(0.0, |p| p.freq_hz),
     )));
@@ -585,6 +585,34 @@ fn beyond_section(st: &Study, long: &LongLine) -> Vec<Block> {
             if vals.is_empty() { format!("n/a (none of its {} runs is ok)", all.len()) } else { format!("{lo:.3}–{hi:.3} N over the {} of its {} runs whose verdict is ok", vals.len(), all.len()) }
         }
     )));
+    let mut lt = Table::new([
+        "delay (sensor + actuator, ms)",
+        "held-out run σ (N)",
+        "verdict",
+        "best learning trip σ per band (N)",
+    ]);
+    let rows = std::iter::once((M::None, 0.0)).chain(
+        st.repetitive_delays_ms
+            .iter()
+            .filter(|&&d| d > 0.0)
+            .map(|&d| (M::Both, d)),
+    );
+    for (m, d) in rows {
+        if let Some(r) = st.get(K::Repetitive, m, d) {
+            lt.push([
+                format!("{d} + {d}"),
+                fmt3(r.std_n),
+                r.verdict.name().to_string(),
+                r.learning_best_std_n.map_or("–".into(), |(lo, hi)| {
+                    format!("{}–{}", fmt3(lo), fmt3(hi))
+                }),
+            ]);
+        }
+    }
+    v.push(Block::table(
+        lt,
+        Some("The repetitive controller's held-out runs beside its learning trips (simulated force; a learning trip is judged by the measured force)"),
+    ));
     let cell = |r: &(Verdict, f64, f64, f64)| -> [String; 3] {
         match r {
             (v, sd, loss, tq) if v.is_ok() => [fmt3(*sd), format!("{loss:.2}"), format!("{tq:.1}")],
