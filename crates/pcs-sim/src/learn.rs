@@ -474,7 +474,7 @@ pub fn learn_line_profile(
                 let out = run_plant(
                     &sj,
                     &plant,
-                    Box::new(SharedIlc(shared.clone())),
+                    &mut SharedIlc(shared.clone()),
                     Recording::Minimal,
                 )?;
                 let e = shared

@@ -695,12 +695,7 @@ pub fn irregularity_response(
     s.control.torque_limit_nm = None;
     s.control.sensor_noise_n = 0.0;
     let plant = build::plant(&s, catenary.clone())?;
-    let base = run_plant(
-        &s,
-        &plant,
-        Box::new(pcs_control::NoControl),
-        Recording::Minimal,
-    )?;
+    let base = run_plant(&s, &plant, &mut pcs_control::NoControl, Recording::Minimal)?;
     let (w0, w1) = s.stats_window_m();
     let v = s.speed_m_per_s();
     let p = catenary.params();
@@ -715,12 +710,7 @@ pub fn irregularity_response(
                 p.irregularity_seed,
             )?);
             let pl = build::plant(&s, cat)?;
-            let r = run_plant(
-                &s,
-                &pl,
-                Box::new(pcs_control::NoControl),
-                Recording::Minimal,
-            )?;
+            let r = run_plant(&s, &pl, &mut pcs_control::NoControl, Recording::Minimal)?;
             let waves = ((w1 - w0) / lambda).floor().max(1.0);
             let x_end = w0 + waves * lambda;
             let (mut a, mut b, mut n) = (0.0, 0.0, 0usize);

@@ -79,6 +79,7 @@ fn sweep_row(c: ControllerKind, mode: DelayMode, d: f64, v: Result<f64, Verdict>
         },
         wall_s: 0.0,
         run: None,
+        learning_best_std_n: None,
     }
 }
 
