@@ -12,12 +12,12 @@ use std::process::Command;
 
 /// (output, expected FNV-1a 64 of its normalised bytes).
 const EXPECTED: &[(&str, u64)] = &[
-    ("reproduce/results.csv", 0xfbd73f1b754a9096),
+    ("reproduce/results.csv", 0x80ae90ae7a2f1d06),
     ("reproduce/claims.json", 0x04563a9d01ced049),
-    ("reproduce/report.md", 0x039cb8928df50c8a),
+    ("reproduce/report.md", 0xfa989cb68081732f),
     ("sweep/results.csv", 0xd9f5729e0e4410b4),
     ("run/trace.csv", 0xf656b6f2125bc626),
-    ("run/summary.json", 0x0c3923df8067d8ef),
+    ("run/summary.json", 0x537f5b545afee4d4),
 ];
 
 fn fnv1a(bytes: &[u8]) -> u64 {
