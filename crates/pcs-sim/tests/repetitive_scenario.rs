@@ -241,8 +241,8 @@ fn trip_learning_is_the_default_runs_learns_and_matches_the_direct_construction(
     let l = pcs_sim::learn::learn_for_run(&s, cat.clone(), &resp).unwrap();
     assert_eq!(&l, learned.as_ref());
     let plant = build::plant(&s, cat.clone()).unwrap();
-    let c = build::controller_with(&s, None, None, Some(&l.maps)).unwrap();
-    let d = run::run_plant(&s, &plant, c, Recording::Minimal).unwrap();
+    let mut c = build::controller_with(&s, None, None, Some(&l.maps)).unwrap();
+    let d = run::run_plant(&s, &plant, c.as_mut(), Recording::Minimal).unwrap();
     assert_eq!(a.stats.std_n.to_bits(), d.stats.std_n.to_bits());
 
     let mut none = s.clone();
@@ -355,8 +355,7 @@ fn safeguard_keeps_maps_that_measured_no_worse_than_no_control() {
         let best = trips
             .iter()
             .filter_map(|t| t.update.as_ref())
-            .filter(|u| u.best_trip.is_some())
-            .last()
+            .rfind(|u| u.best_trip.is_some())
             .and_then(|u| u.best_trip)
             .unwrap();
         assert!(trips[best].measured.std_n <= trips[0].measured.std_n);

@@ -100,6 +100,8 @@ fn verdict_of_error(e: &SimError) -> Verdict {
     }
 }
 
+// The controllers, the settings of both learning setups and the trips of the named one.
+#[allow(clippy::too_many_arguments)]
 fn run_named(
     s: &Scenario,
     cat: Arc<Catenary>,
