@@ -12,6 +12,7 @@
 pub mod mat;
 pub mod npz;
 pub mod tables;
+pub mod zip;
 
 use std::borrow::Cow;
 use std::fmt;
