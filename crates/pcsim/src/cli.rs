@@ -141,6 +141,9 @@ enum Command {
     Sweep(crate::commands::sweep::SweepArgs),
     /// Merge sweep shard directories into one results.csv.
     Merge(crate::commands::sweep::MergeArgs),
+    /// Write the plant (with its sensor and actuator delays) as an FMI 2.0 Co-Simulation FMU
+    /// for an external controller (docs/fmu.md).
+    Fmu(crate::commands::fmu::FmuArgs),
     /// Measure the speed figures (time loop, modes, controller updates) in one process.
     Bench(crate::commands::bench::BenchArgs),
     /// Write the fuzzy rule surfaces (ΔKp, ΔKi, ΔKd over E × EC) of the traditional and the
@@ -256,6 +259,7 @@ fn dispatch(cli: Cli) -> Result<(), CliError> {
         Command::Plot(a) => crate::commands::plot::plot(&a),
         Command::Sweep(a) => crate::commands::sweep::sweep(&a),
         Command::Merge(a) => crate::commands::sweep::merge(&a),
+        Command::Fmu(a) => crate::commands::fmu::fmu(&a),
         Command::Bench(args) => crate::commands::bench::bench(&args),
         Command::Surface { n, out } => cmd_surface(n, &out),
         Command::Scenario => {
