@@ -23,7 +23,7 @@ if [ ! -x "$venv/bin/python" ]; then
 fi
 py="$venv/bin/python"
 stamp="$venv/.pcsim-requirements"
-if [ -f "$stamp" ] && cmp -s "$stamp" "$req" && "$py" -c 'import numpy, scipy, pandas' 2>/dev/null; then
+if [ -f "$stamp" ] && cmp -s "$stamp" "$req" && "$py" -c 'import numpy, scipy, pandas, fmpy' 2>/dev/null; then
     echo "python-env: $venv is up to date" >&2
 else
     echo "python-env: installing $(grep -v '^#' "$req" | tr '\n' ' ')into $venv" >&2
