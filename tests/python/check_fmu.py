@@ -472,6 +472,34 @@ def main():
 
     case("the end of the line: the last step is discarded and fmi2Terminated set", end_of_line)
 
+    def step_cost():
+        # A measurement, printed, not judged (timings on a shared machine are noisy): the
+        # native time loop of `pcsim run` per sample against fmi2DoStep through fmpy.
+        d = os.path.join(tmp, "cost")
+        run_pcsim(pcsim, ["run", "--trace", "none", "--out", d])
+        sm = summary(d)
+        fmu = Fmu(default_fmu)
+        samples = round(fmu.stop / fmu.ts)
+        sps = round(fmu.ts / sm["scenario"]["solver"]["dt_s"])
+        native_us = 1e6 * sm["wall_s"] / (sm["steps"] / sps)
+        log = Log()
+        costs = []
+        for _ in range(3):
+            s = fmu.slave("cost", log)
+            t0 = time.perf_counter()
+            for k in range(samples):
+                s.doStep(currentCommunicationPoint=k * fmu.ts, communicationStepSize=fmu.ts)
+            costs.append(1e6 * (time.perf_counter() - t0) / samples)
+            s.terminate()
+            s.freeInstance()
+        print(
+            f"      native time loop {native_us:.2f} µs per sample (pcsim run, default "
+            f"scenario); fmi2DoStep(Ts) via fmpy {min(costs):.2f}-{max(costs):.2f} µs per "
+            f"sample over {samples} samples, 3 runs"
+        )
+
+    case("co-simulation step cost against the native run (measured, not judged)", step_cost)
+
     print(f"{passed} passed, {failed} failed")
     return 1 if failed else 0
 
