@@ -947,3 +947,81 @@ mod tests {
         assert_eq!(p("file:///bad%zz"), None);
     }
 }
+
+#[cfg(test)]
+mod c_tests {
+    use super::*;
+
+    #[test]
+    fn a_null_component_is_an_error_never_a_crash() {
+        let n = std::ptr::null_mut();
+        assert_eq!(fmi2EnterInitializationMode(n), ERROR);
+        assert_eq!(fmi2DoStep(n, 0.0, 1e-3, 1), ERROR);
+        assert_eq!(fmi2Reset(n), ERROR);
+        assert_eq!(fmi2SetFMUstate(n, n), ERROR);
+        assert_eq!(fmi2EnterEventMode(n), ERROR);
+        let mut x = 0.0;
+        let r = 1u32;
+        // SAFETY: valid arrays of one element.
+        assert_eq!(unsafe { fmi2GetReal(n, &r, 1, &mut x) }, ERROR);
+        // SAFETY: null is allowed.
+        unsafe { fmi2FreeInstance(n) };
+    }
+
+    #[test]
+    fn instantiate_refuses_a_wrong_guid_and_model_exchange() {
+        let name = c"x";
+        let guid = CString::new(model::guid()).unwrap();
+        // SAFETY: valid strings, no callbacks.
+        unsafe {
+            let c = fmi2Instantiate(
+                name.as_ptr(),
+                1,
+                c"{0}".as_ptr(),
+                c"file:///nowhere".as_ptr(),
+                std::ptr::null(),
+                0,
+                0,
+            );
+            assert!(c.is_null());
+            let c = fmi2Instantiate(
+                name.as_ptr(),
+                0,
+                guid.as_ptr(),
+                c"file:///nowhere".as_ptr(),
+                std::ptr::null(),
+                0,
+                0,
+            );
+            assert!(c.is_null());
+        }
+    }
+
+    #[test]
+    fn a_panic_becomes_fatal_and_stays_inside() {
+        let mut comp = Box::new(Component_ {
+            magic: MAGIC,
+            inst: test_instance(),
+            name: CString::new("p").unwrap(),
+            logger: None,
+            env: std::ptr::null_mut(),
+            logging_on: false,
+            states: HashSet::new(),
+        });
+        let c = &mut *comp as *mut Component_ as Component;
+        let s = guard(c, "test", |_| panic!("boom"));
+        assert_eq!(s, FATAL);
+    }
+
+    /// An instance on the default scenario written to a temporary resources folder.
+    fn test_instance() -> Instance {
+        let dir = std::env::temp_dir().join(format!("pcsim-fmu-ffi-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(
+            dir.join(model::SCENARIO_FILE),
+            pcs_sim::scenario::Scenario::default().to_commented_toml(),
+        )
+        .unwrap();
+        Instance::new("p", Some(dir)).unwrap()
+    }
+}
