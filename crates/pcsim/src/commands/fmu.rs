@@ -59,7 +59,7 @@ fn find_binary(given: Option<&Path>) -> Result<PathBuf, CliError> {
 /// Writes the FMU.
 pub fn fmu(a: &FmuArgs) -> Result<(), CliError> {
     let s = a.scenario.load()?;
-    if !a.out.extension().is_some_and(|e| e == "fmu") {
+    if a.out.extension() != Some(std::ffi::OsStr::new("fmu")) {
         return Err(CliError::Input(format!(
             "--out {}: an FMU file name ends in .fmu",
             a.out.display()
