@@ -148,8 +148,8 @@ fn guard(c: Component, call: &str, body: impl FnOnce(&mut Component_) -> Status)
     let Some(comp) = (unsafe { component(c) }) else {
         return ERROR;
     };
-    let (logger, env, name) = (comp.logger, comp.env, comp.name.clone());
-    match catch_unwind(AssertUnwindSafe(|| body(comp))) {
+    // Nothing is allocated on the way in or out: a step and its getters stay allocation-free.
+    match catch_unwind(AssertUnwindSafe(|| body(&mut *comp))) {
         Ok(s) => s,
         Err(p) => {
             let what = p
@@ -157,10 +157,7 @@ fn guard(c: Component, call: &str, body: impl FnOnce(&mut Component_) -> Status)
                 .map(|s| s.to_string())
                 .or_else(|| p.downcast_ref::<String>().cloned())
                 .unwrap_or_else(|| "unknown panic".into());
-            log_to(
-                logger,
-                env,
-                &name,
+            comp.log(
                 FATAL,
                 "logStatusError",
                 &format!("{call}: internal error ({what}); the instance must be freed"),
