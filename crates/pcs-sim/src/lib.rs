@@ -15,6 +15,7 @@ pub mod heldout;
 pub mod identify;
 pub mod learn;
 pub mod metrics;
+pub mod readings;
 pub mod run;
 pub mod scenario;
 pub mod session;

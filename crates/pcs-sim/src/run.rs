@@ -2,7 +2,7 @@
 
 use crate::build;
 use crate::metrics::{self, ContactStats};
-use crate::scenario::Scenario;
+use crate::scenario::{DelayStart, Scenario};
 use crate::session::{self, LoopConfig, Observer, Session, StepView};
 use crate::verdict::{self, Assessment, Limits, Verdict};
 use crate::SimError;
@@ -142,6 +142,10 @@ pub fn loop_config(s: &Scenario) -> LoopConfig {
         noise_n: s.control.sensor_noise_n,
         noise_seed: s.control.noise_seed,
         anti_alias_hz: s.control.anti_alias_hz,
+        sensor_line_start_n: match s.control.delay_start.unwrap_or_default() {
+            DelayStart::Static => 0.0,
+            DelayStart::Zero => -s.target_force_n(),
+        },
         dt_s: s.dt_s(),
     }
 }
@@ -208,6 +212,24 @@ impl Models {
             step_response: Some(step?),
             frequency_response: Some(freq?),
             line_maps: None,
+        })
+    }
+
+    /// The DMC step response of the plant of `s` alone (as [`Models::identify`], without the
+    /// repetitive controller's frequency response): for studies without the repetitive
+    /// controller.
+    pub fn identify_step_response(
+        s: &Scenario,
+        catenary: Arc<Catenary>,
+    ) -> Result<Models, SimError> {
+        let mut sd = s.clone();
+        sd.control.controller = crate::scenario::ControllerKind::DmcFuzzyPid;
+        sd.control.sensor_delay_ms = 0.0;
+        sd.control.actuator_delay_ms = 0.0;
+        let plant = build::plant(&sd, catenary)?;
+        Ok(Models {
+            step_response: Some(crate::identify::step_response(&sd, &plant)?),
+            frequency_response: None,
         })
     }
 }

@@ -615,6 +615,10 @@ pub struct ControlConfig {
     /// Cutoff of the sensor's anti-alias low-pass, Hz (absent: off).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub anti_alias_hz: Option<f64>,
+    /// What the sensor delay line holds before its first measurement arrives (absent: the
+    /// static state, [`DelayStart::Static`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub delay_start: Option<DelayStart>,
     /// `[control.fuzzy]`.
     pub fuzzy: FuzzyConfig,
     /// `[control.dmc]`.
@@ -644,10 +648,38 @@ impl Default for ControlConfig {
             sensor_noise_n: 0.0,
             noise_seed: 1,
             anti_alias_hz: None,
+            delay_start: None,
             fuzzy: FuzzyConfig::default(),
             dmc: DmcConfig::default(),
             repetitive: RepetitiveConfig::default(),
             ilc: IlcConfig::default(),
+        }
+    }
+}
+
+/// What the delay lines hold at the start of a run (`control.delay_start`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DelayStart {
+    /// The static state: the sensor line holds the static force (error 0), the actuator line
+    /// torque 0, as if the loop had been running at rest before the start.
+    #[default]
+    Static,
+    /// Zero signals, as a Simulink Transport Delay starts by default: until the first
+    /// measurement leaves the sensor line, the controller sees a measured force of 0 N (an
+    /// error of −f0); the actuator line holds torque 0 either way.
+    Zero,
+}
+
+impl DelayStart {
+    /// Every choice, in documentation order.
+    pub const ALL: [DelayStart; 2] = [DelayStart::Static, DelayStart::Zero];
+
+    /// The name used in scenario files.
+    pub fn name(self) -> &'static str {
+        match self {
+            DelayStart::Static => "static",
+            DelayStart::Zero => "zero",
         }
     }
 }
@@ -1245,7 +1277,7 @@ impl Scenario {
 }
 
 /// The serde (kebab-case) name of a unit enum variant.
-pub(crate) fn enum_name<T: serde::Serialize>(v: &T) -> String {
+pub fn enum_name<T: serde::Serialize>(v: &T) -> String {
     toml::Value::try_from(v)
         .ok()
         .and_then(|v| v.as_str().map(str::to_string))

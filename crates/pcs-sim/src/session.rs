@@ -22,7 +22,8 @@
 //! delay line (`τa/Ts` samples); its output, limited to the torque limit, is held over
 //! `[t_k, t_k+1)` (zero-order hold), optionally through a first-order actuator lag at the plant
 //! rate. Both delay lines are shift registers that are part of the state (Drake's
-//! `DiscreteTimeDelay`), filled with the static state: error 0 and torque 0.
+//! `DiscreteTimeDelay`), filled with the static state: error 0 and torque 0 (`control.delay_start = "zero"` fills
+//! the sensor line with the error of a measured force of 0 N, −f0, instead).
 //!
 //! Observers ([`Observer`]) see every controller sample (from [`drive`]) and every plant step
 //! (from [`Session::step`]); the run's trace and statistics are one
@@ -62,6 +63,9 @@ pub struct LoopConfig {
     pub noise_seed: u64,
     /// Cut-off of a 2nd-order Butterworth anti-alias filter before sampling, Hz.
     pub anti_alias_hz: Option<f64>,
+    /// The error the sensor delay line holds before its first measurement arrives, N (0: the
+    /// static state; −f0: a measured force of 0 N).
+    pub sensor_line_start_n: f64,
     /// Plant step, s.
     pub dt_s: f64,
 }
@@ -206,7 +210,7 @@ impl<P: Borrow<Plant>> Session<P> {
         };
         let shape = (p.catenary().modes(), cfg.sensor_delay, cfg.actuator_delay);
         let state = SessionState {
-            sensor: DelayLine::new(cfg.sensor_delay, 0.0),
+            sensor: DelayLine::new(cfg.sensor_delay, cfg.sensor_line_start_n),
             actuator: DelayLine::new(cfg.actuator_delay, 0.0),
             noise: SplitMix64::new(cfg.noise_seed),
             lag,

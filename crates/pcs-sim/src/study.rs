@@ -1,4 +1,4 @@
-//! The paper's whole study (issue 7): every controller against sensor, actuator and combined
+//! The paper's whole study: every controller against sensor, actuator and combined
 //! delays on the paper's plant, run in parallel in a deterministic order, and the paper's claims
 //! C1–C10 evaluated from the results.
 //!
@@ -11,7 +11,7 @@
 //! identified once ([`run::Models`]).
 //!
 //! Beyond the paper, the grid has a column for the repetitive controller
-//! ([`ControllerKind::Repetitive`], issue 8, `docs/beyond.md`); the claims C1–C10 are about the
+//! ([`ControllerKind::Repetitive`], `docs/beyond.md`); the claims C1–C10 are about the
 //! paper's controllers only ([`PAPER_CONTROLLERS`]).
 //!
 //! No I/O here: [`run_study`] returns the results and [`evaluate_claims`] the claims; the `pcsim
@@ -71,6 +71,8 @@ pub struct StudyGrid {
     pub delays_ms: Vec<f64>,
     /// Delays of the repetitive controller, ms.
     pub repetitive_delays_ms: Vec<f64>,
+    /// Whether the repetitive controller runs at all (its 0 ms run included).
+    pub repetitive: bool,
 }
 
 impl StudyGrid {
@@ -79,6 +81,7 @@ impl StudyGrid {
         StudyGrid {
             delays_ms: FULL_DELAYS_MS.to_vec(),
             repetitive_delays_ms: FULL_DELAYS_MS.to_vec(),
+            repetitive: true,
         }
     }
 
@@ -89,6 +92,7 @@ impl StudyGrid {
         StudyGrid {
             delays_ms: FULL_DELAYS_MS.to_vec(),
             repetitive_delays_ms: QUICK_DELAYS_MS.to_vec(),
+            repetitive: true,
         }
     }
 
@@ -97,6 +101,17 @@ impl StudyGrid {
         StudyGrid {
             delays_ms: delays_ms.to_vec(),
             repetitive_delays_ms: delays_ms.to_vec(),
+            repetitive: true,
+        }
+    }
+
+    /// The paper's controllers alone on [`FULL_DELAYS_MS`] (the claims' grid), no repetitive
+    /// controller.
+    pub fn paper() -> StudyGrid {
+        StudyGrid {
+            delays_ms: FULL_DELAYS_MS.to_vec(),
+            repetitive_delays_ms: Vec::new(),
+            repetitive: false,
         }
     }
 }
@@ -161,6 +176,9 @@ pub fn cases(base: &Scenario, grid: &StudyGrid) -> Vec<Case> {
         v.push(case.recording(rec));
     };
     for &c in &STUDY_CONTROLLERS {
+        if c == ControllerKind::Repetitive && !grid.repetitive {
+            continue;
+        }
         push(&mut v, c, DelayMode::None, 0.0);
         if c == ControllerKind::None {
             continue;
@@ -348,10 +366,6 @@ pub fn run_study(
     let t0 = Instant::now();
     let catenary: Arc<Catenary> = build::catenary(base)?;
     let catenary_wall_s = t0.elapsed().as_secs_f64();
-    let mut list = cases(base, grid);
-    list.push(zero_gain_case(base, list.len()));
-    let total = list.len();
-    let done = AtomicUsize::new(0);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(jobs)
         .build()
@@ -362,16 +376,45 @@ pub fn run_study(
                 &format!("a thread pool could not be built: {e}"),
             )
         })?;
-    let t1 = Instant::now();
     // One identification of the plant serves every DMC case (the models of different loop
     // delays differ only by their leading zeros, `StepResponse::with_delay`) and every
     // repetitive case (its frequency response does not depend on the delays).
-    let models = pool.install(|| Models::identify(base, catenary.clone()))?;
+    let t1 = Instant::now();
+    let models = pool.install(|| {
+        if grid.repetitive {
+            Models::identify(base, catenary.clone())
+        } else {
+            Models::identify_step_response(base, catenary.clone())
+        }
+    })?;
+    let mut study = pool.install(|| run_study_on(base, grid, catenary, models, progress))?;
+    study.catenary_wall_s = catenary_wall_s;
+    study.runs_wall_s = t1.elapsed().as_secs_f64();
+    Ok(study)
+}
+
+/// Runs the study on `base` over `grid` on a catenary already built for `base` (its line and
+/// numerics) and the plant models already identified for it, on the current rayon pool (call it
+/// inside `pool.install`): every case of [`cases`] and the zero-gain verification, results in
+/// case order. `catenary_wall_s` of the result is 0 and `runs_wall_s` the time of the runs.
+pub fn run_study_on(
+    base: &Scenario,
+    grid: &StudyGrid,
+    catenary: Arc<Catenary>,
+    models: Models,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<Study, SimError> {
+    base.validate()?;
+    let mut list = cases(base, grid);
+    list.push(zero_gain_case(base, list.len()));
+    let total = list.len();
+    let done = AtomicUsize::new(0);
+    let t1 = Instant::now();
     let model = models
         .step_response
         .clone()
         .ok_or_else(|| SimError::field("study", "no step response", "identified"))?;
-    let mut results: Vec<CaseResult> = pool.install(|| {
+    let mut results: Vec<CaseResult> = {
         list.par_iter()
             .map(|case| {
                 let row = match &case.scenario {
@@ -386,7 +429,7 @@ pub fn run_study(
                 row
             })
             .collect()
-    });
+    };
     let verification = results
         .pop()
         .ok_or_else(|| SimError::field("study", "no verification run", "run"))?;
@@ -413,7 +456,7 @@ pub fn run_study(
         modes: catenary.modes(),
         catenary,
         models,
-        catenary_wall_s,
+        catenary_wall_s: 0.0,
         runs_wall_s,
     })
 }

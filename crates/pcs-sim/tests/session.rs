@@ -249,3 +249,49 @@ fn drive_calls_the_observer_per_sample_and_per_step() {
     let n = session.end_step() as usize;
     assert_eq!(o.0.iter().filter(|&&c| c == 'p').count(), n);
 }
+
+/// `control.delay_start = "zero"`: until the first measurement leaves the sensor delay line
+/// the controller sees a measured force of 0 N (error −f0), then the same sampled, delayed
+/// error as with the static start; without a sensor delay the two starts are the same run.
+#[test]
+fn a_zero_delay_line_start_shows_an_error_of_minus_f0_until_the_line_fills() {
+    let s = small(&[
+        ("control.sensor_delay_ms", "4"),
+        ("control.delay_start", "zero"),
+    ]);
+    let plant = build::plant(&s, build::catenary(&s).unwrap()).unwrap();
+    let mut session = Session::new(&plant, run::loop_config(&s)).unwrap();
+    let f0 = s.target_force_n();
+    let mut at_sample = Vec::new();
+    let mut rec = Forces::default();
+    for k in 0..50 {
+        let input = session.observe();
+        at_sample.push(session.plant_state().force_n);
+        if k >= 4 {
+            assert_eq!(input.error_n, at_sample[k - 4] - f0, "sample {k}");
+        } else {
+            assert_eq!(input.error_n, -f0, "sample {k}: a measured force of 0 N");
+        }
+        session.step(0.0, &mut rec).unwrap();
+    }
+    // Actuator delay only: the zero start changes nothing.
+    let base = small(&[
+        ("control.controller", "pid"),
+        ("control.gain_scale", "0.3"),
+        ("control.actuator_delay_ms", "3"),
+    ]);
+    let mut zero = base.clone();
+    zero.control.delay_start = Some(pcs_sim::scenario::DelayStart::Zero);
+    let cat = build::catenary(&base).unwrap();
+    let a = run::run_on(&base, cat.clone(), Recording::Minimal).unwrap();
+    let b = run::run_on(&zero, cat.clone(), Recording::Minimal).unwrap();
+    assert_eq!(a.trace.contact_force_n, b.trace.contact_force_n);
+    // With a sensor delay the runs part.
+    let mut zs = zero.clone();
+    zs.control.sensor_delay_ms = 3.0;
+    let mut ss = base.clone();
+    ss.control.sensor_delay_ms = 3.0;
+    let c = run::run_on(&zs, cat.clone(), Recording::Minimal).unwrap();
+    let d = run::run_on(&ss, cat, Recording::Minimal).unwrap();
+    assert_ne!(c.trace.contact_force_n, d.trace.contact_force_n);
+}

@@ -130,6 +130,9 @@ enum Command {
     },
     /// The paper's whole study: figures, tables, claims and the report (docs/reproduce.md).
     Reproduce(crate::commands::reproduce::ReproduceArgs),
+    /// Which plant would make the paper's claims hold: the study over a grid of readings
+    /// (hypotheses about what the paper did not say).
+    Readings(crate::commands::readings::ReadingsArgs),
     /// Linear analysis: plant FRF, |S| per delay, margins, stability, predicted σ.
     Analyze(crate::commands::analyze::AnalyzeArgs),
     /// Beyond the paper: tuned-PID baselines, the repetitive controller, robustness
@@ -254,6 +257,7 @@ fn dispatch(cli: Cli) -> Result<(), CliError> {
         } => cmd_run(&scenario, &out, &trace),
         Command::Identify { scenario, out } => cmd_identify(&scenario, &out),
         Command::Reproduce(a) => crate::commands::reproduce::reproduce(&a),
+        Command::Readings(a) => crate::commands::readings::readings(&a),
         Command::Analyze(a) => crate::commands::analyze::analyze(&a),
         Command::Beyond(a) => crate::commands::beyond::beyond(&a),
         Command::Plot(a) => crate::commands::plot::plot(&a),

@@ -741,6 +741,16 @@ pub const FIELDS: &[Field] = &[
         "Cutoff of the sensor's anti-alias low-pass.", "> 0 and < 1/(2 solver.dt_s)",
         "no anti-alias filter",
         |s| (&s.control.anti_alias_hz).into(), None),
+    opt("control.delay_start", Ty::Choice(&["static", "zero"]), "", Range::Any,
+        "What the sensor delay line holds before its first measurement arrives: \"static\" the \
+         static force (error 0: the loop at rest before the start), \"zero\" a measured force of \
+         0 N (error -f0, as a Simulink Transport Delay starts). The actuator line starts at \
+         torque 0 either way.", "", "\"static\"",
+        |s| match s.control.delay_start {
+            Some(d) => d.name().into(),
+            None => Value::Absent,
+        },
+        Some(|_| "static".into())),
     // [control.fuzzy]
     req("control.fuzzy.rules", Ty::Choice(&["improved", "traditional", "custom"]), "", Range::Any,
         "Rule base: \"improved\" (paper Table 1), \"traditional\", or \"custom\" (the three \

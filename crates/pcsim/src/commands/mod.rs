@@ -5,5 +5,6 @@ pub mod bench;
 pub mod beyond;
 pub mod fmu;
 pub mod plot;
+pub mod readings;
 pub mod reproduce;
 pub mod sweep;

@@ -1,0 +1,472 @@
+//! Readings of the paper: which plant would make its claims hold.
+//!
+//! The paper gives no plant parameters. A *reading* is one documented hypothesis about what it
+//! did not say: where the control acts (`control.acts_on`), the units of its gains
+//! (`control.gain_scale`), the pantograph (`pantograph.preset`), how the delay lines start
+//! (`control.delay_start`: the static state, or zero signals as a Simulink Transport Delay
+//! starts) and the statistics window (steady running after the default lead-in, or the whole run
+//! from the pantograph's start as a simple script would take it). For every reading the paper's
+//! study is redone through the same code as `pcsim reproduce` ([`crate::study::run_study_on`],
+//! the paper's controllers, gains and full delay grid, no repetitive controller) and judged by
+//! the claims C1–C10 and by the distance to the paper's numbers.
+//!
+//! The catenary is built once (no reading changes the line) and the DMC step response is
+//! identified once per plant (pantograph and where the control acts). Results are deterministic
+//! and in reading order whatever the thread count.
+
+use crate::identify::StepResponse;
+use crate::run::Models;
+use crate::scenario::ControllerKind;
+use crate::scenario::{ActsOn, DelayStart, PantographPreset, Scenario};
+use crate::study::{self, Claim, DelayMode, Sigma, Study, StudyGrid, HEADLINE_DELAY_MS};
+use crate::{build, SimError};
+use pcs_model::catenary::Catenary;
+use std::sync::Arc;
+
+/// The statistics window of a reading.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Window {
+    /// The scenario's window (steady running after the lead-in spans).
+    Steady,
+    /// From the pantograph's start to the scenario's end of the window (`stats.skip_start_spans
+    /// = 0`): the start transient included.
+    Whole,
+}
+
+impl Window {
+    /// Both windows, in table order.
+    pub const ALL: [Window; 2] = [Window::Steady, Window::Whole];
+
+    /// The name in `readings.csv`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Window::Steady => "steady",
+            Window::Whole => "whole-run",
+        }
+    }
+}
+
+/// One hypothesis about what the paper did not say.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Reading {
+    /// Where the control acts.
+    pub acts_on: ActsOn,
+    /// Factor on every controller output (the units of the paper's gains).
+    pub gain_scale: f64,
+    /// The pantograph.
+    pub pantograph: PantographPreset,
+    /// What the delay lines hold at the start.
+    pub delay_start: DelayStart,
+    /// The statistics window.
+    pub window: Window,
+}
+
+/// The paper's numbers the readings are measured against: σ changes at 20 ms sensor + 20 ms
+/// actuator delay (§4.3, Table 4, the conclusion), %. The tables themselves are images without
+/// text in the paper; these three cells are the ones its text quotes.
+pub const PAPER_CELLS: [(ControllerKind, f64); 3] = [
+    (ControllerKind::Pid, 18.42),
+    (ControllerKind::ImprovedFuzzyPid, 1.84),
+    (ControllerKind::DmcFuzzyPid, -29.49),
+];
+
+impl Reading {
+    /// The reading's scenario keys and values, in the order of [`Reading`]'s fields.
+    pub fn overrides(&self) -> Vec<(String, String)> {
+        let mut v = vec![
+            (
+                "control.acts_on".to_string(),
+                self.acts_on.name().to_string(),
+            ),
+            (
+                "control.gain_scale".to_string(),
+                format!("{}", self.gain_scale),
+            ),
+            (
+                "pantograph.preset".to_string(),
+                crate::scenario::enum_name(&self.pantograph),
+            ),
+            (
+                "control.delay_start".to_string(),
+                self.delay_start.name().to_string(),
+            ),
+        ];
+        if self.window == Window::Whole {
+            v.push(("stats.skip_start_spans".to_string(), "0".to_string()));
+        }
+        v
+    }
+
+    /// The reading applied to `base` (not validated: [`Scenario::validate`] says whether the
+    /// plant can take it).
+    pub fn apply(&self, base: &Scenario) -> Scenario {
+        let mut s = base.clone();
+        s.control.acts_on = self.acts_on;
+        s.control.gain_scale = self.gain_scale;
+        s.pantograph.preset = self.pantograph;
+        s.control.delay_start = Some(self.delay_start);
+        if self.window == Window::Whole {
+            s.stats.skip_start_spans = 0;
+        }
+        s
+    }
+
+    /// The reading in words, e.g. `hinge, gain × 0.1, multibody, static start, steady window`.
+    pub fn label(&self) -> String {
+        format!(
+            "{}, gain × {}, {}, {} start, {} window",
+            self.acts_on.name(),
+            self.gain_scale,
+            crate::scenario::enum_name(&self.pantograph),
+            self.delay_start.name(),
+            self.window.name()
+        )
+    }
+}
+
+/// The grid of readings: every combination of the lists, in this nesting order (pantograph
+/// outermost, then where the control acts, gain, delay-line start, window).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReadingsGrid {
+    /// Pantographs.
+    pub pantographs: Vec<PantographPreset>,
+    /// Where the control acts.
+    pub acts_on: Vec<ActsOn>,
+    /// Gain factors.
+    pub gain_scales: Vec<f64>,
+    /// Delay-line starts.
+    pub delay_starts: Vec<DelayStart>,
+    /// Windows.
+    pub windows: Vec<Window>,
+}
+
+/// The gain factors of the full grid: a log grid from 0.01 to 1, two points per decade (0.01,
+/// 0.0316, 0.1, 0.316, 1).
+pub fn full_gain_scales() -> Vec<f64> {
+    // Rounded to three significant digits so that the printed value is the value run.
+    (0..=4)
+        .map(|i| {
+            let g = 10f64.powf(-2.0 + 0.5 * i as f64);
+            let d = 10f64.powi(2 - g.log10().floor() as i32);
+            (g * d).round() / d
+        })
+        .collect()
+}
+
+impl ReadingsGrid {
+    /// Every pantograph, every point of action, [`full_gain_scales`], both starts, both windows.
+    pub fn full() -> ReadingsGrid {
+        ReadingsGrid {
+            pantographs: vec![
+                PantographPreset::Multibody,
+                PantographPreset::Dsa250,
+                PantographPreset::Dsa380,
+                PantographPreset::Tsg18f,
+            ],
+            acts_on: ActsOn::ALL.to_vec(),
+            gain_scales: full_gain_scales(),
+            delay_starts: DelayStart::ALL.to_vec(),
+            windows: Window::ALL.to_vec(),
+        }
+    }
+
+    /// `--quick`: the multibody and DSA250 pantographs, hinge and head, gains 0.01, 0.1 and 1,
+    /// both starts, the steady window.
+    pub fn quick() -> ReadingsGrid {
+        ReadingsGrid {
+            pantographs: vec![PantographPreset::Multibody, PantographPreset::Dsa250],
+            acts_on: vec![ActsOn::Hinge, ActsOn::Head],
+            gain_scales: vec![0.01, 0.1, 1.0],
+            delay_starts: DelayStart::ALL.to_vec(),
+            windows: vec![Window::Steady],
+        }
+    }
+
+    /// The readings, in grid order.
+    pub fn readings(&self) -> Vec<Reading> {
+        let mut v = Vec::new();
+        for &pantograph in &self.pantographs {
+            for &acts_on in &self.acts_on {
+                for &gain_scale in &self.gain_scales {
+                    for &delay_start in &self.delay_starts {
+                        for &window in &self.windows {
+                            v.push(Reading {
+                                acts_on,
+                                gain_scale,
+                                pantograph,
+                                delay_start,
+                                window,
+                            });
+                        }
+                    }
+                }
+            }
+        }
+        v
+    }
+}
+
+/// One reading's outcome.
+#[derive(Debug, Clone)]
+pub struct ReadingResult {
+    /// The reading.
+    pub reading: Reading,
+    /// Why the plant cannot take the reading (validation's message), if it cannot.
+    pub invalid: Option<String>,
+    /// The claims C1–C10 (empty when invalid).
+    pub claims: Vec<Claim>,
+    /// σ change at 20 + 20 ms against no control, %, for each of [`PAPER_CELLS`] (NaN where the
+    /// run's verdict is not ok), with the verdict's name or `ok`.
+    pub cells: Vec<(f64, String)>,
+    /// Uncontrolled σ of the reading's plant and window, N (NaN when invalid).
+    pub sigma_none_n: f64,
+    /// Runs of the reading's study whose verdict is ok, of all.
+    pub ok_runs: (usize, usize),
+}
+
+impl ReadingResult {
+    /// How many of the ten claims hold.
+    pub fn claims_held(&self) -> usize {
+        self.claims.iter().filter(|c| c.holds).count()
+    }
+
+    /// RMS of (measured − paper) σ change over the [`PAPER_CELLS`] whose run is ok, in
+    /// percentage points, with the number of cells it is taken over (NaN and 0 when none is).
+    pub fn table_rms_pct(&self) -> (f64, usize) {
+        let d: Vec<f64> = self
+            .cells
+            .iter()
+            .zip(PAPER_CELLS.iter())
+            .filter(|((v, _), _)| v.is_finite())
+            .map(|((v, _), (_, p))| v - p)
+            .collect();
+        if d.is_empty() {
+            return (f64::NAN, 0);
+        }
+        let ms = d.iter().map(|x| x * x).sum::<f64>() / d.len() as f64;
+        (ms.sqrt(), d.len())
+    }
+
+    /// Whether the paper's central result holds in this reading: at 20 + 20 ms DMC-Fuzzy-PID
+    /// lowers σ by at least 20 % while PID raises it (both runs ok).
+    pub fn central_result(&self) -> bool {
+        let pid = self.cells.first().map(|c| c.0).unwrap_or(f64::NAN);
+        let dmc = self.cells.get(2).map(|c| c.0).unwrap_or(f64::NAN);
+        pid > 0.0 && dmc <= -20.0
+    }
+
+    /// The ranking key: more claims held first, then a smaller distance to the paper's cells
+    /// (a reading without any comparable cell after every reading with one).
+    pub fn rank_key(&self) -> (std::cmp::Reverse<usize>, usize, u64) {
+        let (rms, n) = self.table_rms_pct();
+        let r = if rms.is_finite() {
+            rms.to_bits()
+        } else {
+            u64::MAX
+        };
+        // Positive finite floats order as their bits.
+        (
+            std::cmp::Reverse(self.claims_held()),
+            usize::from(n == 0),
+            r,
+        )
+    }
+}
+
+fn result_of(reading: Reading, st: &Study) -> ReadingResult {
+    let claims = st.claims();
+    let none = st
+        .uncontrolled()
+        .and_then(|r| r.ok_std_n())
+        .unwrap_or(f64::NAN);
+    let cells = PAPER_CELLS
+        .iter()
+        .map(
+            |&(c, _)| match st.sigma(c, DelayMode::Both, HEADLINE_DELAY_MS) {
+                Sigma::Value(v) => (st.change_pct(v), "ok".to_string()),
+                Sigma::NotOk(v) => (f64::NAN, v.name().to_string()),
+                Sigma::Missing => (f64::NAN, "missing".to_string()),
+            },
+        )
+        .collect();
+    let ok = st
+        .grid()
+        .filter(|r| r.verdict == crate::verdict::Verdict::Ok)
+        .count();
+    ReadingResult {
+        reading,
+        invalid: None,
+        claims,
+        cells,
+        sigma_none_n: none,
+        ok_runs: (ok, st.results.len()),
+    }
+}
+
+/// The readings' study: every reading of `readings` on `base` (a validated scenario whose line
+/// and numerics every reading shares), on a pool of `jobs` threads. A reading the plant cannot
+/// take is a result with [`ReadingResult::invalid`] set; bad input of `base` is an error.
+/// `progress(done, total)` is called after each reading.
+pub fn run_readings(
+    base: &Scenario,
+    readings: &[Reading],
+    jobs: usize,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<Vec<ReadingResult>, SimError> {
+    if jobs == 0 {
+        return Err(SimError::field("--jobs", jobs, "1 or more"));
+    }
+    base.validate()?;
+    let catenary: Arc<Catenary> = build::catenary(base)?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs)
+        .build()
+        .map_err(|e| {
+            SimError::field(
+                "--jobs",
+                jobs,
+                &format!("a thread pool could not be built: {e}"),
+            )
+        })?;
+    let grid = StudyGrid::paper();
+    let mut identified: Vec<((PantographPreset, ActsOn), StepResponse)> = Vec::new();
+    let mut out = Vec::with_capacity(readings.len());
+    for (i, r) in readings.iter().enumerate() {
+        let s = r.apply(base);
+        if let Err(e) = s.validate() {
+            out.push(ReadingResult {
+                reading: *r,
+                invalid: Some(e.to_string()),
+                claims: Vec::new(),
+                cells: Vec::new(),
+                sigma_none_n: f64::NAN,
+                ok_runs: (0, 0),
+            });
+            progress(i + 1, readings.len());
+            continue;
+        }
+        let key = (r.pantograph, r.acts_on);
+        let step = match identified.iter().find(|(k, _)| *k == key) {
+            Some((_, sr)) => sr.clone(),
+            None => {
+                let m = pool.install(|| Models::identify_step_response(&s, catenary.clone()))?;
+                let sr = m
+                    .step_response
+                    .ok_or_else(|| SimError::field("readings", "no step response", "identified"))?;
+                identified.push((key, sr.clone()));
+                sr
+            }
+        };
+        let models = Models {
+            step_response: Some(step),
+            frequency_response: None,
+        };
+        let st =
+            pool.install(|| study::run_study_on(&s, &grid, catenary.clone(), models, &|_, _| {}))?;
+        out.push(result_of(*r, &st));
+        progress(i + 1, readings.len());
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_full_grid_has_over_two_hundred_readings_and_a_log_gain_grid() {
+        let g = full_gain_scales();
+        assert_eq!(g.first(), Some(&0.01));
+        assert_eq!(g.last(), Some(&1.0));
+        assert_eq!(g, vec![0.01, 0.0316, 0.1, 0.316, 1.0]);
+        assert!(ReadingsGrid::full().readings().len() >= 200);
+    }
+
+    #[test]
+    fn a_reading_sets_exactly_its_keys() {
+        let base = study::base_scenario();
+        let r = Reading {
+            acts_on: ActsOn::Head,
+            gain_scale: 0.1,
+            pantograph: PantographPreset::Dsa250,
+            delay_start: DelayStart::Zero,
+            window: Window::Whole,
+        };
+        let s = r.apply(&base);
+        let mut t = base.clone();
+        t.control.acts_on = ActsOn::Head;
+        t.control.gain_scale = 0.1;
+        t.pantograph.preset = PantographPreset::Dsa250;
+        t.control.delay_start = Some(DelayStart::Zero);
+        t.stats.skip_start_spans = 0;
+        assert_eq!(s, t);
+        // The overrides say the same as `apply`.
+        let o = r.overrides();
+        let from_keys = Scenario::from_toml_with_overrides(None, &o).unwrap();
+        let mut d = Scenario::default();
+        d.control.acts_on = ActsOn::Head;
+        d.control.gain_scale = 0.1;
+        d.pantograph.preset = PantographPreset::Dsa250;
+        d.control.delay_start = Some(DelayStart::Zero);
+        d.stats.skip_start_spans = 0;
+        assert_eq!(from_keys, d);
+    }
+
+    #[test]
+    fn a_reading_the_plant_cannot_take_is_an_invalid_row_not_an_error() {
+        let mut base = study::base_scenario();
+        base.catenary.spans = 10;
+        base.train.start_m = 0.0;
+        base.stats.skip_start_spans = 3;
+        base.stats.skip_end_spans = 2;
+        let r = Reading {
+            acts_on: ActsOn::Head,
+            gain_scale: 1.0,
+            pantograph: PantographPreset::Multibody,
+            delay_start: DelayStart::Static,
+            window: Window::Steady,
+        };
+        let out = run_readings(&base, &[r], 1, &|_, _| {}).unwrap();
+        assert_eq!(out.len(), 1);
+        let e = out[0].invalid.as_deref().expect("invalid");
+        assert!(e.contains("control.acts_on"), "{e}");
+        assert!(out[0].claims.is_empty());
+        assert!(run_readings(&base, &[r], 0, &|_, _| {}).is_err());
+    }
+
+    #[test]
+    fn distance_and_ranking_by_hand() {
+        let r = Reading {
+            acts_on: ActsOn::Hinge,
+            gain_scale: 1.0,
+            pantograph: PantographPreset::Multibody,
+            delay_start: DelayStart::Static,
+            window: Window::Steady,
+        };
+        let mk = |cells: Vec<f64>| ReadingResult {
+            reading: r,
+            invalid: None,
+            claims: Vec::new(),
+            cells: cells.into_iter().map(|v| (v, "ok".to_string())).collect(),
+            sigma_none_n: 9.0,
+            ok_runs: (0, 0),
+        };
+        // Differences 1.58, -1.84, 9.49: RMS = sqrt((2.4964 + 3.3856 + 90.0601) / 3).
+        let a = mk(vec![20.0, 0.0, -20.0]);
+        let (rms, n) = a.table_rms_pct();
+        assert_eq!(n, 3);
+        let want = ((1.58f64.powi(2) + 1.84f64.powi(2) + 9.49f64.powi(2)) / 3.0).sqrt();
+        assert!((rms - want).abs() < 1e-12, "{rms} {want}");
+        assert!(a.central_result());
+        // A cell that is not ok is left out of the distance.
+        let b = mk(vec![f64::NAN, 1.84, f64::NAN]);
+        assert_eq!(b.table_rms_pct(), (0.0, 1));
+        assert!(!b.central_result());
+        let c = mk(vec![f64::NAN, f64::NAN, f64::NAN]);
+        assert!(c.table_rms_pct().0.is_nan());
+        let mut v = [c.clone(), a.clone(), b.clone()];
+        v.sort_by_key(|x| x.rank_key());
+        assert_eq!(v[0].table_rms_pct().1, 1); // b: distance 0
+        assert_eq!(v[2].table_rms_pct().1, 0); // c: no comparable cell, last
+    }
+}
