@@ -360,6 +360,7 @@ pub fn run_readings(
         let models = Models {
             step_response: Some(step),
             frequency_response: None,
+            ..Models::default()
         };
         let st =
             pool.install(|| study::run_study_on(&s, &grid, catenary.clone(), models, &|_, _| {}))?;

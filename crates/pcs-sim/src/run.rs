@@ -230,6 +230,7 @@ impl Models {
         Ok(Models {
             step_response: Some(crate::identify::step_response(&sd, &plant)?),
             frequency_response: None,
+            ..Models::default()
         })
     }
 }
