@@ -76,9 +76,10 @@ pub fn band_speeds_kmh(
             "0 (one map) or > 0 km/h",
         ));
     }
-    let below = ((v_ref - v_min) / step - 0.5).max(0.0).ceil() as usize;
-    let above = ((v_max - v_ref) / step - 0.5).max(0.0).ceil() as usize;
-    if below + above + 2 > MAX_BANDS {
+    // Counted in floating point first: a tiny step gives counts beyond any integer.
+    let below_f = ((v_ref - v_min) / step - 0.5).max(0.0).ceil();
+    let above_f = ((v_max - v_ref) / step - 0.5).max(0.0).ceil();
+    if !(below_f + above_f + 2.0 <= MAX_BANDS as f64) {
         return Err(SimError::field(
             "control.ilc.speed_step_kmh",
             step,
@@ -87,6 +88,7 @@ pub fn band_speeds_kmh(
             ),
         ));
     }
+    let (below, above) = (below_f as usize, above_f as usize);
     let mut v: Vec<f64> = (0..=below)
         .rev()
         .map(|k| v_ref - (k as f64 + 0.5) * step)
@@ -637,6 +639,11 @@ mod tests {
         assert!(band_speeds_kmh(200.0, (100.0, 300.0), 0.5).is_err());
         assert!(band_speeds_kmh(2.0, (2.0, 2.0), 10.0).is_err());
         assert!(band_speeds_kmh(200.0, (200.0, 200.0), -1.0).is_err());
+        // A subnormal step (a fuzz finding: the band count overflowed) is a named error.
+        for step in [5e-324, 1e-320, 1e-300] {
+            let e = band_speeds_kmh(204.9, (204.9, 236.0), step).unwrap_err();
+            assert!(e.to_string().contains("control.ilc.speed_step_kmh"), "{e}");
+        }
     }
 
     #[test]
