@@ -10,9 +10,11 @@
 //! the paper's controllers, gains and full delay grid, no repetitive controller) and judged by
 //! the claims C1–C10 and by the distance to the paper's numbers.
 //!
-//! The catenary is built once (no reading changes the line) and the DMC step response is
-//! identified once per plant (pantograph and where the control acts). Results are deterministic
-//! and in reading order whatever the thread count.
+//! The catenary is built once (no reading changes the line), the DMC step response is
+//! identified once per plant (pantograph and where the control acts), and readings that differ
+//! in the window alone share their runs ([`crate::study::run_study_windows`]: only the
+//! statistics are taken again). Results are deterministic and in reading order whatever the
+//! thread count.
 
 use crate::identify::StepResponse;
 use crate::run::Models;
@@ -329,27 +331,52 @@ pub fn run_readings(
             )
         })?;
     let grid = StudyGrid::paper();
+    let n = readings.len();
     let mut identified: Vec<((PantographPreset, ActsOn), StepResponse)> = Vec::new();
-    let mut out = Vec::with_capacity(readings.len());
-    for (i, r) in readings.iter().enumerate() {
-        let s = r.apply(base);
-        if let Err(e) = s.validate() {
-            out.push(ReadingResult {
-                reading: *r,
-                invalid: Some(e.to_string()),
-                claims: Vec::new(),
-                cells: Vec::new(),
-                sigma_none_n: f64::NAN,
-                ok_runs: (0, 0),
-            });
-            progress(i + 1, readings.len());
+    let mut out: Vec<Option<ReadingResult>> = (0..n).map(|_| None).collect();
+    let mut done = 0usize;
+    for i in 0..n {
+        if out[i].is_some() {
             continue;
         }
-        let key = (r.pantograph, r.acts_on);
+        // The readings that differ from this one in the window alone share its runs.
+        let r0 = readings[i];
+        let group: Vec<usize> = (i..n)
+            .filter(|&j| {
+                out[j].is_none() && {
+                    let mut rj = readings[j];
+                    rj.window = r0.window;
+                    rj == r0
+                }
+            })
+            .collect();
+        let mut valid: Vec<(usize, Scenario)> = Vec::new();
+        for &j in &group {
+            let s = readings[j].apply(base);
+            match s.validate() {
+                Ok(()) => valid.push((j, s)),
+                Err(e) => {
+                    out[j] = Some(ReadingResult {
+                        reading: readings[j],
+                        invalid: Some(e.to_string()),
+                        claims: Vec::new(),
+                        cells: Vec::new(),
+                        sigma_none_n: f64::NAN,
+                        ok_runs: (0, 0),
+                    });
+                    done += 1;
+                    progress(done, n);
+                }
+            }
+        }
+        let Some(((_, first), rest)) = valid.split_first() else {
+            continue;
+        };
+        let key = (r0.pantograph, r0.acts_on);
         let step = match identified.iter().find(|(k, _)| *k == key) {
             Some((_, sr)) => sr.clone(),
             None => {
-                let m = pool.install(|| Models::identify_step_response(&s, catenary.clone()))?;
+                let m = pool.install(|| Models::identify_step_response(first, catenary.clone()))?;
                 let sr = m
                     .step_response
                     .ok_or_else(|| SimError::field("readings", "no step response", "identified"))?;
@@ -362,12 +389,21 @@ pub fn run_readings(
             frequency_response: None,
             ..Models::default()
         };
-        let st =
-            pool.install(|| study::run_study_on(&s, &grid, catenary.clone(), models, &|_, _| {}))?;
-        out.push(result_of(*r, &st));
-        progress(i + 1, readings.len());
+        let others: Vec<Scenario> = rest.iter().map(|(_, s)| s.clone()).collect();
+        let studies = pool.install(|| {
+            study::run_study_windows(first, &others, &grid, catenary.clone(), models, &|_, _| {})
+        })?;
+        for ((j, _), st) in valid.iter().zip(studies.iter()) {
+            out[*j] = Some(result_of(readings[*j], st));
+            done += 1;
+            progress(done, n);
+        }
     }
-    Ok(out)
+    out.into_iter()
+        .map(|r| {
+            r.ok_or_else(|| SimError::field("readings", "a reading not run", "every reading run"))
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -433,6 +469,59 @@ mod tests {
         assert!(e.contains("control.acts_on"), "{e}");
         assert!(out[0].claims.is_empty());
         assert!(run_readings(&base, &[r], 0, &|_, _| {}).is_err());
+    }
+
+    /// A study on another window through the shared runs equals the study run with that
+    /// window, σ, verdicts and growth ratios to the bit.
+    #[test]
+    fn shared_runs_give_each_window_its_own_study_to_the_bit() {
+        let mut base = study::base_scenario();
+        base.catenary.spans = 14;
+        base.train.start_m = 0.0;
+        base.stats.skip_start_spans = 5;
+        base.stats.skip_end_spans = 2;
+        base.control.gain_scale = 0.1;
+        let mut whole = base.clone();
+        whole.stats.skip_start_spans = 0;
+        let grid = StudyGrid {
+            delays_ms: vec![0.0, 10.0],
+            repetitive_delays_ms: Vec::new(),
+            repetitive: false,
+        };
+        let cat = build::catenary(&base).unwrap();
+        let models = Models::identify_step_response(&base, cat.clone()).unwrap();
+        let shared = study::run_study_windows(
+            &base,
+            std::slice::from_ref(&whole),
+            &grid,
+            cat.clone(),
+            models.clone(),
+            &|_, _| {},
+        )
+        .unwrap();
+        assert_eq!(shared.len(), 2);
+        for (b, st) in [&base, &whole].into_iter().zip(&shared) {
+            let alone =
+                study::run_study_on(b, &grid, cat.clone(), models.clone(), &|_, _| {}).unwrap();
+            assert_eq!(st.results.len(), alone.results.len());
+            for (x, y) in st.results.iter().zip(&alone.results) {
+                assert_eq!(x.verdict, y.verdict, "{:?}", x.controller);
+                assert_eq!(x.std_n.to_bits(), y.std_n.to_bits());
+                assert_eq!(x.mean_n.to_bits(), y.mean_n.to_bits());
+                assert_eq!(x.contact_loss_pct.to_bits(), y.contact_loss_pct.to_bits());
+                assert_eq!(x.growth_ratio.to_bits(), y.growth_ratio.to_bits());
+            }
+            assert_eq!(st.claims(), alone.claims());
+        }
+        // The two windows differ (the start transient is in the whole run).
+        assert_ne!(
+            shared[0].results[0].std_n.to_bits(),
+            shared[1].results[0].std_n.to_bits()
+        );
+        // A "window" that changes more than [stats] is refused.
+        let mut other = whole.clone();
+        other.control.gain_scale = 0.2;
+        assert!(study::run_study_windows(&base, &[other], &grid, cat, models, &|_, _| {}).is_err());
     }
 
     #[test]

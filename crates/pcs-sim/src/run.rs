@@ -150,6 +150,37 @@ pub fn loop_config(s: &Scenario) -> LoopConfig {
     }
 }
 
+/// The statistics and the verdict of a completed run over the window and statistics settings
+/// of `s`: the run's own scenario with other `[stats]` values (another window, cutoff or limits),
+/// on `plant`, the run's plant. Computed from the force and position the run recorded at every
+/// step, by the code of the run itself, so they equal those of the same run made with `s` to the
+/// bit. The run must have completed and recorded at every step (`Recording::Minimal`, or `Full`
+/// with `output.trace_every = 1`).
+pub fn rewindow(
+    out: &RunOutput,
+    s: &Scenario,
+    plant: &Plant,
+) -> Result<(ContactStats, Assessment), SimError> {
+    let force = &out.trace.contact_force_n;
+    let position = &out.trace.position_m;
+    if out.failure.is_some() || force.len() as u64 != out.steps + 1 || position.len() != force.len()
+    {
+        return Err(SimError::field(
+            "rewindow",
+            "a stopped run or a decimated trace",
+            "a completed run recorded at every step",
+        ));
+    }
+    let cfg = s.stats.metrics();
+    let filtered = metrics::filter_force(force, 1.0 / s.dt_s(), &cfg)?;
+    let window = s.stats_window_m();
+    let stats = metrics::contact_stats_filtered(force, &filtered, position, window)?;
+    let r = verdict::growth_ratio(&filtered, position, window);
+    let r0 = verdict::reference_growth_ratio(s, plant);
+    let a = verdict::assess(stats.contact_loss_pct, r, r0, Limits::of(s));
+    Ok((stats, a))
+}
+
 /// Runs a scenario on a (shared) catenary. DMC controllers identify their step response first;
 /// the repetitive controller its frequency response (once per plant in a process: see
 /// [`cached_repetitive_response`]).

@@ -461,6 +461,133 @@ pub fn run_study_on(
     })
 }
 
+/// As [`run_study_on`], for the study on `base` and on each scenario of `windows` at once:
+/// each of `windows` is `base` with other `[stats]` values (another window), and shares every
+/// run of `base`; only the statistics and verdicts are computed again ([`run::rewindow`]), so
+/// each study equals the one [`run_study_on`] gives for it, σ and verdicts to the bit. Every case
+/// records only what the statistics need (no figure traces): for searches that draw no figure.
+/// The first study is `base`'s, then one per entry of `windows`. For the re-windowed studies the
+/// torque and support-uplift figures of a row are NaN (they belong to the window of `base`).
+pub fn run_study_windows(
+    base: &Scenario,
+    windows: &[Scenario],
+    grid: &StudyGrid,
+    catenary: Arc<Catenary>,
+    models: Models,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<Vec<Study>, SimError> {
+    base.validate()?;
+    for w in windows {
+        w.validate()?;
+        let mut same = w.clone();
+        same.stats = base.stats.clone();
+        if same != *base {
+            return Err(SimError::field(
+                "study windows",
+                "a scenario that differs from the base outside [stats]",
+                "the base scenario with other [stats] values",
+            ));
+        }
+    }
+    let t1 = Instant::now();
+    let minimal = |mut v: Vec<Case>| {
+        for c in &mut v {
+            c.recording = Recording::Minimal;
+        }
+        v
+    };
+    let lists: Vec<Vec<Case>> = std::iter::once(base)
+        .chain(windows.iter())
+        .map(|b| {
+            let mut l = cases(b, grid);
+            l.push(zero_gain_case(b, l.len()));
+            minimal(l)
+        })
+        .collect();
+    // One plant per window's scenario for the reference runs of the verdicts (the plant does
+    // not depend on the controller or the delays).
+    let plants: Vec<pcs_model::plant::Plant> = windows
+        .iter()
+        .map(|w| build::plant(w, catenary.clone()))
+        .collect::<Result<_, _>>()?;
+    let total = lists[0].len();
+    let done = AtomicUsize::new(0);
+    let rows: Vec<Vec<CaseResult>> = lists[0]
+        .par_iter()
+        .enumerate()
+        .map(|(i, case)| {
+            let mut v = Vec::with_capacity(windows.len() + 1);
+            match &case.scenario {
+                Err(e) => {
+                    for l in &lists {
+                        v.push(CaseResult::failed(&l[i], Verdict::Invalid, e.clone()));
+                    }
+                }
+                Ok(s) => match run::attempt(s, catenary.clone(), case.recording, &models) {
+                    Err(e) => {
+                        for l in &lists {
+                            v.push(CaseResult::failed(&l[i], Verdict::Invalid, e.to_string()));
+                        }
+                    }
+                    Ok(out) => {
+                        for (k, l) in lists.iter().enumerate().skip(1) {
+                            let alt = &l[i];
+                            let row = match (&out.failure, &alt.scenario) {
+                                (None, Ok(sw)) => match run::rewindow(&out, sw, &plants[k - 1]) {
+                                    Ok((stats, assessment)) => {
+                                        let mut o = out.clone();
+                                        o.stats = stats;
+                                        o.assessment = assessment;
+                                        o.torque_rms_nm = f64::NAN;
+                                        o.torque_max_nm = f64::NAN;
+                                        o.max_support_uplift_mm = f64::NAN;
+                                        CaseResult::from_run(alt, o)
+                                    }
+                                    Err(e) => {
+                                        CaseResult::failed(alt, Verdict::Invalid, e.to_string())
+                                    }
+                                },
+                                (_, Err(e)) => CaseResult::failed(alt, Verdict::Invalid, e.clone()),
+                                // A stopped run stops in every window.
+                                (Some(_), Ok(_)) => CaseResult::from_run(alt, out.clone()),
+                            };
+                            v.push(row);
+                        }
+                        v.insert(0, CaseResult::from_run(case, out));
+                    }
+                },
+            }
+            let n = done.fetch_add(1, Ordering::Relaxed) + 1;
+            progress(n, total);
+            v
+        })
+        .collect();
+    let runs_wall_s = t1.elapsed().as_secs_f64();
+    let mut studies = Vec::with_capacity(lists.len());
+    for k in 0..lists.len() {
+        let b = if k == 0 { base } else { &windows[k - 1] };
+        let mut results: Vec<CaseResult> = rows.iter().map(|r| r[k].clone()).collect();
+        let verification = results
+            .pop()
+            .ok_or_else(|| SimError::field("study", "no verification run", "run"))?;
+        crate::case::finalize(&mut results);
+        studies.push(Study {
+            base: b.clone(),
+            delays_ms: positive_unique(&grid.delays_ms),
+            repetitive_delays_ms: positive_unique(&grid.repetitive_delays_ms),
+            results,
+            verification,
+            step_responses: Vec::new(),
+            modes: catenary.modes(),
+            catenary: catenary.clone(),
+            models: models.clone(),
+            catenary_wall_s: 0.0,
+            runs_wall_s,
+        });
+    }
+    Ok(studies)
+}
+
 /// One of the paper's claims, evaluated.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Claim {
