@@ -103,6 +103,9 @@ def overrides_list(overrides: OverridesLike) -> List[Tuple[str, str]]:
         overrides = [overrides]
     out = []
     for i, a in enumerate(overrides):
+        if isinstance(a, tuple) and len(a) == 2:
+            out.append((str(a[0]).strip(), a[1] if isinstance(a[1], str) else toml_value(a[1])))
+            continue
         if not isinstance(a, str) or "=" not in a:
             raise ScenarioError(
                 f"overrides[{i}] = {a!r} is out of range: KEY=VALUE, e.g. \"catenary.spans=30\"",
