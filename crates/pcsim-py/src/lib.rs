@@ -335,7 +335,12 @@ fn result_parts<'py>(
 ) -> PyResult<Bound<'py, PyTuple>> {
     let rows = r.trace.time_s.len().min(r.trace.contact_force_n.len());
     let summary = summary_json(s, &r, rows, controller, build_s, total_s)?;
-    let (names, arrays) = trace_arrays(py, &mut r)?;
+    // A run that recorded only what its statistics need hands over no trace.
+    let (names, arrays) = if rows == 0 {
+        (Vec::new(), PyDict::new(py))
+    } else {
+        trace_arrays(py, &mut r)?
+    };
     PyTuple::new(
         py,
         [
