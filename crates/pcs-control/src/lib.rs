@@ -95,6 +95,7 @@ pub mod filter;
 pub mod fuzzy;
 pub mod ilc;
 pub mod lag;
+pub mod lead_lag;
 pub mod line_maps;
 pub mod narrowband;
 pub mod pid;
