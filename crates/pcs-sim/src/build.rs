@@ -16,6 +16,7 @@ use pcs_control::line_maps::{LineMaps, Parallel, Schedule, ScheduledMaps, Schedu
 use pcs_control::narrowband::{
     closed_loop_response, design_phase_deg, NarrowbandFeedback, NarrowbandParams,
 };
+use pcs_control::lead_lag::{LeadLag, LeadLagParams};
 use pcs_control::pid::{Pid, PidParams};
 use pcs_control::repetitive::{Repetitive, RepetitiveParams, ResponsePoint};
 use pcs_control::{Controller, NoControl};
@@ -171,6 +172,18 @@ pub fn plant(s: &Scenario, catenary: Arc<Catenary>) -> Result<Plant, SimError> {
         },
     };
     Ok(Plant::try_new(catenary, pantograph(s)?, params)?)
+}
+
+fn lead_lag_params(s: &Scenario) -> LeadLagParams {
+    let l = &s.control.lead_lag;
+    LeadLagParams {
+        gain: l.gain,
+        design_freq_hz: l.design_freq_hz,
+        phase_deg: l.phase_deg,
+        sample_time_s: s.sample_time_s(),
+        output_limit_nm: s.control.torque_limit_nm,
+        gain_scale: s.control.gain_scale,
+    }
 }
 
 fn pid_params(s: &Scenario) -> PidParams {
@@ -484,6 +497,7 @@ pub fn controller_with(
     Ok(match s.control.controller {
         ControllerKind::None => Box::new(NoControl),
         ControllerKind::Pid => Box::new(Pid::try_new(pid_params(s))?),
+        ControllerKind::LeadLag => Box::new(LeadLag::try_new(lead_lag_params(s))?),
         ControllerKind::FuzzyPid | ControllerKind::ImprovedFuzzyPid => {
             Box::new(FuzzyPid::try_new(fuzzy_config(s)?, ts)?)
         }

@@ -476,9 +476,10 @@ impl StatsConfig {
     }
 }
 
-/// The controller (`control.controller`). To add one: add a variant (kebab-case name), add it to
-/// [`ControllerKind::ALL`] and [`ControllerKind::name`]; the compiler then points at every match
-/// that must learn it.
+/// The controller (`control.controller`). To add one: add a variant (kebab-case name) at the end
+/// and its entries in [`ControllerKind::ALL`], [`ControllerKind::NAMES`] and
+/// [`ControllerKind::LABELS`] (the compiler checks the array lengths); it is built in
+/// `build::controller_with`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ControllerKind {
@@ -498,11 +499,13 @@ pub enum ControllerKind {
     /// Position-indexed repetitive (learning) feedforward, beyond the paper (issue 8,
     /// `pcs_control::repetitive`, `docs/beyond.md`); settings in `[control.repetitive]`.
     Repetitive,
+    /// Lead–lag compensator (`pcs_control::lead_lag`); settings in `[control.lead_lag]`.
+    LeadLag,
 }
 
 impl ControllerKind {
     /// Every controller, in documentation order.
-    pub const ALL: [ControllerKind; 7] = [
+    pub const ALL: [ControllerKind; 8] = [
         ControllerKind::None,
         ControllerKind::Pid,
         ControllerKind::FuzzyPid,
@@ -510,20 +513,42 @@ impl ControllerKind {
         ControllerKind::Dmc,
         ControllerKind::DmcFuzzyPid,
         ControllerKind::Repetitive,
+        ControllerKind::LeadLag,
+    ];
+
+    /// The names used in scenario files, in the order of [`ControllerKind::ALL`].
+    pub const NAMES: [&'static str; 8] = [
+        "none",
+        "pid",
+        "fuzzy-pid",
+        "improved-fuzzy-pid",
+        "dmc",
+        "dmc-fuzzy-pid",
+        "repetitive",
+        "lead-lag",
     ];
 
     /// The name used in scenario files.
     pub fn name(self) -> &'static str {
-        match self {
-            ControllerKind::None => "none",
-            ControllerKind::Pid => "pid",
-            ControllerKind::FuzzyPid => "fuzzy-pid",
-            ControllerKind::ImprovedFuzzyPid => "improved-fuzzy-pid",
-            ControllerKind::Dmc => "dmc",
-            ControllerKind::DmcFuzzyPid => "dmc-fuzzy-pid",
-            ControllerKind::Repetitive => "repetitive",
-        }
+        Self::NAMES[self as usize]
     }
+
+    /// The name in tables, figures and reports.
+    pub fn label(self) -> &'static str {
+        Self::LABELS[self as usize]
+    }
+
+    /// The names in tables, figures and reports, in the order of [`ControllerKind::ALL`].
+    pub const LABELS: [&'static str; 8] = [
+        "no control",
+        "PID",
+        "fuzzy PID",
+        "improved fuzzy PID",
+        "DMC",
+        "DMC-Fuzzy-PID",
+        "repetitive",
+        "lead-lag",
+    ];
 
     /// Whether this controller needs the plant's frequency response (and so
     /// `[control.repetitive]`).
@@ -627,6 +652,30 @@ pub struct ControlConfig {
     pub repetitive: RepetitiveConfig,
     /// `[control.ilc]`.
     pub ilc: IlcConfig,
+    /// `[control.lead_lag]`.
+    pub lead_lag: LeadLagConfig,
+}
+
+/// `[control.lead_lag]`: the lead–lag compensator (`pcs_control::lead_lag`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LeadLagConfig {
+    /// DC gain K, N m per N.
+    pub gain: f64,
+    /// Design frequency (largest phase lead or lag), Hz.
+    pub design_freq_hz: f64,
+    /// Phase lead at the design frequency, degrees (negative: lag).
+    pub phase_deg: f64,
+}
+
+impl Default for LeadLagConfig {
+    fn default() -> Self {
+        LeadLagConfig {
+            gain: 0.2,
+            design_freq_hz: 1.1,
+            phase_deg: 30.0,
+        }
+    }
 }
 
 impl Default for ControlConfig {
@@ -653,6 +702,7 @@ impl Default for ControlConfig {
             dmc: DmcConfig::default(),
             repetitive: RepetitiveConfig::default(),
             ilc: IlcConfig::default(),
+            lead_lag: LeadLagConfig::default(),
         }
     }
 }

@@ -144,7 +144,8 @@ pub fn needs_full_trace(controller: ControllerKind, mode: DelayMode, delay_ms: f
             zero || (mode == DelayMode::Both && delay_ms == HEADLINE_DELAY_MS)
         }
         K::Repetitive => mode == DelayMode::Both && delay_ms == HEADLINE_DELAY_MS,
-        K::Dmc => false,
+        // DMC and the controllers outside the paper's figures.
+        _ => false,
     }
 }
 
@@ -639,18 +640,6 @@ fn fmt_change(c: Option<f64>, s: Sigma) -> String {
     }
 }
 
-fn label_of(k: ControllerKind) -> &'static str {
-    match k {
-        ControllerKind::None => "no control",
-        ControllerKind::Pid => "PID",
-        ControllerKind::FuzzyPid => "fuzzy PID",
-        ControllerKind::ImprovedFuzzyPid => "improved fuzzy PID",
-        ControllerKind::Dmc => "DMC",
-        ControllerKind::DmcFuzzyPid => "DMC-Fuzzy-PID",
-        ControllerKind::Repetitive => "repetitive",
-    }
-}
-
 /// Whether `delays_ms` hold every delay of the paper's grid ([`FULL_DELAYS_MS`]).
 pub fn is_full_grid(delays_ms: &[f64]) -> bool {
     FULL_DELAYS_MS.iter().all(|d| delays_ms.contains(d))
@@ -893,7 +882,7 @@ pub fn evaluate_claims(
             &format!("{fig}: {paper_pct:+.2} %"),
             match c {
                 Some(c) => format!("σ {} against {} uncontrolled: change {c:+.2} %", fmt_sigma(s), fmt_sigma(n0)),
-                None => format!("{} {} (no σ); uncontrolled {}", label_of(k), fmt_sigma(s), fmt_sigma(n0)),
+                None => format!("{} {} (no σ); uncontrolled {}", k.label(), fmt_sigma(s), fmt_sigma(n0)),
             },
             holds,
             format!(

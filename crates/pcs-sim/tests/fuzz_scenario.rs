@@ -30,7 +30,7 @@ use std::fmt::Write as _;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 /// The scenario's sections, as dotted paths.
-const SECTIONS: [&str; 14] = [
+const SECTIONS: [&str; 15] = [
     "catenary",
     "catenary.irregularity",
     "pantograph",
@@ -44,6 +44,7 @@ const SECTIONS: [&str; 14] = [
     "control.dmc",
     "control.repetitive",
     "control.ilc",
+    "control.lead_lag",
     "output",
 ];
 

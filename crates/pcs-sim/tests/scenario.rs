@@ -1318,3 +1318,50 @@ fn docs_scenario_md_holds_the_generated_key_reference() {
          --test scenario docs_scenario_md` and commit it"
     );
 }
+
+#[test]
+fn lead_lag_keys_are_checked_and_build_the_compensator() {
+    let msg = field_err(
+        &[
+            ("control.controller", "\"lead-lag\""),
+            ("control.sample_time_ms", "2"),
+            ("control.lead_lag.design_freq_hz", "250"),
+        ],
+        "control.lead_lag.design_freq_hz",
+    );
+    assert!(msg.contains("Nyquist frequency 1/(2 Ts) = 250 Hz"), "{msg}");
+    field_err(
+        &[("control.lead_lag.phase_deg", "90")],
+        "control.lead_lag.phase_deg",
+    );
+    field_err(&[("control.lead_lag.gain", "-1")], "control.lead_lag.gain");
+    // The scenario's compensator is the controller crate's, with the scenario's sample time,
+    // torque limit and gain scale: the same outputs sample for sample.
+    let s = with(&[
+        ("control.controller", "\"lead-lag\""),
+        ("control.lead_lag.gain", "1.5"),
+        ("control.lead_lag.phase_deg", "-20"),
+        ("control.torque_limit_nm", "4"),
+        ("control.gain_scale", "0.5"),
+    ])
+    .unwrap();
+    let mut built = pcs_sim::build::controller(&s, None).unwrap();
+    let mut direct =
+        pcs_control::lead_lag::LeadLag::try_new(pcs_control::lead_lag::LeadLagParams {
+            gain: 1.5,
+            design_freq_hz: s.control.lead_lag.design_freq_hz,
+            phase_deg: -20.0,
+            sample_time_s: 1e-3,
+            output_limit_nm: Some(4.0),
+            gain_scale: 0.5,
+        })
+        .unwrap();
+    use pcs_control::{ControlInput, Controller};
+    for k in 0..50 {
+        let i = ControlInput {
+            error_n: (k as f64 * 0.3).sin() * 20.0,
+            ..Default::default()
+        };
+        assert_eq!(built.step(&i).to_bits(), direct.step(&i).to_bits());
+    }
+}

@@ -397,6 +397,14 @@ pub const SECTIONS: &[(&str, &str)] = &[
          bands, playing their interpolation: a trip the controller never learned from. \
          \"online\" uses [control.repetitive] within the run.",
     ),
+    (
+        "control.lead_lag",
+        "Lead–lag compensator (controller = \"lead-lag\"): u = −K (1 + s/ωz)/(1 + s/ωp) e with \
+         ωz = ωc/√α, ωp = ωc √α, α = (1 + sin φ)/(1 − sin φ), so its phase at the design \
+         frequency fc = ωc/2π is φ (a lead, or a lag when φ < 0) and its DC gain is K; \
+         discretised by the Tustin transform prewarped at fc. The torque limit and gain scale of \
+         [control] apply.",
+    ),
     ("output", "Outputs."),
 ];
 
@@ -469,15 +477,7 @@ fn lumped(s: &Scenario, f: fn(&super::LumpedValues) -> &Vec<f64>) -> Value {
 
 const CHOICES_CATENARY: &[&str] = &["hu2025-case1", "hu2025-case2", "chen2024"];
 const CHOICES_PANTOGRAPH: &[&str] = &["dsa250", "dsa380", "tsg18f", "en50318", "multibody"];
-const CHOICES_CONTROLLER: &[&str] = &[
-    "none",
-    "pid",
-    "fuzzy-pid",
-    "improved-fuzzy-pid",
-    "dmc",
-    "dmc-fuzzy-pid",
-    "repetitive",
-];
+const CHOICES_CONTROLLER: &[&str] = &super::ControllerKind::NAMES;
 const CHOICES_ACTS_ON: &[&str] = &["hinge", "head", "upper-frame", "lower-frame"];
 
 /// Every key of the scenario, in template order.
@@ -911,6 +911,16 @@ pub const FIELDS: &[Field] = &[
     req("control.ilc.safeguard_halvings", Ty::Int, "", ints(0, 20),
         "Most halvings of the trip gain by the safeguard (floor trip_gain / 2^n; a rejection at \
          the floor stops the learning).", "", |s| s.control.ilc.safeguard_halvings.into()),
+    // [control.lead_lag]
+    req("control.lead_lag.gain", Ty::Float, "N m per N", closed(0.0, G),
+        "DC gain K.", "", |s| s.control.lead_lag.gain.into()),
+    req("control.lead_lag.design_freq_hz", Ty::Float, "Hz", open_closed(0.0, 1.0e4),
+        "Design frequency fc, where the phase lead (or lag) is largest.",
+        "below the Nyquist frequency 1/(2 Ts)", |s| s.control.lead_lag.design_freq_hz.into()),
+    req("control.lead_lag.phase_deg", Ty::Float, "degrees",
+        Range::Float { lo: -90.0, lo_open: true, hi: 90.0, hi_open: true },
+        "Phase lead φ at fc (negative: a lag; 0: the plain gain K).", "",
+        |s| s.control.lead_lag.phase_deg.into()),
     // [output]
     req("output.trace_every", Ty::Int, "", ints(1, 1_000_000),
         "Record every n-th plant step in the trace of `pcsim run` (trace.csv, .npz or .mat; 1: \

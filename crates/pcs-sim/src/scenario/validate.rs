@@ -570,6 +570,19 @@ impl Scenario {
             }
         }
         self.validate_dmc()?;
+        // The lead–lag design frequency must lie below the controller's Nyquist frequency.
+        let nyquist = 0.5e3 / self.control.sample_time_ms;
+        let fc = self.control.lead_lag.design_freq_hz;
+        if fc >= nyquist {
+            return Err(ScenarioError::field(
+                "control.lead_lag.design_freq_hz",
+                fc,
+                format!(
+                    "must be below the Nyquist frequency 1/(2 Ts) = {} Hz",
+                    show(nyquist)
+                ),
+            ));
+        }
         self.validate_ilc()
     }
 

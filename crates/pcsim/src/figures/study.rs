@@ -9,15 +9,7 @@ use pcs_sim::study::{self, CaseResult, DelayMode, Sigma, Study, HEADLINE_DELAY_M
 
 /// The label of a controller in figures and tables.
 pub fn label(k: ControllerKind) -> &'static str {
-    match k {
-        ControllerKind::None => "no control",
-        ControllerKind::Pid => "PID",
-        ControllerKind::FuzzyPid => "fuzzy PID",
-        ControllerKind::ImprovedFuzzyPid => "improved fuzzy PID",
-        ControllerKind::Dmc => "DMC",
-        ControllerKind::DmcFuzzyPid => "DMC-Fuzzy-PID",
-        ControllerKind::Repetitive => "repetitive",
-    }
+    k.label()
 }
 
 /// A grid point for a chart: `None` when the grid does not hold it, else its σ (a run whose
