@@ -29,24 +29,13 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
-/// The scenario's sections, as dotted paths.
-const SECTIONS: [&str; 15] = [
-    "catenary",
-    "catenary.irregularity",
-    "pantograph",
-    "pantograph.multibody",
-    "train",
-    "contact",
-    "solver",
-    "stats",
-    "control",
-    "control.fuzzy",
-    "control.dmc",
-    "control.repetitive",
-    "control.ilc",
-    "control.lead_lag",
-    "output",
-];
+/// The scenario's sections, from the field table (`pcs_sim::scenario::schema::SECTIONS`).
+static SECTIONS: std::sync::LazyLock<Vec<&'static str>> = std::sync::LazyLock::new(|| {
+    pcs_sim::scenario::schema::SECTIONS
+        .iter()
+        .map(|(s, _)| *s)
+        .collect()
+});
 
 /// What a key holds, for generating valid and mutated values.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -1279,13 +1268,7 @@ fn build_error_ok_text(msg: &str) -> bool {
 
 #[test]
 fn every_key_of_the_table_is_generated() {
-    use pcs_sim::scenario::schema::{FIELDS, SECTIONS as TABLE_SECTIONS};
-    let table: Vec<&str> = TABLE_SECTIONS.iter().map(|(s, _)| *s).collect();
-    assert_eq!(
-        SECTIONS.to_vec(),
-        table,
-        "the fuzz target's sections are the table's"
-    );
+    use pcs_sim::scenario::schema::FIELDS;
     let mut g = Gen(SplitMix64::new(7));
     let mut seen = std::collections::BTreeSet::new();
     for _ in 0..20_000 {
