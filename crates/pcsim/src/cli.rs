@@ -436,7 +436,7 @@ pub fn write_trace_as(
         Format::Csv => {
             write_trace(&path, r)?;
         }
-        Format::Npz | Format::Mat => {
+        _ => {
             tables::write_dataset(&path, &tables::trace_dataset(sum, r), format)?;
         }
     }

@@ -97,9 +97,10 @@ pub fn write_results_binary(
     Ok(written)
 }
 
-/// Removes `DIR/results.npz` / `.mat` of an earlier run when `formats` does not hold them.
+/// Removes `DIR/results.npz` / `.mat` (every format but CSV) of an earlier run when `formats`
+/// does not hold them.
 fn remove_stale_results(dir: &Path, formats: &[Format]) -> Result<(), CliError> {
-    for f in [Format::Npz, Format::Mat] {
+    for f in Format::ALL.into_iter().filter(|f| *f != Format::Csv) {
         let p = dir.join(format!("results.{f}"));
         if !formats.contains(&f) && p.is_file() {
             std::fs::remove_file(&p)

@@ -45,10 +45,11 @@ impl Format {
     /// ignored; `none` alone gives the empty list when `allow_none`. The error names the
     /// option, the value and the valid choices.
     pub fn parse_list(option: &str, text: &str, allow_none: bool) -> Result<Vec<Format>, String> {
+        let names = Format::ALL.map(Format::name).join(", ");
         let choices = if allow_none {
-            "none, or a comma-separated list of csv, npz, mat"
+            format!("none, or a comma-separated list of {names}")
         } else {
-            "a comma-separated list of csv, npz, mat"
+            format!("a comma-separated list of {names}")
         };
         let bad = || format!("{option} = {text:?} is not valid: must be {choices}");
         let t = text.trim();
