@@ -16,7 +16,7 @@ use pcs_control::ControlError;
 /// How the force is filtered before the statistics (the `[stats]` filter settings).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
-pub struct StatsConfig {
+pub struct ForceFilter {
     /// Low-pass cut-off frequency, Hz (EN 50317/50318: 20 Hz).
     pub cutoff_hz: f64,
     /// Butterworth order, 1..=12 (default 6).
@@ -25,7 +25,7 @@ pub struct StatsConfig {
     pub zero_phase: bool,
 }
 
-impl Default for StatsConfig {
+impl Default for ForceFilter {
     fn default() -> Self {
         Self {
             cutoff_hz: 20.0,
@@ -139,7 +139,7 @@ pub enum StatsError {
     Filter(#[from] ControlError),
 }
 
-impl StatsConfig {
+impl ForceFilter {
     /// Designs this configuration's filter for `sample_rate_hz` (Hz); errors name
     /// `stats.filter_order`, `stats.cutoff_hz` or `stats.sample_rate_hz`.
     pub fn filter(&self, sample_rate_hz: f64) -> Result<Butterworth, StatsError> {
@@ -156,7 +156,7 @@ impl StatsConfig {
 pub fn filter_force(
     force_n: &[f64],
     sample_rate_hz: f64,
-    cfg: &StatsConfig,
+    cfg: &ForceFilter,
 ) -> Result<Vec<f64>, StatsError> {
     check_finite("force_n", force_n)?;
     let f = cfg.filter(sample_rate_hz)?;
@@ -178,7 +178,7 @@ pub fn contact_stats(
     position_m: &[f64],
     sample_rate_hz: f64,
     window: (f64, f64),
-    cfg: &StatsConfig,
+    cfg: &ForceFilter,
 ) -> Result<ContactStats, StatsError> {
     check_lengths(force_n, position_m)?;
     let filtered = filter_force(force_n, sample_rate_hz, cfg)?;
@@ -319,9 +319,9 @@ mod tests {
     #[test]
     fn constant_force_has_zero_sigma_and_exact_mean() {
         let (force, pos) = record(30_000, |_| 108.8);
-        let cfg = StatsConfig::default();
+        let cfg = ForceFilter::default();
         for zero_phase in [false, true] {
-            let cfg = StatsConfig { zero_phase, ..cfg };
+            let cfg = ForceFilter { zero_phase, ..cfg };
             let s = contact_stats(&force, &pos, FS, (20.0, 130.0), &cfg).unwrap();
             assert!(close(s.mean_n, 108.8, 1e-10), "{s:?}");
             assert!(close(s.mean_raw_n, 108.8, 1e-12), "{s:?}");
@@ -339,7 +339,7 @@ mod tests {
         let (a, f0) = (20.0, 2.0);
         let (force, pos) = record(60_000, |t| 100.0 + a * (2.0 * PI * f0 * t).sin());
         // [50, 250) m = [1, 5) s: eight whole periods, 1 s after the start (32 time constants).
-        let cfg = StatsConfig::default();
+        let cfg = ForceFilter::default();
         let s = contact_stats(&force, &pos, FS, (50.0, 250.0), &cfg).unwrap();
         let g = Butterworth::try_new(6, 20.0, FS).unwrap().gain_at(f0);
         // Analog: 1/√(1 + 0.1¹²) = 1 − 5e-13; the 20 Hz filter passes 2 Hz untouched.
@@ -358,7 +358,7 @@ mod tests {
         );
         assert_eq!(s.samples, 40_000);
         // Zero phase: gain |H|², same σ to 1e-6.
-        let zp = StatsConfig {
+        let zp = ForceFilter {
             zero_phase: true,
             ..cfg
         };
@@ -370,7 +370,7 @@ mod tests {
     fn two_hundred_hz_sine_is_removed_from_filtered_sigma_only() {
         let a = 20.0;
         let (force, pos) = record(30_000, |t| 100.0 + a * (2.0 * PI * 200.0 * t).sin());
-        let s = contact_stats(&force, &pos, FS, (50.0, 100.0), &StatsConfig::default()).unwrap();
+        let s = contact_stats(&force, &pos, FS, (50.0, 100.0), &ForceFilter::default()).unwrap();
         // One decade above fc a 6th-order Butterworth passes 1e-6: σ = 20e-6/√2 = 1.4e-5 N.
         assert!(s.std_n < 2e-5, "std_n = {}", s.std_n);
         println!(
@@ -386,7 +386,7 @@ mod tests {
         // Ten samples, one per metre; raw force <= 0 at indices 1, 2, 4, 8.
         let force = [5.0, 0.0, -1.0, 3.0, 0.0, 2.0, 2.0, 2.0, -0.5, 4.0];
         let pos: Vec<f64> = (0..10).map(f64::from).collect();
-        let cfg = StatsConfig::default();
+        let cfg = ForceFilter::default();
         let all = contact_stats(&force, &pos, 1000.0, (0.0, 10.0), &cfg).unwrap();
         assert_eq!(all.samples, 10);
         assert_eq!(all.contact_loss_pct, 40.0);
@@ -422,14 +422,14 @@ mod tests {
         // The record starts at its static value; a force step of 10 N at t = 0.5 s (25 m)
         // settles within 0.3 s (≈ 10 time constants): the window from 50 m sees a constant.
         let (force, pos) = record(20_000, |t| if t < 0.5 { 100.0 } else { 110.0 });
-        let s = contact_stats(&force, &pos, FS, (50.0, 100.0), &StatsConfig::default()).unwrap();
+        let s = contact_stats(&force, &pos, FS, (50.0, 100.0), &ForceFilter::default()).unwrap();
         assert!(close(s.mean_n, 110.0, 1e-6) && s.std_n < 1e-6, "{s:?}");
     }
 
     #[test]
     fn error_cases_name_the_field_value_and_range() {
         let (force, pos) = record(1000, |_| 100.0);
-        let cfg = StatsConfig::default();
+        let cfg = ForceFilter::default();
         let e = contact_stats(&force, &pos, FS, (10.0, 20.0), &cfg).unwrap_err();
         assert!(matches!(e, StatsError::EmptyWindow { .. }));
         let msg = e.to_string();
@@ -469,7 +469,7 @@ mod tests {
             &pos,
             FS,
             (0.0, 1.0),
-            &StatsConfig { order: 0, ..cfg },
+            &ForceFilter { order: 0, ..cfg },
         )
         .unwrap_err();
         assert!(e.to_string().contains("stats.filter_order"), "{e}");
@@ -478,7 +478,7 @@ mod tests {
             &pos,
             FS,
             (0.0, 1.0),
-            &StatsConfig {
+            &ForceFilter {
                 cutoff_hz: 6000.0,
                 ..cfg
             },
@@ -504,10 +504,10 @@ mod tests {
 
     #[test]
     fn config_defaults_and_serde_keys() {
-        let c = StatsConfig::default();
+        let c = ForceFilter::default();
         assert_eq!((c.cutoff_hz, c.order, c.zero_phase), (20.0, 6, false));
-        let c: StatsConfig = toml::from_str("zero_phase = true").unwrap();
+        let c: ForceFilter = toml::from_str("zero_phase = true").unwrap();
         assert!(c.zero_phase && c.order == 6);
-        assert!(toml::from_str::<StatsConfig>("cutof_hz = 10.0").is_err());
+        assert!(toml::from_str::<ForceFilter>("cutof_hz = 10.0").is_err());
     }
 }

@@ -467,8 +467,8 @@ impl Default for StatsConfig {
 impl StatsConfig {
     /// The filter settings in the form [`crate::metrics`] takes them (`filter_order` becomes
     /// `order`). The window is not part of it: it is [`Scenario::stats_window_m`].
-    pub fn metrics(&self) -> crate::metrics::StatsConfig {
-        crate::metrics::StatsConfig {
+    pub fn metrics(&self) -> crate::metrics::ForceFilter {
+        crate::metrics::ForceFilter {
             cutoff_hz: self.cutoff_hz,
             order: self.filter_order as usize,
             zero_phase: self.zero_phase,

@@ -116,7 +116,7 @@ fn stats_config_maps_onto_the_metrics_filter_settings() {
     };
     assert_eq!(
         s.metrics(),
-        pcs_sim::metrics::StatsConfig {
+        pcs_sim::metrics::ForceFilter {
             cutoff_hz: 25.0,
             order: 4,
             zero_phase: true,
@@ -812,7 +812,10 @@ fn fuzzy_and_dmc_settings() {
     };
     let s = run(custom(&seven)).unwrap();
     let t = s.control.fuzzy.custom_tables().unwrap().unwrap();
-    assert_eq!(t[0][0], [3, 3, 2, 2, 1, 0, 0]);
+    {
+        use pcs_control::fuzzy::Term::*;
+        assert_eq!(t[0][0], [PB, PB, PM, PM, PS, ZO, ZO]);
+    }
     assert_eq!(
         run(custom(&six)).unwrap_err().key(),
         Some("control.fuzzy.custom_dkp")

@@ -22,12 +22,8 @@ pub const MAX_DELAY_MS: f64 = 1000.0;
 
 use super::{FuzzyConfig, FuzzyRules, Scenario, ScenarioError};
 
-/// A fuzzy rule table: `table[e][ec]` for E, EC = NB..PB (index 0..7), terms as integers
-/// NB = −3, NM = −2, NS = −1, ZO = 0, PS = 1, PM = 2, PB = 3.
-pub type RuleTable = [[i8; 7]; 7];
-
-/// The fuzzy terms in order, NB..PB.
-const TERMS: [&str; 7] = ["NB", "NM", "NS", "ZO", "PS", "PM", "PB"];
+pub use pcs_control::fuzzy::RuleTable;
+use pcs_control::fuzzy::Term;
 
 /// Relative tolerance of "is an integer multiple" checks (dt in Ts, delays in Ts).
 const MULTIPLE_TOL: f64 = 1e-9;
@@ -131,7 +127,9 @@ fn fmt_list(xs: &[f64]) -> String {
     format!("[{}]", items.join(", "))
 }
 
-/// Parses one custom rule table (7 strings of 7 terms) for the field `field`.
+/// Parses one custom rule table (7 strings of 7 terms, `table[e][ec]` for E, EC = NB..PB) for
+/// the field `field`, with the terms of `pcs_control::fuzzy::Term::parse` (case-insensitive;
+/// `ZE` and `Z0` read as ZO); errors name the field and the row.
 pub fn parse_rule_table(field: &str, rows: &[String]) -> Result<RuleTable, ScenarioError> {
     let shown = || {
         let r: Vec<String> = rows.iter().map(|r| format!("{r:?}")).collect();
@@ -147,14 +145,10 @@ pub fn parse_rule_table(field: &str, rows: &[String]) -> Result<RuleTable, Scena
             ),
         ));
     }
-    let mut table = [[0i8; 7]; 7];
+    let mut table = [[Term::ZO; 7]; 7];
     for (i, row) in rows.iter().enumerate() {
-        let terms: Vec<&str> = row.split_whitespace().collect();
-        let bad = terms.len() != 7
-            || terms
-                .iter()
-                .any(|t| !TERMS.contains(&t.to_ascii_uppercase().as_str()));
-        if bad {
+        let terms: Vec<Option<Term>> = row.split_whitespace().map(Term::parse).collect();
+        if terms.len() != 7 || terms.contains(&None) {
             return Err(ScenarioError::field(
                 &format!("{field}[{i}]"),
                 format!("{row:?}"),
@@ -162,10 +156,8 @@ pub fn parse_rule_table(field: &str, rows: &[String]) -> Result<RuleTable, Scena
                  (columns EC = NB..PB)",
             ));
         }
-        for (j, t) in terms.iter().enumerate() {
-            let up = t.to_ascii_uppercase();
-            let k = TERMS.iter().position(|x| *x == up).unwrap_or(3);
-            table[i][j] = k as i8 - 3;
+        for (j, t) in terms.into_iter().flatten().enumerate() {
+            table[i][j] = t;
         }
     }
     Ok(table)
@@ -795,8 +787,9 @@ mod tests {
         let mut rows = vec!["PB PB PM PM PS ZO ZO".to_string(); 7];
         rows[6] = "nb nm ns zo ps pm pb".to_string();
         let t = parse_rule_table("x", &rows).unwrap();
-        assert_eq!(t[0], [3, 3, 2, 2, 1, 0, 0]);
-        assert_eq!(t[6], [-3, -2, -1, 0, 1, 2, 3]);
+        use pcs_control::fuzzy::Term::*;
+        assert_eq!(t[0], [PB, PB, PM, PM, PS, ZO, ZO]);
+        assert_eq!(t[6], [NB, NM, NS, ZO, PS, PM, PB]);
         rows[2] = "PB PB PM".to_string();
         let e = parse_rule_table("x", &rows).unwrap_err();
         assert_eq!(e.key(), Some("x[2]"));
