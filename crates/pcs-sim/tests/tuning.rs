@@ -1,6 +1,6 @@
 //! Validation of `pcs_sim::tuning`: the repetitive controller reduces σ on a small plant with
-//! 20 ms sensor + 20 ms actuator delay, the frequency response of a lumped plant against its
-//! analytic low-frequency limit, and the helpers.
+//! 20 ms sensor + 20 ms actuator delay, and the helpers (the learning periods, the lengthened
+//! line, σ per span of a known signal).
 
 use pcs_sim::build;
 use pcs_sim::run::Recording;
