@@ -425,10 +425,11 @@ pub fn finalize(rows: &mut [CaseResult]) {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn row(case: usize, std_n: f64) -> CaseResult {
+    /// A PID row at 5 + 5 ms with σ = `std_n` (shared with the sweep's tests).
+    pub(crate) fn row(case: usize, std_n: f64) -> CaseResult {
         let c = Case::new(
             case,
             &Scenario::default(),

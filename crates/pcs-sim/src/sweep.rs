@@ -614,18 +614,7 @@ mod tests {
         }
     }
 
-    fn row(case: usize, std_n: f64) -> CaseResult {
-        let c = Case::new(
-            case,
-            &Scenario::default(),
-            ControllerKind::Pid,
-            DelayMode::Both,
-            5.0,
-        );
-        let mut r = CaseResult::failed(&c, Verdict::Ok, String::new());
-        r.std_n = std_n;
-        r
-    }
+    use crate::case::tests::row;
 
     #[test]
     fn merge_checks_duplicates_and_gaps() {

@@ -1,19 +1,12 @@
 //! The loop of Fig. 1 on a small, fast plant: bit-identities that the mathematics requires.
 
+mod common;
+
 use pcs_sim::build;
 use pcs_sim::run::{run_on, Recording};
 use pcs_sim::scenario::Scenario;
 
-fn small(extra: &[(&str, &str)]) -> Scenario {
-    let mut pairs = vec![
-        ("catenary.spans", "12"),
-        ("train.start_m", "17"),
-        ("stats.skip_start_spans", "4"),
-        ("stats.skip_end_spans", "2"),
-    ];
-    pairs.extend_from_slice(extra);
-    Scenario::from_toml_with_overrides(None, &pairs).expect("valid small scenario")
-}
+use common::twelve_spans as small;
 
 /// A PID with zero gains is the uncontrolled plant, bit for bit.
 #[test]

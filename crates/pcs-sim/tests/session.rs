@@ -2,6 +2,8 @@
 //! loop, bit for bit; what the controller sees is the sampled, delayed error; a state copied out
 //! and put back replays the same bits; misuse is an error, not a panic.
 
+mod common;
+
 use pcs_control::pid::{Pid, PidParams};
 use pcs_control::{ControlInput, Controller};
 use pcs_sim::build;
@@ -10,16 +12,7 @@ use pcs_sim::scenario::Scenario;
 use pcs_sim::session::{self, Observer, Session, StepView};
 use pcs_sim::SimError;
 
-fn small(extra: &[(&str, &str)]) -> Scenario {
-    let mut pairs = vec![
-        ("catenary.spans", "12"),
-        ("train.start_m", "17"),
-        ("stats.skip_start_spans", "4"),
-        ("stats.skip_end_spans", "2"),
-    ];
-    pairs.extend_from_slice(extra);
-    Scenario::from_toml_with_overrides(None, &pairs).expect("valid small scenario")
-}
+use common::twelve_spans as small;
 
 /// Records the contact force and the applied torque at every plant step.
 #[derive(Default)]

@@ -3,6 +3,8 @@
 //! The full validation table of `docs/outputs.md` is printed by
 //! `cargo run --release -p pcs-sim --example growth_validation`.
 
+mod common;
+
 use pcs_sim::analysis::{analyze, AnalysisConfig, Position};
 use pcs_sim::case::{Case, DelayMode};
 use pcs_sim::run::{self, Models, Recording};
@@ -22,17 +24,7 @@ fn on_default_line(p: PantographPreset, k: K, gain: f64, delay_ms: f64) -> Scena
     s
 }
 
-/// A 12-span line of 1.5 s (the sweep tests' small line).
-fn small(sets: &[(&str, &str)]) -> Scenario {
-    let mut v = vec![
-        ("catenary.spans", "12"),
-        ("train.start_m", "17"),
-        ("stats.skip_start_spans", "4"),
-        ("stats.skip_end_spans", "2"),
-    ];
-    v.extend_from_slice(sets);
-    Scenario::from_toml_with_overrides(None, &v).expect("valid small scenario")
-}
+use common::twelve_spans as small;
 
 fn attempt(s: &Scenario) -> run::RunOutput {
     run::attempt(

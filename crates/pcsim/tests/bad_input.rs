@@ -8,6 +8,8 @@
 //! assertions can fail. The table in `docs/reliability.md` is copied from this test's output
 //! (`cargo test --release -p pcsim --test bad_input -- --nocapture`).
 
+mod common;
+
 use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -19,23 +21,11 @@ const HANG_S: u64 = 120;
 
 /// A small line (6 spans, statistics over the middle 4) so that the cases that build a model
 /// stay fast; the failure under test is set after these.
-const SMALL: [&str; 8] = [
-    "--set",
-    "catenary.spans=6",
-    "--set",
-    "train.start_m=0",
-    "--set",
-    "stats.skip_start_spans=1",
-    "--set",
-    "stats.skip_end_spans=1",
-];
+const SMALL: [&str; 8] = common::SIX_SPANS;
 
 /// A fresh scratch directory (absent out dir inside).
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("pcsim-bad-input-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::scratch("pcsim-bad-input", name)
 }
 
 struct Outcome {

@@ -1,6 +1,8 @@
 //! `pcsim run` with DMC writes `step_response.csv`, and `control.dmc.step_response_csv` reads
 //! it back: the same trace bit for bit; a bad model file exits with 2 and writes nothing.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -27,10 +29,7 @@ const CASE: [&str; 18] = [
 ];
 
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("pcsim-dmc-model-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::scratch("pcsim-dmc-model", name)
 }
 
 fn pcsim_run(out: &Path, extra: &[String]) -> std::process::Output {

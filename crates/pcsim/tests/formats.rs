@@ -4,27 +4,17 @@
 //! same run gives the same bytes, contradictory options are refused with nothing written, and
 //! a run without a trace writes summary.json only.
 
+mod common;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 /// A 6-span line (statistics over the middle 4).
-const SMALL: [&str; 8] = [
-    "--set",
-    "catenary.spans=6",
-    "--set",
-    "train.start_m=0",
-    "--set",
-    "stats.skip_start_spans=1",
-    "--set",
-    "stats.skip_end_spans=1",
-];
+const SMALL: [&str; 8] = common::SIX_SPANS;
 
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("pcsim-formats-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::scratch("pcsim-formats", name)
 }
 
 struct Out {

@@ -1,16 +1,15 @@
 //! Safe file output: atomic writes never leave partial files, temporaries are cleaned, CSV
 //! quoting and float formatting.
 
+mod common;
+
 use pcsim::io::*;
 use std::io;
 use std::path::{Path, PathBuf};
 
 /// A fresh, empty directory under the system temporary directory.
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("pcsim-io-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::scratch("pcsim-io-test", name)
 }
 
 fn entries(dir: &Path) -> Vec<String> {

@@ -1,17 +1,10 @@
 //! `pcsim plot` through the binary: a sweep's σ-against-delay figure and overlaid run traces.
 
+mod common;
+
 use std::process::Command;
 
-const SMALL: [&str; 8] = [
-    "--set",
-    "catenary.spans=12",
-    "--set",
-    "train.start_m=17",
-    "--set",
-    "stats.skip_start_spans=4",
-    "--set",
-    "stats.skip_end_spans=2",
-];
+const SMALL: [&str; 8] = common::TWELVE_SPANS;
 
 fn inside(svg: &str) {
     let o = pcsim::charts::check::text_overflows(svg).unwrap();

@@ -2,6 +2,8 @@
 //! with 1 and 2 threads and across runs, shards merged against the whole, interrupted sweeps
 //! resumed, rows that are not ok with exit 0, bad input with exit code 2.
 
+mod common;
+
 use clap::Parser;
 use pcsim::cli::CliError;
 use pcsim::commands::sweep::{merge, read_rows, sweep, MergeArgs, SweepArgs};
@@ -19,25 +21,13 @@ struct MergeCmd {
     args: MergeArgs,
 }
 
-const SMALL: [&str; 8] = [
-    "--set",
-    "catenary.spans=12",
-    "--set",
-    "train.start_m=17",
-    "--set",
-    "stats.skip_start_spans=4",
-    "--set",
-    "stats.skip_end_spans=2",
-];
+const SMALL: [&str; 8] = common::TWELVE_SPANS;
 
 const SPEC: &str = "controllers = [\"none\", \"pid\"]\ndelays_ms = [0, 10]\n";
 
 /// A fresh, empty directory under the system temporary directory.
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("pcsim-sweep-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::scratch("pcsim-sweep-test", name)
 }
 
 fn spec_file(dir: &Path, text: &str) -> PathBuf {

@@ -1,26 +1,16 @@
 //! Issue 9 item 5 with the real binary: a sweep interrupted by SIGINT leaves only complete files,
 //! and `--resume` finishes the missing cases to the same `results.csv` as an uninterrupted run.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-const SMALL: [&str; 8] = [
-    "--set",
-    "catenary.spans=12",
-    "--set",
-    "train.start_m=17",
-    "--set",
-    "stats.skip_start_spans=4",
-    "--set",
-    "stats.skip_end_spans=2",
-];
+const SMALL: [&str; 8] = common::TWELVE_SPANS;
 
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("pcsim-sigint-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::scratch("pcsim-sigint", name)
 }
 
 fn sweep(spec: &Path, out: &Path, extra: &[&str]) -> Command {

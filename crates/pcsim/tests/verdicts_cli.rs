@@ -3,26 +3,16 @@
 //! early writes its trace up to the failure and a flagged summary.json, and exits 4 when the loop
 //! drove the pantograph onto its stop (a physical event) or 3 on a numerical failure.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 /// A 6-span line (statistics over the middle 4).
-const SMALL: [&str; 8] = [
-    "--set",
-    "catenary.spans=6",
-    "--set",
-    "train.start_m=0",
-    "--set",
-    "stats.skip_start_spans=1",
-    "--set",
-    "stats.skip_end_spans=1",
-];
+const SMALL: [&str; 8] = common::SIX_SPANS;
 
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("pcsim-verdicts-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::scratch("pcsim-verdicts", name)
 }
 
 struct Run {

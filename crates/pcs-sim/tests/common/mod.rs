@@ -7,6 +7,7 @@ use pcs_sim::scenario::Scenario;
 /// span), a coarse mesh (4 elements per span) and a 200 N m torque limit; the train starts at
 /// 17 m and the window skips 28 spans at the start and 4 at the end. `sets` are further
 /// `--set` overrides.
+#[allow(dead_code)]
 pub fn small(sets: &[(&str, &str)]) -> Scenario {
     let mut v = vec![
         ("pantograph.preset", "dsa250"),
@@ -21,4 +22,18 @@ pub fn small(sets: &[(&str, &str)]) -> Scenario {
     ];
     v.extend_from_slice(sets);
     Scenario::from_toml_with_overrides(None, &v).unwrap()
+}
+
+/// A 12-span line of 1.5 s from 17 m, statistics over spans 5–10, with the default plant;
+/// `sets` are further `--set` overrides.
+#[allow(dead_code)]
+pub fn twelve_spans(sets: &[(&str, &str)]) -> Scenario {
+    let mut v = vec![
+        ("catenary.spans", "12"),
+        ("train.start_m", "17"),
+        ("stats.skip_start_spans", "4"),
+        ("stats.skip_end_spans", "2"),
+    ];
+    v.extend_from_slice(sets);
+    Scenario::from_toml_with_overrides(None, &v).expect("valid small scenario")
 }

@@ -1,0 +1,37 @@
+//! Helpers shared by the binary's integration tests (each test file is its own crate, so each
+//! uses only some of them).
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+
+/// A 6-span line, statistics over the middle 4 (`--set` arguments).
+pub const SIX_SPANS: [&str; 8] = [
+    "--set",
+    "catenary.spans=6",
+    "--set",
+    "train.start_m=0",
+    "--set",
+    "stats.skip_start_spans=1",
+    "--set",
+    "stats.skip_end_spans=1",
+];
+
+/// A 12-span line from 17 m, statistics over spans 5–10 (`--set` arguments).
+pub const TWELVE_SPANS: [&str; 8] = [
+    "--set",
+    "catenary.spans=12",
+    "--set",
+    "train.start_m=17",
+    "--set",
+    "stats.skip_start_spans=4",
+    "--set",
+    "stats.skip_end_spans=2",
+];
+
+/// A fresh, empty scratch directory `<temp>/<prefix>-<pid>-<name>`.
+pub fn scratch(prefix: &str, name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("{prefix}-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
