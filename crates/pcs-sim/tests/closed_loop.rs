@@ -4,7 +4,6 @@ mod common;
 
 use pcs_sim::build;
 use pcs_sim::run::{run_on, Recording};
-use pcs_sim::scenario::Scenario;
 
 use common::twelve_spans as small;
 
