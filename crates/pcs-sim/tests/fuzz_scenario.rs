@@ -287,15 +287,8 @@ fn base_scenario(g: &mut Gen) -> Entries {
     let per = *g.pick(&[1u32, 2, 4, 5, 10]);
     set(&mut e, "control.sample_time_ms", float(ts));
     set(&mut e, "solver.dt_s", float(ts * 1e-3 / per as f64));
-    let controller = *g.pick(&[
-        "none",
-        "pid",
-        "fuzzy-pid",
-        "improved-fuzzy-pid",
-        "dmc",
-        "dmc-fuzzy-pid",
-        "repetitive",
-    ]);
+    // Every controller of the table, so a new one is fuzzed from the day it is added.
+    let controller = *g.pick(&pcs_sim::scenario::ControllerKind::NAMES);
     set(&mut e, "control.controller", format!("{controller:?}"));
     let ds = g.below(4) as f64 * ts;
     let da = g.below(4) as f64 * ts;
