@@ -128,8 +128,8 @@ fn fmt_list(xs: &[f64]) -> String {
 }
 
 /// Parses one custom rule table (7 strings of 7 terms, `table[e][ec]` for E, EC = NB..PB) for
-/// the field `field`, with the terms of `pcs_control::fuzzy::Term::parse` (case-insensitive;
-/// `ZE` and `Z0` read as ZO); errors name the field and the row.
+/// the field `field`, into the controller crate's table; terms are NB NM NS ZO PS PM PB in any
+/// case; errors name the field and the row.
 pub fn parse_rule_table(field: &str, rows: &[String]) -> Result<RuleTable, ScenarioError> {
     let shown = || {
         let r: Vec<String> = rows.iter().map(|r| format!("{r:?}")).collect();
@@ -147,7 +147,10 @@ pub fn parse_rule_table(field: &str, rows: &[String]) -> Result<RuleTable, Scena
     }
     let mut table = [[Term::ZO; 7]; 7];
     for (i, row) in rows.iter().enumerate() {
-        let terms: Vec<Option<Term>> = row.split_whitespace().map(Term::parse).collect();
+        // Exactly the seven names, any case (not the controller crate's aliases: a "Z0" here is
+        // taken for a typo).
+        let term = |t: &str| Term::ALL.into_iter().find(|x| x.name().eq_ignore_ascii_case(t));
+        let terms: Vec<Option<Term>> = row.split_whitespace().map(term).collect();
         if terms.len() != 7 || terms.contains(&None) {
             return Err(ScenarioError::field(
                 &format!("{field}[{i}]"),
