@@ -149,7 +149,11 @@ pub fn parse_rule_table(field: &str, rows: &[String]) -> Result<RuleTable, Scena
     for (i, row) in rows.iter().enumerate() {
         // Exactly the seven names, any case (not the controller crate's aliases: a "Z0" here is
         // taken for a typo).
-        let term = |t: &str| Term::ALL.into_iter().find(|x| x.name().eq_ignore_ascii_case(t));
+        let term = |t: &str| {
+            Term::ALL
+                .into_iter()
+                .find(|x| x.name().eq_ignore_ascii_case(t))
+        };
         let terms: Vec<Option<Term>> = row.split_whitespace().map(term).collect();
         if terms.len() != 7 || terms.contains(&None) {
             return Err(ScenarioError::field(
