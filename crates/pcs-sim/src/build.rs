@@ -12,11 +12,11 @@ use crate::SimError;
 use pcs_control::dmc::{ControlWeight, DmcParams};
 use pcs_control::dmc_fuzzy::{DmcFuzzyPid, DmcFuzzyWiring};
 use pcs_control::fuzzy::{parse_rule_rows, FuzzyPid, FuzzyPidConfig, MembershipKind, RuleBase};
+use pcs_control::lead_lag::{LeadLag, LeadLagParams};
 use pcs_control::line_maps::{LineMaps, Parallel, Schedule, ScheduledMaps, ScheduledMapsParams};
 use pcs_control::narrowband::{
     closed_loop_response, design_phase_deg, NarrowbandFeedback, NarrowbandParams,
 };
-use pcs_control::lead_lag::{LeadLag, LeadLagParams};
 use pcs_control::pid::{Pid, PidParams};
 use pcs_control::repetitive::{Repetitive, RepetitiveParams, ResponsePoint};
 use pcs_control::{Controller, NoControl};

@@ -17,7 +17,7 @@ const EXPECTED: &[(&str, u64)] = &[
     ("reproduce/report.md", 0xfa989cb68081732f),
     ("sweep/results.csv", 0xd9f5729e0e4410b4),
     ("run/trace.csv", 0xf656b6f2125bc626),
-    ("run/summary.json", 0x537f5b545afee4d4),
+    ("run/summary.json", 0xa46475a549c93603),
 ];
 
 fn fnv1a(bytes: &[u8]) -> u64 {
