@@ -496,8 +496,8 @@ pub enum ControllerKind {
     Dmc,
     /// DMC feeding the improved fuzzy PID (paper Fig. 12).
     DmcFuzzyPid,
-    /// Position-indexed repetitive (learning) feedforward, beyond the paper (issue 8,
-    /// `pcs_control::repetitive`, `docs/beyond.md`); settings in `[control.repetitive]`.
+    /// Position-indexed repetitive (learning) feedforward, beyond the paper
+    /// (`pcs_control::repetitive`, `docs/beyond.md`); settings in `[control.repetitive]`.
     Repetitive,
     /// Lead–lag compensator (`pcs_control::lead_lag`); settings in `[control.lead_lag]`.
     LeadLag,
@@ -875,7 +875,7 @@ pub enum RepetitivePeriods {
 pub enum RepetitiveLearning {
     /// Trip-to-trip iterative learning control on a map of the whole line
     /// (`pcs_control::ilc`): `trips` learning trips over the same line, each followed by an
-    /// offline zero-phase update, then the measured run. The named controller of issue 8
+    /// offline zero-phase update, then the measured run. The named controller beyond the paper
     /// (`pcsim beyond` and `pcsim reproduce` use it) and the default.
     #[default]
     Trips,

@@ -380,7 +380,7 @@ impl<P: Borrow<Plant>> Session<P> {
         &self.state
     }
 
-    /// Restores a state copied from this session (or one on the same plant with the same delay
+    /// Restores a state copied from the same session (or one on the same plant with the same delay
     /// lines); the session then steps on exactly as it did from that state. A state of another
     /// shape (mode count, delay lengths) is an error and leaves the session unchanged.
     pub fn set_state(&mut self, state: &SessionState) -> Result<(), SimError> {
@@ -388,7 +388,7 @@ impl<P: Borrow<Plant>> Session<P> {
             let (m, s, a) = state.shape;
             let (m0, s0, a0) = self.state.shape;
             return Err(SimError::Session(format!(
-                "the state has {m} modes and delay lines of {s} + {a} samples; this session \
+                "the state has {m} modes and delay lines of {s} + {a} samples; the session \
                  has {m0} modes and {s0} + {a0} samples"
             )));
         }

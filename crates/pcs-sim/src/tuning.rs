@@ -1,4 +1,4 @@
-//! Beyond the paper (issue 8): fair baselines and the repetitive controller on a scenario.
+//! Beyond the paper: fair baselines and the repetitive controller on a scenario.
 //!
 //! * [`tune_pid`]: the paper's PID structure with its three gains optimised for one scenario
 //!   (its delays) by a Nelder–Mead search on the logarithms of the gains, minimising the 20 Hz σ

@@ -789,7 +789,7 @@ impl PySession {
         }
     }
 
-    /// Restores a state taken from this session (or one of the same shape); stepping on gives the
+    /// Restores a state taken from the same session (or one of the same shape); stepping on gives the
     /// same bits as the first time.
     fn set_state(&mut self, py: Python<'_>, state: &SessionState) -> PyResult<()> {
         self.session

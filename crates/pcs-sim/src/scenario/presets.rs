@@ -1,6 +1,6 @@
 //! Catenary and pantograph presets as data, with their sources.
 //!
-//! Every value here is copied from the tables of issue 2; `tests/scenario.rs` checks each number
+//! Every value here is copied from its source's tables; `tests/scenario.rs` checks each number
 //! against those tables, so a typo here fails a test. Each preset's `source()` names its primary
 //! source with the kind (journal, thesis, standard) and year, or says that none is established.
 

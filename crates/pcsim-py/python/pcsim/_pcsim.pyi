@@ -132,5 +132,5 @@ class Session:
     def state(self) -> SessionState:
         """A copy of the state (the plant, delay lines, filters, noise, recording so far)."""
     def set_state(self, state: SessionState) -> None:
-        """Restores a state of this session; stepping on replays the same bits."""
+        """Restores a state of the same session; stepping on replays the same bits."""
     def result_parts(self, controller: str = "python") -> _Parts: ...

@@ -1,6 +1,6 @@
-//! `pcsim beyond`: issue 8, beyond the paper. Runs the fair baselines (the paper's controllers and
+//! `pcsim beyond`: beyond the paper. Runs the fair baselines (the paper's controllers and
 //! a PID tuned per delay), the online position-indexed repetitive controller and the trip-to-trip
-//! ILC (the named controller of issue 8) and its robustness cases on the default paper plant and
+//! ILC (the named controller beyond the paper) and its robustness cases on the default paper plant and
 //! line with a torque limit, and writes CSV tables, SVG figures and a Markdown summary. See
 //! `docs/beyond.md`.
 //!
