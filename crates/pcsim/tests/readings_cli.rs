@@ -78,6 +78,27 @@ fn two_readings_write_the_table_the_figure_the_report_and_the_best_scenario() {
     }
     let svg = std::fs::read_to_string(out.join("readings.svg")).unwrap();
     assert!(svg.starts_with("<svg") && svg.contains("claims held"));
+    // Every text of the figure inside its SVG, in headless Chromium (skipped without it unless
+    // PCSIM_REQUIRE_CHROMIUM is set, as in CI).
+    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scripts/check-report.sh");
+    let c = Command::new("bash")
+        .arg(&script)
+        .arg(&out)
+        .output()
+        .unwrap();
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&c.stdout),
+        String::from_utf8_lossy(&c.stderr)
+    );
+    match c.status.code() {
+        Some(77) => assert!(
+            std::env::var_os("PCSIM_REQUIRE_CHROMIUM").is_none(),
+            "PCSIM_REQUIRE_CHROMIUM is set but Chromium is missing:\n{text}"
+        ),
+        Some(0) => assert!(text.contains("text element(s) inside their SVG"), "{text}"),
+        other => panic!("check-report: {other:?}\n{text}"),
+    }
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(report.contains("hypothesis"));
     assert!(report.contains("## The paper's central result"));
