@@ -315,18 +315,7 @@ pub fn learn_band(
         };
         trips.push(trip);
     }
-    let mut c = match Arc::try_unwrap(shared) {
-        Ok(m) => m.into_inner().unwrap_or_else(|e| e.into_inner()),
-        Err(a) => a
-            .lock()
-            .map(|c| c.clone())
-            .unwrap_or_else(|e| e.into_inner().clone()),
-    };
-    if r.safeguard {
-        c.restore_best();
-    }
-    c.begin_trip();
-    Ok((c, trips))
+    Ok((crate::tuning::finish_learning(shared, r.safeguard), trips))
 }
 
 /// The learning experiment of a scenario: the bands of [`band_speeds_kmh`] around the reference

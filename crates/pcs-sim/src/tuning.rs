@@ -328,6 +328,13 @@ pub fn learn_ilc(
             update,
         });
     }
+    Ok((finish_learning(shared, r.safeguard), trips))
+}
+
+/// The learner after its learning trips, taken out of the `Arc<Mutex>` the trips shared (a
+/// clone if a trip still holds it), back on its best map when the safeguard is on, ready for
+/// the next trip.
+pub(crate) fn finish_learning(shared: Arc<Mutex<Ilc>>, safeguard: bool) -> Ilc {
     let mut c = match Arc::try_unwrap(shared) {
         Ok(m) => m.into_inner().unwrap_or_else(|e| e.into_inner()),
         Err(a) => a
@@ -335,11 +342,11 @@ pub fn learn_ilc(
             .map(|c| c.clone())
             .unwrap_or_else(|e| e.into_inner().clone()),
     };
-    if r.safeguard {
+    if safeguard {
         c.restore_best();
     }
     c.begin_trip();
-    Ok((c, trips))
+    c
 }
 
 /// Trip-to-trip ILC on a scenario: the learning trips of [`learn_ilc`], then the measured trip
