@@ -31,6 +31,11 @@ use crate::{ControlError, ControlInput, Controller, Gains};
 
 /// How the DMC predictor and the improved fuzzy PID are combined (see the [module docs](self)).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "kebab-case")
+)]
 pub enum DmcFuzzyWiring {
     /// Fuzzy PID on the predicted error `ỹ(k+d|k)` (a Smith predictor built from DMC's model and
     /// correction); its output is the control. The default.

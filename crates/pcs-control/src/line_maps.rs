@@ -299,6 +299,11 @@ impl LineMaps {
 
 /// Which speed selects the bands ([`ScheduledMapsParams::schedule`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "kebab-case")
+)]
 pub enum Schedule {
     /// The mean speed since the trip's first sample, `(x − x₀) / (t − t₀)`: the speed of the
     /// constant-speed trip that reaches the current position at the same time. On a lightly

@@ -4,16 +4,15 @@
 //! parameters, and where the scenario's choices are mapped onto the crates below.
 
 use crate::scenario::{
-    ActsOn, ControllerKind, Defuzz, DmcWiring, FuzzyRules, Membership, RepetitiveLearning,
-    RepetitivePeriods, Scenario,
+    ActsOn, ControllerKind, FuzzyRules, RepetitiveLearning, RepetitivePeriods, Scenario,
 };
 use crate::tuning::{self, IlcSettings, Periods, RepetitiveSettings};
 use crate::SimError;
 use pcs_control::dmc::{ControlWeight, DmcParams};
-use pcs_control::dmc_fuzzy::{DmcFuzzyPid, DmcFuzzyWiring};
-use pcs_control::fuzzy::{parse_rule_rows, FuzzyPid, FuzzyPidConfig, MembershipKind, RuleBase};
+use pcs_control::dmc_fuzzy::DmcFuzzyPid;
+use pcs_control::fuzzy::{parse_rule_rows, FuzzyPid, FuzzyPidConfig, RuleBase};
 use pcs_control::lead_lag::{LeadLag, LeadLagParams};
-use pcs_control::line_maps::{LineMaps, Parallel, Schedule, ScheduledMaps, ScheduledMapsParams};
+use pcs_control::line_maps::{LineMaps, Parallel, ScheduledMaps, ScheduledMapsParams};
 use pcs_control::narrowband::{
     closed_loop_response, design_phase_deg, NarrowbandFeedback, NarrowbandParams,
 };
@@ -248,14 +247,8 @@ pub fn fuzzy_config(s: &Scenario) -> Result<FuzzyPidConfig, SimError> {
     if let Some(v) = f.k_dd {
         cfg.k_dd = v;
     }
-    cfg.membership = match f.membership {
-        Membership::Liu => MembershipKind::LiuJinkun,
-        Membership::Triangles => MembershipKind::Triangles,
-    };
-    cfg.defuzz = match f.defuzz {
-        Defuzz::Discrete101 => pcs_control::fuzzy::Defuzz::Centroid101,
-        Defuzz::Exact => pcs_control::fuzzy::Defuzz::Exact,
-    };
+    cfg.membership = f.membership;
+    cfg.defuzz = f.defuzz;
     cfg.use_query_table = f.query_table;
     if let Some(n) = f.query_table_n {
         cfg.query_table_n = n as usize;
@@ -473,10 +466,7 @@ fn trip_controller(
 /// actuator delay and torque limit).
 pub fn scheduled_maps_params(s: &Scenario) -> ScheduledMapsParams {
     ScheduledMapsParams {
-        schedule: match s.control.ilc.schedule_by {
-            crate::scenario::ScheduleBy::MeanSpeed => Schedule::MeanSpeed,
-            crate::scenario::ScheduleBy::Speed => Schedule::Speed,
-        },
+        schedule: s.control.ilc.schedule_by,
         sample_time_s: s.sample_time_s(),
         output_lead_s: s.control.actuator_delay_ms * 1e-3,
         output_limit_nm: s.control.torque_limit_nm,
@@ -526,11 +516,7 @@ pub fn controller_with(
             if kind == ControllerKind::Dmc {
                 Box::new(pcs_control::dmc::Dmc::try_new(params)?)
             } else {
-                let wiring = match s.control.dmc.wiring {
-                    DmcWiring::PredictedError => DmcFuzzyWiring::PredictedError,
-                    DmcWiring::DmcPlusCorrection => DmcFuzzyWiring::DmcPlusCorrection,
-                    DmcWiring::Literal => DmcFuzzyWiring::Literal,
-                };
+                let wiring = s.control.dmc.wiring;
                 Box::new(DmcFuzzyPid::try_new(params, fuzzy_config(s)?, wiring, ts)?)
             }
         }

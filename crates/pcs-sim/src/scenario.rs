@@ -26,6 +26,12 @@ pub use presets::{
     presets_table, CatenaryPreset, CatenaryPresetValues, LumpedPreset, PantographPreset,
 };
 pub use validate::{parse_rule_table, RuleTable};
+// The choices of `control.fuzzy.membership`, `control.fuzzy.defuzz`, `control.dmc.wiring` and
+// `control.ilc.schedule_by` are the controllers' own types, read through pcs-control's `serde`
+// feature (one declaration each; their scenario names are their serde names).
+pub use pcs_control::dmc_fuzzy::DmcFuzzyWiring;
+pub use pcs_control::fuzzy::{Defuzz, MembershipKind};
+pub use pcs_control::line_maps::Schedule;
 
 // Steady running (docs/convergence.md): the pantograph starts inside the line, 24 spans from the
 // pinned end, runs in for 16 spans, and is judged over 24 spans (one full period of the 8.5 m
@@ -747,28 +753,6 @@ pub enum FuzzyRules {
     Custom,
 }
 
-/// Membership functions (`control.fuzzy.membership`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Membership {
-    /// Liu Jinkun's textbook membership functions (the pcs-control default).
-    #[default]
-    Liu,
-    /// Seven evenly spaced triangles.
-    Triangles,
-}
-
-/// Defuzzification (`control.fuzzy.defuzz`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Defuzz {
-    /// Centroid over 101 discrete points.
-    #[default]
-    Discrete101,
-    /// Exact centroid.
-    Exact,
-}
-
 /// `[control.fuzzy]`: gain scheduling of the fuzzy PID (paper Eq. 7).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -776,7 +760,7 @@ pub struct FuzzyConfig {
     /// Rule base.
     pub rules: FuzzyRules,
     /// Membership functions.
-    pub membership: Membership,
+    pub membership: MembershipKind,
     /// Defuzzification.
     pub defuzz: Defuzz,
     /// Precompute a query table instead of inferring at every sample.
@@ -810,19 +794,6 @@ pub struct FuzzyConfig {
     pub custom_dkd: Option<Vec<String>>,
 }
 
-/// How DMC is wired into the loop (`control.dmc.wiring`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum DmcWiring {
-    /// The fuzzy PID acts on the DMC-predicted error.
-    #[default]
-    PredictedError,
-    /// DMC output plus the fuzzy PID's correction.
-    DmcPlusCorrection,
-    /// Fig. 12 read literally.
-    Literal,
-}
-
 /// `[control.dmc]`: paper Eqs. (8)–(14). Absent values: controller defaults.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -840,7 +811,7 @@ pub struct DmcConfig {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub control_weight: Option<f64>,
     /// Wiring of DMC and fuzzy PID.
-    pub wiring: DmcWiring,
+    pub wiring: DmcFuzzyWiring,
     /// Samples of the step-response identification run.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub identification_steps: Option<u32>,
@@ -916,32 +887,6 @@ impl RepetitivePeriods {
     }
 }
 
-/// Which speed selects the learned bands when trip-learned maps are played
-/// (`control.ilc.schedule_by`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum ScheduleBy {
-    /// The mean speed since the start of the run, distance over time: the speed of the
-    /// constant-speed trip that reaches the current position at the same moment.
-    #[default]
-    MeanSpeed,
-    /// The speed at the moment.
-    Speed,
-}
-
-impl ScheduleBy {
-    /// Every choice, in documentation order.
-    pub const ALL: [ScheduleBy; 2] = [ScheduleBy::MeanSpeed, ScheduleBy::Speed];
-
-    /// The name used in scenario files.
-    pub fn name(self) -> &'static str {
-        match self {
-            ScheduleBy::MeanSpeed => "mean-speed",
-            ScheduleBy::Speed => "speed",
-        }
-    }
-}
-
 /// `[control.repetitive]`: the position-indexed repetitive controller (`pcs_control::repetitive`,
 /// `docs/beyond.md`). Its delays, sample time, periods (from the line) and torque limit
 /// (`control.torque_limit_nm`) come from the rest of the scenario; the plant's torque → force
@@ -1003,7 +948,7 @@ pub struct IlcConfig {
     pub maps_csv: String,
     /// Which speed selects the bands when the maps are played: the mean speed since the start
     /// of the run (the default) or the speed at the moment.
-    pub schedule_by: ScheduleBy,
+    pub schedule_by: Schedule,
     /// On-line correction within the trip: the online repetitive tables of
     /// `[control.repetitive]` learn, during the run, beside the played maps (off by default).
     pub online_correction: bool,
@@ -1066,7 +1011,7 @@ impl Default for IlcConfig {
             trips: 6,
             speed_step_kmh: 1.25,
             maps_csv: String::new(),
-            schedule_by: ScheduleBy::MeanSpeed,
+            schedule_by: Schedule::MeanSpeed,
             online_correction: false,
             feedback_gain_nm_per_n: 0.5,
             feedback_hz: 3.5,

@@ -938,7 +938,7 @@ fn repetitive_settings() {
 
 #[test]
 fn ilc_settings() {
-    use pcs_sim::scenario::{IlcConfig, RepetitiveLearning, ScheduleBy};
+    use pcs_sim::scenario::{IlcConfig, RepetitiveLearning, Schedule};
     // The documented defaults (docs/scenario.md, docs/beyond.md): trip learning in speed bands
     // with the safeguard and the narrow-band feedback on.
     let d = Scenario::default().control.ilc;
@@ -949,7 +949,7 @@ fn ilc_settings() {
             trips: 6,
             speed_step_kmh: 1.25,
             maps_csv: String::new(),
-            schedule_by: ScheduleBy::MeanSpeed,
+            schedule_by: Schedule::MeanSpeed,
             online_correction: false,
             feedback_gain_nm_per_n: 0.5,
             feedback_hz: 3.5,

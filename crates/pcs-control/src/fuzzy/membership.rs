@@ -109,11 +109,17 @@ impl Mf {
 
 /// Which seven membership functions cover the universe [−3, 3] (used for E, EC and the outputs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "kebab-case")
+)]
 pub enum MembershipKind {
     /// Liu Jinkun's MATLAB example (the default): NB `zmf[-3,-1]`, NM `trimf[-3,-2,0]`,
     /// NS `trimf[-3,-1,1]`, ZO `trimf[-2,0,2]`, PS `trimf[-1,1,3]`, PM `trimf[0,2,3]`,
     /// PB `smf[1,3]`.
     #[default]
+    #[cfg_attr(feature = "serde", serde(rename = "liu"))]
     LiuJinkun,
     /// Evenly spaced triangles: peaks at −3, −2, …, 3, feet one unit either side
     /// (`trimf[c−1, c, c+1]`), so exactly two neighbouring terms overlap and sum to 1.

@@ -12,10 +12,16 @@ pub const CENTROID_POINTS: usize = 101;
 
 /// How the aggregated output membership is turned into a number.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "kebab-case")
+)]
 pub enum Defuzz {
     /// MATLAB's centroid: `Σ yᵢ μ(yᵢ) / Σ μ(yᵢ)` over the 101 points `yᵢ = −3 + 0.06 i`
     /// (the default; it is what the published test vectors use).
     #[default]
+    #[cfg_attr(feature = "serde", serde(rename = "discrete101"))]
     Centroid101,
     /// The exact centroid `∫ y μ(y) dy / ∫ μ(y) dy` over [−3, 3] of the aggregated membership
     /// `μ(y) = max_T min(w_T, μ_T(y))`. "Exact" here means: every membership function is

@@ -849,7 +849,7 @@ pub const FIELDS: &[Field] = &[
     req("control.ilc.schedule_by", Ty::Choice(&["mean-speed", "speed"]), "", Range::Any,
         "Which speed selects the bands when the maps are played: the mean speed since the start of \
          the run (distance over time: the constant-speed trip that arrives at the same moment) or \
-         the speed at the moment.", "", |s| s.control.ilc.schedule_by.name().into()),
+         the speed at the moment.", "", |s| super::enum_name(&s.control.ilc.schedule_by).as_str().into()),
     req("control.ilc.maps_csv", Ty::Text, "", Range::Any,
         "Learned maps to play instead of learning: a line_maps.csv as written by `pcsim run`. \
          Relative to this file's directory (to the working directory with --set). \"\": learn.", "",

@@ -125,7 +125,7 @@ fn dmc_equals_improved_note(st: &Study) -> Option<String> {
     let same = a.verdict == b.verdict
         && a.std_n.to_bits() == b.std_n.to_bits()
         && a.mean_n.to_bits() == b.mean_n.to_bits();
-    (same && st.base.control.dmc.wiring == pcs_sim::scenario::DmcWiring::PredictedError).then(|| {
+    (same && st.base.control.dmc.wiring == pcs_sim::scenario::DmcFuzzyWiring::PredictedError).then(|| {
         "DMC-Fuzzy-PID equals the improved fuzzy PID without delay, to every digit, and this is expected: in the default wiring (control.dmc.wiring = \"predicted-error\") the fuzzy PID acts on the DMC prediction of the error d = τ/Ts samples ahead, and with no delay (d = 0) that prediction is the DMC's corrected present output, which its feedback correction (h₁ = 1) sets to the measured error itself. The fuzzy PID then sees the same error sequence as the improved fuzzy PID alone and the DMC part changes nothing; with a delay the prediction differs from the measurement and the two controllers part.".to_string()
     })
 }
@@ -863,7 +863,7 @@ fn report(
             kv("controller sample time Ts", format!("{} ms; delays are shift registers of whole samples filled with the static state", s.control.sample_time_ms)),
             kv("PID (paper §3.2)", format!("Kp {}, Ki {}, Kd {} (N m per N)", s.control.kp, s.control.ki, s.control.kd)),
             kv("fuzzy PID (docs/control-pid-fuzzy.md)", format!("Ke {}, Kec {}, K_Δp {}, K_Δi {}, K_Δd {}", fz.ke, fz.kec, fz.k_dp, fz.k_di, fz.k_dd)),
-            kv("DMC-Fuzzy-PID (docs/control-dmc.md)", format!("model from {} step instants over a span, N = {} samples; default horizons P = delay + 20, M = 5; wiring: {}", pcs_sim::identify::INSTANTS, pcs_sim::identify::DEFAULT_SAMPLES, match s.control.dmc.wiring { pcs_sim::scenario::DmcWiring::PredictedError => "predicted error", pcs_sim::scenario::DmcWiring::DmcPlusCorrection => "DMC plus correction", pcs_sim::scenario::DmcWiring::Literal => "literal" })),
+            kv("DMC-Fuzzy-PID (docs/control-dmc.md)", format!("model from {} step instants over a span, N = {} samples; default horizons P = delay + 20, M = 5; wiring: {}", pcs_sim::identify::INSTANTS, pcs_sim::identify::DEFAULT_SAMPLES, match s.control.dmc.wiring { pcs_sim::scenario::DmcFuzzyWiring::PredictedError => "predicted error", pcs_sim::scenario::DmcFuzzyWiring::DmcPlusCorrection => "DMC plus correction", pcs_sim::scenario::DmcFuzzyWiring::Literal => "literal" })),
             kv("verdict limits", format!("contact loss above {} % of the window; growth ratio above {}", s.stats.contact_loss_limit_pct, s.stats.growth_limit)),
         ]));
         sec.push(fig("fig01"));
