@@ -343,6 +343,32 @@ fn with_irregularity_equals_a_fresh_build() {
     assert!(plain.with_irregularity(-1.0, 1.0, 0.0, 1).is_err());
 }
 
+/// The integrator of a step is computed once per catenary and shared by every later request
+/// for that step (and by copies of the line with other irregularities, which keep the modes);
+/// another step gets its own coefficients, the same as a fresh catenary computes.
+#[test]
+fn integrators_are_computed_once_per_step_and_shared() {
+    let p = base(6);
+    let cat = Catenary::try_new(p.clone()).unwrap();
+    let a = cat.integrator(5e-4);
+    let b = cat.integrator(1e-4);
+    let a2 = cat.integrator(5e-4);
+    assert!(a2.shares_coefficients(&a) && a2 == a);
+    assert!(!b.shares_coefficients(&a) && b != a);
+    assert_eq!((a.dt(), b.dt()), (5e-4, 1e-4));
+    let fresh = Catenary::try_new(p).unwrap();
+    let (fa, fb) = (fresh.integrator(5e-4), fresh.integrator(1e-4));
+    assert!(fa == a && fb == b && !fa.shares_coefficients(&a));
+    let worn = cat.with_irregularity(0.4e-3, 1.1, 1.0e-3, 9).unwrap();
+    assert!(worn.integrator(1e-4).shares_coefficients(&b));
+    // More steps than the memo keeps: the oldest is computed again, with the same values.
+    for k in 1..=10 {
+        cat.integrator(k as f64 * 1e-5);
+    }
+    let a3 = cat.integrator(5e-4);
+    assert!(a3 == a && !a3.shares_coefficients(&a));
+}
+
 /// σ of the raw contact force (N) of DSA250 at 200 km/h on a 12-span `hu2025-case2` line over
 /// x in [34, 85] m, 1.1 s after starting at 17 m, for a mode count and a step.
 fn short_run_sigma(modes: ModeSelection, dt: f64) -> (usize, f64) {

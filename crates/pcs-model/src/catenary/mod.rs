@@ -382,6 +382,27 @@ pub struct Catenary {
     k: SymBand,
     m: SymBand,
     dofs: Dofs,
+    /// The integrators already computed ([`Catenary::integrator`]), by step.
+    integrators: IntegratorMemo,
+}
+
+/// Most steps whose integrator a catenary keeps.
+const INTEGRATOR_MEMO_LEN: usize = 8;
+
+/// A memo of [`Catenary::integrator`] by the bits of the step: the integrator is a pure function
+/// of the modes (ω, ζ) and the step, so every plant of one catenary and step shares one set of
+/// coefficients instead of discretising every mode again; sharing it never changes a result.
+#[derive(Debug, Default)]
+struct IntegratorMemo(std::sync::Mutex<Vec<(u64, CatenaryIntegrator)>>);
+
+impl Clone for IntegratorMemo {
+    fn clone(&self) -> Self {
+        let v = match self.0.lock() {
+            Ok(v) => v.clone(),
+            Err(e) => e.into_inner().clone(),
+        };
+        IntegratorMemo(std::sync::Mutex::new(v))
+    }
 }
 
 impl Catenary {
@@ -481,6 +502,7 @@ impl Catenary {
             k,
             m,
             dofs,
+            integrators: IntegratorMemo::default(),
         };
         cat.residual = cat.residual_flexibility();
         Ok(cat)
@@ -929,8 +951,34 @@ impl Catenary {
         s
     }
 
-    /// Precomputes the per-step transition coefficients for step `dt` (s).
+    /// The per-step transition coefficients for step `dt` (s): computed on the first call for a
+    /// step and kept, so later calls (every plant built on this catenary with the same step)
+    /// share them.
     pub fn integrator(&self, dt: f64) -> CatenaryIntegrator {
+        let key = dt.to_bits();
+        if let Ok(memo) = self.integrators.0.lock() {
+            if let Some((_, i)) = memo.iter().find(|(k, _)| *k == key) {
+                return i.clone();
+            }
+        }
+        let i = self.compute_integrator(dt);
+        if let Ok(mut memo) = self.integrators.0.lock() {
+            match memo.iter().find(|(k, _)| *k == key) {
+                // Another thread computed it meanwhile: share that one.
+                Some((_, first)) => return first.clone(),
+                None => {
+                    if memo.len() >= INTEGRATOR_MEMO_LEN {
+                        memo.remove(0);
+                    }
+                    memo.push((key, i.clone()));
+                }
+            }
+        }
+        i
+    }
+
+    /// The per-step transition coefficients for step `dt` (s), computed.
+    fn compute_integrator(&self, dt: f64) -> CatenaryIntegrator {
         let nm = self.modes();
         let mut blocks = vec![kernel::CoeffBlock::default(); nm.div_ceil(kernel::LANES)];
         for (m, (&om, &z)) in self.omega.iter().zip(&self.zeta).enumerate() {
@@ -1105,7 +1153,8 @@ impl CatenaryState {
 }
 
 /// The catenary's step for a fixed dt: predict the wire response, then commit the force.
-#[derive(Debug, Clone)]
+/// Equal integrators have the same step and the same coefficients.
+#[derive(Debug, Clone, PartialEq)]
 pub struct CatenaryIntegrator {
     /// Transition coefficients in blocks of [`kernel::LANES`] modes (the last block padded
     /// with zeros); shared with the states it commits.
@@ -1117,6 +1166,12 @@ impl CatenaryIntegrator {
     /// The step, s.
     pub fn dt(&self) -> f64 {
         self.dt
+    }
+
+    /// Whether `other` holds the very same coefficients (one computation shared, not merely
+    /// equal values).
+    pub fn shares_coefficients(&self, other: &CatenaryIntegrator) -> bool {
+        Arc::ptr_eq(&self.blocks, &other.blocks)
     }
 
     /// First half of a step: the wire height and rate at `x_next` (the contact point at the end
