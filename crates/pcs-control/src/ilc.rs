@@ -1168,9 +1168,11 @@ pub fn fft(x: &mut [(f64, f64)], inverse: bool) {
     while len <= n {
         let ang = sign * 2.0 * PI / len as f64;
         let half = len / 2;
-        for start in (0..n).step_by(len) {
-            for k in 0..half {
-                let (s, c) = (ang * k as f64).sin_cos();
+        // Each twiddle factor once per stage, for every butterfly that uses it (the same
+        // values and operations as computing it per butterfly).
+        for k in 0..half {
+            let (s, c) = (ang * k as f64).sin_cos();
+            for start in (0..n).step_by(len) {
                 let (ar, ai) = x[start + k];
                 let (br, bi) = x[start + k + half];
                 let (tr, ti) = (br * c - bi * s, br * s + bi * c);
@@ -1207,6 +1209,75 @@ mod tests {
         fft(&mut x, true);
         for (i, v) in x.iter().enumerate() {
             assert!((v.0 - (2.0 * PI * 3.0 * i as f64 / n as f64).cos()).abs() < 1e-12);
+        }
+    }
+
+    /// The transform with the twiddle factor computed per butterfly (the form before the
+    /// factors were hoisted out of the butterfly loop).
+    fn fft_per_butterfly(x: &mut [(f64, f64)], inverse: bool) {
+        let n = x.len();
+        if n <= 1 {
+            return;
+        }
+        let mut j = 0usize;
+        for i in 1..n {
+            let mut bit = n >> 1;
+            while j & bit != 0 {
+                j ^= bit;
+                bit >>= 1;
+            }
+            j |= bit;
+            if i < j {
+                x.swap(i, j);
+            }
+        }
+        let sign = if inverse { 1.0 } else { -1.0 };
+        let mut len = 2;
+        while len <= n {
+            let ang = sign * 2.0 * PI / len as f64;
+            let half = len / 2;
+            for start in (0..n).step_by(len) {
+                for k in 0..half {
+                    let (s, c) = (ang * k as f64).sin_cos();
+                    let (ar, ai) = x[start + k];
+                    let (br, bi) = x[start + k + half];
+                    let (tr, ti) = (br * c - bi * s, br * s + bi * c);
+                    x[start + k] = (ar + tr, ai + ti);
+                    x[start + k + half] = (ar - tr, ai - ti);
+                }
+            }
+            len <<= 1;
+        }
+        if inverse {
+            let s = 1.0 / n as f64;
+            x.iter_mut().for_each(|v| {
+                v.0 *= s;
+                v.1 *= s;
+            });
+        }
+    }
+
+    #[test]
+    fn fft_gives_the_per_butterfly_bits() {
+        let mut seed = 0x9E37_79B9_7F4A_7C15u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for log in 0..=13 {
+            let n = 1usize << log;
+            let x: Vec<(f64, f64)> = (0..n).map(|_| (next(), next())).collect();
+            for inverse in [false, true] {
+                let (mut a, mut b) = (x.clone(), x.clone());
+                fft(&mut a, inverse);
+                fft_per_butterfly(&mut b, inverse);
+                let bits = |v: &[(f64, f64)]| -> Vec<(u64, u64)> {
+                    v.iter().map(|c| (c.0.to_bits(), c.1.to_bits())).collect()
+                };
+                assert_eq!(bits(&a), bits(&b), "n = {n}, inverse = {inverse}");
+            }
         }
     }
 
