@@ -597,6 +597,50 @@ impl Controller for Sine {
     fn reset(&mut self) {}
 }
 
+/// Records the contact force and the position at every step of a run.
+struct ForceRecorder {
+    force: Vec<f64>,
+    position: Vec<f64>,
+}
+
+impl crate::session::Observer for ForceRecorder {
+    fn step(&mut self, v: &crate::session::StepView<'_>) {
+        self.force.push(v.state.force_n);
+        self.position.push(v.state.position_m);
+    }
+}
+
+/// The contact force (N) and position (m) at every step `k` (index `k`, from the initial state)
+/// of the run of `s` on `plant` with `controller`, from the start until the first step at or
+/// after `t_end_s` (s), or the end of the line: the values a whole run records at those steps
+/// (the loop is the run's, [`crate::run::run_plant`]'s), without the rest of the line. A run
+/// that stops before is its error.
+fn forces_until(
+    s: &Scenario,
+    plant: &pcs_model::plant::Plant,
+    controller: &mut dyn Controller,
+    t_end_s: f64,
+) -> Result<(Vec<f64>, Vec<f64>), SimError> {
+    let mut session = crate::session::Session::new(plant, crate::run::loop_config(s))?;
+    let dt = s.dt_s();
+    let steps = ((t_end_s / dt).ceil().max(0.0) as u64).min(session.end_step());
+    let st = session.plant_state();
+    let mut rec = ForceRecorder {
+        force: Vec::with_capacity(steps as usize + 2),
+        position: Vec::with_capacity(steps as usize + 2),
+    };
+    rec.force.push(st.force_n);
+    rec.position.push(st.position_m);
+    while !session.done() && session.plant_state().step < steps {
+        let input = session.observe();
+        let u = controller.step(&input);
+        if let Err(e) = session.step(u, &mut rec) {
+            return Err(session.failure().map_or(e, |f| f.error.clone()));
+        }
+    }
+    Ok((rec.force, rec.position))
+}
+
 /// The force response to a sinusoidal torque of `amplitude_nm` at each frequency, measured on
 /// the scenario with no delays: the uncontrolled force is subtracted, and the remainder over the
 /// statistics window is projected on sin and cos (a whole number of periods).
@@ -612,9 +656,17 @@ pub fn frequency_response(
     s.control.torque_limit_nm = None;
     s.control.sensor_noise_n = 0.0;
     let plant = build::plant(&s, catenary)?;
-    let base = run_plant(&s, &plant, &mut pcs_control::NoControl, Recording::Minimal)?;
     let (w0, w1) = s.stats_window_m();
     let v = s.speed_m_per_s();
+    // The end of the part of a run at `f` that is used: a whole number of periods from the
+    // start of the window. Each run is cut there (what comes after is never read).
+    let t_len = (w1 - w0) / v;
+    let t_end_of = |f: f64| {
+        let periods = (t_len * f).floor().max(1.0);
+        (w0 - s.train.start_m) / v + periods / f
+    };
+    let t_last = freqs_hz.iter().map(|&f| t_end_of(f)).fold(0.0, f64::max);
+    let (base_force, _) = forces_until(&s, &plant, &mut pcs_control::NoControl, t_last)?;
     // One independent run per frequency, on the rayon pool; each run's Fourier coefficients
     // depend on that run alone, and the phases are unwrapped afterwards in frequency order,
     // so the result does not depend on the thread count.
@@ -627,21 +679,12 @@ pub fn frequency_response(
                     amplitude_nm,
                     freq_hz: f,
                 };
-                let r = run_plant(&s, &plant, &mut c, Recording::Minimal)?;
-                let t_len = (w1 - w0) / v;
-                let periods = (t_len * f).floor().max(1.0);
-                let t_end = (w0 - s.train.start_m) / v + periods / f;
+                let t_end = t_end_of(f);
+                let (force, position) = forces_until(&s, &plant, &mut c, t_end)?;
                 let (mut a, mut b, mut n) = (0.0, 0.0, 0usize);
-                for (k, (&x, (&f1, &f0))) in r
-                    .trace
-                    .position_m
+                for (k, (&x, (&f1, &f0))) in position
                     .iter()
-                    .zip(
-                        r.trace
-                            .contact_force_n
-                            .iter()
-                            .zip(&base.trace.contact_force_n),
-                    )
+                    .zip(force.iter().zip(&base_force))
                     .enumerate()
                 {
                     let t = k as f64 * s.dt_s();
