@@ -265,7 +265,7 @@ pub fn learn_band(
             )?),
             None => Box::new(SharedIlc(shared.clone())),
         };
-        let out = run_plant(&sj, plant, learner.as_mut(), Recording::Minimal);
+        let out = run_plant(&sj, plant, learner.as_mut(), Recording::NoUplift);
         let score = match &out {
             Ok(o) if o.measured.std_n.is_finite() => TripScore {
                 measure: o.measured.std_n,
@@ -466,7 +466,7 @@ pub fn learn_line_profile(
                     &sj,
                     &plant,
                     &mut SharedIlc(shared.clone()),
-                    Recording::Minimal,
+                    Recording::NoUplift,
                 )?;
                 let e = shared
                     .lock()

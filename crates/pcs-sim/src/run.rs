@@ -24,6 +24,10 @@ pub enum Recording {
     Minimal,
     /// Every trace column, decimated by `output.trace_every`.
     Full,
+    /// As [`Recording::Minimal`], without the support uplift ([`RunOutput::max_support_uplift_mm`]
+    /// is NaN): for runs whose uplift nobody reads (learning trips, the reference runs of the
+    /// verdicts). Everything else is the same to the bit.
+    NoUplift,
 }
 
 /// Time series of a run (SI units; decimated for the full columns).
@@ -484,6 +488,7 @@ pub fn attempt_plant(
 #[derive(Debug, Clone)]
 pub struct RunRecorder {
     full: bool,
+    uplift: bool,
     every: u64,
     window: (f64, f64),
     span_m: f64,
@@ -548,6 +553,7 @@ impl RunRecorder {
         let g = controller.gains().unwrap_or_default();
         let mut r = RunRecorder {
             full,
+            uplift: recording != Recording::NoUplift,
             every,
             window: s.stats_window_m(),
             span_m: plant.catenary().params().span_m,
@@ -610,6 +616,7 @@ impl RunRecorder {
         let failure = session.failure().cloned();
         let RunRecorder {
             full,
+            uplift,
             every,
             window: (w0, w1),
             force,
@@ -663,8 +670,10 @@ impl RunRecorder {
         }
         // A stopped run has no window statistics: the torque and uplift figures are NaN too (the
         // trace keeps every value up to the failure).
-        if failure.is_some() {
+        if failure.is_some() || !uplift {
             max_uplift_m = f64::NAN;
+        }
+        if failure.is_some() {
             torque_sq = f64::NAN;
             torque_max = f64::NAN;
         }
@@ -756,7 +765,7 @@ impl Observer for RunRecorder {
         self.position.push(state.position_m);
         let x = state.position_m;
         let (w0, w1) = self.window;
-        if x >= w0 && x < w1 {
+        if x >= w0 && x < w1 && self.uplift {
             let cat = plant.catenary();
             let span = self.span_m;
             let r = x.rem_euclid(span);
@@ -780,6 +789,8 @@ impl Observer for RunRecorder {
                     }
                 }
             }
+        }
+        if x >= w0 && x < w1 {
             self.torque_sq += u * u;
             self.torque_n += 1;
             self.torque_max = self.torque_max.max(u.abs());

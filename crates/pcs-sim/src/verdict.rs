@@ -313,7 +313,7 @@ fn compute_reference(u: &Scenario, plant: &Plant) -> f64 {
         u,
         plant,
         controller.as_mut(),
-        crate::run::Recording::Minimal,
+        crate::run::Recording::NoUplift,
     ) {
         Ok(o) if o.failure.is_none() => o.assessment.growth_ratio,
         _ => f64::NAN,

@@ -106,3 +106,28 @@ fn controller_sees_the_force_delayed_by_the_sensor() {
         assert_eq!(t.controller_input_n[i], sampled_force - f0, "sample {k}");
     }
 }
+
+/// `Recording::NoUplift` leaves the support uplift out (NaN) and changes nothing else: the same
+/// force, statistics, measured statistics, torque figures and verdict, to the bit.
+#[test]
+fn a_run_without_the_uplift_is_the_same_run() {
+    let s = small(&[
+        ("control.controller", "pid"),
+        ("control.gain_scale", "0.3"),
+        ("control.sensor_delay_ms", "10"),
+        ("control.sensor_noise_n", "0.5"),
+    ]);
+    let cat = build::catenary(&s).unwrap();
+    let a = run_on(&s, cat.clone(), Recording::Minimal).unwrap();
+    let b = run_on(&s, cat, Recording::NoUplift).unwrap();
+    assert!(a.max_support_uplift_mm > 0.0 && b.max_support_uplift_mm.is_nan());
+    assert_eq!(a.trace, b.trace);
+    assert_eq!(format!("{:?}", a.stats), format!("{:?}", b.stats));
+    assert_eq!(a.measured, b.measured);
+    assert_eq!(a.assessment, b.assessment);
+    assert_eq!(
+        (a.torque_rms_nm.to_bits(), a.torque_max_nm.to_bits()),
+        (b.torque_rms_nm.to_bits(), b.torque_max_nm.to_bits())
+    );
+    assert!(a.torque_max_nm > 0.0);
+}
