@@ -185,14 +185,17 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
         .build()
         .map_err(|e| CliError::Other(anyhow::anyhow!("thread pool: {e}")))?;
     let t_extra = Instant::now();
-    // Independent extras on the same pool, side by side.
-    let (exploration, long) = pool.install(|| rayon::join(|| exploration(&st), || long_line(&st)));
+    // Independent extras on the same pool, side by side (the sensitivity figure only when a
+    // claim fails).
+    let any_fails = claims.iter().any(|c| !c.holds);
+    let ((exploration, long), sensitivity) = pool.install(|| {
+        rayon::join(
+            || rayon::join(|| exploration(&st), || long_line(&st)),
+            || any_fails.then(|| sensitivity_figure(&base)),
+        )
+    });
     let (exploration, long) = (exploration?, long?);
-    let sensitivity = if claims.iter().any(|c| !c.holds) {
-        Some(sensitivity_figure(&base)?)
-    } else {
-        None
-    };
+    let sensitivity = sensitivity.transpose()?;
     let extra_s = t_extra.elapsed().as_secs_f64();
 
     let out =
