@@ -32,6 +32,96 @@ pub struct BenchArgs {
     /// cut-off (the working set, and so the cache level, grows with the modes).
     #[arg(long, requires = "per_mode_step")]
     pub modes: Option<usize>,
+    /// Also time the study: `pcsim reproduce --quick` and `pcsim reproduce`, this many runs each
+    /// (alternating), each a child process of this executable writing into a temporary
+    /// directory; wall and CPU (user + system) time, median and range. 0: not timed.
+    #[arg(long, default_value_t = 3)]
+    pub study: usize,
+    /// Only the study's table (see --study).
+    #[arg(long, conflicts_with = "per_mode_step")]
+    pub study_only: bool,
+}
+
+/// CPU time (user + system) of the waited-for child processes so far, s; `None` where not
+/// available.
+fn children_cpu_s() -> Option<f64> {
+    #[cfg(unix)]
+    {
+        // SAFETY: an all-zero rusage is a valid value, and `u` is writable for the call.
+        let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+        // SAFETY: `u` is a valid, writable rusage for the duration of the call.
+        if unsafe { libc::getrusage(libc::RUSAGE_CHILDREN, &mut u) } == 0 {
+            let tv = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+            return Some(tv(u.ru_utime) + tv(u.ru_stime));
+        }
+    }
+    None
+}
+
+/// The study's time: `runs` runs each of `pcsim reproduce --quick` and `pcsim reproduce`
+/// (alternating, so that a change of the machine's load hits both), each a child process of
+/// this executable; prints wall and CPU time, median and range.
+fn study_times(runs: usize) -> Result<(), CliError> {
+    let exe = std::env::current_exe()
+        .map_err(|e| CliError::Other(anyhow::anyhow!("the bench's own executable: {e}")))?;
+    let dir = std::env::temp_dir().join(format!("pcsim-bench-study-{}", std::process::id()));
+    let out = dir.to_string_lossy().into_owned();
+    let variants: [(&str, &[&str]); 2] = [
+        (
+            "reproduce --quick",
+            &["reproduce", "--quick", "--out", &out],
+        ),
+        ("reproduce", &["reproduce", "--out", &out]),
+    ];
+    let mut times: Vec<(Vec<f64>, Vec<f64>)> = vec![(Vec::new(), Vec::new()); variants.len()];
+    for _ in 0..runs {
+        for (k, (name, args)) in variants.iter().enumerate() {
+            let c0 = children_cpu_s();
+            let t0 = Instant::now();
+            let status = std::process::Command::new(&exe)
+                .args(*args)
+                .stdout(std::process::Stdio::null())
+                .stderr(std::process::Stdio::null())
+                .status()
+                .map_err(|e| CliError::Other(anyhow::anyhow!("pcsim {name}: {e}")))?;
+            let wall = t0.elapsed().as_secs_f64();
+            if !status.success() {
+                let _ = std::fs::remove_dir_all(&dir);
+                return Err(CliError::Other(anyhow::anyhow!(
+                    "pcsim {name} failed ({status}) while timing the study"
+                )));
+            }
+            times[k].0.push(wall);
+            if let (Some(a), Some(b)) = (c0, children_cpu_s()) {
+                times[k].1.push(b - a);
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    let range = |v: &[f64]| {
+        if v.is_empty() {
+            return "n/a".to_string();
+        }
+        let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        format!("{:.2} ({:.2}–{:.2})", median(v.to_vec()), lo, hi)
+    };
+    println!(
+        "\nthe study, {runs} runs each (alternating), child processes on this machine: median (range)"
+    );
+    println!(
+        "{:<28} {:>22} {:>22}",
+        "command", "wall, s", "CPU (user + sys), s"
+    );
+    for ((name, _), (wall, cpu)) in variants.iter().zip(&times) {
+        println!(
+            "{:<28} {:>22} {:>22}",
+            format!("pcsim {name}"),
+            range(wall),
+            range(cpu)
+        );
+    }
+    Ok(())
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -297,6 +387,9 @@ fn per_mode_step(
 pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
     let n = args.repeat.max(1);
     let base = scenario(&[])?;
+    if args.study_only {
+        return study_times(args.study.max(1));
+    }
     if args.per_mode_step {
         let modes = args.modes.map(|m| m.to_string());
         let extra: Vec<(&str, &str)> = modes
@@ -545,5 +638,8 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
     let fastest = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
     let run_walls = [0usize, 4, 1].map(|i| fastest(&walls_all[i]));
     per_mode_step(n, &cat, &[], Some(run_walls))?;
+    if args.study > 0 {
+        study_times(args.study)?;
+    }
     Ok(())
 }
