@@ -463,6 +463,9 @@ fn exploration(st: &Study) -> Result<Exploration, CliError> {
         list.push((k, 0.0));
         list.push((k, HEADLINE_DELAY_MS));
     }
+    // One identification of the DMC step response serves both DMC-Fuzzy-PID runs (the model of
+    // a delayed loop is the same response with leading zeros).
+    let models = Models::identify_step_response(&base, st.catenary.clone())?;
     let rows = list
         .par_iter()
         .map(|&(k, d)| {
@@ -470,13 +473,8 @@ fn exploration(st: &Study) -> Result<Exploration, CliError> {
             s.control.controller = k;
             s.control.sensor_delay_ms = d;
             s.control.actuator_delay_ms = d;
-            let o = run::attempt(
-                &s,
-                st.catenary.clone(),
-                Recording::Minimal,
-                &Models::default(),
-            )
-            .map_err(CliError::from)?;
+            let o = run::attempt(&s, st.catenary.clone(), Recording::Minimal, &models)
+                .map_err(CliError::from)?;
             Ok((k, d, o.verdict(), o.stats.std_n))
         })
         .collect::<Result<Vec<_>, CliError>>()?;
