@@ -62,3 +62,67 @@ fn sigma_per_span_of_a_known_signal() {
     assert!(lc.len() >= 37 && lc.len() <= 38, "{}", lc.len());
     assert!(lc.iter().all(|p| p.1.is_finite() && p.1 >= 0.0));
 }
+
+/// `a sin(2π f t)` N m, as the frequency response plays it.
+struct Sine(f64, f64);
+
+impl pcs_control::Controller for Sine {
+    fn step(&mut self, input: &pcs_control::ControlInput) -> f64 {
+        self.0 * (2.0 * std::f64::consts::PI * self.1 * input.time_s).sin()
+    }
+    fn reset(&mut self) {}
+}
+
+/// The frequency response's sine runs stop where their projection window ends; the response is
+/// the one of whole runs over the line, projected the same way, to the bit (and it is not a
+/// flat curve: the test can fail).
+#[test]
+fn frequency_response_equals_the_projection_of_whole_runs() {
+    let s = small(&[]);
+    let cat = build::catenary(&s).unwrap();
+    let freqs = [0.5, 3.25, 7.0];
+    let amp = 20.0;
+    let got = tuning::frequency_response(&s, cat.clone(), &freqs, amp).unwrap();
+    let plant = build::plant(&s, cat).unwrap();
+    let whole = |c: &mut dyn pcs_control::Controller| {
+        pcs_sim::run::run_plant(&s, &plant, c, Recording::Minimal).unwrap()
+    };
+    let base = whole(&mut pcs_control::NoControl);
+    let (w0, w1) = s.stats_window_m();
+    let v = s.speed_m_per_s();
+    for (p, &f) in got.iter().zip(&freqs) {
+        let r = whole(&mut Sine(amp, f));
+        let periods = ((w1 - w0) / v * f).floor().max(1.0);
+        let t_end = (w0 - s.train.start_m) / v + periods / f;
+        let (mut a, mut b, mut n) = (0.0, 0.0, 0usize);
+        for (k, (&x, (&f1, &f0))) in r
+            .trace
+            .position_m
+            .iter()
+            .zip(
+                r.trace
+                    .contact_force_n
+                    .iter()
+                    .zip(&base.trace.contact_force_n),
+            )
+            .enumerate()
+        {
+            let t = k as f64 * s.dt_s();
+            if x < w0 || t >= t_end {
+                continue;
+            }
+            let w = 2.0 * std::f64::consts::PI * f * t;
+            a += (f1 - f0) * w.sin();
+            b += (f1 - f0) * w.cos();
+            n += 1;
+        }
+        let (a, b) = (2.0 * a / n as f64, 2.0 * b / n as f64);
+        let gain = (a.hypot(b) / amp).max(1e-9);
+        assert_eq!(p.gain_n_per_nm.to_bits(), gain.to_bits(), "{f} Hz");
+        // The phase is unwrapped along the curve (whole turns added): compare it modulo a turn
+        // (the gain's bits already pin the two coefficients).
+        let d = (p.phase_deg - b.atan2(a).to_degrees()).rem_euclid(360.0);
+        assert!(d.min(360.0 - d) < 1e-9, "{f} Hz: {}", p.phase_deg);
+    }
+    assert!(got[0].gain_n_per_nm.to_bits() != got[2].gain_n_per_nm.to_bits());
+}
