@@ -185,14 +185,17 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
         .build()
         .map_err(|e| CliError::Other(anyhow::anyhow!("thread pool: {e}")))?;
     let t_extra = Instant::now();
-    // Independent extras on the same pool, side by side.
-    let (exploration, long) = pool.install(|| rayon::join(|| exploration(&st), || long_line(&st)));
+    // Independent extras on the same pool, side by side (the sensitivity figure only when a
+    // claim fails).
+    let any_fails = claims.iter().any(|c| !c.holds);
+    let ((exploration, long), sensitivity) = pool.install(|| {
+        rayon::join(
+            || rayon::join(|| exploration(&st), || long_line(&st)),
+            || any_fails.then(|| sensitivity_figure(&base)),
+        )
+    });
     let (exploration, long) = (exploration?, long?);
-    let sensitivity = if claims.iter().any(|c| !c.holds) {
-        Some(sensitivity_figure(&base)?)
-    } else {
-        None
-    };
+    let sensitivity = sensitivity.transpose()?;
     let extra_s = t_extra.elapsed().as_secs_f64();
 
     let out =
@@ -460,6 +463,9 @@ fn exploration(st: &Study) -> Result<Exploration, CliError> {
         list.push((k, 0.0));
         list.push((k, HEADLINE_DELAY_MS));
     }
+    // One identification of the DMC step response serves both DMC-Fuzzy-PID runs (the model of
+    // a delayed loop is the same response with leading zeros).
+    let models = Models::identify_step_response(&base, st.catenary.clone())?;
     let rows = list
         .par_iter()
         .map(|&(k, d)| {
@@ -467,13 +473,8 @@ fn exploration(st: &Study) -> Result<Exploration, CliError> {
             s.control.controller = k;
             s.control.sensor_delay_ms = d;
             s.control.actuator_delay_ms = d;
-            let o = run::attempt(
-                &s,
-                st.catenary.clone(),
-                Recording::Minimal,
-                &Models::default(),
-            )
-            .map_err(CliError::from)?;
+            let o = run::attempt(&s, st.catenary.clone(), Recording::Minimal, &models)
+                .map_err(CliError::from)?;
             Ok((k, d, o.verdict(), o.stats.std_n))
         })
         .collect::<Result<Vec<_>, CliError>>()?;
