@@ -15,6 +15,7 @@
 //! No I/O here; `pcsim beyond` writes `heldout.csv` from [`HeldoutStudy::rows`].
 
 use crate::build;
+use crate::grid::Grid;
 use crate::learn::{self, LearnedMaps};
 use crate::run::{self, Models, Recording};
 use crate::scenario::Scenario;
@@ -360,17 +361,14 @@ pub fn run_heldout_with(
     conditions: &[Condition],
     relearn: Option<&[ResponsePoint]>,
 ) -> Result<HeldoutStudy, SimError> {
-    use rayon::prelude::*;
     let scenarios: Vec<Scenario> = conditions
         .iter()
         .enumerate()
         .map(|(i, c)| condition_scenario(base, c, heldout_seed(base.control.noise_seed, i)))
         .collect::<Result<_, _>>()?;
-    let rows: Vec<HeldoutRow> = conditions
-        .par_iter()
-        .zip(scenarios.par_iter())
-        .map(|(c, s)| one_condition(c, s, base, &catenary, &learned, relearn))
-        .collect();
+    let rows: Vec<HeldoutRow> = Grid::current().map(&scenarios, |i, s| {
+        one_condition(&conditions[i], s, base, &catenary, &learned, relearn)
+    });
     Ok(HeldoutStudy { learned, rows })
 }
 

@@ -29,6 +29,7 @@
 //! never the seed of the run that is then evaluated.
 
 use crate::build;
+use crate::grid::Grid;
 use crate::run::{run_plant, MeasuredStats, Recording};
 use crate::scenario::Scenario;
 use crate::tuning::{ilc_params, IlcSettings};
@@ -331,21 +332,17 @@ pub fn learn_line_maps(
     speeds: (f64, f64),
     step_kmh: f64,
 ) -> Result<LearnedMaps, SimError> {
-    use rayon::prelude::*;
     let bands = band_speeds_kmh(v_ref, speeds, step_kmh)?;
     let base_seed = s.control.noise_seed;
-    let learned: Vec<Result<(Ilc, Vec<LearningTrip>), SimError>> = bands
-        .par_iter()
-        .enumerate()
-        .map(|(b, &v)| {
+    let learned: Vec<Result<(Ilc, Vec<LearningTrip>), SimError>> =
+        Grid::current().map(&bands, |b, &v| {
             let mut sb = s.clone();
             sb.train.speed_kmh = v;
             sb.train.end_speed_kmh = None;
             sb.validate()?;
             let plant = build::plant(&sb, catenary.clone())?;
             learn_band(&sb, &plant, r, b, |j| learning_seed(base_seed, b, j))
-        })
-        .collect();
+        });
     let mut maps = Vec::with_capacity(bands.len());
     let mut trips = Vec::new();
     let mut start_grid = None;
@@ -386,7 +383,6 @@ pub fn learn_line_profile(
 ) -> Result<(LearnedMaps, Vec<f64>), SimError> {
     use pcs_control::ilc::fft;
     use pcs_control::repetitive::response_at;
-    use rayon::prelude::*;
     if r.feedback.is_some() {
         return Err(SimError::field(
             "control.ilc.feedback_gain_nm_per_n",
@@ -453,10 +449,8 @@ pub fn learn_line_profile(
         })
         .collect();
     for round in 0..r.trips {
-        let outs: Vec<Result<(LearningTrip, Vec<f64>), SimError>> = scen
-            .par_iter()
-            .enumerate()
-            .map(|(b, sb)| {
+        let outs: Vec<Result<(LearningTrip, Vec<f64>), SimError>> =
+            Grid::current().map(&scen, |b, sb| {
                 let map = map_for(&profile, bands[b]);
                 let shared = Arc::new(Mutex::new(Ilc::with_map(params.clone(), &map)?));
                 let plant = build::plant(sb, catenary.clone())?;
@@ -487,8 +481,7 @@ pub fn learn_line_profile(
                     },
                     e,
                 ))
-            })
-            .collect();
+            });
         let mut num = vec![(0.0, 0.0); npad];
         let mut den = vec![0.0; npad];
         for (b, o) in outs.into_iter().enumerate() {

@@ -11,6 +11,7 @@
 pub mod analysis;
 pub mod build;
 pub mod case;
+pub mod grid;
 pub mod heldout;
 pub mod identify;
 pub mod learn;

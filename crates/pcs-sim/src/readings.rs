@@ -21,7 +21,7 @@ use crate::run::Models;
 use crate::scenario::ControllerKind;
 use crate::scenario::{ActsOn, DelayStart, PantographPreset, Scenario};
 use crate::study::{self, Claim, DelayMode, Sigma, Study, StudyGrid, HEADLINE_DELAY_MS};
-use crate::{build, SimError};
+use crate::{build, grid::Grid, SimError};
 use pcs_model::catenary::Catenary;
 use std::sync::Arc;
 
@@ -320,16 +320,7 @@ pub fn run_readings(
     }
     base.validate()?;
     let catenary: Arc<Catenary> = build::catenary(base)?;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs)
-        .build()
-        .map_err(|e| {
-            SimError::field(
-                "--jobs",
-                jobs,
-                &format!("a thread pool could not be built: {e}"),
-            )
-        })?;
+    let pool = Grid::threads(jobs);
     let grid = StudyGrid::paper();
     let n = readings.len();
     let mut identified: Vec<((PantographPreset, ActsOn), StepResponse)> = Vec::new();

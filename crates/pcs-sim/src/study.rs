@@ -19,14 +19,13 @@
 //! `docs/reproduce.md`.
 
 pub use crate::case::{Case, CaseResult, DelayMode};
+use crate::grid::{Grid, Progress};
 use crate::identify::StepResponse;
 use crate::run::{self, Models, Recording};
 use crate::scenario::{ControllerKind, PantographPreset, Scenario};
 use crate::verdict::Verdict;
 use crate::{build, SimError};
 use pcs_model::catenary::Catenary;
-use rayon::prelude::*;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -367,16 +366,7 @@ pub fn run_study(
     let t0 = Instant::now();
     let catenary: Arc<Catenary> = build::catenary(base)?;
     let catenary_wall_s = t0.elapsed().as_secs_f64();
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs)
-        .build()
-        .map_err(|e| {
-            SimError::field(
-                "--jobs",
-                jobs,
-                &format!("a thread pool could not be built: {e}"),
-            )
-        })?;
+    let pool = Grid::threads(jobs);
     // One identification of the plant serves every DMC case (the models of different loop
     // delays differ only by their leading zeros, `StepResponse::with_delay`) and every
     // repetitive case (its frequency response does not depend on the delays).
@@ -396,7 +386,7 @@ pub fn run_study(
 
 /// Runs the study on `base` over `grid` on a catenary already built for `base` (its line and
 /// numerics) and the plant models already identified for it, on the current rayon pool (call it
-/// inside `pool.install`): every case of [`cases`] and the zero-gain verification, results in
+/// inside [`Grid::install`]): every case of [`cases`] and the zero-gain verification, results in
 /// case order. `catenary_wall_s` of the result is 0 and `runs_wall_s` the time of the runs.
 pub fn run_study_on(
     base: &Scenario,
@@ -408,29 +398,22 @@ pub fn run_study_on(
     base.validate()?;
     let mut list = cases(base, grid);
     list.push(zero_gain_case(base, list.len()));
-    let total = list.len();
-    let done = AtomicUsize::new(0);
     let t1 = Instant::now();
     let model = models
         .step_response
         .clone()
         .ok_or_else(|| SimError::field("study", "no step response", "identified"))?;
-    let mut results: Vec<CaseResult> = {
-        list.par_iter()
-            .map(|case| {
-                let row = match &case.scenario {
-                    Err(e) => CaseResult::failed(case, Verdict::Invalid, e.clone()),
-                    Ok(s) => match run::attempt(s, catenary.clone(), case.recording, &models) {
-                        Ok(out) => CaseResult::from_run(case, out),
-                        Err(e) => CaseResult::failed(case, Verdict::Invalid, e.to_string()),
-                    },
-                };
-                let n = done.fetch_add(1, Ordering::Relaxed) + 1;
-                progress(n, total);
-                row
-            })
-            .collect()
-    };
+    let mut results: Vec<CaseResult> = Grid::current()
+        .run(&list, &Progress(progress), |_, case| match &case.scenario {
+            Err(e) => CaseResult::failed(case, Verdict::Invalid, e.clone()),
+            Ok(s) => match run::attempt(s, catenary.clone(), case.recording, &models) {
+                Ok(out) => CaseResult::from_run(case, out),
+                Err(e) => CaseResult::failed(case, Verdict::Invalid, e.to_string()),
+            },
+        })
+        .into_iter()
+        .flatten()
+        .collect();
     let verification = results
         .pop()
         .ok_or_else(|| SimError::field("study", "no verification run", "run"))?;
@@ -511,12 +494,8 @@ pub fn run_study_windows(
         .iter()
         .map(|w| build::plant(w, catenary.clone()))
         .collect::<Result<_, _>>()?;
-    let total = lists[0].len();
-    let done = AtomicUsize::new(0);
-    let rows: Vec<Vec<CaseResult>> = lists[0]
-        .par_iter()
-        .enumerate()
-        .map(|(i, case)| {
+    let rows: Vec<Vec<CaseResult>> = Grid::current()
+        .run(&lists[0], &Progress(progress), |i, case| {
             let mut v = Vec::with_capacity(windows.len() + 1);
             match &case.scenario {
                 Err(e) => {
@@ -558,10 +537,10 @@ pub fn run_study_windows(
                     }
                 },
             }
-            let n = done.fetch_add(1, Ordering::Relaxed) + 1;
-            progress(n, total);
             v
         })
+        .into_iter()
+        .flatten()
         .collect();
     let runs_wall_s = t1.elapsed().as_secs_f64();
     let mut studies = Vec::with_capacity(lists.len());

@@ -9,16 +9,17 @@
 //!    not repeated): its zero-delay case once (if `0` is among the delays), then for each mode in
 //!    the spec's order, for each non-zero delay in the spec's order, one case.
 //!
-//! [`run_cases`] runs them on a local rayon pool, building each distinct catenary once (cases
-//! whose [`build::catenary_params`] are equal share one), and returns one [`CaseResult`] per case
-//! in case order, so the rows do not depend on the thread count or on scheduling. Every row has
+//! [`run_cases`] runs them on the grid runner ([`crate::grid`], a pool of its own), building
+//! each distinct catenary once (cases whose [`build::catenary_params`] are equal share one), and
+//! returns one [`CaseResult`] per case in case order, so the rows do not depend on the thread count or on scheduling. Every row has
 //! the run's verdict ([`crate::verdict`]); a case that fails validation is `invalid`, one that
 //! stops early `diverged`, both with NaN statistics and the reason in `reason`; nothing panics.
 //! `change_pct` is the change of σ against the baseline (case 0) of the same plant, filled in by
 //! [`finalize`].
 //!
-//! Sharding ([`Shard`]): shard K/N runs the cases whose index i has i mod N = K − 1, and the
-//! baseline (case 0) in every shard, so each shard's rows are complete on their own; [`merge`]
+//! Sharding and resuming are the grid's ([`run_on`] with [`shard_grid`]): shard K/N runs the
+//! cases whose index i has i mod N = K − 1, and the baseline (case 0) in every shard, so each
+//! shard's rows are complete on their own; [`merge`]
 //! drops the duplicate baselines (they must be identical) and restores case order.
 //!
 //! The row format is the one of every `results.csv` ([`crate::case`]): a row read back is
@@ -29,15 +30,13 @@
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::Path;
-use std::str::FromStr;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 
 use pcs_model::catenary::{Catenary, CatenaryParams};
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::build;
+use crate::grid::{Grid, Observer, Progress};
 use crate::run;
 use crate::scenario::{parse_set, ControllerKind, Scenario};
 use crate::verdict::Verdict;
@@ -266,24 +265,6 @@ pub fn cases(spec: &SweepSpec, base: &Scenario) -> Vec<Case> {
     out
 }
 
-/// Watches a running sweep. Methods are called from the worker threads.
-pub trait SweepObserver: Sync {
-    /// A case finished (`change_pct` is not known yet: NaN); `done` of `total` are finished.
-    fn case_done(&self, _result: &CaseResult, _done: usize, _total: usize) {}
-    /// Checked before each case starts: `true` leaves the remaining cases unrun.
-    fn stop_requested(&self) -> bool {
-        false
-    }
-}
-
-struct ProgressOnly<'a>(&'a (dyn Fn(usize, usize) + Sync));
-
-impl SweepObserver for ProgressOnly<'_> {
-    fn case_done(&self, _: &CaseResult, done: usize, total: usize) {
-        (self.0)(done, total)
-    }
-}
-
 /// Runs `cases` on a pool of `threads` threads (0: one per core) and returns their rows in the
 /// order of `cases`, `change_pct` filled by [`finalize`] (against case 0 if it is among them).
 /// `progress(done, total)` is called after each case, from the worker threads.
@@ -292,29 +273,26 @@ pub fn run_cases(
     threads: usize,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Vec<CaseResult> {
-    let mut rows = run_cases_observed(cases, threads, &ProgressOnly(progress));
+    let mut rows = run_on(cases, &Grid::threads(threads), &Progress(progress));
     finalize(&mut rows);
     rows
 }
 
 type SharedCatenary = Result<Arc<Catenary>, String>;
 
-/// As [`run_cases`], with an observer that sees each row as it finishes and can stop the sweep;
-/// returns the rows of the cases that ran, in the order of `cases`, `change_pct` NaN (call
-/// [`finalize`] on the complete set).
-pub fn run_cases_observed(
-    cases: &[Case],
-    threads: usize,
-    observer: &dyn SweepObserver,
-) -> Vec<CaseResult> {
-    let total = cases.len();
-    let done = AtomicUsize::new(0);
-    let work = || {
+/// As [`run_cases`], on `grid` (its pool, shard, resumed cases and limit: a case's job index
+/// is its position in `cases`), with an observer that sees each row as it finishes and can
+/// stop the sweep; returns the rows of the cases that ran, in the order of `cases`,
+/// `change_pct` NaN (call [`finalize`] on the complete set). Each distinct catenary of the
+/// cases that run is built once, before the runs.
+pub fn run_on(cases: &[Case], grid: &Grid, observer: &dyn Observer<CaseResult>) -> Vec<CaseResult> {
+    let selected = grid.selected(cases.len());
+    grid.install(|| {
         // One catenary per distinct parameter set (modes are the expensive part of a case).
         let mut groups: Vec<(CatenaryParams, Option<SharedCatenary>)> = Vec::new();
-        let mut group_of: Vec<Option<usize>> = Vec::with_capacity(total);
-        for c in cases {
-            group_of.push(c.scenario.as_ref().ok().map(|s| {
+        let mut group_of: Vec<Option<usize>> = vec![None; cases.len()];
+        for &i in &selected {
+            group_of[i] = cases[i].scenario.as_ref().ok().map(|s| {
                 let p = build::catenary_params(s);
                 match groups.iter().position(|(q, _)| *q == p) {
                     Some(g) => g,
@@ -323,38 +301,26 @@ pub fn run_cases_observed(
                         groups.len() - 1
                     }
                 }
-            }));
+            });
         }
         for (p, cat) in groups.iter_mut() {
             if observer.stop_requested() {
-                break;
+                return Vec::new();
             }
             *cat = Some(build_catenary(p.clone()));
         }
         let no_catenary: SharedCatenary = Err(String::new());
-        cases
-            .par_iter()
-            .zip(group_of.par_iter())
-            .filter_map(|(case, g)| {
-                if observer.stop_requested() {
-                    return None;
-                }
-                let cat = match g {
-                    Some(g) => groups[*g].1.as_ref()?,
-                    None => &no_catenary,
-                };
-                let row = run_case(case, cat);
-                let n = done.fetch_add(1, Ordering::SeqCst) + 1;
-                observer.case_done(&row, n, total);
-                Some(row)
-            })
-            .collect::<Vec<_>>()
-    };
-    match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
-        Ok(pool) => pool.install(work),
-        // Without a pool of our own the global one still gives the same rows.
-        Err(_) => work(),
-    }
+        grid.run(cases, observer, |i, case| {
+            let cat = match group_of[i] {
+                Some(g) => groups[g].1.as_ref().unwrap_or(&no_catenary),
+                None => &no_catenary,
+            };
+            run_case(case, cat)
+        })
+        .into_iter()
+        .flatten()
+        .collect()
+    })
 }
 
 fn build_catenary(p: CatenaryParams) -> SharedCatenary {
@@ -397,45 +363,22 @@ pub fn run_case(case: &Case, catenary: &Result<Arc<Catenary>, String>) -> CaseRe
     }
 }
 
-/// A slice K/N of a sweep (`--shard K/N`, 1 ≤ K ≤ N): the cases with index mod N = K − 1, plus
-/// the baseline (case 0) in every shard.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Shard {
-    /// This shard, 1-based.
-    pub k: usize,
-    /// Number of shards.
-    pub n: usize,
+pub use crate::grid::Shard;
+
+/// The grid of shard `shard` of a sweep on `threads` threads (0: one per core): the cases with
+/// index mod N = K − 1, plus the baseline (case 0) in every shard, so each shard's rows are
+/// complete on their own.
+pub fn shard_grid<'a>(shard: Shard, threads: usize) -> Grid<'a> {
+    Grid::threads(threads).shard(shard).in_every_shard(0)
 }
 
-impl Shard {
-    /// The whole sweep (1/1).
-    pub const ALL: Shard = Shard { k: 1, n: 1 };
-
-    /// Whether case `index` runs in this shard.
-    pub fn contains(&self, index: usize) -> bool {
-        index == 0 || index % self.n == self.k - 1
-    }
-}
-
-impl std::fmt::Display for Shard {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{}/{}", self.k, self.n)
-    }
-}
-
-impl FromStr for Shard {
-    type Err = SweepError;
-
-    fn from_str(s: &str) -> Result<Shard, SweepError> {
-        let bad = || SweepError::field("--shard", s, "K/N with integers 1 <= K <= N, e.g. 2/8");
-        let (k, n) = s.split_once('/').ok_or_else(bad)?;
-        let k: usize = k.trim().parse().map_err(|_| bad())?;
-        let n: usize = n.trim().parse().map_err(|_| bad())?;
-        if k == 0 || k > n {
-            return Err(bad());
-        }
-        Ok(Shard { k, n })
-    }
+/// Reads a shard `K/N` (`--shard K/N`, integers 1 ≤ K ≤ N).
+pub fn parse_shard(s: &str) -> Result<Shard, SweepError> {
+    let bad = || SweepError::field("--shard", s, "K/N with integers 1 <= K <= N, e.g. 2/8");
+    let (k, n) = s.split_once('/').ok_or_else(bad)?;
+    let k: usize = k.trim().parse().map_err(|_| bad())?;
+    let n: usize = n.trim().parse().map_err(|_| bad())?;
+    Shard::new(k, n).ok_or_else(bad)
 }
 
 /// Joins shard rows into the `total` rows of the sweep, in case order, `change_pct` recomputed
@@ -606,11 +549,10 @@ mod tests {
 
     #[test]
     fn shard_membership() {
-        let s: Shard = "2/3".parse().unwrap();
-        let got: Vec<usize> = (0..8).filter(|&i| s.contains(i)).collect();
-        assert_eq!(got, [0, 1, 4, 7]);
+        let s = parse_shard("2/3").unwrap();
+        assert_eq!(shard_grid(s, 1).members(8), [0, 1, 4, 7]);
         for bad in ["0/3", "4/3", "3", "a/b", "1/0"] {
-            assert!(bad.parse::<Shard>().is_err(), "{bad}");
+            assert!(parse_shard(bad).is_err(), "{bad}");
         }
     }
 

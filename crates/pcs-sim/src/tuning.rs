@@ -17,6 +17,7 @@
 //!   by the offline update of the line map, then the measured trip.
 
 use crate::build;
+use crate::grid::Grid;
 use crate::metrics;
 use crate::run::{run_plant, Recording, RunOutput};
 use crate::scenario::Scenario;
@@ -615,47 +616,43 @@ pub fn frequency_response(
     let base = run_plant(&s, &plant, &mut pcs_control::NoControl, Recording::Minimal)?;
     let (w0, w1) = s.stats_window_m();
     let v = s.speed_m_per_s();
-    // One independent run per frequency, on the rayon pool; each run's Fourier coefficients
+    // One independent run per frequency, on the grid runner; each run's Fourier coefficients
     // depend on that run alone, and the phases are unwrapped afterwards in frequency order,
     // so the result does not depend on the thread count.
     let coefficients: Vec<Result<(f64, f64), SimError>> = {
-        use rayon::prelude::*;
-        freqs_hz
-            .par_iter()
-            .map(|&f| {
-                let mut c = Sine {
-                    amplitude_nm,
-                    freq_hz: f,
-                };
-                let r = run_plant(&s, &plant, &mut c, Recording::Minimal)?;
-                let t_len = (w1 - w0) / v;
-                let periods = (t_len * f).floor().max(1.0);
-                let t_end = (w0 - s.train.start_m) / v + periods / f;
-                let (mut a, mut b, mut n) = (0.0, 0.0, 0usize);
-                for (k, (&x, (&f1, &f0))) in r
-                    .trace
-                    .position_m
-                    .iter()
-                    .zip(
-                        r.trace
-                            .contact_force_n
-                            .iter()
-                            .zip(&base.trace.contact_force_n),
-                    )
-                    .enumerate()
-                {
-                    let t = k as f64 * s.dt_s();
-                    if x < w0 || t >= t_end {
-                        continue;
-                    }
-                    let w = 2.0 * std::f64::consts::PI * f * t;
-                    a += (f1 - f0) * w.sin();
-                    b += (f1 - f0) * w.cos();
-                    n += 1;
+        Grid::current().map(freqs_hz, |_, &f| {
+            let mut c = Sine {
+                amplitude_nm,
+                freq_hz: f,
+            };
+            let r = run_plant(&s, &plant, &mut c, Recording::Minimal)?;
+            let t_len = (w1 - w0) / v;
+            let periods = (t_len * f).floor().max(1.0);
+            let t_end = (w0 - s.train.start_m) / v + periods / f;
+            let (mut a, mut b, mut n) = (0.0, 0.0, 0usize);
+            for (k, (&x, (&f1, &f0))) in r
+                .trace
+                .position_m
+                .iter()
+                .zip(
+                    r.trace
+                        .contact_force_n
+                        .iter()
+                        .zip(&base.trace.contact_force_n),
+                )
+                .enumerate()
+            {
+                let t = k as f64 * s.dt_s();
+                if x < w0 || t >= t_end {
+                    continue;
                 }
-                Ok((2.0 * a / n as f64, 2.0 * b / n as f64))
-            })
-            .collect()
+                let w = 2.0 * std::f64::consts::PI * f * t;
+                a += (f1 - f0) * w.sin();
+                b += (f1 - f0) * w.cos();
+                n += 1;
+            }
+            Ok((2.0 * a / n as f64, 2.0 * b / n as f64))
+        })
     };
     let mut out = Vec::with_capacity(freqs_hz.len());
     for (&f, ab) in freqs_hz.iter().zip(coefficients) {
@@ -694,7 +691,6 @@ pub fn irregularity_response(
     freqs_hz: &[f64],
     amplitude_m: f64,
 ) -> Result<Vec<ResponsePoint>, SimError> {
-    use rayon::prelude::*;
     let mut s = s.clone();
     s.control.controller = crate::scenario::ControllerKind::None;
     s.control.sensor_delay_ms = 0.0;
@@ -706,41 +702,38 @@ pub fn irregularity_response(
     let (w0, w1) = s.stats_window_m();
     let v = s.speed_m_per_s();
     let p = catenary.params();
-    let coefficients: Vec<Result<(f64, f64), SimError>> = freqs_hz
-        .par_iter()
-        .map(|&f| {
-            let lambda = v / f;
-            let cat = Arc::new(catenary.with_irregularity(
-                2.0 * amplitude_m,
-                lambda,
-                p.support_height_sigma_m,
-                p.irregularity_seed,
-            )?);
-            let pl = build::plant(&s, cat)?;
-            let r = run_plant(&s, &pl, &mut pcs_control::NoControl, Recording::Minimal)?;
-            let waves = ((w1 - w0) / lambda).floor().max(1.0);
-            let x_end = w0 + waves * lambda;
-            let (mut a, mut b, mut n) = (0.0, 0.0, 0usize);
-            for ((&x, &f1), &f0) in r
-                .trace
-                .position_m
-                .iter()
-                .zip(&r.trace.contact_force_n)
-                .zip(&base.trace.contact_force_n)
-            {
-                if x < w0 || x >= x_end {
-                    continue;
-                }
-                let th = 2.0 * std::f64::consts::PI * x / lambda;
-                a += (f1 - f0) * th.cos();
-                b += (f1 - f0) * th.sin();
-                n += 1;
+    let coefficients: Vec<Result<(f64, f64), SimError>> = Grid::current().map(freqs_hz, |_, &f| {
+        let lambda = v / f;
+        let cat = Arc::new(catenary.with_irregularity(
+            2.0 * amplitude_m,
+            lambda,
+            p.support_height_sigma_m,
+            p.irregularity_seed,
+        )?);
+        let pl = build::plant(&s, cat)?;
+        let r = run_plant(&s, &pl, &mut pcs_control::NoControl, Recording::Minimal)?;
+        let waves = ((w1 - w0) / lambda).floor().max(1.0);
+        let x_end = w0 + waves * lambda;
+        let (mut a, mut b, mut n) = (0.0, 0.0, 0usize);
+        for ((&x, &f1), &f0) in r
+            .trace
+            .position_m
+            .iter()
+            .zip(&r.trace.contact_force_n)
+            .zip(&base.trace.contact_force_n)
+        {
+            if x < w0 || x >= x_end {
+                continue;
             }
-            // Δf ≈ Re(F e^{iθ}) = Fr cos θ − Fi sin θ; the height's phasor is −amplitude.
-            let (fr, fi) = (2.0 * a / n as f64, -2.0 * b / n as f64);
-            Ok((-fr / amplitude_m, -fi / amplitude_m))
-        })
-        .collect();
+            let th = 2.0 * std::f64::consts::PI * x / lambda;
+            a += (f1 - f0) * th.cos();
+            b += (f1 - f0) * th.sin();
+            n += 1;
+        }
+        // Δf ≈ Re(F e^{iθ}) = Fr cos θ − Fi sin θ; the height's phasor is −amplitude.
+        let (fr, fi) = (2.0 * a / n as f64, -2.0 * b / n as f64);
+        Ok((-fr / amplitude_m, -fi / amplitude_m))
+    });
     let mut out: Vec<ResponsePoint> = Vec::with_capacity(freqs_hz.len());
     for (&f, c) in freqs_hz.iter().zip(coefficients) {
         let (hr, hi) = c?;

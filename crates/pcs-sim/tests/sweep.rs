@@ -2,10 +2,11 @@
 //! and runs, shards merged against the whole, diverged and invalid cases as rows, verdicts, and
 //! the baseline comparison.
 
+use pcs_sim::grid::{Grid, Observer};
 use pcs_sim::scenario::{ControllerKind, Scenario};
 use pcs_sim::sweep::{
-    cases, finalize, merge, run_cases, run_cases_observed, Case, CaseResult, DelayMode, Shard,
-    SweepObserver, SweepSpec,
+    cases, finalize, merge, parse_shard, run_cases, run_on, shard_grid, CaseResult, DelayMode,
+    SweepSpec,
 };
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -117,13 +118,9 @@ fn shards_merge_to_the_whole() {
     let parts: Vec<Vec<CaseResult>> = ["1/2", "2/2"]
         .iter()
         .map(|s| {
-            let shard: Shard = s.parse().unwrap();
-            let mine: Vec<Case> = cs
-                .iter()
-                .filter(|c| shard.contains(c.index))
-                .cloned()
-                .collect();
-            run_cases(&mine, 1, &quiet)
+            let mut rows = run_on(&cs, &shard_grid(parse_shard(s).unwrap(), 1), &());
+            finalize(&mut rows);
+            rows
         })
         .collect();
     assert_eq!(
@@ -185,8 +182,8 @@ fn a_delay_off_the_sample_grid_is_an_error_row() {
 
 struct StopAfter(usize, AtomicUsize);
 
-impl SweepObserver for StopAfter {
-    fn case_done(&self, r: &CaseResult, _done: usize, _total: usize) {
+impl Observer<CaseResult> for StopAfter {
+    fn finished(&self, _case: usize, r: &CaseResult, _done: usize, _total: usize) {
         assert!(
             r.change_pct.is_nan(),
             "change_pct is filled only on the whole set"
@@ -202,15 +199,18 @@ impl SweepObserver for StopAfter {
 fn a_stopped_sweep_resumes_to_the_same_rows() {
     let cs = cases(&small_spec(), &base(&[]));
     let whole = records(&run_cases(&cs, 1, &quiet));
-    let first = run_cases_observed(&cs, 1, &StopAfter(2, AtomicUsize::new(0)));
+    let first = run_on(&cs, &Grid::threads(1), &StopAfter(2, AtomicUsize::new(0)));
     assert_eq!(first.iter().map(|r| r.case).collect::<Vec<_>>(), [0, 1]);
-    let rest: Vec<Case> = cs[2..].to_vec();
-    let mut all = first;
-    all.extend(run_cases_observed(
-        &rest,
-        2,
+    // Resumed: the cases with a row are skipped.
+    let done = |i: usize| first.iter().any(|r| r.case == i);
+    let rest = run_on(
+        &cs,
+        &Grid::threads(2).resume(&done),
         &StopAfter(99, AtomicUsize::new(0)),
-    ));
+    );
+    assert_eq!(rest.iter().map(|r| r.case).collect::<Vec<_>>(), [2, 3, 4]);
+    let mut all = first.clone();
+    all.extend(rest);
     finalize(&mut all);
     assert_eq!(records(&all), whole);
 }

@@ -15,6 +15,7 @@ use crate::io::{self, OutputDir};
 use crate::report::{Block, Report, Table};
 use anyhow::Context;
 use pcs_control::fuzzy::{format_rule_table, RuleBase};
+use pcs_sim::grid::Grid;
 use pcs_sim::run::{self, Models, Recording};
 use pcs_sim::scenario::{ActsOn, ControllerKind, PantographPreset, Scenario};
 use pcs_sim::study::{
@@ -22,7 +23,6 @@ use pcs_sim::study::{
 };
 use pcs_sim::tuning;
 use pcs_sim::verdict::Verdict;
-use rayon::prelude::*;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -180,10 +180,7 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
     };
     let st = study::run_study(&base, &grid, args.jobs, &progress)?;
     let claims = st.claims();
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(args.jobs.max(1))
-        .build()
-        .map_err(|e| CliError::Other(anyhow::anyhow!("thread pool: {e}")))?;
+    let pool = Grid::threads(args.jobs.max(1));
     let t_extra = Instant::now();
     // Independent extras on the same pool, side by side.
     let (exploration, long) = pool.install(|| rayon::join(|| exploration(&st), || long_line(&st)));
@@ -460,9 +457,8 @@ fn exploration(st: &Study) -> Result<Exploration, CliError> {
         list.push((k, 0.0));
         list.push((k, HEADLINE_DELAY_MS));
     }
-    let rows = list
-        .par_iter()
-        .map(|&(k, d)| {
+    let rows = Grid::current()
+        .map(&list, |_, &(k, d)| {
             let mut s = base.clone();
             s.control.controller = k;
             s.control.sensor_delay_ms = d;
@@ -476,6 +472,7 @@ fn exploration(st: &Study) -> Result<Exploration, CliError> {
             .map_err(CliError::from)?;
             Ok((k, d, o.verdict(), o.stats.std_n))
         })
+        .into_iter()
         .collect::<Result<Vec<_>, CliError>>()?;
     Ok(Exploration { rows })
 }
@@ -519,20 +516,23 @@ fn long_line(st: &Study) -> Result<LongLine, CliError> {
         frequency_response: st.models.frequency_response.clone(),
         line_maps: None,
     };
-    let outs = [ControllerKind::None, ControllerKind::Repetitive]
-        .par_iter()
-        .map(|&k| {
-            let mut sk = long.clone();
-            sk.control.controller = k;
-            let o = run::attempt(&sk, cat.clone(), Recording::Minimal, &models)
-                .map_err(CliError::from)?;
-            Ok((
-                o.verdict(),
-                o.stats.std_n,
-                o.stats.contact_loss_pct,
-                o.torque_max_nm,
-            ))
-        })
+    let outs = Grid::current()
+        .map(
+            &[ControllerKind::None, ControllerKind::Repetitive],
+            |_, &k| {
+                let mut sk = long.clone();
+                sk.control.controller = k;
+                let o = run::attempt(&sk, cat.clone(), Recording::Minimal, &models)
+                    .map_err(CliError::from)?;
+                Ok((
+                    o.verdict(),
+                    o.stats.std_n,
+                    o.stats.contact_loss_pct,
+                    o.torque_max_nm,
+                ))
+            },
+        )
+        .into_iter()
         .collect::<Result<Vec<_>, CliError>>()?;
     let nan = (Verdict::Invalid, f64::NAN, f64::NAN, f64::NAN);
     Ok(LongLine {

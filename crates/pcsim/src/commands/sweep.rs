@@ -15,7 +15,8 @@ use crate::cli::{CliError, ScenarioArgs};
 use crate::formats::{tables, Format};
 use crate::io;
 use anyhow::Context;
-use pcs_sim::sweep::{self, Case, CaseResult, Shard, SweepObserver, SweepSpec, HEADER};
+use pcs_sim::grid::Observer;
+use pcs_sim::sweep::{self, CaseResult, Shard, SweepSpec, HEADER};
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -345,8 +346,8 @@ struct CaseWriter<'a> {
     error: Mutex<Option<String>>,
 }
 
-impl SweepObserver for CaseWriter<'_> {
-    fn case_done(&self, r: &CaseResult, done: usize, _total: usize) {
+impl Observer<CaseResult> for CaseWriter<'_> {
+    fn finished(&self, _case: usize, r: &CaseResult, done: usize, _total: usize) {
         let path = case_file(self.dir, r.case);
         let text = rows_text(std::slice::from_ref(r), true);
         if let Err(e) = io::atomic_write(&path, text.as_bytes()) {
@@ -380,7 +381,7 @@ pub fn sweep(args: &SweepArgs) -> Result<(), CliError> {
         pcs_sim::scenario::Scenario::load_with_overrides(args.scenario.scenario.as_deref(), &sets)
             .map_err(input)?;
     let shard: Shard = match &args.shard {
-        Some(s) => s.parse().map_err(input)?,
+        Some(s) => sweep::parse_shard(s).map_err(input)?,
         None => Shard::ALL,
     };
     let all = sweep::cases(&spec, &base);
@@ -401,7 +402,6 @@ pub fn sweep(args: &SweepArgs) -> Result<(), CliError> {
         // Half-written leftovers of an interrupted run: never a result.
         let _ = std::fs::remove_file(t);
     }
-    let mine: Vec<&Case> = all.iter().filter(|c| shard.contains(c.index)).collect();
     let mut done: Vec<Option<CaseResult>> = vec![None; all.len()];
     if args.resume {
         match read_manifest(out)? {
@@ -453,26 +453,24 @@ pub fn sweep(args: &SweepArgs) -> Result<(), CliError> {
     io::write_json(&out.join("sweep.json"), &manifest)
         .with_context(|| format!("writing {}", out.join("sweep.json").display()))?;
 
-    let mut todo: Vec<Case> = mine
-        .iter()
-        .filter(|c| done[c.index].is_none())
-        .map(|&c| c.clone())
-        .collect();
-    if let Some(n) = args.limit {
-        todo.truncate(n);
-    }
-    let before = mine.len() - mine.iter().filter(|c| done[c.index].is_none()).count();
+    let is_done = |i: usize| done[i].is_some();
+    let grid = sweep::shard_grid(shard, args.jobs)
+        .resume(&is_done)
+        .limit(args.limit);
+    let mine = grid.members(all.len());
+    let to_run = grid.selected(all.len()).len();
+    let before = mine.iter().filter(|&&i| is_done(i)).count();
     let progress = Progress::new(before, mine.len());
     let writer = CaseWriter {
         dir: &cases_dir,
         stop_file,
         progress: &progress,
-        to_run: todo.len(),
+        to_run,
         error: Mutex::new(None),
     };
-    progress.draw(0, todo.len(), true);
+    progress.draw(0, to_run, true);
     crate::signal::install();
-    let ran = sweep::run_cases_observed(&todo, args.jobs, &writer);
+    let ran = sweep::run_on(&all, &grid, &writer);
     progress.finish();
     if let Some(e) = writer
         .error
@@ -500,8 +498,8 @@ pub fn sweep(args: &SweepArgs) -> Result<(), CliError> {
     }
     // results.csv is assembled from the case files on disk, which are the record of the sweep.
     let mut rows = Vec::with_capacity(mine.len());
-    for c in &mine {
-        let path = case_file(&cases_dir, c.index);
+    for &i in &mine {
+        let path = case_file(&cases_dir, i);
         let mut r = read_rows(&path).map_err(|e| CliError::Other(anyhow::anyhow!(e)))?;
         rows.append(&mut r);
     }
