@@ -9,6 +9,7 @@
 #![warn(missing_docs)]
 
 pub mod analysis;
+pub mod beyond;
 pub mod build;
 pub mod case;
 pub mod grid;

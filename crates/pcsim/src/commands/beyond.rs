@@ -1,7 +1,8 @@
-//! `pcsim beyond`: beyond the paper. Runs the fair baselines (the paper's controllers and
-//! a PID tuned per delay), the online position-indexed repetitive controller and the trip-to-trip
-//! ILC (the named controller beyond the paper) and its robustness cases on the default paper plant and
-//! line with a torque limit, and writes CSV tables, SVG figures and a Markdown summary. See
+//! `pcsim beyond`: beyond the paper. Runs the experiments of `pcs_sim::beyond` (the fair
+//! baselines — the paper's controllers and a PID tuned per delay —, the online
+//! position-indexed repetitive controller and the trip-to-trip ILC, the named controller beyond
+//! the paper, its held-out trips and its robustness cases on the default paper plant and line
+//! with a torque limit) and writes CSV tables, SVG figures and a Markdown summary. See
 //! `docs/beyond.md`.
 //!
 //! Files in `--out`: `heldout.csv` (the headline: held-out trips), `heldout_learning_trips.csv`,
@@ -13,18 +14,13 @@
 use crate::cli::CliError;
 use crate::io;
 use anyhow::Context;
-use pcs_control::Gains;
-use pcs_model::catenary::Catenary;
-use pcs_sim::run::{self, Recording, RunOutput};
-use pcs_sim::scenario::{ActsOn, ControllerKind, PantographPreset, Scenario};
-use pcs_sim::tuning::{self, IlcSettings, PidSearch, RepetitiveSettings};
+use pcs_sim::beyond::{self, action_name, Beyond, CONTENDERS};
+use pcs_sim::heldout;
+use pcs_sim::scenario::Scenario;
+use pcs_sim::study::DelayMode;
 use pcs_sim::verdict::Verdict;
-use pcs_sim::SimError;
-use pcs_sim::{build, heldout};
-use rayon::prelude::*;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 
 /// Options of `pcsim beyond`.
 #[derive(Debug, Clone, clap::Args)]
@@ -48,127 +44,6 @@ pub struct BeyondArgs {
     pub pid_budget: usize,
 }
 
-/// The controllers compared, in table order.
-const CONTROLLERS: [&str; 8] = [
-    "none",
-    "pid",
-    "fuzzy-pid",
-    "improved-fuzzy-pid",
-    "dmc-fuzzy-pid",
-    "tuned-pid",
-    "repetitive",
-    "ilc",
-];
-
-/// Frequencies of the response identification, Hz: every 0.25 Hz from 0.25 to 25 Hz.
-pub fn response_freqs() -> Vec<f64> {
-    (1..=100).map(|i| i as f64 * 0.25).collect()
-}
-
-fn scenario(sets: &[(&str, String)]) -> Result<Scenario, CliError> {
-    let mut v: Vec<(&str, String)> = vec![("pantograph.preset", "multibody".to_string())];
-    v.extend(sets.iter().cloned());
-    Scenario::from_toml_with_overrides(None, &v).map_err(|e| CliError::Input(e.to_string()))
-}
-
-fn with_delays(s: &Scenario, sensor_ms: f64, actuator_ms: f64) -> Scenario {
-    let mut s = s.clone();
-    s.control.sensor_delay_ms = sensor_ms;
-    s.control.actuator_delay_ms = actuator_ms;
-    s
-}
-
-/// One row of `sigma_vs_delay.csv`.
-#[derive(Debug, Clone)]
-struct Row {
-    mode: &'static str,
-    delay_ms: f64,
-    controller: &'static str,
-    sigma_n: f64,
-    loss_pct: f64,
-    torque_max_nm: f64,
-    status: String,
-}
-
-/// The verdict of a run that returned an error: `diverged` when it stopped (a numerical
-/// failure or the end stop), `invalid` when the case could not be built.
-fn verdict_of_error(e: &SimError) -> Verdict {
-    if e.failure_kind().is_some() {
-        Verdict::Diverged
-    } else {
-        Verdict::Invalid
-    }
-}
-
-// The controllers, the settings of both learning setups and the trips of the named one.
-#[allow(clippy::too_many_arguments)]
-fn run_named(
-    s: &Scenario,
-    cat: Arc<Catenary>,
-    name: &str,
-    tuned: Gains,
-    rep: &RepetitiveSettings,
-    ilc: &IlcSettings,
-    trips: u32,
-    recording: Recording,
-) -> Result<RunOutput, SimError> {
-    match name {
-        "tuned-pid" => tuning::run_pid(s, cat, tuned, recording),
-        "repetitive" => tuning::run_repetitive(s, cat, rep, recording),
-        // The named controller as a scenario runs it: learned in speed bands around the run's
-        // speed (never at it), then the run itself, a trip it did not learn from.
-        "ilc" => {
-            let mut s = s.clone();
-            s.control.controller = ControllerKind::Repetitive;
-            s.control.ilc.learning = pcs_sim::scenario::RepetitiveLearning::Trips;
-            s.control.ilc.trips = trips;
-            let models = run::Models {
-                frequency_response: Some(ilc.response.clone()),
-                ..run::Models::default()
-            };
-            run::run_on_with_models(&s, cat, recording, &models)
-        }
-        other => {
-            let mut s = s.clone();
-            s.control.controller = ControllerKind::ALL
-                .into_iter()
-                .find(|k| k.name() == other)
-                .unwrap_or(ControllerKind::None);
-            run::run_on(&s, cat, recording)
-        }
-    }
-}
-
-fn row(
-    mode: &'static str,
-    delay_ms: f64,
-    controller: &'static str,
-    r: &Result<RunOutput, SimError>,
-) -> Row {
-    // The `status` column is the run's verdict (`pcs_sim::verdict`): ok, contact-loss, growing,
-    // diverged or invalid.
-    match r {
-        Ok(o) => Row {
-            mode,
-            delay_ms,
-            controller,
-            sigma_n: o.stats.std_n,
-            loss_pct: o.stats.contact_loss_pct,
-            torque_max_nm: o.torque_max_nm,
-            status: o.verdict().name().into(),
-        },
-        Err(e) => Row {
-            mode,
-            delay_ms,
-            controller,
-            sigma_n: f64::NAN,
-            loss_pct: f64::NAN,
-            torque_max_nm: f64::NAN,
-            status: verdict_of_error(e).name().into(),
-        },
-    }
-}
-
 fn f3(v: f64) -> String {
     if v.is_finite() {
         format!("{v:.3}")
@@ -183,44 +58,50 @@ fn write(path: &Path, text: &str) -> Result<(), CliError> {
         .map_err(CliError::from)
 }
 
+/// Writes a CSV table (`header`, then `rows`) through the quoting writer.
+fn write_table(path: &Path, header: &[&str], rows: Vec<Vec<String>>) -> Result<(), CliError> {
+    io::write_csv_records(path, header, rows)
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
+
 /// Runs `pcsim beyond`.
 pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
     let out = &args.out;
     io::ensure_dir(out).with_context(|| format!("creating {}", out.display()))?;
     let quick = args.quick;
     let limit = args.torque_limit_nm.to_string();
-    let base = scenario(&[("control.torque_limit_nm", limit.clone())])?;
-    let cat = build::catenary(&base)?;
 
     // 1. The plant's response, once, on the nominal plant (no delay).
-    let resp = tuning::frequency_response(&base, cat.clone(), &response_freqs(), 20.0)?;
-    let mut csv = String::from("freq_hz,gain_n_per_nm,phase_deg\n");
-    for p in &resp {
-        let _ = writeln!(
-            csv,
-            "{},{:.6},{:.3}",
-            p.freq_hz, p.gain_n_per_nm, p.phase_deg
-        );
-    }
-    write(&out.join("response.csv"), &csv)?;
-    let rep = RepetitiveSettings::with_response(resp.clone());
-    // The single-map setting (one map at the run's own speed, the earlier settings) for the
-    // learning-trip figures (learning curve, re-learned robustness): 8 trips unless given.
-    let mut ilc = IlcSettings::with_response(resp.clone());
-    ilc.trips = args.trips.unwrap_or(8);
-    // The named controller's learning trips per band (the held-out runs).
-    let trips = args.trips.unwrap_or(base.control.ilc.trips);
+    let plan = Beyond::new(beyond::Options {
+        quick,
+        torque_limit_nm: args.torque_limit_nm,
+        trips: args.trips,
+        pid_budget: args.pid_budget,
+    })?;
+    let (base, cat, ilc, trips) = (&plan.base, &plan.catenary, &plan.ilc, plan.trips);
+    let resp = &plan.response;
+    write_table(
+        &out.join("response.csv"),
+        &["freq_hz", "gain_n_per_nm", "phase_deg"],
+        resp.iter()
+            .map(|p| {
+                vec![
+                    p.freq_hz.to_string(),
+                    format!("{:.6}", p.gain_n_per_nm),
+                    format!("{:.3}", p.phase_deg),
+                ]
+            })
+            .collect(),
+    )?;
     eprintln!(
         "beyond: plant response measured at {} frequencies",
         resp.len()
     );
 
     // 1b. The headline: held-out trips with maps learned once on the nominal line.
-    let hb = heldout_base(&base, trips);
-    let mut conds = heldout::conditions(&hb, HELDOUT_FLEET_UNITS);
-    if quick {
-        conds = quick_conditions(conds);
-    }
+    let hb = plan.heldout_base();
+    let conds = plan.heldout_conditions();
     eprintln!(
         "beyond: held-out study, {} conditions{}",
         conds.len(),
@@ -230,8 +111,7 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
             ", with the re-learned column"
         }
     );
-    let hsettings = build::ilc_settings(&hb, &resp);
-    let held = heldout::run_heldout(&hb, cat.clone(), &hsettings, &conds, !quick)?;
+    let held = plan.heldout(&conds)?;
     write(&out.join("heldout.csv"), &heldout_csv(&held))?;
     write(
         &out.join("heldout_learning_trips.csv"),
@@ -241,125 +121,105 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
     let held_md = heldout_markdown(&held, &hb, quick);
 
     // 2. Delay cases, on the default line.
-    let delays: Vec<f64> = if quick {
-        vec![0.0, 10.0, 20.0, 30.0]
-    } else {
-        (0..=6).map(|i| i as f64 * 5.0).collect()
-    };
-    let mut cases: Vec<(&'static str, f64, f64, f64)> = Vec::new();
-    for &d in &delays {
-        cases.push(("sensor", d, d, 0.0));
-        cases.push(("actuator", d, 0.0, d));
-        cases.push(("both", d, d, d));
-    }
-    let budget = if quick { 16 } else { args.pid_budget };
+    let delays = plan.delays_ms();
     eprintln!(
-        "beyond: {} delay cases, line of {} spans, PID budget {budget} runs per case, ILC {} learning trips per band (single-map figures: {})",
-        cases.len(),
+        "beyond: {} delay cases, line of {} spans, PID budget {} runs per case, ILC {} learning trips per band (single-map figures: {})",
+        plan.delay_cases().len(),
         base.catenary.spans,
+        plan.pid_budget(),
         trips,
         ilc.trips
     );
-    let results: Vec<(Vec<Row>, tuning::TunedPid)> = cases
-        .par_iter()
-        .map(|&(mode, d, ts, ta)| {
-            let s = with_delays(&base, ts, ta);
-            let tuned = tuning::tune_pid(
-                &s,
-                cat.clone(),
-                &PidSearch {
-                    budget,
-                    ..PidSearch::default()
-                },
-            );
-            let rows = CONTROLLERS
-                .iter()
-                .map(|&c| {
-                    let r = run_named(
-                        &s,
-                        cat.clone(),
-                        c,
-                        tuned.gains,
-                        &rep,
-                        &ilc,
-                        trips,
-                        Recording::Minimal,
-                    );
-                    row(mode, d, c, &r)
-                })
-                .collect::<Vec<_>>();
-            (rows, tuned)
-        })
-        .collect();
-    let mut csv = String::from(
-        "mode,delay_ms,controller,sigma_20hz_n,change_vs_none_pct,contact_loss_pct,torque_max_nm,verdict\n",
-    );
-    let mut tcsv =
-        String::from("mode,delay_ms,kp_nm_per_n,ki_nm_per_n_s,kd_nm_s_per_n,sigma_n,runs\n");
-    let all: Vec<&Row> = results.iter().flat_map(|r| r.0.iter()).collect();
-    for (rows, tuned) in &results {
-        let none = rows[0].sigma_n;
-        for r in rows {
-            let _ = writeln!(
-                csv,
-                "{},{},{},{},{},{},{},{}",
-                r.mode,
-                r.delay_ms,
-                r.controller,
+    let results = plan.delay_sweep();
+    let mut rows = Vec::new();
+    let mut trows = Vec::new();
+    for case in &results {
+        let none = case.rows[0].sigma_n;
+        for r in &case.rows {
+            rows.push(vec![
+                r.mode.name().to_string(),
+                r.delay_ms.to_string(),
+                r.contender.name().to_string(),
                 f3(r.sigma_n),
                 f3(100.0 * (r.sigma_n / none - 1.0)),
                 f3(r.loss_pct),
                 f3(r.torque_max_nm),
-                r.status
-            );
+                r.verdict.name().to_string(),
+            ]);
         }
-        let _ = writeln!(
-            tcsv,
-            "{},{},{:.6},{:.6},{:.7},{},{}",
-            rows[0].mode,
-            rows[0].delay_ms,
-            tuned.gains.kp,
-            tuned.gains.ki,
-            tuned.gains.kd,
-            f3(tuned.sigma_n),
-            tuned.evaluations
-        );
+        let g = case.tuned.gains;
+        trows.push(vec![
+            case.mode.name().to_string(),
+            case.delay_ms.to_string(),
+            format!("{:.6}", g.kp),
+            format!("{:.6}", g.ki),
+            format!("{:.7}", g.kd),
+            f3(case.tuned.sigma_n),
+            case.tuned.evaluations.to_string(),
+        ]);
     }
-    write(&out.join("sigma_vs_delay.csv"), &csv)?;
-    write(&out.join("tuned_pid.csv"), &tcsv)?;
-    for mode in ["sensor", "actuator", "both"] {
-        let curves = CONTROLLERS
+    write_table(
+        &out.join("sigma_vs_delay.csv"),
+        &[
+            "mode",
+            "delay_ms",
+            "controller",
+            "sigma_20hz_n",
+            "change_vs_none_pct",
+            "contact_loss_pct",
+            "torque_max_nm",
+            "verdict",
+        ],
+        rows,
+    )?;
+    write_table(
+        &out.join("tuned_pid.csv"),
+        &[
+            "mode",
+            "delay_ms",
+            "kp_nm_per_n",
+            "ki_nm_per_n_s",
+            "kd_nm_s_per_n",
+            "sigma_n",
+            "runs",
+        ],
+        trows,
+    )?;
+    let all: Vec<&beyond::SigmaRow> = results.iter().flat_map(|r| r.rows.iter()).collect();
+    for mode in DelayMode::MODES {
+        let curves = CONTENDERS
             .iter()
-            .map(|c| {
+            .map(|&c| {
                 let pts = all
                     .iter()
-                    .filter(|r| r.mode == mode && r.controller == *c)
+                    .filter(|r| r.mode == mode && r.contender == c)
                     .map(|r| {
-                        let v = if r.status == "ok" {
+                        let v = if r.verdict.is_ok() {
                             crate::figures::no_value(Some(r.sigma_n), "no σ")
                         } else {
-                            Err(r.status.clone())
+                            Err(r.verdict.name().to_string())
                         };
                         (r.delay_ms, v)
                     })
                     .collect();
-                (c.to_string(), pts)
+                (c.name().to_string(), pts)
             })
             .collect();
         let none_sigma = all
             .iter()
-            .find(|r| r.mode == mode && r.controller == "none" && r.status == "ok")
+            .find(|r| r.mode == mode && r.contender == CONTENDERS[0] && r.verdict.is_ok())
             .map(|r| r.sigma_n);
+        let both = mode == DelayMode::Both;
         let svg = crate::figures::beyond::sigma_vs_delay(
             &format!(
                 "σ of the 20 Hz contact force against the {} (torque limit {limit} N m)",
-                if mode == "both" {
+                if both {
                     "delay of the sensor and of the actuator".to_string()
                 } else {
-                    format!("{mode} delay")
+                    format!("{} delay", mode.name())
                 }
             ),
-            if mode == "both" {
+            if both {
                 "delay of the sensor and of the actuator, each (ms)"
             } else {
                 "delay (ms)"
@@ -367,69 +227,25 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
             curves,
             none_sigma,
         );
-        write(&out.join(format!("sigma_{mode}.svg")), &svg)?;
+        write(&out.join(format!("sigma_{}.svg", mode.name())), &svg)?;
     }
-    // Does the ILC beat every other controller in every case (a contact-losing or diverged run
-    // of another controller counts as beaten)?
-    let mut beaten = 0usize;
-    let mut not_beaten: Vec<String> = Vec::new();
-    let mut ilc_not_ok: Vec<String> = Vec::new();
-    for (rows, _) in &results {
-        let Some(il) = rows.iter().find(|r| r.controller == "ilc") else {
-            continue;
-        };
-        if il.status != "ok" {
-            ilc_not_ok.push(format!("{} {} ms ({})", il.mode, il.delay_ms, il.status));
-            continue;
-        }
-        for r in rows.iter().filter(|r| r.controller != "ilc") {
-            let ok = il.status == "ok"
-                && il.loss_pct == 0.0
-                && (r.status != "ok" || r.loss_pct > 0.0 || il.sigma_n < r.sigma_n);
-            if ok {
-                beaten += 1;
-            } else {
-                not_beaten.push(format!("{} {} ms {}", r.mode, r.delay_ms, r.controller));
-            }
-        }
-    }
+    let cmp = beyond::ilc_comparison(&results);
     eprintln!("beyond: delay sweep done");
 
     // 3. Traces and learning curve at 20 + 20 ms.
-    let s22 = with_delays(&base, 20.0, 20.0);
-    let tuned22 = results
-        .iter()
-        .find(|r| r.0[0].mode == "both" && r.0[0].delay_ms == 20.0)
-        .map(|r| r.1.gains)
-        .unwrap_or_default();
-    let trace_names = ["none", "dmc-fuzzy-pid", "tuned-pid", "repetitive", "ilc"];
-    let mut s22f = s22.clone();
-    s22f.output.trace_every = 4;
-    let traces: Vec<(&str, Result<RunOutput, SimError>)> = trace_names
-        .par_iter()
-        .map(|&c| {
-            (
-                c,
-                run_named(
-                    &s22f,
-                    cat.clone(),
-                    c,
-                    tuned22,
-                    &rep,
-                    &ilc,
-                    trips,
-                    Recording::Full,
-                ),
-            )
-        })
-        .collect();
+    let s22 = plan.headline_scenario();
+    let traces = plan.traces(&results);
     let (w0, w1) = s22.stats_window_m();
     let mut curves: Vec<(String, crate::figures::beyond::Trace)> = Vec::new();
-    let mut tr_csv = String::from("controller,position_m,force_20hz_n,torque_nm\n");
+    let mut tr_rows = Vec::new();
     for (c, r) in &traces {
+        let c = c.name();
         // A run that did not complete has no trace: a legend entry with its verdict.
         if let Err(e) = r {
-            curves.push((c.to_string(), Err(verdict_of_error(e).name().to_string())));
+            curves.push((
+                c.to_string(),
+                Err(beyond::verdict_of_error(e).name().to_string()),
+            ));
         }
         if let Ok(o) = r {
             let t = &o.trace;
@@ -438,13 +254,15 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
                 let x = t.position_m[i];
                 if x >= w0 && x < w0 + 0.25 * (w1 - w0) {
                     pts.push((x, t.contact_force_filtered_n[i]));
-                    let _ = writeln!(
-                        tr_csv,
-                        "{c},{:.4},{:.4},{:.4}",
-                        x,
-                        t.contact_force_filtered_n[i],
-                        t.control_torque_nm.get(i).copied().unwrap_or(f64::NAN)
-                    );
+                    tr_rows.push(vec![
+                        c.to_string(),
+                        format!("{x:.4}"),
+                        format!("{:.4}", t.contact_force_filtered_n[i]),
+                        format!(
+                            "{:.4}",
+                            t.control_torque_nm.get(i).copied().unwrap_or(f64::NAN)
+                        ),
+                    ]);
                 }
             }
             // A trace whose verdict is not ok is evidence, not a measurement: its label says so.
@@ -459,25 +277,25 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
     let svg = crate::figures::beyond::traces(
         "Contact force (20 Hz) at 20 ms sensor + 20 ms actuator delay",
         curves,
-        Some(crate::figures::line_marks(&cat, (w0, w1))),
+        Some(crate::figures::line_marks(cat, (w0, w1))),
     );
     write(&out.join("traces_20_20.svg"), &svg)?;
-    write(&out.join("traces_20_20.csv"), &tr_csv)?;
-    let mut ilc_long = ilc.clone();
-    ilc_long.trips = ilc.trips.max(if quick { 8 } else { 20 });
-    let lc = tuning::run_ilc(&s22, cat.clone(), &ilc_long, Recording::Minimal)?;
-    let none22 = run::run_on(&s22, cat.clone(), Recording::Minimal)?;
-    let mut lc_csv = String::from(
-        "trip,sigma_20hz_n,reduction_pct,contact_loss_pct,torque_max_nm,recorded_error_rms_n,map_max_nm,growing_bands_hz,safeguard,best_trip,next_gain\n",
-    );
+    write_table(
+        &out.join("traces_20_20.csv"),
+        &["controller", "position_m", "force_20hz_n", "torque_nm"],
+        tr_rows,
+    )?;
+    let curve = plan.learning_curve()?;
+    let (lc, none22) = (&curve.outcome, &curve.none);
+    let mut lc_rows = Vec::new();
     let mut lc_pts = Vec::new();
     for t in &lc.trips {
         let (sg, loss, tq) = match &t.run {
             Ok(o) => (o.stats.std_n, o.stats.contact_loss_pct, o.torque_max_nm),
             Err(_) => (f64::NAN, f64::NAN, f64::NAN),
         };
-        let (erms, mmax, grow, sga) = match &t.update {
-            Some(u) => (
+        let update = match &t.update {
+            Some(u) => [
                 f3(u.error_rms_n),
                 f3(u.map_max_nm),
                 u.growing_bands
@@ -485,24 +303,28 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
                     .map(|b| b.to_string())
                     .collect::<Vec<_>>()
                     .join(" "),
-                format!(
-                    "{},{},{}",
-                    action_name(u.safeguard),
-                    u.best_trip.map_or("-".into(), |b| b.to_string()),
-                    u.learning_gain
-                ),
-            ),
-            None => ("".into(), "".into(), "".into(), "measured,,".into()),
+                action_name(u.safeguard).to_string(),
+                u.best_trip.map_or("-".into(), |b| b.to_string()),
+                u.learning_gain.to_string(),
+            ],
+            None => [
+                String::new(),
+                String::new(),
+                String::new(),
+                "measured".into(),
+                String::new(),
+                String::new(),
+            ],
         };
-        let _ = writeln!(
-            lc_csv,
-            "{},{},{},{},{},{erms},{mmax},{grow},{sga}",
-            t.trip,
+        let mut row = vec![
+            t.trip.to_string(),
             f3(sg),
             f3(100.0 * (1.0 - sg / none22.stats.std_n)),
             f3(loss),
-            f3(tq)
-        );
+            f3(tq),
+        ];
+        row.extend(update);
+        lc_rows.push(row);
         // σ of a trip whose verdict is ok; any other trip is its verdict in the figure.
         lc_pts.push((
             t.trip as f64,
@@ -513,7 +335,23 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
             },
         ));
     }
-    write(&out.join("learning_curve.csv"), &lc_csv)?;
+    write_table(
+        &out.join("learning_curve.csv"),
+        &[
+            "trip",
+            "sigma_20hz_n",
+            "reduction_pct",
+            "contact_loss_pct",
+            "torque_max_nm",
+            "recorded_error_rms_n",
+            "map_max_nm",
+            "growing_bands_hz",
+            "safeguard",
+            "best_trip",
+            "next_gain",
+        ],
+        lc_rows,
+    )?;
     let svg = crate::figures::beyond::learning_curve(
         "ILC learning curve at 20 ms + 20 ms delay: σ of the statistics window per trip",
         lc_pts,
@@ -523,14 +361,12 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
     eprintln!("beyond: traces and learning curve done");
 
     // 4. Robustness at 20 + 20 ms, without retuning (the response curve of the nominal plant).
-    let rob = robustness(args, &base, &ilc)?;
-    let mut rcsv = String::from("case,sigma_none_n,contact_loss_none_pct,sigma_ilc_n,reduction_pct,contact_loss_ilc_pct,torque_max_nm,trips_to_50pct,max_convergence_factor,bands_hz,safeguard,status\n");
-    let mut tcsv = String::from("case,trip,sigma_20hz_n,contact_loss_pct\n");
+    let rob = plan.robustness()?;
+    let mut rrows = Vec::new();
+    let mut rtrows = Vec::new();
     for r in &rob {
-        let _ = writeln!(
-            rcsv,
-            "{},{},{},{},{},{},{},{},{},{},{},{}",
-            r.name,
+        rrows.push(vec![
+            r.name.clone(),
             f3(r.none_sigma),
             f3(r.none_loss),
             f3(r.sigma),
@@ -539,16 +375,37 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
             f3(r.torque_max),
             r.trips_to_half.map_or("-".into(), |t| t.to_string()),
             f3(r.convergence),
-            r.growing,
-            r.safeguard,
-            r.status
-        );
+            r.growing.clone(),
+            r.safeguard.clone(),
+            r.status.clone(),
+        ]);
         for (j, (sg, loss)) in r.per_trip.iter().enumerate() {
-            let _ = writeln!(tcsv, "{},{j},{},{}", r.name, f3(*sg), f3(*loss));
+            rtrows.push(vec![r.name.clone(), j.to_string(), f3(*sg), f3(*loss)]);
         }
     }
-    write(&out.join("robustness.csv"), &rcsv)?;
-    write(&out.join("robustness_trips.csv"), &tcsv)?;
+    write_table(
+        &out.join("robustness.csv"),
+        &[
+            "case",
+            "sigma_none_n",
+            "contact_loss_none_pct",
+            "sigma_ilc_n",
+            "reduction_pct",
+            "contact_loss_ilc_pct",
+            "torque_max_nm",
+            "trips_to_50pct",
+            "max_convergence_factor",
+            "bands_hz",
+            "safeguard",
+            "status",
+        ],
+        rrows,
+    )?;
+    write_table(
+        &out.join("robustness_trips.csv"),
+        &["case", "trip", "sigma_20hz_n", "contact_loss_pct"],
+        rtrows,
+    )?;
 
     // 5. Summary.
     let mut md = String::new();
@@ -566,9 +423,19 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
         ilc.stop_hz,
         if quick { " --quick" } else { "" }
     );
+    let not_beaten: Vec<String> = cmp
+        .not_beaten
+        .iter()
+        .map(|(m, d, c)| format!("{} {d} ms {}", m.name(), c.name()))
+        .collect();
+    let ilc_not_ok: Vec<String> = cmp
+        .ilc_not_ok
+        .iter()
+        .map(|(m, d, v)| format!("{} {d} ms ({})", m.name(), v.name()))
+        .collect();
     let _ = writeln!(
         md,
-        "## Delay sweep (the ilc column: held-out runs, learned in bands around the run's speed)\n\nThe ILC's held-out run is ok in {} of {} delay cases{}. Where it is ok it beats the other controller in {beaten} of {} (case, controller) pairs{}.\n",
+        "## Delay sweep (the ilc column: held-out runs, learned in bands around the run's speed)\n\nThe ILC's held-out run is ok in {} of {} delay cases{}. Where it is ok it beats the other controller in {} of {} (case, controller) pairs{}.\n",
         results.len() - ilc_not_ok.len(),
         results.len(),
         if ilc_not_ok.is_empty() {
@@ -579,36 +446,37 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
                 ilc_not_ok.join(", ")
             )
         },
-        beaten + not_beaten.len(),
+        cmp.beaten,
+        cmp.beaten + not_beaten.len(),
         if not_beaten.is_empty() {
             String::new()
         } else {
             format!("; not in: {}", not_beaten.join(", "))
         }
     );
-    for mode in ["sensor", "actuator", "both"] {
-        let _ = writeln!(md, "## σ (20 Hz, N) vs {mode} delay\n");
+    for mode in DelayMode::MODES {
+        let _ = writeln!(md, "## σ (20 Hz, N) vs {} delay\n", mode.name());
         let _ = write!(md, "| delay ms |");
-        for c in CONTROLLERS {
-            let _ = write!(md, " {c} |");
+        for c in CONTENDERS {
+            let _ = write!(md, " {} |", c.name());
         }
         let _ = write!(md, "\n|---|");
-        for _ in CONTROLLERS {
+        for _ in CONTENDERS {
             let _ = write!(md, "---|");
         }
         let _ = writeln!(md);
         for &d in &delays {
             let _ = write!(md, "| {d} |");
-            for c in CONTROLLERS {
+            for c in CONTENDERS {
                 let r = all
                     .iter()
-                    .find(|r| r.mode == mode && r.delay_ms == d && r.controller == c);
+                    .find(|r| r.mode == mode && r.delay_ms == d && r.contender == c);
                 let cell = match r {
-                    Some(r) if r.status == "ok" && r.loss_pct == 0.0 => f3(r.sigma_n),
-                    Some(r) if r.status == "ok" => {
+                    Some(r) if r.verdict.is_ok() && r.loss_pct == 0.0 => f3(r.sigma_n),
+                    Some(r) if r.verdict.is_ok() => {
                         format!("{} (loss {:.1} %)", f3(r.sigma_n), r.loss_pct)
                     }
-                    Some(r) => r.status.clone(),
+                    Some(r) => r.verdict.name().to_string(),
                     None => "-".into(),
                 };
                 let _ = write!(md, " {cell} |");
@@ -661,36 +529,6 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
     eprintln!("beyond: wrote {}", out.display());
     println!("{held_md}");
     Ok(())
-}
-
-/// Other units of the pantograph type among the held-out conditions (the fleet view).
-const HELDOUT_FLEET_UNITS: usize = 3;
-
-/// The nominal scenario of the held-out study: `base` with the named controller (trip learning
-/// in speed bands), 20 ms sensor + 20 ms actuator delay, sensor noise 0.5 N and `trips` learning
-/// trips per band.
-fn heldout_base(base: &Scenario, trips: u32) -> Scenario {
-    let mut s = with_delays(base, 20.0, 20.0);
-    s.control.controller = ControllerKind::Repetitive;
-    s.control.ilc.learning = pcs_sim::scenario::RepetitiveLearning::Trips;
-    s.control.ilc.trips = trips;
-    s.control.sensor_noise_n = 0.5;
-    s
-}
-
-/// The conditions of `--quick`: the speeds 190, 200 and 210 km/h, the speed varying within the
-/// trip (195 → 205 km/h), the support-height errors, k_eq × 1.1 and the first fleet unit.
-fn quick_conditions(all: Vec<heldout::Condition>) -> Vec<heldout::Condition> {
-    let keep = |n: &str| {
-        n == "speed 190 km/h"
-            || n == "speed 200 km/h"
-            || n == "speed 210 km/h"
-            || n.starts_with("speed 195 → 205")
-            || n.starts_with("support-height")
-            || n == "k_eq ×1.1"
-            || n.starts_with("fleet unit 1:")
-    };
-    all.into_iter().filter(|c| keep(&c.name)).collect()
 }
 
 /// `heldout.csv`: one row per held-out condition.
@@ -822,293 +660,6 @@ fn heldout_markdown(h: &heldout::HeldoutStudy, hb: &Scenario, quick: bool) -> St
     md
 }
 
-/// One robustness case.
-#[derive(Debug, Clone, Default)]
-struct RobRow {
-    name: String,
-    none_sigma: f64,
-    none_loss: f64,
-    sigma: f64,
-    loss: f64,
-    torque_max: f64,
-    /// First trip whose σ is at most half the uncontrolled σ.
-    trips_to_half: Option<usize>,
-    /// max over f of |Q(1 − γ P_case/P_nominal)| from the case's own measured response (NaN in
-    /// quick mode).
-    convergence: f64,
-    /// Bands flagged as growing at the last update.
-    growing: String,
-    /// What the safeguard did (rejections, best trip, final gain).
-    safeguard: String,
-    per_trip: Vec<(f64, f64)>,
-    status: String,
-}
-
-impl RobRow {
-    fn failed(name: &str, m: String) -> Self {
-        RobRow {
-            name: name.to_string(),
-            none_sigma: f64::NAN,
-            none_loss: f64::NAN,
-            sigma: f64::NAN,
-            loss: f64::NAN,
-            torque_max: f64::NAN,
-            convergence: f64::NAN,
-            status: m,
-            ..RobRow::default()
-        }
-    }
-}
-
-fn robustness(
-    args: &BeyondArgs,
-    base: &Scenario,
-    ilc: &IlcSettings,
-) -> Result<Vec<RobRow>, CliError> {
-    let c = base.catenary_values();
-    let keq = c.k_eq_n_per_m;
-    let kc = base.contact.stiffness_n_per_m;
-    let mut cases: Vec<(String, Vec<(&str, String)>)> = vec![("nominal".into(), vec![])];
-    for f in [0.8, 1.2] {
-        cases.push((
-            format!("k_eq ×{f}"),
-            vec![("catenary.k_eq_n_per_m", (keq * f).to_string())],
-        ));
-        cases.push((
-            format!("kc ×{f}"),
-            vec![("contact.stiffness_n_per_m", (kc * f).to_string())],
-        ));
-    }
-    for v in [160.0, 250.0] {
-        cases.push((
-            format!("{v} km/h"),
-            vec![("train.speed_kmh", v.to_string())],
-        ));
-    }
-    for sp in [c.span_m - 0.5, c.span_m + 0.5] {
-        cases.push((
-            format!("span {sp} m"),
-            vec![("catenary.span_m", sp.to_string())],
-        ));
-    }
-    for n in [1.0, 5.0] {
-        cases.push((
-            format!("sensor noise {n} N"),
-            vec![("control.sensor_noise_n", n.to_string())],
-        ));
-    }
-    if args.quick {
-        cases.truncate(5);
-    }
-    let limit = base.control.torque_limit_nm.unwrap_or(200.0).to_string();
-    let quick = args.quick;
-    let mut rows: Vec<RobRow> = cases
-        .par_iter()
-        .map(|(name, sets)| {
-            let mut v: Vec<(&str, String)> = vec![
-                ("control.torque_limit_nm", limit.clone()),
-                ("control.sensor_delay_ms", "20".into()),
-                ("control.actuator_delay_ms", "20".into()),
-            ];
-            v.extend(sets.iter().cloned());
-            guarded(name, || match scenario(&v) {
-                Ok(s) => one_robust(name, s, ilc, quick),
-                Err(e) => RobRow::failed(name, e.to_string()),
-            })
-        })
-        .collect();
-    // Second plant: the lumped dsa250 with the force on its lower frame, masses ±20 %, with its
-    // own response curve measured once on its nominal masses.
-    let lumped = |f: f64| -> Result<Scenario, CliError> {
-        let mut s = scenario(&[
-            ("control.torque_limit_nm", limit.clone()),
-            ("control.sensor_delay_ms", "20".into()),
-            ("control.actuator_delay_ms", "20".into()),
-        ])?;
-        s.pantograph.preset = PantographPreset::Dsa250;
-        s.control.acts_on = ActsOn::LowerFrame;
-        if f != 1.0 {
-            let m = s.lumped_values().map(|l| l.masses_kg).unwrap_or_default();
-            s.pantograph.masses_kg = Some(m.iter().map(|x| x * f).collect());
-        }
-        Ok(s)
-    };
-    let nominal = lumped(1.0)?;
-    let cat = build::catenary(&nominal)?;
-    let resp = tuning::frequency_response(&nominal, cat, &response_freqs(), 20.0)?;
-    let mut ilc_l = ilc.clone();
-    ilc_l.response = resp;
-    let factors: &[f64] = if args.quick { &[1.0] } else { &[1.0, 0.8, 1.2] };
-    let lrows: Vec<RobRow> = factors
-        .par_iter()
-        .map(|&f| {
-            let name = if f == 1.0 {
-                "dsa250 lumped (lower frame)".to_string()
-            } else {
-                format!("dsa250 masses ×{f}")
-            };
-            match lumped(f) {
-                Ok(s) => guarded(&name, || one_robust(&name, s, &ilc_l, quick)),
-                Err(e) => RobRow::failed(&name, e.to_string()),
-            }
-        })
-        .collect();
-    rows.extend(lrows);
-    Ok(rows)
-}
-
-/// Runs a robustness case, turning a panic of the model code into a row that says so instead of
-/// aborting the whole command.
-fn guarded(name: &str, f: impl FnOnce() -> RobRow) -> RobRow {
-    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f))
-        .unwrap_or_else(|_| RobRow::failed(name, "panic in the model code (see stderr)".into()))
-}
-
-/// The predicted convergence factor `max_f |Q(f) (1 − γ P_case(f)/P_model(f))|` over the
-/// identified frequencies.
-fn convergence_factor(ilc: &IlcSettings, case: &[pcs_control::repetitive::ResponsePoint]) -> f64 {
-    let mut p = pcs_control::ilc::IlcParams::default_for(1e-3, 0.0, 1.0, 0.0, 0.0);
-    p.low_cut_hz = ilc.low_cut_hz;
-    p.pass_hz = ilc.pass_hz;
-    p.stop_hz = ilc.stop_hz;
-    p.notches_hz = ilc.notches_hz.clone();
-    p.response = ilc.response.clone();
-    let mut worst = 0.0f64;
-    for c in case {
-        let q = p.q(c.freq_hz);
-        if q == 0.0 {
-            continue;
-        }
-        let (ir, ii) = p.inverse_response(c.freq_hz);
-        let ph = c.phase_deg.to_radians();
-        let (pr, pi) = (c.gain_n_per_nm * ph.cos(), c.gain_n_per_nm * ph.sin());
-        // Δ = P_case / P_model = P_case · (1/P_model).
-        let (dr, di) = (pr * ir - pi * ii, pr * ii + pi * ir);
-        let g = ilc.learning_gain;
-        worst = worst.max(q * (1.0 - g * dr).hypot(g * di));
-    }
-    worst
-}
-
-fn one_robust(name: &str, s: Scenario, ilc: &IlcSettings, quick: bool) -> RobRow {
-    let fail = |m: String| RobRow::failed(name, m);
-    let cat = match build::catenary(&s) {
-        Ok(c) => c,
-        Err(e) => return fail(e.to_string()),
-    };
-    let none = match run::run_on(&s, cat.clone(), Recording::Minimal) {
-        Ok(n) => n,
-        Err(e) => return fail(e.to_string()),
-    };
-    let convergence = if quick {
-        f64::NAN
-    } else {
-        match tuning::frequency_response(&s, cat.clone(), &response_freqs(), 20.0) {
-            Ok(r) => convergence_factor(ilc, &r),
-            Err(_) => f64::NAN,
-        }
-    };
-    let o = match tuning::run_ilc(&s, cat, ilc, Recording::Minimal) {
-        Ok(o) => o,
-        Err(e) => return fail(e.to_string()),
-    };
-    let per_trip: Vec<(f64, f64)> = o
-        .trips
-        .iter()
-        .map(|t| match &t.run {
-            Ok(r) => (r.stats.std_n, r.stats.contact_loss_pct),
-            Err(_) => (f64::NAN, f64::NAN),
-        })
-        .collect();
-    let trips_to_half = per_trip
-        .iter()
-        .position(|(sg, loss)| *sg <= 0.5 * none.stats.std_n && *loss == 0.0);
-    let growing = o
-        .trips
-        .iter()
-        .rev()
-        .find_map(|t| t.update.as_ref())
-        .map(|u| {
-            let j = |v: &[f64]| {
-                v.iter()
-                    .map(|b| b.to_string())
-                    .collect::<Vec<_>>()
-                    .join(" ")
-            };
-            match (u.growing_bands.is_empty(), u.guarded_bands.is_empty()) {
-                (true, true) => String::new(),
-                (false, true) => format!("growing {}", j(&u.growing_bands)),
-                (true, false) => format!("guarded {}", j(&u.guarded_bands)),
-                (false, false) => format!(
-                    "growing {}; guarded {}",
-                    j(&u.growing_bands),
-                    j(&u.guarded_bands)
-                ),
-            }
-        })
-        .unwrap_or_default();
-    let safeguard = safeguard_summary(&o.trips);
-    RobRow {
-        name: name.to_string(),
-        safeguard,
-        none_sigma: none.stats.std_n,
-        none_loss: none.stats.contact_loss_pct,
-        sigma: o.measured.stats.std_n,
-        loss: o.measured.stats.contact_loss_pct,
-        torque_max: o.measured.torque_max_nm,
-        trips_to_half,
-        convergence,
-        growing,
-        per_trip,
-        status: o.measured.verdict().name().into(),
-    }
-}
-
-/// The name of a safeguard action in the CSV files and the summary.
-fn action_name(a: pcs_control::ilc::SafeguardAction) -> &'static str {
-    use pcs_control::ilc::SafeguardAction as A;
-    match a {
-        A::Off => "off",
-        A::Best => "best",
-        A::Accepted => "accepted",
-        A::Rejected => "rejected",
-        A::Frozen => "frozen",
-    }
-}
-
-/// What the safeguard did over the learning trips: the rejected trips, the best trip (whose map
-/// the measured trip plays) and the last gain.
-fn safeguard_summary(trips: &[tuning::IlcTrip]) -> String {
-    use pcs_control::ilc::SafeguardAction as A;
-    let ups: Vec<_> = trips.iter().filter_map(|t| t.update.as_ref()).collect();
-    let Some(last) = ups.last() else {
-        return String::new();
-    };
-    if last.safeguard == A::Off {
-        return "off".into();
-    }
-    let rejected: Vec<String> = ups
-        .iter()
-        .filter(|u| matches!(u.safeguard, A::Rejected | A::Frozen))
-        .map(|u| u.trip.to_string())
-        .collect();
-    format!(
-        "best trip {}; rejected {}; γ {}{}",
-        last.best_trip.map_or("-".into(), |b| b.to_string()),
-        if rejected.is_empty() {
-            "none".into()
-        } else {
-            rejected.join(" ")
-        },
-        last.learning_gain,
-        if last.safeguard == A::Frozen {
-            " (frozen)"
-        } else {
-            ""
-        }
-    )
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1116,6 +667,7 @@ mod tests {
     use pcs_sim::heldout::{Condition, HeldoutRow, HeldoutStudy};
     use pcs_sim::learn::LearnedMaps;
     use pcs_sim::verdict::Verdict;
+    use std::sync::Arc;
 
     fn row(name: &str, none: f64, sigma: f64, verdict: Verdict, error: Option<&str>) -> HeldoutRow {
         HeldoutRow {
