@@ -768,20 +768,13 @@ mod tests {
 
     #[test]
     fn contenders_dispatch_by_kind_and_keep_their_table_names() {
-        let names: Vec<&str> = CONTENDERS.iter().map(|c| c.name()).collect();
-        assert_eq!(
-            names,
-            [
-                "none",
-                "pid",
-                "fuzzy-pid",
-                "improved-fuzzy-pid",
-                "dmc-fuzzy-pid",
-                "tuned-pid",
-                "repetitive",
-                "ilc"
-            ]
-        );
+        // The paper's controllers under their scenario names, then the three set up here.
+        for c in &CONTENDERS[..5] {
+            assert!(matches!(c, Contender::Scenario(_)));
+            assert_eq!(c.name(), c.kind().name());
+        }
+        let own: Vec<&str> = CONTENDERS[5..].iter().map(|c| c.name()).collect();
+        assert_eq!(own, ["tuned-pid", "repetitive", "ilc"]);
         assert_eq!(Contender::TunedPid.kind(), ControllerKind::Pid);
         assert_eq!(Contender::Ilc.kind(), ControllerKind::Repetitive);
         assert_eq!(

@@ -58,9 +58,11 @@ fn write(path: &Path, text: &str) -> Result<(), CliError> {
         .map_err(CliError::from)
 }
 
-/// Writes a CSV table (`header`, then `rows`) through the quoting writer.
-fn write_table(path: &Path, header: &[&str], rows: Vec<Vec<String>>) -> Result<(), CliError> {
-    io::write_csv_records(path, header, rows)
+/// Writes a CSV table through the quoting writer: `header` (the column names joined by commas),
+/// then `rows`.
+fn write_table(path: &Path, header: &str, rows: Vec<Vec<String>>) -> Result<(), CliError> {
+    let header: Vec<&str> = header.split(',').collect();
+    io::write_csv_records(path, &header, rows)
         .with_context(|| format!("writing {}", path.display()))?;
     Ok(())
 }
@@ -83,7 +85,7 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
     let resp = &plan.response;
     write_table(
         &out.join("response.csv"),
-        &["freq_hz", "gain_n_per_nm", "phase_deg"],
+        "freq_hz,gain_n_per_nm,phase_deg",
         resp.iter()
             .map(|p| {
                 vec![
@@ -160,29 +162,12 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
     }
     write_table(
         &out.join("sigma_vs_delay.csv"),
-        &[
-            "mode",
-            "delay_ms",
-            "controller",
-            "sigma_20hz_n",
-            "change_vs_none_pct",
-            "contact_loss_pct",
-            "torque_max_nm",
-            "verdict",
-        ],
+        "mode,delay_ms,controller,sigma_20hz_n,change_vs_none_pct,contact_loss_pct,torque_max_nm,verdict",
         rows,
     )?;
     write_table(
         &out.join("tuned_pid.csv"),
-        &[
-            "mode",
-            "delay_ms",
-            "kp_nm_per_n",
-            "ki_nm_per_n_s",
-            "kd_nm_s_per_n",
-            "sigma_n",
-            "runs",
-        ],
+        "mode,delay_ms,kp_nm_per_n,ki_nm_per_n_s,kd_nm_s_per_n,sigma_n,runs",
         trows,
     )?;
     let all: Vec<&beyond::SigmaRow> = results.iter().flat_map(|r| r.rows.iter()).collect();
@@ -282,7 +267,7 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
     write(&out.join("traces_20_20.svg"), &svg)?;
     write_table(
         &out.join("traces_20_20.csv"),
-        &["controller", "position_m", "force_20hz_n", "torque_nm"],
+        "controller,position_m,force_20hz_n,torque_nm",
         tr_rows,
     )?;
     let curve = plan.learning_curve()?;
@@ -337,19 +322,7 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
     }
     write_table(
         &out.join("learning_curve.csv"),
-        &[
-            "trip",
-            "sigma_20hz_n",
-            "reduction_pct",
-            "contact_loss_pct",
-            "torque_max_nm",
-            "recorded_error_rms_n",
-            "map_max_nm",
-            "growing_bands_hz",
-            "safeguard",
-            "best_trip",
-            "next_gain",
-        ],
+        "trip,sigma_20hz_n,reduction_pct,contact_loss_pct,torque_max_nm,recorded_error_rms_n,map_max_nm,growing_bands_hz,safeguard,best_trip,next_gain",
         lc_rows,
     )?;
     let svg = crate::figures::beyond::learning_curve(
@@ -385,25 +358,12 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
     }
     write_table(
         &out.join("robustness.csv"),
-        &[
-            "case",
-            "sigma_none_n",
-            "contact_loss_none_pct",
-            "sigma_ilc_n",
-            "reduction_pct",
-            "contact_loss_ilc_pct",
-            "torque_max_nm",
-            "trips_to_50pct",
-            "max_convergence_factor",
-            "bands_hz",
-            "safeguard",
-            "status",
-        ],
+        "case,sigma_none_n,contact_loss_none_pct,sigma_ilc_n,reduction_pct,contact_loss_ilc_pct,torque_max_nm,trips_to_50pct,max_convergence_factor,bands_hz,safeguard,status",
         rrows,
     )?;
     write_table(
         &out.join("robustness_trips.csv"),
-        &["case", "trip", "sigma_20hz_n", "contact_loss_pct"],
+        "case,trip,sigma_20hz_n,contact_loss_pct",
         rtrows,
     )?;
 
