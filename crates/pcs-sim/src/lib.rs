@@ -5,7 +5,9 @@
 //! controller sample at a time ([`session`]); scenario files (serde/TOML) and presets ([`scenario`]) and their mapping
 //! onto model objects ([`build`]); one run ([`run`]); EN 50317/50318 statistics ([`metrics`]);
 //! the DMC step-response identification ([`identify`]); the learning experiments of trip-to-trip
-//! learning ([`learn`]) and their held-out evaluation ([`heldout`]).
+//! learning ([`learn`]) and their held-out evaluation ([`heldout`]); the one runner of lists of
+//! independent runs ([`grid`]) under the sweeps ([`sweep`]), the paper's study ([`study`]), the
+//! readings ([`readings`]) and the experiments beyond the paper ([`beyond`]).
 #![warn(missing_docs)]
 
 pub mod analysis;
