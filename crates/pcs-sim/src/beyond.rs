@@ -283,12 +283,9 @@ pub struct Beyond {
     pub base: Scenario,
     /// Its line, built once.
     pub catenary: Arc<Catenary>,
-    /// The plant's torque → force response at [`response_freqs`], no delay.
-    pub response: Vec<ResponsePoint>,
-    /// The online repetitive controller's settings.
-    pub repetitive: RepetitiveSettings,
     /// The single-map setting (one map at the run's own speed, the earlier settings) of the
-    /// learning-trip figures (learning curve, re-learned robustness).
+    /// learning-trip figures (learning curve, re-learned robustness), with the plant's
+    /// response ([`Beyond::response`]).
     pub ilc: IlcSettings,
     /// The named controller's learning trips per band (the held-out runs, the ilc column).
     pub trips: u32,
@@ -303,19 +300,22 @@ impl Beyond {
         let catenary = build::catenary(&base)?;
         let response =
             tuning::frequency_response(&base, catenary.clone(), &response_freqs(), 20.0)?;
-        let repetitive = RepetitiveSettings::with_response(response.clone());
-        let mut ilc = IlcSettings::with_response(response.clone());
+        let mut ilc = IlcSettings::with_response(response);
         ilc.trips = options.trips.unwrap_or(8);
         let trips = options.trips.unwrap_or(base.control.ilc.trips);
         Ok(Beyond {
             options,
             base,
             catenary,
-            response,
-            repetitive,
             ilc,
             trips,
         })
+    }
+
+    /// The plant's torque → force response at [`response_freqs`], measured once on the
+    /// nominal plant (no delay): the model of every learning controller here.
+    pub fn response(&self) -> &[ResponsePoint] {
+        &self.ilc.response
     }
 
     /// The delays of the sweep, ms.
@@ -383,7 +383,7 @@ impl Beyond {
     /// ([`Beyond::heldout_base`]), with the re-learned column unless `quick`.
     pub fn heldout(&self, conditions: &[Condition]) -> Result<HeldoutStudy, SimError> {
         let hb = self.heldout_base();
-        let settings = build::ilc_settings(&hb, &self.response);
+        let settings = build::ilc_settings(&hb, self.response());
         heldout::run_heldout(
             &hb,
             self.catenary.clone(),
@@ -405,7 +405,8 @@ impl Beyond {
         match contender {
             Contender::TunedPid => tuning::run_pid(s, cat, tuned, recording),
             Contender::RepetitiveOnline => {
-                tuning::run_repetitive(s, cat, &self.repetitive, recording)
+                let online = RepetitiveSettings::with_response(self.response().to_vec());
+                tuning::run_repetitive(s, cat, &online, recording)
             }
             Contender::Ilc => {
                 let mut s = s.clone();
@@ -413,7 +414,7 @@ impl Beyond {
                 s.control.ilc.learning = RepetitiveLearning::Trips;
                 s.control.ilc.trips = self.trips;
                 let models = run::Models {
-                    frequency_response: Some(self.ilc.response.clone()),
+                    frequency_response: Some(self.response().to_vec()),
                     ..run::Models::default()
                 };
                 run::run_on_with_models(&s, cat, recording, &models)
@@ -855,8 +856,6 @@ mod tests {
                 .unwrap(),
             )
             .unwrap(),
-            response: Vec::new(),
-            repetitive: RepetitiveSettings::with_response(Vec::new()),
             ilc: IlcSettings::with_response(Vec::new()),
             trips: 6,
         };

@@ -139,9 +139,8 @@ impl<'a> Grid<'a> {
     }
 
     /// Only the jobs of `shard` (and those of [`Grid::in_every_shard`]).
-    pub fn shard(mut self, shard: Shard) -> Self {
-        self.shard = shard;
-        self
+    pub fn shard(self, shard: Shard) -> Self {
+        Grid { shard, ..self }
     }
 
     /// Job `job` runs in every shard (a baseline each shard's results need).
@@ -151,15 +150,16 @@ impl<'a> Grid<'a> {
     }
 
     /// Skips the jobs for which `done(index)` is true (their results exist already).
-    pub fn resume(mut self, done: &'a (dyn Fn(usize) -> bool + Sync)) -> Self {
-        self.done = Some(done);
-        self
+    pub fn resume(self, done: &'a (dyn Fn(usize) -> bool + Sync)) -> Self {
+        Grid {
+            done: Some(done),
+            ..self
+        }
     }
 
     /// Runs at most `limit` jobs (the first of the selection), all when `None`.
-    pub fn limit(mut self, limit: Option<usize>) -> Self {
-        self.limit = limit;
-        self
+    pub fn limit(self, limit: Option<usize>) -> Self {
+        Grid { limit, ..self }
     }
 
     /// The indices of a list of `total` jobs that belong to the shard, in order (done or not).

@@ -82,7 +82,7 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
         pid_budget: args.pid_budget,
     })?;
     let (base, cat, ilc, trips) = (&plan.base, &plan.catenary, &plan.ilc, plan.trips);
-    let resp = &plan.response;
+    let resp = plan.response();
     write_table(
         &out.join("response.csv"),
         "freq_hz,gain_n_per_nm,phase_deg",
