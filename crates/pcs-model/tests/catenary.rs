@@ -22,6 +22,7 @@ fn base(spans: usize) -> CatenaryParams {
         wear_wavelength_m: 0.8,
         support_height_sigma_m: 0.0,
         irregularity_seed: 1,
+        line: None,
     }
 }
 

@@ -37,6 +37,8 @@ pub fn aero_force_n(speed_kmh: f64) -> f64 {
 pub fn catenary_params(s: &Scenario) -> CatenaryParams {
     let v = s.catenary_values();
     let irr = &s.catenary.irregularity;
+    // With a line file: its layout (the span and joint fields are then not used by the model).
+    let line = s.line_layout().map(Arc::new);
     CatenaryParams {
         spans: v.spans,
         span_m: v.span_m,
@@ -58,11 +60,19 @@ pub fn catenary_params(s: &Scenario) -> CatenaryParams {
         wear_wavelength_m: irr.wear_wavelength_m,
         support_height_sigma_m: irr.support_height_sigma_mm * 1e-3,
         irregularity_seed: irr.seed,
+        line,
     }
 }
 
 /// Builds (and computes the modes of) the catenary of a scenario.
 pub fn catenary(s: &Scenario) -> Result<Arc<Catenary>, SimError> {
+    if !s.catenary.line_file.is_empty() && s.line_file().is_none() {
+        return Err(SimError::field(
+            "catenary.line_file",
+            format!("{:?}", s.catenary.line_file),
+            "was not read: a scenario with a line file is read with Scenario::load_line",
+        ));
+    }
     Ok(Arc::new(Catenary::try_new(catenary_params(s))?))
 }
 

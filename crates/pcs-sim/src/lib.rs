@@ -14,6 +14,7 @@ pub mod case;
 pub mod heldout;
 pub mod identify;
 pub mod learn;
+pub mod line_file;
 pub mod metrics;
 pub mod readings;
 pub mod run;

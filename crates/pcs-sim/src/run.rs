@@ -8,6 +8,7 @@ use crate::verdict::{self, Assessment, Limits, Verdict};
 use crate::SimError;
 use pcs_control::repetitive::ResponsePoint;
 use pcs_control::{ControlInput, Controller};
+use pcs_model::catenary::line::Spacing;
 use pcs_model::catenary::Catenary;
 use pcs_model::plant::{Plant, PlantState};
 use std::borrow::Borrow;
@@ -486,7 +487,8 @@ pub struct RunRecorder {
     full: bool,
     every: u64,
     window: (f64, f64),
-    span_m: f64,
+    /// The supports of the line.
+    spacing: Spacing,
     dt_s: f64,
     /// The measured force at each controller sample (target added back) and the step at which
     /// it was measured (`τs` before the sample), for [`MeasuredStats`].
@@ -550,7 +552,7 @@ impl RunRecorder {
             full,
             every,
             window: s.stats_window_m(),
-            span_m: plant.catenary().params().span_m,
+            spacing: plant.catenary().spacing().clone(),
             dt_s: plant.params().dt_s,
             meas_force: Vec::with_capacity(steps as usize / sps + 2),
             meas_at: Vec::with_capacity(steps as usize / sps + 2),
@@ -758,8 +760,17 @@ impl Observer for RunRecorder {
         let (w0, w1) = self.window;
         if x >= w0 && x < w1 {
             let cat = plant.catenary();
-            let span = self.span_m;
-            let r = x.rem_euclid(span);
+            // Distance from the support behind (r), span length, index of the support behind.
+            let (r, span, behind) = match &self.spacing {
+                Spacing::Uniform { span, .. } => {
+                    let span = *span;
+                    (x.rem_euclid(span), span, (x / span).floor() as usize)
+                }
+                Spacing::Positions(p) => {
+                    let k = self.spacing.locate(x);
+                    (x - p[k], p[k + 1] - p[k], k)
+                }
+            };
             let dx = plant.speed_at(state.time_s) * self.dt_s;
             // At the support the pantograph is passing: the wire's dynamic height at the
             // contact point (with the static correction of the truncated modes).
@@ -772,7 +783,6 @@ impl Observer for RunRecorder {
             // peaks before or after the passage is seen too.
             if k % UPLIFT_EVERY == 0 {
                 let supports = &cat.mesh().support_nodes;
-                let behind = (x / span).floor() as usize;
                 for ks in [behind, behind + 1] {
                     if ks >= 1 && ks + 1 < supports.len() {
                         let up = cat.node_displacement(&state.catenary, supports[ks]);

@@ -11,8 +11,11 @@
 //! [`Scenario::from_toml_with_overrides`] return only scenarios that pass [`Scenario::validate`].
 //! The schema, the presets and the table of bad inputs are in `docs/scenario.md`.
 
+use crate::line_file::LineFile;
+use pcs_model::catenary::line::{LineLayout, Spacing};
 use std::fmt;
 use std::path::Path;
+use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
@@ -73,6 +76,17 @@ pub enum ScenarioError {
         /// The path as given.
         path: String,
         /// The operating system's message.
+        message: String,
+    },
+    /// The line file (`catenary.line_file`) or a table it names is missing or wrong: the
+    /// message names the field, the value and the valid range.
+    #[error("line file `{path}`{}: {message}", line.map(|l| format!(", line {l}")).unwrap_or_default())]
+    LineFile {
+        /// The file (the line file or its CSV table), as given.
+        path: String,
+        /// The line (from 1), when the error is about one entry.
+        line: Option<usize>,
+        /// What is wrong.
         message: String,
     },
 }
@@ -158,7 +172,18 @@ pub struct CatenaryConfig {
     pub rayleigh_beta_s: Option<f64>,
     /// `[catenary.irregularity]`: contact-wire wear and support-height errors.
     pub irregularity: IrregularityConfig,
+    /// A line file describing the supports, joints and measured profile ("": the uniform line
+    /// of the keys above).
+    #[serde(skip_serializing_if = "String::is_empty")]
+    pub line_file: String,
+    /// The line file as read (by [`Scenario::load_line`]); not part of the scenario's text.
+    #[serde(skip)]
+    pub line: LineSlot,
 }
+
+/// The line file a scenario has read, with the path it was read from.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct LineSlot(pub Option<Arc<LineFile>>);
 
 impl Default for CatenaryConfig {
     fn default() -> Self {
@@ -176,6 +201,8 @@ impl Default for CatenaryConfig {
             rayleigh_alpha_per_s: None,
             rayleigh_beta_s: None,
             irregularity: IrregularityConfig::default(),
+            line_file: String::new(),
+            line: LineSlot::default(),
         }
     }
 }
@@ -1128,12 +1155,14 @@ pub struct CatenaryValues {
     pub rayleigh_alpha_per_s: f64,
     /// Rayleigh β, s.
     pub rayleigh_beta_s: f64,
+    /// Length of the line, m: N·span, or the last support of the line file.
+    pub line_length_m: f64,
 }
 
 impl CatenaryValues {
-    /// Length of the line N·span, m.
+    /// Length of the line, m: N·span, or the position of the line file's last support.
     pub fn length_m(&self) -> f64 {
-        self.spans as f64 * self.span_m
+        self.line_length_m
     }
 }
 
@@ -1172,13 +1201,14 @@ impl Scenario {
             })?),
             None => None,
         };
+        let named = |e| match (e, path) {
+            (ScenarioError::Parse { message }, Some(p)) => ScenarioError::Parse {
+                message: format!("{}: {message}", p.display()),
+            },
+            (e, _) => e,
+        };
         let mut scenario =
-            Self::from_toml_with_overrides(text.as_deref(), sets).map_err(|e| match (e, path) {
-                (ScenarioError::Parse { message }, Some(p)) => ScenarioError::Parse {
-                    message: format!("{}: {message}", p.display()),
-                },
-                (e, _) => e,
-            })?;
+            overrides::deserialize_with_overrides(text.as_deref(), sets).map_err(named)?;
         // A model file named in the scenario file is relative to that file's directory; one
         // given by `--set` stays relative to the working directory.
         let resolve = |key: &str, csv: &mut String| {
@@ -1197,6 +1227,9 @@ impl Scenario {
             &mut scenario.control.dmc.step_response_csv,
         );
         resolve("control.ilc.maps_csv", &mut scenario.control.ilc.maps_csv);
+        resolve("catenary.line_file", &mut scenario.catenary.line_file);
+        scenario.load_line()?;
+        scenario.validate().map_err(named)?;
         Ok(scenario)
     }
 
@@ -1206,7 +1239,8 @@ impl Scenario {
         text: Option<&str>,
         sets: &[(K, V)],
     ) -> Result<Scenario, ScenarioError> {
-        let scenario = overrides::deserialize_with_overrides(text, sets)?;
+        let mut scenario = overrides::deserialize_with_overrides(text, sets)?;
+        scenario.load_line()?;
         scenario.validate()?;
         Ok(scenario)
     }
@@ -1215,9 +1249,25 @@ impl Scenario {
     pub fn catenary_values(&self) -> CatenaryValues {
         let c = &self.catenary;
         let p = c.preset.values();
+        let span_m = c.span_m.unwrap_or(p.span_m);
+        // With a line file: its span count, its length, and as the span its exact span when the
+        // supports are equally spaced, else the mean span.
+        let (spans, span_m, line_length_m) = match &c.line.0 {
+            Some(f) if !c.line_file.is_empty() => {
+                let xs: Vec<f64> = f.supports.iter().map(|s| s.x_m).collect();
+                let n = xs.len().saturating_sub(1).max(1);
+                let len = xs.last().copied().unwrap_or(0.0);
+                match Spacing::of(&xs) {
+                    Spacing::Uniform { span, .. } => (n, span, len),
+                    Spacing::Positions(_) => (n, len / n as f64, len),
+                }
+            }
+            _ => (c.spans as usize, span_m, c.spans as f64 * span_m),
+        };
         CatenaryValues {
-            spans: c.spans as usize,
-            span_m: c.span_m.unwrap_or(p.span_m),
+            spans,
+            span_m,
+            line_length_m,
             rho_a_kg_per_m: c.rho_a_kg_per_m.unwrap_or(p.rho_a_kg_per_m),
             ei_n_m2: c.ei_n_m2.unwrap_or(p.ei_n_m2),
             k_eq_n_per_m: c.k_eq_n_per_m.unwrap_or(p.k_eq_n_per_m),
@@ -1227,6 +1277,53 @@ impl Scenario {
             joint_offset_m: c.joint_offset_m,
             rayleigh_alpha_per_s: c.rayleigh_alpha_per_s.unwrap_or(p.rayleigh_alpha_per_s),
             rayleigh_beta_s: c.rayleigh_beta_s.unwrap_or(p.rayleigh_beta_s),
+        }
+    }
+
+    /// Reads `catenary.line_file` (unless already read from that path) and sets
+    /// `catenary.spans` to its span count; without a line file, forgets any line read before.
+    pub fn load_line(&mut self) -> Result<(), ScenarioError> {
+        let c = &mut self.catenary;
+        if c.line_file.is_empty() {
+            c.line = LineSlot(None);
+            return Ok(());
+        }
+        let fresh = c.line.0.as_ref().is_some_and(|l| l.path == c.line_file);
+        if !fresh {
+            c.line = LineSlot(Some(Arc::new(LineFile::read(&c.line_file)?)));
+        }
+        if let Some(f) = &c.line.0 {
+            c.spans = u32::try_from(f.supports.len().saturating_sub(1)).unwrap_or(u32::MAX);
+        }
+        Ok(())
+    }
+
+    /// The line file as read, when `catenary.line_file` is set and was read from that path.
+    pub fn line_file(&self) -> Option<&LineFile> {
+        let c = &self.catenary;
+        c.line
+            .0
+            .as_deref()
+            .filter(|l| !c.line_file.is_empty() && l.path == c.line_file)
+    }
+
+    /// The layout of the line file (its values, the scenario's where an entry leaves one out),
+    /// `None` without a line file. The uniform line of the keys is
+    /// [`crate::build::catenary_params`]'s `layout()`.
+    pub fn line_layout(&self) -> Option<LineLayout> {
+        let f = self.line_file()?;
+        let v = self.catenary_values();
+        Some(f.layout(v.k_eq_n_per_m, v.m_eq_kg, v.joint_mass_kg))
+    }
+
+    /// The positions of the supports, m (index k = support k, 0 and N the ends).
+    pub fn support_positions(&self) -> Vec<f64> {
+        match self.line_file() {
+            Some(f) => f.supports.iter().map(|s| s.x_m).collect(),
+            None => {
+                let v = self.catenary_values();
+                (0..=v.spans).map(|k| k as f64 * v.span_m).collect()
+            }
         }
     }
 
@@ -1308,10 +1405,19 @@ impl Scenario {
         (self.control.actuator_delay_ms / self.control.sample_time_ms).round() as usize
     }
 
-    /// The stretch of line over which statistics are taken, m: the window
-    /// [skip_start·span, (N − skip_end)·span] cut to the part the pantograph covers (from
+    /// The stretch of line over which statistics are taken, m: the window from support
+    /// skip_start to support N − skip_end ([skip_start·span, (N − skip_end)·span] on a uniform
+    /// line) cut to the part the pantograph covers (from
     /// `train.start_m`). Non-empty after validation.
     pub fn stats_window_m(&self) -> (f64, f64) {
+        if self.line_file().is_some() {
+            // By support index: from support skip_start to support N − skip_end.
+            let x = self.support_positions();
+            let n = x.len() - 1;
+            let i0 = (self.stats.skip_start_spans as usize).min(n);
+            let i1 = n.saturating_sub(self.stats.skip_end_spans as usize);
+            return (x[i0].max(self.train.start_m), x[i1]);
+        }
         let c = self.catenary_values();
         let w0 = self.stats.skip_start_spans as f64 * c.span_m;
         let w1 = (c.spans as f64 - self.stats.skip_end_spans as f64) * c.span_m;

@@ -229,7 +229,7 @@ impl IlcSettings {
 /// The ILC parameters for a scenario: a map from the train's start to the end of the line.
 pub fn ilc_params(s: &Scenario, r: &IlcSettings) -> IlcParams {
     let c = s.catenary_values();
-    let length = (c.spans as f64 * c.span_m - s.train.start_m).max(r.grid_m);
+    let length = (c.length_m() - s.train.start_m).max(r.grid_m);
     let mut p = IlcParams::default_for(
         s.sample_time_s(),
         s.train.start_m,

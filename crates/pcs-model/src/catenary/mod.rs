@@ -29,6 +29,7 @@
 pub mod banded;
 pub mod floor;
 mod kernel;
+pub mod line;
 pub mod profile;
 pub mod sag;
 
@@ -36,6 +37,7 @@ use crate::contact::Affine;
 use crate::lti::{Dense, Discretised};
 use crate::{check_non_negative, check_positive, ModelError, GRAVITY};
 use banded::{lowest_eigenpairs_rows, SymBand};
+use line::{LineLayout, Spacing};
 use profile::WireProfile;
 use sag::StaticSag;
 use std::sync::Arc;
@@ -86,15 +88,62 @@ pub struct CatenaryParams {
     pub support_height_sigma_m: f64,
     /// Seed of the support-height errors.
     pub irregularity_seed: u64,
+    /// A general line (supports at their own positions with their own values, joints with
+    /// their own masses, steps and kinks, a measured profile); `None` for the uniform line of
+    /// `spans`, `span_m`, `k_eq_n_per_m`, `m_eq_kg` and the joint fields. With a line, `spans`
+    /// must be its span count, and those fields are not used.
+    pub line: Option<Arc<LineLayout>>,
 }
 
 impl CatenaryParams {
     /// Total length N·s, m.
     pub fn length_m(&self) -> f64 {
-        self.spans as f64 * self.span_m
+        match &self.line {
+            Some(l) => l.length_m(),
+            None => self.spans as f64 * self.span_m,
+        }
+    }
+
+    /// The layout the beam is built from: the general line, or the uniform one of the span and
+    /// joint fields ([`LineLayout::uniform`]). Call on validated parameters (a zero joint
+    /// spacing with a joint mass would not end).
+    pub fn layout(&self) -> Arc<LineLayout> {
+        match &self.line {
+            Some(l) => Arc::clone(l),
+            None => Arc::new(LineLayout::uniform(
+                self.spans,
+                self.span_m,
+                self.k_eq_n_per_m,
+                self.m_eq_kg,
+                self.joint_mass_kg,
+                self.joint_spacing_m,
+                self.joint_offset_m,
+            )),
+        }
     }
 
     fn validate(&self) -> Result<(), ModelError> {
+        if let Some(l) = &self.line {
+            if self.elements_per_span < 2 || self.elements_per_span > 64 {
+                return Err(ModelError::out_of_range(
+                    "solver.elements_per_span",
+                    self.elements_per_span,
+                    "must be an integer in 2..=64",
+                ));
+            }
+            l.validate(self.elements_per_span)?;
+            if self.spans != l.spans() {
+                return Err(ModelError::out_of_range(
+                    "catenary.spans",
+                    self.spans,
+                    &format!("the line has {} spans", l.spans()),
+                ));
+            }
+        }
+        self.validate_fields()
+    }
+
+    fn validate_fields(&self) -> Result<(), ModelError> {
         if self.spans < 1 {
             return Err(ModelError::out_of_range(
                 "catenary.spans",
@@ -121,7 +170,7 @@ impl CatenaryParams {
                 ),
             ));
         }
-        if self.joint_mass_kg > 0.0 {
+        if self.joint_mass_kg > 0.0 && self.line.is_none() {
             let h = self.span_m / self.elements_per_span.max(1) as f64;
             if !(self.joint_spacing_m.is_finite() && self.joint_spacing_m >= h) {
                 return Err(ModelError::out_of_range(
@@ -221,7 +270,7 @@ impl Mesh {
     /// The mesh the catenary of `params` is built on (cheap: no matrices, no modes). The
     /// parameters are not validated here.
     pub fn of(params: &CatenaryParams) -> Mesh {
-        build_mesh(params)
+        build_mesh(params, &params.layout())
     }
 
     /// Length of the shortest element, m.
@@ -233,28 +282,22 @@ impl Mesh {
     }
 }
 
-fn build_mesh(p: &CatenaryParams) -> Mesh {
-    let len = p.length_m();
-    let h = p.span_m / p.elements_per_span as f64;
+fn build_mesh(p: &CatenaryParams, layout: &LineLayout) -> Mesh {
+    let sp = layout.spacing();
+    let eps = p.elements_per_span;
     let mut x: Vec<f64> = Vec::new();
-    for k in 0..p.spans {
-        for j in 0..p.elements_per_span {
-            x.push(k as f64 * p.span_m + j as f64 * h);
+    for k in 0..sp.spans() {
+        let (x0, h) = (sp.start(k), sp.len(k) / eps as f64);
+        for j in 0..eps {
+            x.push(x0 + j as f64 * h);
         }
     }
-    x.push(len);
-    // Joints: snap to an existing node closer than h/20 (documented), else insert a node.
-    let mut joints = Vec::new();
-    if p.joint_mass_kg > 0.0 {
-        let mut xj = p.joint_offset_m.rem_euclid(p.joint_spacing_m);
-        while xj < len {
-            if xj > 0.0 {
-                joints.push(xj);
-            }
-            xj += p.joint_spacing_m;
-        }
-    }
+    x.push(sp.end());
+    // Joints: snap to an existing node closer than h/20 (h: the element length of the joint's
+    // span; documented), else insert a node.
+    let joints: Vec<f64> = layout.joints.iter().map(|j| j.x_m).collect();
     for &xj in &joints {
+        let h = sp.len(sp.locate(xj)) / eps as f64;
         let nearest = x
             .iter()
             .map(|&xn| (xn - xj).abs())
@@ -277,8 +320,8 @@ fn build_mesh(p: &CatenaryParams) -> Mesh {
             })
             .expect("two candidates")
     };
-    let support_nodes = (0..=p.spans)
-        .map(|k| nearest_node(k as f64 * p.span_m))
+    let support_nodes = (0..=sp.spans())
+        .map(|k| nearest_node(sp.start(k)))
         .collect();
     let joint_nodes = joints.iter().map(|&xj| nearest_node(xj)).collect();
     Mesh {
@@ -304,7 +347,12 @@ fn number_dofs(nodes: usize) -> Dofs {
 }
 
 /// Assembles the banded stiffness and mass matrices (springs and masses at the nodes).
-fn assemble(p: &CatenaryParams, mesh: &Mesh, dofs: &Dofs) -> (SymBand, SymBand) {
+fn assemble(
+    p: &CatenaryParams,
+    layout: &LineLayout,
+    mesh: &Mesh,
+    dofs: &Dofs,
+) -> (SymBand, SymBand) {
     let mut k = SymBand::zeros(dofs.n, 3);
     let mut m = SymBand::zeros(dofs.n, 3);
     let (ei, ra) = (p.ei_n_m2, p.rho_a_kg_per_m);
@@ -339,15 +387,19 @@ fn assemble(p: &CatenaryParams, mesh: &Mesh, dofs: &Dofs) -> (SymBand, SymBand) 
             }
         }
     }
-    for &node in &mesh.support_nodes[1..mesh.support_nodes.len() - 1] {
+    let n = mesh.support_nodes.len();
+    for (&node, sup) in mesh.support_nodes[1..n - 1]
+        .iter()
+        .zip(&layout.supports[1..n - 1])
+    {
         if let Some(i) = dofs.w[node] {
-            k.add(i, i, p.k_eq_n_per_m);
-            m.add(i, i, p.m_eq_kg);
+            k.add(i, i, sup.k_n_per_m);
+            m.add(i, i, sup.m_kg);
         }
     }
-    for &node in &mesh.joint_nodes {
+    for (&node, j) in mesh.joint_nodes.iter().zip(&layout.joints) {
         if let Some(i) = dofs.w[node] {
-            m.add(i, i, p.joint_mass_kg);
+            m.add(i, i, j.mass_kg);
         }
     }
     (k, m)
@@ -359,6 +411,10 @@ fn assemble(p: &CatenaryParams, mesh: &Mesh, dofs: &Dofs) -> (SymBand, SymBand) 
 #[derive(Debug, Clone)]
 pub struct Catenary {
     params: CatenaryParams,
+    /// The line the beam was built from (the uniform one of the parameters, or theirs).
+    layout: Arc<LineLayout>,
+    /// Its support positions.
+    spacing: Spacing,
     mesh: Mesh,
     /// Circular frequencies ω_n, rad/s.
     omega: Vec<f64>,
@@ -388,9 +444,11 @@ impl Catenary {
     /// Builds and validates the catenary, computing its modes.
     pub fn try_new(params: CatenaryParams) -> Result<Self, ModelError> {
         params.validate()?;
-        let mesh = build_mesh(&params);
+        let layout = params.layout();
+        let spacing = layout.spacing();
+        let mesh = build_mesh(&params, &layout);
         let dofs = number_dofs(mesh.x.len());
-        let (k, m) = assemble(&params, &mesh, &dofs);
+        let (k, m) = assemble(&params, &layout, &mesh, &dofs);
         let count = match params.modes {
             ModeSelection::Count(n) => {
                 if n > dofs.n {
@@ -450,25 +508,26 @@ impl Catenary {
         let joints: Vec<(f64, f64)> = mesh
             .joint_nodes
             .iter()
-            .map(|&n| (mesh.x[n], params.joint_mass_kg * GRAVITY))
+            .zip(&layout.joints)
+            .map(|(&n, j)| (mesh.x[n], j.mass_kg * GRAVITY))
             .collect();
-        let sag = StaticSag::new(
-            params.spans,
-            params.span_m,
+        let sag = StaticSag::on(
+            &spacing,
             params.ei_n_m2,
             params.rho_a_kg_per_m * GRAVITY,
             &joints,
         );
-        let profile = WireProfile::new(
+        let profile = WireProfile::on(
+            &layout,
             params.wear_amplitude_m,
             params.wear_wavelength_m,
             params.support_height_sigma_m,
             params.irregularity_seed,
-            params.spans,
-            params.span_m,
         );
         let mut cat = Catenary {
             params,
+            layout,
+            spacing,
             mesh,
             omega,
             zeta,
@@ -489,6 +548,14 @@ impl Catenary {
     /// The parameters this model was built from.
     pub fn params(&self) -> &CatenaryParams {
         &self.params
+    }
+    /// The line the beam was built from.
+    pub fn layout(&self) -> &LineLayout {
+        &self.layout
+    }
+    /// The support positions of the line.
+    pub fn spacing(&self) -> &Spacing {
+        &self.spacing
     }
     /// The finite-element mesh.
     pub fn mesh(&self) -> &Mesh {
@@ -564,13 +631,12 @@ impl Catenary {
         params.irregularity_seed = seed;
         params.validate()?;
         let mut c = self.clone();
-        c.profile = WireProfile::new(
+        c.profile = WireProfile::on(
+            &self.layout,
             wear_amplitude_m,
             wear_wavelength_m,
             support_height_sigma_m,
             seed,
-            params.spans,
-            params.span_m,
         );
         c.params = params;
         Ok(c)
@@ -802,9 +868,9 @@ impl Catenary {
             n += 1;
         }
         let dofs = Dofs { w, th, n };
-        let mut p = self.params.clone();
-        p.k_eq_n_per_m = 0.0;
-        let (k, m) = assemble(&p, &self.mesh, &dofs);
+        // The supports' displacements are not unknowns here, so their springs do not enter.
+        let p = &self.params;
+        let (k, m) = assemble(p, &self.layout, &self.mesh, &dofs);
         let q = -p.rho_a_kg_per_m * GRAVITY;
         let mut f = vec![0.0; n];
         for e in 0..nodes - 1 {
@@ -827,9 +893,9 @@ impl Catenary {
                 }
             }
         }
-        for &node in &self.mesh.joint_nodes {
+        for (&node, j) in self.mesh.joint_nodes.iter().zip(&self.layout.joints) {
             if let Some(i) = dofs.w[node] {
-                f[i] -= p.joint_mass_kg * GRAVITY;
+                f[i] -= j.mass_kg * GRAVITY;
             }
         }
         banded::Ldl::shifted(&k, &m, 0.0).solve(&mut f);

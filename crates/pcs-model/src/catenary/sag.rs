@@ -7,10 +7,12 @@
 //! uniform load and the joint point loads. No mode truncation is involved (the modal basis carries
 //! only the dynamic displacement about this state).
 
+use super::line::Spacing;
+
 /// Exact static deflection of the continuous beam (heights positive upward, m).
 #[derive(Debug, Clone, PartialEq)]
 pub struct StaticSag {
-    span: f64,
+    spacing: Spacing,
     ei: f64,
     /// Uniform upward load p (negative: weight), N/m.
     p: f64,
@@ -35,41 +37,64 @@ impl StaticSag {
     /// (N m²), uniform weight `weight_per_m` (N/m, positive down) and joint weights
     /// `joints` = (position along the beam in m, weight in N, positive down).
     pub fn new(spans: usize, span: f64, ei: f64, weight_per_m: f64, joints: &[(f64, f64)]) -> Self {
+        Self::on(&Spacing::Uniform { spans, span }, ei, weight_per_m, joints)
+    }
+
+    /// The same over spans of any lengths: supports at the positions of `spacing`.
+    ///
+    /// The three-moment equation of interior support i between spans i−1 (length l₁) and i
+    /// (length l₂) is M_{i−1} l₁/6 + M_i (l₁ + l₂)/3 + M_{i+1} l₂/6 = −(I_b/l₁ + I_a/l₂), with
+    /// I_b = ∫M₀ x dx over the left span and I_a = ∫M₀ (l − x) dx over the right one (M₀ the
+    /// free moment of each span simply supported). For equal spans it is the classic form with
+    /// the right-hand side −(I_b + I_a)/l, which is how it is evaluated then.
+    pub fn on(spacing: &Spacing, ei: f64, weight_per_m: f64, joints: &[(f64, f64)]) -> Self {
+        let spans = spacing.spans();
         let p = -weight_per_m;
         let mut per_span: Vec<Vec<(f64, f64)>> = vec![Vec::new(); spans];
         for &(x, w) in joints {
-            let i = ((x / span).floor() as usize).min(spans - 1);
-            let c = x - i as f64 * span;
+            let i = spacing.locate(x);
+            let c = x - spacing.start(i);
             per_span[i].push((c, -w));
         }
         // Free-moment integrals for each span.
-        let l = span;
-        let mut ia = vec![-p * l.powi(4) / 24.0; spans];
+        let mut ia: Vec<f64> = (0..spans)
+            .map(|i| -p * spacing.len(i).powi(4) / 24.0)
+            .collect();
         let mut ib = ia.clone();
         for (i, js) in per_span.iter().enumerate() {
             for &(c, pf) in js {
-                let (a, b) = point_integrals(l, c, pf);
+                let (a, b) = point_integrals(spacing.len(i), c, pf);
                 ia[i] += a;
                 ib[i] += b;
             }
         }
-        // Three-moment equations for the interior supports 1..spans−1 (M_0 = M_N = 0):
-        // M_{i−1} l/6 + M_i (2l/3) + M_{i+1} l/6 = −(I0_b[i−1] + I0_a[i]) / l.
+        // Three-moment equations for the interior supports 1..spans−1 (M_0 = M_N = 0), a
+        // symmetric tridiagonal system solved by the Thomas algorithm.
         let n = spans.saturating_sub(1);
         let mut moments = vec![0.0; spans + 1];
         if n > 0 {
-            let sub = l / 6.0;
-            let diag = 2.0 * l / 3.0;
+            let uniform = matches!(spacing, Spacing::Uniform { .. });
             let mut c_prime = vec![0.0; n];
             let mut d_prime = vec![0.0; n];
             for r in 0..n {
-                let rhs = -(ib[r] + ia[r + 1]) / l;
+                let (l1, l2) = (spacing.len(r), spacing.len(r + 1));
+                let (sub, sup) = (l1 / 6.0, l2 / 6.0);
+                let diag = if uniform {
+                    2.0 * l1 / 3.0
+                } else {
+                    (l1 + l2) / 3.0
+                };
+                let rhs = if uniform {
+                    -(ib[r] + ia[r + 1]) / l1
+                } else {
+                    -(ib[r] / l1 + ia[r + 1] / l2)
+                };
                 let denom = if r == 0 {
                     diag
                 } else {
                     diag - sub * c_prime[r - 1]
                 };
-                c_prime[r] = sub / denom;
+                c_prime[r] = sup / denom;
                 d_prime[r] = if r == 0 {
                     rhs / denom
                 } else {
@@ -87,12 +112,17 @@ impl StaticSag {
             moments[1..=n].copy_from_slice(&sol);
         }
         StaticSag {
-            span,
+            spacing: spacing.clone(),
             ei,
             p,
             moments,
             joints: per_span,
         }
+    }
+
+    /// The bending moment EI w'' at each support (N + 1 values, zero at the ends), N m.
+    pub fn support_moments(&self) -> &[f64] {
+        &self.moments
     }
 
     /// Static height w(x) (m) and slope w'(x) at position `x` (m) along the beam.
@@ -109,11 +139,9 @@ impl StaticSag {
     /// so the height is the same either way.
     #[inline(always)]
     fn eval_parts<const SLOPE: bool>(&self, x: f64) -> (f64, f64) {
-        let spans = self.joints.len();
-        // Truncation is the floor here: negative and NaN quotients clamp to 0 either way.
-        let i = ((x / self.span).max(0.0) as usize).min(spans - 1);
-        let l = self.span;
-        let u = (x - i as f64 * l).clamp(0.0, l);
+        let i = self.spacing.locate(x);
+        let l = self.spacing.len(i);
+        let u = (x - self.spacing.start(i)).clamp(0.0, l);
         let (ma, mb) = (self.moments[i], self.moments[i + 1]);
         let ei = self.ei;
         // End moments.
@@ -150,7 +178,7 @@ impl StaticSag {
 
     /// The largest downward sag over the whole beam, sampled every `step` m (m, positive).
     pub fn max_sag(&self, step: f64) -> f64 {
-        let len = self.span * self.joints.len() as f64;
+        let len = self.spacing.end();
         let n = (len / step).ceil() as usize;
         (0..=n)
             .map(|k| -self.eval((k as f64 * step).min(len)).0)
@@ -180,6 +208,24 @@ mod tests {
         // zero deflection and continuous slope at the interior support
         let (w_l, s_l) = sag.eval(l - 1e-9);
         let (w_r, s_r) = sag.eval(l + 1e-9);
+        assert!(w_l.abs() < 1e-12 && w_r.abs() < 1e-12);
+        assert!((s_l - s_r).abs() < 1e-9);
+    }
+
+    #[test]
+    fn two_unequal_spans_have_the_three_moment_support_moment() {
+        // Two spans l1, l2 under uniform load q: M_B = −q (l1³ + l2³) / (8 (l1 + l2)).
+        let (l1, l2, ei, q) = (6.0, 10.5, 2.7e5, 69.651);
+        let sp = Spacing::Positions(vec![0.0, l1, l1 + l2]);
+        let sag = StaticSag::on(&sp, ei, q, &[]);
+        let mb = -q * (l1.powi(3) + l2.powi(3)) / (8.0 * (l1 + l2));
+        assert!(
+            (sag.moments[1] - mb).abs() < 1e-12 * mb.abs(),
+            "{} {mb}",
+            sag.moments[1]
+        );
+        let (w_l, s_l) = sag.eval(l1 - 1e-9);
+        let (w_r, s_r) = sag.eval(l1 + 1e-9);
         assert!(w_l.abs() < 1e-12 && w_r.abs() < 1e-12);
         assert!((s_l - s_r).abs() < 1e-9);
     }

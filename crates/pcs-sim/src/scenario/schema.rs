@@ -523,6 +523,15 @@ pub const FIELDS: &[Field] = &[
     opt("catenary.rayleigh_beta_s", Ty::Float, "s", closed(0.0, 1.0),
         "Rayleigh damping β.", "", PRESET,
         |s| (&s.catenary.rayleigh_beta_s).into(), Some(|s| cat(s).rayleigh_beta_s.into())),
+    req("catenary.line_file", Ty::Text, "", Range::Any,
+        "Line file describing the line's own supports (positions, suspension values, height \
+         offsets), busbar joints (positions, masses, height steps, kinks) and measured wire \
+         heights; see docs/lines.md. Relative to this file's directory (to the working directory \
+         with --set). \"\": the uniform line of the keys above.",
+        "with a line file, catenary.spans is the file's span count, catenary.span_m, \
+         joint_spacing_m and joint_offset_m are left out, and k_eq_n_per_m, m_eq_kg and \
+         joint_mass_kg are the values of entries that give none",
+        |s| s.catenary.line_file.as_str().into()),
     // [catenary.irregularity]
     req("catenary.irregularity.wear_amplitude_mm", Ty::Float, "mm", closed(0.0, MAX_WEAR_MM),
         "Wear amplitude A_w (0: off; typical 0.2–3).", "",

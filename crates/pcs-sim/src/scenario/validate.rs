@@ -216,17 +216,24 @@ impl Scenario {
         let v = self.catenary_values();
         let ne = self.solver.elements_per_span;
         if (2..=MAX_ELEMENTS_PER_SPAN).contains(&ne)
-            && c.spans as u64 * ne as u64 > MAX_ELEMENTS as u64
+            && v.spans as u64 * ne as u64 > MAX_ELEMENTS as u64
         {
             return Err(ScenarioError::field(
-                "catenary.spans",
-                c.spans,
+                if c.line_file.is_empty() {
+                    "catenary.spans"
+                } else {
+                    "catenary.line_file"
+                },
+                v.spans,
                 format!(
                     "with solver.elements_per_span = {ne} the beam may have at most \
                      {MAX_ELEMENTS} elements (spans <= {})",
                     MAX_ELEMENTS / ne
                 ),
             ));
+        }
+        if !c.line_file.is_empty() {
+            return self.validate_line_file();
         }
         if v.joint_mass_kg > 0.0 && (2..=MAX_ELEMENTS_PER_SPAN).contains(&ne) {
             let h = v.span_m / ne as f64;
@@ -251,6 +258,127 @@ impl Scenario {
             ));
         }
         self.validate_sag()?;
+        Ok(())
+    }
+
+    /// A line file: read from the path the key names, no key that it replaces, its layout in
+    /// range (errors at the file and line of the entry), its measured profile covering the
+    /// pantograph's travel, its supports carrying the rail and the rail spanning between them.
+    fn validate_line_file(&self) -> R {
+        let c = &self.catenary;
+        let Some(f) = self.line_file() else {
+            return Err(ScenarioError::field(
+                "catenary.line_file",
+                format!("{:?}", c.line_file),
+                "was not read: a scenario with a line file is read with Scenario::load_line \
+                 (as every scenario loaded from text is)",
+            ));
+        };
+        let replaced = |key: &str, v: String| {
+            ScenarioError::field(
+                key,
+                v,
+                "is not used with catenary.line_file (the file places the supports and joints): \
+                 leave it out",
+            )
+        };
+        if let Some(v) = c.span_m {
+            return Err(replaced("catenary.span_m", show(v)));
+        }
+        if let Some(v) = c.joint_spacing_m {
+            return Err(replaced("catenary.joint_spacing_m", show(v)));
+        }
+        if c.joint_offset_m != 0.0 {
+            return Err(replaced("catenary.joint_offset_m", show(c.joint_offset_m)));
+        }
+        let n = f.supports.len().saturating_sub(1);
+        if c.spans as usize != n {
+            return Err(ScenarioError::field(
+                "catenary.spans",
+                c.spans,
+                format!("the line file has {n} spans (the count comes from the file)"),
+            ));
+        }
+        let ne = self.solver.elements_per_span;
+        let layout = self.line_layout().expect("the line file was read");
+        if (2..=MAX_ELEMENTS_PER_SPAN).contains(&ne) {
+            layout.validate(ne as usize).map_err(|e| f.error(&e))?;
+        }
+        let len = layout.length_m();
+        if let (Some(a), Some(b)) = (layout.profile.first(), layout.profile.last()) {
+            let x0 = self.train.start_m;
+            if !(a.0 <= x0 && b.0 >= len) {
+                return Err(ScenarioError::LineFile {
+                    path: f.profile[0].origin.file.clone(),
+                    line: None,
+                    message: format!(
+                        "the measured profile covers [{}, {}] m; it must cover the pantograph's \
+                         travel from train.start_m = {x0} m to the end of the line at {len} m \
+                         (outside its range the program has no wire height to use)",
+                        a.0, b.0
+                    ),
+                });
+            }
+        }
+        // Each interior support carries half of each span next to it, its own mass and the
+        // joints of those half spans.
+        let g = pcs_model::GRAVITY;
+        let v = self.catenary_values();
+        let sp = layout.spacing();
+        for k in 1..sp.spans() {
+            let (a, b) = (
+                sp.start(k) - 0.5 * sp.len(k - 1),
+                sp.start(k) + 0.5 * sp.len(k),
+            );
+            let joints: f64 = layout
+                .joints
+                .iter()
+                .filter(|j| j.x_m >= a && j.x_m < b)
+                .map(|j| j.mass_kg)
+                .sum();
+            let s = &layout.supports[k];
+            let load = (v.rho_a_kg_per_m * (b - a) + s.m_kg + joints) * g;
+            if !(load / s.k_n_per_m <= MAX_STATIC_SAG_M) {
+                return Err(f.error(&pcs_model::catenary::line::LineError {
+                    entry: pcs_model::catenary::line::Entry::Support(k),
+                    field: "k_eq_n_per_m".into(),
+                    value: show(s.k_n_per_m),
+                    range: format!(
+                        "the support is too soft to carry the rail: it would sag by {} m under \
+                         the {} N it carries, more than the {MAX_STATIC_SAG_M} m this model \
+                         represents; the stiffness must be at least {} N/m",
+                        show4(load / s.k_n_per_m),
+                        show4(load),
+                        show4(load / MAX_STATIC_SAG_M)
+                    ),
+                }));
+            }
+        }
+        let mesh = pcs_model::catenary::Mesh::of(&crate::build::catenary_params(self));
+        let joints: Vec<(f64, f64)> = mesh
+            .joint_nodes
+            .iter()
+            .zip(&layout.joints)
+            .map(|(&n, j)| (mesh.x[n], j.mass_kg * g))
+            .collect();
+        let sag =
+            pcs_model::catenary::sag::StaticSag::on(&sp, v.ei_n_m2, v.rho_a_kg_per_m * g, &joints);
+        let shortest = (0..sp.spans())
+            .map(|k| sp.len(k))
+            .fold(f64::INFINITY, f64::min);
+        let max = sag.max_sag(shortest / 20.0);
+        if !(max <= MAX_STATIC_SAG_M) {
+            return Err(ScenarioError::field(
+                "catenary.ei_n_m2",
+                show(v.ei_n_m2),
+                format!(
+                    "the rail is too flexible to span between the supports of the line file: \
+                     its static sag would be {} m, more than the {MAX_STATIC_SAG_M} m this \
+                     model represents; raise the bending stiffness or shorten the spans",
+                    show4(max)
+                ),
+            ));
+        }
         Ok(())
     }
 
@@ -752,8 +880,8 @@ impl Scenario {
                 "train.start_m",
                 self.train.start_m,
                 format!(
-                    "the statistics window leaves nothing: it ends at (catenary.spans − \
-                     stats.skip_end_spans) × span = {w1} m, so the start must be before that"
+                    "the statistics window leaves nothing: it ends at support catenary.spans − \
+                     stats.skip_end_spans, at {w1} m, so the start must be before that"
                 ),
             ));
         }

@@ -1,0 +1,473 @@
+//! The line file (`catenary.line_file`, `docs/lines.md`): a line's supports, busbar joints and
+//! measured wire heights, as TOML with optional CSV tables for long lists.
+//!
+//! Reading keeps where each entry came from (file and line), so that a value out of range is
+//! reported at its line. The values a support or joint leaves out are taken from the scenario
+//! when the line is laid out ([`LineFile::layout`]), so changing `catenary.k_eq_n_per_m` changes
+//! every support that does not give its own.
+
+use crate::scenario::ScenarioError;
+use pcs_model::catenary::line::{Entry, JointSpec, LineError, LineLayout, SupportSpec};
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// The format version this program reads.
+pub const FORMAT: i64 = 1;
+
+/// Where an entry was written: the file and its line (from 1).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Origin {
+    /// The file, as given (the line file or one of its CSV tables).
+    pub file: String,
+    /// Its line, from 1.
+    pub line: usize,
+}
+
+/// A support as written (absent values from the scenario).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SupportEntry {
+    /// Where it was written.
+    pub origin: Origin,
+    /// Position, m.
+    pub x_m: f64,
+    /// Suspension stiffness, N/m (absent: `catenary.k_eq_n_per_m`).
+    pub k_eq_n_per_m: Option<f64>,
+    /// Suspension mass, kg (absent: `catenary.m_eq_kg`).
+    pub m_eq_kg: Option<f64>,
+    /// Height offset, mm.
+    pub height_offset_mm: f64,
+}
+
+/// A busbar joint as written.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointEntry {
+    /// Where it was written.
+    pub origin: Origin,
+    /// Position, m.
+    pub x_m: f64,
+    /// Mass, kg (absent: `catenary.joint_mass_kg`).
+    pub mass_kg: Option<f64>,
+    /// Height step, mm.
+    pub step_mm: f64,
+    /// Kink angle, mrad.
+    pub kink_mrad: f64,
+}
+
+/// A point of the measured profile as written.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ProfileEntry {
+    /// Where it was written.
+    pub origin: Origin,
+    /// Position, m.
+    pub x_m: f64,
+    /// Wire height relative to nominal, mm (positive up).
+    pub height_mm: f64,
+}
+
+/// A read line file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LineFile {
+    /// The path it was read from, as given.
+    pub path: String,
+    /// Supports in file order.
+    pub supports: Vec<SupportEntry>,
+    /// Joints in file order.
+    pub joints: Vec<JointEntry>,
+    /// Profile points in file order.
+    pub profile: Vec<ProfileEntry>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Doc {
+    #[serde(default)]
+    format: Option<toml::Spanned<i64>>,
+    #[serde(default)]
+    supports_csv: Option<String>,
+    #[serde(default)]
+    joints_csv: Option<String>,
+    #[serde(default)]
+    profile_csv: Option<String>,
+    #[serde(default)]
+    supports: Vec<toml::Spanned<SupportRow>>,
+    #[serde(default)]
+    joints: Vec<toml::Spanned<JointRow>>,
+    #[serde(default)]
+    profile: Vec<toml::Spanned<ProfileRow>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SupportRow {
+    x_m: f64,
+    k_eq_n_per_m: Option<f64>,
+    m_eq_kg: Option<f64>,
+    #[serde(default)]
+    height_offset_mm: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct JointRow {
+    x_m: f64,
+    mass_kg: Option<f64>,
+    #[serde(default)]
+    step_mm: f64,
+    #[serde(default)]
+    kink_mrad: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ProfileRow {
+    x_m: f64,
+    height_mm: f64,
+}
+
+fn line_of(text: &str, offset: usize) -> usize {
+    1 + text[..offset.min(text.len())]
+        .bytes()
+        .filter(|&b| b == b'\n')
+        .count()
+}
+
+fn err(path: &str, line: Option<usize>, message: impl Into<String>) -> ScenarioError {
+    ScenarioError::LineFile {
+        path: path.to_string(),
+        line,
+        message: message.into(),
+    }
+}
+
+impl LineFile {
+    /// Reads the line file at `path` (CSV tables it names are relative to its directory).
+    pub fn read(path: &str) -> Result<LineFile, ScenarioError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| err(path, None, format!("cannot read it: {e}")))?;
+        let dir = Path::new(path)
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_default();
+        Self::parse(&text, path, &dir)
+    }
+
+    /// Parses line-file text read from `path`; CSV tables are read from `dir`.
+    pub fn parse(text: &str, path: &str, dir: &Path) -> Result<LineFile, ScenarioError> {
+        let doc: Doc = toml::from_str(text).map_err(|e| {
+            let line = e.span().map(|s| line_of(text, s.start));
+            err(path, line, e.message().trim_end().to_string())
+        })?;
+        if let Some(f) = &doc.format {
+            if *f.get_ref() != FORMAT {
+                return Err(err(
+                    path,
+                    Some(line_of(text, f.span().start)),
+                    format!(
+                        "`format` = {} is not a line-file format this program reads: it reads format {FORMAT}",
+                        f.get_ref()
+                    ),
+                ));
+            }
+        }
+        let at = |sp: std::ops::Range<usize>| Origin {
+            file: path.to_string(),
+            line: line_of(text, sp.start),
+        };
+        let both = |table: &str, csv: &str| {
+            err(
+                path,
+                None,
+                format!("give the {table} either as [[{table}]] entries or as `{csv}`, not both"),
+            )
+        };
+        let mut supports: Vec<SupportEntry> = doc
+            .supports
+            .iter()
+            .map(|s| {
+                let r = s.get_ref();
+                SupportEntry {
+                    origin: at(s.span()),
+                    x_m: r.x_m,
+                    k_eq_n_per_m: r.k_eq_n_per_m,
+                    m_eq_kg: r.m_eq_kg,
+                    height_offset_mm: r.height_offset_mm,
+                }
+            })
+            .collect();
+        if let Some(csv) = &doc.supports_csv {
+            if !supports.is_empty() {
+                return Err(both("supports", "supports_csv"));
+            }
+            let t = Csv::read(
+                dir,
+                csv,
+                &["x_m"],
+                &["k_eq_n_per_m", "m_eq_kg", "height_offset_mm"],
+            )?;
+            supports = t
+                .rows
+                .iter()
+                .map(|(line, v)| SupportEntry {
+                    origin: Origin {
+                        file: t.path.clone(),
+                        line: *line,
+                    },
+                    x_m: v[0].unwrap_or(f64::NAN),
+                    k_eq_n_per_m: v[1],
+                    m_eq_kg: v[2],
+                    height_offset_mm: v[3].unwrap_or(0.0),
+                })
+                .collect();
+        }
+        let mut joints: Vec<JointEntry> = doc
+            .joints
+            .iter()
+            .map(|s| {
+                let r = s.get_ref();
+                JointEntry {
+                    origin: at(s.span()),
+                    x_m: r.x_m,
+                    mass_kg: r.mass_kg,
+                    step_mm: r.step_mm,
+                    kink_mrad: r.kink_mrad,
+                }
+            })
+            .collect();
+        if let Some(csv) = &doc.joints_csv {
+            if !joints.is_empty() {
+                return Err(both("joints", "joints_csv"));
+            }
+            let t = Csv::read(dir, csv, &["x_m"], &["mass_kg", "step_mm", "kink_mrad"])?;
+            joints = t
+                .rows
+                .iter()
+                .map(|(line, v)| JointEntry {
+                    origin: Origin {
+                        file: t.path.clone(),
+                        line: *line,
+                    },
+                    x_m: v[0].unwrap_or(f64::NAN),
+                    mass_kg: v[1],
+                    step_mm: v[2].unwrap_or(0.0),
+                    kink_mrad: v[3].unwrap_or(0.0),
+                })
+                .collect();
+        }
+        let mut profile: Vec<ProfileEntry> = doc
+            .profile
+            .iter()
+            .map(|s| {
+                let r = s.get_ref();
+                ProfileEntry {
+                    origin: at(s.span()),
+                    x_m: r.x_m,
+                    height_mm: r.height_mm,
+                }
+            })
+            .collect();
+        if let Some(csv) = &doc.profile_csv {
+            if !profile.is_empty() {
+                return Err(both("profile", "profile_csv"));
+            }
+            let t = Csv::read(dir, csv, &["x_m", "height_mm"], &[])?;
+            profile = t
+                .rows
+                .iter()
+                .map(|(line, v)| ProfileEntry {
+                    origin: Origin {
+                        file: t.path.clone(),
+                        line: *line,
+                    },
+                    x_m: v[0].unwrap_or(f64::NAN),
+                    height_mm: v[1].unwrap_or(f64::NAN),
+                })
+                .collect();
+        }
+        if supports.is_empty() {
+            return Err(err(
+                path,
+                None,
+                "the line has no supports: give [[supports]] entries or `supports_csv` (at least two supports, the first at 0 m)",
+            ));
+        }
+        Ok(LineFile {
+            path: path.to_string(),
+            supports,
+            joints,
+            profile,
+        })
+    }
+
+    /// The layout of the line (SI), with the scenario's values for what an entry leaves out.
+    pub fn layout(&self, k_eq_n_per_m: f64, m_eq_kg: f64, joint_mass_kg: f64) -> LineLayout {
+        LineLayout {
+            supports: self
+                .supports
+                .iter()
+                .map(|s| SupportSpec {
+                    x_m: s.x_m,
+                    k_n_per_m: s.k_eq_n_per_m.unwrap_or(k_eq_n_per_m),
+                    m_kg: s.m_eq_kg.unwrap_or(m_eq_kg),
+                    height_offset_m: s.height_offset_mm * 1e-3,
+                })
+                .collect(),
+            joints: self
+                .joints
+                .iter()
+                .map(|j| JointSpec {
+                    x_m: j.x_m,
+                    mass_kg: j.mass_kg.unwrap_or(joint_mass_kg),
+                    step_m: j.step_mm * 1e-3,
+                    kink_rad: j.kink_mrad * 1e-3,
+                })
+                .collect(),
+            profile: self
+                .profile
+                .iter()
+                .map(|p| (p.x_m, p.height_mm * 1e-3))
+                .collect(),
+        }
+    }
+
+    /// Where an entry was written.
+    pub fn origin(&self, entry: Entry) -> Option<&Origin> {
+        match entry {
+            Entry::Line => None,
+            Entry::Support(i) => self.supports.get(i).map(|e| &e.origin),
+            Entry::Joint(i) => self.joints.get(i).map(|e| &e.origin),
+            Entry::Profile(i) => self.profile.get(i).map(|e| &e.origin),
+        }
+    }
+
+    /// The error of a layout check, at the file and line of its entry.
+    pub fn error(&self, e: &LineError) -> ScenarioError {
+        let what = match e.entry {
+            Entry::Line => format!("`{}`", e.field),
+            entry => format!("`{entry}.{}`", e.field),
+        };
+        let message = format!("{what} = {} is out of range: {}", e.value, e.range);
+        match self.origin(e.entry) {
+            Some(o) => err(&o.file, Some(o.line), message),
+            None => err(&self.path, None, message),
+        }
+    }
+}
+
+/// A CSV table of numbers: a header naming the columns, one row per line, `#` comments and
+/// blank lines skipped, empty cells absent.
+struct Csv {
+    path: String,
+    /// (line, values in the order required then optional columns).
+    rows: Vec<(usize, Vec<Option<f64>>)>,
+}
+
+impl Csv {
+    fn read(
+        dir: &Path,
+        name: &str,
+        required: &[&str],
+        optional: &[&str],
+    ) -> Result<Csv, ScenarioError> {
+        let p: PathBuf = if Path::new(name).is_relative() {
+            dir.join(name)
+        } else {
+            PathBuf::from(name)
+        };
+        let path = p.to_string_lossy().into_owned();
+        let text = std::fs::read_to_string(&p)
+            .map_err(|e| err(&path, None, format!("cannot read it: {e}")))?;
+        let mut lines = text
+            .lines()
+            .enumerate()
+            .map(|(i, l)| (i + 1, l.trim()))
+            .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
+        let (hline, header) = lines
+            .next()
+            .ok_or_else(|| err(&path, None, "the table is empty: it needs a header line"))?;
+        let names: Vec<&str> = header.split(',').map(str::trim).collect();
+        let all: Vec<&str> = required.iter().chain(optional).copied().collect();
+        let mut col = vec![None; all.len()];
+        for (c, n) in names.iter().enumerate() {
+            match all.iter().position(|a| a == n) {
+                Some(k) if col[k].is_none() => col[k] = Some(c),
+                Some(_) => {
+                    return Err(err(
+                        &path,
+                        Some(hline),
+                        format!("column `{n}` appears twice"),
+                    ))
+                }
+                None => {
+                    return Err(err(
+                        &path,
+                        Some(hline),
+                        format!("unknown column `{n}`: the columns are {}", all.join(", ")),
+                    ))
+                }
+            }
+        }
+        for (k, r) in required.iter().enumerate() {
+            if col[k].is_none() {
+                return Err(err(
+                    &path,
+                    Some(hline),
+                    format!("the header lacks the required column `{r}`"),
+                ));
+            }
+        }
+        let mut rows = Vec::new();
+        for (line, l) in lines {
+            let cells: Vec<&str> = l.split(',').map(str::trim).collect();
+            if cells.len() != names.len() {
+                return Err(err(
+                    &path,
+                    Some(line),
+                    format!("{} cells, the header has {}", cells.len(), names.len()),
+                ));
+            }
+            let mut v = vec![None; all.len()];
+            for (k, c) in col.iter().enumerate() {
+                let Some(c) = c else { continue };
+                let cell = cells[*c];
+                if cell.is_empty() {
+                    if k < required.len() {
+                        return Err(err(
+                            &path,
+                            Some(line),
+                            format!("`{}` is empty; it is required", all[k]),
+                        ));
+                    }
+                    continue;
+                }
+                v[k] = Some(cell.parse::<f64>().map_err(|_| {
+                    err(
+                        &path,
+                        Some(line),
+                        format!("`{}` = {cell:?} is not a number", all[k]),
+                    )
+                })?);
+            }
+            rows.push((line, v));
+        }
+        Ok(Csv { path, rows })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn entries_keep_their_lines() {
+        let text = "format = 1\n\n[[supports]]\nx_m = 0\n\n[[supports]]\nx_m = 8.5\nk_eq_n_per_m = 1e5\n\n[[joints]]\nx_m = 4.0\nstep_mm = 1.5\n";
+        let f = LineFile::parse(text, "l.toml", Path::new("")).unwrap();
+        assert_eq!(f.supports.len(), 2);
+        assert_eq!(f.supports[1].origin.line, 6);
+        assert_eq!(f.supports[1].k_eq_n_per_m, Some(1e5));
+        assert_eq!(f.joints[0].origin.line, 10);
+        let l = f.layout(6e5, 7.0, 2.0);
+        assert_eq!(l.supports[0].k_n_per_m, 6e5);
+        assert_eq!(l.joints[0].mass_kg, 2.0);
+        assert!((l.joints[0].step_m - 1.5e-3).abs() < 1e-18);
+    }
+}
