@@ -80,7 +80,7 @@ pub enum ScenarioError {
     },
     /// The line file (`catenary.line_file`) or a table it names is missing or wrong: the
     /// message names the field, the value and the valid range.
-    #[error("line file `{path}`{}: {message}", line.map(|l| format!(", line {l}")).unwrap_or_default())]
+    #[error("line file `{path}` (`catenary.line_file`){}: {message}", line.map(|l| format!(", line {l}")).unwrap_or_default())]
     LineFile {
         /// The file (the line file or its CSV table), as given.
         path: String,

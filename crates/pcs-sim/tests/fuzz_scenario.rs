@@ -240,6 +240,78 @@ fn valid_value(g: &mut Gen, kind: Kind) -> String {
 /// A scenario as ordered (dotted key, TOML value text) entries.
 type Entries = Vec<(String, String)>;
 
+/// A small valid line file (2 to 6 spans of 0.9 to 1.1 × `span`, a joint or two, sometimes with
+/// a step, a kink or a measured profile) written to the test's temporary directory and named
+/// by `catenary.line_file`; the keys it replaces are removed and the window keys fitted to it.
+/// The file's name is its content's hash, so concurrent cases never write one file twice
+/// with different content.
+fn line_file_entries(g: &mut Gen, e: &mut Entries, span: f64) {
+    let n = 2 + g.below(5);
+    let mut x = vec![0.0];
+    for _ in 0..n {
+        let l = span * (0.9 + 0.1 * g.below(3) as f64);
+        x.push(x.last().unwrap() + l);
+    }
+    let mut t = String::from("format = 1\n");
+    for (k, xk) in x.iter().enumerate() {
+        t += &format!("\n[[supports]]\nx_m = {}\n", float(*xk));
+        if k > 0 && k < n && g.chance(0.3) {
+            t += &format!("k_eq_n_per_m = {}\n", float(g.range(1.0e5, 1.0e7)));
+        }
+        if g.chance(0.2) {
+            t += &format!("height_offset_mm = {}\n", float(g.range(-2.0, 2.0)));
+        }
+    }
+    for k in 0..g.below(3) {
+        let xj = 0.5 * (x[k] + x[k + 1]);
+        t += &format!("\n[[joints]]\nx_m = {}\n", float(xj));
+        if g.chance(0.3) {
+            t += &format!("step_mm = {}\n", float(g.range(-1.0, 1.0)));
+        }
+        if g.chance(0.3) {
+            t += &format!("kink_mrad = {}\n", float(g.range(-2.0, 2.0)));
+        }
+    }
+    if g.chance(0.3) {
+        let len = *x.last().unwrap();
+        for xp in [0.0, 0.5 * len, len] {
+            t += &format!(
+                "\n[[profile]]\nx_m = {}\nheight_mm = {}\n",
+                float(xp),
+                float(g.range(-1.0, 1.0))
+            );
+        }
+    }
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    t.hash(&mut h);
+    let path = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("fuzz-line-{:016x}.toml", h.finish()));
+    if !path.exists() {
+        let tmp = path.with_extension(format!("{}.tmp", std::process::id()));
+        std::fs::write(&tmp, &t).unwrap();
+        std::fs::rename(&tmp, &path).unwrap();
+    }
+    e.retain(|(k, _)| {
+        !matches!(
+            k.as_str(),
+            "catenary.span_m" | "catenary.joint_spacing_m" | "catenary.joint_offset_m"
+        )
+    });
+    set(e, "catenary.spans", n.to_string());
+    set(e, "stats.skip_start_spans", "0".into());
+    set(e, "stats.skip_end_spans", "0".into());
+    set(e, "train.start_m", float(g.range(0.0, 0.5) * span));
+    set(
+        e,
+        "catenary.line_file",
+        format!("{:?}", path.to_string_lossy()),
+    );
+    if let Some(slot) = e.iter_mut().find(|(k, _)| k == "solver.modes") {
+        slot.1 = (2 * n).to_string();
+    }
+}
+
 fn set(e: &mut Entries, key: &str, value: String) {
     match e.iter_mut().find(|(k, _)| k == key) {
         Some(slot) => slot.1 = value,
@@ -311,8 +383,9 @@ fn base_scenario(g: &mut Gen) -> Entries {
         set(&mut e, "control.dmc.model_horizon", n.to_string());
     }
     // Independent keys, each present with probability 0.25.
-    const DEPENDENT: [&str; 16] = [
+    const DEPENDENT: [&str; 17] = [
         "catenary.spans",
+        "catenary.line_file",
         "catenary.span_m",
         "catenary.joint_offset_m",
         "train.start_m",
@@ -377,6 +450,9 @@ fn base_scenario(g: &mut Gen) -> Entries {
             "control.anti_alias_hz",
             float(g.range(20.0, 0.9 * nyquist)),
         );
+    }
+    if g.chance(0.1) {
+        line_file_entries(g, &mut e, span);
     }
     e
 }
@@ -1451,4 +1527,29 @@ fn vanishing_mass_per_length_is_refused_naming_the_field() {
         ],
         "catenary.rho_a_kg_per_m",
     );
+}
+
+/// The generated line files are valid inputs, most of the time with the rest of a generated
+/// scenario, and such scenarios build and step.
+#[test]
+fn generated_line_files_mostly_validate_and_build() {
+    let mut g = Gen(SplitMix64::new(11));
+    let (mut tried, mut valid, mut built) = (0, 0, 0);
+    while tried < 200 {
+        let mut e = base_scenario(&mut g);
+        line_file_entries(&mut g, &mut e, 8.0);
+        e.retain(|(k, _)| k != "catenary.preset");
+        tried += 1;
+        if let Ok(s) = Scenario::from_toml_with_overrides(None, &e) {
+            assert!(s.line_file().is_some());
+            valid += 1;
+            if let Some(small) = shrink(&s) {
+                if build_and_step(&small).is_ok() {
+                    built += 1;
+                }
+            }
+        }
+    }
+    assert!(valid >= tried / 4, "{valid} of {tried} validate");
+    assert!(built >= valid / 2, "{built} of {valid} build");
 }

@@ -337,6 +337,9 @@ fn commented_toml_parses_back_to_the_same_scenario() {
     // Every key the schema has appears in the commented output, each after a comment.
     let mut schema = BTreeSet::new();
     collect_keys(&toml::Value::try_from(&full).unwrap(), "", &mut schema);
+    // `catenary.line_file` is serialized only when set (so that a scenario without one echoes
+    // as before); the template prints it with its default "".
+    schema.insert("catenary.line_file".to_string());
     // The multibody overrides exist for the multibody preset only: a second full scenario.
     let multibody = with(&[
         ("pantograph.preset", "multibody"),
@@ -1064,7 +1067,7 @@ fn documented_messages_are_exact() {
             "invalid scenario: `catenary.spams`: unknown key, expected one of `preset`, `spans`, \
              `span_m`, `rho_a_kg_per_m`, `ei_n_m2`, `k_eq_n_per_m`, `m_eq_kg`, `joint_mass_kg`, \
              `joint_spacing_m`, `joint_offset_m`, `rayleigh_alpha_per_s`, `rayleigh_beta_s`, \
-             `irregularity` (from `--set catenary.spams=3`)",
+             `irregularity`, `line_file` (from `--set catenary.spams=3`)",
         ),
         (
             &[("catenary.spans", "abc")],
@@ -1138,7 +1141,7 @@ fn documented_messages_are_exact() {
     let file = "[train]\nspeed_kmh = 200\n\n[catenary]\nspans = 30\n  spams = 3\n";
     let msg = Scenario::from_toml_str(file).unwrap_err().to_string();
     assert!(
-        msg.ends_with("`irregularity` at line 6, column 3:\n  6 |   spams = 3"),
+        msg.ends_with("`line_file` at line 6, column 3:\n  6 |   spams = 3"),
         "{msg}"
     );
 }
@@ -1266,6 +1269,8 @@ fn the_field_table_has_every_key_once_and_only_keys_that_exist() {
     let full = Scenario::from_toml_with_overrides(None, &sets).unwrap();
     let mut serialized = BTreeSet::new();
     collect_keys(&toml::Value::try_from(&full).unwrap(), "", &mut serialized);
+    // Serialized only when set (a line file is tested in tests/line_file.rs).
+    serialized.insert("catenary.line_file".to_string());
     let table: BTreeSet<String> = FIELDS.iter().map(|f| f.key.to_string()).collect();
     assert_eq!(table.len(), FIELDS.len(), "a key is in the table twice");
     assert_eq!(

@@ -879,10 +879,18 @@ impl Scenario {
             return Err(ScenarioError::field(
                 "train.start_m",
                 self.train.start_m,
-                format!(
-                    "the statistics window leaves nothing: it ends at support catenary.spans − \
-                     stats.skip_end_spans, at {w1} m, so the start must be before that"
-                ),
+                if self.catenary.line_file.is_empty() {
+                    format!(
+                        "the statistics window leaves nothing: it ends at (catenary.spans − \
+                         stats.skip_end_spans) × span = {w1} m, so the start must be before that"
+                    )
+                } else {
+                    format!(
+                        "the statistics window leaves nothing: it ends at support catenary.spans \
+                         − stats.skip_end_spans of the line file, at {w1} m, so the start must be \
+                         before that"
+                    )
+                },
             ));
         }
         let nyq = 0.5 / self.solver.dt_s;
