@@ -146,7 +146,7 @@ impl LineLayout {
                         "x_m",
                         s.x_m,
                         format!(
-                            "supports must be in ascending order with spans of {lo} to {hi} m; the previous support is at {prev} m (span {l} m)"
+                            "supports must be in ascending order with spans of {lo} to {hi} m; the previous support is at {prev} m (span {l:.3} m)"
                         ),
                     ));
                 }

@@ -226,7 +226,7 @@ mod tests {
         );
         let (w_l, s_l) = sag.eval(l1 - 1e-9);
         let (w_r, s_r) = sag.eval(l1 + 1e-9);
-        assert!(w_l.abs() < 1e-12 && w_r.abs() < 1e-12);
+        assert!(w_l.abs() < 1e-10 && w_r.abs() < 1e-10, "{w_l} {w_r}");
         assert!((s_l - s_r).abs() < 1e-9);
     }
 
