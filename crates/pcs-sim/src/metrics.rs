@@ -238,6 +238,99 @@ pub fn contact_stats_filtered(
     })
 }
 
+/// The contact force over one span of the line (from support `span` to `span + 1`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpanStats {
+    /// Index of the span's first support (0 at the start of the line).
+    pub span: usize,
+    /// Position of that support, m.
+    pub start_m: f64,
+    /// Span length, m.
+    pub length_m: f64,
+    /// Whether the whole span lies inside the statistics window.
+    pub in_window: bool,
+    /// Time steps with the pantograph in the span (0: it never ran there; the statistics are
+    /// then NaN).
+    pub samples: usize,
+    /// Mean of the low-passed force over the span, N.
+    pub mean_n: f64,
+    /// σ of the low-passed force over the span, N.
+    pub std_n: f64,
+    /// Largest low-passed force over the span, N.
+    pub max_n: f64,
+    /// Smallest low-passed force over the span, N.
+    pub min_n: f64,
+    /// Dynamic uplift of the wire at the span's first support as the pantograph passes it, mm
+    /// (NaN without a full trace, or where the pantograph did not pass).
+    pub uplift_mm: f64,
+}
+
+/// [`SpanStats`] of every span between the supports at `supports` (m, ascending) from the
+/// low-passed force `filtered_n` at positions `position_m` (ascending: the pantograph moves
+/// forward). The same filtered force as the window's statistics; the uplift is left NaN.
+pub fn span_stats(
+    supports: &[f64],
+    position_m: &[f64],
+    filtered_n: &[f64],
+    window: (f64, f64),
+) -> Vec<SpanStats> {
+    let n = supports.len().saturating_sub(1);
+    let mut out = Vec::with_capacity(n);
+    let len = position_m.len().min(filtered_n.len());
+    let mut i = 0;
+    for k in 0..n {
+        let (a, b) = (supports[k], supports[k + 1]);
+        // Samples at a ≤ x < b (the last span also holds x = b).
+        while i < len && position_m[i] < a {
+            i += 1;
+        }
+        let j0 = i;
+        while i < len && (position_m[i] < b || (k + 1 == n && position_m[i] <= b)) {
+            i += 1;
+        }
+        let f = &filtered_n[j0..i];
+        let (mean_n, std_n) = mean_std(f).unwrap_or((f64::NAN, f64::NAN));
+        let (min_n, max_n) = min_max(f).unwrap_or((f64::NAN, f64::NAN));
+        let tol = 1e-9 * b.abs().max(1.0);
+        out.push(SpanStats {
+            span: k,
+            start_m: a,
+            length_m: b - a,
+            in_window: a >= window.0 - tol && b <= window.1 + tol,
+            samples: f.len(),
+            mean_n,
+            std_n,
+            max_n,
+            min_n,
+            uplift_mm: f64::NAN,
+        });
+    }
+    out
+}
+
+/// The dynamic wire height at each support `x_k` as the pantograph passes it, mm: `dynamic`
+/// (the wire's height less its static height, m) at positions `position_m` (ascending),
+/// linear between the two samples around `x_k`; NaN where no sample lies on both sides.
+pub fn passing_uplift_mm(supports: &[f64], position_m: &[f64], dynamic_m: &[f64]) -> Vec<f64> {
+    let len = position_m.len().min(dynamic_m.len());
+    supports
+        .iter()
+        .map(|&x| {
+            let i = position_m[..len].partition_point(|&p| p < x);
+            if i == 0 || i >= len {
+                return if i < len && position_m[i] == x {
+                    dynamic_m[i] * 1e3
+                } else {
+                    f64::NAN
+                };
+            }
+            let (x0, x1) = (position_m[i - 1], position_m[i]);
+            let t = if x1 > x0 { (x - x0) / (x1 - x0) } else { 1.0 };
+            (dynamic_m[i - 1] + t * (dynamic_m[i] - dynamic_m[i - 1])) * 1e3
+        })
+        .collect()
+}
+
 /// Mean and population standard deviation (divide by `n`) by the corrected two-pass algorithm:
 /// a first mean `m`, then the deviations `d = x − m`; the mean is refined to `m + Σd/n` (this
 /// removes the rounding of the first sum, so a constant record gives its value exactly) and the
@@ -297,6 +390,39 @@ fn check_finite(name: &'static str, xs: &[f64]) -> Result<(), StatsError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn span_stats_split_the_record_at_the_supports() {
+        let supports = [0.0, 2.0, 5.0, 6.0];
+        let pos: Vec<f64> = (0..=12).map(|k| k as f64 * 0.5).collect();
+        let f: Vec<f64> = pos
+            .iter()
+            .map(|&x| if x < 2.0 { 10.0 } else { x })
+            .collect();
+        let s = span_stats(&supports, &pos, &f, (2.0, 6.0));
+        assert_eq!(s.len(), 3);
+        assert_eq!(s[0].samples, 4);
+        assert_eq!((s[0].mean_n, s[0].std_n), (10.0, 0.0));
+        assert!(!s[0].in_window && s[1].in_window && s[2].in_window);
+        // Span 1 holds x = 2, 2.5, …, 4.5: mean 3.25, σ of six equally spaced values.
+        assert_eq!(s[1].samples, 6);
+        assert!((s[1].mean_n - 3.25).abs() < 1e-12);
+        let sd = (((0..6)
+            .map(|i| (2.0 + 0.5 * i as f64 - 3.25).powi(2))
+            .sum::<f64>())
+            / 6.0)
+            .sqrt();
+        assert!((s[1].std_n - sd).abs() < 1e-12);
+        assert_eq!((s[1].min_n, s[1].max_n), (2.0, 4.5));
+        // The last span holds its end point.
+        assert_eq!(s[2].samples, 3);
+        // An uncovered span has no statistics.
+        let s = span_stats(&[0.0, 1.0, 10.0], &pos[4..], &f[4..], (0.0, 10.0));
+        assert_eq!(s[0].samples, 0);
+        assert!(s[0].std_n.is_nan());
+        let u = passing_uplift_mm(&[0.0, 1.25, 7.0], &pos, &pos);
+        assert!(u[0] == 0.0 && (u[1] - 1250.0).abs() < 1e-9 && u[2].is_nan());
+    }
     use std::f64::consts::PI;
 
     const FS: f64 = 10_000.0;

@@ -97,6 +97,10 @@ pub struct RunOutput {
     /// them (no trips when the maps were read from `control.ilc.maps_csv` or handed in);
     /// `None` for the other controllers. `pcsim run` writes the maps as `line_maps.csv`.
     pub learned: Option<Arc<crate::learn::LearnedMaps>>,
+    /// The contact force over each span of the line ([`metrics::SpanStats`]), computed after
+    /// the run from the low-passed force at every step; the uplift at the supports only with
+    /// [`Recording::Full`] (from the trace's wire height, NaN otherwise).
+    pub spans: Vec<metrics::SpanStats>,
 }
 
 /// Statistics of the *measured* contact force of a run: the delayed, noisy signal the controller
@@ -654,6 +658,24 @@ impl RunRecorder {
                 },
             ),
         };
+        let cat = plant.catenary();
+        let supports = cat.spacing().positions();
+        let mut spans = metrics::span_stats(&supports, &position, &filtered, (w0, w1));
+        if full {
+            let e = every as usize;
+            // The wire's dynamic height at the contact point at each recorded row.
+            let dynamic: Vec<f64> = position
+                .iter()
+                .step_by(e)
+                .zip(&tr.wire_displacement_m)
+                .map(|(&x, &w)| w - cat.static_height(x).0)
+                .collect();
+            let rows: Vec<f64> = position.iter().step_by(e).copied().collect();
+            let up = metrics::passing_uplift_mm(&supports, &rows, &dynamic);
+            for (sp, u) in spans.iter_mut().zip(up) {
+                sp.uplift_mm = u;
+            }
+        }
         if full {
             let e = every as usize;
             tr.position_m = position.iter().step_by(e).copied().collect();
@@ -670,7 +692,6 @@ impl RunRecorder {
             torque_sq = f64::NAN;
             torque_max = f64::NAN;
         }
-        let cat = plant.catenary();
         Ok(RunOutput {
             trace: tr,
             stats,
@@ -690,6 +711,7 @@ impl RunRecorder {
             failure,
             measured,
             learned: None,
+            spans,
         })
     }
 }

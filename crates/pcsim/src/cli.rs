@@ -443,6 +443,47 @@ pub fn write_trace_as(
     Ok(path)
 }
 
+/// The columns of `spans.csv` (docs/outputs.md).
+pub const SPANS_COLUMNS: [&str; 10] = [
+    "support",
+    "position_m",
+    "span_m",
+    "in_window",
+    "samples",
+    "mean_n",
+    "std_n",
+    "max_n",
+    "min_n",
+    "support_uplift_mm",
+];
+
+/// Writes `spans.csv`: one row per span of the line, from its first support (NaN where the
+/// pantograph did not run, and the uplift without a trace).
+pub fn write_spans_csv(
+    path: &Path,
+    spans: &[pcs_sim::metrics::SpanStats],
+) -> std::io::Result<usize> {
+    io::write_csv(
+        path,
+        &SPANS_COLUMNS,
+        spans.iter().map(|r| {
+            vec![
+                r.span as f64,
+                r.start_m,
+                r.length_m,
+                if r.in_window { 1.0 } else { 0.0 },
+                r.samples as f64,
+                r.mean_n,
+                r.std_n,
+                r.max_n,
+                r.min_n,
+                r.uplift_mm,
+            ]
+        }),
+        io::FloatFormat::RoundTrip,
+    )
+}
+
 fn cmd_run(args: &ScenarioArgs, out: &Path, trace: &TraceArgs) -> Result<(), CliError> {
     let formats = trace.formats()?;
     let s = trace.scenario_args(args, &formats)?.load()?;
@@ -457,7 +498,7 @@ fn cmd_run(args: &ScenarioArgs, out: &Path, trace: &TraceArgs) -> Result<(), Cli
     let build_s = t0.elapsed().as_secs_f64();
     // A run that stops early keeps its output up to the failure (written below, then the exit
     // code says what stopped it).
-    let r = run::attempt(&s, cat, recording, &run::Models::default())?;
+    let r = run::attempt(&s, cat.clone(), recording, &run::Models::default())?;
     let total = t0.elapsed().as_secs_f64();
     io::ensure_dir(out).with_context(|| format!("creating {}", out.display()))?;
     let rows = r.trace.time_s.len().min(r.trace.contact_force_n.len());
@@ -471,6 +512,17 @@ fn cmd_run(args: &ScenarioArgs, out: &Path, trace: &TraceArgs) -> Result<(), Cli
             .with_context(|| format!("writing {}", out.join(format!("trace.{f}")).display()))?;
         written.push(p);
     }
+    // The force span by span along the line, and its figure.
+    let p = out.join("spans.csv");
+    write_spans_csv(&p, &r.spans).with_context(|| format!("writing {}", p.display()))?;
+    let p = out.join("spans.svg");
+    let svg = crate::figures::line::spans(
+        &r.spans,
+        crate::figures::line_marks(&cat, (r.stats.window_start_m, r.stats.window_end_m)),
+        &r.assessment.verdict.to_string(),
+        recording == Recording::Full,
+    );
+    io::atomic_write(&p, svg.as_bytes()).with_context(|| format!("writing {}", p.display()))?;
     let mut sum = serde_json::to_value(&doc).context("serialising the summary")?;
     sum["total_wall_s"] = serde_json::json!(total);
     sum["mode_build_s"] = serde_json::json!(build_s);
@@ -573,6 +625,16 @@ fn cmd_run(args: &ScenarioArgs, out: &Path, trace: &TraceArgs) -> Result<(), Cli
             " (up to the failure)"
         } else {
             ""
+        }
+    );
+    println!(
+        "  wrote {} and {} (the contact force span by span along the line{})",
+        out.join("spans.csv").display(),
+        out.join("spans.svg").display(),
+        if recording == Recording::Full {
+            ""
+        } else {
+            "; no uplift without a trace"
         }
     );
     if r.step_response.is_some() {

@@ -8,6 +8,7 @@
 //! | [`beyond`] | σ against delay per mode, traces at 20 + 20 ms, ILC learning curve | `pcsim beyond` |
 //! | [`sweep`] | σ against delay from a sweep's results; overlaid run traces | `pcsim plot` |
 //! | [`fuzzy`] | rule surfaces (Fig. 9), identified step responses | `pcsim surface`, `identify`, `reproduce` |
+//! | [`line`] | the contact force span by span along the line | `pcsim run` |
 //!
 //! Conventions every figure keeps: axis labels are words with units, σ axes start at 0, only a
 //! run whose verdict is `ok` has a σ in a figure and any other is marked with its verdict (a
@@ -20,6 +21,7 @@ pub mod analysis;
 pub mod beyond;
 pub mod diagrams;
 pub mod fuzzy;
+pub mod line;
 pub mod study;
 pub mod sweep;
 
@@ -50,15 +52,18 @@ pub fn line_marks(cat: &Catenary, window: (f64, f64)) -> LineMarks {
     }
 }
 
-/// The same from a scenario without building the catenary: supports every span from 0, joints
-/// every `joint_spacing_m` from `joint_offset_m` (none without joint mass), as the mesh places
+/// The same from a scenario without building the catenary: supports every span from 0 (or the
+/// line file's), joints every `joint_spacing_m` from `joint_offset_m` (none without joint
+/// mass; or the line file's), as the mesh places
 /// them before snapping to a node (at most 1/20 of an element away).
 pub fn line_marks_from_scenario(s: &Scenario) -> LineMarks {
     let c = s.catenary_values();
-    let len = c.spans as f64 * c.span_m;
-    let supports = (0..=c.spans).map(|k| k as f64 * c.span_m).collect();
+    let len = c.length_m();
+    let supports = s.support_positions();
     let mut joints = Vec::new();
-    if c.joint_mass_kg > 0.0 && c.joint_spacing_m > 0.0 {
+    if let Some(l) = s.line_layout() {
+        joints = l.joints.iter().map(|j| j.x_m).collect();
+    } else if c.joint_mass_kg > 0.0 && c.joint_spacing_m > 0.0 {
         let mut x = c.joint_offset_m.rem_euclid(c.joint_spacing_m);
         while x < len {
             if x > 0.0 {
