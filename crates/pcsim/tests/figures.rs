@@ -1,4 +1,4 @@
-//! Every figure type the program writes (`analyze`, `beyond`, `plot`, `identify`, `surface` and
+//! Every figure type the program writes (`analyze`, `beyond`, `plot`, `identify`, `surface`, `run` and
 //! the diagrams; `reproduce`'s own figures are checked on a real study in `tests/reproduce.rs`),
 //! built by the functions the commands call, on small real or synthetic inputs that include the
 //! hard cases (runs without a value, values far beyond the rest, long names):
@@ -311,8 +311,44 @@ fn all_figures() -> Vec<(String, String)> {
                 ("run1".into(), x.clone(), f1.clone()),
                 ("a-run-with-a-long-directory-name".into(), x.clone(), f2),
             ],
-            Some(marks),
+            Some(marks.clone()),
         ),
+    );
+    // pcsim run's force span by span: uncovered spans before the start, a span with a far
+    // larger σ, uplift at the supports (traced) or none (--trace none), a run not `ok`.
+    let rows: Vec<pcs_sim::metrics::SpanStats> = (0..12)
+        .map(|k| {
+            let covered = k >= 2;
+            let nan = f64::NAN;
+            pcs_sim::metrics::SpanStats {
+                span: k,
+                start_m: k as f64 * 8.5,
+                length_m: 8.5,
+                in_window: (4..10).contains(&k),
+                samples: if covered { 306 } else { 0 },
+                mean_n: if covered { 108.0 + k as f64 } else { nan },
+                std_n: if covered {
+                    12.0 + if k == 7 { 80.0 } else { k as f64 }
+                } else {
+                    nan
+                },
+                max_n: if covered {
+                    150.0 + 10.0 * k as f64
+                } else {
+                    nan
+                },
+                min_n: if covered { 70.0 - 5.0 * k as f64 } else { nan },
+                uplift_mm: if k >= 3 { 0.1 * (k as f64).sin() } else { nan },
+            }
+        })
+        .collect();
+    add(
+        "run_spans",
+        figures::line::spans(&rows, marks.clone(), "ok", true),
+    );
+    add(
+        "run_spans_untraced_contact_loss",
+        figures::line::spans(&rows, marks, "contact-loss", false),
     );
     let t: Vec<f64> = x.iter().map(|x| (x - 17.0) / 55.6).collect();
     add(
@@ -364,7 +400,7 @@ fn check_report(dir: &Path, dump: Option<&Path>) -> Option<(i32, String)> {
 #[test]
 fn every_figure_type_keeps_its_text_inside_and_fits_the_report() {
     let figs = all_figures();
-    assert_eq!(figs.len(), 17);
+    assert_eq!(figs.len(), 19);
     let mut bad = Vec::new();
     for (name, svg) in &figs {
         match text_overflows(svg) {
@@ -403,6 +439,10 @@ fn every_figure_type_keeps_its_text_inside_and_fits_the_report() {
     for t in ["\u{2212}180", "\u{2212}90", ">0<", ">90<", ">180<"] {
         assert!(get("analyze_plant_frf.svg").contains(t), "phase tick {t}");
     }
+    // The force span by span: a run not `ok` says so, no trace says there is no uplift.
+    assert!(get("run_spans_untraced_contact_loss.svg").contains("σ (run contact-loss)"));
+    assert!(get("run_spans_untraced_contact_loss.svg").contains("no trace recorded"));
+    assert!(get("run_spans.svg").contains(">uplift as the pantograph passes</text>"));
     // Force against position: supports, joints, window.
     assert!(get("plot_traces_position.svg").contains(">busbar joint</text>"));
     assert!(get("beyond_traces_20_20.svg").contains(">outside the statistics window</text>"));

@@ -2,7 +2,7 @@
 //!
 //! `pcsim reproduce --quick` (results.csv, claims.json, report.md with its wall times blanked),
 //! the default `pcsim sweep` (results.csv) and the default `pcsim run` (trace.csv and
-//! summary.json with its wall times blanked). A refactor keeps every hash; a change that moves
+//! summary.json with its wall times blanked, spans.csv). A refactor keeps every hash; a change that moves
 //! results on purpose updates them in the same commit and says why and by how much. Run with
 //! `PCSIM_PRINT_HASHES=1 cargo test --release -p pcsim --test regression_anchor -- --nocapture`
 //! to print the current hashes.
@@ -18,6 +18,7 @@ const EXPECTED: &[(&str, u64)] = &[
     ("sweep/results.csv", 0xd9f5729e0e4410b4),
     ("run/trace.csv", 0xf656b6f2125bc626),
     ("run/summary.json", 0xa46475a549c93603),
+    ("run/spans.csv", 0xc8c7c6a859d13c0a),
 ];
 
 fn fnv1a(bytes: &[u8]) -> u64 {
