@@ -7,7 +7,9 @@
 //! every support that does not give its own.
 
 use crate::scenario::ScenarioError;
-use pcs_model::catenary::line::{Entry, JointSpec, LineError, LineLayout, SupportSpec};
+use pcs_model::catenary::line::{
+    Entry, ExpansionJointSpec, JointSpec, LineError, LineLayout, SupportSpec,
+};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -64,6 +66,29 @@ pub struct ProfileEntry {
     pub height_mm: f64,
 }
 
+/// An expansion joint as written (absent values: the defaults of [`LineFile::layout`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExpansionEntry {
+    /// Where it was written.
+    pub origin: Origin,
+    /// Position, m.
+    pub x_m: f64,
+    /// Vertical stiffness between the rail ends, N/m.
+    pub vertical_stiffness_n_per_m: Option<f64>,
+    /// Rotational stiffness between the rail ends, N m/rad.
+    pub rotational_stiffness_n_m_per_rad: Option<f64>,
+    /// Mass, kg.
+    pub mass_kg: Option<f64>,
+}
+
+/// Default vertical stiffness of an expansion joint, N/m: rigid against the rest of the loop
+/// (a support's k_eq is of order 1e5–1e7 N/m, the contact's 5e4 N/m).
+pub const EXPANSION_VERTICAL_N_PER_M: f64 = 1.0e9;
+
+/// Default flexibility length of an expansion joint, m: its rotational stiffness is the rail's
+/// EI over this length (the joint bends like this much of the rail).
+pub const EXPANSION_FLEX_LENGTH_M: f64 = 1.0;
+
 /// A read line file.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LineFile {
@@ -75,6 +100,8 @@ pub struct LineFile {
     pub joints: Vec<JointEntry>,
     /// Profile points in file order.
     pub profile: Vec<ProfileEntry>,
+    /// Expansion joints in file order.
+    pub expansion_joints: Vec<ExpansionEntry>,
 }
 
 #[derive(Deserialize)]
@@ -94,6 +121,17 @@ struct Doc {
     joints: Vec<toml::Spanned<JointRow>>,
     #[serde(default)]
     profile: Vec<toml::Spanned<ProfileRow>>,
+    #[serde(default)]
+    expansion_joints: Vec<toml::Spanned<ExpansionRow>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ExpansionRow {
+    x_m: f64,
+    vertical_stiffness_n_per_m: Option<f64>,
+    rotational_stiffness_n_m_per_rad: Option<f64>,
+    mass_kg: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -283,6 +321,20 @@ impl LineFile {
                 })
                 .collect();
         }
+        let expansion_joints = doc
+            .expansion_joints
+            .iter()
+            .map(|s| {
+                let r = s.get_ref();
+                ExpansionEntry {
+                    origin: at(s.span()),
+                    x_m: r.x_m,
+                    vertical_stiffness_n_per_m: r.vertical_stiffness_n_per_m,
+                    rotational_stiffness_n_m_per_rad: r.rotational_stiffness_n_m_per_rad,
+                    mass_kg: r.mass_kg,
+                }
+            })
+            .collect();
         if supports.is_empty() {
             return Err(err(
                 path,
@@ -295,12 +347,36 @@ impl LineFile {
             supports,
             joints,
             profile,
+            expansion_joints,
         })
     }
 
-    /// The layout of the line (SI), with the scenario's values for what an entry leaves out.
-    pub fn layout(&self, k_eq_n_per_m: f64, m_eq_kg: f64, joint_mass_kg: f64) -> LineLayout {
+    /// The layout of the line (SI), with the scenario's values for what an entry leaves out:
+    /// a support's stiffness and mass, a joint's mass, and an expansion joint's vertical
+    /// stiffness [`EXPANSION_VERTICAL_N_PER_M`], rotational stiffness `ei_n_m2 /`
+    /// [`EXPANSION_FLEX_LENGTH_M`] and mass `joint_mass_kg`.
+    pub fn layout(
+        &self,
+        k_eq_n_per_m: f64,
+        m_eq_kg: f64,
+        joint_mass_kg: f64,
+        ei_n_m2: f64,
+    ) -> LineLayout {
         LineLayout {
+            expansion_joints: self
+                .expansion_joints
+                .iter()
+                .map(|e| ExpansionJointSpec {
+                    x_m: e.x_m,
+                    vertical_n_per_m: e
+                        .vertical_stiffness_n_per_m
+                        .unwrap_or(EXPANSION_VERTICAL_N_PER_M),
+                    rotational_n_m_per_rad: e
+                        .rotational_stiffness_n_m_per_rad
+                        .unwrap_or(ei_n_m2 / EXPANSION_FLEX_LENGTH_M),
+                    mass_kg: e.mass_kg.unwrap_or(joint_mass_kg),
+                })
+                .collect(),
             supports: self
                 .supports
                 .iter()
@@ -336,6 +412,7 @@ impl LineFile {
             Entry::Support(i) => self.supports.get(i).map(|e| &e.origin),
             Entry::Joint(i) => self.joints.get(i).map(|e| &e.origin),
             Entry::Profile(i) => self.profile.get(i).map(|e| &e.origin),
+            Entry::ExpansionJoint(i) => self.expansion_joints.get(i).map(|e| &e.origin),
         }
     }
 
@@ -465,7 +542,7 @@ mod tests {
         assert_eq!(f.supports[1].origin.line, 6);
         assert_eq!(f.supports[1].k_eq_n_per_m, Some(1e5));
         assert_eq!(f.joints[0].origin.line, 10);
-        let l = f.layout(6e5, 7.0, 2.0);
+        let l = f.layout(6e5, 7.0, 2.0, 2.7e5);
         assert_eq!(l.supports[0].k_n_per_m, 6e5);
         assert_eq!(l.joints[0].mass_kg, 2.0);
         assert!((l.joints[0].step_m - 1.5e-3).abs() < 1e-18);

@@ -1313,7 +1313,7 @@ impl Scenario {
     pub fn line_layout(&self) -> Option<LineLayout> {
         let f = self.line_file()?;
         let v = self.catenary_values();
-        Some(f.layout(v.k_eq_n_per_m, v.m_eq_kg, v.joint_mass_kg))
+        Some(f.layout(v.k_eq_n_per_m, v.m_eq_kg, v.joint_mass_kg, v.ei_n_m2))
     }
 
     /// The positions of the supports, m (index k = support k, 0 and N the ends).

@@ -241,7 +241,7 @@ fn valid_value(g: &mut Gen, kind: Kind) -> String {
 type Entries = Vec<(String, String)>;
 
 /// A small valid line file (2 to 6 spans of 0.9 to 1.1 × `span`, a joint or two, sometimes with
-/// a step, a kink or a measured profile) written to the test's temporary directory and named
+/// a step, a kink, an expansion joint or a measured profile) written to the test's temporary directory and named
 /// by `catenary.line_file`; the keys it replaces are removed and the window keys fitted to it.
 /// The file's name is its content's hash, so concurrent cases never write one file twice
 /// with different content.
@@ -270,6 +270,19 @@ fn line_file_entries(g: &mut Gen, e: &mut Entries, span: f64) {
         }
         if g.chance(0.3) {
             t += &format!("kink_mrad = {}\n", float(g.range(-2.0, 2.0)));
+        }
+    }
+    if g.chance(0.2) {
+        let k = n - 1;
+        t += &format!(
+            "\n[[expansion_joints]]\nx_m = {}\n",
+            float(x[k] + 0.3 * (x[k + 1] - x[k]))
+        );
+        if g.chance(0.5) {
+            t += &format!(
+                "rotational_stiffness_n_m_per_rad = {}\n",
+                float(g.range(0.0, 1.0e6))
+            );
         }
     }
     if g.chance(0.3) {

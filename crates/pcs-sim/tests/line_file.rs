@@ -408,6 +408,7 @@ fn the_documented_example_runs() {
     let s = Scenario::load(&scen).unwrap();
     let f = s.line_file().unwrap();
     assert!(f.supports.len() > 20 && !f.joints.is_empty() && !f.profile.is_empty());
+    assert_eq!(f.expansion_joints.len(), 1);
     let layout = s.line_layout().unwrap();
     let sp = layout.spacing();
     let lens: Vec<f64> = (0..sp.spans()).map(|k| sp.len(k)).collect();
@@ -421,5 +422,54 @@ fn the_documented_example_runs() {
         "example line: σ = {:.3} N over {} spans",
         r.stats.std_n,
         sp.spans()
+    );
+}
+
+/// An expansion joint with stiff springs is the continuous line (σ within 1e-4); with the
+/// default springs the run goes through and differs; one next to a support is refused.
+#[test]
+fn expansion_joints_run_and_stiff_ones_are_the_continuous_line() {
+    let d = dir("expansion");
+    let keys = with(SHORT, &[]).unwrap();
+    let base = spelled_out(&keys);
+    let stiff = format!(
+        "{base}\n[[expansion_joints]]\nx_m = 90.0\nvertical_stiffness_n_per_m = 1e12\nrotational_stiffness_n_m_per_rad = 1e12\nmass_kg = 0.0\n"
+    );
+    let p = write(&d, "stiff.toml", &stiff);
+    let a = run(&with(SHORT, &[("catenary.line_file", &p)]).unwrap());
+    let k = run(&keys);
+    let rel = (a.stats.std_n - k.stats.std_n).abs() / k.stats.std_n;
+    println!(
+        "stiff expansion joint: σ {:.5} N, continuous {:.5} N, relative {rel:.2e}",
+        a.stats.std_n, k.stats.std_n
+    );
+    assert!(rel < 1e-4, "{rel}");
+    let p = write(
+        &d,
+        "default.toml",
+        &format!("{base}\n[[expansion_joints]]\nx_m = 90.0\n"),
+    );
+    let s = with(SHORT, &[("catenary.line_file", &p)]).unwrap();
+    let e = &s.line_layout().unwrap().expansion_joints[0];
+    assert_eq!(e.vertical_n_per_m, 1.0e9);
+    assert_eq!(e.rotational_n_m_per_rad, 2.7e5);
+    assert_eq!(e.mass_kg, 2.84);
+    let b = run(&s);
+    println!(
+        "default expansion joint at 90 m: σ {:.5} N (continuous {:.5} N)",
+        b.stats.std_n, k.stats.std_n
+    );
+    assert!(b.failure.is_none() && b.stats.std_n != k.stats.std_n);
+    let p = write(
+        &d,
+        "bad.toml",
+        &format!("{base}\n[[expansion_joints]]\nx_m = 85.3\n"),
+    );
+    let e = with(SHORT, &[("catenary.line_file", &p)])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("`expansion_joints[0].x_m` = 85.3") && e.contains("from the supports"),
+        "{e}"
     );
 }

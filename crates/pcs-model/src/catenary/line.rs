@@ -36,6 +36,21 @@ pub struct JointSpec {
     pub kink_rad: f64,
 }
 
+/// An expansion joint between two anchor sections, inside the one beam: the two rail ends are
+/// two nodes at the same position, joined by a vertical spring and a rotational spring, with the
+/// joint's mass shared equally between them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExpansionJointSpec {
+    /// Position along the line, m (inside a span, away from supports and busbar joints).
+    pub x_m: f64,
+    /// Vertical stiffness between the two rail ends, N/m.
+    pub vertical_n_per_m: f64,
+    /// Rotational stiffness between the two rail ends, N m/rad (0: a hinge).
+    pub rotational_n_m_per_rad: f64,
+    /// Mass of the joint, kg (half on each rail end).
+    pub mass_kg: f64,
+}
+
 /// The general description of a line (SI).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct LineLayout {
@@ -46,6 +61,8 @@ pub struct LineLayout {
     /// Measured wire-height profile (position m, height m), ascending, linearly interpolated;
     /// empty for none. Zero outside its range.
     pub profile: Vec<(f64, f64)>,
+    /// Expansion joints between anchor sections, in ascending order.
+    pub expansion_joints: Vec<ExpansionJointSpec>,
 }
 
 /// Shortest and longest span, m.
@@ -92,6 +109,7 @@ impl LineLayout {
             supports,
             joints,
             profile: Vec::new(),
+            expansion_joints: Vec::new(),
         }
     }
 
@@ -192,6 +210,49 @@ impl LineLayout {
             in_range(e, "step_mm", j.step_m * 1e3, -100.0, 100.0)?;
             in_range(e, "kink_mrad", j.kink_rad * 1e3, -100.0, 100.0)?;
         }
+        let mut prev: Option<f64> = None;
+        for (i, e) in self.expansion_joints.iter().enumerate() {
+            let en = Entry::ExpansionJoint(i);
+            if !(e.x_m > 0.0 && e.x_m < len) {
+                return Err(LineError::new(
+                    en,
+                    "x_m",
+                    e.x_m,
+                    format!("must be strictly inside the line, in (0, {len}) m"),
+                ));
+            }
+            let k = sp.locate(e.x_m);
+            let h = sp.len(k) / elements_per_span.max(1) as f64;
+            let near_support = (e.x_m - sp.start(k)).min(sp.start(k + 1) - e.x_m) < h;
+            let near_joint = self.joints.iter().any(|j| (j.x_m - e.x_m).abs() < h);
+            let near_other = prev.is_some_and(|p| !(e.x_m - p >= h));
+            if near_support || near_joint || near_other {
+                return Err(LineError::new(
+                    en,
+                    "x_m",
+                    e.x_m,
+                    format!(
+                        "an expansion joint must lie at least one beam element ({h:.4} m) from the supports, the busbar joints and the expansion joint before it (in ascending order)"
+                    ),
+                ));
+            }
+            prev = Some(e.x_m);
+            in_range(
+                en,
+                "vertical_stiffness_n_per_m",
+                e.vertical_n_per_m,
+                1.0,
+                1.0e13,
+            )?;
+            in_range(
+                en,
+                "rotational_stiffness_n_m_per_rad",
+                e.rotational_n_m_per_rad,
+                0.0,
+                1.0e13,
+            )?;
+            in_range(en, "mass_kg", e.mass_kg, 0.0, 1.0e4)?;
+        }
         if self.profile.len() == 1 {
             return Err(LineError::new(
                 Entry::Line,
@@ -238,6 +299,8 @@ pub enum Entry {
     Joint(usize),
     /// Point i of the measured profile (from 0).
     Profile(usize),
+    /// Expansion joint i (from 0).
+    ExpansionJoint(usize),
 }
 
 impl std::fmt::Display for Entry {
@@ -247,6 +310,7 @@ impl std::fmt::Display for Entry {
             Entry::Support(i) => write!(f, "supports[{i}]"),
             Entry::Joint(i) => write!(f, "joints[{i}]"),
             Entry::Profile(i) => write!(f, "profile[{i}]"),
+            Entry::ExpansionJoint(i) => write!(f, "expansion_joints[{i}]"),
         }
     }
 }

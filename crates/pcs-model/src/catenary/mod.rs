@@ -256,6 +256,9 @@ pub struct Mesh {
     pub support_nodes: Vec<usize>,
     /// Node index of each busbar joint.
     pub joint_nodes: Vec<usize>,
+    /// The two nodes (left rail end, right rail end; at the same position) of each expansion
+    /// joint. No beam element joins them: the zero-length element between them is skipped.
+    pub expansion_nodes: Vec<(usize, usize)>,
 }
 
 /// Degree-of-freedom numbering: per node (w, θ); w is removed at the pinned ends.
@@ -273,11 +276,13 @@ impl Mesh {
         build_mesh(params, &params.layout())
     }
 
-    /// Length of the shortest element, m.
+    /// Length of the shortest element, m (the zero length between the two rail ends of an
+    /// expansion joint is not an element).
     pub fn shortest_element_m(&self) -> f64 {
         self.x
             .windows(2)
             .map(|w| w[1] - w[0])
+            .filter(|&h| h > 0.0)
             .fold(f64::INFINITY, f64::min)
     }
 }
@@ -306,7 +311,38 @@ fn build_mesh(p: &CatenaryParams, layout: &LineLayout) -> Mesh {
             x.push(xj);
         }
     }
+    // Expansion joints: a second node at the joint's position (the grid node if one is closer
+    // than h/20, else two new nodes there).
+    let mut expansion_x = Vec::new();
+    for e in &layout.expansion_joints {
+        let h = sp.len(sp.locate(e.x_m)) / eps as f64;
+        let nearest = x
+            .iter()
+            .copied()
+            .min_by(|a, b| {
+                (a - e.x_m)
+                    .abs()
+                    .partial_cmp(&(b - e.x_m).abs())
+                    .expect("finite")
+            })
+            .unwrap_or(e.x_m);
+        let at = if (nearest - e.x_m).abs() <= h / 20.0 {
+            nearest
+        } else {
+            x.push(e.x_m);
+            e.x_m
+        };
+        x.push(at);
+        expansion_x.push(at);
+    }
     x.sort_by(|a, b| a.partial_cmp(b).expect("finite node positions"));
+    let expansion_nodes = expansion_x
+        .iter()
+        .map(|&xe| {
+            let i = x.partition_point(|&xn| xn < xe);
+            (i, i + 1)
+        })
+        .collect();
     let nearest_node = |xq: f64| -> usize {
         let i = x.partition_point(|&xn| xn < xq);
         let cands = [i.saturating_sub(1), i.min(x.len() - 1)];
@@ -328,6 +364,7 @@ fn build_mesh(p: &CatenaryParams, layout: &LineLayout) -> Mesh {
         x,
         support_nodes,
         joint_nodes,
+        expansion_nodes,
     }
 }
 
@@ -358,6 +395,10 @@ fn assemble(
     let (ei, ra) = (p.ei_n_m2, p.rho_a_kg_per_m);
     for e in 0..mesh.x.len() - 1 {
         let h = mesh.x[e + 1] - mesh.x[e];
+        if h == 0.0 {
+            // The two rail ends of an expansion joint: joined by its springs below.
+            continue;
+        }
         let idx = [
             dofs.w[e],
             Some(dofs.th[e]),
@@ -402,7 +443,143 @@ fn assemble(
             m.add(i, i, j.mass_kg);
         }
     }
+    for (&(a, b), e) in mesh.expansion_nodes.iter().zip(&layout.expansion_joints) {
+        let spring = |k: &mut SymBand, i: Option<usize>, j: Option<usize>, c: f64| {
+            if let Some(i) = i {
+                k.add(i, i, c);
+            }
+            if let Some(j) = j {
+                k.add(j, j, c);
+            }
+            if let (Some(i), Some(j)) = (i, j) {
+                k.add(j.max(i), j.min(i), -c);
+            }
+        };
+        spring(&mut k, dofs.w[a], dofs.w[b], e.vertical_n_per_m);
+        spring(
+            &mut k,
+            Some(dofs.th[a]),
+            Some(dofs.th[b]),
+            e.rotational_n_m_per_rad,
+        );
+        for node in [a, b] {
+            if let Some(i) = dofs.w[node] {
+                m.add(i, i, 0.5 * e.mass_kg);
+            }
+        }
+    }
     (k, m)
+}
+
+/// The static sag at every mesh node (displacement m, slope rad) from a finite-element solve
+/// of the beam on rigid supports (their displacements removed as unknowns) under consistent
+/// element loads for the weight and point loads for the joints; the springs of the expansion
+/// joints are in it. Hermite elements are nodally exact for this load case.
+fn fe_static_sag(p: &CatenaryParams, layout: &LineLayout, mesh: &Mesh) -> (Vec<f64>, Vec<f64>) {
+    let nodes = mesh.x.len();
+    let mut is_support = vec![false; nodes];
+    for &n in &mesh.support_nodes {
+        is_support[n] = true;
+    }
+    let mut w = vec![None; nodes];
+    let mut th = vec![0; nodes];
+    let mut n = 0;
+    for i in 0..nodes {
+        if !is_support[i] {
+            w[i] = Some(n);
+            n += 1;
+        }
+        th[i] = n;
+        n += 1;
+    }
+    let dofs = Dofs { w, th, n };
+    // The supports' displacements are not unknowns here, so their springs do not enter.
+    let (k, m) = assemble(p, layout, mesh, &dofs);
+    let q = -p.rho_a_kg_per_m * GRAVITY;
+    let mut f = vec![0.0; n];
+    for e in 0..nodes - 1 {
+        let h = mesh.x[e + 1] - mesh.x[e];
+        let idx = [
+            dofs.w[e],
+            Some(dofs.th[e]),
+            dofs.w[e + 1],
+            Some(dofs.th[e + 1]),
+        ];
+        let fe = [
+            q * h / 2.0,
+            q * h * h / 12.0,
+            q * h / 2.0,
+            -q * h * h / 12.0,
+        ];
+        for a in 0..4 {
+            if let Some(i) = idx[a] {
+                f[i] += fe[a];
+            }
+        }
+    }
+    for (&node, j) in mesh.joint_nodes.iter().zip(&layout.joints) {
+        if let Some(i) = dofs.w[node] {
+            f[i] -= j.mass_kg * GRAVITY;
+        }
+    }
+    for (&(a, b), e) in mesh.expansion_nodes.iter().zip(&layout.expansion_joints) {
+        for node in [a, b] {
+            if let Some(i) = dofs.w[node] {
+                f[i] -= 0.5 * e.mass_kg * GRAVITY;
+            }
+        }
+    }
+    banded::Ldl::shifted(&k, &m, 0.0).solve(&mut f);
+    (
+        (0..nodes)
+            .map(|i| dofs.w[i].map_or(0.0, |d| f[d]))
+            .collect(),
+        (0..nodes).map(|i| f[dofs.th[i]]).collect(),
+    )
+}
+
+/// The exact static sag of the line of `params` (validated), without modes: what
+/// [`Catenary::sag`] of the built catenary is.
+pub fn static_sag(params: &CatenaryParams) -> StaticSag {
+    let layout = params.layout();
+    let spacing = layout.spacing();
+    let mesh = build_mesh(params, &layout);
+    static_sag_on(params, &layout, &spacing, &mesh)
+}
+
+fn static_sag_on(
+    params: &CatenaryParams,
+    layout: &LineLayout,
+    spacing: &Spacing,
+    mesh: &Mesh,
+) -> StaticSag {
+    let joints: Vec<(f64, f64)> = mesh
+        .joint_nodes
+        .iter()
+        .zip(&layout.joints)
+        .map(|(&n, j)| (mesh.x[n], j.mass_kg * GRAVITY))
+        .collect();
+    // The continuous beam by the three-moment equations; with expansion joints (springs
+    // inside the beam) from the nodal finite-element solution, exact within each element
+    // for the uniform load (Hermite interpolation plus the element's own load term).
+    if layout.expansion_joints.is_empty() {
+        StaticSag::on(
+            spacing,
+            params.ei_n_m2,
+            params.rho_a_kg_per_m * GRAVITY,
+            &joints,
+        )
+    } else {
+        let (w, th) = fe_static_sag(params, layout, mesh);
+        StaticSag::nodal(
+            spacing.clone(),
+            mesh.x.clone(),
+            w,
+            th,
+            params.ei_n_m2,
+            params.rho_a_kg_per_m * GRAVITY,
+        )
+    }
 }
 
 /// The immutable catenary model: mesh, modes, static sag and irregularities.
@@ -505,18 +682,7 @@ impl Catenary {
             .iter()
             .map(|&om| 0.5 * (params.rayleigh_alpha_per_s / om + params.rayleigh_beta_s * om))
             .collect();
-        let joints: Vec<(f64, f64)> = mesh
-            .joint_nodes
-            .iter()
-            .zip(&layout.joints)
-            .map(|(&n, j)| (mesh.x[n], j.mass_kg * GRAVITY))
-            .collect();
-        let sag = StaticSag::on(
-            &spacing,
-            params.ei_n_m2,
-            params.rho_a_kg_per_m * GRAVITY,
-            &joints,
-        );
+        let sag = static_sag_on(&params, &layout, &spacing, &mesh);
         let profile = WireProfile::on(
             &layout,
             params.wear_amplitude_m,
@@ -848,60 +1014,8 @@ impl Catenary {
     /// for the weight and point loads for the joints. Hermite elements are nodally exact for this
     /// load case, so it must agree with [`StaticSag`] to rounding. Returns (x, w) pairs, m.
     pub fn fe_gravity_sag(&self) -> Vec<(f64, f64)> {
-        let nodes = self.mesh.x.len();
-        let is_support: Vec<bool> = {
-            let mut v = vec![false; nodes];
-            for &n in &self.mesh.support_nodes {
-                v[n] = true;
-            }
-            v
-        };
-        let mut w = vec![None; nodes];
-        let mut th = vec![0; nodes];
-        let mut n = 0;
-        for i in 0..nodes {
-            if !is_support[i] {
-                w[i] = Some(n);
-                n += 1;
-            }
-            th[i] = n;
-            n += 1;
-        }
-        let dofs = Dofs { w, th, n };
-        // The supports' displacements are not unknowns here, so their springs do not enter.
-        let p = &self.params;
-        let (k, m) = assemble(p, &self.layout, &self.mesh, &dofs);
-        let q = -p.rho_a_kg_per_m * GRAVITY;
-        let mut f = vec![0.0; n];
-        for e in 0..nodes - 1 {
-            let h = self.mesh.x[e + 1] - self.mesh.x[e];
-            let idx = [
-                dofs.w[e],
-                Some(dofs.th[e]),
-                dofs.w[e + 1],
-                Some(dofs.th[e + 1]),
-            ];
-            let fe = [
-                q * h / 2.0,
-                q * h * h / 12.0,
-                q * h / 2.0,
-                -q * h * h / 12.0,
-            ];
-            for a in 0..4 {
-                if let Some(i) = idx[a] {
-                    f[i] += fe[a];
-                }
-            }
-        }
-        for (&node, j) in self.mesh.joint_nodes.iter().zip(&self.layout.joints) {
-            if let Some(i) = dofs.w[node] {
-                f[i] -= j.mass_kg * GRAVITY;
-            }
-        }
-        banded::Ldl::shifted(&k, &m, 0.0).solve(&mut f);
-        (0..nodes)
-            .map(|i| (self.mesh.x[i], dofs.w[i].map_or(0.0, |d| f[d])))
-            .collect()
+        let (w, _) = fe_static_sag(&self.params, &self.layout, &self.mesh);
+        self.mesh.x.iter().copied().zip(w).collect()
     }
 
     /// Independent check of the computed spectrum: how many modes have an inertia count (number
@@ -1264,5 +1378,108 @@ impl CatenaryIntegrator {
             s.coeffs = Some(Arc::clone(&self.blocks));
         }
         s.phase = Phase::Implicit(f);
+    }
+}
+
+#[cfg(test)]
+mod line_tests {
+    use super::line::ExpansionJointSpec;
+    use super::*;
+
+    fn params(line: Option<LineLayout>) -> CatenaryParams {
+        CatenaryParams {
+            spans: 6,
+            span_m: 8.5,
+            rho_a_kg_per_m: 7.1,
+            ei_n_m2: 2.7e5,
+            k_eq_n_per_m: 6.0e5,
+            m_eq_kg: 7.0,
+            joint_mass_kg: 2.84,
+            joint_spacing_m: 12.0,
+            joint_offset_m: 0.0,
+            rayleigh_alpha_per_s: 0.0125,
+            rayleigh_beta_s: 1.0e-4,
+            elements_per_span: 10,
+            modes: ModeSelection::Count(24),
+            wear_amplitude_m: 0.0,
+            wear_wavelength_m: 0.8,
+            support_height_sigma_m: 0.0,
+            irregularity_seed: 1,
+            line: line.map(Arc::new),
+        }
+    }
+
+    /// The nodal finite-element sag (used with expansion joints) is exact inside the elements:
+    /// on a continuous beam it is the three-moment solution.
+    #[test]
+    fn nodal_sag_is_the_three_moment_sag_on_a_continuous_beam() {
+        let p = params(None);
+        let layout = p.layout();
+        let mesh = build_mesh(&p, &layout);
+        let (w, th) = fe_static_sag(&p, &layout, &mesh);
+        let tm = static_sag(&p);
+        let nd = StaticSag::nodal(
+            layout.spacing(),
+            mesh.x.clone(),
+            w,
+            th,
+            p.ei_n_m2,
+            7.1 * GRAVITY,
+        );
+        let max = tm.max_sag(0.01);
+        let (mut dw, mut ds) = (0.0f64, 0.0f64);
+        for i in 0..=5100 {
+            let x = i as f64 * 0.01;
+            let (a, sa) = tm.eval(x);
+            let (b, sb) = nd.eval(x);
+            dw = dw.max((a - b).abs());
+            ds = ds.max((sa - sb).abs());
+        }
+        assert!(dw < 1e-10 * max, "height {dw} of {max}");
+        assert!(ds < 1e-8, "slope {ds}");
+    }
+
+    /// An expansion joint: stiff springs give the continuous beam (sag and frequencies); a hinge
+    /// (no rotational stiffness) carries no moment, so the curvature vanishes on both sides of
+    /// it, and sags more there.
+    #[test]
+    fn expansion_joint_springs_span_from_continuous_beam_to_hinge() {
+        let base = params(None);
+        let mut layout = (*base.layout()).clone();
+        let xe = 2.0 * 8.5 + 3.1;
+        let ej = |k_r: f64| ExpansionJointSpec {
+            x_m: xe,
+            vertical_n_per_m: 1.0e12,
+            rotational_n_m_per_rad: k_r,
+            mass_kg: 0.0,
+        };
+        layout.expansion_joints = vec![ej(1.0e12)];
+        let stiff = Catenary::try_new(params(Some(layout.clone()))).unwrap();
+        let cont = Catenary::try_new(base.clone()).unwrap();
+        let max = cont.sag().max_sag(0.01);
+        let mut worst = 0.0f64;
+        for i in 0..=510 {
+            let x = i as f64 * 0.1;
+            worst = worst.max((stiff.sag().height(x) - cont.sag().height(x)).abs());
+        }
+        assert!(worst < 1e-5 * max, "{worst} of {max}");
+        let fl = |c: &Catenary| c.frequencies_hz()[..6].to_vec();
+        for (a, b) in fl(&stiff).iter().zip(fl(&cont)) {
+            assert!((a - b).abs() < 1e-4 * b, "{a} {b}");
+        }
+        layout.expansion_joints = vec![ej(0.0)];
+        let hinge = Catenary::try_new(params(Some(layout))).unwrap();
+        let curv = |x: f64| {
+            let d = 1e-4;
+            (hinge.sag().height(x + d) - 2.0 * hinge.sag().height(x) + hinge.sag().height(x - d))
+                / (d * d)
+        };
+        let c_mid = curv(2.0 * 8.5 + 6.0).abs();
+        for x in [xe - 2e-4, xe + 2e-4] {
+            assert!(curv(x).abs() < 1e-2 * c_mid, "{} vs {c_mid}", curv(x));
+        }
+        assert!(hinge.sag().height(xe) < cont.sag().height(xe));
+        let (a, b) = hinge.mesh().expansion_nodes[0];
+        assert_eq!(hinge.mesh().x[a], hinge.mesh().x[b]);
     }
 }

@@ -20,6 +20,16 @@ pub struct StaticSag {
     moments: Vec<f64>,
     /// Joint point loads per span: (position within the span, upward force), m and N.
     joints: Vec<Vec<(f64, f64)>>,
+    /// Instead of the three-moment solution: nodal displacements and slopes of a
+    /// finite-element solution (node positions, w, θ), interpolated exactly.
+    nodal: Option<Box<Nodal>>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+struct Nodal {
+    x: Vec<f64>,
+    w: Vec<f64>,
+    th: Vec<f64>,
 }
 
 /// Simply supported span [0, l] with an upward point load `pf` at `c`: (I0_a, I0_b), the
@@ -117,7 +127,60 @@ impl StaticSag {
             p,
             moments,
             joints: per_span,
+            nodal: None,
         }
+    }
+
+    /// The sag from a finite-element solution on rigid supports: nodal displacements `w` (m)
+    /// and slopes `th` at node positions `x` (ascending; two nodes at one position are the two
+    /// ends of an expansion joint, the right one used from there on), uniform weight
+    /// `weight_per_m` (N/m, down), point loads only at nodes. Inside an element of length h the
+    /// exact deflection is the Hermite interpolation of its nodal values plus the clamped
+    /// element's own load term p u² (h − u)² / (24 EI).
+    pub fn nodal(
+        spacing: Spacing,
+        x: Vec<f64>,
+        w: Vec<f64>,
+        th: Vec<f64>,
+        ei: f64,
+        weight_per_m: f64,
+    ) -> Self {
+        StaticSag {
+            moments: vec![0.0; spacing.spans() + 1],
+            joints: vec![Vec::new(); spacing.spans()],
+            spacing,
+            ei,
+            p: -weight_per_m,
+            nodal: Some(Box::new(Nodal { x, w, th })),
+        }
+    }
+
+    fn eval_nodal<const SLOPE: bool>(&self, nd: &Nodal, x: f64) -> (f64, f64) {
+        let n = nd.x.len();
+        let e = nd.x.partition_point(|&xn| xn <= x).clamp(1, n - 1) - 1;
+        let (x0, x1) = (nd.x[e], nd.x[e + 1]);
+        let h = x1 - x0;
+        if h <= 0.0 {
+            return (nd.w[e + 1], if SLOPE { nd.th[e + 1] } else { 0.0 });
+        }
+        let u = (x - x0).clamp(0.0, h);
+        let t = u / h;
+        let (t2, t3) = (t * t, t * t * t);
+        let ei = self.ei;
+        let mut w = (1.0 - 3.0 * t2 + 2.0 * t3) * nd.w[e]
+            + h * (t - 2.0 * t2 + t3) * nd.th[e]
+            + (3.0 * t2 - 2.0 * t3) * nd.w[e + 1]
+            + h * (t3 - t2) * nd.th[e + 1];
+        w += self.p * u * u * (h - u) * (h - u) / (24.0 * ei);
+        let mut s = 0.0;
+        if SLOPE {
+            s = (-6.0 * t + 6.0 * t2) / h * nd.w[e]
+                + (1.0 - 4.0 * t + 3.0 * t2) * nd.th[e]
+                + (6.0 * t - 6.0 * t2) / h * nd.w[e + 1]
+                + (3.0 * t2 - 2.0 * t) * nd.th[e + 1];
+            s += self.p * u * (h - u) * (h - 2.0 * u) / (12.0 * ei);
+        }
+        (w, s)
     }
 
     /// The bending moment EI w'' at each support (N + 1 values, zero at the ends), N m.
@@ -139,6 +202,9 @@ impl StaticSag {
     /// so the height is the same either way.
     #[inline(always)]
     fn eval_parts<const SLOPE: bool>(&self, x: f64) -> (f64, f64) {
+        if let Some(nd) = &self.nodal {
+            return self.eval_nodal::<SLOPE>(nd, x);
+        }
         let i = self.spacing.locate(x);
         let l = self.spacing.len(i);
         let u = (x - self.spacing.start(i)).clamp(0.0, l);

@@ -354,15 +354,7 @@ impl Scenario {
                 }));
             }
         }
-        let mesh = pcs_model::catenary::Mesh::of(&crate::build::catenary_params(self));
-        let joints: Vec<(f64, f64)> = mesh
-            .joint_nodes
-            .iter()
-            .zip(&layout.joints)
-            .map(|(&n, j)| (mesh.x[n], j.mass_kg * g))
-            .collect();
-        let sag =
-            pcs_model::catenary::sag::StaticSag::on(&sp, v.ei_n_m2, v.rho_a_kg_per_m * g, &joints);
+        let sag = pcs_model::catenary::static_sag(&crate::build::catenary_params(self));
         let shortest = (0..sp.spans())
             .map(|k| sp.len(k))
             .fold(f64::INFINITY, f64::min);
