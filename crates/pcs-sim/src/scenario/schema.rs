@@ -360,7 +360,8 @@ pub const SECTIONS: &[(&str, &str)] = &[
     (
         "stats",
         "EN 50317 statistics over the window [skip_start_spans × span, (spans − skip_end_spans) × \
-         span] of the line (cut to the part after train.start_m).",
+         span] of the line (cut to the part after train.start_m); with catenary.line_file, from \
+         support skip_start_spans to support spans − skip_end_spans.",
     ),
     (
         "control",
