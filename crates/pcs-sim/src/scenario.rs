@@ -1281,19 +1281,35 @@ impl Scenario {
     }
 
     /// Reads `catenary.line_file` (unless already read from that path) and sets
-    /// `catenary.spans` to its span count; without a line file, forgets any line read before.
+    /// `catenary.spans` to its span count (a count other than the default given beside a line
+    /// read for the first time is refused); without a line file, forgets any line read before.
     pub fn load_line(&mut self) -> Result<(), ScenarioError> {
         let c = &mut self.catenary;
         if c.line_file.is_empty() {
             c.line = LineSlot(None);
             return Ok(());
         }
+        let first = c.line.0.is_none();
         let fresh = c.line.0.as_ref().is_some_and(|l| l.path == c.line_file);
         if !fresh {
             c.line = LineSlot(Some(Arc::new(LineFile::read(&c.line_file)?)));
         }
         if let Some(f) = &c.line.0 {
-            c.spans = u32::try_from(f.supports.len().saturating_sub(1)).unwrap_or(u32::MAX);
+            let n = u32::try_from(f.supports.len().saturating_sub(1)).unwrap_or(u32::MAX);
+            // A span count given beside a line file (other than the default, which cannot be
+            // told from an absent key) contradicts it.
+            if first && c.spans != DEFAULT_SPANS && c.spans != n {
+                return Err(ScenarioError::field(
+                    "catenary.spans",
+                    c.spans,
+                    format!(
+                        "the line file {:?} has {n} spans: with catenary.line_file the span \
+                         count comes from the file, leave catenary.spans out",
+                        c.line_file
+                    ),
+                ));
+            }
+            c.spans = n;
         }
         Ok(())
     }

@@ -241,7 +241,7 @@ fn a_measured_sine_profile_equals_the_wear_key() {
 /// The error of a scenario with the line file `text` (written as `line.toml` in `d`).
 fn error_of(d: &std::path::Path, text: &str) -> String {
     let path = write(d, "line.toml", text);
-    with(SHORT, &[("catenary.line_file", &path)])
+    with(&SHORT[1..], &[("catenary.line_file", &path)])
         .unwrap_err()
         .to_string()
 }
@@ -264,7 +264,7 @@ fn bad_line_files_are_refused_naming_the_file_line_field_value_and_range() {
     };
     // Missing file.
     let missing = d.join("none.toml").to_string_lossy().into_owned();
-    let e = with(SHORT, &[("catenary.line_file", &missing)])
+    let e = with(&SHORT[1..], &[("catenary.line_file", &missing)])
         .unwrap_err()
         .to_string();
     check(&e, &[&missing, "catenary.line_file", "cannot read it"]);
@@ -398,6 +398,16 @@ fn bad_line_files_are_refused_naming_the_file_line_field_value_and_range() {
         &e.to_string(),
         &["catenary.span_m", "is not used with catenary.line_file"],
     );
+    let e = Scenario::from_toml_with_overrides(
+        None,
+        &[
+            ("catenary.line_file", path.as_str()),
+            ("catenary.spans", "30"),
+        ],
+    )
+    .unwrap_err();
+    assert_eq!(e.key(), Some("catenary.spans"));
+    check(&e.to_string(), &["has 5 spans", "leave catenary.spans out"]);
 }
 
 /// The example of docs/lines.md reads, builds and runs.

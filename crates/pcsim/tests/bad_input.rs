@@ -148,7 +148,17 @@ fn a_valid_small_run_writes_its_files_without_nan() {
         .output()
         .expect("pcsim runs");
     assert_eq!(status.status.code(), Some(0), "{status:?}");
-    assert_eq!(files_in(&out), vec!["summary.json", "trace.csv"]);
+    assert_eq!(
+        files_in(&out),
+        vec!["spans.csv", "spans.svg", "summary.json", "trace.csv"]
+    );
+    // spans.csv has NaN only where the pantograph did not run (before train.start_m): no
+    // samples.
+    let spans = std::fs::read_to_string(out.join("spans.csv")).unwrap();
+    for l in spans.lines().skip(1) {
+        let c: Vec<&str> = l.split(',').collect();
+        assert_eq!(c[4] == "0", l.contains("NaN"), "{l}");
+    }
     for f in ["summary.json", "trace.csv"] {
         let text = std::fs::read_to_string(out.join(f)).unwrap();
         assert!(

@@ -221,7 +221,14 @@ fn npz_and_mat_hold_the_csv_and_the_summary() {
     assert_eq!(r.code, 0, "{}", r.stderr);
     assert_eq!(
         files(&out),
-        ["summary.json", "trace.csv", "trace.mat", "trace.npz"]
+        [
+            "spans.csv",
+            "spans.svg",
+            "summary.json",
+            "trace.csv",
+            "trace.mat",
+            "trace.npz"
+        ]
     );
     let s = summary(&out);
     assert_eq!(
@@ -382,9 +389,27 @@ fn no_trace_writes_the_summary_only_and_removes_stale_traces() {
     let out = d.join("out");
     assert_eq!(run_into(&out, &["--trace", "csv,npz"]).code, 0);
     let with = summary(&out);
+    let spans_with = std::fs::read_to_string(out.join("spans.csv")).unwrap();
     let r = run_into(&out, &["--trace", "none"]);
     assert_eq!(r.code, 0, "{}", r.stderr);
-    assert_eq!(files(&out), ["summary.json"]);
+    assert_eq!(files(&out), ["spans.csv", "spans.svg", "summary.json"]);
+    // The force span by span is the same without a trace; only the uplift (read from the
+    // trace's wire height) is missing.
+    let spans_without = std::fs::read_to_string(out.join("spans.csv")).unwrap();
+    let cut = |t: &str| -> Vec<String> {
+        t.lines()
+            .map(|l| l.rsplit_once(',').unwrap().0.to_string())
+            .collect()
+    };
+    assert_eq!(cut(&spans_with), cut(&spans_without));
+    assert!(spans_without.lines().skip(1).all(|l| l.ends_with(",NaN")));
+    assert!(spans_with
+        .lines()
+        .skip(1)
+        .any(|l| !l.ends_with(",NaN") && l.contains(",1,")));
+    assert!(std::fs::read_to_string(out.join("spans.svg"))
+        .unwrap()
+        .contains("no trace recorded"));
     assert!(r.stderr.contains("removed") && r.stderr.contains("trace.csv"));
     let without = summary(&out);
     assert_eq!(

@@ -78,7 +78,11 @@ fn check_trace(trace: &str) -> (usize, f64) {
 }
 
 fn no_temporaries(files: &[String]) {
-    assert_eq!(files, ["summary.json", "trace.csv"], "{files:?}");
+    assert_eq!(
+        files,
+        ["spans.csv", "spans.svg", "summary.json", "trace.csv"],
+        "{files:?}"
+    );
 }
 
 #[test]
