@@ -193,7 +193,14 @@ impl LineFile {
     pub fn parse(text: &str, path: &str, dir: &Path) -> Result<LineFile, ScenarioError> {
         let doc: Doc = toml::from_str(text).map_err(|e| {
             let line = e.span().map(|s| line_of(text, s.start));
-            err(path, line, e.message().trim_end().to_string())
+            // serde names Rust types; say what to write instead.
+            let msg = e
+                .message()
+                .trim_end()
+                .replace("expected f64", "expected a number")
+                .replace("expected i64", "expected an integer")
+                .replace("expected a string", "expected a text in quotes");
+            err(path, line, msg)
         })?;
         if let Some(f) = &doc.format {
             if *f.get_ref() != FORMAT {
@@ -543,6 +550,19 @@ mod tests {
         assert_eq!(f.supports[1].k_eq_n_per_m, Some(1e5));
         assert_eq!(f.joints[0].origin.line, 10);
         let l = f.layout(6e5, 7.0, 2.0, 2.7e5);
+        let e = LineFile::parse("format = 1.5\n", "l.toml", Path::new("")).unwrap_err();
+        let m = e.to_string();
+        assert!(
+            m.contains("line 1") && m.contains("expected an integer"),
+            "{m}"
+        );
+        let e = LineFile::parse("[[supports]]\nx_m = \"a\"\n", "l.toml", Path::new(""))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("line 2") && e.contains("expected a number"),
+            "{e}"
+        );
         assert_eq!(l.supports[0].k_n_per_m, 6e5);
         assert_eq!(l.joints[0].mass_kg, 2.0);
         assert!((l.joints[0].step_m - 1.5e-3).abs() < 1e-18);
