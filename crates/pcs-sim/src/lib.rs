@@ -18,6 +18,7 @@ pub mod grid;
 pub mod heldout;
 pub mod identify;
 pub mod learn;
+pub mod line_file;
 pub mod metrics;
 pub mod readings;
 pub mod run;

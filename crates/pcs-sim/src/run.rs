@@ -8,6 +8,7 @@ use crate::verdict::{self, Assessment, Limits, Verdict};
 use crate::SimError;
 use pcs_control::repetitive::ResponsePoint;
 use pcs_control::{ControlInput, Controller};
+use pcs_model::catenary::line::Spacing;
 use pcs_model::catenary::Catenary;
 use pcs_model::plant::{Plant, PlantState};
 use std::borrow::Borrow;
@@ -100,6 +101,10 @@ pub struct RunOutput {
     /// them (no trips when the maps were read from `control.ilc.maps_csv` or handed in);
     /// `None` for the other controllers. `pcsim run` writes the maps as `line_maps.csv`.
     pub learned: Option<Arc<crate::learn::LearnedMaps>>,
+    /// The contact force over each span of the line ([`metrics::SpanStats`]), computed after
+    /// the run from the low-passed force at every step; the uplift at the supports only with
+    /// [`Recording::Full`] (from the trace's wire height, NaN otherwise).
+    pub spans: Vec<metrics::SpanStats>,
 }
 
 /// Statistics of the *measured* contact force of a run: the delayed, noisy signal the controller
@@ -491,7 +496,8 @@ pub struct RunRecorder {
     uplift: bool,
     every: u64,
     window: (f64, f64),
-    span_m: f64,
+    /// The supports of the line.
+    spacing: Spacing,
     dt_s: f64,
     /// The measured force at each controller sample (target added back) and the step at which
     /// it was measured (`τs` before the sample), for [`MeasuredStats`].
@@ -556,7 +562,7 @@ impl RunRecorder {
             uplift: recording != Recording::NoUplift,
             every,
             window: s.stats_window_m(),
-            span_m: plant.catenary().params().span_m,
+            spacing: plant.catenary().spacing().clone(),
             dt_s: plant.params().dt_s,
             meas_force: Vec::with_capacity(steps as usize / sps + 2),
             meas_at: Vec::with_capacity(steps as usize / sps + 2),
@@ -659,6 +665,24 @@ impl RunRecorder {
                 },
             ),
         };
+        let cat = plant.catenary();
+        let supports = cat.spacing().positions();
+        let mut spans = metrics::span_stats(&supports, &position, &filtered, (w0, w1));
+        if full {
+            let e = every as usize;
+            // The wire's dynamic height at the contact point at each recorded row.
+            let dynamic: Vec<f64> = position
+                .iter()
+                .step_by(e)
+                .zip(&tr.wire_displacement_m)
+                .map(|(&x, &w)| w - cat.static_height(x).0)
+                .collect();
+            let rows: Vec<f64> = position.iter().step_by(e).copied().collect();
+            let up = metrics::passing_uplift_mm(&supports, &rows, &dynamic);
+            for (sp, u) in spans.iter_mut().zip(up) {
+                sp.uplift_mm = u;
+            }
+        }
         if full {
             let e = every as usize;
             tr.position_m = position.iter().step_by(e).copied().collect();
@@ -677,7 +701,6 @@ impl RunRecorder {
             torque_sq = f64::NAN;
             torque_max = f64::NAN;
         }
-        let cat = plant.catenary();
         Ok(RunOutput {
             trace: tr,
             stats,
@@ -697,6 +720,7 @@ impl RunRecorder {
             failure,
             measured,
             learned: None,
+            spans,
         })
     }
 }
@@ -767,8 +791,17 @@ impl Observer for RunRecorder {
         let (w0, w1) = self.window;
         if x >= w0 && x < w1 && self.uplift {
             let cat = plant.catenary();
-            let span = self.span_m;
-            let r = x.rem_euclid(span);
+            // Distance from the support behind (r), span length, index of the support behind.
+            let (r, span, behind) = match &self.spacing {
+                Spacing::Uniform { span, .. } => {
+                    let span = *span;
+                    (x.rem_euclid(span), span, (x / span).floor() as usize)
+                }
+                Spacing::Positions(p) => {
+                    let k = self.spacing.locate(x);
+                    (x - p[k], p[k + 1] - p[k], k)
+                }
+            };
             let dx = plant.speed_at(state.time_s) * self.dt_s;
             // At the support the pantograph is passing: the wire's dynamic height at the
             // contact point (with the static correction of the truncated modes).
@@ -781,7 +814,6 @@ impl Observer for RunRecorder {
             // peaks before or after the passage is seen too.
             if k % UPLIFT_EVERY == 0 {
                 let supports = &cat.mesh().support_nodes;
-                let behind = (x / span).floor() as usize;
                 for ks in [behind, behind + 1] {
                     if ks >= 1 && ks + 1 < supports.len() {
                         let up = cat.node_displacement(&state.catenary, supports[ks]);

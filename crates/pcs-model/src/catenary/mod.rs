@@ -29,6 +29,7 @@
 pub mod banded;
 pub mod floor;
 mod kernel;
+pub mod line;
 pub mod profile;
 pub mod sag;
 
@@ -36,6 +37,7 @@ use crate::contact::Affine;
 use crate::lti::{Dense, Discretised};
 use crate::{check_non_negative, check_positive, ModelError, GRAVITY};
 use banded::{lowest_eigenpairs_rows, SymBand};
+use line::{LineLayout, Spacing};
 use profile::WireProfile;
 use sag::StaticSag;
 use std::sync::Arc;
@@ -86,15 +88,62 @@ pub struct CatenaryParams {
     pub support_height_sigma_m: f64,
     /// Seed of the support-height errors.
     pub irregularity_seed: u64,
+    /// A general line (supports at their own positions with their own values, joints with
+    /// their own masses, steps and kinks, a measured profile); `None` for the uniform line of
+    /// `spans`, `span_m`, `k_eq_n_per_m`, `m_eq_kg` and the joint fields. With a line, `spans`
+    /// must be its span count, and those fields are not used.
+    pub line: Option<Arc<LineLayout>>,
 }
 
 impl CatenaryParams {
     /// Total length N·s, m.
     pub fn length_m(&self) -> f64 {
-        self.spans as f64 * self.span_m
+        match &self.line {
+            Some(l) => l.length_m(),
+            None => self.spans as f64 * self.span_m,
+        }
+    }
+
+    /// The layout the beam is built from: the general line, or the uniform one of the span and
+    /// joint fields ([`LineLayout::uniform`]). Call on validated parameters (a zero joint
+    /// spacing with a joint mass would not end).
+    pub fn layout(&self) -> Arc<LineLayout> {
+        match &self.line {
+            Some(l) => Arc::clone(l),
+            None => Arc::new(LineLayout::uniform(
+                self.spans,
+                self.span_m,
+                self.k_eq_n_per_m,
+                self.m_eq_kg,
+                self.joint_mass_kg,
+                self.joint_spacing_m,
+                self.joint_offset_m,
+            )),
+        }
     }
 
     fn validate(&self) -> Result<(), ModelError> {
+        if let Some(l) = &self.line {
+            if self.elements_per_span < 2 || self.elements_per_span > 64 {
+                return Err(ModelError::out_of_range(
+                    "solver.elements_per_span",
+                    self.elements_per_span,
+                    "must be an integer in 2..=64",
+                ));
+            }
+            l.validate(self.elements_per_span)?;
+            if self.spans != l.spans() {
+                return Err(ModelError::out_of_range(
+                    "catenary.spans",
+                    self.spans,
+                    &format!("the line has {} spans", l.spans()),
+                ));
+            }
+        }
+        self.validate_fields()
+    }
+
+    fn validate_fields(&self) -> Result<(), ModelError> {
         if self.spans < 1 {
             return Err(ModelError::out_of_range(
                 "catenary.spans",
@@ -121,7 +170,7 @@ impl CatenaryParams {
                 ),
             ));
         }
-        if self.joint_mass_kg > 0.0 {
+        if self.joint_mass_kg > 0.0 && self.line.is_none() {
             let h = self.span_m / self.elements_per_span.max(1) as f64;
             if !(self.joint_spacing_m.is_finite() && self.joint_spacing_m >= h) {
                 return Err(ModelError::out_of_range(
@@ -207,6 +256,9 @@ pub struct Mesh {
     pub support_nodes: Vec<usize>,
     /// Node index of each busbar joint.
     pub joint_nodes: Vec<usize>,
+    /// The two nodes (left rail end, right rail end; at the same position) of each expansion
+    /// joint. No beam element joins them: the zero-length element between them is skipped.
+    pub expansion_nodes: Vec<(usize, usize)>,
 }
 
 /// Degree-of-freedom numbering: per node (w, θ); w is removed at the pinned ends.
@@ -221,40 +273,36 @@ impl Mesh {
     /// The mesh the catenary of `params` is built on (cheap: no matrices, no modes). The
     /// parameters are not validated here.
     pub fn of(params: &CatenaryParams) -> Mesh {
-        build_mesh(params)
+        build_mesh(params, &params.layout())
     }
 
-    /// Length of the shortest element, m.
+    /// Length of the shortest element, m (the zero length between the two rail ends of an
+    /// expansion joint is not an element).
     pub fn shortest_element_m(&self) -> f64 {
         self.x
             .windows(2)
             .map(|w| w[1] - w[0])
+            .filter(|&h| h > 0.0)
             .fold(f64::INFINITY, f64::min)
     }
 }
 
-fn build_mesh(p: &CatenaryParams) -> Mesh {
-    let len = p.length_m();
-    let h = p.span_m / p.elements_per_span as f64;
+fn build_mesh(p: &CatenaryParams, layout: &LineLayout) -> Mesh {
+    let sp = layout.spacing();
+    let eps = p.elements_per_span;
     let mut x: Vec<f64> = Vec::new();
-    for k in 0..p.spans {
-        for j in 0..p.elements_per_span {
-            x.push(k as f64 * p.span_m + j as f64 * h);
+    for k in 0..sp.spans() {
+        let (x0, h) = (sp.start(k), sp.len(k) / eps as f64);
+        for j in 0..eps {
+            x.push(x0 + j as f64 * h);
         }
     }
-    x.push(len);
-    // Joints: snap to an existing node closer than h/20 (documented), else insert a node.
-    let mut joints = Vec::new();
-    if p.joint_mass_kg > 0.0 {
-        let mut xj = p.joint_offset_m.rem_euclid(p.joint_spacing_m);
-        while xj < len {
-            if xj > 0.0 {
-                joints.push(xj);
-            }
-            xj += p.joint_spacing_m;
-        }
-    }
+    x.push(sp.end());
+    // Joints: snap to an existing node closer than h/20 (h: the element length of the joint's
+    // span; documented), else insert a node.
+    let joints: Vec<f64> = layout.joints.iter().map(|j| j.x_m).collect();
     for &xj in &joints {
+        let h = sp.len(sp.locate(xj)) / eps as f64;
         let nearest = x
             .iter()
             .map(|&xn| (xn - xj).abs())
@@ -263,7 +311,38 @@ fn build_mesh(p: &CatenaryParams) -> Mesh {
             x.push(xj);
         }
     }
+    // Expansion joints: a second node at the joint's position (the grid node if one is closer
+    // than h/20, else two new nodes there).
+    let mut expansion_x = Vec::new();
+    for e in &layout.expansion_joints {
+        let h = sp.len(sp.locate(e.x_m)) / eps as f64;
+        let nearest = x
+            .iter()
+            .copied()
+            .min_by(|a, b| {
+                (a - e.x_m)
+                    .abs()
+                    .partial_cmp(&(b - e.x_m).abs())
+                    .expect("finite")
+            })
+            .unwrap_or(e.x_m);
+        let at = if (nearest - e.x_m).abs() <= h / 20.0 {
+            nearest
+        } else {
+            x.push(e.x_m);
+            e.x_m
+        };
+        x.push(at);
+        expansion_x.push(at);
+    }
     x.sort_by(|a, b| a.partial_cmp(b).expect("finite node positions"));
+    let expansion_nodes = expansion_x
+        .iter()
+        .map(|&xe| {
+            let i = x.partition_point(|&xn| xn < xe);
+            (i, i + 1)
+        })
+        .collect();
     let nearest_node = |xq: f64| -> usize {
         let i = x.partition_point(|&xn| xn < xq);
         let cands = [i.saturating_sub(1), i.min(x.len() - 1)];
@@ -277,14 +356,15 @@ fn build_mesh(p: &CatenaryParams) -> Mesh {
             })
             .expect("two candidates")
     };
-    let support_nodes = (0..=p.spans)
-        .map(|k| nearest_node(k as f64 * p.span_m))
+    let support_nodes = (0..=sp.spans())
+        .map(|k| nearest_node(sp.start(k)))
         .collect();
     let joint_nodes = joints.iter().map(|&xj| nearest_node(xj)).collect();
     Mesh {
         x,
         support_nodes,
         joint_nodes,
+        expansion_nodes,
     }
 }
 
@@ -304,12 +384,21 @@ fn number_dofs(nodes: usize) -> Dofs {
 }
 
 /// Assembles the banded stiffness and mass matrices (springs and masses at the nodes).
-fn assemble(p: &CatenaryParams, mesh: &Mesh, dofs: &Dofs) -> (SymBand, SymBand) {
+fn assemble(
+    p: &CatenaryParams,
+    layout: &LineLayout,
+    mesh: &Mesh,
+    dofs: &Dofs,
+) -> (SymBand, SymBand) {
     let mut k = SymBand::zeros(dofs.n, 3);
     let mut m = SymBand::zeros(dofs.n, 3);
     let (ei, ra) = (p.ei_n_m2, p.rho_a_kg_per_m);
     for e in 0..mesh.x.len() - 1 {
         let h = mesh.x[e + 1] - mesh.x[e];
+        if h == 0.0 {
+            // The two rail ends of an expansion joint: joined by its springs below.
+            continue;
+        }
         let idx = [
             dofs.w[e],
             Some(dofs.th[e]),
@@ -339,18 +428,158 @@ fn assemble(p: &CatenaryParams, mesh: &Mesh, dofs: &Dofs) -> (SymBand, SymBand) 
             }
         }
     }
-    for &node in &mesh.support_nodes[1..mesh.support_nodes.len() - 1] {
+    let n = mesh.support_nodes.len();
+    for (&node, sup) in mesh.support_nodes[1..n - 1]
+        .iter()
+        .zip(&layout.supports[1..n - 1])
+    {
         if let Some(i) = dofs.w[node] {
-            k.add(i, i, p.k_eq_n_per_m);
-            m.add(i, i, p.m_eq_kg);
+            k.add(i, i, sup.k_n_per_m);
+            m.add(i, i, sup.m_kg);
         }
     }
-    for &node in &mesh.joint_nodes {
+    for (&node, j) in mesh.joint_nodes.iter().zip(&layout.joints) {
         if let Some(i) = dofs.w[node] {
-            m.add(i, i, p.joint_mass_kg);
+            m.add(i, i, j.mass_kg);
+        }
+    }
+    for (&(a, b), e) in mesh.expansion_nodes.iter().zip(&layout.expansion_joints) {
+        let spring = |k: &mut SymBand, i: Option<usize>, j: Option<usize>, c: f64| {
+            if let Some(i) = i {
+                k.add(i, i, c);
+            }
+            if let Some(j) = j {
+                k.add(j, j, c);
+            }
+            if let (Some(i), Some(j)) = (i, j) {
+                k.add(j.max(i), j.min(i), -c);
+            }
+        };
+        spring(&mut k, dofs.w[a], dofs.w[b], e.vertical_n_per_m);
+        spring(
+            &mut k,
+            Some(dofs.th[a]),
+            Some(dofs.th[b]),
+            e.rotational_n_m_per_rad,
+        );
+        for node in [a, b] {
+            if let Some(i) = dofs.w[node] {
+                m.add(i, i, 0.5 * e.mass_kg);
+            }
         }
     }
     (k, m)
+}
+
+/// The static sag at every mesh node (displacement m, slope rad) from a finite-element solve
+/// of the beam on rigid supports (their displacements removed as unknowns) under consistent
+/// element loads for the weight and point loads for the joints; the springs of the expansion
+/// joints are in it. Hermite elements are nodally exact for this load case.
+fn fe_static_sag(p: &CatenaryParams, layout: &LineLayout, mesh: &Mesh) -> (Vec<f64>, Vec<f64>) {
+    let nodes = mesh.x.len();
+    let mut is_support = vec![false; nodes];
+    for &n in &mesh.support_nodes {
+        is_support[n] = true;
+    }
+    let mut w = vec![None; nodes];
+    let mut th = vec![0; nodes];
+    let mut n = 0;
+    for i in 0..nodes {
+        if !is_support[i] {
+            w[i] = Some(n);
+            n += 1;
+        }
+        th[i] = n;
+        n += 1;
+    }
+    let dofs = Dofs { w, th, n };
+    // The supports' displacements are not unknowns here, so their springs do not enter.
+    let (k, m) = assemble(p, layout, mesh, &dofs);
+    let q = -p.rho_a_kg_per_m * GRAVITY;
+    let mut f = vec![0.0; n];
+    for e in 0..nodes - 1 {
+        let h = mesh.x[e + 1] - mesh.x[e];
+        let idx = [
+            dofs.w[e],
+            Some(dofs.th[e]),
+            dofs.w[e + 1],
+            Some(dofs.th[e + 1]),
+        ];
+        let fe = [
+            q * h / 2.0,
+            q * h * h / 12.0,
+            q * h / 2.0,
+            -q * h * h / 12.0,
+        ];
+        for a in 0..4 {
+            if let Some(i) = idx[a] {
+                f[i] += fe[a];
+            }
+        }
+    }
+    for (&node, j) in mesh.joint_nodes.iter().zip(&layout.joints) {
+        if let Some(i) = dofs.w[node] {
+            f[i] -= j.mass_kg * GRAVITY;
+        }
+    }
+    for (&(a, b), e) in mesh.expansion_nodes.iter().zip(&layout.expansion_joints) {
+        for node in [a, b] {
+            if let Some(i) = dofs.w[node] {
+                f[i] -= 0.5 * e.mass_kg * GRAVITY;
+            }
+        }
+    }
+    banded::Ldl::shifted(&k, &m, 0.0).solve(&mut f);
+    (
+        (0..nodes)
+            .map(|i| dofs.w[i].map_or(0.0, |d| f[d]))
+            .collect(),
+        (0..nodes).map(|i| f[dofs.th[i]]).collect(),
+    )
+}
+
+/// The exact static sag of the line of `params` (validated), without modes: what
+/// [`Catenary::sag`] of the built catenary is.
+pub fn static_sag(params: &CatenaryParams) -> StaticSag {
+    let layout = params.layout();
+    let spacing = layout.spacing();
+    let mesh = build_mesh(params, &layout);
+    static_sag_on(params, &layout, &spacing, &mesh)
+}
+
+fn static_sag_on(
+    params: &CatenaryParams,
+    layout: &LineLayout,
+    spacing: &Spacing,
+    mesh: &Mesh,
+) -> StaticSag {
+    let joints: Vec<(f64, f64)> = mesh
+        .joint_nodes
+        .iter()
+        .zip(&layout.joints)
+        .map(|(&n, j)| (mesh.x[n], j.mass_kg * GRAVITY))
+        .collect();
+    // The continuous beam by the three-moment equations; with expansion joints (springs
+    // inside the beam) from the nodal finite-element solution, exact within each element
+    // for the uniform load (Hermite interpolation plus the element's own load term).
+    if layout.expansion_joints.is_empty() {
+        StaticSag::on(
+            spacing,
+            params.ei_n_m2,
+            params.rho_a_kg_per_m * GRAVITY,
+            &joints,
+        )
+    } else {
+        let (w, th) = fe_static_sag(params, layout, mesh);
+        StaticSag::nodal(
+            spacing.clone(),
+            mesh.x.clone(),
+            w,
+            th,
+            params.ei_n_m2,
+            params.rho_a_kg_per_m * GRAVITY,
+        )
+    }
 }
 
 /// The immutable catenary model: mesh, modes, static sag and irregularities.
@@ -359,6 +588,10 @@ fn assemble(p: &CatenaryParams, mesh: &Mesh, dofs: &Dofs) -> (SymBand, SymBand) 
 #[derive(Debug, Clone)]
 pub struct Catenary {
     params: CatenaryParams,
+    /// The line the beam was built from (the uniform one of the parameters, or theirs).
+    layout: Arc<LineLayout>,
+    /// Its support positions.
+    spacing: Spacing,
     mesh: Mesh,
     /// Circular frequencies ω_n, rad/s.
     omega: Vec<f64>,
@@ -409,9 +642,11 @@ impl Catenary {
     /// Builds and validates the catenary, computing its modes.
     pub fn try_new(params: CatenaryParams) -> Result<Self, ModelError> {
         params.validate()?;
-        let mesh = build_mesh(&params);
+        let layout = params.layout();
+        let spacing = layout.spacing();
+        let mesh = build_mesh(&params, &layout);
         let dofs = number_dofs(mesh.x.len());
-        let (k, m) = assemble(&params, &mesh, &dofs);
+        let (k, m) = assemble(&params, &layout, &mesh, &dofs);
         let count = match params.modes {
             ModeSelection::Count(n) => {
                 if n > dofs.n {
@@ -468,28 +703,18 @@ impl Catenary {
             .iter()
             .map(|&om| 0.5 * (params.rayleigh_alpha_per_s / om + params.rayleigh_beta_s * om))
             .collect();
-        let joints: Vec<(f64, f64)> = mesh
-            .joint_nodes
-            .iter()
-            .map(|&n| (mesh.x[n], params.joint_mass_kg * GRAVITY))
-            .collect();
-        let sag = StaticSag::new(
-            params.spans,
-            params.span_m,
-            params.ei_n_m2,
-            params.rho_a_kg_per_m * GRAVITY,
-            &joints,
-        );
-        let profile = WireProfile::new(
+        let sag = static_sag_on(&params, &layout, &spacing, &mesh);
+        let profile = WireProfile::on(
+            &layout,
             params.wear_amplitude_m,
             params.wear_wavelength_m,
             params.support_height_sigma_m,
             params.irregularity_seed,
-            params.spans,
-            params.span_m,
         );
         let mut cat = Catenary {
             params,
+            layout,
+            spacing,
             mesh,
             omega,
             zeta,
@@ -511,6 +736,14 @@ impl Catenary {
     /// The parameters this model was built from.
     pub fn params(&self) -> &CatenaryParams {
         &self.params
+    }
+    /// The line the beam was built from.
+    pub fn layout(&self) -> &LineLayout {
+        &self.layout
+    }
+    /// The support positions of the line.
+    pub fn spacing(&self) -> &Spacing {
+        &self.spacing
     }
     /// The finite-element mesh.
     pub fn mesh(&self) -> &Mesh {
@@ -586,13 +819,12 @@ impl Catenary {
         params.irregularity_seed = seed;
         params.validate()?;
         let mut c = self.clone();
-        c.profile = WireProfile::new(
+        c.profile = WireProfile::on(
+            &self.layout,
             wear_amplitude_m,
             wear_wavelength_m,
             support_height_sigma_m,
             seed,
-            params.spans,
-            params.span_m,
         );
         c.params = params;
         Ok(c)
@@ -804,60 +1036,8 @@ impl Catenary {
     /// for the weight and point loads for the joints. Hermite elements are nodally exact for this
     /// load case, so it must agree with [`StaticSag`] to rounding. Returns (x, w) pairs, m.
     pub fn fe_gravity_sag(&self) -> Vec<(f64, f64)> {
-        let nodes = self.mesh.x.len();
-        let is_support: Vec<bool> = {
-            let mut v = vec![false; nodes];
-            for &n in &self.mesh.support_nodes {
-                v[n] = true;
-            }
-            v
-        };
-        let mut w = vec![None; nodes];
-        let mut th = vec![0; nodes];
-        let mut n = 0;
-        for i in 0..nodes {
-            if !is_support[i] {
-                w[i] = Some(n);
-                n += 1;
-            }
-            th[i] = n;
-            n += 1;
-        }
-        let dofs = Dofs { w, th, n };
-        let mut p = self.params.clone();
-        p.k_eq_n_per_m = 0.0;
-        let (k, m) = assemble(&p, &self.mesh, &dofs);
-        let q = -p.rho_a_kg_per_m * GRAVITY;
-        let mut f = vec![0.0; n];
-        for e in 0..nodes - 1 {
-            let h = self.mesh.x[e + 1] - self.mesh.x[e];
-            let idx = [
-                dofs.w[e],
-                Some(dofs.th[e]),
-                dofs.w[e + 1],
-                Some(dofs.th[e + 1]),
-            ];
-            let fe = [
-                q * h / 2.0,
-                q * h * h / 12.0,
-                q * h / 2.0,
-                -q * h * h / 12.0,
-            ];
-            for a in 0..4 {
-                if let Some(i) = idx[a] {
-                    f[i] += fe[a];
-                }
-            }
-        }
-        for &node in &self.mesh.joint_nodes {
-            if let Some(i) = dofs.w[node] {
-                f[i] -= p.joint_mass_kg * GRAVITY;
-            }
-        }
-        banded::Ldl::shifted(&k, &m, 0.0).solve(&mut f);
-        (0..nodes)
-            .map(|i| (self.mesh.x[i], dofs.w[i].map_or(0.0, |d| f[d])))
-            .collect()
+        let (w, _) = fe_static_sag(&self.params, &self.layout, &self.mesh);
+        self.mesh.x.iter().copied().zip(w).collect()
     }
 
     /// Independent check of the computed spectrum: how many modes have an inertia count (number
@@ -1253,5 +1433,108 @@ impl CatenaryIntegrator {
             s.coeffs = Some(Arc::clone(&self.blocks));
         }
         s.phase = Phase::Implicit(f);
+    }
+}
+
+#[cfg(test)]
+mod line_tests {
+    use super::line::ExpansionJointSpec;
+    use super::*;
+
+    fn params(line: Option<LineLayout>) -> CatenaryParams {
+        CatenaryParams {
+            spans: 6,
+            span_m: 8.5,
+            rho_a_kg_per_m: 7.1,
+            ei_n_m2: 2.7e5,
+            k_eq_n_per_m: 6.0e5,
+            m_eq_kg: 7.0,
+            joint_mass_kg: 2.84,
+            joint_spacing_m: 12.0,
+            joint_offset_m: 0.0,
+            rayleigh_alpha_per_s: 0.0125,
+            rayleigh_beta_s: 1.0e-4,
+            elements_per_span: 10,
+            modes: ModeSelection::Count(24),
+            wear_amplitude_m: 0.0,
+            wear_wavelength_m: 0.8,
+            support_height_sigma_m: 0.0,
+            irregularity_seed: 1,
+            line: line.map(Arc::new),
+        }
+    }
+
+    /// The nodal finite-element sag (used with expansion joints) is exact inside the elements:
+    /// on a continuous beam it is the three-moment solution.
+    #[test]
+    fn nodal_sag_is_the_three_moment_sag_on_a_continuous_beam() {
+        let p = params(None);
+        let layout = p.layout();
+        let mesh = build_mesh(&p, &layout);
+        let (w, th) = fe_static_sag(&p, &layout, &mesh);
+        let tm = static_sag(&p);
+        let nd = StaticSag::nodal(
+            layout.spacing(),
+            mesh.x.clone(),
+            w,
+            th,
+            p.ei_n_m2,
+            7.1 * GRAVITY,
+        );
+        let max = tm.max_sag(0.01);
+        let (mut dw, mut ds) = (0.0f64, 0.0f64);
+        for i in 0..=5100 {
+            let x = i as f64 * 0.01;
+            let (a, sa) = tm.eval(x);
+            let (b, sb) = nd.eval(x);
+            dw = dw.max((a - b).abs());
+            ds = ds.max((sa - sb).abs());
+        }
+        assert!(dw < 1e-10 * max, "height {dw} of {max}");
+        assert!(ds < 1e-8, "slope {ds}");
+    }
+
+    /// An expansion joint: stiff springs give the continuous beam (sag and frequencies); a hinge
+    /// (no rotational stiffness) carries no moment, so the curvature vanishes on both sides of
+    /// it, and sags more there.
+    #[test]
+    fn expansion_joint_springs_span_from_continuous_beam_to_hinge() {
+        let base = params(None);
+        let mut layout = (*base.layout()).clone();
+        let xe = 2.0 * 8.5 + 3.1;
+        let ej = |k_r: f64| ExpansionJointSpec {
+            x_m: xe,
+            vertical_n_per_m: 1.0e12,
+            rotational_n_m_per_rad: k_r,
+            mass_kg: 0.0,
+        };
+        layout.expansion_joints = vec![ej(1.0e12)];
+        let stiff = Catenary::try_new(params(Some(layout.clone()))).unwrap();
+        let cont = Catenary::try_new(base.clone()).unwrap();
+        let max = cont.sag().max_sag(0.01);
+        let mut worst = 0.0f64;
+        for i in 0..=510 {
+            let x = i as f64 * 0.1;
+            worst = worst.max((stiff.sag().height(x) - cont.sag().height(x)).abs());
+        }
+        assert!(worst < 1e-5 * max, "{worst} of {max}");
+        let fl = |c: &Catenary| c.frequencies_hz()[..6].to_vec();
+        for (a, b) in fl(&stiff).iter().zip(fl(&cont)) {
+            assert!((a - b).abs() < 1e-4 * b, "{a} {b}");
+        }
+        layout.expansion_joints = vec![ej(0.0)];
+        let hinge = Catenary::try_new(params(Some(layout))).unwrap();
+        let curv = |x: f64| {
+            let d = 1e-4;
+            (hinge.sag().height(x + d) - 2.0 * hinge.sag().height(x) + hinge.sag().height(x - d))
+                / (d * d)
+        };
+        let c_mid = curv(2.0 * 8.5 + 6.0).abs();
+        for x in [xe - 2e-4, xe + 2e-4] {
+            assert!(curv(x).abs() < 1e-2 * c_mid, "{} vs {c_mid}", curv(x));
+        }
+        assert!(hinge.sag().height(xe) < cont.sag().height(xe));
+        let (a, b) = hinge.mesh().expansion_nodes[0];
+        assert_eq!(hinge.mesh().x[a], hinge.mesh().x[b]);
     }
 }
