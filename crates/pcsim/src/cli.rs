@@ -565,9 +565,19 @@ fn cmd_run(args: &ScenarioArgs, out: &Path, trace: &TraceArgs) -> Result<(), Cli
     let st = &r.stats;
     let a = &r.assessment;
     println!(
-        "pcsim run: {} on {} at {} km/h, controller {}",
+        "pcsim run: {} on {}{} at {} km/h, controller {}",
         s.pantograph.preset.name(),
         s.catenary.preset.name(),
+        if s.catenary.line_file.is_empty() {
+            String::new()
+        } else {
+            format!(
+                " (line file {}, {} spans, {} m)",
+                s.catenary.line_file,
+                s.catenary_values().spans,
+                s.catenary_values().length_m()
+            )
+        },
         s.train.speed_kmh,
         s.control.controller.name()
     );
