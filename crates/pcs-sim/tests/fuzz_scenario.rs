@@ -243,9 +243,11 @@ type Entries = Vec<(String, String)>;
 /// A small valid line file (2 to 6 spans of 0.9 to 1.1 × `span`, a joint or two, sometimes with
 /// a step, a kink, an expansion joint or a measured profile) written to the test's temporary directory and named
 /// by `catenary.line_file`; the keys it replaces are removed and the window keys fitted to it.
-/// The file's name is its content's hash, so concurrent cases never write one file twice
-/// with different content.
-fn line_file_entries(g: &mut Gen, e: &mut Entries, span: f64) {
+/// The file is one of 64 per span length (its content from a seed drawn from `g0`), named by
+/// its content's hash, so concurrent cases never write one file twice with different content.
+fn line_file_entries(g0: &mut Gen, e: &mut Entries, span: f64) {
+    // One of 64 files per span length, so a long run writes a few files, not one per input.
+    let g = &mut Gen(SplitMix64::new(g0.below(64) as u64 ^ span.to_bits()));
     let n = 2 + g.below(5);
     let mut x = vec![0.0];
     for _ in 0..n {
@@ -314,7 +316,7 @@ fn line_file_entries(g: &mut Gen, e: &mut Entries, span: f64) {
     set(e, "catenary.spans", n.to_string());
     set(e, "stats.skip_start_spans", "0".into());
     set(e, "stats.skip_end_spans", "0".into());
-    set(e, "train.start_m", float(g.range(0.0, 0.5) * span));
+    set(e, "train.start_m", float(g0.range(0.0, 0.5) * span));
     set(
         e,
         "catenary.line_file",
