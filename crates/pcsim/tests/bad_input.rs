@@ -517,3 +517,45 @@ fn command_line_argument_errors_exit_2() {
         );
     }
 }
+
+/// A reader that closes the pipe before the program prints (`pcsim run | head -0`) ends the
+/// program quietly, never with a panic; the run's files, written atomically, are whole or
+/// absent.
+#[cfg(unix)]
+#[test]
+fn a_closed_stdout_is_not_a_panic() {
+    let dir = scratch("closed-stdout");
+    let out = dir.join("out");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_pcsim"))
+        .arg("run")
+        .args(SMALL)
+        .args(["--trace", "none", "--out"])
+        .arg(&out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Close the read end at once: every print of the program meets a broken pipe.
+    drop(child.stdout.take());
+    let mut stderr = String::new();
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut stderr)
+        .unwrap();
+    let status = child.wait().unwrap();
+    assert!(!stderr.contains("panicked"), "stderr: {stderr}");
+    assert_ne!(
+        status.code(),
+        Some(101),
+        "a panic's exit code; stderr: {stderr}"
+    );
+    // The summary, if written, is whole JSON.
+    if let Ok(text) = std::fs::read_to_string(out.join("summary.json")) {
+        assert!(
+            serde_json::from_str::<serde_json::Value>(&text).is_ok(),
+            "summary.json: {text}"
+        );
+    }
+}
