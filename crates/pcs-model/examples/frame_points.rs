@@ -7,6 +7,7 @@
 //! The design figures quoted in `docs/multibody.md` are printed to stderr.
 use pcs_model::contact::ContactLaw;
 use pcs_model::pantograph::multibody::{MultibodyPantograph, MultibodyParams};
+use pcs_model::pantograph::PantographModel;
 use std::fmt::Write;
 
 const SCALE: f64 = 180.0; // px per m

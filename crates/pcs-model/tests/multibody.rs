@@ -4,6 +4,7 @@
 //! Run: `cargo test --release -p pcs-model --test multibody` (the timing is `--ignored`).
 use pcs_model::contact::{Affine, ContactLaw};
 use pcs_model::pantograph::multibody::{MultibodyPantograph, MultibodyParams, MultibodyState};
+use pcs_model::pantograph::PantographModel;
 use pcs_model::ModelError;
 
 const KC: f64 = 82_300.0;

@@ -6,10 +6,11 @@
 //! * catenary point receptance `R_c(ω) = Σ φ_n(x)² / (ω_n² − ω² + 2jζ_nω_nω) + r(x)`, with the
 //!   static-correction flexibility `r(x) = static_compliance(x) − modal_compliance(x)` of the
 //!   truncated modes (m/N, wire displacement up per N of contact force);
-//! * pantograph receptances from the complex dynamic stiffness `K − ω²M + jωC`:
-//!   `H_hh` (head displacement per N of upward head force) and `H_hu` (head displacement per N m
-//!   of control torque; on a lumped chain the torque acts as a force `τ / lever` on the control
-//!   mass, as in [`crate::build::pantograph`]);
+//! * pantograph receptances from the complex dynamic stiffness `K − ω²M + jωC` of the model's
+//!   own linearisation ([`pcs_model::pantograph::Linearisation`]): `H_hh` (head displacement per
+//!   N of upward head force) and `H_hu` (head displacement per N m of control torque; on a lumped
+//!   chain the torque acts as a force `τ / lever` on the control mass, as in
+//!   [`crate::build::pantograph`]);
 //! * contact spring `K̃_c = k_c + jω c_c`;
 //! * plant `P(jω) = ΔFc/Δu = H_hu / (1/K̃_c + H_hh + R_c)` (N per N m; `u > 0` raises the head).
 //!
@@ -44,7 +45,7 @@ use pcs_control::lag::FirstOrderLag;
 use pcs_control::{ControlInput, Controller};
 use pcs_model::catenary::Catenary;
 use pcs_model::contact::ContactLaw;
-use pcs_model::pantograph::Pantograph;
+use pcs_model::pantograph::{Linearisation, Pantograph, MAX_DOF};
 use std::f64::consts::PI;
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
@@ -221,68 +222,36 @@ pub struct PantographReceptance {
     pub control_m_per_nm: Complex,
 }
 
-/// The pantograph's receptances at `omega` (rad/s). Lumped chain: the complex `n × n` dynamic
-/// stiffness of the masses in series, the torque acting as the force `τ / lever` on the control
-/// mass. Multibody: the linearised `(θ, y_p)` model about the working height, with the hinge
-/// damper `c_θ` and the head damper, the torque acting on θ.
+/// The pantograph's receptances at `omega` (rad/s), from the model's own linearisation
+/// ([`PantographModel::linearisation`]; see [`receptance`]).
+///
+/// [`PantographModel::linearisation`]: pcs_model::pantograph::PantographModel::linearisation
 pub fn pantograph_receptance(p: &Pantograph, omega: f64) -> PantographReceptance {
-    let z = Complex::default();
+    receptance(&p.linearisation(), omega)
+}
+
+/// The receptances of a linearised pantograph at `omega` (rad/s): the complex dynamic stiffness
+/// `A = K − ω²M + jωC` is solved for a unit upward head force and for a unit control torque, and
+/// the head coordinate of each solution read (NaN if `A` is singular).
+pub fn receptance(lin: &Linearisation, omega: f64) -> PantographReceptance {
     let w2 = omega * omega;
-    match p {
-        Pantograph::Lumped(l) => {
-            let lp = l.params();
-            let n = lp.masses_kg.len();
-            let mut a = [[z; 3]; 3];
-            for i in 0..n {
-                let kc = Complex::new(lp.stiffness_n_per_m[i], omega * lp.damping_n_s_per_m[i]);
-                a[i][i] = a[i][i] + kc - Complex::real(w2 * lp.masses_kg[i]);
-                if i + 1 < n {
-                    a[i + 1][i + 1] = a[i + 1][i + 1] + kc;
-                    a[i][i + 1] = a[i][i + 1] - kc;
-                    a[i + 1][i] = a[i + 1][i] - kc;
-                }
-            }
-            let mut e0 = [z; 3];
-            e0[0] = Complex::real(1.0);
-            let mut eu = [z; 3];
-            eu[lp.control_mass] = Complex::real(1.0 / lp.lever_m_per_rad);
-            let nan = Complex::new(f64::NAN, f64::NAN);
-            let h = solve_small(a, e0, n).map_or(nan, |x| x[0]);
-            let u = solve_small(a, eu, n).map_or(nan, |x| x[0]);
-            PantographReceptance {
-                head_m_per_n: h,
-                control_m_per_nm: u,
-            }
+    let n = lin.dof;
+    let mut a = [[Complex::default(); MAX_DOF]; MAX_DOF];
+    for (i, row) in a.iter_mut().enumerate().take(n) {
+        for (j, aij) in row.iter_mut().enumerate().take(n) {
+            *aij = Complex::new(
+                lin.stiffness[i][j] - w2 * lin.mass[i][j],
+                omega * lin.damping[i][j],
+            );
         }
-        Pantograph::Multibody(m) => {
-            let lin = m.linearised(0.0);
-            let lam = m.lever_m_per_rad();
-            let ch = m.params().head_damping_n_s_per_m;
-            let c = [
-                [m.hinge_damping_nms_per_rad() + ch * lam * lam, -ch * lam],
-                [-ch * lam, ch],
-            ];
-            let mut a = [[z; 3]; 3];
-            for i in 0..2 {
-                for j in 0..2 {
-                    a[i][j] =
-                        Complex::new(lin.stiffness[i][j] - w2 * lin.mass[i][j], omega * c[i][j]);
-                }
-            }
-            // a is symmetric, so the head response to the torque equals the θ response to a unit
-            // head force; solve both columns directly anyway.
-            let nan = Complex::new(f64::NAN, f64::NAN);
-            let mut eh = [z; 3];
-            eh[1] = Complex::real(1.0);
-            let mut et = [z; 3];
-            et[0] = Complex::real(1.0);
-            let h = solve_small(a, eh, 2).map_or(nan, |x| x[1]);
-            let u = solve_small(a, et, 2).map_or(nan, |x| x[1]);
-            PantographReceptance {
-                head_m_per_n: h,
-                control_m_per_nm: u,
-            }
-        }
+    }
+    let mut eh = [Complex::default(); MAX_DOF];
+    eh[lin.head] = Complex::real(1.0);
+    let eu = lin.control.map(Complex::real);
+    let nan = Complex::new(f64::NAN, f64::NAN);
+    PantographReceptance {
+        head_m_per_n: solve_small(a, eh, n).map_or(nan, |x| x[lin.head]),
+        control_m_per_nm: solve_small(a, eu, n).map_or(nan, |x| x[lin.head]),
     }
 }
 

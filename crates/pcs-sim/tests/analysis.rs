@@ -10,12 +10,12 @@ use pcs_control::{ControlInput, Controller};
 use pcs_model::catenary::Catenary;
 use pcs_model::contact::ContactLaw;
 use pcs_model::pantograph::lumped::{LumpedPantograph, LumpedParams};
-use pcs_model::pantograph::Pantograph;
+use pcs_model::pantograph::{Pantograph, PantographModel};
 use pcs_model::rng::SplitMix64;
 use pcs_sim::analysis::{
     controller_response, delay, first_harmonic, log_grid, loop_gain, margins,
-    nyquist_unstable_poles, pantograph_receptance, plant_response, sensitivity, welch_psd, Complex,
-    PointReceptance,
+    nyquist_unstable_poles, pantograph_receptance, plant_response, receptance, sensitivity,
+    welch_psd, Complex, PointReceptance,
 };
 use pcs_sim::build;
 use pcs_sim::scenario::Scenario;
@@ -459,4 +459,153 @@ fn nyquist_count_of_an_integrator_with_delay() {
     };
     assert_eq!(nyquist_unstable_poles(&lag(3.0)), Some(0));
     assert_eq!(nyquist_unstable_poles(&lag(-3.0)), Some(1));
+}
+
+/// One model's step against its own linearisation ([`PantographModel::linearisation`]): the
+/// model stands in static contact (stiffness kc, damping cc) with a wire at `wire_m`, and is
+/// driven either by the wire's height `a sin ωt` or by the hinge torque `a sin ωt`, the
+/// amplitude faded in over 2 s (raised cosine, so the free modes are barely excited) and the
+/// response fitted after 4 s over an integer number of periods (orthogonality of cos, sin and
+/// the constant over whole periods). Returns the measured and the linear `ΔF / input`:
+/// `−1 / (1/K̃c + H_hh)` (N/m) for the wire, `H_hu / (1/K̃c + H_hh)` (N per N m) for the torque.
+fn linear_against_step<P: PantographModel>(
+    p: &P,
+    law: &ContactLaw,
+    wire_m: f64,
+    dt: f64,
+    f_hz: f64,
+    amplitude: f64,
+    drive_wire: bool,
+) -> (Complex, Complex) {
+    use pcs_model::contact::Affine;
+    let w = 2.0 * PI * f_hz;
+    let period = (1.0 / (f_hz * dt)).round() as usize;
+    assert!(
+        (period as f64 * f_hz * dt - 1.0).abs() < 1e-9,
+        "whole steps per period"
+    );
+    let (fade, settle) = (2.0, (4.0 / dt) as usize);
+    // Whole periods over about a second.
+    let fit = period * f_hz.ceil() as usize;
+    // The input and its rate at time t.
+    let input = |t: f64| {
+        let (env, env_rate) = if t < fade {
+            let x = PI * t / fade;
+            (0.5 * (1.0 - x.cos()), 0.5 * x.sin() * PI / fade)
+        } else {
+            (1.0, 0.0)
+        };
+        let (sn, cs) = (w * t).sin_cos();
+        (
+            amplitude * env * sn,
+            amplitude * (env_rate * sn + env * w * cs),
+        )
+    };
+    let (mut s, f0) = p.equilibrium(wire_m, 0.0, law).unwrap();
+    let (mut c, mut sn) = (0.0, 0.0);
+    for k in 0..settle + fit {
+        let t1 = (k + 1) as f64 * dt;
+        // The wire's end-of-step height and rate; the torque held over the step, sampled at its
+        // middle (second order, as the steps themselves).
+        let (wire, torque) = if drive_wire {
+            let (h, v) = input(t1);
+            let a = Affine {
+                height0: wire_m + h,
+                rate0: v,
+                ..Affine::default()
+            };
+            (a, 0.0)
+        } else {
+            let a = Affine {
+                height0: wire_m,
+                ..Affine::default()
+            };
+            (a, input(t1 - 0.5 * dt).0)
+        };
+        let f = p.step(&mut s, dt, torque, law, &wire).unwrap();
+        if k >= settle {
+            let ph = w * t1;
+            c += (f - f0) * ph.cos();
+            sn += (f - f0) * ph.sin();
+        }
+    }
+    // ΔF ≈ Re(G a e^{jωt}) rotated to a sine input: ΔF = |G| a sin(ωt + arg G).
+    let scale = 2.0 / (fit as f64 * amplitude);
+    let measured = Complex::new(sn * scale, c * scale);
+    let r = receptance(&p.linearisation(), w);
+    let kc = Complex::new(law.stiffness, w * law.damping);
+    let loop_ = kc.inv() + r.head_m_per_n;
+    let linear = if drive_wire {
+        -(Complex::real(1.0) / loop_)
+    } else {
+        r.control_m_per_nm / loop_
+    };
+    (measured, linear)
+}
+
+/// The linearisation each model owns describes the small motions of its own step: for a damped
+/// three-mass chain and the multibody frame (with a head damper), wire-driven and torque-driven,
+/// at 2, 5, 10 and 20 Hz (across the frame, middle and head-on-contact modes). The remaining
+/// error is the steps' own: O((ω dt)²) ≈ 1e-5 at 20 Hz and dt = 0.1 ms, plus the multibody
+/// frame's geometric nonlinearity at the chosen amplitudes. `cargo test --release -p pcs-sim
+/// --test analysis linearisation_of_each_model -- --nocapture` prints the table.
+#[test]
+fn linearisation_of_each_model_matches_its_own_step() {
+    use pcs_model::pantograph::multibody::{MultibodyPantograph, MultibodyParams};
+    let dt = 1e-4;
+    let law = ContactLaw {
+        stiffness: 82_300.0,
+        damping: 50.0,
+    };
+    let lumped = LumpedPantograph::try_new(
+        LumpedParams {
+            masses_kg: vec![7.51, 5.855, 4.645],
+            stiffness_n_per_m: vec![8380.0, 6200.0, 80.0],
+            damping_n_s_per_m: vec![20.0, 20.0, 70.0],
+            uplift_n: 108.8,
+            control_mass: 2,
+            lever_m_per_rad: 1.5,
+        },
+        dt,
+    )
+    .unwrap();
+    let mp = MultibodyParams {
+        head_damping_n_s_per_m: 20.0,
+        ..MultibodyParams::default()
+    };
+    let static_force = mp.static_force_n;
+    let multibody = MultibodyPantograph::try_new(mp).unwrap();
+    // Wire where the frame's static contact is its working point (head surface at y = 0).
+    let mb_wire = -static_force / law.stiffness;
+    let mut worst: f64 = 0.0;
+    for f_hz in [2.0, 5.0, 10.0, 20.0] {
+        for drive_wire in [true, false] {
+            let (amp_l, amp_m) = if drive_wire { (2e-5, 2e-5) } else { (0.5, 0.5) };
+            let cases = [
+                (
+                    "lumped",
+                    linear_against_step(&lumped, &law, 0.0, dt, f_hz, amp_l, drive_wire),
+                ),
+                (
+                    "multibody",
+                    linear_against_step(&multibody, &law, mb_wire, dt, f_hz, amp_m, drive_wire),
+                ),
+            ];
+            for (name, (sim, lin)) in cases {
+                let err = (sim - lin).abs() / lin.abs();
+                eprintln!(
+                    "{name:>9} {:>6} {f_hz:>4} Hz: |G| step {:.6e} linear {:.6e}, phase step \
+                     {:8.3}° linear {:8.3}°, rel err {err:.2e}",
+                    if drive_wire { "wire" } else { "torque" },
+                    sim.abs(),
+                    lin.abs(),
+                    sim.arg().to_degrees(),
+                    lin.arg().to_degrees(),
+                );
+                worst = worst.max(err);
+                assert!(err < 1e-3, "{name} at {f_hz} Hz: {sim:?} vs {lin:?}");
+            }
+        }
+    }
+    eprintln!("worst relative error {worst:.2e}");
 }

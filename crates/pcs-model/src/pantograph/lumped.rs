@@ -7,6 +7,7 @@
 //! ([`crate::lti`]): first-order hold for the contact force, zero-order hold for the control
 //! force, which the loop holds over each sample period anyway.
 
+use super::{Linearisation, PantographModel, MAX_DOF};
 use crate::contact::{Affine, ContactLaw};
 use crate::lti::{Dense, Discretised};
 use crate::{check_non_negative, check_positive, ModelError};
@@ -142,38 +143,49 @@ impl LumpedPantograph {
         &self.params
     }
 
+    /// The step the transition was built for, s.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+}
+
+impl PantographModel for LumpedPantograph {
+    type State = LumpedState;
+
     /// Static state in contact with a wire of static height `h0 + compliance·F` (m): the force
     /// is the uplift and the head sits `F/kc` above the wire (the static penetration).
-    pub fn equilibrium(
+    fn equilibrium(
         &self,
         wire_height0_m: f64,
         wire_compliance_m_per_n: f64,
         contact: &ContactLaw,
-    ) -> (LumpedState, f64) {
+    ) -> Result<(LumpedState, f64), ModelError> {
         let f = self.params.uplift_n;
         let head = wire_height0_m + wire_compliance_m_per_n * f + f / contact.stiffness;
-        (
+        Ok((
             LumpedState {
                 x: [0.0; 6],
                 head_static_m: head,
                 head_input_n: 0.0,
             },
             f,
-        )
+        ))
     }
 
-    /// Advances one step of the fixed dt; returns the end-of-step contact force, N.
+    /// Advances one step of the fixed dt the transition was built for (the plant passes the same
+    /// `dt`); returns the end-of-step contact force, N.
     ///
     /// `control_torque_nm` is the hinge torque of the loop; it acts as a force τ/lever on the
     /// chosen mass.
     #[inline]
-    pub fn step(
+    fn step(
         &self,
         s: &mut LumpedState,
+        _dt: f64,
         control_torque_nm: f64,
         contact: &ContactLaw,
         wire: &Affine,
-    ) -> f64 {
+    ) -> Result<f64, ModelError> {
         let size = 2 * self.n;
         let u = control_torque_nm / self.params.lever_m_per_rad;
         let mut pred = [0.0; 6];
@@ -200,20 +212,51 @@ impl LumpedPantograph {
             s.x[i] = pred[i] + self.g1_head[i] * input;
         }
         s.head_input_n = input;
-        f
+        Ok(f)
     }
 
-    /// Absolute head height, m.
-    pub fn head_height_m(&self, s: &LumpedState) -> f64 {
+    fn head_height_m(&self, s: &LumpedState) -> f64 {
         s.head_static_m + s.x[0]
     }
-    /// Head velocity, m/s.
-    pub fn head_velocity_m_s(&self, s: &LumpedState) -> f64 {
+
+    fn head_velocity_m_s(&self, s: &LumpedState) -> f64 {
         s.x[self.n]
     }
-    /// The step the transition was built for, s.
-    pub fn dt(&self) -> f64 {
-        self.dt
+
+    fn head_mass_kg(&self) -> f64 {
+        self.params.masses_kg[0]
+    }
+
+    /// The chain in the masses' displacements (index 0 = head): spring and damper `i` join
+    /// mass `i` to mass `i + 1` (the last to the roof); the torque acts as the force `τ / lever`
+    /// on the control mass.
+    fn linearisation(&self) -> Linearisation {
+        let p = &self.params;
+        let n = self.n;
+        let mut lin = Linearisation {
+            dof: n,
+            mass: [[0.0; MAX_DOF]; MAX_DOF],
+            damping: [[0.0; MAX_DOF]; MAX_DOF],
+            stiffness: [[0.0; MAX_DOF]; MAX_DOF],
+            head: 0,
+            control: [0.0; MAX_DOF],
+        };
+        for i in 0..n {
+            lin.mass[i][i] = p.masses_kg[i];
+            for (m, v) in [
+                (&mut lin.stiffness, p.stiffness_n_per_m[i]),
+                (&mut lin.damping, p.damping_n_s_per_m[i]),
+            ] {
+                m[i][i] += v;
+                if i + 1 < n {
+                    m[i + 1][i + 1] += v;
+                    m[i][i + 1] -= v;
+                    m[i + 1][i] -= v;
+                }
+            }
+        }
+        lin.control[p.control_mass] = 1.0 / p.lever_m_per_rad;
+        lin
     }
 }
 
@@ -244,14 +287,14 @@ mod tests {
             stiffness: 82_300.0,
             damping: 0.0,
         };
-        let (mut s, f0) = p.equilibrium(0.0, 0.0, &law);
+        let (mut s, f0) = p.equilibrium(0.0, 0.0, &law).unwrap();
         s.head_input_n = p.params.uplift_n - f0;
         let wire = Affine {
             height0: 0.0,
             ..Default::default()
         };
         for _ in 0..1000 {
-            let f = p.step(&mut s, 0.0, &law, &wire);
+            let f = p.step(&mut s, 1e-4, 0.0, &law, &wire).unwrap();
             assert!((f - 108.8).abs() < 1e-9, "{f}");
         }
     }
@@ -269,11 +312,11 @@ mod tests {
             stiffness: 82_300.0,
             damping: 0.0,
         };
-        let (mut s, _) = p.equilibrium(0.0, 0.0, &law);
+        let (mut s, _) = p.equilibrium(0.0, 0.0, &law).unwrap();
         let wire = Affine::default();
         let mut f = 0.0;
         for _ in 0..200_000 {
-            f = p.step(&mut s, 1.5 * 10.0, &law, &wire);
+            f = p.step(&mut s, 1e-3, 1.5 * 10.0, &law, &wire).unwrap();
         }
         let expected = 108.8 + 10.0 / (1.0 + 80.0 * (1.0 / 82_300.0 + 1.0 / 8380.0 + 1.0 / 6200.0));
         assert!((f - expected).abs() < 1e-6, "{f} vs {expected}");

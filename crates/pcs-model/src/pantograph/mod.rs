@@ -1,9 +1,17 @@
 //! Pantograph models: lumped mass chains and the paper's multibody frame (paper §2.1, Eq. 1).
 //!
-//! Both kinds share one contract with the plant: a static `equilibrium` against a wire of given
-//! static height and compliance, and an implicit `step` in which the head's end-of-step height
-//! is affine in the contact force, so [`crate::contact::ContactLaw::solve`] gives the consistent
-//! force inside the step.
+//! Every model implements [`PantographModel`], the one contract the plant, the runs and the
+//! linear analysis use: a static `equilibrium` against a wire of given static height and
+//! compliance, an implicit `step` in which the head's end-of-step height is affine in the contact
+//! force (so [`crate::contact::ContactLaw::solve`] gives the consistent force inside the step),
+//! the head's height, velocity and mass, and the model's own [`Linearisation`] about its working
+//! point, from which the analysis builds the receptances without knowing the model.
+//!
+//! [`Pantograph`] and [`PantographState`] are enums of the models and of their states, generated
+//! with one line per model by the `models!` table at the end of this file; each of their methods
+//! is one generic call through the trait per model. The state stays plain data (`Clone`, no
+//! allocation, no indirect call in the step): the plant state is copied by the Python and FMU
+//! snapshots, and the lumped step is short enough that an indirect call would show in it.
 
 pub mod lumped;
 pub mod multibody;
@@ -13,100 +21,189 @@ use crate::ModelError;
 use lumped::{LumpedPantograph, LumpedState};
 use multibody::{MultibodyPantograph, MultibodyState};
 
-/// A pantograph model (immutable, shared by runs).
-#[derive(Debug, Clone)]
-pub enum Pantograph {
-    /// Masses in series (EN 50318 style).
-    Lumped(LumpedPantograph),
-    /// The paper's multibody frame (boxed: it is much larger than the lumped model).
-    Multibody(Box<MultibodyPantograph>),
+/// Largest number of coordinates of a [`Linearisation`].
+pub const MAX_DOF: usize = 3;
+
+/// A square matrix of at most [`MAX_DOF`] coordinates (rows and columns past `dof` are zero).
+pub type Matrix = [[f64; MAX_DOF]; MAX_DOF];
+
+/// The linear model of a pantograph about its working point, in its own coordinates `q`
+/// (deviations from the working point):
+///
+/// `mass · q̈ + damping · q̇ + stiffness · q = e_head · F_head + control · τ`,
+///
+/// where `F_head` is an upward force on the head (N; the contact force enters as `−F`), `τ` the
+/// control torque (N m, positive raises the head) and `e_head` the unit vector of the coordinate
+/// [`Linearisation::head`], which is the head's height (m). The contact is not included: the
+/// analysis adds the contact law and the wire.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Linearisation {
+    /// Number of coordinates, `1 ..= MAX_DOF`.
+    pub dof: usize,
+    /// Mass matrix (kg for heights, kg m² for angles, kg m for their couplings).
+    pub mass: Matrix,
+    /// Damping matrix, in the units of `mass` per second.
+    pub damping: Matrix,
+    /// Stiffness matrix, in the units of `mass` per second squared.
+    pub stiffness: Matrix,
+    /// Index of the coordinate that is the head height, m.
+    pub head: usize,
+    /// Generalised force of each coordinate per N m of control torque.
+    pub control: [f64; MAX_DOF],
 }
 
-/// The mutable state of a pantograph during a run.
-#[derive(Debug, Clone, PartialEq)]
-pub enum PantographState {
-    /// State of a lumped pantograph.
-    Lumped(LumpedState),
-    /// State of the multibody pantograph.
-    Multibody(MultibodyState),
-}
+/// What the plant, the runs and the analysis need of a pantograph model.
+///
+/// A new model implements this in its own file of this module and gets one line in the
+/// `models!` table below; `equilibrium` and `step` must not allocate on success (they run in the
+/// time loop), and `linearisation` must describe the small motions of `step` about the
+/// equilibrium (tested for every model by `pcs-sim`'s `tests/analysis.rs`).
+pub trait PantographModel {
+    /// The mutable state of one run (plain data: it is copied by snapshots).
+    type State: std::fmt::Debug + Clone + PartialEq;
 
-impl Pantograph {
-    /// Static state in contact with a wire of static height `h0 + compliance·F`; returns the
-    /// state and the static contact force (N).
-    pub fn equilibrium(
+    /// Static state in contact with a wire of static height `h0 + compliance·F` (m, m/N);
+    /// returns the state and the static contact force (N).
+    fn equilibrium(
         &self,
         wire_height0_m: f64,
         compliance_m_per_n: f64,
         contact: &ContactLaw,
-    ) -> Result<(PantographState, f64), ModelError> {
-        match self {
-            Pantograph::Lumped(p) => {
-                let (s, f) = p.equilibrium(wire_height0_m, compliance_m_per_n, contact);
-                Ok((PantographState::Lumped(s), f))
-            }
-            Pantograph::Multibody(p) => {
-                let (s, f) = p.equilibrium(wire_height0_m, compliance_m_per_n, contact)?;
-                Ok((PantographState::Multibody(s), f))
-            }
-        }
-    }
+    ) -> Result<(Self::State, f64), ModelError>;
 
-    /// One implicit step of `dt` (s) with hinge torque `control_nm`; returns the end-of-step
-    /// contact force, N.
-    #[inline]
-    pub fn step(
+    /// One implicit step of `dt` (s) with the hinge torque `control_nm` (N m) held over it;
+    /// `wire` is the wire's end-of-step height and rate, affine in the end-of-step contact force.
+    /// Returns that force, N.
+    fn step(
         &self,
-        s: &mut PantographState,
+        s: &mut Self::State,
         dt: f64,
         control_nm: f64,
         contact: &ContactLaw,
         wire: &Affine,
-    ) -> Result<f64, ModelError> {
-        match (self, s) {
-            (Pantograph::Lumped(p), PantographState::Lumped(s)) => {
-                Ok(p.step(s, control_nm, contact, wire))
-            }
-            (Pantograph::Multibody(p), PantographState::Multibody(s)) => {
-                p.step(s, dt, control_nm, contact, wire)
-            }
-            _ => unreachable!("pantograph state of another model kind"),
-        }
-    }
+    ) -> Result<f64, ModelError>;
 
     /// Absolute head height, m.
-    pub fn head_height_m(&self, s: &PantographState) -> f64 {
-        match (self, s) {
-            (Pantograph::Lumped(p), PantographState::Lumped(s)) => p.head_height_m(s),
-            (Pantograph::Multibody(p), PantographState::Multibody(s)) => p.head_height_m(s),
-            _ => unreachable!("pantograph state of another model kind"),
-        }
-    }
+    fn head_height_m(&self, s: &Self::State) -> f64;
 
     /// Head velocity, m/s.
-    pub fn head_velocity_m_s(&self, s: &PantographState) -> f64 {
-        match (self, s) {
-            (Pantograph::Lumped(p), PantographState::Lumped(s)) => p.head_velocity_m_s(s),
-            (Pantograph::Multibody(p), PantographState::Multibody(s)) => p.head_velocity_m_s(s),
-            _ => unreachable!("pantograph state of another model kind"),
-        }
-    }
-
-    /// Lower-arm angle, rad (multibody only).
-    pub fn lower_arm_angle_rad(&self, s: &PantographState) -> Option<f64> {
-        match (self, s) {
-            (Pantograph::Multibody(p), PantographState::Multibody(s)) => {
-                Some(p.lower_arm_angle_rad(s))
-            }
-            _ => None,
-        }
-    }
+    fn head_velocity_m_s(&self, s: &Self::State) -> f64;
 
     /// Mass of the pan-head, kg (sets the contact frequency that limits the step).
-    pub fn head_mass_kg(&self) -> f64 {
-        match self {
-            Pantograph::Lumped(p) => p.params().masses_kg[0],
-            Pantograph::Multibody(p) => p.params().head_mass_kg,
-        }
+    fn head_mass_kg(&self) -> f64;
+
+    /// Lower-arm angle, rad, for models that have a lower arm.
+    fn lower_arm_angle_rad(&self, _s: &Self::State) -> Option<f64> {
+        None
     }
+
+    /// The linear model about the working point, without the contact.
+    fn linearisation(&self) -> Linearisation;
+}
+
+/// Generates [`Pantograph`], [`PantographState`] and their dispatch from one line per model:
+/// `Variant(model type) => state type`.
+macro_rules! models {
+    ($($(#[$doc:meta])* $variant:ident($model:ty) => $state:ty,)+) => {
+        /// A pantograph model (immutable, shared by runs).
+        #[derive(Debug, Clone)]
+        pub enum Pantograph {
+            $($(#[$doc])* $variant($model),)+
+        }
+
+        /// The mutable state of a pantograph during a run (one variant per model).
+        #[derive(Debug, Clone, PartialEq)]
+        pub enum PantographState {
+            $(#[doc = concat!("State of the `", stringify!($variant), "` model.")] $variant($state),)+
+        }
+
+        #[allow(unreachable_patterns)]
+        impl Pantograph {
+            /// Static state in contact with a wire of static height `h0 + compliance·F`;
+            /// returns the state and the static contact force (N).
+            pub fn equilibrium(
+                &self,
+                wire_height0_m: f64,
+                compliance_m_per_n: f64,
+                contact: &ContactLaw,
+            ) -> Result<(PantographState, f64), ModelError> {
+                match self {
+                    $(Pantograph::$variant(p) => {
+                        let (s, f) = p.equilibrium(wire_height0_m, compliance_m_per_n, contact)?;
+                        Ok((PantographState::$variant(s), f))
+                    })+
+                }
+            }
+
+            /// One implicit step of `dt` (s) with hinge torque `control_nm`; returns the
+            /// end-of-step contact force, N.
+            #[inline]
+            pub fn step(
+                &self,
+                s: &mut PantographState,
+                dt: f64,
+                control_nm: f64,
+                contact: &ContactLaw,
+                wire: &Affine,
+            ) -> Result<f64, ModelError> {
+                match (self, s) {
+                    $((Pantograph::$variant(p), PantographState::$variant(s)) => {
+                        p.step(s, dt, control_nm, contact, wire)
+                    })+
+                    _ => unreachable!("pantograph state of another model kind"),
+                }
+            }
+
+            /// Absolute head height, m.
+            pub fn head_height_m(&self, s: &PantographState) -> f64 {
+                match (self, s) {
+                    $((Pantograph::$variant(p), PantographState::$variant(s)) => {
+                        p.head_height_m(s)
+                    })+
+                    _ => unreachable!("pantograph state of another model kind"),
+                }
+            }
+
+            /// Head velocity, m/s.
+            pub fn head_velocity_m_s(&self, s: &PantographState) -> f64 {
+                match (self, s) {
+                    $((Pantograph::$variant(p), PantographState::$variant(s)) => {
+                        p.head_velocity_m_s(s)
+                    })+
+                    _ => unreachable!("pantograph state of another model kind"),
+                }
+            }
+
+            /// Lower-arm angle, rad (models with a lower arm).
+            pub fn lower_arm_angle_rad(&self, s: &PantographState) -> Option<f64> {
+                match (self, s) {
+                    $((Pantograph::$variant(p), PantographState::$variant(s)) => {
+                        p.lower_arm_angle_rad(s)
+                    })+
+                    _ => None,
+                }
+            }
+
+            /// Mass of the pan-head, kg (sets the contact frequency that limits the step).
+            pub fn head_mass_kg(&self) -> f64 {
+                match self {
+                    $(Pantograph::$variant(p) => p.head_mass_kg(),)+
+                }
+            }
+
+            /// The model's linearisation about its working point (see [`Linearisation`]).
+            pub fn linearisation(&self) -> Linearisation {
+                match self {
+                    $(Pantograph::$variant(p) => p.linearisation(),)+
+                }
+            }
+        }
+    };
+}
+
+models! {
+    /// Masses in series (EN 50318 style).
+    Lumped(LumpedPantograph) => LumpedState,
+    /// The paper's multibody frame (boxed: it is much larger than the lumped model).
+    Multibody(Box<MultibodyPantograph>) => MultibodyState,
 }

@@ -34,6 +34,7 @@
 //! each iteration the head equation is linear in the contact force, so the head's end-of-step
 //! height and rate are an exact [`Affine`] in `F` and [`ContactLaw::solve`] gives the consistent
 //! force. Gravity acts on every body.
+use super::{Linearisation, PantographModel, MAX_DOF};
 use crate::contact::{Affine, ContactLaw};
 use crate::{check_non_negative, check_positive, ModelError, GRAVITY};
 
@@ -745,11 +746,76 @@ impl MultibodyPantograph {
                 .is_finite()
     }
 
+    fn numerical(&self, s: &MultibodyState, what: &str) -> ModelError {
+        ModelError::Numerical {
+            time_s: s.time_s,
+            what: format!("multibody pantograph: {what}"),
+            advice: "reduce solver.dt_s, or check the contact stiffness and the control torque"
+                .into(),
+        }
+    }
+
+    /// Norm of the loop-closure residual `|Φ(θ, φ, ψ)|` of the state's coordinates, m.
+    pub fn constraint_residual_m(&self, s: &MultibodyState) -> f64 {
+        let f = &self.f;
+        let [phi, _, psi, _] = self.dependent_coordinates(s);
+        let al = s.theta_rad + phi - self.p.lever_bend_rad;
+        let (st, ct) = s.theta_rad.sin_cos();
+        let (sa, ca) = al.sin_cos();
+        let (sp, cp) = psi.sin_cos();
+        let rx = f.l1 * ct - f.c * ca - f.l3 * cp - f.b[0];
+        let ry = f.l1 * st - f.c * sa - f.l3 * sp - f.b[1];
+        rx.hypot(ry)
+    }
+
+    /// Total mechanical energy, J: kinetic energy of the three frame bodies and the head, gravity
+    /// potential of all bodies at their absolute heights (zero at `y = 0`), and the head-spring
+    /// energy. Not included: the work of the hinge torques (air spring and control; for a constant
+    /// torque `τ` add `−τ θ`), of the aerodynamic head force, the contact penalty energy and
+    /// damping losses.
+    pub fn energy_j(&self, s: &MultibodyState) -> f64 {
+        let Some(k) = self.f.kin(s.theta_rad) else {
+            return f64::NAN;
+        };
+        let p = &self.p;
+        let f = &self.f;
+        let m_frame = f.m1 + f.m2 + f.m3;
+        let kinetic = 0.5 * k.m * s.theta_dot_rad_s.powi(2)
+            + 0.5 * p.head_mass_kg * s.head_velocity_m_s.powi(2);
+        let gravity = k.vg
+            + m_frame * p.gravity_m_s2 * self.y_base
+            + p.head_mass_kg * p.gravity_m_s2 * s.head_height_m;
+        let ext = s.head_height_m - (self.y_base + k.h[1] + p.head_offset_m);
+        kinetic + gravity + 0.5 * p.head_stiffness_n_per_m * ext * ext
+    }
+
+    /// Absolute points of the frame for drawing, m: `[main hinge O, elbow E, apex H, lever joint C,
+    /// push-rod base hinge B, head contact point]` (the head point is above the apex at the head's
+    /// height).
+    pub fn frame_points(&self, s: &MultibodyState) -> [(f64, f64); FRAME_POINTS] {
+        let yb = self.y_base;
+        let Some(k) = self.f.kin(s.theta_rad) else {
+            return [(f64::NAN, f64::NAN); FRAME_POINTS];
+        };
+        [
+            (0.0, yb),
+            (k.e[0], yb + k.e[1]),
+            (k.h[0], yb + k.h[1]),
+            (k.c[0], yb + k.c[1]),
+            (self.f.b[0], yb + self.f.b[1]),
+            (k.h[0], s.head_height_m),
+        ]
+    }
+}
+
+impl PantographModel for MultibodyPantograph {
+    type State = MultibodyState;
+
     /// The static state in contact with a wire whose static height is
     /// `wire_height0_m + wire_compliance_m_per_n · F`; returns the state and `F` (N).
     ///
     /// Errors if the wire is out of reach or the contact would need a pulling force.
-    pub fn equilibrium(
+    fn equilibrium(
         &self,
         wire_height0_m: f64,
         wire_compliance_m_per_n: f64,
@@ -839,7 +905,7 @@ impl MultibodyPantograph {
     /// Advances `s` by `dt` with the control torque `control_torque_nm` (N m, held over the step;
     /// positive raises the head); `wire` is the wire's end-of-step height and rate, affine in the
     /// end-of-step contact force. Returns that force, N. Allocation-free on success.
-    pub fn step(
+    fn step(
         &self,
         s: &mut MultibodyState,
         dt: f64,
@@ -939,80 +1005,49 @@ impl MultibodyPantograph {
         Ok(fc)
     }
 
-    fn numerical(&self, s: &MultibodyState, what: &str) -> ModelError {
-        ModelError::Numerical {
-            time_s: s.time_s,
-            what: format!("multibody pantograph: {what}"),
-            advice: "reduce solver.dt_s, or check the contact stiffness and the control torque"
-                .into(),
-        }
-    }
-
     /// Absolute height of the pan-head contact surface, m.
-    pub fn head_height_m(&self, s: &MultibodyState) -> f64 {
+    fn head_height_m(&self, s: &MultibodyState) -> f64 {
         s.head_height_m
     }
 
     /// Vertical velocity of the pan-head, m/s.
-    pub fn head_velocity_m_s(&self, s: &MultibodyState) -> f64 {
+    fn head_velocity_m_s(&self, s: &MultibodyState) -> f64 {
         s.head_velocity_m_s
     }
 
     /// Lower-arm angle from the horizontal, rad.
-    pub fn lower_arm_angle_rad(&self, s: &MultibodyState) -> f64 {
-        s.theta_rad
+    fn lower_arm_angle_rad(&self, s: &MultibodyState) -> Option<f64> {
+        Some(s.theta_rad)
     }
 
-    /// Norm of the loop-closure residual `|Φ(θ, φ, ψ)|` of the state's coordinates, m.
-    pub fn constraint_residual_m(&self, s: &MultibodyState) -> f64 {
-        let f = &self.f;
-        let [phi, _, psi, _] = self.dependent_coordinates(s);
-        let al = s.theta_rad + phi - self.p.lever_bend_rad;
-        let (st, ct) = s.theta_rad.sin_cos();
-        let (sa, ca) = al.sin_cos();
-        let (sp, cp) = psi.sin_cos();
-        let rx = f.l1 * ct - f.c * ca - f.l3 * cp - f.b[0];
-        let ry = f.l1 * st - f.c * sa - f.l3 * sp - f.b[1];
-        rx.hypot(ry)
+    fn head_mass_kg(&self) -> f64 {
+        self.p.head_mass_kg
     }
 
-    /// Total mechanical energy, J: kinetic energy of the three frame bodies and the head, gravity
-    /// potential of all bodies at their absolute heights (zero at `y = 0`), and the head-spring
-    /// energy. Not included: the work of the hinge torques (air spring and control; for a constant
-    /// torque `τ` add `−τ θ`), of the aerodynamic head force, the contact penalty energy and
-    /// damping losses.
-    pub fn energy_j(&self, s: &MultibodyState) -> f64 {
-        let Some(k) = self.f.kin(s.theta_rad) else {
-            return f64::NAN;
+    /// The `(θ, y_p)` model of [`MultibodyPantograph::linearised`] with the contact force held
+    /// constant, plus the hinge damper `c_θ` and the head damper `c_h` (which acts on the head's
+    /// motion relative to the apex, `y_p − λ θ`); the torque acts on θ.
+    fn linearisation(&self) -> Linearisation {
+        let lin = self.linearised(0.0);
+        let lam = self.lam_w;
+        let ch = self.p.head_damping_n_s_per_m;
+        let mut out = Linearisation {
+            dof: 2,
+            mass: [[0.0; MAX_DOF]; MAX_DOF],
+            damping: [[0.0; MAX_DOF]; MAX_DOF],
+            stiffness: [[0.0; MAX_DOF]; MAX_DOF],
+            head: 1,
+            control: [1.0, 0.0, 0.0],
         };
-        let p = &self.p;
-        let f = &self.f;
-        let m_frame = f.m1 + f.m2 + f.m3;
-        let kinetic = 0.5 * k.m * s.theta_dot_rad_s.powi(2)
-            + 0.5 * p.head_mass_kg * s.head_velocity_m_s.powi(2);
-        let gravity = k.vg
-            + m_frame * p.gravity_m_s2 * self.y_base
-            + p.head_mass_kg * p.gravity_m_s2 * s.head_height_m;
-        let ext = s.head_height_m - (self.y_base + k.h[1] + p.head_offset_m);
-        kinetic + gravity + 0.5 * p.head_stiffness_n_per_m * ext * ext
-    }
-
-    /// Absolute points of the frame for drawing, m: `[main hinge O, elbow E, apex H, lever joint C,
-    /// push-rod base hinge B, head contact point]` (the head point is above the apex at the head's
-    /// height).
-    pub fn frame_points(&self, s: &MultibodyState) -> [(f64, f64); FRAME_POINTS] {
-        let yb = self.y_base;
-        let Some(k) = self.f.kin(s.theta_rad) else {
-            return [(f64::NAN, f64::NAN); FRAME_POINTS];
-        };
-        [
-            (0.0, yb),
-            (k.e[0], yb + k.e[1]),
-            (k.h[0], yb + k.h[1]),
-            (k.c[0], yb + k.c[1]),
-            (self.f.b[0], yb + self.f.b[1]),
-            (k.h[0], s.head_height_m),
-        ]
+        let c = [[self.c_theta + ch * lam * lam, -ch * lam], [-ch * lam, ch]];
+        for i in 0..2 {
+            for j in 0..2 {
+                out.mass[i][j] = lin.mass[i][j];
+                out.damping[i][j] = c[i][j];
+                out.stiffness[i][j] = lin.stiffness[i][j];
+            }
+        }
+        out
     }
 }
 
