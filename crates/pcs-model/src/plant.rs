@@ -106,6 +106,15 @@ impl Plant {
             h_min,
             v_max,
         )?;
+        if let Some(dt) = pantograph.fixed_dt_s() {
+            if dt != params.dt_s {
+                return Err(ModelError::out_of_range(
+                    "solver.dt_s",
+                    params.dt_s,
+                    &format!("the pantograph was discretised for a step of {dt} s"),
+                ));
+            }
+        }
         let integrator = catenary.integrator(params.dt_s);
         Ok(Plant {
             catenary,

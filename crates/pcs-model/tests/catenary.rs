@@ -470,3 +470,42 @@ fn deferred_commit_gives_the_same_bits_as_an_explicit_state() {
         assert_eq!(w1, w2);
     }
 }
+
+/// A lumped pantograph takes only the step its transition was built for: a plant with another
+/// step is an error naming `solver.dt_s`, and the same step is accepted.
+#[test]
+fn lumped_pantograph_built_for_another_step_is_an_error() {
+    use pcs_model::contact::ContactLaw;
+    use pcs_model::pantograph::lumped::{LumpedPantograph, LumpedParams};
+    use pcs_model::pantograph::Pantograph;
+    use pcs_model::plant::{Plant, PlantParams};
+    let cat = std::sync::Arc::new(Catenary::try_new(base(4)).unwrap());
+    let pant = Pantograph::Lumped(
+        LumpedPantograph::try_new(
+            LumpedParams {
+                masses_kg: vec![7.51],
+                stiffness_n_per_m: vec![8380.0],
+                damping_n_s_per_m: vec![0.0],
+                uplift_n: 108.8,
+                control_mass: 0,
+                lever_m_per_rad: 1.0,
+            },
+            1e-4,
+        )
+        .unwrap(),
+    );
+    let params = |dt_s: f64| PlantParams {
+        speed_m_s: 200.0 / 3.6,
+        accel_m_s2: 0.0,
+        start_m: 1.0,
+        dt_s,
+        contact: ContactLaw {
+            stiffness: 82300.0,
+            damping: 0.0,
+        },
+    };
+    let err = Plant::try_new(cat.clone(), pant.clone(), params(5e-5)).unwrap_err();
+    assert!(err.to_string().contains("solver.dt_s"), "{err}");
+    assert!(err.to_string().contains("0.0001 s"), "{err}");
+    assert!(Plant::try_new(cat, pant, params(1e-4)).is_ok());
+}

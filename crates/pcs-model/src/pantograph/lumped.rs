@@ -172,8 +172,9 @@ impl PantographModel for LumpedPantograph {
         ))
     }
 
-    /// Advances one step of the fixed dt the transition was built for (the plant passes the same
-    /// `dt`); returns the end-of-step contact force, N.
+    /// Advances one step of the fixed dt the transition was built for (`dt` is not read: the
+    /// plant checks at construction that its step is that one, [`PantographModel::fixed_dt_s`]);
+    /// returns the end-of-step contact force, N.
     ///
     /// `control_torque_nm` is the hinge torque of the loop; it acts as a force τ/lever on the
     /// chosen mass.
@@ -257,6 +258,10 @@ impl PantographModel for LumpedPantograph {
         }
         lin.control[p.control_mass] = 1.0 / p.lever_m_per_rad;
         lin
+    }
+
+    fn fixed_dt_s(&self) -> Option<f64> {
+        Some(self.dt)
     }
 }
 

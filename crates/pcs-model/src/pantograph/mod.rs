@@ -11,7 +11,7 @@
 //! with one line per model by the `models!` table at the end of this file; each of their methods
 //! is one generic call through the trait per model. The state stays plain data (`Clone`, no
 //! allocation, no indirect call in the step): the plant state is copied by the Python and FMU
-//! snapshots, and the lumped step is short enough that an indirect call would show in it.
+//! snapshots, and the lumped step stays inlined into [`crate::plant::Plant::step`].
 
 pub mod lumped;
 pub mod multibody;
@@ -99,6 +99,12 @@ pub trait PantographModel {
 
     /// The linear model about the working point, without the contact.
     fn linearisation(&self) -> Linearisation;
+
+    /// The step (s) the model was discretised for, if it can only take that one (the plant
+    /// checks it against its own).
+    fn fixed_dt_s(&self) -> Option<f64> {
+        None
+    }
 }
 
 /// Generates [`Pantograph`], [`PantographState`] and their dispatch from one line per model:
@@ -195,6 +201,13 @@ macro_rules! models {
             pub fn linearisation(&self) -> Linearisation {
                 match self {
                     $(Pantograph::$variant(p) => p.linearisation(),)+
+                }
+            }
+
+            /// The step (s) the model was discretised for, if it takes only that one.
+            pub fn fixed_dt_s(&self) -> Option<f64> {
+                match self {
+                    $(Pantograph::$variant(p) => p.fixed_dt_s(),)+
                 }
             }
         }
