@@ -322,6 +322,23 @@ pub struct ScheduledMapsParams {
     pub output_lead_s: f64,
     /// Torque limit, N m (`None`: unlimited; else `> 0`): the output is clamped to `[−L, L]`.
     pub output_limit_nm: Option<f64>,
+    /// Time-locked band `(from, to)`, Hz (`None`: none; else `0 ≤ from < to`, finite): the part
+    /// of each band's map at these *temporal* frequencies (at the band's speed) is played by the
+    /// time since the trip's start instead of by position (see [`TimeLocked`]).
+    pub time_locked_hz: Option<(f64, f64)>,
+    /// How two neighbouring bands are blended (see [`Interpolation`]).
+    pub interpolation: Interpolation,
+}
+
+/// How [`ScheduledMaps`] blends the two bands around the speed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Interpolation {
+    /// `(1 − t) U_k + t U_{k+1}` at each position (module docs).
+    #[default]
+    Linear,
+    /// Amplitude and phase interpolated separately, per local spatial frequency
+    /// ([`PhaseBlend`]).
+    Phase,
 }
 
 impl ScheduledMapsParams {
@@ -353,8 +370,264 @@ impl ScheduledMapsParams {
                 ));
             }
         }
+        if let Some((a, b)) = self.time_locked_hz {
+            if !(a.is_finite() && b.is_finite() && a >= 0.0 && b > a) {
+                return Err(ControlError::out_of_range(
+                    "control.ilc.time_locked_hz",
+                    format!("[{a}, {b}]"),
+                    "0 <= from < to, finite (Hz)",
+                ));
+            }
+        }
         Ok(())
     }
+}
+
+/// Width of the raised-cosine edges of the time-locked band ([`TimeLocked`]), Hz.
+pub const TIME_LOCKED_EDGE_HZ: f64 = 0.5;
+
+/// The split of each band's map into a position-locked part and a *time-locked* part (the
+/// content at the temporal frequencies `[from, to]` Hz), for playing the time-locked part by
+/// the time since the trip's start.
+///
+/// ## Why
+/// A free vibration that starts at the trip's start (the lightly damped catenary and pantograph
+/// modes set ringing when the pantograph is raised) keeps its *temporal* frequency `f` whatever
+/// the speed: at band speed `v_k` it appears in the map as `cos(2π f (x − x₀)/v_k + φ)`. Read at
+/// the same position on a trip at another speed `v`, two neighbouring bands disagree in phase by
+/// `2π f t Δv/v` (`t` the time since the start), and their linear interpolation loses amplitude
+/// and phase as `t` grows: the residual grows along the line. Read at the same *time since the
+/// start*, `x_k = x₀ + v_k (t − t₀)`, every band gives the same phase, `cos(2π f (t − t₀) + φ)`.
+///
+/// ## Split
+/// Per band, zero-phase over position: `T_k = IFFT(W(f) · FFT(U_k))` with `f = v_k κ` the
+/// temporal frequency of the spatial frequency κ at the band's speed and `W` 1 over
+/// `[from, to]`, a raised cosine to 0 over [`TIME_LOCKED_EDGE_HZ`] on each side; the
+/// position-locked part is `U_k − T_k` (so the parts add up to the map exactly).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TimeLocked {
+    /// Position-locked parts, one per band (the maps' grid).
+    pub position: LineMaps,
+    /// Time-locked parts, one per band (the maps' grid, read at `x₀ + v_k (t − t₀)`).
+    pub time: LineMaps,
+}
+
+/// The weight `W(f)` of the time-locked band `(a, b)` at temporal frequency `f` (Hz).
+pub fn time_locked_weight((a, b): (f64, f64), f_hz: f64) -> f64 {
+    let f = f_hz.abs();
+    let e = TIME_LOCKED_EDGE_HZ;
+    if f >= a && f <= b {
+        1.0
+    } else if f < a && f > a - e {
+        0.5 * (1.0 + (std::f64::consts::PI * (a - f) / e).cos())
+    } else if f > b && f < b + e {
+        0.5 * (1.0 + (std::f64::consts::PI * (f - b) / e).cos())
+    } else {
+        0.0
+    }
+}
+
+impl TimeLocked {
+    /// Splits `maps` (module docs of [`TimeLocked`]); `band_hz` as
+    /// [`ScheduledMapsParams::time_locked_hz`].
+    pub fn split(maps: &LineMaps, band_hz: (f64, f64)) -> Result<Self, ControlError> {
+        let n = maps.nodes();
+        let npad = (2 * n).next_power_of_two();
+        let mut pos = Vec::with_capacity(maps.maps.len());
+        let mut time = Vec::with_capacity(maps.maps.len());
+        for (k, m) in maps.maps.iter().enumerate() {
+            let v = maps.speeds_kmh[k] / 3.6;
+            let mut z: Vec<(f64, f64)> = vec![(0.0, 0.0); npad];
+            for (zi, &u) in z.iter_mut().zip(m) {
+                *zi = (u, 0.0);
+            }
+            crate::ilc::fft(&mut z, false);
+            for (j, zj) in z.iter_mut().enumerate() {
+                let signed = if j <= npad / 2 {
+                    j as f64
+                } else {
+                    j as f64 - npad as f64
+                };
+                let f = signed * v / (npad as f64 * maps.grid_m);
+                let w = time_locked_weight(band_hz, f);
+                *zj = (zj.0 * w, zj.1 * w);
+            }
+            crate::ilc::fft(&mut z, true);
+            let t: Vec<f64> = z[..n].iter().map(|c| c.0).collect();
+            pos.push(m.iter().zip(&t).map(|(u, t)| u - t).collect());
+            time.push(t);
+        }
+        Ok(TimeLocked {
+            position: LineMaps::try_new(maps.start_m, maps.grid_m, maps.speeds_kmh.clone(), pos)?,
+            time: LineMaps::try_new(maps.start_m, maps.grid_m, maps.speeds_kmh.clone(), time)?,
+        })
+    }
+
+    /// The scheduled torque at band speed `speed_kmh` (km/h), position `x_m` (m) and time since
+    /// the start `t_s` (s) for a trip that started at `x0_m` (m): the position-locked parts
+    /// interpolated at `x_m`, the time-locked parts of the same two bands read at
+    /// `x0_m + v_k t_s`, N m.
+    #[inline]
+    pub fn torque_at(&self, speed_kmh: f64, x_m: f64, x0_m: f64, t_s: f64) -> f64 {
+        let at = |k: usize| {
+            self.position.map_at(k, x_m)
+                + self
+                    .time
+                    .map_at(k, x0_m + self.time.speeds_kmh[k] / 3.6 * t_s)
+        };
+        match self.position.weights(speed_kmh) {
+            Some((a, wa, b, wb)) if wb != 0.0 => wa * at(a) + wb * at(b),
+            Some((a, _, _, _)) => at(a),
+            None => 0.0,
+        }
+    }
+}
+
+/// Window length of [`PhaseBlend`]'s short-time Fourier transform, map nodes (a power of two).
+pub const PHASE_BLEND_WINDOW: usize = 512;
+/// Hop of [`PhaseBlend`]'s short-time Fourier transform, map nodes.
+pub const PHASE_BLEND_HOP: usize = 128;
+/// Blends precomputed between two neighbouring bands by [`PhaseBlend`] (`t = j / STEPS`).
+pub const PHASE_BLEND_STEPS: usize = 8;
+
+/// Amplitude-and-phase interpolation between neighbouring speed bands.
+///
+/// ## Why
+/// The force a lightly damped line rings with at a position depends on the speed through the
+/// *phase* of its components: a component of temporal frequency `f` excited `Δt` earlier has
+/// the phase `2π f Δt`, and `Δt` at a position scales with `1/v`. Two neighbouring bands then
+/// hold the same component with a phase difference `Δψ` that grows with the memory of the
+/// line (the time since the excitation): their linear blend has the amplitude `cos(Δψ/2)` of
+/// the true one at mid-band (a loss of 12 % at `Δψ` = 1 rad, of 46 % at 2 rad) and the
+/// residual grows along the line.
+///
+/// ## Blend
+/// Both maps are cut into windows of [`PHASE_BLEND_WINDOW`] nodes every [`PHASE_BLEND_HOP`]
+/// (a √Hann analysis and synthesis window); in each window and each spatial frequency bin the
+/// blend at `t ∈ [0, 1]` has the amplitude `(1 − t)|A| + t|B|` and the phase
+/// `arg A + t · wrap(arg B − arg A)` (`wrap` to (−π, π]), and the windows are overlap-added
+/// (normalised by `Σ w²`, so `t = 0` and `t = 1` give the bands' maps back). The blends at
+/// `t = j / PHASE_BLEND_STEPS` are precomputed for every pair of neighbours; a speed between
+/// two of them plays their linear blend.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PhaseBlend {
+    /// `blends[k][j]`: the blend of bands `k` and `k + 1` at `t = j / PHASE_BLEND_STEPS`.
+    blends: Vec<Vec<Vec<f64>>>,
+}
+
+/// The amplitude-and-phase blend of two equally long maps at `t` ([`PhaseBlend`]).
+pub fn phase_blend(a: &[f64], b: &[f64], t: f64) -> Vec<f64> {
+    let n = a.len();
+    let nw = PHASE_BLEND_WINDOW;
+    let hop = PHASE_BLEND_HOP;
+    let w: Vec<f64> = (0..nw)
+        .map(|i| (0.5 - 0.5 * (2.0 * std::f64::consts::PI * i as f64 / nw as f64).cos()).sqrt())
+        .collect();
+    let mut out = vec![0.0; n];
+    let mut norm = vec![0.0; n];
+    // Windows start at −nw + hop so that every node is covered by nw / hop windows.
+    let mut start = -(nw as i64) + hop as i64;
+    let (mut za, mut zb) = (vec![(0.0, 0.0); nw], vec![(0.0, 0.0); nw]);
+    while start < n as i64 {
+        for i in 0..nw {
+            let j = start + i as i64;
+            let (va, vb) = if j >= 0 && (j as usize) < n {
+                (a[j as usize], b[j as usize])
+            } else {
+                (0.0, 0.0)
+            };
+            za[i] = (va * w[i], 0.0);
+            zb[i] = (vb * w[i], 0.0);
+        }
+        crate::ilc::fft(&mut za, false);
+        crate::ilc::fft(&mut zb, false);
+        for (ca, cb) in za.iter_mut().zip(&zb) {
+            let (ma, mb) = (ca.0.hypot(ca.1), cb.0.hypot(cb.1));
+            let (pa, pb) = (ca.1.atan2(ca.0), cb.1.atan2(cb.0));
+            let mut d = pb - pa;
+            d -= 2.0
+                * std::f64::consts::PI
+                * ((d + std::f64::consts::PI) / (2.0 * std::f64::consts::PI)).floor();
+            let m = (1.0 - t) * ma + t * mb;
+            let p = pa + t * d;
+            *ca = (m * p.cos(), m * p.sin());
+        }
+        crate::ilc::fft(&mut za, true);
+        for i in 0..nw {
+            let j = start + i as i64;
+            if j >= 0 && (j as usize) < n {
+                out[j as usize] += za[i].0 * w[i];
+                norm[j as usize] += w[i] * w[i];
+            }
+        }
+        start += hop as i64;
+    }
+    for (o, s) in out.iter_mut().zip(&norm) {
+        if *s > 0.0 {
+            *o /= s;
+        }
+    }
+    out
+}
+
+impl PhaseBlend {
+    /// The blends of every pair of neighbouring bands of `maps`.
+    pub fn new(maps: &LineMaps) -> Self {
+        let blends = (0..maps.maps.len().saturating_sub(1))
+            .map(|k| {
+                (0..=PHASE_BLEND_STEPS)
+                    .map(|j| match j {
+                        0 => maps.maps[k].clone(),
+                        j if j == PHASE_BLEND_STEPS => maps.maps[k + 1].clone(),
+                        j => phase_blend(
+                            &maps.maps[k],
+                            &maps.maps[k + 1],
+                            j as f64 / PHASE_BLEND_STEPS as f64,
+                        ),
+                    })
+                    .collect()
+            })
+            .collect();
+        PhaseBlend { blends }
+    }
+
+    /// The blended torque at speed `speed_kmh` (km/h) and position `x_m` (m) for `maps` (the
+    /// maps this blend was made from), N m.
+    #[inline]
+    pub fn torque_at(&self, maps: &LineMaps, speed_kmh: f64, x_m: f64) -> f64 {
+        match maps.weights(speed_kmh) {
+            Some((a, _, b, wb)) if wb != 0.0 && b == a + 1 => {
+                let s = wb * PHASE_BLEND_STEPS as f64;
+                let j = (s.floor() as usize).min(PHASE_BLEND_STEPS - 1);
+                let f = s - j as f64;
+                let m = &self.blends[a];
+                let at = |v: &[f64]| map_value(v, maps.start_m, maps.grid_m, x_m);
+                (1.0 - f) * at(&m[j]) + f * at(&m[j + 1])
+            }
+            Some((a, _, _, _)) => maps.map_at(a, x_m),
+            None => 0.0,
+        }
+    }
+}
+
+/// A map's value at `x_m` for nodes at `start_m + i · grid_m`: linear interpolation between
+/// nodes, 0 outside (as [`LineMaps::map_at`]).
+#[inline]
+fn map_value(m: &[f64], start_m: f64, grid_m: f64, x_m: f64) -> f64 {
+    let s = (x_m - start_m) / grid_m;
+    if !(s >= 0.0) {
+        return 0.0;
+    }
+    let i = s.floor() as usize;
+    if i + 1 >= m.len() {
+        return if i + 1 == m.len() && s == i as f64 {
+            m[i]
+        } else {
+            0.0
+        };
+    }
+    let t = s - i as f64;
+    m[i] + t * (m[i + 1] - m[i])
 }
 
 /// Plays [`LineMaps`] at the measured speed (see the module docs). Pure feedforward: the error
@@ -363,6 +636,10 @@ impl ScheduledMapsParams {
 pub struct ScheduledMaps {
     params: ScheduledMapsParams,
     maps: Arc<LineMaps>,
+    /// The maps split for [`ScheduledMapsParams::time_locked_hz`].
+    split: Option<Arc<TimeLocked>>,
+    /// The blends for [`Interpolation::Phase`].
+    blend: Option<Arc<PhaseBlend>>,
     prev_x: Option<f64>,
     /// Time and position of the trip's first sample.
     first: Option<(f64, f64)>,
@@ -372,9 +649,17 @@ impl ScheduledMaps {
     /// Builds the controller from learned maps (shared, not copied); parameters are checked.
     pub fn try_new(params: ScheduledMapsParams, maps: Arc<LineMaps>) -> Result<Self, ControlError> {
         params.validate()?;
+        let split = match params.time_locked_hz {
+            Some(b) => Some(Arc::new(TimeLocked::split(&maps, b)?)),
+            None => None,
+        };
+        let blend = (params.interpolation == Interpolation::Phase)
+            .then(|| Arc::new(PhaseBlend::new(&maps)));
         Ok(ScheduledMaps {
             params,
             maps,
+            split,
+            blend,
             prev_x: None,
             first: None,
         })
@@ -403,9 +688,15 @@ impl Controller for ScheduledMaps {
         };
         // At the first sample there is no speed yet (0): a single map is read at the position
         // itself (as the learning controller did), several bands play nothing.
-        let u = self
-            .maps
-            .torque_at(band_speed * 3.6, x + v * self.params.output_lead_s);
+        let lead = self.params.output_lead_s;
+        let u = match &self.split {
+            // At the first sample (no speed yet) the time since the start is 0.
+            Some(sp) => sp.torque_at(band_speed * 3.6, x + v * lead, x0, input.time_s - t0 + lead),
+            None => match &self.blend {
+                Some(b) => b.torque_at(&self.maps, band_speed * 3.6, x + v * lead),
+                None => self.maps.torque_at(band_speed * 3.6, x + v * lead),
+            },
+        };
         match self.params.output_limit_nm {
             Some(l) => u.clamp(-l, l),
             None => u,
@@ -568,6 +859,8 @@ mod tests {
             sample_time_s: 1e-3,
             output_lead_s: 0.0,
             output_limit_nm: None,
+            time_locked_hz: None,
+            interpolation: Interpolation::Linear,
         };
         let mut c = ScheduledMaps::try_new(p, Arc::new(m)).unwrap();
         let (v1, v2) = (190.0 / 3.6, 200.0 / 3.6);
@@ -599,6 +892,8 @@ mod tests {
             sample_time_s: 1e-3,
             output_lead_s: 0.02,
             output_limit_nm: Some(2.0),
+            time_locked_hz: None,
+            interpolation: Interpolation::Linear,
         };
         let mut c = ScheduledMaps::try_new(p, m).unwrap();
         let v = 195.0 / 3.6;
@@ -621,9 +916,99 @@ mod tests {
             sample_time_s: 1e-3,
             output_lead_s: 0.0,
             output_limit_nm: Some(1.0),
+            time_locked_hz: None,
+            interpolation: Interpolation::Linear,
         };
         let mut c = ScheduledMaps::try_new(p, Arc::new(two_bands())).unwrap();
         c.step(&inp(11.0));
         assert_eq!(c.step(&inp(11.0 + v * 1e-3)), 1.0);
+    }
+
+    /// A free vibration of temporal frequency `f` started at `x0` at the start of a trip at
+    /// `v_kmh`, as a map over positions (grid 0.1 m from `x0`): `cos(2π f (x − x0) / v)`.
+    fn start_locked(f: f64, v_kmh: f64, nodes: usize) -> Vec<f64> {
+        let v = v_kmh / 3.6;
+        (0..nodes)
+            .map(|i| (2.0 * std::f64::consts::PI * f * (i as f64 * 0.1) / v).cos())
+            .collect()
+    }
+
+    #[test]
+    fn phase_blend_keeps_amplitude_where_the_linear_blend_loses_it() {
+        // 5 Hz learned at 199.375 and 200.625 km/h; 340 m after the start the two maps differ
+        // in phase by 2π f x (1/v1 − 1/v2) = 1.20 rad. The blend at t = ½ has the phase
+        // 2π f x (½/v1 + ½/v2) and amplitude 1 (hand computed); the linear blend has the
+        // amplitude cos(0.60) = 0.825 there.
+        let (f, v1, v2, n) = (5.0, 199.375, 200.625, 4000);
+        let (a, b) = (start_locked(f, v1, n), start_locked(f, v2, n));
+        let mid = phase_blend(&a, &b, 0.5);
+        let (mut worst_phase, mut worst_linear) = (0.0f64, 0.0f64);
+        // Away from the maps' ends (the first and last window).
+        for i in 600..3400 {
+            let x = i as f64 * 0.1;
+            let expect =
+                (2.0 * std::f64::consts::PI * f * x * (0.5 / (v1 / 3.6) + 0.5 / (v2 / 3.6))).cos();
+            worst_phase = worst_phase.max((mid[i] - expect).abs());
+            worst_linear = worst_linear.max((0.5 * (a[i] + b[i]) - expect).abs());
+        }
+        assert!(worst_phase < 0.02, "phase blend error {worst_phase}");
+        assert!(worst_linear > 0.15, "linear blend error {worst_linear}");
+        // The ends of the blend are the bands' maps.
+        for (t, m) in [(0.0, &a), (1.0, &b)] {
+            let e = phase_blend(&a, &b, t);
+            assert!(e.iter().zip(m).all(|(x, y)| (x - y).abs() < 1e-9));
+        }
+    }
+
+    #[test]
+    fn scheduled_phase_blend_plays_the_bands_and_the_blends() {
+        let (f, n) = (5.0, 4000);
+        let maps = LineMaps::try_new(
+            0.0,
+            0.1,
+            vec![199.375, 200.625],
+            vec![start_locked(f, 199.375, n), start_locked(f, 200.625, n)],
+        )
+        .unwrap();
+        let pb = PhaseBlend::new(&maps);
+        // At a band's speed: its map; at t = ½: the precomputed blend j = 4 of 8.
+        assert_eq!(pb.torque_at(&maps, 199.375, 123.4), maps.map_at(0, 123.4));
+        let mid = phase_blend(maps.map(0), maps.map(1), 0.5);
+        assert!((pb.torque_at(&maps, 200.0, 250.0) - mid[2500]).abs() < 1e-12);
+        // Outside the covered speeds: nothing.
+        assert_eq!(pb.torque_at(&maps, 150.0, 250.0), 0.0);
+    }
+
+    #[test]
+    fn time_locked_part_is_played_by_the_time_since_the_start() {
+        // A 17 Hz vibration started at the trip's start, learned at 190 and 210 km/h: played at
+        // 200 km/h by the time since the start it is cos(2π f t) at every t (a band wide enough
+        // that the leakage of the maps' finite length stays inside it; a position-indexed
+        // blend of the two maps would lose it within a second).
+        let (f, n) = (17.0, 6000);
+        let maps = LineMaps::try_new(
+            0.0,
+            0.1,
+            vec![190.0, 210.0],
+            vec![start_locked(f, 190.0, n), start_locked(f, 210.0, n)],
+        )
+        .unwrap();
+        let tl = TimeLocked::split(&maps, (12.0, 22.0)).unwrap();
+        let v = 200.0 / 3.6;
+        let mut worst = 0.0f64;
+        let mut worst_linear = 0.0f64;
+        for k in 200..1000 {
+            let t = k as f64 * 0.01;
+            let x = v * t;
+            let expect = (2.0 * std::f64::consts::PI * f * t).cos();
+            worst = worst.max((tl.torque_at(200.0, x, 0.0, t) - expect).abs());
+            worst_linear = worst_linear.max((maps.torque_at(200.0, x) - expect).abs());
+        }
+        assert!(worst < 0.02, "time-locked error {worst}");
+        assert!(worst_linear > 0.5, "{worst_linear}");
+        // The weight of the band: 1 inside, ½ half-way down an edge, 0 beyond.
+        assert_eq!(time_locked_weight((16.0, 18.0), 17.0), 1.0);
+        assert!((time_locked_weight((16.0, 18.0), 15.75) - 0.5).abs() < 1e-12);
+        assert_eq!(time_locked_weight((16.0, 18.0), -18.6), 0.0);
     }
 }

@@ -117,12 +117,37 @@ pub fn closed_loop_response(
     p: &NarrowbandParams,
     delay_s: f64,
 ) -> Result<Vec<ResponsePoint>, ControlError> {
-    let fb = NarrowbandFeedback::try_new(*p)?;
+    closed_loop_response_of(response, std::slice::from_ref(p), delay_s)
+}
+
+/// As [`closed_loop_response`] for several narrow-band feedbacks acting in parallel (at least
+/// one): `C = Σ C_i`.
+pub fn closed_loop_response_of(
+    response: &[ResponsePoint],
+    parts: &[NarrowbandParams],
+    delay_s: f64,
+) -> Result<Vec<ResponsePoint>, ControlError> {
+    let fbs: Vec<NarrowbandFeedback> = parts
+        .iter()
+        .map(|p| NarrowbandFeedback::try_new(*p))
+        .collect::<Result<_, _>>()?;
+    if fbs.is_empty() {
+        return Err(ControlError::out_of_range(
+            "control.ilc.feedback_gain_nm_per_n",
+            "no feedback",
+            "at least one narrow-band feedback",
+        ));
+    }
     let mut out: Vec<ResponsePoint> = Vec::with_capacity(response.len());
     for r in response {
         let ph = r.phase_deg.to_radians();
         let (pr, pi) = (r.gain_n_per_nm * ph.cos(), r.gain_n_per_nm * ph.sin());
-        let (cr, ci) = fb.response(r.freq_hz);
+        let (mut cr, mut ci) = fbs[0].response(r.freq_hz);
+        for fb in &fbs[1..] {
+            let (a, b) = fb.response(r.freq_hz);
+            cr += a;
+            ci += b;
+        }
         let w = -2.0 * PI * r.freq_hz * delay_s;
         let (dr, di) = (w.cos(), w.sin());
         // L = −C e^{−iωτ} P.

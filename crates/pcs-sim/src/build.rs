@@ -15,7 +15,7 @@ use pcs_control::fuzzy::{parse_rule_rows, FuzzyPid, FuzzyPidConfig, MembershipKi
 use pcs_control::lead_lag::{LeadLag, LeadLagParams};
 use pcs_control::line_maps::{LineMaps, Parallel, Schedule, ScheduledMaps, ScheduledMapsParams};
 use pcs_control::narrowband::{
-    closed_loop_response, design_phase_deg, NarrowbandFeedback, NarrowbandParams,
+    closed_loop_response_of, design_phase_deg, NarrowbandFeedback, NarrowbandParams,
 };
 use pcs_control::pid::{Pid, PidParams};
 use pcs_control::repetitive::{Repetitive, RepetitiveParams, ResponsePoint};
@@ -364,16 +364,16 @@ pub fn ilc_settings(s: &Scenario, response: &[ResponsePoint]) -> IlcSettings {
         safeguard_halvings: r.safeguard_halvings,
         // With the feedback beside it, the map acts on the closed loop: its update inverts the
         // closed-loop response.
-        response: match narrowband_params(s, response) {
-            Some(p) => closed_loop_response(
+        response: match narrowband_bank(s, response) {
+            fb if fb.is_empty() => response.to_vec(),
+            fb => closed_loop_response_of(
                 response,
-                &p,
+                &fb,
                 (s.control.sensor_delay_ms + s.control.actuator_delay_ms) * 1e-3,
             )
             .unwrap_or_else(|_| response.to_vec()),
-            None => response.to_vec(),
         },
-        feedback: narrowband_params(s, response),
+        feedback: narrowband_bank(s, response),
         trip_guard: r.trip_guard.then_some(pcs_control::ilc::TripGuard {
             window_s: r.trip_guard_window_s,
             tolerance: r.trip_guard_tolerance,
@@ -404,6 +404,41 @@ pub fn narrowband_params(s: &Scenario, response: &[ResponsePoint]) -> Option<Nar
         gain_nm_per_n: r.feedback_gain_nm_per_n,
         phase_deg: phase,
     })
+}
+
+/// The second narrow-band feedback of a scenario's trip learning
+/// (`control.ilc.second_feedback_*`), designed like [`narrowband_params`]; `None` when
+/// `second_feedback_gain_nm_per_n` is 0.
+pub fn second_narrowband_params(
+    s: &Scenario,
+    response: &[ResponsePoint],
+) -> Option<NarrowbandParams> {
+    let r = &s.control.ilc;
+    if r.second_feedback_gain_nm_per_n == 0.0 {
+        return None;
+    }
+    let delay = (s.control.sensor_delay_ms + s.control.actuator_delay_ms) * 1e-3;
+    let phase = match r.second_feedback_phase_deg {
+        Some(p) => p,
+        None if response.is_empty() => 0.0,
+        None => design_phase_deg(response, r.second_feedback_hz, delay, 0.0),
+    };
+    Some(NarrowbandParams {
+        sample_time_s: s.sample_time_s(),
+        centre_hz: r.second_feedback_hz,
+        bandwidth_hz: r.second_feedback_bandwidth_hz,
+        gain_nm_per_n: r.second_feedback_gain_nm_per_n,
+        phase_deg: phase,
+    })
+}
+
+/// Every narrow-band feedback of a scenario's trip learning, in parallel: the first
+/// ([`narrowband_params`]) and the second ([`second_narrowband_params`]), those switched on.
+pub fn narrowband_bank(s: &Scenario, response: &[ResponsePoint]) -> Vec<NarrowbandParams> {
+    narrowband_params(s, response)
+        .into_iter()
+        .chain(second_narrowband_params(s, response))
+        .collect()
 }
 
 /// The repetitive controller's parameters of a scenario with a measured response (its delays,
@@ -449,7 +484,17 @@ fn trip_controller(
             "designing the feedback's phase needs the identified frequency response; give the phase",
         ));
     }
-    if let Some(p) = narrowband_params(s, response.unwrap_or(&[])) {
+    if ilc.second_feedback_gain_nm_per_n > 0.0
+        && ilc.second_feedback_phase_deg.is_none()
+        && response.is_none()
+    {
+        return Err(SimError::field(
+            "control.ilc.second_feedback_phase_deg",
+            "(designed)",
+            "designing the feedback's phase needs the identified frequency response; give the phase",
+        ));
+    }
+    for p in narrowband_bank(s, response.unwrap_or(&[])) {
         parts.push(Box::new(NarrowbandFeedback::try_new(p)?));
     }
     if ilc.online_correction {
@@ -480,6 +525,12 @@ pub fn scheduled_maps_params(s: &Scenario) -> ScheduledMapsParams {
         sample_time_s: s.sample_time_s(),
         output_lead_s: s.control.actuator_delay_ms * 1e-3,
         output_limit_nm: s.control.torque_limit_nm,
+        time_locked_hz: s.control.ilc.time_locked_hz.first().map(|[a, b]| (*a, *b)),
+        interpolation: if s.control.ilc.phase_interpolation {
+            pcs_control::line_maps::Interpolation::Phase
+        } else {
+            pcs_control::line_maps::Interpolation::Linear
+        },
     }
 }
 

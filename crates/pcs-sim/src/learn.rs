@@ -255,15 +255,15 @@ pub fn learn_band(
         if let Ok(mut c) = shared.lock() {
             c.begin_trip();
         }
-        let mut learner: Box<dyn pcs_control::Controller> = match r.feedback {
-            Some(p) => Box::new(Parallel::try_new(
-                vec![
-                    Box::new(SharedIlc(shared.clone())),
-                    Box::new(NarrowbandFeedback::try_new(p)?),
-                ],
-                s.control.torque_limit_nm,
-            )?),
-            None => Box::new(SharedIlc(shared.clone())),
+        let mut learner: Box<dyn pcs_control::Controller> = if r.feedback.is_empty() {
+            Box::new(SharedIlc(shared.clone()))
+        } else {
+            let mut parts: Vec<Box<dyn pcs_control::Controller>> =
+                vec![Box::new(SharedIlc(shared.clone()))];
+            for p in &r.feedback {
+                parts.push(Box::new(NarrowbandFeedback::try_new(*p)?));
+            }
+            Box::new(Parallel::try_new(parts, s.control.torque_limit_nm)?)
         };
         let out = run_plant(&sj, plant, learner.as_mut(), Recording::Minimal);
         let score = match &out {
@@ -387,7 +387,7 @@ pub fn learn_line_profile(
     use pcs_control::ilc::fft;
     use pcs_control::repetitive::response_at;
     use rayon::prelude::*;
-    if r.feedback.is_some() {
+    if !r.feedback.is_empty() {
         return Err(SimError::field(
             "control.ilc.feedback_gain_nm_per_n",
             "> 0",

@@ -391,6 +391,8 @@ pub fn attempt(
         && !(ilc.learning == crate::scenario::RepetitiveLearning::Trips
             && (models.line_maps.is_some() || !ilc.maps_csv.is_empty())
             && (ilc.feedback_gain_nm_per_n == 0.0 || ilc.feedback_phase_deg.is_some())
+            && (ilc.second_feedback_gain_nm_per_n == 0.0
+                || ilc.second_feedback_phase_deg.is_some())
             && !ilc.online_correction);
     let response: Option<&[ResponsePoint]> = if needs_response {
         match &models.frequency_response {

@@ -1004,6 +1004,15 @@ pub struct IlcConfig {
     /// Which speed selects the bands when the maps are played: the mean speed since the start
     /// of the run (the default) or the speed at the moment.
     pub schedule_by: ScheduleBy,
+    /// Time-locked band of the played maps, Hz: at most one band `[from, to]` (0 <= from < to;
+    /// empty: none). The part of each band's map at these temporal frequencies (at the band's
+    /// speed) is played by the time since the run's start instead of by position
+    /// (`pcs_control::line_maps::TimeLocked`): free vibrations that began at the start keep
+    /// their phase in time, not in position, when the speed differs from the learned one.
+    pub time_locked_hz: Vec<[f64; 2]>,
+    /// Amplitude-and-phase interpolation between the two speed bands around the speed
+    /// (`pcs_control::line_maps::PhaseBlend`) instead of the linear blend at each position.
+    pub phase_interpolation: bool,
     /// On-line correction within the trip: the online repetitive tables of
     /// `[control.repetitive]` learn, during the run, beside the played maps (off by default).
     pub online_correction: bool,
@@ -1018,6 +1027,18 @@ pub struct IlcConfig {
     /// the delays so that the loop gain is real and positive at `feedback_hz`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub feedback_phase_deg: Option<f64>,
+    /// Gain of a second delay-compensated narrow-band feedback beside the maps (and the first),
+    /// N m per N, >= 0 (0: off): damping for a second lightly damped resonance.
+    pub second_feedback_gain_nm_per_n: f64,
+    /// Centre frequency of the second narrow-band feedback, Hz, > 0 and below half the sample
+    /// rate.
+    pub second_feedback_hz: f64,
+    /// Half-power half-width of the second narrow-band feedback, Hz, in (0, second_feedback_hz].
+    pub second_feedback_bandwidth_hz: f64,
+    /// Phase of the second narrow-band feedback, degrees (absent: designed like
+    /// `feedback_phase_deg`, at `second_feedback_hz`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub second_feedback_phase_deg: Option<f64>,
     /// Learning gain γ per trip, dimensionless, in (0, 2].
     pub trip_gain: f64,
     /// Q rises from 0 at DC to 1 at this frequency, Hz, in [0, pass_hz).
@@ -1057,7 +1078,7 @@ pub struct IlcConfig {
 
 impl Default for IlcConfig {
     /// Trip learning, the named controller of `docs/beyond.md`: speed bands 1.25 km/h apart
-    /// scheduled by the mean speed, 6 trips per band, γ 0.5 per trip, Q flat 0.5–15 Hz, zero
+    /// scheduled by the mean speed and blended in amplitude and phase, 6 trips per band, γ 0.5 per trip, Q flat 0.5–15 Hz, zero
     /// from 20 Hz, no notch, grid 0.1 m, phase guard 60°, safeguard on (2 %, at most 4
     /// halvings), narrow-band feedback 0.5 N m/N at 3.5 Hz (±1.5 Hz).
     fn default() -> Self {
@@ -1067,11 +1088,17 @@ impl Default for IlcConfig {
             speed_step_kmh: 1.25,
             maps_csv: String::new(),
             schedule_by: ScheduleBy::MeanSpeed,
+            time_locked_hz: Vec::new(),
+            phase_interpolation: true,
             online_correction: false,
             feedback_gain_nm_per_n: 0.5,
             feedback_hz: 3.5,
             feedback_bandwidth_hz: 1.5,
             feedback_phase_deg: None,
+            second_feedback_gain_nm_per_n: 0.0,
+            second_feedback_hz: 17.5,
+            second_feedback_bandwidth_hz: 1.0,
+            second_feedback_phase_deg: None,
             trip_gain: 0.5,
             low_cut_hz: 0.5,
             pass_hz: 15.0,

@@ -191,9 +191,9 @@ pub struct IlcSettings {
     pub safeguard_halvings: u32,
     /// The plant response curve (from [`frequency_response`] on the nominal plant).
     pub response: Vec<ResponsePoint>,
-    /// A delay-compensated narrow-band feedback acting beside the map during the learning trips
-    /// (and when the maps are played): `pcs_control::narrowband` (`None`: off).
-    pub feedback: Option<pcs_control::narrowband::NarrowbandParams>,
+    /// Delay-compensated narrow-band feedbacks acting beside the map during the learning trips
+    /// (and when the maps are played), in parallel: `pcs_control::narrowband` (empty: off).
+    pub feedback: Vec<pcs_control::narrowband::NarrowbandParams>,
     /// The in-trip guard of the learning trips (`pcs_control::ilc::TripGuard`; `None`: off).
     pub trip_guard: Option<pcs_control::ilc::TripGuard>,
 }
@@ -220,7 +220,7 @@ impl IlcSettings {
             safeguard_tolerance: sg.tolerance,
             safeguard_halvings: sg.max_halvings,
             response,
-            feedback: None,
+            feedback: Vec::new(),
             trip_guard: None,
         }
     }

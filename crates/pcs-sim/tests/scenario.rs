@@ -324,6 +324,7 @@ fn commented_toml_parses_back_to_the_same_scenario() {
         ("control.repetitive.periods", "span-and-joint"),
         ("control.repetitive.feedback_gain", "0.1"),
         ("control.ilc.feedback_phase_deg", "123.5"),
+        ("control.ilc.second_feedback_phase_deg", "-20.5"),
         ("output.trace_every", "10"),
     ])
     .unwrap();
@@ -950,11 +951,17 @@ fn ilc_settings() {
             speed_step_kmh: 1.25,
             maps_csv: String::new(),
             schedule_by: ScheduleBy::MeanSpeed,
+            time_locked_hz: vec![],
+            phase_interpolation: true,
             online_correction: false,
             feedback_gain_nm_per_n: 0.5,
             feedback_hz: 3.5,
             feedback_bandwidth_hz: 1.5,
             feedback_phase_deg: None,
+            second_feedback_gain_nm_per_n: 0.0,
+            second_feedback_hz: 17.5,
+            second_feedback_bandwidth_hz: 1.0,
+            second_feedback_phase_deg: None,
             trip_gain: 0.5,
             low_cut_hz: 0.5,
             pass_hz: 15.0,
@@ -1016,6 +1023,21 @@ fn ilc_settings() {
         ),
         ("trip_guard_window_s", "0", "must be in (0, 10] s"),
         ("trip_guard_tolerance", "2", "must be in [0, 1]"),
+        (
+            "second_feedback_gain_nm_per_n",
+            "-1",
+            "must be in [0, 1e6] N m per N",
+        ),
+        (
+            "second_feedback_hz",
+            "600",
+            "below half the sample rate, 500 Hz",
+        ),
+        (
+            "second_feedback_bandwidth_hz",
+            "18",
+            "must be in (0, second_feedback_hz = 17.5] Hz",
+        ),
     ] {
         let field = format!("control.ilc.{key}");
         let msg = field_err(&[(field.as_str(), bad)], &field);
@@ -1029,6 +1051,15 @@ fn ilc_settings() {
     assert!(e.contains("learning"), "{e}");
     let e = err(&[("control.ilc.safeguard", "2")]).to_string();
     assert!(e.contains("safeguard"), "{e}");
+    // The time-locked band: one band at most, 0 <= from < to.
+    let e = err(&[("control.ilc.time_locked_hz", "[[19, 16]]")]).to_string();
+    assert!(
+        e.contains("control.ilc.time_locked_hz") && e.contains("0 <= from < to"),
+        "{e}"
+    );
+    let e = err(&[("control.ilc.time_locked_hz", "[[1, 2], [3, 4]]")]).to_string();
+    assert!(e.contains("at most 1 band"), "{e}");
+    assert!(with(&[("control.ilc.time_locked_hz", "[[16, 19]]")]).is_ok());
     // The section is in the commented output, with the new keys.
     let text = Scenario::default().to_commented_toml();
     assert!(text.contains("[control.ilc]"));
@@ -1042,6 +1073,8 @@ fn ilc_settings() {
         "maps_csv = \"\"",
         "feedback_gain_nm_per_n = 0.5",
         "# feedback_phase_deg = <number>",
+        "phase_interpolation = true",
+        "second_feedback_gain_nm_per_n = 0",
     ] {
         assert!(text.contains(k), "{k}: {text}");
     }
@@ -1262,6 +1295,7 @@ fn the_field_table_has_every_key_once_and_only_keys_that_exist() {
         ("control.dmc.identification_steps", "500"),
         ("train.end_speed_kmh", "210"),
         ("control.ilc.feedback_phase_deg", "45"),
+        ("control.ilc.second_feedback_phase_deg", "90"),
     ];
     let full = Scenario::from_toml_with_overrides(None, &sets).unwrap();
     let mut serialized = BTreeSet::new();

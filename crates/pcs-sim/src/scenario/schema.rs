@@ -871,6 +871,31 @@ pub const FIELDS: &[Field] = &[
         "designed from the identified plant response and the delays so that the loop gain is real \
          and positive at feedback_hz",
         |s| (&s.control.ilc.feedback_phase_deg).into(), None),
+    req("control.ilc.second_feedback_gain_nm_per_n", Ty::Float, "N m per N", closed(0.0, G),
+        "Gain of a second delay-compensated narrow-band feedback beside the maps and the first \
+         (0: off): damping for a second lightly damped resonance.", "",
+        |s| s.control.ilc.second_feedback_gain_nm_per_n.into()),
+    req("control.ilc.second_feedback_hz", Ty::Float, "Hz", open_closed(0.0, 1.0e4),
+        "Centre frequency of the second narrow-band feedback.", "below half the sample rate",
+        |s| s.control.ilc.second_feedback_hz.into()),
+    req("control.ilc.second_feedback_bandwidth_hz", Ty::Float, "Hz", open_closed(0.0, 1.0e4),
+        "Half-power half-width of the second narrow-band feedback.", "at most second_feedback_hz",
+        |s| s.control.ilc.second_feedback_bandwidth_hz.into()),
+    opt("control.ilc.second_feedback_phase_deg", Ty::Float, "degrees", closed(-3600.0, 3600.0),
+        "Phase of the second narrow-band feedback.", "",
+        "designed from the identified plant response and the delays so that the loop gain is real \
+         and positive at second_feedback_hz",
+        |s| (&s.control.ilc.second_feedback_phase_deg).into(), None),
+    req("control.ilc.phase_interpolation", Ty::Bool, "", Range::Any,
+        "Blend the two speed bands around the speed in amplitude and phase, per local spatial \
+         frequency, instead of linearly at each position.", "",
+        |s| s.control.ilc.phase_interpolation.into()),
+    req("control.ilc.time_locked_hz", Ty::Bands, "Hz", Range::Any,
+        "Time-locked band of the played maps: the part of each speed band's map at these \
+         temporal frequencies is played by the time since the run's start instead of by position \
+         (free vibrations that began at the start keep their phase in time when the speed \
+         differs from the learned one).", "at most 1 band; 0 <= from < to; empty: none",
+        |s| Value::Bands(s.control.ilc.time_locked_hz.clone())),
     req("control.ilc.trip_gain", Ty::Float, "", open_closed(0.0, 2.0),
         "Learning gain γ per trip, dimensionless.", "", |s| s.control.ilc.trip_gain.into()),
     req("control.ilc.low_cut_hz", Ty::Float, "Hz", Range::Any,

@@ -602,6 +602,23 @@ impl Scenario {
                 format!("must be in (0, feedback_hz = {}] Hz", r.feedback_hz),
             ));
         }
+        if !(r.second_feedback_hz < nyquist) {
+            return Err(ScenarioError::field(
+                "control.ilc.second_feedback_hz",
+                r.second_feedback_hz,
+                format!("must be below half the sample rate, {nyquist} Hz"),
+            ));
+        }
+        if !(r.second_feedback_bandwidth_hz <= r.second_feedback_hz) {
+            return Err(ScenarioError::field(
+                "control.ilc.second_feedback_bandwidth_hz",
+                r.second_feedback_bandwidth_hz,
+                format!(
+                    "must be in (0, second_feedback_hz = {}] Hz",
+                    r.second_feedback_hz
+                ),
+            ));
+        }
         if !(r.stop_hz.is_finite() && r.stop_hz > r.pass_hz && r.stop_hz <= 1e4) {
             return Err(ScenarioError::field(
                 "control.ilc.stop_hz",
@@ -622,6 +639,22 @@ impl Scenario {
                 format!("{} bands", r.notches_hz.len()),
                 "must have at most 16 bands",
             ));
+        }
+        if r.time_locked_hz.len() > 1 {
+            return Err(ScenarioError::field(
+                "control.ilc.time_locked_hz",
+                format!("{} bands", r.time_locked_hz.len()),
+                "must have at most 1 band",
+            ));
+        }
+        for [a, b] in &r.time_locked_hz {
+            if !(a.is_finite() && b.is_finite() && *a >= 0.0 && b > a) {
+                return Err(ScenarioError::field(
+                    "control.ilc.time_locked_hz",
+                    format!("[{a}, {b}]"),
+                    "must be [from, to] with 0 <= from < to, Hz",
+                ));
+            }
         }
         for (i, [a, b]) in r.notches_hz.iter().enumerate() {
             if !(a.is_finite() && b.is_finite() && *a >= 0.0 && b > a) {
