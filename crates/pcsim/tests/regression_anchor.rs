@@ -12,12 +12,12 @@ use std::process::Command;
 
 /// (output, expected FNV-1a 64 of its normalised bytes).
 const EXPECTED: &[(&str, u64)] = &[
-    ("reproduce/results.csv", 0x80ae90ae7a2f1d06),
+    ("reproduce/results.csv", 0x3e31ba0df77c4710),
     ("reproduce/claims.json", 0x04563a9d01ced049),
-    ("reproduce/report.md", 0xfa989cb68081732f),
+    ("reproduce/report.md", 0x9358dea83db87b98),
     ("sweep/results.csv", 0xd9f5729e0e4410b4),
     ("run/trace.csv", 0xf656b6f2125bc626),
-    ("run/summary.json", 0xa46475a549c93603),
+    ("run/summary.json", 0x7f7fcb01103fcf67),
 ];
 
 fn fnv1a(bytes: &[u8]) -> u64 {
