@@ -481,3 +481,57 @@ fn heldout_trips_use_noise_seeds_the_learning_never_used() {
         heldout::heldout_seed(s.control.noise_seed, 1)
     );
 }
+
+#[test]
+fn the_phase_blend_is_what_the_scenario_plays_between_its_bands() {
+    use pcs_control::line_maps::PhaseBlend;
+    use pcs_control::{ControlInput, Controller};
+    // The default blends the two bands in amplitude and phase; `phase_interpolation = false`
+    // blends them linearly. Both controllers, built from the same learned maps, are stepped
+    // at 200 km/h (mid-way between the bands) and compared with the blends computed directly.
+    let s = trips_20_20(&[]);
+    assert!(s.control.ilc.phase_interpolation);
+    let cat = build::catenary(&s).unwrap();
+    let resp = run::cached_repetitive_response(&s, cat.clone()).unwrap();
+    let l = pcs_sim::learn::learn_for_run(&s, cat.clone(), &resp).unwrap();
+    let maps = l.maps.clone();
+    let mut lin_s = s.clone();
+    lin_s.control.ilc.phase_interpolation = false;
+    let mut phase = build::controller_with(&s, None, None, Some(&maps)).unwrap();
+    let mut linear = build::controller_with(&lin_s, None, None, Some(&maps)).unwrap();
+    let blend = PhaseBlend::new(&maps);
+    let (v, ts, lead) = (200.0 / 3.6, s.sample_time_s(), 0.02);
+    let x0 = s.train.start_m;
+    let (mut differ, mut n) = (0.0f64, 0);
+    for k in 0..4000usize {
+        let x = x0 + v * ts * k as f64;
+        let input = ControlInput {
+            error_n: 0.0,
+            time_s: ts * k as f64,
+            position_m: x,
+        };
+        let (up, ul) = (phase.step(&input), linear.step(&input));
+        if k == 0 {
+            continue;
+        }
+        let xr = x + v * lead;
+        let vk = (x - x0) / (ts * k as f64) * 3.6;
+        assert!((up - blend.torque_at(&maps, vk, xr).clamp(-200.0, 200.0)).abs() < 1e-9);
+        assert!((ul - maps.torque_at(vk, xr).clamp(-200.0, 200.0)).abs() < 1e-9);
+        differ = differ.max((up - ul).abs());
+        n += 1;
+    }
+    assert!(
+        n > 0 && differ > 1e-6,
+        "the two blends should differ: {differ}"
+    );
+    // Both complete the trip within the torque limit.
+    let models = Models {
+        line_maps: Some(Arc::new(l)),
+        ..Models::default()
+    };
+    for sc in [&s, &lin_s] {
+        let o = run::attempt(sc, cat.clone(), Recording::Minimal, &models).unwrap();
+        assert!(o.failure.is_none() && o.torque_max_nm <= 200.0 + 1e-9);
+    }
+}
