@@ -485,7 +485,7 @@ fn heldout_trips_use_noise_seeds_the_learning_never_used() {
 #[test]
 fn the_phase_blend_is_what_the_scenario_plays_between_its_bands() {
     use pcs_control::line_maps::PhaseBlend;
-    use pcs_control::{ControlInput, Controller};
+    use pcs_control::ControlInput;
     // The default blends the two bands in amplitude and phase; `phase_interpolation = false`
     // blends them linearly. Both controllers, built from the same learned maps, are stepped
     // at 200 km/h (mid-way between the bands) and compared with the blends computed directly.
