@@ -636,6 +636,8 @@ fn map_value(m: &[f64], start_m: f64, grid_m: f64, x_m: f64) -> f64 {
 pub struct ScheduledMaps {
     params: ScheduledMapsParams,
     maps: Arc<LineMaps>,
+    /// The in-trip speed trim (when on).
+    trim: Option<Box<SpeedTrim>>,
     /// The maps split for [`ScheduledMapsParams::time_locked_hz`].
     split: Option<Arc<TimeLocked>>,
     /// The blends for [`Interpolation::Phase`].
@@ -658,11 +660,36 @@ impl ScheduledMaps {
         Ok(ScheduledMaps {
             params,
             maps,
+            trim: None,
             split,
             blend,
             prev_x: None,
             first: None,
         })
+    }
+
+    /// As [`ScheduledMaps::try_new`], with the in-trip speed trim ([`SpeedTrim`]): `response`
+    /// is the torque → force response the maps were learned against (with any feedback closed
+    /// around the plant).
+    pub fn try_new_with_trim(
+        params: ScheduledMapsParams,
+        maps: Arc<LineMaps>,
+        response: &[crate::repetitive::ResponsePoint],
+        trim: SpeedTrimParams,
+    ) -> Result<Self, ControlError> {
+        let mut c = ScheduledMaps::try_new(params, maps)?;
+        c.trim = Some(Box::new(SpeedTrim::new(
+            &c.maps,
+            response,
+            trim,
+            params.interpolation,
+        )?));
+        Ok(c)
+    }
+
+    /// The speed trim's current factor on the scheduling speed (1 without the trim).
+    pub fn speed_trim(&self) -> f64 {
+        self.trim.as_ref().map_or(1.0, |t| t.scale)
     }
 
     /// The maps played.
@@ -686,6 +713,19 @@ impl Controller for ScheduledMaps {
             Schedule::MeanSpeed if input.time_s > t0 => (x - x0) / (input.time_s - t0),
             Schedule::MeanSpeed => v,
         };
+        // The speed trim: record what was measured, re-estimate the factor at its checkpoints.
+        let band_speed = match self.trim.as_mut() {
+            Some(tr) => {
+                if self.first.is_some() && input.time_s > t0 {
+                    if input.time_s - t0 >= tr.p.record_from_s {
+                        tr.observe(x - v * tr.p.sensor_lag_s, input.error_n, band_speed);
+                    }
+                    tr.maybe_update(input.time_s - t0);
+                }
+                band_speed * tr.scale
+            }
+            None => band_speed,
+        };
         // At the first sample there is no speed yet (0): a single map is read at the position
         // itself (as the learning controller did), several bands play nothing.
         let lead = self.params.output_lead_s;
@@ -706,6 +746,226 @@ impl Controller for ScheduledMaps {
     fn reset(&mut self) {
         self.prev_x = None;
         self.first = None;
+        if let Some(t) = self.trim.as_mut() {
+            t.reset();
+        }
+    }
+}
+
+/// Parameters of the in-trip speed trim ([`SpeedTrim`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpeedTrimParams {
+    /// Largest trim, a fraction of the speed (`> 0`, ≤ 0.2): candidates `1 ± k · step` within it.
+    pub range: f64,
+    /// Step between candidates, a fraction (`> 0`, ≤ `range`).
+    pub step: f64,
+    /// Time since the start from which the measured error is recorded, s (`>= 0`): the start
+    /// transient, which the maps' response model does not describe, is left out.
+    pub record_from_s: f64,
+    /// Time since the start of the first estimate, s (`> 0`).
+    pub first_s: f64,
+    /// Time between estimates, s (`> 0`).
+    pub every_s: f64,
+    /// Sensor delay τs, s (`0..=10`): the error seen now was measured at `x − v τs`.
+    pub sensor_lag_s: f64,
+}
+
+impl SpeedTrimParams {
+    /// Checks every field; the errors name the scenario keys.
+    pub fn validate(&self) -> Result<(), ControlError> {
+        if !(self.range.is_finite() && self.range > 0.0 && self.range <= 0.2) {
+            return Err(ControlError::out_of_range(
+                "control.ilc.speed_trim_range_pct",
+                self.range * 100.0,
+                "> 0 and <= 20 %",
+            ));
+        }
+        if !(self.step.is_finite() && self.step > 0.0 && self.step <= self.range) {
+            return Err(ControlError::out_of_range(
+                "control.ilc.speed_trim_step_pct",
+                self.step * 100.0,
+                "> 0 and <= speed_trim_range_pct",
+            ));
+        }
+        if !(self.record_from_s.is_finite() && self.record_from_s >= 0.0) {
+            return Err(ControlError::out_of_range(
+                "control.ilc.speed_trim_record_from_s",
+                self.record_from_s,
+                "finite and >= 0 s",
+            ));
+        }
+        for (k, v) in [("first_s", self.first_s), ("every_s", self.every_s)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(ControlError::out_of_range(
+                    &format!("control.ilc.speed_trim_{k}"),
+                    v,
+                    "finite and > 0 s",
+                ));
+            }
+        }
+        if !(self.sensor_lag_s.is_finite() && (0.0..=10.0).contains(&self.sensor_lag_s)) {
+            return Err(ControlError::out_of_range(
+                "control.sensor_delay_ms",
+                self.sensor_lag_s * 1e3,
+                "0..=10000 ms",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The in-trip speed trim of [`ScheduledMaps`]: the factor `s` on the scheduling speed that
+/// best explains the force measured so far in the trip.
+///
+/// ## Why
+/// A line that differs from the learned one (a suspension stiffness changed by 10 %) rings
+/// like the learned line at a slightly different speed: its force pattern is closest to the
+/// maps' at `s v`, `s` within a percent of 1. The trim finds `s` from the measured force.
+///
+/// ## Estimate
+/// Each band's map `U_k` makes the force `R_k = P U_k` (per spatial frequency, `f = v_k κ`,
+/// `P` the response the maps were learned against): the part of the error it cancels. While
+/// the trip runs, the measured error `e` is recorded per map node with the response `R_p` of
+/// what was played there (the bands blended at the trimmed speed). With `e = D + R_p` (the
+/// learning's model of the error), at `first_s` after the start and every `every_s` after, for
+/// each candidate `s = 1 + j · step` within `± range`,
+/// `J(s) = Σ (e − R_p + R(s v̄))²` over the recorded nodes is the error the trip would have
+/// measured had it played the maps at `s v̄` (`v̄` the scheduling speed at the node, `R` the
+/// bands' responses blended like the maps); the trim becomes the `s` with the smallest `J`.
+/// Judged from the measured force only; nothing is learned across trips.
+#[derive(Debug, Clone)]
+pub struct SpeedTrim {
+    p: SpeedTrimParams,
+    resp: LineMaps,
+    resp_blend: Option<PhaseBlend>,
+    e_sum: Vec<f64>,
+    r_sum: Vec<f64>,
+    v_sum: Vec<f64>,
+    n: Vec<u32>,
+    range: Option<(usize, usize)>,
+    scale: f64,
+    next_s: f64,
+}
+
+impl SpeedTrim {
+    fn new(
+        maps: &LineMaps,
+        response: &[crate::repetitive::ResponsePoint],
+        p: SpeedTrimParams,
+        interpolation: Interpolation,
+    ) -> Result<Self, ControlError> {
+        p.validate()?;
+        let n = maps.nodes();
+        let npad = (2 * n).next_power_of_two();
+        let mut resp = Vec::with_capacity(maps.maps.len());
+        for (k, m) in maps.maps.iter().enumerate() {
+            let v = maps.speeds_kmh[k] / 3.6;
+            let mut z: Vec<(f64, f64)> = vec![(0.0, 0.0); npad];
+            for (zi, &u) in z.iter_mut().zip(m) {
+                *zi = (u, 0.0);
+            }
+            crate::ilc::fft(&mut z, false);
+            for (j, zj) in z.iter_mut().enumerate() {
+                let signed = if j <= npad / 2 {
+                    j as f64
+                } else {
+                    j as f64 - npad as f64
+                };
+                let f = signed * v / (npad as f64 * maps.grid_m);
+                // P = conj(1/P) / |1/P|², conjugated below zero.
+                let (lr, li) = crate::repetitive::inverse_response(response, f.abs());
+                let g = 1.0 / (lr * lr + li * li);
+                let (pr, pi) = (lr * g, if f < 0.0 { li * g } else { -li * g });
+                *zj = (zj.0 * pr - zj.1 * pi, zj.0 * pi + zj.1 * pr);
+            }
+            crate::ilc::fft(&mut z, true);
+            resp.push(z[..n].iter().map(|c| c.0).collect());
+        }
+        let resp = LineMaps::try_new(maps.start_m, maps.grid_m, maps.speeds_kmh.clone(), resp)?;
+        let resp_blend = (interpolation == Interpolation::Phase).then(|| PhaseBlend::new(&resp));
+        Ok(SpeedTrim {
+            p,
+            resp,
+            resp_blend,
+            e_sum: vec![0.0; n],
+            r_sum: vec![0.0; n],
+            v_sum: vec![0.0; n],
+            n: vec![0; n],
+            range: None,
+            scale: 1.0,
+            next_s: p.first_s,
+        })
+    }
+
+    /// The bands' blended response at speed `kmh` and position `x` (N).
+    #[inline]
+    fn r_at(&self, kmh: f64, x: f64) -> f64 {
+        match &self.resp_blend {
+            Some(b) => b.torque_at(&self.resp, kmh, x),
+            None => self.resp.torque_at(kmh, x),
+        }
+    }
+
+    /// One measured error `e` (N) at position `xm` (m), the scheduling speed `v̄` (m/s).
+    #[inline]
+    fn observe(&mut self, xm: f64, e: f64, vbar: f64) {
+        if !e.is_finite() {
+            return;
+        }
+        let s = ((xm - self.resp.start_m) / self.resp.grid_m).round();
+        if !(s >= 0.0 && (s as usize) < self.n.len()) {
+            return;
+        }
+        let i = s as usize;
+        let rp = self.r_at(self.scale * vbar * 3.6, xm);
+        self.e_sum[i] += e;
+        self.r_sum[i] += rp;
+        self.v_sum[i] += vbar;
+        self.n[i] += 1;
+        self.range = Some(match self.range {
+            Some((a, b)) => (a.min(i), b.max(i)),
+            None => (i, i),
+        });
+    }
+
+    /// Re-estimates the trim when a checkpoint is reached (`t` since the start, s).
+    fn maybe_update(&mut self, t: f64) {
+        if t < self.next_s {
+            return;
+        }
+        self.next_s = t + self.p.every_s;
+        let Some((a, b)) = self.range else { return };
+        let steps = (self.p.range / self.p.step + 1e-9).floor() as i64;
+        let mut best = (f64::INFINITY, self.scale);
+        for j in -steps..=steps {
+            let s = 1.0 + j as f64 * self.p.step;
+            let mut cost = 0.0;
+            for i in a..=b {
+                let c = self.n[i];
+                if c == 0 {
+                    continue;
+                }
+                let w = 1.0 / c as f64;
+                let x = self.resp.start_m + i as f64 * self.resp.grid_m;
+                let r = self.r_at(s * self.v_sum[i] * w * 3.6, x);
+                let d = (self.e_sum[i] - self.r_sum[i]) * w + r;
+                cost += d * d;
+            }
+            if cost < best.0 {
+                best = (cost, s);
+            }
+        }
+        self.scale = best.1;
+    }
+
+    fn reset(&mut self) {
+        self.e_sum.iter_mut().for_each(|v| *v = 0.0);
+        self.r_sum.iter_mut().for_each(|v| *v = 0.0);
+        self.v_sum.iter_mut().for_each(|v| *v = 0.0);
+        self.n.iter_mut().for_each(|v| *v = 0);
+        self.range = None;
+        self.scale = 1.0;
+        self.next_s = self.p.first_s;
     }
 }
 
@@ -1010,5 +1270,81 @@ mod tests {
         assert_eq!(time_locked_weight((16.0, 18.0), 17.0), 1.0);
         assert!((time_locked_weight((16.0, 18.0), 15.75) - 0.5).abs() < 1e-12);
         assert_eq!(time_locked_weight((16.0, 18.0), -18.6), 0.0);
+    }
+
+    #[test]
+    fn speed_trim_finds_the_speed_whose_maps_explain_the_measured_force() {
+        // Bands at 197.5 and 202.5 km/h cancel a 2 Hz vibration started at the trip's start,
+        // U_k = −cos(2π f (x − x0)/v_k); with a flat unit response (R_k = U_k) and no delays
+        // the measured error is e = d + u. The trip runs at 198 km/h on a line whose vibration
+        // is that of 200 km/h, d = cos(2π f (x − x0)/v_200): the trim must find 200/198.
+        // (the bands differ by at most 1.25 rad over the trip: the phase blend holds).
+        let (f, n) = (2.0, 8000);
+        let neg = |v: f64| {
+            start_locked(f, v, n)
+                .iter()
+                .map(|u| -u)
+                .collect::<Vec<f64>>()
+        };
+        let maps = Arc::new(
+            LineMaps::try_new(0.0, 0.1, vec![197.5, 202.5], vec![neg(197.5), neg(202.5)]).unwrap(),
+        );
+        let flat = [crate::repetitive::ResponsePoint {
+            freq_hz: 0.0,
+            gain_n_per_nm: 1.0,
+            phase_deg: 0.0,
+        }];
+        let p = ScheduledMapsParams {
+            schedule: Schedule::MeanSpeed,
+            sample_time_s: 1e-3,
+            output_lead_s: 0.0,
+            output_limit_nm: None,
+            time_locked_hz: None,
+            interpolation: Interpolation::Phase,
+        };
+        let trim = SpeedTrimParams {
+            range: 0.02,
+            step: 1e-3,
+            record_from_s: 0.2,
+            first_s: 0.5,
+            every_s: 0.25,
+            sensor_lag_s: 0.0,
+        };
+        let mut c = ScheduledMaps::try_new_with_trim(p, maps, &flat, trim).unwrap();
+        let (v, vd) = (198.0 / 3.6, 200.0 / 3.6);
+        let mut u = 0.0;
+        for k in 0..4000 {
+            let t = k as f64 * 1e-3;
+            let x = v * t;
+            let d = (2.0 * std::f64::consts::PI * f * x / vd).cos();
+            u = c.step(&ControlInput {
+                error_n: d + u,
+                time_s: t,
+                position_m: x,
+            });
+        }
+        let want = 200.0 / 198.0;
+        assert!(
+            (c.speed_trim() - want).abs() <= 1.5e-3,
+            "{} vs {want}",
+            c.speed_trim()
+        );
+        // Without a mismatch it stays at 1.
+        let maps = Arc::new(
+            LineMaps::try_new(0.0, 0.1, vec![197.5, 202.5], vec![neg(197.5), neg(202.5)]).unwrap(),
+        );
+        let mut c = ScheduledMaps::try_new_with_trim(p, maps, &flat, trim).unwrap();
+        let mut u = 0.0;
+        for k in 0..4000 {
+            let t = k as f64 * 1e-3;
+            let x = v * t;
+            let d = (2.0 * std::f64::consts::PI * f * x / v).cos();
+            u = c.step(&ControlInput {
+                error_n: d + u,
+                time_s: t,
+                position_m: x,
+            });
+        }
+        assert!((c.speed_trim() - 1.0).abs() <= 1.5e-3, "{}", c.speed_trim());
     }
 }

@@ -9,6 +9,10 @@
 //! cargo run --release -p pcs-sim --example residual_spectrum -- [KEY=VALUE]...   # the condition
 //! ```
 //!
+//! `keq_factor=F`: k_eq × F; `control.ilc.*` keys change the learning and the played controller;
+//! `speed_scale=S`: play the maps at S × the trip's speed (bands learned 6 km/h wider);
+//! `noown`: leave out the own-speed map.
+//!
 //! The nominal scenario is the one of `heldout_study` (multibody, 20 + 20 ms, 200 N m, sensor
 //! noise 0.5 N); the maps are learned on the nominal line in the bands that cover the trip's
 //! speeds; the trip is the nominal scenario with the `KEY=VALUE` changes and noise seed 1003.
@@ -88,6 +92,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut base_sets = sets0.clone();
     let mut cond_sets = Vec::new();
     let mut own = true;
+    let mut speed_scale: Option<f64> = None;
     for a in &args {
         if a == "noown" {
             own = false;
@@ -97,7 +102,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             eprintln!("expected KEY=VALUE, got {a:?}");
             std::process::exit(2);
         };
-        if k == "keq_factor" {
+        if k == "speed_scale" {
+            speed_scale = Some(v.parse()?);
+        } else if k == "keq_factor" {
             cond_sets.push(("keq_factor".into(), v.to_string()));
         } else if k.starts_with("control.ilc.") {
             base_sets.push((k.into(), v.into()));
@@ -107,7 +114,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let base = Scenario::from_toml_with_overrides(None, &base_sets)?;
     for (k, v) in cond_sets.iter_mut() {
-        if k == "keq_factor" {
+        if k == "speed_scale" {
+            speed_scale = Some(v.parse()?);
+        } else if k == "keq_factor" {
             let f: f64 = v.parse()?;
             *k = "catenary.k_eq_n_per_m".into();
             *v = (base.catenary_values().k_eq_n_per_m * f).to_string();
@@ -126,14 +135,35 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         heldout::heldout_seed(base.control.noise_seed, 3),
     )?;
     let range = heldout::speed_range(&base, std::slice::from_ref(&cond))?;
-    let learned = Arc::new(learn::learn_line_maps(
+    // With a speed scale the bands must cover the scaled speeds too.
+    let range = match speed_scale {
+        Some(_) => (range.0 - 6.0, range.1 + 6.0),
+        None => range,
+    };
+    let mut learned = learn::learn_line_maps(
         &base,
         cat.clone(),
         &settings,
         base.mean_speed_kmh(),
         range,
         base.control.ilc.speed_step_kmh,
-    )?);
+    )?;
+    if let Some(f) = speed_scale {
+        // Playing at s · v with the bands' speeds is playing at v with the bands relabelled
+        // v_k / s: the maps of another speed, chosen by hand (what a speed trim would choose).
+        let m = &learned.maps;
+        let maps: Vec<Vec<f64>> = (0..m.speeds_kmh().len())
+            .map(|k| m.map(k).to_vec())
+            .collect();
+        let speeds = m.speeds_kmh().iter().map(|v| v / f).collect();
+        learned.maps = Arc::new(pcs_control::line_maps::LineMaps::try_new(
+            m.start_m(),
+            m.grid_m(),
+            speeds,
+            maps,
+        )?);
+    }
+    let learned = Arc::new(learned);
     eprintln!("bands {:?}", learned.maps.speeds_kmh());
     let cat_s = build::catenary_like(&s, &base, &cat)?;
     let mut none_s = s.clone();

@@ -472,11 +472,34 @@ fn trip_controller(
             "trip learning needs learned line maps (a learning experiment, or control.ilc.maps_csv)",
         )
     })?;
-    let mut parts: Vec<Box<dyn Controller>> = vec![Box::new(ScheduledMaps::try_new(
-        scheduled_maps_params(s),
-        m.clone(),
-    )?)];
     let ilc = &s.control.ilc;
+    let played = if ilc.speed_trim {
+        let r = response.ok_or_else(|| {
+            SimError::field(
+                "control.ilc.speed_trim",
+                true,
+                "needs the identified frequency response",
+            )
+        })?;
+        // The response the maps were learned against (the feedback closed around the plant).
+        let learned_against = ilc_settings(s, r).response;
+        ScheduledMaps::try_new_with_trim(
+            scheduled_maps_params(s),
+            m.clone(),
+            &learned_against,
+            pcs_control::line_maps::SpeedTrimParams {
+                range: ilc.speed_trim_range_pct * 1e-2,
+                step: 1e-3,
+                record_from_s: 1.0,
+                first_s: 2.0,
+                every_s: 0.25,
+                sensor_lag_s: s.control.sensor_delay_ms * 1e-3,
+            },
+        )?
+    } else {
+        ScheduledMaps::try_new(scheduled_maps_params(s), m.clone())?
+    };
+    let mut parts: Vec<Box<dyn Controller>> = vec![Box::new(played)];
     if ilc.feedback_gain_nm_per_n > 0.0 && ilc.feedback_phase_deg.is_none() && response.is_none() {
         return Err(SimError::field(
             "control.ilc.feedback_phase_deg",

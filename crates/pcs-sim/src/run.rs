@@ -393,7 +393,8 @@ pub fn attempt(
             && (ilc.feedback_gain_nm_per_n == 0.0 || ilc.feedback_phase_deg.is_some())
             && (ilc.second_feedback_gain_nm_per_n == 0.0
                 || ilc.second_feedback_phase_deg.is_some())
-            && !ilc.online_correction);
+            && !ilc.online_correction
+            && !ilc.speed_trim);
     let response: Option<&[ResponsePoint]> = if needs_response {
         match &models.frequency_response {
             Some(r) => Some(r.as_slice()),

@@ -1013,6 +1013,13 @@ pub struct IlcConfig {
     /// Amplitude-and-phase interpolation between the two speed bands around the speed
     /// (`pcs_control::line_maps::PhaseBlend`) instead of the linear blend at each position.
     pub phase_interpolation: bool,
+    /// In-trip speed trim (`pcs_control::line_maps::SpeedTrim`): while the run goes on, the
+    /// factor on the scheduling speed (within ± `speed_trim_range_pct`) that best explains the
+    /// force measured so far is re-estimated every 0.25 s from 2 s after the start (from the
+    /// error measured from 1 s on).
+    pub speed_trim: bool,
+    /// Largest speed trim, % of the speed, in (0, 20].
+    pub speed_trim_range_pct: f64,
     /// On-line correction within the trip: the online repetitive tables of
     /// `[control.repetitive]` learn, during the run, beside the played maps (off by default).
     pub online_correction: bool,
@@ -1090,6 +1097,8 @@ impl Default for IlcConfig {
             schedule_by: ScheduleBy::MeanSpeed,
             time_locked_hz: Vec::new(),
             phase_interpolation: true,
+            speed_trim: false,
+            speed_trim_range_pct: 2.0,
             online_correction: false,
             feedback_gain_nm_per_n: 0.5,
             feedback_hz: 3.5,

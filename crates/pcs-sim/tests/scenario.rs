@@ -953,6 +953,8 @@ fn ilc_settings() {
             schedule_by: ScheduleBy::MeanSpeed,
             time_locked_hz: vec![],
             phase_interpolation: true,
+            speed_trim: false,
+            speed_trim_range_pct: 2.0,
             online_correction: false,
             feedback_gain_nm_per_n: 0.5,
             feedback_hz: 3.5,

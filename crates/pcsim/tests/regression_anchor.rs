@@ -17,7 +17,7 @@ const EXPECTED: &[(&str, u64)] = &[
     ("reproduce/report.md", 0x9358dea83db87b98),
     ("sweep/results.csv", 0xd9f5729e0e4410b4),
     ("run/trace.csv", 0xf656b6f2125bc626),
-    ("run/summary.json", 0x7f7fcb01103fcf67),
+    ("run/summary.json", 0xf9c8e5b994f2b594),
 ];
 
 fn fnv1a(bytes: &[u8]) -> u64 {

@@ -890,6 +890,13 @@ pub const FIELDS: &[Field] = &[
         "Blend the two speed bands around the speed in amplitude and phase, per local spatial \
          frequency, instead of linearly at each position.", "",
         |s| s.control.ilc.phase_interpolation.into()),
+    req("control.ilc.speed_trim", Ty::Bool, "", Range::Any,
+        "In-trip speed trim: while the run goes on, the factor on the scheduling speed that best \
+         explains the force measured so far (from 1 s after the start) is re-estimated every \
+         0.25 s from 2 s after the start (steps of 0.1 %).", "", |s| s.control.ilc.speed_trim.into()),
+    req("control.ilc.speed_trim_range_pct", Ty::Float, "%", open_closed(0.0, 20.0),
+        "Largest speed trim, a share of the speed.", "",
+        |s| s.control.ilc.speed_trim_range_pct.into()),
     req("control.ilc.time_locked_hz", Ty::Bands, "Hz", Range::Any,
         "Time-locked band of the played maps: the part of each speed band's map at these \
          temporal frequencies is played by the time since the run's start instead of by position \
