@@ -768,6 +768,9 @@ pub struct SpeedTrimParams {
     pub every_s: f64,
     /// Sensor delay τs, s (`0..=10`): the error seen now was measured at `x − v τs`.
     pub sensor_lag_s: f64,
+    /// Least relative reduction of the cost `J` against `s = 1` for the trim to leave 1
+    /// (`0..1`).
+    pub min_gain: f64,
 }
 
 impl SpeedTrimParams {
@@ -785,6 +788,13 @@ impl SpeedTrimParams {
                 "control.ilc.speed_trim_step_pct",
                 self.step * 100.0,
                 "> 0 and <= speed_trim_range_pct",
+            ));
+        }
+        if !(self.min_gain.is_finite() && (0.0..1.0).contains(&self.min_gain)) {
+            return Err(ControlError::out_of_range(
+                "control.ilc.speed_trim_min_gain",
+                self.min_gain,
+                "0 <= gain < 1",
             ));
         }
         if !(self.record_from_s.is_finite() && self.record_from_s >= 0.0) {
@@ -831,7 +841,8 @@ impl SpeedTrimParams {
 /// each candidate `s = 1 + j · step` within `± range`,
 /// `J(s) = Σ (e − R_p + R(s v̄))²` over the recorded nodes is the error the trip would have
 /// measured had it played the maps at `s v̄` (`v̄` the scheduling speed at the node, `R` the
-/// bands' responses blended like the maps); the trim becomes the `s` with the smallest `J`.
+/// bands' responses blended like the maps); the trim becomes the `s` with the smallest `J`
+/// when that `J` is below `(1 − min_gain) J(1)`, else 1.
 /// Judged from the measured force only; nothing is learned across trips.
 #[derive(Debug, Clone)]
 pub struct SpeedTrim {
@@ -936,7 +947,8 @@ impl SpeedTrim {
         self.next_s = t + self.p.every_s;
         let Some((a, b)) = self.range else { return };
         let steps = (self.p.range / self.p.step + 1e-9).floor() as i64;
-        let mut best = (f64::INFINITY, self.scale);
+        let mut best = (f64::INFINITY, 1.0);
+        let mut at_one = f64::NAN;
         for j in -steps..=steps {
             let s = 1.0 + j as f64 * self.p.step;
             let mut cost = 0.0;
@@ -951,11 +963,20 @@ impl SpeedTrim {
                 let d = (self.e_sum[i] - self.r_sum[i]) * w + r;
                 cost += d * d;
             }
+            if j == 0 {
+                at_one = cost;
+            }
             if cost < best.0 {
                 best = (cost, s);
             }
         }
-        self.scale = best.1;
+        // Away from 1 only for a clear gain: the response model is not exact, and on the
+        // learned line its best factor scatters by a few tenths of a percent.
+        self.scale = if best.0 < (1.0 - self.p.min_gain) * at_one {
+            best.1
+        } else {
+            1.0
+        };
     }
 
     fn reset(&mut self) {
@@ -1309,6 +1330,7 @@ mod tests {
             first_s: 0.5,
             every_s: 0.25,
             sensor_lag_s: 0.0,
+            min_gain: 0.1,
         };
         let mut c = ScheduledMaps::try_new_with_trim(p, maps, &flat, trim).unwrap();
         let (v, vd) = (198.0 / 3.6, 200.0 / 3.6);

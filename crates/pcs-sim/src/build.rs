@@ -494,6 +494,7 @@ fn trip_controller(
                 first_s: 2.0,
                 every_s: 0.25,
                 sensor_lag_s: s.control.sensor_delay_ms * 1e-3,
+                min_gain: 0.1,
             },
         )?
     } else {

@@ -1016,7 +1016,7 @@ pub struct IlcConfig {
     /// In-trip speed trim (`pcs_control::line_maps::SpeedTrim`): while the run goes on, the
     /// factor on the scheduling speed (within ± `speed_trim_range_pct`) that best explains the
     /// force measured so far is re-estimated every 0.25 s from 2 s after the start (from the
-    /// error measured from 1 s on).
+    /// error measured from 1 s on); it leaves 1 only where it lowers the modelled error by 10 %.
     pub speed_trim: bool,
     /// Largest speed trim, % of the speed, in (0, 20].
     pub speed_trim_range_pct: f64,

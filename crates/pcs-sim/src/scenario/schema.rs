@@ -893,7 +893,8 @@ pub const FIELDS: &[Field] = &[
     req("control.ilc.speed_trim", Ty::Bool, "", Range::Any,
         "In-trip speed trim: while the run goes on, the factor on the scheduling speed that best \
          explains the force measured so far (from 1 s after the start) is re-estimated every \
-         0.25 s from 2 s after the start (steps of 0.1 %).", "", |s| s.control.ilc.speed_trim.into()),
+         0.25 s from 2 s after the start (steps of 0.1 %); it leaves 1 only where that lowers \
+         the modelled error by 10 %.", "", |s| s.control.ilc.speed_trim.into()),
     req("control.ilc.speed_trim_range_pct", Ty::Float, "%", open_closed(0.0, 20.0),
         "Largest speed trim, a share of the speed.", "",
         |s| s.control.ilc.speed_trim_range_pct.into()),
