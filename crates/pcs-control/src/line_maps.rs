@@ -327,6 +327,23 @@ pub struct ScheduledMapsParams {
     pub output_lead_s: f64,
     /// Torque limit, N m (`None`: unlimited; else `> 0`): the output is clamped to `[−L, L]`.
     pub output_limit_nm: Option<f64>,
+    /// Time-locked band `(from, to)`, Hz (`None`: none; else `0 ≤ from < to`, finite): the part
+    /// of each band's map at these *temporal* frequencies (at the band's speed) is played by the
+    /// time since the trip's start instead of by position (see [`TimeLocked`]).
+    pub time_locked_hz: Option<(f64, f64)>,
+    /// How two neighbouring bands are blended (see [`Interpolation`]).
+    pub interpolation: Interpolation,
+}
+
+/// How [`ScheduledMaps`] blends the two bands around the speed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Interpolation {
+    /// `(1 − t) U_k + t U_{k+1}` at each position (module docs).
+    #[default]
+    Linear,
+    /// Amplitude and phase interpolated separately, per local spatial frequency
+    /// ([`PhaseBlend`]).
+    Phase,
 }
 
 impl ScheduledMapsParams {
@@ -358,8 +375,264 @@ impl ScheduledMapsParams {
                 ));
             }
         }
+        if let Some((a, b)) = self.time_locked_hz {
+            if !(a.is_finite() && b.is_finite() && a >= 0.0 && b > a) {
+                return Err(ControlError::out_of_range(
+                    "control.ilc.time_locked_hz",
+                    format!("[{a}, {b}]"),
+                    "0 <= from < to, finite (Hz)",
+                ));
+            }
+        }
         Ok(())
     }
+}
+
+/// Width of the raised-cosine edges of the time-locked band ([`TimeLocked`]), Hz.
+pub const TIME_LOCKED_EDGE_HZ: f64 = 0.5;
+
+/// The split of each band's map into a position-locked part and a *time-locked* part (the
+/// content at the temporal frequencies `[from, to]` Hz), for playing the time-locked part by
+/// the time since the trip's start.
+///
+/// ## Why
+/// A free vibration that starts at the trip's start (the lightly damped catenary and pantograph
+/// modes set ringing when the pantograph is raised) keeps its *temporal* frequency `f` whatever
+/// the speed: at band speed `v_k` it appears in the map as `cos(2π f (x − x₀)/v_k + φ)`. Read at
+/// the same position on a trip at another speed `v`, two neighbouring bands disagree in phase by
+/// `2π f t Δv/v` (`t` the time since the start), and their linear interpolation loses amplitude
+/// and phase as `t` grows: the residual grows along the line. Read at the same *time since the
+/// start*, `x_k = x₀ + v_k (t − t₀)`, every band gives the same phase, `cos(2π f (t − t₀) + φ)`.
+///
+/// ## Split
+/// Per band, zero-phase over position: `T_k = IFFT(W(f) · FFT(U_k))` with `f = v_k κ` the
+/// temporal frequency of the spatial frequency κ at the band's speed and `W` 1 over
+/// `[from, to]`, a raised cosine to 0 over [`TIME_LOCKED_EDGE_HZ`] on each side; the
+/// position-locked part is `U_k − T_k` (so the parts add up to the map exactly).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TimeLocked {
+    /// Position-locked parts, one per band (the maps' grid).
+    pub position: LineMaps,
+    /// Time-locked parts, one per band (the maps' grid, read at `x₀ + v_k (t − t₀)`).
+    pub time: LineMaps,
+}
+
+/// The weight `W(f)` of the time-locked band `(a, b)` at temporal frequency `f` (Hz).
+pub fn time_locked_weight((a, b): (f64, f64), f_hz: f64) -> f64 {
+    let f = f_hz.abs();
+    let e = TIME_LOCKED_EDGE_HZ;
+    if f >= a && f <= b {
+        1.0
+    } else if f < a && f > a - e {
+        0.5 * (1.0 + (std::f64::consts::PI * (a - f) / e).cos())
+    } else if f > b && f < b + e {
+        0.5 * (1.0 + (std::f64::consts::PI * (f - b) / e).cos())
+    } else {
+        0.0
+    }
+}
+
+impl TimeLocked {
+    /// Splits `maps` (module docs of [`TimeLocked`]); `band_hz` as
+    /// [`ScheduledMapsParams::time_locked_hz`].
+    pub fn split(maps: &LineMaps, band_hz: (f64, f64)) -> Result<Self, ControlError> {
+        let n = maps.nodes();
+        let npad = (2 * n).next_power_of_two();
+        let mut pos = Vec::with_capacity(maps.maps.len());
+        let mut time = Vec::with_capacity(maps.maps.len());
+        for (k, m) in maps.maps.iter().enumerate() {
+            let v = maps.speeds_kmh[k] / 3.6;
+            let mut z: Vec<(f64, f64)> = vec![(0.0, 0.0); npad];
+            for (zi, &u) in z.iter_mut().zip(m) {
+                *zi = (u, 0.0);
+            }
+            crate::ilc::fft(&mut z, false);
+            for (j, zj) in z.iter_mut().enumerate() {
+                let signed = if j <= npad / 2 {
+                    j as f64
+                } else {
+                    j as f64 - npad as f64
+                };
+                let f = signed * v / (npad as f64 * maps.grid_m);
+                let w = time_locked_weight(band_hz, f);
+                *zj = (zj.0 * w, zj.1 * w);
+            }
+            crate::ilc::fft(&mut z, true);
+            let t: Vec<f64> = z[..n].iter().map(|c| c.0).collect();
+            pos.push(m.iter().zip(&t).map(|(u, t)| u - t).collect());
+            time.push(t);
+        }
+        Ok(TimeLocked {
+            position: LineMaps::try_new(maps.start_m, maps.grid_m, maps.speeds_kmh.clone(), pos)?,
+            time: LineMaps::try_new(maps.start_m, maps.grid_m, maps.speeds_kmh.clone(), time)?,
+        })
+    }
+
+    /// The scheduled torque at band speed `speed_kmh` (km/h), position `x_m` (m) and time since
+    /// the start `t_s` (s) for a trip that started at `x0_m` (m): the position-locked parts
+    /// interpolated at `x_m`, the time-locked parts of the same two bands read at
+    /// `x0_m + v_k t_s`, N m.
+    #[inline]
+    pub fn torque_at(&self, speed_kmh: f64, x_m: f64, x0_m: f64, t_s: f64) -> f64 {
+        let at = |k: usize| {
+            self.position.map_at(k, x_m)
+                + self
+                    .time
+                    .map_at(k, x0_m + self.time.speeds_kmh[k] / 3.6 * t_s)
+        };
+        match self.position.weights(speed_kmh) {
+            Some((a, wa, b, wb)) if wb != 0.0 => wa * at(a) + wb * at(b),
+            Some((a, _, _, _)) => at(a),
+            None => 0.0,
+        }
+    }
+}
+
+/// Window length of [`PhaseBlend`]'s short-time Fourier transform, map nodes (a power of two).
+pub const PHASE_BLEND_WINDOW: usize = 512;
+/// Hop of [`PhaseBlend`]'s short-time Fourier transform, map nodes.
+pub const PHASE_BLEND_HOP: usize = 128;
+/// Blends precomputed between two neighbouring bands by [`PhaseBlend`] (`t = j / STEPS`).
+pub const PHASE_BLEND_STEPS: usize = 8;
+
+/// Amplitude-and-phase interpolation between neighbouring speed bands.
+///
+/// ## Why
+/// The force a lightly damped line rings with at a position depends on the speed through the
+/// *phase* of its components: a component of temporal frequency `f` excited `Δt` earlier has
+/// the phase `2π f Δt`, and `Δt` at a position scales with `1/v`. Two neighbouring bands then
+/// hold the same component with a phase difference `Δψ` that grows with the memory of the
+/// line (the time since the excitation): their linear blend has the amplitude `cos(Δψ/2)` of
+/// the true one at mid-band (a loss of 12 % at `Δψ` = 1 rad, of 46 % at 2 rad) and the
+/// residual grows along the line.
+///
+/// ## Blend
+/// Both maps are cut into windows of [`PHASE_BLEND_WINDOW`] nodes every [`PHASE_BLEND_HOP`]
+/// (a √Hann analysis and synthesis window); in each window and each spatial frequency bin the
+/// blend at `t ∈ [0, 1]` has the amplitude `(1 − t)|A| + t|B|` and the phase
+/// `arg A + t · wrap(arg B − arg A)` (`wrap` to (−π, π]), and the windows are overlap-added
+/// (normalised by `Σ w²`, so `t = 0` and `t = 1` give the bands' maps back). The blends at
+/// `t = j / PHASE_BLEND_STEPS` are precomputed for every pair of neighbours; a speed between
+/// two of them plays their linear blend.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PhaseBlend {
+    /// `blends[k][j]`: the blend of bands `k` and `k + 1` at `t = j / PHASE_BLEND_STEPS`.
+    blends: Vec<Vec<Vec<f64>>>,
+}
+
+/// The amplitude-and-phase blend of two equally long maps at `t` ([`PhaseBlend`]).
+pub fn phase_blend(a: &[f64], b: &[f64], t: f64) -> Vec<f64> {
+    let n = a.len();
+    let nw = PHASE_BLEND_WINDOW;
+    let hop = PHASE_BLEND_HOP;
+    let w: Vec<f64> = (0..nw)
+        .map(|i| (0.5 - 0.5 * (2.0 * std::f64::consts::PI * i as f64 / nw as f64).cos()).sqrt())
+        .collect();
+    let mut out = vec![0.0; n];
+    let mut norm = vec![0.0; n];
+    // Windows start at −nw + hop so that every node is covered by nw / hop windows.
+    let mut start = -(nw as i64) + hop as i64;
+    let (mut za, mut zb) = (vec![(0.0, 0.0); nw], vec![(0.0, 0.0); nw]);
+    while start < n as i64 {
+        for i in 0..nw {
+            let j = start + i as i64;
+            let (va, vb) = if j >= 0 && (j as usize) < n {
+                (a[j as usize], b[j as usize])
+            } else {
+                (0.0, 0.0)
+            };
+            za[i] = (va * w[i], 0.0);
+            zb[i] = (vb * w[i], 0.0);
+        }
+        crate::ilc::fft(&mut za, false);
+        crate::ilc::fft(&mut zb, false);
+        for (ca, cb) in za.iter_mut().zip(&zb) {
+            let (ma, mb) = (ca.0.hypot(ca.1), cb.0.hypot(cb.1));
+            let (pa, pb) = (ca.1.atan2(ca.0), cb.1.atan2(cb.0));
+            let mut d = pb - pa;
+            d -= 2.0
+                * std::f64::consts::PI
+                * ((d + std::f64::consts::PI) / (2.0 * std::f64::consts::PI)).floor();
+            let m = (1.0 - t) * ma + t * mb;
+            let p = pa + t * d;
+            *ca = (m * p.cos(), m * p.sin());
+        }
+        crate::ilc::fft(&mut za, true);
+        for i in 0..nw {
+            let j = start + i as i64;
+            if j >= 0 && (j as usize) < n {
+                out[j as usize] += za[i].0 * w[i];
+                norm[j as usize] += w[i] * w[i];
+            }
+        }
+        start += hop as i64;
+    }
+    for (o, s) in out.iter_mut().zip(&norm) {
+        if *s > 0.0 {
+            *o /= s;
+        }
+    }
+    out
+}
+
+impl PhaseBlend {
+    /// The blends of every pair of neighbouring bands of `maps`.
+    pub fn new(maps: &LineMaps) -> Self {
+        let blends = (0..maps.maps.len().saturating_sub(1))
+            .map(|k| {
+                (0..=PHASE_BLEND_STEPS)
+                    .map(|j| match j {
+                        0 => maps.maps[k].clone(),
+                        j if j == PHASE_BLEND_STEPS => maps.maps[k + 1].clone(),
+                        j => phase_blend(
+                            &maps.maps[k],
+                            &maps.maps[k + 1],
+                            j as f64 / PHASE_BLEND_STEPS as f64,
+                        ),
+                    })
+                    .collect()
+            })
+            .collect();
+        PhaseBlend { blends }
+    }
+
+    /// The blended torque at speed `speed_kmh` (km/h) and position `x_m` (m) for `maps` (the
+    /// maps this blend was made from), N m.
+    #[inline]
+    pub fn torque_at(&self, maps: &LineMaps, speed_kmh: f64, x_m: f64) -> f64 {
+        match maps.weights(speed_kmh) {
+            Some((a, _, b, wb)) if wb != 0.0 && b == a + 1 => {
+                let s = wb * PHASE_BLEND_STEPS as f64;
+                let j = (s.floor() as usize).min(PHASE_BLEND_STEPS - 1);
+                let f = s - j as f64;
+                let m = &self.blends[a];
+                let at = |v: &[f64]| map_value(v, maps.start_m, maps.grid_m, x_m);
+                (1.0 - f) * at(&m[j]) + f * at(&m[j + 1])
+            }
+            Some((a, _, _, _)) => maps.map_at(a, x_m),
+            None => 0.0,
+        }
+    }
+}
+
+/// A map's value at `x_m` for nodes at `start_m + i · grid_m`: linear interpolation between
+/// nodes, 0 outside (as [`LineMaps::map_at`]).
+#[inline]
+fn map_value(m: &[f64], start_m: f64, grid_m: f64, x_m: f64) -> f64 {
+    let s = (x_m - start_m) / grid_m;
+    if !(s >= 0.0) {
+        return 0.0;
+    }
+    let i = s.floor() as usize;
+    if i + 1 >= m.len() {
+        return if i + 1 == m.len() && s == i as f64 {
+            m[i]
+        } else {
+            0.0
+        };
+    }
+    let t = s - i as f64;
+    m[i] + t * (m[i + 1] - m[i])
 }
 
 /// Plays [`LineMaps`] at the measured speed (see the module docs). Pure feedforward: the error
@@ -368,6 +641,12 @@ impl ScheduledMapsParams {
 pub struct ScheduledMaps {
     params: ScheduledMapsParams,
     maps: Arc<LineMaps>,
+    /// The in-trip speed trim (when on).
+    trim: Option<Box<SpeedTrim>>,
+    /// The maps split for [`ScheduledMapsParams::time_locked_hz`].
+    split: Option<Arc<TimeLocked>>,
+    /// The blends for [`Interpolation::Phase`].
+    blend: Option<Arc<PhaseBlend>>,
     prev_x: Option<f64>,
     /// Time and position of the trip's first sample.
     first: Option<(f64, f64)>,
@@ -377,12 +656,45 @@ impl ScheduledMaps {
     /// Builds the controller from learned maps (shared, not copied); parameters are checked.
     pub fn try_new(params: ScheduledMapsParams, maps: Arc<LineMaps>) -> Result<Self, ControlError> {
         params.validate()?;
+        let split = match params.time_locked_hz {
+            Some(b) => Some(Arc::new(TimeLocked::split(&maps, b)?)),
+            None => None,
+        };
+        let blend = (params.interpolation == Interpolation::Phase)
+            .then(|| Arc::new(PhaseBlend::new(&maps)));
         Ok(ScheduledMaps {
             params,
             maps,
+            trim: None,
+            split,
+            blend,
             prev_x: None,
             first: None,
         })
+    }
+
+    /// As [`ScheduledMaps::try_new`], with the in-trip speed trim ([`SpeedTrim`]): `response`
+    /// is the torque → force response the maps were learned against (with any feedback closed
+    /// around the plant).
+    pub fn try_new_with_trim(
+        params: ScheduledMapsParams,
+        maps: Arc<LineMaps>,
+        response: &[crate::repetitive::ResponsePoint],
+        trim: SpeedTrimParams,
+    ) -> Result<Self, ControlError> {
+        let mut c = ScheduledMaps::try_new(params, maps)?;
+        c.trim = Some(Box::new(SpeedTrim::new(
+            &c.maps,
+            response,
+            trim,
+            params.interpolation,
+        )?));
+        Ok(c)
+    }
+
+    /// The speed trim's current factor on the scheduling speed (1 without the trim).
+    pub fn speed_trim(&self) -> f64 {
+        self.trim.as_ref().map_or(1.0, |t| t.scale)
     }
 
     /// The maps played.
@@ -406,11 +718,30 @@ impl Controller for ScheduledMaps {
             Schedule::MeanSpeed if input.time_s > t0 => (x - x0) / (input.time_s - t0),
             Schedule::MeanSpeed => v,
         };
+        // The speed trim: record what was measured, re-estimate the factor at its checkpoints.
+        let band_speed = match self.trim.as_mut() {
+            Some(tr) => {
+                if self.first.is_some() && input.time_s > t0 {
+                    if input.time_s - t0 >= tr.p.record_from_s {
+                        tr.observe(x - v * tr.p.sensor_lag_s, input.error_n, band_speed);
+                    }
+                    tr.maybe_update(input.time_s - t0);
+                }
+                band_speed * tr.scale
+            }
+            None => band_speed,
+        };
         // At the first sample there is no speed yet (0): a single map is read at the position
         // itself (as the learning controller did), several bands play nothing.
-        let u = self
-            .maps
-            .torque_at(band_speed * 3.6, x + v * self.params.output_lead_s);
+        let lead = self.params.output_lead_s;
+        let u = match &self.split {
+            // At the first sample (no speed yet) the time since the start is 0.
+            Some(sp) => sp.torque_at(band_speed * 3.6, x + v * lead, x0, input.time_s - t0 + lead),
+            None => match &self.blend {
+                Some(b) => b.torque_at(&self.maps, band_speed * 3.6, x + v * lead),
+                None => self.maps.torque_at(band_speed * 3.6, x + v * lead),
+            },
+        };
         match self.params.output_limit_nm {
             Some(l) => u.clamp(-l, l),
             None => u,
@@ -420,6 +751,247 @@ impl Controller for ScheduledMaps {
     fn reset(&mut self) {
         self.prev_x = None;
         self.first = None;
+        if let Some(t) = self.trim.as_mut() {
+            t.reset();
+        }
+    }
+}
+
+/// Parameters of the in-trip speed trim ([`SpeedTrim`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpeedTrimParams {
+    /// Largest trim, a fraction of the speed (`> 0`, ≤ 0.2): candidates `1 ± k · step` within it.
+    pub range: f64,
+    /// Step between candidates, a fraction (`> 0`, ≤ `range`).
+    pub step: f64,
+    /// Time since the start from which the measured error is recorded, s (`>= 0`): the start
+    /// transient, which the maps' response model does not describe, is left out.
+    pub record_from_s: f64,
+    /// Time since the start of the first estimate, s (`> 0`).
+    pub first_s: f64,
+    /// Time between estimates, s (`> 0`).
+    pub every_s: f64,
+    /// Sensor delay τs, s (`0..=10`): the error seen now was measured at `x − v τs`.
+    pub sensor_lag_s: f64,
+    /// Least relative reduction of the cost `J` against `s = 1` for the trim to leave 1
+    /// (`0..1`).
+    pub min_gain: f64,
+}
+
+impl SpeedTrimParams {
+    /// Checks every field; the errors name the scenario keys.
+    pub fn validate(&self) -> Result<(), ControlError> {
+        if !(self.range.is_finite() && self.range > 0.0 && self.range <= 0.2) {
+            return Err(ControlError::out_of_range(
+                "control.ilc.speed_trim_range_pct",
+                self.range * 100.0,
+                "> 0 and <= 20 %",
+            ));
+        }
+        if !(self.step.is_finite() && self.step > 0.0 && self.step <= self.range) {
+            return Err(ControlError::out_of_range(
+                "control.ilc.speed_trim_step_pct",
+                self.step * 100.0,
+                "> 0 and <= speed_trim_range_pct",
+            ));
+        }
+        if !(self.min_gain.is_finite() && (0.0..1.0).contains(&self.min_gain)) {
+            return Err(ControlError::out_of_range(
+                "control.ilc.speed_trim_min_gain",
+                self.min_gain,
+                "0 <= gain < 1",
+            ));
+        }
+        if !(self.record_from_s.is_finite() && self.record_from_s >= 0.0) {
+            return Err(ControlError::out_of_range(
+                "control.ilc.speed_trim_record_from_s",
+                self.record_from_s,
+                "finite and >= 0 s",
+            ));
+        }
+        for (k, v) in [("first_s", self.first_s), ("every_s", self.every_s)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(ControlError::out_of_range(
+                    &format!("control.ilc.speed_trim_{k}"),
+                    v,
+                    "finite and > 0 s",
+                ));
+            }
+        }
+        if !(self.sensor_lag_s.is_finite() && (0.0..=10.0).contains(&self.sensor_lag_s)) {
+            return Err(ControlError::out_of_range(
+                "control.sensor_delay_ms",
+                self.sensor_lag_s * 1e3,
+                "0..=10000 ms",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The in-trip speed trim of [`ScheduledMaps`]: the factor `s` on the scheduling speed that
+/// best explains the force measured so far in the trip.
+///
+/// ## Why
+/// A line that differs from the learned one (a suspension stiffness changed by 10 %) rings
+/// like the learned line at a slightly different speed: its force pattern is closest to the
+/// maps' at `s v`, `s` within a percent of 1. The trim finds `s` from the measured force.
+///
+/// ## Estimate
+/// Each band's map `U_k` makes the force `R_k = P U_k` (per spatial frequency, `f = v_k κ`,
+/// `P` the response the maps were learned against): the part of the error it cancels. While
+/// the trip runs, the measured error `e` is recorded per map node with the response `R_p` of
+/// what was played there (the bands blended at the trimmed speed). With `e = D + R_p` (the
+/// learning's model of the error), at `first_s` after the start and every `every_s` after, for
+/// each candidate `s = 1 + j · step` within `± range`,
+/// `J(s) = Σ (e − R_p + R(s v̄))²` over the recorded nodes is the error the trip would have
+/// measured had it played the maps at `s v̄` (`v̄` the scheduling speed at the node, `R` the
+/// bands' responses blended like the maps); the trim becomes the `s` with the smallest `J`
+/// when that `J` is below `(1 − min_gain) J(1)`, else 1.
+/// Judged from the measured force only; nothing is learned across trips.
+#[derive(Debug, Clone)]
+pub struct SpeedTrim {
+    p: SpeedTrimParams,
+    resp: LineMaps,
+    resp_blend: Option<PhaseBlend>,
+    e_sum: Vec<f64>,
+    r_sum: Vec<f64>,
+    v_sum: Vec<f64>,
+    n: Vec<u32>,
+    range: Option<(usize, usize)>,
+    scale: f64,
+    next_s: f64,
+}
+
+impl SpeedTrim {
+    fn new(
+        maps: &LineMaps,
+        response: &[crate::repetitive::ResponsePoint],
+        p: SpeedTrimParams,
+        interpolation: Interpolation,
+    ) -> Result<Self, ControlError> {
+        p.validate()?;
+        let n = maps.nodes();
+        let npad = (2 * n).next_power_of_two();
+        let mut resp = Vec::with_capacity(maps.maps.len());
+        for (k, m) in maps.maps.iter().enumerate() {
+            let v = maps.speeds_kmh[k] / 3.6;
+            let mut z: Vec<(f64, f64)> = vec![(0.0, 0.0); npad];
+            for (zi, &u) in z.iter_mut().zip(m) {
+                *zi = (u, 0.0);
+            }
+            crate::ilc::fft(&mut z, false);
+            for (j, zj) in z.iter_mut().enumerate() {
+                let signed = if j <= npad / 2 {
+                    j as f64
+                } else {
+                    j as f64 - npad as f64
+                };
+                let f = signed * v / (npad as f64 * maps.grid_m);
+                // P = conj(1/P) / |1/P|², conjugated below zero.
+                let (lr, li) = crate::repetitive::inverse_response(response, f.abs());
+                let g = 1.0 / (lr * lr + li * li);
+                let (pr, pi) = (lr * g, if f < 0.0 { li * g } else { -li * g });
+                *zj = (zj.0 * pr - zj.1 * pi, zj.0 * pi + zj.1 * pr);
+            }
+            crate::ilc::fft(&mut z, true);
+            resp.push(z[..n].iter().map(|c| c.0).collect());
+        }
+        let resp = LineMaps::try_new(maps.start_m, maps.grid_m, maps.speeds_kmh.clone(), resp)?;
+        let resp_blend = (interpolation == Interpolation::Phase).then(|| PhaseBlend::new(&resp));
+        Ok(SpeedTrim {
+            p,
+            resp,
+            resp_blend,
+            e_sum: vec![0.0; n],
+            r_sum: vec![0.0; n],
+            v_sum: vec![0.0; n],
+            n: vec![0; n],
+            range: None,
+            scale: 1.0,
+            next_s: p.first_s,
+        })
+    }
+
+    /// The bands' blended response at speed `kmh` and position `x` (N).
+    #[inline]
+    fn r_at(&self, kmh: f64, x: f64) -> f64 {
+        match &self.resp_blend {
+            Some(b) => b.torque_at(&self.resp, kmh, x),
+            None => self.resp.torque_at(kmh, x),
+        }
+    }
+
+    /// One measured error `e` (N) at position `xm` (m), the scheduling speed `v̄` (m/s).
+    #[inline]
+    fn observe(&mut self, xm: f64, e: f64, vbar: f64) {
+        if !e.is_finite() {
+            return;
+        }
+        let s = ((xm - self.resp.start_m) / self.resp.grid_m).round();
+        if !(s >= 0.0 && (s as usize) < self.n.len()) {
+            return;
+        }
+        let i = s as usize;
+        let rp = self.r_at(self.scale * vbar * 3.6, xm);
+        self.e_sum[i] += e;
+        self.r_sum[i] += rp;
+        self.v_sum[i] += vbar;
+        self.n[i] += 1;
+        self.range = Some(match self.range {
+            Some((a, b)) => (a.min(i), b.max(i)),
+            None => (i, i),
+        });
+    }
+
+    /// Re-estimates the trim when a checkpoint is reached (`t` since the start, s).
+    fn maybe_update(&mut self, t: f64) {
+        if t < self.next_s {
+            return;
+        }
+        self.next_s = t + self.p.every_s;
+        let Some((a, b)) = self.range else { return };
+        let steps = (self.p.range / self.p.step + 1e-9).floor() as i64;
+        let mut best = (f64::INFINITY, 1.0);
+        let mut at_one = f64::NAN;
+        for j in -steps..=steps {
+            let s = 1.0 + j as f64 * self.p.step;
+            let mut cost = 0.0;
+            for i in a..=b {
+                let c = self.n[i];
+                if c == 0 {
+                    continue;
+                }
+                let w = 1.0 / c as f64;
+                let x = self.resp.start_m + i as f64 * self.resp.grid_m;
+                let r = self.r_at(s * self.v_sum[i] * w * 3.6, x);
+                let d = (self.e_sum[i] - self.r_sum[i]) * w + r;
+                cost += d * d;
+            }
+            if j == 0 {
+                at_one = cost;
+            }
+            if cost < best.0 {
+                best = (cost, s);
+            }
+        }
+        // Away from 1 only for a clear gain: the response model is not exact, and on the
+        // learned line its best factor scatters by a few tenths of a percent.
+        self.scale = if best.0 < (1.0 - self.p.min_gain) * at_one {
+            best.1
+        } else {
+            1.0
+        };
+    }
+
+    fn reset(&mut self) {
+        self.e_sum.iter_mut().for_each(|v| *v = 0.0);
+        self.r_sum.iter_mut().for_each(|v| *v = 0.0);
+        self.v_sum.iter_mut().for_each(|v| *v = 0.0);
+        self.n.iter_mut().for_each(|v| *v = 0);
+        self.range = None;
+        self.scale = 1.0;
+        self.next_s = self.p.first_s;
     }
 }
 
@@ -573,6 +1145,8 @@ mod tests {
             sample_time_s: 1e-3,
             output_lead_s: 0.0,
             output_limit_nm: None,
+            time_locked_hz: None,
+            interpolation: Interpolation::Linear,
         };
         let mut c = ScheduledMaps::try_new(p, Arc::new(m)).unwrap();
         let (v1, v2) = (190.0 / 3.6, 200.0 / 3.6);
@@ -604,6 +1178,8 @@ mod tests {
             sample_time_s: 1e-3,
             output_lead_s: 0.02,
             output_limit_nm: Some(2.0),
+            time_locked_hz: None,
+            interpolation: Interpolation::Linear,
         };
         let mut c = ScheduledMaps::try_new(p, m).unwrap();
         let v = 195.0 / 3.6;
@@ -626,9 +1202,176 @@ mod tests {
             sample_time_s: 1e-3,
             output_lead_s: 0.0,
             output_limit_nm: Some(1.0),
+            time_locked_hz: None,
+            interpolation: Interpolation::Linear,
         };
         let mut c = ScheduledMaps::try_new(p, Arc::new(two_bands())).unwrap();
         c.step(&inp(11.0));
         assert_eq!(c.step(&inp(11.0 + v * 1e-3)), 1.0);
+    }
+
+    /// A free vibration of temporal frequency `f` started at `x0` at the start of a trip at
+    /// `v_kmh`, as a map over positions (grid 0.1 m from `x0`): `cos(2π f (x − x0) / v)`.
+    fn start_locked(f: f64, v_kmh: f64, nodes: usize) -> Vec<f64> {
+        let v = v_kmh / 3.6;
+        (0..nodes)
+            .map(|i| (2.0 * std::f64::consts::PI * f * (i as f64 * 0.1) / v).cos())
+            .collect()
+    }
+
+    #[test]
+    fn phase_blend_keeps_amplitude_where_the_linear_blend_loses_it() {
+        // 5 Hz learned at 199.375 and 200.625 km/h; 340 m after the start the two maps differ
+        // in phase by 2π f x (1/v1 − 1/v2) = 1.20 rad. The blend at t = ½ has the phase
+        // 2π f x (½/v1 + ½/v2) and amplitude 1 (hand computed); the linear blend has the
+        // amplitude cos(0.60) = 0.825 there.
+        let (f, v1, v2, n) = (5.0, 199.375, 200.625, 4000);
+        let (a, b) = (start_locked(f, v1, n), start_locked(f, v2, n));
+        let mid = phase_blend(&a, &b, 0.5);
+        let (mut worst_phase, mut worst_linear) = (0.0f64, 0.0f64);
+        // Away from the maps' ends (the first and last window).
+        for i in 600..3400 {
+            let x = i as f64 * 0.1;
+            let expect =
+                (2.0 * std::f64::consts::PI * f * x * (0.5 / (v1 / 3.6) + 0.5 / (v2 / 3.6))).cos();
+            worst_phase = worst_phase.max((mid[i] - expect).abs());
+            worst_linear = worst_linear.max((0.5 * (a[i] + b[i]) - expect).abs());
+        }
+        assert!(worst_phase < 0.02, "phase blend error {worst_phase}");
+        assert!(worst_linear > 0.15, "linear blend error {worst_linear}");
+        // The ends of the blend are the bands' maps.
+        for (t, m) in [(0.0, &a), (1.0, &b)] {
+            let e = phase_blend(&a, &b, t);
+            assert!(e.iter().zip(m).all(|(x, y)| (x - y).abs() < 1e-9));
+        }
+    }
+
+    #[test]
+    fn scheduled_phase_blend_plays_the_bands_and_the_blends() {
+        let (f, n) = (5.0, 4000);
+        let maps = LineMaps::try_new(
+            0.0,
+            0.1,
+            vec![199.375, 200.625],
+            vec![start_locked(f, 199.375, n), start_locked(f, 200.625, n)],
+        )
+        .unwrap();
+        let pb = PhaseBlend::new(&maps);
+        // At a band's speed: its map; at t = ½: the precomputed blend j = 4 of 8.
+        assert_eq!(pb.torque_at(&maps, 199.375, 123.4), maps.map_at(0, 123.4));
+        let mid = phase_blend(maps.map(0), maps.map(1), 0.5);
+        assert!((pb.torque_at(&maps, 200.0, 250.0) - mid[2500]).abs() < 1e-12);
+        // Outside the covered speeds: nothing.
+        assert_eq!(pb.torque_at(&maps, 150.0, 250.0), 0.0);
+    }
+
+    #[test]
+    fn time_locked_part_is_played_by_the_time_since_the_start() {
+        // A 17 Hz vibration started at the trip's start, learned at 190 and 210 km/h: played at
+        // 200 km/h by the time since the start it is cos(2π f t) at every t (a band wide enough
+        // that the leakage of the maps' finite length stays inside it; a position-indexed
+        // blend of the two maps would lose it within a second).
+        let (f, n) = (17.0, 6000);
+        let maps = LineMaps::try_new(
+            0.0,
+            0.1,
+            vec![190.0, 210.0],
+            vec![start_locked(f, 190.0, n), start_locked(f, 210.0, n)],
+        )
+        .unwrap();
+        let tl = TimeLocked::split(&maps, (12.0, 22.0)).unwrap();
+        let v = 200.0 / 3.6;
+        let mut worst = 0.0f64;
+        let mut worst_linear = 0.0f64;
+        for k in 200..1000 {
+            let t = k as f64 * 0.01;
+            let x = v * t;
+            let expect = (2.0 * std::f64::consts::PI * f * t).cos();
+            worst = worst.max((tl.torque_at(200.0, x, 0.0, t) - expect).abs());
+            worst_linear = worst_linear.max((maps.torque_at(200.0, x) - expect).abs());
+        }
+        assert!(worst < 0.02, "time-locked error {worst}");
+        assert!(worst_linear > 0.5, "{worst_linear}");
+        // The weight of the band: 1 inside, ½ half-way down an edge, 0 beyond.
+        assert_eq!(time_locked_weight((16.0, 18.0), 17.0), 1.0);
+        assert!((time_locked_weight((16.0, 18.0), 15.75) - 0.5).abs() < 1e-12);
+        assert_eq!(time_locked_weight((16.0, 18.0), -18.6), 0.0);
+    }
+
+    #[test]
+    fn speed_trim_finds_the_speed_whose_maps_explain_the_measured_force() {
+        // Bands at 197.5 and 202.5 km/h cancel a 2 Hz vibration started at the trip's start,
+        // U_k = −cos(2π f (x − x0)/v_k); with a flat unit response (R_k = U_k) and no delays
+        // the measured error is e = d + u. The trip runs at 198 km/h on a line whose vibration
+        // is that of 200 km/h, d = cos(2π f (x − x0)/v_200): the trim must find 200/198.
+        // (the bands differ by at most 1.25 rad over the trip: the phase blend holds).
+        let (f, n) = (2.0, 8000);
+        let neg = |v: f64| {
+            start_locked(f, v, n)
+                .iter()
+                .map(|u| -u)
+                .collect::<Vec<f64>>()
+        };
+        let maps = Arc::new(
+            LineMaps::try_new(0.0, 0.1, vec![197.5, 202.5], vec![neg(197.5), neg(202.5)]).unwrap(),
+        );
+        let flat = [crate::repetitive::ResponsePoint {
+            freq_hz: 0.0,
+            gain_n_per_nm: 1.0,
+            phase_deg: 0.0,
+        }];
+        let p = ScheduledMapsParams {
+            schedule: Schedule::MeanSpeed,
+            sample_time_s: 1e-3,
+            output_lead_s: 0.0,
+            output_limit_nm: None,
+            time_locked_hz: None,
+            interpolation: Interpolation::Phase,
+        };
+        let trim = SpeedTrimParams {
+            range: 0.02,
+            step: 1e-3,
+            record_from_s: 0.2,
+            first_s: 0.5,
+            every_s: 0.25,
+            sensor_lag_s: 0.0,
+            min_gain: 0.1,
+        };
+        let mut c = ScheduledMaps::try_new_with_trim(p, maps, &flat, trim).unwrap();
+        let (v, vd) = (198.0 / 3.6, 200.0 / 3.6);
+        let mut u = 0.0;
+        for k in 0..4000 {
+            let t = k as f64 * 1e-3;
+            let x = v * t;
+            let d = (2.0 * std::f64::consts::PI * f * x / vd).cos();
+            u = c.step(&ControlInput {
+                error_n: d + u,
+                time_s: t,
+                position_m: x,
+            });
+        }
+        let want = 200.0 / 198.0;
+        assert!(
+            (c.speed_trim() - want).abs() <= 1.5e-3,
+            "{} vs {want}",
+            c.speed_trim()
+        );
+        // Without a mismatch it stays at 1.
+        let maps = Arc::new(
+            LineMaps::try_new(0.0, 0.1, vec![197.5, 202.5], vec![neg(197.5), neg(202.5)]).unwrap(),
+        );
+        let mut c = ScheduledMaps::try_new_with_trim(p, maps, &flat, trim).unwrap();
+        let mut u = 0.0;
+        for k in 0..4000 {
+            let t = k as f64 * 1e-3;
+            let x = v * t;
+            let d = (2.0 * std::f64::consts::PI * f * x / v).cos();
+            u = c.step(&ControlInput {
+                error_n: d + u,
+                time_s: t,
+                position_m: x,
+            });
+        }
+        assert!((c.speed_trim() - 1.0).abs() <= 1.5e-3, "{}", c.speed_trim());
     }
 }
