@@ -61,6 +61,19 @@ pub struct Reading {
     pub delay_start: DelayStart,
     /// The statistics window.
     pub window: Window,
+    /// The controller's sample time Ts, ms (`None`: the base scenario's).
+    pub sample_time_ms: Option<f64>,
+    /// The pan-head damping, N s/m (`None`: the pantograph's own): the multibody head
+    /// suspension, or the damper below the head mass of a lumped pantograph.
+    pub head_damping_n_s_per_m: Option<f64>,
+    /// The contact damping c_c of the penalty contact, N s/m (`None`: the base scenario's).
+    pub contact_damping_n_s_per_m: Option<f64>,
+    /// The modal truncation, as the cutoff frequency of the kept catenary modes, Hz (`None`:
+    /// the base scenario's).
+    pub mode_cutoff_hz: Option<f64>,
+    /// The stage of the search the reading belongs to (1: the grid; 2: around the best of
+    /// stage 1, [`stage_two`]).
+    pub stage: u8,
 }
 
 /// The paper's numbers the readings are measured against: σ changes at 20 ms sensor + 20 ms
@@ -96,7 +109,59 @@ impl Reading {
         if self.window == Window::Whole {
             v.push(("stats.skip_start_spans".to_string(), "0".to_string()));
         }
+        if let Some(ts) = self.sample_time_ms {
+            v.push(("control.sample_time_ms".to_string(), format!("{ts}")));
+        }
+        if let Some(c) = self.contact_damping_n_s_per_m {
+            v.push(("contact.damping_n_s_per_m".to_string(), format!("{c}")));
+        }
+        if let Some(f) = self.mode_cutoff_hz {
+            v.push(("solver.mode_cutoff_hz".to_string(), format!("{f}")));
+        }
+        if let Some(c) = self.head_damping_n_s_per_m {
+            match self.pantograph.lumped() {
+                // The preset's dampers with the head's replaced.
+                Some(l) => {
+                    let d: Vec<String> = l
+                        .damping_n_s_per_m
+                        .iter()
+                        .enumerate()
+                        .map(|(i, &x)| format!("{}", if i == 0 { c } else { x }))
+                        .collect();
+                    v.push((
+                        "pantograph.damping_n_s_per_m".to_string(),
+                        format!("[{}]", d.join(", ")),
+                    ));
+                }
+                None => v.push((
+                    "pantograph.multibody.head_damping_n_s_per_m".to_string(),
+                    format!("{c}"),
+                )),
+            }
+        }
         v
+    }
+
+    /// The stage-1 reading (every text-derived setting the base scenario's).
+    pub fn grid_point(
+        acts_on: ActsOn,
+        gain_scale: f64,
+        pantograph: PantographPreset,
+        delay_start: DelayStart,
+        window: Window,
+    ) -> Reading {
+        Reading {
+            acts_on,
+            gain_scale,
+            pantograph,
+            delay_start,
+            window,
+            sample_time_ms: None,
+            head_damping_n_s_per_m: None,
+            contact_damping_n_s_per_m: None,
+            mode_cutoff_hz: None,
+            stage: 1,
+        }
     }
 
     /// The reading applied to `base` (not validated: [`Scenario::validate`] says whether the
@@ -110,19 +175,61 @@ impl Reading {
         if self.window == Window::Whole {
             s.stats.skip_start_spans = 0;
         }
+        if let Some(ts) = self.sample_time_ms {
+            s.control.sample_time_ms = ts;
+        }
+        if let Some(c) = self.contact_damping_n_s_per_m {
+            s.contact.damping_n_s_per_m = c;
+        }
+        if let Some(f) = self.mode_cutoff_hz {
+            s.solver.mode_cutoff_hz = f;
+        }
+        if let Some(c) = self.head_damping_n_s_per_m {
+            match s.lumped_values() {
+                Some(l) => {
+                    let mut d = l.damping_n_s_per_m;
+                    if let Some(h) = d.first_mut() {
+                        *h = c;
+                    }
+                    s.pantograph.damping_n_s_per_m = Some(d);
+                }
+                None => s.pantograph.multibody.head_damping_n_s_per_m = c,
+            }
+        }
         s
+    }
+
+    /// The pan-head damping the reading's scenario has, N s/m.
+    pub fn head_damping_of(s: &Scenario) -> f64 {
+        match s.lumped_values() {
+            Some(l) => l.damping_n_s_per_m.first().copied().unwrap_or(f64::NAN),
+            None => s.pantograph.multibody.head_damping_n_s_per_m,
+        }
     }
 
     /// The reading in words, e.g. `hinge, gain × 0.1, multibody, static start, steady window`.
     pub fn label(&self) -> String {
-        format!(
+        let mut l = format!(
             "{}, gain × {}, {}, {} start, {} window",
             self.acts_on.name(),
             self.gain_scale,
             crate::scenario::enum_name(&self.pantograph),
             self.delay_start.name(),
             self.window.name()
-        )
+        );
+        if let Some(ts) = self.sample_time_ms {
+            l.push_str(&format!(", Ts {ts} ms"));
+        }
+        if let Some(c) = self.head_damping_n_s_per_m {
+            l.push_str(&format!(", head damping {c} N s/m"));
+        }
+        if let Some(c) = self.contact_damping_n_s_per_m {
+            l.push_str(&format!(", contact damping {c} N s/m"));
+        }
+        if let Some(f) = self.mode_cutoff_hz {
+            l.push_str(&format!(", modes below {f} Hz"));
+        }
+        l
     }
 }
 
@@ -192,13 +299,13 @@ impl ReadingsGrid {
                 for &gain_scale in &self.gain_scales {
                     for &delay_start in &self.delay_starts {
                         for &window in &self.windows {
-                            v.push(Reading {
+                            v.push(Reading::grid_point(
                                 acts_on,
                                 gain_scale,
                                 pantograph,
                                 delay_start,
                                 window,
-                            });
+                            ));
                         }
                     }
                 }
@@ -206,6 +313,91 @@ impl ReadingsGrid {
         }
         v
     }
+}
+
+/// The values of the settings the paper's text implies but does not give, tried in stage 2
+/// ([`stage_two`]), each against the base scenario's (1 ms, the pantograph's own head damping,
+/// no contact damping, the catenary modes below 60 Hz).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TextAxes {
+    /// Controller sample times, ms: the solver step (a continuous controller in a fixed-step
+    /// model) and 5 ms (a discrete controller whose delays are whole samples of the paper's
+    /// 5 ms delay steps).
+    pub sample_times_ms: Vec<f64>,
+    /// Pan-head dampings, N s/m.
+    pub head_dampings_n_s_per_m: Vec<f64>,
+    /// Contact dampings c_c (paper Eq. 3), N s/m.
+    pub contact_dampings_n_s_per_m: Vec<f64>,
+    /// Modal truncations, as cutoffs of the kept catenary modes, Hz.
+    pub mode_cutoffs_hz: Vec<f64>,
+    /// How many of the best stage-1 readings stage 2 starts from.
+    pub from_best: usize,
+}
+
+
+impl TextAxes {
+    /// The values of the full search, around the 4 best.
+    pub fn full() -> TextAxes {
+        TextAxes {
+            sample_times_ms: vec![0.5, 5.0],
+            head_dampings_n_s_per_m: vec![30.0, 100.0],
+            contact_dampings_n_s_per_m: vec![50.0, 200.0],
+            mode_cutoffs_hz: vec![30.0, 120.0],
+            from_best: 4,
+        }
+    }
+
+    /// `--quick`: one value of each, around the 2 best.
+    pub fn quick() -> TextAxes {
+        TextAxes {
+            sample_times_ms: vec![0.5],
+            head_dampings_n_s_per_m: vec![100.0],
+            contact_dampings_n_s_per_m: vec![200.0],
+            mode_cutoffs_hz: vec![120.0],
+            from_best: 2,
+        }
+    }
+}
+
+/// Stage 2 of the search, by a rule fixed before any result: the `axes.from_best` best
+/// runnable readings of stage 1 (ranked by [`ReadingResult::rank_key`], then grid order), each
+/// with one of the text-derived settings of `axes` changed at a time, the others left at the
+/// base scenario's. Stage-1 readings come first in the rank order of `results`.
+pub fn stage_two(results: &[ReadingResult], axes: &TextAxes) -> Vec<Reading> {
+    let mut order: Vec<usize> = (0..results.len())
+        .filter(|&i| results[i].invalid.is_none())
+        .collect();
+    order.sort_by_key(|&i| (results[i].rank_key(), i));
+    let mut v = Vec::new();
+    for &i in order.iter().take(axes.from_best) {
+        let mut r = results[i].reading;
+        r.stage = 2;
+        for &ts in &axes.sample_times_ms {
+            v.push(Reading {
+                sample_time_ms: Some(ts),
+                ..r
+            });
+        }
+        for &c in &axes.head_dampings_n_s_per_m {
+            v.push(Reading {
+                head_damping_n_s_per_m: Some(c),
+                ..r
+            });
+        }
+        for &c in &axes.contact_dampings_n_s_per_m {
+            v.push(Reading {
+                contact_damping_n_s_per_m: Some(c),
+                ..r
+            });
+        }
+        for &f in &axes.mode_cutoffs_hz {
+            v.push(Reading {
+                mode_cutoff_hz: Some(f),
+                ..r
+            });
+        }
+    }
+    v
 }
 
 /// One reading's outcome.
@@ -305,6 +497,17 @@ fn result_of(reading: Reading, st: &Study) -> ReadingResult {
     }
 }
 
+fn invalid_result(reading: Reading, why: String) -> ReadingResult {
+    ReadingResult {
+        reading,
+        invalid: Some(why),
+        claims: Vec::new(),
+        cells: Vec::new(),
+        sigma_none_n: f64::NAN,
+        ok_runs: (0, 0),
+    }
+}
+
 /// The readings' study: every reading of `readings` on `base` (a validated scenario whose line
 /// and numerics every reading shares), on a pool of `jobs` threads. A reading the plant cannot
 /// take is a result with [`ReadingResult::invalid`] set; bad input of `base` is an error.
@@ -319,24 +522,35 @@ pub fn run_readings(
         return Err(SimError::field("--jobs", jobs, "1 or more"));
     }
     base.validate()?;
-    let catenary: Arc<Catenary> = build::catenary(base)?;
+    // One catenary per modal truncation (no other reading changes the line).
+    let mut catenaries: Vec<(Option<f64>, Arc<Catenary>)> = vec![(None, build::catenary(base)?)];
     let pool = Grid::threads(jobs);
     let grid = StudyGrid::paper();
     let n = readings.len();
-    let mut identified: Vec<((PantographPreset, ActsOn), StepResponse)> = Vec::new();
+    // One identification per plant: the reading without its gain, start and window.
+    let plant_of = |r: &Reading| Reading {
+        gain_scale: 1.0,
+        delay_start: DelayStart::Static,
+        window: Window::Steady,
+        stage: 1,
+        ..*r
+    };
+    let mut identified: Vec<(Reading, StepResponse)> = Vec::new();
     let mut out: Vec<Option<ReadingResult>> = (0..n).map(|_| None).collect();
     let mut done = 0usize;
     for i in 0..n {
         if out[i].is_some() {
             continue;
         }
-        // The readings that differ from this one in the window alone share its runs.
+        // The readings that differ from this one in the window or the delay-line start alone
+        // share its runs (those a start cannot change, [`study::run_key`]).
         let r0 = readings[i];
         let group: Vec<usize> = (i..n)
             .filter(|&j| {
                 out[j].is_none() && {
                     let mut rj = readings[j];
                     rj.window = r0.window;
+                    rj.delay_start = r0.delay_start;
                     rj == r0
                 }
             })
@@ -347,14 +561,7 @@ pub fn run_readings(
             match s.validate() {
                 Ok(()) => valid.push((j, s)),
                 Err(e) => {
-                    out[j] = Some(ReadingResult {
-                        reading: readings[j],
-                        invalid: Some(e.to_string()),
-                        claims: Vec::new(),
-                        cells: Vec::new(),
-                        sigma_none_n: f64::NAN,
-                        ok_runs: (0, 0),
-                    });
+                    out[j] = Some(invalid_result(readings[j], e.to_string()));
                     done += 1;
                     progress(done, n);
                 }
@@ -363,16 +570,49 @@ pub fn run_readings(
         let Some(((_, first), rest)) = valid.split_first() else {
             continue;
         };
-        let key = (r0.pantograph, r0.acts_on);
+        let key = plant_of(&r0);
+        let cat_key = r0.mode_cutoff_hz;
+        let catenary = match catenaries.iter().find(|(k, _)| *k == cat_key) {
+            Some((_, c)) => c.clone(),
+            None => match build::catenary(first) {
+                Ok(c) => {
+                    catenaries.push((cat_key, c.clone()));
+                    c
+                }
+                Err(e) => {
+                    for (j, _) in &valid {
+                        out[*j] = Some(invalid_result(readings[*j], e.to_string()));
+                        done += 1;
+                        progress(done, n);
+                    }
+                    continue;
+                }
+            },
+        };
         let step = match identified.iter().find(|(k, _)| *k == key) {
             Some((_, sr)) => sr.clone(),
             None => {
-                let m = pool.install(|| Models::identify_step_response(first, catenary.clone()))?;
-                let sr = m
-                    .step_response
-                    .ok_or_else(|| SimError::field("readings", "no step response", "identified"))?;
-                identified.push((key, sr.clone()));
-                sr
+                let m = pool.install(|| Models::identify_step_response(first, catenary.clone()));
+                match m.map(|m| m.step_response) {
+                    Ok(Some(sr)) => {
+                        identified.push((key, sr.clone()));
+                        sr
+                    }
+                    // A plant the identification cannot take: the readings on it are rows
+                    // with the reason, as for a plant validation refuses.
+                    other => {
+                        let why = match other {
+                            Err(e) => format!("step-response identification: {e}"),
+                            _ => "step-response identification gave no response".to_string(),
+                        };
+                        for (j, _) in &valid {
+                            out[*j] = Some(invalid_result(readings[*j], why.clone()));
+                            done += 1;
+                            progress(done, n);
+                        }
+                        continue;
+                    }
+                }
             }
         };
         let models = Models {

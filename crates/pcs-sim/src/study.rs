@@ -445,13 +445,33 @@ pub fn run_study_on(
     })
 }
 
+/// The run a case of a shared study needs: the case's scenario with the `[stats]` of `stats`
+/// (the statistics are taken again from the recorded run) and the delay-line start written out,
+/// except that without a sensor delay the start is dropped: `control.delay_start` enters a run
+/// only as the fill of the sensor delay line ([`run::loop_config`]), and a line of zero samples
+/// holds nothing (`DelayLine::push` returns its input), so the zero and static starts are then
+/// the same run, bit for bit.
+pub fn run_key(s: &Scenario, stats: &crate::scenario::StatsConfig) -> Scenario {
+    let mut r = s.clone();
+    r.stats = stats.clone();
+    r.control.delay_start = if s.sensor_delay_samples() == 0 {
+        None
+    } else {
+        Some(s.control.delay_start.unwrap_or_default())
+    };
+    r
+}
+
 /// As [`run_study_on`], for the study on `base` and on each scenario of `windows` at once:
-/// each of `windows` is `base` with other `[stats]` values (another window), and shares every
-/// run of `base`; only the statistics and verdicts are computed again ([`run::rewindow`]), so
-/// each study equals the one [`run_study_on`] gives for it, σ and verdicts to the bit. Every case
-/// records only what the statistics need (no figure traces): for searches that draw no figure.
-/// The first study is `base`'s, then one per entry of `windows`. For the re-windowed studies the
-/// torque and support-uplift figures of a row are NaN (they belong to the window of `base`).
+/// each of `windows` is `base` with other `[stats]` values (another window) and possibly
+/// another `control.delay_start`. A case shares the run of an earlier study whose case has the
+/// same [`run_key`] (the same run but for the statistics window, or for a delay-line start that
+/// cannot matter because there is no sensor delay); only the statistics and verdicts are
+/// computed again ([`run::rewindow`]) when the window differs, so each study equals the one
+/// [`run_study_on`] gives for it, σ and verdicts to the bit. Every case records only what the
+/// statistics need (no figure traces): for searches that draw no figure. The first study is
+/// `base`'s, then one per entry of `windows`. For a re-windowed row the torque and
+/// support-uplift figures are NaN (they belong to the window of the run's owner).
 pub fn run_study_windows(
     base: &Scenario,
     windows: &[Scenario],
@@ -465,11 +485,12 @@ pub fn run_study_windows(
         w.validate()?;
         let mut same = w.clone();
         same.stats = base.stats.clone();
+        same.control.delay_start = base.control.delay_start;
         if same != *base {
             return Err(SimError::field(
                 "study windows",
-                "a scenario that differs from the base outside [stats]",
-                "the base scenario with other [stats] values",
+                "a scenario that differs from the base outside [stats] and control.delay_start",
+                "the base scenario with other [stats] values or another delay-line start",
             ));
         }
     }
@@ -489,53 +510,66 @@ pub fn run_study_windows(
         })
         .collect();
     // One plant per window's scenario for the reference runs of the verdicts (the plant does
-    // not depend on the controller or the delays).
+    // not depend on the controller, the delays or the delay-line start).
     let plants: Vec<pcs_model::plant::Plant> = windows
         .iter()
         .map(|w| build::plant(w, catenary.clone()))
         .collect::<Result<_, _>>()?;
     let rows: Vec<Vec<CaseResult>> = Grid::current()
-        .run(&lists[0], &Progress(progress), |i, case| {
-            let mut v = Vec::with_capacity(windows.len() + 1);
-            match &case.scenario {
-                Err(e) => {
-                    for l in &lists {
-                        v.push(CaseResult::failed(&l[i], Verdict::Invalid, e.clone()));
-                    }
-                }
-                Ok(s) => match run::attempt(s, catenary.clone(), case.recording, &models) {
+        .run(&lists[0], &Progress(progress), |i, _| {
+            // The runs made for this case: the run key, the study that owns the run, the run.
+            let mut made: Vec<(Scenario, usize, Result<run::RunOutput, String>)> = Vec::new();
+            let mut v = Vec::with_capacity(lists.len());
+            for (k, l) in lists.iter().enumerate() {
+                let case = &l[i];
+                let s = match &case.scenario {
                     Err(e) => {
-                        for l in &lists {
-                            v.push(CaseResult::failed(&l[i], Verdict::Invalid, e.to_string()));
-                        }
+                        v.push(CaseResult::failed(case, Verdict::Invalid, e.clone()));
+                        continue;
                     }
+                    Ok(s) => s,
+                };
+                let key = run_key(s, &base.stats);
+                let m = match made.iter().position(|(kk, _, _)| *kk == key) {
+                    Some(m) => m,
+                    None => {
+                        let out = run::attempt(s, catenary.clone(), case.recording, &models)
+                            .map_err(|e| e.to_string());
+                        made.push((key, k, out));
+                        made.len() - 1
+                    }
+                };
+                let (_, owner, out) = &made[m];
+                let row = match out {
+                    Err(e) => CaseResult::failed(case, Verdict::Invalid, e.clone()),
                     Ok(out) => {
-                        for (k, l) in lists.iter().enumerate().skip(1) {
-                            let alt = &l[i];
-                            let row = match (&out.failure, &alt.scenario) {
-                                (None, Ok(sw)) => match run::rewindow(&out, sw, &plants[k - 1]) {
-                                    Ok((stats, assessment)) => {
-                                        let mut o = out.clone();
-                                        o.stats = stats;
-                                        o.assessment = assessment;
-                                        o.torque_rms_nm = f64::NAN;
-                                        o.torque_max_nm = f64::NAN;
-                                        o.max_support_uplift_mm = f64::NAN;
-                                        CaseResult::from_run(alt, o)
-                                    }
-                                    Err(e) => {
-                                        CaseResult::failed(alt, Verdict::Invalid, e.to_string())
-                                    }
-                                },
-                                (_, Err(e)) => CaseResult::failed(alt, Verdict::Invalid, e.clone()),
-                                // A stopped run stops in every window.
-                                (Some(_), Ok(_)) => CaseResult::from_run(alt, out.clone()),
-                            };
-                            v.push(row);
+                        let owner_stats = match &lists[*owner][i].scenario {
+                            Ok(so) => &so.stats,
+                            Err(_) => &base.stats,
+                        };
+                        if *owner == k || s.stats == *owner_stats || out.failure.is_some() {
+                            // The same run and window, or a stopped run (it stops in every
+                            // window).
+                            CaseResult::from_run(case, out.clone())
+                        } else {
+                            match run::rewindow(out, s, &plants[k - 1]) {
+                                Ok((stats, assessment)) => {
+                                    let mut o = out.clone();
+                                    o.stats = stats;
+                                    o.assessment = assessment;
+                                    o.torque_rms_nm = f64::NAN;
+                                    o.torque_max_nm = f64::NAN;
+                                    o.max_support_uplift_mm = f64::NAN;
+                                    CaseResult::from_run(case, o)
+                                }
+                                Err(e) => {
+                                    CaseResult::failed(case, Verdict::Invalid, e.to_string())
+                                }
+                            }
                         }
-                        v.insert(0, CaseResult::from_run(case, out));
                     }
-                },
+                };
+                v.push(row);
             }
             v
         })

@@ -19,7 +19,8 @@ pub struct ReadingsArgs {
     #[arg(long, default_value = "out/readings")]
     pub out: PathBuf,
     /// Quicker: 24 readings (multibody and DSA250, hinge and head, gains 0.01, 0.1, 1, both
-    /// delay-line starts, the steady window) instead of the full grid.
+    /// delay-line starts, the steady window) and a stage 2 of 8 around the 2 best, instead of
+    /// the full grid and a stage 2 of 32 around the 4 best.
     #[arg(long)]
     pub quick: bool,
     /// Scenario file (TOML) whose line and numerics every reading shares; absent: the paper's
@@ -30,7 +31,8 @@ pub struct ReadingsArgs {
     /// Override a key of the base scenario (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
-    /// Run only the first N readings of the grid (a look before the whole search).
+    /// Run only the first N readings of the grid, without stage 2 (a look before the whole
+    /// search).
     #[arg(long, value_name = "N")]
     pub limit: Option<usize>,
     /// Worker threads (results are identical whatever the number).
@@ -74,6 +76,15 @@ fn header() -> Vec<String> {
     h.push("sigma_none_n".into());
     h.push("ok_runs".into());
     h.push("runs".into());
+    for c in [
+        "stage",
+        "sample_time_ms",
+        "head_damping_n_s_per_m",
+        "contact_damping_n_s_per_m",
+        "mode_cutoff_hz",
+    ] {
+        h.push(c.into());
+    }
     h
 }
 
@@ -81,8 +92,9 @@ fn g(v: f64) -> String {
     format_float(v, FloatFormat::RoundTrip)
 }
 
-fn row(i: usize, r: &ReadingResult) -> Vec<String> {
+fn row(i: usize, r: &ReadingResult, base: &Scenario) -> Vec<String> {
     let rd = &r.reading;
+    let s = rd.apply(base);
     let mut v = vec![
         i.to_string(),
         pcs_sim::scenario::enum_name(&rd.pantograph),
@@ -127,6 +139,13 @@ fn row(i: usize, r: &ReadingResult) -> Vec<String> {
             v.push(r.ok_runs.1.to_string());
         }
     }
+    // The text-derived settings the reading ran with (the base scenario's unless stage 2 set
+    // them).
+    v.push(rd.stage.to_string());
+    v.push(g(s.control.sample_time_ms));
+    v.push(g(Reading::head_damping_of(&s)));
+    v.push(g(s.contact.damping_n_s_per_m));
+    v.push(g(s.solver.mode_cutoff_hz));
     v
 }
 
@@ -136,7 +155,7 @@ fn row(i: usize, r: &ReadingResult) -> Vec<String> {
 fn figure(results: &[ReadingResult]) -> String {
     let steady: Vec<&ReadingResult> = results
         .iter()
-        .filter(|r| r.reading.window == Window::Steady)
+        .filter(|r| r.reading.window == Window::Steady && r.reading.stage == 1)
         .collect();
     let mut pantographs = Vec::new();
     for r in &steady {
@@ -299,6 +318,49 @@ fn report(
         );
     }
     let _ = writeln!(m);
+    let second: Vec<&ReadingResult> = results.iter().filter(|r| r.reading.stage == 2).collect();
+    if !second.is_empty() {
+        let _ = writeln!(m, "## Stage 2: settings the paper's text leaves open
+");
+        let _ = writeln!(
+            m,
+            "The controller's sample time, the pan-head damping, the contact damping c_c of Eq. 3 \
+             and the modal truncation NM of Eq. 2, each changed alone around the best readings of \
+             stage 1 (a rule fixed before any result, not tuned per claim).\n\n\
+             | reading | claims held | which | distance (pp, cells) | at 20 + 20 ms |\n\
+             | --- | --- | --- | --- | --- |"
+        );
+        for r in &second {
+            match &r.invalid {
+                Some(e) => {
+                    let _ = writeln!(
+                        m,
+                        "| {} | — | not runnable: {} | — | — |",
+                        r.reading.label(),
+                        e.replace('|', "/")
+                    );
+                }
+                None => {
+                    let (rms, n) = r.table_rms_pct();
+                    let d = if n > 0 {
+                        format!("{rms:.2} ({n})")
+                    } else {
+                        "no ok cell".into()
+                    };
+                    let _ = writeln!(
+                        m,
+                        "| {} | {} | {} | {} | {} |",
+                        r.reading.label(),
+                        r.claims_held(),
+                        claims_text(r),
+                        d,
+                        cells_text(r)
+                    );
+                }
+            }
+        }
+        let _ = writeln!(m);
+    }
     // What no reading reproduces.
     let never: Vec<&str> = CLAIM_IDS
         .iter()
@@ -402,8 +464,28 @@ pub fn readings(args: &ReadingsArgs) -> Result<(), CliError> {
             eprintln!("  {done}/{total} readings");
         }
     };
-    let results =
+    let mut results =
         readings::run_readings(&base, &list, args.jobs, &progress).map_err(CliError::from)?;
+    // Stage 2: the settings the paper's text implies but does not give, one at a time around
+    // the best readings of stage 1 (a rule fixed in advance; not with --limit).
+    if args.limit.is_none() {
+        let axes = if args.quick {
+            readings::TextAxes::quick()
+        } else {
+            readings::TextAxes::full()
+        };
+        let second = readings::stage_two(&results, &axes);
+        eprintln!(
+            "pcsim readings: stage 2, {} readings around the {} best of stage 1",
+            second.len(),
+            axes.from_best
+        );
+        results.extend(
+            readings::run_readings(&base, &second, args.jobs, &progress)
+                .map_err(CliError::from)?,
+        );
+    }
+    let total = results.len();
     let mut order: Vec<usize> = (0..results.len())
         .filter(|&i| results[i].invalid.is_none())
         .collect();
@@ -414,7 +496,11 @@ pub fn readings(args: &ReadingsArgs) -> Result<(), CliError> {
         io::OutputDir::new(&args.out).map_err(|e| fail(format!("{}: {e}", args.out.display())))?;
     let h = header();
     let hr: Vec<&str> = h.iter().map(|s| s.as_str()).collect();
-    let rows: Vec<Vec<String>> = results.iter().enumerate().map(|(i, r)| row(i, r)).collect();
+    let rows: Vec<Vec<String>> = results
+        .iter()
+        .enumerate()
+        .map(|(i, r)| row(i, r, &base))
+        .collect();
     let csv = out.path("readings.csv").map_err(fail)?;
     io::write_csv_records(&csv, &hr, &rows).map_err(fail)?;
     out.write("readings.svg", figure(&results).as_bytes())
