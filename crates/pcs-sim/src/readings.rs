@@ -334,7 +334,6 @@ pub struct TextAxes {
     pub from_best: usize,
 }
 
-
 impl TextAxes {
     /// The values of the full search, around the 4 best.
     pub fn full() -> TextAxes {
@@ -653,13 +652,13 @@ mod tests {
     #[test]
     fn a_reading_sets_exactly_its_keys() {
         let base = study::base_scenario();
-        let r = Reading {
-            acts_on: ActsOn::Head,
-            gain_scale: 0.1,
-            pantograph: PantographPreset::Dsa250,
-            delay_start: DelayStart::Zero,
-            window: Window::Whole,
-        };
+        let r = Reading::grid_point(
+            ActsOn::Head,
+            0.1,
+            PantographPreset::Dsa250,
+            DelayStart::Zero,
+            Window::Whole,
+        );
         let s = r.apply(&base);
         let mut t = base.clone();
         t.control.acts_on = ActsOn::Head;
@@ -687,13 +686,13 @@ mod tests {
         base.train.start_m = 0.0;
         base.stats.skip_start_spans = 3;
         base.stats.skip_end_spans = 2;
-        let r = Reading {
-            acts_on: ActsOn::Head,
-            gain_scale: 1.0,
-            pantograph: PantographPreset::Multibody,
-            delay_start: DelayStart::Static,
-            window: Window::Steady,
-        };
+        let r = Reading::grid_point(
+            ActsOn::Head,
+            1.0,
+            PantographPreset::Multibody,
+            DelayStart::Static,
+            Window::Steady,
+        );
         let out = run_readings(&base, &[r], 1, &|_, _| {}).unwrap();
         assert_eq!(out.len(), 1);
         let e = out[0].invalid.as_deref().expect("invalid");
@@ -757,13 +756,13 @@ mod tests {
 
     #[test]
     fn distance_and_ranking_by_hand() {
-        let r = Reading {
-            acts_on: ActsOn::Hinge,
-            gain_scale: 1.0,
-            pantograph: PantographPreset::Multibody,
-            delay_start: DelayStart::Static,
-            window: Window::Steady,
-        };
+        let r = Reading::grid_point(
+            ActsOn::Hinge,
+            1.0,
+            PantographPreset::Multibody,
+            DelayStart::Static,
+            Window::Steady,
+        );
         let mk = |cells: Vec<f64>| ReadingResult {
             reading: r,
             invalid: None,
@@ -789,5 +788,175 @@ mod tests {
         v.sort_by_key(|x| x.rank_key());
         assert_eq!(v[0].table_rms_pct().1, 1); // b: distance 0
         assert_eq!(v[2].table_rms_pct().1, 0); // c: no comparable cell, last
+    }
+
+    /// The settings of stage 2 reach the scenario, through `apply` and through the scenario
+    /// keys alike; the pan-head damping lands on the head of either kind of pantograph.
+    #[test]
+    fn text_derived_settings_set_their_keys() {
+        let base = Scenario::default();
+        for p in [PantographPreset::Dsa250, PantographPreset::Multibody] {
+            let acts = if p == PantographPreset::Multibody {
+                ActsOn::Hinge
+            } else {
+                ActsOn::Head
+            };
+            let r = Reading {
+                sample_time_ms: Some(0.5),
+                head_damping_n_s_per_m: Some(100.0),
+                contact_damping_n_s_per_m: Some(200.0),
+                mode_cutoff_hz: Some(120.0),
+                stage: 2,
+                ..Reading::grid_point(acts, 0.1, p, DelayStart::Zero, Window::Steady)
+            };
+            let s = r.apply(&base);
+            assert_eq!(s.control.sample_time_ms, 0.5);
+            assert_eq!(s.contact.damping_n_s_per_m, 200.0);
+            assert_eq!(s.solver.mode_cutoff_hz, 120.0);
+            assert_eq!(Reading::head_damping_of(&s), 100.0);
+            match s.lumped_values() {
+                // Only the head's damper changes: DSA250 is [0, 0, 70].
+                Some(l) => assert_eq!(l.damping_n_s_per_m, vec![100.0, 0.0, 70.0]),
+                None => assert_eq!(s.pantograph.multibody.head_damping_n_s_per_m, 100.0),
+            }
+            s.validate().unwrap();
+            let from_keys = Scenario::from_toml_with_overrides(None, &r.overrides()).unwrap();
+            assert_eq!(from_keys, s, "{p:?}");
+            assert!(r.label().contains("Ts 0.5 ms") && r.label().contains("head damping 100"));
+            // A stage-1 reading leaves them at the base scenario's.
+            let s1 =
+                Reading::grid_point(acts, 0.1, p, DelayStart::Zero, Window::Steady).apply(&base);
+            assert_eq!(s1.control.sample_time_ms, base.control.sample_time_ms);
+            assert_eq!(s1.contact.damping_n_s_per_m, base.contact.damping_n_s_per_m);
+            assert_eq!(s1.solver.mode_cutoff_hz, base.solver.mode_cutoff_hz);
+            assert_eq!(
+                s1.pantograph.damping_n_s_per_m,
+                base.pantograph.damping_n_s_per_m
+            );
+        }
+    }
+
+    /// Stage 2 starts from the best readings of stage 1 by the ranking, and changes one
+    /// text-derived setting at a time.
+    #[test]
+    fn stage_two_changes_one_setting_at_a_time_around_the_best() {
+        let mk = |g: f64, held: usize, rms: f64| ReadingResult {
+            reading: Reading::grid_point(
+                ActsOn::Head,
+                g,
+                PantographPreset::Dsa250,
+                DelayStart::Static,
+                Window::Steady,
+            ),
+            invalid: None,
+            claims: (0..10)
+                .map(|k| Claim {
+                    id: format!("C{}", k + 1),
+                    claim: String::new(),
+                    paper: String::new(),
+                    measured: String::new(),
+                    holds: k < held,
+                    why: String::new(),
+                    grid: "full".into(),
+                })
+                .collect(),
+            cells: vec![(18.42 + rms, "ok".to_string())],
+            sigma_none_n: 9.0,
+            ok_runs: (0, 0),
+        };
+        let mut invalid = mk(0.5, 10, 0.0);
+        invalid.invalid = Some("not runnable".into());
+        // Best: 0.3 (5 claims), then 0.2 (4 claims, 1 pp), then 0.1 (4 claims, 2 pp).
+        let results = vec![mk(0.1, 4, 2.0), invalid, mk(0.2, 4, 1.0), mk(0.3, 5, 9.0)];
+        let axes = TextAxes {
+            from_best: 2,
+            ..TextAxes::full()
+        };
+        let v = stage_two(&results, &axes);
+        assert_eq!(v.len(), 2 * 8);
+        assert!(v[..8].iter().all(|r| r.gain_scale == 0.3));
+        assert!(v[8..].iter().all(|r| r.gain_scale == 0.2));
+        for r in &v {
+            assert_eq!(r.stage, 2);
+            let set = [
+                r.sample_time_ms.is_some(),
+                r.head_damping_n_s_per_m.is_some(),
+                r.contact_damping_n_s_per_m.is_some(),
+                r.mode_cutoff_hz.is_some(),
+            ];
+            assert_eq!(set.iter().filter(|b| **b).count(), 1, "{r:?}");
+        }
+        assert_eq!(v[0].sample_time_ms, Some(0.5));
+        assert_eq!(v[7].mode_cutoff_hz, Some(120.0));
+    }
+
+    /// A zero delay-line start shares the runs it cannot change (no sensor delay) with the
+    /// static start: each study equals the one run alone to the bit, and exactly the cases
+    /// without a sensor delay share.
+    #[test]
+    fn a_zero_start_shares_the_runs_without_sensor_delay_to_the_bit() {
+        let mut base = study::base_scenario();
+        base.catenary.spans = 14;
+        base.train.start_m = 0.0;
+        base.stats.skip_start_spans = 5;
+        base.stats.skip_end_spans = 2;
+        base.control.gain_scale = 0.1;
+        base.control.delay_start = Some(DelayStart::Static);
+        let mut zero = base.clone();
+        zero.control.delay_start = Some(DelayStart::Zero);
+        let mut zero_whole = zero.clone();
+        zero_whole.stats.skip_start_spans = 0;
+        let grid = StudyGrid {
+            delays_ms: vec![0.0, 10.0],
+            repetitive_delays_ms: Vec::new(),
+            repetitive: false,
+        };
+        // Which cases share: those without a sensor delay, and only those.
+        let (cb, cz) = (study::cases(&base, &grid), study::cases(&zero, &grid));
+        let mut shared = 0;
+        for (a, b) in cb.iter().zip(&cz) {
+            let (sa, sb) = (a.scenario.as_ref().unwrap(), b.scenario.as_ref().unwrap());
+            let same = study::run_key(sa, &base.stats) == study::run_key(sb, &base.stats);
+            assert_eq!(same, sa.sensor_delay_samples() == 0, "{:?}", a.controller);
+            shared += usize::from(same);
+        }
+        assert!(shared > 0 && shared < cb.len(), "{shared} of {}", cb.len());
+        let cat = build::catenary(&base).unwrap();
+        let models = Models::identify_step_response(&base, cat.clone()).unwrap();
+        let studies = study::run_study_windows(
+            &base,
+            &[zero.clone(), zero_whole.clone()],
+            &grid,
+            cat.clone(),
+            models.clone(),
+            &|_, _| {},
+        )
+        .unwrap();
+        for (b, st) in [&base, &zero, &zero_whole].into_iter().zip(&studies) {
+            let alone =
+                study::run_study_on(b, &grid, cat.clone(), models.clone(), &|_, _| {}).unwrap();
+            assert_eq!(st.results.len(), alone.results.len());
+            for (x, y) in st.results.iter().zip(&alone.results) {
+                assert_eq!(x.verdict, y.verdict, "{:?}", x.controller);
+                assert_eq!(x.std_n.to_bits(), y.std_n.to_bits(), "{:?}", x.controller);
+                assert_eq!(x.mean_n.to_bits(), y.mean_n.to_bits());
+                assert_eq!(x.max_n.to_bits(), y.max_n.to_bits());
+                assert_eq!(x.contact_loss_pct.to_bits(), y.contact_loss_pct.to_bits());
+                assert_eq!(x.growth_ratio.to_bits(), y.growth_ratio.to_bits());
+            }
+            assert_eq!(st.claims(), alone.claims());
+        }
+        // The starts part where a sensor delay is: the test could fail.
+        let differ = studies[0]
+            .results
+            .iter()
+            .zip(&studies[1].results)
+            .filter(|(x, y)| x.std_n.to_bits() != y.std_n.to_bits())
+            .count();
+        assert!(differ > 0);
+        // A variant that changes more than [stats] and the start is refused.
+        let mut other = zero.clone();
+        other.control.gain_scale = 0.2;
+        assert!(study::run_study_windows(&base, &[other], &grid, cat, models, &|_, _| {}).is_err());
     }
 }

@@ -562,9 +562,7 @@ pub fn run_study_windows(
                                     o.max_support_uplift_mm = f64::NAN;
                                     CaseResult::from_run(case, o)
                                 }
-                                Err(e) => {
-                                    CaseResult::failed(case, Verdict::Invalid, e.to_string())
-                                }
+                                Err(e) => CaseResult::failed(case, Verdict::Invalid, e.to_string()),
                             }
                         }
                     }

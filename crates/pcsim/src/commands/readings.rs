@@ -320,8 +320,11 @@ fn report(
     let _ = writeln!(m);
     let second: Vec<&ReadingResult> = results.iter().filter(|r| r.reading.stage == 2).collect();
     if !second.is_empty() {
-        let _ = writeln!(m, "## Stage 2: settings the paper's text leaves open
-");
+        let _ = writeln!(
+            m,
+            "## Stage 2: settings the paper's text leaves open
+"
+        );
         let _ = writeln!(
             m,
             "The controller's sample time, the pan-head damping, the contact damping c_c of Eq. 3 \
@@ -481,8 +484,7 @@ pub fn readings(args: &ReadingsArgs) -> Result<(), CliError> {
             axes.from_best
         );
         results.extend(
-            readings::run_readings(&base, &second, args.jobs, &progress)
-                .map_err(CliError::from)?,
+            readings::run_readings(&base, &second, args.jobs, &progress).map_err(CliError::from)?,
         );
     }
     let total = results.len();
