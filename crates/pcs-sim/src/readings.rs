@@ -199,6 +199,26 @@ impl Reading {
         s
     }
 
+    /// Whether `other` on `base` runs exactly the runs of this reading: the same reading, or
+    /// one that differs only in taking `hinge` for `lower-frame` on a lumped pantograph. The
+    /// point of action enters a run only as the mass the control force acts on
+    /// ([`crate::build::pantograph`]), and on a lumped pantograph the hinge is its lowest
+    /// (lower-frame) mass.
+    pub fn same_runs(&self, other: &Reading, base: &Scenario) -> bool {
+        if self == other {
+            return true;
+        }
+        let norm = |r: &Reading| {
+            let mut r = *r;
+            if r.acts_on == ActsOn::Hinge {
+                r.acts_on = ActsOn::LowerFrame;
+            }
+            r
+        };
+        // Equal after the mapping: the same pantograph, so one check of its kind suffices.
+        norm(self) == norm(other) && self.apply(base).lumped_values().is_some()
+    }
+
     /// The pan-head damping the reading's scenario has, N s/m.
     pub fn head_damping_of(s: &Scenario) -> f64 {
         match s.lumped_values() {
@@ -537,8 +557,21 @@ pub fn run_readings(
     let mut identified: Vec<(Reading, StepResponse)> = Vec::new();
     let mut out: Vec<Option<ReadingResult>> = (0..n).map(|_| None).collect();
     let mut done = 0usize;
+    // A reading whose runs are those of an earlier one ([`Reading::same_runs`]) takes its
+    // results.
+    let twin_of = |out: &[Option<ReadingResult>], j: usize| {
+        (0..n).find(|&k| out[k].is_some() && readings[k].same_runs(&readings[j], base))
+    };
     for i in 0..n {
         if out[i].is_some() {
+            continue;
+        }
+        if let Some(k) = twin_of(&out, i) {
+            let mut r = out[k].clone().expect("a computed reading");
+            r.reading = readings[i];
+            out[i] = Some(r);
+            done += 1;
+            progress(done, n);
             continue;
         }
         // The readings that differ from this one in the window or the delay-line start alone
@@ -546,7 +579,7 @@ pub fn run_readings(
         let r0 = readings[i];
         let group: Vec<usize> = (i..n)
             .filter(|&j| {
-                out[j].is_none() && {
+                out[j].is_none() && twin_of(&out, j).is_none() && {
                     let mut rj = readings[j];
                     rj.window = r0.window;
                     rj.delay_start = r0.delay_start;
@@ -958,5 +991,51 @@ mod tests {
         let mut other = zero.clone();
         other.control.gain_scale = 0.2;
         assert!(study::run_study_windows(&base, &[other], &grid, cat, models, &|_, _| {}).is_err());
+    }
+
+    /// On a lumped pantograph `hinge` is the lower-frame mass: the two studies are the same to
+    /// the bit, which is why the search computes one and copies it to the other.
+    #[test]
+    fn hinge_and_lower_frame_are_the_same_runs_on_a_lumped_pantograph() {
+        let mut base = study::base_scenario();
+        base.catenary.spans = 10;
+        base.train.start_m = 0.0;
+        base.stats.skip_start_spans = 3;
+        base.stats.skip_end_spans = 2;
+        let r = |a, p| Reading::grid_point(a, 0.1, p, DelayStart::Zero, Window::Steady);
+        let hinge = r(ActsOn::Hinge, PantographPreset::Dsa250);
+        let lower = r(ActsOn::LowerFrame, PantographPreset::Dsa250);
+        assert!(hinge.same_runs(&lower, &base));
+        assert!(!hinge.same_runs(&r(ActsOn::Head, PantographPreset::Dsa250), &base));
+        // Not on the multibody frame (which takes the hinge only).
+        let mb = r(ActsOn::LowerFrame, PantographPreset::Multibody);
+        assert!(!r(ActsOn::Hinge, PantographPreset::Multibody).same_runs(&mb, &base));
+        let grid = StudyGrid {
+            delays_ms: vec![0.0, 10.0],
+            repetitive_delays_ms: Vec::new(),
+            repetitive: false,
+        };
+        let (sh, sl) = (hinge.apply(&base), lower.apply(&base));
+        let cat = build::catenary(&base).unwrap();
+        let models = Models::identify_step_response(&sh, cat.clone()).unwrap();
+        let a = study::run_study_on(&sh, &grid, cat.clone(), models.clone(), &|_, _| {}).unwrap();
+        let b = study::run_study_on(&sl, &grid, cat.clone(), models, &|_, _| {}).unwrap();
+        for (x, y) in a.results.iter().zip(&b.results) {
+            assert_eq!(x.verdict, y.verdict);
+            assert_eq!(x.std_n.to_bits(), y.std_n.to_bits(), "{:?}", x.controller);
+            assert_eq!(x.max_n.to_bits(), y.max_n.to_bits());
+        }
+        // The identification of the two plants is the same too.
+        let ml = Models::identify_step_response(&sl, cat).unwrap();
+        let mh = Models::identify_step_response(&sh, build::catenary(&base).unwrap()).unwrap();
+        assert_eq!(
+            format!("{:?}", ml.step_response),
+            format!("{:?}", mh.step_response)
+        );
+        // The search computes the first and copies it, reading relabelled.
+        let out = run_readings(&base, &[hinge, lower], 1, &|_, _| {}).unwrap();
+        assert_eq!(out[1].reading, lower);
+        assert_eq!(out[0].claims, out[1].claims);
+        assert_eq!(format!("{:?}", out[0].cells), format!("{:?}", out[1].cells));
     }
 }

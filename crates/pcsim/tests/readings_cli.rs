@@ -65,8 +65,22 @@ fn two_readings_write_the_table_the_figure_the_report_and_the_best_scenario() {
     ] {
         assert!(header.contains(&k), "{k} missing from {header:?}");
     }
+    // The columns of the settings from the paper's text come last, after `runs`.
+    let tail = [
+        "runs",
+        "stage",
+        "sample_time_ms",
+        "head_damping_n_s_per_m",
+        "contact_damping_n_s_per_m",
+        "mode_cutoff_hz",
+    ];
+    assert_eq!(&header[header.len() - tail.len()..], &tail);
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
     assert_eq!(rows.len(), 2);
+    // With --limit there is no stage 2; the grid's readings run at the base scenario's values.
+    for r in &rows {
+        assert_eq!(&r[r.len() - 5..], &["1", "1", "0", "0", "60"]);
+    }
     // The quick grid's first two readings: multibody, hinge, gain 0.01, static then zero start.
     for (r, start) in rows.iter().zip(["static", "zero"]) {
         assert_eq!(r.len(), header.len());
