@@ -547,10 +547,11 @@ pub fn run_readings(
     let grid = StudyGrid::paper();
     let n = readings.len();
     // One identification per plant: the reading without its gain, start and window.
+    // The step response is identified in the reading's statistics window, so the window is
+    // part of the key.
     let plant_of = |r: &Reading| Reading {
         gain_scale: 1.0,
         delay_start: DelayStart::Static,
-        window: Window::Steady,
         stage: 1,
         ..*r
     };
@@ -602,7 +603,6 @@ pub fn run_readings(
         let Some(((_, first), rest)) = valid.split_first() else {
             continue;
         };
-        let key = plant_of(&r0);
         let cat_key = r0.mode_cutoff_hz;
         let catenary = match catenaries.iter().find(|(k, _)| *k == cat_key) {
             Some((_, c)) => c.clone(),
@@ -621,40 +621,51 @@ pub fn run_readings(
                 }
             },
         };
-        let step = match identified.iter().find(|(k, _)| *k == key) {
-            Some((_, sr)) => sr.clone(),
-            None => {
-                let m = pool.install(|| Models::identify_step_response(first, catenary.clone()));
-                match m.map(|m| m.step_response) {
-                    Ok(Some(sr)) => {
-                        identified.push((key, sr.clone()));
-                        sr
-                    }
-                    // A plant the identification cannot take: the readings on it are rows
-                    // with the reason, as for a plant validation refuses.
-                    other => {
-                        let why = match other {
-                            Err(e) => format!("step-response identification: {e}"),
-                            _ => "step-response identification gave no response".to_string(),
-                        };
-                        for (j, _) in &valid {
-                            out[*j] = Some(invalid_result(readings[*j], why.clone()));
-                            done += 1;
-                            progress(done, n);
+        // One model set per member: the step response of its plant in its window.
+        let mut models: Vec<Models> = Vec::with_capacity(valid.len());
+        let mut failed: Option<String> = None;
+        for (j, s) in &valid {
+            let key = plant_of(&readings[*j]);
+            let step = match identified.iter().find(|(k, _)| *k == key) {
+                Some((_, sr)) => sr.clone(),
+                None => {
+                    let m = pool.install(|| Models::identify_step_response(s, catenary.clone()));
+                    match m.map(|m| m.step_response) {
+                        Ok(Some(sr)) => {
+                            identified.push((key, sr.clone()));
+                            sr
                         }
-                        continue;
+                        Err(e) => {
+                            failed = Some(format!("step-response identification: {e}"));
+                            break;
+                        }
+                        Ok(None) => {
+                            failed =
+                                Some("step-response identification gave no response".to_string());
+                            break;
+                        }
                     }
                 }
+            };
+            models.push(Models {
+                step_response: Some(step),
+                frequency_response: None,
+                ..Models::default()
+            });
+        }
+        // A plant the identification cannot take: the readings on it are rows with the
+        // reason, as for a plant validation refuses.
+        if let Some(why) = failed {
+            for (j, _) in &valid {
+                out[*j] = Some(invalid_result(readings[*j], why.clone()));
+                done += 1;
+                progress(done, n);
             }
-        };
-        let models = Models {
-            step_response: Some(step),
-            frequency_response: None,
-            ..Models::default()
-        };
+            continue;
+        }
         let others: Vec<Scenario> = rest.iter().map(|(_, s)| s.clone()).collect();
         let studies = pool.install(|| {
-            study::run_study_windows(first, &others, &grid, catenary.clone(), models, &|_, _| {})
+            study::run_study_variants(first, &others, &grid, catenary.clone(), &models, &|_, _| {})
         })?;
         for ((j, _), st) in valid.iter().zip(studies.iter()) {
             out[*j] = Some(result_of(readings[*j], st));
@@ -1037,5 +1048,51 @@ mod tests {
         assert_eq!(out[1].reading, lower);
         assert_eq!(out[0].claims, out[1].claims);
         assert_eq!(format!("{:?}", out[0].cells), format!("{:?}", out[1].cells));
+    }
+
+    /// A whole-run reading equals the study `pcsim reproduce` makes of its scenario: the DMC
+    /// step response identified in its own window, the runs that take no model shared with the
+    /// steady window.
+    #[test]
+    fn a_whole_run_reading_equals_the_study_of_its_own_scenario() {
+        let mut base = study::base_scenario();
+        base.catenary.spans = 10;
+        base.train.start_m = 0.0;
+        base.stats.skip_start_spans = 3;
+        base.stats.skip_end_spans = 2;
+        let r = |w| {
+            Reading::grid_point(
+                ActsOn::Hinge,
+                0.1,
+                PantographPreset::Multibody,
+                DelayStart::Zero,
+                w,
+            )
+        };
+        let out =
+            run_readings(&base, &[r(Window::Steady), r(Window::Whole)], 2, &|_, _| {}).unwrap();
+        for (k, w) in [Window::Steady, Window::Whole].into_iter().enumerate() {
+            let s = r(w).apply(&base);
+            let cat = build::catenary(&s).unwrap();
+            let models = Models::identify_step_response(&s, cat.clone()).unwrap();
+            let alone =
+                study::run_study_on(&s, &StudyGrid::paper(), cat, models, &|_, _| {}).unwrap();
+            let want = result_of(r(w), &alone);
+            assert_eq!(
+                format!("{:?}", out[k].cells),
+                format!("{:?}", want.cells),
+                "{w:?}"
+            );
+            assert_eq!(out[k].claims, want.claims, "{w:?}");
+            assert_eq!(out[k].sigma_none_n.to_bits(), want.sigma_none_n.to_bits());
+        }
+        // The two windows identify different step responses: one model for both would fail.
+        let id = |w| {
+            let s = r(w).apply(&base);
+            Models::identify_step_response(&s, build::catenary(&s).unwrap())
+                .unwrap()
+                .step_response
+        };
+        assert_ne!(id(Window::Steady), id(Window::Whole));
     }
 }

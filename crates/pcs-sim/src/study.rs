@@ -480,6 +480,34 @@ pub fn run_study_windows(
     models: Models,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<Vec<Study>, SimError> {
+    let all = vec![models; windows.len() + 1];
+    run_study_variants(base, windows, grid, catenary, &all, progress)
+}
+
+/// As [`run_study_windows`], with the models of each study (`models[0]` for `base`, then one
+/// per entry of `windows`): the DMC step response is identified in a scenario's own statistics
+/// window, so another window may have another model. A case of a controller that takes a
+/// model (the DMC controllers, the repetitive one) shares a run only between studies whose
+/// models are equal; PID, the fuzzy PIDs and the uncontrolled run take none.
+pub fn run_study_variants(
+    base: &Scenario,
+    windows: &[Scenario],
+    grid: &StudyGrid,
+    catenary: Arc<Catenary>,
+    models: &[Models],
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<Vec<Study>, SimError> {
+    if models.len() != windows.len() + 1 {
+        return Err(SimError::field(
+            "study windows",
+            format!("{} models for {} studies", models.len(), windows.len() + 1),
+            "one model set per study",
+        ));
+    }
+    // The first study with the same models as each.
+    let model_id: Vec<usize> = (0..models.len())
+        .map(|k| (0..=k).find(|&j| models[j] == models[k]).unwrap_or(k))
+        .collect();
     base.validate()?;
     for w in windows {
         w.validate()?;
@@ -518,7 +546,8 @@ pub fn run_study_windows(
     let rows: Vec<Vec<CaseResult>> = Grid::current()
         .run(&lists[0], &Progress(progress), |i, _| {
             // The runs made for this case: the run key, the study that owns the run, the run.
-            let mut made: Vec<(Scenario, usize, Result<run::RunOutput, String>)> = Vec::new();
+            let mut made: Vec<((Scenario, usize), usize, Result<run::RunOutput, String>)> =
+                Vec::new();
             let mut v = Vec::with_capacity(lists.len());
             for (k, l) in lists.iter().enumerate() {
                 let case = &l[i];
@@ -529,11 +558,19 @@ pub fn run_study_windows(
                     }
                     Ok(s) => s,
                 };
-                let key = run_key(s, &base.stats);
+                use ControllerKind as K;
+                let takes_model = !matches!(
+                    s.control.controller,
+                    K::None | K::Pid | K::FuzzyPid | K::ImprovedFuzzyPid
+                );
+                let key = (
+                    run_key(s, &base.stats),
+                    if takes_model { model_id[k] } else { 0 },
+                );
                 let m = match made.iter().position(|(kk, _, _)| *kk == key) {
                     Some(m) => m,
                     None => {
-                        let out = run::attempt(s, catenary.clone(), case.recording, &models)
+                        let out = run::attempt(s, catenary.clone(), case.recording, &models[k])
                             .map_err(|e| e.to_string());
                         made.push((key, k, out));
                         made.len() - 1
@@ -592,7 +629,7 @@ pub fn run_study_windows(
             step_responses: Vec::new(),
             modes: catenary.modes(),
             catenary: catenary.clone(),
-            models: models.clone(),
+            models: models[k].clone(),
             catenary_wall_s: 0.0,
             runs_wall_s,
         });
