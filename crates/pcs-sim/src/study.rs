@@ -462,6 +462,10 @@ pub fn run_key(s: &Scenario, stats: &crate::scenario::StatsConfig) -> Scenario {
     r
 }
 
+/// A run made for a case of a shared study: its key ([`run_key`] and the model set's index), the
+/// study that owns it, the run or why it failed.
+type MadeRun = ((Scenario, usize), usize, Result<run::RunOutput, String>);
+
 /// As [`run_study_on`], for the study on `base` and on each scenario of `windows` at once:
 /// each of `windows` is `base` with other `[stats]` values (another window) and possibly
 /// another `control.delay_start`. A case shares the run of an earlier study whose case has the
@@ -546,8 +550,7 @@ pub fn run_study_variants(
     let rows: Vec<Vec<CaseResult>> = Grid::current()
         .run(&lists[0], &Progress(progress), |i, _| {
             // The runs made for this case: the run key, the study that owns the run, the run.
-            let mut made: Vec<((Scenario, usize), usize, Result<run::RunOutput, String>)> =
-                Vec::new();
+            let mut made: Vec<MadeRun> = Vec::new();
             let mut v = Vec::with_capacity(lists.len());
             for (k, l) in lists.iter().enumerate() {
                 let case = &l[i];
