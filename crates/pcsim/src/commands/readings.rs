@@ -425,7 +425,8 @@ fn report(
         "## Files\n\n* `readings.csv`: one row per reading (its settings, `status`, \
          `claims_held`, the ten verdicts, `table_rms_pct` and `table_cells`, the three σ \
          changes at 20 + 20 ms or the run's verdict, `central_result`, the uncontrolled σ, how \
-         many of the reading's runs are ok).\n* `readings.svg`: claims held against the gain \
+         many of the reading's runs are ok, then the stage and the sample time, pan-head \
+         damping, contact damping and mode cutoff the reading ran with).\n* `readings.svg`: claims held against the gain \
          factor.\n* `best-reading.toml`: the best reading as a complete scenario; \
          `pcsim reproduce --scenario best-reading.toml` redoes the whole study, report and \
          figures included, under it."
