@@ -61,6 +61,19 @@ pub struct Reading {
     pub delay_start: DelayStart,
     /// The statistics window.
     pub window: Window,
+    /// The controller's sample time Ts, ms (`None`: the base scenario's).
+    pub sample_time_ms: Option<f64>,
+    /// The pan-head damping, N s/m (`None`: the pantograph's own): the multibody head
+    /// suspension, or the damper below the head mass of a lumped pantograph.
+    pub head_damping_n_s_per_m: Option<f64>,
+    /// The contact damping c_c of the penalty contact, N s/m (`None`: the base scenario's).
+    pub contact_damping_n_s_per_m: Option<f64>,
+    /// The modal truncation, as the cutoff frequency of the kept catenary modes, Hz (`None`:
+    /// the base scenario's).
+    pub mode_cutoff_hz: Option<f64>,
+    /// The stage of the search the reading belongs to (1: the grid; 2: around the best of
+    /// stage 1, [`stage_two`]).
+    pub stage: u8,
 }
 
 /// The paper's numbers the readings are measured against: σ changes at 20 ms sensor + 20 ms
@@ -96,7 +109,59 @@ impl Reading {
         if self.window == Window::Whole {
             v.push(("stats.skip_start_spans".to_string(), "0".to_string()));
         }
+        if let Some(ts) = self.sample_time_ms {
+            v.push(("control.sample_time_ms".to_string(), format!("{ts}")));
+        }
+        if let Some(c) = self.contact_damping_n_s_per_m {
+            v.push(("contact.damping_n_s_per_m".to_string(), format!("{c}")));
+        }
+        if let Some(f) = self.mode_cutoff_hz {
+            v.push(("solver.mode_cutoff_hz".to_string(), format!("{f}")));
+        }
+        if let Some(c) = self.head_damping_n_s_per_m {
+            match self.pantograph.lumped() {
+                // The preset's dampers with the head's replaced.
+                Some(l) => {
+                    let d: Vec<String> = l
+                        .damping_n_s_per_m
+                        .iter()
+                        .enumerate()
+                        .map(|(i, &x)| format!("{}", if i == 0 { c } else { x }))
+                        .collect();
+                    v.push((
+                        "pantograph.damping_n_s_per_m".to_string(),
+                        format!("[{}]", d.join(", ")),
+                    ));
+                }
+                None => v.push((
+                    "pantograph.multibody.head_damping_n_s_per_m".to_string(),
+                    format!("{c}"),
+                )),
+            }
+        }
         v
+    }
+
+    /// The stage-1 reading (every text-derived setting the base scenario's).
+    pub fn grid_point(
+        acts_on: ActsOn,
+        gain_scale: f64,
+        pantograph: PantographPreset,
+        delay_start: DelayStart,
+        window: Window,
+    ) -> Reading {
+        Reading {
+            acts_on,
+            gain_scale,
+            pantograph,
+            delay_start,
+            window,
+            sample_time_ms: None,
+            head_damping_n_s_per_m: None,
+            contact_damping_n_s_per_m: None,
+            mode_cutoff_hz: None,
+            stage: 1,
+        }
     }
 
     /// The reading applied to `base` (not validated: [`Scenario::validate`] says whether the
@@ -110,19 +175,81 @@ impl Reading {
         if self.window == Window::Whole {
             s.stats.skip_start_spans = 0;
         }
+        if let Some(ts) = self.sample_time_ms {
+            s.control.sample_time_ms = ts;
+        }
+        if let Some(c) = self.contact_damping_n_s_per_m {
+            s.contact.damping_n_s_per_m = c;
+        }
+        if let Some(f) = self.mode_cutoff_hz {
+            s.solver.mode_cutoff_hz = f;
+        }
+        if let Some(c) = self.head_damping_n_s_per_m {
+            match s.lumped_values() {
+                Some(l) => {
+                    let mut d = l.damping_n_s_per_m;
+                    if let Some(h) = d.first_mut() {
+                        *h = c;
+                    }
+                    s.pantograph.damping_n_s_per_m = Some(d);
+                }
+                None => s.pantograph.multibody.head_damping_n_s_per_m = c,
+            }
+        }
         s
+    }
+
+    /// Whether `other` on `base` runs exactly the runs of this reading: the same reading, or
+    /// one that differs only in taking `hinge` for `lower-frame` on a lumped pantograph. The
+    /// point of action enters a run only as the mass the control force acts on
+    /// ([`crate::build::pantograph`]), and on a lumped pantograph the hinge is its lowest
+    /// (lower-frame) mass.
+    pub fn same_runs(&self, other: &Reading, base: &Scenario) -> bool {
+        if self == other {
+            return true;
+        }
+        let norm = |r: &Reading| {
+            let mut r = *r;
+            if r.acts_on == ActsOn::Hinge {
+                r.acts_on = ActsOn::LowerFrame;
+            }
+            r
+        };
+        // Equal after the mapping: the same pantograph, so one check of its kind suffices.
+        norm(self) == norm(other) && self.apply(base).lumped_values().is_some()
+    }
+
+    /// The pan-head damping the reading's scenario has, N s/m.
+    pub fn head_damping_of(s: &Scenario) -> f64 {
+        match s.lumped_values() {
+            Some(l) => l.damping_n_s_per_m.first().copied().unwrap_or(f64::NAN),
+            None => s.pantograph.multibody.head_damping_n_s_per_m,
+        }
     }
 
     /// The reading in words, e.g. `hinge, gain × 0.1, multibody, static start, steady window`.
     pub fn label(&self) -> String {
-        format!(
+        let mut l = format!(
             "{}, gain × {}, {}, {} start, {} window",
             self.acts_on.name(),
             self.gain_scale,
             crate::scenario::enum_name(&self.pantograph),
             self.delay_start.name(),
             self.window.name()
-        )
+        );
+        if let Some(ts) = self.sample_time_ms {
+            l.push_str(&format!(", Ts {ts} ms"));
+        }
+        if let Some(c) = self.head_damping_n_s_per_m {
+            l.push_str(&format!(", head damping {c} N s/m"));
+        }
+        if let Some(c) = self.contact_damping_n_s_per_m {
+            l.push_str(&format!(", contact damping {c} N s/m"));
+        }
+        if let Some(f) = self.mode_cutoff_hz {
+            l.push_str(&format!(", modes below {f} Hz"));
+        }
+        l
     }
 }
 
@@ -192,13 +319,13 @@ impl ReadingsGrid {
                 for &gain_scale in &self.gain_scales {
                     for &delay_start in &self.delay_starts {
                         for &window in &self.windows {
-                            v.push(Reading {
+                            v.push(Reading::grid_point(
                                 acts_on,
                                 gain_scale,
                                 pantograph,
                                 delay_start,
                                 window,
-                            });
+                            ));
                         }
                     }
                 }
@@ -206,6 +333,90 @@ impl ReadingsGrid {
         }
         v
     }
+}
+
+/// The values of the settings the paper's text implies but does not give, tried in stage 2
+/// ([`stage_two`]), each against the base scenario's (1 ms, the pantograph's own head damping,
+/// no contact damping, the catenary modes below 60 Hz).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TextAxes {
+    /// Controller sample times, ms: the solver step (a continuous controller in a fixed-step
+    /// model) and 5 ms (a discrete controller whose delays are whole samples of the paper's
+    /// 5 ms delay steps).
+    pub sample_times_ms: Vec<f64>,
+    /// Pan-head dampings, N s/m.
+    pub head_dampings_n_s_per_m: Vec<f64>,
+    /// Contact dampings c_c (paper Eq. 3), N s/m.
+    pub contact_dampings_n_s_per_m: Vec<f64>,
+    /// Modal truncations, as cutoffs of the kept catenary modes, Hz.
+    pub mode_cutoffs_hz: Vec<f64>,
+    /// How many of the best stage-1 readings stage 2 starts from.
+    pub from_best: usize,
+}
+
+impl TextAxes {
+    /// The values of the full search, around the 4 best.
+    pub fn full() -> TextAxes {
+        TextAxes {
+            sample_times_ms: vec![0.5, 5.0],
+            head_dampings_n_s_per_m: vec![30.0, 100.0],
+            contact_dampings_n_s_per_m: vec![50.0, 200.0],
+            mode_cutoffs_hz: vec![30.0, 120.0],
+            from_best: 4,
+        }
+    }
+
+    /// `--quick`: one value of each, around the 2 best.
+    pub fn quick() -> TextAxes {
+        TextAxes {
+            sample_times_ms: vec![0.5],
+            head_dampings_n_s_per_m: vec![100.0],
+            contact_dampings_n_s_per_m: vec![200.0],
+            mode_cutoffs_hz: vec![120.0],
+            from_best: 2,
+        }
+    }
+}
+
+/// Stage 2 of the search, by a rule fixed before any result: the `axes.from_best` best
+/// runnable readings of stage 1 (ranked by [`ReadingResult::rank_key`], then grid order), each
+/// with one of the text-derived settings of `axes` changed at a time, the others left at the
+/// base scenario's. Stage-1 readings come first in the rank order of `results`.
+pub fn stage_two(results: &[ReadingResult], axes: &TextAxes) -> Vec<Reading> {
+    let mut order: Vec<usize> = (0..results.len())
+        .filter(|&i| results[i].invalid.is_none())
+        .collect();
+    order.sort_by_key(|&i| (results[i].rank_key(), i));
+    let mut v = Vec::new();
+    for &i in order.iter().take(axes.from_best) {
+        let mut r = results[i].reading;
+        r.stage = 2;
+        for &ts in &axes.sample_times_ms {
+            v.push(Reading {
+                sample_time_ms: Some(ts),
+                ..r
+            });
+        }
+        for &c in &axes.head_dampings_n_s_per_m {
+            v.push(Reading {
+                head_damping_n_s_per_m: Some(c),
+                ..r
+            });
+        }
+        for &c in &axes.contact_dampings_n_s_per_m {
+            v.push(Reading {
+                contact_damping_n_s_per_m: Some(c),
+                ..r
+            });
+        }
+        for &f in &axes.mode_cutoffs_hz {
+            v.push(Reading {
+                mode_cutoff_hz: Some(f),
+                ..r
+            });
+        }
+    }
+    v
 }
 
 /// One reading's outcome.
@@ -305,6 +516,17 @@ fn result_of(reading: Reading, st: &Study) -> ReadingResult {
     }
 }
 
+fn invalid_result(reading: Reading, why: String) -> ReadingResult {
+    ReadingResult {
+        reading,
+        invalid: Some(why),
+        claims: Vec::new(),
+        cells: Vec::new(),
+        sigma_none_n: f64::NAN,
+        ok_runs: (0, 0),
+    }
+}
+
 /// The readings' study: every reading of `readings` on `base` (a validated scenario whose line
 /// and numerics every reading shares), on a pool of `jobs` threads. A reading the plant cannot
 /// take is a result with [`ReadingResult::invalid`] set; bad input of `base` is an error.
@@ -319,24 +541,49 @@ pub fn run_readings(
         return Err(SimError::field("--jobs", jobs, "1 or more"));
     }
     base.validate()?;
-    let catenary: Arc<Catenary> = build::catenary(base)?;
+    // One catenary per modal truncation (no other reading changes the line).
+    let mut catenaries: Vec<(Option<f64>, Arc<Catenary>)> = vec![(None, build::catenary(base)?)];
     let pool = Grid::threads(jobs);
     let grid = StudyGrid::paper();
     let n = readings.len();
-    let mut identified: Vec<((PantographPreset, ActsOn), StepResponse)> = Vec::new();
+    // One identification per plant: the reading without its gain, start and window.
+    // The step response is identified in the reading's statistics window, so the window is
+    // part of the key.
+    let plant_of = |r: &Reading| Reading {
+        gain_scale: 1.0,
+        delay_start: DelayStart::Static,
+        stage: 1,
+        ..*r
+    };
+    let mut identified: Vec<(Reading, StepResponse)> = Vec::new();
     let mut out: Vec<Option<ReadingResult>> = (0..n).map(|_| None).collect();
     let mut done = 0usize;
+    // A reading whose runs are those of an earlier one ([`Reading::same_runs`]) takes its
+    // results.
+    let twin_of = |out: &[Option<ReadingResult>], j: usize| {
+        (0..n).find(|&k| out[k].is_some() && readings[k].same_runs(&readings[j], base))
+    };
     for i in 0..n {
         if out[i].is_some() {
             continue;
         }
-        // The readings that differ from this one in the window alone share its runs.
+        if let Some(k) = twin_of(&out, i) {
+            let mut r = out[k].clone().expect("a computed reading");
+            r.reading = readings[i];
+            out[i] = Some(r);
+            done += 1;
+            progress(done, n);
+            continue;
+        }
+        // The readings that differ from this one in the window or the delay-line start alone
+        // share its runs (those a start cannot change, [`study::run_key`]).
         let r0 = readings[i];
         let group: Vec<usize> = (i..n)
             .filter(|&j| {
-                out[j].is_none() && {
+                out[j].is_none() && twin_of(&out, j).is_none() && {
                     let mut rj = readings[j];
                     rj.window = r0.window;
+                    rj.delay_start = r0.delay_start;
                     rj == r0
                 }
             })
@@ -347,14 +594,7 @@ pub fn run_readings(
             match s.validate() {
                 Ok(()) => valid.push((j, s)),
                 Err(e) => {
-                    out[j] = Some(ReadingResult {
-                        reading: readings[j],
-                        invalid: Some(e.to_string()),
-                        claims: Vec::new(),
-                        cells: Vec::new(),
-                        sigma_none_n: f64::NAN,
-                        ok_runs: (0, 0),
-                    });
+                    out[j] = Some(invalid_result(readings[j], e.to_string()));
                     done += 1;
                     progress(done, n);
                 }
@@ -363,26 +603,69 @@ pub fn run_readings(
         let Some(((_, first), rest)) = valid.split_first() else {
             continue;
         };
-        let key = (r0.pantograph, r0.acts_on);
-        let step = match identified.iter().find(|(k, _)| *k == key) {
-            Some((_, sr)) => sr.clone(),
-            None => {
-                let m = pool.install(|| Models::identify_step_response(first, catenary.clone()))?;
-                let sr = m
-                    .step_response
-                    .ok_or_else(|| SimError::field("readings", "no step response", "identified"))?;
-                identified.push((key, sr.clone()));
-                sr
+        let cat_key = r0.mode_cutoff_hz;
+        let catenary = match catenaries.iter().find(|(k, _)| *k == cat_key) {
+            Some((_, c)) => c.clone(),
+            None => match build::catenary(first) {
+                Ok(c) => {
+                    catenaries.push((cat_key, c.clone()));
+                    c
+                }
+                Err(e) => {
+                    for (j, _) in &valid {
+                        out[*j] = Some(invalid_result(readings[*j], e.to_string()));
+                        done += 1;
+                        progress(done, n);
+                    }
+                    continue;
+                }
+            },
+        };
+        // One model set per member: the step response of its plant in its window.
+        let mut models: Vec<Models> = Vec::with_capacity(valid.len());
+        let mut failed: Option<String> = None;
+        for (j, s) in &valid {
+            let key = plant_of(&readings[*j]);
+            let step = match identified.iter().find(|(k, _)| *k == key) {
+                Some((_, sr)) => sr.clone(),
+                None => {
+                    let m = pool.install(|| Models::identify_step_response(s, catenary.clone()));
+                    match m.map(|m| m.step_response) {
+                        Ok(Some(sr)) => {
+                            identified.push((key, sr.clone()));
+                            sr
+                        }
+                        Err(e) => {
+                            failed = Some(format!("step-response identification: {e}"));
+                            break;
+                        }
+                        Ok(None) => {
+                            failed =
+                                Some("step-response identification gave no response".to_string());
+                            break;
+                        }
+                    }
+                }
+            };
+            models.push(Models {
+                step_response: Some(step),
+                frequency_response: None,
+                ..Models::default()
+            });
+        }
+        // A plant the identification cannot take: the readings on it are rows with the
+        // reason, as for a plant validation refuses.
+        if let Some(why) = failed {
+            for (j, _) in &valid {
+                out[*j] = Some(invalid_result(readings[*j], why.clone()));
+                done += 1;
+                progress(done, n);
             }
-        };
-        let models = Models {
-            step_response: Some(step),
-            frequency_response: None,
-            ..Models::default()
-        };
+            continue;
+        }
         let others: Vec<Scenario> = rest.iter().map(|(_, s)| s.clone()).collect();
         let studies = pool.install(|| {
-            study::run_study_windows(first, &others, &grid, catenary.clone(), models, &|_, _| {})
+            study::run_study_variants(first, &others, &grid, catenary.clone(), &models, &|_, _| {})
         })?;
         for ((j, _), st) in valid.iter().zip(studies.iter()) {
             out[*j] = Some(result_of(readings[*j], st));
@@ -413,13 +696,13 @@ mod tests {
     #[test]
     fn a_reading_sets_exactly_its_keys() {
         let base = study::base_scenario();
-        let r = Reading {
-            acts_on: ActsOn::Head,
-            gain_scale: 0.1,
-            pantograph: PantographPreset::Dsa250,
-            delay_start: DelayStart::Zero,
-            window: Window::Whole,
-        };
+        let r = Reading::grid_point(
+            ActsOn::Head,
+            0.1,
+            PantographPreset::Dsa250,
+            DelayStart::Zero,
+            Window::Whole,
+        );
         let s = r.apply(&base);
         let mut t = base.clone();
         t.control.acts_on = ActsOn::Head;
@@ -447,13 +730,13 @@ mod tests {
         base.train.start_m = 0.0;
         base.stats.skip_start_spans = 3;
         base.stats.skip_end_spans = 2;
-        let r = Reading {
-            acts_on: ActsOn::Head,
-            gain_scale: 1.0,
-            pantograph: PantographPreset::Multibody,
-            delay_start: DelayStart::Static,
-            window: Window::Steady,
-        };
+        let r = Reading::grid_point(
+            ActsOn::Head,
+            1.0,
+            PantographPreset::Multibody,
+            DelayStart::Static,
+            Window::Steady,
+        );
         let out = run_readings(&base, &[r], 1, &|_, _| {}).unwrap();
         assert_eq!(out.len(), 1);
         let e = out[0].invalid.as_deref().expect("invalid");
@@ -517,13 +800,13 @@ mod tests {
 
     #[test]
     fn distance_and_ranking_by_hand() {
-        let r = Reading {
-            acts_on: ActsOn::Hinge,
-            gain_scale: 1.0,
-            pantograph: PantographPreset::Multibody,
-            delay_start: DelayStart::Static,
-            window: Window::Steady,
-        };
+        let r = Reading::grid_point(
+            ActsOn::Hinge,
+            1.0,
+            PantographPreset::Multibody,
+            DelayStart::Static,
+            Window::Steady,
+        );
         let mk = |cells: Vec<f64>| ReadingResult {
             reading: r,
             invalid: None,
@@ -549,5 +832,267 @@ mod tests {
         v.sort_by_key(|x| x.rank_key());
         assert_eq!(v[0].table_rms_pct().1, 1); // b: distance 0
         assert_eq!(v[2].table_rms_pct().1, 0); // c: no comparable cell, last
+    }
+
+    /// The settings of stage 2 reach the scenario, through `apply` and through the scenario
+    /// keys alike; the pan-head damping lands on the head of either kind of pantograph.
+    #[test]
+    fn text_derived_settings_set_their_keys() {
+        let base = Scenario::default();
+        for p in [PantographPreset::Dsa250, PantographPreset::Multibody] {
+            let acts = if p == PantographPreset::Multibody {
+                ActsOn::Hinge
+            } else {
+                ActsOn::Head
+            };
+            let r = Reading {
+                sample_time_ms: Some(0.5),
+                head_damping_n_s_per_m: Some(100.0),
+                contact_damping_n_s_per_m: Some(200.0),
+                mode_cutoff_hz: Some(120.0),
+                stage: 2,
+                ..Reading::grid_point(acts, 0.1, p, DelayStart::Zero, Window::Steady)
+            };
+            let s = r.apply(&base);
+            assert_eq!(s.control.sample_time_ms, 0.5);
+            assert_eq!(s.contact.damping_n_s_per_m, 200.0);
+            assert_eq!(s.solver.mode_cutoff_hz, 120.0);
+            assert_eq!(Reading::head_damping_of(&s), 100.0);
+            match s.lumped_values() {
+                // Only the head's damper changes: DSA250 is [0, 0, 70].
+                Some(l) => assert_eq!(l.damping_n_s_per_m, vec![100.0, 0.0, 70.0]),
+                None => assert_eq!(s.pantograph.multibody.head_damping_n_s_per_m, 100.0),
+            }
+            s.validate().unwrap();
+            let from_keys = Scenario::from_toml_with_overrides(None, &r.overrides()).unwrap();
+            assert_eq!(from_keys, s, "{p:?}");
+            assert!(r.label().contains("Ts 0.5 ms") && r.label().contains("head damping 100"));
+            // A stage-1 reading leaves them at the base scenario's.
+            let s1 =
+                Reading::grid_point(acts, 0.1, p, DelayStart::Zero, Window::Steady).apply(&base);
+            assert_eq!(s1.control.sample_time_ms, base.control.sample_time_ms);
+            assert_eq!(s1.contact.damping_n_s_per_m, base.contact.damping_n_s_per_m);
+            assert_eq!(s1.solver.mode_cutoff_hz, base.solver.mode_cutoff_hz);
+            assert_eq!(
+                s1.pantograph.damping_n_s_per_m,
+                base.pantograph.damping_n_s_per_m
+            );
+        }
+    }
+
+    /// Stage 2 starts from the best readings of stage 1 by the ranking, and changes one
+    /// text-derived setting at a time.
+    #[test]
+    fn stage_two_changes_one_setting_at_a_time_around_the_best() {
+        let mk = |g: f64, held: usize, rms: f64| ReadingResult {
+            reading: Reading::grid_point(
+                ActsOn::Head,
+                g,
+                PantographPreset::Dsa250,
+                DelayStart::Static,
+                Window::Steady,
+            ),
+            invalid: None,
+            claims: (0..10)
+                .map(|k| Claim {
+                    id: format!("C{}", k + 1),
+                    claim: String::new(),
+                    paper: String::new(),
+                    measured: String::new(),
+                    holds: k < held,
+                    why: String::new(),
+                    grid: "full".into(),
+                })
+                .collect(),
+            cells: vec![(18.42 + rms, "ok".to_string())],
+            sigma_none_n: 9.0,
+            ok_runs: (0, 0),
+        };
+        let mut invalid = mk(0.5, 10, 0.0);
+        invalid.invalid = Some("not runnable".into());
+        // Best: 0.3 (5 claims), then 0.2 (4 claims, 1 pp), then 0.1 (4 claims, 2 pp).
+        let results = vec![mk(0.1, 4, 2.0), invalid, mk(0.2, 4, 1.0), mk(0.3, 5, 9.0)];
+        let axes = TextAxes {
+            from_best: 2,
+            ..TextAxes::full()
+        };
+        let v = stage_two(&results, &axes);
+        assert_eq!(v.len(), 2 * 8);
+        assert!(v[..8].iter().all(|r| r.gain_scale == 0.3));
+        assert!(v[8..].iter().all(|r| r.gain_scale == 0.2));
+        for r in &v {
+            assert_eq!(r.stage, 2);
+            let set = [
+                r.sample_time_ms.is_some(),
+                r.head_damping_n_s_per_m.is_some(),
+                r.contact_damping_n_s_per_m.is_some(),
+                r.mode_cutoff_hz.is_some(),
+            ];
+            assert_eq!(set.iter().filter(|b| **b).count(), 1, "{r:?}");
+        }
+        assert_eq!(v[0].sample_time_ms, Some(0.5));
+        assert_eq!(v[7].mode_cutoff_hz, Some(120.0));
+    }
+
+    /// A zero delay-line start shares the runs it cannot change (no sensor delay) with the
+    /// static start: each study equals the one run alone to the bit, and exactly the cases
+    /// without a sensor delay share.
+    #[test]
+    fn a_zero_start_shares_the_runs_without_sensor_delay_to_the_bit() {
+        let mut base = study::base_scenario();
+        base.catenary.spans = 14;
+        base.train.start_m = 0.0;
+        base.stats.skip_start_spans = 5;
+        base.stats.skip_end_spans = 2;
+        base.control.gain_scale = 0.1;
+        base.control.delay_start = Some(DelayStart::Static);
+        let mut zero = base.clone();
+        zero.control.delay_start = Some(DelayStart::Zero);
+        let mut zero_whole = zero.clone();
+        zero_whole.stats.skip_start_spans = 0;
+        let grid = StudyGrid {
+            delays_ms: vec![0.0, 10.0],
+            repetitive_delays_ms: Vec::new(),
+            repetitive: false,
+        };
+        // Which cases share: those without a sensor delay, and only those.
+        let (cb, cz) = (study::cases(&base, &grid), study::cases(&zero, &grid));
+        let mut shared = 0;
+        for (a, b) in cb.iter().zip(&cz) {
+            let (sa, sb) = (a.scenario.as_ref().unwrap(), b.scenario.as_ref().unwrap());
+            let same = study::run_key(sa, &base.stats) == study::run_key(sb, &base.stats);
+            assert_eq!(same, sa.sensor_delay_samples() == 0, "{:?}", a.controller);
+            shared += usize::from(same);
+        }
+        assert!(shared > 0 && shared < cb.len(), "{shared} of {}", cb.len());
+        let cat = build::catenary(&base).unwrap();
+        let models = Models::identify_step_response(&base, cat.clone()).unwrap();
+        let studies = study::run_study_windows(
+            &base,
+            &[zero.clone(), zero_whole.clone()],
+            &grid,
+            cat.clone(),
+            models.clone(),
+            &|_, _| {},
+        )
+        .unwrap();
+        for (b, st) in [&base, &zero, &zero_whole].into_iter().zip(&studies) {
+            let alone =
+                study::run_study_on(b, &grid, cat.clone(), models.clone(), &|_, _| {}).unwrap();
+            assert_eq!(st.results.len(), alone.results.len());
+            for (x, y) in st.results.iter().zip(&alone.results) {
+                assert_eq!(x.verdict, y.verdict, "{:?}", x.controller);
+                assert_eq!(x.std_n.to_bits(), y.std_n.to_bits(), "{:?}", x.controller);
+                assert_eq!(x.mean_n.to_bits(), y.mean_n.to_bits());
+                assert_eq!(x.max_n.to_bits(), y.max_n.to_bits());
+                assert_eq!(x.contact_loss_pct.to_bits(), y.contact_loss_pct.to_bits());
+                assert_eq!(x.growth_ratio.to_bits(), y.growth_ratio.to_bits());
+            }
+            assert_eq!(st.claims(), alone.claims());
+        }
+        // The starts part where a sensor delay is: the test could fail.
+        let differ = studies[0]
+            .results
+            .iter()
+            .zip(&studies[1].results)
+            .filter(|(x, y)| x.std_n.to_bits() != y.std_n.to_bits())
+            .count();
+        assert!(differ > 0);
+        // A variant that changes more than [stats] and the start is refused.
+        let mut other = zero.clone();
+        other.control.gain_scale = 0.2;
+        assert!(study::run_study_windows(&base, &[other], &grid, cat, models, &|_, _| {}).is_err());
+    }
+
+    /// On a lumped pantograph `hinge` is the lower-frame mass: the two studies are the same to
+    /// the bit, which is why the search computes one and copies it to the other.
+    #[test]
+    fn hinge_and_lower_frame_are_the_same_runs_on_a_lumped_pantograph() {
+        let mut base = study::base_scenario();
+        base.catenary.spans = 10;
+        base.train.start_m = 0.0;
+        base.stats.skip_start_spans = 3;
+        base.stats.skip_end_spans = 2;
+        let r = |a, p| Reading::grid_point(a, 0.1, p, DelayStart::Zero, Window::Steady);
+        let hinge = r(ActsOn::Hinge, PantographPreset::Dsa250);
+        let lower = r(ActsOn::LowerFrame, PantographPreset::Dsa250);
+        assert!(hinge.same_runs(&lower, &base));
+        assert!(!hinge.same_runs(&r(ActsOn::Head, PantographPreset::Dsa250), &base));
+        // Not on the multibody frame (which takes the hinge only).
+        let mb = r(ActsOn::LowerFrame, PantographPreset::Multibody);
+        assert!(!r(ActsOn::Hinge, PantographPreset::Multibody).same_runs(&mb, &base));
+        let grid = StudyGrid {
+            delays_ms: vec![0.0, 10.0],
+            repetitive_delays_ms: Vec::new(),
+            repetitive: false,
+        };
+        let (sh, sl) = (hinge.apply(&base), lower.apply(&base));
+        let cat = build::catenary(&base).unwrap();
+        let models = Models::identify_step_response(&sh, cat.clone()).unwrap();
+        let a = study::run_study_on(&sh, &grid, cat.clone(), models.clone(), &|_, _| {}).unwrap();
+        let b = study::run_study_on(&sl, &grid, cat.clone(), models, &|_, _| {}).unwrap();
+        for (x, y) in a.results.iter().zip(&b.results) {
+            assert_eq!(x.verdict, y.verdict);
+            assert_eq!(x.std_n.to_bits(), y.std_n.to_bits(), "{:?}", x.controller);
+            assert_eq!(x.max_n.to_bits(), y.max_n.to_bits());
+        }
+        // The identification of the two plants is the same too.
+        let ml = Models::identify_step_response(&sl, cat).unwrap();
+        let mh = Models::identify_step_response(&sh, build::catenary(&base).unwrap()).unwrap();
+        assert_eq!(
+            format!("{:?}", ml.step_response),
+            format!("{:?}", mh.step_response)
+        );
+        // The search computes the first and copies it, reading relabelled.
+        let out = run_readings(&base, &[hinge, lower], 1, &|_, _| {}).unwrap();
+        assert_eq!(out[1].reading, lower);
+        assert_eq!(out[0].claims, out[1].claims);
+        assert_eq!(format!("{:?}", out[0].cells), format!("{:?}", out[1].cells));
+    }
+
+    /// A whole-run reading equals the study `pcsim reproduce` makes of its scenario: the DMC
+    /// step response identified in its own window, the runs that take no model shared with the
+    /// steady window.
+    #[test]
+    fn a_whole_run_reading_equals_the_study_of_its_own_scenario() {
+        let mut base = study::base_scenario();
+        base.catenary.spans = 10;
+        base.train.start_m = 0.0;
+        base.stats.skip_start_spans = 3;
+        base.stats.skip_end_spans = 2;
+        let r = |w| {
+            Reading::grid_point(
+                ActsOn::Hinge,
+                0.1,
+                PantographPreset::Multibody,
+                DelayStart::Zero,
+                w,
+            )
+        };
+        let out =
+            run_readings(&base, &[r(Window::Steady), r(Window::Whole)], 2, &|_, _| {}).unwrap();
+        for (k, w) in [Window::Steady, Window::Whole].into_iter().enumerate() {
+            let s = r(w).apply(&base);
+            let cat = build::catenary(&s).unwrap();
+            let models = Models::identify_step_response(&s, cat.clone()).unwrap();
+            let alone =
+                study::run_study_on(&s, &StudyGrid::paper(), cat, models, &|_, _| {}).unwrap();
+            let want = result_of(r(w), &alone);
+            assert_eq!(
+                format!("{:?}", out[k].cells),
+                format!("{:?}", want.cells),
+                "{w:?}"
+            );
+            assert_eq!(out[k].claims, want.claims, "{w:?}");
+            assert_eq!(out[k].sigma_none_n.to_bits(), want.sigma_none_n.to_bits());
+        }
+        // The two windows identify different step responses: one model for both would fail.
+        let id = |w| {
+            let s = r(w).apply(&base);
+            Models::identify_step_response(&s, build::catenary(&s).unwrap())
+                .unwrap()
+                .step_response
+        };
+        assert_ne!(id(Window::Steady), id(Window::Whole));
     }
 }
