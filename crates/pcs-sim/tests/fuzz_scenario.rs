@@ -303,7 +303,12 @@ fn line_file_entries(g0: &mut Gen, e: &mut Entries, span: f64) {
     let path = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
         .join(format!("fuzz-line-{:016x}.toml", h.finish()));
     if !path.exists() {
-        let tmp = path.with_extension(format!("{}.tmp", std::process::id()));
+        // Tests run on several threads of one process and may write the same file at once:
+        // each writer has its own temporary name (process and a counter), and a rename onto an
+        // existing file of the same content is harmless.
+        static WRITER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+        let n = WRITER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let tmp = path.with_extension(format!("{}.{n}.tmp", std::process::id()));
         std::fs::write(&tmp, &t).unwrap();
         std::fs::rename(&tmp, &path).unwrap();
     }
