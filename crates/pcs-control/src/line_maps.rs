@@ -417,6 +417,35 @@ pub struct TimeLocked {
     pub time: LineMaps,
 }
 
+/// One band's map filtered by its temporal frequency: the map (nodes `grid_m` apart)
+/// zero-padded to `npad` points and transformed, each bin `z` replaced by `gain(f, z)` where `f`
+/// is the bin's temporal frequency at `speed_m_s` (Hz, negative below zero), transformed back;
+/// the real part at the map's own nodes.
+fn filter_in_time(
+    map: &[f64],
+    speed_m_s: f64,
+    grid_m: f64,
+    npad: usize,
+    gain: impl Fn(f64, (f64, f64)) -> (f64, f64),
+) -> Vec<f64> {
+    let mut z: Vec<(f64, f64)> = vec![(0.0, 0.0); npad];
+    for (zi, &u) in z.iter_mut().zip(map) {
+        *zi = (u, 0.0);
+    }
+    crate::ilc::fft(&mut z, false);
+    for (j, zj) in z.iter_mut().enumerate() {
+        let signed = if j <= npad / 2 {
+            j as f64
+        } else {
+            j as f64 - npad as f64
+        };
+        let f = signed * speed_m_s / (npad as f64 * grid_m);
+        *zj = gain(f, *zj);
+    }
+    crate::ilc::fft(&mut z, true);
+    z[..map.len()].iter().map(|c| c.0).collect()
+}
+
 /// The weight `W(f)` of the time-locked band `(a, b)` at temporal frequency `f` (Hz).
 pub fn time_locked_weight((a, b): (f64, f64), f_hz: f64) -> f64 {
     let f = f_hz.abs();
@@ -441,24 +470,10 @@ impl TimeLocked {
         let mut pos = Vec::with_capacity(maps.maps.len());
         let mut time = Vec::with_capacity(maps.maps.len());
         for (k, m) in maps.maps.iter().enumerate() {
-            let v = maps.speeds_kmh[k] / 3.6;
-            let mut z: Vec<(f64, f64)> = vec![(0.0, 0.0); npad];
-            for (zi, &u) in z.iter_mut().zip(m) {
-                *zi = (u, 0.0);
-            }
-            crate::ilc::fft(&mut z, false);
-            for (j, zj) in z.iter_mut().enumerate() {
-                let signed = if j <= npad / 2 {
-                    j as f64
-                } else {
-                    j as f64 - npad as f64
-                };
-                let f = signed * v / (npad as f64 * maps.grid_m);
+            let t = filter_in_time(m, maps.speeds_kmh[k] / 3.6, maps.grid_m, npad, |f, z| {
                 let w = time_locked_weight(band_hz, f);
-                *zj = (zj.0 * w, zj.1 * w);
-            }
-            crate::ilc::fft(&mut z, true);
-            let t: Vec<f64> = z[..n].iter().map(|c| c.0).collect();
+                (z.0 * w, z.1 * w)
+            });
             pos.push(m.iter().zip(&t).map(|(u, t)| u - t).collect());
             time.push(t);
         }
@@ -875,27 +890,19 @@ impl SpeedTrim {
         let npad = (2 * n).next_power_of_two();
         let mut resp = Vec::with_capacity(maps.maps.len());
         for (k, m) in maps.maps.iter().enumerate() {
-            let v = maps.speeds_kmh[k] / 3.6;
-            let mut z: Vec<(f64, f64)> = vec![(0.0, 0.0); npad];
-            for (zi, &u) in z.iter_mut().zip(m) {
-                *zi = (u, 0.0);
-            }
-            crate::ilc::fft(&mut z, false);
-            for (j, zj) in z.iter_mut().enumerate() {
-                let signed = if j <= npad / 2 {
-                    j as f64
-                } else {
-                    j as f64 - npad as f64
-                };
-                let f = signed * v / (npad as f64 * maps.grid_m);
-                // P = conj(1/P) / |1/P|², conjugated below zero.
-                let (lr, li) = crate::repetitive::inverse_response(response, f.abs());
-                let g = 1.0 / (lr * lr + li * li);
-                let (pr, pi) = (lr * g, if f < 0.0 { li * g } else { -li * g });
-                *zj = (zj.0 * pr - zj.1 * pi, zj.0 * pi + zj.1 * pr);
-            }
-            crate::ilc::fft(&mut z, true);
-            resp.push(z[..n].iter().map(|c| c.0).collect());
+            resp.push(filter_in_time(
+                m,
+                maps.speeds_kmh[k] / 3.6,
+                maps.grid_m,
+                npad,
+                |f, z| {
+                    // P = conj(1/P) / |1/P|², conjugated below zero.
+                    let (lr, li) = crate::repetitive::inverse_response(response, f.abs());
+                    let g = 1.0 / (lr * lr + li * li);
+                    let (pr, pi) = (lr * g, if f < 0.0 { li * g } else { -li * g });
+                    (z.0 * pr - z.1 * pi, z.0 * pi + z.1 * pr)
+                },
+            ));
         }
         let resp = LineMaps::try_new(maps.start_m, maps.grid_m, maps.speeds_kmh.clone(), resp)?;
         let resp_blend = (interpolation == Interpolation::Phase).then(|| PhaseBlend::new(&resp));
