@@ -904,6 +904,14 @@ impl SpeedTrim {
                 },
             ));
         }
+        if resp.iter().flatten().any(|r| !r.is_finite()) {
+            return Err(ControlError::out_of_range(
+                "control.ilc.speed_trim",
+                "true",
+                "needs a plant response that is finite at every frequency of the maps (the \
+                 identified response or the narrow-band feedback's closed loop is not)",
+            ));
+        }
         let resp = LineMaps::try_new(maps.start_m, maps.grid_m, maps.speeds_kmh.clone(), resp)?;
         let resp_blend = (interpolation == Interpolation::Phase).then(|| PhaseBlend::new(&resp));
         Ok(SpeedTrim {
