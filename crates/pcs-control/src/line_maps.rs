@@ -167,21 +167,7 @@ impl LineMaps {
     /// 0 outside the map.
     #[inline]
     pub fn map_at(&self, k: usize, x_m: f64) -> f64 {
-        let m = &self.maps[k];
-        let s = (x_m - self.start_m) / self.grid_m;
-        if !(s >= 0.0) {
-            return 0.0;
-        }
-        let i = s.floor() as usize;
-        if i + 1 >= m.len() {
-            return if i + 1 == m.len() && s == i as f64 {
-                m[i]
-            } else {
-                0.0
-            };
-        }
-        let t = s - i as f64;
-        m[i] + t * (m[i + 1] - m[i])
+        map_value(&self.maps[k], self.start_m, self.grid_m, x_m)
     }
 
     /// The scheduled torque at speed `speed_kmh` (km/h) and position `x_m` (m), N m (module docs).
@@ -631,7 +617,7 @@ impl PhaseBlend {
 }
 
 /// A map's value at `x_m` for nodes at `start_m + i · grid_m`: linear interpolation between
-/// nodes, 0 outside (as [`LineMaps::map_at`]).
+/// nodes, 0 outside (what [`LineMaps::map_at`] reads of one band).
 #[inline]
 fn map_value(m: &[f64], start_m: f64, grid_m: f64, x_m: f64) -> f64 {
     let s = (x_m - start_m) / grid_m;
