@@ -267,12 +267,12 @@ fn summary_json(
     build_s: f64,
     total_s: f64,
 ) -> PyResult<String> {
-    let ts = pcsim::cli::TraceSummary {
+    let ts = pcsim::common::TraceSummary {
         files: Vec::new(),
         rows,
         every: s.output.trace_every,
     };
-    let doc = pcsim::cli::summary(s, r, ts);
+    let doc = pcsim::common::summary(s, r, ts);
     let mut v = serde_json::to_value(&doc)
         .map_err(|e| PyValueError::new_err(format!("serialising the summary: {e}")))?;
     v["total_wall_s"] = serde_json::json!(total_s);

@@ -9,6 +9,7 @@
 pub mod charts;
 pub mod cli;
 pub mod commands;
+pub mod common;
 pub mod figures;
 pub mod formats;
 pub mod io;

@@ -5,8 +5,8 @@
 mod common;
 
 use clap::Parser;
-use pcsim::cli::CliError;
 use pcsim::commands::sweep::{merge, read_rows, sweep, MergeArgs, SweepArgs};
+use pcsim::common::CliError;
 use std::path::{Path, PathBuf};
 
 #[derive(Parser)]

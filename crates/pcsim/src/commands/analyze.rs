@@ -5,7 +5,7 @@
 //! `plant_frf.svg` and `sensitivity.svg` (one curve per delay, log–log, the span-passing
 //! frequency v/s and its harmonics and |S| = 1 marked). See `docs/analysis.md`.
 
-use crate::cli::{CliError, ScenarioArgs};
+use crate::common::{CliError, ScenarioArgs};
 use crate::io::{self, format_float, FloatFormat};
 use anyhow::Context;
 use pcs_sim::analysis::{self, Analysis, AnalysisConfig, Position};

@@ -9,7 +9,7 @@
 //! alone and the time loops, each beside the floor of the kernel estimated on this machine in
 //! the same run (`pcs_model::catenary::floor`, `docs/performance.md`).
 
-use crate::cli::CliError;
+use crate::common::CliError;
 use pcs_control::fuzzy::FuzzyPidConfig;
 use pcs_control::{ControlInput, Controller};
 use pcs_model::catenary::{floor, Catenary};

@@ -11,7 +11,7 @@
 //! `robustness_trips.csv`, `learning_curve.csv`, `traces_20_20.csv`,
 //! `sigma_{sensor,actuator,both}.svg`, `traces_20_20.svg`, `learning_curve.svg`, `summary.md`.
 
-use crate::cli::CliError;
+use crate::common::CliError;
 use crate::io;
 use anyhow::Context;
 use pcs_sim::beyond::{self, action_name, Beyond, CONTENDERS};

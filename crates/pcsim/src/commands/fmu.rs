@@ -6,7 +6,7 @@
 //! library, which `cargo build --release` builds next to the `pcsim` executable; `pcsim fmu`
 //! takes it from there (or from `--binary`).
 
-use crate::cli::{CliError, ScenarioArgs};
+use crate::common::{CliError, ScenarioArgs};
 use crate::formats::zip::StoredZip;
 use anyhow::Context;
 use pcsim_fmu::model;

@@ -10,7 +10,7 @@
 //!   statistics window, both read from the `summary.json` next to each trace.
 
 use crate::charts::LineMarks;
-use crate::cli::CliError;
+use crate::common::CliError;
 use crate::io;
 use pcs_sim::scenario::Scenario;
 use std::path::{Path, PathBuf};

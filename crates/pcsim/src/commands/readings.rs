@@ -3,7 +3,7 @@
 //! `report.md` and the best reading as `best-reading.toml`.
 
 use crate::charts::{LinePlot, Panel, Series, Style, PALETTE};
-use crate::cli::CliError;
+use crate::common::CliError;
 use crate::io::{self, format_float, FloatFormat};
 use clap::Args;
 use pcs_sim::readings::{self, Reading, ReadingResult, ReadingsGrid, Window, PAPER_CELLS};

@@ -9,7 +9,7 @@
 //! writes the headline figure (Fig. 8) to `docs/figures/headline.svg` next to it. The file
 //! formats and the claim criteria are in `docs/reproduce.md`.
 
-use crate::cli::CliError;
+use crate::common::CliError;
 use crate::figures::study::label;
 use crate::io::{self, OutputDir};
 use crate::report::{Block, Report, Table};

@@ -11,7 +11,7 @@
 //! An interrupted sweep (Ctrl-C, a killed job, a `stop` file in the directory) therefore leaves
 //! only complete files, and `--resume` runs only the cases that have no case file.
 
-use crate::cli::{CliError, ScenarioArgs};
+use crate::common::{CliError, ScenarioArgs};
 use crate::formats::{tables, Format};
 use crate::io;
 use anyhow::Context;

@@ -3,7 +3,7 @@
 //! statistics and scenario, and the results table of a sweep or the study.
 
 use super::{Data, Dataset, Format};
-use crate::cli::Summary;
+use crate::common::Summary;
 use crate::io;
 use pcs_sim::case::{CaseResult, HEADER};
 use pcs_sim::run::RunOutput;
