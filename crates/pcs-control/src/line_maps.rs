@@ -19,8 +19,9 @@
 //!
 //! The maps are independent of the sensor and actuator delays (they are exact position shifts,
 //! applied when the map is played and when the error is recorded) and of the sample time; they
-//! belong to a line and a pantograph type. [`LineMaps::to_csv`] and [`LineMaps::from_csv`] write
-//! and read them losslessly, so what a learning experiment produced can be stored, shared and
+//! belong to a line and a pantograph type. [`LineMaps::to_csv`] writes them losslessly (the
+//! scenario layer reads the file back, `pcs_sim::learn::parse_maps_csv`: reading files is not
+//! this crate's business), so what a learning experiment produced can be stored, shared and
 //! handed to a controller's constructor: building a [`ScheduledMaps`] never simulates anything.
 //!
 //! Sign convention of the crate: the output is a hinge torque, positive raises the head.
@@ -30,9 +31,6 @@ use std::sync::Arc;
 
 /// Most speed bands of a [`LineMaps`].
 pub const MAX_SPEED_BANDS: usize = 256;
-
-/// The name the errors of [`LineMaps::from_csv`] carry.
-const CSV_KEY: &str = "control.ilc.maps_csv";
 
 /// One torque map per speed band over a stretch of line (see the module docs).
 #[derive(Debug, Clone, PartialEq)]
@@ -184,7 +182,8 @@ impl LineMaps {
 
     /// The maps as CSV: a comment line, the header `position_m,u_<v>kmh_nm,...` (one column per
     /// band, `<v>` its speed in km/h) and one row per node. Values are written in Rust's
-    /// shortest round-trip form, so [`LineMaps::from_csv`] reads back exactly these maps.
+    /// shortest round-trip form, so the scenario layer's reader (`control.ilc.maps_csv`) reads back
+    /// exactly these maps.
     pub fn to_csv(&self) -> String {
         let mut out = String::with_capacity(self.nodes() * (12 + 20 * self.maps.len()));
         out.push_str(
@@ -203,83 +202,6 @@ impl LineMaps {
             out.push('\n');
         }
         out
-    }
-
-    /// Reads maps written by [`LineMaps::to_csv`]: lines starting with `#` are comments; the
-    /// header names `position_m` and one `u_<v>kmh_nm` column per band; positions must be
-    /// uniformly spaced (within 1e-6 of the spacing). Errors name `control.ilc.maps_csv`, the
-    /// line and what is wrong.
-    pub fn from_csv(text: &str) -> Result<Self, ControlError> {
-        let bad = |line: usize, what: &str, range: &str| {
-            ControlError::out_of_range(&format!("{CSV_KEY} (line {line})"), what, range)
-        };
-        let mut lines = text
-            .lines()
-            .enumerate()
-            .map(|(i, l)| (i + 1, l.trim()))
-            .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
-        let (hl, header) = lines
-            .next()
-            .ok_or_else(|| bad(0, "an empty file", "a header and at least two rows"))?;
-        let cols: Vec<&str> = header.split(',').map(str::trim).collect();
-        if cols.first() != Some(&"position_m") || cols.len() < 2 {
-            return Err(bad(
-                hl,
-                header,
-                "a header `position_m,u_<speed>kmh_nm,...` with at least one band",
-            ));
-        }
-        let mut speeds = Vec::with_capacity(cols.len() - 1);
-        for c in &cols[1..] {
-            let v = c
-                .strip_prefix("u_")
-                .and_then(|r| r.strip_suffix("kmh_nm"))
-                .and_then(|v| v.parse::<f64>().ok())
-                .ok_or_else(|| bad(hl, c, "a column named u_<speed>kmh_nm"))?;
-            speeds.push(v);
-        }
-        let mut pos = Vec::new();
-        let mut maps: Vec<Vec<f64>> = vec![Vec::new(); speeds.len()];
-        for (ln, l) in lines {
-            let vals: Vec<&str> = l.split(',').map(str::trim).collect();
-            if vals.len() != cols.len() {
-                return Err(bad(
-                    ln,
-                    &format!("{} values", vals.len()),
-                    &format!("{} values, one per column", cols.len()),
-                ));
-            }
-            let mut row = Vec::with_capacity(vals.len());
-            for v in &vals {
-                match v.parse::<f64>() {
-                    Ok(x) if x.is_finite() => row.push(x),
-                    _ => return Err(bad(ln, v, "a finite number")),
-                }
-            }
-            pos.push(row[0]);
-            for (m, &u) in maps.iter_mut().zip(&row[1..]) {
-                m.push(u);
-            }
-        }
-        if pos.len() < 2 {
-            return Err(bad(
-                hl,
-                &format!("{} rows", pos.len()),
-                "at least two rows (nodes)",
-            ));
-        }
-        let grid = (pos[pos.len() - 1] - pos[0]) / (pos.len() - 1) as f64;
-        for (i, &x) in pos.iter().enumerate() {
-            let expect = pos[0] + i as f64 * grid;
-            if !(grid > 0.0) || (x - expect).abs() > 1e-6 * grid.max(1.0) {
-                return Err(bad(
-                    0,
-                    &format!("position {x} m (row {})", i + 1),
-                    &format!("uniformly spaced positions, {grid} m apart"),
-                ));
-            }
-        }
-        LineMaps::try_new(pos[0], grid, speeds, maps)
     }
 }
 
@@ -1089,48 +1011,6 @@ mod tests {
         assert_eq!(m.torque_at(195.0, 12.1), 0.0);
         assert!((m.torque_at(190.0, 12.0) - 2.0).abs() < 1e-12);
         assert_eq!(m.torque_at(250.0, 11.0), 0.0);
-    }
-
-    #[test]
-    fn csv_round_trips_exactly() {
-        let m = LineMaps::try_new(
-            204.0,
-            0.1,
-            vec![198.75, 201.25],
-            vec![
-                vec![0.0, 1.0 / 3.0, -2.5e-7, 7.0],
-                vec![1e-300, -0.1, 3.25, std::f64::consts::PI],
-            ],
-        )
-        .unwrap();
-        let back = LineMaps::from_csv(&m.to_csv()).unwrap();
-        assert_eq!(back.speeds_kmh(), m.speeds_kmh());
-        for k in 0..2 {
-            assert_eq!(back.map(k), m.map(k));
-        }
-        assert_eq!(back.start_m(), 204.0);
-        assert!((back.grid_m() - 0.1).abs() < 1e-12);
-    }
-
-    #[test]
-    fn csv_errors_name_the_key_and_line() {
-        let e = LineMaps::from_csv("position_m,u_200kmh_nm\n0,1\n0.1,x\n")
-            .unwrap_err()
-            .to_string();
-        assert!(
-            e.contains("control.ilc.maps_csv (line 3)") && e.contains("finite"),
-            "{e}"
-        );
-        let e = LineMaps::from_csv("pos,u\n").unwrap_err().to_string();
-        assert!(e.contains("position_m"), "{e}");
-        let e = LineMaps::from_csv("position_m,u_200kmh_nm\n0,1\n0.1,2\n0.3,3\n")
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("uniformly spaced"), "{e}");
-        let e = LineMaps::from_csv("position_m,u_200kmh_nm,u_190kmh_nm\n0,1,1\n1,2,2\n")
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("strictly increasing"), "{e}");
     }
 
     #[test]

@@ -143,21 +143,22 @@ pub fn parse_step_response_csv(
     s: &Scenario,
 ) -> Result<StepResponse, SimError> {
     let err = |value: String, range: String| SimError::field(MODEL_FILE_KEY, value, &range);
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .map(|(i, l)| (i + 1, l.trim_end_matches('\r')))
-        .filter(|(_, l)| !l.trim().is_empty());
-    let Some((_, header)) = lines.next() else {
-        return Err(err(
-            format!("`{origin}` (empty)"),
-            "must be a step-response CSV with a header line and one row per sample".into(),
-        ));
+    let options = crate::table::Options {
+        comments: false,
+        trim: true,
     };
-    let names: Vec<String> = header
-        .split(',')
-        .map(|h| h.trim().trim_matches('"').to_string())
-        .collect();
+    let table = match crate::table::Table::parse(text, options) {
+        Ok(t) => t,
+        Err(e) if e.line.is_none() => {
+            return Err(err(
+                format!("`{origin}` (empty)"),
+                "must be a step-response CSV with a header line and one row per sample".into(),
+            ))
+        }
+        Err(e) => return Err(err(format!("`{origin}` {e}"), "must be CSV".into())),
+    };
+    let names = &table.header;
+    let header = names.join(",");
     let col = |name: &str| names.iter().position(|h| h == name);
     let (Some(ct), Some(cm)) = (col("time_s"), col("mean_n_per_nm")) else {
         return Err(err(
@@ -185,8 +186,8 @@ pub fn parse_step_response_csv(
     let mut mean = Vec::new();
     let mut line_of = Vec::new();
     let mut individual: Vec<Vec<f64>> = vec![Vec::new(); instants.len()];
-    for (line, row) in lines {
-        let fields: Vec<&str> = row.split(',').map(str::trim).collect();
+    for (line, fields) in &table.rows {
+        let line = *line;
         if fields.len() != names.len() {
             return Err(err(
                 format!("`{origin}` line {line} with {} fields", fields.len()),

@@ -560,12 +560,92 @@ pub fn load_maps_csv(s: &Scenario) -> Result<LearnedMaps, SimError> {
             &format!("must name a readable line-maps CSV file ({e})"),
         )
     })?;
-    let maps = LineMaps::from_csv(&text)?;
+    let maps = parse_maps_csv(&text)?;
     check_covers(s, &maps)?;
     Ok(LearnedMaps {
         maps: Arc::new(maps),
         trips: Vec::new(),
     })
+}
+
+/// Reads maps written by [`LineMaps::to_csv`]: lines starting with `#` are comments; the
+/// header names `position_m` and one `u_<v>kmh_nm` column per band; positions must be
+/// uniformly spaced (within 1e-6 of the spacing). Errors name `control.ilc.maps_csv`, the
+/// line, and the column and value that are wrong.
+pub fn parse_maps_csv(text: &str) -> Result<LineMaps, SimError> {
+    const KEY: &str = "control.ilc.maps_csv";
+    let bad = |line: usize, what: &str, range: &str| {
+        SimError::field(&format!("{KEY} (line {line})"), what, range)
+    };
+    let options = crate::table::Options {
+        comments: true,
+        trim: true,
+    };
+    let table = crate::table::Table::parse(text, options).map_err(|e| {
+        bad(
+            e.line.unwrap_or(0),
+            &e.message,
+            "a header and at least two rows",
+        )
+    })?;
+    let (hl, cols) = (table.header_line, &table.header);
+    if cols.first().map(String::as_str) != Some("position_m") || cols.len() < 2 {
+        return Err(bad(
+            hl,
+            &cols.join(","),
+            "a header `position_m,u_<speed>kmh_nm,...` with at least one band",
+        ));
+    }
+    let mut speeds = Vec::with_capacity(cols.len() - 1);
+    for c in &cols[1..] {
+        let v = c
+            .strip_prefix("u_")
+            .and_then(|r| r.strip_suffix("kmh_nm"))
+            .and_then(|v| v.parse::<f64>().ok())
+            .ok_or_else(|| bad(hl, c, "a column named u_<speed>kmh_nm"))?;
+        speeds.push(v);
+    }
+    let mut pos = Vec::new();
+    let mut maps: Vec<Vec<f64>> = vec![Vec::new(); speeds.len()];
+    for (ln, vals) in &table.rows {
+        if vals.len() != cols.len() {
+            return Err(bad(
+                *ln,
+                &format!("{} values", vals.len()),
+                &format!("{} values, one per column", cols.len()),
+            ));
+        }
+        let mut row = Vec::with_capacity(vals.len());
+        for (v, c) in vals.iter().zip(cols) {
+            match v.parse::<f64>() {
+                Ok(x) if x.is_finite() => row.push(x),
+                _ => return Err(bad(*ln, &format!("`{c}` = {v:?}"), "a finite number")),
+            }
+        }
+        pos.push(row[0]);
+        for (m, &u) in maps.iter_mut().zip(&row[1..]) {
+            m.push(u);
+        }
+    }
+    if pos.len() < 2 {
+        return Err(bad(
+            hl,
+            &format!("{} rows", pos.len()),
+            "at least two rows (nodes)",
+        ));
+    }
+    let grid = (pos[pos.len() - 1] - pos[0]) / (pos.len() - 1) as f64;
+    for (i, &x) in pos.iter().enumerate() {
+        let expect = pos[0] + i as f64 * grid;
+        if !(grid > 0.0) || (x - expect).abs() > 1e-6 * grid.max(1.0) {
+            return Err(bad(
+                table.rows[i].0,
+                &format!("position {x} m (row {})", i + 1),
+                &format!("uniformly spaced positions, {grid} m apart"),
+            ));
+        }
+    }
+    Ok(LineMaps::try_new(pos[0], grid, speeds, maps)?)
 }
 
 /// Checks that maps fit a run of `s`: they cover its statistics window and every speed of the
@@ -601,6 +681,48 @@ pub fn check_covers(s: &Scenario, maps: &LineMaps) -> Result<(), SimError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn csv_round_trips_exactly() {
+        let m = LineMaps::try_new(
+            204.0,
+            0.1,
+            vec![198.75, 201.25],
+            vec![
+                vec![0.0, 1.0 / 3.0, -2.5e-7, 7.0],
+                vec![1e-300, -0.1, 3.25, std::f64::consts::PI],
+            ],
+        )
+        .unwrap();
+        let back = parse_maps_csv(&m.to_csv()).unwrap();
+        assert_eq!(back.speeds_kmh(), m.speeds_kmh());
+        for k in 0..2 {
+            assert_eq!(back.map(k), m.map(k));
+        }
+        assert_eq!(back.start_m(), 204.0);
+        assert!((back.grid_m() - 0.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn csv_errors_name_the_key_and_line() {
+        let e = parse_maps_csv("position_m,u_200kmh_nm\n0,1\n0.1,x\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("control.ilc.maps_csv (line 3)") && e.contains("finite"),
+            "{e}"
+        );
+        let e = parse_maps_csv("pos,u\n").unwrap_err().to_string();
+        assert!(e.contains("position_m"), "{e}");
+        let e = parse_maps_csv("position_m,u_200kmh_nm\n0,1\n0.1,2\n0.3,3\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("uniformly spaced"), "{e}");
+        let e = parse_maps_csv("position_m,u_200kmh_nm,u_190kmh_nm\n0,1,1\n1,2,2\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("strictly increasing"), "{e}");
+    }
 
     #[test]
     fn bands_sit_between_the_speeds_they_cover() {

@@ -26,6 +26,7 @@ pub mod scenario;
 pub mod session;
 pub mod study;
 pub mod sweep;
+pub mod table;
 pub mod tuning;
 pub mod verdict;
 

@@ -460,19 +460,18 @@ impl Csv {
         let path = p.to_string_lossy().into_owned();
         let text = std::fs::read_to_string(&p)
             .map_err(|e| err(&path, None, format!("cannot read it: {e}")))?;
-        let mut lines = text
-            .lines()
-            .enumerate()
-            .map(|(i, l)| (i + 1, l.trim()))
-            .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
-        let (hline, header) = lines
-            .next()
-            .ok_or_else(|| err(&path, None, "the table is empty: it needs a header line"))?;
-        let names: Vec<&str> = header.split(',').map(str::trim).collect();
+        let options = crate::table::Options {
+            comments: true,
+            trim: true,
+        };
+        let table = crate::table::Table::parse(&text, options)
+            .map_err(|e| err(&path, e.line, e.message))?;
+        let hline = table.header_line;
+        let names = &table.header;
         let all: Vec<&str> = required.iter().chain(optional).copied().collect();
         let mut col = vec![None; all.len()];
         for (c, n) in names.iter().enumerate() {
-            match all.iter().position(|a| a == n) {
+            match all.iter().position(|a| *a == n) {
                 Some(k) if col[k].is_none() => col[k] = Some(c),
                 Some(_) => {
                     return Err(err(
@@ -500,8 +499,8 @@ impl Csv {
             }
         }
         let mut rows = Vec::new();
-        for (line, l) in lines {
-            let cells: Vec<&str> = l.split(',').map(str::trim).collect();
+        for (line, cells) in &table.rows {
+            let line = *line;
             if cells.len() != names.len() {
                 return Err(err(
                     &path,
@@ -512,7 +511,7 @@ impl Csv {
             let mut v = vec![None; all.len()];
             for (k, c) in col.iter().enumerate() {
                 let Some(c) = c else { continue };
-                let cell = cells[*c];
+                let cell = &cells[*c];
                 if cell.is_empty() {
                     if k < required.len() {
                         return Err(err(

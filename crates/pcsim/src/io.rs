@@ -6,12 +6,13 @@
 //! removed and a file already at the final name is left untouched.
 //!
 //! CSV follows RFC 4180 quoting (a field containing `,`, `"`, CR or LF is quoted and its quotes
-//! doubled); lines end with `\n`. Floats are written either as Rust's shortest round-trip
+//! doubled); lines end with `\n`. Tables with text fields are written by the `csv` crate
+//! ([`csv_line`], [`write_csv_records`]); tables of numbers only, which never need quoting, are
+//! joined here with each float formatted in place ([`write_csv`], the trace writer). Floats are written either as Rust's shortest round-trip
 //! representation (`{}` of `f64`: `0.1`, `1e-7` is written `0.0000001`) or with a fixed number
 //! of decimals; non-finite values are written `NaN`, `inf`, `-inf`.
 
 use serde::Serialize;
-use std::borrow::Cow;
 use std::fs::{self, File};
 use std::io::{self, BufWriter, Write};
 use std::path::{Component, Path, PathBuf};
@@ -94,26 +95,26 @@ pub fn ensure_dir(path: &Path) -> io::Result<()> {
     fs::create_dir_all(path)
 }
 
-/// Quotes one CSV field per RFC 4180 when it contains `,`, `"`, CR or LF.
-pub fn csv_field(s: &str) -> Cow<'_, str> {
-    if s.contains([',', '"', '\n', '\r']) {
-        Cow::Owned(format!("\"{}\"", s.replace('"', "\"\"")))
-    } else {
-        Cow::Borrowed(s)
-    }
+/// A CSV writer of the `csv` crate with this program's conventions: a field is quoted only
+/// when it contains `,`, `"`, CR or LF (RFC 4180, quotes doubled), records end in `\n`.
+fn csv_writer<W: Write>(w: W) -> csv::Writer<W> {
+    csv::WriterBuilder::new()
+        .quote_style(csv::QuoteStyle::Necessary)
+        .terminator(csv::Terminator::Any(b'\n'))
+        .flexible(true)
+        .from_writer(w)
 }
 
-/// One CSV line (fields quoted as needed, joined by commas, ending in `\n`).
+/// One CSV line (fields quoted as needed, joined by commas, ending in `\n`), written by the
+/// `csv` crate.
 pub fn csv_line<S: AsRef<str>>(fields: &[S]) -> String {
-    let mut s = String::new();
-    for (i, f) in fields.iter().enumerate() {
-        if i > 0 {
-            s.push(',');
-        }
-        s.push_str(&csv_field(f.as_ref()));
-    }
-    s.push('\n');
-    s
+    let mut w = csv_writer(Vec::new());
+    w.write_record(fields.iter().map(|f| f.as_ref()))
+        .expect("writing CSV into memory cannot fail");
+    let bytes = w
+        .into_inner()
+        .expect("flushing CSV into memory cannot fail");
+    String::from_utf8(bytes).expect("CSV of UTF-8 fields is UTF-8")
 }
 
 /// How floats are written to CSV.
@@ -205,16 +206,17 @@ where
 {
     let mut n = 0usize;
     atomic_write_with(path, |w| {
-        w.write_all(csv_line(header).as_bytes())?;
+        let mut w = csv_writer(w);
+        w.write_record(header)?;
         for (i, row) in rows.into_iter().enumerate() {
             let row = row.as_ref();
             if row.len() != header.len() {
                 return Err(row_len_error(i, row.len(), header.len()));
             }
-            w.write_all(csv_line(row).as_bytes())?;
+            w.write_record(row.iter().map(|f| f.as_ref()))?;
             n += 1;
         }
-        Ok(())
+        w.flush()
     })?;
     Ok(n)
 }
@@ -343,11 +345,14 @@ mod tests {
 
     #[test]
     fn quoting() {
-        assert_eq!(csv_field("plain"), "plain");
-        assert_eq!(csv_field("a,b"), "\"a,b\"");
-        assert_eq!(csv_field("say \"hi\""), "\"say \"\"hi\"\"\"");
-        assert_eq!(csv_field("two\nlines"), "\"two\nlines\"");
+        // Quoted only where RFC 4180 needs it: a comma, a quote (doubled), CR or LF.
+        assert_eq!(csv_line(&["plain", "", "1.5", " sp "]), "plain,,1.5, sp \n");
         assert_eq!(csv_line(&["x", "y,z"]), "x,\"y,z\"\n");
+        assert_eq!(csv_line(&["say \"hi\"", "a"]), "\"say \"\"hi\"\"\",a\n");
+        assert_eq!(
+            csv_line(&["two\nlines", "cr\r"]),
+            "\"two\nlines\",\"cr\r\"\n"
+        );
     }
 
     #[test]
@@ -374,5 +379,14 @@ mod tests {
         let name = t.file_name().unwrap().to_string_lossy().into_owned();
         assert!(name.starts_with(".results.csv.tmp."), "{name}");
         assert!(temp_path(Path::new("/")).is_err());
+    }
+
+    #[test]
+    fn csv_reader_inverts_csv_line() {
+        let fields = ["plain", "with,comma", "with \"quote\"", "", "cr\r\nlf"];
+        // Written as a row under a header, read back through the csv crate.
+        let text = csv_line(&["a", "b", "c", "d", "e"]) + &csv_line(&fields);
+        let back = pcs_sim::table::Table::parse(&text, Default::default()).unwrap();
+        assert_eq!(back.rows, [(2, fields.map(String::from).to_vec())]);
     }
 }

@@ -133,27 +133,27 @@ fn line_marks_of(summary: &serde_json::Value) -> Option<LineMarks> {
 fn read_columns(path: &Path, xcol: &str, ycol: &str) -> Result<(Vec<f64>, Vec<f64>), CliError> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| CliError::Input(format!("cannot read {}: {e}", path.display())))?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+    let table = pcs_sim::table::Table::parse(&text, pcs_sim::table::Options::default())
+        .map_err(|e| CliError::Input(format!("{}: {e}", path.display())))?;
     let find = |c: &str| {
-        header.iter().position(|h| *h == c).ok_or_else(|| {
+        table.column(c).ok_or_else(|| {
             CliError::Input(format!(
                 "{}: no column `{c}` (columns: {})",
                 path.display(),
-                header.join(", ")
+                table.header.join(", ")
             ))
         })
     };
     let (ix, iy) = (find(xcol)?, find(ycol)?);
     let (mut xs, mut ys) = (Vec::new(), Vec::new());
-    for (n, line) in lines.enumerate() {
-        let f: Vec<&str> = line.split(',').collect();
+    for (line, f) in &table.rows {
         let parse = |i: usize| -> Result<f64, CliError> {
-            f.get(i).and_then(|v| v.parse::<f64>().ok()).ok_or_else(|| {
+            let v = f.get(i).map_or("", String::as_str);
+            v.parse::<f64>().map_err(|_| {
                 CliError::Input(format!(
-                    "{}: line {}: column {i} is not a number",
+                    "{}: line {line}: column `{}` = {v:?} is not a number",
                     path.display(),
-                    n + 2
+                    table.header[i]
                 ))
             })
         };

@@ -143,73 +143,24 @@ fn input(e: impl std::fmt::Display) -> CliError {
     CliError::Input(e.to_string())
 }
 
-/// Splits CSV text (RFC 4180, as `io::csv_line` writes it) into records.
-pub fn parse_csv(text: &str) -> Result<Vec<Vec<String>>, String> {
-    let mut records = Vec::new();
-    let mut rec = Vec::new();
-    let mut field = String::new();
-    let mut chars = text.chars().peekable();
-    let mut quoted = false;
-    let mut line = 1usize;
-    while let Some(c) = chars.next() {
-        if quoted {
-            match c {
-                '"' if chars.peek() == Some(&'"') => {
-                    chars.next();
-                    field.push('"');
-                }
-                '"' => quoted = false,
-                _ => {
-                    if c == '\n' {
-                        line += 1;
-                    }
-                    field.push(c)
-                }
-            }
-            continue;
-        }
-        match c {
-            '"' if field.is_empty() => quoted = true,
-            ',' => rec.push(std::mem::take(&mut field)),
-            '\r' if chars.peek() == Some(&'\n') => {}
-            '\n' => {
-                rec.push(std::mem::take(&mut field));
-                records.push(std::mem::take(&mut rec));
-                line += 1;
-            }
-            '"' => return Err(format!("line {line}: stray quote inside a field")),
-            _ => field.push(c),
-        }
-    }
-    if quoted {
-        return Err(format!("line {line}: unterminated quoted field"));
-    }
-    if !field.is_empty() || !rec.is_empty() {
-        rec.push(field);
-        records.push(rec);
-    }
-    Ok(records)
-}
-
-/// Reads a sweep result file (header [`HEADER`], then rows).
+/// Reads a sweep result file (header [`HEADER`], then rows); errors name the file, the line,
+/// and the column and value that are wrong.
 pub fn read_rows(path: &Path) -> Result<Vec<CaseResult>, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let recs = parse_csv(&text).map_err(|e| format!("{}: {e}", path.display()))?;
-    let (head, rows) = recs
-        .split_first()
-        .ok_or_else(|| format!("{}: empty file", path.display()))?;
-    if head.iter().map(String::as_str).ne(HEADER) {
+    let table = pcs_sim::table::Table::parse(&text, pcs_sim::table::Options::default())
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    if table.header.iter().map(String::as_str).ne(HEADER) {
         return Err(format!(
             "{}: not a sweep result file (expected the header {})",
             path.display(),
             HEADER.join(",")
         ));
     }
-    rows.iter()
-        .enumerate()
-        .map(|(i, r)| {
-            CaseResult::from_record(r)
-                .map_err(|e| format!("{}: line {}: {e}", path.display(), i + 2))
+    table
+        .rows
+        .iter()
+        .map(|(line, r)| {
+            CaseResult::from_record(r).map_err(|e| format!("{}: line {line}: {e}", path.display()))
         })
         .collect()
 }
@@ -597,27 +548,4 @@ pub fn merge(args: &MergeArgs) -> Result<(), CliError> {
             .join(", ")
     );
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn csv_parser_reads_quotes_commas_and_newlines() {
-        let text = "a,b,c\n1,\"x, \"\"y\"\"\",\n2,\"multi\nline\",z";
-        let r = parse_csv(text).unwrap();
-        assert_eq!(r.len(), 3);
-        assert_eq!(r[1], ["1", "x, \"y\"", ""]);
-        assert_eq!(r[2], ["2", "multi\nline", "z"]);
-        assert!(parse_csv("a,\"b\n").is_err());
-        assert!(parse_csv("a,b\"c\n").is_err());
-    }
-
-    #[test]
-    fn csv_parser_inverts_csv_line() {
-        let fields = ["plain", "with,comma", "with \"quote\"", "", "cr\r\nlf"];
-        let back = parse_csv(&io::csv_line(&fields)).unwrap();
-        assert_eq!(back, [fields.map(String::from).to_vec()]);
-    }
 }
