@@ -57,7 +57,8 @@ pub enum Contender {
     Scenario(ControllerKind),
     /// PID with the gains tuned for the delay case ([`tuning::tune_pid`]).
     TunedPid,
-    /// The repetitive controller learning online within the run ([`tuning::run_repetitive`]).
+    /// The repetitive controller learning online within the run ([`tuning::run_repetitive`];
+    /// `control.ilc.learning = "online"`), `online-repetitive` in the tables.
     RepetitiveOnline,
     /// The named controller as a scenario runs it (repetitive, trip learning in speed bands
     /// around the run's speed, never at it), then the run itself, a trip it did not learn from.
@@ -70,7 +71,7 @@ impl Contender {
         match self {
             Contender::Scenario(k) => k.name(),
             Contender::TunedPid => "tuned-pid",
-            Contender::RepetitiveOnline => "repetitive",
+            Contender::RepetitiveOnline => "online-repetitive",
             Contender::Ilc => "ilc",
         }
     }
@@ -775,7 +776,10 @@ mod tests {
             assert_eq!(c.name(), c.kind().name());
         }
         let own: Vec<&str> = CONTENDERS[5..].iter().map(|c| c.name()).collect();
-        assert_eq!(own, ["tuned-pid", "repetitive", "ilc"]);
+        assert_eq!(own, ["tuned-pid", "online-repetitive", "ilc"]);
+        // One name per thing: "repetitive" alone is the scenario's named controller (trip
+        // learning by default), which is the `ilc` column here; no column takes its name.
+        assert!(CONTENDERS.iter().all(|c| c.name() != "repetitive"));
         assert_eq!(Contender::TunedPid.kind(), ControllerKind::Pid);
         assert_eq!(Contender::Ilc.kind(), ControllerKind::Repetitive);
         assert_eq!(

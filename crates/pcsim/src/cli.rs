@@ -118,8 +118,8 @@ enum Command {
     Readings(crate::commands::readings::ReadingsArgs),
     /// Linear analysis: plant FRF, |S| per delay, margins, stability, predicted σ.
     Analyze(crate::commands::analyze::AnalyzeArgs),
-    /// Beyond the paper: tuned-PID baselines, the repetitive controller, robustness
-    /// (docs/beyond.md).
+    /// Beyond the paper: tuned-PID baselines, the online repetitive controller, the
+    /// trip-learning repetitive controller held out, robustness (docs/beyond.md).
     Beyond(crate::commands::beyond::BeyondArgs),
     /// Figures from a sweep's results.csv (σ against delay) or from run traces.
     Plot(crate::commands::plot::PlotArgs),

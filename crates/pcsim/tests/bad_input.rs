@@ -2,7 +2,7 @@
 //!
 //! Every case runs `pcsim` as a user would, with `--out` pointing at a directory that does not
 //! exist yet, and checks: the exit code (2 bad input), that stderr names the
-//! field (and, where the brief asks, its valid range or maximum), that nothing was written to the
+//! field (and, for a range or limit, its valid range or maximum), that nothing was written to the
 //! out directory, and that the process ends within a time limit (never a hang). A small valid run
 //! checks that the same harness does see files when a run succeeds, so the "nothing written"
 //! assertions can fail. The table in `docs/reliability.md` is copied from this test's output
@@ -249,8 +249,8 @@ fn contact_stiffness_error_names_the_contact_key() {
 
 #[test]
 fn scenario_errors_exit_2_name_the_field_and_write_nothing() {
-    type Case = (&'static str, Vec<&'static str>, &'static [&'static str]);
-    let cases: Vec<Case> = vec![
+    type BadInput = (&'static str, Vec<&'static str>, &'static [&'static str]);
+    let cases: Vec<BadInput> = vec![
         (
             "unknown key",
             vec!["run", "--set", "catenary.spams=3"],
