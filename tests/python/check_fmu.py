@@ -21,14 +21,12 @@ with the project's venv: `"$(scripts/python-env.sh)" tests/python/check_fmu.py .
 """
 
 import argparse
-import json
 import os
 import struct
 import subprocess
 import sys
 import tempfile
 import time
-import traceback
 from ctypes import byref
 
 import numpy as np
@@ -45,6 +43,8 @@ from fmpy.fmi2 import (
 from fmpy.fmi2 import calloc, free
 from fmpy.validation import validate_fmu
 
+from harness import Cases, Failure, check, read_summary
+
 # A short line for the master loops: 30 spans, the pantograph starting at 60 m, judged over
 # spans 12-26. At a tenth of the paper's gains the PID keeps contact with and without delay.
 SMALL = [
@@ -54,15 +54,6 @@ SMALL = [
     "stats.skip_end_spans=4",
 ]
 GAINS = {"kp": 3.7, "ki": 7.5, "kd": 0.0049, "gain_scale": 0.1}
-
-
-class Failure(Exception):
-    pass
-
-
-def check(cond, msg):
-    if not cond:
-        raise Failure(msg)
 
 
 def run_pcsim(pcsim, args):
@@ -176,22 +167,9 @@ def main():
     a = ap.parse_args()
     pcsim = os.path.abspath(a.pcsim)
     tmp = tempfile.mkdtemp(prefix="pcsim-fmu-")
-    passed, failed = 0, 0
-
-    def case(name, f):
-        nonlocal passed, failed
-        try:
-            f()
-            passed += 1
-            print(f"ok    {name}", flush=True)
-        except Exception as e:  # a failed check or an unexpected error: both are failures
-            failed += 1
-            detail = str(e) if isinstance(e, Failure) else traceback.format_exc()
-            print(f"FAIL  {name}: {detail}", flush=True)
-
-    def summary(d):
-        with open(os.path.join(d, "summary.json"), encoding="utf-8") as f:
-            return json.load(f)
+    cases = Cases()
+    case = cases.case
+    summary = read_summary
 
     default_fmu = os.path.join(tmp, "default.fmu")
     small_fmu = os.path.join(tmp, "small.fmu")
@@ -500,8 +478,7 @@ def main():
 
     case("co-simulation step cost against the native run (measured, not judged)", step_cost)
 
-    print(f"{passed} passed, {failed} failed")
-    return 1 if failed else 0
+    return cases.close()
 
 
 if __name__ == "__main__":

@@ -16,7 +16,6 @@ Run it with the project's venv: `"$(scripts/python-env.sh)" tests/python/check_f
 
 import argparse
 import csv
-import json
 import math
 import os
 import struct
@@ -24,11 +23,12 @@ import subprocess
 import sys
 import tempfile
 import tomllib
-import traceback
 
 import numpy as np
 import pandas as pd
 import scipy.io as sio
+
+from harness import Cases, Failure, check, read_summary
 
 RESULTS_COLUMNS = [
     "case", "controller", "delay_mode", "sensor_delay_ms", "actuator_delay_ms", "verdict",
@@ -40,15 +40,6 @@ RESULTS_TEXT = {"controller", "delay_mode", "verdict", "reason"}
 # others are spelt out: failure_*, trace_every, scenario as text).
 SUMMARY_ONLY = {"wall_s", "mode_build_s", "total_wall_s", "failure", "trace", "scenario"}
 FAILURE_KEYS = ["kind", "time_s", "position_m", "message"]
-
-
-class Failure(Exception):
-    pass
-
-
-def check(cond, msg):
-    if not cond:
-        raise Failure(msg)
 
 
 def bits(x):
@@ -254,22 +245,9 @@ def main():
     a = ap.parse_args()
     pcsim = os.path.abspath(a.pcsim)
     tmp = tempfile.mkdtemp(prefix="pcsim-formats-")
-    passed, failed = 0, 0
-
-    def case(name, f):
-        nonlocal passed, failed
-        try:
-            f()
-            passed += 1
-            print(f"ok    {name}", flush=True)
-        except Exception as e:  # a failed check or an unexpected error: both are failures
-            failed += 1
-            detail = str(e) if isinstance(e, Failure) else traceback.format_exc()
-            print(f"FAIL  {name}: {detail}", flush=True)
-
-    def summary(d):
-        with open(os.path.join(d, "summary.json"), encoding="utf-8") as f:
-            return json.load(f)
+    cases = Cases()
+    case = cases.case
+    summary = read_summary
 
     def default_run():
         d = os.path.join(tmp, "default")
@@ -371,8 +349,7 @@ def main():
         case("reproduce: results.npz and results.mat equal results.csv", reproduce)
     print(f"numpy {np.__version__}, scipy {__import__('scipy').__version__}, "
           f"pandas {pd.__version__}")
-    print(f"{passed} passed, {failed} failed")
-    return 1 if failed else 0
+    return cases.close()
 
 
 if __name__ == "__main__":

@@ -6,16 +6,9 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// A small line and a DMC-Fuzzy-PID loop with 2 + 3 ms of delay, so each run is quick.
-const CASE: [&str; 18] = [
-    "--set",
-    "catenary.spans=6",
-    "--set",
-    "train.start_m=0",
-    "--set",
-    "stats.skip_start_spans=1",
-    "--set",
-    "stats.skip_end_spans=1",
+/// A DMC-Fuzzy-PID loop with 2 + 3 ms of delay on the 6-span line (`common::SIX_SPANS`), so
+/// each run is quick.
+const CASE: [&str; 10] = [
     "--set",
     "control.controller=dmc-fuzzy-pid",
     "--set",
@@ -35,6 +28,7 @@ fn scratch(name: &str) -> PathBuf {
 fn pcsim_run(out: &Path, extra: &[String]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_pcsim"))
         .arg("run")
+        .args(common::SIX_SPANS)
         .args(CASE)
         .args(extra)
         .arg("--out")

@@ -2,8 +2,6 @@
 
 mod common;
 
-use std::process::Command;
-
 const SMALL: [&str; 8] = common::TWELVE_SPANS;
 
 fn inside(svg: &str) {
@@ -11,18 +9,11 @@ fn inside(svg: &str) {
     assert!(o.is_empty(), "{}", pcsim::charts::check::describe(&o));
 }
 
-fn pcsim(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_pcsim"))
-        .args(args)
-        .output()
-        .unwrap()
-}
+use common::pcsim;
 
 #[test]
 fn plots_a_sweep_and_traces_and_refuses_a_missing_column() {
-    let dir = std::env::temp_dir().join(format!("pcsim-plot-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::scratch("pcsim-plot", "sweep-and-traces");
     let spec = dir.join("spec.toml");
     std::fs::write(
         &spec,

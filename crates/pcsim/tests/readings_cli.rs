@@ -1,6 +1,9 @@
 //! `pcsim readings` through the binary on a short line: the files it writes, a reading the
 //! plant cannot take, the best reading as a scenario that loads back, and bad arguments.
 
+mod common;
+
+use common::pcsim;
 use pcs_sim::scenario::Scenario;
 use std::path::PathBuf;
 use std::process::Command;
@@ -18,17 +21,7 @@ const SMALL: [&str; 8] = [
 ];
 
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("pcsim-readings-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn pcsim(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_pcsim"))
-        .args(args)
-        .output()
-        .unwrap()
+    common::scratch("pcsim-readings", name)
 }
 
 #[test]

@@ -324,8 +324,6 @@ fn degenerate_input_gives_a_note_not_a_panic() {
     let s = SurfacePlot::new("bad", vec![0.0, 1.0], vec![0.0], vec![vec![1.0]]).render();
     assert_complete(&s);
     assert!(s.contains("no data"));
-    let s = Heatmap::new("bad", vec![], vec![], vec![]).render();
-    assert_complete(&s);
     let s = BarChart::new("b", "σ (N)", vec![]).render();
     assert_complete(&s);
     assert!(s.contains("no data"));

@@ -2,6 +2,7 @@
 //! category without a value the reason written upright in its slot (e.g. `diverged`).
 
 use super::axis::{make_ticks, AxisSpec, Map, Scale};
+use super::chart_size;
 use super::doc::{Rect, Svg, Text};
 use super::legend::{draw_off_scale, Entry, Legend, Swatch};
 use super::line::{Extent, RefLine};
@@ -126,16 +127,7 @@ impl BarChart {
     }
     /// Sets the image size in px.
     pub fn size(mut self, width: f64, height: f64) -> Self {
-        self.width = if width.is_finite() {
-            width.max(200.0)
-        } else {
-            720.0
-        };
-        self.height = if height.is_finite() {
-            height.max(150.0)
-        } else {
-            420.0
-        };
+        (self.width, self.height) = chart_size(width, height);
         self
     }
 

@@ -25,7 +25,7 @@ use super::legend::{
     OVERLAY_DASH,
 };
 use super::text::{text_width, trim_num, wrap_balanced};
-use super::PALETTE;
+use super::{chart_size, PALETTE};
 use std::fmt::Write;
 
 /// Vertical gap between the two panels of a stacked [`LinePlot`], px.
@@ -339,16 +339,7 @@ impl LinePlot {
     }
     /// Sets the image size in px (clamped to at least 200 × 150).
     pub fn size(mut self, width: f64, height: f64) -> Self {
-        self.width = if width.is_finite() {
-            width.max(200.0)
-        } else {
-            720.0
-        };
-        self.height = if height.is_finite() {
-            height.max(150.0)
-        } else {
-            420.0
-        };
+        (self.width, self.height) = chart_size(width, height);
         self
     }
     /// Adds a series to the main panel.

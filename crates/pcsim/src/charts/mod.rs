@@ -9,7 +9,7 @@
 //! | [`legend`] | legends measured before placing, markers, no-value glyphs, off-scale triangles |
 //! | [`line`] | [`LinePlot`] (one or two panels, reference lines, [`LineMarks`]) |
 //! | [`bar`] | [`BarChart`] |
-//! | [`surface`] | [`SurfacePlot`] (Fig. 9) and [`Heatmap`] |
+//! | [`surface`] | [`SurfacePlot`] (Fig. 9) |
 //! | [`layout`] | composites ([`side_by_side`], [`stack`], [`fit`] into the report's width) |
 //! | [`diagram`] | a canvas for block diagrams |
 //! | [`check`] | reads the text boxes back from written SVG and reports any outside its `<svg>` |
@@ -49,7 +49,7 @@ pub use layout::{fit, grid, side_by_side, stack, REPORT_WIDTH};
 pub use line::{
     decimate_min_max, LegendPos, LineMarks, LinePlot, Panel, RefLine, Series, Style, PANEL_GAP,
 };
-pub use surface::{viridis, Heatmap, SurfacePlot};
+pub use surface::{viridis, SurfacePlot};
 pub use text::xml_escape;
 
 /// The Okabe–Ito colour-blind-safe palette, black and yellow left out (black is kept for
@@ -57,3 +57,10 @@ pub use text::xml_escape;
 pub const PALETTE: [&str; 8] = [
     "#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#7F3C8D", "#8C6D31",
 ];
+
+/// The image size a chart's `size(width, height)` sets, px: at least 200 × 150, and the default
+/// 720 × 420 for a value that is not finite.
+pub(crate) fn chart_size(width: f64, height: f64) -> (f64, f64) {
+    let or = |v: f64, min: f64, default: f64| if v.is_finite() { v.max(min) } else { default };
+    (or(width, 200.0, 720.0), or(height, 150.0, 420.0))
+}

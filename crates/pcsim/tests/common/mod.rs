@@ -3,6 +3,7 @@
 #![allow(dead_code)]
 
 use std::path::PathBuf;
+use std::process::{Command, Output};
 
 /// A 6-span line, statistics over the middle 4 (`--set` arguments).
 pub const SIX_SPANS: [&str; 8] = [
@@ -34,4 +35,12 @@ pub fn scratch(prefix: &str, name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
+}
+
+/// Runs the `pcsim` binary with `args` and waits for it.
+pub fn pcsim(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_pcsim"))
+        .args(args)
+        .output()
+        .expect("pcsim starts")
 }
