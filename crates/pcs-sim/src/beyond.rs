@@ -10,7 +10,7 @@
 //! rows; the `pcsim beyond` command writes the files, figures and the summary. Every list of
 //! independent runs is a [`Grid`] (results in a fixed order whatever the thread count).
 
-use crate::grid::Grid;
+use crate::grid::{Grid, Observer};
 use crate::heldout::{self, Condition, HeldoutStudy};
 use crate::run::{self, Recording, RunOutput};
 use crate::scenario::{ActsOn, ControllerKind, PantographPreset, RepetitiveLearning, Scenario};
@@ -429,10 +429,12 @@ impl Beyond {
     }
 
     /// The delay sweep: in each case of [`Beyond::delay_cases`], the PID tuned for it and every
-    /// contender's run, the cases on the grid runner.
-    pub fn delay_sweep(&self) -> Vec<DelayCase> {
+    /// contender's run, the cases on the grid runner. `observer` sees each case start and
+    /// finish and can ask to stop: the cases not yet started are then left out (`None`), the
+    /// running ones finish.
+    pub fn delay_sweep(&self, observer: &dyn Observer<DelayCase>) -> Vec<Option<DelayCase>> {
         let budget = self.pid_budget();
-        Grid::current().map(&self.delay_cases(), |_, &(mode, d)| {
+        Grid::current().run(&self.delay_cases(), observer, |_, &(mode, d)| {
             let (ts, ta) = mode.delays_ms(d);
             let s = with_delays(&self.base, ts, ta);
             let tuned = tuning::tune_pid(

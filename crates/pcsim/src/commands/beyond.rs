@@ -67,10 +67,29 @@ fn write_table(path: &Path, header: &str, rows: Vec<Vec<String>>) -> Result<(), 
     Ok(())
 }
 
-/// Runs `pcsim beyond`.
+/// Stops the delay sweep's cases not yet started on Ctrl-C (the running ones finish).
+struct StopOnCtrlC;
+
+impl pcs_sim::grid::Observer<beyond::DelayCase> for StopOnCtrlC {
+    fn stop_requested(&self) -> bool {
+        crate::signal::interrupted()
+    }
+}
+
+/// The error of a `pcsim beyond` stopped by Ctrl-C after `done` (exit code 130).
+fn interrupted(out: &Path, done: &str) -> CliError {
+    CliError::Interrupted(format!(
+        "stopped by Ctrl-C {done}; the files of the finished steps are in {} (summary.md is written last, so it is absent)",
+        out.display()
+    ))
+}
+
+/// Runs `pcsim beyond`. Ctrl-C stops it after the running step (in the delay sweep, after its
+/// running cases), with the files of the finished steps written and exit code 130.
 pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
     let out = &args.out;
     io::ensure_dir(out).with_context(|| format!("creating {}", out.display()))?;
+    crate::signal::install();
     let quick = args.quick;
     let limit = args.torque_limit_nm.to_string();
 
@@ -121,6 +140,9 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
     )?;
     write(&out.join("line_maps.csv"), &held.learned.maps.to_csv())?;
     let held_md = heldout_markdown(&held, &hb, quick);
+    if crate::signal::interrupted() {
+        return Err(interrupted(out, "after the held-out study"));
+    }
 
     // 2. Delay cases, on the default line.
     let delays = plan.delays_ms();
@@ -132,7 +154,19 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
         trips,
         ilc.trips
     );
-    let results = plan.delay_sweep();
+    let results = plan.delay_sweep(&StopOnCtrlC);
+    let total = results.len();
+    let results: Vec<beyond::DelayCase> = results.into_iter().flatten().collect();
+    if results.len() < total {
+        // A table with cases missing would pass for the sweep: nothing of it is written.
+        return Err(interrupted(
+            out,
+            &format!(
+                "in the delay sweep after {} of its {total} cases (its tables are not written)",
+                results.len()
+            ),
+        ));
+    }
     let mut rows = Vec::new();
     let mut trows = Vec::new();
     for case in &results {
@@ -216,6 +250,9 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
     }
     let cmp = beyond::ilc_comparison(&results);
     eprintln!("beyond: delay sweep done");
+    if crate::signal::interrupted() {
+        return Err(interrupted(out, "after the delay sweep"));
+    }
 
     // 3. Traces and learning curve at 20 + 20 ms.
     let s22 = plan.headline_scenario();
@@ -332,6 +369,9 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
     );
     write(&out.join("learning_curve.svg"), &svg)?;
     eprintln!("beyond: traces and learning curve done");
+    if crate::signal::interrupted() {
+        return Err(interrupted(out, "after the traces and the learning curve"));
+    }
 
     // 4. Robustness at 20 + 20 ms, without retuning (the response curve of the nominal plant).
     let rob = plan.robustness()?;
@@ -366,6 +406,9 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
         "case,trip,sigma_20hz_n,contact_loss_pct",
         rtrows,
     )?;
+    if crate::signal::interrupted() {
+        return Err(interrupted(out, "after the robustness cases"));
+    }
 
     // 5. Summary.
     let mut md = String::new();
