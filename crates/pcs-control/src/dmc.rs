@@ -627,6 +627,40 @@ fn cholesky_solve(hm: &mut [f64], m: usize, b: &mut [f64]) -> Option<()> {
     Some(())
 }
 
+/// DMC in closed loop with the plant that is exactly its own model: the LTI plant
+/// `e(k) = 1 N + Σ_j a_{min(k−j, N)} Δu(j)` of the step response `a` of `params`, with a unit
+/// output step disturbance from `k = 0`; no model error, no time variation, no delay error, so
+/// whatever it does is DMC's own (a horizon too short for the plant's rise shows here). Returns the
+/// largest |u| (N m) and |e| at the end (N) after `steps` samples; stops early once
+/// `|u| > 1e6`. An error if `params` are not valid.
+pub fn exact_model_disturbance(
+    params: DmcParams,
+    steps: usize,
+) -> Result<(f64, f64), ControlError> {
+    let a = params.step_response.clone();
+    let n = a.len();
+    let mut c = Dmc::try_new(params)?;
+    let mut moves: Vec<f64> = Vec::with_capacity(steps);
+    let (mut u_prev, mut u_max, mut e) = (0.0, 0.0f64, 0.0);
+    for k in 0..steps {
+        e = 1.0;
+        for (j, du) in moves.iter().enumerate() {
+            e += a[(k - j).min(n) - 1] * du;
+        }
+        let u = c.step(&ControlInput {
+            error_n: e,
+            ..Default::default()
+        });
+        moves.push(u - u_prev);
+        u_prev = u;
+        u_max = u_max.max(u.abs());
+        if !(u_max < 1e6) {
+            break;
+        }
+    }
+    Ok((u_max, e.abs()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

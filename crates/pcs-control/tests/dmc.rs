@@ -748,31 +748,6 @@ fn slow_ringing_step(tau: f64, lags: usize, f: f64, zeta: f64, d: usize, n: usiz
     out
 }
 
-/// DMC against the plant that is exactly its own model (`y(k) = dist + Σ a_{min(k−j, N)} Δu(j)`)
-/// with a unit output step disturbance from `k = 0`. Returns (max |u|, |e| at the end); stops
-/// early once `|u| > 1e6`.
-fn exact_model_disturbance(params: DmcParams, steps: usize) -> (f64, f64) {
-    let a = params.step_response.clone();
-    let n = a.len();
-    let mut c = Dmc::try_new(params).unwrap();
-    let mut moves: Vec<f64> = Vec::with_capacity(steps);
-    let (mut u_prev, mut u_max, mut e) = (0.0, 0.0f64, 0.0);
-    for k in 0..steps {
-        e = 1.0;
-        for (j, du) in moves.iter().enumerate() {
-            e += a[(k - j).min(n) - 1] * du;
-        }
-        let u = c.step(&input(e));
-        moves.push(u - u_prev);
-        u_prev = u;
-        u_max = u_max.max(u.abs());
-        if !(u_max < 1e6) {
-            break;
-        }
-    }
-    (u_max, e.abs())
-}
-
 /// Why the default horizon `P = d + 20` diverges on the multibody pantograph
 /// (docs/control-dmc.md, "DMC on the multibody pantograph"): its step response starts like a
 /// high-order lag (`a_20` is 4 % of `a_N`) and peaks only after 118 samples. On a plant of that
@@ -789,13 +764,13 @@ fn short_prediction_horizon_diverges_on_a_slowly_rising_plant_even_with_the_exac
             let mut p = DmcParams::with_defaults(model.clone(), d);
             assert_eq!(p.prediction_horizon, d + 20);
             p.control_weight = ControlWeight::Relative(rho);
-            let (u_max, _) = exact_model_disturbance(p.clone(), 3000);
+            let (u_max, _) = pcs_control::dmc::exact_model_disturbance(p.clone(), 3000).unwrap();
             assert!(
                 u_max > 1e5,
                 "d {d}, ρ {rho}: max |u| {u_max:.3e} should diverge"
             );
             p.prediction_horizon = d + 150;
-            let (u_max, e_end) = exact_model_disturbance(p, 3000);
+            let (u_max, e_end) = pcs_control::dmc::exact_model_disturbance(p, 3000).unwrap();
             // The steady-state torque is −1 N m (unit gain); a bounded overshoot is allowed.
             assert!(
                 u_max < 1.5,

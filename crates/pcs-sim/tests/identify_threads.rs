@@ -3,8 +3,7 @@
 //! what the identified multibody model says about DMC's horizons (docs/control-dmc.md, "DMC on
 //! the multibody pantograph").
 
-use pcs_control::dmc::{ControlWeight, Dmc, DmcParams};
-use pcs_control::{ControlInput, Controller};
+use pcs_control::dmc::{ControlWeight, DmcParams};
 use pcs_sim::identify::{step_response, StepResponse, INSTANTS};
 use pcs_sim::scenario::Scenario;
 
@@ -60,34 +59,6 @@ fn one_thread_and_several_threads_identify_the_same_bits() {
     }
 }
 
-/// DMC against the plant that is exactly its own model `a` (an LTI plant: `e(k) = 1 N +
-/// Σ a_{min(k−j, N)} Δu(j)`, a unit output step disturbance from `k = 0`). Returns the largest
-/// |u| (N m) and the final |e| (N); stops once `|u| > 1e6`.
-fn exact_model_disturbance(params: DmcParams, steps: usize) -> (f64, f64) {
-    let a = params.step_response.clone();
-    let n = a.len();
-    let mut c = Dmc::try_new(params).expect("dmc");
-    let mut moves: Vec<f64> = Vec::with_capacity(steps);
-    let (mut u_prev, mut u_max, mut e) = (0.0, 0.0f64, 0.0);
-    for k in 0..steps {
-        e = 1.0;
-        for (j, du) in moves.iter().enumerate() {
-            e += a[(k - j).min(n) - 1] * du;
-        }
-        let u = c.step(&ControlInput {
-            error_n: e,
-            ..Default::default()
-        });
-        moves.push(u - u_prev);
-        u_prev = u;
-        u_max = u_max.max(u.abs());
-        if !(u_max < 1e6) {
-            break;
-        }
-    }
-    (u_max, e.abs())
-}
-
 /// The divergence of `dmc` on the multibody plant is DMC's, not the plant's: with the identified
 /// model as the plant itself (no mismatch, no time variation, no delay error), the default
 /// `P = d + 20` diverges for ρ = 0.1 and 1, and `P = d + 150` (beyond the response's peak at
@@ -114,13 +85,13 @@ fn default_horizon_diverges_on_the_identified_multibody_model_itself() {
         for rho in [0.1, 1.0] {
             let mut p = DmcParams::with_defaults(a.clone(), d);
             p.control_weight = ControlWeight::Relative(rho);
-            let (u_max, _) = exact_model_disturbance(p.clone(), 3000);
+            let (u_max, _) = pcs_control::dmc::exact_model_disturbance(p.clone(), 3000).unwrap();
             assert!(
                 u_max > 1e5,
                 "d {d}, ρ {rho}, P = d + 20: max |u| {u_max:.3e}"
             );
             p.prediction_horizon = d + 150;
-            let (u_max, e_end) = exact_model_disturbance(p, 3000);
+            let (u_max, e_end) = pcs_control::dmc::exact_model_disturbance(p, 3000).unwrap();
             // Steady state: −1/a_N ≈ −2.2 N m.
             assert!(
                 u_max < 3.0,
