@@ -10,12 +10,7 @@ use std::time::{Duration, Instant};
 
 #[test]
 fn sigint_in_the_delay_sweep_stops_after_the_running_cases() {
-    if Command::new("kill")
-        .arg("-l")
-        .stdout(Stdio::null())
-        .status()
-        .is_err()
-    {
+    if !common::has_kill() {
         eprintln!("skipped: no `kill` command");
         return;
     }

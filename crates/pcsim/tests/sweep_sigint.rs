@@ -37,12 +37,7 @@ fn case_files(dir: &Path) -> Vec<PathBuf> {
 
 #[test]
 fn sigint_then_resume_gives_the_uninterrupted_result() {
-    if Command::new("kill")
-        .arg("-l")
-        .stdout(Stdio::null())
-        .status()
-        .is_err()
-    {
+    if !common::has_kill() {
         eprintln!("skipped: no `kill` command");
         return;
     }

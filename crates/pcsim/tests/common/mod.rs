@@ -3,7 +3,7 @@
 #![allow(dead_code)]
 
 use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::{Command, Output, Stdio};
 
 /// A 6-span line, statistics over the middle 4 (`--set` arguments).
 pub const SIX_SPANS: [&str; 8] = [
@@ -43,4 +43,14 @@ pub fn pcsim(args: &[&str]) -> Output {
         .args(args)
         .output()
         .expect("pcsim starts")
+}
+
+/// Whether a `kill` command is there to send SIGINT with (the tests that need one skip
+/// without it).
+pub fn has_kill() -> bool {
+    Command::new("kill")
+        .arg("-l")
+        .stdout(Stdio::null())
+        .status()
+        .is_ok()
 }
