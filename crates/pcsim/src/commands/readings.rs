@@ -215,6 +215,17 @@ fn figure(results: &[ReadingResult]) -> String {
     plot.render()
 }
 
+/// A reading's distance from the paper's tables: the RMS of the σ change against the paper's
+/// over the cells whose run is ok (pp) and their number, or that none is.
+fn distance_text(r: &ReadingResult) -> String {
+    let (rms, n) = r.table_rms_pct();
+    if n > 0 {
+        format!("{rms:.2} ({n})")
+    } else {
+        "no ok cell".into()
+    }
+}
+
 fn claims_text(r: &ReadingResult) -> String {
     let held: Vec<&str> = r
         .claims
@@ -300,12 +311,7 @@ fn report(
         if r.invalid.is_some() {
             continue;
         }
-        let (rms, n) = r.table_rms_pct();
-        let d = if n > 0 {
-            format!("{rms:.2} ({n})")
-        } else {
-            "no ok cell".into()
-        };
+        let d = distance_text(r);
         let _ = writeln!(
             m,
             "| {} | {} | {} | {} | {} | {} |",
@@ -344,12 +350,7 @@ fn report(
                     );
                 }
                 None => {
-                    let (rms, n) = r.table_rms_pct();
-                    let d = if n > 0 {
-                        format!("{rms:.2} ({n})")
-                    } else {
-                        "no ok cell".into()
-                    };
+                    let d = distance_text(r);
                     let _ = writeln!(
                         m,
                         "| {} | {} | {} | {} | {} |",
