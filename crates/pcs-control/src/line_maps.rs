@@ -300,6 +300,15 @@ pub enum Schedule {
     MeanSpeed,
     /// The speed at the moment, `(x − x_prev) / Ts`.
     Speed,
+    /// The speed averaged over the line's memory: an exponential average of the speed at the
+    /// moment with the time constant [`ScheduledMapsParams::average_time_s`] τ,
+    /// `v̄_n = v̄_{n−1} + α (v_n − v̄_{n−1})`, `α = 1 − exp(−Ts/τ)`, from the first measured speed.
+    /// A component that rings for τ after it was excited carries the speeds of the last τ: its
+    /// phase at a position is set by the time taken since each excitation, and for excitations
+    /// spread evenly along the line with weights `e^(−Δt/τ)` the constant speed with the least
+    /// weighted phase error on a ramp of slope `a` is `v − a τ`, the lag of this average. At
+    /// constant speed it is the speed; as τ → 0 it becomes [`Schedule::Speed`].
+    AveragedSpeed,
 }
 
 /// Parameters of [`ScheduledMaps`].
@@ -319,6 +328,16 @@ pub struct ScheduledMapsParams {
     pub time_locked_hz: Option<(f64, f64)>,
     /// How two neighbouring bands are blended (see [`Interpolation`]).
     pub interpolation: Interpolation,
+    /// Time constant τ of [`Schedule::AveragedSpeed`] and of the averaged band, s (`> 0`,
+    /// ≤ 1000; unused without either).
+    pub average_time_s: f64,
+    /// Averaged band `(from, to)`, Hz (`None`: none; else `0 ≤ from < to`, finite; not with
+    /// `time_locked_hz`): the part of each band's map at these temporal frequencies (at the
+    /// band's speed, split as [`TimeLocked`] splits) is blended at the averaged speed of
+    /// [`Schedule::AveragedSpeed`] (time constant `average_time_s`), the rest at the
+    /// [`ScheduledMapsParams::schedule`] speed: a component that rings for τ is scheduled by the
+    /// speeds of the last τ.
+    pub averaged_hz: Option<(f64, f64)>,
 }
 
 /// How [`ScheduledMaps`] blends the two bands around the speed.
@@ -358,6 +377,33 @@ impl ScheduledMapsParams {
                     "control.torque_limit_nm",
                     l,
                     "finite and > 0",
+                ));
+            }
+        }
+        if (self.schedule == Schedule::AveragedSpeed || self.averaged_hz.is_some())
+            && !(self.average_time_s.is_finite()
+                && self.average_time_s > 0.0
+                && self.average_time_s <= 1000.0)
+        {
+            return Err(ControlError::out_of_range(
+                "control.ilc.speed_average_s",
+                self.average_time_s,
+                "> 0 and <= 1000 s",
+            ));
+        }
+        if let Some((a, b)) = self.averaged_hz {
+            if !(a.is_finite() && b.is_finite() && a >= 0.0 && b > a) {
+                return Err(ControlError::out_of_range(
+                    "control.ilc.averaged_band_hz",
+                    format!("[{a}, {b}]"),
+                    "0 <= from < to, finite (Hz)",
+                ));
+            }
+            if self.time_locked_hz.is_some() {
+                return Err(ControlError::out_of_range(
+                    "control.ilc.averaged_band_hz",
+                    format!("[{a}, {b}]"),
+                    "empty when control.ilc.time_locked_hz is set",
                 ));
             }
         }
@@ -648,9 +694,16 @@ pub struct ScheduledMaps {
     split: Option<Arc<TimeLocked>>,
     /// The blends for [`Interpolation::Phase`].
     blend: Option<Arc<PhaseBlend>>,
+    /// The maps split for [`ScheduledMapsParams::averaged_hz`]: the rest, the averaged band,
+    /// and their blends for [`Interpolation::Phase`].
+    averaged: Option<Arc<AveragedSplit>>,
     prev_x: Option<f64>,
     /// Time and position of the trip's first sample.
     first: Option<(f64, f64)>,
+    /// The averaged speed of [`Schedule::AveragedSpeed`], m/s (from the first measured speed).
+    avg_v: Option<f64>,
+    /// The scheduling speed of the last step (before the trim), m/s.
+    last_band_speed: f64,
 }
 
 impl ScheduledMaps {
@@ -661,16 +714,31 @@ impl ScheduledMaps {
             Some(b) => Some(Arc::new(TimeLocked::split(&maps, b)?)),
             None => None,
         };
-        let blend = (params.interpolation == Interpolation::Phase)
-            .then(|| Arc::new(PhaseBlend::new(&maps)));
+        let phase = params.interpolation == Interpolation::Phase;
+        let averaged = match params.averaged_hz {
+            Some(b) => {
+                let sp = TimeLocked::split(&maps, b)?;
+                Some(Arc::new(AveragedSplit {
+                    rest_blend: phase.then(|| PhaseBlend::new(&sp.position)),
+                    band_blend: phase.then(|| PhaseBlend::new(&sp.time)),
+                    rest: sp.position,
+                    band: sp.time,
+                }))
+            }
+            None => None,
+        };
+        let blend = (phase && averaged.is_none()).then(|| Arc::new(PhaseBlend::new(&maps)));
         Ok(ScheduledMaps {
             params,
             maps,
             trim: None,
             split,
             blend,
+            averaged,
             prev_x: None,
             first: None,
+            avg_v: None,
+            last_band_speed: 0.0,
         })
     }
 
@@ -698,6 +766,12 @@ impl ScheduledMaps {
         self.trim.as_ref().map_or(1.0, |t| t.scale)
     }
 
+    /// The speed that scheduled the bands at the last step (m/s, before the speed trim):
+    /// [`ScheduledMapsParams::schedule`]'s speed.
+    pub fn scheduling_speed(&self) -> f64 {
+        self.last_band_speed
+    }
+
     /// The maps played.
     pub fn maps(&self) -> &Arc<LineMaps> {
         &self.maps
@@ -712,15 +786,32 @@ impl Controller for ScheduledMaps {
             Some(px) => ((x - px) / ts).max(0.0),
             None => 0.0,
         };
+        let measured = self.prev_x.is_some();
         self.prev_x = Some(x);
         let (t0, x0) = *self.first.get_or_insert((input.time_s, x));
+        let avg = if self.params.schedule == Schedule::AveragedSpeed || self.averaged.is_some() {
+            if measured {
+                let a = match self.avg_v {
+                    None => v,
+                    Some(m) => m + (1.0 - (-ts / self.params.average_time_s).exp()) * (v - m),
+                };
+                self.avg_v = Some(a);
+                a
+            } else {
+                v
+            }
+        } else {
+            v
+        };
         let band_speed = match self.params.schedule {
             Schedule::Speed => v,
             Schedule::MeanSpeed if input.time_s > t0 => (x - x0) / (input.time_s - t0),
             Schedule::MeanSpeed => v,
+            Schedule::AveragedSpeed => avg,
         };
+        self.last_band_speed = band_speed;
         // The speed trim: record what was measured, re-estimate the factor at its checkpoints.
-        let band_speed = match self.trim.as_mut() {
+        let (band_speed, avg) = match self.trim.as_mut() {
             Some(tr) => {
                 if self.first.is_some() && input.time_s > t0 {
                     if input.time_s - t0 >= tr.p.record_from_s {
@@ -728,9 +819,9 @@ impl Controller for ScheduledMaps {
                     }
                     tr.maybe_update(input.time_s - t0);
                 }
-                band_speed * tr.scale
+                (band_speed * tr.scale, avg * tr.scale)
             }
-            None => band_speed,
+            None => (band_speed, avg),
         };
         // At the first sample there is no speed yet (0): a single map is read at the position
         // itself (as the learning controller did), several bands play nothing.
@@ -738,9 +829,10 @@ impl Controller for ScheduledMaps {
         let u = match &self.split {
             // At the first sample (no speed yet) the time since the start is 0.
             Some(sp) => sp.torque_at(band_speed * 3.6, x + v * lead, x0, input.time_s - t0 + lead),
-            None => match &self.blend {
-                Some(b) => b.torque_at(&self.maps, band_speed * 3.6, x + v * lead),
-                None => self.maps.torque_at(band_speed * 3.6, x + v * lead),
+            None => match (&self.averaged, &self.blend) {
+                (Some(av), _) => av.torque_at(band_speed * 3.6, avg * 3.6, x + v * lead),
+                (None, Some(b)) => b.torque_at(&self.maps, band_speed * 3.6, x + v * lead),
+                (None, None) => self.maps.torque_at(band_speed * 3.6, x + v * lead),
             },
         };
         match self.params.output_limit_nm {
@@ -752,9 +844,36 @@ impl Controller for ScheduledMaps {
     fn reset(&mut self) {
         self.prev_x = None;
         self.first = None;
+        self.avg_v = None;
+        self.last_band_speed = 0.0;
         if let Some(t) = self.trim.as_mut() {
             t.reset();
         }
+    }
+}
+
+/// The maps split for [`ScheduledMapsParams::averaged_hz`]: `rest + band` is the maps.
+#[derive(Debug, Clone)]
+pub struct AveragedSplit {
+    rest: LineMaps,
+    band: LineMaps,
+    rest_blend: Option<PhaseBlend>,
+    band_blend: Option<PhaseBlend>,
+}
+
+impl AveragedSplit {
+    /// The rest blended at `kmh` plus the averaged band blended at `avg_kmh`, at `x` (N m).
+    #[inline]
+    fn torque_at(&self, kmh: f64, avg_kmh: f64, x: f64) -> f64 {
+        let r = match &self.rest_blend {
+            Some(b) => b.torque_at(&self.rest, kmh, x),
+            None => self.rest.torque_at(kmh, x),
+        };
+        let a = match &self.band_blend {
+            Some(b) => b.torque_at(&self.band, avg_kmh, x),
+            None => self.band.torque_at(avg_kmh, x),
+        };
+        r + a
     }
 }
 
@@ -777,6 +896,10 @@ pub struct SpeedTrimParams {
     /// Least relative reduction of the cost `J` against `s = 1` for the trim to leave 1
     /// (`0..1`).
     pub min_gain: f64,
+    /// The cost is taken over the temporal frequencies below this, Hz (`> 0`; infinite: all):
+    /// where the maps are fully learned, not where the learning filter fades out and the
+    /// learned maps leave a residual of their own.
+    pub cost_cutoff_hz: f64,
 }
 
 impl SpeedTrimParams {
@@ -798,9 +921,16 @@ impl SpeedTrimParams {
         }
         if !(self.min_gain.is_finite() && (0.0..1.0).contains(&self.min_gain)) {
             return Err(ControlError::out_of_range(
-                "control.ilc.speed_trim_min_gain",
-                self.min_gain,
-                "0 <= gain < 1",
+                "control.ilc.speed_trim_threshold_pct",
+                self.min_gain * 100.0,
+                "0 <= threshold < 100 %",
+            ));
+        }
+        if !(self.cost_cutoff_hz > 0.0) {
+            return Err(ControlError::out_of_range(
+                "control.ilc.speed_trim_cutoff_hz",
+                self.cost_cutoff_hz,
+                "> 0 Hz",
             ));
         }
         if !(self.record_from_s.is_finite() && self.record_from_s >= 0.0) {
@@ -855,6 +985,10 @@ pub struct SpeedTrim {
     p: SpeedTrimParams,
     resp: LineMaps,
     resp_blend: Option<PhaseBlend>,
+    /// Work buffer of the cost's low-pass (allocated once).
+    work: Vec<(f64, f64)>,
+    /// The low-passed measured residual `e − R_p` per node.
+    d_lp: Vec<f64>,
     e_sum: Vec<f64>,
     r_sum: Vec<f64>,
     v_sum: Vec<f64>,
@@ -886,7 +1020,8 @@ impl SpeedTrim {
                     let (lr, li) = crate::repetitive::inverse_response(response, f.abs());
                     let g = 1.0 / (lr * lr + li * li);
                     let (pr, pi) = (lr * g, if f < 0.0 { li * g } else { -li * g });
-                    (z.0 * pr - z.1 * pi, z.0 * pi + z.1 * pr)
+                    let w = cost_weight(p.cost_cutoff_hz, f);
+                    (w * (z.0 * pr - z.1 * pi), w * (z.0 * pi + z.1 * pr))
                 },
             ));
         }
@@ -904,6 +1039,8 @@ impl SpeedTrim {
             p,
             resp,
             resp_blend,
+            work: vec![(0.0, 0.0); npad],
+            d_lp: vec![0.0; n],
             e_sum: vec![0.0; n],
             r_sum: vec![0.0; n],
             v_sum: vec![0.0; n],
@@ -952,6 +1089,42 @@ impl SpeedTrim {
         }
         self.next_s = t + self.p.every_s;
         let Some((a, b)) = self.range else { return };
+        // The measured residual e − R_p per node, low-passed (zero phase, over the recorded
+        // nodes) at the cut-off the responses were low-passed with.
+        let (mut vs, mut vn) = (0.0, 0.0);
+        for z in self.work.iter_mut() {
+            *z = (0.0, 0.0);
+        }
+        for i in a..=b {
+            let c = self.n[i];
+            if c > 0 {
+                let w = 1.0 / c as f64;
+                self.work[i - a] = ((self.e_sum[i] - self.r_sum[i]) * w, 0.0);
+                vs += self.v_sum[i] * w;
+                vn += 1.0;
+            }
+        }
+        if self.p.cost_cutoff_hz.is_finite() && vn > 0.0 {
+            let npad = self.work.len();
+            let v = vs / vn;
+            crate::ilc::fft(&mut self.work, false);
+            for (j, z) in self.work.iter_mut().enumerate() {
+                let signed = if j <= npad / 2 {
+                    j as f64
+                } else {
+                    j as f64 - npad as f64
+                };
+                let w = cost_weight(
+                    self.p.cost_cutoff_hz,
+                    signed * v / (npad as f64 * self.resp.grid_m),
+                );
+                *z = (z.0 * w, z.1 * w);
+            }
+            crate::ilc::fft(&mut self.work, true);
+        }
+        for i in a..=b {
+            self.d_lp[i] = self.work[i - a].0;
+        }
         let steps = (self.p.range / self.p.step + 1e-9).floor() as i64;
         let mut best = (f64::INFINITY, 1.0);
         let mut at_one = f64::NAN;
@@ -966,7 +1139,7 @@ impl SpeedTrim {
                 let w = 1.0 / c as f64;
                 let x = self.resp.start_m + i as f64 * self.resp.grid_m;
                 let r = self.r_at(s * self.v_sum[i] * w * 3.6, x);
-                let d = (self.e_sum[i] - self.r_sum[i]) * w + r;
+                let d = self.d_lp[i] + r;
                 cost += d * d;
             }
             if j == 0 {
@@ -993,6 +1166,22 @@ impl SpeedTrim {
         self.range = None;
         self.scale = 1.0;
         self.next_s = self.p.first_s;
+    }
+}
+
+/// The weight of the speed trim's cost at temporal frequency `f` (Hz): 1 below `0.8 fc`, a
+/// raised cosine to 0 at `fc` (1 everywhere for an infinite `fc`).
+fn cost_weight(fc: f64, f: f64) -> f64 {
+    if !fc.is_finite() {
+        return 1.0;
+    }
+    let (f, a) = (f.abs(), 0.8 * fc);
+    if f <= a {
+        1.0
+    } else if f >= fc {
+        0.0
+    } else {
+        0.5 * (1.0 + (std::f64::consts::PI * (f - a) / (fc - a)).cos())
     }
 }
 
@@ -1148,6 +1337,8 @@ mod tests {
             output_limit_nm: None,
             time_locked_hz: None,
             interpolation: Interpolation::Linear,
+            average_time_s: 1.0,
+            averaged_hz: None,
         };
         let mut c = ScheduledMaps::try_new(p, Arc::new(m)).unwrap();
         let (v1, v2) = (190.0 / 3.6, 200.0 / 3.6);
@@ -1181,6 +1372,8 @@ mod tests {
             output_limit_nm: Some(2.0),
             time_locked_hz: None,
             interpolation: Interpolation::Linear,
+            average_time_s: 1.0,
+            averaged_hz: None,
         };
         let mut c = ScheduledMaps::try_new(p, m).unwrap();
         let v = 195.0 / 3.6;
@@ -1205,6 +1398,8 @@ mod tests {
             output_limit_nm: Some(1.0),
             time_locked_hz: None,
             interpolation: Interpolation::Linear,
+            average_time_s: 1.0,
+            averaged_hz: None,
         };
         let mut c = ScheduledMaps::try_new(p, Arc::new(two_bands())).unwrap();
         c.step(&inp(11.0));
@@ -1299,6 +1494,181 @@ mod tests {
         assert_eq!(time_locked_weight((16.0, 18.0), -18.6), 0.0);
     }
 
+    /// Constant maps 1 N m (190 km/h) and 3 N m (200 km/h) over 0–500 m: the linear blend
+    /// reveals the scheduling speed, `u = 1 + 2 (v̄ − 190) / 10` (v̄ in km/h).
+    fn constant_bands() -> LineMaps {
+        LineMaps::try_new(
+            0.0,
+            1.0,
+            vec![190.0, 200.0],
+            vec![vec![1.0; 501], vec![3.0; 501]],
+        )
+        .unwrap()
+    }
+
+    fn averaged_params(tau: f64) -> ScheduledMapsParams {
+        ScheduledMapsParams {
+            schedule: Schedule::AveragedSpeed,
+            sample_time_s: 1e-3,
+            output_lead_s: 0.0,
+            output_limit_nm: None,
+            time_locked_hz: None,
+            interpolation: Interpolation::Linear,
+            average_time_s: tau,
+            averaged_hz: None,
+        }
+    }
+
+    #[test]
+    fn averaged_speed_of_a_ramp_lags_by_the_hand_computed_amount() {
+        // A ramp from 190 to 200 km/h in 2 s sampled at 1 ms: the speed measured at sample
+        // k >= 1 is v_k = v1 + c (k − 1), c = 5 km/h/s · 1 ms. The exponential average from v1,
+        // v̄_k = v̄_{k−1} + α (v_k − v̄_{k−1}), lags by e_k = v_k − v̄_k = (1 − α)(e_{k−1} + c),
+        // e_1 = 0: e_k = e* (1 − (1 − α)^(k−1)), e* = (1 − α) c / α (→ c τ/Ts − c/2: 2.4975 km/h
+        // for τ = 0.5 s once the start has faded).
+        let tau: f64 = 0.5;
+        let ts: f64 = 1e-3;
+        let alpha = 1.0 - (-ts / tau).exp();
+        let (v1, c) = (190.0 / 3.6, 5.0 / 3.6 * ts);
+        let e_star = (1.0 - alpha) * c / alpha;
+        assert!((e_star * 3.6 - 2.4975).abs() < 1e-3, "{}", e_star * 3.6);
+        let mut m =
+            ScheduledMaps::try_new(averaged_params(tau), Arc::new(constant_bands())).unwrap();
+        let mut x = 100.0;
+        for k in 0..=2000usize {
+            if k > 0 {
+                x += (v1 + c * (k - 1) as f64) * ts;
+            }
+            let u = m.step(&ControlInput {
+                error_n: 0.0,
+                time_s: k as f64 * ts,
+                position_m: x,
+            });
+            if k >= 1 {
+                let vk = v1 + c * (k - 1) as f64;
+                let want = vk - e_star * (1.0 - (1.0 - alpha).powi(k as i32 - 1));
+                assert!(
+                    (m.scheduling_speed() - want).abs() < 1e-8,
+                    "k {k}: {} vs {want}",
+                    m.scheduling_speed()
+                );
+                // The blend weights at that history: t = (v̄ − 190) / 10 km/h.
+                let t = (want * 3.6 - 190.0) / 10.0;
+                assert!((u - (1.0 + 2.0 * t)).abs() < 1e-6, "k {k}: {u}");
+            }
+        }
+        // At 2 s (k = 2000): v = 190 + 5 · 1.999 = 199.995 km/h, and
+        // v̄ = v − e* (1 − (1 − α)^1999) = 199.995 − 2.4975 · (1 − e^(−3.998)) ≈ 197.543 km/h.
+        assert!((m.scheduling_speed() * 3.6 - 197.543).abs() < 2e-3);
+        // A reset starts the average afresh.
+        m.reset();
+        m.step(&ControlInput {
+            error_n: 0.0,
+            time_s: 0.0,
+            position_m: 100.0,
+        });
+        m.step(&ControlInput {
+            error_n: 0.0,
+            time_s: ts,
+            position_m: 100.0 + 195.0 / 3.6 * ts,
+        });
+        assert!((m.scheduling_speed() * 3.6 - 195.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn averaged_speed_is_the_speed_when_constant_and_its_time_constant_is_checked() {
+        let mut a =
+            ScheduledMaps::try_new(averaged_params(1.7), Arc::new(constant_bands())).unwrap();
+        let v = 196.0 / 3.6;
+        for k in 0..=3000usize {
+            let u = a.step(&ControlInput {
+                error_n: 0.0,
+                time_s: k as f64 * 1e-3,
+                position_m: 50.0 + v * k as f64 * 1e-3,
+            });
+            if k > 0 {
+                assert!((a.scheduling_speed() - v).abs() < 1e-9);
+                assert!((u - 2.2).abs() < 1e-9, "{u}");
+            }
+        }
+        for tau in [0.0, -1.0, f64::NAN, 1001.0] {
+            let e = ScheduledMaps::try_new(averaged_params(tau), Arc::new(constant_bands()))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("control.ilc.speed_average_s"), "{e}");
+        }
+    }
+
+    #[test]
+    fn averaged_band_is_blended_at_the_averaged_speed_and_the_rest_at_the_speed() {
+        // Two bands (190, 200 km/h) of 0–400 m at 0.1 m: a slow part (0.5 Hz at the band's
+        // speed) and a 17 Hz part of its own amplitude per band. With `averaged_hz` [16, 19] the
+        // 17 Hz part is blended at the exponential average of the speed (τ = 0.5 s), the rest at
+        // the speed at the moment (linear blend): the output is the split's parts read at the two
+        // speeds, the average following the ramp's closed form (see the ramp test above).
+        let (n, g) = (4001usize, 0.1);
+        let band = |kmh: f64, a: f64| -> Vec<f64> {
+            let v = kmh / 3.6;
+            (0..n)
+                .map(|i| {
+                    let x = i as f64 * g;
+                    (2.0 * std::f64::consts::PI * 0.5 * x / v).sin()
+                        + a * (2.0 * std::f64::consts::PI * 17.0 * x / v).cos()
+                })
+                .collect()
+        };
+        let maps = LineMaps::try_new(
+            0.0,
+            g,
+            vec![190.0, 200.0],
+            vec![band(190.0, 1.0), band(200.0, 3.0)],
+        )
+        .unwrap();
+        let split = TimeLocked::split(&maps, (16.0, 19.0)).unwrap();
+        let mut p = averaged_params(0.5);
+        p.schedule = Schedule::Speed;
+        p.averaged_hz = Some((16.0, 19.0));
+        let mut c = ScheduledMaps::try_new(p, Arc::new(maps.clone())).unwrap();
+        let ts: f64 = 1e-3;
+        let alpha = 1.0 - (-ts / 0.5f64).exp();
+        let (v1, dv) = (190.5 / 3.6, 4.0 / 3.6 * ts);
+        let e_star = (1.0 - alpha) * dv / alpha;
+        let mut x = 100.0;
+        let mut band_seen = 0.0f64;
+        for k in 0..=2000usize {
+            if k > 0 {
+                x += (v1 + dv * (k - 1) as f64) * ts;
+            }
+            let u = c.step(&ControlInput {
+                error_n: 0.0,
+                time_s: k as f64 * ts,
+                position_m: x,
+            });
+            if k >= 1 {
+                let v = v1 + dv * (k - 1) as f64;
+                let avg = v - e_star * (1.0 - (1.0 - alpha).powi(k as i32 - 1));
+                let want =
+                    split.position.torque_at(v * 3.6, x) + split.time.torque_at(avg * 3.6, x);
+                assert!((u - want).abs() < 1e-6, "k {k}: {u} vs {want}");
+                band_seen = band_seen.max(split.time.torque_at(avg * 3.6, x).abs());
+            }
+        }
+        // The split carries the 17 Hz part (amplitude 1–3 N m), and the parts add up to the maps.
+        assert!(band_seen > 0.9, "{band_seen}");
+        for xm in [150.0, 170.05, 190.0] {
+            for kmh in [190.0, 194.0, 200.0] {
+                let sum = split.position.torque_at(kmh, xm) + split.time.torque_at(kmh, xm);
+                assert!((sum - maps.torque_at(kmh, xm)).abs() < 1e-9);
+            }
+        }
+        // Not with a time-locked band.
+        p.time_locked_hz = Some((16.0, 19.0));
+        let e = ScheduledMaps::try_new(p, Arc::new(maps))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("control.ilc.averaged_band_hz"), "{e}");
+    }
+
     #[test]
     fn speed_trim_finds_the_speed_whose_maps_explain_the_measured_force() {
         // Bands at 197.5 and 202.5 km/h cancel a 2 Hz vibration started at the trip's start,
@@ -1328,6 +1698,8 @@ mod tests {
             output_limit_nm: None,
             time_locked_hz: None,
             interpolation: Interpolation::Phase,
+            average_time_s: 1.0,
+            averaged_hz: None,
         };
         let trim = SpeedTrimParams {
             range: 0.02,
@@ -1337,6 +1709,7 @@ mod tests {
             every_s: 0.25,
             sensor_lag_s: 0.0,
             min_gain: 0.1,
+            cost_cutoff_hz: f64::INFINITY,
         };
         let mut c = ScheduledMaps::try_new_with_trim(p, maps, &flat, trim).unwrap();
         let (v, vd) = (198.0 / 3.6, 200.0 / 3.6);

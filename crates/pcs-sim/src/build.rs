@@ -497,7 +497,8 @@ fn trip_controller(
                 first_s: 2.0,
                 every_s: 0.25,
                 sensor_lag_s: s.control.sensor_delay_ms * 1e-3,
-                min_gain: 0.1,
+                min_gain: ilc.speed_trim_threshold_pct * 1e-2,
+                cost_cutoff_hz: ilc.speed_trim_cutoff_hz,
             },
         )?
     } else {
@@ -555,6 +556,13 @@ pub fn scheduled_maps_params(s: &Scenario) -> ScheduledMapsParams {
         } else {
             pcs_control::line_maps::Interpolation::Linear
         },
+        average_time_s: s.control.ilc.speed_average_s,
+        averaged_hz: s
+            .control
+            .ilc
+            .averaged_band_hz
+            .first()
+            .map(|[a, b]| (*a, *b)),
     }
 }
 

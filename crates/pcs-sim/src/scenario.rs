@@ -974,8 +974,17 @@ pub struct IlcConfig {
     /// `--set`.
     pub maps_csv: String,
     /// Which speed selects the bands when the maps are played: the mean speed since the start
-    /// of the run (the default) or the speed at the moment.
+    /// of the run (the default), the speed at the moment, or the speed averaged over the last
+    /// `speed_average_s` (an exponential average).
     pub schedule_by: Schedule,
+    /// Time constant of the averaged speed (`schedule_by = "averaged-speed"`, and of
+    /// `averaged_band_hz`), s, in (0, 1000].
+    pub speed_average_s: f64,
+    /// Averaged band of the played maps, Hz: at most one band `[from, to]` (0 <= from < to;
+    /// empty: none; not with `time_locked_hz`). The part of each band's map at these temporal
+    /// frequencies is blended at the speed averaged over `speed_average_s`, the rest at the
+    /// `schedule_by` speed.
+    pub averaged_band_hz: Vec<[f64; 2]>,
     /// Time-locked band of the played maps, Hz: at most one band `[from, to]` (0 <= from < to;
     /// empty: none). The part of each band's map at these temporal frequencies (at the band's
     /// speed) is played by the time since the run's start instead of by position
@@ -988,10 +997,16 @@ pub struct IlcConfig {
     /// In-trip speed trim (`pcs_control::line_maps::SpeedTrim`): while the run goes on, the
     /// factor on the scheduling speed (within ± `speed_trim_range_pct`) that best explains the
     /// force measured so far is re-estimated every 0.25 s from 2 s after the start (from the
-    /// error measured from 1 s on); it leaves 1 only where it lowers the modelled error by 10 %.
+    /// error measured from 1 s on, judged below `speed_trim_cutoff_hz`); it leaves 1 only where
+    /// it lowers the modelled error by `speed_trim_threshold_pct`.
     pub speed_trim: bool,
     /// Largest speed trim, % of the speed, in (0, 20].
     pub speed_trim_range_pct: f64,
+    /// The speed trim leaves 1 only where that lowers the modelled error by this share, %, in
+    /// [0, 100).
+    pub speed_trim_threshold_pct: f64,
+    /// The speed trim judges the force below this temporal frequency, Hz, in (0, 1e4].
+    pub speed_trim_cutoff_hz: f64,
     /// On-line correction within the trip: the online repetitive tables of
     /// `[control.repetitive]` learn, during the run, beside the played maps (off by default).
     pub online_correction: bool,
@@ -1057,7 +1072,8 @@ pub struct IlcConfig {
 
 impl Default for IlcConfig {
     /// Trip learning, the named controller of `docs/beyond.md`: speed bands 1.25 km/h apart
-    /// scheduled by the mean speed and blended in amplitude and phase, 6 trips per band, γ 0.5 per trip, Q flat 0.5–15 Hz, zero
+    /// scheduled by the mean speed and blended in amplitude and phase, with the in-trip speed
+    /// trim (± 2 %, threshold 15 %, judged below 12.5 Hz), 6 trips per band, γ 0.5 per trip, Q flat 0.5–15 Hz, zero
     /// from 20 Hz, no notch, grid 0.1 m, phase guard 60°, safeguard on (2 %, at most 4
     /// halvings), narrow-band feedback 0.5 N m/N at 3.5 Hz (±1.5 Hz).
     fn default() -> Self {
@@ -1067,10 +1083,14 @@ impl Default for IlcConfig {
             speed_step_kmh: 1.25,
             maps_csv: String::new(),
             schedule_by: Schedule::MeanSpeed,
+            speed_average_s: 1.7,
+            averaged_band_hz: Vec::new(),
             time_locked_hz: Vec::new(),
             phase_interpolation: true,
-            speed_trim: false,
+            speed_trim: true,
             speed_trim_range_pct: 2.0,
+            speed_trim_threshold_pct: 15.0,
+            speed_trim_cutoff_hz: 12.5,
             online_correction: false,
             feedback_gain_nm_per_n: 0.5,
             feedback_hz: 3.5,

@@ -241,7 +241,7 @@ fn trip_learning_is_the_default_runs_learns_and_matches_the_direct_construction(
     let l = pcs_sim::learn::learn_for_run(&s, cat.clone(), &resp).unwrap();
     assert_eq!(&l, learned.as_ref());
     let plant = build::plant(&s, cat.clone()).unwrap();
-    let mut c = build::controller_with(&s, None, None, Some(&l.maps)).unwrap();
+    let mut c = build::controller_with(&s, None, Some(&resp), Some(&l.maps)).unwrap();
     let d = run::run_plant(&s, &plant, c.as_mut(), Recording::Minimal).unwrap();
     assert_eq!(a.stats.std_n.to_bits(), d.stats.std_n.to_bits());
 
@@ -328,9 +328,11 @@ fn safeguard_keeps_maps_that_measured_no_worse_than_no_control() {
     // wherever the plant's gain exceeds the identified one). With the safeguard each band keeps
     // a map whose measured σ is no worse than its trip 0 (no control), and the held-out run is
     // no worse than no control; without it the last update is played.
+    // (The speed trim is off: it would play the overshooting maps at another speed.)
     let s = trips_20_20(&[
         ("control.ilc.trip_gain", "2"),
         ("control.ilc.trip_guard", "false"),
+        ("control.ilc.speed_trim", "false"),
     ]);
     let cat = build::catenary(&s).unwrap();
     let mut none = s.clone();
@@ -489,7 +491,8 @@ fn the_phase_blend_is_what_the_scenario_plays_between_its_bands() {
     // The default blends the two bands in amplitude and phase; `phase_interpolation = false`
     // blends them linearly. Both controllers, built from the same learned maps, are stepped
     // at 200 km/h (mid-way between the bands) and compared with the blends computed directly.
-    let s = trips_20_20(&[]);
+    // (The speed trim, on by default, is off: it would move the blend's speed.)
+    let s = trips_20_20(&[("control.ilc.speed_trim", "false")]);
     assert!(s.control.ilc.phase_interpolation);
     let cat = build::catenary(&s).unwrap();
     let resp = run::cached_repetitive_response(&s, cat.clone()).unwrap();

@@ -856,10 +856,15 @@ pub const FIELDS: &[Field] = &[
          as many as cover its speeds, and the run plays at its speed the interpolation between the \
          two bands around it, so it is never at a learned speed. 0: one map, learned at the run's \
          own speed and played at any speed.", "", |s| s.control.ilc.speed_step_kmh.into()),
-    req("control.ilc.schedule_by", Ty::Choice(&["mean-speed", "speed"]), "", Range::Any,
+    req("control.ilc.schedule_by", Ty::Choice(&["mean-speed", "speed", "averaged-speed"]), "", Range::Any,
         "Which speed selects the bands when the maps are played: the mean speed since the start of \
-         the run (distance over time: the constant-speed trip that arrives at the same moment) or \
-         the speed at the moment.", "", |s| super::enum_name(&s.control.ilc.schedule_by).as_str().into()),
+         the run (distance over time: the constant-speed trip that arrives at the same moment), \
+         the speed at the moment, or the speed averaged over the line's memory (an exponential \
+         average with the time constant speed_average_s).", "", |s| super::enum_name(&s.control.ilc.schedule_by).as_str().into()),
+    req("control.ilc.speed_average_s", Ty::Float, "s", open_closed(0.0, 1000.0),
+        "Time constant of the averaged speed that selects the bands with schedule_by = \
+         \"averaged-speed\" (the decay time of the line's lightly damped ringing).", "",
+        |s| s.control.ilc.speed_average_s.into()),
     req("control.ilc.maps_csv", Ty::Text, "", Range::Any,
         "Learned maps to play instead of learning: a line_maps.csv as written by `pcsim run`. \
          Relative to this file's directory (to the working directory with --set). \"\": learn.", "",
@@ -904,10 +909,23 @@ pub const FIELDS: &[Field] = &[
         "In-trip speed trim: while the run goes on, the factor on the scheduling speed that best \
          explains the force measured so far (from 1 s after the start) is re-estimated every \
          0.25 s from 2 s after the start (steps of 0.1 %); it leaves 1 only where that lowers \
-         the modelled error by 10 %.", "", |s| s.control.ilc.speed_trim.into()),
+         the modelled error by speed_trim_threshold_pct.", "", |s| s.control.ilc.speed_trim.into()),
     req("control.ilc.speed_trim_range_pct", Ty::Float, "%", open_closed(0.0, 20.0),
         "Largest speed trim, a share of the speed.", "",
         |s| s.control.ilc.speed_trim_range_pct.into()),
+    req("control.ilc.speed_trim_threshold_pct", Ty::Float, "%", closed_open(0.0, 100.0),
+        "The speed trim leaves 1 only where that lowers the modelled error by this share.", "",
+        |s| s.control.ilc.speed_trim_threshold_pct.into()),
+    req("control.ilc.speed_trim_cutoff_hz", Ty::Float, "Hz", open_closed(0.0, 1.0e4),
+        "The speed trim judges the force below this temporal frequency (where the maps are fully \
+         learned; 1e4: every frequency).", "",
+        |s| s.control.ilc.speed_trim_cutoff_hz.into()),
+    req("control.ilc.averaged_band_hz", Ty::Bands, "Hz", Range::Any,
+        "Averaged band of the played maps: the part of each speed band's map at these temporal \
+         frequencies is blended at the speed averaged over speed_average_s (the speeds of the line's \
+         memory there), the rest at the schedule_by speed.",
+        "at most 1 band; 0 <= from < to; empty: none; not with time_locked_hz",
+        |s| Value::Bands(s.control.ilc.averaged_band_hz.clone())),
     req("control.ilc.time_locked_hz", Ty::Bands, "Hz", Range::Any,
         "Time-locked band of the played maps: the part of each speed band's map at these \
          temporal frequencies is played by the time since the run's start instead of by position \

@@ -760,6 +760,29 @@ impl Scenario {
                 "must have at most 16 bands",
             ));
         }
+        if r.averaged_band_hz.len() > 1 {
+            return Err(ScenarioError::field(
+                "control.ilc.averaged_band_hz",
+                format!("{} bands", r.averaged_band_hz.len()),
+                "must have at most 1 band",
+            ));
+        }
+        for [a, b] in &r.averaged_band_hz {
+            if !(a.is_finite() && b.is_finite() && *a >= 0.0 && b > a) {
+                return Err(ScenarioError::field(
+                    "control.ilc.averaged_band_hz",
+                    format!("[{a}, {b}]"),
+                    "must be [from, to] with 0 <= from < to, Hz",
+                ));
+            }
+            if !r.time_locked_hz.is_empty() {
+                return Err(ScenarioError::field(
+                    "control.ilc.averaged_band_hz",
+                    format!("[{a}, {b}]"),
+                    "must be empty when control.ilc.time_locked_hz is set",
+                ));
+            }
+        }
         if r.time_locked_hz.len() > 1 {
             return Err(ScenarioError::field(
                 "control.ilc.time_locked_hz",
