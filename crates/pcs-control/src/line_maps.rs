@@ -813,6 +813,9 @@ impl Controller for ScheduledMaps {
         // The speed trim: record what was measured, re-estimate the factor at its checkpoints.
         let (band_speed, avg) = match self.trim.as_mut() {
             Some(tr) => {
+                if measured {
+                    tr.note_speed(v);
+                }
                 if self.first.is_some() && input.time_s > t0 {
                     if input.time_s - t0 >= tr.p.record_from_s {
                         tr.observe(x - v * tr.p.sensor_lag_s, input.error_n, band_speed);
@@ -900,6 +903,12 @@ pub struct SpeedTrimParams {
     /// where the maps are fully learned, not where the learning filter fades out and the
     /// learned maps leave a residual of their own.
     pub cost_cutoff_hz: f64,
+    /// Largest change of the measured speed within the trip, m/s (`> 0`; infinite: any), with
+    /// which the trim acts: once the speed has varied by more, the trim is 1 for the rest of the
+    /// trip. Its model is a constant-speed trip at `s v̄`; on a trip whose speed varies, the
+    /// lag of the scheduling speed behind the speeds that shaped the force is confounded with
+    /// `s`.
+    pub max_speed_change: f64,
 }
 
 impl SpeedTrimParams {
@@ -924,6 +933,13 @@ impl SpeedTrimParams {
                 "control.ilc.speed_trim_threshold_pct",
                 self.min_gain * 100.0,
                 "0 <= threshold < 100 %",
+            ));
+        }
+        if !(self.max_speed_change > 0.0) {
+            return Err(ControlError::out_of_range(
+                "control.ilc.speed_trim_max_change_kmh",
+                self.max_speed_change * 3.6,
+                "> 0 km/h",
             ));
         }
         if !(self.cost_cutoff_hz > 0.0) {
@@ -996,6 +1012,10 @@ pub struct SpeedTrim {
     range: Option<(usize, usize)>,
     scale: f64,
     next_s: f64,
+    /// Least and largest measured speed of the trip, m/s.
+    v_range: Option<(f64, f64)>,
+    /// The speed has varied by more than `max_speed_change`: the trim stays 1.
+    frozen: bool,
 }
 
 impl SpeedTrim {
@@ -1048,6 +1068,8 @@ impl SpeedTrim {
             range: None,
             scale: 1.0,
             next_s: p.first_s,
+            v_range: None,
+            frozen: false,
         })
     }
 
@@ -1080,6 +1102,21 @@ impl SpeedTrim {
             Some((a, b)) => (a.min(i), b.max(i)),
             None => (i, i),
         });
+    }
+
+    /// One measured speed `v` (m/s): once the trip's speeds span more than `max_speed_change`,
+    /// the trim is 1 from now on.
+    #[inline]
+    fn note_speed(&mut self, v: f64) {
+        let (lo, hi) = match self.v_range {
+            Some((lo, hi)) => (lo.min(v), hi.max(v)),
+            None => (v, v),
+        };
+        self.v_range = Some((lo, hi));
+        if hi - lo > self.p.max_speed_change {
+            self.frozen = true;
+            self.scale = 1.0;
+        }
     }
 
     /// Re-estimates the trim when a checkpoint is reached (`t` since the start, s).
@@ -1151,7 +1188,7 @@ impl SpeedTrim {
         }
         // Away from 1 only for a clear gain: the response model is not exact, and on the
         // learned line its best factor scatters by a few tenths of a percent.
-        self.scale = if best.0 < (1.0 - self.p.min_gain) * at_one {
+        self.scale = if !self.frozen && best.0 < (1.0 - self.p.min_gain) * at_one {
             best.1
         } else {
             1.0
@@ -1166,6 +1203,8 @@ impl SpeedTrim {
         self.range = None;
         self.scale = 1.0;
         self.next_s = self.p.first_s;
+        self.v_range = None;
+        self.frozen = false;
     }
 }
 
@@ -1710,6 +1749,7 @@ mod tests {
             sensor_lag_s: 0.0,
             min_gain: 0.1,
             cost_cutoff_hz: f64::INFINITY,
+            max_speed_change: f64::INFINITY,
         };
         let mut c = ScheduledMaps::try_new_with_trim(p, maps, &flat, trim).unwrap();
         let (v, vd) = (198.0 / 3.6, 200.0 / 3.6);
@@ -1747,5 +1787,59 @@ mod tests {
             });
         }
         assert!((c.speed_trim() - 1.0).abs() <= 1.5e-3, "{}", c.speed_trim());
+
+        // With the trim limited to trips whose speeds span at most 1.25 km/h: at constant
+        // speed it finds 200/198 as before; once the speed has risen by 1.3 km/h (at 3 s, after
+        // it found the factor) it is exactly 1 for the rest of the trip, and a reset re-arms it.
+        let limited = SpeedTrimParams {
+            max_speed_change: 1.25 / 3.6,
+            ..trim
+        };
+        let maps = Arc::new(
+            LineMaps::try_new(0.0, 0.1, vec![197.5, 202.5], vec![neg(197.5), neg(202.5)]).unwrap(),
+        );
+        let mut c = ScheduledMaps::try_new_with_trim(p, maps, &flat, limited).unwrap();
+        let run = |c: &mut ScheduledMaps, jump_at: usize, until: usize| {
+            let (mut u, mut x) = (0.0, 0.0);
+            for k in 0..until {
+                let t = k as f64 * 1e-3;
+                if k > 0 {
+                    x += if k >= jump_at { (198.0 + 1.3) / 3.6 } else { v } * 1e-3;
+                }
+                let d = (2.0 * std::f64::consts::PI * f * x / vd).cos();
+                u = c.step(&ControlInput {
+                    error_n: d + u,
+                    time_s: t,
+                    position_m: x,
+                });
+            }
+        };
+        run(&mut c, usize::MAX, 3000);
+        assert!(
+            (c.speed_trim() - want).abs() <= 1.5e-3,
+            "{}",
+            c.speed_trim()
+        );
+        c.reset();
+        run(&mut c, 3000, 4000);
+        assert_eq!(c.speed_trim(), 1.0);
+        c.reset();
+        run(&mut c, usize::MAX, 3000);
+        assert!(
+            (c.speed_trim() - want).abs() <= 1.5e-3,
+            "{}",
+            c.speed_trim()
+        );
+        let bad = SpeedTrimParams {
+            max_speed_change: 0.0,
+            ..trim
+        };
+        let maps = Arc::new(
+            LineMaps::try_new(0.0, 0.1, vec![197.5, 202.5], vec![neg(197.5), neg(202.5)]).unwrap(),
+        );
+        let e = ScheduledMaps::try_new_with_trim(p, maps, &flat, bad)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("control.ilc.speed_trim_max_change_kmh"), "{e}");
     }
 }

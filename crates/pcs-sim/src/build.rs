@@ -499,6 +499,7 @@ fn trip_controller(
                 sensor_lag_s: s.control.sensor_delay_ms * 1e-3,
                 min_gain: ilc.speed_trim_threshold_pct * 1e-2,
                 cost_cutoff_hz: ilc.speed_trim_cutoff_hz,
+                max_speed_change: ilc.speed_trim_max_change_kmh / 3.6,
             },
         )?
     } else {

@@ -973,9 +973,9 @@ pub struct IlcConfig {
     /// directory when the key is in the file, to the working directory when it is given by
     /// `--set`.
     pub maps_csv: String,
-    /// Which speed selects the bands when the maps are played: the mean speed since the start
-    /// of the run (the default), the speed at the moment, or the speed averaged over the last
-    /// `speed_average_s` (an exponential average).
+    /// Which speed selects the bands when the maps are played: the speed averaged over the last
+    /// `speed_average_s` (an exponential average; the default), the mean speed since the start
+    /// of the run, or the speed at the moment.
     pub schedule_by: Schedule,
     /// Time constant of the averaged speed (`schedule_by = "averaged-speed"`, and of
     /// `averaged_band_hz`), s, in (0, 1000].
@@ -1007,6 +1007,9 @@ pub struct IlcConfig {
     pub speed_trim_threshold_pct: f64,
     /// The speed trim judges the force below this temporal frequency, Hz, in (0, 1e4].
     pub speed_trim_cutoff_hz: f64,
+    /// The speed trim acts while the trip's measured speeds span at most this, km/h, in
+    /// (0, 1e4]; beyond, it is 1 for the rest of the trip.
+    pub speed_trim_max_change_kmh: f64,
     /// On-line correction within the trip: the online repetitive tables of
     /// `[control.repetitive]` learn, during the run, beside the played maps (off by default).
     pub online_correction: bool,
@@ -1072,8 +1075,9 @@ pub struct IlcConfig {
 
 impl Default for IlcConfig {
     /// Trip learning, the named controller of `docs/beyond.md`: speed bands 1.25 km/h apart
-    /// scheduled by the mean speed and blended in amplitude and phase, with the in-trip speed
-    /// trim (± 2 %, threshold 15 %, judged below 12.5 Hz), 6 trips per band, γ 0.5 per trip, Q flat 0.5–15 Hz, zero
+    /// scheduled by the speed averaged over 3 s and blended in amplitude and phase, with the
+    /// in-trip speed trim (± 2 %, threshold 15 %, judged below 12.5 Hz, while the trip's speeds
+    /// span at most 1.25 km/h), 6 trips per band, γ 0.5 per trip, Q flat 0.5–15 Hz, zero
     /// from 20 Hz, no notch, grid 0.1 m, phase guard 60°, safeguard on (2 %, at most 4
     /// halvings), narrow-band feedback 0.5 N m/N at 3.5 Hz (±1.5 Hz).
     fn default() -> Self {
@@ -1082,8 +1086,8 @@ impl Default for IlcConfig {
             trips: 6,
             speed_step_kmh: 1.25,
             maps_csv: String::new(),
-            schedule_by: Schedule::MeanSpeed,
-            speed_average_s: 1.7,
+            schedule_by: Schedule::AveragedSpeed,
+            speed_average_s: 3.0,
             averaged_band_hz: Vec::new(),
             time_locked_hz: Vec::new(),
             phase_interpolation: true,
@@ -1091,6 +1095,7 @@ impl Default for IlcConfig {
             speed_trim_range_pct: 2.0,
             speed_trim_threshold_pct: 15.0,
             speed_trim_cutoff_hz: 12.5,
+            speed_trim_max_change_kmh: 1.25,
             online_correction: false,
             feedback_gain_nm_per_n: 0.5,
             feedback_hz: 3.5,

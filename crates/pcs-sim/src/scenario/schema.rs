@@ -920,6 +920,10 @@ pub const FIELDS: &[Field] = &[
         "The speed trim judges the force below this temporal frequency (where the maps are fully \
          learned; 1e4: every frequency).", "",
         |s| s.control.ilc.speed_trim_cutoff_hz.into()),
+    req("control.ilc.speed_trim_max_change_kmh", Ty::Float, "km/h", open_closed(0.0, 1.0e4),
+        "The speed trim acts while the trip's measured speeds span at most this; once they span \
+         more, it is 1 for the rest of the trip (its model is a trip at one constant speed).", "",
+        |s| s.control.ilc.speed_trim_max_change_kmh.into()),
     req("control.ilc.averaged_band_hz", Ty::Bands, "Hz", Range::Any,
         "Averaged band of the played maps: the part of each speed band's map at these temporal \
          frequencies is blended at the speed averaged over speed_average_s (the speeds of the line's \
