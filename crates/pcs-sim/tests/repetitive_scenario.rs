@@ -538,3 +538,25 @@ fn the_phase_blend_is_what_the_scenario_plays_between_its_bands() {
         assert!(o.failure.is_none() && o.torque_max_nm <= 200.0 + 1e-9);
     }
 }
+
+#[test]
+fn scheduling_keys_map_onto_the_played_maps() {
+    use pcs_control::line_maps::Schedule;
+    // The named controller: bands by the speed averaged over 3 s, no averaged band.
+    let d = Scenario::default();
+    let p = build::scheduled_maps_params(&d);
+    assert_eq!(p.schedule, Schedule::AveragedSpeed);
+    assert_eq!((p.average_time_s, p.averaged_hz), (3.0, None));
+    let s = Scenario::from_toml_with_overrides(
+        None,
+        &[
+            ("control.ilc.schedule_by", "mean-speed"),
+            ("control.ilc.speed_average_s", "1.7"),
+            ("control.ilc.averaged_band_hz", "[[16, 19]]"),
+        ],
+    )
+    .unwrap();
+    let p = build::scheduled_maps_params(&s);
+    assert_eq!(p.schedule, Schedule::MeanSpeed);
+    assert_eq!((p.average_time_s, p.averaged_hz), (1.7, Some((16.0, 19.0))));
+}

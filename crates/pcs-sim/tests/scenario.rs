@@ -1070,6 +1070,38 @@ fn ilc_settings() {
     let e = err(&[("control.ilc.time_locked_hz", "[[1, 2], [3, 4]]")]).to_string();
     assert!(e.contains("at most 1 band"), "{e}");
     assert!(with(&[("control.ilc.time_locked_hz", "[[16, 19]]")]).is_ok());
+    // The averaged band: the same rules, and not with a time-locked band.
+    let e = err(&[("control.ilc.averaged_band_hz", "[[19, 16]]")]).to_string();
+    assert!(
+        e.contains("control.ilc.averaged_band_hz") && e.contains("0 <= from < to"),
+        "{e}"
+    );
+    let e = err(&[("control.ilc.averaged_band_hz", "[[1, 2], [3, 4]]")]).to_string();
+    assert!(e.contains("at most 1 band"), "{e}");
+    let e = err(&[
+        ("control.ilc.averaged_band_hz", "[[16, 19]]"),
+        ("control.ilc.time_locked_hz", "[[16, 19]]"),
+    ])
+    .to_string();
+    assert!(
+        e.contains("control.ilc.averaged_band_hz") && e.contains("time_locked_hz"),
+        "{e}"
+    );
+    assert!(with(&[("control.ilc.averaged_band_hz", "[[16, 19]]")]).is_ok());
+    // The scheduling speed's time constant and the speed trim's keys name themselves.
+    for (key, bad) in [
+        ("speed_average_s", "0"),
+        ("speed_average_s", "1001"),
+        ("speed_trim_threshold_pct", "100"),
+        ("speed_trim_cutoff_hz", "0"),
+        ("speed_trim_max_change_kmh", "0"),
+    ] {
+        let field = format!("control.ilc.{key}");
+        let e = err(&[(field.as_str(), bad)]).to_string();
+        assert!(e.contains(&field), "{e}");
+    }
+    let s = with(&[("control.ilc.schedule_by", "speed")]).unwrap();
+    assert_eq!(s.control.ilc.schedule_by, Schedule::Speed);
     // The section is in the commented output, with the new keys.
     let text = Scenario::default().to_commented_toml();
     assert!(text.contains("[control.ilc]"));
