@@ -14,7 +14,7 @@
 //! the two bands around 200 km/h learned in each case, then the run at 200 km/h). Each VARIANT
 //! is a space-separated list of `KEY=VALUE` (the empty string: the named controller's
 //! defaults); only play-time keys are accepted (`control.ilc.speed_trim*`,
-//! `control.ilc.schedule_by`, `control.ilc.speed_average_s`,
+//! `control.ilc.schedule_by`, `control.ilc.speed_average_s`, `control.ilc.averaged_band_hz`,
 //! `control.ilc.phase_interpolation`). Prints one summary line per variant and one line per
 //! trip.
 use pcs_sim::beyond::{self, Beyond, Options};
