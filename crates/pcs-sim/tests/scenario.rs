@@ -953,11 +953,16 @@ fn ilc_settings() {
             trips: 6,
             speed_step_kmh: 1.25,
             maps_csv: String::new(),
-            schedule_by: Schedule::MeanSpeed,
+            schedule_by: Schedule::AveragedSpeed,
+            speed_average_s: 3.0,
+            averaged_band_hz: vec![],
             time_locked_hz: vec![],
             phase_interpolation: true,
-            speed_trim: false,
+            speed_trim: true,
             speed_trim_range_pct: 2.0,
+            speed_trim_threshold_pct: 15.0,
+            speed_trim_cutoff_hz: 12.5,
+            speed_trim_max_change_kmh: 1.25,
             online_correction: false,
             feedback_gain_nm_per_n: 0.5,
             feedback_hz: 3.5,
@@ -1065,6 +1070,38 @@ fn ilc_settings() {
     let e = err(&[("control.ilc.time_locked_hz", "[[1, 2], [3, 4]]")]).to_string();
     assert!(e.contains("at most 1 band"), "{e}");
     assert!(with(&[("control.ilc.time_locked_hz", "[[16, 19]]")]).is_ok());
+    // The averaged band: the same rules, and not with a time-locked band.
+    let e = err(&[("control.ilc.averaged_band_hz", "[[19, 16]]")]).to_string();
+    assert!(
+        e.contains("control.ilc.averaged_band_hz") && e.contains("0 <= from < to"),
+        "{e}"
+    );
+    let e = err(&[("control.ilc.averaged_band_hz", "[[1, 2], [3, 4]]")]).to_string();
+    assert!(e.contains("at most 1 band"), "{e}");
+    let e = err(&[
+        ("control.ilc.averaged_band_hz", "[[16, 19]]"),
+        ("control.ilc.time_locked_hz", "[[16, 19]]"),
+    ])
+    .to_string();
+    assert!(
+        e.contains("control.ilc.averaged_band_hz") && e.contains("time_locked_hz"),
+        "{e}"
+    );
+    assert!(with(&[("control.ilc.averaged_band_hz", "[[16, 19]]")]).is_ok());
+    // The scheduling speed's time constant and the speed trim's keys name themselves.
+    for (key, bad) in [
+        ("speed_average_s", "0"),
+        ("speed_average_s", "1001"),
+        ("speed_trim_threshold_pct", "100"),
+        ("speed_trim_cutoff_hz", "0"),
+        ("speed_trim_max_change_kmh", "0"),
+    ] {
+        let field = format!("control.ilc.{key}");
+        let e = err(&[(field.as_str(), bad)]).to_string();
+        assert!(e.contains(&field), "{e}");
+    }
+    let s = with(&[("control.ilc.schedule_by", "speed")]).unwrap();
+    assert_eq!(s.control.ilc.schedule_by, Schedule::Speed);
     // The section is in the commented output, with the new keys.
     let text = Scenario::default().to_commented_toml();
     assert!(text.contains("[control.ilc]"));
@@ -1074,7 +1111,7 @@ fn ilc_settings() {
         "safeguard_tolerance",
         "safeguard_halvings = 4",
         "speed_step_kmh = 1.25",
-        "schedule_by = \"mean-speed\"",
+        "schedule_by = \"averaged-speed\"",
         "maps_csv = \"\"",
         "feedback_gain_nm_per_n = 0.5",
         "# feedback_phase_deg = <number>",
