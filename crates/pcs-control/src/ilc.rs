@@ -1143,8 +1143,45 @@ impl Controller for SharedIlc {
     }
 }
 
+/// The twiddle factors of a transform of `n` points: `(sin, cos)` of `±2π k / n` for
+/// `k < n / 2` (the sign of the inverse transform for `inverse`).
+fn twiddles(n: usize, inverse: bool) -> Vec<(f64, f64)> {
+    let sign = if inverse { 1.0 } else { -1.0 };
+    let ang = sign * 2.0 * PI / n as f64;
+    (0..n / 2).map(|k| (ang * k as f64).sin_cos()).collect()
+}
+
+/// Most twiddle tables each thread keeps (the sizes in use are a few powers of two).
+const TWIDDLE_TABLES: usize = 8;
+
+thread_local! {
+    /// The twiddle tables of this thread's recent transforms, by size and direction.
+    static TWIDDLE_CACHE: std::cell::RefCell<Vec<(usize, bool, std::rc::Rc<[(f64, f64)]>)>> =
+        const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// The twiddle table of `n` points, computed once per thread.
+fn twiddle_table(n: usize, inverse: bool) -> std::rc::Rc<[(f64, f64)]> {
+    TWIDDLE_CACHE.with(|c| {
+        let mut c = c.borrow_mut();
+        if let Some((_, _, t)) = c.iter().find(|(m, i, _)| *m == n && *i == inverse) {
+            return t.clone();
+        }
+        let t: std::rc::Rc<[(f64, f64)]> = twiddles(n, inverse).into();
+        if c.len() >= TWIDDLE_TABLES {
+            c.remove(0);
+        }
+        c.push((n, inverse, t.clone()));
+        t
+    })
+}
+
 /// In-place radix-2 complex FFT (`inverse`: with the 1/n factor). `x.len()` must be a power of
 /// two.
+///
+/// The twiddle factor of butterfly `k` of the stage of length `len` is `sin_cos(±2π k / len)`;
+/// it is read from one table of `n / 2` factors per size (`±2π (k n/len) / n`, the same f64
+/// argument since `n / len` is a power of two, so the same bits), computed once per thread.
 pub fn fft(x: &mut [(f64, f64)], inverse: bool) {
     let n = x.len();
     if n <= 1 {
@@ -1163,21 +1200,20 @@ pub fn fft(x: &mut [(f64, f64)], inverse: bool) {
             x.swap(i, j);
         }
     }
-    let sign = if inverse { 1.0 } else { -1.0 };
+    let tw = twiddle_table(n, inverse);
     let mut len = 2;
     while len <= n {
-        let ang = sign * 2.0 * PI / len as f64;
         let half = len / 2;
-        // Each twiddle factor once per stage, for every butterfly that uses it (the same
-        // values and operations as computing it per butterfly).
-        for k in 0..half {
-            let (s, c) = (ang * k as f64).sin_cos();
-            for start in (0..n).step_by(len) {
-                let (ar, ai) = x[start + k];
-                let (br, bi) = x[start + k + half];
+        let stride = n / len;
+        // Butterflies of one stage touch disjoint pairs: their order does not matter.
+        for block in x.chunks_exact_mut(len) {
+            let (lo, hi) = block.split_at_mut(half);
+            for (k, (a, b)) in lo.iter_mut().zip(hi.iter_mut()).enumerate() {
+                let (s, c) = tw[k * stride];
+                let ((ar, ai), (br, bi)) = (*a, *b);
                 let (tr, ti) = (br * c - bi * s, br * s + bi * c);
-                x[start + k] = (ar + tr, ai + ti);
-                x[start + k + half] = (ar - tr, ai - ti);
+                *a = (ar + tr, ai + ti);
+                *b = (ar - tr, ai - ti);
             }
         }
         len <<= 1;
@@ -1266,7 +1302,9 @@ mod tests {
             seed ^= seed << 17;
             (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
         };
-        for log in 0..=13 {
+        // Up to 2^15 points, each size twice (the second transform reads the cached table),
+        // with sizes interleaved so that the cache also evicts.
+        for log in (0..=15).chain((0..=15).rev()) {
             let n = 1usize << log;
             let x: Vec<(f64, f64)> = (0..n).map(|_| (next(), next())).collect();
             for inverse in [false, true] {
