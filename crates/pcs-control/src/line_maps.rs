@@ -523,17 +523,28 @@ pub struct PhaseBlend {
 
 /// The amplitude-and-phase blend of two equally long maps at `t` ([`PhaseBlend`]).
 pub fn phase_blend(a: &[f64], b: &[f64], t: f64) -> Vec<f64> {
+    phase_blends(a, b, &[t]).pop().unwrap_or_default()
+}
+
+/// [`phase_blend`] of `a` and `b` at each of `ts`, in that order. Each window's spectra of `a`
+/// and `b`, their amplitudes and their phase difference do not depend on `t`: they are computed
+/// once for all of `ts`, and each blend then does exactly the operations of its own
+/// [`phase_blend`] call (the same bits).
+pub fn phase_blends(a: &[f64], b: &[f64], ts: &[f64]) -> Vec<Vec<f64>> {
     let n = a.len();
     let nw = PHASE_BLEND_WINDOW;
     let hop = PHASE_BLEND_HOP;
     let w: Vec<f64> = (0..nw)
         .map(|i| (0.5 - 0.5 * (2.0 * std::f64::consts::PI * i as f64 / nw as f64).cos()).sqrt())
         .collect();
-    let mut out = vec![0.0; n];
+    let mut outs = vec![vec![0.0; n]; ts.len()];
     let mut norm = vec![0.0; n];
     // Windows start at −nw + hop so that every node is covered by nw / hop windows.
     let mut start = -(nw as i64) + hop as i64;
     let (mut za, mut zb) = (vec![(0.0, 0.0); nw], vec![(0.0, 0.0); nw]);
+    // Per bin: the amplitudes of a and b, the phase of a and the wrapped phase difference.
+    let mut polar = vec![(0.0, 0.0, 0.0, 0.0); nw];
+    let mut z = vec![(0.0, 0.0); nw];
     while start < n as i64 {
         for i in 0..nw {
             let j = start + i as i64;
@@ -547,51 +558,60 @@ pub fn phase_blend(a: &[f64], b: &[f64], t: f64) -> Vec<f64> {
         }
         crate::ilc::fft(&mut za, false);
         crate::ilc::fft(&mut zb, false);
-        for (ca, cb) in za.iter_mut().zip(&zb) {
+        for ((ca, cb), q) in za.iter().zip(&zb).zip(polar.iter_mut()) {
             let (ma, mb) = (ca.0.hypot(ca.1), cb.0.hypot(cb.1));
             let (pa, pb) = (ca.1.atan2(ca.0), cb.1.atan2(cb.0));
             let mut d = pb - pa;
             d -= 2.0
                 * std::f64::consts::PI
                 * ((d + std::f64::consts::PI) / (2.0 * std::f64::consts::PI)).floor();
-            let m = (1.0 - t) * ma + t * mb;
-            let p = pa + t * d;
-            *ca = (m * p.cos(), m * p.sin());
+            *q = (ma, mb, pa, d);
         }
-        crate::ilc::fft(&mut za, true);
+        for (&t, out) in ts.iter().zip(outs.iter_mut()) {
+            for (c, &(ma, mb, pa, d)) in z.iter_mut().zip(&polar) {
+                let m = (1.0 - t) * ma + t * mb;
+                let p = pa + t * d;
+                *c = (m * p.cos(), m * p.sin());
+            }
+            crate::ilc::fft(&mut z, true);
+            for i in 0..nw {
+                let j = start + i as i64;
+                if j >= 0 && (j as usize) < n {
+                    out[j as usize] += z[i].0 * w[i];
+                }
+            }
+        }
         for i in 0..nw {
             let j = start + i as i64;
             if j >= 0 && (j as usize) < n {
-                out[j as usize] += za[i].0 * w[i];
                 norm[j as usize] += w[i] * w[i];
             }
         }
         start += hop as i64;
     }
-    for (o, s) in out.iter_mut().zip(&norm) {
-        if *s > 0.0 {
-            *o /= s;
+    for out in outs.iter_mut() {
+        for (o, s) in out.iter_mut().zip(&norm) {
+            if *s > 0.0 {
+                *o /= s;
+            }
         }
     }
-    out
+    outs
 }
 
 impl PhaseBlend {
     /// The blends of every pair of neighbouring bands of `maps`.
     pub fn new(maps: &LineMaps) -> Self {
+        let ts: Vec<f64> = (1..PHASE_BLEND_STEPS)
+            .map(|j| j as f64 / PHASE_BLEND_STEPS as f64)
+            .collect();
         let blends = (0..maps.maps.len().saturating_sub(1))
             .map(|k| {
-                (0..=PHASE_BLEND_STEPS)
-                    .map(|j| match j {
-                        0 => maps.maps[k].clone(),
-                        j if j == PHASE_BLEND_STEPS => maps.maps[k + 1].clone(),
-                        j => phase_blend(
-                            &maps.maps[k],
-                            &maps.maps[k + 1],
-                            j as f64 / PHASE_BLEND_STEPS as f64,
-                        ),
-                    })
-                    .collect()
+                let mut v = Vec::with_capacity(PHASE_BLEND_STEPS + 1);
+                v.push(maps.maps[k].clone());
+                v.extend(phase_blends(&maps.maps[k], &maps.maps[k + 1], &ts));
+                v.push(maps.maps[k + 1].clone());
+                v
             })
             .collect();
         PhaseBlend { blends }
@@ -1245,6 +1265,28 @@ mod tests {
             let e = phase_blend(&a, &b, t);
             assert!(e.iter().zip(m).all(|(x, y)| (x - y).abs() < 1e-9));
         }
+    }
+
+    #[test]
+    fn phase_blends_give_each_blends_bits() {
+        // Two maps of different frequency content and length not a multiple of the hop: the
+        // blends computed together are those of separate calls, bit for bit.
+        let n = 1500;
+        let a: Vec<f64> = (0..n).map(|i| (0.013 * i as f64).sin() + 0.1).collect();
+        let b: Vec<f64> = (0..n)
+            .map(|i| 0.7 * (0.021 * i as f64 + 0.4).cos() - 0.05 * (0.3 * i as f64).sin())
+            .collect();
+        let ts = [0.125, 0.5, 0.875, 0.0, 1.0];
+        let together = phase_blends(&a, &b, &ts);
+        assert_eq!(together.len(), ts.len());
+        for (&t, got) in ts.iter().zip(&together) {
+            let alone = phase_blend(&a, &b, t);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(got), bits(&alone), "t = {t}");
+        }
+        // Not all the same blend (a test of the bits above that could not tell them apart
+        // would prove nothing).
+        assert_ne!(together[0], together[2]);
     }
 
     #[test]
