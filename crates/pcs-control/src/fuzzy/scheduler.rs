@@ -3,6 +3,7 @@
 
 use super::membership::{MembershipKind, Mf};
 use super::rules::RuleBase;
+use std::mem::MaybeUninit;
 
 /// Half-width of the universe: every input and output lives on `[−UNIVERSE, UNIVERSE]`.
 pub const UNIVERSE: f64 = 3.0;
@@ -232,21 +233,49 @@ impl FuzzyScheduler {
     /// `centroid_discrete`: each output's sums run over the grid in the same order, but the six
     /// running sums are interleaved in one loop, so the adds of the three outputs overlap
     /// instead of waiting on one another. Grid points where no output's aggregate is nonzero
-    /// are skipped (adding `±0` to a sum changes it only in the sign of an exact zero).
+    /// are skipped (adding `±0` to a sum changes it only in the sign of an exact zero), and the
+    /// aggregates are only ever written and read on the union of the firing terms' supports:
+    /// the first firing term of an output writes its clipped samples over all of it (zero
+    /// outside its own support, as the zeroed buffer of `centroid_discrete` holds there), so no
+    /// buffer of the whole grid is cleared.
     fn centroid_discrete3(&self, w: &[[f64; 7]; 3]) -> [f64; 3] {
-        let mut mu = [[0.0f64; CENTROID_POINTS]; 3];
-        let (lo_all, hi_all) = aggregate3(&mut mu, w, &self.support, &self.samples);
+        let (mut lo_all, mut hi_all) = (CENTROID_POINTS, 0);
+        for wk in w {
+            for (&wt, &(lo, hi)) in wk.iter().zip(&self.support) {
+                if wt > 0.0 && lo < hi {
+                    lo_all = lo_all.min(lo);
+                    hi_all = hi_all.max(hi);
+                }
+            }
+        }
         let mut num = [0.0f64; 3];
         let mut den = [0.0f64; 3];
         if lo_all < hi_all {
-            let [m0, m1, m2] = &mu;
+            let mut buf = [[MaybeUninit::<f64>::uninit(); CENTROID_POINTS]; 3];
+            let [b0, b1, b2] = &mut buf;
             let r = lo_all..hi_all;
-            for (((&y, &a), &b), &c) in self.ys[r.clone()]
-                .iter()
-                .zip(&m0[r.clone()])
-                .zip(&m1[r.clone()])
-                .zip(&m2[r])
-            {
+            let m0 = aggregate(
+                &mut b0[r.clone()],
+                lo_all,
+                &w[0],
+                &self.support,
+                &self.samples,
+            );
+            let m1 = aggregate(
+                &mut b1[r.clone()],
+                lo_all,
+                &w[1],
+                &self.support,
+                &self.samples,
+            );
+            let m2 = aggregate(
+                &mut b2[r.clone()],
+                lo_all,
+                &w[2],
+                &self.support,
+                &self.samples,
+            );
+            for (((&y, &a), &b), &c) in self.ys[r].iter().zip(&*m0).zip(&*m1).zip(&*m2) {
                 num[0] += y * a;
                 den[0] += a;
                 num[1] += y * b;
@@ -350,33 +379,53 @@ impl FuzzyScheduler {
     }
 }
 
-/// Aggregation of the three outputs: `mu[k] = max_T min(w[k][T], μ_T)` on the grid, each
-/// term over its support only. Returns the union `lo..hi` of the supports of the firing
-/// terms (`mu` is zero outside it). The min and max are comparisons rather than
-/// `f64::min`/`max` (no NaN can occur: samples and strengths are finite), so they compile
-/// to plain vector min/max instructions.
+/// Aggregation of one output on grid points `lo0..lo0 + seg.len()`: `seg[i] = max_T min(w[T],
+/// μ_T)` at point `lo0 + i`, the maximum starting from 0 as in a zeroed buffer. The first firing
+/// term writes every element (its samples are 0 outside its support); the others update their
+/// supports only, which lie in the segment (the caller's union of the supports). The min and
+/// max are comparisons rather than `f64::min`/`max` (no NaN can occur: samples and strengths
+/// are finite), so they compile to plain vector min/max instructions. Returns the segment, all
+/// of it written.
 #[inline]
-fn aggregate3(
-    mu: &mut [[f64; CENTROID_POINTS]; 3],
-    w: &[[f64; 7]; 3],
+fn aggregate<'a>(
+    seg: &'a mut [MaybeUninit<f64>],
+    lo0: usize,
+    w: &[f64; 7],
     support: &[(usize, usize); 7],
     samples: &[[f64; CENTROID_POINTS]; 7],
-) -> (usize, usize) {
-    let (mut lo_all, mut hi_all) = (CENTROID_POINTS, 0);
-    for (wk, muk) in w.iter().zip(mu.iter_mut()) {
-        for ((&wt, &(lo, hi)), samples) in wk.iter().zip(support).zip(samples) {
-            if wt <= 0.0 || lo >= hi {
-                continue;
-            }
-            lo_all = lo_all.min(lo);
-            hi_all = hi_all.max(hi);
-            for (m, &x) in muk[lo..hi].iter_mut().zip(&samples[lo..hi]) {
+) -> &'a mut [f64] {
+    assert!(lo0 + seg.len() <= CENTROID_POINTS);
+    let firing = |t: usize| w[t] > 0.0 && support[t].0 < support[t].1;
+    let first = (0..7).find(|&t| firing(t));
+    match first {
+        Some(t) => {
+            let wt = w[t];
+            for (m, &x) in seg.iter_mut().zip(&samples[t][lo0..]) {
                 let v = if wt < x { wt } else { x };
-                *m = if v > *m { v } else { *m };
+                m.write(if v > 0.0 { v } else { 0.0 });
+            }
+        }
+        None => {
+            for m in seg.iter_mut() {
+                m.write(0.0);
             }
         }
     }
-    (lo_all, hi_all)
+    // SAFETY: every element of `seg` was written just above (`samples[t][lo0..]` has at least
+    // `seg.len()` elements: the segment ends at most at the grid's end), and `MaybeUninit<f64>`
+    // has the layout of `f64`.
+    let seg = unsafe { &mut *(seg as *mut [MaybeUninit<f64>] as *mut [f64]) };
+    for t in first.map_or(7, |t| t + 1)..7 {
+        if !firing(t) {
+            continue;
+        }
+        let (wt, (lo, hi)) = (w[t], support[t]);
+        for (m, &x) in seg[lo - lo0..hi - lo0].iter_mut().zip(&samples[t][lo..hi]) {
+            let v = if wt < x { wt } else { x };
+            *m = if v > *m { v } else { *m };
+        }
+    }
+    seg
 }
 
 /// Point `i` of MATLAB's 101-point output grid.
@@ -515,6 +564,54 @@ mod tests {
         assert!((s.defuzzify(&w) - num / den).abs() < 1e-12);
         // The published vector (3, 3) → ΔKi = 2.4340 is this value.
         assert!((num / den - 2.4340).abs() < 1e-3);
+    }
+
+    #[test]
+    fn three_outputs_at_once_give_the_bits_of_one_at_a_time() {
+        // Firing strengths of real inferences over a grid of inputs (2–4 firing terms, the
+        // supports' union varying), and arbitrary ones (any subset of terms, gaps between the
+        // firing supports, none at all for one output).
+        let mut seed = 0x2545_F491_4F6C_DD1Du64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for kind in [MembershipKind::LiuJinkun, MembershipKind::Triangles] {
+            let s = FuzzyScheduler::new(RuleBase::improved(), kind, Defuzz::Centroid101);
+            let mut cases = Vec::new();
+            for i in 0..=40 {
+                for j in 0..=40 {
+                    cases.push(s.firing(-3.3 + 0.165 * i as f64, -3.3 + 0.165 * j as f64));
+                }
+            }
+            for _ in 0..2000 {
+                let mut w = [[0.0; 7]; 3];
+                for wk in w.iter_mut() {
+                    for x in wk.iter_mut() {
+                        let r = next();
+                        *x = if r < 0.6 { 0.0 } else { next() };
+                    }
+                }
+                cases.push(w);
+            }
+            let mut seen = std::collections::BTreeSet::new();
+            for w in &cases {
+                let got = s.centroid_discrete3(w);
+                for k in 0..3 {
+                    let want = s.centroid_discrete(&w[k]);
+                    assert_eq!(
+                        got[k].to_bits(),
+                        want.to_bits(),
+                        "{kind:?} {w:?} output {k}"
+                    );
+                    seen.insert(got[k].to_bits());
+                }
+            }
+            // The cases are not all alike.
+            assert!(seen.len() > 1000, "{}", seen.len());
+        }
     }
 
     #[test]
