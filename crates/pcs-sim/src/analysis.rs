@@ -48,6 +48,7 @@ use pcs_model::contact::ContactLaw;
 use pcs_model::pantograph::{Linearisation, Pantograph, MAX_DOF};
 use std::f64::consts::PI;
 use std::ops::{Add, Div, Mul, Neg, Sub};
+use std::sync::Arc;
 
 /// A complex number (no dependency for five operations).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -833,6 +834,25 @@ fn check_config(s: &Scenario, cfg: &AnalysisConfig) -> Result<(), SimError> {
 /// it for each delay.
 pub fn analyze(s: &Scenario, cfg: &AnalysisConfig) -> Result<Analysis, SimError> {
     check_config(s, cfg)?;
+    analyze_on(s, cfg, build::catenary(s)?)
+}
+
+/// As [`analyze`], on `cat`, the catenary of `s` already built (its line and numerics, as
+/// `build::catenary(s)` would build it; another line is refused): the same analysis without a
+/// second eigen-solve, for a caller that holds the catenary (`pcsim reproduce`).
+pub fn analyze_on(
+    s: &Scenario,
+    cfg: &AnalysisConfig,
+    cat: Arc<Catenary>,
+) -> Result<Analysis, SimError> {
+    check_config(s, cfg)?;
+    if *cat.params() != build::catenary_params(s) {
+        return Err(SimError::field(
+            "catenary",
+            "a catenary built for another line",
+            "the catenary of the analysed scenario",
+        ));
+    }
     let ts = s.sample_time_s();
     let mut sc = s.clone();
     if sc.control.controller == ControllerKind::None {
@@ -840,7 +860,6 @@ pub fn analyze(s: &Scenario, cfg: &AnalysisConfig) -> Result<Analysis, SimError>
     }
     sc.control.sensor_delay_ms = 0.0;
     sc.control.actuator_delay_ms = 0.0;
-    let cat = build::catenary(&sc)?;
     let pan = build::pantograph(&sc)?;
     let contact = ContactLaw {
         stiffness: sc.contact.stiffness_n_per_m,

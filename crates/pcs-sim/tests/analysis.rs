@@ -609,3 +609,35 @@ fn linearisation_of_each_model_matches_its_own_step() {
     }
     eprintln!("worst relative error {worst:.2e}");
 }
+
+#[test]
+fn analysis_on_a_catenary_already_built_is_the_analysis_and_refuses_another_line() {
+    use pcs_sim::analysis::{analyze, analyze_on, AnalysisConfig, Position};
+    let s = Scenario::from_toml_with_overrides(
+        None,
+        &[
+            ("catenary.spans", "12"),
+            ("train.start_m", "17"),
+            ("stats.skip_start_spans", "4"),
+            ("stats.skip_end_spans", "2"),
+            ("control.controller", "pid"),
+        ],
+    )
+    .unwrap();
+    let cfg = AnalysisConfig {
+        positions: vec![Position::Support, Position::Mid],
+        delays_ms: vec![0.0, 10.0],
+        points: 30,
+        predict_sigma: false,
+        simulate: false,
+        ..AnalysisConfig::default()
+    };
+    let alone = analyze(&s, &cfg).unwrap();
+    let on = analyze_on(&s, &cfg, build::catenary(&s).unwrap()).unwrap();
+    // Debug prints every float to the bit (shortest round-trip form); NaN-safe, unlike ==.
+    assert_eq!(format!("{alone:?}"), format!("{on:?}"));
+    let mut other = s.clone();
+    other.catenary.spans = 13;
+    let e = analyze_on(&s, &cfg, build::catenary(&other).unwrap()).unwrap_err();
+    assert!(e.to_string().contains("catenary"), "{e}");
+}

@@ -188,7 +188,7 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
     let ((exploration, long), sensitivity) = pool.install(|| {
         rayon::join(
             || rayon::join(|| exploration(&st), || long_line(&st)),
-            || any_fails.then(|| sensitivity_figure(&base)),
+            || any_fails.then(|| sensitivity_figure(&base, st.catenary.clone())),
         )
     });
     let (exploration, long) = (exploration?, long?);
@@ -283,8 +283,11 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
 
 /// Fig. S2: the sensitivity |S(jω)| of the paper's PID on the paper's plant at 0, 10 and 20 ms
 /// total delay, at a support and at mid-span (from `pcs_sim::analysis`).
-fn sensitivity_figure(base: &Scenario) -> Result<String, CliError> {
-    use pcs_sim::analysis::{analyze, AnalysisConfig, Position};
+fn sensitivity_figure(
+    base: &Scenario,
+    catenary: std::sync::Arc<pcs_model::catenary::Catenary>,
+) -> Result<String, CliError> {
+    use pcs_sim::analysis::{analyze_on, AnalysisConfig, Position};
     let mut s = base.clone();
     s.control.controller = ControllerKind::Pid;
     let cfg = AnalysisConfig {
@@ -295,7 +298,8 @@ fn sensitivity_figure(base: &Scenario) -> Result<String, CliError> {
         simulate: false,
         ..AnalysisConfig::default()
     };
-    let a = analyze(&s, &cfg)?;
+    // The study's line: its catenary is already built.
+    let a = analyze_on(&s, &cfg, catenary)?;
     Ok(crate::figures::analysis::sensitivity(
         &a,
         "Fig. S2: sensitivity |S(jω)| of PID on the paper's plant (|S| > 1 amplifies)",
