@@ -1154,20 +1154,23 @@ fn twiddles(n: usize, inverse: bool) -> Vec<(f64, f64)> {
 /// Most twiddle tables each thread keeps (the sizes in use are a few powers of two).
 const TWIDDLE_TABLES: usize = 8;
 
+/// A twiddle table: `(sin, cos)` per factor.
+type Twiddles = std::rc::Rc<[(f64, f64)]>;
+
 thread_local! {
     /// The twiddle tables of this thread's recent transforms, by size and direction.
-    static TWIDDLE_CACHE: std::cell::RefCell<Vec<(usize, bool, std::rc::Rc<[(f64, f64)]>)>> =
+    static TWIDDLE_CACHE: std::cell::RefCell<Vec<(usize, bool, Twiddles)>> =
         const { std::cell::RefCell::new(Vec::new()) };
 }
 
 /// The twiddle table of `n` points, computed once per thread.
-fn twiddle_table(n: usize, inverse: bool) -> std::rc::Rc<[(f64, f64)]> {
+fn twiddle_table(n: usize, inverse: bool) -> Twiddles {
     TWIDDLE_CACHE.with(|c| {
         let mut c = c.borrow_mut();
         if let Some((_, _, t)) = c.iter().find(|(m, i, _)| *m == n && *i == inverse) {
             return t.clone();
         }
-        let t: std::rc::Rc<[(f64, f64)]> = twiddles(n, inverse).into();
+        let t: Twiddles = twiddles(n, inverse).into();
         if c.len() >= TWIDDLE_TABLES {
             c.remove(0);
         }
