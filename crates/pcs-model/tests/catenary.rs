@@ -23,6 +23,7 @@ fn base(spans: usize) -> CatenaryParams {
         support_height_sigma_m: 0.0,
         irregularity_seed: 1,
         line: None,
+        sections: Default::default(),
     }
 }
 

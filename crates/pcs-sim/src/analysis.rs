@@ -185,15 +185,19 @@ pub struct PointReceptance {
 impl PointReceptance {
     /// Extracts the modal data of `cat` at `x_m` (m).
     pub fn new(cat: &Catenary, x_m: f64) -> Self {
+        // The beam that carries the dynamics at x: the catenary itself (origin 0), or on a
+        // sectioned line the model of the window the pantograph at x runs in.
+        let (cat, origin) = cat.window_at(x_m);
+        let x_local = x_m - origin;
         let mut phi = vec![0.0; cat.modes()];
-        cat.mode_shapes_at(x_m, &mut phi);
+        cat.mode_shapes_at(x_local, &mut phi);
         let omega = cat.frequencies_hz().iter().map(|f| 2.0 * PI * f).collect();
         PointReceptance {
             x_m,
             phi2: phi.iter().map(|p| p * p).collect(),
             omega,
             zeta: cat.damping_ratios().to_vec(),
-            residual_m_per_n: cat.static_compliance(x_m) - cat.modal_compliance(x_m),
+            residual_m_per_n: cat.static_compliance(x_local) - cat.modal_compliance(x_local),
         }
     }
 

@@ -19,6 +19,7 @@ use pcs_control::narrowband::{
 use pcs_control::pid::{Pid, PidParams};
 use pcs_control::repetitive::{Repetitive, RepetitiveParams, ResponsePoint};
 use pcs_control::{Controller, NoControl};
+use pcs_model::catenary::sections::SectionParams;
 use pcs_model::catenary::{Catenary, CatenaryParams, ModeSelection};
 use pcs_model::contact::ContactLaw;
 use pcs_model::pantograph::lumped::{LumpedPantograph, LumpedParams};
@@ -60,6 +61,18 @@ pub fn catenary_params(s: &Scenario) -> CatenaryParams {
         support_height_sigma_m: irr.support_height_sigma_mm * 1e-3,
         irregularity_seed: irr.seed,
         line,
+        sections: section_params(s),
+    }
+}
+
+/// The anchor sections of a scenario's line and its moving window ([`Scenario::section_ends`],
+/// [`Scenario::section_window`]); no ends (one beam) without sections.
+pub fn section_params(s: &Scenario) -> SectionParams {
+    let (behind, ahead) = s.section_window();
+    SectionParams {
+        ends: s.section_ends(),
+        behind: behind as usize,
+        ahead: ahead as usize,
     }
 }
 

@@ -102,6 +102,11 @@ pub struct LineFile {
     pub profile: Vec<ProfileEntry>,
     /// Expansion joints in file order.
     pub expansion_joints: Vec<ExpansionEntry>,
+    /// Where anchor sections end (`section_ends_m`, positions of interior supports, m), and the
+    /// line of the key; empty: one section.
+    pub section_ends_m: Vec<f64>,
+    /// The line of `section_ends_m` in the file.
+    pub section_ends_line: Option<usize>,
 }
 
 #[derive(Deserialize)]
@@ -123,6 +128,8 @@ struct Doc {
     profile: Vec<toml::Spanned<ProfileRow>>,
     #[serde(default)]
     expansion_joints: Vec<toml::Spanned<ExpansionRow>>,
+    #[serde(default)]
+    section_ends_m: Option<toml::Spanned<Vec<f64>>>,
 }
 
 #[derive(Deserialize)]
@@ -355,7 +362,62 @@ impl LineFile {
             joints,
             profile,
             expansion_joints,
+            section_ends_m: doc
+                .section_ends_m
+                .as_ref()
+                .map_or_else(Vec::new, |v| v.get_ref().clone()),
+            section_ends_line: doc
+                .section_ends_m
+                .as_ref()
+                .map(|v| line_of(text, v.span().start)),
         })
+    }
+
+    /// The supports (indices) where the file's anchor sections end: each `section_ends_m` value
+    /// is the position of an interior support, to 1 µm, in ascending order; the error names the
+    /// file, the line, the entry, its value and the supports it lies between.
+    pub fn check_section_ends(&self) -> Result<Vec<usize>, ScenarioError> {
+        let xs: Vec<f64> = self.supports.iter().map(|s| s.x_m).collect();
+        let n = xs.len();
+        let mut out: Vec<usize> = Vec::with_capacity(self.section_ends_m.len());
+        for (i, &x) in self.section_ends_m.iter().enumerate() {
+            let k = xs.partition_point(|&s| s < x - 1e-6);
+            let at_support = k < n && (xs[k] - x).abs() <= 1e-6;
+            let interior = k >= 1 && k + 1 < n;
+            let ascending = out.last().is_none_or(|&p| k > p);
+            if !(x.is_finite() && at_support && interior && ascending) {
+                let near = if k == 0 || k >= n {
+                    String::new()
+                } else {
+                    format!(
+                        "; it lies between the supports at {} m and {} m",
+                        xs[k - 1],
+                        xs[k]
+                    )
+                };
+                let prev = out
+                    .last()
+                    .map_or(String::new(), |&p| format!(", after {} m", xs[p]));
+                return Err(err(
+                    &self.path,
+                    self.section_ends_line,
+                    format!(
+                        "`section_ends_m[{i}]` = {x} is out of range: must be the position of an \
+                         interior support of the line (in ({}, {}) m), in ascending order{prev}{near}",
+                        xs[0],
+                        xs[n.max(1) - 1]
+                    ),
+                ));
+            }
+            out.push(k);
+        }
+        Ok(out)
+    }
+
+    /// The supports where the file's anchor sections end (see [`Self::check_section_ends`];
+    /// values that are not supports are left out: call on a validated file).
+    pub fn section_end_supports(&self) -> Vec<usize> {
+        self.check_section_ends().unwrap_or_default()
     }
 
     /// The layout of the line (SI), with the scenario's values for what an entry leaves out:

@@ -47,6 +47,11 @@ pub const DEFAULT_START_M: f64 = 204.0;
 pub const DEFAULT_SKIP_START_SPANS: u32 = 40;
 /// Default number of spans skipped at the end of the statistics window.
 pub const DEFAULT_SKIP_END_SPANS: u32 = 8;
+/// The distance of line the moving window of a sectioned line keeps on each side of the
+/// pantograph by default, m: the pinned window ends at least this far away move σ of the
+/// default scenario's line by less than 0.1 % (docs/catenary.md, "Sections").
+pub const WINDOW_REACH_M: f64 = 500.0;
+
 /// Default integration time step (`solver.dt_s`), s.
 pub const DEFAULT_DT_S: f64 = 5.0e-4;
 
@@ -182,6 +187,16 @@ pub struct CatenaryConfig {
     /// of the keys above).
     #[serde(skip_serializing_if = "String::is_empty")]
     pub line_file: String,
+    /// Cut the uniform line of the keys into anchor sections of this many spans, solved by a
+    /// moving window (absent: one section).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub section_spans: Option<u32>,
+    /// Sections the moving window keeps behind the pantograph's (absent: 1).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sections_behind: Option<u32>,
+    /// Sections the moving window holds ahead of the pantograph's (absent: 1).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sections_ahead: Option<u32>,
     /// The line file as read (by [`Scenario::load_line`]); not part of the scenario's text.
     #[serde(skip)]
     pub line: LineSlot,
@@ -208,6 +223,9 @@ impl Default for CatenaryConfig {
             rayleigh_beta_s: None,
             irregularity: IrregularityConfig::default(),
             line_file: String::new(),
+            section_spans: None,
+            sections_behind: None,
+            sections_ahead: None,
             line: LineSlot::default(),
         }
     }
@@ -1311,6 +1329,40 @@ impl Scenario {
         let f = self.line_file()?;
         let v = self.catenary_values();
         Some(f.layout(v.k_eq_n_per_m, v.m_eq_kg, v.joint_mass_kg, v.ei_n_m2))
+    }
+
+    /// The supports (indices, ascending, interior) where the line's anchor sections end: every
+    /// `catenary.section_spans` spans of the uniform line, or the line file's `section_ends_m`;
+    /// empty for one section. Call on a validated scenario (a line file's ends that are not
+    /// supports are left out).
+    pub fn section_ends(&self) -> Vec<usize> {
+        match (self.line_file(), self.catenary.section_spans) {
+            (Some(f), _) => f.section_end_supports(),
+            (None, Some(n)) if n > 0 => {
+                let spans = self.catenary.spans as usize;
+                (1..)
+                    .map(|i| i * n as usize)
+                    .take_while(|&k| k < spans)
+                    .collect()
+            }
+            _ => Vec::new(),
+        }
+    }
+
+    /// The moving window of a sectioned line: sections kept behind the pantograph's and held
+    /// ahead of it. Each absent key is the fewest sections that reach [`WINDOW_REACH_M`] (at
+    /// least 1): sections of `catenary.section_spans` spans, or a line file's mean section.
+    pub fn section_window(&self) -> (u32, u32) {
+        let v = self.catenary_values();
+        let section_m = match (self.line_file(), self.catenary.section_spans) {
+            (None, Some(n)) if n > 0 => n as f64 * v.span_m,
+            _ => v.length_m() / (self.section_ends().len() + 1) as f64,
+        };
+        let reach = ((WINDOW_REACH_M / section_m).ceil() as u32).max(1);
+        (
+            self.catenary.sections_behind.unwrap_or(reach),
+            self.catenary.sections_ahead.unwrap_or(reach),
+        )
     }
 
     /// The positions of the supports, m (index k = support k, 0 and N the ends).

@@ -257,6 +257,9 @@ fn commented_toml_parses_back_to_the_same_scenario() {
         ("catenary.joint_mass_kg", "3.1"),
         ("catenary.joint_spacing_m", "11.9"),
         ("catenary.joint_offset_m", "0.3"),
+        ("catenary.section_spans", "40"),
+        ("catenary.sections_behind", "2"),
+        ("catenary.sections_ahead", "3"),
         ("catenary.rayleigh_alpha_per_s", "0.01"),
         ("catenary.rayleigh_beta_s", "2e-5"),
         ("catenary.irregularity.wear_amplitude_mm", "0.7"),
@@ -1102,7 +1105,8 @@ fn documented_messages_are_exact() {
             "invalid scenario: `catenary.spams`: unknown key, expected one of `preset`, `spans`, \
              `span_m`, `rho_a_kg_per_m`, `ei_n_m2`, `k_eq_n_per_m`, `m_eq_kg`, `joint_mass_kg`, \
              `joint_spacing_m`, `joint_offset_m`, `rayleigh_alpha_per_s`, `rayleigh_beta_s`, \
-             `irregularity`, `line_file` (from `--set catenary.spams=3`)",
+             `irregularity`, `line_file`, `section_spans`, `sections_behind`, `sections_ahead` \
+             (from `--set catenary.spams=3`)",
         ),
         (
             &[("catenary.spans", "abc")],
@@ -1176,7 +1180,7 @@ fn documented_messages_are_exact() {
     let file = "[train]\nspeed_kmh = 200\n\n[catenary]\nspans = 30\n  spams = 3\n";
     let msg = Scenario::from_toml_str(file).unwrap_err().to_string();
     assert!(
-        msg.ends_with("`line_file` at line 6, column 3:\n  6 |   spams = 3"),
+        msg.ends_with("`sections_ahead` at line 6, column 3:\n  6 |   spams = 3"),
         "{msg}"
     );
 }
@@ -1301,6 +1305,9 @@ fn the_field_table_has_every_key_once_and_only_keys_that_exist() {
         ("train.end_speed_kmh", "210"),
         ("control.ilc.feedback_phase_deg", "45"),
         ("control.ilc.second_feedback_phase_deg", "90"),
+        ("catenary.section_spans", "400"),
+        ("catenary.sections_behind", "2"),
+        ("catenary.sections_ahead", "3"),
     ];
     let full = Scenario::from_toml_with_overrides(None, &sets).unwrap();
     let mut serialized = BTreeSet::new();

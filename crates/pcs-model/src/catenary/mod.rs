@@ -32,6 +32,7 @@ mod kernel;
 pub mod line;
 pub mod profile;
 pub mod sag;
+pub mod sections;
 
 use crate::contact::Affine;
 use crate::lti::{Dense, Discretised};
@@ -40,6 +41,7 @@ use banded::{lowest_eigenpairs_rows, SymBand};
 use line::{LineLayout, Spacing};
 use profile::WireProfile;
 use sag::StaticSag;
+use sections::{SectionParams, Windows};
 use std::sync::Arc;
 
 /// How many modes to keep.
@@ -93,6 +95,8 @@ pub struct CatenaryParams {
     /// `spans`, `span_m`, `k_eq_n_per_m`, `m_eq_kg` and the joint fields. With a line, `spans`
     /// must be its span count, and those fields are not used.
     pub line: Option<Arc<LineLayout>>,
+    /// The anchor sections and the moving window ([`sections`]); no section ends: one beam.
+    pub sections: SectionParams,
 }
 
 impl CatenaryParams {
@@ -140,7 +144,13 @@ impl CatenaryParams {
                 ));
             }
         }
+        self.sections.validate(self.spans)?;
         self.validate_fields()
+    }
+
+    /// Whether the line is cut into sections (solved by a moving window).
+    pub fn is_sectioned(&self) -> bool {
+        !self.sections.ends.is_empty()
     }
 
     fn validate_fields(&self) -> Result<(), ModelError> {
@@ -204,7 +214,8 @@ impl CatenaryParams {
             ));
         }
         match self.modes {
-            ModeSelection::Count(n) if n < self.spans => {
+            // With sections the count is per window (checked when each window is built).
+            ModeSelection::Count(n) if n < self.spans && !self.is_sectioned() => {
                 return Err(ModelError::out_of_range(
                     "solver.modes",
                     n,
@@ -300,12 +311,16 @@ fn build_mesh(p: &CatenaryParams, layout: &LineLayout) -> Mesh {
     x.push(sp.end());
     // Joints: snap to an existing node closer than h/20 (h: the element length of the joint's
     // span; documented), else insert a node.
+    // The nearest node is a grid node: joints are at least one element apart (validated), so an
+    // earlier joint's node is never within h/20 of a later joint.
     let joints: Vec<f64> = layout.joints.iter().map(|j| j.x_m).collect();
+    let grid = x.len();
     for &xj in &joints {
         let h = sp.len(sp.locate(xj)) / eps as f64;
-        let nearest = x
+        let i = x[..grid].partition_point(|&xn| xn < xj);
+        let nearest = [i.saturating_sub(1), i.min(grid - 1)]
             .iter()
-            .map(|&xn| (xn - xj).abs())
+            .map(|&k| (x[k] - xj).abs())
             .fold(f64::INFINITY, f64::min);
         if nearest > h / 20.0 {
             x.push(xj);
@@ -617,6 +632,10 @@ pub struct Catenary {
     dofs: Dofs,
     /// The integrators already computed ([`Catenary::integrator`]), by step.
     integrators: IntegratorMemo,
+    /// A sectioned line: its window models (`None`: one beam, the modes above). A sectioned
+    /// catenary has no modes of its own (`omega`, `phi` and `residual` are empty); its mesh,
+    /// matrices, sag and profile are the whole line's.
+    windows: Option<Arc<Windows>>,
 }
 
 /// Most steps whose integrator a catenary keeps.
@@ -642,6 +661,9 @@ impl Catenary {
     /// Builds and validates the catenary, computing its modes.
     pub fn try_new(params: CatenaryParams) -> Result<Self, ModelError> {
         params.validate()?;
+        if params.is_sectioned() {
+            return Self::try_new_sectioned(params);
+        }
         let layout = params.layout();
         let spacing = layout.spacing();
         let mesh = build_mesh(&params, &layout);
@@ -728,9 +750,109 @@ impl Catenary {
             m,
             dofs,
             integrators: IntegratorMemo::default(),
+            windows: None,
         };
         cat.residual = cat.residual_flexibility();
         Ok(cat)
+    }
+
+    /// A sectioned line (validated parameters): the whole line's mesh, matrices, sag and profile,
+    /// and the window models ([`sections`]) instead of modes.
+    fn try_new_sectioned(params: CatenaryParams) -> Result<Self, ModelError> {
+        let layout = params.layout();
+        let spacing = layout.spacing();
+        let mesh = build_mesh(&params, &layout);
+        let dofs = number_dofs(mesh.x.len());
+        let (k, m) = assemble(&params, &layout, &mesh, &dofs);
+        let windows = Windows::build(&params, &layout, &spacing)?;
+        let sag = static_sag_on(&params, &layout, &spacing, &mesh);
+        let profile = WireProfile::on(
+            &layout,
+            params.wear_amplitude_m,
+            params.wear_wavelength_m,
+            params.support_height_sigma_m,
+            params.irregularity_seed,
+        );
+        Ok(Catenary {
+            params,
+            layout,
+            spacing,
+            mesh,
+            omega: Vec::new(),
+            zeta: Vec::new(),
+            phi: Vec::new(),
+            w_row: Vec::new(),
+            th_row: Vec::new(),
+            residual: Vec::new(),
+            sag,
+            profile,
+            k,
+            m,
+            dofs,
+            integrators: IntegratorMemo::default(),
+            windows: Some(Arc::new(windows)),
+        })
+    }
+
+    /// Whether the line is solved by a moving window of sections ([`sections`]).
+    pub fn is_sectioned(&self) -> bool {
+        self.windows.is_some()
+    }
+
+    /// The distinct window models of a sectioned line (empty for one beam).
+    pub fn window_models(&self) -> &[Arc<Catenary>] {
+        self.windows.as_deref().map_or(&[], |w| w.models())
+    }
+
+    /// The number of windows of a sectioned line (0 for one beam).
+    pub fn window_count(&self) -> usize {
+        self.windows.as_deref().map_or(0, |w| w.count())
+    }
+
+    /// The beam that carries the dynamics at `x` (m) and the position of its origin on the line
+    /// (m): the catenary itself and 0 for one beam; for a sectioned line, the model of the
+    /// window the pantograph at `x` runs in, and where that window starts.
+    pub fn window_at(&self, x: f64) -> (&Catenary, f64) {
+        match &self.windows {
+            None => (self, 0.0),
+            Some(w) => {
+                let (m, o, _) = w.window(w.window_for(&self.spacing, x));
+                (m, o)
+            }
+        }
+    }
+
+    /// The window a state is in and its support range (first and last support index of the
+    /// whole line); `None` for one beam.
+    pub fn state_window(&self, state: &CatenaryState) -> Option<(usize, (usize, usize))> {
+        self.windows
+            .as_deref()
+            .map(|w| (state.window, w.supports_of(state.window)))
+    }
+
+    /// Moves a state of a sectioned line onto window `to` (what a step does when the pantograph
+    /// enters a section whose window starts elsewhere); no effect on one beam. Exposed for the
+    /// checks of the hand-over.
+    pub fn hand_over(&self, state: &mut CatenaryState, to: usize) {
+        if let Some(w) = &self.windows {
+            if to != state.window && to < w.count() {
+                w.hand_over(state, to);
+            }
+        }
+    }
+
+    /// The modal energy of a state, ½ Σ (q̇² + ω² q²), J (of its window on a sectioned line).
+    pub fn modal_energy(&self, state: &CatenaryState) -> f64 {
+        let model = match &self.windows {
+            None => self,
+            Some(w) => w.window(state.window).0,
+        };
+        (0..model.modes())
+            .map(|n| {
+                let (q, v) = (state.modal_displacement(n), state.modal_velocity(n));
+                0.5 * (v * v + model.omega[n] * model.omega[n] * q * q)
+            })
+            .sum()
     }
 
     /// The parameters this model was built from.
@@ -766,9 +888,12 @@ impl Catenary {
         }
         v
     }
-    /// Number of retained modes NM.
+    /// Number of retained modes NM (of a sectioned line: the most of any window model).
     pub fn modes(&self) -> usize {
-        self.omega.len()
+        match &self.windows {
+            None => self.omega.len(),
+            Some(w) => w.models().iter().map(|m| m.modes()).max().unwrap_or(0),
+        }
     }
     /// Displacements of every mode at mesh node `node` (m/√kg; zeros at the pinned ends).
     #[inline]
@@ -782,16 +907,23 @@ impl Catenary {
         let o = self.th_row[node];
         &self.phi[o..o + self.omega.len()]
     }
-    /// Natural frequencies, Hz.
+    /// Natural frequencies, Hz (of a sectioned line: those of its first window, see
+    /// [`Self::window_at`]).
     pub fn frequencies_hz(&self) -> Vec<f64> {
+        if let Some(w) = &self.windows {
+            return w.window(0).0.frequencies_hz();
+        }
         self.omega
             .iter()
             .map(|w| w / (2.0 * std::f64::consts::PI))
             .collect()
     }
-    /// Modal damping ratios.
+    /// Modal damping ratios (of a sectioned line: those of its first window).
     pub fn damping_ratios(&self) -> &[f64] {
-        &self.zeta
+        match &self.windows {
+            None => &self.zeta,
+            Some(w) => w.window(0).0.damping_ratios(),
+        }
     }
     /// Total length, m.
     pub fn length_m(&self) -> f64 {
@@ -891,8 +1023,16 @@ impl Catenary {
         (n, d)
     }
 
-    /// Mode shapes φ_n(x) for all modes into `out` (length NM).
+    /// Mode shapes φ_n(x) for all modes into `out` (length NM). On a sectioned line, the modes
+    /// of the window at x ([`Self::window_at`]), zeros after its last mode.
     pub fn mode_shapes_at(&self, x: f64, out: &mut [f64]) {
+        if self.windows.is_some() {
+            let (m, o) = self.window_at(x);
+            let n = m.modes();
+            m.mode_shapes_at(x - o, &mut out[..n]);
+            out[n..].fill(0.0);
+            return;
+        }
         let e = self.locate(x, 0);
         let (n, _) = self.shape(e, x);
         let nm = self.modes();
@@ -988,12 +1128,20 @@ impl Catenary {
 
     /// Static compliance at x including the static correction of the truncated modes, m/N.
     pub fn static_compliance(&self, x: f64) -> f64 {
+        if self.windows.is_some() {
+            let (m, o) = self.window_at(x);
+            return m.static_compliance(x - o);
+        }
         let e = self.locate(x, 0);
         self.modal_compliance(x) + self.residual_at(e, x)
     }
 
     /// Static compliance at x of the retained modes, Σ φ_n(x)² / ω_n², m/N.
     pub fn modal_compliance(&self, x: f64) -> f64 {
+        if self.windows.is_some() {
+            let (m, o) = self.window_at(x);
+            return m.modal_compliance(x - o);
+        }
         let mut phi = vec![0.0; self.modes()];
         self.mode_shapes_at(x, &mut phi);
         phi.iter()
@@ -1085,6 +1233,17 @@ impl Catenary {
     /// # Panics
     /// Between `predict` and `commit` of a step.
     pub fn node_displacement(&self, state: &CatenaryState, node: usize) -> f64 {
+        if let Some(w) = &self.windows {
+            // The window's node at the same position (outside the window: at rest).
+            let (m, o, _) = w.window(state.window);
+            let xl = self.mesh.x[node] - o;
+            let xs = &m.mesh.x;
+            let i = xs.partition_point(|&xn| xn < xl - 1e-7);
+            if i < xs.len() && (xs[i] - xl).abs() <= 1e-7 {
+                return m.node_displacement(state, i);
+            }
+            return 0.0;
+        }
         // Four partial sums (by mode index modulo 4, a fixed order): called in the time loop
         // for the supports next to the pantograph.
         let w = self.w_at(node);
@@ -1114,6 +1273,14 @@ impl Catenary {
 
     /// Dynamic displacement at x, m. Panics between `predict` and `commit` of a step.
     pub fn displacement_at(&self, state: &CatenaryState, x: f64) -> f64 {
+        if let Some(w) = &self.windows {
+            let (m, o, _) = w.window(state.window);
+            let xl = x - o;
+            if xl < 0.0 || xl > m.length_m() {
+                return 0.0;
+            }
+            return m.displacement_at(state, xl);
+        }
         let e = self.locate(x, 0);
         let (n, _) = self.shape(e, x);
         let nm = self.modes();
@@ -1159,6 +1326,13 @@ impl Catenary {
 
     /// The per-step transition coefficients for step `dt` (s), computed.
     fn compute_integrator(&self, dt: f64) -> CatenaryIntegrator {
+        if let Some(w) = &self.windows {
+            return CatenaryIntegrator {
+                blocks: Vec::new().into(),
+                dt,
+                windows: Some(w.models().iter().map(|m| m.integrator(dt)).collect()),
+            };
+        }
         let nm = self.modes();
         let mut blocks = vec![kernel::CoeffBlock::default(); nm.div_ceil(kernel::LANES)];
         for (m, (&om, &z)) in self.omega.iter().zip(&self.zeta).enumerate() {
@@ -1182,12 +1356,22 @@ impl Catenary {
         CatenaryIntegrator {
             blocks: blocks.into(),
             dt,
+            windows: None,
         }
     }
 
     /// A state at rest in the static equilibrium under an upward force `f` (N) at `x` (m):
     /// the modal static deflection `q_n = φ_n(x) f / ω_n²`.
     pub fn state_under_static_force(&self, x: f64, f: f64) -> CatenaryState {
+        if let Some(w) = &self.windows {
+            let ws = w.window_for(&self.spacing, x);
+            let (m, o, mi) = w.window(ws);
+            let mut s = m.state_under_static_force(x - o, f);
+            s.window = ws;
+            s.model = mi;
+            s.x_last = x;
+            return s;
+        }
         let nm = self.modes();
         let mut phi = vec![0.0; nm];
         self.mode_shapes_at(x, &mut phi);
@@ -1205,6 +1389,10 @@ impl Catenary {
             phase: Phase::Explicit,
             coeffs: None,
             cursor: self.locate(x, 0),
+            window: 0,
+            model: 0,
+            x_last: x,
+            f_last: f,
         }
     }
 }
@@ -1241,6 +1429,13 @@ pub struct CatenaryState {
     /// The coefficients the implicit state was committed with (shared with its integrator).
     coeffs: Option<Arc<[kernel::CoeffBlock]>>,
     cursor: usize,
+    /// On a sectioned line: the window the state is in and its model's index (0 for one beam).
+    window: usize,
+    model: usize,
+    /// The last contact point (m, on the whole line) and the force of the state's last
+    /// explicit start (N), for the hand-over of a sectioned line.
+    x_last: f64,
+    f_last: f64,
 }
 
 /// Which form a [`CatenaryState`] is in.
@@ -1340,6 +1535,8 @@ pub struct CatenaryIntegrator {
     /// with zeros); shared with the states it commits.
     blocks: Arc<[kernel::CoeffBlock]>,
     dt: f64,
+    /// On a sectioned line: the integrator of each window model (`blocks` is then empty).
+    windows: Option<Arc<[CatenaryIntegrator]>>,
 }
 
 impl CatenaryIntegrator {
@@ -1369,6 +1566,53 @@ impl CatenaryIntegrator {
         speed: f64,
         with_rate: bool,
     ) -> Affine {
+        let (static_h, static_slope) = if with_rate {
+            cat.static_height(x_next)
+        } else {
+            (cat.static_height_only(x_next), 0.0)
+        };
+        match &cat.windows {
+            None => self.predict_on(cat, s, x_next, static_h, static_slope, speed, with_rate),
+            Some(w) => {
+                // A sectioned line: shift the window when the pantograph enters a section whose
+                // window starts elsewhere, then the window's modes at the local position.
+                let to = w.window_for(&cat.spacing, x_next);
+                if to != s.window {
+                    w.hand_over(s, to);
+                }
+                let (model, o, mi) = w.window(s.window);
+                s.x_last = x_next;
+                let integ = &self
+                    .windows
+                    .as_ref()
+                    .expect("the integrator of a sectioned line has the windows' integrators")[mi];
+                integ.predict_on(
+                    model,
+                    s,
+                    x_next - o,
+                    static_h,
+                    static_slope,
+                    speed,
+                    with_rate,
+                )
+            }
+        }
+    }
+
+    /// [`Self::predict`] on the modes of `cat` at its own position `x_next`, with the static
+    /// height and slope of the wire there.
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    fn predict_on(
+        &self,
+        cat: &Catenary,
+        s: &mut CatenaryState,
+        x_next: f64,
+        static_h: f64,
+        static_slope: f64,
+        speed: f64,
+        with_rate: bool,
+    ) -> Affine {
         let e = cat.locate(x_next, s.cursor);
         s.cursor = e;
         let (n, d) = cat.shape(e, x_next);
@@ -1377,11 +1621,6 @@ impl CatenaryIntegrator {
             ti: cat.th_at(e),
             wj: cat.w_at(e + 1),
             tj: cat.th_at(e + 1),
-        };
-        let (static_h, static_slope) = if with_rate {
-            cat.static_height(x_next)
-        } else {
-            (cat.static_height_only(x_next), 0.0)
         };
         let at = kernel::Contact {
             n,
@@ -1425,12 +1664,12 @@ impl CatenaryIntegrator {
             matches!(s.phase, Phase::Predicted | Phase::Implicit(_)),
             "CatenaryIntegrator::commit without predict (a step is predict, then commit)"
         );
-        if !s
-            .coeffs
-            .as_ref()
-            .is_some_and(|k| Arc::ptr_eq(k, &self.blocks))
-        {
-            s.coeffs = Some(Arc::clone(&self.blocks));
+        let blocks = match &self.windows {
+            None => &self.blocks,
+            Some(w) => &w[s.model].blocks,
+        };
+        if !s.coeffs.as_ref().is_some_and(|k| Arc::ptr_eq(k, blocks)) {
+            s.coeffs = Some(Arc::clone(blocks));
         }
         s.phase = Phase::Implicit(f);
     }
@@ -1461,6 +1700,7 @@ mod line_tests {
             support_height_sigma_m: 0.0,
             irregularity_seed: 1,
             line: line.map(Arc::new),
+            sections: Default::default(),
         }
     }
 

@@ -533,6 +533,25 @@ pub const FIELDS: &[Field] = &[
          joint_spacing_m and joint_offset_m are left out, and k_eq_n_per_m, m_eq_kg and \
          joint_mass_kg are the values of entries that give none",
         |s| s.catenary.line_file.as_str().into()),
+    opt("catenary.section_spans", Ty::Int, "", ints(1, MAX_SPANS as u64),
+        "Cut the uniform line into anchor sections of this many spans of continuous rail (no \
+         expansion joint at a section end; the last section takes the remaining spans). The \
+         pantograph then runs in a moving window of sections, each window one beam with its own \
+         modes; cost linear in the line's length (see docs/catenary.md). A count of at least \
+         catenary.spans is one section.",
+        "not with catenary.line_file (its section_ends_m cut it) nor with solver.modes",
+        "one section: the whole line is one beam",
+        |s| (&s.catenary.section_spans).into(), None),
+    opt("catenary.sections_behind", Ty::Int, "", ints(0, 8),
+        "Sections the moving window keeps behind the pantograph's section.",
+        "the window, sections_behind + 1 + sections_ahead, at most the line's sections",
+        "the fewest sections that reach 500 m (at least 1)",
+        |s| (&s.catenary.sections_behind).into(), None),
+    opt("catenary.sections_ahead", Ty::Int, "", ints(1, 8),
+        "Sections the moving window holds ahead of the pantograph's section.",
+        "the window, sections_behind + 1 + sections_ahead, at most the line's sections",
+        "the fewest sections that reach 500 m (at least 1)",
+        |s| (&s.catenary.sections_ahead).into(), None),
     // [catenary.irregularity]
     req("catenary.irregularity.wear_amplitude_mm", Ty::Float, "mm", closed(0.0, MAX_WEAR_MM),
         "Wear amplitude A_w (0: off; typical 0.2–3).", "",

@@ -232,6 +232,7 @@ impl Scenario {
                 ),
             ));
         }
+        self.validate_sections()?;
         if !c.line_file.is_empty() {
             return self.validate_line_file();
         }
@@ -258,6 +259,66 @@ impl Scenario {
             ));
         }
         self.validate_sag()?;
+        Ok(())
+    }
+
+    /// The anchor sections and the moving window: `catenary.section_spans` on the uniform line of
+    /// the keys only, not with a fixed mode count, and a window no larger than the line.
+    fn validate_sections(&self) -> R {
+        let c = &self.catenary;
+        let Some(n) = c.section_spans else {
+            return Ok(());
+        };
+        if !c.line_file.is_empty() {
+            return Err(ScenarioError::field(
+                "catenary.section_spans",
+                n,
+                "is not used with catenary.line_file (the file's section_ends_m cut its line \
+                 into sections): leave it out",
+            ));
+        }
+        let spans = c.spans;
+        if n == 0 || n >= spans {
+            return Ok(());
+        }
+        if let Some(m) = self.solver.modes {
+            return Err(ScenarioError::field(
+                "solver.modes",
+                m,
+                "is a count for one beam: a line cut into sections (catenary.section_spans) \
+                 keeps every mode of each window below solver.mode_cutoff_hz; leave \
+                 solver.modes out",
+            ));
+        }
+        let sections = spans.div_ceil(n);
+        let (behind, ahead) = self.section_window();
+        let w = behind + 1 + ahead;
+        if w > sections {
+            // The longest sections that still fit the window, whose absent sides depend on the
+            // section length (`Scenario::section_window`).
+            let span_m = self.catenary_values().span_m;
+            let side = |set: Option<u32>, k: u32| {
+                set.unwrap_or_else(|| {
+                    ((super::WINDOW_REACH_M / (k as f64 * span_m)).ceil() as u32).max(1)
+                })
+            };
+            let most = (1..spans).rev().find(|&k| {
+                spans.div_ceil(k) >= side(c.sections_behind, k) + 1 + side(c.sections_ahead, k)
+            });
+            return Err(ScenarioError::field(
+                "catenary.section_spans",
+                n,
+                format!(
+                    "cuts the line's {spans} spans into {sections} sections, fewer than the \
+                     moving window's {w} (catenary.sections_behind + 1 + \
+                     catenary.sections_ahead): {}, or at least {spans} for one section",
+                    match most {
+                        Some(k) => format!("must be in 1..={k}"),
+                        None => "the line is too short for this window".to_string(),
+                    }
+                ),
+            ));
+        }
         Ok(())
     }
 
@@ -298,6 +359,32 @@ impl Scenario {
                 c.spans,
                 format!("the line file has {n} spans (the count comes from the file)"),
             ));
+        }
+        let ends = f.check_section_ends()?;
+        if !ends.is_empty() {
+            if let Some(m) = self.solver.modes {
+                return Err(ScenarioError::field(
+                    "solver.modes",
+                    m,
+                    "is a count for one beam: a line cut into sections (the line file's \
+                     section_ends_m) keeps every mode of each window below \
+                     solver.mode_cutoff_hz; leave solver.modes out",
+                ));
+            }
+            let (behind, ahead) = self.section_window();
+            let w = behind + 1 + ahead;
+            let sections = ends.len() as u32 + 1;
+            if w > sections {
+                return Err(ScenarioError::field(
+                    "catenary.sections_behind",
+                    behind,
+                    format!(
+                        "the moving window (catenary.sections_behind + 1 + \
+                         catenary.sections_ahead = {w} sections) is larger than the line file's \
+                         {sections} sections: the window must be at most {sections} sections"
+                    ),
+                ));
+            }
         }
         let ne = self.solver.elements_per_span;
         let layout = self.line_layout().expect("the line file was read");

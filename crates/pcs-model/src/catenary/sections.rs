@@ -1,0 +1,566 @@
+//! Long lines: a moving window of anchor sections.
+//!
+//! A line cut into sections (support indices in [`SectionParams::ends`]) is not solved as one
+//! modal model. The pantograph always runs in a **window** of consecutive sections (`behind`
+//! sections behind the one it is in, that one, `ahead` sections ahead; clamped to the line, so a
+//! window always has `behind + 1 + ahead` sections), and the window is one beam built by the
+//! ordinary single-beam path ([`Catenary::try_new`] on the window's layout, pinned at its end
+//! supports). When the pantograph enters a section whose window starts elsewhere, the window
+//! shifts: the nodal displacement and velocity of the old window's modal state (the sections kept)
+//! are mapped onto the new window's nodes by position, the new section starts at rest, the dropped
+//! section is discarded, and the state is projected onto the new window's modes with its mass
+//! matrix, `q = Φᵀ M u` (`hand_over`). Windows with the same relative layout share one model, so
+//! a uniform line builds a handful of models whatever its length.
+//!
+//! The static sag, the support heights and the wire profile remain those of the whole line
+//! (absolute positions): the window carries only the dynamic displacement.
+
+use super::kernel;
+use super::line::{ExpansionJointSpec, JointSpec, LineLayout, Spacing, SupportSpec};
+use super::{Catenary, CatenaryParams, CatenaryState, Phase};
+use crate::ModelError;
+use std::sync::Arc;
+
+/// How a line is cut into anchor sections and how many of them the moving window holds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SectionParams {
+    /// Interior supports (indices, ascending, in `1..spans`) where one section ends and the
+    /// next begins; empty: the line is one section, one beam (no window).
+    pub ends: Vec<usize>,
+    /// Sections the window keeps behind the pantograph's section.
+    pub behind: usize,
+    /// Sections the window holds ahead of the pantograph's section (at least 1).
+    pub ahead: usize,
+}
+
+impl Default for SectionParams {
+    fn default() -> Self {
+        SectionParams {
+            ends: Vec::new(),
+            behind: 1,
+            ahead: 1,
+        }
+    }
+}
+
+/// Most sections the window holds behind or ahead of the pantograph's section.
+pub const MAX_WINDOW_SIDE: usize = 8;
+
+impl SectionParams {
+    /// A uniform cut: a section every `spans_per_section` spans of a line of `spans` spans (one
+    /// section, no ends, when `spans_per_section >= spans`).
+    pub fn every(spans: usize, spans_per_section: usize, behind: usize, ahead: usize) -> Self {
+        let n = spans_per_section.max(1);
+        SectionParams {
+            ends: (1..).map(|i| i * n).take_while(|&k| k < spans).collect(),
+            behind,
+            ahead,
+        }
+    }
+
+    /// Number of sections of a line of `spans` spans.
+    pub fn sections(&self) -> usize {
+        self.ends.len() + 1
+    }
+
+    /// Checks the cut against a line of `spans` spans.
+    pub fn validate(&self, spans: usize) -> Result<(), ModelError> {
+        if self.ends.is_empty() {
+            return Ok(());
+        }
+        let mut prev = 0;
+        for &k in &self.ends {
+            if !(k > prev && k < spans) {
+                return Err(ModelError::out_of_range(
+                    "catenary.section_spans",
+                    k,
+                    &format!(
+                        "section ends are interior supports in ascending order, in 1..{spans} (after support {prev})"
+                    ),
+                ));
+            }
+            prev = k;
+        }
+        if self.behind > MAX_WINDOW_SIDE {
+            return Err(ModelError::out_of_range(
+                "catenary.sections_behind",
+                self.behind,
+                &format!("must be an integer in 0..={MAX_WINDOW_SIDE}"),
+            ));
+        }
+        if !(1..=MAX_WINDOW_SIDE).contains(&self.ahead) {
+            return Err(ModelError::out_of_range(
+                "catenary.sections_ahead",
+                self.ahead,
+                &format!(
+                    "must be an integer in 1..={MAX_WINDOW_SIDE} (with none ahead the pantograph would run into the window's pinned end)"
+                ),
+            ));
+        }
+        let w = self.behind + 1 + self.ahead;
+        if w > self.sections() {
+            return Err(ModelError::out_of_range(
+                "catenary.sections_behind",
+                self.behind,
+                &format!(
+                    "the window (catenary.sections_behind + 1 + catenary.sections_ahead = {w} sections) is larger than the line's {} sections: cut the line into more sections or make the window smaller",
+                    self.sections()
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The window models of a sectioned line and where each window lies.
+#[derive(Debug)]
+pub(crate) struct Windows {
+    /// Support index where each section starts, then the last support (`sections + 1` values).
+    bounds: Vec<usize>,
+    behind: usize,
+    /// Sections per window.
+    width: usize,
+    /// Position of the first support of the window starting at each section (`sections −
+    /// width + 1` windows), m.
+    origin: Vec<f64>,
+    /// The model of each window (index into `models`).
+    model_of: Vec<usize>,
+    /// The distinct window models.
+    models: Vec<Arc<Catenary>>,
+}
+
+/// Positions of two window layouts closer than this are the same, m (rounding of the shift).
+const SAME_POSITION_M: f64 = 1e-9;
+
+/// Nodes of two windows closer than this are the same node, m.
+const SAME_NODE_M: f64 = 1e-7;
+
+impl Windows {
+    /// The windows of the whole line `layout` (spacing `spacing`) cut by `params.sections`.
+    pub(crate) fn build(
+        params: &CatenaryParams,
+        layout: &LineLayout,
+        spacing: &Spacing,
+    ) -> Result<Windows, ModelError> {
+        let sec = &params.sections;
+        let mut bounds = vec![0];
+        bounds.extend(&sec.ends);
+        bounds.push(spacing.spans());
+        let sections = bounds.len() - 1;
+        let width = sec.behind + 1 + sec.ahead;
+        let mut origin = Vec::new();
+        let mut model_of = Vec::new();
+        let mut models: Vec<Arc<Catenary>> = Vec::new();
+        let mut layouts: Vec<LineLayout> = Vec::new();
+        for ws in 0..=sections - width {
+            let (s0, s1) = (bounds[ws], bounds[ws + width]);
+            let o = spacing.start(s0);
+            let wl = window_layout(layout, spacing, s0, s1);
+            let found = layouts.iter().position(|l| same_layout(l, &wl));
+            let m = match found {
+                Some(i) => i,
+                None => {
+                    let mut p = params.clone();
+                    p.spans = wl.spans();
+                    p.line = Some(Arc::new(wl.clone()));
+                    p.sections = SectionParams::default();
+                    p.wear_amplitude_m = 0.0;
+                    p.support_height_sigma_m = 0.0;
+                    models.push(Arc::new(Catenary::try_new(p)?));
+                    layouts.push(wl);
+                    models.len() - 1
+                }
+            };
+            origin.push(o);
+            model_of.push(m);
+        }
+        Ok(Windows {
+            bounds,
+            behind: sec.behind,
+            width,
+            origin,
+            model_of,
+            models,
+        })
+    }
+
+    /// The distinct window models.
+    pub(crate) fn models(&self) -> &[Arc<Catenary>] {
+        &self.models
+    }
+
+    /// The window the pantograph at `x` runs in (on the whole line's `spacing`).
+    #[inline]
+    pub(crate) fn window_for(&self, spacing: &Spacing, x: f64) -> usize {
+        let span = spacing.locate(x);
+        let sec = self
+            .bounds
+            .partition_point(|&b| b <= span)
+            .saturating_sub(1);
+        sec.saturating_sub(self.behind)
+            .min(self.bounds.len() - 1 - self.width)
+    }
+
+    /// The model and origin (m) of window `w`, and the model's index.
+    #[inline]
+    pub(crate) fn window(&self, w: usize) -> (&Arc<Catenary>, f64, usize) {
+        let m = self.model_of[w];
+        (&self.models[m], self.origin[w], m)
+    }
+
+    /// Number of windows.
+    pub(crate) fn count(&self) -> usize {
+        self.origin.len()
+    }
+
+    /// The support range (first, last support index) of window `w`.
+    pub(crate) fn supports_of(&self, w: usize) -> (usize, usize) {
+        (self.bounds[w], self.bounds[w + self.width])
+    }
+
+    /// Moves the state `s` (of its window) onto window `to`: the nodal displacement and velocity
+    /// of the sections the two windows share, mapped by position, the rest at rest, projected
+    /// onto the new window's modes with its mass matrix (`q = Φᵀ M u`). The modal force of the
+    /// last step is the new modes' shapes at the last contact point times its force.
+    pub(crate) fn hand_over(&self, s: &mut CatenaryState, to: usize) {
+        let (old, o_old, _) = self.window(s.window);
+        let (new, o_new, m_new) = self.window(to);
+        let f = match s.phase {
+            Phase::Implicit(f) => f,
+            _ => s.f_last,
+        };
+        s.make_explicit();
+        let nm_old = old.modes();
+        let row = |i: usize| &old.phi[i * nm_old..(i + 1) * nm_old];
+        let mut u = vec![0.0; new.dofs.n];
+        let mut v = vec![0.0; new.dofs.n];
+        let xo = &old.mesh.x;
+        let mut prev: Option<(usize, usize)> = None;
+        for (k, &xk) in new.mesh.x.iter().enumerate() {
+            let xa = xk + o_new;
+            // The old node at the same position; the second node of an expansion joint takes
+            // the second old node there.
+            let j = match prev {
+                Some((pk, pj)) if new.mesh.x[pk] == xk => pj + 1,
+                _ => xo.partition_point(|&x| x + o_old < xa - SAME_NODE_M),
+            };
+            if j >= xo.len() || (xo[j] + o_old - xa).abs() > SAME_NODE_M {
+                prev = None;
+                continue;
+            }
+            prev = Some((k, j));
+            if let (Some(i), Some(io)) = (new.dofs.w[k], old.dofs.w[j]) {
+                [u[i], v[i]] = dot2(row(io), &s.q, &s.v);
+            }
+            let (i, io) = (new.dofs.th[k], old.dofs.th[j]);
+            [u[i], v[i]] = dot2(row(io), &s.q, &s.v);
+        }
+        let (q, qd) = (project(new, &u), project(new, &v));
+        let nm = new.modes();
+        let xl = s.x_last - o_new;
+        let mut phi = vec![0.0; nm];
+        new.mode_shapes_at(xl, &mut phi);
+        s.fprev = phi.iter().map(|p| p * f).collect();
+        s.q = q;
+        s.v = qd;
+        s.free = vec![kernel::FreeBlock::default(); nm.div_ceil(kernel::LANES)];
+        s.phase = Phase::Explicit;
+        s.coeffs = None;
+        s.cursor = new.locate(xl, 0);
+        s.window = to;
+        s.model = m_new;
+        s.f_last = f;
+    }
+}
+
+/// `[row · q, row · v]`: one dof's displacement and velocity from the modal state, in four
+/// partial sums by mode index modulo 4 (a fixed order).
+fn dot2(row: &[f64], q: &[f64], v: &[f64]) -> [f64; 2] {
+    let (mut a, mut b) = ([0.0f64; 4], [0.0f64; 4]);
+    let n4 = row.len() / 4 * 4;
+    for ((r, x), y) in row[..n4]
+        .chunks_exact(4)
+        .zip(q[..n4].chunks_exact(4))
+        .zip(v[..n4].chunks_exact(4))
+    {
+        for l in 0..4 {
+            a[l] += r[l] * x[l];
+            b[l] += r[l] * y[l];
+        }
+    }
+    for m in n4..row.len() {
+        a[m - n4] += row[m] * q[m];
+        b[m - n4] += row[m] * v[m];
+    }
+    [(a[0] + a[1]) + (a[2] + a[3]), (b[0] + b[1]) + (b[2] + b[3])]
+}
+
+/// `Φᵀ M u`: the modal coordinates of nodal vector `u` (M-orthonormal modes).
+fn project(c: &Catenary, u: &[f64]) -> Vec<f64> {
+    let nm = c.modes();
+    let mut mu = vec![0.0; u.len()];
+    c.m.mul_vec(u, &mut mu);
+    let mut q = vec![0.0; nm];
+    for (i, &x) in mu.iter().enumerate() {
+        if x != 0.0 {
+            let row = &c.phi[i * nm..(i + 1) * nm];
+            for (qm, r) in q.iter_mut().zip(row) {
+                *qm += r * x;
+            }
+        }
+    }
+    q
+}
+
+/// The layout of the window from support `s0` to support `s1` of the whole line, relative to
+/// support `s0`: its supports (values kept, height offsets dropped: they shape the static wire,
+/// not the dynamics), the busbar joints strictly inside (masses only) and the expansion joints.
+fn window_layout(layout: &LineLayout, spacing: &Spacing, s0: usize, s1: usize) -> LineLayout {
+    let o = spacing.start(s0);
+    let end = spacing.start(s1);
+    let supports = (s0..=s1)
+        .map(|k| SupportSpec {
+            x_m: match spacing {
+                Spacing::Uniform { span, .. } => (k - s0) as f64 * span,
+                Spacing::Positions(_) => spacing.start(k) - o,
+            },
+            k_n_per_m: layout.supports[k].k_n_per_m,
+            m_kg: layout.supports[k].m_kg,
+            height_offset_m: 0.0,
+        })
+        .collect();
+    let joints = layout
+        .joints
+        .iter()
+        .filter(|j| j.x_m > o && j.x_m < end)
+        .map(|j| JointSpec {
+            x_m: j.x_m - o,
+            mass_kg: j.mass_kg,
+            step_m: 0.0,
+            kink_rad: 0.0,
+        })
+        .collect();
+    let expansion_joints = layout
+        .expansion_joints
+        .iter()
+        .filter(|e| e.x_m > o && e.x_m < end)
+        .map(|e| ExpansionJointSpec {
+            x_m: e.x_m - o,
+            ..e.clone()
+        })
+        .collect();
+    LineLayout {
+        supports,
+        joints,
+        profile: Vec::new(),
+        expansion_joints,
+    }
+}
+
+/// Whether two window layouts are the same beam (positions to [`SAME_POSITION_M`], values to the
+/// bit).
+fn same_layout(a: &LineLayout, b: &LineLayout) -> bool {
+    let near = |x: f64, y: f64| (x - y).abs() <= SAME_POSITION_M;
+    a.supports.len() == b.supports.len()
+        && a.joints.len() == b.joints.len()
+        && a.expansion_joints.len() == b.expansion_joints.len()
+        && a.supports
+            .iter()
+            .zip(&b.supports)
+            .all(|(s, t)| near(s.x_m, t.x_m) && s.k_n_per_m == t.k_n_per_m && s.m_kg == t.m_kg)
+        && a.joints
+            .iter()
+            .zip(&b.joints)
+            .all(|(s, t)| near(s.x_m, t.x_m) && s.mass_kg == t.mass_kg)
+        && a.expansion_joints
+            .iter()
+            .zip(&b.expansion_joints)
+            .all(|(s, t)| {
+                near(s.x_m, t.x_m)
+                    && s.vertical_n_per_m == t.vertical_n_per_m
+                    && s.rotational_n_m_per_rad == t.rotational_n_m_per_rad
+                    && s.mass_kg == t.mass_kg
+            })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::catenary::ModeSelection;
+
+    fn params(
+        spans: usize,
+        per_section: usize,
+        eps: usize,
+        modes: ModeSelection,
+    ) -> CatenaryParams {
+        CatenaryParams {
+            spans,
+            span_m: 8.5,
+            rho_a_kg_per_m: 7.1,
+            ei_n_m2: 2.7e5,
+            k_eq_n_per_m: 6.0e5,
+            m_eq_kg: 7.0,
+            joint_mass_kg: 2.84,
+            joint_spacing_m: 12.0,
+            joint_offset_m: 0.0,
+            rayleigh_alpha_per_s: 0.0125,
+            rayleigh_beta_s: 1.0e-4,
+            elements_per_span: eps,
+            modes,
+            wear_amplitude_m: 0.0,
+            wear_wavelength_m: 0.8,
+            support_height_sigma_m: 0.0,
+            irregularity_seed: 1,
+            line: None,
+            sections: SectionParams::every(spans, per_section, 1, 1),
+        }
+    }
+
+    /// Every node of the whole line inside `supports` (a support range), but the first.
+    fn nodes_between(cat: &Catenary, (a, b): (usize, usize)) -> Vec<usize> {
+        let m = cat.mesh();
+        (m.support_nodes[a] + 1..m.support_nodes[b]).collect()
+    }
+
+    /// With every mode of the window kept, the modes span the window's whole space, so a state
+    /// restricted to the kept sections is carried over exactly: the static deflection under a
+    /// point force in the kept sections reads the same at every kept node after the shift.
+    #[test]
+    fn a_state_in_both_windows_spaces_is_carried_over_exactly() {
+        // 12 spans, sections of 2, windows of 3 sections (6 spans, 4 elements each, no joint
+        // nodes: 48 dofs, all of them modes).
+        let mut p = params(12, 2, 4, ModeSelection::Count(48));
+        p.joint_mass_kg = 0.0;
+        let cat = Catenary::try_new(p).unwrap();
+        assert_eq!(cat.window_models()[0].matrices().0.order(), 48);
+        assert_eq!(cat.window_count(), 4);
+        let xf = 3.0 * 8.5 + 2.0; // inside section 1, kept by the shift from window 0 to 1
+        let mut s = cat.state_under_static_force(xf, 150.0);
+        assert_eq!(cat.state_window(&s).unwrap().0, 0);
+        let kept = nodes_between(&cat, (2, 6));
+        let before: Vec<f64> = kept.iter().map(|&n| cat.node_displacement(&s, n)).collect();
+        let peak = before.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+        assert!(peak > 1e-5, "{peak}");
+        cat.hand_over(&mut s, 1);
+        assert_eq!(cat.state_window(&s).unwrap(), (1, (2, 8)));
+        let mut worst = 0.0f64;
+        for (&n, &b) in kept.iter().zip(&before) {
+            worst = worst.max((cat.node_displacement(&s, n) - b).abs());
+        }
+        assert!(worst < 1e-10 * peak, "{worst} of {peak}");
+        // The new section starts at rest, the dropped one is gone.
+        for n in nodes_between(&cat, (6, 8)) {
+            assert!(cat.node_displacement(&s, n).abs() < 1e-10 * peak);
+        }
+        for n in nodes_between(&cat, (0, 2)) {
+            assert_eq!(cat.node_displacement(&s, n), 0.0);
+        }
+    }
+
+    /// With the modes below 60 Hz only, the static deflection under a point force three spans
+    /// inside the kept sections is carried over to 1e-3 of its peak (the part of it outside the
+    /// new window's modes is what the projection loses).
+    #[test]
+    fn a_static_deflection_well_inside_is_carried_over_with_the_cutoff_modes() {
+        let cat = Catenary::try_new(params(30, 6, 10, ModeSelection::CutoffHz(60.0))).unwrap();
+        let xf = 9.0 * 8.5 + 3.1; // mid section 1
+        let mut s = cat.state_under_static_force(xf, 150.0);
+        let at = |s: &CatenaryState| cat.displacement_at(s, xf);
+        let (before, nodes) = (at(&s), nodes_between(&cat, (6, 18)));
+        let old: Vec<f64> = nodes
+            .iter()
+            .map(|&n| cat.node_displacement(&s, n))
+            .collect();
+        cat.hand_over(&mut s, 1);
+        let after = at(&s);
+        let worst = nodes
+            .iter()
+            .zip(&old)
+            .map(|(&n, &o)| (cat.node_displacement(&s, n) - o).abs())
+            .fold(0.0f64, f64::max);
+        println!(
+            "static deflection at the force {before:.6e} m, carried over {after:.6e} m; worst node {worst:.3e} m"
+        );
+        assert!((after - before).abs() < 1e-3 * before.abs());
+        assert!(worst < 1e-3 * before.abs());
+    }
+
+    /// A moving force along a sectioned line: at every shift the modal energy after the
+    /// hand-over is at most the energy before (the dropped section's share is lost, the
+    /// projection onto the new modes cannot add any).
+    #[test]
+    fn a_shift_creates_no_energy() {
+        let cat = Catenary::try_new(params(36, 6, 10, ModeSelection::CutoffHz(60.0))).unwrap();
+        let (dt, v, f) = (5e-4, 55.6, 120.0);
+        let integ = cat.integrator(dt);
+        let x0 = 2.0;
+        let mut s = cat.state_under_static_force(x0, f);
+        let mut shifts = 0;
+        let mut step = 0u64;
+        loop {
+            step += 1;
+            let x = x0 + v * dt * step as f64;
+            if x >= cat.length_m() - 1.0 {
+                break;
+            }
+            let to = cat.windows.as_ref().unwrap().window_for(cat.spacing(), x);
+            if to != cat.state_window(&s).unwrap().0 {
+                let mut t = s.clone();
+                let e0 = cat.modal_energy(&t);
+                cat.hand_over(&mut t, to);
+                let e1 = cat.modal_energy(&t);
+                println!("shift to window {to} at x = {x:.2} m: energy {e0:.6e} J → {e1:.6e} J");
+                assert!(e1 <= e0, "{e1} > {e0}");
+                assert!(e1 > 0.5 * e0, "{e1} of {e0}");
+                shifts += 1;
+            }
+            integ.predict(&cat, &mut s, x, v, false);
+            integ.commit(&mut s, f);
+        }
+        assert_eq!(shifts, cat.window_count() - 1);
+    }
+
+    /// Windows of the same relative layout share one model: a line without joints builds one
+    /// interior model whatever its length; with the 12 m joints over 51 m sections (three spans
+    /// of 8.5 m: 51 = 4 · 12 + 3), the pattern repeats every four sections.
+    #[test]
+    fn windows_of_one_layout_share_a_model() {
+        let mut p = params(60, 6, 4, ModeSelection::CutoffHz(30.0));
+        p.joint_mass_kg = 0.0;
+        let cat = Catenary::try_new(p.clone()).unwrap();
+        assert_eq!(cat.window_models().len(), 1);
+        assert_eq!(cat.window_count(), 8);
+        let p = params(60, 6, 4, ModeSelection::CutoffHz(30.0));
+        let cat = Catenary::try_new(p).unwrap();
+        // 6 spans = 51 m; 51 mod 12 = 3 m: four relative joint patterns.
+        assert_eq!(cat.window_models().len(), 4);
+        let long = Catenary::try_new(params(120, 6, 4, ModeSelection::CutoffHz(30.0))).unwrap();
+        assert_eq!(long.window_models().len(), 4);
+    }
+
+    /// Bad cuts and windows are refused, naming the key, the value and the range.
+    #[test]
+    fn bad_sections_are_refused() {
+        let mut p = params(12, 2, 4, ModeSelection::CutoffHz(60.0));
+        p.sections.behind = 3;
+        p.sections.ahead = 3;
+        let e = Catenary::try_new(p.clone()).unwrap_err().to_string();
+        assert!(
+            e.contains("catenary.sections_behind")
+                && e.contains("larger than the line's 6 sections"),
+            "{e}"
+        );
+        p.sections.behind = 1;
+        p.sections.ahead = 0;
+        let e = Catenary::try_new(p.clone()).unwrap_err().to_string();
+        assert!(
+            e.contains("catenary.sections_ahead") && e.contains("1..=8"),
+            "{e}"
+        );
+        p.sections.ahead = 1;
+        p.sections.ends = vec![4, 2];
+        let e = Catenary::try_new(p).unwrap_err().to_string();
+        assert!(e.contains("catenary.section_spans"), "{e}");
+    }
+}

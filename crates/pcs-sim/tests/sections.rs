@@ -1,0 +1,213 @@
+//! Anchor sections and the moving window (`catenary.section_spans`, a line file's
+//! `section_ends_m`, docs/catenary.md "Sections"): one section is today's beam to the bit, the
+//! window's error on the statistics of a long line, a file's cut equals the keys' cut, bad input.
+
+use pcs_sim::build;
+use pcs_sim::run::{self, Models, Recording, RunOutput};
+use pcs_sim::scenario::{Scenario, ScenarioError};
+use std::path::PathBuf;
+
+fn with(sets: &[(&str, &str)]) -> Result<Scenario, ScenarioError> {
+    Scenario::from_toml_with_overrides(None, sets)
+}
+
+fn run(s: &Scenario, rec: Recording) -> RunOutput {
+    let cat = build::catenary(s).unwrap();
+    run::attempt(s, cat, rec, &Models::default()).unwrap()
+}
+
+fn same_bits(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
+/// The default scenario's line made four times longer (288 spans, 2.4 km), judged from span 40
+/// to 8 spans before the end.
+const LONG: &[(&str, &str)] = &[
+    ("catenary.spans", "288"),
+    ("stats.skip_start_spans", "40"),
+    ("stats.skip_end_spans", "8"),
+];
+
+/// A section at least as long as the line is the line as one beam: the same bits.
+#[test]
+fn one_section_is_the_one_beam_to_the_bit() {
+    let short = [
+        ("catenary.spans", "30"),
+        ("stats.skip_start_spans", "26"),
+        ("stats.skip_end_spans", "2"),
+    ];
+    let a = run(&with(&short).unwrap(), Recording::Full);
+    for n in ["30", "1000"] {
+        let mut sets = short.to_vec();
+        sets.push(("catenary.section_spans", n));
+        let s = with(&sets).unwrap();
+        assert!(!build::catenary(&s).unwrap().is_sectioned());
+        let b = run(&s, Recording::Full);
+        assert!(same_bits(
+            &a.trace.contact_force_n,
+            &b.trace.contact_force_n
+        ));
+        assert!(same_bits(
+            &a.trace.wire_displacement_m,
+            &b.trace.wire_displacement_m
+        ));
+        assert_eq!(a.stats.std_n.to_bits(), b.stats.std_n.to_bits());
+    }
+}
+
+/// The moving window against the whole line as one beam: σ, the largest and the smallest
+/// filtered force over the window, sections of 20, 30 and 40 spans with the default window
+/// (the fewest sections that keep 500 m of line on each side of the pantograph), within 0.1 %.
+#[test]
+fn the_window_keeps_the_statistics_of_a_long_line_within_a_tenth_of_a_percent() {
+    let whole = run(&with(LONG).unwrap(), Recording::Minimal);
+    println!(
+        "one beam: {} modes, σ {:.5} N, max {:.4} N, min {:.4} N",
+        whole.modes, whole.stats.std_n, whole.stats.max_n, whole.stats.min_n
+    );
+    for n in ["20", "30", "40"] {
+        let mut sets = LONG.to_vec();
+        sets.push(("catenary.section_spans", n));
+        let s = with(&sets).unwrap();
+        let cat = build::catenary(&s).unwrap();
+        let r = run(&s, Recording::Minimal);
+        let rel = |a: f64, b: f64| (b - a) / a;
+        let (ds, dx, dn) = (
+            rel(whole.stats.std_n, r.stats.std_n),
+            rel(whole.stats.max_n, r.stats.max_n),
+            rel(whole.stats.min_n, r.stats.min_n),
+        );
+        println!(
+            "sections of {n} spans, window {:?}, {} models of {} modes: σ {:+.4} %, max {:+.4} %, min {:+.4} %, mean {:+.5} %",
+            s.section_window(),
+            cat.window_models().len(),
+            r.modes,
+            100.0 * ds,
+            100.0 * dx,
+            100.0 * dn,
+            100.0 * rel(whole.stats.mean_n, r.stats.mean_n)
+        );
+        assert!(cat.is_sectioned());
+        for d in [ds, dx, dn] {
+            assert!(d.abs() < 1e-3, "sections of {n}: {d:e}");
+        }
+    }
+}
+
+/// A line file that spells out the uniform line with `section_ends_m` every 20 spans is the
+/// keys' line cut every 20 spans, to the bit.
+#[test]
+fn a_files_section_ends_are_the_keys_cut() {
+    let base = [
+        ("catenary.spans", "100"),
+        ("stats.skip_start_spans", "30"),
+        ("stats.skip_end_spans", "8"),
+        ("catenary.sections_behind", "1"),
+        ("catenary.sections_ahead", "1"),
+    ];
+    let mut sets = base.to_vec();
+    sets.push(("catenary.section_spans", "20"));
+    let keys = with(&sets).unwrap();
+    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("sections-file");
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    let mut t = String::from("format = 1\nsection_ends_m = [170.0, 340.0, 510.0, 680.0]\n");
+    for k in 0..=100 {
+        t += &format!("\n[[supports]]\nx_m = {:?}\n", k as f64 * 8.5);
+    }
+    let mut x = 12.0;
+    while x < 850.0 {
+        t += &format!("\n[[joints]]\nx_m = {x:?}\n");
+        x += 12.0;
+    }
+    let p = d.join("line.toml");
+    std::fs::write(&p, &t).unwrap();
+    let path = p.to_string_lossy().into_owned();
+    let mut fsets = base.to_vec();
+    fsets.push(("catenary.line_file", &path));
+    let file = with(&fsets).unwrap();
+    assert_eq!(file.section_ends(), keys.section_ends());
+    let (a, b) = (run(&keys, Recording::Full), run(&file, Recording::Full));
+    assert!(same_bits(
+        &a.trace.contact_force_n,
+        &b.trace.contact_force_n
+    ));
+    assert_eq!(a.stats.std_n.to_bits(), b.stats.std_n.to_bits());
+    // Ends that are not supports, or not ascending, are refused at their line.
+    for (ends, what) in [
+        ("[170.0, 345.0]", "345"),
+        ("[340.0, 170.0]", "170"),
+        ("[0.0]", "= 0 "),
+    ] {
+        let bad = t.replacen(
+            "section_ends_m = [170.0, 340.0, 510.0, 680.0]",
+            &format!("section_ends_m = {ends}"),
+            1,
+        );
+        std::fs::write(&p, &bad).unwrap();
+        let e = with(&fsets).unwrap_err().to_string();
+        println!("{e}");
+        assert!(
+            e.contains(&path)
+                && e.contains("line 2")
+                && e.contains("section_ends_m[")
+                && e.contains(what)
+                && e.contains("must be the position of an interior support"),
+            "{e}"
+        );
+    }
+}
+
+/// Bad cuts and windows name the key, the value and the valid range.
+#[test]
+fn bad_sections_are_refused_naming_key_value_and_range() {
+    let msg = |sets: &[(&str, &str)]| with(sets).unwrap_err().to_string();
+    let e = msg(&[("catenary.section_spans", "0")]);
+    assert!(
+        e.contains("catenary.section_spans") && e.contains('0') && e.contains("1..="),
+        "{e}"
+    );
+    println!("{e}");
+    // 72 spans in sections of 30: three sections, the default window needs five.
+    let e = msg(&[("catenary.section_spans", "30")]);
+    assert!(
+        e.contains("catenary.section_spans")
+            && e.contains("= 30")
+            && e.contains("3 sections, fewer than the moving window's 5")
+            && e.contains("the line is too short for this window"),
+        "{e}"
+    );
+    println!("{e}");
+    let e = msg(&[
+        ("catenary.section_spans", "40"),
+        ("catenary.sections_behind", "1"),
+        ("catenary.sections_ahead", "1"),
+    ]);
+    assert!(
+        e.contains("2 sections, fewer than the moving window's 3")
+            && e.contains("must be in 1..=35"),
+        "{e}"
+    );
+    println!("{e}");
+    let e = msg(&[
+        ("catenary.section_spans", "24"),
+        ("catenary.sections_behind", "1"),
+        ("catenary.sections_ahead", "2"),
+        ("catenary.spans", "72"),
+    ]);
+    assert!(
+        e.contains("3 sections, fewer than the moving window's 4"),
+        "{e}"
+    );
+    let e = msg(&[("catenary.sections_ahead", "0")]);
+    assert!(
+        e.contains("catenary.sections_ahead") && e.contains("1..=8"),
+        "{e}"
+    );
+    let e = msg(&[("catenary.section_spans", "10"), ("solver.modes", "300")]);
+    assert!(
+        e.contains("solver.modes") && e.contains("leave solver.modes out"),
+        "{e}"
+    );
+    println!("{e}");
+}
