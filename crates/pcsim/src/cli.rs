@@ -526,6 +526,17 @@ fn cmd_run(args: &ScenarioArgs, out: &Path, trace: &TraceArgs) -> Result<(), Cli
     let mut sum = serde_json::to_value(&doc).context("serialising the summary")?;
     sum["total_wall_s"] = serde_json::json!(total);
     sum["mode_build_s"] = serde_json::json!(build_s);
+    if cat.is_sectioned() {
+        // Only for a line cut into sections (a one-section summary is unchanged).
+        let (behind, ahead) = s.section_window();
+        sum["sections"] = serde_json::json!({
+            "sections": s.section_ends().len() + 1,
+            "behind": behind,
+            "ahead": ahead,
+            "windows": cat.window_count(),
+            "window_models": cat.window_models().len(),
+        });
+    }
     io::write_json(&out.join("summary.json"), &sum)
         .with_context(|| format!("writing {}", out.join("summary.json").display()))?;
     // A trace of an earlier run in another format would pass for this run's: remove it.
@@ -581,7 +592,18 @@ fn cmd_run(args: &ScenarioArgs, out: &Path, trace: &TraceArgs) -> Result<(), Cli
         s.train.speed_kmh,
         s.control.controller.name()
     );
-    println!("  window {:.1}–{:.1} m, {} modes, {} steps, {:.2} s simulated in {:.3} s (mode build {:.3} s, time loop {:.3} s)", st.window_start_m, st.window_end_m, r.modes, r.steps, r.simulated_s, total, build_s, r.wall_s);
+    let modes = if cat.is_sectioned() {
+        format!(
+            "{} modes per window ({} windows of {} sections, {} distinct models)",
+            r.modes,
+            cat.window_count(),
+            s.section_window().0 + 1 + s.section_window().1,
+            cat.window_models().len()
+        )
+    } else {
+        format!("{} modes", r.modes)
+    };
+    println!("  window {:.1}–{:.1} m, {modes}, {} steps, {:.2} s simulated in {:.3} s (mode build {:.3} s, time loop {:.3} s)", st.window_start_m, st.window_end_m, r.steps, r.simulated_s, total, build_s, r.wall_s);
     println!("  verdict: {}", a.verdict);
     if let Some(f) = &r.failure {
         println!(

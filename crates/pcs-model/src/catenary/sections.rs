@@ -255,7 +255,7 @@ impl Windows {
             let (i, io) = (new.dofs.th[k], old.dofs.th[j]);
             [u[i], v[i]] = dot2(row(io), &s.q, &s.v);
         }
-        let (q, qd) = (project(new, &u), project(new, &v));
+        let (q, qd) = project2(new, &u, &v);
         let nm = new.modes();
         let xl = s.x_last - o_new;
         let mut phi = vec![0.0; nm];
@@ -295,21 +295,24 @@ fn dot2(row: &[f64], q: &[f64], v: &[f64]) -> [f64; 2] {
     [(a[0] + a[1]) + (a[2] + a[3]), (b[0] + b[1]) + (b[2] + b[3])]
 }
 
-/// `Φᵀ M u`: the modal coordinates of nodal vector `u` (M-orthonormal modes).
-fn project(c: &Catenary, u: &[f64]) -> Vec<f64> {
+/// `(Φᵀ M u, Φᵀ M v)`: the modal coordinates of nodal vectors `u` and `v` (M-orthonormal modes),
+/// in one pass over the mode matrix (the pass is bound by reading it).
+fn project2(c: &Catenary, u: &[f64], v: &[f64]) -> (Vec<f64>, Vec<f64>) {
     let nm = c.modes();
-    let mut mu = vec![0.0; u.len()];
+    let (mut mu, mut mv) = (vec![0.0; u.len()], vec![0.0; v.len()]);
     c.m.mul_vec(u, &mut mu);
-    let mut q = vec![0.0; nm];
-    for (i, &x) in mu.iter().enumerate() {
-        if x != 0.0 {
+    c.m.mul_vec(v, &mut mv);
+    let (mut q, mut qd) = (vec![0.0; nm], vec![0.0; nm]);
+    for (i, (&x, &y)) in mu.iter().zip(&mv).enumerate() {
+        if x != 0.0 || y != 0.0 {
             let row = &c.phi[i * nm..(i + 1) * nm];
-            for (qm, r) in q.iter_mut().zip(row) {
+            for ((qm, vm), r) in q.iter_mut().zip(qd.iter_mut()).zip(row) {
                 *qm += r * x;
+                *vm += r * y;
             }
         }
     }
-    q
+    (q, qd)
 }
 
 /// The layout of the window from support `s0` to support `s1` of the whole line, relative to

@@ -40,6 +40,175 @@ pub struct BenchArgs {
     /// Only the study's table (see --study).
     #[arg(long, conflicts_with = "per_mode_step")]
     pub study_only: bool,
+    /// Only the line-length table: the default scenario on lines of these lengths, km (e.g.
+    /// `2,20`), as one beam and cut into sections, each run a child process `pcsim run --trace
+    /// none` on one core (one thread); mode build, time loop, CPU time and memory, per km.
+    #[arg(long, value_delimiter = ',', conflicts_with_all = ["per_mode_step", "study_only"])]
+    pub line_km: Option<Vec<f64>>,
+    /// With --line-km: lines up to this length are also run as one beam, km (its cost grows
+    /// with the square of the length: 1.7 GB and a minute at 10 km).
+    #[arg(long, default_value_t = 2.5, requires = "line_km")]
+    pub one_beam_max_km: f64,
+    /// With --line-km: spans per section of the sectioned runs.
+    #[arg(long, default_value_t = 30, requires = "line_km")]
+    pub section_spans: u32,
+}
+
+/// One run of the line-length table: a child `pcsim run` on one thread; its figures.
+struct LineRun {
+    modes: u64,
+    build_s: f64,
+    loop_s: f64,
+    wall_s: f64,
+    cpu_s: f64,
+    max_rss_mb: f64,
+    std_n: f64,
+}
+
+/// Runs `pcsim run` with `sets` as a child process of this executable on one thread
+/// (`RAYON_NUM_THREADS=1`) and reads its summary and its resource use.
+fn line_run(sets: &[String]) -> Result<LineRun, CliError> {
+    let exe = std::env::current_exe()
+        .map_err(|e| CliError::Other(anyhow::anyhow!("the bench's own executable: {e}")))?;
+    let dir = std::env::temp_dir().join(format!("pcsim-bench-line-{}", std::process::id()));
+    let mut args: Vec<String> = vec!["run".into(), "--trace".into(), "none".into()];
+    for kv in sets {
+        args.push("--set".into());
+        args.push(kv.clone());
+    }
+    args.push("--out".into());
+    args.push(dir.to_string_lossy().into_owned());
+    let t0 = Instant::now();
+    let child = std::process::Command::new(&exe)
+        .args(&args)
+        .env("RAYON_NUM_THREADS", "1")
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .map_err(|e| CliError::Other(anyhow::anyhow!("pcsim run: {e}")))?;
+    let (ok, cpu_s, max_rss_mb) = wait_with_usage(child)?;
+    let wall_s = t0.elapsed().as_secs_f64();
+    let fail = |what: String| {
+        let _ = std::fs::remove_dir_all(&dir);
+        CliError::Other(anyhow::anyhow!("pcsim {}: {what}", args.join(" ")))
+    };
+    if !ok {
+        return Err(fail("failed while timing the line lengths".into()));
+    }
+    let text = std::fs::read_to_string(dir.join("summary.json"))
+        .map_err(|e| fail(format!("its summary: {e}")))?;
+    let _ = std::fs::remove_dir_all(&dir);
+    let v: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| fail(format!("its summary: {e}")))?;
+    let num = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
+    Ok(LineRun {
+        modes: v["modes"].as_u64().unwrap_or(0),
+        build_s: num("mode_build_s"),
+        loop_s: num("wall_s"),
+        wall_s,
+        cpu_s,
+        max_rss_mb,
+        std_n: num("std_n"),
+    })
+}
+
+/// Waits for `child`; whether it succeeded, its CPU time (user + system, s) and its largest
+/// resident set, MB (NaN where not available).
+fn wait_with_usage(mut child: std::process::Child) -> Result<(bool, f64, f64), CliError> {
+    #[cfg(unix)]
+    {
+        let pid = child.id() as libc::pid_t;
+        let mut status = 0;
+        // SAFETY: an all-zero rusage is a valid value, and `u` is writable for the call.
+        let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+        // SAFETY: `pid` is our own child, not yet waited for; `status` and `u` are writable.
+        let r = unsafe { libc::wait4(pid, &mut status, 0, &mut u) };
+        if r == pid {
+            let tv = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+            let ok = libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0;
+            // ru_maxrss is in kilobytes on Linux.
+            return Ok((
+                ok,
+                tv(u.ru_utime) + tv(u.ru_stime),
+                u.ru_maxrss as f64 / 1024.0,
+            ));
+        }
+    }
+    let st = child
+        .wait()
+        .map_err(|e| CliError::Other(anyhow::anyhow!("pcsim run: {e}")))?;
+    Ok((st.success(), f64::NAN, f64::NAN))
+}
+
+/// The line-length table (`--line-km`): the default scenario on lines of `kms` km (spans of
+/// the default 8.5 m), statistics from span 40 to 8 spans before the end, as one beam (up to
+/// `one_beam_max_km`) and in sections of `section_spans` spans; one child run per row.
+fn line_lengths(kms: &[f64], one_beam_max_km: f64, section_spans: u32) -> Result<(), CliError> {
+    let span_m = scenario(&[])?.catenary_values().span_m;
+    println!(
+        "pcsim bench --line-km: `pcsim run --trace none --set catenary.spans=N \
+         --set stats.skip_start_spans=40 --set stats.skip_end_spans=8` [--set \
+         catenary.section_spans={section_spans}], one thread, a child process each"
+    );
+    println!(
+        "{:>7} {:>6} {:>12} {:>6} {:>9} {:>9} {:>8} {:>8} {:>8} {:>9} {:>9}",
+        "line km",
+        "spans",
+        "model",
+        "modes",
+        "build s",
+        "loop s",
+        "wall s",
+        "CPU s",
+        "RSS MB",
+        "CPU s/km",
+        "σ N"
+    );
+    for &km in kms {
+        if !(km.is_finite() && km > 0.0) {
+            return Err(CliError::Input(format!(
+                "--line-km: {km} is not a line length in km (a positive number)"
+            )));
+        }
+        let spans = ((km * 1000.0 / span_m).round() as u32).max(60);
+        let len_km = spans as f64 * span_m / 1000.0;
+        let mut base = vec![
+            format!("catenary.spans={spans}"),
+            "stats.skip_start_spans=40".to_string(),
+            "stats.skip_end_spans=8".to_string(),
+        ];
+        let mut rows = Vec::new();
+        if km <= one_beam_max_km {
+            rows.push(("one beam".to_string(), base.clone()));
+        }
+        base.push(format!("catenary.section_spans={section_spans}"));
+        rows.push((format!("sections {section_spans}"), base));
+        for (name, sets) in rows {
+            // A line too short for the window is a row that says so.
+            let pairs: Vec<(&str, &str)> =
+                sets.iter().filter_map(|kv| kv.split_once('=')).collect();
+            if let Err(e) = scenario(&pairs) {
+                println!("{len_km:>7.2} {spans:>6} {name:>12}   not run: {e}");
+                continue;
+            }
+            let r = line_run(&sets)?;
+            println!(
+                "{:>7.2} {:>6} {:>12} {:>6} {:>9.3} {:>9.3} {:>8.3} {:>8.3} {:>8.0} {:>9.4} {:>9.4}",
+                len_km,
+                spans,
+                name,
+                r.modes,
+                r.build_s,
+                r.loop_s,
+                r.wall_s,
+                r.cpu_s,
+                r.max_rss_mb,
+                r.cpu_s / len_km,
+                r.std_n
+            );
+        }
+    }
+    Ok(())
 }
 
 /// CPU time (user + system) of the waited-for child processes so far, s; `None` where not
@@ -389,6 +558,9 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
     let base = scenario(&[])?;
     if args.study_only {
         return study_times(args.study.max(1));
+    }
+    if let Some(kms) = &args.line_km {
+        return line_lengths(kms, args.one_beam_max_km, args.section_spans);
     }
     if args.per_mode_step {
         let modes = args.modes.map(|m| m.to_string());
