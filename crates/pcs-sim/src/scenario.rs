@@ -52,6 +52,10 @@ pub const DEFAULT_SKIP_END_SPANS: u32 = 8;
 /// default scenario's line by less than 0.1 % (docs/catenary.md, "Sections").
 pub const WINDOW_REACH_M: f64 = 500.0;
 
+/// The same for a line with expansion joints, m: with a joint at the start of every section,
+/// 510 m and 765 m moved the largest or smallest force by up to 0.6 %, 1020 m by 0.03 %.
+pub const WINDOW_REACH_EXPANSION_M: f64 = 1000.0;
+
 /// Default integration time step (`solver.dt_s`), s.
 pub const DEFAULT_DT_S: f64 = 5.0e-4;
 
@@ -1350,15 +1354,24 @@ impl Scenario {
     }
 
     /// The moving window of a sectioned line: sections kept behind the pantograph's and held
-    /// ahead of it. Each absent key is the fewest sections that reach [`WINDOW_REACH_M`] (at
-    /// least 1): sections of `catenary.section_spans` spans, or a line file's mean section.
+    /// ahead of it. Each absent key is the fewest sections that reach [`WINDOW_REACH_M`]
+    /// ([`WINDOW_REACH_EXPANSION_M`] for a line file with expansion joints; at least 1): sections
+    /// of `catenary.section_spans` spans, or a line file's mean section.
     pub fn section_window(&self) -> (u32, u32) {
         let v = self.catenary_values();
         let section_m = match (self.line_file(), self.catenary.section_spans) {
             (None, Some(n)) if n > 0 => n as f64 * v.span_m,
             _ => v.length_m() / (self.section_ends().len() + 1) as f64,
         };
-        let reach = ((WINDOW_REACH_M / section_m).ceil() as u32).max(1);
+        let has_expansion = self
+            .line_file()
+            .is_some_and(|f| !f.expansion_joints.is_empty());
+        let reach_m = if has_expansion {
+            WINDOW_REACH_EXPANSION_M
+        } else {
+            WINDOW_REACH_M
+        };
+        let reach = ((reach_m / section_m).ceil() as u32).max(1);
         (
             self.catenary.sections_behind.unwrap_or(reach),
             self.catenary.sections_ahead.unwrap_or(reach),

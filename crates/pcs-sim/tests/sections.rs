@@ -211,3 +211,92 @@ fn bad_sections_are_refused_naming_key_value_and_range() {
     );
     println!("{e}");
 }
+
+/// A line file with an expansion joint in the first span of every section (sections of 30
+/// spans, `section_ends_m` at the supports before the joints, 400 spans): the joints' double
+/// nodes are carried over at every shift. With the default window for such a line (1000 m on
+/// each side: 5 of the mean section, 243 m) σ, max and min stay within 0.1 % of the same file as one beam; with
+/// 2 sections (510 m) the smallest force moves by more (printed).
+#[test]
+fn a_line_files_sections_with_expansion_joints_keep_the_statistics() {
+    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("sections-expansion");
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    let n = 400;
+    let ends: Vec<String> = (1..=13)
+        .map(|k| format!("{:?}", 30.0 * k as f64 * 8.5))
+        .collect();
+    let body = {
+        let mut t = String::new();
+        for k in 0..=n {
+            t += &format!("\n[[supports]]\nx_m = {:?}\n", k as f64 * 8.5);
+        }
+        let mut x = 12.0;
+        while x < n as f64 * 8.5 {
+            t += &format!("\n[[joints]]\nx_m = {x:?}\n");
+            x += 12.0;
+        }
+        for k in 1..=13 {
+            t += &format!(
+                "\n[[expansion_joints]]\nx_m = {:?}\n",
+                30.0 * k as f64 * 8.5 + 4.25
+            );
+        }
+        t
+    };
+    let whole_path = d.join("whole.toml");
+    std::fs::write(&whole_path, format!("format = 1\n{body}")).unwrap();
+    let cut_path = d.join("cut.toml");
+    std::fs::write(
+        &cut_path,
+        format!("format = 1\nsection_ends_m = [{}]\n{body}", ends.join(", ")),
+    )
+    .unwrap();
+    let scen = |p: &std::path::Path, more: &[(&str, &str)]| {
+        let path = p.to_string_lossy().into_owned();
+        let mut sets: Vec<(&str, &str)> = vec![
+            ("stats.skip_start_spans", "40"),
+            ("stats.skip_end_spans", "8"),
+        ];
+        sets.extend_from_slice(more);
+        sets.push(("catenary.line_file", &path));
+        with(&sets).unwrap()
+    };
+    let a = run(&scen(&whole_path, &[]), Recording::Minimal);
+    let rel = |x: f64, y: f64| (y - x) / x;
+    for (more, check) in [
+        (&[][..], true),
+        (
+            &[
+                ("catenary.sections_behind", "2"),
+                ("catenary.sections_ahead", "2"),
+            ][..],
+            false,
+        ),
+    ] {
+        let sc = scen(&cut_path, more);
+        let cat = build::catenary(&sc).unwrap();
+        assert!(cat.is_sectioned());
+        let b = run(&sc, Recording::Minimal);
+        let (ds, dx, dn) = (
+            rel(a.stats.std_n, b.stats.std_n),
+            rel(a.stats.max_n, b.stats.max_n),
+            rel(a.stats.min_n, b.stats.min_n),
+        );
+        println!(
+            "expansion joints, window {:?}, {} windows: σ {:+.4} %, max {:+.4} %, min {:+.4} % (one beam σ {:.5} N)",
+            sc.section_window(),
+            cat.window_count(),
+            100.0 * ds,
+            100.0 * dx,
+            100.0 * dn,
+            a.stats.std_n
+        );
+        if check {
+            assert_eq!(sc.section_window(), (5, 5));
+            for r in [ds, dx, dn] {
+                assert!(r.abs() < 1e-3, "{r:e}");
+            }
+        }
+    }
+}

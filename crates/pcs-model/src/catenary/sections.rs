@@ -461,6 +461,60 @@ mod tests {
         }
     }
 
+    /// The same across an expansion joint in the kept sections: its two rail ends (a double
+    /// node) are carried over each to its own.
+    #[test]
+    fn an_expansion_joint_is_carried_over_exactly() {
+        // 8 spans, sections of 2, two windows of 6 spans; two expansion joints in both.
+        let mut p = params(8, 2, 4, ModeSelection::Count(52));
+        p.joint_mass_kg = 0.0;
+        let mut layout = (*p.layout()).clone();
+        for x_m in [3.0 * 8.5 + 4.25, 5.0 * 8.5 + 4.25] {
+            layout.expansion_joints.push(ExpansionJointSpec {
+                x_m,
+                vertical_n_per_m: 1.0e6,
+                rotational_n_m_per_rad: 1.0e3,
+                mass_kg: 2.84,
+            });
+        }
+        p.line = Some(Arc::new(layout));
+        let cat = Catenary::try_new(p).unwrap();
+        assert_eq!(cat.window_count(), 2);
+        assert_eq!(cat.window_models()[0].matrices().0.order(), 52);
+        let xf = 3.0 * 8.5 + 2.0;
+        let mut s = cat.state_under_static_force(xf, 150.0);
+        let kept = nodes_between(&cat, (2, 6));
+        let before: Vec<f64> = kept.iter().map(|&n| cat.node_displacement(&s, n)).collect();
+        let peak = before.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+        cat.hand_over(&mut s, 1);
+        let mut worst = 0.0f64;
+        for (&n, &b) in kept.iter().zip(&before) {
+            worst = worst.max((cat.node_displacement(&s, n) - b).abs());
+        }
+        // Between the nodes too (the Hermite interpolation reads the slopes), on both sides of
+        // each rail end; from the second element after the new pinned end (the first element's
+        // end displacement is set to zero there).
+        let between: Vec<f64> = (0..370)
+            .map(|i| 2.0 * 8.5 + 2.2 + i as f64 * 0.085)
+            .collect();
+        let mut t = cat.state_under_static_force(xf, 150.0);
+        let old: Vec<f64> = between
+            .iter()
+            .map(|&x| cat.displacement_at(&t, x))
+            .collect();
+        cat.hand_over(&mut t, 1);
+        for (&x, &o) in between.iter().zip(&old) {
+            worst = worst.max((cat.displacement_at(&t, x) - o).abs());
+        }
+        let (a, b) = cat.mesh().expansion_nodes[0];
+        println!(
+            "expansion joint rail ends {:.6e} / {:.6e} m before; worst kept node {worst:.3e} of {peak:.3e}",
+            before[a - kept[0]],
+            before[b - kept[0]]
+        );
+        assert!(worst < 1e-10 * peak, "{worst} of {peak}");
+    }
+
     /// With the modes below 60 Hz only, the static deflection under a point force three spans
     /// inside the kept sections is carried over to 1e-3 of its peak (the part of it outside the
     /// new window's modes is what the projection loses).
