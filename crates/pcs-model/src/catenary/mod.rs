@@ -878,6 +878,10 @@ impl Catenary {
     }
     /// Mode `n` as a full finite-element vector in the dof numbering of [`Self::matrices`]
     /// (M-normalised: φᵀ M φ = 1; displacements in m/√kg, slopes in 1/√kg).
+    ///
+    /// # Panics
+    /// On a sectioned line, which has no modes of its own (ask its window models,
+    /// [`Self::window_models`]); and for `n` not below [`Self::modes`].
     pub fn mode_vector(&self, n: usize) -> Vec<f64> {
         let mut v = vec![0.0; self.dofs.n];
         for node in 0..self.mesh.x.len() {
