@@ -300,3 +300,47 @@ fn a_line_files_sections_with_expansion_joints_keep_the_statistics() {
         }
     }
 }
+
+/// Why a section can be dropped at all, and why 500 m: the waves the pantograph leaves on the
+/// rail (one beam of 288 spans, the pantograph between 1 000 and 1 600 m) by distance behind and
+/// ahead of it, the RMS dynamic displacement of the supports there relative to the support 50 m
+/// away. Printed for docs/catenary.md; the check is only that the waves do decay with distance.
+#[test]
+fn the_waves_decay_with_distance_from_the_pantograph() {
+    let s = with(LONG).unwrap();
+    let cat = build::catenary(&s).unwrap();
+    let plant = build::plant(&s, cat.clone()).unwrap();
+    let mut st = plant.initial_state().unwrap();
+    let span = s.catenary_values().span_m;
+    let dists = [50.0, 100.0, 200.0, 300.0, 400.0, 500.0, 600.0, 800.0];
+    let (mut behind, mut ahead, mut n) = (vec![0.0; dists.len()], vec![0.0; dists.len()], 0);
+    let nodes = &cat.mesh().support_nodes;
+    while st.position_m < 1600.0 {
+        plant.step(&mut st, 0.0).unwrap();
+        if st.position_m >= 1000.0 && st.step.is_multiple_of(20) {
+            for (i, d) in dists.iter().enumerate() {
+                let kb = ((st.position_m - d) / span).round() as usize;
+                let ka = ((st.position_m + d) / span).round() as usize;
+                behind[i] += cat.node_displacement(&st.catenary, nodes[kb]).powi(2);
+                ahead[i] += cat.node_displacement(&st.catenary, nodes[ka]).powi(2);
+            }
+            n += 1;
+        }
+    }
+    let rms = |v: &[f64]| {
+        v.iter()
+            .map(|x| (x / n as f64).sqrt())
+            .collect::<Vec<f64>>()
+    };
+    let (b, a) = (rms(&behind), rms(&ahead));
+    for (i, d) in dists.iter().enumerate() {
+        println!(
+            "{d:>5} m: behind {:.3e} m ({:.3}), ahead {:.3e} m ({:.3})",
+            b[i],
+            b[i] / b[0],
+            a[i],
+            a[i] / a[0]
+        );
+    }
+    assert!(b[7] < 0.5 * b[0] && a[7] < 0.5 * a[0], "{b:?} {a:?}");
+}
