@@ -1,22 +1,29 @@
 //! Nothing in the per-sample path allocates: the session's `observe` and `step`, a controller's
 //! step and the run's recorder (its buffers are sized for the whole line up front). Counted
-//! with a global allocator of this test binary, so this file holds this one test only.
+//! with a global allocator of this test binary, so this file holds this one test only. Only the
+//! test's own thread is counted: the worker threads of the rayon pool, started lazily by the
+//! catenary's build, may still be setting themselves up (two allocations of 2 304 bytes each,
+//! seen in about one run in ten on a loaded machine) while the loop runs; that is not the loop.
 
 use pcs_sim::build;
 use pcs_sim::run::{self, Recording, RunRecorder};
 use pcs_sim::scenario::Scenario;
 use pcs_sim::session::{Observer, Session};
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::cell::Cell;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 struct Counting;
 
-static COUNT: AtomicBool = AtomicBool::new(false);
+thread_local! {
+    /// Whether this thread's allocations are counted (const-initialised: no allocation).
+    static COUNT: Cell<bool> = const { Cell::new(false) };
+}
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNT.load(Ordering::Relaxed) {
+        if COUNT.with(Cell::get) {
             ALLOCS.fetch_add(1, Ordering::Relaxed);
         }
         System.alloc(layout)
@@ -25,7 +32,7 @@ unsafe impl GlobalAlloc for Counting {
         System.dealloc(ptr, layout)
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        if COUNT.load(Ordering::Relaxed) {
+        if COUNT.with(Cell::get) {
             ALLOCS.fetch_add(1, Ordering::Relaxed);
         }
         System.realloc(ptr, layout, new_size)
@@ -38,9 +45,9 @@ static A: Counting = Counting;
 #[test]
 fn stepping_a_session_never_allocates() {
     // The counter counts (the test can fail).
-    COUNT.store(true, Ordering::Relaxed);
+    COUNT.with(|c| c.set(true));
     let b = std::hint::black_box(Box::new(1u64));
-    COUNT.store(false, Ordering::Relaxed);
+    COUNT.with(|c| c.set(false));
     drop(b);
     assert_eq!(ALLOCS.load(Ordering::Relaxed), 1);
     for (controller, recording) in [
@@ -70,14 +77,14 @@ fn stepping_a_session_never_allocates() {
         let mut c = build::controller(&s, None).unwrap();
         let mut rec = RunRecorder::new(&s, &session, c.as_ref(), recording);
         ALLOCS.store(0, Ordering::Relaxed);
-        COUNT.store(true, Ordering::Relaxed);
+        COUNT.with(|c| c.set(true));
         while !session.done() {
             let input = session.observe();
             let u = c.step(&input);
             rec.sample(&input, u, c.as_ref());
             session.step(u, &mut rec).unwrap();
         }
-        COUNT.store(false, Ordering::Relaxed);
+        COUNT.with(|c| c.set(false));
         assert_eq!(
             ALLOCS.load(Ordering::Relaxed),
             0,
