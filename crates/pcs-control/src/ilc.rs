@@ -242,17 +242,7 @@ impl IlcParams {
     /// Checks every field; the errors name `control.ilc.<field>`.
     pub fn validate(&self) -> Result<(), ControlError> {
         let f = |name: &str| format!("control.ilc.{name}");
-        let pos = |name: &str, v: f64, max: f64| -> Result<(), ControlError> {
-            if v.is_finite() && v > 0.0 && v <= max {
-                Ok(())
-            } else {
-                Err(ControlError::out_of_range(
-                    &f(name),
-                    v,
-                    &format!("> 0 and <= {max}"),
-                ))
-            }
-        };
+        let pos = |name: &str, v: f64, max: f64| ControlError::check_positive(&f(name), v, max);
         pos("sample_time_s", self.sample_time_s, 10.0)?;
         if !self.start_m.is_finite() {
             return Err(ControlError::out_of_range(
@@ -309,14 +299,8 @@ impl IlcParams {
                 ));
             }
         }
-        for (name, v) in [
-            ("sensor_lag_s", self.sensor_lag_s),
-            ("output_lead_s", self.output_lead_s),
-        ] {
-            if !(v.is_finite() && (0.0..=10.0).contains(&v)) {
-                return Err(ControlError::out_of_range(&f(name), v, "0..=10 s"));
-            }
-        }
+        ControlError::check_lead_s(&f("sensor_lag_s"), self.sensor_lag_s)?;
+        ControlError::check_lead_s(&f("output_lead_s"), self.output_lead_s)?;
         // The response curve has the repetitive controller's rules; re-use its checks, with
         // this controller's field names.
         let mut rp = crate::repetitive::RepetitiveParams::default_for(1e-3, 0.0, 0.0);
@@ -1191,18 +1175,7 @@ pub fn fft(x: &mut [(f64, f64)], inverse: bool) {
         return;
     }
     debug_assert!(n.is_power_of_two());
-    let mut j = 0usize;
-    for i in 1..n {
-        let mut bit = n >> 1;
-        while j & bit != 0 {
-            j ^= bit;
-            bit >>= 1;
-        }
-        j |= bit;
-        if i < j {
-            x.swap(i, j);
-        }
-    }
+    bit_reverse_order(x);
     let tw = twiddle_table(n, inverse);
     let mut len = 2;
     while len <= n {
@@ -1222,12 +1195,35 @@ pub fn fft(x: &mut [(f64, f64)], inverse: bool) {
         len <<= 1;
     }
     if inverse {
-        let s = 1.0 / n as f64;
-        x.iter_mut().for_each(|v| {
-            v.0 *= s;
-            v.1 *= s;
-        });
+        scale_by_inverse_length(x);
     }
+}
+
+/// Puts `x` (length a power of two) in bit-reversed index order, the input order of the
+/// in-place radix-2 transform.
+fn bit_reverse_order(x: &mut [(f64, f64)]) {
+    let n = x.len();
+    let mut j = 0usize;
+    for i in 1..n {
+        let mut bit = n >> 1;
+        while j & bit != 0 {
+            j ^= bit;
+            bit >>= 1;
+        }
+        j |= bit;
+        if i < j {
+            x.swap(i, j);
+        }
+    }
+}
+
+/// Multiplies every element by `1 / len` (the inverse transform's normalisation).
+fn scale_by_inverse_length(x: &mut [(f64, f64)]) {
+    let s = 1.0 / x.len() as f64;
+    x.iter_mut().for_each(|v| {
+        v.0 *= s;
+        v.1 *= s;
+    });
 }
 
 #[cfg(test)]
@@ -1258,18 +1254,7 @@ mod tests {
         if n <= 1 {
             return;
         }
-        let mut j = 0usize;
-        for i in 1..n {
-            let mut bit = n >> 1;
-            while j & bit != 0 {
-                j ^= bit;
-                bit >>= 1;
-            }
-            j |= bit;
-            if i < j {
-                x.swap(i, j);
-            }
-        }
+        bit_reverse_order(x);
         let sign = if inverse { 1.0 } else { -1.0 };
         let mut len = 2;
         while len <= n {
@@ -1288,11 +1273,7 @@ mod tests {
             len <<= 1;
         }
         if inverse {
-            let s = 1.0 / n as f64;
-            x.iter_mut().for_each(|v| {
-                v.0 *= s;
-                v.1 *= s;
-            });
+            scale_by_inverse_length(x);
         }
     }
 

@@ -75,6 +75,24 @@ impl ControlError {
             range: range.to_string(),
         }
     }
+
+    /// `Ok` when `v` is finite, `> 0` and `<= max`; else the error for `name`.
+    pub(crate) fn check_positive(name: &str, v: f64, max: f64) -> Result<(), Self> {
+        if v.is_finite() && v > 0.0 && v <= max {
+            Ok(())
+        } else {
+            Err(Self::out_of_range(name, v, &format!("> 0 and <= {max}")))
+        }
+    }
+
+    /// `Ok` when the time `v` (s) is finite and in `0..=10`; else the error for `name`.
+    pub(crate) fn check_lead_s(name: &str, v: f64) -> Result<(), Self> {
+        if v.is_finite() && (0.0..=10.0).contains(&v) {
+            Ok(())
+        } else {
+            Err(Self::out_of_range(name, v, "0..=10 s"))
+        }
+    }
 }
 
 /// A controller that always returns zero (the uncontrolled pantograph).

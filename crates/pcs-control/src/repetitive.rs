@@ -118,17 +118,7 @@ impl RepetitiveParams {
     /// Checks every field; the errors name `control.repetitive.<field>`.
     pub fn validate(&self) -> Result<(), ControlError> {
         let f = |name: &str| format!("control.repetitive.{name}");
-        let pos = |name: &str, v: f64, max: f64| -> Result<(), ControlError> {
-            if v.is_finite() && v > 0.0 && v <= max {
-                Ok(())
-            } else {
-                Err(ControlError::out_of_range(
-                    &f(name),
-                    v,
-                    &format!("> 0 and <= {max}"),
-                ))
-            }
-        };
+        let pos = |name: &str, v: f64, max: f64| ControlError::check_positive(&f(name), v, max);
         pos("sample_time_s", self.sample_time_s, 10.0)?;
         pos("period_m", self.period_m, 10_000.0)?;
         if let Some(p) = self.second_period_m {
@@ -150,14 +140,8 @@ impl RepetitiveParams {
                 "0 <= λ < 1",
             ));
         }
-        for (name, v) in [
-            ("learning_lead_s", self.learning_lead_s),
-            ("output_lead_s", self.output_lead_s),
-        ] {
-            if !(v.is_finite() && (0.0..=10.0).contains(&v)) {
-                return Err(ControlError::out_of_range(&f(name), v, "0..=10 s"));
-            }
-        }
+        ControlError::check_lead_s(&f("learning_lead_s"), self.learning_lead_s)?;
+        ControlError::check_lead_s(&f("output_lead_s"), self.output_lead_s)?;
         let n = self.response.len();
         if !(1..=MAX_RESPONSE_POINTS).contains(&n) {
             return Err(ControlError::out_of_range(

@@ -186,24 +186,14 @@ const IMPR_DKP: RuleTable = [
     [PM, PM, PS, PS, PM, PM, PB],
     [PB, PB, PB, PM, PM, PB, PB],
 ];
-const IMPR_DKI: RuleTable = [
-    [NB, NB, NM, NM, NS, ZO, ZO],
-    [NB, NB, NM, NS, NS, ZO, ZO],
-    [NB, NM, NS, NS, ZO, PS, PS],
-    [NM, NM, NS, ZO, PS, PM, PM],
-    [NM, NS, ZO, PS, PS, PM, PB],
-    [ZO, ZO, PS, PS, PM, PB, PB],
-    [ZO, ZO, PS, PM, PM, PB, PB],
-];
-const IMPR_DKD: RuleTable = [
-    [PS, NS, NB, NB, NB, NM, PS],
-    [PS, NS, NB, NM, NM, NS, ZO],
-    [ZO, NS, NM, NM, NS, NS, ZO],
-    [ZO, NS, NS, NS, NS, NS, ZO],
-    [ZO, ZO, ZO, ZO, ZO, ZO, ZO],
-    [PB, PS, PS, PS, PS, PS, PB],
-    [PB, PM, PM, PM, PS, PS, PB],
-];
+// Its ΔKi table is the traditional one.
+const IMPR_DKI: RuleTable = TRAD_DKI;
+// Its ΔKd table is the traditional one but for E = PM, EC = NM (row 6, column 2): PS, not NS.
+const IMPR_DKD: RuleTable = {
+    let mut t = TRAD_DKD;
+    t[5][1] = PS;
+    t
+};
 
 impl RuleBase {
     /// The traditional tables of Liu Jinkun, *Advanced PID Control and MATLAB Simulation*
