@@ -1679,6 +1679,39 @@ impl CatenaryIntegrator {
     }
 }
 
+/// The unit tests' line: the nominal rigid catenary (8.5 m spans, ρA 7.1 kg/m, EI 2.7e5 N m²,
+/// k_eq 6e5 N/m, m_eq 7 kg, 2.84 kg joints every 12 m, Rayleigh α 0.0125 1/s, β 1e-4 s) with
+/// `spans` spans of `elements_per_span` elements and `modes`; no wear, no support-height errors,
+/// no line layout, one beam.
+#[cfg(test)]
+pub(crate) fn test_params(
+    spans: usize,
+    elements_per_span: usize,
+    modes: ModeSelection,
+) -> CatenaryParams {
+    CatenaryParams {
+        spans,
+        span_m: 8.5,
+        rho_a_kg_per_m: 7.1,
+        ei_n_m2: 2.7e5,
+        k_eq_n_per_m: 6.0e5,
+        m_eq_kg: 7.0,
+        joint_mass_kg: 2.84,
+        joint_spacing_m: 12.0,
+        joint_offset_m: 0.0,
+        rayleigh_alpha_per_s: 0.0125,
+        rayleigh_beta_s: 1.0e-4,
+        elements_per_span,
+        modes,
+        wear_amplitude_m: 0.0,
+        wear_wavelength_m: 0.8,
+        support_height_sigma_m: 0.0,
+        irregularity_seed: 1,
+        line: None,
+        sections: Default::default(),
+    }
+}
+
 #[cfg(test)]
 mod line_tests {
     use super::line::ExpansionJointSpec;
@@ -1686,25 +1719,8 @@ mod line_tests {
 
     fn params(line: Option<LineLayout>) -> CatenaryParams {
         CatenaryParams {
-            spans: 6,
-            span_m: 8.5,
-            rho_a_kg_per_m: 7.1,
-            ei_n_m2: 2.7e5,
-            k_eq_n_per_m: 6.0e5,
-            m_eq_kg: 7.0,
-            joint_mass_kg: 2.84,
-            joint_spacing_m: 12.0,
-            joint_offset_m: 0.0,
-            rayleigh_alpha_per_s: 0.0125,
-            rayleigh_beta_s: 1.0e-4,
-            elements_per_span: 10,
-            modes: ModeSelection::Count(24),
-            wear_amplitude_m: 0.0,
-            wear_wavelength_m: 0.8,
-            support_height_sigma_m: 0.0,
-            irregularity_seed: 1,
             line: line.map(Arc::new),
-            sections: Default::default(),
+            ..test_params(6, 10, ModeSelection::Count(24))
         }
     }
 

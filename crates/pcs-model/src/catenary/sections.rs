@@ -398,25 +398,8 @@ mod tests {
         modes: ModeSelection,
     ) -> CatenaryParams {
         CatenaryParams {
-            spans,
-            span_m: 8.5,
-            rho_a_kg_per_m: 7.1,
-            ei_n_m2: 2.7e5,
-            k_eq_n_per_m: 6.0e5,
-            m_eq_kg: 7.0,
-            joint_mass_kg: 2.84,
-            joint_spacing_m: 12.0,
-            joint_offset_m: 0.0,
-            rayleigh_alpha_per_s: 0.0125,
-            rayleigh_beta_s: 1.0e-4,
-            elements_per_span: eps,
-            modes,
-            wear_amplitude_m: 0.0,
-            wear_wavelength_m: 0.8,
-            support_height_sigma_m: 0.0,
-            irregularity_seed: 1,
-            line: None,
             sections: SectionParams::every(spans, per_section, 1, 1),
+            ..crate::catenary::test_params(spans, eps, modes)
         }
     }
 
