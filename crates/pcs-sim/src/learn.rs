@@ -32,9 +32,9 @@ use crate::build;
 use crate::grid::Grid;
 use crate::run::{run_plant, MeasuredStats, Recording};
 use crate::scenario::Scenario;
-use crate::tuning::{ilc_params, IlcSettings};
+use crate::tuning::{end_learning_trip, ilc_params, IlcSettings};
 use crate::SimError;
-use pcs_control::ilc::{Ilc, SafeguardAction, SharedIlc, TripReport, TripScore};
+use pcs_control::ilc::{Ilc, SafeguardAction, SharedIlc, TripReport};
 use pcs_control::line_maps::{LineMaps, Parallel};
 use pcs_control::narrowband::NarrowbandFeedback;
 use pcs_model::catenary::Catenary;
@@ -267,24 +267,7 @@ pub fn learn_band(
             Box::new(Parallel::try_new(parts, s.control.torque_limit_nm)?)
         };
         let out = run_plant(&sj, plant, learner.as_mut(), Recording::NoUplift);
-        let score = match &out {
-            Ok(o) if o.measured.std_n.is_finite() => TripScore {
-                measure: o.measured.std_n,
-                contact_loss_pct: o.measured.contact_loss_pct,
-            },
-            _ => TripScore {
-                measure: f64::INFINITY,
-                contact_loss_pct: 100.0,
-            },
-        };
-        let update = if out.is_ok() || r.safeguard {
-            shared
-                .lock()
-                .ok()
-                .and_then(|mut c| c.end_trip_scored(Some(score)))
-        } else {
-            None
-        };
+        let update = end_learning_trip(&shared, &out, r.safeguard);
         let trip = match out {
             Ok(o) => LearningTrip {
                 band,

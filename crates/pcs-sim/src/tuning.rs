@@ -277,6 +277,36 @@ pub struct IlcOutcome {
     pub map: Vec<f64>,
 }
 
+/// Ends a learning trip of the ILC in `shared`: the trip is scored by what a controller on a
+/// line could see, the measured (delayed, noisy) force's σ and contact loss (a failed run or a
+/// non-finite σ scores as infinitely bad with 100 % contact loss), and the update is applied when
+/// the run succeeded or the safeguard (`safeguard`) judges failed trips too. Returns the update's
+/// report (`None` when no update was made).
+pub(crate) fn end_learning_trip(
+    shared: &Mutex<Ilc>,
+    out: &Result<RunOutput, SimError>,
+    safeguard: bool,
+) -> Option<TripReport> {
+    let score = match out {
+        Ok(o) if o.measured.std_n.is_finite() => TripScore {
+            measure: o.measured.std_n,
+            contact_loss_pct: o.measured.contact_loss_pct,
+        },
+        _ => TripScore {
+            measure: f64::INFINITY,
+            contact_loss_pct: 100.0,
+        },
+    };
+    if out.is_ok() || safeguard {
+        shared
+            .lock()
+            .ok()
+            .and_then(|mut c| c.end_trip_scored(Some(score)))
+    } else {
+        None
+    }
+}
+
 /// The learning trips of a trip-to-trip ILC on a scenario: `r.trips` trips (the first with an
 /// empty map), each followed by the offline update. The sensor noise is drawn anew on each trip
 /// (seed `noise_seed + 1 + trip`; the measured run keeps `noise_seed`). With the safeguard
@@ -304,25 +334,7 @@ pub fn learn_ilc(
             &mut SharedIlc(shared.clone()),
             Recording::Minimal,
         );
-        // Judged by what a controller on a line could see: the measured (delayed, noisy) force.
-        let score = match &out {
-            Ok(o) if o.measured.std_n.is_finite() => TripScore {
-                measure: o.measured.std_n,
-                contact_loss_pct: o.measured.contact_loss_pct,
-            },
-            _ => TripScore {
-                measure: f64::INFINITY,
-                contact_loss_pct: 100.0,
-            },
-        };
-        let update = if out.is_ok() || r.safeguard {
-            shared
-                .lock()
-                .ok()
-                .and_then(|mut c| c.end_trip_scored(Some(score)))
-        } else {
-            None
-        };
+        let update = end_learning_trip(&shared, &out, r.safeguard);
         trips.push(IlcTrip {
             trip: j,
             run: out.map_err(|e| e.to_string()),
@@ -697,12 +709,23 @@ pub fn frequency_response(
             Ok((2.0 * a / n as f64, 2.0 * b / n as f64))
         })
     };
-    let mut out = Vec::with_capacity(freqs_hz.len());
-    for (&f, ab) in freqs_hz.iter().zip(coefficients) {
-        let (a, b) = ab?;
-        let mut phase = b.atan2(a).to_degrees();
-        // Unwrap along the curve (the caller lists increasing frequencies).
-        if let Some(prev) = out.last().map(|p: &ResponsePoint| p.phase_deg) {
+    response_curve(freqs_hz, coefficients, amplitude_nm)
+}
+
+/// The response points of the phasors `(re, im)` measured at `freqs_hz` (increasing), each
+/// divided by `amplitude`: the gain `|re + i im| / amplitude` (at least 1e-9) and the phase
+/// `atan2(im, re)` in degrees, unwrapped along the curve (each within ±180° of the one before).
+/// The first failed measurement is the error.
+fn response_curve(
+    freqs_hz: &[f64],
+    coefficients: Vec<Result<(f64, f64), SimError>>,
+    amplitude: f64,
+) -> Result<Vec<ResponsePoint>, SimError> {
+    let mut out: Vec<ResponsePoint> = Vec::with_capacity(freqs_hz.len());
+    for (&f, c) in freqs_hz.iter().zip(coefficients) {
+        let (re, im) = c?;
+        let mut phase = im.atan2(re).to_degrees();
+        if let Some(prev) = out.last().map(|q| q.phase_deg) {
             while phase - prev > 180.0 {
                 phase -= 360.0;
             }
@@ -712,7 +735,7 @@ pub fn frequency_response(
         }
         out.push(ResponsePoint {
             freq_hz: f,
-            gain_n_per_nm: (a.hypot(b) / amplitude_nm).max(1e-9),
+            gain_n_per_nm: (re.hypot(im) / amplitude).max(1e-9),
             phase_deg: phase,
         });
     }
@@ -777,25 +800,8 @@ pub fn irregularity_response(
         let (fr, fi) = (2.0 * a / n as f64, -2.0 * b / n as f64);
         Ok((-fr / amplitude_m, -fi / amplitude_m))
     });
-    let mut out: Vec<ResponsePoint> = Vec::with_capacity(freqs_hz.len());
-    for (&f, c) in freqs_hz.iter().zip(coefficients) {
-        let (hr, hi) = c?;
-        let mut phase = hi.atan2(hr).to_degrees();
-        if let Some(prev) = out.last().map(|q| q.phase_deg) {
-            while phase - prev > 180.0 {
-                phase -= 360.0;
-            }
-            while phase - prev < -180.0 {
-                phase += 360.0;
-            }
-        }
-        out.push(ResponsePoint {
-            freq_hz: f,
-            gain_n_per_nm: hr.hypot(hi).max(1e-9),
-            phase_deg: phase,
-        });
-    }
-    Ok(out)
+    // The phasors are per metre of wire height already (x / 1 is exact).
+    response_curve(freqs_hz, coefficients, 1.0)
 }
 
 /// σ of the 20 Hz force over each whole span the run covers, from its start (the learning
