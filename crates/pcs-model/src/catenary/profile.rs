@@ -18,6 +18,7 @@
 //! * A measured profile (from a line file): linear between its points, zero outside its range.
 
 use super::line::{LineLayout, Spacing};
+use super::sag::solve_tridiagonal;
 use crate::rng::SplitMix64;
 
 /// A step or kink at a busbar joint, within the span [a, b].
@@ -220,33 +221,13 @@ fn natural_spline_at(x: &[f64], y: &[f64]) -> Vec<f64> {
         return m;
     }
     // (h₁/6) m_{i−1} + ((h₁ + h₂)/3) m_i + (h₂/6) m_{i+1} = (y_{i+1} − y_i)/h₂ − (y_i − y_{i−1})/h₁.
-    let k = n - 2;
-    let mut c = vec![0.0; k];
-    let mut d = vec![0.0; k];
-    for r in 0..k {
+    let sol = solve_tridiagonal(n - 2, |r| {
         let i = r + 1;
         let (h1, h2) = (x[i] - x[i - 1], x[i + 1] - x[i]);
         let rhs = (y[i + 1] - y[i]) / h2 - (y[i] - y[i - 1]) / h1;
-        let diag = (h1 + h2) / 3.0;
-        let denom = if r == 0 {
-            diag
-        } else {
-            diag - h1 / 6.0 * c[r - 1]
-        };
-        c[r] = h2 / 6.0 / denom;
-        d[r] = if r == 0 {
-            rhs / denom
-        } else {
-            (rhs - h1 / 6.0 * d[r - 1]) / denom
-        };
-    }
-    for r in (0..k).rev() {
-        m[r + 1] = if r + 1 < k {
-            d[r] - c[r] * m[r + 2]
-        } else {
-            d[r]
-        };
-    }
+        (h1 / 6.0, (h1 + h2) / 3.0, h2 / 6.0, rhs)
+    });
+    m[1..n - 1].copy_from_slice(&sol);
     m
 }
 
@@ -258,31 +239,12 @@ fn natural_spline(y: &[f64], h: f64) -> Vec<f64> {
         return m;
     }
     // (h/6) m_{i−1} + (2h/3) m_i + (h/6) m_{i+1} = (y_{i+1} − 2y_i + y_{i−1})/h, m_0 = m_{n−1} = 0.
-    let k = n - 2;
-    let mut c = vec![0.0; k];
-    let mut d = vec![0.0; k];
-    for r in 0..k {
+    let sol = solve_tridiagonal(n - 2, |r| {
         let i = r + 1;
         let rhs = (y[i + 1] - 2.0 * y[i] + y[i - 1]) / h;
-        let denom = if r == 0 {
-            2.0 * h / 3.0
-        } else {
-            2.0 * h / 3.0 - h / 6.0 * c[r - 1]
-        };
-        c[r] = h / 6.0 / denom;
-        d[r] = if r == 0 {
-            rhs / denom
-        } else {
-            (rhs - h / 6.0 * d[r - 1]) / denom
-        };
-    }
-    for r in (0..k).rev() {
-        m[r + 1] = if r + 1 < k {
-            d[r] - c[r] * m[r + 2]
-        } else {
-            d[r]
-        };
-    }
+        (h / 6.0, 2.0 * h / 3.0, h / 6.0, rhs)
+    });
+    m[1..n - 1].copy_from_slice(&sol);
     m
 }
 

@@ -84,9 +84,7 @@ impl StaticSag {
         let mut moments = vec![0.0; spans + 1];
         if n > 0 {
             let uniform = matches!(spacing, Spacing::Uniform { .. });
-            let mut c_prime = vec![0.0; n];
-            let mut d_prime = vec![0.0; n];
-            for r in 0..n {
+            let sol = solve_tridiagonal(n, |r| {
                 let (l1, l2) = (spacing.len(r), spacing.len(r + 1));
                 let (sub, sup) = (l1 / 6.0, l2 / 6.0);
                 let diag = if uniform {
@@ -99,26 +97,8 @@ impl StaticSag {
                 } else {
                     -(ib[r] / l1 + ia[r + 1] / l2)
                 };
-                let denom = if r == 0 {
-                    diag
-                } else {
-                    diag - sub * c_prime[r - 1]
-                };
-                c_prime[r] = sup / denom;
-                d_prime[r] = if r == 0 {
-                    rhs / denom
-                } else {
-                    (rhs - sub * d_prime[r - 1]) / denom
-                };
-            }
-            let mut sol = vec![0.0; n];
-            for r in (0..n).rev() {
-                sol[r] = if r + 1 < n {
-                    d_prime[r] - c_prime[r] * sol[r + 1]
-                } else {
-                    d_prime[r]
-                };
-            }
+                (sub, diag, sup, rhs)
+            });
             moments[1..=n].copy_from_slice(&sol);
         }
         StaticSag {
@@ -252,9 +232,54 @@ impl StaticSag {
     }
 }
 
+/// Solves the tridiagonal system of `n` rows by the Thomas algorithm (no pivoting: the
+/// callers' systems are diagonally dominant). `row(r)` gives row `r`'s sub-diagonal, diagonal,
+/// super-diagonal and right-hand side (the first row's sub-diagonal and the last row's
+/// super-diagonal are not used).
+pub(super) fn solve_tridiagonal(n: usize, row: impl Fn(usize) -> (f64, f64, f64, f64)) -> Vec<f64> {
+    let mut c_prime = vec![0.0; n];
+    let mut d_prime = vec![0.0; n];
+    for r in 0..n {
+        let (sub, diag, sup, rhs) = row(r);
+        let denom = if r == 0 {
+            diag
+        } else {
+            diag - sub * c_prime[r - 1]
+        };
+        c_prime[r] = sup / denom;
+        d_prime[r] = if r == 0 {
+            rhs / denom
+        } else {
+            (rhs - sub * d_prime[r - 1]) / denom
+        };
+    }
+    let mut sol = vec![0.0; n];
+    for r in (0..n).rev() {
+        sol[r] = if r + 1 < n {
+            d_prime[r] - c_prime[r] * sol[r + 1]
+        } else {
+            d_prime[r]
+        };
+    }
+    sol
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// [[2, 1, 0], [1, 2, 1], [0, 1, 2]] x = [4, 8, 8] has the solution (1, 2, 3); one row is
+    /// its own solution.
+    #[test]
+    fn tridiagonal_solve_of_a_hand_computed_system() {
+        let rhs = [4.0, 8.0, 8.0];
+        let x = solve_tridiagonal(3, |r| (1.0, 2.0, 1.0, rhs[r]));
+        for (got, want) in x.iter().zip([1.0, 2.0, 3.0]) {
+            assert!((got - want).abs() < 1e-14, "{x:?}");
+        }
+        assert_eq!(solve_tridiagonal(1, |_| (9.0, 4.0, 9.0, 2.0)), vec![0.5]);
+        assert!(solve_tridiagonal(0, |_| unreachable!()).is_empty());
+    }
 
     #[test]
     fn single_span_uniform_load_is_classic() {
