@@ -272,12 +272,37 @@ pub struct Mesh {
     pub expansion_nodes: Vec<(usize, usize)>,
 }
 
+/// The contact wire's height offsets of `p` on `layout`: the periodic wear and the support
+/// errors of `p`, and the layout's joints and measured profile.
+fn wire_profile(p: &CatenaryParams, layout: &LineLayout) -> WireProfile {
+    WireProfile::on(
+        layout,
+        p.wear_amplitude_m,
+        p.wear_wavelength_m,
+        p.support_height_sigma_m,
+        p.irregularity_seed,
+    )
+}
+
 /// Degree-of-freedom numbering: per node (w, θ); w is removed at the pinned ends.
 #[derive(Debug, Clone, PartialEq)]
 struct Dofs {
     w: Vec<Option<usize>>,
     th: Vec<usize>,
     n: usize,
+}
+
+impl Dofs {
+    /// The unknowns of element `e` (nodes `e` and `e + 1`) in the Hermite element's order
+    /// (w₁, θ₁, w₂, θ₂); `None` for a removed displacement.
+    fn element(&self, e: usize) -> [Option<usize>; 4] {
+        [
+            self.w[e],
+            Some(self.th[e]),
+            self.w[e + 1],
+            Some(self.th[e + 1]),
+        ]
+    }
 }
 
 impl Mesh {
@@ -414,12 +439,7 @@ fn assemble(
             // The two rail ends of an expansion joint: joined by its springs below.
             continue;
         }
-        let idx = [
-            dofs.w[e],
-            Some(dofs.th[e]),
-            dofs.w[e + 1],
-            Some(dofs.th[e + 1]),
-        ];
+        let idx = dofs.element(e);
         let ke = [
             [12.0, 6.0 * h, -12.0, 6.0 * h],
             [6.0 * h, 4.0 * h * h, -6.0 * h, 2.0 * h * h],
@@ -514,12 +534,7 @@ fn fe_static_sag(p: &CatenaryParams, layout: &LineLayout, mesh: &Mesh) -> (Vec<f
     let mut f = vec![0.0; n];
     for e in 0..nodes - 1 {
         let h = mesh.x[e + 1] - mesh.x[e];
-        let idx = [
-            dofs.w[e],
-            Some(dofs.th[e]),
-            dofs.w[e + 1],
-            Some(dofs.th[e + 1]),
-        ];
+        let idx = dofs.element(e);
         let fe = [
             q * h / 2.0,
             q * h * h / 12.0,
@@ -726,13 +741,7 @@ impl Catenary {
             .map(|&om| 0.5 * (params.rayleigh_alpha_per_s / om + params.rayleigh_beta_s * om))
             .collect();
         let sag = static_sag_on(&params, &layout, &spacing, &mesh);
-        let profile = WireProfile::on(
-            &layout,
-            params.wear_amplitude_m,
-            params.wear_wavelength_m,
-            params.support_height_sigma_m,
-            params.irregularity_seed,
-        );
+        let profile = wire_profile(&params, &layout);
         let mut cat = Catenary {
             params,
             layout,
@@ -766,13 +775,7 @@ impl Catenary {
         let (k, m) = assemble(&params, &layout, &mesh, &dofs);
         let windows = Windows::build(&params, &layout, &spacing)?;
         let sag = static_sag_on(&params, &layout, &spacing, &mesh);
-        let profile = WireProfile::on(
-            &layout,
-            params.wear_amplitude_m,
-            params.wear_wavelength_m,
-            params.support_height_sigma_m,
-            params.irregularity_seed,
-        );
+        let profile = wire_profile(&params, &layout);
         Ok(Catenary {
             params,
             layout,
@@ -955,13 +958,7 @@ impl Catenary {
         params.irregularity_seed = seed;
         params.validate()?;
         let mut c = self.clone();
-        c.profile = WireProfile::on(
-            &self.layout,
-            wear_amplitude_m,
-            wear_wavelength_m,
-            support_height_sigma_m,
-            seed,
-        );
+        c.profile = wire_profile(&params, &self.layout);
         c.params = params;
         Ok(c)
     }
