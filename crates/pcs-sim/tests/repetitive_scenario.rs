@@ -13,7 +13,7 @@ use pcs_sim::tuning::{self, IlcSettings, Periods, RepetitiveSettings};
 use std::sync::Arc;
 
 mod common;
-use common::small;
+use common::{assert_learns_on_small, small, uncontrolled};
 
 /// The online setting at 20 + 20 ms.
 fn repetitive_20_20(extra: &[(&str, &str)]) -> Scenario {
@@ -174,16 +174,7 @@ fn a_repetitive_scenario_runs_learns_and_is_deterministic() {
 
     // It learns: against no control with the same delays. tests/tuning.rs measured
     // 10.876 N → 8.110 N (−25 %) on this plant; a controller that does not learn stays at 1.0.
-    let mut none = s.clone();
-    none.control.controller = ControllerKind::None;
-    let n = run::run_on(&none, cat, Recording::Minimal).unwrap();
-    eprintln!(
-        "small plant 20+20 ms: none σ {:.3} N, repetitive σ {:.3} N, max torque {:.1} N m",
-        n.stats.std_n, a.stats.std_n, a.torque_max_nm
-    );
-    assert_eq!(a.stats.contact_loss_pct, 0.0);
-    assert!(a.stats.std_n < 0.85 * n.stats.std_n);
-    assert!(a.torque_max_nm <= 200.0 + 1e-9);
+    assert_learns_on_small("repetitive", &uncontrolled(&s, cat), &a);
 }
 
 #[test]
@@ -193,9 +184,7 @@ fn no_learning_gives_no_control() {
     let s = repetitive_20_20(&[("control.repetitive.max_freq_hz", "1")]);
     let cat = build::catenary(&s).unwrap();
     let r = run::run_on(&s, cat.clone(), Recording::Minimal).unwrap();
-    let mut none = s.clone();
-    none.control.controller = ControllerKind::None;
-    let n = run::run_on(&none, cat, Recording::Minimal).unwrap();
+    let n = uncontrolled(&s, cat);
     assert_eq!(r.stats.std_n.to_bits(), n.stats.std_n.to_bits());
     assert_eq!(r.torque_max_nm, 0.0);
 }
@@ -245,17 +234,10 @@ fn trip_learning_is_the_default_runs_learns_and_matches_the_direct_construction(
     let d = run::run_plant(&s, &plant, c.as_mut(), Recording::Minimal).unwrap();
     assert_eq!(a.stats.std_n.to_bits(), d.stats.std_n.to_bits());
 
-    let mut none = s.clone();
-    none.control.controller = ControllerKind::None;
-    let n = run::run_on(&none, cat.clone(), Recording::Minimal).unwrap();
     let per_trip: Vec<f64> = learned.trips.iter().map(|t| t.sigma_n).collect();
-    eprintln!(
-        "small plant 20+20 ms: none σ {:.3} N, held out σ {:.3} N (learning trips {per_trip:?}), max torque {:.1} N m",
-        n.stats.std_n, a.stats.std_n, a.torque_max_nm
-    );
-    assert_eq!(a.stats.contact_loss_pct, 0.0);
-    assert!(a.stats.std_n < 0.85 * n.stats.std_n);
-    assert!(a.torque_max_nm <= 200.0 + 1e-9);
+    eprintln!("learning trips σ {per_trip:?} N");
+    let n = uncontrolled(&s, cat.clone());
+    assert_learns_on_small("held out", &n, &a);
 
     // One map (speed_step_kmh = 0) is learned at the run's own speed; without sensor noise the
     // run then repeats the best learning trip, bit for bit, and trip 0 is no control.
@@ -335,9 +317,7 @@ fn safeguard_keeps_maps_that_measured_no_worse_than_no_control() {
         ("control.ilc.speed_trim", "false"),
     ]);
     let cat = build::catenary(&s).unwrap();
-    let mut none = s.clone();
-    none.control.controller = ControllerKind::None;
-    let n = run::run_on(&none, cat.clone(), Recording::Minimal).unwrap();
+    let n = uncontrolled(&s, cat.clone());
     let a = run::run_on(&s, cat.clone(), Recording::Minimal).unwrap();
     let mut off = s.clone();
     off.control.ilc.safeguard = false;

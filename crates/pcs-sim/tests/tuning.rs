@@ -8,7 +8,7 @@ use pcs_sim::scenario::Scenario;
 use pcs_sim::tuning::{self, Periods, RepetitiveSettings};
 
 mod common;
-use common::small;
+use common::{assert_learns_on_small, small};
 
 #[test]
 fn lcm_of_span_and_joint_spacing() {
@@ -41,14 +41,8 @@ fn repetitive_reduces_sigma_with_20_plus_20_ms_delay_on_a_small_plant() {
     let mut r = RepetitiveSettings::with_response(resp);
     r.periods = Periods::Span;
     let rep = tuning::run_repetitive(&s, cat, &r, Recording::Minimal).unwrap();
-    eprintln!(
-        "small plant 20+20 ms: none σ {:.3} N, repetitive σ {:.3} N, max torque {:.1} N m",
-        none.stats.std_n, rep.stats.std_n, rep.torque_max_nm
-    );
-    assert_eq!(rep.stats.contact_loss_pct, 0.0);
     // Measured: 10.876 N → 8.110 N (−25 %) with γ = 0.2; a plain failure to learn stays at 1.0.
-    assert!(rep.stats.std_n < 0.85 * none.stats.std_n);
-    assert!(rep.torque_max_nm <= 200.0 + 1e-9);
+    assert_learns_on_small("repetitive", &none, &rep);
 }
 
 #[test]

@@ -1,6 +1,9 @@
 //! Helpers shared by several test files (each includes this module with `mod common;`).
 
-use pcs_sim::scenario::Scenario;
+use pcs_model::catenary::Catenary;
+use pcs_sim::run::{self, Recording, RunOutput};
+use pcs_sim::scenario::{ControllerKind, Scenario};
+use std::sync::Arc;
 
 /// A small, fast plant shared by the repetitive/ILC tests: the lumped dsa250 with the force on
 /// its lower frame, 40 spans of 8.5 m with joints every 8.5 m too (so the pattern repeats every
@@ -36,4 +39,26 @@ pub fn twelve_spans(sets: &[(&str, &str)]) -> Scenario {
     ];
     v.extend_from_slice(sets);
     Scenario::from_toml_with_overrides(None, &v).expect("valid small scenario")
+}
+
+/// The run of `s` on `cat` without control (everything else as `s`).
+#[allow(dead_code)]
+pub fn uncontrolled(s: &Scenario, cat: Arc<Catenary>) -> RunOutput {
+    let mut none = s.clone();
+    none.control.controller = ControllerKind::None;
+    run::run_on(&none, cat, Recording::Minimal).unwrap()
+}
+
+/// Prints the σ of `none` and of the learning controller's run `learned` (named `what`) on
+/// [`small`] at 20 + 20 ms and asserts that it learned: σ below 85 % of no control's (a
+/// controller that does not learn stays at 100 %), no contact loss, the 200 N m limit held.
+#[allow(dead_code)]
+pub fn assert_learns_on_small(what: &str, none: &RunOutput, learned: &RunOutput) {
+    eprintln!(
+        "small plant 20+20 ms: none σ {:.3} N, {what} σ {:.3} N, max torque {:.1} N m",
+        none.stats.std_n, learned.stats.std_n, learned.torque_max_nm
+    );
+    assert_eq!(learned.stats.contact_loss_pct, 0.0);
+    assert!(learned.stats.std_n < 0.85 * none.stats.std_n);
+    assert!(learned.torque_max_nm <= 200.0 + 1e-9);
 }
