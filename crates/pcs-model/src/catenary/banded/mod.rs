@@ -698,18 +698,28 @@ mod tests {
         let n = 40;
         let (k, m) = chain(n, 1);
         let e = lowest_eigenpairs(&k, &m, 10);
+        assert_chain_modes(&e, &m, n);
+        let mut mx = vec![0.0; n];
+        m.mul_vec(&e.vectors[3], &mut mx);
+        assert!((dot(&e.vectors[3], &mx) - 1.0).abs() < 1e-12);
+    }
+
+    /// `e` holds the lowest eigenvalues of the `n`-mass chain (closed form, to 1e-12 relative)
+    /// and M-orthonormal vectors (to 1e-10).
+    fn assert_chain_modes(e: &EigenPairs, m: &SymBand, n: usize) {
         for (j, &l) in e.values.iter().enumerate() {
             let exact = chain_exact(j, n);
             assert!(
                 (l - exact).abs() < 1e-12 * exact,
                 "mode {j}: {l} vs {exact}"
             );
+            let mut mx = vec![0.0; n];
+            m.mul_vec(&e.vectors[j], &mut mx);
+            for (i, v) in e.vectors.iter().enumerate() {
+                let d = dot(v, &mx) - if i == j { 1.0 } else { 0.0 };
+                assert!(d.abs() < 1e-10, "modes {i}, {j}: {d:e}");
+            }
         }
-        // M-orthonormal
-        let mut mx = vec![0.0; n];
-        m.mul_vec(&e.vectors[3], &mut mx);
-        assert!((dot(&e.vectors[3], &mx) - 1.0).abs() < 1e-12);
-        assert!(dot(&e.vectors[2], &mx).abs() < 1e-10);
     }
 
     /// A symmetric positive-definite pencil of half-bandwidth 3 (diagonally dominant, entries
@@ -778,19 +788,7 @@ mod tests {
         let n = 60;
         let (k, m) = chain(n, 3);
         let e = lowest_eigenpairs(&k, &m, 20);
-        for (j, &l) in e.values.iter().enumerate() {
-            let exact = chain_exact(j, n);
-            assert!(
-                (l - exact).abs() < 1e-12 * exact,
-                "mode {j}: {l} vs {exact}"
-            );
-            let mut mx = vec![0.0; n];
-            m.mul_vec(&e.vectors[j], &mut mx);
-            for (i, v) in e.vectors.iter().enumerate() {
-                let d = dot(v, &mx) - if i == j { 1.0 } else { 0.0 };
-                assert!(d.abs() < 1e-10, "modes {i}, {j}: {d:e}");
-            }
-        }
+        assert_chain_modes(&e, &m, n);
     }
 
     /// The spectrum is the same bits whatever the size of the rayon pool (1, 2, 3, 5 threads): every
