@@ -215,36 +215,32 @@ impl WireProfile {
 /// Second derivatives of the natural cubic spline through values `y` at positions `x`
 /// (ascending, any spacing).
 fn natural_spline_at(x: &[f64], y: &[f64]) -> Vec<f64> {
-    let n = y.len();
-    let mut m = vec![0.0; n];
-    if n < 3 {
-        return m;
-    }
     // (h₁/6) m_{i−1} + ((h₁ + h₂)/3) m_i + (h₂/6) m_{i+1} = (y_{i+1} − y_i)/h₂ − (y_i − y_{i−1})/h₁.
-    let sol = solve_tridiagonal(n - 2, |r| {
-        let i = r + 1;
+    natural_spline_moments(y.len(), |i| {
         let (h1, h2) = (x[i] - x[i - 1], x[i + 1] - x[i]);
         let rhs = (y[i + 1] - y[i]) / h2 - (y[i] - y[i - 1]) / h1;
         (h1 / 6.0, (h1 + h2) / 3.0, h2 / 6.0, rhs)
-    });
-    m[1..n - 1].copy_from_slice(&sol);
-    m
+    })
 }
 
 /// Second derivatives of the natural cubic spline through equally spaced values `y`.
 fn natural_spline(y: &[f64], h: f64) -> Vec<f64> {
-    let n = y.len();
-    let mut m = vec![0.0; n];
-    if n < 3 {
-        return m;
-    }
     // (h/6) m_{i−1} + (2h/3) m_i + (h/6) m_{i+1} = (y_{i+1} − 2y_i + y_{i−1})/h, m_0 = m_{n−1} = 0.
-    let sol = solve_tridiagonal(n - 2, |r| {
-        let i = r + 1;
+    natural_spline_moments(y.len(), |i| {
         let rhs = (y[i + 1] - 2.0 * y[i] + y[i - 1]) / h;
         (h / 6.0, 2.0 * h / 3.0, h / 6.0, rhs)
-    });
-    m[1..n - 1].copy_from_slice(&sol);
+    })
+}
+
+/// The `n` second derivatives of a natural cubic spline (zero at both ends; all zero for fewer
+/// than 3 values): `row(i)` gives interior node `i`'s equation (sub-diagonal, diagonal,
+/// super-diagonal, right-hand side), `i` in `1..n − 1`.
+fn natural_spline_moments(n: usize, row: impl Fn(usize) -> (f64, f64, f64, f64)) -> Vec<f64> {
+    let mut m = vec![0.0; n];
+    if n >= 3 {
+        let sol = solve_tridiagonal(n - 2, |r| row(r + 1));
+        m[1..n - 1].copy_from_slice(&sol);
+    }
     m
 }
 
