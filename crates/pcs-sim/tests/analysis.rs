@@ -21,6 +21,9 @@ use pcs_sim::build;
 use pcs_sim::scenario::Scenario;
 use std::f64::consts::PI;
 
+mod common;
+use common::twelve_spans;
+
 fn close(a: Complex, b: Complex, rel: f64) -> bool {
     (a - b).abs() <= rel * b.abs().max(1e-300)
 }
@@ -613,17 +616,7 @@ fn linearisation_of_each_model_matches_its_own_step() {
 #[test]
 fn analysis_on_a_catenary_already_built_is_the_analysis_and_refuses_another_line() {
     use pcs_sim::analysis::{analyze, analyze_on, AnalysisConfig, Position};
-    let s = Scenario::from_toml_with_overrides(
-        None,
-        &[
-            ("catenary.spans", "12"),
-            ("train.start_m", "17"),
-            ("stats.skip_start_spans", "4"),
-            ("stats.skip_end_spans", "2"),
-            ("control.controller", "pid"),
-        ],
-    )
-    .unwrap();
+    let s = twelve_spans(&[("control.controller", "pid")]);
     let cfg = AnalysisConfig {
         positions: vec![Position::Support, Position::Mid],
         delays_ms: vec![0.0, 10.0],

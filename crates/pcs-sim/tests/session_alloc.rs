@@ -4,10 +4,12 @@
 
 use pcs_sim::build;
 use pcs_sim::run::{self, Recording, RunRecorder};
-use pcs_sim::scenario::Scenario;
 use pcs_sim::session::{Observer, Session};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+mod common;
+use common::twelve_spans;
 
 struct Counting;
 
@@ -47,24 +49,16 @@ fn stepping_a_session_never_allocates() {
         ("pid", Recording::Minimal),
         ("improved-fuzzy-pid", Recording::Full),
     ] {
-        let s = Scenario::from_toml_with_overrides(
-            None,
-            &[
-                ("catenary.spans", "12"),
-                ("train.start_m", "17"),
-                ("stats.skip_start_spans", "4"),
-                ("stats.skip_end_spans", "2"),
-                ("control.controller", controller),
-                ("control.gain_scale", "0.2"),
-                ("control.sensor_delay_ms", "5"),
-                ("control.actuator_delay_ms", "5"),
-                ("control.sensor_noise_n", "1"),
-                ("control.anti_alias_hz", "150"),
-                ("control.actuator_time_constant_ms", "2"),
-                ("control.torque_limit_nm", "100"),
-            ],
-        )
-        .unwrap();
+        let s = twelve_spans(&[
+            ("control.controller", controller),
+            ("control.gain_scale", "0.2"),
+            ("control.sensor_delay_ms", "5"),
+            ("control.actuator_delay_ms", "5"),
+            ("control.sensor_noise_n", "1"),
+            ("control.anti_alias_hz", "150"),
+            ("control.actuator_time_constant_ms", "2"),
+            ("control.torque_limit_nm", "100"),
+        ]);
         let plant = build::plant(&s, build::catenary(&s).unwrap()).unwrap();
         let mut session = Session::new(&plant, run::loop_config(&s)).unwrap();
         let mut c = build::controller(&s, None).unwrap();
