@@ -18,6 +18,21 @@ fn identify_on(threads: usize, s: &Scenario) -> StepResponse {
         .expect("identified")
 }
 
+/// The default scenario with the multibody pantograph and `dmc`, and its plant.
+fn multibody_dmc() -> (Scenario, pcs_model::plant::Plant) {
+    let s = Scenario::from_toml_with_overrides(
+        None,
+        &[
+            ("pantograph.preset", "multibody"),
+            ("control.controller", "dmc"),
+        ],
+    )
+    .expect("scenario");
+    let plant =
+        pcs_sim::build::plant(&s, pcs_sim::build::catenary(&s).expect("catenary")).expect("plant");
+    (s, plant)
+}
+
 fn bits(v: &[f64]) -> Vec<u64> {
     v.iter().map(|x| x.to_bits()).collect()
 }
@@ -65,16 +80,7 @@ fn one_thread_and_several_threads_identify_the_same_bits() {
 /// 118 samples) is stable and removes the disturbance.
 #[test]
 fn default_horizon_diverges_on_the_identified_multibody_model_itself() {
-    let s = Scenario::from_toml_with_overrides(
-        None,
-        &[
-            ("pantograph.preset", "multibody"),
-            ("control.controller", "dmc"),
-        ],
-    )
-    .expect("scenario");
-    let plant =
-        pcs_sim::build::plant(&s, pcs_sim::build::catenary(&s).expect("catenary")).expect("plant");
+    let (s, plant) = multibody_dmc();
     let model = step_response(&s, &plant).expect("identified");
     let peak = (0..model.mean.len())
         .max_by(|&i, &j| model.mean[i].total_cmp(&model.mean[j]))
@@ -113,16 +119,7 @@ fn default_horizon_diverges_on_the_identified_multibody_model_itself() {
 #[test]
 #[ignore]
 fn measure_open_loop_prediction_error() {
-    let s = Scenario::from_toml_with_overrides(
-        None,
-        &[
-            ("pantograph.preset", "multibody"),
-            ("control.controller", "dmc"),
-        ],
-    )
-    .expect("scenario");
-    let plant =
-        pcs_sim::build::plant(&s, pcs_sim::build::catenary(&s).expect("catenary")).expect("plant");
+    let (s, plant) = multibody_dmc();
     let a = step_response(&s, &plant).expect("identified").mean;
     let sps = s.steps_per_sample();
     let mut st = plant.initial_state().expect("state");
