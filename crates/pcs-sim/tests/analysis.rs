@@ -250,19 +250,23 @@ fn a_delay_line_rotates_the_phase_by_minus_omega_tau() {
     assert!(dphi.abs() < 1e-12, "{dphi}");
 }
 
+/// `L = K e^{−jωτ} / (jω)` at the frequencies `f_hz`.
+fn integrator_with_delay(k: f64, tau: f64, f_hz: &[f64]) -> Vec<Complex> {
+    f_hz.iter()
+        .map(|&fh| {
+            let w = 2.0 * PI * fh;
+            Complex::real(k) / Complex::new(0.0, w) * delay(w, tau)
+        })
+        .collect()
+}
+
 #[test]
 fn margins_of_an_integrator_with_delay() {
     // L = K e^{−jωτ} / (jω): |L| = 1 at ω = K, PM = 90° − Kτ; arg L = −180° at ω = π/(2τ),
     // GM = 20 log10(π / (2 K τ)).
     let (k, tau) = (2.0 * PI * 5.0, 0.02);
     let f = log_grid(0.1, 100.0, 3000);
-    let l: Vec<Complex> = f
-        .iter()
-        .map(|&fh| {
-            let w = 2.0 * PI * fh;
-            Complex::real(k) / Complex::new(0.0, w) * delay(w, tau)
-        })
-        .collect();
+    let l = integrator_with_delay(k, tau, &f);
     let m = margins(&f, &l);
     let pm = 90.0 - (k * tau).to_degrees();
     let gm = 20.0 * (PI / (2.0 * k * tau)).log10();
@@ -441,13 +445,7 @@ fn nyquist_count_of_an_integrator_with_delay() {
     let k = 2.0 * PI * 5.0;
     let f = log_grid(0.01, 500.0, 6000);
     let count = |tau: f64| {
-        let l: Vec<Complex> = f
-            .iter()
-            .map(|&fh| {
-                let w = 2.0 * PI * fh;
-                Complex::real(k) / Complex::new(0.0, w) * delay(w, tau)
-            })
-            .collect();
+        let l = integrator_with_delay(k, tau, &f);
         nyquist_unstable_poles(&l)
     };
     assert_eq!(count(0.0), Some(0));
