@@ -87,13 +87,19 @@ fn learned_feedforward_cancels_a_periodic_disturbance_through_a_pure_delay() {
     assert!(rms[29] < rms[20] + 1e-9, "{rms:?}");
 }
 
-#[test]
-fn table_update_matches_a_hand_computed_case() {
-    // Period 1 m, two harmonics, Ts = 0.01 s, v = 10 m/s → ρ = v Ts / L = 0.1 pass per sample.
+/// The defaults at Ts = 0.01 s with one period of 1 m and `harmonics` harmonics.
+fn one_metre(harmonics: usize) -> RepetitiveParams {
     let mut p = RepetitiveParams::default_for(0.01, 0.0, 0.0);
     p.period_m = 1.0;
     p.second_period_m = None;
-    p.harmonics = 2;
+    p.harmonics = harmonics;
+    p
+}
+
+#[test]
+fn table_update_matches_a_hand_computed_case() {
+    // Period 1 m, two harmonics, Ts = 0.01 s, v = 10 m/s → ρ = v Ts / L = 0.1 pass per sample.
+    let mut p = one_metre(2);
     p.max_freq_hz = 100.0;
     p.learning_gain = 0.5;
     p.forgetting = 0.0;
@@ -119,10 +125,7 @@ fn table_update_matches_a_hand_computed_case() {
 
 #[test]
 fn forgetting_shrinks_the_table_per_sample_by_lambda_rho() {
-    let mut p = RepetitiveParams::default_for(0.01, 0.0, 0.0);
-    p.period_m = 1.0;
-    p.second_period_m = None;
-    p.harmonics = 1;
+    let mut p = one_metre(1);
     p.learning_gain = 0.5;
     p.forgetting = 0.5;
     let mut c = Repetitive::try_new(p).unwrap();
@@ -137,10 +140,7 @@ fn forgetting_shrinks_the_table_per_sample_by_lambda_rho() {
 
 #[test]
 fn harmonics_above_the_band_neither_learn_nor_play() {
-    let mut p = RepetitiveParams::default_for(0.01, 0.0, 0.0);
-    p.period_m = 1.0;
-    p.second_period_m = None;
-    p.harmonics = 3;
+    let mut p = one_metre(3);
     // At 10 m/s over 1 m the harmonics are at 10, 20, 30 Hz: only the first is below 15 Hz.
     p.max_freq_hz = 15.0;
     let mut c = Repetitive::try_new(p).unwrap();
