@@ -225,17 +225,14 @@ impl LineFile {
             file: path.to_string(),
             line: line_of(text, sp.start),
         };
-        let both = |table: &str, csv: &str| {
-            err(
-                path,
-                None,
-                format!("give the {table} either as [[{table}]] entries or as `{csv}`, not both"),
-            )
-        };
-        let mut supports: Vec<SupportEntry> = doc
-            .supports
-            .iter()
-            .map(|s| {
+        let supports = table(
+            path,
+            dir,
+            "supports",
+            &doc.supports,
+            doc.supports_csv.as_deref(),
+            (&["x_m"], &["k_eq_n_per_m", "m_eq_kg", "height_offset_mm"]),
+            |s| {
                 let r = s.get_ref();
                 SupportEntry {
                     origin: at(s.span()),
@@ -244,37 +241,23 @@ impl LineFile {
                     m_eq_kg: r.m_eq_kg,
                     height_offset_mm: r.height_offset_mm,
                 }
-            })
-            .collect();
-        if let Some(csv) = &doc.supports_csv {
-            if !supports.is_empty() {
-                return Err(both("supports", "supports_csv"));
-            }
-            let t = Csv::read(
-                dir,
-                csv,
-                &["x_m"],
-                &["k_eq_n_per_m", "m_eq_kg", "height_offset_mm"],
-            )?;
-            supports = t
-                .rows
-                .iter()
-                .map(|(line, v)| SupportEntry {
-                    origin: Origin {
-                        file: t.path.clone(),
-                        line: *line,
-                    },
-                    x_m: v[0].unwrap_or(f64::NAN),
-                    k_eq_n_per_m: v[1],
-                    m_eq_kg: v[2],
-                    height_offset_mm: v[3].unwrap_or(0.0),
-                })
-                .collect();
-        }
-        let mut joints: Vec<JointEntry> = doc
-            .joints
-            .iter()
-            .map(|s| {
+            },
+            |origin, v| SupportEntry {
+                origin,
+                x_m: v[0].unwrap_or(f64::NAN),
+                k_eq_n_per_m: v[1],
+                m_eq_kg: v[2],
+                height_offset_mm: v[3].unwrap_or(0.0),
+            },
+        )?;
+        let joints = table(
+            path,
+            dir,
+            "joints",
+            &doc.joints,
+            doc.joints_csv.as_deref(),
+            (&["x_m"], &["mass_kg", "step_mm", "kink_mrad"]),
+            |s| {
                 let r = s.get_ref();
                 JointEntry {
                     origin: at(s.span()),
@@ -283,58 +266,36 @@ impl LineFile {
                     step_mm: r.step_mm,
                     kink_mrad: r.kink_mrad,
                 }
-            })
-            .collect();
-        if let Some(csv) = &doc.joints_csv {
-            if !joints.is_empty() {
-                return Err(both("joints", "joints_csv"));
-            }
-            let t = Csv::read(dir, csv, &["x_m"], &["mass_kg", "step_mm", "kink_mrad"])?;
-            joints = t
-                .rows
-                .iter()
-                .map(|(line, v)| JointEntry {
-                    origin: Origin {
-                        file: t.path.clone(),
-                        line: *line,
-                    },
-                    x_m: v[0].unwrap_or(f64::NAN),
-                    mass_kg: v[1],
-                    step_mm: v[2].unwrap_or(0.0),
-                    kink_mrad: v[3].unwrap_or(0.0),
-                })
-                .collect();
-        }
-        let mut profile: Vec<ProfileEntry> = doc
-            .profile
-            .iter()
-            .map(|s| {
+            },
+            |origin, v| JointEntry {
+                origin,
+                x_m: v[0].unwrap_or(f64::NAN),
+                mass_kg: v[1],
+                step_mm: v[2].unwrap_or(0.0),
+                kink_mrad: v[3].unwrap_or(0.0),
+            },
+        )?;
+        let profile = table(
+            path,
+            dir,
+            "profile",
+            &doc.profile,
+            doc.profile_csv.as_deref(),
+            (&["x_m", "height_mm"], &[]),
+            |s| {
                 let r = s.get_ref();
                 ProfileEntry {
                     origin: at(s.span()),
                     x_m: r.x_m,
                     height_mm: r.height_mm,
                 }
-            })
-            .collect();
-        if let Some(csv) = &doc.profile_csv {
-            if !profile.is_empty() {
-                return Err(both("profile", "profile_csv"));
-            }
-            let t = Csv::read(dir, csv, &["x_m", "height_mm"], &[])?;
-            profile = t
-                .rows
-                .iter()
-                .map(|(line, v)| ProfileEntry {
-                    origin: Origin {
-                        file: t.path.clone(),
-                        line: *line,
-                    },
-                    x_m: v[0].unwrap_or(f64::NAN),
-                    height_mm: v[1].unwrap_or(f64::NAN),
-                })
-                .collect();
-        }
+            },
+            |origin, v| ProfileEntry {
+                origin,
+                x_m: v[0].unwrap_or(f64::NAN),
+                height_mm: v[1].unwrap_or(f64::NAN),
+            },
+        )?;
         let expansion_joints = doc
             .expansion_joints
             .iter()
@@ -499,6 +460,43 @@ impl LineFile {
     }
 }
 
+/// One table of the line file, given as `[[name]]` entries or as the CSV file `csv` (the key
+/// `name_csv`), not both: the entries (`inline` turns a TOML entry into one, `row` a CSV row,
+/// its values in the order of the `columns`, required then optional), in the file's order.
+#[allow(clippy::too_many_arguments)]
+fn table<R, E>(
+    path: &str,
+    dir: &Path,
+    name: &str,
+    entries: &[toml::Spanned<R>],
+    csv: Option<&str>,
+    (required, optional): (&[&str], &[&str]),
+    inline: impl Fn(&toml::Spanned<R>) -> E,
+    row: impl Fn(Origin, &[Option<f64>]) -> E,
+) -> Result<Vec<E>, ScenarioError> {
+    let Some(csv) = csv else {
+        return Ok(entries.iter().map(inline).collect());
+    };
+    if !entries.is_empty() {
+        return Err(err(
+            path,
+            None,
+            format!("give the {name} either as [[{name}]] entries or as `{name}_csv`, not both"),
+        ));
+    }
+    let t = Csv::read(dir, csv, required, optional)?;
+    Ok(t.rows
+        .iter()
+        .map(|(line, v)| {
+            let origin = Origin {
+                file: t.path.clone(),
+                line: *line,
+            };
+            row(origin, v)
+        })
+        .collect())
+}
+
 /// A CSV table of numbers: a header naming the columns, one row per line, `#` comments and
 /// blank lines skipped, empty cells absent.
 struct Csv {
@@ -601,6 +599,49 @@ impl Csv {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Each table is read from its CSV file with the CSV's lines as origins, and a table given
+    /// both ways is refused by name.
+    #[test]
+    fn tables_from_csv_files_and_both_ways_refused() {
+        let dir = std::env::temp_dir().join(format!("pcsim-line-file-unit-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("s.csv"), "x_m,m_eq_kg\n0,7\n8.5,\n").unwrap();
+        std::fs::write(dir.join("j.csv"), "x_m,step_mm\n4,1.5\n").unwrap();
+        std::fs::write(dir.join("p.csv"), "x_m,height_mm\n2,0.5\n").unwrap();
+        let text = "supports_csv = \"s.csv\"\njoints_csv = \"j.csv\"\nprofile_csv = \"p.csv\"\n";
+        let f = LineFile::parse(text, "l.toml", &dir).unwrap();
+        assert_eq!(f.supports.len(), 2);
+        assert_eq!(f.supports[1].origin.line, 3);
+        assert!(f.supports[1].origin.file.ends_with("s.csv"));
+        assert_eq!(
+            (f.supports[0].m_eq_kg, f.supports[1].m_eq_kg),
+            (Some(7.0), None)
+        );
+        assert_eq!(f.supports[1].height_offset_mm, 0.0);
+        assert_eq!(
+            (f.joints[0].x_m, f.joints[0].step_mm, f.joints[0].kink_mrad),
+            (4.0, 1.5, 0.0)
+        );
+        assert_eq!((f.profile[0].x_m, f.profile[0].height_mm), (2.0, 0.5));
+        for (table, entry) in [
+            ("supports", "x_m = 0"),
+            ("joints", "x_m = 1"),
+            ("profile", "x_m = 1\nheight_mm = 0"),
+        ] {
+            let text = format!("{text}[[{table}]]\n{entry}\n");
+            let e = LineFile::parse(&text, "l.toml", &dir)
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains(&format!(
+                    "[[{table}]] entries or as `{table}_csv`, not both"
+                )),
+                "{e}"
+            );
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     #[test]
     fn entries_keep_their_lines() {
