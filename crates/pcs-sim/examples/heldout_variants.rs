@@ -16,7 +16,7 @@
 //! defaults); only play-time keys are accepted (`control.ilc.speed_trim*`,
 //! `control.ilc.schedule_by`, `control.ilc.speed_average_s`, `control.ilc.averaged_band_hz`,
 //! `control.ilc.phase_interpolation`). Prints one summary line per variant and one line per
-//! trip.
+//! trip (with the growth test's r and r / r₀).
 use pcs_sim::beyond::{self, Beyond, Options};
 use pcs_sim::case::DelayMode;
 use pcs_sim::grid::Grid;
@@ -65,6 +65,9 @@ struct Row {
     sigma: f64,
     verdict: Verdict,
     loss: f64,
+    /// The growth test's figures: r (last third's σ over the first's) and r / r₀ (against the
+    /// same trip without control); `growing` when both exceed the limit (1.2).
+    growth: [f64; 2],
 }
 
 impl Row {
@@ -94,12 +97,14 @@ fn print(variant: &str, rows: &[Row]) {
     );
     for r in rows {
         println!(
-            "  {:62} none {:7.3} ctl {:7.3} ({:+6.1}%) loss {:.2} {}{}",
+            "  {:62} none {:7.3} ctl {:7.3} ({:+6.1}%) loss {:.2} r {:.3} r/r0 {:.3} {}{}",
             r.name,
             r.none,
             r.sigma,
             r.change(),
             r.loss,
+            r.growth[0],
+            r.growth[1],
             r.verdict,
             if r.met() { " MET" } else { "" }
         );
@@ -182,20 +187,28 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             };
             let out = Grid::current().map(&jobs, |_, (_, ci, s)| {
                 run::attempt(s, cats[*ci].clone(), Recording::Minimal, &models)
-                    .map(|o| (o.stats.std_n, o.verdict(), o.stats.contact_loss_pct))
-                    .unwrap_or((f64::NAN, Verdict::Invalid, f64::NAN))
+                    .map(|o| {
+                        (
+                            o.stats.std_n,
+                            o.verdict(),
+                            o.stats.contact_loss_pct,
+                            [o.assessment.growth_ratio, o.assessment.relative_growth()],
+                        )
+                    })
+                    .unwrap_or((f64::NAN, Verdict::Invalid, f64::NAN, [f64::NAN; 2]))
             });
             for (vi, (name, _)) in variants.iter().enumerate() {
                 let rows: Vec<Row> = jobs
                     .iter()
                     .zip(&out)
                     .filter(|((v, _, _), _)| *v == vi)
-                    .map(|((_, ci, _), &(sigma, verdict, loss))| Row {
+                    .map(|((_, ci, _), &(sigma, verdict, loss, growth))| Row {
                         name: conds[*ci].name.clone(),
                         none: none[*ci],
                         sigma,
                         verdict,
                         loss,
+                        growth,
                     })
                     .collect();
                 print(name, &rows);
@@ -234,8 +247,22 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     ..Models::default()
                 };
                 run::run_on_with_models(s, b.catenary.clone(), Recording::Minimal, &models)
-                    .map(|o| (o.stats.std_n, o.verdict(), o.stats.contact_loss_pct))
-                    .unwrap_or_else(|e| (f64::NAN, beyond::verdict_of_error(&e), f64::NAN))
+                    .map(|o| {
+                        (
+                            o.stats.std_n,
+                            o.verdict(),
+                            o.stats.contact_loss_pct,
+                            [o.assessment.growth_ratio, o.assessment.relative_growth()],
+                        )
+                    })
+                    .unwrap_or_else(|e| {
+                        (
+                            f64::NAN,
+                            beyond::verdict_of_error(&e),
+                            f64::NAN,
+                            [f64::NAN; 2],
+                        )
+                    })
             });
             // Without control the delays act on nothing: one run serves every case.
             let mut n = b.base.clone();
@@ -248,12 +275,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     .iter()
                     .zip(&out)
                     .filter(|((v, _, _), _)| *v == vi)
-                    .map(|((_, ci, _), &(sigma, verdict, loss))| Row {
+                    .map(|((_, ci, _), &(sigma, verdict, loss, growth))| Row {
                         name: format!("{} {} ms", cases[*ci].0.name(), cases[*ci].1),
                         none,
                         sigma,
                         verdict,
                         loss,
+                        growth,
                     })
                     .collect();
                 print(name, &rows);
