@@ -1097,7 +1097,7 @@ pub struct IlcConfig {
 
 impl Default for IlcConfig {
     /// Trip learning, the named controller of `docs/beyond.md`: speed bands 1.25 km/h apart
-    /// scheduled by the speed averaged over 3 s and blended in amplitude and phase, with the
+    /// scheduled by the speed averaged over 3.25 s and blended in amplitude and phase, with the
     /// in-trip speed trim (± 2 %, threshold 15 %, judged below 12.5 Hz, while the trip's speeds
     /// span at most 1.25 km/h), 6 trips per band, γ 0.5 per trip, Q flat 0.5–15 Hz, zero
     /// from 20 Hz, no notch, grid 0.1 m, phase guard 60°, safeguard on (2 %, at most 4
@@ -1109,7 +1109,7 @@ impl Default for IlcConfig {
             speed_step_kmh: 1.25,
             maps_csv: String::new(),
             schedule_by: Schedule::AveragedSpeed,
-            speed_average_s: 3.0,
+            speed_average_s: 3.25,
             averaged_band_hz: Vec::new(),
             time_locked_hz: Vec::new(),
             phase_interpolation: true,

@@ -542,11 +542,11 @@ fn the_phase_blend_is_what_the_scenario_plays_between_its_bands() {
 #[test]
 fn scheduling_keys_map_onto_the_played_maps() {
     use pcs_control::line_maps::Schedule;
-    // The named controller: bands by the speed averaged over 3 s, no averaged band.
+    // The named controller: bands by the speed averaged over 3.25 s, no averaged band.
     let d = Scenario::default();
     let p = build::scheduled_maps_params(&d);
     assert_eq!(p.schedule, Schedule::AveragedSpeed);
-    assert_eq!((p.average_time_s, p.averaged_hz), (3.0, None));
+    assert_eq!((p.average_time_s, p.averaged_hz), (3.25, None));
     let s = Scenario::from_toml_with_overrides(
         None,
         &[

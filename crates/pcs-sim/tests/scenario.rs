@@ -957,7 +957,7 @@ fn ilc_settings() {
             speed_step_kmh: 1.25,
             maps_csv: String::new(),
             schedule_by: Schedule::AveragedSpeed,
-            speed_average_s: 3.0,
+            speed_average_s: 3.25,
             averaged_band_hz: vec![],
             time_locked_hz: vec![],
             phase_interpolation: true,

@@ -12,12 +12,12 @@ use std::process::Command;
 
 /// (output, expected FNV-1a 64 of its normalised bytes).
 const EXPECTED: &[(&str, u64)] = &[
-    ("reproduce/results.csv", 0xaa5106c60ddbf6bd),
+    ("reproduce/results.csv", 0x5c92803841f3afb7),
     ("reproduce/claims.json", 0x04563a9d01ced049),
     ("reproduce/report.md", 0x3188e4ca7b8992e1),
     ("sweep/results.csv", 0xd9f5729e0e4410b4),
     ("run/trace.csv", 0xf656b6f2125bc626),
-    ("run/summary.json", 0x60f923a58a5f59ef),
+    ("run/summary.json", 0x2dd70de9514cdd7c),
     ("run/spans.csv", 0xc8c7c6a859d13c0a),
 ];
 
