@@ -854,6 +854,11 @@ pub struct SpeedTrimParams {
 }
 
 impl SpeedTrimParams {
+    /// The candidates are `1 + j · step` for `j` in `−k..=k`; returns `k`.
+    fn candidate_steps(&self) -> i64 {
+        (self.range / self.step + 1e-9).floor() as i64
+    }
+
     /// Checks every field; the errors name the scenario keys.
     pub fn validate(&self) -> Result<(), ControlError> {
         if !(self.range.is_finite() && self.range > 0.0 && self.range <= 0.2) {
@@ -863,11 +868,17 @@ impl SpeedTrimParams {
                 "> 0 and <= 20 %",
             ));
         }
-        if !(self.step.is_finite() && self.step > 0.0 && self.step <= self.range) {
+        // At most 1 001 candidates: each estimate evaluates every one, and their responses are
+        // kept per node.
+        if !(self.step.is_finite()
+            && self.step > 0.0
+            && self.step <= self.range
+            && self.step * 500.0 >= self.range)
+        {
             return Err(ControlError::out_of_range(
                 "control.ilc.speed_trim_step_pct",
                 self.step * 100.0,
-                "> 0 and <= speed_trim_range_pct",
+                "> 0, <= speed_trim_range_pct and >= speed_trim_range_pct / 500",
             ));
         }
         if !(self.min_gain.is_finite() && (0.0..1.0).contains(&self.min_gain)) {
@@ -958,6 +969,14 @@ pub struct SpeedTrim {
     v_range: Option<(f64, f64)>,
     /// The speed has varied by more than `max_speed_change`: the trim stays 1.
     frozen: bool,
+    /// The candidates' responses per node, `r_cache[i · candidates + j]` (N): the response of
+    /// candidate `j` at node `i` depends only on that node's speeds, which no longer change
+    /// once the train has passed it, so each estimate computes it only for the nodes observed
+    /// since the one before (`cached_n[i]`: the node's count when it was computed, 0: never).
+    r_cache: Vec<f64>,
+    cached_n: Vec<u32>,
+    /// The candidates' costs of one estimate (allocated once).
+    costs: Vec<f64>,
 }
 
 impl SpeedTrim {
@@ -997,6 +1016,7 @@ impl SpeedTrim {
         }
         let resp = LineMaps::try_new(maps.start_m, maps.grid_m, maps.speeds_kmh.clone(), resp)?;
         let resp_blend = (interpolation == Interpolation::Phase).then(|| PhaseBlend::new(&resp));
+        let candidates = 2 * p.candidate_steps() as usize + 1;
         Ok(SpeedTrim {
             p,
             resp,
@@ -1012,16 +1032,16 @@ impl SpeedTrim {
             next_s: p.first_s,
             v_range: None,
             frozen: false,
+            r_cache: vec![0.0; n * candidates],
+            cached_n: vec![0; n],
+            costs: vec![0.0; candidates],
         })
     }
 
     /// The bands' blended response at speed `kmh` and position `x` (N).
     #[inline]
     fn r_at(&self, kmh: f64, x: f64) -> f64 {
-        match &self.resp_blend {
-            Some(b) => b.torque_at(&self.resp, kmh, x),
-            None => self.resp.torque_at(kmh, x),
-        }
+        response_at(&self.resp, self.resp_blend.as_ref(), kmh, x)
     }
 
     /// One measured error `e` (N) at position `xm` (m), the scheduling speed `v̄` (m/s).
@@ -1104,23 +1124,43 @@ impl SpeedTrim {
         for i in a..=b {
             self.d_lp[i] = self.work[i - a].0;
         }
-        let steps = (self.p.range / self.p.step + 1e-9).floor() as i64;
-        let mut best = (f64::INFINITY, 1.0);
-        let mut at_one = f64::NAN;
-        for j in -steps..=steps {
-            let s = 1.0 + j as f64 * self.p.step;
-            let mut cost = 0.0;
-            for i in a..=b {
-                let c = self.n[i];
-                if c == 0 {
-                    continue;
-                }
+        // The cost of each candidate s = 1 + j · step, summed over the nodes in ascending order
+        // (each candidate's sum has its own accumulator, so the order of its terms is that of
+        // one candidate at a time).
+        let steps = self.p.candidate_steps();
+        let nc = self.costs.len();
+        self.costs.iter_mut().for_each(|c| *c = 0.0);
+        for i in a..=b {
+            let c = self.n[i];
+            if c == 0 {
+                continue;
+            }
+            let row = &mut self.r_cache[i * nc..(i + 1) * nc];
+            if self.cached_n[i] != c {
                 let w = 1.0 / c as f64;
                 let x = self.resp.start_m + i as f64 * self.resp.grid_m;
-                let r = self.r_at(s * self.v_sum[i] * w * 3.6, x);
-                let d = self.d_lp[i] + r;
-                cost += d * d;
+                for (jj, r) in row.iter_mut().enumerate() {
+                    let s = 1.0 + (jj as i64 - steps) as f64 * self.p.step;
+                    *r = response_at(
+                        &self.resp,
+                        self.resp_blend.as_ref(),
+                        s * self.v_sum[i] * w * 3.6,
+                        x,
+                    );
+                }
+                self.cached_n[i] = c;
             }
+            let dl = self.d_lp[i];
+            for (cost, &r) in self.costs.iter_mut().zip(row.iter()) {
+                let d = dl + r;
+                *cost += d * d;
+            }
+        }
+        let mut best = (f64::INFINITY, 1.0);
+        let mut at_one = f64::NAN;
+        for (jj, &cost) in self.costs.iter().enumerate() {
+            let j = jj as i64 - steps;
+            let s = 1.0 + j as f64 * self.p.step;
             if j == 0 {
                 at_one = cost;
             }
@@ -1147,6 +1187,16 @@ impl SpeedTrim {
         self.next_s = self.p.first_s;
         self.v_range = None;
         self.frozen = false;
+        self.cached_n.iter_mut().for_each(|v| *v = 0);
+    }
+}
+
+/// The bands' response at speed `kmh` and position `x` (N), blended as the maps are.
+#[inline]
+fn response_at(resp: &LineMaps, blend: Option<&PhaseBlend>, kmh: f64, x: f64) -> f64 {
+    match blend {
+        Some(b) => b.torque_at(resp, kmh, x),
+        None => resp.torque_at(kmh, x),
     }
 }
 
@@ -1763,5 +1813,18 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("control.ilc.speed_trim_max_change_kmh"), "{e}");
+        // More than 1 001 candidates is refused (each is evaluated at every estimate).
+        let fine = SpeedTrimParams {
+            step: trim.range / 501.0,
+            ..trim
+        };
+        let e = fine.validate().unwrap_err().to_string();
+        assert!(e.contains("control.ilc.speed_trim_step_pct"), "{e}");
+        assert!(SpeedTrimParams {
+            step: trim.range / 500.0,
+            ..trim
+        }
+        .validate()
+        .is_ok());
     }
 }
