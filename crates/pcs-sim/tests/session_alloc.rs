@@ -1,5 +1,6 @@
 //! Nothing in the per-sample path allocates: the session's `observe` and `step`, a controller's
-//! step and the run's recorder (its buffers are sized for the whole line up front). Counted
+//! step and the run's recorder (its buffers are sized for the whole line up front), and, on a
+//! line of anchor sections, the hand-over from one window of sections to the next. Counted
 //! with a global allocator of this test binary, so this file holds this one test only. Only the
 //! test's own thread is counted: the worker threads of the rayon pool, started lazily by the
 //! catenary's build, may still be setting themselves up (two allocations of 2 304 bytes each,
@@ -52,11 +53,22 @@ fn stepping_a_session_never_allocates() {
     COUNT.with(|c| c.set(false));
     drop(b);
     assert_eq!(ALLOCS.load(Ordering::Relaxed), 1);
-    for (controller, recording) in [
-        ("pid", Recording::Minimal),
-        ("improved-fuzzy-pid", Recording::Full),
-    ] {
-        let s = twelve_spans(&[
+    let sectioned = [
+        ("catenary.spans", "48"),
+        ("catenary.section_spans", "6"),
+        ("catenary.sections_behind", "1"),
+        ("catenary.sections_ahead", "1"),
+        ("stats.skip_start_spans", "4"),
+        ("stats.skip_end_spans", "4"),
+    ];
+    type Case<'a> = (&'a str, Recording, &'a [(&'a str, &'a str)]);
+    let cases: [Case; 3] = [
+        ("pid", Recording::Minimal, &[]),
+        ("improved-fuzzy-pid", Recording::Full, &[]),
+        ("pid", Recording::Minimal, &sectioned),
+    ];
+    for (controller, recording, line) in cases {
+        let mut sets = vec![
             ("control.controller", controller),
             ("control.gain_scale", "0.2"),
             ("control.sensor_delay_ms", "5"),
@@ -65,7 +77,9 @@ fn stepping_a_session_never_allocates() {
             ("control.anti_alias_hz", "150"),
             ("control.actuator_time_constant_ms", "2"),
             ("control.torque_limit_nm", "100"),
-        ]);
+        ];
+        sets.extend_from_slice(line);
+        let s = twelve_spans(&sets);
         let plant = build::plant(&s, build::catenary(&s).unwrap()).unwrap();
         let mut session = Session::new(&plant, run::loop_config(&s)).unwrap();
         let mut c = build::controller(&s, None).unwrap();
@@ -82,7 +96,8 @@ fn stepping_a_session_never_allocates() {
         assert_eq!(
             ALLOCS.load(Ordering::Relaxed),
             0,
-            "{controller}: allocations in the loop"
+            "{controller}, {} spans: allocations in the loop",
+            s.catenary.spans
         );
         let out = rec.finish(&s, &session, 0.0).unwrap();
         assert_eq!(out.steps, session.end_step());

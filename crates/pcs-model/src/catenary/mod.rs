@@ -1371,6 +1371,7 @@ impl Catenary {
             s.window = ws;
             s.model = mi;
             s.x_last = x;
+            w.reserve_for_hand_over(&mut s);
             return s;
         }
         let nm = self.modes();
@@ -1394,7 +1395,20 @@ impl Catenary {
             model: 0,
             x_last: x,
             f_last: f,
+            scratch: Scratch::default(),
         }
+    }
+}
+
+/// Work space of a sectioned line's hand-over, sized when the state is made for the largest
+/// window, so that a hand-over inside the time loop allocates nothing. It is not part of the
+/// state: two states compare equal whatever their work spaces hold.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Scratch(pub(crate) Vec<f64>);
+
+impl PartialEq for Scratch {
+    fn eq(&self, _: &Self) -> bool {
+        true
     }
 }
 
@@ -1437,6 +1451,8 @@ pub struct CatenaryState {
     /// explicit start (N), for the hand-over of a sectioned line.
     x_last: f64,
     f_last: f64,
+    /// The hand-over's work space (empty on one beam).
+    scratch: Scratch,
 }
 
 /// Which form a [`CatenaryState`] is in.

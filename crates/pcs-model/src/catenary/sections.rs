@@ -230,10 +230,24 @@ impl Windows {
             _ => s.f_last,
         };
         s.make_explicit();
+        let (nd, nm) = (new.dofs.n, new.modes());
+        // The work space, sized by `reserve_for_hand_over` (grown here only for a state that
+        // was not made by this line's `state_under_static_force`, e.g. a clone).
+        let mut scratch = std::mem::take(&mut s.scratch.0);
+        if scratch.len() < 4 * nd + 3 * nm {
+            scratch.resize(4 * nd + 3 * nm, 0.0);
+        }
+        let (u, rest) = scratch.split_at_mut(nd);
+        let (v, rest) = rest.split_at_mut(nd);
+        let (mu, rest) = rest.split_at_mut(nd);
+        let (mv, rest) = rest.split_at_mut(nd);
+        let (q, rest) = rest.split_at_mut(nm);
+        let (qd, rest) = rest.split_at_mut(nm);
+        let phi = &mut rest[..nm];
+        u.fill(0.0);
+        v.fill(0.0);
         let nm_old = old.modes();
         let row = |i: usize| &old.phi[i * nm_old..(i + 1) * nm_old];
-        let mut u = vec![0.0; new.dofs.n];
-        let mut v = vec![0.0; new.dofs.n];
         let xo = &old.mesh.x;
         let mut prev: Option<(usize, usize)> = None;
         for (k, &xk) in new.mesh.x.iter().enumerate() {
@@ -255,21 +269,39 @@ impl Windows {
             let (i, io) = (new.dofs.th[k], old.dofs.th[j]);
             [u[i], v[i]] = dot2(row(io), &s.q, &s.v);
         }
-        let (q, qd) = project2(new, &u, &v);
-        let nm = new.modes();
+        project2(new, u, v, mu, mv, q, qd);
         let xl = s.x_last - o_new;
-        let mut phi = vec![0.0; nm];
-        new.mode_shapes_at(xl, &mut phi);
-        s.fprev = phi.iter().map(|p| p * f).collect();
-        s.q = q;
-        s.v = qd;
-        s.free = vec![kernel::FreeBlock::default(); nm.div_ceil(kernel::LANES)];
+        phi.fill(0.0);
+        new.mode_shapes_at(xl, phi);
+        s.fprev.clear();
+        s.fprev.extend(phi.iter().map(|p| p * f));
+        s.q.clear();
+        s.q.extend_from_slice(q);
+        s.v.clear();
+        s.v.extend_from_slice(qd);
+        s.free.clear();
+        s.free
+            .resize(nm.div_ceil(kernel::LANES), kernel::FreeBlock::default());
+        s.scratch.0 = scratch;
         s.phase = Phase::Explicit;
         s.coeffs = None;
         s.cursor = new.locate(xl, 0);
         s.window = to;
         s.model = m_new;
         s.f_last = f;
+    }
+
+    /// Sizes the hand-over's work space and the modal vectors of `s` for the largest window
+    /// model, so that no hand-over of this line allocates.
+    pub(crate) fn reserve_for_hand_over(&self, s: &mut CatenaryState) {
+        let nd = self.models.iter().map(|c| c.dofs.n).max().unwrap_or(0);
+        let nm = self.models.iter().map(|c| c.modes()).max().unwrap_or(0);
+        s.scratch.0 = vec![0.0; 4 * nd + 3 * nm];
+        for x in [&mut s.q, &mut s.v, &mut s.fprev] {
+            x.reserve(nm.saturating_sub(x.len()));
+        }
+        let nb = nm.div_ceil(kernel::LANES);
+        s.free.reserve(nb.saturating_sub(s.free.len()));
     }
 }
 
@@ -295,15 +327,27 @@ fn dot2(row: &[f64], q: &[f64], v: &[f64]) -> [f64; 2] {
     [(a[0] + a[1]) + (a[2] + a[3]), (b[0] + b[1]) + (b[2] + b[3])]
 }
 
-/// `(Φᵀ M u, Φᵀ M v)`: the modal coordinates of nodal vectors `u` and `v` (M-orthonormal modes),
-/// in one pass over the mode matrix (the pass is bound by reading it).
-fn project2(c: &Catenary, u: &[f64], v: &[f64]) -> (Vec<f64>, Vec<f64>) {
+/// `(q, qd) = (Φᵀ M u, Φᵀ M v)`: the modal coordinates of nodal vectors `u` and `v`
+/// (M-orthonormal modes), in one pass over the mode matrix (the pass is bound by reading it);
+/// `mu`, `mv` are work space of the dofs' length.
+#[allow(clippy::too_many_arguments)]
+fn project2(
+    c: &Catenary,
+    u: &[f64],
+    v: &[f64],
+    mu: &mut [f64],
+    mv: &mut [f64],
+    q: &mut [f64],
+    qd: &mut [f64],
+) {
     let nm = c.modes();
-    let (mut mu, mut mv) = (vec![0.0; u.len()], vec![0.0; v.len()]);
-    c.m.mul_vec(u, &mut mu);
-    c.m.mul_vec(v, &mut mv);
-    let (mut q, mut qd) = (vec![0.0; nm], vec![0.0; nm]);
-    for (i, (&x, &y)) in mu.iter().zip(&mv).enumerate() {
+    mu.fill(0.0);
+    mv.fill(0.0);
+    c.m.mul_vec(u, mu);
+    c.m.mul_vec(v, mv);
+    q.fill(0.0);
+    qd.fill(0.0);
+    for (i, (&x, &y)) in mu.iter().zip(mv.iter()).enumerate() {
         if x != 0.0 || y != 0.0 {
             let row = &c.phi[i * nm..(i + 1) * nm];
             for ((qm, vm), r) in q.iter_mut().zip(qd.iter_mut()).zip(row) {
@@ -312,7 +356,6 @@ fn project2(c: &Catenary, u: &[f64], v: &[f64]) -> (Vec<f64>, Vec<f64>) {
             }
         }
     }
-    (q, qd)
 }
 
 /// The layout of the window from support `s0` to support `s1` of the whole line, relative to
