@@ -19,6 +19,7 @@ use pcs_control::narrowband::{
 use pcs_control::pid::{Pid, PidParams};
 use pcs_control::repetitive::{Repetitive, RepetitiveParams, ResponsePoint};
 use pcs_control::{Controller, NoControl};
+use pcs_model::catenary::line::LineLayout;
 use pcs_model::catenary::sections::SectionParams;
 use pcs_model::catenary::{Catenary, CatenaryParams, ModeSelection};
 use pcs_model::contact::ContactLaw;
@@ -26,6 +27,7 @@ use pcs_model::pantograph::lumped::{LumpedPantograph, LumpedParams};
 use pcs_model::pantograph::multibody::{MultibodyPantograph, MultibodyParams};
 use pcs_model::pantograph::Pantograph;
 use pcs_model::plant::{Plant, PlantParams};
+use pcs_model::rng::SplitMix64;
 use std::sync::Arc;
 
 /// Aerodynamic uplift on the head, 0.00097 v² N with v in km/h (the paper's f0 formula less 70 N).
@@ -38,7 +40,31 @@ pub fn catenary_params(s: &Scenario) -> CatenaryParams {
     let v = s.catenary_values();
     let irr = &s.catenary.irregularity;
     // With a line file: its layout (the span and joint fields are then not used by the model).
-    let line = s.line_layout().map(Arc::new);
+    // Seeded steps or kinks at the joints spell the uniform line out as a layout too (the same
+    // line, to the bit) and add the draws to its joints.
+    let line = match (
+        s.line_layout(),
+        irr.joint_step_sigma_mm,
+        irr.joint_kink_sigma_mrad,
+    ) {
+        (line, 0.0, 0.0) => line,
+        (line, step_mm, kink_mrad) => {
+            let mut l = line.unwrap_or_else(|| {
+                LineLayout::uniform(
+                    v.spans,
+                    v.span_m,
+                    v.k_eq_n_per_m,
+                    v.m_eq_kg,
+                    v.joint_mass_kg,
+                    v.joint_spacing_m,
+                    v.joint_offset_m,
+                )
+            });
+            add_joint_irregularity(&mut l, step_mm * 1e-3, kink_mrad * 1e-3, irr.seed);
+            Some(l)
+        }
+    }
+    .map(Arc::new);
     CatenaryParams {
         spans: v.spans,
         span_m: v.span_m,
@@ -62,6 +88,22 @@ pub fn catenary_params(s: &Scenario) -> CatenaryParams {
         irregularity_seed: irr.seed,
         line,
         sections: section_params(s),
+    }
+}
+
+/// Seed offset of the joints' steps and kinks: a stream of its own, apart from the support-height
+/// errors drawn from the seed itself ("JOINTIRR").
+const JOINT_STREAM: u64 = 0x4A4F_494E_5449_5252;
+
+/// Adds seeded Gaussian steps (standard deviation `step_m`, m) and kinks (`kink_rad`, rad) to the
+/// joints of `line`: two draws per joint in line order, the step's then the kink's, whichever is
+/// on, so that turning one on leaves the other's draws as they were.
+pub fn add_joint_irregularity(line: &mut LineLayout, step_m: f64, kink_rad: f64, seed: u64) {
+    let mut rng = SplitMix64::new(seed ^ JOINT_STREAM);
+    for j in &mut line.joints {
+        let (a, b) = (rng.normal(), rng.normal());
+        j.step_m += step_m * a;
+        j.kink_rad += kink_rad * b;
     }
 }
 
@@ -104,6 +146,19 @@ pub fn catenary_like(
     }
     if a.irregularity == b.irregularity {
         return Ok(nominal.clone());
+    }
+    // The joints' steps and kinks are part of the line's layout, which the irregularities of
+    // `with_irregularity` leave as they are.
+    let joints = |i: &crate::scenario::IrregularityConfig| {
+        (i.joint_step_sigma_mm, i.joint_kink_sigma_mrad, i.seed)
+    };
+    let has_joints = |i: &crate::scenario::IrregularityConfig| {
+        i.joint_step_sigma_mm != 0.0 || i.joint_kink_sigma_mrad != 0.0
+    };
+    if (has_joints(&a.irregularity) || has_joints(&b.irregularity))
+        && joints(&a.irregularity) != joints(&b.irregularity)
+    {
+        return catenary(s);
     }
     let p = catenary_params(s);
     Ok(Arc::new(nominal.with_irregularity(

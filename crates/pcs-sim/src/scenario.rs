@@ -236,7 +236,8 @@ impl Default for CatenaryConfig {
 }
 
 /// `[catenary.irregularity]`: W(x) = (A_w/2)(1 − cos 2πx/λ_w) plus seeded Gaussian support-height
-/// errors, both added to the wire height the pantograph meets. Off by default.
+/// errors, both added to the wire height the pantograph meets, and seeded Gaussian height steps
+/// and kinks at the busbar joints (the line file's joint shapes). Off by default.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct IrregularityConfig {
@@ -246,8 +247,18 @@ pub struct IrregularityConfig {
     pub wear_wavelength_m: f64,
     /// Standard deviation of the support-height errors, mm (0: off).
     pub support_height_sigma_mm: f64,
-    /// Seed of the support-height errors.
+    /// Seed of the support-height errors (and of the joints' steps and kinks).
     pub seed: u64,
+    /// Standard deviation of the height steps at the busbar joints, mm (0: off).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub joint_step_sigma_mm: f64,
+    /// Standard deviation of the kinks at the busbar joints, mrad (0: off).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub joint_kink_sigma_mrad: f64,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 impl Default for IrregularityConfig {
@@ -257,6 +268,8 @@ impl Default for IrregularityConfig {
             wear_wavelength_m: 0.8,
             support_height_sigma_mm: 0.0,
             seed: 1,
+            joint_step_sigma_mm: 0.0,
+            joint_kink_sigma_mrad: 0.0,
         }
     }
 }

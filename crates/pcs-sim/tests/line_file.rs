@@ -483,3 +483,88 @@ fn expansion_joints_run_and_stiff_ones_are_the_continuous_line() {
         "{e}"
     );
 }
+
+/// Seeded steps and kinks at the busbar joints (`catenary.irregularity.joint_step_sigma_mm`,
+/// `joint_kink_sigma_mrad`) are the line file's joint shapes: a run with them equals
+/// (to 1e-9 N: the file's millimetres round the metres) the run of a line file that spells out
+/// the uniform line with the drawn values; turning the
+/// kinks on leaves the steps' draws as they were; the draws have the set standard deviation.
+#[test]
+fn seeded_joint_steps_and_kinks_are_the_line_files_joint_shapes() {
+    let d = dir("joint-irregularity");
+    let sets = [
+        ("catenary.irregularity.joint_step_sigma_mm", "0.5"),
+        ("catenary.irregularity.joint_kink_sigma_mrad", "0.3"),
+        ("catenary.irregularity.seed", "7"),
+    ];
+    let keys = with(SHORT, &sets).unwrap();
+    let line = build::catenary_params(&keys).line.expect("a layout");
+    assert!(line
+        .joints
+        .iter()
+        .all(|j| j.step_m != 0.0 && j.kink_rad != 0.0));
+    // The same line in a file: the uniform line's supports, its joints with the drawn values.
+    let plain_line = spelled_out(&with(SHORT, &[]).unwrap());
+    let mut t = plain_line[..plain_line.find("\n[[joints]]").unwrap()].to_string();
+    for j in &line.joints {
+        t += &format!(
+            "\n[[joints]]\nx_m = {:?}\nmass_kg = {:?}\nstep_mm = {:?}\nkink_mrad = {:?}\n",
+            j.x_m,
+            j.mass_kg,
+            j.step_m * 1e3,
+            j.kink_rad * 1e3
+        );
+    }
+    let path = write(&d, "drawn.toml", &t);
+    let file = with(SHORT, &[("catenary.line_file", &path)]).unwrap();
+    let (a, b) = (run(&keys), run(&file));
+    let plain = run(&with(SHORT, &[]).unwrap());
+    assert!(
+        (a.stats.std_n - plain.stats.std_n).abs() > 0.1,
+        "the joints change the force: {} against {}",
+        a.stats.std_n,
+        plain.stats.std_n
+    );
+    // The file's millimetres round the drawn metres by an ulp or so: equal to 1e-9 N.
+    let worst = a
+        .trace
+        .contact_force_n
+        .iter()
+        .zip(&b.trace.contact_force_n)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max);
+    assert_eq!(a.trace.contact_force_n.len(), b.trace.contact_force_n.len());
+    assert!(worst < 1e-9, "the file's run differs by {worst} N");
+    // Steps alone: the same step draws.
+    let steps = with(SHORT, &sets[..1]).unwrap();
+    let ls = build::catenary_params(&with(&[], &[sets[0], sets[2]]).unwrap())
+        .line
+        .unwrap();
+    let lk = build::catenary_params(&with(&[], &sets).unwrap())
+        .line
+        .unwrap();
+    assert!(ls
+        .joints
+        .iter()
+        .zip(&lk.joints)
+        .all(|(a, b)| a.step_m == b.step_m && a.kink_rad == 0.0));
+    assert!(build::catenary_params(&steps).line.is_some());
+    // Their spread over a long line's joints (2 000 spans of 8.5 m, a joint every 12 m).
+    let long = with(
+        &[
+            ("catenary.spans", "2000"),
+            ("catenary.irregularity.joint_step_sigma_mm", "1"),
+        ],
+        &[],
+    )
+    .unwrap();
+    let long_line = build::catenary_params(&long).line.unwrap();
+    let j = &long_line.joints;
+    let n = j.len() as f64;
+    let mean = j.iter().map(|j| j.step_m).sum::<f64>() / n;
+    let sd = (j.iter().map(|j| (j.step_m - mean).powi(2)).sum::<f64>() / n).sqrt();
+    assert!(
+        n > 1000.0 && mean.abs() < 1e-4 && (sd - 1e-3).abs() < 0.05e-3,
+        "{n} {mean} {sd}"
+    );
+}

@@ -460,8 +460,8 @@ const fn opt(
 
 use super::validate::{
     MAX_CONTACT_STIFFNESS as KC_MAX, MAX_DMC_HORIZON as HMAX, MAX_GAIN as G,
-    MAX_IDENTIFICATION_STEPS as IDMAX, MAX_SPANS, MAX_SUPPORT_SIGMA_MM, MAX_UPLIFT_N, MAX_WEAR_MM,
-    MIN_CONTACT_STIFFNESS as KC_MIN,
+    MAX_IDENTIFICATION_STEPS as IDMAX, MAX_JOINT_SIGMA, MAX_SPANS, MAX_SUPPORT_SIGMA_MM,
+    MAX_UPLIFT_N, MAX_WEAR_MM, MIN_CONTACT_STIFFNESS as KC_MIN,
 };
 
 const PRESET: &str = "the preset's value";
@@ -565,8 +565,16 @@ pub const FIELDS: &[Field] = &[
         "Standard deviation of the support-height errors (0: off).", "",
         |s| s.catenary.irregularity.support_height_sigma_mm.into()),
     req("catenary.irregularity.seed", Ty::Int, "", Range::Any,
-        "Seed of the support-height errors.", "",
+        "Seed of the support-height errors and of the busbar joints' steps and kinks.", "",
         |s| s.catenary.irregularity.seed.into()),
+    req("catenary.irregularity.joint_step_sigma_mm", Ty::Float, "mm",
+        closed(0.0, MAX_JOINT_SIGMA),
+        "Standard deviation of a seeded height step at every busbar joint (0: off; added to a line file's steps).",
+        "", |s| s.catenary.irregularity.joint_step_sigma_mm.into()),
+    req("catenary.irregularity.joint_kink_sigma_mrad", Ty::Float, "mrad",
+        closed(0.0, MAX_JOINT_SIGMA),
+        "Standard deviation of a seeded kink at every busbar joint (0: off; added to a line file's kinks).",
+        "", |s| s.catenary.irregularity.joint_kink_sigma_mrad.into()),
     // [pantograph]
     req("pantograph.preset", Ty::Choice(CHOICES_PANTOGRAPH), "", Range::Any,
         "Model (see `pcsim presets`).", "",

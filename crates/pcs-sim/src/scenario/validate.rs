@@ -44,6 +44,10 @@ pub const MAX_STATIC_SAG_M: f64 = 0.1;
 
 /// Largest wear amplitude accepted, mm (more than a contact wire's diameter).
 pub const MAX_WEAR_MM: f64 = 20.0;
+/// Largest standard deviation of the busbar joints' seeded steps (mm) and kinks (mrad): a tenth of
+/// a joint's valid step or kink (±100), so that a draw leaves that range with a probability of
+/// about 10⁻²³.
+pub const MAX_JOINT_SIGMA: f64 = 10.0;
 
 /// Largest standard deviation of the support-height errors, mm.
 pub const MAX_SUPPORT_SIGMA_MM: f64 = 100.0;
