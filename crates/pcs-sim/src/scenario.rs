@@ -250,15 +250,9 @@ pub struct IrregularityConfig {
     /// Seed of the support-height errors (and of the joints' steps and kinks).
     pub seed: u64,
     /// Standard deviation of the height steps at the busbar joints, mm (0: off).
-    #[serde(skip_serializing_if = "is_zero")]
     pub joint_step_sigma_mm: f64,
     /// Standard deviation of the kinks at the busbar joints, mrad (0: off).
-    #[serde(skip_serializing_if = "is_zero")]
     pub joint_kink_sigma_mrad: f64,
-}
-
-fn is_zero(x: &f64) -> bool {
-    *x == 0.0
 }
 
 impl Default for IrregularityConfig {
@@ -438,6 +432,8 @@ pub struct TrainConfig {
     /// the aerodynamic uplift and the target force f0 are those of the mean of the two speeds.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub end_speed_kmh: Option<f64>,
+    /// The car roof's vertical motion under the pantograph (off by default).
+    pub roof: RoofConfig,
 }
 
 impl Default for TrainConfig {
@@ -446,8 +442,41 @@ impl Default for TrainConfig {
             speed_kmh: 200.0,
             start_m: DEFAULT_START_M,
             end_speed_kmh: None,
+            roof: RoofConfig::default(),
         }
     }
+}
+
+/// `[train.roof]`: the car roof's vertical motion under the pantograph, a flat displacement
+/// spectrum of RMS `rms_mm` between `f_min_hz` and `f_max_hz` (64 sines with seeded phases),
+/// driving a lumped pantograph's lowest stage. Off by default.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RoofConfig {
+    /// RMS of the roof's vertical displacement, mm (0: off).
+    pub rms_mm: f64,
+    /// Lowest frequency of its spectrum, Hz.
+    pub f_min_hz: f64,
+    /// Highest frequency of its spectrum, Hz.
+    pub f_max_hz: f64,
+    /// Seed of the sines' phases.
+    pub seed: u64,
+}
+
+impl Default for RoofConfig {
+    fn default() -> Self {
+        RoofConfig {
+            rms_mm: 0.0,
+            f_min_hz: 0.5,
+            f_max_hz: 10.0,
+            seed: 1,
+        }
+    }
+}
+
+impl RoofConfig {
+    /// Sines of the roof motion's spectrum.
+    pub const SINES: usize = 64;
 }
 
 /// `[contact]`: paper Eq. (3).

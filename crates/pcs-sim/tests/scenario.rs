@@ -1453,3 +1453,24 @@ fn lead_lag_keys_are_checked_and_build_the_compensator() {
         assert_eq!(built.step(&i).to_bits(), direct.step(&i).to_bits());
     }
 }
+
+/// The roof motion's keys: its band must be a band resolved by the time step, and it drives a
+/// lumped pantograph only; each refusal names the key, the value and what is valid. A valid
+/// roof motion changes the run, and the defaults leave the roof still.
+#[test]
+fn roof_motion_is_checked_and_drives_a_lumped_pantograph() {
+    let lumped = ("pantograph.preset", "dsa250");
+    let on = ("train.roof.rms_mm", "0.1");
+    let m = field_err(&[lumped, on, ("train.roof.f_max_hz", "0.4")], "train.roof.f_max_hz");
+    assert!(m.contains("0.4") && m.contains("above train.roof.f_min_hz"), "{m}");
+    let m = field_err(&[lumped, on, ("train.roof.f_max_hz", "150")], "train.roof.f_max_hz");
+    assert!(m.contains("150") && m.contains("at most 100 Hz"), "{m}");
+    let m = field_err(&[("pantograph.preset", "multibody"), on], "train.roof.rms_mm");
+    assert!(m.contains("0.1") && m.contains("lumped"), "{m}");
+    let m = field_err(&[lumped, ("train.roof.rms_mm", "-1")], "train.roof.rms_mm");
+    assert!(m.contains("-1"), "{m}");
+    // Off (the default) with any band: accepted, and the multibody preset too.
+    with(&[("pantograph.preset", "multibody"), ("train.roof.f_max_hz", "0.1")]).unwrap();
+    assert_eq!(with(&[]).unwrap().train.roof.rms_mm, 0.0);
+    with(&[lumped, on]).unwrap();
+}

@@ -41,6 +41,60 @@ pub struct LumpedPantograph {
     g1_head: Vec<f64>,
     /// Response to a held control force (2n).
     g_ctrl: Vec<f64>,
+    /// The car roof's vertical motion, if any.
+    roof: Option<Box<Roof>>,
+}
+
+/// The roof's motion and the chain's response to the force it puts on the lowest mass.
+#[derive(Debug, Clone)]
+struct Roof {
+    motion: RoofMotion,
+    /// Response of the state to that force at the start / end of the step (2n each).
+    g0: Vec<f64>,
+    g1: Vec<f64>,
+}
+
+/// Vertical motion of the car roof under the pantograph, r(t) = Σ aᵢ (sin(ωᵢ t + φᵢ) − sin φᵢ):
+/// a sum of sines taken relative to its value at the start (the run starts from the static
+/// state on a roof at rest in position). The roof drives the lowest mass through its spring and
+/// damper to the roof, k_n r + c_n ṙ; the masses' displacements stay absolute.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RoofMotion {
+    /// (amplitude m, angular frequency rad/s, phase rad) of each sine.
+    pub components: Vec<(f64, f64, f64)>,
+}
+
+impl RoofMotion {
+    /// A flat displacement spectrum of RMS `rms_m` (m) between `f_min_hz` and `f_max_hz`:
+    /// `count` sines at the centres of equal frequency bins, each of amplitude
+    /// `rms_m · √(2 / count)`, with phases uniform in [0, 2π) drawn from `seed`.
+    pub fn flat_band(rms_m: f64, f_min_hz: f64, f_max_hz: f64, count: usize, seed: u64) -> Self {
+        let mut rng = crate::rng::SplitMix64::new(seed);
+        let df = (f_max_hz - f_min_hz) / count as f64;
+        let a = rms_m * (2.0 / count as f64).sqrt();
+        let components = (0..count)
+            .map(|i| {
+                let f = f_min_hz + (i as f64 + 0.5) * df;
+                (
+                    a,
+                    2.0 * std::f64::consts::PI * f,
+                    2.0 * std::f64::consts::PI * rng.uniform(),
+                )
+            })
+            .collect();
+        RoofMotion { components }
+    }
+
+    /// Displacement (m, relative to the start) and velocity (m/s) at time `t` (s).
+    pub fn at(&self, t: f64) -> (f64, f64) {
+        let (mut r, mut v) = (0.0, 0.0);
+        for &(a, w, p) in &self.components {
+            let (sn, cs) = (w * t + p).sin_cos();
+            r += a * (sn - p.sin());
+            v += a * w * cs;
+        }
+        (r, v)
+    }
 }
 
 /// State: deviations from the static equilibrium (positions then velocities), plus the head force
@@ -53,6 +107,11 @@ pub struct LumpedState {
     pub head_static_m: f64,
     /// Net head force input `F_up − Fc` at the start of the step, N.
     pub head_input_n: f64,
+    /// Steps taken (the roof motion's clock).
+    pub steps: u64,
+    /// The roof's force on the lowest mass at the start of the step, k_n r + c_n ṙ, N (0 without
+    /// roof motion).
+    pub roof_input_n: f64,
 }
 
 impl LumpedPantograph {
@@ -97,26 +156,8 @@ impl LumpedPantograph {
             ));
         }
         let size = 2 * n;
-        let mut a = Dense::zeros(size, size);
-        let (m, k, c) = (
-            &params.masses_kg,
-            &params.stiffness_n_per_m,
-            &params.damping_n_s_per_m,
-        );
-        for i in 0..n {
-            a.set(i, n + i, 1.0);
-            // Spring/damper i joins mass i to mass i+1 (or the roof for the last).
-            let mut add = |row: usize, col: usize, kv: f64, cv: f64| {
-                a.set(n + row, col, a.get(n + row, col) + kv / m[row]);
-                a.set(n + row, n + col, a.get(n + row, n + col) + cv / m[row]);
-            };
-            add(i, i, -k[i], -c[i]);
-            if i + 1 < n {
-                add(i, i + 1, k[i], c[i]);
-                add(i + 1, i + 1, -k[i], -c[i]);
-                add(i + 1, i, k[i], c[i]);
-            }
-        }
+        let a = chain_matrix(&params);
+        let m = &params.masses_kg;
         let mut b = Dense::zeros(size, 2);
         b.set(n, 0, 1.0 / m[0]);
         b.set(n + params.control_mass, 1, 1.0 / m[params.control_mass]);
@@ -135,7 +176,30 @@ impl LumpedPantograph {
             g0_head,
             g1_head,
             g_ctrl,
+            roof: None,
         })
+    }
+
+    /// The same pantograph on a roof that moves by `motion` (its own first-order-hold response,
+    /// discretised apart so that the chain's other responses keep their values).
+    pub fn with_roof(mut self, motion: RoofMotion) -> Self {
+        let (n, size) = (self.n, 2 * self.n);
+        let m = &self.params.masses_kg;
+        let a = chain_matrix(&self.params);
+        let mut b = Dense::zeros(size, 1);
+        b.set(n + n - 1, 0, 1.0 / m[n - 1]);
+        let d = Discretised::new(&a, &b, self.dt);
+        let g0 = (0..size).map(|i| d.gamma0.get(i, 0)).collect();
+        let g1 = (0..size).map(|i| d.gamma1.get(i, 0)).collect();
+        self.roof = Some(Box::new(Roof { motion, g0, g1 }));
+        self
+    }
+
+    /// The roof's force on the lowest mass at time `t`, N.
+    fn roof_force_n(&self, roof: &Roof, t: f64) -> f64 {
+        let (r, v) = roof.motion.at(t);
+        let last = self.n - 1;
+        self.params.stiffness_n_per_m[last] * r + self.params.damping_n_s_per_m[last] * v
     }
 
     /// The parameters.
@@ -147,6 +211,34 @@ impl LumpedPantograph {
     pub fn dt(&self) -> f64 {
         self.dt
     }
+}
+
+/// The chain's state matrix (positions then velocities): spring and damper i join mass i to
+/// mass i + 1, the last to the roof.
+fn chain_matrix(params: &LumpedParams) -> Dense {
+    let n = params.masses_kg.len();
+    let size = 2 * n;
+    let mut a = Dense::zeros(size, size);
+    let (m, k, c) = (
+        &params.masses_kg,
+        &params.stiffness_n_per_m,
+        &params.damping_n_s_per_m,
+    );
+    for i in 0..n {
+        a.set(i, n + i, 1.0);
+        // Spring/damper i joins mass i to mass i+1 (or the roof for the last).
+        let mut add = |row: usize, col: usize, kv: f64, cv: f64| {
+            a.set(n + row, col, a.get(n + row, col) + kv / m[row]);
+            a.set(n + row, n + col, a.get(n + row, n + col) + cv / m[row]);
+        };
+        add(i, i, -k[i], -c[i]);
+        if i + 1 < n {
+            add(i, i + 1, k[i], c[i]);
+            add(i + 1, i + 1, -k[i], -c[i]);
+            add(i + 1, i, k[i], c[i]);
+        }
+    }
+    a
 }
 
 impl PantographModel for LumpedPantograph {
@@ -167,6 +259,11 @@ impl PantographModel for LumpedPantograph {
                 x: [0.0; 6],
                 head_static_m: head,
                 head_input_n: 0.0,
+                steps: 0,
+                roof_input_n: match &self.roof {
+                    Some(r) => self.roof_force_n(r, 0.0),
+                    None => 0.0,
+                },
             },
             f,
         ))
@@ -198,6 +295,14 @@ impl PantographModel for LumpedPantograph {
             }
             *p = acc;
         }
+        if let Some(roof) = &self.roof {
+            let next = self.roof_force_n(roof, (s.steps + 1) as f64 * self.dt);
+            for (i, p) in pred.iter_mut().enumerate().take(size) {
+                *p += roof.g0[i] * s.roof_input_n + roof.g1[i] * next;
+            }
+            s.roof_input_n = next;
+        }
+        s.steps += 1;
         // Head input at the end of the step is F_up − F: affine in F with slope −1.
         let up = self.params.uplift_n;
         let h = self.n;
@@ -302,6 +407,75 @@ mod tests {
             let f = p.step(&mut s, 1e-4, 0.0, &law, &wire).unwrap();
             assert!((f - 108.8).abs() < 1e-9, "{f}");
         }
+    }
+
+    /// A one-mass pantograph (m on k, c to the roof) against a rigid wire through the penalty
+    /// contact kc, on a roof moving as one sine r = a sin ωt: in the steady state the contact
+    /// force oscillates with amplitude kc·a·|k + icω| / |k + kc − mω² + icω| (the harmonic
+    /// solution of m ÿ + c (ẏ − ṙ) + k (y − r) + kc y = 0); the exact step must give it.
+    #[test]
+    fn a_sine_roof_motion_gives_the_harmonic_contact_force() {
+        let (m, k, c, kc) = (10.0, 2.0e4, 40.0, 5.0e4);
+        let dt = 1e-4;
+        let p = LumpedPantograph::try_new(
+            LumpedParams {
+                masses_kg: vec![m],
+                stiffness_n_per_m: vec![k],
+                damping_n_s_per_m: vec![c],
+                uplift_n: 100.0,
+                control_mass: 0,
+                lever_m_per_rad: 1.0,
+            },
+            dt,
+        )
+        .unwrap();
+        let law = ContactLaw {
+            stiffness: kc,
+            damping: 0.0,
+        };
+        let wire = Affine {
+            height0: 0.0,
+            ..Default::default()
+        };
+        for f_hz in [2.0, 9.0, 25.0] {
+            let (a, w) = (1e-3, 2.0 * std::f64::consts::PI * f_hz);
+            let p = p.clone().with_roof(RoofMotion {
+                components: vec![(a, w, 0.0)],
+            });
+            let (mut s, f0) = p.equilibrium(0.0, 0.0, &law).unwrap();
+            // Damping c/(2√(m(k+kc))) = 0.03: settled after 4 s; then 2 s of steady state.
+            let (mut lo, mut hi) = (f64::MAX, f64::MIN);
+            for i in 0..60_000 {
+                let f = p.step(&mut s, dt, 0.0, &law, &wire).unwrap();
+                if i >= 40_000 {
+                    lo = lo.min(f - f0);
+                    hi = hi.max(f - f0);
+                }
+            }
+            let num = (k * k + (c * w).powi(2)).sqrt();
+            let den = ((k + kc - m * w * w).powi(2) + (c * w).powi(2)).sqrt();
+            let expected = kc * a * num / den;
+            let got = (hi - lo) / 2.0;
+            assert!(
+                (got - expected).abs() < 2e-3 * expected,
+                "{f_hz} Hz: amplitude {got} N against {expected} N"
+            );
+        }
+    }
+
+    /// A flat band's sines: their RMS is the set one, their frequencies fill the band.
+    #[test]
+    fn a_flat_band_has_its_rms_and_band() {
+        let r = RoofMotion::flat_band(2e-3, 0.5, 20.0, 64, 3);
+        let ms: f64 = r.components.iter().map(|&(a, _, _)| a * a / 2.0).sum();
+        assert!((ms.sqrt() - 2e-3).abs() < 1e-15);
+        let f: Vec<f64> = r
+            .components
+            .iter()
+            .map(|&(_, w, _)| w / (2.0 * std::f64::consts::PI))
+            .collect();
+        assert!(f[0] > 0.5 && f[63] < 20.0 && f.windows(2).all(|p| p[1] > p[0]));
+        assert_eq!(r.at(0.0).0, 0.0);
     }
 
     /// A held control force F on the lowest mass raises the static contact force on a rigid wire

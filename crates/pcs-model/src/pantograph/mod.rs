@@ -112,6 +112,9 @@ pub trait PantographModel {
 macro_rules! models {
     ($($(#[$doc:meta])* $variant:ident($model:ty) => $state:ty,)+) => {
         /// A pantograph model (immutable, shared by runs).
+        // The lumped model (about 220 bytes) is held by value: a plant holds one pantograph and
+        // steps it every time step, and the multibody model is boxed because it is much larger.
+        #[allow(clippy::large_enum_variant)]
         #[derive(Debug, Clone)]
         pub enum Pantograph {
             $($(#[$doc])* $variant($model),)+

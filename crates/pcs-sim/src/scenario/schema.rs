@@ -349,6 +349,13 @@ pub const SECTIONS: &[(&str, &str)] = &[
     ),
     ("train", "The train: it runs from start_m towards the far end."),
     (
+        "train.roof",
+        "Vertical motion of the car roof under the pantograph (off by default): a flat displacement \
+         spectrum of RMS rms_mm between f_min_hz and f_max_hz, 64 sines with seeded phases, taken \
+         relative to the roof's position at the start; it drives a lumped pantograph's lowest \
+         stage through its spring and damper to the roof.",
+    ),
+    (
         "contact",
         "Penalty contact (paper Eq. 3), one-sided: Fc = kc (yp − yc) + cc (ẏp − ẏc) in contact, else 0.",
     ),
@@ -682,6 +689,20 @@ pub const FIELDS: &[Field] = &[
          at start_m to it. The aerodynamic uplift and the target f0 are those of the mean of the \
          two speeds.", "", "constant speed: speed_kmh",
         |s| (&s.train.end_speed_kmh).into(), Some(|s| s.train.speed_kmh.into())),
+    req("train.roof.rms_mm", Ty::Float, "mm", closed(0.0, 50.0),
+        "RMS of the roof's vertical displacement (0: off).",
+        "a lumped pantograph preset only",
+        |s| s.train.roof.rms_mm.into()),
+    req("train.roof.f_min_hz", Ty::Float, "Hz", closed(0.01, 1000.0),
+        "Lowest frequency of the roof motion's spectrum.", "below train.roof.f_max_hz",
+        |s| s.train.roof.f_min_hz.into()),
+    req("train.roof.f_max_hz", Ty::Float, "Hz", closed(0.01, 1000.0),
+        "Highest frequency of the roof motion's spectrum.",
+        "at least 20 time steps per period (1 / (20 × solver.dt_s))",
+        |s| s.train.roof.f_max_hz.into()),
+    req("train.roof.seed", Ty::Int, "", Range::Any,
+        "Seed of the roof motion's phases.", "",
+        |s| s.train.roof.seed.into()),
     // [contact]
     req("contact.stiffness_n_per_m", Ty::Float, "N/m", closed(KC_MIN, KC_MAX),
         "Contact stiffness kc.", "the static penetration uplift / kc at most 0.1 m",

@@ -640,6 +640,39 @@ impl Scenario {
                 ),
             ));
         }
+        let roof = &self.train.roof;
+        if roof.rms_mm > 0.0 {
+            if roof.f_max_hz <= roof.f_min_hz {
+                return Err(ScenarioError::field(
+                    "train.roof.f_max_hz",
+                    show(roof.f_max_hz),
+                    format!(
+                        "must be above train.roof.f_min_hz ({} Hz)",
+                        show(roof.f_min_hz)
+                    ),
+                ));
+            }
+            if dt.is_finite() && dt > 0.0 && roof.f_max_hz > 1.0 / (20.0 * dt) {
+                return Err(ScenarioError::field(
+                    "train.roof.f_max_hz",
+                    show(roof.f_max_hz),
+                    format!(
+                        "must be at most {} Hz: 20 time steps per period of solver.dt_s = {} s",
+                        show(1.0 / (20.0 * dt)),
+                        show(dt)
+                    ),
+                ));
+            }
+            if self.lumped_values().is_none() {
+                return Err(ScenarioError::field(
+                    "train.roof.rms_mm",
+                    show(roof.rms_mm),
+                    "the roof motion drives a lumped pantograph's lowest stage; the multibody \
+                     frame's base motion is not modelled: must be 0 with pantograph.preset = \
+                     \"multibody\", or choose a lumped preset",
+                ));
+            }
+        }
         let x0 = self.train.start_m;
         if !(x0.is_finite() && x0 >= 0.0 && x0 < len) {
             return Err(ScenarioError::field(
