@@ -10,8 +10,9 @@
 //!   ([`arithmetic_probe`]),
 //! * its bytes streamed at the bandwidth of the cache level that holds the working set
 //!   (`modes × bytes per mode`, [`StreamProbe`]),
-//! * with contact damping, one floating-point add latency per mode: the four sums are kept
-//!   serial in mode order so that the results do not change ([`latency_probe`]).
+//! * the adds chained from one mode to the next, one floating-point add latency each
+//!   ([`latency_probe`]); none in either path, whose sums are four partial sums by mode index
+//!   modulo 4 (with contact damping they were serial in mode order before, one per mode).
 //!
 //! The multibody pantograph adds a per-step cost that no throughput can hide: its implicit step
 //! is a chain of two Newton iterations, each a sine and cosine, two square roots, six divisions
@@ -48,11 +49,12 @@ pub const FRICTIONLESS: ModeStepCost = ModeStepCost {
 };
 
 /// The pass with contact damping: the frictionless work, the slope `φ'` (4, 3), and the rate
-/// sums and their products (6 multiplies, 4 adds), the four sums serial in mode order.
+/// sums and their products (6 multiplies, 4 adds); the four sums are partial sums by mode index
+/// modulo 4, as in the frictionless pass.
 pub const CONTACT_DAMPING: ModeStepCost = ModeStepCost {
     multiplies: 26,
     adds: 18,
-    serial_adds: 1,
+    serial_adds: 0,
     bytes_read: 120,
     bytes_written: 24,
 };

@@ -20,10 +20,12 @@
 //! adjacent values, so that four modes are one aligned 256-bit load per quantity.
 //!
 //! **Same bits.** Every mode does the same IEEE operations in the same order as the plain
-//! one-mode-at-a-time two-pass loop: no fused multiply–add, no reassociation. The four partial
-//! sums of the frictionless pass are the sums by mode index modulo 4, which are exactly the four
-//! lanes of a vector accumulator; with contact damping the four sums are serial in mode order
-//! (the lanes are transposed and added one mode after the other). The last, partial block is
+//! one-mode-at-a-time two-pass loop: no fused multiply–add, no reassociation. Each of the sums
+//! (`y`, `g`, and with contact damping `r`, `gr`) is four partial sums by mode index modulo 4,
+//! which are exactly the four lanes of a vector accumulator, added as `(s0 + s1) + (s2 + s3)` at
+//! the end; so no add waits for the previous mode's (the damped sums were serial in mode order
+//! before, one add latency per mode; the partial sums differ from those in the last bits only,
+//! see the tests). The last, partial block is
 //! computed zero-padded; its padding lanes hold exact zeros, which leave every sum unchanged (a
 //! sum that starts at +0 is never −0, so adding ±0 to it is exact). The kernel has a scalar build
 //! (the reference, any CPU) and an AVX2 build written with explicit 256-bit multiplies and adds,
@@ -185,8 +187,8 @@ pub(crate) mod scalar {
         nm: usize,
     ) -> [f64; 4] {
         let n = at.n;
-        let (mut ys, mut gs) = ([0.0f64; LANES], [0.0f64; LANES]);
-        let (mut y, mut g, mut r, mut gr) = (0.0, 0.0, 0.0, 0.0);
+        // Four partial sums of each quantity, by mode index modulo 4 (the AVX2 build's lanes).
+        let mut sums = [[0.0f64; LANES]; 4];
         for m in 0..nm {
             let (b, l) = (m / LANES, m % LANES);
             let [q, v, fm] = match start {
@@ -202,29 +204,16 @@ pub(crate) mod scalar {
             fb.phi[l] = phi;
             fb.qp[l] = qp;
             fb.vp[l] = vp;
-            match at.rate {
-                None => {
-                    ys[m & 3] += phi * qp;
-                    gs[m & 3] += phi * phi * cb.g1q[l];
-                }
-                Some((d, speed)) => {
-                    let dphi = d[0] * wi + d[1] * ti + d[2] * wj + d[3] * tj;
-                    y += phi * qp;
-                    g += phi * phi * cb.g1q[l];
-                    r += phi * vp + speed * dphi * qp;
-                    gr += phi * phi * cb.g1v[l] + speed * dphi * phi * cb.g1q[l];
-                }
+            let j = m & 3;
+            sums[0][j] += phi * qp;
+            sums[1][j] += phi * phi * cb.g1q[l];
+            if let Some((d, speed)) = at.rate {
+                let dphi = d[0] * wi + d[1] * ti + d[2] * wj + d[3] * tj;
+                sums[2][j] += phi * vp + speed * dphi * qp;
+                sums[3][j] += phi * phi * cb.g1v[l] + speed * dphi * phi * cb.g1q[l];
             }
         }
-        match at.rate {
-            None => [
-                (ys[0] + ys[1]) + (ys[2] + ys[3]),
-                (gs[0] + gs[1]) + (gs[2] + gs[3]),
-                0.0,
-                0.0,
-            ],
-            Some(_) => [y, g, r, gr],
-        }
+        sums.map(|s| (s[0] + s[1]) + (s[2] + s[3]))
     }
 
     pub(crate) fn node_sum(
@@ -300,7 +289,8 @@ mod avx2 {
         )
     }
 
-    /// One block: returns the serial-sum terms only when `RATE`.
+    /// One block: adds its terms to the four partial sums of `y` and `g`, and with `RATE` of `r`
+    /// and `gr`.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     unsafe fn block<const IMPLICIT: bool, const RATE: bool, const TAIL: bool>(
@@ -362,25 +352,23 @@ mod avx2 {
             sums[1] = add(sums[1], mul(mul(phi, phi), g1q));
         } else {
             let pp = mul(phi, phi);
-            let ty = mul(phi, qp);
-            let tg = mul(pp, g1q);
+            sums[0] = add(sums[0], mul(phi, qp));
+            sums[1] = add(sums[1], mul(pp, g1q));
             let tr = add(mul(phi, vp), mul(sd, qp));
             let tgr = add(mul(pp, lane(&cb.g1v)), mul(mul(sd, phi), g1q));
-            // Transpose so that column k holds mode k's four terms, then add the modes one
-            // after the other: lane j of sums[0] is then the j-th serial sum in mode order.
-            let t0 = _mm256_unpacklo_pd(ty, tg); // y0 g0 y2 g2
-            let t1 = _mm256_unpackhi_pd(ty, tg); // y1 g1 y3 g3
-            let t2 = _mm256_unpacklo_pd(tr, tgr); // r0 gr0 r2 gr2
-            let t3 = _mm256_unpackhi_pd(tr, tgr); // r1 gr1 r3 gr3
-            let c0 = _mm256_permute2f128_pd::<0x20>(t0, t2);
-            let c1 = _mm256_permute2f128_pd::<0x20>(t1, t3);
-            let c2 = _mm256_permute2f128_pd::<0x31>(t0, t2);
-            let c3 = _mm256_permute2f128_pd::<0x31>(t1, t3);
-            sums[0] = add(add(add(add(sums[0], c0), c1), c2), c3);
+            sums[2] = add(sums[2], tr);
+            sums[3] = add(sums[3], tgr);
         }
     }
 
-    #[inline(always)]
+    /// The pass for one start form and contact path. Each instantiation is a function of its
+    /// own, so that its loop's registers are allocated for that loop alone (inlined into one
+    /// function, the four passes' invariants crowd each other's loops and spill). The step's
+    /// invariants (shape and slope weights, force, speed) come broadcast, by reference: where
+    /// the damped loop runs out of registers it reads them as memory operands instead of moving
+    /// registers around.
+    #[inline(never)]
+    #[target_feature(enable = "avx2")]
     #[allow(clippy::too_many_arguments)]
     unsafe fn pass<const IMPLICIT: bool, const RATE: bool>(
         c: &[CoeffBlock],
@@ -391,7 +379,7 @@ mod avx2 {
         d: &[__m256d; 4],
         fv: __m256d,
         speed: __m256d,
-    ) -> [__m256d; 4] {
+    ) -> [f64; 4] {
         let z = _mm256_setzero_pd();
         let mut sums = [z; 4];
         let nm = rows.wi.len();
@@ -406,7 +394,15 @@ mod avx2 {
             let i = full * LANES;
             block::<IMPLICIT, RATE, true>(cb, fb, rows, start, i, n, d, fv, speed, &mut sums);
         }
-        sums
+        let total = |v: __m256d| {
+            let s = to_lane(v);
+            (s[0] + s[1]) + (s[2] + s[3])
+        };
+        if RATE {
+            sums.map(total)
+        } else {
+            [total(sums[0]), total(sums[1]), 0.0, 0.0]
+        }
     }
 
     #[target_feature(enable = "avx2")]
@@ -419,38 +415,30 @@ mod avx2 {
         _nm: usize,
     ) -> [f64; 4] {
         let n = at.n.map(|x| _mm256_set1_pd(x));
-        let (d, speed) = at.rate.unwrap_or(([0.0; 4], 0.0));
-        let (d, speed) = (d.map(|x| _mm256_set1_pd(x)), _mm256_set1_pd(speed));
-        let f = match start {
-            Start::Implicit { f } => f,
-            Start::Explicit { .. } => 0.0,
+        let z = _mm256_setzero_pd();
+        let fv = match start {
+            Start::Implicit { f } => _mm256_set1_pd(f),
+            Start::Explicit { .. } => z,
         };
-        let fv = _mm256_set1_pd(f);
         let s = &start;
-        let sums = match (start, at.rate.is_some()) {
-            (Start::Implicit { .. }, false) => {
-                pass::<true, false>(c, rows, s, free, &n, &d, fv, speed)
+        match (start, at.rate) {
+            (Start::Implicit { .. }, None) => {
+                pass::<true, false>(c, rows, s, free, &n, &[z; 4], fv, z)
             }
-            (Start::Explicit { .. }, false) => {
-                pass::<false, false>(c, rows, s, free, &n, &d, fv, speed)
+            (Start::Explicit { .. }, None) => {
+                pass::<false, false>(c, rows, s, free, &n, &[z; 4], fv, z)
             }
-            (Start::Implicit { .. }, true) => {
-                pass::<true, true>(c, rows, s, free, &n, &d, fv, speed)
+            (_, Some((d, speed))) => {
+                let (d, speed) = (d.map(|x| _mm256_set1_pd(x)), _mm256_set1_pd(speed));
+                match start {
+                    Start::Implicit { .. } => {
+                        pass::<true, true>(c, rows, s, free, &n, &d, fv, speed)
+                    }
+                    Start::Explicit { .. } => {
+                        pass::<false, true>(c, rows, s, free, &n, &d, fv, speed)
+                    }
+                }
             }
-            (Start::Explicit { .. }, true) => {
-                pass::<false, true>(c, rows, s, free, &n, &d, fv, speed)
-            }
-        };
-        if at.rate.is_some() {
-            to_lane(sums[0])
-        } else {
-            let (ys, gs) = (to_lane(sums[0]), to_lane(sums[1]));
-            [
-                (ys[0] + ys[1]) + (ys[2] + ys[3]),
-                (gs[0] + gs[1]) + (gs[2] + gs[3]),
-                0.0,
-                0.0,
-            ]
         }
     }
 
@@ -628,6 +616,72 @@ mod tests {
                     assert!(f2.iter().all(|&x| f64::from_bits(x).is_finite()));
                 }
             }
+        }
+    }
+
+    /// With contact damping the sums `y`, `g` are those of the frictionless pass to the bit (the
+    /// same terms in the same partial sums), the free state is the same, and `r`, `gr` are the
+    /// serial sums in mode order of the same terms (how they were summed before) to within
+    /// rounding: a few units of the last place of the sum of the terms' magnitudes.
+    #[test]
+    fn damped_sums_are_the_frictionless_ones_and_the_serial_ones_to_rounding() {
+        for nm in [1, 5, 64, 275] {
+            let c = blocks(nm, 11);
+            let mat: Vec<Vec<f64>> = (0..4)
+                .map(|r| (0..nm).map(|m| val(2000 + 131 * r + m as u64)).collect())
+                .collect();
+            let rows = Rows {
+                wi: &mat[0],
+                ti: &mat[1],
+                wj: &mat[2],
+                tj: &mat[3],
+            };
+            let q: Vec<f64> = (0..nm).map(|m| 1e-3 * val(5100 + m as u64)).collect();
+            let v: Vec<f64> = (0..nm).map(|m| 1e-1 * val(6100 + m as u64)).collect();
+            let fp: Vec<f64> = (0..nm).map(|m| 10.0 * val(7100 + m as u64)).collect();
+            let start = Start::Explicit {
+                q: &q,
+                v: &v,
+                fp: &fp,
+            };
+            let (n, d, speed) = ([0.3, 0.05, 0.7, -0.02], [-0.9, 0.4, 0.9, -0.3], 69.4);
+            let mut f_plain = vec![FreeBlock::default(); nm.div_ceil(LANES)];
+            let plain = predict(&c, &rows, &Contact { n, rate: None }, start, &mut f_plain);
+            let mut f_rate = f_plain.clone();
+            let at = Contact {
+                n,
+                rate: Some((d, speed)),
+            };
+            let damped = predict(&c, &rows, &at, start, &mut f_rate);
+            assert_eq!(bits(&plain[..2]), bits(&damped[..2]), "{nm} modes");
+            assert_eq!(plain[2..], [0.0, 0.0]);
+            assert_eq!(f_plain, f_rate);
+            // The serial reference: the same terms, added one mode after the other.
+            let (mut r, mut gr, mut mag_r, mut mag_gr) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+            for m in 0..nm {
+                let (b, l) = (m / LANES, m % LANES);
+                let (phi, qp, vp) = (f_rate[b].phi[l], f_rate[b].qp[l], f_rate[b].vp[l]);
+                let dphi =
+                    d[0] * mat[0][m] + d[1] * mat[1][m] + d[2] * mat[2][m] + d[3] * mat[3][m];
+                let tr = phi * vp + speed * dphi * qp;
+                let tgr = phi * phi * c[b].g1v[l] + speed * dphi * phi * c[b].g1q[l];
+                r += tr;
+                gr += tgr;
+                mag_r += tr.abs();
+                mag_gr += tgr.abs();
+            }
+            let tol = |mag: f64| 4.0 * nm as f64 * f64::EPSILON * mag;
+            assert!(
+                (damped[2] - r).abs() <= tol(mag_r),
+                "{nm}: r {} vs {r}",
+                damped[2]
+            );
+            assert!(
+                (damped[3] - gr).abs() <= tol(mag_gr),
+                "{nm}: gr {} vs {gr}",
+                damped[3]
+            );
+            assert!(r != 0.0 && gr != 0.0);
         }
     }
 
