@@ -1114,7 +1114,16 @@ impl Catenary {
         if self.residual.is_empty() {
             return 0.0;
         }
-        let (n, _) = self.shape(e, x);
+        self.residual_with(e, &self.shape(e, x).0)
+    }
+
+    /// [`Self::residual_at`] from the shape-function weights `n` of [`Self::shape`] at x (the
+    /// step has them already: one division and the weights not computed twice).
+    #[inline]
+    fn residual_with(&self, e: usize, n: &[f64; 4]) -> f64 {
+        if self.residual.is_empty() {
+            return 0.0;
+        }
         let r = &self.residual[16 * e..16 * e + 16];
         let mut s = 0.0;
         for a in 0..4 {
@@ -1637,7 +1646,7 @@ impl CatenaryIntegrator {
         };
         let [y, g, r, gr] = kernel::predict(&self.blocks, &rows, &at, start, &mut s.free);
         s.phase = Phase::Predicted;
-        let g = g + cat.residual_at(e, x_next);
+        let g = g + cat.residual_with(e, &n);
         if !with_rate {
             return Affine {
                 height0: static_h + y,
