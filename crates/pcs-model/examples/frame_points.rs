@@ -49,6 +49,7 @@ fn frame(out: &mut String, pts: &[(f64, f64); 6], stroke: &str, width: f64) {
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let m = MultibodyPantograph::try_new(MultibodyParams::default())?;
     let p = m.params().clone();
+    let (lo_rad, hi_rad) = m.angle_range_rad();
     let law = ContactLaw {
         stiffness: 82_300.0,
         damping: 0.0,
@@ -70,14 +71,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     )?;
     let yb = m.base_height_m();
     line(&mut out, (X0, yb - 0.2), (X0 + W, yb - 0.2), "#888", 1.0);
-    for (theta, colour) in [
-        (p.min_lower_arm_angle_rad, "#bbb"),
-        (p.max_lower_arm_angle_rad, "#bbb"),
-    ] {
+    for (theta, colour) in [(lo_rad, "#bbb"), (hi_rad, "#bbb")] {
         let st = m.state_at(theta, 0.0, 0.0, 0.0, 0.0)?;
         let mut pts = m.frame_points(&st);
         // Unloaded head: the natural length of the suspension above the apex.
-        pts[5].1 = pts[2].1 + p.head_offset_m;
+        pts[5].1 = pts[2].1 + p.design.head_offset_m;
         frame(&mut out, &pts, colour, 3.0);
     }
     let pts = m.frame_points(&s);
@@ -115,17 +113,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let caption = [
         format!(
             "Default multibody pantograph at the working height: lower arm {:.2} m at {:.2}°, upper arm {:.2} m,",
-            p.lower_arm_length_m,
+            p.design.lower_arm_length_m,
             m.working_angle_rad().to_degrees(),
-            p.upper_arm_length_m
+            p.design.upper_arm_length_m
         ),
         format!(
             "lever {:.2} m, push rod {:.2} m; static contact force {:.2} N; grey: range ends θ = {:.0}° and {:.0}°.",
-            p.lever_length_m,
-            p.push_rod_length_m,
+            p.design.lever_length_m,
+            p.design.push_rod_length_m,
             f,
-            p.min_lower_arm_angle_rad.to_degrees(),
-            p.max_lower_arm_angle_rad.to_degrees()
+            p.design.min_lower_arm_angle_deg,
+            p.design.max_lower_arm_angle_deg
         ),
     ];
     for (i, c) in caption.iter().enumerate() {
@@ -138,13 +136,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     writeln!(out, "</svg>")?;
     print!("{out}");
     // Design figures (stderr).
-    let lo = m.frame_points(&m.state_at(p.min_lower_arm_angle_rad, 0.0, 0.0, 0.0, 0.0)?)[2];
-    let hi = m.frame_points(&m.state_at(p.max_lower_arm_angle_rad, 0.0, 0.0, 0.0, 0.0)?)[2];
+    let lo = m.frame_points(&m.state_at(lo_rad, 0.0, 0.0, 0.0, 0.0)?)[2];
+    let hi = m.frame_points(&m.state_at(hi_rad, 0.0, 0.0, 0.0, 0.0)?)[2];
     let n = 100;
     let (mut xmin, mut xmax) = (f64::MAX, f64::MIN);
     for i in 0..=n {
-        let th = p.min_lower_arm_angle_rad
-            + (p.max_lower_arm_angle_rad - p.min_lower_arm_angle_rad) * i as f64 / n as f64;
+        let th = lo_rad + (hi_rad - lo_rad) * i as f64 / n as f64;
         let x = m.frame_points(&m.state_at(th, 0.0, 0.0, 0.0, 0.0)?)[2].0;
         xmin = xmin.min(x);
         xmax = xmax.max(x);

@@ -1,21 +1,13 @@
 //! Validation of the rigid-catenary model against analytic solutions.
 
-use pcs_model::catenary::{Catenary, CatenaryParams, ModeSelection};
+use pcs_model::catenary::{Catenary, CatenaryParams, CatenaryProperties, ModeSelection};
 use std::f64::consts::PI;
 
 fn base(spans: usize) -> CatenaryParams {
     CatenaryParams {
         spans,
-        span_m: 8.5,
-        rho_a_kg_per_m: 7.1,
-        ei_n_m2: 2.7e5,
-        k_eq_n_per_m: 6.0e5,
-        m_eq_kg: 7.0,
-        joint_mass_kg: 2.84,
-        joint_spacing_m: 12.0,
+        properties: CatenaryProperties::default(),
         joint_offset_m: 0.0,
-        rayleigh_alpha_per_s: 0.0125,
-        rayleigh_beta_s: 1.0e-4,
         elements_per_span: 8,
         modes: ModeSelection::Count(4 * spans),
         wear_amplitude_m: 0.0,
@@ -31,14 +23,14 @@ fn base(spans: usize) -> CatenaryParams {
 #[test]
 fn unsupported_beam_frequencies_are_analytic() {
     let mut p = base(4);
-    p.k_eq_n_per_m = 0.0;
-    p.m_eq_kg = 0.0;
-    p.joint_mass_kg = 0.0;
+    p.properties.k_eq_n_per_m = 0.0;
+    p.properties.m_eq_kg = 0.0;
+    p.properties.joint_mass_kg = 0.0;
     // 8 modes on 32 elements: at least four elements per half-wave.
     p.modes = ModeSelection::Count(8);
     let cat = Catenary::try_new(p.clone()).unwrap();
     let l = p.length_m();
-    let c = (p.ei_n_m2 / p.rho_a_kg_per_m).sqrt();
+    let c = (p.properties.ei_n_m2 / p.properties.rho_a_kg_per_m).sqrt();
     for (i, f) in cat.frequencies_hz().iter().enumerate() {
         let n = (i + 1) as f64;
         let exact = n * n * PI / (2.0 * l * l) * c;
@@ -54,12 +46,13 @@ fn unsupported_beam_frequencies_are_analytic() {
 #[test]
 fn stiff_supports_give_single_span_band() {
     let mut p = base(10);
-    p.k_eq_n_per_m = 1.0e12;
-    p.m_eq_kg = 0.0;
-    p.joint_mass_kg = 0.0;
+    p.properties.k_eq_n_per_m = 1.0e12;
+    p.properties.m_eq_kg = 0.0;
+    p.properties.joint_mass_kg = 0.0;
     p.modes = ModeSelection::Count(10);
     let cat = Catenary::try_new(p.clone()).unwrap();
-    let f1 = PI / (2.0 * p.span_m * p.span_m) * (p.ei_n_m2 / p.rho_a_kg_per_m).sqrt();
+    let f1 = PI / (2.0 * p.properties.span_m * p.properties.span_m)
+        * (p.properties.ei_n_m2 / p.properties.rho_a_kg_per_m).sqrt();
     let f = cat.frequencies_hz();
     // The whole first band (N modes) lies between the pinned and the clamped single-span values,
     // and its lowest member is the pinned single-span frequency.
@@ -107,16 +100,16 @@ fn static_sag_matches_independent_fe_solution() {
         );
     }
     for k in 0..=p.spans {
-        assert!(cat.sag().eval(k as f64 * p.span_m).0.abs() < 1e-12);
+        assert!(cat.sag().eval(k as f64 * p.properties.span_m).0.abs() < 1e-12);
     }
     // A long uniform continuous beam without joints: interior mid-span → q s⁴ / (384 EI).
     let mut p2 = base(40);
-    p2.joint_mass_kg = 0.0;
+    p2.properties.joint_mass_kg = 0.0;
     p2.modes = ModeSelection::Count(40);
     let cat2 = Catenary::try_new(p2.clone()).unwrap();
-    let q = p2.rho_a_kg_per_m * 9.81;
-    let w_mid = cat2.sag().eval(20.5 * p2.span_m).0;
-    let exact = -q * p2.span_m.powi(4) / (384.0 * p2.ei_n_m2);
+    let q = p2.properties.rho_a_kg_per_m * 9.81;
+    let w_mid = cat2.sag().eval(20.5 * p2.properties.span_m).0;
+    let exact = -q * p2.properties.span_m.powi(4) / (384.0 * p2.properties.ei_n_m2);
     assert!((w_mid / exact - 1.0).abs() < 1e-6, "{w_mid} vs {exact}");
 }
 
@@ -161,7 +154,7 @@ fn default_line_spectrum_has_no_duplicate_or_missing_mode() {
 fn long_soft_line_spectrum_is_complete() {
     let mut p = base(176);
     p.elements_per_span = 10;
-    p.k_eq_n_per_m = 4.8e5;
+    p.properties.k_eq_n_per_m = 4.8e5;
     p.modes = ModeSelection::CutoffHz(60.0);
     let cat = Catenary::try_new(p).unwrap();
     let (worst, bad) = spectrum_defects(&cat);
@@ -179,11 +172,11 @@ fn spectrum_defects(cat: &Catenary) -> (f64, usize) {
 /// One simply supported span, no supports, joints or damping: the bare Euler–Bernoulli beam.
 fn simply_supported(elements: usize, modes: usize) -> CatenaryParams {
     let mut p = base(1);
-    p.k_eq_n_per_m = 0.0;
-    p.m_eq_kg = 0.0;
-    p.joint_mass_kg = 0.0;
-    p.rayleigh_alpha_per_s = 0.0;
-    p.rayleigh_beta_s = 0.0;
+    p.properties.k_eq_n_per_m = 0.0;
+    p.properties.m_eq_kg = 0.0;
+    p.properties.joint_mass_kg = 0.0;
+    p.properties.rayleigh_alpha_per_s = 0.0;
+    p.properties.rayleigh_beta_s = 0.0;
     p.elements_per_span = elements;
     p.modes = ModeSelection::Count(modes);
     p
@@ -198,7 +191,11 @@ fn simply_supported(elements: usize, modes: usize) -> CatenaryParams {
 fn moving_force_on_simply_supported_beam_matches_fryba() {
     let p = simply_supported(40, 30);
     let cat = Catenary::try_new(p.clone()).unwrap();
-    let (l, mu, ei) = (p.span_m, p.rho_a_kg_per_m, p.ei_n_m2);
+    let (l, mu, ei) = (
+        p.properties.span_m,
+        p.properties.rho_a_kg_per_m,
+        p.properties.ei_n_m2,
+    );
     let omega1 = (PI / l).powi(2) * (ei / mu).sqrt();
     let c = 0.5 * omega1 * l / PI;
     let force = 100.0;
@@ -262,12 +259,12 @@ fn static_compliance_matches_direct_solve_everywhere() {
 #[test]
 fn undamped_free_vibration_conserves_energy() {
     let mut p = base(6);
-    p.rayleigh_alpha_per_s = 0.0;
-    p.rayleigh_beta_s = 0.0;
+    p.properties.rayleigh_alpha_per_s = 0.0;
+    p.properties.rayleigh_beta_s = 0.0;
     let cat = Catenary::try_new(p.clone()).unwrap();
     let omega: Vec<f64> = cat.frequencies_hz().iter().map(|f| 2.0 * PI * f).collect();
     let integ = cat.integrator(5e-4);
-    let mut s = cat.state_under_static_force(2.3 * p.span_m, 150.0);
+    let mut s = cat.state_under_static_force(2.3 * p.properties.span_m, 150.0);
     let energy = |s: &pcs_model::catenary::CatenaryState| -> f64 {
         (0..s.modes())
             .map(|n| (s.modal_displacement(n), s.modal_velocity(n), omega[n]))
@@ -461,7 +458,7 @@ fn deferred_commit_gives_the_same_bits_as_an_explicit_state() {
         // explicit: every step starts from an explicit state; switch: integrator `b` from
         // step 100 on (its coefficients are equal but not shared with `a`'s states).
         let run = |explicit: bool, switch: bool| -> Vec<u64> {
-            let x0 = 1.3 * p.span_m;
+            let x0 = 1.3 * p.properties.span_m;
             let mut s = cat.state_under_static_force(x0, 110.0);
             let mut out = Vec::new();
             for k in 1..=300u32 {
@@ -485,7 +482,7 @@ fn deferred_commit_gives_the_same_bits_as_an_explicit_state() {
         assert_eq!(lazy, run(true, false), "contact damping {with_rate}");
         assert_eq!(lazy, run(false, true), "contact damping {with_rate}");
         // A state cloned between steps continues as the original does.
-        let x0 = 1.3 * p.span_m;
+        let x0 = 1.3 * p.properties.span_m;
         let mut s = cat.state_under_static_force(x0, 110.0);
         for k in 1..=10u32 {
             a.predict(&cat, &mut s, x0 + speed * dt * k as f64, speed, with_rate);

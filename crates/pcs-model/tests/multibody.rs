@@ -3,7 +3,9 @@
 //!
 //! Run: `cargo test --release -p pcs-model --test multibody` (the timing is `--ignored`).
 use pcs_model::contact::{Affine, ContactLaw};
-use pcs_model::pantograph::multibody::{MultibodyPantograph, MultibodyParams, MultibodyState};
+use pcs_model::pantograph::multibody::{
+    MultibodyDesign, MultibodyPantograph, MultibodyParams, MultibodyState,
+};
 use pcs_model::pantograph::PantographModel;
 use pcs_model::ModelError;
 
@@ -20,8 +22,11 @@ fn model(p: MultibodyParams) -> MultibodyPantograph {
 /// Undamped, no static force: the constant torque balances gravity alone at the working angle.
 fn conservative() -> MultibodyParams {
     MultibodyParams {
-        head_damping_n_s_per_m: 0.0,
-        hinge_damping_at_head_n_s_per_m: 0.0,
+        design: MultibodyDesign {
+            head_damping_n_s_per_m: 0.0,
+            hinge_damping_at_head_n_s_per_m: 0.0,
+            ..MultibodyDesign::default()
+        },
         static_force_n: 0.0,
         ..MultibodyParams::default()
     }
@@ -30,7 +35,10 @@ fn conservative() -> MultibodyParams {
 /// Default design with a head damper, so that the otherwise undamped head mode settles.
 fn damped() -> MultibodyParams {
     MultibodyParams {
-        head_damping_n_s_per_m: 200.0,
+        design: MultibodyDesign {
+            head_damping_n_s_per_m: 200.0,
+            ..MultibodyDesign::default()
+        },
         ..MultibodyParams::default()
     }
 }
@@ -79,21 +87,21 @@ fn default_design_is_calibrated() {
     let p = m.params();
     assert_eq!(
         (
-            p.head_mass_kg,
-            p.head_stiffness_n_per_m,
-            p.head_damping_n_s_per_m
+            p.design.head_mass_kg,
+            p.design.head_stiffness_n_per_m,
+            p.design.head_damping_n_s_per_m
         ),
         (7.51, 8380.0, 0.0)
     );
-    assert!((1.6..=1.8).contains(&p.lower_arm_length_m));
-    assert!((1.9..=2.1).contains(&p.upper_arm_length_m));
-    let d = p.push_rod_base_x_m.hypot(p.push_rod_base_y_m);
+    assert!((1.6..=1.8).contains(&p.design.lower_arm_length_m));
+    assert!((1.9..=2.1).contains(&p.design.upper_arm_length_m));
+    let d = p.design.push_rod_base_x_m.hypot(p.design.push_rod_base_y_m);
     assert!(
         (0.1..=0.2).contains(&d),
         "push-rod hinge {d} m from the main hinge"
     );
     // At least 1 m of head travel over the range.
-    let travel = apex(&m, p.max_lower_arm_angle_rad).1 - apex(&m, p.min_lower_arm_angle_rad).1;
+    let travel = apex(&m, m.angle_range_rad().1).1 - apex(&m, m.angle_range_rad().0).1;
     assert!(travel > 1.0, "travel {travel} m");
     // Hinge damper = 70 N s/m at the head.
     let lam = m.lever_m_per_rad();
@@ -238,13 +246,12 @@ fn loop_closure_holds_over_the_working_range() {
         }
         println!("dt = {dt}: closure residual <= {worst:e} m over theta in [{lo:.4}, {hi:.4}] rad");
         assert!(worst < 1e-9, "closure residual {worst} m");
-        let p = m.params();
         assert!(
-            lo < p.min_lower_arm_angle_rad + 2f64.to_radians(),
+            lo < m.angle_range_rad().0 + 2f64.to_radians(),
             "lowest θ {lo}"
         );
         assert!(
-            hi > p.max_lower_arm_angle_rad - 2f64.to_radians(),
+            hi > m.angle_range_rad().1 - 2f64.to_radians(),
             "highest θ {hi}"
         );
     }
@@ -347,8 +354,11 @@ fn natural_frequencies_match_the_linearisation() {
     let dt = 1e-4;
     // In contact with a rigid wire at the working height: both modes, each excited alone.
     let m = model(MultibodyParams {
-        head_damping_n_s_per_m: 0.0,
-        hinge_damping_at_head_n_s_per_m: 0.0,
+        design: MultibodyDesign {
+            head_damping_n_s_per_m: 0.0,
+            hinge_damping_at_head_n_s_per_m: 0.0,
+            ..MultibodyDesign::default()
+        },
         ..Default::default()
     });
     let lin = m.linearised(KC);
@@ -412,88 +422,92 @@ fn natural_frequencies_match_the_linearisation() {
 
 #[test]
 fn bad_parameters_are_errors_naming_the_field() {
-    let d = MultibodyParams::default;
-    let cases: Vec<(MultibodyParams, &str)> = vec![
+    let d = MultibodyDesign::default;
+    let cases: Vec<(MultibodyDesign, &str)> = vec![
         (
-            MultibodyParams {
+            MultibodyDesign {
                 lower_arm_length_m: -1.0,
                 ..d()
             },
             "lower_arm_length_m",
         ),
         (
-            MultibodyParams {
+            MultibodyDesign {
                 head_mass_kg: f64::NAN,
                 ..d()
             },
             "head_mass_kg",
         ),
         (
-            MultibodyParams {
+            MultibodyDesign {
                 head_damping_n_s_per_m: -1.0,
                 ..d()
             },
             "head_damping_n_s_per_m",
         ),
         (
-            MultibodyParams {
+            MultibodyDesign {
                 upper_arm_com_m: 2.5,
                 ..d()
             },
             "upper_arm_com_m",
         ),
         (
-            MultibodyParams {
+            MultibodyDesign {
                 working_height_m: 3.5,
                 ..d()
             },
             "working_height_m",
         ),
         (
-            MultibodyParams {
+            MultibodyDesign {
                 working_height_m: 0.5,
                 ..d()
             },
             "working_height_m",
         ),
         (
-            MultibodyParams {
-                max_lower_arm_angle_rad: -0.1,
+            MultibodyDesign {
+                max_lower_arm_angle_deg: -0.1f64.to_degrees(),
                 ..d()
             },
             "max_lower_arm_angle_deg",
         ),
         (
-            MultibodyParams {
-                min_lower_arm_angle_rad: -2.0,
+            MultibodyDesign {
+                min_lower_arm_angle_deg: -2f64.to_degrees(),
                 ..d()
             },
             "min_lower_arm_angle_deg",
         ),
         // The loop cannot close (push rod far too short) or reaches its toggle inside the range.
         (
-            MultibodyParams {
+            MultibodyDesign {
                 push_rod_length_m: 1.0,
                 ..d()
             },
             "max_lower_arm_angle_deg",
         ),
         (
-            MultibodyParams {
-                max_lower_arm_angle_rad: 1.2,
+            MultibodyDesign {
+                max_lower_arm_angle_deg: 1.2f64.to_degrees(),
                 ..d()
             },
             "max_lower_arm_angle_deg",
         ),
         (
-            MultibodyParams {
-                lever_bend_rad: f64::INFINITY,
+            MultibodyDesign {
+                lever_bend_deg: f64::INFINITY,
                 ..d()
             },
             "lever_bend_deg",
         ),
     ];
-    for (p, field) in cases {
+    for (design, field) in cases {
+        let p = MultibodyParams {
+            design,
+            ..MultibodyParams::default()
+        };
         match MultibodyPantograph::try_new(p) {
             Err(e @ ModelError::OutOfRange { .. }) => {
                 let msg = e.to_string();

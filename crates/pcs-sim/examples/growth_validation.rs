@@ -138,7 +138,7 @@ fn main() {
             &s.stats.metrics(),
         )
         .expect("finite force");
-        let period = 24.0 * s.catenary_values().span_m;
+        let period = 24.0 * s.catenary_values().properties.span_m;
         let (w0, w1) = s.stats_window_m();
         let mut parts = Vec::new();
         let mut a = w0;

@@ -119,7 +119,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         } else if k == "keq_factor" {
             let f: f64 = v.parse()?;
             *k = "catenary.k_eq_n_per_m".into();
-            *v = (base.catenary_values().k_eq_n_per_m * f).to_string();
+            *v = (base.catenary_values().properties.k_eq_n_per_m * f).to_string();
         }
     }
     let cat = build::catenary(&base)?;

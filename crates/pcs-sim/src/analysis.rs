@@ -870,7 +870,7 @@ pub fn analyze_on(
         damping: sc.contact.damping_n_s_per_m,
     };
     let freq = log_grid(cfg.f_min_hz, cfg.f_max_hz, cfg.points);
-    let span = cat.params().span_m;
+    let span = cat.params().properties.span_m;
     let (w0, w1) = sc.stats_window_m();
     let base = (0.5 * (w0 + w1) / span).floor() * span;
     let positions: Vec<(Position, f64)> = cfg

@@ -502,7 +502,7 @@ impl Beyond {
         let ilc = &self.ilc;
         let quick = self.options.quick;
         let c = base.catenary_values();
-        let keq = c.k_eq_n_per_m;
+        let keq = c.properties.k_eq_n_per_m;
         let kc = base.contact.stiffness_n_per_m;
         let mut cases: Vec<(String, Vec<(&str, String)>)> = vec![("nominal".into(), vec![])];
         for f in [0.8, 1.2] {
@@ -521,7 +521,7 @@ impl Beyond {
                 vec![("train.speed_kmh", v.to_string())],
             ));
         }
-        for sp in [c.span_m - 0.5, c.span_m + 0.5] {
+        for sp in [c.properties.span_m - 0.5, c.properties.span_m + 0.5] {
             cases.push((
                 format!("span {sp} m"),
                 vec![("catenary.span_m", sp.to_string())],

@@ -41,16 +41,8 @@ pub fn catenary_params(s: &Scenario) -> CatenaryParams {
     let line = s.line_layout().map(Arc::new);
     CatenaryParams {
         spans: v.spans,
-        span_m: v.span_m,
-        rho_a_kg_per_m: v.rho_a_kg_per_m,
-        ei_n_m2: v.ei_n_m2,
-        k_eq_n_per_m: v.k_eq_n_per_m,
-        m_eq_kg: v.m_eq_kg,
-        joint_mass_kg: v.joint_mass_kg,
-        joint_spacing_m: v.joint_spacing_m,
+        properties: v.properties,
         joint_offset_m: v.joint_offset_m,
-        rayleigh_alpha_per_s: v.rayleigh_alpha_per_s,
-        rayleigh_beta_s: v.rayleigh_beta_s,
         elements_per_span: s.solver.elements_per_span as usize,
         modes: match s.solver.modes {
             Some(n) => ModeSelection::Count(n as usize),
@@ -119,7 +111,22 @@ pub fn catenary_like(
 /// run's mean speed).
 pub fn multibody_params(s: &Scenario) -> MultibodyParams {
     let aero = aero_force_n(s.mean_speed_kmh());
-    s.pantograph.multibody.params(aero, s.uplift_n() - aero)
+    multibody_params_with(s, aero, s.uplift_n() - aero)
+}
+
+/// The multibody parameters of a scenario's design with the given loads: the aerodynamic force
+/// on the head and the air spring's static force, N.
+pub fn multibody_params_with(
+    s: &Scenario,
+    head_force_n: f64,
+    static_force_n: f64,
+) -> MultibodyParams {
+    MultibodyParams {
+        design: s.pantograph.multibody.clone(),
+        head_force_n,
+        static_force_n,
+        ..MultibodyParams::default()
+    }
 }
 
 /// The multibody pantograph of a scenario.

@@ -68,7 +68,7 @@ impl Condition {
 /// and head stiffness each drawn uniformly within ±10 %, seeds 1, 2, …).
 pub fn conditions(base: &Scenario, fleet_units: usize) -> Vec<Condition> {
     let c = base.catenary_values();
-    let keq = c.k_eq_n_per_m;
+    let keq = c.properties.k_eq_n_per_m;
     let kc = base.contact.stiffness_n_per_m;
     let mut v: Vec<Condition> = [190.0, 195.0, 200.0, 205.0, 210.0]
         .iter()
@@ -137,7 +137,7 @@ pub fn conditions(base: &Scenario, fleet_units: usize) -> Vec<Condition> {
 /// [`RAMPS_ADDED`]: 193 → 203, 197 → 207 and 208 → 192 km/h within the trip). A setting is
 /// chosen on these; [`conditions`] are only reported.
 pub fn validation_conditions(base: &Scenario) -> Vec<Condition> {
-    let keq = base.catenary_values().k_eq_n_per_m;
+    let keq = base.catenary_values().properties.k_eq_n_per_m;
     let kc = base.contact.stiffness_n_per_m;
     let mut v: Vec<Condition> = [193.0, 198.0, 203.0, 207.0]
         .iter()
@@ -217,7 +217,7 @@ pub fn fleet_unit(unit: u64) -> ([f64; 4], f64) {
 /// and a head-stiffness factor on the design values; each arm's moment of inertia scales with
 /// its mass (the same geometry).
 pub fn multibody_sets(mass: &[f64; 4], stiffness: f64) -> Vec<(&'static str, String)> {
-    let d = pcs_model::pantograph::multibody::MultibodyParams::default();
+    let d = pcs_model::pantograph::multibody::MultibodyDesign::default();
     let mut v = vec![
         (
             "pantograph.multibody.head_mass_kg",

@@ -290,7 +290,7 @@ pub fn step_response(s: &Scenario, plant: &Plant) -> Result<StepResponse, SimErr
     }
     let sps = s.steps_per_sample() as u64;
     let p = plant.params();
-    let span = plant.catenary().params().span_m;
+    let span = plant.catenary().params().properties.span_m;
     let (w0, _) = s.stats_window_m();
     let per_sample = p.speed_m_s * p.dt_s * sps as f64;
     let first = ((w0 - p.start_m) / per_sample).round().max(0.0) as u64;
@@ -412,8 +412,8 @@ mod tests {
         let p = plant.params();
         let per_sample = p.speed_m_s * p.dt_s * sps as f64;
         let first = ((s.stats_window_m().0 - p.start_m) / per_sample).round() as usize;
-        let spacing =
-            (plant.catenary().params().span_m / INSTANTS as f64 / per_sample).round() as usize;
+        let spacing = (plant.catenary().params().properties.span_m / INSTANTS as f64 / per_sample)
+            .round() as usize;
         let tau = s.control.actuator_time_constant_ms * 1e-3;
         let mut state = plant.initial_state().unwrap();
         let mut out = Vec::new();

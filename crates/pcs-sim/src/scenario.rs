@@ -25,9 +25,9 @@ pub mod schema;
 mod validate;
 
 pub use overrides::{apply_overrides, parse_set, parse_value};
-pub use presets::{
-    presets_table, CatenaryPreset, CatenaryPresetValues, LumpedPreset, PantographPreset,
-};
+pub use presets::{presets_table, CatenaryPreset, LumpedPreset, PantographPreset};
+// The catenary's physical values (a preset's, and the resolved ones) are the model's type.
+pub use pcs_model::catenary::CatenaryProperties;
 pub use validate::{parse_rule_table, RuleTable};
 // The choices of `control.fuzzy.membership`, `control.fuzzy.defuzz`, `control.dmc.wiring` and
 // `control.ilc.schedule_by` are the controllers' own types, read through pcs-control's `serde`
@@ -35,6 +35,8 @@ pub use validate::{parse_rule_table, RuleTable};
 pub use pcs_control::dmc_fuzzy::DmcFuzzyWiring;
 pub use pcs_control::fuzzy::{Defuzz, MembershipKind};
 pub use pcs_control::line_maps::Schedule;
+// `[pantograph.multibody]` is the model's design type, read through pcs-model's `serde` feature.
+pub use pcs_model::pantograph::multibody::MultibodyDesign;
 
 // Steady running (docs/convergence.md): the pantograph starts inside the line, 24 spans from the
 // pinned end, runs in for 16 spans, and is judged over 24 spans (one full period of the 8.5 m
@@ -279,137 +281,11 @@ pub struct PantographConfig {
     /// Lumped dampings, N s/m (absent: the preset's).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub damping_n_s_per_m: Option<Vec<f64>>,
-    /// `[pantograph.multibody]`: the multibody frame's parameters (`preset = "multibody"`).
-    pub multibody: MultibodyConfig,
-}
-
-/// `[pantograph.multibody]`: every parameter of the multibody pantograph (paper §2.1, Eq. 1),
-/// used with `pantograph.preset = "multibody"`. The defaults are the documented DSA250-class
-/// design of `docs/multibody.md` (`pcs_model::pantograph::multibody::MultibodyParams::default`).
-/// The air-spring uplift is `pantograph.uplift_n` (less the aerodynamic force on the head).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct MultibodyConfig {
-    /// Lower-arm length L1, main hinge to elbow, m.
-    pub lower_arm_length_m: f64,
-    /// Upper-arm length L2, elbow to apex, m.
-    pub upper_arm_length_m: f64,
-    /// Length c of the upper arm's lever, elbow to push-rod joint, m.
-    pub lever_length_m: f64,
-    /// Bend β of the lever from the upper arm's backward direction, degrees.
-    pub lever_bend_deg: f64,
-    /// Push-rod length L3, base hinge to lever joint, m.
-    pub push_rod_length_m: f64,
-    /// Horizontal position of the push rod's base hinge relative to the main hinge, m.
-    pub push_rod_base_x_m: f64,
-    /// Vertical position of the push rod's base hinge relative to the main hinge, m.
-    pub push_rod_base_y_m: f64,
-    /// Lower-arm mass, kg.
-    pub lower_arm_mass_kg: f64,
-    /// Distance of the lower arm's centre of mass from the main hinge, m.
-    pub lower_arm_com_m: f64,
-    /// Lower-arm moment of inertia about its centre of mass, kg m².
-    pub lower_arm_inertia_kg_m2: f64,
-    /// Upper-arm mass (lever and upper guide rod included), kg.
-    pub upper_arm_mass_kg: f64,
-    /// Distance of the upper arm's centre of mass from the elbow, m.
-    pub upper_arm_com_m: f64,
-    /// Upper-arm moment of inertia about its centre of mass, kg m².
-    pub upper_arm_inertia_kg_m2: f64,
-    /// Push-rod mass, kg.
-    pub push_rod_mass_kg: f64,
-    /// Distance of the push rod's centre of mass from its base hinge, m.
-    pub push_rod_com_m: f64,
-    /// Push-rod moment of inertia about its centre of mass, kg m².
-    pub push_rod_inertia_kg_m2: f64,
-    /// Pan-head mass m_p, kg.
-    pub head_mass_kg: f64,
-    /// Pan-head suspension stiffness k_h, N/m.
-    pub head_stiffness_n_per_m: f64,
-    /// Pan-head suspension damping c_h, N s/m.
-    pub head_damping_n_s_per_m: f64,
-    /// Unloaded height of the contact surface above the apex (head suspension length), m.
-    pub head_offset_m: f64,
-    /// Main-hinge damper as the equivalent vertical damping at the head, N s/m.
-    pub hinge_damping_at_head_n_s_per_m: f64,
-    /// Height of the loaded contact surface above the main hinge in static contact, m.
-    pub working_height_m: f64,
-    /// Lower stop of the lower-arm angle, degrees from the horizontal.
-    pub min_lower_arm_angle_deg: f64,
-    /// Upper stop of the lower-arm angle, degrees from the horizontal.
-    pub max_lower_arm_angle_deg: f64,
-}
-
-impl Default for MultibodyConfig {
-    fn default() -> Self {
-        let p = pcs_model::pantograph::multibody::MultibodyParams::default();
-        MultibodyConfig {
-            lower_arm_length_m: p.lower_arm_length_m,
-            upper_arm_length_m: p.upper_arm_length_m,
-            lever_length_m: p.lever_length_m,
-            lever_bend_deg: 50.0,
-            push_rod_length_m: p.push_rod_length_m,
-            push_rod_base_x_m: p.push_rod_base_x_m,
-            push_rod_base_y_m: p.push_rod_base_y_m,
-            lower_arm_mass_kg: p.lower_arm_mass_kg,
-            lower_arm_com_m: p.lower_arm_com_m,
-            lower_arm_inertia_kg_m2: p.lower_arm_inertia_kg_m2,
-            upper_arm_mass_kg: p.upper_arm_mass_kg,
-            upper_arm_com_m: p.upper_arm_com_m,
-            upper_arm_inertia_kg_m2: p.upper_arm_inertia_kg_m2,
-            push_rod_mass_kg: p.push_rod_mass_kg,
-            push_rod_com_m: p.push_rod_com_m,
-            push_rod_inertia_kg_m2: p.push_rod_inertia_kg_m2,
-            head_mass_kg: p.head_mass_kg,
-            head_stiffness_n_per_m: p.head_stiffness_n_per_m,
-            head_damping_n_s_per_m: p.head_damping_n_s_per_m,
-            head_offset_m: p.head_offset_m,
-            hinge_damping_at_head_n_s_per_m: p.hinge_damping_at_head_n_s_per_m,
-            working_height_m: p.working_height_m,
-            min_lower_arm_angle_deg: 0.0,
-            max_lower_arm_angle_deg: 34.0,
-        }
-    }
-}
-
-impl MultibodyConfig {
-    /// The model's parameters (SI, angles in radians) with the given loads: the aerodynamic
-    /// force on the head and the air spring's static force, N.
-    pub fn params(
-        &self,
-        head_force_n: f64,
-        static_force_n: f64,
-    ) -> pcs_model::pantograph::multibody::MultibodyParams {
-        pcs_model::pantograph::multibody::MultibodyParams {
-            lower_arm_length_m: self.lower_arm_length_m,
-            upper_arm_length_m: self.upper_arm_length_m,
-            lever_length_m: self.lever_length_m,
-            lever_bend_rad: self.lever_bend_deg.to_radians(),
-            push_rod_length_m: self.push_rod_length_m,
-            push_rod_base_x_m: self.push_rod_base_x_m,
-            push_rod_base_y_m: self.push_rod_base_y_m,
-            lower_arm_mass_kg: self.lower_arm_mass_kg,
-            lower_arm_com_m: self.lower_arm_com_m,
-            lower_arm_inertia_kg_m2: self.lower_arm_inertia_kg_m2,
-            upper_arm_mass_kg: self.upper_arm_mass_kg,
-            upper_arm_com_m: self.upper_arm_com_m,
-            upper_arm_inertia_kg_m2: self.upper_arm_inertia_kg_m2,
-            push_rod_mass_kg: self.push_rod_mass_kg,
-            push_rod_com_m: self.push_rod_com_m,
-            push_rod_inertia_kg_m2: self.push_rod_inertia_kg_m2,
-            head_mass_kg: self.head_mass_kg,
-            head_stiffness_n_per_m: self.head_stiffness_n_per_m,
-            head_damping_n_s_per_m: self.head_damping_n_s_per_m,
-            head_offset_m: self.head_offset_m,
-            hinge_damping_at_head_n_s_per_m: self.hinge_damping_at_head_n_s_per_m,
-            static_force_n,
-            head_force_n,
-            working_height_m: self.working_height_m,
-            min_lower_arm_angle_rad: self.min_lower_arm_angle_deg.to_radians(),
-            max_lower_arm_angle_rad: self.max_lower_arm_angle_deg.to_radians(),
-            ..pcs_model::pantograph::multibody::MultibodyParams::default()
-        }
-    }
+    /// `[pantograph.multibody]`: every parameter of the multibody pantograph (paper §2.1,
+    /// Eq. 1), used with `preset = "multibody"`: the model's own design type, whose defaults are
+    /// the documented DSA250-class design of `docs/multibody.md`. The air-spring uplift is
+    /// `pantograph.uplift_n` (less the aerodynamic force on the head).
+    pub multibody: MultibodyDesign,
 }
 
 /// `[train]`.
@@ -1163,26 +1039,10 @@ impl Default for OutputConfig {
 pub struct CatenaryValues {
     /// Number of spans N.
     pub spans: usize,
-    /// Span length, m.
-    pub span_m: f64,
-    /// Mass per unit length, kg/m.
-    pub rho_a_kg_per_m: f64,
-    /// Bending stiffness, N m².
-    pub ei_n_m2: f64,
-    /// Suspension equivalent stiffness, N/m.
-    pub k_eq_n_per_m: f64,
-    /// Suspension equivalent mass, kg.
-    pub m_eq_kg: f64,
-    /// Busbar-joint mass, kg.
-    pub joint_mass_kg: f64,
-    /// Busbar-joint spacing, m.
-    pub joint_spacing_m: f64,
+    /// The preset's values with the scenario's overrides (the model's type).
+    pub properties: CatenaryProperties,
     /// Position of the first busbar joint, m.
     pub joint_offset_m: f64,
-    /// Rayleigh α, 1/s.
-    pub rayleigh_alpha_per_s: f64,
-    /// Rayleigh β, s.
-    pub rayleigh_beta_s: f64,
     /// Length of the line, m: N·span, or the last support of the line file.
     pub line_length_m: f64,
 }
@@ -1292,19 +1152,22 @@ impl Scenario {
             }
             _ => (c.spans as usize, span_m, c.spans as f64 * span_m),
         };
+        let or = |o: Option<f64>, preset: f64| o.unwrap_or(preset);
         CatenaryValues {
             spans,
-            span_m,
-            line_length_m,
-            rho_a_kg_per_m: c.rho_a_kg_per_m.unwrap_or(p.rho_a_kg_per_m),
-            ei_n_m2: c.ei_n_m2.unwrap_or(p.ei_n_m2),
-            k_eq_n_per_m: c.k_eq_n_per_m.unwrap_or(p.k_eq_n_per_m),
-            m_eq_kg: c.m_eq_kg.unwrap_or(p.m_eq_kg),
-            joint_mass_kg: c.joint_mass_kg.unwrap_or(p.joint_mass_kg),
-            joint_spacing_m: c.joint_spacing_m.unwrap_or(p.joint_spacing_m),
+            properties: CatenaryProperties {
+                span_m,
+                rho_a_kg_per_m: or(c.rho_a_kg_per_m, p.rho_a_kg_per_m),
+                ei_n_m2: or(c.ei_n_m2, p.ei_n_m2),
+                k_eq_n_per_m: or(c.k_eq_n_per_m, p.k_eq_n_per_m),
+                m_eq_kg: or(c.m_eq_kg, p.m_eq_kg),
+                joint_mass_kg: or(c.joint_mass_kg, p.joint_mass_kg),
+                joint_spacing_m: or(c.joint_spacing_m, p.joint_spacing_m),
+                rayleigh_alpha_per_s: or(c.rayleigh_alpha_per_s, p.rayleigh_alpha_per_s),
+                rayleigh_beta_s: or(c.rayleigh_beta_s, p.rayleigh_beta_s),
+            },
             joint_offset_m: c.joint_offset_m,
-            rayleigh_alpha_per_s: c.rayleigh_alpha_per_s.unwrap_or(p.rayleigh_alpha_per_s),
-            rayleigh_beta_s: c.rayleigh_beta_s.unwrap_or(p.rayleigh_beta_s),
+            line_length_m,
         }
     }
 
@@ -1357,7 +1220,12 @@ impl Scenario {
     pub fn line_layout(&self) -> Option<LineLayout> {
         let f = self.line_file()?;
         let v = self.catenary_values();
-        Some(f.layout(v.k_eq_n_per_m, v.m_eq_kg, v.joint_mass_kg, v.ei_n_m2))
+        Some(f.layout(
+            v.properties.k_eq_n_per_m,
+            v.properties.m_eq_kg,
+            v.properties.joint_mass_kg,
+            v.properties.ei_n_m2,
+        ))
     }
 
     /// The supports (indices, ascending, interior) where the line's anchor sections end: every
@@ -1385,7 +1253,7 @@ impl Scenario {
     pub fn section_window(&self) -> (u32, u32) {
         let v = self.catenary_values();
         let section_m = match (self.line_file(), self.catenary.section_spans) {
-            (None, Some(n)) if n > 0 => n as f64 * v.span_m,
+            (None, Some(n)) if n > 0 => n as f64 * v.properties.span_m,
             _ => v.length_m() / (self.section_ends().len() + 1) as f64,
         };
         let has_expansion = self
@@ -1409,7 +1277,9 @@ impl Scenario {
             Some(f) => f.supports.iter().map(|s| s.x_m).collect(),
             None => {
                 let v = self.catenary_values();
-                (0..=v.spans).map(|k| k as f64 * v.span_m).collect()
+                (0..=v.spans)
+                    .map(|k| k as f64 * v.properties.span_m)
+                    .collect()
             }
         }
     }
@@ -1506,8 +1376,8 @@ impl Scenario {
             return (x[i0].max(self.train.start_m), x[i1]);
         }
         let c = self.catenary_values();
-        let w0 = self.stats.skip_start_spans as f64 * c.span_m;
-        let w1 = (c.spans as f64 - self.stats.skip_end_spans as f64) * c.span_m;
+        let w0 = self.stats.skip_start_spans as f64 * c.properties.span_m;
+        let w1 = (c.spans as f64 - self.stats.skip_end_spans as f64) * c.properties.span_m;
         (w0.max(self.train.start_m), w1)
     }
 

@@ -108,9 +108,9 @@ pub fn with_learning_passes(s: &Scenario, period_m: f64, passes: u32) -> Scenari
     let mut s = s.clone();
     let c = s.catenary_values();
     let (w0, w1) = s.stats_window_m();
-    let window_spans = ((w1 - w0) / c.span_m).round() as u32;
-    let start_spans = (s.train.start_m / c.span_m).round() as u32;
-    let learn_spans = (passes as f64 * period_m / c.span_m).round() as u32;
+    let window_spans = ((w1 - w0) / c.properties.span_m).round() as u32;
+    let start_spans = (s.train.start_m / c.properties.span_m).round() as u32;
+    let learn_spans = (passes as f64 * period_m / c.properties.span_m).round() as u32;
     s.stats.skip_start_spans = start_spans + learn_spans;
     s.catenary.spans = start_spans + learn_spans + window_spans + s.stats.skip_end_spans;
     s
@@ -126,15 +126,15 @@ pub fn repetitive_params(s: &Scenario, r: &RepetitiveSettings) -> RepetitivePara
     );
     match r.periods {
         Periods::Span => {
-            p.period_m = c.span_m;
+            p.period_m = c.properties.span_m;
             p.second_period_m = None;
         }
         Periods::SpanAndJoint => {
-            p.period_m = c.span_m;
-            p.second_period_m = Some(c.joint_spacing_m);
+            p.period_m = c.properties.span_m;
+            p.second_period_m = Some(c.properties.joint_spacing_m);
         }
         Periods::Lcm => {
-            p.period_m = lcm_m(c.span_m, c.joint_spacing_m);
+            p.period_m = lcm_m(c.properties.span_m, c.properties.joint_spacing_m);
             p.second_period_m = None;
         }
     }
@@ -808,7 +808,7 @@ pub fn irregularity_response(
 /// curve): `(span index from x = 0, σ in N)`. The filter runs over the whole run, as for the
 /// statistics.
 pub fn sigma_per_span(s: &Scenario, run: &RunOutput) -> Result<Vec<(usize, f64)>, SimError> {
-    let span = s.catenary_values().span_m;
+    let span = s.catenary_values().properties.span_m;
     let force = &run.trace.contact_force_n;
     let pos = &run.trace.position_m;
     if force.len() != pos.len() || force.is_empty() {

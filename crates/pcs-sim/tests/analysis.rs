@@ -38,7 +38,7 @@ fn small_catenary() -> Catenary {
 #[test]
 fn catenary_receptance_at_zero_frequency_is_the_static_compliance() {
     let cat = small_catenary();
-    let s = cat.params().span_m;
+    let s = cat.params().properties.span_m;
     for x in [2.0 * s, 2.25 * s, 2.5 * s, 3.1 * s] {
         let r = PointReceptance::new(&cat, x);
         let r0 = r.at(1e-6);
@@ -59,7 +59,7 @@ fn catenary_receptance_at_zero_frequency_is_the_static_compliance() {
 fn catenary_receptance_resonates_at_the_first_mode() {
     // At ω_1 the first modal term is φ²/(2jζω²): the imaginary part is dominated by it.
     let cat = small_catenary();
-    let x = 2.5 * cat.params().span_m;
+    let x = 2.5 * cat.params().properties.span_m;
     let r = PointReceptance::new(&cat, x);
     let (w1, z1, p2) = (r.omega[0], r.zeta[0], r.phi2[0]);
     let at = r.at(w1);
@@ -373,7 +373,7 @@ fn linear_plant_matches_the_time_domain_plant() {
     use pcs_sim::analysis::zoh;
     use std::sync::Arc;
     let cat = Arc::new(small_catenary());
-    let span = cat.params().span_m;
+    let span = cat.params().properties.span_m;
     for preset in ["dsa250", "multibody"] {
         let s = Scenario::from_toml_with_overrides(
             None,
@@ -552,7 +552,7 @@ fn linear_against_step<P: PantographModel>(
 /// --test analysis linearisation_of_each_model -- --nocapture` prints the table.
 #[test]
 fn linearisation_of_each_model_matches_its_own_step() {
-    use pcs_model::pantograph::multibody::{MultibodyPantograph, MultibodyParams};
+    use pcs_model::pantograph::multibody::{MultibodyDesign, MultibodyPantograph, MultibodyParams};
     let dt = 1e-4;
     let law = ContactLaw {
         stiffness: 82_300.0,
@@ -571,7 +571,10 @@ fn linearisation_of_each_model_matches_its_own_step() {
     )
     .unwrap();
     let mp = MultibodyParams {
-        head_damping_n_s_per_m: 20.0,
+        design: MultibodyDesign {
+            head_damping_n_s_per_m: 20.0,
+            ..MultibodyDesign::default()
+        },
         ..MultibodyParams::default()
     };
     let static_force = mp.static_force_n;

@@ -1469,9 +1469,10 @@ fn soft_supports_are_refused_with_the_sag_they_would_have() {
     assert!(e.contains("would sag by"), "{e}");
     // 0.1 m of sag under the rail's weight is the limit: just above it is accepted.
     let v = Scenario::default().catenary_values();
-    let load =
-        (v.rho_a_kg_per_m * v.span_m + v.m_eq_kg + v.joint_mass_kg / v.joint_spacing_m * v.span_m)
-            * pcs_model::GRAVITY;
+    let load = (v.properties.rho_a_kg_per_m * v.properties.span_m
+        + v.properties.m_eq_kg
+        + v.properties.joint_mass_kg / v.properties.joint_spacing_m * v.properties.span_m)
+        * pcs_model::GRAVITY;
     let k_ok = format!("{}", load / 0.1 * 1.001);
     Scenario::from_toml_with_overrides(None, &small_line(&[("catenary.k_eq_n_per_m", &k_ok)]))
         .expect("a support sagging by just under 0.1 m is accepted");

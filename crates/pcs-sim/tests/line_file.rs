@@ -46,21 +46,21 @@ fn spelled_out(s: &Scenario) -> String {
     for k in 0..=v.spans {
         t += &format!(
             "\n[[supports]]\nx_m = {:?}\nk_eq_n_per_m = {:?}\nm_eq_kg = {:?}\nheight_offset_mm = 0.0\n",
-            k as f64 * v.span_m,
-            v.k_eq_n_per_m,
-            v.m_eq_kg
+            k as f64 * v.properties.span_m,
+            v.properties.k_eq_n_per_m,
+            v.properties.m_eq_kg
         );
     }
     let len = v.length_m();
-    let mut x = v.joint_offset_m.rem_euclid(v.joint_spacing_m);
+    let mut x = v.joint_offset_m.rem_euclid(v.properties.joint_spacing_m);
     while x < len {
         if x > 0.0 {
             t += &format!(
                 "\n[[joints]]\nx_m = {x:?}\nmass_kg = {:?}\nstep_mm = 0.0\nkink_mrad = 0.0\n",
-                v.joint_mass_kg
+                v.properties.joint_mass_kg
             );
         }
-        x += v.joint_spacing_m;
+        x += v.properties.joint_spacing_m;
     }
     t
 }

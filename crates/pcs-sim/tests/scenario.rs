@@ -158,7 +158,7 @@ fn catenary_presets_match_issue_2() {
     for (p, name, span, rho_a, ei, k_eq) in table {
         let s = with(&[("catenary.preset", name)]).unwrap();
         assert_eq!(s.catenary.preset, p);
-        let v = s.catenary_values();
+        let v = s.catenary_values().properties;
         assert_eq!(
             (v.span_m, v.rho_a_kg_per_m, v.ei_n_m2, v.k_eq_n_per_m),
             (span, rho_a, ei, k_eq),
@@ -200,6 +200,11 @@ fn catenary_presets_match_issue_2() {
             "a source names its year: {s}"
         );
     }
+    // The model's default line is the default preset's.
+    assert_eq!(
+        CatenaryPreset::default().values(),
+        pcs_sim::scenario::CatenaryProperties::default()
+    );
 }
 
 #[test]
@@ -333,7 +338,7 @@ fn commented_toml_parses_back_to_the_same_scenario() {
     .unwrap();
     let text = full.to_commented_toml();
     assert_eq!(Scenario::from_toml_str(&text).unwrap(), full);
-    assert_eq!(full.catenary_values().m_eq_kg, 0.0);
+    assert_eq!(full.catenary_values().properties.m_eq_kg, 0.0);
     assert_eq!(full.sensor_delay_samples(), 10);
     assert_eq!(full.actuator_delay_samples(), 5);
     assert_eq!(full.steps_per_sample(), 40);
@@ -1243,16 +1248,16 @@ fn multibody_keys_reach_the_model_and_are_validated() {
             ..d
         }
     );
-    // A key set in the scenario reaches the model, degrees become radians.
+    // A key set in the scenario reaches the model, degrees become radians (once, in the model).
     let s = mb(&[
         ("pantograph.multibody.head_mass_kg", "9.5"),
         ("pantograph.multibody.max_lower_arm_angle_deg", "30"),
     ])
     .unwrap();
     let p = pcs_sim::build::multibody_params(&s);
-    assert_eq!(p.head_mass_kg, 9.5);
-    assert_eq!(p.max_lower_arm_angle_rad, 30f64.to_radians());
-    pcs_sim::build::multibody(&s).unwrap();
+    assert_eq!(p.design.head_mass_kg, 9.5);
+    let m = pcs_sim::build::multibody(&s).unwrap();
+    assert_eq!(m.angle_range_rad().1, 30f64.to_radians());
     // Ranges and the model's geometry checks, at validation, naming the key.
     let angle = "pantograph.multibody.max_lower_arm_angle_deg";
     for (k, v, key, want) in [

@@ -311,7 +311,7 @@ fn the_waves_decay_with_distance_from_the_pantograph() {
     let cat = build::catenary(&s).unwrap();
     let plant = build::plant(&s, cat.clone()).unwrap();
     let mut st = plant.initial_state().unwrap();
-    let span = s.catenary_values().span_m;
+    let span = s.catenary_values().properties.span_m;
     let dists = [50.0, 100.0, 200.0, 300.0, 400.0, 500.0, 600.0, 800.0];
     let (mut behind, mut ahead, mut n) = (vec![0.0; dists.len()], vec![0.0; dists.len()], 0);
     let nodes = &cat.mesh().support_nodes;

@@ -765,7 +765,7 @@ impl PySession {
     /// Span length, m.
     #[getter]
     fn span_m(&self) -> f64 {
-        self.session.plant().catenary().params().span_m
+        self.session.plant().catenary().params().properties.span_m
     }
 
     /// The statistics window, m (start, end).

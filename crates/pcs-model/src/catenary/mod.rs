@@ -53,12 +53,13 @@ pub enum ModeSelection {
     CutoffHz(f64),
 }
 
-/// Physical and numerical parameters of the rigid catenary.
-#[derive(Debug, Clone, PartialEq)]
-pub struct CatenaryParams {
-    /// Number of spans N (>= 1).
-    pub spans: usize,
-    /// Span length s, m.
+/// The physical values of a uniform rigid catenary (SI): what a catenary preset gives and the
+/// scenario's `catenary.*` keys override. `Default` is the default line (the `hu2025-case2`
+/// preset: 8.5 m spans, ρA 7.1 kg/m, EI 2.7e5 N m², k_eq 6e5 N/m, m_eq 7 kg, 2.84 kg joints
+/// every 12 m, Rayleigh α 0.0125 1/s, β 1e-4 s).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CatenaryProperties {
+    /// Span length s between supports, m.
     pub span_m: f64,
     /// Mass per unit length of rail + wire, ρA, kg/m.
     pub rho_a_kg_per_m: f64,
@@ -66,18 +67,43 @@ pub struct CatenaryParams {
     pub ei_n_m2: f64,
     /// Equivalent suspension stiffness k_eq at each interior support, N/m.
     pub k_eq_n_per_m: f64,
-    /// Equivalent suspension mass m_eq at each interior support, kg.
+    /// Equivalent suspension mass m_eq at each interior support, attached to the beam, kg.
     pub m_eq_kg: f64,
     /// Busbar-joint point mass, kg (0 = no joints).
     pub joint_mass_kg: f64,
     /// Spacing of the busbar joints, m.
     pub joint_spacing_m: f64,
-    /// Position of the first joint, m (joints at offset + k·spacing inside the beam).
-    pub joint_offset_m: f64,
-    /// Rayleigh mass coefficient α, 1/s.
+    /// Rayleigh mass coefficient α (C = αM + βK), 1/s.
     pub rayleigh_alpha_per_s: f64,
     /// Rayleigh stiffness coefficient β, s.
     pub rayleigh_beta_s: f64,
+}
+
+impl Default for CatenaryProperties {
+    fn default() -> Self {
+        CatenaryProperties {
+            span_m: 8.5,
+            rho_a_kg_per_m: 7.1,
+            ei_n_m2: 2.7e5,
+            k_eq_n_per_m: 6.0e5,
+            m_eq_kg: 7.0,
+            joint_mass_kg: 2.84,
+            joint_spacing_m: 12.0,
+            rayleigh_alpha_per_s: 0.0125,
+            rayleigh_beta_s: 1.0e-4,
+        }
+    }
+}
+
+/// Physical and numerical parameters of the rigid catenary.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CatenaryParams {
+    /// Number of spans N (>= 1).
+    pub spans: usize,
+    /// The line's physical values (span, mass, stiffness, suspension, joints, damping).
+    pub properties: CatenaryProperties,
+    /// Position of the first joint, m (joints at offset + k·spacing inside the beam).
+    pub joint_offset_m: f64,
     /// Hermite beam elements per span (>= 2).
     pub elements_per_span: usize,
     /// Which modes to keep.
@@ -104,7 +130,7 @@ impl CatenaryParams {
     pub fn length_m(&self) -> f64 {
         match &self.line {
             Some(l) => l.length_m(),
-            None => self.spans as f64 * self.span_m,
+            None => self.spans as f64 * self.properties.span_m,
         }
     }
 
@@ -116,11 +142,11 @@ impl CatenaryParams {
             Some(l) => Arc::clone(l),
             None => Arc::new(LineLayout::uniform(
                 self.spans,
-                self.span_m,
-                self.k_eq_n_per_m,
-                self.m_eq_kg,
-                self.joint_mass_kg,
-                self.joint_spacing_m,
+                self.properties.span_m,
+                self.properties.k_eq_n_per_m,
+                self.properties.m_eq_kg,
+                self.properties.joint_mass_kg,
+                self.properties.joint_spacing_m,
                 self.joint_offset_m,
             )),
         }
@@ -163,12 +189,27 @@ impl CatenaryParams {
         }
         // Physical ranges, wide enough for any overhead conductor rail and narrow enough that
         // the mesh, the eigen-solver and the sag stay well inside double precision.
-        in_range("catenary.span_m", self.span_m, 0.5, 1000.0)?;
-        in_range("catenary.rho_a_kg_per_m", self.rho_a_kg_per_m, 0.01, 1.0e4)?;
-        in_range("catenary.ei_n_m2", self.ei_n_m2, 1.0, 1.0e12)?;
-        in_range("catenary.k_eq_n_per_m", self.k_eq_n_per_m, 0.0, 1.0e13)?;
-        in_range("catenary.m_eq_kg", self.m_eq_kg, 0.0, 1.0e5)?;
-        in_range("catenary.joint_mass_kg", self.joint_mass_kg, 0.0, 1.0e4)?;
+        in_range("catenary.span_m", self.properties.span_m, 0.5, 1000.0)?;
+        in_range(
+            "catenary.rho_a_kg_per_m",
+            self.properties.rho_a_kg_per_m,
+            0.01,
+            1.0e4,
+        )?;
+        in_range("catenary.ei_n_m2", self.properties.ei_n_m2, 1.0, 1.0e12)?;
+        in_range(
+            "catenary.k_eq_n_per_m",
+            self.properties.k_eq_n_per_m,
+            0.0,
+            1.0e13,
+        )?;
+        in_range("catenary.m_eq_kg", self.properties.m_eq_kg, 0.0, 1.0e5)?;
+        in_range(
+            "catenary.joint_mass_kg",
+            self.properties.joint_mass_kg,
+            0.0,
+            1.0e4,
+        )?;
         if self.spans > 100_000 / self.elements_per_span.max(1) {
             return Err(ModelError::out_of_range(
                 "catenary.spans",
@@ -180,12 +221,14 @@ impl CatenaryParams {
                 ),
             ));
         }
-        if self.joint_mass_kg > 0.0 && self.line.is_none() {
-            let h = self.span_m / self.elements_per_span.max(1) as f64;
-            if !(self.joint_spacing_m.is_finite() && self.joint_spacing_m >= h) {
+        if self.properties.joint_mass_kg > 0.0 && self.line.is_none() {
+            let h = self.properties.span_m / self.elements_per_span.max(1) as f64;
+            if !(self.properties.joint_spacing_m.is_finite()
+                && self.properties.joint_spacing_m >= h)
+            {
                 return Err(ModelError::out_of_range(
                     "catenary.joint_spacing_m",
-                    self.joint_spacing_m,
+                    self.properties.joint_spacing_m,
                     &format!(
                         "must be at least one beam element long ({h:.4} m = catenary.span_m / solver.elements_per_span), or set catenary.joint_mass_kg = 0"
                     ),
@@ -201,11 +244,16 @@ impl CatenaryParams {
         }
         in_range(
             "catenary.rayleigh_alpha_per_s",
-            self.rayleigh_alpha_per_s,
+            self.properties.rayleigh_alpha_per_s,
             0.0,
             1.0e3,
         )?;
-        in_range("catenary.rayleigh_beta_s", self.rayleigh_beta_s, 0.0, 1.0)?;
+        in_range(
+            "catenary.rayleigh_beta_s",
+            self.properties.rayleigh_beta_s,
+            0.0,
+            1.0,
+        )?;
         if self.elements_per_span < 2 || self.elements_per_span > 64 {
             return Err(ModelError::out_of_range(
                 "solver.elements_per_span",
@@ -432,7 +480,7 @@ fn assemble(
 ) -> (SymBand, SymBand) {
     let mut k = SymBand::zeros(dofs.n, 3);
     let mut m = SymBand::zeros(dofs.n, 3);
-    let (ei, ra) = (p.ei_n_m2, p.rho_a_kg_per_m);
+    let (ei, ra) = (p.properties.ei_n_m2, p.properties.rho_a_kg_per_m);
     for e in 0..mesh.x.len() - 1 {
         let h = mesh.x[e + 1] - mesh.x[e];
         if h == 0.0 {
@@ -530,7 +578,7 @@ fn fe_static_sag(p: &CatenaryParams, layout: &LineLayout, mesh: &Mesh) -> (Vec<f
     let dofs = Dofs { w, th, n };
     // The supports' displacements are not unknowns here, so their springs do not enter.
     let (k, m) = assemble(p, layout, mesh, &dofs);
-    let q = -p.rho_a_kg_per_m * GRAVITY;
+    let q = -p.properties.rho_a_kg_per_m * GRAVITY;
     let mut f = vec![0.0; n];
     for e in 0..nodes - 1 {
         let h = mesh.x[e + 1] - mesh.x[e];
@@ -595,8 +643,8 @@ fn static_sag_on(
     if layout.expansion_joints.is_empty() {
         StaticSag::on(
             spacing,
-            params.ei_n_m2,
-            params.rho_a_kg_per_m * GRAVITY,
+            params.properties.ei_n_m2,
+            params.properties.rho_a_kg_per_m * GRAVITY,
             &joints,
         )
     } else {
@@ -606,8 +654,8 @@ fn static_sag_on(
             mesh.x.clone(),
             w,
             th,
-            params.ei_n_m2,
-            params.rho_a_kg_per_m * GRAVITY,
+            params.properties.ei_n_m2,
+            params.properties.rho_a_kg_per_m * GRAVITY,
         )
     }
 }
@@ -738,7 +786,10 @@ impl Catenary {
         let omega: Vec<f64> = eig.values.iter().map(|&l| l.max(0.0).sqrt()).collect();
         let zeta = omega
             .iter()
-            .map(|&om| 0.5 * (params.rayleigh_alpha_per_s / om + params.rayleigh_beta_s * om))
+            .map(|&om| {
+                0.5 * (params.properties.rayleigh_alpha_per_s / om
+                    + params.properties.rayleigh_beta_s * om)
+            })
             .collect();
         let sag = static_sag_on(&params, &layout, &spacing, &mesh);
         let profile = wire_profile(&params, &layout);
@@ -1688,16 +1739,8 @@ pub(crate) fn test_params(
 ) -> CatenaryParams {
     CatenaryParams {
         spans,
-        span_m: 8.5,
-        rho_a_kg_per_m: 7.1,
-        ei_n_m2: 2.7e5,
-        k_eq_n_per_m: 6.0e5,
-        m_eq_kg: 7.0,
-        joint_mass_kg: 2.84,
-        joint_spacing_m: 12.0,
+        properties: CatenaryProperties::default(),
         joint_offset_m: 0.0,
-        rayleigh_alpha_per_s: 0.0125,
-        rayleigh_beta_s: 1.0e-4,
         elements_per_span,
         modes,
         wear_amplitude_m: 0.0,
@@ -1735,7 +1778,7 @@ mod line_tests {
             mesh.x.clone(),
             w,
             th,
-            p.ei_n_m2,
+            p.properties.ei_n_m2,
             7.1 * GRAVITY,
         );
         let max = tm.max_sag(0.01);

@@ -417,7 +417,7 @@ mod tests {
         // 12 spans, sections of 2, windows of 3 sections (6 spans, 4 elements each, no joint
         // nodes: 48 dofs, all of them modes).
         let mut p = params(12, 2, 4, ModeSelection::Count(48));
-        p.joint_mass_kg = 0.0;
+        p.properties.joint_mass_kg = 0.0;
         let cat = Catenary::try_new(p).unwrap();
         assert_eq!(cat.window_models()[0].matrices().0.order(), 48);
         assert_eq!(cat.window_count(), 4);
@@ -450,7 +450,7 @@ mod tests {
     fn an_expansion_joint_is_carried_over_exactly() {
         // 8 spans, sections of 2, two windows of 6 spans; two expansion joints in both.
         let mut p = params(8, 2, 4, ModeSelection::Count(52));
-        p.joint_mass_kg = 0.0;
+        p.properties.joint_mass_kg = 0.0;
         let mut layout = (*p.layout()).clone();
         for x_m in [3.0 * 8.5 + 4.25, 5.0 * 8.5 + 4.25] {
             layout.expansion_joints.push(ExpansionJointSpec {
@@ -567,7 +567,7 @@ mod tests {
     #[test]
     fn windows_of_one_layout_share_a_model() {
         let mut p = params(60, 6, 4, ModeSelection::CutoffHz(30.0));
-        p.joint_mass_kg = 0.0;
+        p.properties.joint_mass_kg = 0.0;
         let cat = Catenary::try_new(p.clone()).unwrap();
         assert_eq!(cat.window_models().len(), 1);
         assert_eq!(cat.window_count(), 8);

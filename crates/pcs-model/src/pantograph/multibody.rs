@@ -9,10 +9,10 @@
 //!   coordinate; `θ` up raises the head);
 //! * upper arm `E → H` (length `L2`, apex `H`), angle `φ` relative to the lower arm, so its absolute
 //!   angle is `α = θ + φ`; rigidly attached to it, a short lever `E → C` (length `c`) pointing in the
-//!   direction `α + π − β` (`β` = [`MultibodyParams::lever_bend_rad`]);
+//!   direction `α + π − β` (`β` = [`MultibodyDesign::lever_bend_deg`]);
 //! * push rod (lower guide rod) `B → C` (length `L3`), hinged to the base at `B`, absolute angle `ψ`;
 //! * pan-head: a point mass `m_p` at height `y_p` on a spring-damper `(k_h, c_h)` standing on the
-//!   apex, with natural length [`MultibodyParams::head_offset_m`].
+//!   apex, with natural length [`MultibodyDesign::head_offset_m`].
 //!
 //! The four-bar `O–E–C–B` closes the loop: `Φ(q) = L1 u(θ) − c u(α − β) − L3 u(ψ) − B = 0`
 //! (two equations), `u(a) = (cos a, sin a)`. The upper guide rod that keeps a real head level is
@@ -49,34 +49,43 @@ const NEWTON_MAX_ITER: usize = 12;
 /// Minimum sine of the transmission angle between lever and push rod accepted in the range.
 const MIN_TRANSMISSION_SIN: f64 = 0.2;
 
-/// Geometry, masses and loads of the multibody pantograph; `Default` is the documented
-/// DSA250-class design of `docs/multibody.md`.
+/// The multibody pantograph as designed: geometry, masses, head, hinge damper, working height
+/// and the lower arm's stops; `Default` is the documented DSA250-class design of
+/// `docs/multibody.md`. This is the scenario's `[pantograph.multibody]` section itself (with the
+/// `serde` feature, its field names are the scenario's keys). The three angles are in degrees, as
+/// a design states them and as the scenario's keys name them; [`MultibodyPantograph::try_new`]
+/// converts them to radians once.
 #[derive(Debug, Clone, PartialEq)]
-pub struct MultibodyParams {
-    /// Lower-arm length `L1`, main hinge to elbow, m.
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(deny_unknown_fields, default)
+)]
+pub struct MultibodyDesign {
+    /// Lower-arm length L1, main hinge to elbow, m.
     pub lower_arm_length_m: f64,
-    /// Upper-arm length `L2`, elbow to apex, m.
+    /// Upper-arm length L2, elbow to apex, m.
     pub upper_arm_length_m: f64,
-    /// Length `c` of the upper arm's lever, elbow to push-rod joint, m.
+    /// Length c of the upper arm's lever, elbow to push-rod joint, m.
     pub lever_length_m: f64,
-    /// Bend `β` of the lever: the lever points from the elbow along the upper arm's backward
-    /// direction rotated by `−β`, rad.
-    pub lever_bend_rad: f64,
-    /// Push-rod length `L3`, base hinge to lever joint, m.
+    /// Bend β of the lever from the upper arm's backward direction, degrees (the lever points
+    /// from the elbow along the upper arm's backward direction rotated by −β).
+    pub lever_bend_deg: f64,
+    /// Push-rod length L3, base hinge to lever joint, m.
     pub push_rod_length_m: f64,
-    /// Horizontal position of the push rod's base hinge `B` relative to the main hinge, m.
+    /// Horizontal position of the push rod's base hinge relative to the main hinge, m.
     pub push_rod_base_x_m: f64,
-    /// Vertical position of the push rod's base hinge `B` relative to the main hinge, m.
+    /// Vertical position of the push rod's base hinge relative to the main hinge, m.
     pub push_rod_base_y_m: f64,
     /// Lower-arm mass, kg.
     pub lower_arm_mass_kg: f64,
-    /// Distance of the lower arm's centre of mass from the main hinge, along the arm, m.
+    /// Distance of the lower arm's centre of mass from the main hinge, m.
     pub lower_arm_com_m: f64,
     /// Lower-arm moment of inertia about its centre of mass, kg m².
     pub lower_arm_inertia_kg_m2: f64,
     /// Upper-arm mass (lever and upper guide rod included), kg.
     pub upper_arm_mass_kg: f64,
-    /// Distance of the upper arm's centre of mass from the elbow, along the arm, m.
+    /// Distance of the upper arm's centre of mass from the elbow, m.
     pub upper_arm_com_m: f64,
     /// Upper-arm moment of inertia about its centre of mass, kg m².
     pub upper_arm_inertia_kg_m2: f64,
@@ -86,41 +95,34 @@ pub struct MultibodyParams {
     pub push_rod_com_m: f64,
     /// Push-rod moment of inertia about its centre of mass, kg m².
     pub push_rod_inertia_kg_m2: f64,
-    /// Pan-head mass `m_p`, kg (DSA250 m1 = 7.51 kg).
+    /// Pan-head mass m_p, kg (DSA250 m1 = 7.51 kg).
     pub head_mass_kg: f64,
-    /// Pan-head suspension stiffness `k_h`, N/m (DSA250 k1 = 8380 N/m).
+    /// Pan-head suspension stiffness k_h, N/m (DSA250 k1 = 8380 N/m).
     pub head_stiffness_n_per_m: f64,
-    /// Pan-head suspension damping `c_h`, N s/m (DSA250 c1 = 0).
+    /// Pan-head suspension damping c_h, N s/m (DSA250 c1 = 0).
     pub head_damping_n_s_per_m: f64,
-    /// Natural length of the head suspension: unloaded height of the contact surface above the
-    /// apex, m.
+    /// Unloaded height of the contact surface above the apex (head suspension length), m.
     pub head_offset_m: f64,
-    /// Hinge damper on the main hinge, given as the equivalent vertical damping at the head at the
-    /// working height, N s/m; the hinge gets `c_θ = c (∂y_head/∂θ)²` N m s/rad (DSA250 c3 = 70).
+    /// Main-hinge damper as the equivalent vertical damping at the head, N s/m; the hinge gets
+    /// `c_θ = c (∂y_head/∂θ)²` N m s/rad at the working height (DSA250 c3 = 70).
     pub hinge_damping_at_head_n_s_per_m: f64,
-    /// Static contact force produced by the constant air-spring torque at the working height, N.
-    pub static_force_n: f64,
-    /// Aerodynamic uplift on the head (`0.00097 v²` in the paper), N; set by the caller.
-    pub head_force_n: f64,
-    /// Height of the loaded contact surface above the main hinge in static contact with
-    /// `static_force_n` (and no head force), m. Sets the base height: the base is at
-    /// `y = −working_height_m`.
+    /// Height of the loaded contact surface above the main hinge in static contact, m (with
+    /// [`MultibodyParams::static_force_n`] and no head force). Sets the base height: the base
+    /// is at `y = −working_height_m`.
     pub working_height_m: f64,
-    /// Lower end of the mechanism's range of the lower-arm angle (stop), rad.
-    pub min_lower_arm_angle_rad: f64,
-    /// Upper end of the mechanism's range of the lower-arm angle (stop), rad.
-    pub max_lower_arm_angle_rad: f64,
-    /// Gravitational acceleration, m/s² (default [`GRAVITY`]; 0 for verification).
-    pub gravity_m_s2: f64,
+    /// Lower stop of the lower-arm angle, degrees from the horizontal.
+    pub min_lower_arm_angle_deg: f64,
+    /// Upper stop of the lower-arm angle, degrees from the horizontal.
+    pub max_lower_arm_angle_deg: f64,
 }
 
-impl Default for MultibodyParams {
+impl Default for MultibodyDesign {
     fn default() -> Self {
-        MultibodyParams {
+        MultibodyDesign {
             lower_arm_length_m: 1.7,
             upper_arm_length_m: 2.0,
             lever_length_m: 0.15,
-            lever_bend_rad: 50f64.to_radians(),
+            lever_bend_deg: 50.0,
             push_rod_length_m: 1.62,
             push_rod_base_x_m: 0.1,
             push_rod_base_y_m: -0.173,
@@ -138,11 +140,33 @@ impl Default for MultibodyParams {
             head_damping_n_s_per_m: 0.0,
             head_offset_m: 0.1,
             hinge_damping_at_head_n_s_per_m: 70.0,
+            working_height_m: 1.8,
+            min_lower_arm_angle_deg: 0.0,
+            max_lower_arm_angle_deg: 34.0,
+        }
+    }
+}
+
+/// The multibody pantograph's parameters: its design and the loads the program sets from the
+/// run (the air spring's static force, the aerodynamic force on the head, gravity).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MultibodyParams {
+    /// The frame, the head and the stops.
+    pub design: MultibodyDesign,
+    /// Static contact force produced by the constant air-spring torque at the working height, N.
+    pub static_force_n: f64,
+    /// Aerodynamic uplift on the head (`0.00097 v²` in the paper), N; set by the caller.
+    pub head_force_n: f64,
+    /// Gravitational acceleration, m/s² (default [`GRAVITY`]; 0 for verification).
+    pub gravity_m_s2: f64,
+}
+
+impl Default for MultibodyParams {
+    fn default() -> Self {
+        MultibodyParams {
+            design: MultibodyDesign::default(),
             static_force_n: 70.0,
             head_force_n: 0.0,
-            working_height_m: 1.8,
-            min_lower_arm_angle_rad: 0.0,
-            max_lower_arm_angle_rad: 34f64.to_radians(),
             gravity_m_s2: GRAVITY,
         }
     }
@@ -219,6 +243,8 @@ struct Frame {
     inv_c: f64,
     inv_l3: f64,
     b: [f64; 2],
+    /// The lever's bend β, rad.
+    bend: f64,
     cos_b: f64,
     sin_b: f64,
     m1: f64,
@@ -235,25 +261,29 @@ struct Frame {
 
 impl Frame {
     fn new(p: &MultibodyParams) -> Self {
+        let bend = p.design.lever_bend_deg.to_radians();
         Frame {
-            l1: p.lower_arm_length_m,
-            l2: p.upper_arm_length_m,
-            c: p.lever_length_m,
-            l3: p.push_rod_length_m,
-            inv_c: 1.0 / p.lever_length_m,
-            inv_l3: 1.0 / p.push_rod_length_m,
-            b: [p.push_rod_base_x_m, p.push_rod_base_y_m],
-            cos_b: p.lever_bend_rad.cos(),
-            sin_b: p.lever_bend_rad.sin(),
-            m1: p.lower_arm_mass_kg,
-            r1: p.lower_arm_com_m,
-            j1: p.lower_arm_inertia_kg_m2 + p.lower_arm_mass_kg * p.lower_arm_com_m.powi(2),
-            m2: p.upper_arm_mass_kg,
-            r2: p.upper_arm_com_m,
-            i2: p.upper_arm_inertia_kg_m2,
-            m3: p.push_rod_mass_kg,
-            r3: p.push_rod_com_m,
-            j3: p.push_rod_inertia_kg_m2 + p.push_rod_mass_kg * p.push_rod_com_m.powi(2),
+            l1: p.design.lower_arm_length_m,
+            l2: p.design.upper_arm_length_m,
+            c: p.design.lever_length_m,
+            l3: p.design.push_rod_length_m,
+            inv_c: 1.0 / p.design.lever_length_m,
+            inv_l3: 1.0 / p.design.push_rod_length_m,
+            b: [p.design.push_rod_base_x_m, p.design.push_rod_base_y_m],
+            bend,
+            cos_b: bend.cos(),
+            sin_b: bend.sin(),
+            m1: p.design.lower_arm_mass_kg,
+            r1: p.design.lower_arm_com_m,
+            j1: p.design.lower_arm_inertia_kg_m2
+                + p.design.lower_arm_mass_kg * p.design.lower_arm_com_m.powi(2),
+            m2: p.design.upper_arm_mass_kg,
+            r2: p.design.upper_arm_com_m,
+            i2: p.design.upper_arm_inertia_kg_m2,
+            m3: p.design.push_rod_mass_kg,
+            r3: p.design.push_rod_com_m,
+            j3: p.design.push_rod_inertia_kg_m2
+                + p.design.push_rod_mass_kg * p.design.push_rod_com_m.powi(2),
             g: p.gravity_m_s2,
         }
     }
@@ -413,6 +443,8 @@ pub struct MultibodyPantograph {
     c_theta: f64,
     lam_w: f64,
     m_w: f64,
+    /// The lower arm's stops, rad.
+    range_rad: (f64, f64),
 }
 
 impl MultibodyPantograph {
@@ -420,32 +452,32 @@ impl MultibodyPantograph {
     /// work: `τ0 = G′(θ_w) + (m_p g + F_static) ∂y_H/∂θ`.
     pub fn try_new(p: MultibodyParams) -> Result<Self, ModelError> {
         let pos = [
-            ("lower_arm_length_m", p.lower_arm_length_m),
-            ("upper_arm_length_m", p.upper_arm_length_m),
-            ("lever_length_m", p.lever_length_m),
-            ("push_rod_length_m", p.push_rod_length_m),
-            ("lower_arm_mass_kg", p.lower_arm_mass_kg),
-            ("upper_arm_mass_kg", p.upper_arm_mass_kg),
-            ("push_rod_mass_kg", p.push_rod_mass_kg),
-            ("head_mass_kg", p.head_mass_kg),
-            ("head_stiffness_n_per_m", p.head_stiffness_n_per_m),
-            ("working_height_m", p.working_height_m),
+            ("lower_arm_length_m", p.design.lower_arm_length_m),
+            ("upper_arm_length_m", p.design.upper_arm_length_m),
+            ("lever_length_m", p.design.lever_length_m),
+            ("push_rod_length_m", p.design.push_rod_length_m),
+            ("lower_arm_mass_kg", p.design.lower_arm_mass_kg),
+            ("upper_arm_mass_kg", p.design.upper_arm_mass_kg),
+            ("push_rod_mass_kg", p.design.push_rod_mass_kg),
+            ("head_mass_kg", p.design.head_mass_kg),
+            ("head_stiffness_n_per_m", p.design.head_stiffness_n_per_m),
+            ("working_height_m", p.design.working_height_m),
         ];
         for (n, v) in pos {
             check_positive(&format!("{P}{n}"), v)?;
         }
         let nonneg = [
-            ("lower_arm_com_m", p.lower_arm_com_m),
-            ("lower_arm_inertia_kg_m2", p.lower_arm_inertia_kg_m2),
-            ("upper_arm_com_m", p.upper_arm_com_m),
-            ("upper_arm_inertia_kg_m2", p.upper_arm_inertia_kg_m2),
-            ("push_rod_com_m", p.push_rod_com_m),
-            ("push_rod_inertia_kg_m2", p.push_rod_inertia_kg_m2),
-            ("head_damping_n_s_per_m", p.head_damping_n_s_per_m),
-            ("head_offset_m", p.head_offset_m),
+            ("lower_arm_com_m", p.design.lower_arm_com_m),
+            ("lower_arm_inertia_kg_m2", p.design.lower_arm_inertia_kg_m2),
+            ("upper_arm_com_m", p.design.upper_arm_com_m),
+            ("upper_arm_inertia_kg_m2", p.design.upper_arm_inertia_kg_m2),
+            ("push_rod_com_m", p.design.push_rod_com_m),
+            ("push_rod_inertia_kg_m2", p.design.push_rod_inertia_kg_m2),
+            ("head_damping_n_s_per_m", p.design.head_damping_n_s_per_m),
+            ("head_offset_m", p.design.head_offset_m),
             (
                 "hinge_damping_at_head_n_s_per_m",
-                p.hinge_damping_at_head_n_s_per_m,
+                p.design.hinge_damping_at_head_n_s_per_m,
             ),
             ("static_force_n", p.static_force_n),
             ("gravity_m_s2", p.gravity_m_s2),
@@ -454,18 +486,12 @@ impl MultibodyPantograph {
             check_non_negative(&format!("{P}{n}"), v)?;
         }
         let finite = [
-            ("lever_bend_deg", p.lever_bend_rad.to_degrees()),
-            ("push_rod_base_x_m", p.push_rod_base_x_m),
-            ("push_rod_base_y_m", p.push_rod_base_y_m),
+            ("lever_bend_deg", p.design.lever_bend_deg),
+            ("push_rod_base_x_m", p.design.push_rod_base_x_m),
+            ("push_rod_base_y_m", p.design.push_rod_base_y_m),
             ("head_force_n", p.head_force_n),
-            (
-                "min_lower_arm_angle_deg",
-                p.min_lower_arm_angle_rad.to_degrees(),
-            ),
-            (
-                "max_lower_arm_angle_deg",
-                p.max_lower_arm_angle_rad.to_degrees(),
-            ),
+            ("min_lower_arm_angle_deg", p.design.min_lower_arm_angle_deg),
+            ("max_lower_arm_angle_deg", p.design.max_lower_arm_angle_deg),
         ];
         for (n, v) in finite {
             if !v.is_finite() {
@@ -477,29 +503,43 @@ impl MultibodyPantograph {
             }
         }
         let half_pi = std::f64::consts::FRAC_PI_2;
-        if !(p.min_lower_arm_angle_rad > -half_pi) {
+        let (lo, hi) = (
+            p.design.min_lower_arm_angle_deg.to_radians(),
+            p.design.max_lower_arm_angle_deg.to_radians(),
+        );
+        if !(lo > -half_pi) {
             return Err(ModelError::out_of_range(
                 &format!("{P}min_lower_arm_angle_deg"),
-                p.min_lower_arm_angle_rad.to_degrees(),
+                p.design.min_lower_arm_angle_deg,
                 "must be in (-90, max_lower_arm_angle_deg) degrees",
             ));
         }
-        if !(p.max_lower_arm_angle_rad > p.min_lower_arm_angle_rad
-            && p.max_lower_arm_angle_rad < half_pi)
-        {
+        if !(hi > lo && hi < half_pi) {
             return Err(ModelError::out_of_range(
                 &format!("{P}max_lower_arm_angle_deg"),
-                p.max_lower_arm_angle_rad.to_degrees(),
+                p.design.max_lower_arm_angle_deg,
                 &format!(
                     "must be in ({}, 90) degrees (above min_lower_arm_angle_deg)",
-                    p.min_lower_arm_angle_rad.to_degrees()
+                    p.design.min_lower_arm_angle_deg
                 ),
             ));
         }
         for (n, len, limit) in [
-            ("lower_arm_com_m", p.lower_arm_com_m, p.lower_arm_length_m),
-            ("upper_arm_com_m", p.upper_arm_com_m, p.upper_arm_length_m),
-            ("push_rod_com_m", p.push_rod_com_m, p.push_rod_length_m),
+            (
+                "lower_arm_com_m",
+                p.design.lower_arm_com_m,
+                p.design.lower_arm_length_m,
+            ),
+            (
+                "upper_arm_com_m",
+                p.design.upper_arm_com_m,
+                p.design.upper_arm_length_m,
+            ),
+            (
+                "push_rod_com_m",
+                p.design.push_rod_com_m,
+                p.design.push_rod_length_m,
+            ),
         ] {
             if len > limit {
                 return Err(ModelError::out_of_range(
@@ -513,15 +553,14 @@ impl MultibodyPantograph {
         // The loop must close, transmit force and lift the head over the whole range.
         const N: usize = 200;
         for i in 0..=N {
-            let th = p.min_lower_arm_angle_rad
-                + (p.max_lower_arm_angle_rad - p.min_lower_arm_angle_rad) * i as f64 / N as f64;
+            let th = lo + (hi - lo) * i as f64 / N as f64;
             let ok = f
                 .kin(th)
                 .is_some_and(|k| k.trans >= MIN_TRANSMISSION_SIN && k.lam > 0.0);
             if !ok {
                 return Err(ModelError::out_of_range(
                     &format!("{P}max_lower_arm_angle_deg"),
-                    p.max_lower_arm_angle_rad.to_degrees(),
+                    p.design.max_lower_arm_angle_deg,
                     &format!(
                         "must bound a range in which the four-bar closes with a transmission \
                          angle of at least {:.1}° and the head rises with the lower arm; fails at \
@@ -534,40 +573,36 @@ impl MultibodyPantograph {
             }
         }
         // Working angle: loaded contact-surface height above the main hinge = working height.
-        let load = p.head_mass_kg * p.gravity_m_s2 + p.static_force_n;
-        let defl = load / p.head_stiffness_n_per_m;
+        let load = p.design.head_mass_kg * p.gravity_m_s2 + p.static_force_n;
+        let defl = load / p.design.head_stiffness_n_per_m;
         let surf = |th: f64| {
             f.kin(th)
-                .map(|k| k.h[1] + p.head_offset_m - defl)
+                .map(|k| k.h[1] + p.design.head_offset_m - defl)
                 .unwrap_or(f64::NAN)
         };
-        let (lo, hi) = (
-            surf(p.min_lower_arm_angle_rad),
-            surf(p.max_lower_arm_angle_rad),
-        );
-        if !(p.working_height_m > lo && p.working_height_m < hi) {
+        let (lo_m, hi_m) = (surf(lo), surf(hi));
+        if !(p.design.working_height_m > lo_m && p.design.working_height_m < hi_m) {
             return Err(ModelError::out_of_range(
                 &format!("{P}working_height_m"),
-                p.working_height_m,
+                p.design.working_height_m,
                 &format!(
-                    "must be in ({lo:.4}, {hi:.4}) m, the reach of the frame over its angle range \
+                    "must be in ({lo_m:.4}, {hi_m:.4}) m, the reach of the frame over its angle range \
                      (min_lower_arm_angle_deg to max_lower_arm_angle_deg)"
                 ),
             ));
         }
-        let theta_w = bisect(p.min_lower_arm_angle_rad, p.max_lower_arm_angle_rad, |th| {
-            surf(th) - p.working_height_m
-        });
+        let theta_w = bisect(lo, hi, |th| surf(th) - p.design.working_height_m);
         let kw = f.kin(theta_w).expect("inside the validated range");
         let tau0 = kw.dg + load * kw.lam;
-        let c_theta = p.hinge_damping_at_head_n_s_per_m * kw.lam * kw.lam;
+        let c_theta = p.design.hinge_damping_at_head_n_s_per_m * kw.lam * kw.lam;
         Ok(MultibodyPantograph {
-            y_base: -p.working_height_m,
+            y_base: -p.design.working_height_m,
             theta_w,
             tau0,
             c_theta,
             lam_w: kw.lam,
             m_w: kw.m,
+            range_rad: (lo, hi),
             f,
             p,
         })
@@ -576,6 +611,11 @@ impl MultibodyPantograph {
     /// The validated parameters.
     pub fn params(&self) -> &MultibodyParams {
         &self.p
+    }
+
+    /// The lower arm's stops (`min_lower_arm_angle_deg`, `max_lower_arm_angle_deg`), rad.
+    pub fn angle_range_rad(&self) -> (f64, f64) {
+        self.range_rad
     }
 
     /// Lower-arm angle at the working height, rad.
@@ -615,10 +655,10 @@ impl MultibodyPantograph {
     /// `contact_stiffness_n_per_m` to a fixed wire (0: the contact force held constant).
     pub fn linearised(&self, contact_stiffness_n_per_m: f64) -> Linearised {
         let k = self.f.kin(self.theta_w).expect("validated working angle");
-        let load = self.p.head_mass_kg * self.p.gravity_m_s2 + self.p.static_force_n;
-        let kh = self.p.head_stiffness_n_per_m;
+        let load = self.p.design.head_mass_kg * self.p.gravity_m_s2 + self.p.static_force_n;
+        let kh = self.p.design.head_stiffness_n_per_m;
         Linearised {
-            mass: [[k.m, 0.0], [0.0, self.p.head_mass_kg]],
+            mass: [[k.m, 0.0], [0.0, self.p.design.head_mass_kg]],
             stiffness: [
                 [k.ddg + load * k.lam2 + kh * k.lam * k.lam, -kh * k.lam],
                 [-kh * k.lam, kh + contact_stiffness_n_per_m],
@@ -634,8 +674,9 @@ impl MultibodyPantograph {
 
     #[inline(always)]
     fn kin_or_err(&self, theta: f64, time_s: f64) -> Result<Kin, ModelError> {
-        if !(theta >= self.p.min_lower_arm_angle_rad && theta <= self.p.max_lower_arm_angle_rad) {
-            let stop = if theta < self.p.min_lower_arm_angle_rad {
+        let (lo, hi) = self.range_rad;
+        if !(theta >= lo && theta <= hi) {
+            let stop = if theta < lo {
                 "folded down onto its lower stop"
             } else {
                 "raised onto its upper stop"
@@ -644,7 +685,7 @@ impl MultibodyPantograph {
                 time_s,
                 what: format!(
                     "the lower-arm angle {theta:.6} rad left the mechanism's range [{:.6}, {:.6}] rad (the frame is {stop})",
-                    self.p.min_lower_arm_angle_rad, self.p.max_lower_arm_angle_rad
+                    lo, hi
                 ),
                 advice: "the control torque or the wire drove it there: lower the controller gains \
                          (control.gain_scale) or the delays, bound the torque \
@@ -663,20 +704,20 @@ impl MultibodyPantograph {
     /// Frame generalised force without the inertia terms, N m.
     #[inline]
     fn frame_force(&self, k: &Kin, omega: f64, y: f64, v: f64, u: f64) -> f64 {
-        let s = y - (self.y_base + k.h[1] + self.p.head_offset_m);
-        let spring =
-            self.p.head_stiffness_n_per_m * s + self.p.head_damping_n_s_per_m * (v - k.lam * omega);
+        let s = y - (self.y_base + k.h[1] + self.p.design.head_offset_m);
+        let spring = self.p.design.head_stiffness_n_per_m * s
+            + self.p.design.head_damping_n_s_per_m * (v - k.lam * omega);
         self.tau0 + u - k.dg - self.c_theta * omega + k.lam * spring - 0.5 * k.dm * omega * omega
     }
 
     /// Head acceleration, m/s².
     #[inline]
     fn head_accel(&self, k: &Kin, omega: f64, y: f64, v: f64, force: f64) -> f64 {
-        let s = y - (self.y_base + k.h[1] + self.p.head_offset_m);
-        let spring =
-            self.p.head_stiffness_n_per_m * s + self.p.head_damping_n_s_per_m * (v - k.lam * omega);
-        (-spring - self.p.head_mass_kg * self.p.gravity_m_s2 + self.p.head_force_n - force)
-            / self.p.head_mass_kg
+        let s = y - (self.y_base + k.h[1] + self.p.design.head_offset_m);
+        let spring = self.p.design.head_stiffness_n_per_m * s
+            + self.p.design.head_damping_n_s_per_m * (v - k.lam * omega);
+        (-spring - self.p.design.head_mass_kg * self.p.gravity_m_s2 + self.p.head_force_n - force)
+            / self.p.design.head_mass_kg
     }
 
     /// A state at lower-arm angle `theta_rad` (rate `theta_dot_rad_s`) with the head at
@@ -759,7 +800,7 @@ impl MultibodyPantograph {
     pub fn constraint_residual_m(&self, s: &MultibodyState) -> f64 {
         let f = &self.f;
         let [phi, _, psi, _] = self.dependent_coordinates(s);
-        let al = s.theta_rad + phi - self.p.lever_bend_rad;
+        let al = s.theta_rad + phi - self.f.bend;
         let (st, ct) = s.theta_rad.sin_cos();
         let (sa, ca) = al.sin_cos();
         let (sp, cp) = psi.sin_cos();
@@ -781,12 +822,12 @@ impl MultibodyPantograph {
         let f = &self.f;
         let m_frame = f.m1 + f.m2 + f.m3;
         let kinetic = 0.5 * k.m * s.theta_dot_rad_s.powi(2)
-            + 0.5 * p.head_mass_kg * s.head_velocity_m_s.powi(2);
+            + 0.5 * p.design.head_mass_kg * s.head_velocity_m_s.powi(2);
         let gravity = k.vg
             + m_frame * p.gravity_m_s2 * self.y_base
-            + p.head_mass_kg * p.gravity_m_s2 * s.head_height_m;
-        let ext = s.head_height_m - (self.y_base + k.h[1] + p.head_offset_m);
-        kinetic + gravity + 0.5 * p.head_stiffness_n_per_m * ext * ext
+            + p.design.head_mass_kg * p.gravity_m_s2 * s.head_height_m;
+        let ext = s.head_height_m - (self.y_base + k.h[1] + p.design.head_offset_m);
+        kinetic + gravity + 0.5 * p.design.head_stiffness_n_per_m * ext * ext
     }
 
     /// Absolute points of the frame for drawing, m: `[main hinge O, elbow E, apex H, lever joint C,
@@ -848,11 +889,12 @@ impl PantographModel for MultibodyPantograph {
             ));
         }
         let p = &self.p;
-        let w_head = p.head_mass_kg * p.gravity_m_s2 - p.head_force_n;
+        let w_head = p.design.head_mass_kg * p.gravity_m_s2 - p.head_force_n;
         // Force the frame delivers at θ, then the head height it implies, minus the wire height.
         let force = |k: &Kin| (self.tau0 - k.dg) / k.lam - w_head;
         let head = |k: &Kin, fc: f64| {
-            self.y_base + k.h[1] + p.head_offset_m - (w_head + fc) / p.head_stiffness_n_per_m
+            self.y_base + k.h[1] + p.design.head_offset_m
+                - (w_head + fc) / p.design.head_stiffness_n_per_m
         };
         // Where the head would meet the wire: the wire's static height lifted by the force, plus
         // the static penetration of the penalty contact.
@@ -863,7 +905,7 @@ impl PantographModel for MultibodyPantograph {
             let fc = force(&k);
             head(&k, fc) - target(fc)
         };
-        let (lo, hi) = (p.min_lower_arm_angle_rad, p.max_lower_arm_angle_rad);
+        let (lo, hi) = self.range_rad;
         let (glo, ghi) = (gap(lo), gap(hi));
         if !(glo < 0.0 && ghi > 0.0) {
             let klo = self.f.kin(lo).expect("validated range");
@@ -871,7 +913,7 @@ impl PantographModel for MultibodyPantograph {
             let (flo, fhi) = (force(&klo), force(&khi));
             return Err(ModelError::out_of_range(
                 &format!("{P}working_height_m"),
-                p.working_height_m,
+                p.design.working_height_m,
                 &format!(
                     "the frame cannot reach static contact with the wire: over its angle range \
                      (pantograph.multibody.min_lower_arm_angle_deg to max_lower_arm_angle_deg) \
@@ -932,9 +974,9 @@ impl PantographModel for MultibodyPantograph {
         let y_pred = y0 + dt * v0 + hh * b0;
         let v_pred = v0 + hg * b0;
         let (kh, ch, mp) = (
-            p.head_stiffness_n_per_m,
-            p.head_damping_n_s_per_m,
-            p.head_mass_kg,
+            p.design.head_stiffness_n_per_m,
+            p.design.head_damping_n_s_per_m,
+            p.design.head_mass_kg,
         );
         let dh = mp + kh * hh + ch * hg;
         let ext = -mp * p.gravity_m_s2 + p.head_force_n;
@@ -949,7 +991,7 @@ impl PantographModel for MultibodyPantograph {
             let w1 = w0 + hg * (a0 + a1);
             let k = self.kin_or_err(th1, s.time_s + dt)?;
             // Head: m_p b1 = −k_h (y1 − y_H1 − ℓ0) − c_h (v1 − λ ω1) + ext − F, y1, v1 affine in b1.
-            let yh = self.y_base + k.h[1] + p.head_offset_m;
+            let yh = self.y_base + k.h[1] + p.design.head_offset_m;
             let r = -kh * (y_pred - yh) - ch * (v_pred - k.lam * w1) + ext;
             let head = Affine {
                 height0: y_pred + hh * r / dh,
@@ -1021,7 +1063,7 @@ impl PantographModel for MultibodyPantograph {
     }
 
     fn head_mass_kg(&self) -> f64 {
-        self.p.head_mass_kg
+        self.p.design.head_mass_kg
     }
 
     /// The `(θ, y_p)` model of [`MultibodyPantograph::linearised`] with the contact force held
@@ -1030,7 +1072,7 @@ impl PantographModel for MultibodyPantograph {
     fn linearisation(&self) -> Linearisation {
         let lin = self.linearised(0.0);
         let lam = self.lam_w;
-        let ch = self.p.head_damping_n_s_per_m;
+        let ch = self.p.design.head_damping_n_s_per_m;
         let mut out = Linearisation {
             dof: 2,
             mass: [[0.0; MAX_DOF]; MAX_DOF],
@@ -1114,7 +1156,7 @@ mod tests {
             ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)) / (4.0 * h * h)
         };
         let mm = f.m1 * v(a.0, b.0)
-            + m.p.lower_arm_inertia_kg_m2
+            + m.p.design.lower_arm_inertia_kg_m2
             + f.m2 * v(a.1, b.1)
             + f.i2 * ((a.2 - b.2) / (2.0 * h)).powi(2)
             + f.j3 * ((a.3 - b.3) / (2.0 * h)).powi(2);
@@ -1135,7 +1177,7 @@ mod tests {
             let k = m.f.kin(th).unwrap();
             (
                 m.frame_force(&k, 0.0, y, 0.0, 0.0),
-                m.p.head_mass_kg * m.head_accel(&k, 0.0, y, 0.0, 0.0),
+                m.p.design.head_mass_kg * m.head_accel(&k, 0.0, y, 0.0, 0.0),
             )
         };
         let (a, b) = (q(th + h, y), q(th - h, y));

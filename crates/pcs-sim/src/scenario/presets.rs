@@ -4,6 +4,7 @@
 //! against those tables, so a typo here fails a test. Each preset's `source()` names its primary
 //! source with the kind (journal, thesis, standard) and year, or says that none is established.
 
+use pcs_model::catenary::CatenaryProperties;
 use serde::{Deserialize, Serialize};
 
 /// A named rigid-catenary parameter set (`catenary.preset`).
@@ -22,42 +23,6 @@ pub enum CatenaryPreset {
     Chen2024,
 }
 
-/// The physical values of a catenary preset (SI units).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CatenaryPresetValues {
-    /// Span length between supports, m.
-    pub span_m: f64,
-    /// Mass per unit length of conductor rail and contact wire, kg/m.
-    pub rho_a_kg_per_m: f64,
-    /// Bending stiffness of the conductor rail, N m².
-    pub ei_n_m2: f64,
-    /// Equivalent stiffness of one suspension (support), N/m.
-    pub k_eq_n_per_m: f64,
-    /// Equivalent mass of one suspension, attached to the beam, kg.
-    pub m_eq_kg: f64,
-    /// Mass of one busbar joint, kg.
-    pub joint_mass_kg: f64,
-    /// Distance between busbar joints, m.
-    pub joint_spacing_m: f64,
-    /// Rayleigh mass-proportional damping coefficient α (C = αM + βK), 1/s.
-    pub rayleigh_alpha_per_s: f64,
-    /// Rayleigh stiffness-proportional damping coefficient β, s.
-    pub rayleigh_beta_s: f64,
-}
-
-/// Values shared by all catenary presets (support mass, joints, Rayleigh damping).
-const COMMON: CatenaryPresetValues = CatenaryPresetValues {
-    span_m: 0.0,
-    rho_a_kg_per_m: 0.0,
-    ei_n_m2: 0.0,
-    k_eq_n_per_m: 0.0,
-    m_eq_kg: 7.0,
-    joint_mass_kg: 2.84,
-    joint_spacing_m: 12.0,
-    rayleigh_alpha_per_s: 0.0125,
-    rayleigh_beta_s: 1.0e-4,
-};
-
 impl CatenaryPreset {
     /// Every catenary preset, in the order `pcsim presets` lists them.
     pub const ALL: [CatenaryPreset; 3] = [
@@ -75,19 +40,20 @@ impl CatenaryPreset {
         }
     }
 
-    /// The preset's physical values.
-    pub fn values(self) -> CatenaryPresetValues {
+    /// The preset's physical values; the support mass, the joints and the Rayleigh damping
+    /// are the same in every preset (the model's default line's).
+    pub fn values(self) -> CatenaryProperties {
         let (span_m, rho_a_kg_per_m, ei_n_m2, k_eq_n_per_m) = match self {
             CatenaryPreset::Hu2025Case1 => (8.0, 8.1, 1.7e5, 6.7e7),
             CatenaryPreset::Hu2025Case2 => (8.5, 7.1, 2.7e5, 6.0e5),
             CatenaryPreset::Chen2024 => (8.0, 7.25, 2.69e5, 6.0e4),
         };
-        CatenaryPresetValues {
+        CatenaryProperties {
             span_m,
             rho_a_kg_per_m,
             ei_n_m2,
             k_eq_n_per_m,
-            ..COMMON
+            ..CatenaryProperties::default()
         }
     }
 

@@ -236,12 +236,12 @@ impl Scenario {
         if !c.line_file.is_empty() {
             return self.validate_line_file();
         }
-        if v.joint_mass_kg > 0.0 && (2..=MAX_ELEMENTS_PER_SPAN).contains(&ne) {
-            let h = v.span_m / ne as f64;
-            if v.joint_spacing_m < h {
+        if v.properties.joint_mass_kg > 0.0 && (2..=MAX_ELEMENTS_PER_SPAN).contains(&ne) {
+            let h = v.properties.span_m / ne as f64;
+            if v.properties.joint_spacing_m < h {
                 return Err(ScenarioError::field(
                     "catenary.joint_spacing_m",
-                    show(v.joint_spacing_m),
+                    show(v.properties.joint_spacing_m),
                     format!(
                         "must be at least one beam element long ({} m = span / \
                          solver.elements_per_span), or set catenary.joint_mass_kg = 0",
@@ -296,7 +296,7 @@ impl Scenario {
         if w > sections {
             // The longest sections that still fit the window, whose absent sides depend on the
             // section length (`Scenario::section_window`).
-            let span_m = self.catenary_values().span_m;
+            let span_m = self.catenary_values().properties.span_m;
             let side = |set: Option<u32>, k: u32| {
                 set.unwrap_or_else(|| {
                     ((super::WINDOW_REACH_M / (k as f64 * span_m)).ceil() as u32).max(1)
@@ -424,7 +424,7 @@ impl Scenario {
                 .map(|j| j.mass_kg)
                 .sum();
             let s = &layout.supports[k];
-            let load = (v.rho_a_kg_per_m * (b - a) + s.m_kg + joints) * g;
+            let load = (v.properties.rho_a_kg_per_m * (b - a) + s.m_kg + joints) * g;
             if !(load / s.k_n_per_m <= MAX_STATIC_SAG_M) {
                 return Err(f.error(&pcs_model::catenary::line::LineError {
                     entry: pcs_model::catenary::line::Entry::Support(k),
@@ -449,7 +449,7 @@ impl Scenario {
         if !(max <= MAX_STATIC_SAG_M) {
             return Err(ScenarioError::field(
                 "catenary.ei_n_m2",
-                show(v.ei_n_m2),
+                show(v.properties.ei_n_m2),
                 format!(
                     "the rail is too flexible to span between the supports of the line file: \
                      its static sag would be {} m, more than the {MAX_STATIC_SAG_M} m this \
@@ -468,18 +468,20 @@ impl Scenario {
     fn validate_sag(&self) -> R {
         let v = self.catenary_values();
         let g = pcs_model::GRAVITY;
-        let joints_per_m = if v.joint_mass_kg > 0.0 {
-            v.joint_mass_kg / v.joint_spacing_m
+        let joints_per_m = if v.properties.joint_mass_kg > 0.0 {
+            v.properties.joint_mass_kg / v.properties.joint_spacing_m
         } else {
             0.0
         };
-        let support_load_n =
-            (v.rho_a_kg_per_m * v.span_m + v.m_eq_kg + joints_per_m * v.span_m) * g;
-        let support_sag = support_load_n / v.k_eq_n_per_m;
+        let support_load_n = (v.properties.rho_a_kg_per_m * v.properties.span_m
+            + v.properties.m_eq_kg
+            + joints_per_m * v.properties.span_m)
+            * g;
+        let support_sag = support_load_n / v.properties.k_eq_n_per_m;
         if support_sag > MAX_STATIC_SAG_M {
             return Err(ScenarioError::field(
                 "catenary.k_eq_n_per_m",
-                show(v.k_eq_n_per_m),
+                show(v.properties.k_eq_n_per_m),
                 format!(
                     "the supports are too soft to carry the rail: each would sag by {} m under \
                      the {} N it carries (rail over one span, suspension mass and joints; \
@@ -497,27 +499,27 @@ impl Scenario {
         // under the rail's weight and the joint weights.
         let mut joints = Vec::new();
         let len = v.length_m();
-        if v.joint_mass_kg > 0.0 {
-            let mut xj = v.joint_offset_m.rem_euclid(v.joint_spacing_m);
+        if v.properties.joint_mass_kg > 0.0 {
+            let mut xj = v.joint_offset_m.rem_euclid(v.properties.joint_spacing_m);
             while xj < len {
                 if xj > 0.0 {
-                    joints.push((xj, v.joint_mass_kg * g));
+                    joints.push((xj, v.properties.joint_mass_kg * g));
                 }
-                xj += v.joint_spacing_m;
+                xj += v.properties.joint_spacing_m;
             }
         }
         let sag = pcs_model::catenary::sag::StaticSag::new(
             v.spans,
-            v.span_m,
-            v.ei_n_m2,
-            v.rho_a_kg_per_m * g,
+            v.properties.span_m,
+            v.properties.ei_n_m2,
+            v.properties.rho_a_kg_per_m * g,
             &joints,
         );
-        let max = sag.max_sag(v.span_m / 20.0);
+        let max = sag.max_sag(v.properties.span_m / 20.0);
         if !(max <= MAX_STATIC_SAG_M) {
             return Err(ScenarioError::field(
                 "catenary.ei_n_m2",
-                show(v.ei_n_m2),
+                show(v.properties.ei_n_m2),
                 format!(
                     "the rail is too flexible to span between its supports: its static sag \
                      would be {} m (weight catenary.rho_a_kg_per_m and busbar joints over \
@@ -550,8 +552,8 @@ impl Scenario {
             }
             return Ok(());
         };
-        if p.multibody != super::MultibodyConfig::default() {
-            let key = first_difference(&p.multibody, &super::MultibodyConfig::default());
+        if p.multibody != super::MultibodyDesign::default() {
+            let key = first_difference(&p.multibody, &super::MultibodyDesign::default());
             return Err(ScenarioError::field(
                 &format!("pantograph.multibody.{key}"),
                 "(set)",
@@ -610,7 +612,8 @@ impl Scenario {
         }
         let aero = crate::build::aero_force_n(self.mean_speed_kmh());
         let static_force = (self.uplift_n() - aero).max(0.0);
-        pcs_model::pantograph::multibody::MultibodyPantograph::try_new(m.params(aero, static_force))
+        let p = crate::build::multibody_params_with(self, aero, static_force);
+        pcs_model::pantograph::multibody::MultibodyPantograph::try_new(p)
             .map(|_| ())
             .map_err(model_error)
     }

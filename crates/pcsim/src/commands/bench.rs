@@ -144,7 +144,7 @@ fn wait_with_usage(mut child: std::process::Child) -> Result<(bool, f64, f64), C
 /// the default 8.5 m), statistics from span 40 to 8 spans before the end, as one beam (up to
 /// `one_beam_max_km`) and in sections of `section_spans` spans; one child run per row.
 fn line_lengths(kms: &[f64], one_beam_max_km: f64, section_spans: u32) -> Result<(), CliError> {
-    let span_m = scenario(&[])?.catenary_values().span_m;
+    let span_m = scenario(&[])?.catenary_values().properties.span_m;
     println!(
         "pcsim bench --line-km: `pcsim run --trace none --set catenary.spans=N \
          --set stats.skip_start_spans=40 --set stats.skip_end_spans=8` [--set \

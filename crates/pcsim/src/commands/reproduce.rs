@@ -509,7 +509,7 @@ fn long_line(st: &Study) -> Result<LongLine, CliError> {
     s.control.sensor_delay_ms = HEADLINE_DELAY_MS;
     s.control.actuator_delay_ms = HEADLINE_DELAY_MS;
     let c = s.catenary_values();
-    let period_m = tuning::lcm_m(c.span_m, c.joint_spacing_m);
+    let period_m = tuning::lcm_m(c.properties.span_m, c.properties.joint_spacing_m);
     let mut long = tuning::with_learning_passes(&s, period_m, LONG_LINE_PASSES);
     // This run measures the online setting (learning within the run), which needs the long line.
     long.control.ilc.learning = pcs_sim::scenario::RepetitiveLearning::Online;
@@ -558,7 +558,7 @@ fn beyond_section(st: &Study, long: &LongLine) -> Vec<Block> {
     let (w0, _) = s.stats_window_m();
     let r = &s.control.repetitive;
     let c = s.catenary_values();
-    let period = tuning::lcm_m(c.span_m, c.joint_spacing_m);
+    let period = tuning::lcm_m(c.properties.span_m, c.properties.joint_spacing_m);
     v.push(Block::Paragraph(format!(
         "Not part of the paper and not used by any claim (docs/beyond.md). The repetitive controller (control.controller = \"repetitive\", here with control.ilc.learning = \"{}\"{}) holds maps of the torque along the whole line, indexed by the train's position, one per speed band, and plays them ahead of the actuator delay, interpolated at the run's speed; in each band, after each of {} learning trips over the same line it updates the map offline from the whole recorded error (zero-phase: through the inverse of the plant's torque → force response, γ = {} per trip, Q flat {}–{} Hz, zero from {} Hz and over {:?} Hz, phase guard {}°, safeguard {}: a trip worse than the best by more than {} % or with more loss of contact is rejected, the best map restored and γ halved), then the run itself is made: a held-out trip, at a speed between the bands (control.ilc.speed_step_kmh = {} km/h apart, never at a learned speed) and with its own sensor-noise seed. The tables and figures use the held-out run's σ; the table below puts the best learning trips beside it. The response is identified once in this run ({} frequencies, up to {} Hz, sines of 20 N m). It is a column of Tables 2–4 and results.csv and a dashed curve in Fig. 8 and is added to Figs. 13–14, with the same plant, line, delays and (absent) torque limit as the paper's controllers.",
         s.control.ilc.learning.name(),
@@ -751,23 +751,38 @@ fn report(
                 format!(
                     "{} × {} m (line {:.1} m)",
                     cv.spans,
-                    cv.span_m,
+                    cv.properties.span_m,
                     cv.length_m()
                 ),
             ),
-            kv("mass per length ρA", format!("{} kg/m", cv.rho_a_kg_per_m)),
-            kv("bending stiffness EI", format!("{} N m²", cv.ei_n_m2)),
+            kv(
+                "mass per length ρA",
+                format!("{} kg/m", cv.properties.rho_a_kg_per_m),
+            ),
+            kv(
+                "bending stiffness EI",
+                format!("{} N m²", cv.properties.ei_n_m2),
+            ),
             kv(
                 "suspension k_eq, m_eq",
-                format!("{} N/m, {} kg", cv.k_eq_n_per_m, cv.m_eq_kg),
+                format!(
+                    "{} N/m, {} kg",
+                    cv.properties.k_eq_n_per_m, cv.properties.m_eq_kg
+                ),
             ),
             kv(
                 "busbar joints",
-                format!("{} kg every {} m", cv.joint_mass_kg, cv.joint_spacing_m),
+                format!(
+                    "{} kg every {} m",
+                    cv.properties.joint_mass_kg, cv.properties.joint_spacing_m
+                ),
             ),
             kv(
                 "Rayleigh damping α, β",
-                format!("{} 1/s, {} s", cv.rayleigh_alpha_per_s, cv.rayleigh_beta_s),
+                format!(
+                    "{} 1/s, {} s",
+                    cv.properties.rayleigh_alpha_per_s, cv.properties.rayleigh_beta_s
+                ),
             ),
             kv(
                 "modes",
@@ -779,7 +794,7 @@ fn report(
         ]));
         match (s.lumped_values(), &mb) {
             (None, Some(m)) => {
-                let mp = m.params();
+                let mp = &m.params().design;
                 sec.push(Block::Heading(format!(
                     "Pantograph: multibody frame ({}; docs/multibody.md), torque on the lower-arm hinge",
                     s.pantograph.preset.source()

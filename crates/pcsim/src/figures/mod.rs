@@ -63,13 +63,13 @@ pub fn line_marks_from_scenario(s: &Scenario) -> LineMarks {
     let mut joints = Vec::new();
     if let Some(l) = s.line_layout() {
         joints = l.joints.iter().map(|j| j.x_m).collect();
-    } else if c.joint_mass_kg > 0.0 && c.joint_spacing_m > 0.0 {
-        let mut x = c.joint_offset_m.rem_euclid(c.joint_spacing_m);
+    } else if c.properties.joint_mass_kg > 0.0 && c.properties.joint_spacing_m > 0.0 {
+        let mut x = c.joint_offset_m.rem_euclid(c.properties.joint_spacing_m);
         while x < len {
             if x > 0.0 {
                 joints.push(x);
             }
-            x += c.joint_spacing_m;
+            x += c.properties.joint_spacing_m;
         }
     }
     LineMarks {
@@ -152,7 +152,7 @@ mod tests {
         let b = line_marks_from_scenario(&s);
         assert_eq!(a.supports.len(), b.supports.len());
         assert_eq!(a.joints.len(), b.joints.len());
-        let h = s.catenary_values().span_m / s.solver.elements_per_span as f64;
+        let h = s.catenary_values().properties.span_m / s.solver.elements_per_span as f64;
         for (x, y) in a.joints.iter().zip(&b.joints) {
             assert!((x - y).abs() <= h / 20.0 + 1e-9, "{x} {y}");
         }

@@ -55,7 +55,7 @@ fn trace_label(name: &str, r: Option<&CaseResult>) -> String {
 /// window (so its start shows) and its first four spans, m.
 pub fn trace_window(st: &Study) -> (f64, f64) {
     let (w0, _) = st.base.stats_window_m();
-    let span = st.base.catenary_values().span_m;
+    let span = st.base.catenary_values().properties.span_m;
     ((w0 - span).max(st.base.train.start_m), w0 + 4.0 * span)
 }
 
