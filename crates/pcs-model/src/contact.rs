@@ -6,12 +6,31 @@
 //! ([`ContactLaw::solve`]). The force is never lagged by a step.
 
 /// Penalty contact law, paper Eq. (3): `Fc = kc (yp − yc) + cc (ẏp − ẏc)` while `yp > yc`, else 0.
+/// This is the scenario's `[contact]` section itself (with the `serde` feature; the keys carry
+/// the units, `stiffness_n_per_m` and `damping_n_s_per_m`).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(deny_unknown_fields, default)
+)]
 pub struct ContactLaw {
     /// Contact stiffness kc, N/m (default 82 300 N/m).
+    #[cfg_attr(feature = "serde", serde(rename = "stiffness_n_per_m"))]
     pub stiffness: f64,
     /// Contact damping cc, N s/m (default 0).
+    #[cfg_attr(feature = "serde", serde(rename = "damping_n_s_per_m"))]
     pub damping: f64,
+}
+
+impl Default for ContactLaw {
+    /// The default contact: 82 300 N/m, no damping.
+    fn default() -> Self {
+        ContactLaw {
+            stiffness: 82_300.0,
+            damping: 0.0,
+        }
+    }
 }
 
 /// Affine response of one side of the contact over the current step: height and rate at the end

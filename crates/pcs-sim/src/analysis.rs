@@ -865,10 +865,7 @@ pub fn analyze_on(
     sc.control.sensor_delay_ms = 0.0;
     sc.control.actuator_delay_ms = 0.0;
     let pan = build::pantograph(&sc)?;
-    let contact = ContactLaw {
-        stiffness: sc.contact.stiffness_n_per_m,
-        damping: sc.contact.damping_n_s_per_m,
-    };
+    let contact = sc.contact;
     let freq = log_grid(cfg.f_min_hz, cfg.f_max_hz, cfg.points);
     let span = cat.params().properties.span_m;
     let (w0, w1) = sc.stats_window_m();

@@ -503,7 +503,7 @@ impl Beyond {
         let quick = self.options.quick;
         let c = base.catenary_values();
         let keq = c.properties.k_eq_n_per_m;
-        let kc = base.contact.stiffness_n_per_m;
+        let kc = base.contact.stiffness;
         let mut cases: Vec<(String, Vec<(&str, String)>)> = vec![("nominal".into(), vec![])];
         for f in [0.8, 1.2] {
             cases.push((

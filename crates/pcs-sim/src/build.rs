@@ -21,7 +21,6 @@ use pcs_control::repetitive::{Repetitive, RepetitiveParams, ResponsePoint};
 use pcs_control::{Controller, NoControl};
 use pcs_model::catenary::sections::SectionParams;
 use pcs_model::catenary::{Catenary, CatenaryParams, ModeSelection};
-use pcs_model::contact::ContactLaw;
 use pcs_model::pantograph::lumped::{LumpedPantograph, LumpedParams};
 use pcs_model::pantograph::multibody::{MultibodyPantograph, MultibodyParams};
 use pcs_model::pantograph::Pantograph;
@@ -195,10 +194,7 @@ pub fn plant(s: &Scenario, catenary: Arc<Catenary>) -> Result<Plant, SimError> {
         accel_m_s2: s.acceleration_m_s2(),
         start_m: s.train.start_m,
         dt_s: s.dt_s(),
-        contact: ContactLaw {
-            stiffness: s.contact.stiffness_n_per_m,
-            damping: s.contact.damping_n_s_per_m,
-        },
+        contact: s.contact,
     };
     Ok(Plant::try_new(catenary, pantograph(s)?, params)?)
 }

@@ -69,7 +69,7 @@ impl Condition {
 pub fn conditions(base: &Scenario, fleet_units: usize) -> Vec<Condition> {
     let c = base.catenary_values();
     let keq = c.properties.k_eq_n_per_m;
-    let kc = base.contact.stiffness_n_per_m;
+    let kc = base.contact.stiffness;
     let mut v: Vec<Condition> = [190.0, 195.0, 200.0, 205.0, 210.0]
         .iter()
         .map(|&s: &f64| {
@@ -138,7 +138,7 @@ pub fn conditions(base: &Scenario, fleet_units: usize) -> Vec<Condition> {
 /// chosen on these; [`conditions`] are only reported.
 pub fn validation_conditions(base: &Scenario) -> Vec<Condition> {
     let keq = base.catenary_values().properties.k_eq_n_per_m;
-    let kc = base.contact.stiffness_n_per_m;
+    let kc = base.contact.stiffness;
     let mut v: Vec<Condition> = [193.0, 198.0, 203.0, 207.0]
         .iter()
         .map(|&s: &f64| {

@@ -179,7 +179,7 @@ impl Reading {
             s.control.sample_time_ms = ts;
         }
         if let Some(c) = self.contact_damping_n_s_per_m {
-            s.contact.damping_n_s_per_m = c;
+            s.contact.damping = c;
         }
         if let Some(f) = self.mode_cutoff_hz {
             s.solver.mode_cutoff_hz = f;
@@ -855,7 +855,7 @@ mod tests {
             };
             let s = r.apply(&base);
             assert_eq!(s.control.sample_time_ms, 0.5);
-            assert_eq!(s.contact.damping_n_s_per_m, 200.0);
+            assert_eq!(s.contact.damping, 200.0);
             assert_eq!(s.solver.mode_cutoff_hz, 120.0);
             assert_eq!(Reading::head_damping_of(&s), 100.0);
             match s.lumped_values() {
@@ -871,7 +871,7 @@ mod tests {
             let s1 =
                 Reading::grid_point(acts, 0.1, p, DelayStart::Zero, Window::Steady).apply(&base);
             assert_eq!(s1.control.sample_time_ms, base.control.sample_time_ms);
-            assert_eq!(s1.contact.damping_n_s_per_m, base.contact.damping_n_s_per_m);
+            assert_eq!(s1.contact.damping, base.contact.damping);
             assert_eq!(s1.solver.mode_cutoff_hz, base.solver.mode_cutoff_hz);
             assert_eq!(
                 s1.pantograph.damping_n_s_per_m,

@@ -37,6 +37,8 @@ pub use pcs_control::fuzzy::{Defuzz, MembershipKind};
 pub use pcs_control::line_maps::Schedule;
 // `[pantograph.multibody]` is the model's design type, read through pcs-model's `serde` feature.
 pub use pcs_model::pantograph::multibody::MultibodyDesign;
+// `[contact]` is the model's contact law, read the same way.
+pub use pcs_model::contact::ContactLaw;
 
 // Steady running (docs/convergence.md): the pantograph starts inside the line, 24 spans from the
 // pinned end, runs in for 16 spans, and is judged over 24 spans (one full period of the 8.5 m
@@ -138,8 +140,8 @@ pub struct Scenario {
     pub pantograph: PantographConfig,
     /// `[train]`: speed and start position.
     pub train: TrainConfig,
-    /// `[contact]`: the penalty contact law (paper Eq. 3).
-    pub contact: ContactConfig,
+    /// `[contact]`: the penalty contact law (paper Eq. 3), the model's own type.
+    pub contact: ContactLaw,
     /// `[solver]`: time step and modal truncation.
     pub solver: SolverConfig,
     /// `[stats]`: the EN 50317 statistics window and filter.
@@ -309,25 +311,6 @@ impl Default for TrainConfig {
             speed_kmh: 200.0,
             start_m: DEFAULT_START_M,
             end_speed_kmh: None,
-        }
-    }
-}
-
-/// `[contact]`: paper Eq. (3).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct ContactConfig {
-    /// Penalty stiffness k_c, N/m.
-    pub stiffness_n_per_m: f64,
-    /// Penalty damping c_c, N s/m.
-    pub damping_n_s_per_m: f64,
-}
-
-impl Default for ContactConfig {
-    fn default() -> Self {
-        ContactConfig {
-            stiffness_n_per_m: 82_300.0,
-            damping_n_s_per_m: 0.0,
         }
     }
 }

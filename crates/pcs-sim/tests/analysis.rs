@@ -167,10 +167,7 @@ fn raising_torque_raises_the_force_at_low_frequency_for_both_pantographs() {
         )
         .unwrap();
         let pan = build::pantograph(&s).unwrap();
-        let law = ContactLaw {
-            stiffness: s.contact.stiffness_n_per_m,
-            damping: s.contact.damping_n_s_per_m,
-        };
+        let law = s.contact;
         let w = 2.0 * PI * 0.1;
         let p = plant_response(
             &pantograph_receptance(&pan, w),
@@ -305,10 +302,7 @@ impl Controller for Gain {
 fn negative_feedback_with_a_pure_gain_lowers_the_sensitivity_at_low_frequency() {
     let s = Scenario::default();
     let pan = build::pantograph(&s).unwrap();
-    let law = ContactLaw {
-        stiffness: s.contact.stiffness_n_per_m,
-        damping: s.contact.damping_n_s_per_m,
-    };
+    let law = s.contact;
     let ts = s.sample_time_s();
     let k = 2.0;
     let mut g = Gain(k);
@@ -381,10 +375,7 @@ fn linear_plant_matches_the_time_domain_plant() {
         )
         .unwrap();
         let dt = s.dt_s();
-        let law = ContactLaw {
-            stiffness: s.contact.stiffness_n_per_m,
-            damping: s.contact.damping_n_s_per_m,
-        };
+        let law = s.contact;
         for x in [2.0 * span, 2.5 * span] {
             let pan = build::pantograph(&s).unwrap();
             let plant = Plant::try_new(

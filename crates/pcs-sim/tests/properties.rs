@@ -62,8 +62,8 @@ fn random_scenario(g: &mut SplitMix64) -> Scenario {
         .map(|w| w[1] - w[0])
         .fold(f64::INFINITY, f64::min);
     let pantograph = build::pantograph(&probe).expect("valid pantograph");
-    let f_contact = (probe.contact.stiffness_n_per_m / pantograph.head_mass_kg()).sqrt()
-        / (2.0 * std::f64::consts::PI);
+    let f_contact =
+        (probe.contact.stiffness / pantograph.head_mass_kg()).sqrt() / (2.0 * std::f64::consts::PI);
     let dt_max = (1.0 / (20.0 * f_contact)).min(h_min / probe.speed_m_per_s());
     let valid: Vec<f64> = [1.0e-3, 5.0e-4, 2.5e-4, 2.0e-4]
         .into_iter()

@@ -56,8 +56,8 @@ fn defaults_match_the_schema() {
     assert_eq!((d.stats.skip_start_spans, d.stats.skip_end_spans), (40, 8));
     assert_eq!(d.pantograph.preset, PantographPreset::Dsa250);
     assert_eq!(d.train.speed_kmh, 200.0);
-    assert_eq!(d.contact.stiffness_n_per_m, 82_300.0);
-    assert_eq!(d.contact.damping_n_s_per_m, 0.0);
+    assert_eq!(d.contact.stiffness, 82_300.0);
+    assert_eq!(d.contact.damping, 0.0);
     assert_eq!(d.solver.dt_s, 5.0e-4);
     assert_eq!(d.solver.modes, None);
     assert_eq!(d.solver.mode_cutoff_hz, 60.0);

@@ -451,33 +451,34 @@ impl MultibodyPantograph {
     /// Validates `p`, solves the working configuration and sizes the air-spring torque by virtual
     /// work: `τ0 = G′(θ_w) + (m_p g + F_static) ∂y_H/∂θ`.
     pub fn try_new(p: MultibodyParams) -> Result<Self, ModelError> {
+        let d = &p.design;
         let pos = [
-            ("lower_arm_length_m", p.design.lower_arm_length_m),
-            ("upper_arm_length_m", p.design.upper_arm_length_m),
-            ("lever_length_m", p.design.lever_length_m),
-            ("push_rod_length_m", p.design.push_rod_length_m),
-            ("lower_arm_mass_kg", p.design.lower_arm_mass_kg),
-            ("upper_arm_mass_kg", p.design.upper_arm_mass_kg),
-            ("push_rod_mass_kg", p.design.push_rod_mass_kg),
-            ("head_mass_kg", p.design.head_mass_kg),
-            ("head_stiffness_n_per_m", p.design.head_stiffness_n_per_m),
-            ("working_height_m", p.design.working_height_m),
+            ("lower_arm_length_m", d.lower_arm_length_m),
+            ("upper_arm_length_m", d.upper_arm_length_m),
+            ("lever_length_m", d.lever_length_m),
+            ("push_rod_length_m", d.push_rod_length_m),
+            ("lower_arm_mass_kg", d.lower_arm_mass_kg),
+            ("upper_arm_mass_kg", d.upper_arm_mass_kg),
+            ("push_rod_mass_kg", d.push_rod_mass_kg),
+            ("head_mass_kg", d.head_mass_kg),
+            ("head_stiffness_n_per_m", d.head_stiffness_n_per_m),
+            ("working_height_m", d.working_height_m),
         ];
         for (n, v) in pos {
             check_positive(&format!("{P}{n}"), v)?;
         }
         let nonneg = [
-            ("lower_arm_com_m", p.design.lower_arm_com_m),
-            ("lower_arm_inertia_kg_m2", p.design.lower_arm_inertia_kg_m2),
-            ("upper_arm_com_m", p.design.upper_arm_com_m),
-            ("upper_arm_inertia_kg_m2", p.design.upper_arm_inertia_kg_m2),
-            ("push_rod_com_m", p.design.push_rod_com_m),
-            ("push_rod_inertia_kg_m2", p.design.push_rod_inertia_kg_m2),
-            ("head_damping_n_s_per_m", p.design.head_damping_n_s_per_m),
-            ("head_offset_m", p.design.head_offset_m),
+            ("lower_arm_com_m", d.lower_arm_com_m),
+            ("lower_arm_inertia_kg_m2", d.lower_arm_inertia_kg_m2),
+            ("upper_arm_com_m", d.upper_arm_com_m),
+            ("upper_arm_inertia_kg_m2", d.upper_arm_inertia_kg_m2),
+            ("push_rod_com_m", d.push_rod_com_m),
+            ("push_rod_inertia_kg_m2", d.push_rod_inertia_kg_m2),
+            ("head_damping_n_s_per_m", d.head_damping_n_s_per_m),
+            ("head_offset_m", d.head_offset_m),
             (
                 "hinge_damping_at_head_n_s_per_m",
-                p.design.hinge_damping_at_head_n_s_per_m,
+                d.hinge_damping_at_head_n_s_per_m,
             ),
             ("static_force_n", p.static_force_n),
             ("gravity_m_s2", p.gravity_m_s2),
@@ -486,12 +487,12 @@ impl MultibodyPantograph {
             check_non_negative(&format!("{P}{n}"), v)?;
         }
         let finite = [
-            ("lever_bend_deg", p.design.lever_bend_deg),
-            ("push_rod_base_x_m", p.design.push_rod_base_x_m),
-            ("push_rod_base_y_m", p.design.push_rod_base_y_m),
+            ("lever_bend_deg", d.lever_bend_deg),
+            ("push_rod_base_x_m", d.push_rod_base_x_m),
+            ("push_rod_base_y_m", d.push_rod_base_y_m),
             ("head_force_n", p.head_force_n),
-            ("min_lower_arm_angle_deg", p.design.min_lower_arm_angle_deg),
-            ("max_lower_arm_angle_deg", p.design.max_lower_arm_angle_deg),
+            ("min_lower_arm_angle_deg", d.min_lower_arm_angle_deg),
+            ("max_lower_arm_angle_deg", d.max_lower_arm_angle_deg),
         ];
         for (n, v) in finite {
             if !v.is_finite() {
@@ -504,42 +505,30 @@ impl MultibodyPantograph {
         }
         let half_pi = std::f64::consts::FRAC_PI_2;
         let (lo, hi) = (
-            p.design.min_lower_arm_angle_deg.to_radians(),
-            p.design.max_lower_arm_angle_deg.to_radians(),
+            d.min_lower_arm_angle_deg.to_radians(),
+            d.max_lower_arm_angle_deg.to_radians(),
         );
         if !(lo > -half_pi) {
             return Err(ModelError::out_of_range(
                 &format!("{P}min_lower_arm_angle_deg"),
-                p.design.min_lower_arm_angle_deg,
+                d.min_lower_arm_angle_deg,
                 "must be in (-90, max_lower_arm_angle_deg) degrees",
             ));
         }
         if !(hi > lo && hi < half_pi) {
             return Err(ModelError::out_of_range(
                 &format!("{P}max_lower_arm_angle_deg"),
-                p.design.max_lower_arm_angle_deg,
+                d.max_lower_arm_angle_deg,
                 &format!(
                     "must be in ({}, 90) degrees (above min_lower_arm_angle_deg)",
-                    p.design.min_lower_arm_angle_deg
+                    d.min_lower_arm_angle_deg
                 ),
             ));
         }
         for (n, len, limit) in [
-            (
-                "lower_arm_com_m",
-                p.design.lower_arm_com_m,
-                p.design.lower_arm_length_m,
-            ),
-            (
-                "upper_arm_com_m",
-                p.design.upper_arm_com_m,
-                p.design.upper_arm_length_m,
-            ),
-            (
-                "push_rod_com_m",
-                p.design.push_rod_com_m,
-                p.design.push_rod_length_m,
-            ),
+            ("lower_arm_com_m", d.lower_arm_com_m, d.lower_arm_length_m),
+            ("upper_arm_com_m", d.upper_arm_com_m, d.upper_arm_length_m),
+            ("push_rod_com_m", d.push_rod_com_m, d.push_rod_length_m),
         ] {
             if len > limit {
                 return Err(ModelError::out_of_range(
@@ -560,7 +549,7 @@ impl MultibodyPantograph {
             if !ok {
                 return Err(ModelError::out_of_range(
                     &format!("{P}max_lower_arm_angle_deg"),
-                    p.design.max_lower_arm_angle_deg,
+                    d.max_lower_arm_angle_deg,
                     &format!(
                         "must bound a range in which the four-bar closes with a transmission \
                          angle of at least {:.1}° and the head rises with the lower arm; fails at \
@@ -573,30 +562,30 @@ impl MultibodyPantograph {
             }
         }
         // Working angle: loaded contact-surface height above the main hinge = working height.
-        let load = p.design.head_mass_kg * p.gravity_m_s2 + p.static_force_n;
-        let defl = load / p.design.head_stiffness_n_per_m;
+        let load = d.head_mass_kg * p.gravity_m_s2 + p.static_force_n;
+        let defl = load / d.head_stiffness_n_per_m;
         let surf = |th: f64| {
             f.kin(th)
-                .map(|k| k.h[1] + p.design.head_offset_m - defl)
+                .map(|k| k.h[1] + d.head_offset_m - defl)
                 .unwrap_or(f64::NAN)
         };
         let (lo_m, hi_m) = (surf(lo), surf(hi));
-        if !(p.design.working_height_m > lo_m && p.design.working_height_m < hi_m) {
+        if !(d.working_height_m > lo_m && d.working_height_m < hi_m) {
             return Err(ModelError::out_of_range(
                 &format!("{P}working_height_m"),
-                p.design.working_height_m,
+                d.working_height_m,
                 &format!(
                     "must be in ({lo_m:.4}, {hi_m:.4}) m, the reach of the frame over its angle range \
                      (min_lower_arm_angle_deg to max_lower_arm_angle_deg)"
                 ),
             ));
         }
-        let theta_w = bisect(lo, hi, |th| surf(th) - p.design.working_height_m);
+        let theta_w = bisect(lo, hi, |th| surf(th) - d.working_height_m);
         let kw = f.kin(theta_w).expect("inside the validated range");
         let tau0 = kw.dg + load * kw.lam;
-        let c_theta = p.design.hinge_damping_at_head_n_s_per_m * kw.lam * kw.lam;
+        let c_theta = d.hinge_damping_at_head_n_s_per_m * kw.lam * kw.lam;
         Ok(MultibodyPantograph {
-            y_base: -p.design.working_height_m,
+            y_base: -d.working_height_m,
             theta_w,
             tau0,
             c_theta,

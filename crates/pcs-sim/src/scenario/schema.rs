@@ -677,9 +677,9 @@ pub const FIELDS: &[Field] = &[
     // [contact]
     req("contact.stiffness_n_per_m", Ty::Float, "N/m", closed(KC_MIN, KC_MAX),
         "Contact stiffness kc.", "the static penetration uplift / kc at most 0.1 m",
-        |s| s.contact.stiffness_n_per_m.into()),
+        |s| s.contact.stiffness.into()),
     req("contact.damping_n_s_per_m", Ty::Float, "N s/m", closed(0.0, 1.0e6),
-        "Contact damping cc.", "", |s| s.contact.damping_n_s_per_m.into()),
+        "Contact damping cc.", "", |s| s.contact.damping.into()),
     // [solver]
     req("solver.dt_s", Ty::Float, "s", open_closed(0.0, 0.01),
         "Integration time step.",

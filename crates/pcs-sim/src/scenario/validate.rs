@@ -647,7 +647,7 @@ impl Scenario {
                 format!("must be in [0, {len}) m, the line length catenary.spans × span"),
             ));
         }
-        let kc = self.contact.stiffness_n_per_m;
+        let kc = self.contact.stiffness;
         let uplift = self.uplift_n();
         if uplift / kc > MAX_PENETRATION_M {
             return Err(ScenarioError::field(
@@ -989,7 +989,7 @@ impl Scenario {
         let mesh = pcs_model::catenary::Mesh::of(&crate::build::catenary_params(self));
         pcs_model::plant::check_time_step(
             self.solver.dt_s,
-            self.contact.stiffness_n_per_m,
+            self.contact.stiffness,
             head_mass_kg,
             mesh.shortest_element_m(),
             self.speed_m_per_s(),

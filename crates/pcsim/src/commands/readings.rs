@@ -144,7 +144,7 @@ fn row(i: usize, r: &ReadingResult, base: &Scenario) -> Vec<String> {
     v.push(rd.stage.to_string());
     v.push(g(s.control.sample_time_ms));
     v.push(g(Reading::head_damping_of(&s)));
-    v.push(g(s.contact.damping_n_s_per_m));
+    v.push(g(s.contact.damping));
     v.push(g(s.solver.mode_cutoff_hz));
     v
 }

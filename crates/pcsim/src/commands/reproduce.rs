@@ -875,7 +875,7 @@ fn report(
             "Contact, train, numerics, statistics".into(),
         ));
         sec.push(Block::KeyValue(vec![
-            kv("contact (paper Eq. 3)", format!("k_c = {} N/m, c_c = {} N s/m", s.contact.stiffness_n_per_m, s.contact.damping_n_s_per_m)),
+            kv("contact (paper Eq. 3)", format!("k_c = {} N/m, c_c = {} N s/m", s.contact.stiffness, s.contact.damping)),
             kv("speed, target f0 = 70 + 0.00097 v²", format!("{} km/h, {:.1} N", s.train.speed_kmh, s.target_force_n())),
             kv("start position", format!("{} m", s.train.start_m)),
             kv("solver step dt", format!("{} s", s.dt_s())),
