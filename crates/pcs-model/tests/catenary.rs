@@ -4,18 +4,21 @@ use pcs_model::catenary::{Catenary, CatenaryParams, CatenaryProperties, ModeSele
 use std::f64::consts::PI;
 
 fn base(spans: usize) -> CatenaryParams {
-    CatenaryParams {
+    CatenaryParams::uniform(
         spans,
-        properties: CatenaryProperties::default(),
-        joint_offset_m: 0.0,
-        elements_per_span: 8,
-        modes: ModeSelection::Count(4 * spans),
-        wear_amplitude_m: 0.0,
-        wear_wavelength_m: 0.8,
-        support_height_sigma_m: 0.0,
-        irregularity_seed: 1,
-        line: None,
-        sections: Default::default(),
+        CatenaryProperties::default(),
+        8,
+        ModeSelection::Count(4 * spans),
+    )
+}
+
+/// The default line's beam on supports of stiffness `k_eq` without mass, and no joints.
+fn massless_supports(k_eq_n_per_m: f64) -> CatenaryProperties {
+    CatenaryProperties {
+        k_eq_n_per_m,
+        m_eq_kg: 0.0,
+        joint_mass_kg: 0.0,
+        ..CatenaryProperties::default()
     }
 }
 
@@ -23,9 +26,7 @@ fn base(spans: usize) -> CatenaryParams {
 #[test]
 fn unsupported_beam_frequencies_are_analytic() {
     let mut p = base(4);
-    p.properties.k_eq_n_per_m = 0.0;
-    p.properties.m_eq_kg = 0.0;
-    p.properties.joint_mass_kg = 0.0;
+    p.properties = massless_supports(0.0);
     // 8 modes on 32 elements: at least four elements per half-wave.
     p.modes = ModeSelection::Count(8);
     let cat = Catenary::try_new(p.clone()).unwrap();
@@ -46,9 +47,7 @@ fn unsupported_beam_frequencies_are_analytic() {
 #[test]
 fn stiff_supports_give_single_span_band() {
     let mut p = base(10);
-    p.properties.k_eq_n_per_m = 1.0e12;
-    p.properties.m_eq_kg = 0.0;
-    p.properties.joint_mass_kg = 0.0;
+    p.properties = massless_supports(1.0e12);
     p.modes = ModeSelection::Count(10);
     let cat = Catenary::try_new(p.clone()).unwrap();
     let f1 = PI / (2.0 * p.properties.span_m * p.properties.span_m)
@@ -172,11 +171,11 @@ fn spectrum_defects(cat: &Catenary) -> (f64, usize) {
 /// One simply supported span, no supports, joints or damping: the bare Euler–Bernoulli beam.
 fn simply_supported(elements: usize, modes: usize) -> CatenaryParams {
     let mut p = base(1);
-    p.properties.k_eq_n_per_m = 0.0;
-    p.properties.m_eq_kg = 0.0;
-    p.properties.joint_mass_kg = 0.0;
-    p.properties.rayleigh_alpha_per_s = 0.0;
-    p.properties.rayleigh_beta_s = 0.0;
+    p.properties = CatenaryProperties {
+        rayleigh_alpha_per_s: 0.0,
+        rayleigh_beta_s: 0.0,
+        ..massless_supports(0.0)
+    };
     p.elements_per_span = elements;
     p.modes = ModeSelection::Count(modes);
     p

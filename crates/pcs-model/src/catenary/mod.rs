@@ -126,6 +126,30 @@ pub struct CatenaryParams {
 }
 
 impl CatenaryParams {
+    /// The uniform line of `spans` spans of `properties` as one beam: the first joint at x = 0,
+    /// no wear (wavelength 0.8 m), no support-height errors (seed 1), no line layout, no
+    /// section ends.
+    pub fn uniform(
+        spans: usize,
+        properties: CatenaryProperties,
+        elements_per_span: usize,
+        modes: ModeSelection,
+    ) -> Self {
+        CatenaryParams {
+            spans,
+            properties,
+            joint_offset_m: 0.0,
+            elements_per_span,
+            modes,
+            wear_amplitude_m: 0.0,
+            wear_wavelength_m: 0.8,
+            support_height_sigma_m: 0.0,
+            irregularity_seed: 1,
+            line: None,
+            sections: SectionParams::default(),
+        }
+    }
+
     /// Total length N·s, m.
     pub fn length_m(&self) -> f64 {
         match &self.line {
@@ -1737,19 +1761,12 @@ pub(crate) fn test_params(
     elements_per_span: usize,
     modes: ModeSelection,
 ) -> CatenaryParams {
-    CatenaryParams {
+    CatenaryParams::uniform(
         spans,
-        properties: CatenaryProperties::default(),
-        joint_offset_m: 0.0,
+        CatenaryProperties::default(),
         elements_per_span,
         modes,
-        wear_amplitude_m: 0.0,
-        wear_wavelength_m: 0.8,
-        support_height_sigma_m: 0.0,
-        irregularity_seed: 1,
-        line: None,
-        sections: Default::default(),
-    }
+    )
 }
 
 #[cfg(test)]
