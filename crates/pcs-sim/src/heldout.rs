@@ -60,6 +60,59 @@ impl Condition {
     }
 }
 
+/// A trip at each constant speed, km/h.
+fn speeds(kmh: &[f64]) -> Vec<Condition> {
+    kmh.iter()
+        .map(|s| {
+            Condition::new(
+                format!("speed {s} km/h"),
+                &[("train.speed_kmh", s.to_string())],
+            )
+        })
+        .collect()
+}
+
+/// A trip whose speed goes from `a` to `b` km/h within the trip, for each pair.
+fn ramps(pairs: &[(f64, f64)]) -> Vec<Condition> {
+    pairs
+        .iter()
+        .map(|(a, b)| {
+            Condition::new(
+                format!("speed {a} → {b} km/h within the trip"),
+                &[
+                    ("train.speed_kmh", format!("{a}")),
+                    ("train.end_speed_kmh", format!("{b}")),
+                ],
+            )
+        })
+        .collect()
+}
+
+/// Support-height errors of 1 mm drawn with the irregularity seed `seed` (`what`: how the
+/// name describes the seed).
+fn support_errors(what: &str, seed: u64) -> Condition {
+    Condition::new(
+        format!("support-height errors 1 mm ({what})"),
+        &[
+            ("catenary.irregularity.support_height_sigma_mm", "1".into()),
+            ("catenary.irregularity.seed", seed.to_string()),
+        ],
+    )
+}
+
+/// The suspension stiffness k_eq (nominal `keq`, N/m) times each factor.
+fn k_eq_factors(keq: f64, factors: &[f64]) -> Vec<Condition> {
+    factors
+        .iter()
+        .map(|f| {
+            Condition::new(
+                format!("k_eq ×{f}"),
+                &[("catenary.k_eq_n_per_m", (keq * f).to_string())],
+            )
+        })
+        .collect()
+}
+
 /// The held-out conditions of the study, for a nominal scenario with the multibody pantograph:
 /// speeds 190, 195, 200, 205 and 210 km/h; a speed that varies within the trip (195 → 205 and
 /// 205 → 195 km/h); support-height errors of 1 mm (irregularity seed 7; the nominal line has
@@ -67,34 +120,11 @@ impl Condition {
 /// contact stiffness × 0.9; and `fleet_units` other units of the same pantograph type (masses
 /// and head stiffness each drawn uniformly within ±10 %, seeds 1, 2, …).
 pub fn conditions(base: &Scenario, fleet_units: usize) -> Vec<Condition> {
-    let c = base.catenary_values();
-    let keq = c.properties.k_eq_n_per_m;
+    let keq = base.catenary_values().properties.k_eq_n_per_m;
     let kc = base.contact.stiffness;
-    let mut v: Vec<Condition> = [190.0, 195.0, 200.0, 205.0, 210.0]
-        .iter()
-        .map(|&s: &f64| {
-            Condition::new(
-                format!("speed {s} km/h"),
-                &[("train.speed_kmh", s.to_string())],
-            )
-        })
-        .collect();
-    for (a, b) in [(195.0, 205.0), (205.0, 195.0)] {
-        v.push(Condition::new(
-            format!("speed {a} → {b} km/h within the trip"),
-            &[
-                ("train.speed_kmh", format!("{a}")),
-                ("train.end_speed_kmh", format!("{b}")),
-            ],
-        ));
-    }
-    v.push(Condition::new(
-        "support-height errors 1 mm (unseen seed)",
-        &[
-            ("catenary.irregularity.support_height_sigma_mm", "1".into()),
-            ("catenary.irregularity.seed", "7".into()),
-        ],
-    ));
+    let mut v = speeds(&[190.0, 195.0, 200.0, 205.0, 210.0]);
+    v.extend(ramps(&[(195.0, 205.0), (205.0, 195.0)]));
+    v.push(support_errors("unseen seed", 7));
     v.push(Condition::new(
         "wear 0.5 mm",
         &[("catenary.irregularity.wear_amplitude_mm", "0.5".into())],
@@ -103,12 +133,7 @@ pub fn conditions(base: &Scenario, fleet_units: usize) -> Vec<Condition> {
         "sensor noise 2 N",
         &[("control.sensor_noise_n", "2".into())],
     ));
-    for f in [0.9, 1.1] {
-        v.push(Condition::new(
-            format!("k_eq ×{f}"),
-            &[("catenary.k_eq_n_per_m", (keq * f).to_string())],
-        ));
-    }
+    v.extend(k_eq_factors(keq, &[0.9, 1.1]));
     v.push(Condition::new(
         "pantograph masses ×1.1",
         &multibody_sets(&[1.1, 1.1, 1.1, 1.1], 1.0),
@@ -139,37 +164,10 @@ pub fn conditions(base: &Scenario, fleet_units: usize) -> Vec<Condition> {
 pub fn validation_conditions(base: &Scenario) -> Vec<Condition> {
     let keq = base.catenary_values().properties.k_eq_n_per_m;
     let kc = base.contact.stiffness;
-    let mut v: Vec<Condition> = [193.0, 198.0, 203.0, 207.0]
-        .iter()
-        .map(|&s: &f64| {
-            Condition::new(
-                format!("speed {s} km/h"),
-                &[("train.speed_kmh", s.to_string())],
-            )
-        })
-        .collect();
-    for (a, b) in [(198.0, 202.0), (207.0, 193.0)] {
-        v.push(Condition::new(
-            format!("speed {a} → {b} km/h within the trip"),
-            &[
-                ("train.speed_kmh", format!("{a}")),
-                ("train.end_speed_kmh", format!("{b}")),
-            ],
-        ));
-    }
-    v.push(Condition::new(
-        "support-height errors 1 mm (seed 3)",
-        &[
-            ("catenary.irregularity.support_height_sigma_mm", "1".into()),
-            ("catenary.irregularity.seed", "3".into()),
-        ],
-    ));
-    for f in [0.95, 1.05] {
-        v.push(Condition::new(
-            format!("k_eq ×{f}"),
-            &[("catenary.k_eq_n_per_m", (keq * f).to_string())],
-        ));
-    }
+    let mut v = speeds(&[193.0, 198.0, 203.0, 207.0]);
+    v.extend(ramps(&[(198.0, 202.0), (207.0, 193.0)]));
+    v.push(support_errors("seed 3", 3));
+    v.extend(k_eq_factors(keq, &[0.95, 1.05]));
     v.push(Condition::new(
         "contact stiffness ×1.1",
         &[("contact.stiffness_n_per_m", (kc * 1.1).to_string())],
@@ -188,15 +186,7 @@ pub fn validation_conditions(base: &Scenario) -> Vec<Condition> {
     // Added after the held-out run showed the trip rising from 195 to 205 km/h failing: two
     // rising trips and a steeper falling one. Appended last, so the trips above keep their
     // noise seeds; within 192–208 km/h, so the learned bands are the same.
-    for (a, b) in RAMPS_ADDED {
-        v.push(Condition::new(
-            format!("speed {a} → {b} km/h within the trip"),
-            &[
-                ("train.speed_kmh", format!("{a}")),
-                ("train.end_speed_kmh", format!("{b}")),
-            ],
-        ));
-    }
+    v.extend(ramps(&RAMPS_ADDED));
     v
 }
 
@@ -478,6 +468,53 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn conditions_are_named_and_set_as_documented() {
+        let base = Scenario::default();
+        let names = |v: Vec<Condition>| v.into_iter().map(|c| c.name).collect::<Vec<_>>();
+        assert_eq!(
+            names(conditions(&base, 1)),
+            [
+                "speed 190 km/h",
+                "speed 195 km/h",
+                "speed 200 km/h",
+                "speed 205 km/h",
+                "speed 210 km/h",
+                "speed 195 → 205 km/h within the trip",
+                "speed 205 → 195 km/h within the trip",
+                "support-height errors 1 mm (unseen seed)",
+                "wear 0.5 mm",
+                "sensor noise 2 N",
+                "k_eq ×0.9",
+                "k_eq ×1.1",
+                "pantograph masses ×1.1",
+                "contact stiffness ×0.9",
+                "fleet unit 1: masses ×1.013/1.049/1.094/0.989, head stiffness ×0.989",
+            ]
+        );
+        let v = validation_conditions(&base);
+        assert_eq!(v.len(), 4 + 2 + 1 + 2 + 1 + 1 + 2 + 3);
+        assert_eq!(v[6].name, "support-height errors 1 mm (seed 3)");
+        assert_eq!(
+            v[6].sets,
+            [
+                (
+                    "catenary.irregularity.support_height_sigma_mm".to_string(),
+                    "1".to_string()
+                ),
+                ("catenary.irregularity.seed".to_string(), "3".to_string()),
+            ]
+        );
+        assert_eq!(
+            v[7].sets,
+            [(
+                "catenary.k_eq_n_per_m".to_string(),
+                (6.0e5 * 0.95).to_string()
+            )]
+        );
+        assert_eq!(v[13].name, "speed 193 → 203 km/h within the trip");
     }
 
     #[test]
