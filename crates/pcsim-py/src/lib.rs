@@ -42,29 +42,29 @@ fn py_error<'py, A: pyo3::call::PyCallArgs<'py>>(py: Python<'py>, class: &str, a
     }
 }
 
-/// `pcsim.ScenarioError(message, field, value, range)` of a scenario error.
+/// `pcsim.ScenarioError(message, field, value, range)`: the message and, when the error names
+/// one, the field, its value and the valid range.
+fn bad_input(py: Python<'_>, msg: String, field: Option<(&str, &str, &str)>) -> PyErr {
+    let (f, v, r) = match field {
+        Some((f, v, r)) => (Some(f), Some(v), Some(r)),
+        None => (None, None, None),
+    };
+    py_error(py, "ScenarioError", (msg, f, v, r))
+}
+
+/// `pcsim.ScenarioError` of a scenario error.
 fn scenario_error(py: Python<'_>, e: &ScenarioError) -> PyErr {
-    let msg = e.to_string();
     match e {
         ScenarioError::Field {
             field,
             value,
             range,
-        } => py_error(
+        } => bad_input(
             py,
-            "ScenarioError",
-            (
-                msg,
-                Some(field.as_str()),
-                Some(value.as_str()),
-                Some(range.as_str()),
-            ),
+            e.to_string(),
+            Some((field.as_str(), value.as_str(), range.as_str())),
         ),
-        _ => py_error(
-            py,
-            "ScenarioError",
-            (msg, e.key(), None::<&str>, None::<&str>),
-        ),
+        _ => bad_input(py, e.to_string(), None),
     }
 }
 
@@ -83,33 +83,15 @@ fn sim_error(py: Python<'_>, e: &SimError) -> PyErr {
     match e {
         SimError::Scenario(se) => scenario_error(py, se),
         SimError::Session(m) => py_error(py, "SessionError", (m.as_str(),)),
-        SimError::Model(pcs_model::ModelError::OutOfRange { name, value, range }) => py_error(
-            py,
-            "ScenarioError",
-            (
-                e.to_string(),
-                Some(name.as_str()),
-                Some(value.as_str()),
-                Some(range.as_str()),
-            ),
-        ),
-        SimError::Control(pcs_control::ControlError::OutOfRange { name, value, range }) => {
-            py_error(
+        SimError::Model(pcs_model::ModelError::OutOfRange { name, value, range })
+        | SimError::Control(pcs_control::ControlError::OutOfRange { name, value, range }) => {
+            bad_input(
                 py,
-                "ScenarioError",
-                (
-                    e.to_string(),
-                    Some(name.as_str()),
-                    Some(value.as_str()),
-                    Some(range.as_str()),
-                ),
+                e.to_string(),
+                Some((name.as_str(), value.as_str(), range.as_str())),
             )
         }
-        _ => py_error(
-            py,
-            "ScenarioError",
-            (e.to_string(), None::<&str>, None::<&str>, None::<&str>),
-        ),
+        _ => bad_input(py, e.to_string(), None),
     }
 }
 
@@ -119,21 +101,12 @@ fn sweep_error(py: Python<'_>, e: &SweepError) -> PyErr {
             field,
             value,
             range,
-        } => py_error(
+        } => bad_input(
             py,
-            "ScenarioError",
-            (
-                e.to_string(),
-                Some(field.as_str()),
-                Some(value.as_str()),
-                Some(range.as_str()),
-            ),
+            e.to_string(),
+            Some((field.as_str(), value.as_str(), range.as_str())),
         ),
-        _ => py_error(
-            py,
-            "ScenarioError",
-            (e.to_string(), None::<&str>, None::<&str>, None::<&str>),
-        ),
+        _ => bad_input(py, e.to_string(), None),
     }
 }
 
