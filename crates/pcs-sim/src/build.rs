@@ -22,7 +22,6 @@ use pcs_control::{Controller, NoControl};
 use pcs_model::catenary::line::LineLayout;
 use pcs_model::catenary::sections::SectionParams;
 use pcs_model::catenary::{Catenary, CatenaryParams, ModeSelection};
-use pcs_model::contact::ContactLaw;
 use pcs_model::pantograph::lumped::{LumpedPantograph, LumpedParams, RoofMotion};
 use pcs_model::pantograph::multibody::{MultibodyPantograph, MultibodyParams};
 use pcs_model::pantograph::Pantograph;
@@ -49,14 +48,15 @@ pub fn catenary_params(s: &Scenario) -> CatenaryParams {
     ) {
         (line, 0.0, 0.0) => line,
         (line, step_mm, kink_mrad) => {
+            let p = &v.properties;
             let mut l = line.unwrap_or_else(|| {
                 LineLayout::uniform(
                     v.spans,
-                    v.span_m,
-                    v.k_eq_n_per_m,
-                    v.m_eq_kg,
-                    v.joint_mass_kg,
-                    v.joint_spacing_m,
+                    p.span_m,
+                    p.k_eq_n_per_m,
+                    p.m_eq_kg,
+                    p.joint_mass_kg,
+                    p.joint_spacing_m,
                     v.joint_offset_m,
                 )
             });
@@ -67,16 +67,8 @@ pub fn catenary_params(s: &Scenario) -> CatenaryParams {
     .map(Arc::new);
     CatenaryParams {
         spans: v.spans,
-        span_m: v.span_m,
-        rho_a_kg_per_m: v.rho_a_kg_per_m,
-        ei_n_m2: v.ei_n_m2,
-        k_eq_n_per_m: v.k_eq_n_per_m,
-        m_eq_kg: v.m_eq_kg,
-        joint_mass_kg: v.joint_mass_kg,
-        joint_spacing_m: v.joint_spacing_m,
+        properties: v.properties,
         joint_offset_m: v.joint_offset_m,
-        rayleigh_alpha_per_s: v.rayleigh_alpha_per_s,
-        rayleigh_beta_s: v.rayleigh_beta_s,
         elements_per_span: s.solver.elements_per_span as usize,
         modes: match s.solver.modes {
             Some(n) => ModeSelection::Count(n as usize),
@@ -174,7 +166,22 @@ pub fn catenary_like(
 /// run's mean speed).
 pub fn multibody_params(s: &Scenario) -> MultibodyParams {
     let aero = aero_force_n(s.mean_speed_kmh());
-    s.pantograph.multibody.params(aero, s.uplift_n() - aero)
+    multibody_params_with(s, aero, s.uplift_n() - aero)
+}
+
+/// The multibody parameters of a scenario's design with the given loads: the aerodynamic force
+/// on the head and the air spring's static force, N.
+pub fn multibody_params_with(
+    s: &Scenario,
+    head_force_n: f64,
+    static_force_n: f64,
+) -> MultibodyParams {
+    MultibodyParams {
+        design: s.pantograph.multibody.clone(),
+        head_force_n,
+        static_force_n,
+        ..MultibodyParams::default()
+    }
 }
 
 /// The multibody pantograph of a scenario.
@@ -251,10 +258,7 @@ pub fn plant(s: &Scenario, catenary: Arc<Catenary>) -> Result<Plant, SimError> {
         accel_m_s2: s.acceleration_m_s2(),
         start_m: s.train.start_m,
         dt_s: s.dt_s(),
-        contact: ContactLaw {
-            stiffness: s.contact.stiffness_n_per_m,
-            damping: s.contact.damping_n_s_per_m,
-        },
+        contact: s.contact,
     };
     Ok(Plant::try_new(catenary, pantograph(s)?, params)?)
 }

@@ -38,7 +38,7 @@ fn small_catenary() -> Catenary {
 #[test]
 fn catenary_receptance_at_zero_frequency_is_the_static_compliance() {
     let cat = small_catenary();
-    let s = cat.params().span_m;
+    let s = cat.params().properties.span_m;
     for x in [2.0 * s, 2.25 * s, 2.5 * s, 3.1 * s] {
         let r = PointReceptance::new(&cat, x);
         let r0 = r.at(1e-6);
@@ -59,7 +59,7 @@ fn catenary_receptance_at_zero_frequency_is_the_static_compliance() {
 fn catenary_receptance_resonates_at_the_first_mode() {
     // At ω_1 the first modal term is φ²/(2jζω²): the imaginary part is dominated by it.
     let cat = small_catenary();
-    let x = 2.5 * cat.params().span_m;
+    let x = 2.5 * cat.params().properties.span_m;
     let r = PointReceptance::new(&cat, x);
     let (w1, z1, p2) = (r.omega[0], r.zeta[0], r.phi2[0]);
     let at = r.at(w1);
@@ -167,10 +167,7 @@ fn raising_torque_raises_the_force_at_low_frequency_for_both_pantographs() {
         )
         .unwrap();
         let pan = build::pantograph(&s).unwrap();
-        let law = ContactLaw {
-            stiffness: s.contact.stiffness_n_per_m,
-            damping: s.contact.damping_n_s_per_m,
-        };
+        let law = s.contact;
         let w = 2.0 * PI * 0.1;
         let p = plant_response(
             &pantograph_receptance(&pan, w),
@@ -305,10 +302,7 @@ impl Controller for Gain {
 fn negative_feedback_with_a_pure_gain_lowers_the_sensitivity_at_low_frequency() {
     let s = Scenario::default();
     let pan = build::pantograph(&s).unwrap();
-    let law = ContactLaw {
-        stiffness: s.contact.stiffness_n_per_m,
-        damping: s.contact.damping_n_s_per_m,
-    };
+    let law = s.contact;
     let ts = s.sample_time_s();
     let k = 2.0;
     let mut g = Gain(k);
@@ -373,7 +367,7 @@ fn linear_plant_matches_the_time_domain_plant() {
     use pcs_sim::analysis::zoh;
     use std::sync::Arc;
     let cat = Arc::new(small_catenary());
-    let span = cat.params().span_m;
+    let span = cat.params().properties.span_m;
     for preset in ["dsa250", "multibody"] {
         let s = Scenario::from_toml_with_overrides(
             None,
@@ -381,10 +375,7 @@ fn linear_plant_matches_the_time_domain_plant() {
         )
         .unwrap();
         let dt = s.dt_s();
-        let law = ContactLaw {
-            stiffness: s.contact.stiffness_n_per_m,
-            damping: s.contact.damping_n_s_per_m,
-        };
+        let law = s.contact;
         for x in [2.0 * span, 2.5 * span] {
             let pan = build::pantograph(&s).unwrap();
             let plant = Plant::try_new(
@@ -552,7 +543,7 @@ fn linear_against_step<P: PantographModel>(
 /// --test analysis linearisation_of_each_model -- --nocapture` prints the table.
 #[test]
 fn linearisation_of_each_model_matches_its_own_step() {
-    use pcs_model::pantograph::multibody::{MultibodyPantograph, MultibodyParams};
+    use pcs_model::pantograph::multibody::{MultibodyDesign, MultibodyPantograph, MultibodyParams};
     let dt = 1e-4;
     let law = ContactLaw {
         stiffness: 82_300.0,
@@ -571,7 +562,10 @@ fn linearisation_of_each_model_matches_its_own_step() {
     )
     .unwrap();
     let mp = MultibodyParams {
-        head_damping_n_s_per_m: 20.0,
+        design: MultibodyDesign {
+            head_damping_n_s_per_m: 20.0,
+            ..MultibodyDesign::default()
+        },
         ..MultibodyParams::default()
     };
     let static_force = mp.static_force_n;
