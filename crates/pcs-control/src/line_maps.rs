@@ -39,6 +39,72 @@ pub struct LineMaps {
     grid_m: f64,
     speeds_kmh: Vec<f64>,
     maps: Vec<Vec<f64>>,
+    /// Bands learned on speed ramps (see [`RampBands`]); not written by [`LineMaps::to_csv`].
+    ramps: Option<Arc<RampBands>>,
+}
+
+/// Speed bands learned on trips whose speed rises or falls at a constant acceleration over the
+/// whole line: at a position a ramp trip's force carries the ringing of excitations made at
+/// the speeds of the last seconds, which no constant-speed map holds. Each band's map is
+/// labelled by its trip's start speed. [`ScheduledMaps`] plays them on a trip whose measured
+/// acceleration `a` is at least half the learned one in the same direction (`a / a_L ≥ ½`),
+/// in place of the constant-speed bands, at the start speed of the learned ramp whose averaged
+/// speed equals the trip's: `v_ref = √(v_k² − 2 a_L (x − x₀))`, `v_k = v + (a_L − a) τ`
+/// (τ: [`ScheduledMapsParams::average_time_s`]; the averaged speed lags the speed by `a τ` on a
+/// ramp), `a = (v² − v₀²) / 2 (x − x₀)` from the speed at the trip's first measured sample
+/// and now, from 5 m after it. A trip at `a_L` plays one constant blend of two ramp bands.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RampBands {
+    accel_m_s2: f64,
+    rising: Option<LineMaps>,
+    falling: Option<LineMaps>,
+}
+
+impl RampBands {
+    /// Ramp bands learned at the acceleration `accel_m_s2` (m/s², finite, `> 0`): `rising` at
+    /// `+accel`, `falling` at `−accel` (at least one; without ramp bands of their own).
+    pub fn try_new(
+        accel_m_s2: f64,
+        rising: Option<LineMaps>,
+        falling: Option<LineMaps>,
+    ) -> Result<Self, ControlError> {
+        if !(accel_m_s2.is_finite() && accel_m_s2 > 0.0) {
+            return Err(ControlError::out_of_range(
+                "control.ilc.ramp_accel_m_s2",
+                accel_m_s2,
+                "finite and > 0 (0: no ramp bands)",
+            ));
+        }
+        if rising.is_none() && falling.is_none() {
+            return Err(ControlError::out_of_range(
+                "control.ilc.ramp_accel_m_s2",
+                accel_m_s2,
+                "ramp bands of at least one direction",
+            ));
+        }
+        let rising = rising.map(|m| LineMaps { ramps: None, ..m });
+        let falling = falling.map(|m| LineMaps { ramps: None, ..m });
+        Ok(RampBands {
+            accel_m_s2,
+            rising,
+            falling,
+        })
+    }
+
+    /// The learned acceleration a_L, m/s² (`> 0`).
+    pub fn accel_m_s2(&self) -> f64 {
+        self.accel_m_s2
+    }
+
+    /// The bands learned on rising trips (labelled by their start speeds), if any.
+    pub fn rising(&self) -> Option<&LineMaps> {
+        self.rising.as_ref()
+    }
+
+    /// The bands learned on falling trips (labelled by their start speeds), if any.
+    pub fn falling(&self) -> Option<&LineMaps> {
+        self.falling.as_ref()
+    }
 }
 
 impl LineMaps {
@@ -104,7 +170,39 @@ impl LineMaps {
             grid_m,
             speeds_kmh,
             maps,
+            ramps: None,
         })
+    }
+
+    /// These maps with bands learned on speed ramps beside them ([`RampBands`]); their grid
+    /// must be this one (the same start, spacing and number of nodes).
+    pub fn with_ramps(mut self, ramps: RampBands) -> Result<Self, ControlError> {
+        for m in [&ramps.rising, &ramps.falling].into_iter().flatten() {
+            if m.start_m != self.start_m || m.grid_m != self.grid_m || m.nodes() != self.nodes() {
+                return Err(ControlError::out_of_range(
+                    "line maps ramp bands",
+                    format!(
+                        "{} nodes from {} m every {} m",
+                        m.nodes(),
+                        m.start_m,
+                        m.grid_m
+                    ),
+                    &format!(
+                        "the grid of the constant-speed bands: {} nodes from {} m every {} m",
+                        self.nodes(),
+                        self.start_m,
+                        self.grid_m
+                    ),
+                ));
+            }
+        }
+        self.ramps = Some(Arc::new(ramps));
+        Ok(self)
+    }
+
+    /// The bands learned on speed ramps, if any.
+    pub fn ramps(&self) -> Option<&RampBands> {
+        self.ramps.as_deref()
     }
 
     /// Position of the first node, m.
@@ -181,7 +279,8 @@ impl LineMaps {
     }
 
     /// The maps as CSV: a comment line, the header `position_m,u_<v>kmh_nm,...` (one column per
-    /// band, `<v>` its speed in km/h) and one row per node. Values are written in Rust's
+    /// band, `<v>` its speed in km/h) and one row per node; the constant-speed bands only (ramp
+    /// bands are not written). Values are written in Rust's
     /// shortest round-trip form, so the scenario layer's reader (`control.ilc.maps_csv`) reads back
     /// exactly these maps.
     pub fn to_csv(&self) -> String {
@@ -646,6 +745,12 @@ pub struct ScheduledMaps {
     avg_v: Option<f64>,
     /// The scheduling speed of the last step (before the trim), m/s.
     last_band_speed: f64,
+    /// The blends of the ramp bands (rising, falling) for [`Interpolation::Phase`].
+    ramp_blends: (Option<PhaseBlend>, Option<PhaseBlend>),
+    /// Position and speed at the first measured sample, for the ramp bands.
+    ramp_first: Option<(f64, f64)>,
+    /// Whether the ramp bands were played at the last step.
+    ramp_played: bool,
 }
 
 impl ScheduledMaps {
@@ -670,6 +775,13 @@ impl ScheduledMaps {
             None => None,
         };
         let blend = (phase && averaged.is_none()).then(|| Arc::new(PhaseBlend::new(&maps)));
+        let ramp_blends = match (maps.ramps(), phase) {
+            (Some(r), true) => (
+                r.rising().map(PhaseBlend::new),
+                r.falling().map(PhaseBlend::new),
+            ),
+            _ => (None, None),
+        };
         Ok(ScheduledMaps {
             params,
             maps,
@@ -681,6 +793,44 @@ impl ScheduledMaps {
             first: None,
             avg_v: None,
             last_band_speed: 0.0,
+            ramp_blends,
+            ramp_first: None,
+            ramp_played: false,
+        })
+    }
+
+    /// Whether the last step played the ramp bands ([`RampBands`]) instead of the
+    /// constant-speed bands.
+    pub fn ramp_played(&self) -> bool {
+        self.ramp_played
+    }
+
+    /// The torque of the ramp bands at `x` (m) and the speed `v` (m/s) measured at this sample,
+    /// when the trip's acceleration calls for them ([`RampBands`]), N m before the limit.
+    fn ramp_torque(&mut self, x: f64, v: f64) -> Option<f64> {
+        let r = self.maps.ramps.clone()?;
+        let (x0, v0) = *self.ramp_first.get_or_insert((x, v));
+        if x - x0 < 5.0 {
+            return None;
+        }
+        let a = (v * v - v0 * v0) / (2.0 * (x - x0));
+        let (maps, blend, acc) = if a > 0.0 {
+            (r.rising()?, self.ramp_blends.0.as_ref(), r.accel_m_s2())
+        } else {
+            (r.falling()?, self.ramp_blends.1.as_ref(), -r.accel_m_s2())
+        };
+        if !(a / acc >= 0.5) {
+            return None;
+        }
+        let vk = v + (acc - a) * self.params.average_time_s;
+        let vr2 = vk * vk - 2.0 * acc * (x - x0);
+        if !(vr2 > 0.0) {
+            return None;
+        }
+        let (kmh, xp) = (vr2.sqrt() * 3.6, x + v * self.params.output_lead_s);
+        Some(match blend {
+            Some(b) => b.torque_at(maps, kmh, xp),
+            None => maps.torque_at(kmh, xp),
         })
     }
 
@@ -780,6 +930,14 @@ impl Controller for ScheduledMaps {
                 (None, None) => self.maps.torque_at(band_speed * 3.6, x + v * lead),
             },
         };
+        // On a ramp the bands learned on ramps replace the constant-speed bands.
+        let ramp = if measured && self.maps.ramps.is_some() {
+            self.ramp_torque(x, v)
+        } else {
+            None
+        };
+        self.ramp_played = ramp.is_some();
+        let u = ramp.unwrap_or(u);
         match self.params.output_limit_nm {
             Some(l) => u.clamp(-l, l),
             None => u,
@@ -791,6 +949,8 @@ impl Controller for ScheduledMaps {
         self.first = None;
         self.avg_v = None;
         self.last_band_speed = 0.0;
+        self.ramp_first = None;
+        self.ramp_played = false;
         if let Some(t) = self.trim.as_mut() {
             t.reset();
         }
@@ -1282,6 +1442,109 @@ mod tests {
             vec![xs.clone(), xs.iter().map(|x| 2.0 * x).collect()],
         )
         .unwrap()
+    }
+
+    /// A trip of `n` samples (1 ms) from `x = 10 m` at `v0` km/h with the acceleration `a`
+    /// (m/s²): the outputs of `c` at every sample, and whether the last played the ramp bands.
+    fn ramp_trip(c: &mut ScheduledMaps, v0: f64, a: f64, n: usize) -> (Vec<f64>, bool) {
+        let v0 = v0 / 3.6;
+        let out = (0..n)
+            .map(|k| {
+                let t = k as f64 * 1e-3;
+                c.step(&ControlInput {
+                    error_n: 0.0,
+                    time_s: t,
+                    position_m: 10.0 + v0 * t + 0.5 * a * t * t,
+                })
+            })
+            .collect();
+        (out, c.ramp_played())
+    }
+
+    #[test]
+    fn ramp_bands_replace_the_constant_bands_on_a_ramp_only() {
+        // Constant-speed bands 190 and 200 km/h: u = x − 10 and 2 (x − 10) over 10..210 m.
+        let xs: Vec<f64> = (0..401).map(|i| 0.5 * i as f64).collect();
+        let constant = LineMaps::try_new(
+            10.0,
+            0.5,
+            vec![190.0, 200.0],
+            vec![xs.clone(), xs.iter().map(|x| 2.0 * x).collect()],
+        )
+        .unwrap();
+        // Rising ramp bands at a_L = 0.4 m/s², start speeds 190 and 200 km/h: 7 and 9 N m.
+        let ramp = LineMaps::try_new(
+            10.0,
+            0.5,
+            vec![190.0, 200.0],
+            vec![vec![7.0; 401], vec![9.0; 401]],
+        )
+        .unwrap();
+        let with = constant
+            .clone()
+            .with_ramps(RampBands::try_new(0.4, Some(ramp), None).unwrap())
+            .unwrap();
+        let p = ScheduledMapsParams {
+            schedule: Schedule::AveragedSpeed,
+            sample_time_s: 1e-3,
+            output_lead_s: 0.0,
+            output_limit_nm: None,
+            time_locked_hz: None,
+            interpolation: Interpolation::Linear,
+            average_time_s: 3.0,
+            averaged_hz: None,
+        };
+        let mut plain = ScheduledMaps::try_new(p, Arc::new(constant)).unwrap();
+        let mut ramps = ScheduledMaps::try_new(p, Arc::new(with)).unwrap();
+        // At constant speed, on a gentle ramp (a / a_L < ½) and on a falling one (no falling
+        // bands) the ramp bands change nothing, to the bit.
+        for a in [0.0, 0.15, -0.4] {
+            plain.reset();
+            ramps.reset();
+            let (u0, _) = ramp_trip(&mut plain, 195.0, a, 2000);
+            let (u1, played) = ramp_trip(&mut ramps, 195.0, a, 2000);
+            assert!(!played, "a = {a}");
+            assert!(
+                u0.iter().zip(&u1).all(|(p, q)| p.to_bits() == q.to_bits()),
+                "a = {a}"
+            );
+        }
+        // A trip at a_L from 195 km/h plays the ramp bands' blend at its start speed all along:
+        // (7 + 9) / 2 = 8 N m (the speeds measured over each sample make a_est and v_ref differ
+        // from a_L and 195 km/h by O(Ts)).
+        ramps.reset();
+        let (u, played) = ramp_trip(&mut ramps, 195.0, 0.4, 3000);
+        assert!(played);
+        for (k, &v) in u.iter().enumerate().skip(200) {
+            assert!((v - 8.0).abs() < 1e-3, "sample {k}: {v}");
+        }
+        // Before 5 m after the first measured sample: the constant-speed bands.
+        ramps.reset();
+        let (u, played) = ramp_trip(&mut ramps, 195.0, 0.4, 50);
+        assert!(
+            !played
+                && (u[49] - 1.5 * (10.0 + 195.0 / 3.6 * 0.049 + 0.2 * 0.049 * 0.049 - 10.0)).abs()
+                    < 0.1
+        );
+    }
+
+    #[test]
+    fn ramp_bands_must_share_the_grid() {
+        let m = two_bands();
+        let other = LineMaps::try_new(10.0, 0.25, vec![190.0], vec![vec![0.0; 9]]).unwrap();
+        let e = m
+            .clone()
+            .with_ramps(RampBands::try_new(0.4, Some(other), None).unwrap())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("ramp bands"), "{e}");
+        for a in [0.0, -1.0, f64::NAN] {
+            let e = RampBands::try_new(a, Some(m.clone()), None)
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("control.ilc.ramp_accel_m_s2"), "{e}");
+        }
+        assert!(RampBands::try_new(0.4, None, None).is_err());
     }
 
     #[test]

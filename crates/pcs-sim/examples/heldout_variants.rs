@@ -144,14 +144,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             } else {
                 heldout::conditions(&base, 3)
             };
-            let range = heldout::speed_range(&base, &conds)?;
-            let learned = Arc::new(learn::learn_line_maps(
+            let learned = Arc::new(heldout::learn_for_conditions(
                 &base,
                 cat.clone(),
                 &settings,
-                base.mean_speed_kmh(),
-                range,
-                base.control.ilc.speed_step_kmh,
+                &conds,
             )?);
             eprintln!("learned in {:.1} s", t.elapsed().as_secs_f64());
             let scen: Vec<Scenario> = conds

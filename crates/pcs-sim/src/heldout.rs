@@ -342,17 +342,58 @@ pub fn run_heldout(
     conditions: &[Condition],
     relearn: bool,
 ) -> Result<HeldoutStudy, SimError> {
+    let learned = Arc::new(learn_for_conditions(
+        base,
+        catenary.clone(),
+        settings,
+        conditions,
+    )?);
+    let relearn = relearn.then_some(settings.response.as_slice());
+    run_heldout_with(base, catenary, learned, conditions, relearn)
+}
+
+/// The learning experiment of a held-out (or validation) study on `base`: the constant-speed
+/// bands covering every condition's speeds ([`learn::learn_line_maps`] around `base`'s mean
+/// speed) and, for the conditions on a ramp ([`learn::ramp_direction`]), the ramp bands of
+/// each direction covering their start speeds ([`learn::learn_ramp_bands`], around the same
+/// speed).
+pub fn learn_for_conditions(
+    base: &Scenario,
+    catenary: Arc<Catenary>,
+    settings: &IlcSettings,
+    conditions: &[Condition],
+) -> Result<LearnedMaps, SimError> {
     let (lo, hi) = speed_range(base, conditions)?;
-    let learned = Arc::new(learn::learn_line_maps(
+    let learned = learn::learn_line_maps(
         base,
         catenary.clone(),
         settings,
         base.mean_speed_kmh(),
         (lo, hi),
         base.control.ilc.speed_step_kmh,
-    )?);
-    let relearn = relearn.then_some(settings.response.as_slice());
-    run_heldout_with(base, catenary, learned, conditions, relearn)
+    )?;
+    // The lowest and highest start speed of the rising and of the falling ramp conditions.
+    let mut up: Option<(f64, f64)> = None;
+    let mut down: Option<(f64, f64)> = None;
+    for (i, c) in conditions.iter().enumerate() {
+        let s = condition_scenario(base, c, heldout_seed(base.control.noise_seed, i))?;
+        let Some(rising) = learn::ramp_direction(&s) else {
+            continue;
+        };
+        let v = s.train.speed_kmh;
+        let cover = if rising { &mut up } else { &mut down };
+        *cover = Some(cover.map_or((v, v), |(a, b)| (a.min(v), b.max(v))));
+    }
+    let (ramps, trips) = learn::learn_ramp_bands(
+        base,
+        catenary,
+        settings,
+        base.mean_speed_kmh(),
+        up,
+        down,
+        base.control.ilc.speed_step_kmh,
+    )?;
+    learn::with_ramp_bands(learned, ramps, trips)
 }
 
 /// The speeds (km/h) the nominal scenario and every condition's trip cover: what the learning

@@ -35,7 +35,7 @@ use crate::scenario::Scenario;
 use crate::tuning::{end_learning_trip, ilc_params, IlcSettings};
 use crate::SimError;
 use pcs_control::ilc::{Ilc, SafeguardAction, SharedIlc, TripReport};
-use pcs_control::line_maps::{LineMaps, Parallel};
+use pcs_control::line_maps::{LineMaps, Parallel, RampBands};
 use pcs_control::narrowband::NarrowbandFeedback;
 use pcs_model::catenary::Catenary;
 use pcs_model::plant::Plant;
@@ -342,6 +342,107 @@ pub fn learn_line_maps(
     })
 }
 
+/// The band number of the first rising ramp band in the learning seeds and in
+/// [`LearningTrip::band`] (the constant-speed bands are numbered from 0, below [`MAX_BANDS`]).
+pub const RISING_BAND_OFFSET: usize = 1000;
+
+/// The band number of the first falling ramp band (as [`RISING_BAND_OFFSET`]).
+pub const FALLING_BAND_OFFSET: usize = 2000;
+
+/// Whether a run of `s` plays ramp bands (`control.ilc.ramp_accel_m_s2`): `Some(true)` when
+/// its speed rises at least half as fast as the ramp bands' acceleration, `Some(false)` when it
+/// falls so, `None` otherwise (and when the key is 0).
+pub fn ramp_direction(s: &Scenario) -> Option<bool> {
+    let al = s.control.ilc.ramp_accel_m_s2;
+    let a = s.acceleration_m_s2();
+    (al > 0.0 && a.abs() >= 0.5 * al).then_some(a > 0.0)
+}
+
+/// The learning experiment on speed ramps (`control.ilc.ramp_accel_m_s2` = a_L > 0): for each
+/// direction with start speeds to cover (`rising`, `falling`: the lowest and highest start
+/// speed, km/h), the bands of [`band_speeds_kmh`] around `v_ref` covering them, each learned by
+/// [`learn_band`] on a trip of `s`'s line and plant that starts at the band's speed and
+/// accelerates at ±a_L to the end of the line; seeds [`learning_seed`] with the band numbers
+/// from [`RISING_BAND_OFFSET`] and [`FALLING_BAND_OFFSET`]. `None` when no direction has start
+/// speeds or a_L is 0.
+pub fn learn_ramp_bands(
+    s: &Scenario,
+    catenary: Arc<Catenary>,
+    r: &IlcSettings,
+    v_ref: f64,
+    rising: Option<(f64, f64)>,
+    falling: Option<(f64, f64)>,
+    step_kmh: f64,
+) -> Result<(Option<RampBands>, Vec<LearningTrip>), SimError> {
+    let al = s.control.ilc.ramp_accel_m_s2;
+    if !(al > 0.0) || (rising.is_none() && falling.is_none()) {
+        return Ok((None, Vec::new()));
+    }
+    let d = s.catenary_values().length_m() - s.train.start_m;
+    let base_seed = s.control.noise_seed;
+    let mut trips = Vec::new();
+    let mut learn_dir = |cover: Option<(f64, f64)>,
+                         accel: f64,
+                         offset: usize|
+     -> Result<Option<LineMaps>, SimError> {
+        let Some(cover) = cover else { return Ok(None) };
+        let bands = band_speeds_kmh(v_ref, cover, step_kmh)?;
+        let learned: Vec<Result<(Ilc, Vec<LearningTrip>), SimError>> =
+            Grid::current().map(&bands, |b, &v0| {
+                let v1_sq = (v0 / 3.6).powi(2) + 2.0 * accel * d;
+                if !(v1_sq > 0.0) {
+                    return Err(SimError::field(
+                        "control.ilc.ramp_accel_m_s2",
+                        al,
+                        &format!(
+                            "too large for a falling ramp from {v0} km/h over {d} m: the train would stop"
+                        ),
+                    ));
+                }
+                let mut sb = s.clone();
+                sb.train.speed_kmh = v0;
+                sb.train.end_speed_kmh = Some(v1_sq.sqrt() * 3.6);
+                sb.validate()?;
+                let plant = build::plant(&sb, catenary.clone())?;
+                learn_band(&sb, &plant, r, offset + b, |j| {
+                    learning_seed(base_seed, offset + b, j)
+                })
+            });
+        let mut maps = Vec::with_capacity(bands.len());
+        let mut grid = None;
+        for l in learned {
+            let (c, t) = l?;
+            grid.get_or_insert((c.params().start_m, c.params().grid_m));
+            maps.push(c.map().to_vec());
+            trips.extend(t);
+        }
+        let (start, g) = grid.unwrap_or((s.train.start_m, r.grid_m));
+        Ok(Some(LineMaps::try_new(start, g, bands, maps)?))
+    };
+    let up = learn_dir(rising, al, RISING_BAND_OFFSET)?;
+    let down = learn_dir(falling, -al, FALLING_BAND_OFFSET)?;
+    Ok((Some(RampBands::try_new(al, up, down)?), trips))
+}
+
+/// `learned` with the ramp bands `ramps` beside its maps and their learning trips after its
+/// own.
+pub fn with_ramp_bands(
+    learned: LearnedMaps,
+    ramps: Option<RampBands>,
+    trips: Vec<LearningTrip>,
+) -> Result<LearnedMaps, SimError> {
+    let Some(ramps) = ramps else {
+        return Ok(learned);
+    };
+    let maps = Arc::try_unwrap(learned.maps).unwrap_or_else(|m| (*m).clone());
+    let mut all = learned.trips;
+    all.extend(trips);
+    Ok(LearnedMaps {
+        maps: Arc::new(maps.with_ramps(ramps)?),
+        trips: all,
+    })
+}
+
 /// The line-profile approach (compared with the speed bands in `docs/beyond.md`): learn what
 /// does not depend on the speed — an effective wire-height profile `R(x)` of the line,
 /// identified from the measured force — and compute each band's map through the plant model,
@@ -515,20 +616,39 @@ pub fn run_speeds_kmh(s: &Scenario) -> (f64, f64) {
 
 /// The learning experiment of a run of `s` with the repetitive controller's trip learning
 /// (`[control.ilc]`): [`learn_line_maps`] around the run's mean speed, covering its speeds,
-/// with the bands `control.ilc.speed_step_kmh` apart and the plant response `response`.
+/// with the bands `control.ilc.speed_step_kmh` apart and the plant response `response`; for a
+/// run on a ramp ([`ramp_direction`]) also [`learn_ramp_bands`] in its direction, the two
+/// bands around its start speed.
 pub fn learn_for_run(
     s: &Scenario,
     catenary: Arc<Catenary>,
     response: &[pcs_control::repetitive::ResponsePoint],
 ) -> Result<LearnedMaps, SimError> {
-    learn_line_maps(
+    let settings = build::ilc_settings(s, response);
+    let learned = learn_line_maps(
         s,
-        catenary,
-        &build::ilc_settings(s, response),
+        catenary.clone(),
+        &settings,
         s.mean_speed_kmh(),
         run_speeds_kmh(s),
         s.control.ilc.speed_step_kmh,
-    )
+    )?;
+    // A run on a ramp: the ramp bands of its direction around its start speed.
+    let Some(up) = ramp_direction(s) else {
+        return Ok(learned);
+    };
+    let v0 = s.train.speed_kmh;
+    let cover = Some((v0, v0));
+    let (ramps, trips) = learn_ramp_bands(
+        s,
+        catenary,
+        &settings,
+        v0,
+        if up { cover } else { None },
+        if up { None } else { cover },
+        s.control.ilc.speed_step_kmh,
+    )?;
+    with_ramp_bands(learned, ramps, trips)
 }
 
 /// Reads the maps of `control.ilc.maps_csv` (the scenario's path, already resolved against the

@@ -1032,6 +1032,12 @@ pub struct IlcConfig {
     /// The speed trim acts while the trip's measured speeds span at most this, km/h, in
     /// (0, 1e4]; beyond, it is 1 for the rest of the trip.
     pub speed_trim_max_change_kmh: f64,
+    /// Acceleration of the learning trips on speed ramps, m/s², in [0, 10] (0: none). A run
+    /// whose speed varies at a rate of at least half of it (in either direction) also learns
+    /// bands on trips that rise (or fall) at this acceleration over the whole line, labelled by
+    /// their start speeds, and plays them in place of the constant-speed bands
+    /// (`pcs_control::line_maps::RampBands`).
+    pub ramp_accel_m_s2: f64,
     /// On-line correction within the trip: the online repetitive tables of
     /// `[control.repetitive]` learn, during the run, beside the played maps (off by default).
     pub online_correction: bool,
@@ -1118,6 +1124,7 @@ impl Default for IlcConfig {
             speed_trim_threshold_pct: 15.0,
             speed_trim_cutoff_hz: 12.5,
             speed_trim_max_change_kmh: 1.25,
+            ramp_accel_m_s2: 0.378,
             online_correction: false,
             feedback_gain_nm_per_n: 0.5,
             feedback_hz: 3.5,

@@ -540,3 +540,58 @@ fn scheduling_keys_map_onto_the_played_maps() {
     assert_eq!(p.schedule, Schedule::MeanSpeed);
     assert_eq!((p.average_time_s, p.averaged_hz), (1.7, Some((16.0, 19.0))));
 }
+
+#[test]
+fn a_run_on_a_ramp_learns_ramp_bands_around_its_start_speed_and_plays_them() {
+    // 200 → 210 km/h over the small line; the ramp bands learned at the run's own acceleration.
+    let probe = trips_20_20(&[("train.end_speed_kmh", "210")]);
+    let a = probe.acceleration_m_s2();
+    assert!(a > 0.0);
+    let a_text = a.to_string();
+    let s = trips_20_20(&[
+        ("train.end_speed_kmh", "210"),
+        ("control.ilc.ramp_accel_m_s2", a_text.as_str()),
+    ]);
+    assert_eq!(pcs_sim::learn::ramp_direction(&s), Some(true));
+    let cat = build::catenary(&s).unwrap();
+    let o = run::run_on(&s, cat.clone(), Recording::Minimal).unwrap();
+    let l = o.learned.as_ref().unwrap();
+    let r = l.maps.ramps().expect("ramp bands");
+    assert_eq!(r.accel_m_s2(), a);
+    assert!(r.falling().is_none());
+    // Two rising bands around the start speed, labelled by their start speeds; 4 trips each,
+    // numbered from 1000, with noise seeds of their own.
+    assert_eq!(r.rising().unwrap().speeds_kmh(), &[199.375, 200.625]);
+    let ramp_trips: Vec<_> = l.trips.iter().filter(|t| t.band >= 1000).collect();
+    assert_eq!(ramp_trips.len(), 8);
+    assert!(ramp_trips.iter().all(|t| t.band == 1000 || t.band == 1001));
+    let mut seeds: Vec<u64> = l.trips.iter().map(|t| t.noise_seed).collect();
+    seeds.sort_unstable();
+    seeds.dedup();
+    assert_eq!(seeds.len(), l.trips.len());
+    // Without ramp bands the same run differs (the ramp bands replaced the constant-speed
+    // bands once the measured acceleration was known), and a gentle ramp learns none.
+    let off = trips_20_20(&[
+        ("train.end_speed_kmh", "210"),
+        ("control.ilc.ramp_accel_m_s2", "0"),
+    ]);
+    let p = run::run_on(&off, cat.clone(), Recording::Minimal).unwrap();
+    assert!(p.learned.as_ref().unwrap().maps.ramps().is_none());
+    assert_ne!(o.stats.std_n.to_bits(), p.stats.std_n.to_bits());
+    let twice = (2.5 * a).to_string();
+    let gentle = trips_20_20(&[
+        ("train.end_speed_kmh", "210"),
+        ("control.ilc.ramp_accel_m_s2", twice.as_str()),
+    ]);
+    assert_eq!(pcs_sim::learn::ramp_direction(&gentle), None);
+    let g = run::run_on(&gentle, cat.clone(), Recording::Minimal).unwrap();
+    assert!(g.learned.as_ref().unwrap().maps.ramps().is_none());
+    assert_eq!(g.stats.std_n.to_bits(), p.stats.std_n.to_bits());
+    // A constant-speed run learns no ramp bands.
+    let c = run::run_on(&trips_20_20(&[]), cat, Recording::Minimal).unwrap();
+    assert!(c.learned.as_ref().unwrap().maps.ramps().is_none());
+    eprintln!(
+        "ramp run σ {} N with ramp bands, {} N without",
+        o.stats.std_n, p.stats.std_n
+    );
+}

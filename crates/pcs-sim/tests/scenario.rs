@@ -966,6 +966,7 @@ fn ilc_settings() {
             speed_trim_threshold_pct: 15.0,
             speed_trim_cutoff_hz: 12.5,
             speed_trim_max_change_kmh: 1.25,
+            ramp_accel_m_s2: 0.378,
             online_correction: false,
             feedback_gain_nm_per_n: 0.5,
             feedback_hz: 3.5,
@@ -1098,6 +1099,8 @@ fn ilc_settings() {
         ("speed_trim_threshold_pct", "100"),
         ("speed_trim_cutoff_hz", "0"),
         ("speed_trim_max_change_kmh", "0"),
+        ("ramp_accel_m_s2", "-0.1"),
+        ("ramp_accel_m_s2", "10.5"),
     ] {
         let field = format!("control.ilc.{key}");
         let e = err(&[(field.as_str(), bad)]).to_string();

@@ -943,6 +943,14 @@ pub const FIELDS: &[Field] = &[
         "The speed trim acts while the trip's measured speeds span at most this; once they span \
          more, it is 1 for the rest of the trip (its model is a trip at one constant speed).", "",
         |s| s.control.ilc.speed_trim_max_change_kmh.into()),
+    req("control.ilc.ramp_accel_m_s2", Ty::Float, "m/s²", closed(0.0, 10.0),
+        "Acceleration of the learning trips on speed ramps (0: none). A run whose speed varies at \
+         a rate of at least half of it, in either direction, also learns speed bands on trips that \
+         rise (or fall) at this acceleration from the start of the line to its end, each labelled \
+         by its start speed, and plays them in place of the constant-speed bands while its measured \
+         acceleration is at least half of it: at the start speed of the learned ramp whose speed \
+         averaged over speed_average_s equals the run's. line_maps.csv does not hold them.", "",
+        |s| s.control.ilc.ramp_accel_m_s2.into()),
     req("control.ilc.averaged_band_hz", Ty::Bands, "Hz", Range::Any,
         "Averaged band of the played maps: the part of each speed band's map at these temporal \
          frequencies is blended at the speed averaged over speed_average_s (the speeds of the line's \

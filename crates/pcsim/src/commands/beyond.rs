@@ -592,14 +592,35 @@ fn heldout_markdown(h: &heldout::HeldoutStudy, hb: &Scenario, quick: bool) -> St
         .map(|r| format!("{} ({})", r.condition.name, r.verdict.name()))
         .collect();
     let bands = h.learned.maps.speeds_kmh();
+    let list = |v: &[f64]| {
+        v.iter()
+            .map(|v| format!("{v}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let ramps = match h.learned.maps.ramps() {
+        Some(r) => {
+            let dir = |name: &str, m: Option<&pcs_control::line_maps::LineMaps>| {
+                m.map(|m| format!("; {name} from {} km/h", list(m.speeds_kmh())))
+                    .unwrap_or_default()
+            };
+            format!(
+                " Beside them, bands learned on speed ramps at ±{} m/s² from the start of the line to its end, labelled by their start speeds{}{}, played on the trips whose speed varies at least half as fast.",
+                r.accel_m_s2(),
+                dir("rising", r.rising()),
+                dir("falling", r.falling())
+            )
+        }
+        None => String::new(),
+    };
     let _ = writeln!(
         md,
-        "## Held-out trips: the headline\n\nThe named controller (trip learning in speed bands) learned once on the nominal line (multibody pantograph, 20 ms sensor + 20 ms actuator delay, torque limit {} N m, sensor noise {} N): {} learning trips in {} bands at {} km/h, {} trips per band. Every trip below is one it never learned from, with its own sensor-noise seed{}.\n",
+        "## Held-out trips: the headline\n\nThe named controller (trip learning in speed bands) learned once on the nominal line (multibody pantograph, 20 ms sensor + 20 ms actuator delay, torque limit {} N m, sensor noise {} N): {} learning trips in all, in {} constant-speed bands at {} km/h, {} trips per band.{ramps} Every trip below is one it never learned from, with its own sensor-noise seed{}.\n",
         hb.control.torque_limit_nm.unwrap_or(f64::INFINITY),
         hb.control.sensor_noise_n,
         h.learned.trips.len(),
         bands.len(),
-        bands.iter().map(|v| format!("{v}")).collect::<Vec<_>>().join(", "),
+        list(bands),
         hb.control.ilc.trips,
         if quick {
             "; --quick: 7 of the 17 conditions, no re-learned column"
@@ -658,6 +679,37 @@ fn heldout_markdown(h: &heldout::HeldoutStudy, hb: &Scenario, quick: bool) -> St
             f3(*best),
             f3(worst)
         );
+    }
+    // The ramp bands: their trips' band numbers start at 1000 (rising) and 2000 (falling).
+    if let Some(r) = h.learned.maps.ramps() {
+        for (name, offset, m) in [
+            ("rising", pcs_sim::learn::RISING_BAND_OFFSET, r.rising()),
+            ("falling", pcs_sim::learn::FALLING_BAND_OFFSET, r.falling()),
+        ] {
+            let Some(m) = m else { continue };
+            for (k, v) in m.speeds_kmh().iter().enumerate() {
+                let trips: Vec<&pcs_sim::learn::LearningTrip> =
+                    h.learned.band_trips(offset + k).collect();
+                let first = trips.first().map_or(f64::NAN, |t| t.sigma_n);
+                let best = trips
+                    .iter()
+                    .rev()
+                    .find_map(|t| t.update.as_ref().and_then(|u| u.best_trip))
+                    .and_then(|j| trips.get(j))
+                    .map_or(first, |t| t.sigma_n);
+                let worst = h
+                    .learned
+                    .worst_against_no_control(offset + k)
+                    .map_or(f64::NAN, |w| w.0);
+                let _ = writeln!(
+                    md,
+                    "| {name} ramp from {v} | {} | {} | {} |",
+                    f3(first),
+                    f3(best),
+                    f3(worst)
+                );
+            }
+        }
     }
     let _ = writeln!(md);
     md
