@@ -1,20 +1,23 @@
-//! Learning trips that include speed ramps: besides the constant-speed bands of the named
-//! controller (learned as `heldout_variants` learns them), bands learned on trips whose speed
-//! rises (and, separately, falls) at a constant acceleration `a_L` over the whole line, each
-//! band labelled by its start speed. A ramp trip plays the blend of the constant-speed
-//! controller and the ramp bands of its direction, weighted by its measured acceleration
-//! (`w = a / a_L`, clamped to 0..1), the ramp bands scheduled by the start speed of the
-//! learned ramp through the trip's present position and speed,
-//! `v_ref = √(v² − 2 a_L (x − x₀))` (for a trip at `a_L` its own start speed, constant along
-//! the trip). Trips at constant speed play the named controller unchanged.
+//! Learning trips that include speed ramps, the variants of their playing rule: besides the
+//! constant-speed bands (learned as `heldout_variants` learns them, without ramp bands), bands
+//! learned on trips whose speed rises (and, separately, falls) at a constant acceleration `a_L`
+//! over the whole line, each band labelled by its start speed. A ramp trip plays the ramp
+//! bands of its direction by the rule the keys give; trips at constant speed are not run.
+//! `threshold=true lag_s=3.25` (with the default a_L 0.378 m/s²) is the rule the named
+//! controller plays (`control.ilc.ramp_accel_m_s2`, `pcs_control::line_maps::RampBands`): the
+//! ramp bands once `a / a_L ≥ ½`, at `v_ref = √(v_k² − 2 a_L (x − x₀))`,
+//! `v_k = v + (a_L − a) τ`; it gives `heldout_variants`'s figures to the digit.
 //!
 //! ```sh
-//! cargo run --release -p pcs-sim --example ramp_learning -- validation|heldout [a_L=M/S2] [ramp_trips=N]
+//! cargo run --release -p pcs-sim --example ramp_learning -- validation|heldout [a_L=M/S2] [ramp_trips=N] [threshold=BOOL] [lag_s=S] [falling=BOOL]
 //! ```
 //!
-//! Prints the validation (or held-out) trips whose speed varies, with the named controller and
-//! with the ramp bands, one line per trip with the growth test's r and r / r₀, and the cost in
-//! learning trips.
+//! `threshold=false` (the default here): the weight `a / a_L`, clamped to 0..1, on the ramp
+//! bands and the rest on the constant-speed bands; `lag_s=0` (the default here): `v_k = v`;
+//! `falling=false`: no falling bands; `ramp_trips=N`: N learning trips per ramp band.
+//! Prints, for each validation (or held-out) trip whose speed varies, the constant-speed bands
+//! alone ("named": the controller before the ramp bands) and with the ramp bands, one line per
+//! trip with the growth test's r and r / r₀, and the cost in learning trips.
 use pcs_control::line_maps::{LineMaps, Parallel, PhaseBlend, ScheduledMaps};
 use pcs_control::narrowband::NarrowbandFeedback;
 use pcs_control::{ControlInput, Controller};
@@ -283,7 +286,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 lag_s,
             };
             let mut parts: Vec<Box<dyn Controller>> = vec![Box::new(play)];
-            for p in build::narrowband_bank(s, &resp) {
+            // The feedback designed from the trip's own plant response, as the named
+            // controller designs it.
+            let own = run::cached_repetitive_response(s, cats[i].clone())?;
+            for p in build::narrowband_bank(s, &own) {
                 parts.push(Box::new(NarrowbandFeedback::try_new(p)?));
             }
             let mut c = Parallel::try_new(parts, s.control.torque_limit_nm)?;
