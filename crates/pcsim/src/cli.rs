@@ -401,8 +401,26 @@ fn cmd_run(args: &ScenarioArgs, out: &Path, trace: &TraceArgs) -> Result<(), Cli
                 .iter()
                 .map(|(v, b, n)| format!("{v} km/h {b:.3} N (first trip, no map: {n:.3} N)"))
                 .collect();
+            let ramps = match l.maps.ramps() {
+                Some(r) => {
+                    let (name, m) = match (r.rising(), r.falling()) {
+                        (Some(m), _) => ("rising", m),
+                        (None, Some(m)) => ("falling", m),
+                        (None, None) => ("", l.maps.as_ref()),
+                    };
+                    let starts: Vec<String> =
+                        m.speeds_kmh().iter().map(|v| format!("{v}")).collect();
+                    format!(
+                        " and {} bands on {name} speed ramps at {} m/s² (start speeds {} km/h), played while the run's acceleration is at least half of it",
+                        starts.len(),
+                        r.accel_m_s2(),
+                        starts.join(", ")
+                    )
+                }
+                None => String::new(),
+            };
             println!(
-                "  learned {} trips in {} speed bands ({} km/h), none at the run's speed; best learning trip per band: {}",
+                "  learned {} trips in {} speed bands ({} km/h){ramps}, none at the run's speed; best learning trip per constant-speed band: {}",
                 l.trips.len(),
                 bands.len(),
                 bands.join(", "),
@@ -411,8 +429,13 @@ fn cmd_run(args: &ScenarioArgs, out: &Path, trace: &TraceArgs) -> Result<(), Cli
             println!("  wrote {}", out.join("learning_trips.csv").display());
         }
         println!(
-            "  wrote {} (the learned maps; reuse them with --set control.ilc.maps_csv=PATH)",
-            out.join("line_maps.csv").display()
+            "  wrote {} (the learned maps; reuse them with --set control.ilc.maps_csv=PATH){}",
+            out.join("line_maps.csv").display(),
+            if l.maps.ramps().is_some() {
+                "; it holds the constant-speed bands only, not the ramp bands"
+            } else {
+                ""
+            }
         );
     }
     match &r.failure {
