@@ -52,7 +52,8 @@ pub struct LineMaps {
 /// speed equals the trip's: `v_ref = √(v_k² − 2 a_L (x − x₀))`, `v_k = v + (a_L − a) τ`
 /// (τ: [`ScheduledMapsParams::average_time_s`]; the averaged speed lags the speed by `a τ` on a
 /// ramp), `a = (v² − v₀²) / 2 (x − x₀)` from the speed at the trip's first measured sample
-/// and now, from 5 m after it. A trip at `a_L` plays one constant blend of two ramp bands.
+/// and now, from 5 m after it; where `v_ref` lies outside the ramp bands, the constant-speed
+/// bands. A trip at `a_L` plays one constant blend of two ramp bands.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RampBands {
     accel_m_s2: f64,
@@ -828,6 +829,8 @@ impl ScheduledMaps {
             return None;
         }
         let (kmh, xp) = (vr2.sqrt() * 3.6, x + v * self.params.output_lead_s);
+        // Outside the ramp bands' start speeds: the constant-speed bands.
+        maps.weights(kmh)?;
         Some(match blend {
             Some(b) => b.torque_at(maps, kmh, xp),
             None => maps.torque_at(kmh, xp),
@@ -1518,6 +1521,13 @@ mod tests {
         for (k, &v) in u.iter().enumerate().skip(200) {
             assert!((v - 8.0).abs() < 1e-3, "sample {k}: {v}");
         }
+        // A ramp whose start speed lies outside the ramp bands plays the constant-speed bands.
+        plain.reset();
+        ramps.reset();
+        let (u0, _) = ramp_trip(&mut plain, 180.0, 0.4, 2000);
+        let (u1, played) = ramp_trip(&mut ramps, 180.0, 0.4, 2000);
+        assert!(!played);
+        assert!(u0.iter().zip(&u1).all(|(p, q)| p.to_bits() == q.to_bits()));
         // Before 5 m after the first measured sample: the constant-speed bands.
         ramps.reset();
         let (u, played) = ramp_trip(&mut ramps, 195.0, 0.4, 50);

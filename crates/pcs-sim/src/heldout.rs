@@ -355,8 +355,8 @@ pub fn run_heldout(
 /// The learning experiment of a held-out (or validation) study on `base`: the constant-speed
 /// bands covering every condition's speeds ([`learn::learn_line_maps`] around `base`'s mean
 /// speed) and, for the conditions on a ramp ([`learn::ramp_direction`]), the ramp bands of
-/// each direction covering their start speeds ([`learn::learn_ramp_bands`], around the same
-/// speed).
+/// each direction covering the start speeds they play ([`learn::ramp_cover_kmh`];
+/// [`learn::learn_ramp_bands`], around the same speed).
 pub fn learn_for_conditions(
     base: &Scenario,
     catenary: Arc<Catenary>,
@@ -372,17 +372,16 @@ pub fn learn_for_conditions(
         (lo, hi),
         base.control.ilc.speed_step_kmh,
     )?;
-    // The lowest and highest start speed of the rising and of the falling ramp conditions.
+    // The lowest and highest start speed played by the rising and by the falling ramp conditions.
     let mut up: Option<(f64, f64)> = None;
     let mut down: Option<(f64, f64)> = None;
     for (i, c) in conditions.iter().enumerate() {
         let s = condition_scenario(base, c, heldout_seed(base.control.noise_seed, i))?;
-        let Some(rising) = learn::ramp_direction(&s) else {
+        let Some((rising, (lo, hi))) = learn::ramp_cover_kmh(&s) else {
             continue;
         };
-        let v = s.train.speed_kmh;
         let cover = if rising { &mut up } else { &mut down };
-        *cover = Some(cover.map_or((v, v), |(a, b)| (a.min(v), b.max(v))));
+        *cover = Some(cover.map_or((lo, hi), |(a, b)| (a.min(lo), b.max(hi))));
     }
     let (ramps, trips) = learn::learn_ramp_bands(
         base,

@@ -358,6 +358,41 @@ pub fn ramp_direction(s: &Scenario) -> Option<bool> {
     (al > 0.0 && a.abs() >= 0.5 * al).then_some(a > 0.0)
 }
 
+/// The start speeds (km/h) of the learned ramps a run of `s` on a ramp plays
+/// ([`ramp_direction`]; `pcs_control::line_maps::RampBands`): `v_ref = √(v_k² − 2 a_L (x − x₀))`,
+/// `v_k = v + (a_L − a) τ`, over its speeds from the start of the line to its end (every metre;
+/// τ = `control.ilc.speed_average_s`, a the run's acceleration, a_L signed by its direction),
+/// the lowest and the highest. For a run at a_L, its start speed. `None` when it plays none.
+pub fn ramp_cover_kmh(s: &Scenario) -> Option<(bool, (f64, f64))> {
+    let up = ramp_direction(s)?;
+    let al = if up {
+        s.control.ilc.ramp_accel_m_s2
+    } else {
+        -s.control.ilc.ramp_accel_m_s2
+    };
+    let a = s.acceleration_m_s2();
+    let tau = s.control.ilc.speed_average_s;
+    let v0 = s.train.speed_kmh / 3.6;
+    let d = s.catenary_values().length_m() - s.train.start_m;
+    let (mut lo, mut hi) = (s.train.speed_kmh, s.train.speed_kmh);
+    let steps = d.max(0.0).ceil() as usize;
+    for i in 0..=steps {
+        let dx = (i as f64).min(d);
+        let v_sq = v0 * v0 + 2.0 * a * dx;
+        if !(v_sq > 0.0) {
+            break;
+        }
+        let vk = v_sq.sqrt() + (al - a) * tau;
+        let vr_sq = vk * vk - 2.0 * al * dx;
+        if vr_sq > 0.0 {
+            let v = vr_sq.sqrt() * 3.6;
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+    }
+    Some((up, (lo, hi)))
+}
+
 /// The learning experiment on speed ramps (`control.ilc.ramp_accel_m_s2` = a_L > 0): for each
 /// direction with start speeds to cover (`rising`, `falling`: the lowest and highest start
 /// speed, km/h), the bands of [`band_speeds_kmh`] around `v_ref` covering them, each learned by
@@ -617,8 +652,9 @@ pub fn run_speeds_kmh(s: &Scenario) -> (f64, f64) {
 /// The learning experiment of a run of `s` with the repetitive controller's trip learning
 /// (`[control.ilc]`): [`learn_line_maps`] around the run's mean speed, covering its speeds,
 /// with the bands `control.ilc.speed_step_kmh` apart and the plant response `response`; for a
-/// run on a ramp ([`ramp_direction`]) also [`learn_ramp_bands`] in its direction, the two
-/// bands around its start speed.
+/// run on a ramp ([`ramp_direction`]) also [`learn_ramp_bands`] in its direction, around its
+/// start speed, covering the start speeds it plays ([`ramp_cover_kmh`]: at a_L the two bands
+/// around its start speed).
 pub fn learn_for_run(
     s: &Scenario,
     catenary: Arc<Catenary>,
@@ -633,17 +669,17 @@ pub fn learn_for_run(
         run_speeds_kmh(s),
         s.control.ilc.speed_step_kmh,
     )?;
-    // A run on a ramp: the ramp bands of its direction around its start speed.
-    let Some(up) = ramp_direction(s) else {
+    // A run on a ramp: the ramp bands of its direction around its start speed, covering the
+    // start speeds it plays.
+    let Some((up, cover)) = ramp_cover_kmh(s) else {
         return Ok(learned);
     };
-    let v0 = s.train.speed_kmh;
-    let cover = Some((v0, v0));
+    let cover = Some(cover);
     let (ramps, trips) = learn_ramp_bands(
         s,
         catenary,
         &settings,
-        v0,
+        s.train.speed_kmh,
         if up { cover } else { None },
         if up { None } else { cover },
         s.control.ilc.speed_step_kmh,
@@ -784,6 +820,40 @@ pub fn check_covers(s: &Scenario, maps: &LineMaps) -> Result<(), SimError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn ramp_cover_is_the_start_speed_at_the_learned_slope_and_wider_off_it() {
+        let mut s = Scenario {
+            train: crate::scenario::TrainConfig {
+                speed_kmh: 195.0,
+                end_speed_kmh: Some(205.0),
+                ..Scenario::default().train
+            },
+            ..Scenario::default()
+        };
+        let a = s.acceleration_m_s2();
+        s.control.ilc.ramp_accel_m_s2 = a;
+        let (up, (lo, hi)) = ramp_cover_kmh(&s).unwrap();
+        assert!(up);
+        assert!(
+            (lo - 195.0).abs() < 1e-9 && (hi - 195.0).abs() < 1e-9,
+            "{lo} {hi}"
+        );
+        // At 1.6 × a_L the learned ramp played drifts by kilometres per hour along the trip.
+        s.control.ilc.ramp_accel_m_s2 = a / 1.6;
+        let (_, (lo, hi)) = ramp_cover_kmh(&s).unwrap();
+        assert!(lo < 195.0 && hi - lo > 2.0, "{lo} {hi}");
+        // Below half the slope, and without ramp bands: none.
+        s.control.ilc.ramp_accel_m_s2 = 2.5 * a;
+        assert_eq!(ramp_cover_kmh(&s), None);
+        s.control.ilc.ramp_accel_m_s2 = 0.0;
+        assert_eq!(ramp_cover_kmh(&s), None);
+        // Falling.
+        s.train.speed_kmh = 205.0;
+        s.train.end_speed_kmh = Some(195.0);
+        s.control.ilc.ramp_accel_m_s2 = a;
+        assert_eq!(ramp_cover_kmh(&s).map(|c| c.0), Some(false));
+    }
 
     #[test]
     fn csv_round_trips_exactly() {
