@@ -35,7 +35,7 @@ use crate::scenario::Scenario;
 use crate::tuning::{end_learning_trip, ilc_params, IlcSettings};
 use crate::SimError;
 use pcs_control::ilc::{Ilc, SafeguardAction, SharedIlc, TripReport};
-use pcs_control::line_maps::{LineMaps, Parallel};
+use pcs_control::line_maps::{LineMaps, Parallel, RampBands};
 use pcs_control::narrowband::NarrowbandFeedback;
 use pcs_model::catenary::Catenary;
 use pcs_model::plant::Plant;
@@ -342,6 +342,142 @@ pub fn learn_line_maps(
     })
 }
 
+/// The band number of the first rising ramp band in the learning seeds and in
+/// [`LearningTrip::band`] (the constant-speed bands are numbered from 0, below [`MAX_BANDS`]).
+pub const RISING_BAND_OFFSET: usize = 1000;
+
+/// The band number of the first falling ramp band (as [`RISING_BAND_OFFSET`]).
+pub const FALLING_BAND_OFFSET: usize = 2000;
+
+/// Whether a run of `s` plays ramp bands (`control.ilc.ramp_accel_m_s2`): `Some(true)` when
+/// its speed rises at least half as fast as the ramp bands' acceleration, `Some(false)` when it
+/// falls so, `None` otherwise (and when the key is 0).
+pub fn ramp_direction(s: &Scenario) -> Option<bool> {
+    let al = s.control.ilc.ramp_accel_m_s2;
+    let a = s.acceleration_m_s2();
+    (al > 0.0 && a.abs() >= 0.5 * al).then_some(a > 0.0)
+}
+
+/// The start speeds (km/h) of the learned ramps a run of `s` on a ramp plays
+/// ([`ramp_direction`]; `pcs_control::line_maps::RampBands`): `v_ref = √(v_k² − 2 a_L (x − x₀))`,
+/// `v_k = v + (a_L − a) τ`, over its speeds from the start of the line to its end (every metre;
+/// τ = `control.ilc.speed_average_s`, a the run's acceleration, a_L signed by its direction),
+/// the lowest and the highest. For a run at a_L, its start speed. `None` when it plays none.
+pub fn ramp_cover_kmh(s: &Scenario) -> Option<(bool, (f64, f64))> {
+    let up = ramp_direction(s)?;
+    let al = if up {
+        s.control.ilc.ramp_accel_m_s2
+    } else {
+        -s.control.ilc.ramp_accel_m_s2
+    };
+    let a = s.acceleration_m_s2();
+    let tau = s.control.ilc.speed_average_s;
+    let v0 = s.train.speed_kmh / 3.6;
+    let d = s.catenary_values().length_m() - s.train.start_m;
+    let (mut lo, mut hi) = (s.train.speed_kmh, s.train.speed_kmh);
+    let steps = d.max(0.0).ceil() as usize;
+    for i in 0..=steps {
+        let dx = (i as f64).min(d);
+        let v_sq = v0 * v0 + 2.0 * a * dx;
+        if !(v_sq > 0.0) {
+            break;
+        }
+        let vk = v_sq.sqrt() + (al - a) * tau;
+        let vr_sq = vk * vk - 2.0 * al * dx;
+        if vr_sq > 0.0 {
+            let v = vr_sq.sqrt() * 3.6;
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+    }
+    Some((up, (lo, hi)))
+}
+
+/// The learning experiment on speed ramps (`control.ilc.ramp_accel_m_s2` = a_L > 0): for each
+/// direction with start speeds to cover (`rising`, `falling`: the lowest and highest start
+/// speed, km/h), the bands of [`band_speeds_kmh`] around `v_ref` covering them, each learned by
+/// [`learn_band`] on a trip of `s`'s line and plant that starts at the band's speed and
+/// accelerates at ±a_L to the end of the line; seeds [`learning_seed`] with the band numbers
+/// from [`RISING_BAND_OFFSET`] and [`FALLING_BAND_OFFSET`]. `None` when no direction has start
+/// speeds or a_L is 0.
+pub fn learn_ramp_bands(
+    s: &Scenario,
+    catenary: Arc<Catenary>,
+    r: &IlcSettings,
+    v_ref: f64,
+    rising: Option<(f64, f64)>,
+    falling: Option<(f64, f64)>,
+    step_kmh: f64,
+) -> Result<(Option<RampBands>, Vec<LearningTrip>), SimError> {
+    let al = s.control.ilc.ramp_accel_m_s2;
+    if !(al > 0.0) || (rising.is_none() && falling.is_none()) {
+        return Ok((None, Vec::new()));
+    }
+    let d = s.catenary_values().length_m() - s.train.start_m;
+    let base_seed = s.control.noise_seed;
+    let mut trips = Vec::new();
+    let mut learn_dir = |cover: Option<(f64, f64)>,
+                         accel: f64,
+                         offset: usize|
+     -> Result<Option<LineMaps>, SimError> {
+        let Some(cover) = cover else { return Ok(None) };
+        let bands = band_speeds_kmh(v_ref, cover, step_kmh)?;
+        let learned: Vec<Result<(Ilc, Vec<LearningTrip>), SimError>> =
+            Grid::current().map(&bands, |b, &v0| {
+                let v1_sq = (v0 / 3.6).powi(2) + 2.0 * accel * d;
+                if !(v1_sq > 0.0) {
+                    return Err(SimError::field(
+                        "control.ilc.ramp_accel_m_s2",
+                        al,
+                        &format!(
+                            "too large for a falling ramp from {v0} km/h over {d} m: the train would stop"
+                        ),
+                    ));
+                }
+                let mut sb = s.clone();
+                sb.train.speed_kmh = v0;
+                sb.train.end_speed_kmh = Some(v1_sq.sqrt() * 3.6);
+                sb.validate()?;
+                let plant = build::plant(&sb, catenary.clone())?;
+                learn_band(&sb, &plant, r, offset + b, |j| {
+                    learning_seed(base_seed, offset + b, j)
+                })
+            });
+        let mut maps = Vec::with_capacity(bands.len());
+        let mut grid = None;
+        for l in learned {
+            let (c, t) = l?;
+            grid.get_or_insert((c.params().start_m, c.params().grid_m));
+            maps.push(c.map().to_vec());
+            trips.extend(t);
+        }
+        let (start, g) = grid.unwrap_or((s.train.start_m, r.grid_m));
+        Ok(Some(LineMaps::try_new(start, g, bands, maps)?))
+    };
+    let up = learn_dir(rising, al, RISING_BAND_OFFSET)?;
+    let down = learn_dir(falling, -al, FALLING_BAND_OFFSET)?;
+    Ok((Some(RampBands::try_new(al, up, down)?), trips))
+}
+
+/// `learned` with the ramp bands `ramps` beside its maps and their learning trips after its
+/// own.
+pub fn with_ramp_bands(
+    learned: LearnedMaps,
+    ramps: Option<RampBands>,
+    trips: Vec<LearningTrip>,
+) -> Result<LearnedMaps, SimError> {
+    let Some(ramps) = ramps else {
+        return Ok(learned);
+    };
+    let maps = Arc::try_unwrap(learned.maps).unwrap_or_else(|m| (*m).clone());
+    let mut all = learned.trips;
+    all.extend(trips);
+    Ok(LearnedMaps {
+        maps: Arc::new(maps.with_ramps(ramps)?),
+        trips: all,
+    })
+}
+
 /// The line-profile approach (compared with the speed bands in `docs/beyond.md`): learn what
 /// does not depend on the speed — an effective wire-height profile `R(x)` of the line,
 /// identified from the measured force — and compute each band's map through the plant model,
@@ -515,20 +651,40 @@ pub fn run_speeds_kmh(s: &Scenario) -> (f64, f64) {
 
 /// The learning experiment of a run of `s` with the repetitive controller's trip learning
 /// (`[control.ilc]`): [`learn_line_maps`] around the run's mean speed, covering its speeds,
-/// with the bands `control.ilc.speed_step_kmh` apart and the plant response `response`.
+/// with the bands `control.ilc.speed_step_kmh` apart and the plant response `response`; for a
+/// run on a ramp ([`ramp_direction`]) also [`learn_ramp_bands`] in its direction, around its
+/// start speed, covering the start speeds it plays ([`ramp_cover_kmh`]: at a_L the two bands
+/// around its start speed).
 pub fn learn_for_run(
     s: &Scenario,
     catenary: Arc<Catenary>,
     response: &[pcs_control::repetitive::ResponsePoint],
 ) -> Result<LearnedMaps, SimError> {
-    learn_line_maps(
+    let settings = build::ilc_settings(s, response);
+    let learned = learn_line_maps(
         s,
-        catenary,
-        &build::ilc_settings(s, response),
+        catenary.clone(),
+        &settings,
         s.mean_speed_kmh(),
         run_speeds_kmh(s),
         s.control.ilc.speed_step_kmh,
-    )
+    )?;
+    // A run on a ramp: the ramp bands of its direction around its start speed, covering the
+    // start speeds it plays.
+    let Some((up, cover)) = ramp_cover_kmh(s) else {
+        return Ok(learned);
+    };
+    let cover = Some(cover);
+    let (ramps, trips) = learn_ramp_bands(
+        s,
+        catenary,
+        &settings,
+        s.train.speed_kmh,
+        if up { cover } else { None },
+        if up { None } else { cover },
+        s.control.ilc.speed_step_kmh,
+    )?;
+    with_ramp_bands(learned, ramps, trips)
 }
 
 /// Reads the maps of `control.ilc.maps_csv` (the scenario's path, already resolved against the
@@ -664,6 +820,40 @@ pub fn check_covers(s: &Scenario, maps: &LineMaps) -> Result<(), SimError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn ramp_cover_is_the_start_speed_at_the_learned_slope_and_wider_off_it() {
+        let mut s = Scenario {
+            train: crate::scenario::TrainConfig {
+                speed_kmh: 195.0,
+                end_speed_kmh: Some(205.0),
+                ..Scenario::default().train
+            },
+            ..Scenario::default()
+        };
+        let a = s.acceleration_m_s2();
+        s.control.ilc.ramp_accel_m_s2 = a;
+        let (up, (lo, hi)) = ramp_cover_kmh(&s).unwrap();
+        assert!(up);
+        assert!(
+            (lo - 195.0).abs() < 1e-9 && (hi - 195.0).abs() < 1e-9,
+            "{lo} {hi}"
+        );
+        // At 1.6 × a_L the learned ramp played drifts by kilometres per hour along the trip.
+        s.control.ilc.ramp_accel_m_s2 = a / 1.6;
+        let (_, (lo, hi)) = ramp_cover_kmh(&s).unwrap();
+        assert!(lo < 195.0 && hi - lo > 2.0, "{lo} {hi}");
+        // Below half the slope, and without ramp bands: none.
+        s.control.ilc.ramp_accel_m_s2 = 2.5 * a;
+        assert_eq!(ramp_cover_kmh(&s), None);
+        s.control.ilc.ramp_accel_m_s2 = 0.0;
+        assert_eq!(ramp_cover_kmh(&s), None);
+        // Falling.
+        s.train.speed_kmh = 205.0;
+        s.train.end_speed_kmh = Some(195.0);
+        s.control.ilc.ramp_accel_m_s2 = a;
+        assert_eq!(ramp_cover_kmh(&s).map(|c| c.0), Some(false));
+    }
 
     #[test]
     fn csv_round_trips_exactly() {
