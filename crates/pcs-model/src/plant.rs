@@ -11,6 +11,7 @@
 //! time-discretisation error is the linear interpolation of the force over a step (and the
 //! multibody frame's own implicit scheme).
 
+use crate::catenary::points::PointsAffine;
 use crate::catenary::{Catenary, CatenaryIntegrator, CatenaryState};
 use crate::contact::ContactLaw;
 use crate::pantograph::{Pantograph, PantographState};
@@ -40,7 +41,37 @@ pub struct Plant {
     integrator: CatenaryIntegrator,
     pantograph: Pantograph,
     params: PlantParams,
+    /// The pantographs behind the leading one (empty: one pantograph, the one-point pass).
+    trailing: Vec<Trailing>,
 }
+
+/// A pantograph behind the leading one on the same line ([`Plant::try_new_multi`]).
+#[derive(Debug, Clone)]
+pub struct Trailing {
+    /// Distance behind the leading pantograph, m (> 0).
+    pub offset_m: f64,
+    /// Its model.
+    pub pantograph: Pantograph,
+}
+
+/// The state of a pantograph behind the leading one.
+#[derive(Debug, Clone)]
+pub struct TrailingState {
+    /// Its position along the line, m.
+    pub position_m: f64,
+    /// Its contact force at the current time, N.
+    pub force_n: f64,
+    /// Its pantograph state.
+    pub pantograph: PantographState,
+    /// Wire height at its contact point at the current time, m.
+    pub wire_height_m: f64,
+}
+
+/// Most pantographs on one line ([`Plant::try_new_multi`]).
+pub const MAX_PANTOGRAPHS: usize = 8;
+
+/// Most sweeps of the coupled contact solve of one step with several pantographs.
+const MAX_CONTACT_SWEEPS: usize = 50;
 
 /// Mutable state of a run of the plant.
 #[derive(Debug, Clone)]
@@ -59,6 +90,19 @@ pub struct PlantState {
     pub pantograph: PantographState,
     /// Wire height at the contact point at the current time, m.
     pub wire_height_m: f64,
+    /// The pantographs behind the leading one (empty with one pantograph); the fields above are
+    /// the leading one's.
+    pub trailing: Vec<TrailingState>,
+    /// The wire at every contact point of the last step (several pantographs only).
+    points: Option<Box<PointsScratch>>,
+}
+
+/// Scratch of a step with several pantographs: the wire response and the forces.
+#[derive(Debug, Clone)]
+struct PointsScratch {
+    wire: PointsAffine,
+    xs: Vec<f64>,
+    forces: Vec<f64>,
 }
 
 impl Plant {
@@ -121,7 +165,97 @@ impl Plant {
             integrator,
             pantograph,
             params,
+            trailing: Vec::new(),
         })
+    }
+
+    /// A plant with several pantographs on the line: `pantograph` leads (at `params.start_m` at
+    /// the start), each of `trailing` follows at its offset behind it (strictly ascending
+    /// offsets, every pantograph on the line at the start, at most [`MAX_PANTOGRAPHS`] in all).
+    /// Each pantograph's contact is solved against the wire at its own position, which the
+    /// forces of all of them move (`catenary::points`). With no trailing pantograph this is
+    /// [`Self::try_new`]. On a sectioned line the moving window follows the leading pantograph
+    /// and must hold every trailing one: an offset beyond what the window keeps behind is
+    /// refused, naming `catenary.sections_behind`.
+    pub fn try_new_multi(
+        catenary: Arc<Catenary>,
+        pantograph: Pantograph,
+        trailing: Vec<Trailing>,
+        params: PlantParams,
+    ) -> Result<Self, ModelError> {
+        let mut plant = Plant::try_new(catenary, pantograph, params)?;
+        if trailing.len() + 1 > MAX_PANTOGRAPHS {
+            return Err(ModelError::out_of_range(
+                "train.pantographs",
+                format!("{} pantographs", trailing.len() + 1),
+                &format!("at most {MAX_PANTOGRAPHS} pantographs on one line"),
+            ));
+        }
+        let len = plant.catenary.length_m();
+        let v_end_sq =
+            params.speed_m_s * params.speed_m_s + 2.0 * params.accel_m_s2 * (len - params.start_m);
+        let v_max = params.speed_m_s.max(v_end_sq.max(0.0).sqrt());
+        let h_min = plant.catenary.mesh().shortest_element_m();
+        let reach = plant.catenary.reach_behind(params.start_m);
+        let mut prev = 0.0;
+        for (i, t) in trailing.iter().enumerate() {
+            let key = format!("train.pantographs[{}].offset_m", i + 1);
+            if !(t.offset_m.is_finite() && t.offset_m > prev) {
+                return Err(ModelError::out_of_range(
+                    &key,
+                    t.offset_m,
+                    &format!("offsets must ascend: more than the pantograph before it ({prev} m)"),
+                ));
+            }
+            if t.offset_m > params.start_m {
+                return Err(ModelError::out_of_range(
+                    &key,
+                    t.offset_m,
+                    &format!(
+                        "every pantograph must be on the line at the start: at most                          train.start_m = {} m",
+                        params.start_m
+                    ),
+                ));
+            }
+            if t.offset_m > reach {
+                return Err(ModelError::out_of_range(
+                    &key,
+                    t.offset_m,
+                    &format!(
+                        "the moving window of sections follows the leading pantograph and holds                          only {reach:.1} m behind it on this line: raise catenary.sections_behind                          (or the section length) so that the window holds every pantograph"
+                    ),
+                ));
+            }
+            check_time_step(
+                params.dt_s,
+                params.contact.stiffness,
+                t.pantograph.head_mass_kg(),
+                h_min,
+                v_max,
+            )?;
+            if let Some(dt) = t.pantograph.fixed_dt_s() {
+                if dt != params.dt_s {
+                    return Err(ModelError::out_of_range(
+                        "solver.dt_s",
+                        params.dt_s,
+                        &format!("the pantograph was discretised for a step of {dt} s"),
+                    ));
+                }
+            }
+            prev = t.offset_m;
+        }
+        plant.trailing = trailing;
+        Ok(plant)
+    }
+
+    /// The pantographs behind the leading one (empty with one pantograph).
+    pub fn trailing(&self) -> &[Trailing] {
+        &self.trailing
+    }
+
+    /// Number of pantographs on the line (1 + the trailing ones).
+    pub fn pantographs(&self) -> usize {
+        1 + self.trailing.len()
     }
 
     /// The catenary.
@@ -165,6 +299,9 @@ impl Plant {
 
     /// The static initial state: pantograph at `start_m`, in contact, everything at rest.
     pub fn initial_state(&self) -> Result<PlantState, ModelError> {
+        if !self.trailing.is_empty() {
+            return self.initial_state_multi();
+        }
         let x0 = self.params.start_m;
         let (h0, _) = self.catenary.static_height(x0);
         let g = self.catenary.static_compliance(x0);
@@ -178,13 +315,111 @@ impl Plant {
             catenary: cat,
             pantograph: pant,
             wire_height_m: h0 + g * f0,
+            trailing: Vec::new(),
+            points: None,
+        })
+    }
+
+    /// The positions of every pantograph when the leading one is at `x` (m).
+    fn positions(&self, x: f64, xs: &mut [f64]) {
+        xs[0] = x;
+        for (i, t) in self.trailing.iter().enumerate() {
+            xs[i + 1] = x - t.offset_m;
+        }
+    }
+
+    /// The pantograph `i` (0: the leading one).
+    fn pantograph_i(&self, i: usize) -> &Pantograph {
+        if i == 0 {
+            &self.pantograph
+        } else {
+            &self.trailing[i - 1].pantograph
+        }
+    }
+
+    /// The static initial state of several pantographs: each in equilibrium with the wire at its
+    /// position, which every static force moves (solved by sweeps over the pantographs until
+    /// the forces repeat to 1e-12 relative).
+    fn initial_state_multi(&self) -> Result<PlantState, ModelError> {
+        let np = self.pantographs();
+        let mut xs = vec![0.0; np];
+        self.positions(self.params.start_m, &mut xs);
+        let c = self.catenary.static_compliances(&xs);
+        let h0: Vec<f64> = xs
+            .iter()
+            .map(|&x| self.catenary.static_height(x).0)
+            .collect();
+        let mut forces = vec![0.0; np];
+        let mut states = Vec::with_capacity(np);
+        for p in 0..np {
+            let (st, f) =
+                self.pantograph_i(p)
+                    .equilibrium(h0[p], c[p * np + p], &self.params.contact)?;
+            states.push(st);
+            forces[p] = f;
+        }
+        for _ in 0..MAX_CONTACT_SWEEPS {
+            let mut change: f64 = 0.0;
+            for p in 0..np {
+                let other: f64 = (0..np)
+                    .filter(|&j| j != p)
+                    .map(|j| c[p * np + j] * forces[j])
+                    .sum();
+                let (st, f) = self.pantograph_i(p).equilibrium(
+                    h0[p] + other,
+                    c[p * np + p],
+                    &self.params.contact,
+                )?;
+                change = change.max((f - forces[p]).abs() / forces[p].abs().max(1.0));
+                states[p] = st;
+                forces[p] = f;
+            }
+            if change <= 1e-12 {
+                break;
+            }
+        }
+        let wire: Vec<f64> = (0..np)
+            .map(|p| h0[p] + (0..np).map(|j| c[p * np + j] * forces[j]).sum::<f64>())
+            .collect();
+        let cat = self.catenary.state_under_static_forces(&xs, &forces);
+        let mut states = states.into_iter();
+        let lead = states.next().expect("the leading pantograph");
+        let trailing = states
+            .enumerate()
+            .map(|(i, st)| TrailingState {
+                position_m: xs[i + 1],
+                force_n: forces[i + 1],
+                pantograph: st,
+                wire_height_m: wire[i + 1],
+            })
+            .collect();
+        Ok(PlantState {
+            step: 0,
+            time_s: 0.0,
+            position_m: xs[0],
+            force_n: forces[0],
+            catenary: cat,
+            pantograph: lead,
+            wire_height_m: wire[0],
+            trailing,
+            points: Some(Box::new(PointsScratch {
+                wire: PointsAffine::new(np),
+                xs,
+                forces,
+            })),
         })
     }
 
     /// Advances one step with the hinge torque `control_nm` (N m, positive raises the head) held
     /// over the step.
+    ///
+    /// With several pantographs the trailing ones take no torque here (see
+    /// [`Self::step_multi`]).
     #[inline]
     pub fn step(&self, s: &mut PlantState, control_nm: f64) -> Result<(), ModelError> {
+        if !self.trailing.is_empty() {
+            return self.step_multi(s, control_nm, &[]);
+        }
         let p = &self.params;
         let next = s.step + 1;
         let t = next as f64 * p.dt_s;
@@ -229,6 +464,148 @@ impl Plant {
     pub fn head_height_m(&self, s: &PlantState) -> f64 {
         self.pantograph.head_height_m(&s.pantograph)
     }
+
+    /// Absolute head height of the trailing pantograph `i` (0: the first behind the leading
+    /// one), m.
+    pub fn trailing_head_height_m(&self, s: &PlantState, i: usize) -> f64 {
+        self.trailing[i]
+            .pantograph
+            .head_height_m(&s.trailing[i].pantograph)
+    }
+
+    /// A step with several pantographs: `control_nm` on the leading one, `trailing_nm[i]` on
+    /// the trailing pantograph `i` (absent: 0). The catenary predicts the wire at every
+    /// contact point as affine in all the forces; the contacts are solved by sweeps over the
+    /// pantographs, each against the wire at its own position with the others' latest forces
+    /// (each pantograph's step from its start-of-step state), until no force changes by more
+    /// than 1e-12 relative; the catenary then commits every force.
+    pub fn step_multi(
+        &self,
+        s: &mut PlantState,
+        control_nm: f64,
+        trailing_nm: &[f64],
+    ) -> Result<(), ModelError> {
+        let p = &self.params;
+        let np = self.pantographs();
+        let next = s.step + 1;
+        let t = next as f64 * p.dt_s;
+        let x = self.position_at(t);
+        let mut sc = s
+            .points
+            .take()
+            .expect("a state of several pantographs (Plant::initial_state)");
+        self.positions(x, &mut sc.xs);
+        self.integrator.predict_points(
+            &self.catenary,
+            &mut s.catenary,
+            &sc.xs,
+            self.speed_at(t),
+            p.contact.damping > 0.0,
+            &mut sc.wire,
+        );
+        let torque = |i: usize| {
+            if i == 0 {
+                control_nm
+            } else {
+                trailing_nm.get(i - 1).copied().unwrap_or(0.0)
+            }
+        };
+        let start_lead = s.pantograph.clone();
+        let start_trailing: Vec<PantographState> =
+            s.trailing.iter().map(|t| t.pantograph.clone()).collect();
+        // The forces of the last step start the sweeps.
+        let mut converged = false;
+        for _ in 0..MAX_CONTACT_SWEEPS {
+            let mut change: f64 = 0.0;
+            for i in 0..np {
+                let wire = sc.wire.at(i, &sc.forces);
+                let st = if i == 0 {
+                    s.pantograph.clone_from(&start_lead);
+                    &mut s.pantograph
+                } else {
+                    s.trailing[i - 1]
+                        .pantograph
+                        .clone_from(&start_trailing[i - 1]);
+                    &mut s.trailing[i - 1].pantograph
+                };
+                let f = self
+                    .pantograph_i(i)
+                    .step(st, p.dt_s, torque(i), &p.contact, &wire)?;
+                change = change.max((f - sc.forces[i]).abs() / sc.forces[i].abs().max(1.0));
+                sc.forces[i] = f;
+            }
+            if change <= 1e-12 || !change.is_finite() {
+                converged = change.is_finite();
+                break;
+            }
+        }
+        self.integrator.commit_points(&mut s.catenary, &sc.forces);
+        s.step = next;
+        s.time_s = t;
+        s.position_m = x;
+        s.force_n = sc.forces[0];
+        s.wire_height_m = sc.wire.height(0, &sc.forces);
+        for i in 1..np {
+            let ts = &mut s.trailing[i - 1];
+            ts.position_m = sc.xs[i];
+            ts.force_n = sc.forces[i];
+            ts.wire_height_m = sc.wire.height(i, &sc.forces);
+        }
+        let checked = (0..np).try_for_each(|i| {
+            let (f, head, wire) = if i == 0 {
+                (s.force_n, self.head_height_m(s), s.wire_height_m)
+            } else {
+                let ts = &s.trailing[i - 1];
+                (
+                    ts.force_n,
+                    self.trailing_head_height_m(s, i - 1),
+                    ts.wire_height_m,
+                )
+            };
+            check_step(t, f, head - wire, i)
+        });
+        s.points = Some(sc);
+        checked?;
+        if !converged {
+            return Err(ModelError::Numerical {
+                time_s: t,
+                what: format!(
+                    "the contact forces of the {np} pantographs did not settle within                      {MAX_CONTACT_SWEEPS} sweeps of the coupled contact solve"
+                ),
+                advice: "reduce solver.dt_s, or move the pantographs farther apart".to_string(),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// The checks of a step's end on pantograph `i` (0: the leading one): the head driven away from
+/// the wire ([`ModelError::EndStop`]) or the physics out of the model's range.
+fn check_step(t: f64, f: f64, gap: f64, i: usize) -> Result<(), ModelError> {
+    let who = if i == 0 {
+        String::new()
+    } else {
+        format!("pantograph {} (train.pantographs[{i}]): ", i + 1)
+    };
+    if f.is_finite() && gap.is_finite() && f <= MAX_FORCE_N && gap < -MAX_GAP_M {
+        return Err(ModelError::EndStop {
+            time_s: t,
+            what: format!(
+                "{who}the pan-head is {:.3} m below the wire: the pantograph was driven away                  from the wire (a real frame would be on its lower stop)",
+                -gap
+            ),
+            advice: "lower the controller gains (control.gain_scale) or the delays, or bound                      the torque (control.torque_limit_nm)"
+                .to_string(),
+        });
+    }
+    if !f.is_finite() || !gap.is_finite() || f > MAX_FORCE_N || gap.abs() > MAX_GAP_M {
+        let mut e = left_range(t, f, gap);
+        if let ModelError::Numerical { what, .. } = &mut e {
+            *what = format!("{who}{what}");
+        }
+        return Err(e);
+    }
+    Ok(())
 }
 
 /// Largest contact force the run accepts before it stops, N (about a thousand times the static

@@ -30,6 +30,7 @@ pub mod banded;
 pub mod floor;
 mod kernel;
 pub mod line;
+pub mod points;
 pub mod profile;
 pub mod sag;
 pub mod sections;
@@ -1394,6 +1395,10 @@ impl Catenary {
             model: 0,
             x_last: x,
             f_last: f,
+            pts_phi: Vec::new(),
+            pts_x: Vec::new(),
+            pts_f: Vec::new(),
+            pts_cursor: Vec::new(),
         }
     }
 }
@@ -1437,6 +1442,13 @@ pub struct CatenaryState {
     /// explicit start (N), for the hand-over of a sectioned line.
     x_last: f64,
     f_last: f64,
+    /// With several contact points (`points`; empty with one): the shapes of every mode at each
+    /// point of the last predicted step (`pts_phi[m * P + p]`), each point's last position (m,
+    /// on the whole line), force (N) and element cursor.
+    pts_phi: Vec<f64>,
+    pts_x: Vec<f64>,
+    pts_f: Vec<f64>,
+    pts_cursor: Vec<usize>,
 }
 
 /// Which form a [`CatenaryState`] is in.

@@ -223,13 +223,86 @@ impl Windows {
     /// onto the new window's modes with its mass matrix (`q = Φᵀ M u`). The modal force of the
     /// last step is the new modes' shapes at the last contact point times its force.
     pub(crate) fn hand_over(&self, s: &mut CatenaryState, to: usize) {
-        let (old, o_old, _) = self.window(s.window);
         let (new, o_new, m_new) = self.window(to);
         let f = match s.phase {
             Phase::Implicit(f) => f,
             _ => s.f_last,
         };
         s.make_explicit();
+        let (q, qd) = self.map_state(s, to);
+        let nm = new.modes();
+        let xl = s.x_last - o_new;
+        let mut phi = vec![0.0; nm];
+        new.mode_shapes_at(xl, &mut phi);
+        s.fprev = phi.iter().map(|p| p * f).collect();
+        s.q = q;
+        s.v = qd;
+        s.free = vec![kernel::FreeBlock::default(); nm.div_ceil(kernel::LANES)];
+        s.phase = Phase::Explicit;
+        s.coeffs = None;
+        s.cursor = new.locate(xl, 0);
+        s.window = to;
+        s.model = m_new;
+        s.f_last = f;
+    }
+
+    /// [`Self::hand_over`] of a state with several contact points (`super::points`): the state
+    /// is explicit, and the modal force of the last step is the sum over the points of the new
+    /// modes' shapes at each point's last position times its force.
+    pub(crate) fn hand_over_points(&self, s: &mut CatenaryState, to: usize) {
+        let (new, o_new, m_new) = self.window(to);
+        s.make_explicit();
+        let (q, qd) = self.map_state(s, to);
+        let nm = new.modes();
+        let mut phi = vec![0.0; nm];
+        let mut fm = vec![0.0; nm];
+        for (&x, &f) in s.pts_x.iter().zip(&s.pts_f) {
+            new.mode_shapes_at(x - o_new, &mut phi);
+            for (a, p) in fm.iter_mut().zip(&phi) {
+                *a += p * f;
+            }
+        }
+        s.fprev = fm;
+        s.q = q;
+        s.v = qd;
+        s.free = vec![kernel::FreeBlock::default(); nm.div_ceil(kernel::LANES)];
+        s.pts_phi = vec![0.0; nm * s.pts_x.len()];
+        s.phase = Phase::Explicit;
+        s.coeffs = None;
+        s.cursor = new.locate(s.x_last - o_new, 0);
+        for (c, &x) in s.pts_cursor.iter_mut().zip(&s.pts_x) {
+            *c = new.locate(x - o_new, 0);
+        }
+        s.window = to;
+        s.model = m_new;
+    }
+
+    /// The shortest distance behind a pantograph at or after `from_m` (m) that its window holds
+    /// on every section it reaches (infinite when every such window starts at the line's start):
+    /// a point that far behind it, and on the line, always lies inside its window.
+    pub(crate) fn reach_behind(&self, spacing: &Spacing, from_m: f64) -> f64 {
+        let sections = self.bounds.len() - 1;
+        let mut reach = f64::INFINITY;
+        for sec in 0..sections {
+            let end = spacing.start(self.bounds[sec + 1]);
+            if end <= from_m {
+                continue;
+            }
+            let x = spacing.start(self.bounds[sec]).max(from_m);
+            let ws = self.window_for(spacing, x);
+            let o = self.origin[ws];
+            if o > 0.0 {
+                reach = reach.min(x - o);
+            }
+        }
+        reach
+    }
+
+    /// The nodal displacement and velocity of the explicit state `s` (of its window) on the
+    /// nodes of window `to`, mapped by position, projected onto the new window's modes.
+    fn map_state(&self, s: &CatenaryState, to: usize) -> (Vec<f64>, Vec<f64>) {
+        let (old, o_old, _) = self.window(s.window);
+        let (new, o_new, _) = self.window(to);
         let nm_old = old.modes();
         let row = |i: usize| &old.phi[i * nm_old..(i + 1) * nm_old];
         let mut u = vec![0.0; new.dofs.n];
@@ -255,21 +328,7 @@ impl Windows {
             let (i, io) = (new.dofs.th[k], old.dofs.th[j]);
             [u[i], v[i]] = dot2(row(io), &s.q, &s.v);
         }
-        let (q, qd) = project2(new, &u, &v);
-        let nm = new.modes();
-        let xl = s.x_last - o_new;
-        let mut phi = vec![0.0; nm];
-        new.mode_shapes_at(xl, &mut phi);
-        s.fprev = phi.iter().map(|p| p * f).collect();
-        s.q = q;
-        s.v = qd;
-        s.free = vec![kernel::FreeBlock::default(); nm.div_ceil(kernel::LANES)];
-        s.phase = Phase::Explicit;
-        s.coeffs = None;
-        s.cursor = new.locate(xl, 0);
-        s.window = to;
-        s.model = m_new;
-        s.f_last = f;
+        project2(new, &u, &v)
     }
 }
 
