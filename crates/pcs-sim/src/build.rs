@@ -25,7 +25,7 @@ use pcs_model::contact::ContactLaw;
 use pcs_model::pantograph::lumped::{LumpedPantograph, LumpedParams};
 use pcs_model::pantograph::multibody::{MultibodyPantograph, MultibodyParams};
 use pcs_model::pantograph::Pantograph;
-use pcs_model::plant::{Plant, PlantParams};
+use pcs_model::plant::{Plant, PlantParams, Trailing};
 use std::sync::Arc;
 
 /// Aerodynamic uplift on the head, 0.00097 v² N with v in km/h (the paper's f0 formula less 70 N).
@@ -193,7 +193,32 @@ pub fn plant(s: &Scenario, catenary: Arc<Catenary>) -> Result<Plant, SimError> {
             damping: s.contact.damping_n_s_per_m,
         },
     };
-    Ok(Plant::try_new(catenary, pantograph(s)?, params)?)
+    if s.train.pantographs.len() < 2 {
+        return Ok(Plant::try_new(catenary, pantograph(s)?, params)?);
+    }
+    let trailing = (1..s.train.pantographs.len())
+        .map(|i| {
+            Ok(Trailing {
+                offset_m: s.train.pantographs[i].offset_m,
+                pantograph: pantograph(&s.for_pantograph(i))?,
+            })
+        })
+        .collect::<Result<Vec<_>, SimError>>()?;
+    Ok(Plant::try_new_multi(
+        catenary,
+        pantograph(s)?,
+        trailing,
+        params,
+    )?)
+}
+
+/// The controllers of the pantographs behind the leading one (empty with one pantograph): each
+/// built from its own scenario ([`Scenario::for_pantograph`]); validation has kept them to the
+/// controllers that need no model of the plant.
+pub fn trailing_controllers(s: &Scenario) -> Result<Vec<Box<dyn Controller>>, SimError> {
+    (1..s.pantograph_count())
+        .map(|i| controller(&s.for_pantograph(i), None))
+        .collect()
 }
 
 fn lead_lag_params(s: &Scenario) -> LeadLagParams {

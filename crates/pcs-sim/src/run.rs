@@ -105,6 +105,48 @@ pub struct RunOutput {
     /// the run from the low-passed force at every step; the uplift at the supports only with
     /// [`Recording::Full`] (from the trace's wire height, NaN otherwise).
     pub spans: Vec<metrics::SpanStats>,
+    /// With several pantographs (`[[train.pantographs]]` of two or more entries): each
+    /// pantograph's figures, the leading one first (its figures are also the run's own above);
+    /// empty with one pantograph. The run's [`RunOutput::assessment`] is then the leading
+    /// pantograph's unless that is `ok` and another's is not: then it is the first such other
+    /// pantograph's, its detail naming the pantograph.
+    pub pantographs: Vec<PantographOutput>,
+}
+
+/// The figures of one pantograph of a run with several ([`RunOutput::pantographs`]).
+#[derive(Debug, Clone)]
+pub struct PantographOutput {
+    /// Distance behind the leading pantograph, m.
+    pub offset_m: f64,
+    /// Its contact-force statistics over the statistics window (by its own position).
+    pub stats: ContactStats,
+    /// Its verdict: its contact loss and growth ratio, against its own growth ratio on the same
+    /// train without control.
+    pub assessment: Assessment,
+    /// RMS and largest |torque| applied on it over the window, N m.
+    pub torque_rms_nm: f64,
+    /// Largest |torque| applied on it over the window, N m.
+    pub torque_max_nm: f64,
+    /// Its trace: contact force, 20 Hz force, head and wire displacement and torque, at the
+    /// rows of the run's trace (every step without [`Recording::Full`]: the force only).
+    pub trace: PantographTrace,
+}
+
+/// The trace columns of one pantograph ([`PantographOutput::trace`]).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PantographTrace {
+    /// Its position, m.
+    pub position_m: Vec<f64>,
+    /// Contact force, N.
+    pub contact_force_n: Vec<f64>,
+    /// 20 Hz low-pass contact force, N (full recording only).
+    pub contact_force_filtered_n: Vec<f64>,
+    /// Head displacement, m (full recording only).
+    pub head_displacement_m: Vec<f64>,
+    /// Wire displacement at its contact point, m (full recording only).
+    pub wire_displacement_m: Vec<f64>,
+    /// Torque applied on it, N m (full recording only).
+    pub control_torque_nm: Vec<f64>,
 }
 
 /// Statistics of the *measured* contact force of a run: the delayed, noisy signal the controller
@@ -480,10 +522,11 @@ pub fn attempt_plant(
     controller: &mut dyn pcs_control::Controller,
     recording: Recording,
 ) -> Result<RunOutput, SimError> {
+    let mut trailing = build::trailing_controllers(s)?;
     let mut session = Session::new(plant, loop_config(s))?;
     let mut recorder = RunRecorder::new(s, &session, controller, recording);
     let t0 = Instant::now();
-    session::drive(&mut session, controller, &mut recorder)?;
+    session::drive_all(&mut session, controller, &mut trailing, &mut recorder)?;
     let wall_s = t0.elapsed().as_secs_f64();
     recorder.finish(s, &session, wall_s)
 }
@@ -515,6 +558,22 @@ pub struct RunRecorder {
     position: Vec<f64>,
     trace: Trace,
     max_uplift_m: f64,
+    torque_sq: f64,
+    torque_n: u64,
+    torque_max: f64,
+    torque_seen: bool,
+    /// The pantographs behind the leading one (empty with one pantograph).
+    trailing: Vec<TrailingRecord>,
+}
+
+/// What [`RunRecorder`] keeps of a trailing pantograph.
+#[derive(Debug, Clone)]
+struct TrailingRecord {
+    offset_m: f64,
+    force: Vec<f64>,
+    head: Vec<f64>,
+    wire: Vec<f64>,
+    torque: Vec<f64>,
     torque_sq: f64,
     torque_n: u64,
     torque_max: f64,
@@ -582,17 +641,47 @@ impl RunRecorder {
             torque_n: 0,
             torque_max: 0.0,
             torque_seen: false,
+            trailing: plant
+                .trailing()
+                .iter()
+                .map(|t| TrailingRecord {
+                    offset_m: t.offset_m,
+                    force: Vec::with_capacity(cap),
+                    head: Vec::with_capacity(rows),
+                    wire: Vec::with_capacity(rows),
+                    torque: Vec::with_capacity(rows),
+                    torque_sq: 0.0,
+                    torque_n: 0,
+                    torque_max: 0.0,
+                    torque_seen: false,
+                })
+                .collect(),
         };
         r.force.push(state.force_n);
         r.position.push(state.position_m);
+        for (t, ts) in r.trailing.iter_mut().zip(&state.trailing) {
+            t.force.push(ts.force_n);
+        }
         if full {
-            r.record(plant, state, 0.0, 0.0);
+            r.record(plant, state, 0.0, 0.0, &[]);
         }
         r
     }
 
     #[inline]
-    fn record(&mut self, plant: &Plant, st: &PlantState, torque_nm: f64, input_n: f64) {
+    fn record(
+        &mut self,
+        plant: &Plant,
+        st: &PlantState,
+        torque_nm: f64,
+        input_n: f64,
+        trailing_nm: &[f64],
+    ) {
+        for (i, t) in self.trailing.iter_mut().enumerate() {
+            t.head.push(plant.trailing_head_height_m(st, i));
+            t.wire.push(st.trailing[i].wire_height_m);
+            t.torque.push(trailing_nm.get(i).copied().unwrap_or(0.0));
+        }
         let tr = &mut self.trace;
         tr.time_s.push(st.time_s);
         tr.head_displacement_m.push(plant.head_height_m(st));
@@ -638,6 +727,7 @@ impl RunRecorder {
             torque_seen,
             meas_force,
             meas_at,
+            trailing,
             ..
         } = self;
         let taken = position.len() as u64 - 1;
@@ -651,7 +741,11 @@ impl RunRecorder {
                     metrics::contact_stats_filtered(&force, &filtered, &position, (w0, w1))?;
                 let r = verdict::growth_ratio(&filtered, &position, (w0, w1));
                 let r0 = if torque_seen {
-                    verdict::reference_growth_ratio(s, plant)
+                    if trailing.is_empty() {
+                        verdict::reference_growth_ratio(s, plant)
+                    } else {
+                        verdict::reference_growth_ratios(s, plant)[0]
+                    }
                 } else {
                     r
                 };
@@ -668,6 +762,46 @@ impl RunRecorder {
                 },
             ),
         };
+        let pantographs = if trailing.is_empty() {
+            Vec::new()
+        } else {
+            let lead = PantographOutput {
+                offset_m: 0.0,
+                stats: stats.clone(),
+                assessment: assessment.clone(),
+                torque_rms_nm: if failure.is_some() {
+                    f64::NAN
+                } else {
+                    (torque_sq / torque_n.max(1) as f64).sqrt()
+                },
+                torque_max_nm: if failure.is_some() {
+                    f64::NAN
+                } else {
+                    torque_max
+                },
+                trace: PantographTrace::default(),
+            };
+            let mut all = vec![lead];
+            let refs = if trailing.iter().any(|t| t.torque_seen) && failure.is_none() {
+                Some(verdict::reference_growth_ratios(s, plant))
+            } else {
+                None
+            };
+            for (i, t) in trailing.into_iter().enumerate() {
+                all.push(trailing_output(
+                    s,
+                    t,
+                    &position,
+                    (w0, w1),
+                    failure.as_ref(),
+                    refs.as_ref().and_then(|r| r.get(i + 1)).copied(),
+                    limits,
+                    full.then_some(every as usize),
+                )?);
+            }
+            all
+        };
+        let assessment = run_assessment(assessment, &pantographs);
         let cat = plant.catenary();
         let supports = cat.spacing().positions();
         let mut spans = metrics::span_stats(&supports, &position, &filtered, (w0, w1));
@@ -724,8 +858,104 @@ impl RunRecorder {
             measured,
             learned: None,
             spans,
+            pantographs,
         })
     }
+}
+
+/// The run's verdict with several pantographs: the leading one's, unless that is `ok` and
+/// another's is not (then the first such, its detail naming the pantograph).
+fn run_assessment(lead: Assessment, all: &[PantographOutput]) -> Assessment {
+    if lead.verdict != Verdict::Ok {
+        return lead;
+    }
+    match all
+        .iter()
+        .enumerate()
+        .skip(1)
+        .find(|(_, p)| p.assessment.verdict != Verdict::Ok)
+    {
+        Some((i, p)) => {
+            let mut a = p.assessment.clone();
+            a.detail = format!(
+                "pantograph {} ({} m behind the leading one): {}",
+                i + 1,
+                p.offset_m,
+                a.detail
+            );
+            a
+        }
+        None => lead,
+    }
+}
+
+/// The figures of a trailing pantograph from what the recorder kept: its positions are the
+/// leading one's less its offset (the plant's own arithmetic), its statistics over the window
+/// by its own position.
+#[allow(clippy::too_many_arguments)]
+fn trailing_output(
+    s: &Scenario,
+    t: TrailingRecord,
+    lead_position: &[f64],
+    (w0, w1): (f64, f64),
+    failure: Option<&RunFailure>,
+    r0: Option<f64>,
+    limits: Limits,
+    every: Option<usize>,
+) -> Result<PantographOutput, SimError> {
+    let position: Vec<f64> = lead_position.iter().map(|&x| x - t.offset_m).collect();
+    let cfg = s.stats.metrics();
+    let filtered = metrics::filter_force(&t.force, 1.0 / s.dt_s(), &cfg)?;
+    let (stats, assessment) = match failure {
+        None => {
+            let stats = metrics::contact_stats_filtered(&t.force, &filtered, &position, (w0, w1))?;
+            let r = verdict::growth_ratio(&filtered, &position, (w0, w1));
+            let r0 = if t.torque_seen {
+                r0.unwrap_or(f64::NAN)
+            } else {
+                r
+            };
+            let a = verdict::assess(stats.contact_loss_pct, r, r0, limits);
+            (stats, a)
+        }
+        Some(f) => (
+            metrics::ContactStats::undefined((w0, w1)),
+            Assessment::diverged(f.message(), limits),
+        ),
+    };
+    let trace = match every {
+        Some(e) => PantographTrace {
+            position_m: position.iter().step_by(e).copied().collect(),
+            contact_force_n: t.force.iter().step_by(e).copied().collect(),
+            contact_force_filtered_n: filtered.iter().step_by(e).copied().collect(),
+            head_displacement_m: t.head,
+            wire_displacement_m: t.wire,
+            control_torque_nm: t.torque,
+        },
+        None => PantographTrace {
+            position_m: position,
+            contact_force_n: t.force,
+            ..PantographTrace::default()
+        },
+    };
+    Ok(PantographOutput {
+        offset_m: t.offset_m,
+        stats,
+        assessment,
+        torque_rms_nm: if failure.is_some() {
+            f64::NAN
+        } else if t.torque_n > 0 {
+            (t.torque_sq / t.torque_n as f64).sqrt()
+        } else {
+            0.0
+        },
+        torque_max_nm: if failure.is_some() {
+            f64::NAN
+        } else {
+            t.torque_max
+        },
+        trace,
+    })
 }
 
 /// [`MeasuredStats`] of measured forces `force_n` (N, one per controller sample) measured at the
@@ -830,8 +1060,19 @@ impl Observer for RunRecorder {
             self.torque_n += 1;
             self.torque_max = self.torque_max.max(u.abs());
         }
+        for (i, t) in self.trailing.iter_mut().enumerate() {
+            let ts = &state.trailing[i];
+            t.force.push(ts.force_n);
+            let ut = v.trailing_torques_nm.get(i).copied().unwrap_or(0.0);
+            t.torque_seen |= ut != 0.0;
+            if ts.position_m >= w0 && ts.position_m < w1 {
+                t.torque_sq += ut * ut;
+                t.torque_n += 1;
+                t.torque_max = t.torque_max.max(ut.abs());
+            }
+        }
         if self.full && k % self.every == 0 {
-            self.record(plant, state, u, v.controller_input_n);
+            self.record(plant, state, u, v.controller_input_n, v.trailing_torques_nm);
         }
     }
 }

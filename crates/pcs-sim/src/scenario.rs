@@ -425,6 +425,12 @@ pub struct TrainConfig {
     /// the aerodynamic uplift and the target force f0 are those of the mean of the two speeds.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub end_speed_kmh: Option<f64>,
+    /// `[[train.pantographs]]`: several pantographs on the line, the leading one first (absent:
+    /// one pantograph, `[pantograph]` with `[control]`). Validated by
+    /// `Scenario::validate` (`validate_pantographs`), not through the field table, which has no
+    /// arrays of tables; `docs/pantographs.md`.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub pantographs: Vec<PantographEntry>,
 }
 
 impl Default for TrainConfig {
@@ -433,9 +439,36 @@ impl Default for TrainConfig {
             speed_kmh: 200.0,
             start_m: DEFAULT_START_M,
             end_speed_kmh: None,
+            pantographs: Vec::new(),
         }
     }
 }
+
+/// One entry of `[[train.pantographs]]`: a pantograph of the train.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PantographEntry {
+    /// Distance behind the leading pantograph, m (0 for the first entry, ascending).
+    pub offset_m: f64,
+    /// Its pantograph preset (absent: the `[pantograph]` section's model, overrides included).
+    /// Not on the first entry, which is `[pantograph]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub preset: Option<PantographPreset>,
+    /// Its controller, with the `[control]` section's settings (absent: `control.controller`).
+    /// Not on the first entry, whose controller is `control.controller`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub controller: Option<ControllerKind>,
+}
+
+/// The controllers that can run on each of several pantographs: those that need no model of
+/// the plant (no identified step or frequency response, no learning trips).
+pub const PER_PANTOGRAPH_CONTROLLERS: [ControllerKind; 5] = [
+    ControllerKind::None,
+    ControllerKind::Pid,
+    ControllerKind::FuzzyPid,
+    ControllerKind::ImprovedFuzzyPid,
+    ControllerKind::LeadLag,
+];
 
 /// `[contact]`: paper Eq. (3).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -1490,6 +1523,32 @@ impl Scenario {
     /// Actuator delay in controller samples (τa/Ts, an integer after validation).
     pub fn actuator_delay_samples(&self) -> usize {
         (self.control.actuator_delay_ms / self.control.sample_time_ms).round() as usize
+    }
+
+    /// Number of pantographs on the line (1 without `[[train.pantographs]]`).
+    pub fn pantograph_count(&self) -> usize {
+        self.train.pantographs.len().max(1)
+    }
+
+    /// The scenario of pantograph `i` alone (0: the leading one): its `[pantograph]` (the
+    /// entry's preset with that preset's own values, else the scenario's) and its `[control]`
+    /// (the entry's controller with the scenario's settings, else the scenario's), with no
+    /// `[[train.pantographs]]`. What builds each pantograph and its controller.
+    pub fn for_pantograph(&self, i: usize) -> Scenario {
+        let mut s = self.clone();
+        s.train.pantographs.clear();
+        if let Some(e) = self.train.pantographs.get(i).filter(|_| i > 0) {
+            if let Some(p) = e.preset {
+                s.pantograph.preset = p;
+                s.pantograph.masses_kg = None;
+                s.pantograph.stiffness_n_per_m = None;
+                s.pantograph.damping_n_s_per_m = None;
+            }
+            if let Some(c) = e.controller {
+                s.control.controller = c;
+            }
+        }
+        s
     }
 
     /// The stretch of line over which statistics are taken, m: the window from support

@@ -101,6 +101,9 @@ pub struct StepView<'a> {
     pub torque_nm: f64,
     /// The error the controller saw at the sample whose torque is held, N.
     pub controller_input_n: f64,
+    /// The torques applied over the step on the pantographs behind the leading one, N m (empty
+    /// with one pantograph; forces and positions are in `state.trailing`).
+    pub trailing_torques_nm: &'a [f64],
 }
 
 /// Watches a session. Both methods default to doing nothing; neither may allocate in a run that
@@ -159,6 +162,25 @@ pub struct SessionState {
     failure: Option<RunFailure>,
     /// Sizes that tie the state to its session: modes, sensor and actuator delay samples.
     shape: (usize, usize, usize),
+    /// The loops of the pantographs behind the leading one (empty with one pantograph).
+    trailing: Vec<TrailingLoop>,
+    /// The torque applied over the last plant step on each trailing pantograph, N m.
+    trailing_applied: Vec<f64>,
+}
+
+/// The loop of a pantograph behind the leading one: its own sensor (anti-alias filter, noise,
+/// delay line) and actuator (delay line, hold, lag, limit), with the settings of the leading
+/// pantograph's loop; its noise seed is the scenario's plus its index.
+#[derive(Debug, Clone)]
+struct TrailingLoop {
+    sensor: DelayLine,
+    actuator: DelayLine,
+    lag: Option<FirstOrderLag>,
+    anti_alias: Option<Butterworth>,
+    noise: SplitMix64,
+    input: ControlInput,
+    seen_n: f64,
+    held_nm: f64,
 }
 
 impl SessionState {
@@ -209,7 +231,38 @@ impl<P: Borrow<Plant>> Session<P> {
             None => None,
         };
         let shape = (p.catenary().modes(), cfg.sensor_delay, cfg.actuator_delay);
+        let mut trailing = Vec::with_capacity(state0.trailing.len());
+        for (i, t) in state0.trailing.iter().enumerate() {
+            trailing.push(TrailingLoop {
+                sensor: DelayLine::new(cfg.sensor_delay, cfg.sensor_line_start_n),
+                actuator: DelayLine::new(cfg.actuator_delay, 0.0),
+                lag: match lag {
+                    Some(_) => Some(FirstOrderLag::try_new(cfg.actuator_tau_s, cfg.dt_s, 0.0)?),
+                    None => None,
+                },
+                anti_alias: match cfg.anti_alias_hz {
+                    Some(fc) => {
+                        let mut f = Butterworth::try_new_named(
+                            "control.anti_alias",
+                            2,
+                            fc,
+                            1.0 / cfg.dt_s,
+                        )?;
+                        f.reset_to(t.force_n);
+                        Some(f)
+                    }
+                    None => None,
+                },
+                noise: SplitMix64::new(cfg.noise_seed.wrapping_add(i as u64 + 1)),
+                input: ControlInput::default(),
+                seen_n: 0.0,
+                held_nm: 0.0,
+            });
+        }
+        let trailing_applied = vec![0.0; trailing.len()];
         let state = SessionState {
+            trailing,
+            trailing_applied,
             sensor: DelayLine::new(cfg.sensor_delay, cfg.sensor_line_start_n),
             actuator: DelayLine::new(cfg.actuator_delay, 0.0),
             noise: SplitMix64::new(cfg.noise_seed),
@@ -249,6 +302,18 @@ impl<P: Borrow<Plant>> Session<P> {
     /// [`Session::failure`]; the session is then done. Stepping a session that is done is an
     /// error.
     pub fn step(&mut self, torque_nm: f64, observer: &mut dyn Observer) -> Result<(), SimError> {
+        self.step_all(torque_nm, &[], observer)
+    }
+
+    /// [`Session::step`] with several pantographs: `torque_nm` for the leading one,
+    /// `trailing_nm[i]` for the trailing pantograph `i` (absent: 0), each entering its own
+    /// actuator delay line.
+    pub fn step_all(
+        &mut self,
+        torque_nm: f64,
+        trailing_nm: &[f64],
+        observer: &mut dyn Observer,
+    ) -> Result<(), SimError> {
         if let Some(f) = &self.state.failure {
             return Err(SimError::Session(format!(
                 "the session stopped at t = {:.4} s ({}); it takes no more steps",
@@ -267,6 +332,11 @@ impl<P: Borrow<Plant>> Session<P> {
         let st = &mut self.state;
         let held = saturate(st.actuator.push(torque_nm), self.cfg.torque_limit_nm);
         st.seen_n = st.input.error_n;
+        for (j, t) in st.trailing.iter_mut().enumerate() {
+            let u = trailing_nm.get(j).copied().unwrap_or(0.0);
+            t.held_nm = saturate(t.actuator.push(u), self.cfg.torque_limit_nm);
+            t.seen_n = t.input.error_n;
+        }
         for i in 0..self.cfg.steps_per_sample {
             if st.plant.step >= self.end_step {
                 break;
@@ -282,8 +352,24 @@ impl<P: Borrow<Plant>> Session<P> {
                 Some(l) => l.step(held),
                 None => held,
             };
+            for (j, t) in st.trailing.iter_mut().enumerate() {
+                if i > 0 {
+                    if let Some(f) = t.anti_alias.as_mut() {
+                        f.filter(st.plant.trailing[j].force_n);
+                    }
+                }
+                st.trailing_applied[j] = match t.lag.as_mut() {
+                    Some(l) => l.step(t.held_nm),
+                    None => t.held_nm,
+                };
+            }
             let k = st.plant.step + 1;
-            if let Err(e) = plant.step(&mut st.plant, st.applied_nm) {
+            let stepped = if st.trailing.is_empty() {
+                plant.step(&mut st.plant, st.applied_nm)
+            } else {
+                plant.step_multi(&mut st.plant, st.applied_nm, &st.trailing_applied)
+            };
+            if let Err(e) = stepped {
                 let error = SimError::from(e);
                 if let Some(kind) = error.failure_kind() {
                     let time_s = k as f64 * plant.params().dt_s;
@@ -301,6 +387,7 @@ impl<P: Borrow<Plant>> Session<P> {
                 state: &st.plant,
                 torque_nm: st.applied_nm,
                 controller_input_n: st.seen_n,
+                trailing_torques_nm: &st.trailing_applied,
             });
         }
         if !self.done() {
@@ -329,6 +416,40 @@ impl<P: Borrow<Plant>> Session<P> {
             time_s: st.plant.time_s,
             position_m: st.plant.position_m,
         };
+        for (j, t) in st.trailing.iter_mut().enumerate() {
+            let ts = &st.plant.trailing[j];
+            let measured = match t.anti_alias.as_mut() {
+                Some(f) => f.filter(ts.force_n),
+                None => ts.force_n,
+            };
+            let noise = if self.cfg.noise_n > 0.0 {
+                self.cfg.noise_n * t.noise.normal()
+            } else {
+                0.0
+            };
+            let e = measured + noise - self.cfg.target_n;
+            t.input = ControlInput {
+                error_n: t.sensor.push(e),
+                time_s: st.plant.time_s,
+                position_m: ts.position_m,
+            };
+        }
+    }
+
+    /// What the controller of the trailing pantograph `i` (0: the first behind the leading one)
+    /// sees at the current sample, as [`Session::observe`] for the leading one.
+    ///
+    /// # Panics
+    /// If the plant has no trailing pantograph `i`.
+    #[inline]
+    pub fn observe_trailing(&self, i: usize) -> ControlInput {
+        self.state.trailing[i].input
+    }
+
+    /// The error the controller of trailing pantograph `i` saw at the sample whose torque is
+    /// held, N.
+    pub fn trailing_controller_input_n(&self, i: usize) -> f64 {
+        self.state.trailing[i].seen_n
     }
 
     /// Whether the session has ended: the pantograph reached the end of the line, or the run
@@ -411,6 +532,37 @@ pub fn drive<P: Borrow<Plant>>(
         let u = controller.step(&input);
         observer.sample(&input, u, controller);
         if let Err(e) = session.step(u, observer) {
+            if session.failure().is_none() {
+                return Err(e);
+            }
+        }
+    }
+    Ok(())
+}
+
+/// [`drive`] with several pantographs: `controller` on the leading one, `trailing[i]` on the
+/// trailing pantograph `i`, each seeing its own pantograph's measured error
+/// ([`Session::observe_trailing`]); a trailing pantograph without a controller takes no torque.
+/// `observer` sees the leading pantograph's samples and every plant step. With no trailing
+/// controller this is [`drive`].
+pub fn drive_all<P: Borrow<Plant>>(
+    session: &mut Session<P>,
+    controller: &mut dyn Controller,
+    trailing: &mut [Box<dyn Controller>],
+    observer: &mut dyn Observer,
+) -> Result<(), SimError> {
+    if trailing.is_empty() {
+        return drive(session, controller, observer);
+    }
+    let mut us = vec![0.0; trailing.len()];
+    while !session.done() {
+        let input = session.observe();
+        let u = controller.step(&input);
+        observer.sample(&input, u, controller);
+        for (i, c) in trailing.iter_mut().enumerate() {
+            us[i] = c.step(&session.observe_trailing(i));
+        }
+        if let Err(e) = session.step_all(u, &us, observer) {
             if session.failure().is_none() {
                 return Err(e);
             }

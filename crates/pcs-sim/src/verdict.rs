@@ -262,7 +262,7 @@ pub fn growth_ratio(force_n: &[f64], position_m: &[f64], window: (f64, f64)) -> 
 /// Most plants whose reference ratio [`reference_growth_ratio`] keeps.
 const REFERENCE_CACHE_LEN: usize = 64;
 
-type ReferenceCache = Mutex<Vec<(String, Arc<OnceLock<f64>>)>>;
+type ReferenceCache = Mutex<Vec<(String, Arc<OnceLock<Vec<f64>>>)>>;
 
 fn reference_cache() -> &'static ReferenceCache {
     static CACHE: OnceLock<ReferenceCache> = OnceLock::new();
@@ -275,6 +275,9 @@ pub fn uncontrolled(s: &Scenario) -> Scenario {
     let mut u = s.clone();
     u.control = Default::default();
     u.output = Default::default();
+    for e in &mut u.train.pantographs {
+        e.controller = None;
+    }
     u
 }
 
@@ -283,6 +286,12 @@ pub fn uncontrolled(s: &Scenario) -> Scenario {
 /// its `[control]` and `[output]` sections; the run is deterministic, so the cache never changes
 /// a result). NaN when the uncontrolled run does not complete.
 pub fn reference_growth_ratio(s: &Scenario, plant: &Plant) -> f64 {
+    reference_growth_ratios(s, plant)[0]
+}
+
+/// [`reference_growth_ratio`] of every pantograph of the plant (the leading one first): one
+/// uncontrolled run of the whole train (every pantograph passive), cached the same way.
+pub fn reference_growth_ratios(s: &Scenario, plant: &Plant) -> Vec<f64> {
     let u = uncontrolled(s);
     let key = toml::to_string(&u).unwrap_or_else(|_| format!("{u:?}"));
     let cell = {
@@ -301,13 +310,14 @@ pub fn reference_growth_ratio(s: &Scenario, plant: &Plant) -> f64 {
             }
         }
     };
-    *cell.get_or_init(|| compute_reference(&u, plant))
+    cell.get_or_init(|| compute_reference(&u, plant)).clone()
 }
 
-fn compute_reference(u: &Scenario, plant: &Plant) -> f64 {
+fn compute_reference(u: &Scenario, plant: &Plant) -> Vec<f64> {
+    let nan = vec![f64::NAN; plant.pantographs()];
     let mut controller: Box<dyn pcs_control::Controller> = match crate::build::controller(u, None) {
         Ok(c) => c,
-        Err(_) => return f64::NAN,
+        Err(_) => return nan,
     };
     match crate::run::attempt_plant(
         u,
@@ -315,8 +325,17 @@ fn compute_reference(u: &Scenario, plant: &Plant) -> f64 {
         controller.as_mut(),
         crate::run::Recording::NoUplift,
     ) {
-        Ok(o) if o.failure.is_none() => o.assessment.growth_ratio,
-        _ => f64::NAN,
+        Ok(o) if o.failure.is_none() => {
+            if o.pantographs.is_empty() {
+                vec![o.assessment.growth_ratio]
+            } else {
+                o.pantographs
+                    .iter()
+                    .map(|p| p.assessment.growth_ratio)
+                    .collect()
+            }
+        }
+        _ => nan,
     }
 }
 

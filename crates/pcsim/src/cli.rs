@@ -356,6 +356,31 @@ fn cmd_run(args: &ScenarioArgs, out: &Path, trace: &TraceArgs) -> Result<(), Cli
             a.limits.growth
         );
     }
+    if !r.pantographs.is_empty() {
+        println!(
+            "  {} pantographs (the figures above are the leading one's, the verdict the run's):",
+            r.pantographs.len()
+        );
+        println!(
+            "  {:<4}{:>10}  {:<10}{:<20}{:>10}{:>10}{:>10}{:>9}  verdict",
+            "#", "offset m", "preset", "controller", "mean N", "σ N", "min N", "loss %"
+        );
+        for (i, p) in r.pantographs.iter().enumerate() {
+            let one = s.for_pantograph(i);
+            println!(
+                "  {:<4}{:>10.1}  {:<10}{:<20}{:>10.3}{:>10.3}{:>10.3}{:>9.3}  {}",
+                i + 1,
+                p.offset_m,
+                one.pantograph.preset.name(),
+                one.control.controller.name(),
+                p.stats.mean_n,
+                p.stats.std_n,
+                p.stats.min_n,
+                p.stats.contact_loss_pct,
+                p.assessment.verdict
+            );
+        }
+    }
     let traces: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
     println!(
         "  wrote {}{}{}",

@@ -151,6 +151,40 @@ pub struct Summary<'a> {
     pub trace: TraceSummary,
     /// The complete scenario that was run.
     pub scenario: &'a Scenario,
+    /// With several pantographs: each one's figures, the leading one first (absent with one
+    /// pantograph; the figures above are then the leading one's and the verdict the run's).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub pantographs: Vec<PantographSummary<'a>>,
+}
+
+/// One pantograph of a run with several, in `summary.json`'s `pantographs`.
+#[derive(Debug, serde::Serialize)]
+pub struct PantographSummary<'a> {
+    /// Its number along the train, 1 for the leading one.
+    pub pantograph: usize,
+    /// Distance behind the leading pantograph, m.
+    pub offset_m: f64,
+    /// Its pantograph preset.
+    pub preset: &'static str,
+    /// Its controller.
+    pub controller: &'static str,
+    /// Its verdict.
+    pub verdict: Verdict,
+    /// Whether its statistics stand (its verdict is `ok`).
+    pub stable: bool,
+    /// Why its verdict is not `ok` (empty for `ok`).
+    pub verdict_detail: &'a str,
+    /// Its contact-force statistics over the window (by its own position).
+    #[serde(flatten)]
+    pub stats: &'a pcs_sim::metrics::ContactStats,
+    /// Its growth ratio.
+    pub growth_ratio: f64,
+    /// Its growth ratio on the same train without control.
+    pub reference_growth_ratio: f64,
+    /// RMS of the torque applied on it over the window, N m.
+    pub torque_rms_nm: f64,
+    /// Largest |torque| applied on it over the window, N m.
+    pub torque_max_nm: f64,
 }
 
 /// The trace files of a run, in `summary.json`.
@@ -219,6 +253,28 @@ pub fn summary<'a>(s: &'a Scenario, r: &'a RunOutput, trace: TraceSummary) -> Su
         controller: s.control.controller.name(),
         trace,
         scenario: s,
+        pantographs: r
+            .pantographs
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let one = s.for_pantograph(i);
+                PantographSummary {
+                    pantograph: i + 1,
+                    offset_m: p.offset_m,
+                    preset: one.pantograph.preset.name(),
+                    controller: one.control.controller.name(),
+                    verdict: p.assessment.verdict,
+                    stable: p.assessment.verdict.is_ok(),
+                    verdict_detail: &p.assessment.detail,
+                    stats: &p.stats,
+                    growth_ratio: p.assessment.growth_ratio,
+                    reference_growth_ratio: p.assessment.reference_growth_ratio,
+                    torque_rms_nm: p.torque_rms_nm,
+                    torque_max_nm: p.torque_max_nm,
+                }
+            })
+            .collect(),
     }
 }
 

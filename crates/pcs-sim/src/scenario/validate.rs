@@ -208,6 +208,121 @@ impl Scenario {
         self.validate_control()?;
         self.validate_stats()?;
         self.validate_plant()?;
+        self.validate_pantographs()?;
+        Ok(())
+    }
+
+    /// `[[train.pantographs]]` (not in the field table, which has no arrays of tables): at most
+    /// `MAX_PANTOGRAPHS` entries; the first at offset 0 with no preset or controller of its own
+    /// (it is `[pantograph]` and `[control]`); offsets ascending, each pantograph on the line at
+    /// the start and through the whole statistics window before the leading one reaches the end
+    /// of the line; with several pantographs, only the controllers that need no model of the
+    /// plant; each entry's own pantograph checked as a scenario of its own.
+    fn validate_pantographs(&self) -> R {
+        let list = &self.train.pantographs;
+        if list.is_empty() {
+            return Ok(());
+        }
+        let max = pcs_model::plant::MAX_PANTOGRAPHS;
+        if list.len() > max {
+            return Err(ScenarioError::field(
+                "train.pantographs",
+                format!("{} entries", list.len()),
+                format!("1 to {max} pantographs"),
+            ));
+        }
+        let first = &list[0];
+        if first.offset_m != 0.0 {
+            return Err(ScenarioError::field(
+                "train.pantographs[0].offset_m",
+                first.offset_m,
+                "must be 0: the first entry is the leading pantograph, the others are placed behind it",
+            ));
+        }
+        if let Some(p) = first.preset {
+            return Err(ScenarioError::field(
+                "train.pantographs[0].preset",
+                format!("\"{}\"", p.name()),
+                "the leading pantograph is the [pantograph] section: set pantograph.preset instead",
+            ));
+        }
+        if let Some(c) = first.controller {
+            return Err(ScenarioError::field(
+                "train.pantographs[0].controller",
+                format!("\"{}\"", c.name()),
+                "the leading pantograph's controller is control.controller: set it there",
+            ));
+        }
+        let len = self.catenary_values().length_m();
+        let (_, w1) = self.stats_window_m();
+        let x0 = self.train.start_m;
+        let mut prev = 0.0;
+        for (i, e) in list.iter().enumerate().skip(1) {
+            let key = format!("train.pantographs[{i}].offset_m");
+            let d = e.offset_m;
+            if !(d.is_finite() && d > prev) {
+                return Err(ScenarioError::field(
+                    &key,
+                    d,
+                    format!("offsets must ascend: more than {prev} m, the offset of the entry before it"),
+                ));
+            }
+            let most = x0.min(len - w1);
+            if d > most {
+                return Err(ScenarioError::field(
+                    &key,
+                    d,
+                    format!(
+                        "must be at most {most} m: every pantograph starts on the line (train.start_m = {x0} m is the leading one's start) and passes the whole statistics window (to {w1} m) before the leading one reaches the end of the line at {len} m"
+                    ),
+                ));
+            }
+            prev = d;
+        }
+        if list.len() > 1 {
+            let allowed = super::PER_PANTOGRAPH_CONTROLLERS;
+            let names = allowed
+                .iter()
+                .map(|c| format!("\"{}\"", c.name()))
+                .collect::<Vec<_>>()
+                .join(", ");
+            for (i, e) in list.iter().enumerate() {
+                let (key, c) = match e.controller {
+                    Some(c) => (format!("train.pantographs[{i}].controller"), c),
+                    None => ("control.controller".to_string(), self.control.controller),
+                };
+                if !allowed.contains(&c) {
+                    return Err(ScenarioError::field(
+                        &key,
+                        format!("\"{}\"", c.name()),
+                        format!(
+                            "with several pantographs each runs its own controller, and only those that need no model of the plant can: {names} (a DMC's identification and the repetitive controller's responses and learning trips are for one pantograph)"
+                        ),
+                    ));
+                }
+            }
+            for i in 1..list.len() {
+                if list[i].preset.is_some() {
+                    let one = self.for_pantograph(i);
+                    one.validate_pantograph()
+                        .and_then(|_| one.validate_plant())
+                        .map_err(|e| match e {
+                            ScenarioError::Field {
+                                field,
+                                value,
+                                range,
+                            } => ScenarioError::Field {
+                                field,
+                                value,
+                                range: format!(
+                                    "{range} (for the pantograph of train.pantographs[{i}])"
+                                ),
+                            },
+                            other => other,
+                        })?;
+                }
+            }
+        }
         Ok(())
     }
 

@@ -10,6 +10,67 @@ use pcs_sim::run::RunOutput;
 use std::borrow::Cow;
 use std::path::{Path, PathBuf};
 
+/// The trace columns of pantographs 2 to 8 of a train (`docs/pantographs.md`), after the
+/// leading pantograph's columns, which keep their names.
+pub const TRAILING_COLUMNS: [[&str; 6]; 7] = [
+    [
+        "position_2_m",
+        "contact_force_2_n",
+        "contact_force_filtered_2_n",
+        "head_displacement_2_m",
+        "wire_displacement_2_m",
+        "control_torque_2_nm",
+    ],
+    [
+        "position_3_m",
+        "contact_force_3_n",
+        "contact_force_filtered_3_n",
+        "head_displacement_3_m",
+        "wire_displacement_3_m",
+        "control_torque_3_nm",
+    ],
+    [
+        "position_4_m",
+        "contact_force_4_n",
+        "contact_force_filtered_4_n",
+        "head_displacement_4_m",
+        "wire_displacement_4_m",
+        "control_torque_4_nm",
+    ],
+    [
+        "position_5_m",
+        "contact_force_5_n",
+        "contact_force_filtered_5_n",
+        "head_displacement_5_m",
+        "wire_displacement_5_m",
+        "control_torque_5_nm",
+    ],
+    [
+        "position_6_m",
+        "contact_force_6_n",
+        "contact_force_filtered_6_n",
+        "head_displacement_6_m",
+        "wire_displacement_6_m",
+        "control_torque_6_nm",
+    ],
+    [
+        "position_7_m",
+        "contact_force_7_n",
+        "contact_force_filtered_7_n",
+        "head_displacement_7_m",
+        "wire_displacement_7_m",
+        "control_torque_7_nm",
+    ],
+    [
+        "position_8_m",
+        "contact_force_8_n",
+        "contact_force_filtered_8_n",
+        "head_displacement_8_m",
+        "wire_displacement_8_m",
+        "control_torque_8_nm",
+    ],
+];
+
 /// The trace columns of a run, in file order, each cut to the common length (`trace.csv`'s
 /// columns: the time, position, forces, heights, torque and controller input; the lower-arm
 /// angle for a multibody pantograph; the scheduled gains for a controller that has them).
@@ -35,6 +96,23 @@ pub fn trace_columns(r: &RunOutput) -> Vec<(&'static str, Cow<'_, [f64]>)> {
     ];
     if !t.lower_arm_angle_rad.is_empty() {
         cols.push(("lower_arm_angle_rad", s(&t.lower_arm_angle_rad, n)));
+    }
+    // Pantographs 2, 3, … of a train: their position, forces, heights and torque.
+    for (i, p) in r.pantographs.iter().enumerate().skip(1) {
+        let names = &TRAILING_COLUMNS[i - 1];
+        let tp = &p.trace;
+        for (name, c) in names.iter().zip([
+            &tp.position_m,
+            &tp.contact_force_n,
+            &tp.contact_force_filtered_n,
+            &tp.head_displacement_m,
+            &tp.wire_displacement_m,
+            &tp.control_torque_nm,
+        ]) {
+            if c.len() >= n {
+                cols.push((*name, s(c, n)));
+            }
+        }
     }
     if !t.gains.is_empty() {
         for (k, name) in ["kp_nm_per_n", "ki_nm_per_n_s", "kd_nm_s_per_n"]
