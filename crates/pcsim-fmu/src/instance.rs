@@ -288,6 +288,14 @@ impl Instance {
         self.sim = None;
         self.built_for = None;
         let s = self.scenario()?;
+        if s.pantograph_count() > 1 {
+            return Err(format!(
+                "scenario field `train.pantographs` = {} entries is out of range: the FMU is the \
+                 plant of one pantograph with its sensor and actuator; a scenario with several \
+                 pantographs runs with `pcsim run`",
+                s.train.pantographs.len()
+            ));
+        }
         let err = |e: SimError| format!("building the plant failed: {e}");
         let plant = Arc::new(build::plant(&s, build::catenary(&s).map_err(err)?).map_err(err)?);
         let session = Session::new(plant, run::loop_config(&s)).map_err(err)?;

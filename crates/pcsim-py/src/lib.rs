@@ -565,6 +565,15 @@ impl PySession {
     ) -> PyResult<Self> {
         let s = load_py(py, path, text, &sets)?;
         let created = Instant::now();
+        if s.pantograph_count() > 1 {
+            let e = SimError::field(
+                "train.pantographs",
+                format!("{} entries", s.train.pantographs.len()),
+                "a session steps one pantograph's loop: several pantographs run as a whole run \
+                 (pcsim.run without a controller callable), not in a session",
+            );
+            return Err(sim_error(py, &e));
+        }
         let built = py.detach(|| {
             let cat = catenary(build::catenary_params(&s)).map_err(SimError::from)?;
             let plant = Arc::new(build::plant(&s, cat)?);
