@@ -474,11 +474,11 @@ fn fuzzed_tables_validate_or_are_refused_and_never_panic() {
             };
             text.push_str(&format!("[[train.pantographs]]\noffset_m = {d}\n"));
             let p = presets[(rng.next_u64() % presets.len() as u64) as usize];
-            if !p.is_empty() && (i > 0 || rng.next_u64() % 4 == 0) {
+            if !p.is_empty() && (i > 0 || rng.next_u64().is_multiple_of(4)) {
                 text.push_str(&format!("preset = \"{p}\"\n"));
             }
             let c = controllers[(rng.next_u64() % controllers.len() as u64) as usize];
-            if !c.is_empty() && (i > 0 || rng.next_u64() % 4 == 0) {
+            if !c.is_empty() && (i > 0 || rng.next_u64().is_multiple_of(4)) {
                 text.push_str(&format!("controller = \"{c}\"\n"));
             }
         }
