@@ -1061,6 +1061,7 @@ impl Observer for RunRecorder {
             self.torque_max = self.torque_max.max(u.abs());
         }
         for (i, t) in self.trailing.iter_mut().enumerate() {
+            // (Empty with one pantograph.)
             let ts = &state.trailing[i];
             t.force.push(ts.force_n);
             let ut = v.trailing_torques_nm.get(i).copied().unwrap_or(0.0);

@@ -352,21 +352,21 @@ impl<P: Borrow<Plant>> Session<P> {
                 Some(l) => l.step(held),
                 None => held,
             };
-            for (j, t) in st.trailing.iter_mut().enumerate() {
-                if i > 0 {
-                    if let Some(f) = t.anti_alias.as_mut() {
-                        f.filter(st.plant.trailing[j].force_n);
-                    }
-                }
-                st.trailing_applied[j] = match t.lag.as_mut() {
-                    Some(l) => l.step(t.held_nm),
-                    None => t.held_nm,
-                };
-            }
             let k = st.plant.step + 1;
             let stepped = if st.trailing.is_empty() {
                 plant.step(&mut st.plant, st.applied_nm)
             } else {
+                for (j, t) in st.trailing.iter_mut().enumerate() {
+                    if i > 0 {
+                        if let Some(f) = t.anti_alias.as_mut() {
+                            f.filter(st.plant.trailing[j].force_n);
+                        }
+                    }
+                    st.trailing_applied[j] = match t.lag.as_mut() {
+                        Some(l) => l.step(t.held_nm),
+                        None => t.held_nm,
+                    };
+                }
                 plant.step_multi(&mut st.plant, st.applied_nm, &st.trailing_applied)
             };
             if let Err(e) = stepped {

@@ -149,8 +149,8 @@ fn a_trailing_pantograph_at_31_m_meets_a_disturbed_wire() {
     let r = run(&s, Recording::Full);
     let alone = run(&Scenario::default(), Recording::Minimal);
     let (a, b) = (&r.pantographs[0], &r.pantographs[1]);
-    // The dynamic displacement of the wire at the trailing pantograph's contact point, RMS over
-    // the window, against that at the leading one's.
+    // The standard deviation over the window of the wire's dynamic height (about the static
+    // sag) at the trailing pantograph's contact point, against that at the leading one's.
     let dyn_rms = |pos: &[f64], wire: &[f64]| {
         let cat = build::catenary(&s).unwrap();
         let (w0, w1) = r.stats_window();
@@ -160,12 +160,13 @@ fn a_trailing_pantograph_at_31_m_meets_a_disturbed_wire() {
             .filter(|(x, _)| **x >= w0 && **x < w1)
             .map(|(x, w)| w - cat.static_height(*x).0)
             .collect();
-        (v.iter().map(|d| d * d).sum::<f64>() / v.len() as f64).sqrt()
+        let m = v.iter().sum::<f64>() / v.len() as f64;
+        (v.iter().map(|d| (d - m) * (d - m)).sum::<f64>() / v.len() as f64).sqrt()
     };
     let lead_dyn = dyn_rms(&r.trace.position_m, &r.trace.wire_displacement_m);
     let trail_dyn = dyn_rms(&b.trace.position_m, &b.trace.wire_displacement_m);
     println!(
-        "31 m: leading σ {:.4} N (alone {:.4} N), trailing σ {:.4} N; RMS dynamic wire displacement at the contact {:.4} mm leading, {:.4} mm trailing; min {:.3} / {:.3} N",
+        "31 m: leading σ {:.4} N (alone {:.4} N), trailing σ {:.4} N; σ of the wire's dynamic height at the contact point {:.4} mm leading, {:.4} mm trailing; min {:.3} / {:.3} N",
         a.stats.std_n,
         alone.stats.std_n,
         b.stats.std_n,
@@ -520,4 +521,16 @@ fn fuzzed_tables_validate_or_are_refused_and_never_panic() {
     }
     println!("fuzzed tables: {ran} ran, {refused} refused");
     assert!(ran > 10 && refused > 10, "{ran} ran, {refused} refused");
+}
+
+/// The example of docs/pantographs.md reads and runs, with two pantographs.
+#[test]
+fn the_documented_example_runs() {
+    let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../docs/examples/pantographs/two-pantographs.toml");
+    let s = Scenario::load_with_overrides(Some(&path), &[] as &[(&str, &str)]).unwrap();
+    assert_eq!(s.pantograph_count(), 2);
+    let r = run(&s, Recording::Minimal);
+    assert_eq!(r.pantographs.len(), 2);
+    assert!(r.assessment.verdict.is_ok());
 }
