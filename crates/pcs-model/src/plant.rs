@@ -68,7 +68,7 @@ pub struct TrailingState {
 }
 
 /// Most pantographs on one line ([`Plant::try_new_multi`]).
-pub const MAX_PANTOGRAPHS: usize = 8;
+pub const MAX_PANTOGRAPHS: usize = crate::catenary::points::MAX_POINTS;
 
 /// Most sweeps of the coupled contact solve of one step with several pantographs.
 const MAX_CONTACT_SWEEPS: usize = 50;

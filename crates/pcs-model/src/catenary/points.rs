@@ -24,6 +24,9 @@
 use super::{kernel, Catenary, CatenaryIntegrator, CatenaryState, Phase};
 use crate::contact::Affine;
 
+/// Most contact points of one pass (the plant's most pantographs).
+pub const MAX_POINTS: usize = 8;
+
 /// The wire at P contact points at the end of a step, affine in the P end-of-step forces.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct PointsAffine {
@@ -227,58 +230,67 @@ impl CatenaryIntegrator {
             s.q.len() == nm && s.pts_phi.len() == nm * np,
             "modal state of the window's modes"
         );
-        let mut rows = Vec::with_capacity(np);
-        let mut at = Vec::with_capacity(np);
+        assert!(np <= MAX_POINTS, "at most {MAX_POINTS} contact points");
+        // Per point: its element's four mode-shape rows and its shape weights, in fixed arrays
+        // (no allocation, no bounds check in the pass).
+        let empty: &[f64] = &[];
+        let mut rows = [[empty; 4]; MAX_POINTS];
+        let mut ns = [[0.0; 4]; MAX_POINTS];
+        let mut ds = [[0.0; 4]; MAX_POINTS];
         for p in 0..np {
             let xl = xs[p] - o;
             let e = cat.locate(xl, s.pts_cursor[p]);
             s.pts_cursor[p] = e;
-            rows.push(kernel::Rows {
-                wi: cat.w_at(e),
-                ti: cat.th_at(e),
-                wj: cat.w_at(e + 1),
-                tj: cat.th_at(e + 1),
-            });
-            at.push(cat.shape(e, xl));
+            rows[p] = [
+                &cat.w_at(e)[..nm],
+                &cat.th_at(e)[..nm],
+                &cat.w_at(e + 1)[..nm],
+                &cat.th_at(e + 1)[..nm],
+            ];
+            (ns[p], ds[p]) = cat.shape(e, xl);
         }
         s.cursor = s.pts_cursor[0];
-        let (mut y, mut r) = (vec![0.0; np], vec![0.0; np]);
-        out.height_per_n.fill(0.0);
-        out.rate_per_n.fill(0.0);
-        let mut phi = vec![0.0; np];
-        let mut dphi = vec![0.0; np];
+        let (mut y, mut r) = ([0.0; MAX_POINTS], [0.0; MAX_POINTS]);
+        let mut g = [0.0; MAX_POINTS * MAX_POINTS];
+        let mut gr = [0.0; MAX_POINTS * MAX_POINTS];
+        let mut phi = [0.0; MAX_POINTS];
+        let mut dphi = [0.0; MAX_POINTS];
+        let (q_all, v_all, f_all) = (&mut s.q[..nm], &mut s.v[..nm], &s.fprev[..nm]);
+        let shapes = &mut s.pts_phi[..nm * np];
         for m in 0..nm {
             let (b, l) = (m / kernel::LANES, m % kernel::LANES);
             let cb = &self.blocks[b];
-            let (q, v, fm) = (s.q[m], s.v[m], s.fprev[m]);
+            let (q, v, fm) = (q_all[m], v_all[m], f_all[m]);
             let qp = cb.p11[l] * q + cb.p12[l] * v + cb.g0q[l] * fm;
             let vp = cb.p21[l] * q + cb.p22[l] * v + cb.g0v[l] * fm;
-            s.q[m] = qp;
-            s.v[m] = vp;
+            q_all[m] = qp;
+            v_all[m] = vp;
+            let (g1q, g1v) = (cb.g1q[l], cb.g1v[l]);
             for p in 0..np {
-                let (n, d) = &at[p];
-                let rw = &rows[p];
-                let (wi, ti, wj, tj) = (rw.wi[m], rw.ti[m], rw.wj[m], rw.tj[m]);
+                let (n, rw) = (&ns[p], &rows[p]);
+                let (wi, ti, wj, tj) = (rw[0][m], rw[1][m], rw[2][m], rw[3][m]);
                 phi[p] = n[0] * wi + n[1] * ti + n[2] * wj + n[3] * tj;
                 if with_rate {
+                    let d = &ds[p];
                     dphi[p] = d[0] * wi + d[1] * ti + d[2] * wj + d[3] * tj;
                 }
-                s.pts_phi[m * np + p] = phi[p];
+                shapes[m * np + p] = phi[p];
             }
             for p in 0..np {
                 y[p] += phi[p] * qp;
                 for j in 0..np {
-                    out.height_per_n[p * np + j] += phi[p] * phi[j] * cb.g1q[l];
+                    g[p * np + j] += phi[p] * phi[j] * g1q;
                 }
                 if with_rate {
                     r[p] += phi[p] * vp + speed * dphi[p] * qp;
                     for j in 0..np {
-                        out.rate_per_n[p * np + j] +=
-                            phi[p] * phi[j] * cb.g1v[l] + speed * dphi[p] * phi[j] * cb.g1q[l];
+                        gr[p * np + j] += phi[p] * phi[j] * g1v + speed * dphi[p] * phi[j] * g1q;
                     }
                 }
             }
         }
+        out.height_per_n.copy_from_slice(&g[..np * np]);
+        out.rate_per_n.copy_from_slice(&gr[..np * np]);
         for p in 0..np {
             out.height0[p] += y[p];
             out.rate0[p] += r[p];
@@ -306,16 +318,19 @@ impl CatenaryIntegrator {
             None => &self.blocks,
             Some(w) => &w[s.model].blocks,
         };
-        for m in 0..s.q.len() {
+        let nm = s.q.len();
+        let shapes = &s.pts_phi[..nm * np];
+        let (q, v, fp) = (&mut s.q[..nm], &mut s.v[..nm], &mut s.fprev[..nm]);
+        for m in 0..nm {
             let (b, l) = (m / kernel::LANES, m % kernel::LANES);
             let cb = &blocks[b];
             let mut f1 = 0.0;
-            for (p, &f) in forces.iter().enumerate() {
-                f1 += s.pts_phi[m * np + p] * f;
+            for (&phi, &f) in shapes[m * np..(m + 1) * np].iter().zip(forces) {
+                f1 += phi * f;
             }
-            s.q[m] += cb.g1q[l] * f1;
-            s.v[m] += cb.g1v[l] * f1;
-            s.fprev[m] = f1;
+            q[m] += cb.g1q[l] * f1;
+            v[m] += cb.g1v[l] * f1;
+            fp[m] = f1;
         }
         s.pts_f.copy_from_slice(forces);
         s.f_last = forces[0];
