@@ -59,6 +59,14 @@ fn find_binary(given: Option<&Path>) -> Result<PathBuf, CliError> {
 /// Writes the FMU.
 pub fn fmu(a: &FmuArgs) -> Result<(), CliError> {
     let s = a.scenario.load()?;
+    if s.pantograph_count() > 1 {
+        return Err(CliError::Input(format!(
+            "scenario field `train.pantographs` = {} entries is out of range: the FMU is the plant \
+             of one pantograph with its sensor and actuator; run a scenario with several \
+             pantographs with `pcsim run`",
+            s.train.pantographs.len()
+        )));
+    }
     if a.out.extension() != Some(std::ffi::OsStr::new("fmu")) {
         return Err(CliError::Input(format!(
             "--out {}: an FMU file name ends in .fmu",
