@@ -157,6 +157,85 @@ impl Catenary {
     }
 }
 
+/// The modal pass of a step with several points: what it reads besides the state.
+struct Pass<'a> {
+    blocks: &'a [kernel::CoeffBlock],
+    rows: &'a [[&'a [f64]; 4]; MAX_POINTS],
+    ns: &'a [[f64; 4]; MAX_POINTS],
+    ds: &'a [[f64; 4]; MAX_POINTS],
+    speed: f64,
+}
+
+/// The sums of a pass: `y`, `r` per point and `G`, `GR` (row-major `N × N` in the first
+/// `N²` values).
+type Sums = (
+    [f64; MAX_POINTS],
+    [f64; MAX_POINTS],
+    [f64; MAX_POINTS * MAX_POINTS],
+    [f64; MAX_POINTS * MAX_POINTS],
+);
+
+impl Pass<'_> {
+    /// The pass over the modes for `N` points (`RATE`: with contact damping): advances the
+    /// free response in place (`q`, `v` from `q`, `v`, `fp`), writes the points' shapes and
+    /// returns the sums. The same operations in the same order for every `N`.
+    #[inline(always)]
+    fn run<const N: usize, const RATE: bool>(
+        &self,
+        q_all: &mut [f64],
+        v_all: &mut [f64],
+        f_all: &[f64],
+        shapes: &mut [f64],
+    ) -> Sums {
+        let nm = q_all.len();
+        let (mut y, mut r) = ([0.0; MAX_POINTS], [0.0; MAX_POINTS]);
+        let mut g = [0.0; MAX_POINTS * MAX_POINTS];
+        let mut gr = [0.0; MAX_POINTS * MAX_POINTS];
+        let mut phi = [0.0; N];
+        let mut dphi = [0.0; N];
+        let rows: [[&[f64]; 4]; N] = std::array::from_fn(|p| {
+            let rw = self.rows[p];
+            [&rw[0][..nm], &rw[1][..nm], &rw[2][..nm], &rw[3][..nm]]
+        });
+        let shapes = &mut shapes[..nm * N];
+        let (v_all, f_all) = (&mut v_all[..nm], &f_all[..nm]);
+        for m in 0..nm {
+            let (b, l) = (m / kernel::LANES, m % kernel::LANES);
+            let cb = &self.blocks[b];
+            let (q, v, fm) = (q_all[m], v_all[m], f_all[m]);
+            let qp = cb.p11[l] * q + cb.p12[l] * v + cb.g0q[l] * fm;
+            let vp = cb.p21[l] * q + cb.p22[l] * v + cb.g0v[l] * fm;
+            q_all[m] = qp;
+            v_all[m] = vp;
+            let (g1q, g1v) = (cb.g1q[l], cb.g1v[l]);
+            for p in 0..N {
+                let (n, rw) = (&self.ns[p], &rows[p]);
+                let (wi, ti, wj, tj) = (rw[0][m], rw[1][m], rw[2][m], rw[3][m]);
+                phi[p] = n[0] * wi + n[1] * ti + n[2] * wj + n[3] * tj;
+                if RATE {
+                    let d = &self.ds[p];
+                    dphi[p] = d[0] * wi + d[1] * ti + d[2] * wj + d[3] * tj;
+                }
+            }
+            shapes[m * N..(m + 1) * N].copy_from_slice(&phi);
+            for p in 0..N {
+                y[p] += phi[p] * qp;
+                for j in 0..N {
+                    g[p * N + j] += phi[p] * phi[j] * g1q;
+                }
+                if RATE {
+                    r[p] += phi[p] * vp + self.speed * dphi[p] * qp;
+                    for j in 0..N {
+                        gr[p * N + j] +=
+                            phi[p] * phi[j] * g1v + self.speed * dphi[p] * phi[j] * g1q;
+                    }
+                }
+            }
+        }
+        (y, r, g, gr)
+    }
+}
+
 impl CatenaryIntegrator {
     /// First half of a step with several contact points at `xs` (m, at the end of the step, the
     /// first the leading one): fills `out` with the wire at every point, affine in the forces.
@@ -250,45 +329,25 @@ impl CatenaryIntegrator {
             (ns[p], ds[p]) = cat.shape(e, xl);
         }
         s.cursor = s.pts_cursor[0];
-        let (mut y, mut r) = ([0.0; MAX_POINTS], [0.0; MAX_POINTS]);
-        let mut g = [0.0; MAX_POINTS * MAX_POINTS];
-        let mut gr = [0.0; MAX_POINTS * MAX_POINTS];
-        let mut phi = [0.0; MAX_POINTS];
-        let mut dphi = [0.0; MAX_POINTS];
         let (q_all, v_all, f_all) = (&mut s.q[..nm], &mut s.v[..nm], &s.fprev[..nm]);
         let shapes = &mut s.pts_phi[..nm * np];
-        for m in 0..nm {
-            let (b, l) = (m / kernel::LANES, m % kernel::LANES);
-            let cb = &self.blocks[b];
-            let (q, v, fm) = (q_all[m], v_all[m], f_all[m]);
-            let qp = cb.p11[l] * q + cb.p12[l] * v + cb.g0q[l] * fm;
-            let vp = cb.p21[l] * q + cb.p22[l] * v + cb.g0v[l] * fm;
-            q_all[m] = qp;
-            v_all[m] = vp;
-            let (g1q, g1v) = (cb.g1q[l], cb.g1v[l]);
-            for p in 0..np {
-                let (n, rw) = (&ns[p], &rows[p]);
-                let (wi, ti, wj, tj) = (rw[0][m], rw[1][m], rw[2][m], rw[3][m]);
-                phi[p] = n[0] * wi + n[1] * ti + n[2] * wj + n[3] * tj;
-                if with_rate {
-                    let d = &ds[p];
-                    dphi[p] = d[0] * wi + d[1] * ti + d[2] * wj + d[3] * tj;
+        let pass = Pass {
+            blocks: &self.blocks,
+            rows: &rows,
+            ns: &ns,
+            ds: &ds,
+            speed,
+        };
+        macro_rules! dispatch {
+            ($($n:literal)+) => {
+                match (np, with_rate) {
+                    $(($n, false) => pass.run::<$n, false>(q_all, v_all, f_all, shapes),
+                      ($n, true) => pass.run::<$n, true>(q_all, v_all, f_all, shapes),)+
+                    _ => unreachable!("1 to {MAX_POINTS} points"),
                 }
-                shapes[m * np + p] = phi[p];
-            }
-            for p in 0..np {
-                y[p] += phi[p] * qp;
-                for j in 0..np {
-                    g[p * np + j] += phi[p] * phi[j] * g1q;
-                }
-                if with_rate {
-                    r[p] += phi[p] * vp + speed * dphi[p] * qp;
-                    for j in 0..np {
-                        gr[p * np + j] += phi[p] * phi[j] * g1v + speed * dphi[p] * phi[j] * g1q;
-                    }
-                }
-            }
+            };
         }
+        let (y, r, g, gr) = dispatch!(1 2 3 4 5 6 7 8);
         out.height_per_n.copy_from_slice(&g[..np * np]);
         out.rate_per_n.copy_from_slice(&gr[..np * np]);
         for p in 0..np {
