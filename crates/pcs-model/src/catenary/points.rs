@@ -377,19 +377,39 @@ impl CatenaryIntegrator {
             None => &self.blocks,
             Some(w) => &w[s.model].blocks,
         };
-        let nm = s.q.len();
-        let shapes = &s.pts_phi[..nm * np];
-        let (q, v, fp) = (&mut s.q[..nm], &mut s.v[..nm], &mut s.fprev[..nm]);
-        for m in 0..nm {
-            let (b, l) = (m / kernel::LANES, m % kernel::LANES);
-            let cb = &blocks[b];
-            let mut f1 = 0.0;
-            for (&phi, &f) in shapes[m * np..(m + 1) * np].iter().zip(forces) {
-                f1 += phi * f;
+        /// `f₁ = Σ_p φ_p F_p` per mode (in point order), then `q += g1q f₁`, `q̇ += g1v f₁`.
+        #[inline(always)]
+        fn apply<const N: usize>(
+            blocks: &[kernel::CoeffBlock],
+            s: &mut CatenaryState,
+            forces: &[f64],
+        ) {
+            let nm = s.q.len();
+            let forces: [f64; N] = std::array::from_fn(|p| forces[p]);
+            let shapes = &s.pts_phi[..nm * N];
+            let (q, v, fp) = (&mut s.q[..nm], &mut s.v[..nm], &mut s.fprev[..nm]);
+            for (m, phi) in shapes.chunks_exact(N).enumerate() {
+                let (b, l) = (m / kernel::LANES, m % kernel::LANES);
+                let cb = &blocks[b];
+                let mut f1 = 0.0;
+                for p in 0..N {
+                    f1 += phi[p] * forces[p];
+                }
+                q[m] += cb.g1q[l] * f1;
+                v[m] += cb.g1v[l] * f1;
+                fp[m] = f1;
             }
-            q[m] += cb.g1q[l] * f1;
-            v[m] += cb.g1v[l] * f1;
-            fp[m] = f1;
+        }
+        match np {
+            1 => apply::<1>(blocks, s, forces),
+            2 => apply::<2>(blocks, s, forces),
+            3 => apply::<3>(blocks, s, forces),
+            4 => apply::<4>(blocks, s, forces),
+            5 => apply::<5>(blocks, s, forces),
+            6 => apply::<6>(blocks, s, forces),
+            7 => apply::<7>(blocks, s, forces),
+            8 => apply::<8>(blocks, s, forces),
+            _ => unreachable!("1 to {MAX_POINTS} points"),
         }
         s.pts_f.copy_from_slice(forces);
         s.f_last = forces[0];
