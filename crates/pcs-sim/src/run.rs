@@ -280,6 +280,7 @@ impl Models {
     /// the frequency response without delay, noise or limit). `s.control.repetitive.max_freq_hz`
     /// sets the frequencies ([`build::response_freqs_hz`]).
     pub fn identify(s: &Scenario, catenary: Arc<Catenary>) -> Result<Models, SimError> {
+        one_pantograph_for_models(s)?;
         let mut sd = s.clone();
         sd.control.controller = crate::scenario::ControllerKind::DmcFuzzyPid;
         sd.control.sensor_delay_ms = 0.0;
@@ -304,6 +305,7 @@ impl Models {
         s: &Scenario,
         catenary: Arc<Catenary>,
     ) -> Result<Models, SimError> {
+        one_pantograph_for_models(s)?;
         let mut sd = s.clone();
         sd.control.controller = crate::scenario::ControllerKind::DmcFuzzyPid;
         sd.control.sensor_delay_ms = 0.0;
@@ -416,6 +418,7 @@ pub fn attempt(
     recording: Recording,
     models: &Models,
 ) -> Result<RunOutput, SimError> {
+    per_pantograph_controllers(s)?;
     // A model file is read and checked before the plant is built and anything runs.
     let from_file =
         if s.control.controller.uses_dmc() && !s.control.dmc.step_response_csv.is_empty() {
@@ -488,6 +491,41 @@ pub fn attempt(
     out.step_response = step_response;
     out.learned = learned;
     Ok(out)
+}
+
+/// With several pantographs, every pantograph's controller must be one that needs no model of
+/// the plant (validation checks a scenario as read; this checks the scenarios that sweeps, the
+/// study and the experiments derive from it by setting `control.controller`).
+fn per_pantograph_controllers(s: &Scenario) -> Result<(), SimError> {
+    if s.pantograph_count() < 2 {
+        return Ok(());
+    }
+    let allowed = crate::scenario::PER_PANTOGRAPH_CONTROLLERS;
+    for i in 0..s.pantograph_count() {
+        let c = s.for_pantograph(i).control.controller;
+        if !allowed.contains(&c) {
+            return Err(SimError::field(
+                "control.controller",
+                format!("\"{}\"", c.name()),
+                "with several pantographs (train.pantographs) only the controllers that need no \
+                 model of the plant run: none, pid, fuzzy-pid, improved-fuzzy-pid, lead-lag",
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The plant models (DMC step response, frequency response) are identified for one pantograph.
+fn one_pantograph_for_models(s: &Scenario) -> Result<(), SimError> {
+    if s.pantograph_count() > 1 {
+        return Err(SimError::field(
+            "train.pantographs",
+            format!("{} entries", s.train.pantographs.len()),
+            "the identified models (DMC step response, frequency response) are for one \
+             pantograph: identify them on a scenario without train.pantographs",
+        ));
+    }
+    Ok(())
 }
 
 /// Builds the catenary and runs a scenario.

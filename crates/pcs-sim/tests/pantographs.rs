@@ -534,3 +534,22 @@ fn the_documented_example_runs() {
     assert_eq!(r.pantographs.len(), 2);
     assert!(r.assessment.verdict.is_ok());
 }
+
+/// A scenario derived from a valid one by setting a controller that needs a plant model (as
+/// sweeps and the study do) is refused when it runs, and the models are not identified for
+/// several pantographs.
+#[test]
+fn derived_scenarios_with_model_controllers_are_refused() {
+    let mut s = load(&table(&[(0.0, ""), (31.0, "")]), &[]).unwrap();
+    s.control.controller = ControllerKind::Dmc;
+    let cat = build::catenary(&s).unwrap();
+    let e = run::attempt(&s, cat.clone(), Recording::Minimal, &Models::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("control.controller") && e.contains("\"dmc\""),
+        "{e}"
+    );
+    let e = Models::identify(&s, cat).unwrap_err().to_string();
+    assert!(e.contains("train.pantographs"), "{e}");
+}
