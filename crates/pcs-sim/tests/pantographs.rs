@@ -553,3 +553,36 @@ fn derived_scenarios_with_model_controllers_are_refused() {
     let e = Models::identify(&s, cat).unwrap_err().to_string();
     assert!(e.contains("train.pantographs"), "{e}");
 }
+
+/// A run in which only a trailing pantograph loses contact says so: at 301 km/h on the default
+/// line, 31 m apart, the leading pantograph keeps contact and the trailing one does not; the
+/// run's verdict is `contact-loss`, its detail naming pantograph 2, while the leading
+/// pantograph's own verdict is `ok`.
+#[test]
+fn a_trailing_pantograph_losing_contact_makes_the_run_say_so() {
+    let s = load(
+        &table(&[(0.0, ""), (31.0, "")]),
+        &[("train.speed_kmh", "301")],
+    )
+    .unwrap();
+    let r = run(&s, Recording::Minimal);
+    let (a, b) = (&r.pantographs[0], &r.pantographs[1]);
+    println!(
+        "301 km/h: leading loss {:.3} % ({}), trailing loss {:.3} % ({}); run: {} — {}",
+        a.stats.contact_loss_pct,
+        a.assessment.verdict,
+        b.stats.contact_loss_pct,
+        b.assessment.verdict,
+        r.assessment.verdict,
+        r.assessment.detail
+    );
+    assert!(a.assessment.verdict.is_ok());
+    assert_eq!(b.assessment.verdict, pcs_sim::verdict::Verdict::ContactLoss);
+    assert_eq!(r.assessment.verdict, pcs_sim::verdict::Verdict::ContactLoss);
+    assert!(r
+        .assessment
+        .detail
+        .starts_with("pantograph 2 (31 m behind the leading one): loss of contact"));
+    // The run's own statistics stay the leading pantograph's.
+    assert_eq!(r.stats.std_n.to_bits(), a.stats.std_n.to_bits());
+}
