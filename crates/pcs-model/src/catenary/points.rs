@@ -469,6 +469,17 @@ mod tests {
             let g = cat.static_compliance(x);
             assert!((c[p * 2 + p] - g).abs() <= 1e-12 * g, "{p}");
         }
+        // The cross terms carry the retained modes only: against the direct solve, what the
+        // truncated modes add between two points 31 m apart is small.
+        let exact = cat.direct_static_deflection(xs[1], 1.0, xs[0]);
+        let own = cat.direct_static_deflection(xs[0], 1.0, xs[0]);
+        println!(
+            "cross compliance 31 m apart: modal {:.6e} m/N, direct {exact:.6e} m/N ({:+.3e} of \
+             the point's own compliance {own:.6e} m/N)",
+            c[1],
+            (c[1] - exact) / own
+        );
+        assert!((c[1] - exact).abs() < 2e-3 * own);
         let s = cat.state_under_static_forces(&xs, &[100.0, 80.0]);
         let a = cat.state_under_static_force(xs[0], 100.0);
         let b = cat.state_under_static_force(xs[1], 80.0);
