@@ -25,7 +25,7 @@ use pcs_model::catenary::{Catenary, CatenaryParams, ModeSelection};
 use pcs_model::pantograph::lumped::{LumpedPantograph, LumpedParams, RoofMotion};
 use pcs_model::pantograph::multibody::{MultibodyPantograph, MultibodyParams};
 use pcs_model::pantograph::Pantograph;
-use pcs_model::plant::{Plant, PlantParams};
+use pcs_model::plant::{Plant, PlantParams, Trailing};
 use pcs_model::rng::SplitMix64;
 use std::sync::Arc;
 
@@ -260,7 +260,32 @@ pub fn plant(s: &Scenario, catenary: Arc<Catenary>) -> Result<Plant, SimError> {
         dt_s: s.dt_s(),
         contact: s.contact,
     };
-    Ok(Plant::try_new(catenary, pantograph(s)?, params)?)
+    if s.train.pantographs.len() < 2 {
+        return Ok(Plant::try_new(catenary, pantograph(s)?, params)?);
+    }
+    let trailing = (1..s.train.pantographs.len())
+        .map(|i| {
+            Ok(Trailing {
+                offset_m: s.train.pantographs[i].offset_m,
+                pantograph: pantograph(&s.for_pantograph(i))?,
+            })
+        })
+        .collect::<Result<Vec<_>, SimError>>()?;
+    Ok(Plant::try_new_multi(
+        catenary,
+        pantograph(s)?,
+        trailing,
+        params,
+    )?)
+}
+
+/// The controllers of the pantographs behind the leading one (empty with one pantograph): each
+/// built from its own scenario ([`Scenario::for_pantograph`]); validation has kept them to the
+/// controllers that need no model of the plant.
+pub fn trailing_controllers(s: &Scenario) -> Result<Vec<Box<dyn Controller>>, SimError> {
+    (1..s.pantograph_count())
+        .map(|i| controller(&s.for_pantograph(i), None))
+        .collect()
 }
 
 fn lead_lag_params(s: &Scenario) -> LeadLagParams {

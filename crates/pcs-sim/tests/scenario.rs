@@ -1469,16 +1469,43 @@ fn lead_lag_keys_are_checked_and_build_the_compensator() {
 fn roof_motion_is_checked_and_drives_a_lumped_pantograph() {
     let lumped = ("pantograph.preset", "dsa250");
     let on = ("train.roof.rms_mm", "0.1");
-    let m = field_err(&[lumped, on, ("train.roof.f_max_hz", "0.4")], "train.roof.f_max_hz");
-    assert!(m.contains("0.4") && m.contains("above train.roof.f_min_hz"), "{m}");
-    let m = field_err(&[lumped, on, ("train.roof.f_max_hz", "150")], "train.roof.f_max_hz");
+    let m = field_err(
+        &[lumped, on, ("train.roof.f_max_hz", "0.4")],
+        "train.roof.f_max_hz",
+    );
+    assert!(
+        m.contains("0.4") && m.contains("above train.roof.f_min_hz"),
+        "{m}"
+    );
+    let m = field_err(
+        &[lumped, on, ("train.roof.f_max_hz", "150")],
+        "train.roof.f_max_hz",
+    );
     assert!(m.contains("150") && m.contains("at most 100 Hz"), "{m}");
-    let m = field_err(&[("pantograph.preset", "multibody"), on], "train.roof.rms_mm");
+    let m = field_err(
+        &[("pantograph.preset", "multibody"), on],
+        "train.roof.rms_mm",
+    );
     assert!(m.contains("0.1") && m.contains("lumped"), "{m}");
     let m = field_err(&[lumped, ("train.roof.rms_mm", "-1")], "train.roof.rms_mm");
     assert!(m.contains("-1"), "{m}");
+    // A trailing pantograph is refused with the multibody preset while the roof moves.
+    let two = (
+        "train.pantographs",
+        "[{offset_m = 0.0}, {offset_m = 31.0, preset = \"multibody\"}]",
+    );
+    let m = field_err(&[lumped, on, two], "train.pantographs[1].preset");
+    assert!(
+        m.contains("multibody") && m.contains("train.roof.rms_mm"),
+        "{m}"
+    );
+    with(&[lumped, two]).unwrap();
     // Off (the default) with any band: accepted, and the multibody preset too.
-    with(&[("pantograph.preset", "multibody"), ("train.roof.f_max_hz", "0.1")]).unwrap();
+    with(&[
+        ("pantograph.preset", "multibody"),
+        ("train.roof.f_max_hz", "0.1"),
+    ])
+    .unwrap();
     assert_eq!(with(&[]).unwrap().train.roof.rms_mm, 0.0);
     with(&[lumped, on]).unwrap();
 }

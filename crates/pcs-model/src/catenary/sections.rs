@@ -223,13 +223,107 @@ impl Windows {
     /// onto the new window's modes with its mass matrix (`q = Φᵀ M u`). The modal force of the
     /// last step is the new modes' shapes at the last contact point times its force.
     pub(crate) fn hand_over(&self, s: &mut CatenaryState, to: usize) {
-        let (old, o_old, _) = self.window(s.window);
         let (new, o_new, m_new) = self.window(to);
         let f = match s.phase {
             Phase::Implicit(f) => f,
             _ => s.f_last,
         };
         s.make_explicit();
+        let (mut scratch, at) = self.map_state(s, to);
+        let nm = new.modes();
+        let (qq, phi) = scratch[at..].split_at_mut(2 * nm);
+        let (q, qd) = qq.split_at(nm);
+        let phi = &mut phi[..nm];
+        let xl = s.x_last - o_new;
+        phi.fill(0.0);
+        new.mode_shapes_at(xl, phi);
+        s.fprev.clear();
+        s.fprev.extend(phi.iter().map(|p| p * f));
+        s.q.clear();
+        s.q.extend_from_slice(q);
+        s.v.clear();
+        s.v.extend_from_slice(qd);
+        s.free.clear();
+        s.free
+            .resize(nm.div_ceil(kernel::LANES), kernel::FreeBlock::default());
+        s.scratch.0 = scratch;
+        s.phase = Phase::Explicit;
+        s.coeffs = None;
+        s.cursor = new.locate(xl, 0);
+        s.window = to;
+        s.model = m_new;
+        s.f_last = f;
+    }
+
+    /// [`Self::hand_over`] of a state with several contact points (`super::points`): the state
+    /// is explicit, and the modal force of the last step is the sum over the points of the new
+    /// modes' shapes at each point's last position times its force.
+    pub(crate) fn hand_over_points(&self, s: &mut CatenaryState, to: usize) {
+        let (new, o_new, m_new) = self.window(to);
+        s.make_explicit();
+        let (mut scratch, at) = self.map_state(s, to);
+        let nm = new.modes();
+        let (qq, phi) = scratch[at..].split_at_mut(2 * nm);
+        let (q, qd) = qq.split_at(nm);
+        let phi = &mut phi[..nm];
+        s.fprev.clear();
+        s.fprev.resize(nm, 0.0);
+        for (&x, &f) in s.pts_x.iter().zip(&s.pts_f) {
+            phi.fill(0.0);
+            new.mode_shapes_at(x - o_new, phi);
+            for (a, p) in s.fprev.iter_mut().zip(phi.iter()) {
+                *a += p * f;
+            }
+        }
+        s.q.clear();
+        s.q.extend_from_slice(q);
+        s.v.clear();
+        s.v.extend_from_slice(qd);
+        s.free.clear();
+        s.free
+            .resize(nm.div_ceil(kernel::LANES), kernel::FreeBlock::default());
+        let np = s.pts_x.len();
+        s.pts_phi.clear();
+        s.pts_phi.resize(nm * np, 0.0);
+        s.scratch.0 = scratch;
+        s.phase = Phase::Explicit;
+        s.coeffs = None;
+        s.cursor = new.locate(s.x_last - o_new, 0);
+        for (c, &x) in s.pts_cursor.iter_mut().zip(&s.pts_x) {
+            *c = new.locate(x - o_new, 0);
+        }
+        s.window = to;
+        s.model = m_new;
+    }
+
+    /// The shortest distance behind a pantograph at or after `from_m` (m) that its window holds
+    /// on every section it reaches (infinite when every such window starts at the line's start):
+    /// a point that far behind it, and on the line, always lies inside its window.
+    pub(crate) fn reach_behind(&self, spacing: &Spacing, from_m: f64) -> f64 {
+        let sections = self.bounds.len() - 1;
+        let mut reach = f64::INFINITY;
+        for sec in 0..sections {
+            let end = spacing.start(self.bounds[sec + 1]);
+            if end <= from_m {
+                continue;
+            }
+            let x = spacing.start(self.bounds[sec]).max(from_m);
+            let ws = self.window_for(spacing, x);
+            let o = self.origin[ws];
+            if o > 0.0 {
+                reach = reach.min(x - o);
+            }
+        }
+        reach
+    }
+
+    /// The nodal displacement and velocity of the explicit state `s` (of its window) on the
+    /// nodes of window `to`, mapped by position, projected onto the new window's modes: returns
+    /// the state's work space (taken out of `s`, to be put back) and the offset in it of the new
+    /// modal displacements `q`, followed by the velocities `qd` and `nm` free values.
+    fn map_state(&self, s: &mut CatenaryState, to: usize) -> (Vec<f64>, usize) {
+        let (old, o_old, _) = self.window(s.window);
+        let (new, o_new, _) = self.window(to);
         let (nd, nm) = (new.dofs.n, new.modes());
         // The work space, sized by `reserve_for_hand_over` (grown here only for a state that
         // was not made by this line's `state_under_static_force`, e.g. a clone).
@@ -242,8 +336,7 @@ impl Windows {
         let (mu, rest) = rest.split_at_mut(nd);
         let (mv, rest) = rest.split_at_mut(nd);
         let (q, rest) = rest.split_at_mut(nm);
-        let (qd, rest) = rest.split_at_mut(nm);
-        let phi = &mut rest[..nm];
+        let qd = &mut rest[..nm];
         u.fill(0.0);
         v.fill(0.0);
         let nm_old = old.modes();
@@ -270,25 +363,7 @@ impl Windows {
             [u[i], v[i]] = dot2(row(io), &s.q, &s.v);
         }
         project2(new, u, v, mu, mv, q, qd);
-        let xl = s.x_last - o_new;
-        phi.fill(0.0);
-        new.mode_shapes_at(xl, phi);
-        s.fprev.clear();
-        s.fprev.extend(phi.iter().map(|p| p * f));
-        s.q.clear();
-        s.q.extend_from_slice(q);
-        s.v.clear();
-        s.v.extend_from_slice(qd);
-        s.free.clear();
-        s.free
-            .resize(nm.div_ceil(kernel::LANES), kernel::FreeBlock::default());
-        s.scratch.0 = scratch;
-        s.phase = Phase::Explicit;
-        s.coeffs = None;
-        s.cursor = new.locate(xl, 0);
-        s.window = to;
-        s.model = m_new;
-        s.f_last = f;
+        (scratch, 4 * nd)
     }
 
     /// Sizes the hand-over's work space and the modal vectors of `s` for the largest window
