@@ -400,36 +400,28 @@ impl<P: Borrow<Plant>> Session<P> {
     #[inline]
     fn take_sample(&mut self) {
         let st = &mut self.state;
-        let force = st.plant.force_n;
-        let measured = match st.anti_alias.as_mut() {
-            Some(f) => f.filter(force),
-            None => force,
-        };
-        let noise = if self.cfg.noise_n > 0.0 {
-            self.cfg.noise_n * st.noise.normal()
-        } else {
-            0.0
-        };
-        let e = measured + noise - self.cfg.target_n;
+        let cfg = &self.cfg;
         st.input = ControlInput {
-            error_n: st.sensor.push(e),
+            error_n: sense(
+                cfg,
+                &mut st.anti_alias,
+                &mut st.noise,
+                &mut st.sensor,
+                st.plant.force_n,
+            ),
             time_s: st.plant.time_s,
             position_m: st.plant.position_m,
         };
         for (j, t) in st.trailing.iter_mut().enumerate() {
             let ts = &st.plant.trailing[j];
-            let measured = match t.anti_alias.as_mut() {
-                Some(f) => f.filter(ts.force_n),
-                None => ts.force_n,
-            };
-            let noise = if self.cfg.noise_n > 0.0 {
-                self.cfg.noise_n * t.noise.normal()
-            } else {
-                0.0
-            };
-            let e = measured + noise - self.cfg.target_n;
             t.input = ControlInput {
-                error_n: t.sensor.push(e),
+                error_n: sense(
+                    cfg,
+                    &mut t.anti_alias,
+                    &mut t.noise,
+                    &mut t.sensor,
+                    ts.force_n,
+                ),
                 time_s: st.plant.time_s,
                 position_m: ts.position_m,
             };
@@ -569,4 +561,26 @@ pub fn drive_all<P: Borrow<Plant>>(
         }
     }
     Ok(())
+}
+
+/// One pantograph's sensor at a sample: the force through the anti-alias filter, plus the
+/// noise, less the target, into the sensor's delay line; returns the error the controller sees.
+#[inline]
+fn sense(
+    cfg: &LoopConfig,
+    anti_alias: &mut Option<Butterworth>,
+    noise: &mut SplitMix64,
+    sensor: &mut DelayLine,
+    force: f64,
+) -> f64 {
+    let measured = match anti_alias.as_mut() {
+        Some(f) => f.filter(force),
+        None => force,
+    };
+    let noise = if cfg.noise_n > 0.0 {
+        cfg.noise_n * noise.normal()
+    } else {
+        0.0
+    };
+    sensor.push(measured + noise - cfg.target_n)
 }

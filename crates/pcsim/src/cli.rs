@@ -328,11 +328,14 @@ fn cmd_run(args: &ScenarioArgs, out: &Path, trace: &TraceArgs) -> Result<(), Cli
             }
         );
     } else {
-        // Numbers of a run whose verdict is not `ok` are printed, but marked.
-        let mark = if a.verdict.is_ok() {
+        // Numbers of a run whose verdict is not `ok` are printed, but marked. They are the
+        // leading pantograph's, so they carry its own verdict (with several pantographs the
+        // run's may be a trailing one's).
+        let lead = leading_verdict(&r);
+        let mark = if lead.is_ok() {
             String::new()
         } else {
-            format!("   [{}]", a.verdict)
+            format!("   [{lead}]")
         };
         println!("  {:<28}{:>10}", "statistic", "value");
         for (name, v, unit) in [
@@ -470,8 +473,13 @@ fn cmd_run(args: &ScenarioArgs, out: &Path, trace: &TraceArgs) -> Result<(), Cli
         }),
         None => {
             if a.verdict != Verdict::Ok {
+                let which = if leading_verdict(&r).is_ok() {
+                    "the leading pantograph's statistics above are valid, the statistics of the pantograph named are not a valid measurement of this configuration"
+                } else {
+                    "the statistics above are not a valid measurement of this configuration"
+                };
                 eprintln!(
-                    "warning: verdict `{}`: {}. {}; the statistics above are not a valid measurement of this configuration.",
+                    "warning: verdict `{}`: {}. {}; {which}.",
                     a.verdict,
                     a.detail,
                     capitalise(a.verdict.meaning())
@@ -480,6 +488,13 @@ fn cmd_run(args: &ScenarioArgs, out: &Path, trace: &TraceArgs) -> Result<(), Cli
             Ok(())
         }
     }
+}
+
+/// The leading pantograph's own verdict: the run's with one pantograph.
+fn leading_verdict(r: &pcs_sim::run::RunOutput) -> Verdict {
+    r.pantographs
+        .first()
+        .map_or(r.assessment.verdict, |p| p.assessment.verdict)
 }
 
 fn capitalise(s: &str) -> String {

@@ -275,3 +275,35 @@ fn a_stopped_run_replaces_the_files_of_an_earlier_run() {
     let _ = check_trace(&std::fs::read_to_string(out.join("trace.csv")).unwrap());
     let _ = std::fs::remove_dir_all(Path::new(&dir));
 }
+
+/// With several pantographs the printed statistics are the leading one's: when only a trailing
+/// pantograph loses contact, they are not marked, and the warning says which figures hold.
+#[test]
+fn a_trailing_pantographs_contact_loss_leaves_the_leaders_figures_valid() {
+    let r = run(
+        "trailing-loss",
+        &[
+            "--scenario",
+            concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../../docs/examples/pantographs/two-pantographs.toml"
+            ),
+            "--set",
+            "train.speed_kmh=301",
+            "--trace",
+            "none",
+        ],
+    );
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert_eq!(r.summary["verdict"], "contact-loss");
+    assert_eq!(r.summary["pantographs"][0]["verdict"], "ok");
+    assert!(
+        r.stderr.contains("pantograph 2")
+            && r.stderr
+                .contains("the leading pantograph's statistics above are valid"),
+        "{}",
+        r.stderr
+    );
+    let sigma = r.stdout.lines().find(|l| l.contains("σ (20 Hz)")).unwrap();
+    assert!(!sigma.contains('['), "{sigma}");
+}

@@ -239,13 +239,7 @@ impl Windows {
         new.mode_shapes_at(xl, phi);
         s.fprev.clear();
         s.fprev.extend(phi.iter().map(|p| p * f));
-        s.q.clear();
-        s.q.extend_from_slice(q);
-        s.v.clear();
-        s.v.extend_from_slice(qd);
-        s.free.clear();
-        s.free
-            .resize(nm.div_ceil(kernel::LANES), kernel::FreeBlock::default());
+        install(s, q, qd);
         s.scratch.0 = scratch;
         s.phase = Phase::Explicit;
         s.coeffs = None;
@@ -275,13 +269,7 @@ impl Windows {
                 *a += p * f;
             }
         }
-        s.q.clear();
-        s.q.extend_from_slice(q);
-        s.v.clear();
-        s.v.extend_from_slice(qd);
-        s.free.clear();
-        s.free
-            .resize(nm.div_ceil(kernel::LANES), kernel::FreeBlock::default());
+        install(s, q, qd);
         let np = s.pts_x.len();
         s.pts_phi.clear();
         s.pts_phi.resize(nm * np, 0.0);
@@ -378,6 +366,20 @@ impl Windows {
         let nb = nm.div_ceil(kernel::LANES);
         s.free.reserve(nb.saturating_sub(s.free.len()));
     }
+}
+
+/// Puts the new window's modal state `q`, `qd` into `s` (within the capacity
+/// `Windows::reserve_for_hand_over` gave it) with a cleared free response.
+fn install(s: &mut CatenaryState, q: &[f64], qd: &[f64]) {
+    s.q.clear();
+    s.q.extend_from_slice(q);
+    s.v.clear();
+    s.v.extend_from_slice(qd);
+    s.free.clear();
+    s.free.resize(
+        q.len().div_ceil(kernel::LANES),
+        kernel::FreeBlock::default(),
+    );
 }
 
 /// `[row · q, row · v]`: one dof's displacement and velocity from the modal state, in four
