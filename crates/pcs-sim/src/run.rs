@@ -130,6 +130,9 @@ pub struct PantographOutput {
     /// Its trace: contact force, 20 Hz force, head and wire displacement and torque, at the
     /// rows of the run's trace (every step without [`Recording::Full`]: the force only).
     pub trace: PantographTrace,
+    /// Its force span by span along the line, by its own position (the leading one's are the
+    /// run's [`RunOutput::spans`]; a trailing one's uplift is NaN).
+    pub spans: Vec<metrics::SpanStats>,
 }
 
 /// The trace columns of one pantograph ([`PantographOutput::trace`]).
@@ -800,7 +803,9 @@ impl RunRecorder {
                 },
             ),
         };
-        let pantographs = if trailing.is_empty() {
+        let cat = plant.catenary();
+        let supports = cat.spacing().positions();
+        let mut pantographs = if trailing.is_empty() {
             Vec::new()
         } else {
             let lead = PantographOutput {
@@ -818,6 +823,7 @@ impl RunRecorder {
                     torque_max
                 },
                 trace: PantographTrace::default(),
+                spans: Vec::new(),
             };
             let mut all = vec![lead];
             let refs = if trailing.iter().any(|t| t.torque_seen) && failure.is_none() {
@@ -830,6 +836,7 @@ impl RunRecorder {
                     s,
                     t,
                     &position,
+                    &supports,
                     (w0, w1),
                     failure.as_ref(),
                     refs.as_ref().and_then(|r| r.get(i + 1)).copied(),
@@ -840,8 +847,6 @@ impl RunRecorder {
             all
         };
         let assessment = run_assessment(assessment, &pantographs);
-        let cat = plant.catenary();
-        let supports = cat.spacing().positions();
         let mut spans = metrics::span_stats(&supports, &position, &filtered, (w0, w1));
         if full {
             let e = every as usize;
@@ -857,6 +862,9 @@ impl RunRecorder {
             for (sp, u) in spans.iter_mut().zip(up) {
                 sp.uplift_mm = u;
             }
+        }
+        if let Some(lead) = pantographs.first_mut() {
+            lead.spans = spans.clone();
         }
         if full {
             let e = every as usize;
@@ -935,6 +943,7 @@ fn trailing_output(
     s: &Scenario,
     t: TrailingRecord,
     lead_position: &[f64],
+    supports: &[f64],
     (w0, w1): (f64, f64),
     failure: Option<&RunFailure>,
     r0: Option<f64>,
@@ -961,6 +970,7 @@ fn trailing_output(
             Assessment::diverged(f.message(), limits),
         ),
     };
+    let spans = metrics::span_stats(supports, &position, &filtered, (w0, w1));
     let trace = match every {
         Some(e) => PantographTrace {
             position_m: position.iter().step_by(e).copied().collect(),
@@ -993,6 +1003,7 @@ fn trailing_output(
             t.torque_max
         },
         trace,
+        spans,
     })
 }
 

@@ -183,6 +183,35 @@ fn a_trailing_pantograph_at_31_m_meets_a_disturbed_wire() {
     for (x, y) in r.trace.position_m.iter().zip(&b.trace.position_m) {
         assert_eq!((x - 31.0).to_bits(), y.to_bits());
     }
+    // Each pantograph's force span by span: the leading one's are the run's; over the spans
+    // inside the window (the window is whole spans) their sample-weighted mean is the
+    // pantograph's mean, and the trailing one's spans differ from the leading one's.
+    // (Debug text: the spans the pantograph never ran in hold NaN, which `==` never equals.)
+    assert_eq!(format!("{:?}", a.spans), format!("{:?}", r.spans));
+    assert_eq!(b.spans.len(), r.spans.len());
+    for p in [a, b] {
+        let inside: Vec<_> = p.spans.iter().filter(|x| x.in_window).collect();
+        let n: usize = inside.iter().map(|x| x.samples).sum();
+        let mean = inside
+            .iter()
+            .map(|x| x.mean_n * x.samples as f64)
+            .sum::<f64>()
+            / n as f64;
+        assert!(
+            rel(mean, p.stats.mean_n) < 1e-3,
+            "{mean} against {}",
+            p.stats.mean_n
+        );
+    }
+    let worst = |p: &pcs_sim::run::PantographOutput| {
+        p.spans
+            .iter()
+            .filter(|x| x.in_window)
+            .map(|x| x.std_n)
+            .fold(0.0, f64::max)
+    };
+    assert!(worst(b) > worst(a), "{} against {}", worst(b), worst(a));
+    assert!(b.spans.iter().all(|x| x.uplift_mm.is_nan()));
 }
 
 trait Window {

@@ -232,9 +232,22 @@ fn cmd_run(args: &ScenarioArgs, out: &Path, trace: &TraceArgs) -> Result<(), Cli
         &r.spans,
         crate::figures::line_marks(&cat, (r.stats.window_start_m, r.stats.window_end_m)),
         &r.assessment.verdict.to_string(),
-        recording == Recording::Full,
+        (recording != Recording::Full).then_some("no trace recorded (--trace none)"),
     );
     io::atomic_write(&p, svg.as_bytes()).with_context(|| format!("writing {}", p.display()))?;
+    // Each trailing pantograph's force span by span: spans_2.csv, spans_3.csv, …
+    for (i, pant) in r.pantographs.iter().enumerate().skip(1) {
+        let p = out.join(format!("spans_{}.csv", i + 1));
+        write_spans_csv(&p, &pant.spans).with_context(|| format!("writing {}", p.display()))?;
+        let p = out.join(format!("spans_{}.svg", i + 1));
+        let svg = crate::figures::line::spans(
+            &pant.spans,
+            crate::figures::line_marks(&cat, (r.stats.window_start_m, r.stats.window_end_m)),
+            &pant.assessment.verdict.to_string(),
+            Some("the uplift is the leading pantograph's (spans.svg)"),
+        );
+        io::atomic_write(&p, svg.as_bytes()).with_context(|| format!("writing {}", p.display()))?;
+    }
     let mut sum = serde_json::to_value(&doc).context("serialising the summary")?;
     sum["total_wall_s"] = serde_json::json!(total);
     sum["mode_build_s"] = serde_json::json!(build_s);
@@ -409,6 +422,13 @@ fn cmd_run(args: &ScenarioArgs, out: &Path, trace: &TraceArgs) -> Result<(), Cli
             "; no uplift without a trace"
         }
     );
+    for k in 2..=r.pantographs.len() {
+        println!(
+            "  wrote {} and {} (pantograph {k}'s contact force span by span, by its own position)",
+            out.join(format!("spans_{k}.csv")).display(),
+            out.join(format!("spans_{k}.svg")).display(),
+        );
+    }
     if r.step_response.is_some() {
         println!(
             "  wrote {} (the DMC model; reuse it with --set control.dmc.step_response_csv=PATH)",

@@ -344,11 +344,16 @@ fn all_figures() -> Vec<(String, String)> {
         .collect();
     add(
         "run_spans",
-        figures::line::spans(&rows, marks.clone(), "ok", true),
+        figures::line::spans(&rows, marks.clone(), "ok", None),
     );
     add(
         "run_spans_untraced_contact_loss",
-        figures::line::spans(&rows, marks, "contact-loss", false),
+        figures::line::spans(
+            &rows,
+            marks,
+            "contact-loss",
+            Some("no trace recorded (--trace none)"),
+        ),
     );
     let t: Vec<f64> = x.iter().map(|x| (x - 17.0) / 55.6).collect();
     add(

@@ -306,4 +306,9 @@ fn a_trailing_pantographs_contact_loss_leaves_the_leaders_figures_valid() {
     );
     let sigma = r.stdout.lines().find(|l| l.contains("σ (20 Hz)")).unwrap();
     assert!(!sigma.contains('['), "{sigma}");
+    // The trailing pantograph's force span by span, beside the leading one's.
+    for f in ["spans.csv", "spans.svg", "spans_2.csv", "spans_2.svg"] {
+        assert!(r.files.iter().any(|x| x == f), "{f} in {:?}", r.files);
+    }
+    assert!(!r.files.iter().any(|x| x == "spans_3.csv"));
 }

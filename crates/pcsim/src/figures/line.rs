@@ -6,9 +6,14 @@ use crate::charts::{LineMarks, LinePlot, Panel, Series, Style, PALETTE};
 use pcs_sim::metrics::SpanStats;
 
 /// The per-span figure. `verdict` is the run's verdict: a run whose verdict is not `ok` is
-/// drawn as evidence, its verdict in every series label. `traced`: whether the run recorded the
-/// full trace (without it there is no uplift, and the panel says so).
-pub fn spans(rows: &[SpanStats], marks: LineMarks, verdict: &str, traced: bool) -> String {
+/// drawn as evidence, its verdict in every series label. `no_uplift`: why there is no uplift to
+/// draw (no full trace, a trailing pantograph), which the panel then says; `None` draws it.
+pub fn spans(
+    rows: &[SpanStats],
+    marks: LineMarks,
+    verdict: &str,
+    no_uplift: Option<&str>,
+) -> String {
     let covered: Vec<&SpanStats> = rows.iter().filter(|r| r.samples > 0).collect();
     let mid = |r: &SpanStats| r.start_m + 0.5 * r.length_m;
     let tag = |name: &str| {
@@ -49,12 +54,11 @@ pub fn spans(rows: &[SpanStats], marks: LineMarks, verdict: &str, traced: bool) 
         .filter(|r| r.uplift_mm.is_finite())
         .map(|r| (r.start_m, r.uplift_mm))
         .collect();
-    let up = if traced {
-        Series::new(tag("uplift as the pantograph passes"), uplift)
+    let up = match no_uplift {
+        None => Series::new(tag("uplift as the pantograph passes"), uplift)
             .style(Style::Markers)
-            .color(PALETTE[6])
-    } else {
-        Series::absent("uplift", "no trace recorded (--trace none)")
+            .color(PALETTE[6]),
+        Some(why) => Series::absent("uplift", why),
     };
     plot = plot.lower_panel(Panel::new("uplift at the support (mm)").series(up));
     plot.main_fraction = 0.4;
