@@ -97,12 +97,14 @@ pub struct PlantState {
     points: Option<Box<PointsScratch>>,
 }
 
-/// Scratch of a step with several pantographs: the wire response and the forces.
+/// Scratch of a step with several pantographs: the wire response, the positions and forces,
+/// and every pantograph's start-of-step state (the sweeps restart each step from it).
 #[derive(Debug, Clone)]
 struct PointsScratch {
     wire: PointsAffine,
     xs: Vec<f64>,
     forces: Vec<f64>,
+    start: Vec<PantographState>,
 }
 
 impl Plant {
@@ -212,7 +214,7 @@ impl Plant {
                     &key,
                     t.offset_m,
                     &format!(
-                        "every pantograph must be on the line at the start: at most                          train.start_m = {} m",
+                        "every pantograph must be on the line at the start: at most train.start_m = {} m",
                         params.start_m
                     ),
                 ));
@@ -222,7 +224,7 @@ impl Plant {
                     &key,
                     t.offset_m,
                     &format!(
-                        "the moving window of sections follows the leading pantograph and holds                          only {reach:.1} m behind it on this line: raise catenary.sections_behind                          (or the section length) so that the window holds every pantograph"
+                        "the moving window of sections follows the leading pantograph and holds only {reach:.1} m behind it on this line: raise catenary.sections_behind (or the section length) so that the window holds every pantograph"
                     ),
                 ));
             }
@@ -406,6 +408,7 @@ impl Plant {
                 wire: PointsAffine::new(np),
                 xs,
                 forces,
+                start: Vec::with_capacity(np),
             })),
         })
     }
@@ -441,23 +444,7 @@ impl Plant {
         s.force_n = f;
         s.wire_height_m = wire.height(f);
         let gap = self.pantograph.head_height_m(&s.pantograph) - s.wire_height_m;
-        if f.is_finite() && gap.is_finite() && f <= MAX_FORCE_N && gap < -MAX_GAP_M {
-            return Err(ModelError::EndStop {
-                time_s: t,
-                what: format!(
-                    "the pan-head is {:.3} m below the wire: the pantograph was driven away from \
-                     the wire (a real frame would be on its lower stop)",
-                    -gap
-                ),
-                advice: "lower the controller gains (control.gain_scale) or the delays, or bound \
-                         the torque (control.torque_limit_nm)"
-                    .to_string(),
-            });
-        }
-        if !f.is_finite() || !gap.is_finite() || f > MAX_FORCE_N || gap.abs() > MAX_GAP_M {
-            return Err(left_range(t, f, gap));
-        }
-        Ok(())
+        check_step(t, f, gap, 0)
     }
 
     /// Absolute head height, m.
@@ -510,9 +497,12 @@ impl Plant {
                 trailing_nm.get(i - 1).copied().unwrap_or(0.0)
             }
         };
-        let start_lead = s.pantograph.clone();
-        let start_trailing: Vec<PantographState> =
-            s.trailing.iter().map(|t| t.pantograph.clone()).collect();
+        // Every pantograph's start-of-step state, in the scratch's room for them (no
+        // allocation once the first step has filled it).
+        sc.start.clear();
+        sc.start.push(s.pantograph.clone());
+        sc.start
+            .extend(s.trailing.iter().map(|t| t.pantograph.clone()));
         // The forces of the last step start the sweeps.
         let mut converged = false;
         for _ in 0..MAX_CONTACT_SWEEPS {
@@ -520,14 +510,11 @@ impl Plant {
             for i in 0..np {
                 let wire = sc.wire.at(i, &sc.forces);
                 let st = if i == 0 {
-                    s.pantograph.clone_from(&start_lead);
                     &mut s.pantograph
                 } else {
-                    s.trailing[i - 1]
-                        .pantograph
-                        .clone_from(&start_trailing[i - 1]);
                     &mut s.trailing[i - 1].pantograph
                 };
+                st.clone_from(&sc.start[i]);
                 let f = self
                     .pantograph_i(i)
                     .step(st, p.dt_s, torque(i), &p.contact, &wire)?;
@@ -570,7 +557,7 @@ impl Plant {
             return Err(ModelError::Numerical {
                 time_s: t,
                 what: format!(
-                    "the contact forces of the {np} pantographs did not settle within                      {MAX_CONTACT_SWEEPS} sweeps of the coupled contact solve"
+                    "the contact forces of the {np} pantographs did not settle within {MAX_CONTACT_SWEEPS} sweeps of the coupled contact solve"
                 ),
                 advice: "reduce solver.dt_s, or move the pantographs farther apart".to_string(),
             });
@@ -580,28 +567,36 @@ impl Plant {
 }
 
 /// The checks of a step's end on pantograph `i` (0: the leading one): the head driven away from
-/// the wire ([`ModelError::EndStop`]) or the physics out of the model's range.
+/// the wire ([`ModelError::EndStop`]) or the physics out of the model's range. Inlined: the
+/// passing case is a few comparisons a step; the message naming the pantograph is built only on
+/// an error.
+#[inline]
 fn check_step(t: f64, f: f64, gap: f64, i: usize) -> Result<(), ModelError> {
-    let who = if i == 0 {
-        String::new()
-    } else {
-        format!("pantograph {} (train.pantographs[{i}]): ", i + 1)
+    let who = || {
+        if i == 0 {
+            String::new()
+        } else {
+            format!("pantograph {} (train.pantographs[{i}]): ", i + 1)
+        }
     };
     if f.is_finite() && gap.is_finite() && f <= MAX_FORCE_N && gap < -MAX_GAP_M {
         return Err(ModelError::EndStop {
             time_s: t,
             what: format!(
-                "{who}the pan-head is {:.3} m below the wire: the pantograph was driven away                  from the wire (a real frame would be on its lower stop)",
+                "{}the pan-head is {:.3} m below the wire: the pantograph was driven away from \
+                 the wire (a real frame would be on its lower stop)",
+                who(),
                 -gap
             ),
-            advice: "lower the controller gains (control.gain_scale) or the delays, or bound                      the torque (control.torque_limit_nm)"
+            advice: "lower the controller gains (control.gain_scale) or the delays, or bound \
+                     the torque (control.torque_limit_nm)"
                 .to_string(),
         });
     }
     if !f.is_finite() || !gap.is_finite() || f > MAX_FORCE_N || gap.abs() > MAX_GAP_M {
         let mut e = left_range(t, f, gap);
         if let ModelError::Numerical { what, .. } = &mut e {
-            *what = format!("{who}{what}");
+            *what = format!("{}{what}", who());
         }
         return Err(e);
     }

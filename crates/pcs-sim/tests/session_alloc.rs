@@ -1,6 +1,7 @@
 //! Nothing in the per-sample path allocates: the session's `observe` and `step`, a controller's
-//! step and the run's recorder (its buffers are sized for the whole line up front), and, on a
-//! line of anchor sections, the hand-over from one window of sections to the next. Counted
+//! step and the run's recorder (its buffers are sized for the whole line up front), on a line
+//! of anchor sections the hand-over from one window of sections to the next, and with two
+//! pantographs the coupled contact solve and the trailing pantograph's loop. Counted
 //! with a global allocator of this test binary, so this file holds this one test only. Only the
 //! test's own thread is counted: the worker threads of the rayon pool, started lazily by the
 //! catenary's build, may still be setting themselves up (two allocations of 2 304 bytes each,
@@ -61,11 +62,19 @@ fn stepping_a_session_never_allocates() {
         ("stats.skip_start_spans", "4"),
         ("stats.skip_end_spans", "4"),
     ];
+    let two = [
+        ("catenary.spans", "24"),
+        (
+            "train.pantographs",
+            "[{offset_m = 0.0}, {offset_m = 12.0, controller = \"pid\"}]",
+        ),
+    ];
     type Case<'a> = (&'a str, Recording, &'a [(&'a str, &'a str)]);
-    let cases: [Case; 3] = [
+    let cases: [Case; 4] = [
         ("pid", Recording::Minimal, &[]),
         ("improved-fuzzy-pid", Recording::Full, &[]),
         ("pid", Recording::Minimal, &sectioned),
+        ("pid", Recording::Full, &two),
     ];
     for (controller, recording, line) in cases {
         let mut sets = vec![
@@ -83,6 +92,8 @@ fn stepping_a_session_never_allocates() {
         let plant = build::plant(&s, build::catenary(&s).unwrap()).unwrap();
         let mut session = Session::new(&plant, run::loop_config(&s)).unwrap();
         let mut c = build::controller(&s, None).unwrap();
+        let mut behind = build::trailing_controllers(&s).unwrap();
+        let mut us = vec![0.0; behind.len()];
         let mut rec = RunRecorder::new(&s, &session, c.as_ref(), recording);
         ALLOCS.store(0, Ordering::Relaxed);
         COUNT.with(|c| c.set(true));
@@ -90,14 +101,18 @@ fn stepping_a_session_never_allocates() {
             let input = session.observe();
             let u = c.step(&input);
             rec.sample(&input, u, c.as_ref());
-            session.step(u, &mut rec).unwrap();
+            for (i, t) in behind.iter_mut().enumerate() {
+                us[i] = t.step(&session.observe_trailing(i));
+            }
+            session.step_all(u, &us, &mut rec).unwrap();
         }
         COUNT.with(|c| c.set(false));
         assert_eq!(
             ALLOCS.load(Ordering::Relaxed),
             0,
-            "{controller}, {} spans: allocations in the loop",
-            s.catenary.spans
+            "{controller}, {} spans, {} pantographs: allocations in the loop",
+            s.catenary.spans,
+            s.pantograph_count()
         );
         let out = rec.finish(&s, &session, 0.0).unwrap();
         assert_eq!(out.steps, session.end_step());

@@ -195,6 +195,8 @@ fn a_loop_that_drives_the_pantograph_onto_its_stop_exits_4_and_keeps_its_trace()
             );
         }
         assert!(!r.stderr.contains("panicked"));
+        // The message is prose: no run of spaces left by a broken string continuation.
+        assert!(!r.stderr.contains("   "), "{name}: {}", r.stderr);
         no_temporaries(&r.files);
         let s = &r.summary;
         assert_eq!(s["verdict"], "diverged", "{name}");

@@ -61,10 +61,26 @@ struct Roof {
 #[derive(Debug, Clone, PartialEq)]
 pub struct RoofMotion {
     /// (amplitude m, angular frequency rad/s, phase rad) of each sine.
-    pub components: Vec<(f64, f64, f64)>,
+    components: Vec<(f64, f64, f64)>,
+    /// Σ aᵢ sin φᵢ, the motion's value at the start, m (subtracted at every step).
+    start_m: f64,
 }
 
 impl RoofMotion {
+    /// The motion of the sines `components`: (amplitude m, angular frequency rad/s, phase rad).
+    pub fn new(components: Vec<(f64, f64, f64)>) -> Self {
+        let start_m = components.iter().map(|&(a, _, p)| a * p.sin()).sum();
+        RoofMotion {
+            components,
+            start_m,
+        }
+    }
+
+    /// The sines: (amplitude m, angular frequency rad/s, phase rad).
+    pub fn components(&self) -> &[(f64, f64, f64)] {
+        &self.components
+    }
+
     /// A flat displacement spectrum of RMS `rms_m` (m) between `f_min_hz` and `f_max_hz`:
     /// `count` sines at the centres of equal frequency bins, each of amplitude
     /// `rms_m · √(2 / count)`, with phases uniform in [0, 2π) drawn from `seed`.
@@ -82,7 +98,7 @@ impl RoofMotion {
                 )
             })
             .collect();
-        RoofMotion { components }
+        RoofMotion::new(components)
     }
 
     /// Displacement (m, relative to the start) and velocity (m/s) at time `t` (s).
@@ -90,10 +106,10 @@ impl RoofMotion {
         let (mut r, mut v) = (0.0, 0.0);
         for &(a, w, p) in &self.components {
             let (sn, cs) = (w * t + p).sin_cos();
-            r += a * (sn - p.sin());
+            r += a * sn;
             v += a * w * cs;
         }
-        (r, v)
+        (r - self.start_m, v)
     }
 }
 
@@ -439,9 +455,7 @@ mod tests {
         };
         for f_hz in [2.0, 9.0, 25.0] {
             let (a, w) = (1e-3, 2.0 * std::f64::consts::PI * f_hz);
-            let p = p.clone().with_roof(RoofMotion {
-                components: vec![(a, w, 0.0)],
-            });
+            let p = p.clone().with_roof(RoofMotion::new(vec![(a, w, 0.0)]));
             let (mut s, f0) = p.equilibrium(0.0, 0.0, &law).unwrap();
             // Damping c/(2√(m(k+kc))) = 0.03: settled after 4 s; then 2 s of steady state.
             let (mut lo, mut hi) = (f64::MAX, f64::MIN);
@@ -467,10 +481,10 @@ mod tests {
     #[test]
     fn a_flat_band_has_its_rms_and_band() {
         let r = RoofMotion::flat_band(2e-3, 0.5, 20.0, 64, 3);
-        let ms: f64 = r.components.iter().map(|&(a, _, _)| a * a / 2.0).sum();
+        let ms: f64 = r.components().iter().map(|&(a, _, _)| a * a / 2.0).sum();
         assert!((ms.sqrt() - 2e-3).abs() < 1e-15);
         let f: Vec<f64> = r
-            .components
+            .components()
             .iter()
             .map(|&(_, w, _)| w / (2.0 * std::f64::consts::PI))
             .collect();
