@@ -394,18 +394,6 @@ impl PantographModel for LumpedPantograph {
     /// `control_torque_nm` is the hinge torque of the loop; it acts as a force τ/lever on the
     /// chosen mass.
     #[inline]
-    fn step(
-        &self,
-        s: &mut LumpedState,
-        dt: f64,
-        control_torque_nm: f64,
-        contact: &ContactLaw,
-        wire: &Affine,
-    ) -> Result<f64, ModelError> {
-        self.step_with(s, dt, control_torque_nm, |head| contact.solve(head, wire))
-    }
-
-    #[inline]
     fn step_with<S: FnMut(&Affine) -> f64>(
         &self,
         s: &mut LumpedState,

@@ -73,7 +73,9 @@ pub trait PantographModel {
 
     /// One implicit step of `dt` (s) with the hinge torque `control_nm` (N m) held over it;
     /// `wire` is the wire's end-of-step height and rate, affine in the end-of-step contact force.
-    /// Returns that force, N.
+    /// Returns that force, N. It is [`Self::step_with`] with the contact law solved against the
+    /// wire, for every model.
+    #[inline]
     fn step(
         &self,
         s: &mut Self::State,
@@ -81,12 +83,14 @@ pub trait PantographModel {
         control_nm: f64,
         contact: &ContactLaw,
         wire: &Affine,
-    ) -> Result<f64, ModelError>;
+    ) -> Result<f64, ModelError> {
+        self.step_with(s, dt, control_nm, |head| contact.solve(head, wire))
+    }
 
     /// [`Self::step`] with the contact given as a function: `solve` takes the head's end-of-step
     /// height and rate, affine in the end-of-step contact force, and returns that force (N). It
     /// may be called more than once in a step (an iterating model calls it per iteration); the
-    /// last call's force is the step's. `step` is this with `|head| contact.solve(head, wire)`.
+    /// last call's force is the step's.
     fn step_with<S: FnMut(&Affine) -> f64>(
         &self,
         s: &mut Self::State,

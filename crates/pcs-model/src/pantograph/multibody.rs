@@ -934,19 +934,9 @@ impl PantographModel for MultibodyPantograph {
     }
 
     /// Advances `s` by `dt` with the control torque `control_torque_nm` (N m, held over the step;
-    /// positive raises the head); `wire` is the wire's end-of-step height and rate, affine in the
-    /// end-of-step contact force. Returns that force, N. Allocation-free on success.
-    fn step(
-        &self,
-        s: &mut MultibodyState,
-        dt: f64,
-        control_torque_nm: f64,
-        contact: &ContactLaw,
-        wire: &Affine,
-    ) -> Result<f64, ModelError> {
-        self.step_with(s, dt, control_torque_nm, |head| contact.solve(head, wire))
-    }
-
+    /// positive raises the head); `solve` gives the contact force of the head's end-of-step height
+    /// and rate ([`PantographModel::step_with`]). Returns that force, N. Allocation-free on
+    /// success.
     fn step_with<S: FnMut(&Affine) -> f64>(
         &self,
         s: &mut MultibodyState,
