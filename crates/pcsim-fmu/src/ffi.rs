@@ -355,13 +355,21 @@ pub extern "C" fn fmi2SetupExperiment(
     })
 }
 
-#[no_mangle]
-pub extern "C" fn fmi2EnterInitializationMode(c: Component) -> Status {
-    guard(c, "fmi2EnterInitializationMode", |comp| {
-        let o = comp.inst.enter_initialization();
-        comp.report("fmi2EnterInitializationMode", o)
-    })
+/// An entry point that only moves the instance to its next state: the instance's method, its
+/// outcome reported under the entry point's name.
+macro_rules! transition {
+    ($fname:ident, $method:ident) => {
+        #[no_mangle]
+        pub extern "C" fn $fname(c: Component) -> Status {
+            guard(c, stringify!($fname), |comp| {
+                let o = comp.inst.$method();
+                comp.report(stringify!($fname), o)
+            })
+        }
+    };
 }
+
+transition!(fmi2EnterInitializationMode, enter_initialization);
 
 #[no_mangle]
 pub extern "C" fn fmi2ExitInitializationMode(c: Component) -> Status {
@@ -375,13 +383,7 @@ pub extern "C" fn fmi2ExitInitializationMode(c: Component) -> Status {
     })
 }
 
-#[no_mangle]
-pub extern "C" fn fmi2Terminate(c: Component) -> Status {
-    guard(c, "fmi2Terminate", |comp| {
-        let o = comp.inst.terminate();
-        comp.report("fmi2Terminate", o)
-    })
-}
+transition!(fmi2Terminate, terminate);
 
 #[no_mangle]
 pub extern "C" fn fmi2Reset(c: Component) -> Status {
@@ -405,6 +407,34 @@ fn arrays_ok(comp: &Component_, call: &str, nvr: usize, vr: *const c_uint, v: bo
     true
 }
 
+/// The array convention of the getters and setters: after [`arrays_ok`], `each` is called on
+/// every value reference with its index, in order; the first error is logged as
+/// `call: message` and ends the call with `fmi2Error`.
+///
+/// # Safety
+/// `vr` is null only when `nvr` is 0, else it holds `nvr` elements.
+unsafe fn each_reference(
+    comp: &mut Component_,
+    call: &str,
+    nvr: usize,
+    vr: *const ValueReference,
+    values: bool,
+    mut each: impl FnMut(&mut Component_, usize, ValueReference) -> Result<(), String>,
+) -> Status {
+    if !arrays_ok(comp, call, nvr, vr, values) {
+        return ERROR;
+    }
+    for i in 0..nvr {
+        // SAFETY: nvr elements.
+        let r = unsafe { *vr.add(i) };
+        if let Err(m) = each(comp, i, r) {
+            comp.log(ERROR, "logStatusError", &format!("{call}: {m}"));
+            return ERROR;
+        }
+    }
+    OK
+}
+
 macro_rules! getter {
     ($fname:ident, $ty:ty, $method:ident, $conv:expr) => {
         /// # Safety
@@ -417,25 +447,13 @@ macro_rules! getter {
             value: *mut $ty,
         ) -> Status {
             guard(c, stringify!($fname), |comp| {
-                if !arrays_ok(comp, stringify!($fname), nvr, vr, !value.is_null()) {
-                    return ERROR;
-                }
-                for i in 0..nvr {
-                    // SAFETY: nvr elements each.
-                    let r = unsafe { *vr.add(i) };
-                    match comp.inst.$method(r) {
-                        Ok(x) => unsafe { *value.add(i) = $conv(x) },
-                        Err(m) => {
-                            comp.log(
-                                ERROR,
-                                "logStatusError",
-                                &format!("{}: {m}", stringify!($fname)),
-                            );
-                            return ERROR;
-                        }
-                    }
-                }
-                OK
+                let name = stringify!($fname);
+                each_reference(comp, name, nvr, vr, !value.is_null(), |comp, i, r| {
+                    let x = comp.inst.$method(r)?;
+                    // SAFETY: nvr elements.
+                    unsafe { *value.add(i) = $conv(x) };
+                    Ok(())
+                })
             })
         }
     };
@@ -456,23 +474,22 @@ pub unsafe extern "C" fn fmi2GetString(
     value: *mut *const c_char,
 ) -> Status {
     guard(c, "fmi2GetString", |comp| {
-        if !arrays_ok(comp, "fmi2GetString", nvr, vr, !value.is_null()) {
-            return ERROR;
-        }
         comp.inst.strings.clear();
-        for i in 0..nvr {
-            // SAFETY: nvr elements.
-            let r = unsafe { *vr.add(i) };
-            match comp.inst.get_string(r) {
-                Ok(s) => comp
-                    .inst
-                    .strings
-                    .push(CString::new(s.replace('\0', " ")).unwrap_or_default()),
-                Err(m) => {
-                    comp.log(ERROR, "logStatusError", &format!("fmi2GetString: {m}"));
-                    return ERROR;
-                }
-            }
+        let got = each_reference(
+            comp,
+            "fmi2GetString",
+            nvr,
+            vr,
+            !value.is_null(),
+            |comp, _, r| {
+                let s = comp.inst.get_string(r)?;
+                let s = CString::new(s.replace('\0', " ")).unwrap_or_default();
+                comp.inst.strings.push(s);
+                Ok(())
+            },
+        );
+        if got != OK {
+            return got;
         }
         for (i, s) in comp.inst.strings.iter().enumerate() {
             // SAFETY: nvr elements.
@@ -492,18 +509,17 @@ pub unsafe extern "C" fn fmi2SetReal(
     value: *const c_double,
 ) -> Status {
     guard(c, "fmi2SetReal", |comp| {
-        if !arrays_ok(comp, "fmi2SetReal", nvr, vr, !value.is_null()) {
-            return ERROR;
-        }
-        for i in 0..nvr {
-            // SAFETY: nvr elements each.
-            let (r, x) = unsafe { (*vr.add(i), *value.add(i)) };
-            if let Err(m) = comp.inst.set_real(r, x) {
-                comp.log(ERROR, "logStatusError", &format!("fmi2SetReal: {m}"));
-                return ERROR;
-            }
-        }
-        OK
+        each_reference(
+            comp,
+            "fmi2SetReal",
+            nvr,
+            vr,
+            !value.is_null(),
+            |comp, i, r| {
+                // SAFETY: nvr elements.
+                comp.inst.set_real(r, unsafe { *value.add(i) })
+            },
+        )
     })
 }
 
@@ -519,22 +535,10 @@ macro_rules! setter_none {
             value: *const $ty,
         ) -> Status {
             guard(c, stringify!($fname), |comp| {
-                if !arrays_ok(comp, stringify!($fname), nvr, vr, !value.is_null()) {
-                    return ERROR;
-                }
-                for i in 0..nvr {
-                    // SAFETY: nvr elements.
-                    let r = unsafe { *vr.add(i) };
-                    if let Err(m) = comp.inst.set_other(r, $kind) {
-                        comp.log(
-                            ERROR,
-                            "logStatusError",
-                            &format!("{}: {m}", stringify!($fname)),
-                        );
-                        return ERROR;
-                    }
-                }
-                OK
+                let name = stringify!($fname);
+                each_reference(comp, name, nvr, vr, !value.is_null(), |comp, _, r| {
+                    comp.inst.set_other(r, $kind)
+                })
             })
         }
     };
@@ -553,22 +557,18 @@ pub unsafe extern "C" fn fmi2SetString(
     value: *const *const c_char,
 ) -> Status {
     guard(c, "fmi2SetString", |comp| {
-        if !arrays_ok(comp, "fmi2SetString", nvr, vr, !value.is_null()) {
-            return ERROR;
-        }
-        for i in 0..nvr {
-            // SAFETY: nvr elements each.
-            let (r, p) = unsafe { (*vr.add(i), *value.add(i)) };
-            let Some(s) = cstr(p) else {
-                comp.log(ERROR, "logStatusError", "fmi2SetString: a null string");
-                return ERROR;
-            };
-            if let Err(m) = comp.inst.set_string(r, &s) {
-                comp.log(ERROR, "logStatusError", &format!("fmi2SetString: {m}"));
-                return ERROR;
-            }
-        }
-        OK
+        each_reference(
+            comp,
+            "fmi2SetString",
+            nvr,
+            vr,
+            !value.is_null(),
+            |comp, i, r| {
+                // SAFETY: nvr elements.
+                let s = cstr(unsafe { *value.add(i) }).ok_or("a null string")?;
+                comp.inst.set_string(r, &s)
+            },
+        )
     })
 }
 
