@@ -52,17 +52,26 @@ fn bad_input(py: Python<'_>, msg: String, field: Option<(&str, &str, &str)>) -> 
     py_error(py, "ScenarioError", (msg, f, v, r))
 }
 
+/// `pcsim.ScenarioError` of an error type whose `Field` variant names a field, its value and the
+/// valid range (the scenario's and the sweep spec's errors).
+macro_rules! field_error {
+    ($py:expr, $e:expr, $ty:ident) => {{
+        let e = $e;
+        let field = match e {
+            $ty::Field {
+                field,
+                value,
+                range,
+            } => Some((field.as_str(), value.as_str(), range.as_str())),
+            _ => None,
+        };
+        bad_input($py, e.to_string(), field)
+    }};
+}
+
 /// `pcsim.ScenarioError` of a scenario error.
 fn scenario_error(py: Python<'_>, e: &ScenarioError) -> PyErr {
-    let field = match e {
-        ScenarioError::Field {
-            field,
-            value,
-            range,
-        } => Some((field.as_str(), value.as_str(), range.as_str())),
-        _ => None,
-    };
-    bad_input(py, e.to_string(), field)
+    field_error!(py, e, ScenarioError)
 }
 
 /// The Python exception of a simulation error: a numerical failure or the pantograph on its
@@ -89,16 +98,9 @@ fn sim_error(py: Python<'_>, e: &SimError) -> PyErr {
     }
 }
 
+/// `pcsim.ScenarioError` of a sweep spec's error.
 fn sweep_error(py: Python<'_>, e: &SweepError) -> PyErr {
-    let field = match e {
-        SweepError::Field {
-            field,
-            value,
-            range,
-        } => Some((field.as_str(), value.as_str(), range.as_str())),
-        _ => None,
-    };
-    bad_input(py, e.to_string(), field)
+    field_error!(py, e, SweepError)
 }
 
 // ---------------------------------------------------------------------------------------------
