@@ -355,17 +355,7 @@ impl BarChart {
                 continue;
             }
             s.line((r.x0, py), (r.x1, py), "#333333", 1.5, Some("6 3"));
-            let above = py - 4.0 > r.y0 + 12.0;
-            s.text(
-                &Text::new(
-                    r.x1 - 4.0,
-                    if above { py - 4.0 } else { py + 13.0 },
-                    h.label.clone(),
-                )
-                .end()
-                .fill("#333333")
-                .halo(),
-            );
+            h.label_horizontal(&mut s, &r, py);
         }
         if !any && self.series.iter().all(|sr| sr.values.is_empty()) {
             s.text(

@@ -194,6 +194,22 @@ impl RefLine {
             label: label.into(),
         }
     }
+
+    /// Draws the label of the line drawn horizontally at `py` (px) across the plot area `r`: at
+    /// its right end, above the line where there is room under the area's top, else below it.
+    pub(crate) fn label_horizontal(&self, s: &mut Svg, r: &Rect, py: f64) {
+        let above = py - 4.0 > r.y0 + 12.0;
+        s.text(
+            &Text::new(
+                r.x1 - 4.0,
+                if above { py - 4.0 } else { py + 13.0 },
+                self.label.clone(),
+            )
+            .end()
+            .fill("#333333")
+            .halo(),
+        );
+    }
 }
 
 /// Where the legend goes.
@@ -907,17 +923,7 @@ impl LinePlot {
                 }
                 s.line((r.x0, py), (r.x1, py), "#555555", 1.0, Some("6 3"));
                 if !h.label.is_empty() {
-                    let above = py - 4.0 > r.y0 + 12.0;
-                    s.text(
-                        &Text::new(
-                            r.x1 - 4.0,
-                            if above { py - 4.0 } else { py + 13.0 },
-                            h.label.clone(),
-                        )
-                        .end()
-                        .fill("#333333")
-                        .halo(),
-                    );
+                    h.label_horizontal(&mut s, &r, py);
                 }
             }
             // Data.
