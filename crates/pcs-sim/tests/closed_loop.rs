@@ -3,7 +3,7 @@
 mod common;
 
 use pcs_sim::build;
-use pcs_sim::run::{run_on, Recording};
+use pcs_sim::run::{run_on, Recording, RunOutput};
 
 use common::twelve_spans as small;
 
@@ -115,6 +115,20 @@ fn controller_sees_the_force_delayed_by_the_sensor() {
 /// uplift, to the bit.
 #[test]
 fn a_learning_trip_recording_is_the_same_run_without_a_reference() {
+    let (a, b) = one_run_two_recordings(Recording::NoUplift, Recording::Trip);
+    assert!(b.max_support_uplift_mm.is_nan());
+    assert_eq!(
+        a.assessment.growth_ratio.to_bits(),
+        b.assessment.growth_ratio.to_bits()
+    );
+    assert!(a.assessment.reference_growth_ratio.is_finite());
+    assert!(b.assessment.reference_growth_ratio.is_nan());
+}
+
+/// The small plant's PID run with a sensor delay and noise, recorded in two ways on one
+/// catenary, with what every recording of one run shares checked to the bit: the trace, the
+/// statistics, the measured statistics and the torque figures.
+fn one_run_two_recordings(a: Recording, b: Recording) -> (RunOutput, RunOutput) {
     let s = small(&[
         ("control.controller", "pid"),
         ("control.gain_scale", "0.3"),
@@ -122,22 +136,16 @@ fn a_learning_trip_recording_is_the_same_run_without_a_reference() {
         ("control.sensor_noise_n", "0.5"),
     ]);
     let cat = build::catenary(&s).unwrap();
-    let a = run_on(&s, cat.clone(), Recording::NoUplift).unwrap();
-    let b = run_on(&s, cat, Recording::Trip).unwrap();
-    assert!(b.max_support_uplift_mm.is_nan());
+    let a = run_on(&s, cat.clone(), a).unwrap();
+    let b = run_on(&s, cat, b).unwrap();
     assert_eq!(a.trace, b.trace);
     assert_eq!(format!("{:?}", a.stats), format!("{:?}", b.stats));
     assert_eq!(a.measured, b.measured);
     assert_eq!(
-        a.assessment.growth_ratio.to_bits(),
-        b.assessment.growth_ratio.to_bits()
-    );
-    assert!(a.assessment.reference_growth_ratio.is_finite());
-    assert!(b.assessment.reference_growth_ratio.is_nan());
-    assert_eq!(
         (a.torque_rms_nm.to_bits(), a.torque_max_nm.to_bits()),
         (b.torque_rms_nm.to_bits(), b.torque_max_nm.to_bits())
     );
+    (a, b)
 }
 
 /// A completed run whose torque stayed zero is its plant's uncontrolled run: the reference
@@ -203,23 +211,8 @@ fn a_run_without_torque_leaves_the_reference_its_plant_would_compute() {
 /// force, statistics, measured statistics, torque figures and verdict, to the bit.
 #[test]
 fn a_run_without_the_uplift_is_the_same_run() {
-    let s = small(&[
-        ("control.controller", "pid"),
-        ("control.gain_scale", "0.3"),
-        ("control.sensor_delay_ms", "10"),
-        ("control.sensor_noise_n", "0.5"),
-    ]);
-    let cat = build::catenary(&s).unwrap();
-    let a = run_on(&s, cat.clone(), Recording::Minimal).unwrap();
-    let b = run_on(&s, cat, Recording::NoUplift).unwrap();
+    let (a, b) = one_run_two_recordings(Recording::Minimal, Recording::NoUplift);
     assert!(a.max_support_uplift_mm > 0.0 && b.max_support_uplift_mm.is_nan());
-    assert_eq!(a.trace, b.trace);
-    assert_eq!(format!("{:?}", a.stats), format!("{:?}", b.stats));
-    assert_eq!(a.measured, b.measured);
     assert_eq!(a.assessment, b.assessment);
-    assert_eq!(
-        (a.torque_rms_nm.to_bits(), a.torque_max_nm.to_bits()),
-        (b.torque_rms_nm.to_bits(), b.torque_max_nm.to_bits())
-    );
     assert!(a.torque_max_nm > 0.0);
 }

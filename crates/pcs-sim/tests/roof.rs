@@ -29,6 +29,18 @@ fn run(s: &Scenario) -> RunOutput {
     run::attempt(s, cat, Recording::Minimal, &Models::default()).unwrap()
 }
 
+/// The scenario of the overrides `sets` is refused with a message that holds every one of
+/// `words`.
+fn refused(sets: &[(&str, &str)], words: &[&str]) {
+    let e = Scenario::from_toml_with_overrides(None, sets)
+        .unwrap_err()
+        .to_string();
+    println!("{e}");
+    for w in words {
+        assert!(e.contains(w), "`{w}` not in {e}");
+    }
+}
+
 /// A flat PSD table over 0.5–10 Hz of the mean square of a 2 mm RMS band gives the run of
 /// `train.roof.rms_mm = 2` (the same sines, amplitudes to rounding): σ, max and min within 1e-9
 /// relative, and the roof moved (σ differs from the run on a roof at rest by more than 1 %).
@@ -132,14 +144,9 @@ fn bad_psd_files_are_refused_naming_file_line_and_column() {
         let p = d.join(name);
         std::fs::write(&p, text).unwrap();
         let path = p.to_string_lossy().into_owned();
-        let e = Scenario::from_toml_with_overrides(None, &[("train.roof.psd_file", path.as_str())])
-            .unwrap_err()
-            .to_string();
-        println!("{e}");
-        assert!(e.contains("train.roof.psd_file") && e.contains(name), "{e}");
-        for w in *words {
-            assert!(e.contains(w), "{name}: `{w}` not in {e}");
-        }
+        let named = ["train.roof.psd_file", name];
+        let words: Vec<&str> = named.iter().chain(words.iter()).copied().collect();
+        refused(&[("train.roof.psd_file", path.as_str())], &words);
     }
     let ok = d.join("ok.csv");
     std::fs::write(&ok, "frequency_hz,psd_m2_per_hz\n1,1e-7\n2,1e-7\n").unwrap();
@@ -165,13 +172,7 @@ fn bad_psd_files_are_refused_naming_file_line_and_column() {
             vec!["train.roof.psd_file", "lumped"],
         ),
     ] {
-        let e = Scenario::from_toml_with_overrides(None, &sets)
-            .unwrap_err()
-            .to_string();
-        println!("{e}");
-        for w in words {
-            assert!(e.contains(w), "`{w}` not in {e}");
-        }
+        refused(&sets, &words);
     }
 }
 
@@ -253,12 +254,6 @@ fn a_measured_series_runs_as_the_motion_it_samples() {
     ] {
         let mut sets = LINE.to_vec();
         sets.extend(extra);
-        let e = Scenario::from_toml_with_overrides(None, &sets)
-            .unwrap_err()
-            .to_string();
-        println!("{e}");
-        for w in words {
-            assert!(e.contains(w), "`{w}` not in {e}");
-        }
+        refused(&sets, &words);
     }
 }
