@@ -83,20 +83,17 @@ def build(rows):
         bj = [Job(name + " band", x["cpu"], [dep]) for x in bands]
         jobs += bj
         jobs.append(Job(name, r["own"], [dep] + bj))
-    ex = [r for r in rows if r["path"].startswith("beside/exploration")]
-    ex_id = Job("exploration identify",
-                sum(r["cpu"] for r in ex if r["path"] == "beside/exploration/identify")
-                + sum(r["own"] for r in ex if r["path"] == "beside/exploration"), [identified])
-    jobs.append(ex_id)
-    jobs += [Job("exploration run", r["own"], [ex_id]) for r in ex
-             if r["path"] == "beside/exploration/run"]
-    ll = [r for r in rows if r["path"].startswith("beside/long line")]
-    ll_c = Job("long line catenary",
-               sum(r["cpu"] for r in ll if r["path"] == "beside/long line/catenary")
-               + sum(r["own"] for r in ll if r["path"] == "beside/long line"), [identified])
-    jobs.append(ll_c)
-    jobs += [Job("long line run", r["own"], [ll_c]) for r in ll
-             if r["path"] == "beside/long line/run"]
+    def beside(name, first):
+        """The extra `beside/NAME`: its `first` part (that part's CPU time and the extra's own
+        time) after the identification, then each of its runs after that part."""
+        group = "beside/" + name
+        part = Job(name + " " + first,
+                   sum(r["cpu"] for r in rows if r["path"] == group + "/" + first)
+                   + sum(r["own"] for r in rows if r["path"] == group), [identified])
+        return [part] + [Job(name + " run", r["own"], [part]) for r in rows
+                         if r["path"] == group + "/run"]
+    jobs += beside("exploration", "identify")
+    jobs += beside("long line", "catenary")
     jobs += [Job("sensitivity", r["cpu"], [identified]) for r in rows
              if r["path"] == "beside/sensitivity"]
     files = Job("files", sum(r["own"] for r in rows if r["path"] == "files"),
