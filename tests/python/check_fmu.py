@@ -20,12 +20,9 @@ Prints one line per check and closes with `N passed, N failed`; exits 1 if any f
 with the project's venv: `"$(scripts/python-env.sh)" tests/python/check_fmu.py ...`.
 """
 
-import argparse
 import os
 import struct
-import subprocess
 import sys
-import tempfile
 import time
 from ctypes import byref
 
@@ -43,7 +40,7 @@ from fmpy.fmi2 import (
 from fmpy.fmi2 import calloc, free
 from fmpy.validation import validate_fmu
 
-from harness import Cases, Failure, check, read_summary
+from harness import check, read_summary, run_pcsim, start
 
 # A short line for the master loops: 30 spans, the pantograph starting at 60 m, judged over
 # spans 12-26. At a tenth of the paper's gains the PID keeps contact with and without delay.
@@ -54,13 +51,6 @@ SMALL = [
     "stats.skip_end_spans=4",
 ]
 GAINS = {"kp": 3.7, "ki": 7.5, "kd": 0.0049, "gain_scale": 0.1}
-
-
-def run_pcsim(pcsim, args):
-    r = subprocess.run([pcsim, *args], capture_output=True, text=True)
-    if r.returncode != 0:
-        raise Failure(f"pcsim {' '.join(args)} exited {r.returncode}: {r.stderr.strip()}")
-    return r.stdout
 
 
 def sets(pairs):
@@ -162,12 +152,7 @@ def master(fmu, s, controller, samples):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--pcsim", required=True, help="the pcsim binary")
-    a = ap.parse_args()
-    pcsim = os.path.abspath(a.pcsim)
-    tmp = tempfile.mkdtemp(prefix="pcsim-fmu-")
-    cases = Cases()
+    _, pcsim, tmp, cases = start(__doc__, "pcsim-fmu-")
     case = cases.case
     summary = read_summary
 

@@ -14,21 +14,18 @@ run. Prints one line per check and closes with `N passed, N failed`; exits 1 if 
 Run it with the project's venv: `"$(scripts/python-env.sh)" tests/python/check_formats.py ...`.
 """
 
-import argparse
 import csv
 import math
 import os
 import struct
-import subprocess
 import sys
-import tempfile
 import tomllib
 
 import numpy as np
 import pandas as pd
 import scipy.io as sio
 
-from harness import Cases, Failure, check, read_summary
+from harness import Failure, check, read_summary, run_pcsim, start
 
 RESULTS_COLUMNS = [
     "case", "controller", "delay_mode", "sensor_delay_ms", "actuator_delay_ms", "verdict",
@@ -86,15 +83,6 @@ def mat_scalar(x):
     x = np.asarray(x)
     check(x.shape == (1, 1), f"shape {x.shape}, expected (1, 1)")
     return x[0, 0]
-
-
-def run_pcsim(pcsim, args, code=0):
-    p = subprocess.run([pcsim, *args], capture_output=True, text=True)
-    check(
-        p.returncode == code,
-        f"pcsim {' '.join(args)} exited {p.returncode}, expected {code}: {p.stderr.strip()[-600:]}",
-    )
-    return p
 
 
 def same_json_value(j, v):
@@ -239,13 +227,9 @@ def check_results(d):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--pcsim", required=True, help="the pcsim binary")
-    ap.add_argument("--reproduce", help="a `pcsim reproduce --format csv,npz,mat` output directory")
-    a = ap.parse_args()
-    pcsim = os.path.abspath(a.pcsim)
-    tmp = tempfile.mkdtemp(prefix="pcsim-formats-")
-    cases = Cases()
+    a, pcsim, tmp, cases = start(__doc__, "pcsim-formats-", [
+        ("--reproduce", "a `pcsim reproduce --format csv,npz,mat` output directory"),
+    ])
     case = cases.case
     summary = read_summary
 
