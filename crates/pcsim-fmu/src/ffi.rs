@@ -776,20 +776,38 @@ pub unsafe extern "C" fn fmi2GetRealStatus(
     kind: c_int,
     value: *mut c_double,
 ) -> Status {
-    guard(c, "fmi2GetRealStatus", |comp| {
-        if kind != LAST_SUCCESSFUL_TIME || value.is_null() {
+    let only = (LAST_SUCCESSFUL_TIME, "fmi2LastSuccessfulTime");
+    // SAFETY: per the contract.
+    unsafe { one_status(c, "fmi2GetRealStatus", kind, only, value, |i| i.time_s()) }
+}
+
+/// A status getter that answers the one kind `only` (its value and name): `get` of the
+/// instance written to `value`; another kind or a null `value` is an error naming both.
+///
+/// # Safety
+/// `value` is null or points to writable storage.
+unsafe fn one_status<T>(
+    c: Component,
+    call: &str,
+    kind: c_int,
+    only: (c_int, &str),
+    value: *mut T,
+    get: impl FnOnce(&Instance) -> T,
+) -> Status {
+    guard(c, call, |comp| {
+        if kind != only.0 || value.is_null() {
+            let (k, name) = only;
             comp.log(
                 ERROR,
                 "logStatusError",
                 &format!(
-                    "fmi2GetRealStatus: kind {kind} is not supported (only \
-                     fmi2LastSuccessfulTime = {LAST_SUCCESSFUL_TIME}) or value is null"
+                    "{call}: kind {kind} is not supported (only {name} = {k}) or value is null"
                 ),
             );
             return ERROR;
         }
         // SAFETY: non-null, writable per the contract.
-        unsafe { *value = comp.inst.time_s() };
+        unsafe { *value = get(&comp.inst) };
         OK
     })
 }
@@ -807,22 +825,13 @@ pub unsafe extern "C" fn fmi2GetBooleanStatus(
     kind: c_int,
     value: *mut c_int,
 ) -> Status {
-    guard(c, "fmi2GetBooleanStatus", |comp| {
-        if kind != TERMINATED || value.is_null() {
-            comp.log(
-                ERROR,
-                "logStatusError",
-                &format!(
-                    "fmi2GetBooleanStatus: kind {kind} is not supported (only fmi2Terminated \
-                     = {TERMINATED}) or value is null"
-                ),
-            );
-            return ERROR;
-        }
-        // SAFETY: non-null, writable per the contract.
-        unsafe { *value = comp.inst.end_reached() as c_int };
-        OK
-    })
+    let only = (TERMINATED, "fmi2Terminated");
+    // SAFETY: per the contract.
+    unsafe {
+        one_status(c, "fmi2GetBooleanStatus", kind, only, value, |i| {
+            i.end_reached() as c_int
+        })
+    }
 }
 
 #[no_mangle]
