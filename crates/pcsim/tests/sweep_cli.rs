@@ -40,6 +40,14 @@ fn run(spec: &Path, out: &Path, extra: &[&str]) -> Result<(), CliError> {
     sweep(&cmd.args)
 }
 
+/// `pcsim merge --out OUT SHARD...`, parsed as the command line parses it.
+fn merge_into(out: &Path, shards: &[PathBuf]) -> Result<(), CliError> {
+    let mut argv = vec!["merge", "--out", out.to_str().unwrap()];
+    argv.extend(shards.iter().map(|p| p.to_str().unwrap()));
+    let cmd = MergeCmd::try_parse_from(argv).expect("arguments parse");
+    merge(&cmd.args)
+}
+
 fn results(dir: &Path) -> String {
     std::fs::read_to_string(dir.join("results.csv")).expect("results.csv exists")
 }
@@ -124,25 +132,10 @@ fn shards_merged_equal_the_unsharded_sweep() {
     };
     assert_eq!(cases("s1"), [0, 2, 4]);
     assert_eq!(cases("s2"), [0, 1, 3]);
-    let m = MergeCmd::try_parse_from([
-        "merge",
-        "--out",
-        d.join("merged").to_str().unwrap(),
-        d.join("s2").to_str().unwrap(),
-        d.join("s1").to_str().unwrap(),
-    ])
-    .unwrap();
-    merge(&m.args).unwrap();
+    merge_into(&d.join("merged"), &[d.join("s2"), d.join("s1")]).unwrap();
     assert_eq!(results(&d.join("merged")), results(&d.join("whole")));
     // One shard alone is not the whole sweep.
-    let m = MergeCmd::try_parse_from([
-        "merge",
-        "--out",
-        d.join("bad").to_str().unwrap(),
-        d.join("s1").to_str().unwrap(),
-    ])
-    .unwrap();
-    let e = merge(&m.args).unwrap_err();
+    let e = merge_into(&d.join("bad"), &[d.join("s1")]).unwrap_err();
     assert!(
         matches!(&e, CliError::Input(m) if m.contains("cases 1, 3")),
         "{e}"
@@ -279,15 +272,7 @@ fn a_train_sweep_has_a_row_per_pantograph() {
         args.extend(["--shard", s]);
         run(&spec, &d.join(format!("s{k}")), &args).unwrap();
     }
-    let m = MergeCmd::try_parse_from([
-        "merge",
-        "--out",
-        d.join("merged").to_str().unwrap(),
-        d.join("s1").to_str().unwrap(),
-        d.join("s0").to_str().unwrap(),
-    ])
-    .unwrap();
-    merge(&m.args).unwrap();
+    merge_into(&d.join("merged"), &[d.join("s1"), d.join("s0")]).unwrap();
     assert_eq!(text(&d.join("merged")), text(&d.join("whole")));
     run(&spec, &d.join("one"), &[]).unwrap();
     assert!(!d.join("one").join("pantographs.csv").exists());
@@ -362,17 +347,7 @@ fn merge_refuses_a_shard_without_its_pantographs_file() {
         run(&spec, &d.join(format!("s{k}")), &args).unwrap();
     }
     std::fs::remove_file(d.join("s1").join("pantographs.csv")).unwrap();
-    let merge_all = || {
-        let m = MergeCmd::try_parse_from([
-            "merge",
-            "--out",
-            d.join("merged").to_str().unwrap(),
-            d.join("s0").to_str().unwrap(),
-            d.join("s1").to_str().unwrap(),
-        ])
-        .unwrap();
-        merge(&m.args)
-    };
+    let merge_all = || merge_into(&d.join("merged"), &[d.join("s0"), d.join("s1")]);
     let e = merge_all().unwrap_err().to_string();
     assert!(
         e.contains("s1") && e.contains("pantographs.csv") && e.contains("--resume"),
