@@ -196,23 +196,22 @@ fn same(a: f64, b: f64) -> bool {
     (a.is_nan() && b.is_nan()) || (a == 0.0 && b == 0.0) || a.to_bits() == b.to_bits()
 }
 
+/// The run of `npz_and_mat_hold_the_csv_and_the_summary`, twice: a controller with gains.
+const PID: [&str; 4] = [
+    "--set",
+    "control.controller=pid",
+    "--set",
+    "control.gain_scale=0.1",
+];
+
 #[test]
 fn npz_and_mat_hold_the_csv_and_the_summary() {
     let d = common::scratch("all");
     let out = d.join("out");
-    // A controller with gains, every 3rd step.
+    // Every 3rd step.
     let r = run_into(
         &out,
-        &[
-            "--trace",
-            "mat,csv,npz",
-            "--trace-every",
-            "3",
-            "--set",
-            "control.controller=pid",
-            "--set",
-            "control.gain_scale=0.1",
-        ],
+        &[&["--trace", "mat,csv,npz", "--trace-every", "3"], &PID[..]].concat(),
     );
     assert_eq!(r.code, 0, "{}", r.stderr);
     assert_eq!(
@@ -315,15 +314,10 @@ fn npz_and_mat_hold_the_csv_and_the_summary() {
     let r2 = run_into(
         &out2,
         &[
-            "--trace",
-            "npz,mat",
-            "--set",
-            "output.trace_every=3",
-            "--set",
-            "control.controller=pid",
-            "--set",
-            "control.gain_scale=0.1",
-        ],
+            &["--trace", "npz,mat", "--set", "output.trace_every=3"],
+            &PID[..],
+        ]
+        .concat(),
     );
     assert_eq!(r2.code, 0, "{}", r2.stderr);
     for f in ["trace.npz", "trace.mat"] {
