@@ -6,7 +6,7 @@
 //! plant's outputs are pinned by `regression_anchor.rs`.
 
 use pcsim::commands::reproduce::{
-    reproduce, split_headline, ReproduceArgs, HEADLINE_END, HEADLINE_START,
+    reproduce, split_headline, ReproduceArgs, StudyScenarioArgs, HEADLINE_END, HEADLINE_START,
 };
 use std::path::{Path, PathBuf};
 
@@ -32,8 +32,10 @@ fn args(out: &Path, jobs: usize, quick: bool, readme: Option<PathBuf>) -> Reprod
         quick,
         jobs,
         readme,
-        scenario: None,
-        set: small(),
+        study: StudyScenarioArgs {
+            scenario: None,
+            set: small(),
+        },
         format: Default::default(),
     }
 }
@@ -399,8 +401,10 @@ fn the_study_on_a_scenario_file_with_overrides() {
         quick: true,
         jobs: 2,
         readme: None,
-        scenario: Some(file.clone()),
-        set: vec!["control.gain_scale=0.2".into()],
+        study: StudyScenarioArgs {
+            scenario: Some(file.clone()),
+            set: vec!["control.gain_scale=0.2".into()],
+        },
         format: Default::default(),
     };
     if let Err(e) = reproduce(&a) {
@@ -436,7 +440,10 @@ fn the_study_on_a_scenario_file_with_overrides() {
     // A bad override names the key and runs nothing.
     let bad = ReproduceArgs {
         out: root.join("bad"),
-        set: vec!["train.speed_kmh=-5".into()],
+        study: StudyScenarioArgs {
+            set: vec!["train.speed_kmh=-5".into()],
+            ..a.study
+        },
         ..a
     };
     let e = reproduce(&bad).expect_err("must refuse").to_string();
@@ -669,8 +676,7 @@ fn full_study() {
         quick: false,
         jobs,
         readme: None,
-        scenario: None,
-        set: Vec::new(),
+        study: StudyScenarioArgs::default(),
         format: Default::default(),
     };
     if let Err(e) = reproduce(&args) {

@@ -23,14 +23,11 @@ pub struct ReadingsArgs {
     /// the full grid and a stage 2 of 32 around the 4 best.
     #[arg(long)]
     pub quick: bool,
-    /// Scenario file (TOML) whose line and numerics every reading shares; absent: the paper's
-    /// plant. Each reading sets where the control acts, the gain factor, the pantograph, the
-    /// delay-line start and the window.
-    #[arg(long)]
-    pub scenario: Option<PathBuf>,
-    /// Override a key of the base scenario (repeatable).
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    pub set: Vec<String>,
+    /// The plant whose line and numerics every reading shares (`--scenario`, `--set`); each
+    /// reading sets where the control acts, the gain factor, the pantograph, the delay-line
+    /// start and the window.
+    #[command(flatten)]
+    pub study: crate::commands::reproduce::StudyScenarioArgs,
     /// Run only the first N readings of the grid, without stage 2 (a look before the whole
     /// search).
     #[arg(long, value_name = "N")]
@@ -442,8 +439,7 @@ fn fail(e: impl std::fmt::Display) -> CliError {
 /// `pcsim readings`.
 pub fn readings(args: &ReadingsArgs) -> Result<(), CliError> {
     let t0 = Instant::now();
-    let base: Scenario =
-        crate::commands::reproduce::study_base(args.scenario.as_deref(), &args.set)?;
+    let base: Scenario = args.study.load()?;
     let grid = if args.quick {
         ReadingsGrid::quick()
     } else {
@@ -516,12 +512,7 @@ pub fn readings(args: &ReadingsArgs) -> Result<(), CliError> {
     if let Some(n) = args.limit {
         command.push_str(&format!(" --limit {n}"));
     }
-    if let Some(p) = &args.scenario {
-        command.push_str(&format!(" --scenario {}", p.display()));
-    }
-    for s in &args.set {
-        command.push_str(&format!(" --set {s}"));
-    }
+    command.push_str(&args.study.command_line());
     out.write(
         "report.md",
         report(&results, &order, args.quick, &command, wall_s).as_bytes(),

@@ -42,13 +42,9 @@ pub struct ReproduceArgs {
     /// and so the claims, still on the full grid).
     #[arg(long)]
     pub quick: bool,
-    /// Scenario file (TOML) of the plant to study; absent: the paper's plant (the default
-    /// scenario with the multibody pantograph). Its controller and delay keys are set per run.
-    #[arg(long)]
-    pub scenario: Option<PathBuf>,
-    /// Override a key of the studied scenario, e.g. `--set train.speed_kmh=250` (repeatable).
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    pub set: Vec<String>,
+    /// The studied plant (`--scenario`, `--set`).
+    #[command(flatten)]
+    pub study: StudyScenarioArgs,
     /// Worker threads (results are identical whatever the number).
     #[arg(long, default_value_t = default_jobs())]
     pub jobs: usize,
@@ -104,6 +100,41 @@ fn change_cell(st: &Study, s: Sigma) -> String {
     }
 }
 
+/// The plant a study runs on (`pcsim reproduce`, `pcsim readings`): a scenario file with
+/// overrides, or the paper's plant.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct StudyScenarioArgs {
+    /// Scenario file (TOML) of the plant to study; absent: the paper's plant (the default
+    /// scenario with the multibody pantograph). What the study varies is set per run: the
+    /// controller and the delays (with `pcsim readings` also the pantograph, where the control
+    /// acts, the gain factor, the delay-line start and the window).
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
+    /// Override a key of the studied scenario, e.g. `--set train.speed_kmh=250` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+}
+
+impl StudyScenarioArgs {
+    /// The studied scenario ([`study_base`]).
+    pub fn load(&self) -> Result<Scenario, CliError> {
+        study_base(self.scenario.as_deref(), &self.set)
+    }
+
+    /// The options as a command line gives them, each after a space (` --scenario FILE`, then
+    /// ` --set KEY=VALUE` for each override), for the rerun command of a report.
+    pub fn command_line(&self) -> String {
+        let mut c = String::new();
+        if let Some(p) = &self.scenario {
+            c.push_str(&format!(" --scenario {}", p.display()));
+        }
+        for a in &self.set {
+            c.push_str(&format!(" --set {a}"));
+        }
+        c
+    }
+}
+
 /// The studied scenario: `--scenario FILE` (or the paper's plant: the default scenario with
 /// `pantograph.preset = multibody`) with the `--set` overrides, validated.
 pub fn study_base(scenario: Option<&Path>, set: &[String]) -> Result<Scenario, CliError> {
@@ -155,7 +186,7 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
         }
         None => None,
     };
-    let base = study_base(args.scenario.as_deref(), &args.set)?;
+    let base = args.study.load()?;
     let grid = if args.quick {
         StudyGrid::quick()
     } else {
@@ -811,12 +842,7 @@ fn report(
         if args.quick {
             cmd.push_str(" --quick");
         }
-        if let Some(p) = &args.scenario {
-            cmd.push_str(&format!(" --scenario {}", p.display()));
-        }
-        for a in &args.set {
-            cmd.push_str(&format!(" --set {a}"));
-        }
+        cmd.push_str(&args.study.command_line());
         sec.push(Block::Preformatted(format!(
             "{cmd}   # this report; total wall time {elapsed_s:.2} s (catenary {:.3} s, study runs {:.3} s, exploration, long line and sensitivity {extra_s:.3} s) with --jobs {}",
             st.catenary_wall_s,
