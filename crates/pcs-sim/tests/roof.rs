@@ -4,18 +4,13 @@
 //!
 //! Figures: `cargo test --release -p pcs-sim --test roof -- --nocapture`.
 
+mod common;
+
+use common::scratch;
 use pcs_sim::build;
 use pcs_sim::run::{self, Models, Recording, RunOutput};
 use pcs_sim::scenario::Scenario;
 use std::path::PathBuf;
-
-/// A fresh scratch directory under the system's temporary directory.
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("pcsim-roof-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
 
 const LINE: &[(&str, &str)] = &[
     ("catenary.spans", "30"),

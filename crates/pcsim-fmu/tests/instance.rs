@@ -3,17 +3,16 @@
 //! grid only; the outputs are the session's; a saved state replays the same bits; the end of
 //! the line is a discarded step.
 
-use pcs_sim::scenario::Scenario;
+mod common;
+
 use pcsim_fmu::instance::{Instance, Mode, Outcome};
-use pcsim_fmu::model::{self, vr};
+use pcsim_fmu::model::vr;
 use std::path::PathBuf;
 
 /// A resources folder holding a short line's scenario.
 fn resources(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("pcsim-fmu-test-{tag}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let s = Scenario::from_toml_with_overrides(
-        None,
+    common::resources(
+        tag,
         &[
             ("catenary.spans", "12"),
             ("train.start_m", "17"),
@@ -21,9 +20,6 @@ fn resources(tag: &str) -> PathBuf {
             ("stats.skip_end_spans", "2"),
         ],
     )
-    .unwrap();
-    std::fs::write(dir.join(model::SCENARIO_FILE), s.to_commented_toml()).unwrap();
-    dir
 }
 
 fn initialised(tag: &str) -> Instance {

@@ -1,20 +1,19 @@
 //! A co-simulation step and the getters a master calls every step allocate nothing (the hot
 //! loop rule), with delays on and the window statistics running.
 
-use pcs_sim::scenario::Scenario;
 use pcsim_fmu::instance::{Instance, Outcome};
-use pcsim_fmu::model::{self, vr};
+use pcsim_fmu::model::vr;
+
+mod common;
 
 /// The allocation counter of the controllers' step tests.
 #[path = "../../pcs-control/tests/common/mod.rs"]
-mod common;
+mod counting;
 
 #[test]
 fn stepping_and_reading_outputs_allocate_nothing() {
-    let dir = std::env::temp_dir().join(format!("pcsim-fmu-alloc-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let s = Scenario::from_toml_with_overrides(
-        None,
+    let dir = common::resources(
+        "steps",
         &[
             ("catenary.spans", "12"),
             ("train.start_m", "17"),
@@ -23,16 +22,14 @@ fn stepping_and_reading_outputs_allocate_nothing() {
             ("control.sensor_noise_n", "1"),
             ("control.actuator_time_constant_ms", "3"),
         ],
-    )
-    .unwrap();
-    std::fs::write(dir.join(model::SCENARIO_FILE), s.to_commented_toml()).unwrap();
+    );
     let mut i = Instance::new("a", Some(dir)).unwrap();
     i.enter_initialization();
     i.set_real(vr::SENSOR_DELAY_MS, 4.0).unwrap();
     i.set_real(vr::ACTUATOR_DELAY_MS, 3.0).unwrap();
     assert_eq!(i.exit_initialization(), Outcome::Ok);
     let ts = i.get_real(vr::SAMPLE_TIME_S).unwrap();
-    let before = common::allocations();
+    let before = counting::allocations();
     let mut sum = 0.0;
     for _ in 0..1000 {
         let e = i.get_real(vr::FORCE_ERROR_N).unwrap();
@@ -41,7 +38,7 @@ fn stepping_and_reading_outputs_allocate_nothing() {
         sum += i.get_real(vr::WINDOW_STD_N).unwrap() + i.get_real(vr::HEAD_DISPLACEMENT_M).unwrap();
         sum += i.get_boolean(vr::CONTACT_LOSS).unwrap() as u8 as f64;
     }
-    let after = common::allocations();
+    let after = counting::allocations();
     assert!(sum.is_finite());
     assert_eq!(after - before, 0, "allocations in 1000 steps");
 }
