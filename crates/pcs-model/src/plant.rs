@@ -63,8 +63,12 @@ pub struct TrailingState {
     pub force_n: f64,
     /// Its pantograph state.
     pub pantograph: PantographState,
-    /// Wire height at its contact point at the current time, m.
+    /// Wire height at its contact point at the current time, m (over an overlap span, the
+    /// lower of its two rails).
     pub wire_height_m: f64,
+    /// Over an overlap span (a line with overlaps): its forces on the ending and the starting
+    /// rail at the current time, N (their sum is `force_n`); `None` elsewhere.
+    pub overlap_forces_n: Option<[f64; 2]>,
 }
 
 /// Most pantographs on one line ([`Plant::try_new_multi`]).
@@ -95,19 +99,43 @@ pub struct PlantState {
     pub trailing: Vec<TrailingState>,
     /// The wire at every contact point of the last step (several pantographs only).
     points: Option<Box<PointsScratch>>,
-    /// Over an overlap span (a line with overlaps, one pantograph): the forces on the ending
-    /// and the starting rail at the current time, N (their sum is `force_n`); `None` elsewhere.
+    /// Over an overlap span (a line with overlaps): the leading pantograph's forces on the
+    /// ending and the starting rail at the current time, N (their sum is `force_n`); `None`
+    /// elsewhere.
     pub overlap_forces_n: Option<[f64; 2]>,
 }
 
-/// Scratch of a step with several pantographs: the wire response, the positions and forces,
-/// and every pantograph's start-of-step state (the sweeps restart each step from it).
+/// Scratch of a step with several pantographs: the wire response, the positions and forces
+/// of the contact points, and every pantograph's start-of-step state (the sweeps restart each
+/// step from it). On a line with overlap spans a pantograph has one contact point or, over an
+/// overlap span, two (its ending rail's, then its starting rail's): `first[i]..first[i + 1]`
+/// are pantograph `i`'s points, `pan_x` the pantographs' line positions, `xs` the points' model
+/// coordinates and `pair` the wire at the two points of one pantograph; without overlaps the
+/// points are the pantographs and those three are empty.
 #[derive(Debug, Clone)]
 struct PointsScratch {
     wire: PointsAffine,
     xs: Vec<f64>,
     forces: Vec<f64>,
     start: Vec<PantographState>,
+    pan_x: Vec<f64>,
+    first: Vec<usize>,
+    pair: PointsAffine,
+}
+
+impl PointsScratch {
+    /// The scratch of `n` contact points (the pantographs, without overlaps).
+    fn of_points(n: usize) -> Box<Self> {
+        Box::new(PointsScratch {
+            wire: PointsAffine::new(n),
+            xs: vec![0.0; n],
+            forces: vec![0.0; n],
+            start: Vec::with_capacity(n),
+            pan_x: Vec::new(),
+            first: Vec::new(),
+            pair: PointsAffine::default(),
+        })
+    }
 }
 
 impl Plant {
@@ -201,18 +229,20 @@ impl Plant {
         params: PlantParams,
     ) -> Result<Self, ModelError> {
         let mut plant = Plant::try_new(catenary, pantograph, params)?;
-        if !trailing.is_empty() && plant.catenary.rails().is_some() {
+        // Over overlap spans a pantograph has two contact points: the pass holds at most
+        // MAX_POINTS, so a line with overlaps takes half as many pantographs.
+        let (most, why) = match plant.catenary.rails() {
+            None => (MAX_PANTOGRAPHS, ""),
+            Some(_) => (
+                MAX_PANTOGRAPHS / 2,
+                " with overlap spans (each pantograph meets two rails over an overlap span)",
+            ),
+        };
+        if trailing.len() + 1 > most {
             return Err(ModelError::out_of_range(
                 "train.pantographs",
                 format!("{} pantographs", trailing.len() + 1),
-                "a line with overlap spans (the line file's overlaps) runs one pantograph: several pantographs over an overlap's two rails are not modelled",
-            ));
-        }
-        if trailing.len() + 1 > MAX_PANTOGRAPHS {
-            return Err(ModelError::out_of_range(
-                "train.pantographs",
-                format!("{} pantographs", trailing.len() + 1),
-                &format!("at most {MAX_PANTOGRAPHS} pantographs on one line"),
+                &format!("at most {most} pantographs on one line{why}"),
             ));
         }
         let len = plant.catenary.length_m();
@@ -240,6 +270,20 @@ impl Plant {
                         params.start_m
                     ),
                 ));
+            }
+            if let Some(r) = plant.catenary.rails() {
+                if let (a, Some(b)) = r.at(params.start_m - t.offset_m) {
+                    return Err(ModelError::out_of_range(
+                        &key,
+                        t.offset_m,
+                        &format!(
+                            "every pantograph must start on one rail: at {} m it would start over the overlap span from {} to {} m (change the offset or train.start_m)",
+                            params.start_m - t.offset_m,
+                            r.rails[b].start_m,
+                            r.rails[a].end_m
+                        ),
+                    ));
+                }
             }
             if t.offset_m > reach {
                 return Err(ModelError::out_of_range(
@@ -338,12 +382,9 @@ impl Plant {
         // loop never allocates.
         let points = self.catenary.rails().map(|_| {
             self.catenary.enter_points(&mut cat, &[u0, u0]);
-            Box::new(PointsScratch {
-                wire: PointsAffine::new(2),
-                xs: vec![0.0; 2],
-                forces: vec![0.0; 2],
-                start: Vec::new(),
-            })
+            let mut sc = PointsScratch::of_points(2);
+            sc.start = Vec::new();
+            sc
         });
         Ok(PlantState {
             step: 0,
@@ -379,10 +420,24 @@ impl Plant {
     /// The static initial state of several pantographs: each in equilibrium with the wire at its
     /// position, which every static force moves (solved by sweeps over the pantographs until
     /// the forces repeat to 1e-12 relative).
+    ///
+    /// On a line with overlap spans every pantograph starts on one rail ([`Self::try_new_multi`])
+    /// and its contact point is at its rail's model coordinate; the state and the scratch get
+    /// the room of two points per pantograph, so the time loop does not allocate.
     fn initial_state_multi(&self) -> Result<PlantState, ModelError> {
         let np = self.pantographs();
-        let mut xs = vec![0.0; np];
-        self.positions(self.params.start_m, &mut xs);
+        let mut line_xs = vec![0.0; np];
+        self.positions(self.params.start_m, &mut line_xs);
+        let rails = self.catenary.rails();
+        // The contact points' coordinates on the beam (the positions themselves without
+        // overlaps).
+        let xs: Vec<f64> = match rails {
+            None => line_xs.clone(),
+            Some(_) => line_xs
+                .iter()
+                .map(|&x| self.catenary.model_position(x))
+                .collect(),
+        };
         let c = self.catenary.static_compliances(&xs);
         let h0: Vec<f64> = xs
             .iter()
@@ -420,33 +475,44 @@ impl Plant {
         let wire: Vec<f64> = (0..np)
             .map(|p| h0[p] + (0..np).map(|j| c[p * np + j] * forces[j]).sum::<f64>())
             .collect();
-        let cat = self.catenary.state_under_static_forces(&xs, &forces);
+        let mut cat = self.catenary.state_under_static_forces(&xs, &forces);
         let mut states = states.into_iter();
         let lead = states.next().expect("the leading pantograph");
         let trailing = states
             .enumerate()
             .map(|(i, st)| TrailingState {
-                position_m: xs[i + 1],
+                position_m: line_xs[i + 1],
                 force_n: forces[i + 1],
                 pantograph: st,
                 wire_height_m: wire[i + 1],
+                overlap_forces_n: None,
             })
             .collect();
+        let mut sc = PointsScratch::of_points(np);
+        if rails.is_some() {
+            // Room for two points per pantograph (each over an overlap span at once).
+            let most = 2 * np;
+            self.catenary.reserve_points(&mut cat, most);
+            sc.wire = PointsAffine::new(most);
+            sc.wire.resize(np);
+            sc.xs.reserve_exact(most - np);
+            sc.forces.reserve_exact(most - np);
+            sc.pan_x = vec![0.0; np];
+            sc.first = Vec::with_capacity(np + 1);
+            sc.pair = PointsAffine::new(2);
+        }
+        sc.xs.copy_from_slice(&xs);
+        sc.forces.copy_from_slice(&forces);
         Ok(PlantState {
             step: 0,
             time_s: 0.0,
-            position_m: xs[0],
+            position_m: line_xs[0],
             force_n: forces[0],
             catenary: cat,
             pantograph: lead,
             wire_height_m: wire[0],
             trailing,
-            points: Some(Box::new(PointsScratch {
-                wire: PointsAffine::new(np),
-                xs,
-                forces,
-                start: Vec::with_capacity(np),
-            })),
+            points: Some(sc),
             overlap_forces_n: None,
         })
     }
@@ -525,14 +591,10 @@ impl Plant {
             // Entering the overlap span: the two points' pass from the state as it is.
             self.catenary.enter_points(&mut s.catenary, &us);
         }
-        let mut sc = s.points.take().unwrap_or_else(|| {
-            Box::new(PointsScratch {
-                wire: PointsAffine::new(2),
-                xs: vec![0.0; 2],
-                forces: vec![0.0; 2],
-                start: Vec::new(),
-            })
-        });
+        let mut sc = s
+            .points
+            .take()
+            .unwrap_or_else(|| PointsScratch::of_points(2));
         self.integrator.predict_points(
             &self.catenary,
             &mut s.catenary,
@@ -600,13 +662,21 @@ impl Plant {
     /// contact point as affine in all the forces; the contacts are solved by sweeps over the
     /// pantographs, each against the wire at its own position with the others' latest forces
     /// (each pantograph's step from its start-of-step state), until no force changes by more
-    /// than 1e-12 relative; the catenary then commits every force.
+    /// than 1e-12 relative; the catenary then commits every force. On a line with overlap spans
+    /// a pantograph over a span meets both its rails (`step_multi_rails`). With one
+    /// pantograph this is [`Self::step`].
     pub fn step_multi(
         &self,
         s: &mut PlantState,
         control_nm: f64,
         trailing_nm: &[f64],
     ) -> Result<(), ModelError> {
+        if self.trailing.is_empty() {
+            return self.step(s, control_nm);
+        }
+        if self.catenary.rails().is_some() {
+            return self.step_multi_rails(s, control_nm, trailing_nm);
+        }
         let p = &self.params;
         let np = self.pantographs();
         let next = s.step + 1;
@@ -688,6 +758,210 @@ impl Plant {
         });
         s.points = Some(sc);
         checked?;
+        if !converged {
+            return Err(ModelError::Numerical {
+                time_s: t,
+                what: format!(
+                    "the contact forces of the {np} pantographs did not settle within {MAX_CONTACT_SWEEPS} sweeps of the coupled contact solve"
+                ),
+                advice: "reduce solver.dt_s, or move the pantographs farther apart".to_string(),
+            });
+        }
+        Ok(())
+    }
+
+    /// [`Self::step_multi`] on a line with overlap spans: each pantograph meets its rail at the
+    /// rail's model coordinate, or over an overlap span both rails (two contact points, the
+    /// ending rail's first). The catenary predicts the wire at every contact point of every
+    /// pantograph as affine in all their forces; the sweeps solve each pantograph against the
+    /// wire at its own points with the other points' latest forces: on one rail the one-point
+    /// contact of [`Self::step_multi`], over an overlap span the exact two-rail solve
+    /// ([`ContactLaw::solve_pair`], the penalty law on each rail's own gap) with the head's
+    /// step. When a pantograph enters or leaves an overlap span the points are laid out anew
+    /// ([`Catenary::enter_points`]: the modal state is kept).
+    fn step_multi_rails(
+        &self,
+        s: &mut PlantState,
+        control_nm: f64,
+        trailing_nm: &[f64],
+    ) -> Result<(), ModelError> {
+        let p = &self.params;
+        let np = self.pantographs();
+        let next = s.step + 1;
+        let t = next as f64 * p.dt_s;
+        let x = self.position_at(t);
+        let rails = self.catenary.rails().expect("a line with overlaps");
+        let mut sc = s
+            .points
+            .take()
+            .expect("a state of several pantographs (Plant::initial_state)");
+        let PointsScratch {
+            wire,
+            xs,
+            forces,
+            start,
+            pan_x,
+            first,
+            pair,
+        } = &mut *sc;
+        // The contact points and the last step's forces on them (a pantograph entering an
+        // overlap span starts with all of its force on the ending rail).
+        self.positions(x, pan_x);
+        xs.clear();
+        forces.clear();
+        first.clear();
+        for (i, &xi) in pan_x.iter().enumerate() {
+            first.push(xs.len());
+            let (f_last, split) = if i == 0 {
+                (s.force_n, s.overlap_forces_n)
+            } else {
+                let ts = &s.trailing[i - 1];
+                (ts.force_n, ts.overlap_forces_n)
+            };
+            let (a, b) = rails.at(xi);
+            xs.push(rails.model_position(xi, a));
+            match b {
+                None => forces.push(f_last),
+                Some(b) => {
+                    xs.push(rails.model_position(xi, b));
+                    forces.extend_from_slice(&split.unwrap_or([f_last, 0.0]));
+                }
+            }
+        }
+        first.push(xs.len());
+        let n = xs.len();
+        if n != s.catenary.points() {
+            self.catenary.enter_points(&mut s.catenary, xs);
+        }
+        wire.resize(n);
+        self.integrator.predict_points(
+            &self.catenary,
+            &mut s.catenary,
+            xs,
+            self.speed_at(t),
+            p.contact.damping > 0.0,
+            wire,
+        );
+        let torque = |i: usize| {
+            if i == 0 {
+                control_nm
+            } else {
+                trailing_nm.get(i - 1).copied().unwrap_or(0.0)
+            }
+        };
+        start.clear();
+        start.push(s.pantograph.clone());
+        start.extend(s.trailing.iter().map(|t| t.pantograph.clone()));
+        let mut converged = false;
+        // The first pantograph whose two-rail solve found no set of rails in contact.
+        let mut unsettled = None;
+        'sweeps: for _ in 0..MAX_CONTACT_SWEEPS {
+            let mut change: f64 = 0.0;
+            for i in 0..np {
+                let j = first[i];
+                let st = if i == 0 {
+                    &mut s.pantograph
+                } else {
+                    &mut s.trailing[i - 1].pantograph
+                };
+                st.clone_from(&start[i]);
+                let pan = self.pantograph_i(i);
+                if first[i + 1] - j == 1 {
+                    let w = wire.at(j, forces);
+                    let f = pan.step(st, p.dt_s, torque(i), &p.contact, &w)?;
+                    change = change.max((f - forces[j]).abs() / forces[j].abs().max(1.0));
+                    forces[j] = f;
+                } else {
+                    wire.block_into(j, forces, pair);
+                    let pair = &*pair;
+                    let mut split = [0.0; 2];
+                    let mut settled = true;
+                    pan.step_with(st, p.dt_s, torque(i), |head| {
+                        match p.contact.solve_pair(head, pair) {
+                            Some(fs) => {
+                                split = fs;
+                                settled = true;
+                                fs[0] + fs[1]
+                            }
+                            None => {
+                                settled = false;
+                                f64::NAN
+                            }
+                        }
+                    })?;
+                    for (k, &f) in split.iter().enumerate() {
+                        let old = forces[j + k];
+                        change = change.max((f - old).abs() / old.abs().max(1.0));
+                        forces[j + k] = f;
+                    }
+                    if !settled {
+                        unsettled = Some((i, pan_x[i]));
+                        break 'sweeps;
+                    }
+                }
+            }
+            if change <= 1e-12 || !change.is_finite() {
+                converged = change.is_finite();
+                break;
+            }
+        }
+        self.integrator.commit_points(&mut s.catenary, forces);
+        s.step = next;
+        s.time_s = t;
+        for i in 0..np {
+            let (j, k) = (first[i], first[i + 1]);
+            let (f, split, w) = if k - j == 1 {
+                (forces[j], None, wire.height(j, forces))
+            } else {
+                // The wire the head meets: the lower of the two rails.
+                let w = wire.height(j, forces).min(wire.height(j + 1, forces));
+                (
+                    forces[j] + forces[j + 1],
+                    Some([forces[j], forces[j + 1]]),
+                    w,
+                )
+            };
+            if i == 0 {
+                s.position_m = pan_x[0];
+                s.force_n = f;
+                s.wire_height_m = w;
+                s.overlap_forces_n = split;
+            } else {
+                let ts = &mut s.trailing[i - 1];
+                ts.position_m = pan_x[i];
+                ts.force_n = f;
+                ts.wire_height_m = w;
+                ts.overlap_forces_n = split;
+            }
+        }
+        s.points = Some(sc);
+        if let Some((i, xi)) = unsettled {
+            let who = if i == 0 {
+                String::new()
+            } else {
+                format!("pantograph {} (train.pantographs[{i}]): ", i + 1)
+            };
+            return Err(ModelError::Numerical {
+                time_s: t,
+                what: format!(
+                    "{who}the contact forces on the two rails of the overlap span at {xi:.3} m have no solution of the penalty law (the contact damping separates the head while it still penetrates)"
+                ),
+                advice: "reduce contact.damping_n_s_per_m or solver.dt_s".to_string(),
+            });
+        }
+        (0..np).try_for_each(|i| {
+            let (f, head, wire) = if i == 0 {
+                (s.force_n, self.head_height_m(s), s.wire_height_m)
+            } else {
+                let ts = &s.trailing[i - 1];
+                (
+                    ts.force_n,
+                    self.trailing_head_height_m(s, i - 1),
+                    ts.wire_height_m,
+                )
+            };
+            check_step(t, f, head - wire, i)
+        })?;
         if !converged {
             return Err(ModelError::Numerical {
                 time_s: t,

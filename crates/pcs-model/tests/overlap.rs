@@ -10,7 +10,7 @@ use pcs_model::catenary::{
 use pcs_model::contact::{Affine, ContactLaw};
 use pcs_model::pantograph::lumped::{LumpedPantograph, LumpedParams};
 use pcs_model::pantograph::Pantograph;
-use pcs_model::plant::{Plant, PlantParams};
+use pcs_model::plant::{Plant, PlantParams, PlantState, Trailing};
 use std::sync::Arc;
 
 const SPAN: f64 = 8.5;
@@ -49,31 +49,49 @@ fn plant(p: CatenaryParams, start_m: f64) -> Plant {
 }
 
 fn plant_at(p: CatenaryParams, start_m: f64, kmh: f64) -> Plant {
+    train(p, start_m, kmh, &[])
+}
+
+/// The three-mass lumped pantograph of these tests.
+fn lumped() -> Pantograph {
+    Pantograph::Lumped(
+        LumpedPantograph::try_new(
+            LumpedParams {
+                masses_kg: vec![7.51, 5.855, 4.645],
+                stiffness_n_per_m: vec![8380.0, 6200.0, 80.0],
+                damping_n_s_per_m: vec![0.0, 0.0, 70.0],
+                uplift_n: 108.8,
+                control_mass: 2,
+                lever_m_per_rad: 1.0,
+            },
+            DT,
+        )
+        .unwrap(),
+    )
+}
+
+/// A train of pantographs on the line of `p`: the leading one at `start_m`, one more at each of
+/// `offsets` (m) behind it (none: the one-pantograph plant).
+fn train(p: CatenaryParams, start_m: f64, kmh: f64, offsets: &[f64]) -> Plant {
     let cat = Arc::new(Catenary::try_new(p).unwrap());
-    let pant = LumpedPantograph::try_new(
-        LumpedParams {
-            masses_kg: vec![7.51, 5.855, 4.645],
-            stiffness_n_per_m: vec![8380.0, 6200.0, 80.0],
-            damping_n_s_per_m: vec![0.0, 0.0, 70.0],
-            uplift_n: 108.8,
-            control_mass: 2,
-            lever_m_per_rad: 1.0,
-        },
-        DT,
-    )
-    .unwrap();
-    Plant::try_new(
-        cat,
-        Pantograph::Lumped(pant),
-        PlantParams {
-            speed_m_s: kmh / 3.6,
-            accel_m_s2: 0.0,
-            start_m,
-            dt_s: DT,
-            contact: ContactLaw::default(),
-        },
-    )
-    .unwrap()
+    let params = PlantParams {
+        speed_m_s: kmh / 3.6,
+        accel_m_s2: 0.0,
+        start_m,
+        dt_s: DT,
+        contact: ContactLaw::default(),
+    };
+    if offsets.is_empty() {
+        return Plant::try_new(cat, lumped(), params).unwrap();
+    }
+    let trailing = offsets
+        .iter()
+        .map(|&offset_m| Trailing {
+            offset_m,
+            pantograph: lumped(),
+        })
+        .collect();
+    Plant::try_new_multi(cat, lumped(), trailing, params).unwrap()
 }
 
 /// With the starting rail raised far away over the whole overlap span (1 m at its start, never
@@ -354,4 +372,284 @@ fn two_overlaps_make_three_rails() {
     }
     println!("two overlaps at 100 km/h: least force {min:.2} N, {two} steps on two rails");
     assert!(min > 0.0);
+}
+
+/// Pantograph `i`'s (0: the leading one) force (N), position (m) and rail forces over an
+/// overlap span in a plant state.
+fn of(s: &PlantState, i: usize) -> (f64, f64, Option<[f64; 2]>) {
+    match i {
+        0 => (s.force_n, s.position_m, s.overlap_forces_n),
+        _ => {
+            let t = &s.trailing[i - 1];
+            (t.force_n, t.position_m, t.overlap_forces_n)
+        }
+    }
+}
+
+/// Three rails (overlap spans 51 to 59.5 m and 85 to 93.5 m on a line of 24 spans), the line
+/// file's default ramps.
+fn three_rails() -> CatenaryParams {
+    let ramp = (0.02, 0.7 * SPAN);
+    params(24, vec![overlap(6, ramp, ramp), overlap(10, ramp, ramp)])
+}
+
+/// Two pantographs, one of them over an overlap span while the other runs on a rail neither
+/// rail of that span touches: the rails are structurally independent, so the one over the
+/// span equals a run of that pantograph alone (the same start), every step's force within
+/// 1e-9 N, its two rails' forces included. Both ways: the leading pantograph (from 60 m, on the
+/// middle rail) through the second overlap span while the trailing one (50 m behind) is still
+/// on the first rail, and the trailing one (from 40 m, 60 m behind) through the first span
+/// while the leading one runs on the third rail. The test can fail: with the trailing
+/// pantograph 20 m behind the leading one, which comes onto the middle rail while the leading
+/// one still runs on it, the leading one's force differs from its run alone by more than
+/// 1e-3 N.
+#[test]
+fn a_pantograph_on_another_rail_leaves_the_overlap_run_alone() {
+    // (leading start, offset, the pantograph compared, its start, its position at the end)
+    let cases: [(f64, f64, usize, f64, f64); 3] = [
+        (60.0, 50.0, 0, 60.0, 100.0),
+        (100.0, 60.0, 1, 40.0, 84.0),
+        (60.0, 20.0, 0, 60.0, 100.0),
+    ];
+    for (k, &(start, offset, who, alone_start, until)) in cases.iter().enumerate() {
+        let two = train(three_rails(), start, 100.0, &[offset]);
+        let one = train(three_rails(), alone_start, 100.0, &[]);
+        let (mut a, mut b) = (two.initial_state().unwrap(), one.initial_state().unwrap());
+        let mut worst: f64 = (of(&a, who).0 - b.force_n).abs();
+        let mut worst_at = alone_start;
+        let mut on_two = 0;
+        let mut steps = 0;
+        while of(&a, who).1 < until {
+            two.step_multi(&mut a, 0.0, &[0.0]).unwrap();
+            one.step(&mut b, 0.0).unwrap();
+            let (f, x, split) = of(&a, who);
+            assert!((x - b.position_m).abs() < 1e-9, "{x} {}", b.position_m);
+            if (f - b.force_n).abs() > worst {
+                (worst, worst_at) = ((f - b.force_n).abs(), x);
+            }
+            assert_eq!(split.is_some(), b.overlap_forces_n.is_some(), "at {x} m");
+            if let (Some(p), Some(q)) = (split, b.overlap_forces_n) {
+                worst = worst.max((p[0] - q[0]).abs()).max((p[1] - q[1]).abs());
+                on_two += 1;
+            }
+            steps += 1;
+        }
+        println!(
+            "case {k}: pantograph {} of two (offset {offset} m) against its run alone: worst force difference {worst:.3e} N (at {worst_at:.2} m) over {steps} steps ({on_two} over an overlap span)",
+            who + 1
+        );
+        assert!(on_two > 250, "{on_two}");
+        if k < 2 {
+            assert!(worst < 1e-9, "case {k}: {worst:e} N");
+        } else {
+            assert!(worst > 1e-3, "the coupled case differs: {worst:e} N");
+        }
+    }
+}
+
+/// With the starting rail raised far away over the whole overlap span (1 m at its start), two
+/// pantographs on the line equal the same two on the ending rail alone (the line cut at the
+/// overlap's last support): every step's force of each within 1e-9 N up to the leading one's
+/// mid-span, the far rail never touched (the two-rail solve of each pantograph with its own
+/// gaps, the other one's force through the wire).
+#[test]
+fn a_far_starting_rail_is_the_ending_rail_alone_with_two_pantographs() {
+    let with = train(
+        params(16, vec![overlap(8, (0.05, 3.0), (1.0, SPAN))]),
+        30.0,
+        200.0,
+        &[12.75],
+    );
+    let alone = train(params(9, Vec::new()), 30.0, 200.0, &[12.75]);
+    let (mut a, mut b) = (
+        with.initial_state().unwrap(),
+        alone.initial_state().unwrap(),
+    );
+    let mut worst: f64 = 0.0;
+    let mut on_two = 0;
+    let steps = with.steps_until(68.0 + SPAN / 2.0);
+    for _ in 0..steps {
+        with.step_multi(&mut a, 0.0, &[0.0]).unwrap();
+        alone.step_multi(&mut b, 0.0, &[0.0]).unwrap();
+        for i in 0..2 {
+            worst = worst.max((of(&a, i).0 - of(&b, i).0).abs());
+        }
+        if let Some([_, fb]) = a.overlap_forces_n {
+            assert_eq!(fb, 0.0, "the far rail is never touched");
+            on_two += 1;
+        }
+        assert!(a.trailing[0].overlap_forces_n.is_none());
+    }
+    println!(
+        "far starting rail, two pantographs, against the ending rail alone: worst force difference {worst:.3e} N over {steps} steps ({on_two} with the leading one over the overlap span)"
+    );
+    assert!(on_two > 300, "{on_two}");
+    assert!(worst < 1e-9, "{worst:e} N");
+}
+
+/// The largest step-to-step change of each pantograph's total force over an overlap span
+/// (N), the steps each has both rails in contact, its least force over a span (N), and the
+/// steps both pantographs are over a span at once, and each one's largest change at a step
+/// where the other one enters or leaves a span (the points laid out anew), running `plant`
+/// until the leading one reaches `end_m`; checks on every step that a pantograph is over two
+/// rails exactly over `spans` and that its rails' forces sum to its force.
+fn hand_over(plant: &Plant, spans: &[(f64, f64)], end_m: f64) -> HandOver {
+    let np = plant.pantographs();
+    let mut s = plant.initial_state().unwrap();
+    let over = |x: f64| spans.iter().any(|&(a, b)| (a..b).contains(&x));
+    let mut prev = [0.0; 2];
+    for (i, p) in prev.iter_mut().enumerate().take(np) {
+        *p = of(&s, i).0;
+    }
+    let (mut jump, mut both, mut least) = ([0.0f64; 2], [0usize; 2], [f64::INFINITY; 2]);
+    let mut at_once = 0;
+    let mut was_on = [false; 2];
+    let mut relayout = [0.0f64; 2];
+    while s.position_m < end_m {
+        plant.step_multi(&mut s, 0.0, &[]).unwrap();
+        let mut on = 0;
+        let is_on: [bool; 2] = std::array::from_fn(|i| i < np && of(&s, i).2.is_some());
+        for i in 0..np {
+            let (f, x, split) = of(&s, i);
+            let other = 1 - i;
+            if other < np && is_on[other] != was_on[other] {
+                relayout[i] = relayout[i].max((f - prev[i]).abs());
+            }
+            assert_eq!(split.is_some(), over(x), "pantograph {} at {x} m", i + 1);
+            if let Some([fa, fb]) = split {
+                jump[i] = jump[i].max((f - prev[i]).abs());
+                assert!((fa + fb - f).abs() <= 1e-12 * f);
+                if fa > 0.0 && fb > 0.0 {
+                    both[i] += 1;
+                }
+                least[i] = least[i].min(f);
+                on += 1;
+            }
+            prev[i] = f;
+        }
+        if on == 2 {
+            at_once += 1;
+        }
+        was_on = is_on;
+    }
+    HandOver {
+        jump,
+        both,
+        least,
+        at_once,
+        relayout,
+    }
+}
+
+/// What [`hand_over`] measures, per pantograph.
+struct HandOver {
+    jump: [f64; 2],
+    both: [usize; 2],
+    least: [f64; 2],
+    at_once: usize,
+    relayout: [f64; 2],
+}
+
+/// Two pantographs 17 m apart through the overlap span of `the_force_hands_over_continuously`
+/// (68 to 76.5 m, the default ramps, 100 km/h): each hands its force over from the ending rail
+/// to the starting one within that test's bound, the total force changing by less than 1 N
+/// from one 0.1 ms step to the next over the span (entry and exit included), both rails in
+/// contact over part of it, contact kept; the trailing one meets the rails the leading one has
+/// left moving.
+#[test]
+fn each_pantograph_hands_over_continuously() {
+    let ramp = (0.02, 0.7 * SPAN);
+    let plant = train(
+        params(16, vec![overlap(8, ramp, ramp)]),
+        34.0,
+        100.0,
+        &[17.0],
+    );
+    let HandOver {
+        jump, both, least, ..
+    } = hand_over(&plant, &[(68.0, 76.5)], 127.0);
+    println!(
+        "two pantographs 17 m apart: largest step-to-step change over the span {:.4} N and {:.4} N; steps with both rails in contact {} and {}; least force over the span {:.2} N and {:.2} N",
+        jump[0], jump[1], both[0], both[1], least[0], least[1]
+    );
+    for i in 0..2 {
+        assert!(jump[i] < 1.0, "pantograph {}: {} N", i + 1, jump[i]);
+        assert!(both[i] > 100, "pantograph {}: {}", i + 1, both[i]);
+        assert!(least[i] > 0.0, "pantograph {} keeps contact", i + 1);
+    }
+}
+
+/// Two pantographs 34 m apart through two overlap spans 34 m apart (51 to 59.5 m and 85 to
+/// 93.5 m, the default ramps, 100 km/h): both are over a span at once (four contact points)
+/// whenever the leading one is over the second. Each hands over as it does alone on this line
+/// (one pantograph alone changes by up to 1.15 N a step over these spans, printed): its largest
+/// step-to-step change over a span below 1.5 N, both rails in contact over part of each span,
+/// contact kept; and at the steps where the other pantograph enters or leaves a span (the
+/// contact points laid out anew) its force changes by less than 0.5 N, no jump from the
+/// re-layout.
+#[test]
+fn two_pantographs_hand_over_through_two_overlaps_at_once() {
+    let spans = [(51.0, 59.5), (85.0, 93.5)];
+    let plant = train(three_rails(), 40.0, 100.0, &[34.0]);
+    let h = hand_over(&plant, &spans, 130.0);
+    let alone = [
+        hand_over(&train(three_rails(), 40.0, 100.0, &[]), &spans, 130.0).jump[0],
+        hand_over(&train(three_rails(), 6.0, 100.0, &[]), &spans, 96.0).jump[0],
+    ];
+    println!(
+        "two pantographs, two overlaps: largest step-to-step change over a span {:.4} N and {:.4} N (alone {:.4} N and {:.4} N), at the other's entries and exits {:.4} N and {:.4} N; steps with both rails in contact {} and {}; least force over a span {:.2} N and {:.2} N; {} steps with both over a span",
+        h.jump[0], h.jump[1], alone[0], alone[1], h.relayout[0], h.relayout[1], h.both[0], h.both[1], h.least[0], h.least[1], h.at_once
+    );
+    for i in 0..2 {
+        assert!(h.jump[i] < 1.5, "pantograph {}: {} N", i + 1, h.jump[i]);
+        assert!(
+            h.relayout[i] < 0.5,
+            "pantograph {}: {} N",
+            i + 1,
+            h.relayout[i]
+        );
+        assert!(h.both[i] > 200, "pantograph {}: {}", i + 1, h.both[i]);
+        assert!(h.least[i] > 0.0, "pantograph {} keeps contact", i + 1);
+    }
+    // The leading one is over the second span for 8.5 m at 100 km/h: 3 060 steps of 0.1 ms.
+    assert!((3055..=3065).contains(&h.at_once), "{}", h.at_once);
+}
+
+/// A train on a line with overlap spans: every pantograph must start on one rail, and at most
+/// half the pantographs of a line without them (two contact points each over a span).
+#[test]
+fn a_train_over_overlaps_is_refused_where_it_cannot_run() {
+    let cat = Arc::new(Catenary::try_new(three_rails()).unwrap());
+    let params = PlantParams {
+        speed_m_s: 100.0 / 3.6,
+        accel_m_s2: 0.0,
+        start_m: 70.0,
+        dt_s: DT,
+        contact: ContactLaw::default(),
+    };
+    let t = |offset_m: f64| Trailing {
+        offset_m,
+        pantograph: lumped(),
+    };
+    let e = Plant::try_new_multi(cat.clone(), lumped(), vec![t(15.0)], params)
+        .unwrap_err()
+        .to_string();
+    println!("{e}");
+    assert!(
+        e.contains("train.pantographs[1].offset_m") && e.contains("from 51 to 59.5 m"),
+        "{e}"
+    );
+    let e = Plant::try_new_multi(
+        cat,
+        lumped(),
+        (1..=4).map(|k| t(k as f64 * 10.0)).collect(),
+        params,
+    )
+    .unwrap_err()
+    .to_string();
+    println!("{e}");
+    assert!(
+        e.contains("train.pantographs") && e.contains("at most 4"),
+        "{e}"
+    );
 }

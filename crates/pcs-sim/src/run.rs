@@ -50,10 +50,6 @@ pub struct Trace {
     pub lower_arm_angle_rad: Vec<f64>,
     /// Scheduled gains (Kp, Ki, Kd) of the controller, where it has them (empty otherwise).
     pub gains: Vec<[f64; 3]>,
-    /// On a line with overlap spans: the forces on the ending and the starting rail of the
-    /// overlap span the pantograph is over, N (their sum is the contact force; both 0 on one
-    /// rail, which carries the whole contact force). Empty on a line without overlaps.
-    pub rail_forces_n: Vec<[f64; 2]>,
 }
 
 /// Result of a run.
@@ -158,6 +154,11 @@ pub struct PantographTrace {
     pub wire_displacement_m: Vec<f64>,
     /// Torque applied on it, N m (positive raises the head; full recording only).
     pub control_torque_nm: Vec<f64>,
+    /// On a line with overlap spans: its forces on the ending and the starting rail of the
+    /// overlap span it is over, N (their sum is its contact force; both 0 on one rail, which
+    /// carries the whole contact force; full recording only). Empty on a line without
+    /// overlaps. Not among [`Self::columns`].
+    pub rail_forces_n: Vec<[f64; 2]>,
 }
 
 impl PantographTrace {
@@ -189,7 +190,6 @@ impl PantographTrace {
     }
 }
 
-/// The leading pantograph's columns read as the trace's own.
 /// Statistics of the *measured* contact force of a run: the delayed, noisy signal the controller
 /// received (sensor noise and anti-alias filter included), at the controller's sample rate, each
 /// sample placed at the position where its force was measured (`τs` earlier), low-passed with
@@ -737,7 +737,7 @@ pub struct RunRecorder {
     lag_steps: u64,
     target_n: f64,
     multibody: bool,
-    /// A line with overlap spans: record the rails' forces.
+    /// A line with overlap spans: record every pantograph's rails' forces.
     overlaps: bool,
     has_gains: bool,
     gains: [f64; 3],
@@ -762,6 +762,9 @@ struct PantographRecord {
     head: Vec<f64>,
     wire: Vec<f64>,
     torque: Vec<f64>,
+    /// Its forces on the two rails of an overlap span at the full trace's rows (a line with
+    /// overlaps only).
+    rails: Vec<[f64; 2]>,
     /// Sum of squares, count and largest |torque| over the window (by its own position).
     torque_sq: f64,
     torque_n: u64,
@@ -771,13 +774,14 @@ struct PantographRecord {
 }
 
 impl PantographRecord {
-    fn new(offset_m: f64, steps: usize, rows: usize) -> Self {
+    fn new(offset_m: f64, steps: usize, rows: usize, overlaps: bool) -> Self {
         PantographRecord {
             offset_m,
             force: Vec::with_capacity(steps),
             head: Vec::with_capacity(rows),
             wire: Vec::with_capacity(rows),
             torque: Vec::with_capacity(rows),
+            rails: Vec::with_capacity(if overlaps { rows } else { 0 }),
             torque_sq: 0.0,
             torque_n: 0,
             torque_max: 0.0,
@@ -797,6 +801,17 @@ fn heights_of(plant: &Plant, st: &PlantState, p: usize) -> (f64, f64) {
             st.trailing[p - 1].wire_height_m,
         ),
     }
+}
+
+/// Forces (N) of pantograph `p` (0: the leading one) on the ending and the starting rail of the
+/// overlap span it is over in a plant state (both 0 on one rail).
+#[inline]
+fn rails_of(st: &PlantState, p: usize) -> [f64; 2] {
+    match p {
+        0 => st.overlap_forces_n,
+        _ => st.trailing[p - 1].overlap_forces_n,
+    }
+    .unwrap_or([0.0; 2])
 }
 
 /// Contact force (N) and position (m) of pantograph `p` (0: the leading one) in a plant state.
@@ -842,7 +857,6 @@ impl RunRecorder {
             controller_input_n: col(true),
             lower_arm_angle_rad: col(multibody),
             gains: Vec::with_capacity(if has_gains { rows } else { 0 }),
-            rail_forces_n: Vec::with_capacity(if overlaps { rows } else { 0 }),
             ..Trace::default()
         };
         let g = controller.gains().unwrap_or_default();
@@ -867,7 +881,7 @@ impl RunRecorder {
             trace,
             max_uplift_m: 0.0,
             pantographs: offsets
-                .map(|offset_m| PantographRecord::new(offset_m, cap, rows))
+                .map(|offset_m| PantographRecord::new(offset_m, cap, rows, overlaps))
                 .collect(),
         };
         r.position.push(state.position_m);
@@ -889,14 +903,13 @@ impl RunRecorder {
             rec.head.push(head);
             rec.wire.push(wire);
             rec.torque.push(torques_nm.get(p).copied().unwrap_or(0.0));
+            if self.overlaps {
+                rec.rails.push(rails_of(st, p));
+            }
         }
         let tr = &mut self.trace;
         tr.time_s.push(st.time_s);
         tr.controller_input_n.push(input_n);
-        if self.overlaps {
-            tr.rail_forces_n
-                .push(st.overlap_forces_n.unwrap_or([0.0; 2]));
-        }
         if self.multibody {
             tr.lower_arm_angle_rad.push(
                 plant
@@ -1114,6 +1127,7 @@ fn pantograph_output(
             head_displacement_m: rec.head,
             wire_displacement_m: rec.wire,
             control_torque_nm: rec.torque,
+            rail_forces_n: rec.rails,
         },
         None => PantographTrace {
             position_m: position,

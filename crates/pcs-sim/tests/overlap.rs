@@ -30,14 +30,14 @@ fn the_overlap_example_runs_and_splits_the_force() {
     assert!(r.failure.is_none());
     assert_eq!(r.assessment.verdict.to_string(), "ok", "{:?}", r.assessment);
     let t = &r.trace;
-    assert_eq!(t.rail_forces_n.len(), t.time_s.len());
+    assert_eq!(t.pantograph.rail_forces_n.len(), t.time_s.len());
     let (mut both, mut over) = (0, 0);
     for ((&x, &f), fr) in t
         .pantograph
         .position_m
         .iter()
         .zip(&t.pantograph.contact_force_n)
-        .zip(&t.rail_forces_n)
+        .zip(&t.pantograph.rail_forces_n)
     {
         if x >= x0 && x < x1 {
             over += 1;
@@ -62,6 +62,79 @@ fn the_overlap_example_runs_and_splits_the_force() {
         r.stats.std_n, r.stats.min_n, span.mean_n, span.std_n, span.min_n, span.max_n
     );
     assert!(over > 100 && both > 10, "{over} {both}");
+}
+
+/// The two-pantograph example of docs/lines.md (`overlap-train.toml`: 31 m apart at 100 km/h on
+/// the example line) reads, builds and runs: each pantograph has its own statistics and
+/// verdict, and its own two rail columns in the trace: over the overlap span (by its own
+/// position) they sum to its contact force, both rails carry force over part of it, and off
+/// the span both are 0. The trailing pantograph meets rails the leading one has set moving:
+/// its σ differs from the leading one's by more than 5 %.
+#[test]
+fn the_overlap_train_example_runs_with_rail_forces_per_pantograph() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../docs/examples/lines");
+    let s = Scenario::load(root.join("overlap-train.toml")).unwrap();
+    let (x0, x1) = (170.0, 178.5);
+    let cat = build::catenary(&s).unwrap();
+    let r = run::attempt(&s, cat, Recording::Full, &Models::default()).unwrap();
+    assert!(r.failure.is_none(), "{:?}", r.failure);
+    assert_eq!(r.pantographs.len(), 2);
+    let traces = [&r.trace.pantograph, &r.pantographs[1].trace];
+    let mut sigma = [0.0; 2];
+    for (k, t) in traces.into_iter().enumerate() {
+        assert_eq!(
+            t.rail_forces_n.len(),
+            r.trace.time_s.len(),
+            "pantograph {}",
+            k + 1
+        );
+        let (mut both, mut over) = (0, 0);
+        for ((&x, &f), fr) in t
+            .position_m
+            .iter()
+            .zip(&t.contact_force_n)
+            .zip(&t.rail_forces_n)
+        {
+            if x >= x0 && x < x1 {
+                over += 1;
+                assert!(
+                    (fr[0] + fr[1] - f).abs() <= 1e-9 * f.abs().max(1.0),
+                    "pantograph {} at {x}: {fr:?} {f}",
+                    k + 1
+                );
+                if fr[0] > 0.0 && fr[1] > 0.0 {
+                    both += 1;
+                }
+            } else {
+                assert_eq!(fr, &[0.0, 0.0], "pantograph {} at {x}", k + 1);
+            }
+        }
+        let p = &r.pantographs[k];
+        let span = p
+            .spans
+            .iter()
+            .find(|sp| sp.start_m == x0)
+            .expect("the overlap span's row");
+        println!(
+            "overlap train, pantograph {} ({} m behind): verdict {}, σ = {:.3} N, min {:.2} N, max {:.2} N; over the overlap span σ {:.3} N, min {:.2} N, max {:.2} N; {over} rows over the span, {both} with both rails in contact",
+            k + 1,
+            p.offset_m,
+            p.assessment.verdict,
+            p.stats.std_n,
+            p.stats.min_n,
+            p.stats.max_n,
+            span.std_n,
+            span.min_n,
+            span.max_n
+        );
+        assert!(over > 100 && both > 10, "{over} {both}");
+        sigma[k] = p.stats.std_n;
+    }
+    println!(
+        "run verdict: {} ({})",
+        r.assessment.verdict, r.assessment.detail
+    );
+    assert!((sigma[1] - sigma[0]).abs() > 0.05 * sigma[0], "σ {sigma:?}");
 }
 
 #[test]
@@ -192,9 +265,32 @@ fn bad_overlap_entries_are_refused_naming_file_line_field_value_and_range() {
     check(
         error_of(
             "[[overlaps]]\nstart_m = 51.0\n",
-            &[("train.pantographs", "[{offset_m = 0}, {offset_m = 5}]")],
+            &[
+                ("train.start_m", "60.0"),
+                ("train.pantographs", "[{offset_m = 0}, {offset_m = 5}]"),
+            ],
         ),
-        &["train.pantographs", "2 entries", "runs one pantograph"],
+        &[
+            "train.pantographs[1].offset_m",
+            "= 5",
+            "every pantograph must start on one rail",
+            "(55 m)",
+            "from 51 to 59.5 m",
+        ],
+    );
+    check(
+        error_of(
+            "[[overlaps]]\nstart_m = 51.0\n",
+            &[(
+                "train.pantographs",
+                "[{offset_m = 0}, {offset_m = 1}, {offset_m = 2}, {offset_m = 3}, {offset_m = 4}]",
+            )],
+        ),
+        &[
+            "train.pantographs",
+            "5 entries",
+            "at most 4 pantographs on a line with overlap spans",
+        ],
     );
     let with_sections = format!("section_ends_m = [51.0]\n{}", &base["format = 1\n".len()..]);
     std::fs::write(

@@ -2,7 +2,8 @@
 //! step and the run's recorder (its buffers are sized for the whole line up front), on a line
 //! of anchor sections the hand-over from one window of sections to the next, and with two
 //! pantographs the coupled contact solve and the trailing pantograph's loop, and on a line with
-//! an overlap span the steps on its two rails. Counted
+//! an overlap span the steps on its two rails, with one pantograph and with two (whose contact
+//! points change in number as each enters and leaves the span). Counted
 //! with a global allocator of this test binary, so this file holds this one test only. Only the
 //! test's own thread is counted: the worker threads of the rayon pool, started lazily by the
 //! catenary's build, may still be setting themselves up (two allocations of 2 304 bytes each,
@@ -79,13 +80,25 @@ fn stepping_a_session_never_allocates() {
         ("catenary.spans", "40"),
         ("train.speed_kmh", "100"),
     ];
+    let overlap_two = [
+        ("catenary.line_file", example),
+        ("catenary.spans", "40"),
+        ("train.speed_kmh", "100"),
+        ("train.start_m", "34"),
+        ("stats.skip_end_spans", "4"),
+        (
+            "train.pantographs",
+            "[{offset_m = 0.0}, {offset_m = 31.0, controller = \"pid\"}]",
+        ),
+    ];
     type Case<'a> = (&'a str, Recording, &'a [(&'a str, &'a str)]);
-    let cases: [Case; 5] = [
+    let cases: [Case; 6] = [
         ("pid", Recording::Minimal, &[]),
         ("improved-fuzzy-pid", Recording::Full, &[]),
         ("pid", Recording::Minimal, &sectioned),
         ("pid", Recording::Full, &two),
         ("pid", Recording::Full, &overlap),
+        ("pid", Recording::Full, &overlap_two),
     ];
     for (controller, recording, line) in cases {
         let mut sets = vec![

@@ -260,7 +260,6 @@ fn trace_arrays<'py>(
     let (t, pantographs) = (&mut r.trace, &mut r.pantographs);
     let n = t.time_s.len().min(t.pantograph.contact_force_n.len());
     let gains = std::mem::take(&mut t.gains);
-    let rails = std::mem::take(&mut t.rail_forces_n);
     let d = PyDict::new(py);
     for &name in &names {
         let mut v: Vec<f64> = match name {
@@ -278,8 +277,31 @@ fn trace_arrays<'py>(
             "kp_nm_per_n" => gains.iter().map(|g| g[0]).collect(),
             "ki_nm_per_n_s" => gains.iter().map(|g| g[1]).collect(),
             "kd_nm_s_per_n" => gains.iter().map(|g| g[2]).collect(),
-            "contact_force_ending_rail_n" => rails.iter().map(|f| f[0]).collect(),
-            "contact_force_starting_rail_n" => rails.iter().map(|f| f[1]).collect(),
+            // A pantograph's forces on the two rails of an overlap span (k = 1, 2, …).
+            other
+                if other.starts_with("contact_force_ending_rail")
+                    || other.starts_with("contact_force_starting_rail") =>
+            {
+                let at = pcsim::formats::tables::RAIL_COLUMNS
+                    .iter()
+                    .enumerate()
+                    .find_map(|(k, c)| c.iter().position(|&c| c == other).map(|j| (k, j)));
+                let rails = at.and_then(|(k, j)| {
+                    let tp = match k {
+                        0 => &t.pantograph,
+                        _ => &pantographs.get(k)?.trace,
+                    };
+                    Some(tp.rail_forces_n.iter().map(|f| f[j]).collect())
+                });
+                match rails {
+                    Some(v) => v,
+                    None => {
+                        return Err(PyValueError::new_err(format!(
+                            "trace column `{other}` has no array"
+                        )))
+                    }
+                }
+            }
             // A trailing pantograph's column (pantograph k = 2, 3, …: `contact_force_k_n`, …).
             other => {
                 let at = pcsim::formats::tables::PANTOGRAPH_COLUMNS

@@ -76,6 +76,39 @@ impl PointsAffine {
         }
     }
 
+    /// Sets the number of points to `p` (the values are then to be filled, as
+    /// [`CatenaryIntegrator::predict_points`] does); within the room the response was made
+    /// with it does not allocate.
+    pub fn resize(&mut self, p: usize) {
+        self.height0.resize(p, 0.0);
+        self.rate0.resize(p, 0.0);
+        self.height_per_n.resize(p * p, 0.0);
+        self.rate_per_n.resize(p * p, 0.0);
+    }
+
+    /// The wire at the `out.points()` consecutive points from `j` (the contact points of one
+    /// pantograph over an overlap span) as an affine function of their own forces, the forces
+    /// `forces` (N) of the other points given (those of the block are not read).
+    pub fn block_into(&self, j: usize, forces: &[f64], out: &mut PointsAffine) {
+        let (np, k) = (self.points(), out.points());
+        for a in 0..k {
+            let p = j + a;
+            let (mut h, mut r) = (self.height0[p], self.rate0[p]);
+            for (l, &f) in forces.iter().enumerate().take(np) {
+                if l < j || l >= j + k {
+                    h += self.height_per_n[p * np + l] * f;
+                    r += self.rate_per_n[p * np + l] * f;
+                }
+            }
+            out.height0[a] = h;
+            out.rate0[a] = r;
+            for b in 0..k {
+                out.height_per_n[a * k + b] = self.height_per_n[p * np + j + b];
+                out.rate_per_n[a * k + b] = self.rate_per_n[p * np + j + b];
+            }
+        }
+    }
+
     /// Height at point `p` under the forces `forces` (N), m.
     pub fn height(&self, p: usize, forces: &[f64]) -> f64 {
         self.at(p, forces).height(forces[p])
@@ -147,24 +180,33 @@ impl Catenary {
 
     /// Readies a state of the one-point pass for the passes of several points at `xs` (m):
     /// the modal state is kept (made explicit), the points' shapes and forces start at zero.
-    /// What a pantograph entering an overlap span does (two points: its two rails); the
-    /// one-point pass continues from the points' state as it is.
+    /// What a pantograph entering an overlap span does (two points: its two rails), and what a
+    /// train does when the number of its contact points changes (a pantograph entering or
+    /// leaving an overlap span); the one-point pass continues from the points' state as it is.
+    /// Within the room of [`Self::reserve_points`] it does not allocate.
     pub fn enter_points(&self, s: &mut CatenaryState, xs: &[f64]) {
         s.make_explicit();
         let (m, o) = self.points_model(xs[0]);
         let np = xs.len();
-        if s.pts_x.len() != np {
-            s.pts_phi = vec![0.0; m.modes() * np];
-            s.pts_x = vec![0.0; np];
-            s.pts_f = vec![0.0; np];
-            s.pts_cursor = vec![0; np];
-        }
-        s.pts_phi.fill(0.0);
-        s.pts_x.copy_from_slice(xs);
-        s.pts_f.fill(0.0);
-        for (c, &x) in s.pts_cursor.iter_mut().zip(xs) {
-            *c = m.locate(x - o, 0);
-        }
+        s.pts_phi.clear();
+        s.pts_phi.resize(m.modes() * np, 0.0);
+        s.pts_x.clear();
+        s.pts_x.extend_from_slice(xs);
+        s.pts_f.clear();
+        s.pts_f.resize(np, 0.0);
+        s.pts_cursor.clear();
+        s.pts_cursor.extend(xs.iter().map(|&x| m.locate(x - o, 0)));
+    }
+
+    /// Makes room in a state for the passes of up to `n` points, so that
+    /// [`Self::enter_points`] does not allocate in the time loop.
+    pub fn reserve_points(&self, s: &mut CatenaryState, n: usize) {
+        let nm = s.q.len().max(self.modes());
+        let more = |len: usize, want: usize| want.saturating_sub(len);
+        s.pts_phi.reserve_exact(more(s.pts_phi.len(), nm * n));
+        s.pts_x.reserve_exact(more(s.pts_x.len(), n));
+        s.pts_f.reserve_exact(more(s.pts_f.len(), n));
+        s.pts_cursor.reserve_exact(more(s.pts_cursor.len(), n));
     }
 
     /// The shortest distance behind a pantograph running from `from_m` (m) to the end of the

@@ -703,30 +703,53 @@ impl Scenario {
         Ok(())
     }
 
-    /// A run on a line with overlap spans: one pantograph, starting on one rail.
+    /// A run on a line with overlap spans: every pantograph starts on one rail, and the train
+    /// has at most half the pantographs of a line without overlaps (each meets two rails over
+    /// an overlap span).
     fn validate_overlap_run(&self, layout: &pcs_model::catenary::line::LineLayout) -> R {
         let n = self.train.pantographs.len();
-        if n > 1 {
+        let most = pcs_model::plant::MAX_PANTOGRAPHS / 2;
+        if n > most {
             return Err(ScenarioError::field(
                 "train.pantographs",
                 format!("{n} entries"),
-                "a line with overlap spans (the line file's [[overlaps]]) runs one pantograph: \
-                 several pantographs over an overlap's two rails are not modelled; leave \
-                 train.pantographs out",
+                format!(
+                    "at most {most} pantographs on a line with overlap spans (the line file's \
+                     [[overlaps]]: each pantograph meets two rails over an overlap span)"
+                ),
             ));
         }
+        // The leading pantograph's offset is 0 (an entry's or, without entries, its own).
+        let offsets = self.train.pantographs.iter().map(|e| e.offset_m);
         let x0 = self.train.start_m;
-        for o in &layout.overlaps {
-            let (a, b) = (layout.supports[o.span].x_m, layout.supports[o.span + 1].x_m);
-            if x0 >= a && x0 < b {
-                return Err(ScenarioError::field(
-                    "train.start_m",
-                    show(x0),
-                    format!(
-                        "the pantograph must start on one rail, not over the overlap span from \
-                         {a} to {b} m: start before or after it"
-                    ),
-                ));
+        for (i, offset) in std::iter::once(0.0).chain(offsets.skip(1)).enumerate() {
+            let x = x0 - offset;
+            for o in &layout.overlaps {
+                let (a, b) = (layout.supports[o.span].x_m, layout.supports[o.span + 1].x_m);
+                if !(x >= a && x < b) {
+                    continue;
+                }
+                return Err(if i == 0 {
+                    ScenarioError::field(
+                        "train.start_m",
+                        show(x0),
+                        format!(
+                            "the pantograph must start on one rail, not over the overlap span \
+                             from {a} to {b} m: start before or after it"
+                        ),
+                    )
+                } else {
+                    ScenarioError::field(
+                        &format!("train.pantographs[{i}].offset_m"),
+                        show(offset),
+                        format!(
+                            "every pantograph must start on one rail: at train.start_m less \
+                             this offset ({} m) it would start over the overlap span from {a} \
+                             to {b} m (change the offset or train.start_m)",
+                            show(x)
+                        ),
+                    )
+                });
             }
         }
         Ok(())

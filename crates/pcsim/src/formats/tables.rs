@@ -80,6 +80,44 @@ pub const PANTOGRAPH_COLUMNS: [[&str; 6]; 8] = [
     ],
 ];
 
+/// The trace columns of each pantograph's forces on the two rails of an overlap span (a line
+/// with overlap spans, `docs/lines.md`), the ending rail's first: the leading pantograph's keep
+/// the names of a run with one pantograph; pantograph k = 2 to 8 adds its number to each.
+pub const RAIL_COLUMNS: [[&str; 2]; 8] = [
+    [
+        "contact_force_ending_rail_n",
+        "contact_force_starting_rail_n",
+    ],
+    [
+        "contact_force_ending_rail_2_n",
+        "contact_force_starting_rail_2_n",
+    ],
+    [
+        "contact_force_ending_rail_3_n",
+        "contact_force_starting_rail_3_n",
+    ],
+    [
+        "contact_force_ending_rail_4_n",
+        "contact_force_starting_rail_4_n",
+    ],
+    [
+        "contact_force_ending_rail_5_n",
+        "contact_force_starting_rail_5_n",
+    ],
+    [
+        "contact_force_ending_rail_6_n",
+        "contact_force_starting_rail_6_n",
+    ],
+    [
+        "contact_force_ending_rail_7_n",
+        "contact_force_starting_rail_7_n",
+    ],
+    [
+        "contact_force_ending_rail_8_n",
+        "contact_force_starting_rail_8_n",
+    ],
+];
+
 /// The trace columns of a run, in file order, each cut to the common length (`trace.csv`'s
 /// columns: the time, position, forces, heights, torque and controller input; the lower-arm
 /// angle for a multibody pantograph; the scheduled gains for a controller that has them).
@@ -110,18 +148,17 @@ pub fn trace_columns<'a>(r: &'a RunOutput) -> Vec<(&'static str, Cow<'a, [f64]>)
     for (k, p) in r.pantographs.iter().enumerate().skip(1) {
         pantograph(&mut cols, k, &p.trace);
     }
-    if !t.rail_forces_n.is_empty() {
-        for (k, name) in [
-            "contact_force_ending_rail_n",
-            "contact_force_starting_rail_n",
-        ]
-        .into_iter()
-        .enumerate()
-        {
-            cols.push((
-                name,
-                Cow::Owned(t.rail_forces_n.iter().take(n).map(|f| f[k]).collect()),
-            ));
+    // On a line with overlap spans, every pantograph's forces on the two rails of a span.
+    let traces =
+        std::iter::once(&t.pantograph).chain(r.pantographs.iter().skip(1).map(|p| &p.trace));
+    for (names, tp) in RAIL_COLUMNS.iter().zip(traces) {
+        if tp.rail_forces_n.len() >= n && !tp.rail_forces_n.is_empty() {
+            for (k, name) in names.iter().enumerate() {
+                cols.push((
+                    *name,
+                    Cow::Owned(tp.rail_forces_n.iter().take(n).map(|f| f[k]).collect()),
+                ));
+            }
         }
     }
     if !t.gains.is_empty() {
