@@ -364,3 +364,107 @@ fn the_overlap_against_one_rail_by_speed() {
         }
     }
 }
+
+/// A seeded fuzz of trains on a short line with an overlap span (12 spans of 8.5 m, the span
+/// 51 to 59.5 m): random starts (some over the span), 0 to 5 entries, offsets that start a
+/// pantograph over the span or not, presets and speeds. Every scenario either runs to the end of
+/// the line (or stops with a run failure, never a panic), each pantograph over the span on two
+/// rails whose forces sum to its force, or is refused with a message naming a key.
+#[test]
+fn fuzzed_trains_on_an_overlap_line_run_or_are_refused_and_never_panic() {
+    use pcs_model::rng::SplitMix64;
+    use std::panic::{catch_unwind, AssertUnwindSafe};
+    let d = dir("fuzz");
+    let file = d.join("line.toml");
+    let mut text = String::from("format = 1\n");
+    for k in 0..=12 {
+        text += &format!("[[supports]]\nx_m = {:?}\n", k as f64 * 8.5);
+    }
+    text += "[[overlaps]]\nstart_m = 51.0\n";
+    std::fs::write(&file, text).unwrap();
+    let file = file.to_string_lossy().into_owned();
+    let presets = ["dsa250", "dsa380", "en50318", "multibody"];
+    let mut rng = SplitMix64::new(0x0e7a_2026);
+    let (mut ran, mut refused, mut over) = (0, 0, 0);
+    for _ in 0..80 {
+        let start = (rng.next_u64() % 1000) as f64 / 10.0;
+        let n = (rng.next_u64() % 6) as usize;
+        let mut offsets = vec!["0.0".to_string()];
+        let mut prev = 0.0;
+        for _ in 1..n {
+            prev += 1.0 + (rng.next_u64() % 170) as f64 / 10.0;
+            offsets.push(format!("{prev:?}"));
+        }
+        let table = offsets
+            .iter()
+            .enumerate()
+            .map(|(i, o)| {
+                let p = presets[(rng.next_u64() % presets.len() as u64) as usize];
+                match i {
+                    0 => format!("{{offset_m = {o}}}"),
+                    _ => format!("{{offset_m = {o}, preset = \"{p}\"}}"),
+                }
+            })
+            .collect::<Vec<_>>()
+            .join(", ");
+        let table = format!("[{table}]");
+        let kmh = format!("{}", 60 + rng.next_u64() % 140);
+        let start_s = format!("{start:?}");
+        let mut sets = vec![
+            ("catenary.line_file", file.as_str()),
+            ("catenary.spans", "12"),
+            ("stats.skip_start_spans", "2"),
+            ("stats.skip_end_spans", "2"),
+            ("train.start_m", start_s.as_str()),
+            ("train.speed_kmh", kmh.as_str()),
+        ];
+        if n > 0 {
+            sets.push(("train.pantographs", table.as_str()));
+        }
+        let outcome = catch_unwind(AssertUnwindSafe(
+            || match Scenario::from_toml_with_overrides(None, &sets) {
+                Ok(s) => {
+                    let cat = build::catenary(&s).map_err(|e| e.to_string())?;
+                    let o = run::attempt(&s, cat, Recording::Full, &Models::default())
+                        .map_err(|e| e.to_string())?;
+                    let mut traces = vec![&o.trace.pantograph];
+                    traces.extend(o.pantographs.iter().skip(1).map(|p| &p.trace));
+                    let mut on_two = 0;
+                    for t in traces {
+                        for (&f, r) in t.contact_force_n.iter().zip(&t.rail_forces_n) {
+                            if r[0] != 0.0 || r[1] != 0.0 {
+                                assert!((r[0] + r[1] - f).abs() <= 1e-9 * f.abs().max(1.0));
+                                on_two += 1;
+                            }
+                        }
+                    }
+                    Ok(on_two)
+                }
+                Err(e) => Err(e.to_string()),
+            },
+        ));
+        match outcome {
+            Ok(Ok(k)) => {
+                ran += 1;
+                over += usize::from(k > 0);
+            }
+            Ok(Err(m)) => {
+                refused += 1;
+                assert!(
+                    m.contains("train.")
+                        || m.contains("solver.")
+                        || m.contains("stats.")
+                        || m.contains("pantograph")
+                        || m.contains("contact"),
+                    "{sets:?}\n→ {m}"
+                );
+            }
+            Err(_) => panic!("panicked on {sets:?}"),
+        }
+    }
+    println!("fuzzed trains on an overlap line: {ran} ran ({over} over the span on two rails), {refused} refused");
+    assert!(
+        ran > 10 && refused > 10 && over > 5,
+        "{ran} ran, {refused} refused, {over} over"
+    );
+}
