@@ -221,7 +221,9 @@ impl Plant {
     /// forces of all of them move (`catenary::points`). With no trailing pantograph this is
     /// [`Self::try_new`]. On a sectioned line the moving window follows the leading pantograph
     /// and must hold every trailing one: an offset beyond what the window keeps behind is
-    /// refused, naming `catenary.sections_behind`.
+    /// refused, naming `catenary.sections_behind`. On a line with overlap spans each
+    /// pantograph meets both rails over a span (two contact points), so at most
+    /// `MAX_PANTOGRAPHS / 2` pantographs, each starting on one rail.
     pub fn try_new_multi(
         catenary: Arc<Catenary>,
         pantograph: Pantograph,

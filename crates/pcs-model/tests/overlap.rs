@@ -73,13 +73,24 @@ fn lumped() -> Pantograph {
 /// A train of pantographs on the line of `p`: the leading one at `start_m`, one more at each of
 /// `offsets` (m) behind it (none: the one-pantograph plant).
 fn train(p: CatenaryParams, start_m: f64, kmh: f64, offsets: &[f64]) -> Plant {
+    train_with(p, start_m, kmh, offsets, ContactLaw::default())
+}
+
+/// [`train`] with the contact law `contact`.
+fn train_with(
+    p: CatenaryParams,
+    start_m: f64,
+    kmh: f64,
+    offsets: &[f64],
+    contact: ContactLaw,
+) -> Plant {
     let cat = Arc::new(Catenary::try_new(p).unwrap());
     let params = PlantParams {
         speed_m_s: kmh / 3.6,
         accel_m_s2: 0.0,
         start_m,
         dt_s: DT,
-        contact: ContactLaw::default(),
+        contact,
     };
     if offsets.is_empty() {
         return Plant::try_new(cat, lumped(), params).unwrap();
@@ -399,21 +410,28 @@ fn three_rails() -> CatenaryParams {
 /// 1e-9 N, its two rails' forces included. Both ways: the leading pantograph (from 60 m, on the
 /// middle rail) through the second overlap span while the trailing one (50 m behind) is still
 /// on the first rail, and the trailing one (from 40 m, 60 m behind) through the first span
-/// while the leading one runs on the third rail. The test can fail: with the trailing
+/// while the leading one runs on the third rail; the first again with a contact damping of
+/// 30 N s/m (the rates of the two-rail solve). The test can fail: with the trailing
 /// pantograph 20 m behind the leading one, which comes onto the middle rail while the leading
 /// one still runs on it, the leading one's force differs from its run alone by more than
 /// 1e-3 N.
 #[test]
 fn a_pantograph_on_another_rail_leaves_the_overlap_run_alone() {
-    // (leading start, offset, the pantograph compared, its start, its position at the end)
-    let cases: [(f64, f64, usize, f64, f64); 3] = [
-        (60.0, 50.0, 0, 60.0, 100.0),
-        (100.0, 60.0, 1, 40.0, 84.0),
-        (60.0, 20.0, 0, 60.0, 100.0),
+    // (leading start, offset, the pantograph compared, its start, its position at the end,
+    // the contact damping)
+    let cases: [(f64, f64, usize, f64, f64, f64); 4] = [
+        (60.0, 50.0, 0, 60.0, 100.0, 0.0),
+        (100.0, 60.0, 1, 40.0, 84.0, 0.0),
+        (60.0, 50.0, 0, 60.0, 100.0, 30.0),
+        (60.0, 20.0, 0, 60.0, 100.0, 0.0),
     ];
-    for (k, &(start, offset, who, alone_start, until)) in cases.iter().enumerate() {
-        let two = train(three_rails(), start, 100.0, &[offset]);
-        let one = train(three_rails(), alone_start, 100.0, &[]);
+    for (k, &(start, offset, who, alone_start, until, damping)) in cases.iter().enumerate() {
+        let contact = ContactLaw {
+            damping,
+            ..ContactLaw::default()
+        };
+        let two = train_with(three_rails(), start, 100.0, &[offset], contact);
+        let one = train_with(three_rails(), alone_start, 100.0, &[], contact);
         let (mut a, mut b) = (two.initial_state().unwrap(), one.initial_state().unwrap());
         let mut worst: f64 = (of(&a, who).0 - b.force_n).abs();
         let mut worst_at = alone_start;
@@ -435,11 +453,11 @@ fn a_pantograph_on_another_rail_leaves_the_overlap_run_alone() {
             steps += 1;
         }
         println!(
-            "case {k}: pantograph {} of two (offset {offset} m) against its run alone: worst force difference {worst:.3e} N (at {worst_at:.2} m) over {steps} steps ({on_two} over an overlap span)",
+            "case {k}: pantograph {} of two (offset {offset} m, contact damping {damping} N s/m) against its run alone: worst force difference {worst:.3e} N (at {worst_at:.2} m) over {steps} steps ({on_two} over an overlap span)",
             who + 1
         );
         assert!(on_two > 250, "{on_two}");
-        if k < 2 {
+        if k < 3 {
             assert!(worst < 1e-9, "case {k}: {worst:e} N");
         } else {
             assert!(worst > 1e-3, "the coupled case differs: {worst:e} N");
