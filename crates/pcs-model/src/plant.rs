@@ -97,7 +97,8 @@ pub struct PlantState {
     /// The pantographs behind the leading one (empty with one pantograph); the fields above are
     /// the leading one's.
     pub trailing: Vec<TrailingState>,
-    /// The wire at every contact point of the last step (several pantographs only).
+    /// The wire at every contact point of the last step (several pantographs, or a line with
+    /// overlap spans).
     points: Option<Box<PointsScratch>>,
     /// Over an overlap span (a line with overlaps): the leading pantograph's forces on the
     /// ending and the starting rail at the current time, N (their sum is `force_n`); `None`
@@ -384,9 +385,7 @@ impl Plant {
         // loop never allocates.
         let points = self.catenary.rails().map(|_| {
             self.catenary.enter_points(&mut cat, &[u0, u0]);
-            let mut sc = PointsScratch::of_points(2);
-            sc.start = Vec::new();
-            sc
+            PointsScratch::of_points(2)
         });
         Ok(PlantState {
             step: 0,
