@@ -30,14 +30,14 @@ fn the_overlap_example_runs_and_splits_the_force() {
     assert!(r.failure.is_none());
     assert_eq!(r.assessment.verdict.to_string(), "ok", "{:?}", r.assessment);
     let t = &r.trace;
-    assert_eq!(t.rail_forces_n.len(), t.time_s.len());
+    assert_eq!(t.pantograph.rail_forces_n.len(), t.time_s.len());
     let (mut both, mut over) = (0, 0);
     for ((&x, &f), fr) in t
         .pantograph
         .position_m
         .iter()
         .zip(&t.pantograph.contact_force_n)
-        .zip(&t.rail_forces_n)
+        .zip(&t.pantograph.rail_forces_n)
     {
         if x >= x0 && x < x1 {
             over += 1;
@@ -62,6 +62,79 @@ fn the_overlap_example_runs_and_splits_the_force() {
         r.stats.std_n, r.stats.min_n, span.mean_n, span.std_n, span.min_n, span.max_n
     );
     assert!(over > 100 && both > 10, "{over} {both}");
+}
+
+/// The two-pantograph example of docs/lines.md (`overlap-train.toml`: 31 m apart at 100 km/h on
+/// the example line) reads, builds and runs: each pantograph has its own statistics and
+/// verdict, and its own two rail columns in the trace: over the overlap span (by its own
+/// position) they sum to its contact force, both rails carry force over part of it, and off
+/// the span both are 0. The trailing pantograph meets rails the leading one has set moving:
+/// its σ differs from the leading one's by more than 5 %.
+#[test]
+fn the_overlap_train_example_runs_with_rail_forces_per_pantograph() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../docs/examples/lines");
+    let s = Scenario::load(root.join("overlap-train.toml")).unwrap();
+    let (x0, x1) = (170.0, 178.5);
+    let cat = build::catenary(&s).unwrap();
+    let r = run::attempt(&s, cat, Recording::Full, &Models::default()).unwrap();
+    assert!(r.failure.is_none(), "{:?}", r.failure);
+    assert_eq!(r.pantographs.len(), 2);
+    let traces = [&r.trace.pantograph, &r.pantographs[1].trace];
+    let mut sigma = [0.0; 2];
+    for (k, t) in traces.into_iter().enumerate() {
+        assert_eq!(
+            t.rail_forces_n.len(),
+            r.trace.time_s.len(),
+            "pantograph {}",
+            k + 1
+        );
+        let (mut both, mut over) = (0, 0);
+        for ((&x, &f), fr) in t
+            .position_m
+            .iter()
+            .zip(&t.contact_force_n)
+            .zip(&t.rail_forces_n)
+        {
+            if x >= x0 && x < x1 {
+                over += 1;
+                assert!(
+                    (fr[0] + fr[1] - f).abs() <= 1e-9 * f.abs().max(1.0),
+                    "pantograph {} at {x}: {fr:?} {f}",
+                    k + 1
+                );
+                if fr[0] > 0.0 && fr[1] > 0.0 {
+                    both += 1;
+                }
+            } else {
+                assert_eq!(fr, &[0.0, 0.0], "pantograph {} at {x}", k + 1);
+            }
+        }
+        let p = &r.pantographs[k];
+        let span = p
+            .spans
+            .iter()
+            .find(|sp| sp.start_m == x0)
+            .expect("the overlap span's row");
+        println!(
+            "overlap train, pantograph {} ({} m behind): verdict {}, σ = {:.3} N, min {:.2} N, max {:.2} N; over the overlap span σ {:.3} N, min {:.2} N, max {:.2} N; {over} rows over the span, {both} with both rails in contact",
+            k + 1,
+            p.offset_m,
+            p.assessment.verdict,
+            p.stats.std_n,
+            p.stats.min_n,
+            p.stats.max_n,
+            span.std_n,
+            span.min_n,
+            span.max_n
+        );
+        assert!(over > 100 && both > 10, "{over} {both}");
+        sigma[k] = p.stats.std_n;
+    }
+    println!(
+        "run verdict: {} ({})",
+        r.assessment.verdict, r.assessment.detail
+    );
+    assert!((sigma[1] - sigma[0]).abs() > 0.05 * sigma[0], "σ {sigma:?}");
 }
 
 #[test]
@@ -192,9 +265,32 @@ fn bad_overlap_entries_are_refused_naming_file_line_field_value_and_range() {
     check(
         error_of(
             "[[overlaps]]\nstart_m = 51.0\n",
-            &[("train.pantographs", "[{offset_m = 0}, {offset_m = 5}]")],
+            &[
+                ("train.start_m", "60.0"),
+                ("train.pantographs", "[{offset_m = 0}, {offset_m = 5}]"),
+            ],
         ),
-        &["train.pantographs", "2 entries", "runs one pantograph"],
+        &[
+            "train.pantographs[1].offset_m",
+            "= 5",
+            "every pantograph must start on one rail",
+            "(55 m)",
+            "from 51 to 59.5 m",
+        ],
+    );
+    check(
+        error_of(
+            "[[overlaps]]\nstart_m = 51.0\n",
+            &[(
+                "train.pantographs",
+                "[{offset_m = 0}, {offset_m = 1}, {offset_m = 2}, {offset_m = 3}, {offset_m = 4}]",
+            )],
+        ),
+        &[
+            "train.pantographs",
+            "5 entries",
+            "at most 4 pantographs on a line with overlap spans",
+        ],
     );
     let with_sections = format!("section_ends_m = [51.0]\n{}", &base["format = 1\n".len()..]);
     std::fs::write(
@@ -267,4 +363,108 @@ fn the_overlap_against_one_rail_by_speed() {
             }
         }
     }
+}
+
+/// A seeded fuzz of trains on a short line with an overlap span (12 spans of 8.5 m, the span
+/// 51 to 59.5 m): random starts (some over the span), 0 to 5 entries, offsets that start a
+/// pantograph over the span or not, presets and speeds. Every scenario either runs to the end of
+/// the line (or stops with a run failure, never a panic), each pantograph over the span on two
+/// rails whose forces sum to its force, or is refused with a message naming a key.
+#[test]
+fn fuzzed_trains_on_an_overlap_line_run_or_are_refused_and_never_panic() {
+    use pcs_model::rng::SplitMix64;
+    use std::panic::{catch_unwind, AssertUnwindSafe};
+    let d = dir("fuzz");
+    let file = d.join("line.toml");
+    let mut text = String::from("format = 1\n");
+    for k in 0..=12 {
+        text += &format!("[[supports]]\nx_m = {:?}\n", k as f64 * 8.5);
+    }
+    text += "[[overlaps]]\nstart_m = 51.0\n";
+    std::fs::write(&file, text).unwrap();
+    let file = file.to_string_lossy().into_owned();
+    let presets = ["dsa250", "dsa380", "en50318", "multibody"];
+    let mut rng = SplitMix64::new(0x0e7a_2026);
+    let (mut ran, mut refused, mut over) = (0, 0, 0);
+    for _ in 0..80 {
+        let start = (rng.next_u64() % 1000) as f64 / 10.0;
+        let n = (rng.next_u64() % 6) as usize;
+        let mut offsets = vec!["0.0".to_string()];
+        let mut prev = 0.0;
+        for _ in 1..n {
+            prev += 1.0 + (rng.next_u64() % 170) as f64 / 10.0;
+            offsets.push(format!("{prev:?}"));
+        }
+        let table = offsets
+            .iter()
+            .enumerate()
+            .map(|(i, o)| {
+                let p = presets[(rng.next_u64() % presets.len() as u64) as usize];
+                match i {
+                    0 => format!("{{offset_m = {o}}}"),
+                    _ => format!("{{offset_m = {o}, preset = \"{p}\"}}"),
+                }
+            })
+            .collect::<Vec<_>>()
+            .join(", ");
+        let table = format!("[{table}]");
+        let kmh = format!("{}", 60 + rng.next_u64() % 140);
+        let start_s = format!("{start:?}");
+        let mut sets = vec![
+            ("catenary.line_file", file.as_str()),
+            ("catenary.spans", "12"),
+            ("stats.skip_start_spans", "2"),
+            ("stats.skip_end_spans", "2"),
+            ("train.start_m", start_s.as_str()),
+            ("train.speed_kmh", kmh.as_str()),
+        ];
+        if n > 0 {
+            sets.push(("train.pantographs", table.as_str()));
+        }
+        let outcome = catch_unwind(AssertUnwindSafe(
+            || match Scenario::from_toml_with_overrides(None, &sets) {
+                Ok(s) => {
+                    let cat = build::catenary(&s).map_err(|e| e.to_string())?;
+                    let o = run::attempt(&s, cat, Recording::Full, &Models::default())
+                        .map_err(|e| e.to_string())?;
+                    let mut traces = vec![&o.trace.pantograph];
+                    traces.extend(o.pantographs.iter().skip(1).map(|p| &p.trace));
+                    let mut on_two = 0;
+                    for t in traces {
+                        for (&f, r) in t.contact_force_n.iter().zip(&t.rail_forces_n) {
+                            if r[0] != 0.0 || r[1] != 0.0 {
+                                assert!((r[0] + r[1] - f).abs() <= 1e-9 * f.abs().max(1.0));
+                                on_two += 1;
+                            }
+                        }
+                    }
+                    Ok(on_two)
+                }
+                Err(e) => Err(e.to_string()),
+            },
+        ));
+        match outcome {
+            Ok(Ok(k)) => {
+                ran += 1;
+                over += usize::from(k > 0);
+            }
+            Ok(Err(m)) => {
+                refused += 1;
+                assert!(
+                    m.contains("train.")
+                        || m.contains("solver.")
+                        || m.contains("stats.")
+                        || m.contains("pantograph")
+                        || m.contains("contact"),
+                    "{sets:?}\n→ {m}"
+                );
+            }
+            Err(_) => panic!("panicked on {sets:?}"),
+        }
+    }
+    println!("fuzzed trains on an overlap line: {ran} ran ({over} over the span on two rails), {refused} refused");
+    assert!(
+        ran > 10 && refused > 10 && over > 5,
+        "{ran} ran, {refused} refused, {over} over"
+    );
 }
