@@ -3,22 +3,11 @@
 //! This is the one place where user-facing fields (with units in their names) become SI model
 //! parameters, and where the scenario's choices are mapped onto the crates below.
 
-use crate::scenario::{
-    ActsOn, ControllerKind, FuzzyRules, RepetitiveLearning, RepetitivePeriods, Scenario,
-};
-use crate::tuning::{self, IlcSettings, Periods, RepetitiveSettings};
+use crate::scenario::{ActsOn, Scenario};
 use crate::SimError;
-use pcs_control::dmc::{ControlWeight, DmcParams};
-use pcs_control::dmc_fuzzy::DmcFuzzyPid;
-use pcs_control::fuzzy::{parse_rule_rows, FuzzyPid, FuzzyPidConfig, RuleBase};
-use pcs_control::lead_lag::{LeadLag, LeadLagParams};
-use pcs_control::line_maps::{LineMaps, Parallel, ScheduledMaps, ScheduledMapsParams};
-use pcs_control::narrowband::{
-    closed_loop_response_of, design_phase_deg, NarrowbandFeedback, NarrowbandParams,
-};
-use pcs_control::pid::{Pid, PidParams};
-use pcs_control::repetitive::{Repetitive, RepetitiveParams, ResponsePoint};
-use pcs_control::{Controller, NoControl};
+use pcs_control::line_maps::LineMaps;
+use pcs_control::repetitive::ResponsePoint;
+use pcs_control::Controller;
 use pcs_model::catenary::line::LineLayout;
 use pcs_model::catenary::sections::SectionParams;
 use pcs_model::catenary::{Catenary, CatenaryParams, ModeSelection};
@@ -282,284 +271,15 @@ pub fn trailing_controllers(s: &Scenario) -> Result<Vec<Box<dyn Controller>>, Si
         .collect()
 }
 
-fn lead_lag_params(s: &Scenario) -> LeadLagParams {
-    let l = &s.control.lead_lag;
-    LeadLagParams {
-        gain: l.gain,
-        design_freq_hz: l.design_freq_hz,
-        phase_deg: l.phase_deg,
-        sample_time_s: s.sample_time_s(),
-        output_limit_nm: s.control.torque_limit_nm,
-        gain_scale: s.control.gain_scale,
-    }
-}
-
-fn pid_params(s: &Scenario) -> PidParams {
-    let ts = s.sample_time_s();
-    let mut p = PidParams::paper(ts);
-    p.kp = s.control.kp;
-    p.ki = s.control.ki;
-    p.kd = s.control.kd;
-    if let Some(ms) = s.control.derivative_filter_ms {
-        p.derivative_filter_s = ms * 1e-3;
-    }
-    p.output_limit_nm = s.control.torque_limit_nm;
-    p.gain_scale = s.control.gain_scale;
-    p
-}
-
-/// The fuzzy PID configuration of a scenario: `fuzzy-pid` uses the traditional tables,
-/// `improved-fuzzy-pid` and `dmc-fuzzy-pid` the paper's Table 1, unless
-/// `control.fuzzy.rules = "custom"` supplies tables. The base gains are the scenario's PID gains.
-pub fn fuzzy_config(s: &Scenario) -> Result<FuzzyPidConfig, SimError> {
-    let f = &s.control.fuzzy;
-    // The controller name fixes the tables of the two fuzzy PIDs; `control.fuzzy.rules` chooses
-    // them for the fuzzy part of DMC-Fuzzy-PID; "custom" replaces them in every case.
-    let mut cfg = match (s.control.controller, f.rules) {
-        (ControllerKind::FuzzyPid, _) | (ControllerKind::DmcFuzzyPid, FuzzyRules::Traditional) => {
-            FuzzyPidConfig::traditional()
-        }
-        _ => FuzzyPidConfig::improved(),
-    };
-    if f.rules == FuzzyRules::Custom {
-        let table = |name: &str, rows: &Option<Vec<String>>| -> Result<_, SimError> {
-            let rows = rows.as_ref().ok_or_else(|| {
-                SimError::field(
-                    &format!("control.fuzzy.{name}"),
-                    "(missing)",
-                    "seven rows of seven terms",
-                )
-            })?;
-            Ok(parse_rule_rows(&format!("control.fuzzy.{name}"), rows)?)
-        };
-        cfg.rules = RuleBase {
-            dkp: table("custom_dkp", &f.custom_dkp)?,
-            dki: table("custom_dki", &f.custom_dki)?,
-            dkd: table("custom_dkd", &f.custom_dkd)?,
-        };
-    }
-    cfg.kp0 = s.control.kp;
-    cfg.ki0 = s.control.ki;
-    cfg.kd0 = s.control.kd;
-    if let Some(v) = f.ke {
-        cfg.ke = v;
-    }
-    if let Some(v) = f.kec {
-        cfg.kec = v;
-    }
-    if let Some(v) = f.k_dp {
-        cfg.k_dp = v;
-    }
-    if let Some(v) = f.k_di {
-        cfg.k_di = v;
-    }
-    if let Some(v) = f.k_dd {
-        cfg.k_dd = v;
-    }
-    cfg.membership = f.membership;
-    cfg.defuzz = f.defuzz;
-    cfg.use_query_table = f.query_table;
-    if let Some(n) = f.query_table_n {
-        cfg.query_table_n = n as usize;
-    }
-    if let Some(ms) = s.control.derivative_filter_ms {
-        cfg.derivative_filter_s = ms * 1e-3;
-    }
-    cfg.output_limit_nm = s.control.torque_limit_nm;
-    cfg.gain_scale = s.control.gain_scale;
-    Ok(cfg)
-}
-
-/// The DMC parameters of a scenario for an identified step response (N per N m, every Ts).
-pub fn dmc_params(s: &Scenario, step_response: &[f64]) -> DmcParams {
-    let d = s.sensor_delay_samples() + s.actuator_delay_samples();
-    let dm = &s.control.dmc;
-    let mut model = step_response.to_vec();
-    if let Some(n) = dm.model_horizon {
-        model.truncate(n as usize);
-    }
-    let mut p = DmcParams::with_defaults(model, d);
-    if let Some(v) = dm.prediction_horizon {
-        p.prediction_horizon = v as usize;
-    }
-    if let Some(v) = dm.control_horizon {
-        p.control_horizon = v as usize;
-    }
-    if let Some(r) = dm.control_weight {
-        p.control_weight = ControlWeight::Uniform(r);
-    }
-    p.output_limit_nm = s.control.torque_limit_nm;
-    p
-}
-
-/// Spacing of the identification frequencies of the repetitive controller's response, Hz
-/// (online learning).
-pub const RESPONSE_STEP_HZ: f64 = 0.5;
-
-/// Spacing of the identification frequencies for trip learning, Hz (finer: the response is
-/// inverted up to `stop_hz`, across the plant's resonances).
-pub const TRIP_RESPONSE_STEP_HZ: f64 = 0.25;
-
-/// Most identification frequencies (up to 50 Hz; the response is held constant beyond the last).
-pub const MAX_RESPONSE_FREQS: usize = 100;
-
-/// Sine amplitude of the response identification, N m (as in `pcsim beyond`).
-pub const RESPONSE_AMPLITUDE_NM: f64 = 20.0;
-
-/// The frequencies (Hz) at which the repetitive controller's plant response is identified:
-/// every [`RESPONSE_STEP_HZ`] from 0.5 Hz up to the first point at or above
-/// `control.repetitive.max_freq_hz` (only harmonics up to it learn), at most
-/// [`MAX_RESPONSE_FREQS`] points. 30 points for the default 15 Hz. With trip learning: every
-/// [`TRIP_RESPONSE_STEP_HZ`] up to `control.ilc.stop_hz` (80 points for 20 Hz), at most
-/// [`MAX_RESPONSE_FREQS`].
-pub fn response_freqs_hz(s: &Scenario) -> Vec<f64> {
-    let (top, step) = match s.control.ilc.learning {
-        RepetitiveLearning::Online => (s.control.repetitive.max_freq_hz, RESPONSE_STEP_HZ),
-        RepetitiveLearning::Trips => (s.control.ilc.stop_hz, TRIP_RESPONSE_STEP_HZ),
-    };
-    let n = ((top / step).ceil().max(1.0) as usize).min(MAX_RESPONSE_FREQS);
-    (1..=n).map(|i| i as f64 * step).collect()
-}
-
-/// Identifies the plant's torque → force response for the repetitive controller of a scenario
-/// (`tuning::frequency_response` at [`response_freqs_hz`], amplitude [`RESPONSE_AMPLITUDE_NM`],
-/// without delays, noise or torque limit): one uncontrolled run plus one run per frequency.
-pub fn repetitive_response(
-    s: &Scenario,
-    catenary: Arc<Catenary>,
-) -> Result<Vec<ResponsePoint>, SimError> {
-    tuning::frequency_response(s, catenary, &response_freqs_hz(s), RESPONSE_AMPLITUDE_NM)
-}
-
-/// The repetitive settings of a scenario (`[control.repetitive]`) with a measured response.
-pub fn repetitive_settings(s: &Scenario, response: &[ResponsePoint]) -> RepetitiveSettings {
-    let r = &s.control.repetitive;
-    RepetitiveSettings {
-        learning_gain: r.learning_gain,
-        forgetting: r.forgetting,
-        harmonics: r.harmonics as usize,
-        max_freq_hz: r.max_freq_hz,
-        periods: match r.periods {
-            RepetitivePeriods::Lcm => Periods::Lcm,
-            RepetitivePeriods::Span => Periods::Span,
-            RepetitivePeriods::SpanAndJoint => Periods::SpanAndJoint,
-        },
-        feedback_gain: r.feedback_gain,
-        response: response.to_vec(),
-    }
-}
-
-/// The trip-learning settings of a scenario (`[control.ilc]`) with a measured response.
-pub fn ilc_settings(s: &Scenario, response: &[ResponsePoint]) -> IlcSettings {
-    let r = &s.control.ilc;
-    IlcSettings {
-        learning_gain: r.trip_gain,
-        low_cut_hz: r.low_cut_hz,
-        pass_hz: r.pass_hz,
-        stop_hz: r.stop_hz,
-        notches_hz: r.notches_hz.iter().map(|[a, b]| (*a, *b)).collect(),
-        grid_m: r.grid_m,
-        trips: r.trips,
-        phase_guard_deg: r.phase_guard_deg,
-        safeguard: r.safeguard,
-        safeguard_tolerance: r.safeguard_tolerance,
-        safeguard_halvings: r.safeguard_halvings,
-        // With the feedback beside it, the map acts on the closed loop: its update inverts the
-        // closed-loop response.
-        response: match narrowband_bank(s, response) {
-            fb if fb.is_empty() => response.to_vec(),
-            fb => closed_loop_response_of(
-                response,
-                &fb,
-                (s.control.sensor_delay_ms + s.control.actuator_delay_ms) * 1e-3,
-            )
-            .unwrap_or_else(|_| response.to_vec()),
-        },
-        feedback: narrowband_bank(s, response),
-        trip_guard: r.trip_guard.then_some(pcs_control::ilc::TripGuard {
-            window_s: r.trip_guard_window_s,
-            tolerance: r.trip_guard_tolerance,
-            cutoff_hz: s.stats.cutoff_hz,
-        }),
-    }
-}
-
-/// The narrow-band feedback of a scenario's trip learning (`control.ilc.feedback_*`), its phase
-/// designed from the plant response and the scenario's delays
-/// (`pcs_control::narrowband::design_phase_deg`) unless `feedback_phase_deg` is given; `None`
-/// when `feedback_gain_nm_per_n` is 0.
-pub fn narrowband_params(s: &Scenario, response: &[ResponsePoint]) -> Option<NarrowbandParams> {
-    feedback_params(s, response, false)
-}
-
-/// The second narrow-band feedback of a scenario's trip learning
-/// (`control.ilc.second_feedback_*`), designed like [`narrowband_params`]; `None` when
-/// `second_feedback_gain_nm_per_n` is 0.
-pub fn second_narrowband_params(
-    s: &Scenario,
-    response: &[ResponsePoint],
-) -> Option<NarrowbandParams> {
-    feedback_params(s, response, true)
-}
-
-/// The first (`control.ilc.feedback_*`) or the `second` (`control.ilc.second_feedback_*`)
-/// narrow-band feedback: its phase the key's or, when that is not given, designed from
-/// `response` and the scenario's delays (0 without a response); `None` when its gain is 0.
-fn feedback_params(
-    s: &Scenario,
-    response: &[ResponsePoint],
-    second: bool,
-) -> Option<NarrowbandParams> {
-    let r = &s.control.ilc;
-    let (gain_nm_per_n, hz, bandwidth_hz, phase_deg) = if second {
-        let g = r.second_feedback_gain_nm_per_n;
-        (
-            g,
-            r.second_feedback_hz,
-            r.second_feedback_bandwidth_hz,
-            r.second_feedback_phase_deg,
-        )
-    } else {
-        let g = r.feedback_gain_nm_per_n;
-        (
-            g,
-            r.feedback_hz,
-            r.feedback_bandwidth_hz,
-            r.feedback_phase_deg,
-        )
-    };
-    if gain_nm_per_n == 0.0 {
-        return None;
-    }
-    let delay = (s.control.sensor_delay_ms + s.control.actuator_delay_ms) * 1e-3;
-    let phase = match phase_deg {
-        Some(p) => p,
-        None if response.is_empty() => 0.0,
-        None => design_phase_deg(response, hz, delay, 0.0),
-    };
-    Some(NarrowbandParams {
-        sample_time_s: s.sample_time_s(),
-        centre_hz: hz,
-        bandwidth_hz,
-        gain_nm_per_n,
-        phase_deg: phase,
-    })
-}
-
-/// Every narrow-band feedback of a scenario's trip learning, in parallel: the first
-/// ([`narrowband_params`]) and the second ([`second_narrowband_params`]), those switched on.
-pub fn narrowband_bank(s: &Scenario, response: &[ResponsePoint]) -> Vec<NarrowbandParams> {
-    narrowband_params(s, response)
-        .into_iter()
-        .chain(second_narrowband_params(s, response))
-        .collect()
-}
-
-/// The repetitive controller's parameters of a scenario with a measured response (its delays,
-/// sample time, periods from the line, torque limit).
-pub fn repetitive_params(s: &Scenario, response: &[ResponsePoint]) -> RepetitiveParams {
-    tuning::repetitive_params(s, &repetitive_settings(s, response))
-}
+// Each controller's builder and its parameters from the scenario are in its file of the
+// controller table (`crate::controllers`); these are the ones other modules use.
+pub use crate::controllers::dmc::dmc_params;
+pub use crate::controllers::fuzzy_pid::fuzzy_config;
+pub use crate::controllers::repetitive::{
+    ilc_settings, narrowband_bank, narrowband_params, repetitive_params, repetitive_response,
+    repetitive_settings, response_freqs_hz, scheduled_maps_params, second_narrowband_params,
+    MAX_RESPONSE_FREQS, RESPONSE_AMPLITUDE_NM, RESPONSE_STEP_HZ, TRIP_RESPONSE_STEP_HZ,
+};
 
 /// Builds the controller of a scenario. `step_response` is required by the DMC controllers;
 /// the repetitive controller needs [`controller_with`].
@@ -570,160 +290,23 @@ pub fn controller(
     controller_with(s, step_response, None, None)
 }
 
-/// The controller of trip learning: the learned maps (required), the narrow-band feedback
-/// beside them when `control.ilc.feedback_gain_nm_per_n > 0` (its phase designed from
-/// `response` unless given), and the online tables of `[control.repetitive]` when
-/// `control.ilc.online_correction` (from `response`).
-fn trip_controller(
-    s: &Scenario,
-    response: Option<&[ResponsePoint]>,
-    maps: Option<&Arc<LineMaps>>,
-) -> Result<Box<dyn Controller>, SimError> {
-    let m = maps.ok_or_else(|| {
-        SimError::field(
-            "control.controller",
-            "repetitive",
-            "trip learning needs learned line maps (a learning experiment, or control.ilc.maps_csv)",
-        )
-    })?;
-    let ilc = &s.control.ilc;
-    let played = if ilc.speed_trim {
-        let r = response.ok_or_else(|| {
-            SimError::field(
-                "control.ilc.speed_trim",
-                true,
-                "needs the identified frequency response",
-            )
-        })?;
-        // The response the maps were learned against (the feedback closed around the plant).
-        let learned_against = ilc_settings(s, r).response;
-        ScheduledMaps::try_new_with_trim(
-            scheduled_maps_params(s),
-            m.clone(),
-            &learned_against,
-            pcs_control::line_maps::SpeedTrimParams {
-                range: ilc.speed_trim_range_pct * 1e-2,
-                step: 1e-3,
-                record_from_s: 1.0,
-                first_s: 2.0,
-                every_s: 0.25,
-                sensor_lag_s: s.control.sensor_delay_ms * 1e-3,
-                min_gain: ilc.speed_trim_threshold_pct * 1e-2,
-                cost_cutoff_hz: ilc.speed_trim_cutoff_hz,
-                max_speed_change: ilc.speed_trim_max_change_kmh / 3.6,
-            },
-        )?
-    } else {
-        ScheduledMaps::try_new(scheduled_maps_params(s), m.clone())?
-    };
-    let mut parts: Vec<Box<dyn Controller>> = vec![Box::new(played)];
-    if ilc.feedback_gain_nm_per_n > 0.0 && ilc.feedback_phase_deg.is_none() && response.is_none() {
-        return Err(SimError::field(
-            "control.ilc.feedback_phase_deg",
-            "(designed)",
-            "designing the feedback's phase needs the identified frequency response; give the phase",
-        ));
-    }
-    if ilc.second_feedback_gain_nm_per_n > 0.0
-        && ilc.second_feedback_phase_deg.is_none()
-        && response.is_none()
-    {
-        return Err(SimError::field(
-            "control.ilc.second_feedback_phase_deg",
-            "(designed)",
-            "designing the feedback's phase needs the identified frequency response; give the phase",
-        ));
-    }
-    for p in narrowband_bank(s, response.unwrap_or(&[])) {
-        parts.push(Box::new(NarrowbandFeedback::try_new(p)?));
-    }
-    if ilc.online_correction {
-        let r = response.ok_or_else(|| {
-            SimError::field(
-                "control.ilc.online_correction",
-                true,
-                "needs the identified frequency response",
-            )
-        })?;
-        parts.push(Box::new(Repetitive::try_new(repetitive_params(s, r))?));
-    }
-    Ok(if parts.len() == 1 {
-        parts.pop().expect("one part")
-    } else {
-        Box::new(Parallel::try_new(parts, s.control.torque_limit_nm)?)
-    })
-}
-
-/// The parameters with which learned line maps are played in a scenario (its sample time,
-/// actuator delay and torque limit).
-pub fn scheduled_maps_params(s: &Scenario) -> ScheduledMapsParams {
-    ScheduledMapsParams {
-        schedule: s.control.ilc.schedule_by,
-        sample_time_s: s.sample_time_s(),
-        output_lead_s: s.control.actuator_delay_ms * 1e-3,
-        output_limit_nm: s.control.torque_limit_nm,
-        time_locked_hz: s.control.ilc.time_locked_hz.first().map(|[a, b]| (*a, *b)),
-        interpolation: if s.control.ilc.phase_interpolation {
-            pcs_control::line_maps::Interpolation::Phase
-        } else {
-            pcs_control::line_maps::Interpolation::Linear
-        },
-        average_time_s: s.control.ilc.speed_average_s,
-        averaged_hz: s
-            .control
-            .ilc
-            .averaged_band_hz
-            .first()
-            .map(|[a, b]| (*a, *b)),
-    }
-}
-
 /// Builds the controller of a scenario; nothing is simulated here. `step_response` (N per N m,
 /// every Ts) is required by the DMC controllers; `response` (from [`repetitive_response`]) by
 /// the repetitive controller's online learning, and `maps` (learned beforehand by
 /// [`crate::learn::learn_line_maps`] or read from `control.ilc.maps_csv`) by its trip learning.
+/// Each controller's builder is in its file of the controller table (`crate::controllers`).
 pub fn controller_with(
     s: &Scenario,
     step_response: Option<&[f64]>,
     response: Option<&[ResponsePoint]>,
     maps: Option<&Arc<LineMaps>>,
 ) -> Result<Box<dyn Controller>, SimError> {
-    let ts = s.sample_time_s();
-    Ok(match s.control.controller {
-        ControllerKind::None => Box::new(NoControl),
-        ControllerKind::Pid => Box::new(Pid::try_new(pid_params(s))?),
-        ControllerKind::LeadLag => Box::new(LeadLag::try_new(lead_lag_params(s))?),
-        ControllerKind::FuzzyPid | ControllerKind::ImprovedFuzzyPid => {
-            Box::new(FuzzyPid::try_new(fuzzy_config(s)?, ts)?)
-        }
-        ControllerKind::Repetitive => match s.control.ilc.learning {
-            RepetitiveLearning::Online => {
-                let r = response.ok_or_else(|| {
-                    SimError::field(
-                        "control.controller",
-                        "repetitive",
-                        "needs an identified frequency response",
-                    )
-                })?;
-                Box::new(Repetitive::try_new(repetitive_params(s, r))?)
-            }
-            RepetitiveLearning::Trips => trip_controller(s, response, maps)?,
+    crate::controllers::build(
+        s,
+        &crate::controllers::Handed {
+            step_response,
+            response,
+            maps,
         },
-        kind @ (ControllerKind::Dmc | ControllerKind::DmcFuzzyPid) => {
-            let a = step_response.ok_or_else(|| {
-                SimError::field(
-                    "control.controller",
-                    kind.name(),
-                    "needs an identified step response",
-                )
-            })?;
-            let params = dmc_params(s, a);
-            if kind == ControllerKind::Dmc {
-                Box::new(pcs_control::dmc::Dmc::try_new(params)?)
-            } else {
-                let wiring = s.control.dmc.wiring;
-                Box::new(DmcFuzzyPid::try_new(params, fuzzy_config(s)?, wiring, ts)?)
-            }
-        }
-    })
+    )
 }

@@ -14,6 +14,7 @@ pub mod analysis;
 pub mod beyond;
 pub mod build;
 pub mod case;
+pub mod controllers;
 pub mod grid;
 pub mod heldout;
 pub mod identify;

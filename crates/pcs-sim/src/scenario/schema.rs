@@ -319,8 +319,27 @@ impl Field {
     }
 }
 
-/// The sections in the order of the template, with what each is.
-pub const SECTIONS: &[(&str, &str)] = &[
+/// A section: its dotted path and what it is.
+type Section = (&'static str, &'static str);
+
+/// The sections in the order of the template, with what each is: those before the
+/// controllers', each controller's in the order of the controller table (`crate::controllers`),
+/// then the rest.
+pub const SECTIONS: &[(&str, &str)] = &SECTIONS_ARRAY;
+
+const SECTIONS_ARRAY: [Section;
+    count(
+        SECTIONS_BEFORE_CONTROLLERS,
+        crate::controllers::SECTION_PARTS,
+        SECTIONS_AFTER_CONTROLLERS,
+    )] = concat_sections(
+    SECTIONS_BEFORE_CONTROLLERS,
+    crate::controllers::SECTION_PARTS,
+    SECTIONS_AFTER_CONTROLLERS,
+);
+
+/// The sections before the controllers', in template order.
+const SECTIONS_BEFORE_CONTROLLERS: &[Section] = &[
     (
         "catenary",
         "Rigid catenary (paper §2.2, Fig. 2, Eq. 2): conductor rail as one Euler–Bernoulli beam over \
@@ -377,47 +396,12 @@ pub const SECTIONS: &[(&str, &str)] = &[
          sample_time_ms; its torque reaches the pantograph after the actuator delay. Sign: e = Fc − \
          f0; a positive torque raises the head; positive gains act against e.",
     ),
-    (
-        "control.fuzzy",
-        "Fuzzy gain scheduling (paper Eq. 7): Kp = Kp0 + K_Δp ΔKp, and likewise Ki, Kd.",
-    ),
-    (
-        "control.dmc",
-        "Dynamic matrix control (paper Eqs. 8–14). Absent values take the controller's defaults. \
-         The paper requires M <= P <= N and P > (sensor + actuator delay) / Ts.",
-    ),
-    (
-        "control.repetitive",
-        "Position-indexed repetitive controller (controller = \"repetitive\", beyond the paper: \
-         docs/beyond.md), online learning (control.ilc.learning set to \"online\"): it learns, pass \
-         after pass, the torque pattern over one period of the line and plays it ahead of the \
-         actuator delay. Its delays, sample time and torque limit (torque_limit_nm) are those of \
-         [control]; the plant's torque -> force response at the learned harmonics is identified by \
-         the simulation before the run.",
-    ),
-    (
-        "control.ilc",
-        "How controller = \"repetitive\" learns, and trip-to-trip learning (beyond the paper: \
-         docs/beyond.md). With learning set to \"trips\" maps of the torque along the whole line, \
-         one per speed band around the run's speed (speed_step_kmh), are each learned over \
-         `trips` learning trips over the same line, updated after each trip from the whole \
-         recorded error (zero-phase, through the inverse plant response and the filter Q) and \
-         played ahead of the actuator delay; then the run is made at its own speed, between the \
-         bands, playing their interpolation: a trip the controller never learned from. \
-         \"online\" uses [control.repetitive] within the run.",
-    ),
-    (
-        "control.lead_lag",
-        "Lead–lag compensator (controller = \"lead-lag\"): u = −K (1 + s/ωz)/(1 + s/ωp) e with \
-         ωz = ωc/√α, ωp = ωc √α, α = (1 + sin φ)/(1 − sin φ), so its phase at the design \
-         frequency fc = ωc/2π is φ (a lead, or a lag when φ < 0) and its DC gain is K; \
-         discretised by the Tustin transform prewarped at fc. The torque limit and gain scale of \
-         [control] apply.",
-    ),
-    ("output", "Outputs."),
 ];
 
-const fn req(
+/// The sections after the controllers', in template order.
+const SECTIONS_AFTER_CONTROLLERS: &[Section] = &[("output", "Outputs.")];
+
+pub(crate) const fn req(
     key: &'static str,
     ty: Ty,
     unit: &'static str,
@@ -441,7 +425,7 @@ const fn req(
 }
 
 #[allow(clippy::too_many_arguments)]
-const fn opt(
+pub(crate) const fn opt(
     key: &'static str,
     ty: Ty,
     unit: &'static str,
@@ -467,13 +451,13 @@ const fn opt(
 }
 
 use super::validate::{
-    MAX_CONTACT_STIFFNESS as KC_MAX, MAX_DMC_HORIZON as HMAX, MAX_GAIN as G,
-    MAX_IDENTIFICATION_STEPS as IDMAX, MAX_JOINT_SIGMA, MAX_SPANS, MAX_SUPPORT_SIGMA_MM,
-    MAX_UPLIFT_N, MAX_WEAR_MM, MIN_CONTACT_STIFFNESS as KC_MIN,
+    MAX_CONTACT_STIFFNESS as KC_MAX, MAX_GAIN as G, MAX_JOINT_SIGMA, MAX_SPANS,
+    MAX_SUPPORT_SIGMA_MM, MAX_UPLIFT_N, MAX_WEAR_MM, MIN_CONTACT_STIFFNESS as KC_MIN,
 };
 
 const PRESET: &str = "the preset's value";
-const CTRL: &str = "the controller's default";
+/// What applies when an optional controller key is absent.
+pub(crate) const CTRL: &str = "the controller's default";
 
 fn cat(s: &Scenario) -> super::CatenaryValues {
     s.catenary_values()
@@ -489,9 +473,102 @@ const CHOICES_PANTOGRAPH: &[&str] = &["dsa250", "dsa380", "tsg18f", "en50318", "
 const CHOICES_CONTROLLER: &[&str] = &super::ControllerKind::NAMES;
 const CHOICES_ACTS_ON: &[&str] = &["hinge", "head", "upper-frame", "lower-frame"];
 
-/// Every key of the scenario, in template order.
+/// Every key of the scenario, in template order: the keys before the controllers' sections,
+/// each controller's rows in the order of the controller table (`crate::controllers`), then the
+/// rest.
+pub const FIELDS: &[Field] = &FIELDS_ARRAY;
+
+static FIELDS_ARRAY: [Field;
+    count(
+        FIELDS_BEFORE_CONTROLLERS,
+        crate::controllers::FIELD_PARTS,
+        FIELDS_AFTER_CONTROLLERS,
+    )] = concat_fields(
+    FIELDS_BEFORE_CONTROLLERS,
+    crate::controllers::FIELD_PARTS,
+    FIELDS_AFTER_CONTROLLERS,
+);
+
+/// The number of items in `before`, every part and `after`.
+const fn count<T>(before: &[T], parts: &[&[T]], after: &[T]) -> usize {
+    let mut n = before.len() + after.len();
+    let mut i = 0;
+    while i < parts.len() {
+        n += parts[i].len();
+        i += 1;
+    }
+    n
+}
+
+/// `before`, every part and `after`, one after the other (`N` is their [`count`]).
+const fn concat_fields<const N: usize>(
+    before: &[Field],
+    parts: &[&[Field]],
+    after: &[Field],
+) -> [Field; N] {
+    let mut out = [before[0]; N];
+    let mut n = 0;
+    let mut i = 0;
+    while i < before.len() {
+        out[n] = before[i];
+        n += 1;
+        i += 1;
+    }
+    i = 0;
+    while i < parts.len() {
+        let mut j = 0;
+        while j < parts[i].len() {
+            out[n] = parts[i][j];
+            n += 1;
+            j += 1;
+        }
+        i += 1;
+    }
+    i = 0;
+    while i < after.len() {
+        out[n] = after[i];
+        n += 1;
+        i += 1;
+    }
+    out
+}
+
+/// `before`, every part and `after`, one after the other (`N` is their [`count`]).
+const fn concat_sections<const N: usize>(
+    before: &[Section],
+    parts: &[&[Section]],
+    after: &[Section],
+) -> [Section; N] {
+    let mut out = [before[0]; N];
+    let mut n = 0;
+    let mut i = 0;
+    while i < before.len() {
+        out[n] = before[i];
+        n += 1;
+        i += 1;
+    }
+    i = 0;
+    while i < parts.len() {
+        let mut j = 0;
+        while j < parts[i].len() {
+            out[n] = parts[i][j];
+            n += 1;
+            j += 1;
+        }
+        i += 1;
+    }
+    i = 0;
+    while i < after.len() {
+        out[n] = after[i];
+        n += 1;
+        i += 1;
+    }
+    out
+}
+
+/// The keys before the controllers' sections, in template order.
 #[rustfmt::skip]
-pub const FIELDS: &[Field] = &[
+const FIELDS_BEFORE_CONTROLLERS: &[Field] = &[
     // [catenary]
     req("catenary.preset", Ty::Choice(CHOICES_CATENARY), "", Range::Any,
         "Parameter set (see `pcsim presets`).", "",
@@ -829,239 +906,11 @@ pub const FIELDS: &[Field] = &[
             None => Value::Absent,
         },
         Some(|_| "static".into())),
-    // [control.fuzzy]
-    req("control.fuzzy.rules", Ty::Choice(&["improved", "traditional", "custom"]), "", Range::Any,
-        "Rule base: \"improved\" (paper Table 1), \"traditional\", or \"custom\" (the three \
-         custom_* tables, all required).", "",
-        |s| super::enum_name(&s.control.fuzzy.rules).as_str().into()),
-    req("control.fuzzy.membership", Ty::Choice(&["liu", "triangles"]), "", Range::Any,
-        "Membership functions.", "",
-        |s| super::enum_name(&s.control.fuzzy.membership).as_str().into()),
-    req("control.fuzzy.defuzz", Ty::Choice(&["discrete101", "exact"]), "", Range::Any,
-        "Defuzzification.", "",
-        |s| super::enum_name(&s.control.fuzzy.defuzz).as_str().into()),
-    req("control.fuzzy.query_table", Ty::Bool, "", Range::Any,
-        "Precompute a query table instead of inferring at every sample.", "",
-        |s| s.control.fuzzy.query_table.into()),
-    opt("control.fuzzy.query_table_n", Ty::Int, "", ints(2, 1001),
-        "Grid points per axis of the query table.", "", CTRL,
-        |s| (&s.control.fuzzy.query_table_n).into(), None),
-    opt("control.fuzzy.ke", Ty::Float, "1/N", open_closed(0.0, G),
-        "Error quantisation factor Ke.", "", CTRL, |s| (&s.control.fuzzy.ke).into(), None),
-    opt("control.fuzzy.kec", Ty::Float, "s/N", open_closed(0.0, G),
-        "Error-rate quantisation factor Kec.", "", CTRL, |s| (&s.control.fuzzy.kec).into(), None),
-    opt("control.fuzzy.k_dp", Ty::Float, "N m/N", open_closed(0.0, G),
-        "Scale K_Δp of ΔKp.", "", CTRL, |s| (&s.control.fuzzy.k_dp).into(), None),
-    opt("control.fuzzy.k_di", Ty::Float, "N m/(N s)", open_closed(0.0, G),
-        "Scale K_Δi of ΔKi.", "", CTRL, |s| (&s.control.fuzzy.k_di).into(), None),
-    opt("control.fuzzy.k_dd", Ty::Float, "N m s/N", open_closed(0.0, G),
-        "Scale K_Δd of ΔKd.", "", CTRL, |s| (&s.control.fuzzy.k_dd).into(), None),
-    opt("control.fuzzy.custom_dkp", Ty::Rows, "", Range::Any,
-        "Custom ΔKp table: 7 strings (rows E = NB..PB), each of 7 terms (columns EC = NB..PB) \
-         from NB NM NS ZO PS PM PB.", "only with rules = \"custom\"", "none",
-        |s| s.control.fuzzy.custom_dkp.clone().map_or(Value::Absent, Value::Rows), None),
-    opt("control.fuzzy.custom_dki", Ty::Rows, "", Range::Any,
-        "Custom ΔKi table, same layout.", "only with rules = \"custom\"", "none",
-        |s| s.control.fuzzy.custom_dki.clone().map_or(Value::Absent, Value::Rows), None),
-    opt("control.fuzzy.custom_dkd", Ty::Rows, "", Range::Any,
-        "Custom ΔKd table, same layout.", "only with rules = \"custom\"", "none",
-        |s| s.control.fuzzy.custom_dkd.clone().map_or(Value::Absent, Value::Rows), None),
-    // [control.dmc]
-    opt("control.dmc.model_horizon", Ty::Int, "samples", ints(1, HMAX as u64),
-        "Model horizon N (step-response coefficients).", "", CTRL,
-        |s| (&s.control.dmc.model_horizon).into(), None),
-    opt("control.dmc.prediction_horizon", Ty::Int, "samples", ints(1, HMAX as u64),
-        "Prediction horizon P.", "<= model_horizon; > loop delay / Ts for the DMC controllers",
-        CTRL, |s| (&s.control.dmc.prediction_horizon).into(), None),
-    opt("control.dmc.control_horizon", Ty::Int, "samples", ints(1, HMAX as u64),
-        "Control horizon M.", "<= prediction_horizon", CTRL,
-        |s| (&s.control.dmc.control_horizon).into(), None),
-    opt("control.dmc.control_weight", Ty::Float, "(N/(N m))²", closed(0.0, 1.0e12),
-        "Control weight r (R = r I).", "", CTRL,
-        |s| (&s.control.dmc.control_weight).into(), None),
-    req("control.dmc.wiring",
-        Ty::Choice(&["predicted-error", "dmc-plus-correction", "literal"]), "", Range::Any,
-        "How DMC and the fuzzy PID are combined.", "",
-        |s| super::enum_name(&s.control.dmc.wiring).as_str().into()),
-    opt("control.dmc.identification_steps", Ty::Int, "samples", ints(1, IDMAX as u64),
-        "Samples of the step-response identification run.", "", CTRL,
-        |s| (&s.control.dmc.identification_steps).into(), None),
-    req("control.dmc.step_response_csv", Ty::Text, "", Range::Any,
-        "Step-response model file to load instead of identifying: a step_response.csv as written \
-         by `pcsim run` or `pcsim identify` (columns sample, time_s, mean_n_per_nm; sampled every \
-         Ts; coefficients zero within the loop delay). Relative to this file's directory (to the \
-         working directory with --set). \"\": identify the model.", "",
-        |s| s.control.dmc.step_response_csv.as_str().into()),
-    // [control.repetitive]
-    req("control.repetitive.learning_gain", Ty::Float, "", open_closed(0.0, 2.0),
-        "Learning gain γ per pass, dimensionless.", "",
-        |s| s.control.repetitive.learning_gain.into()),
-    req("control.repetitive.forgetting", Ty::Float, "", closed_open(0.0, 1.0),
-        "Forgetting factor λ per pass, dimensionless.", "",
-        |s| s.control.repetitive.forgetting.into()),
-    req("control.repetitive.harmonics", Ty::Int, "",
-        ints(1, super::validate::MAX_REPETITIVE_HARMONICS as u64),
-        "Harmonics per period.", "", |s| s.control.repetitive.harmonics.into()),
-    req("control.repetitive.max_freq_hz", Ty::Float, "Hz", open_closed(0.0, 1.0e4),
-        "Highest harmonic frequency that learns and plays.", "",
-        |s| s.control.repetitive.max_freq_hz.into()),
-    req("control.repetitive.periods", Ty::Choice(&["lcm", "span", "span-and-joint"]), "",
-        Range::Any,
-        "Periods learned: \"lcm\": one table over the least common multiple of span and joint \
-         spacing (204 m by default); \"span\": one over the span; \"span-and-joint\": one over the \
-         span plus one over the joint spacing.", "",
-        |s| s.control.repetitive.periods.name().into()),
-    req("control.repetitive.feedback_gain", Ty::Float, "N m per N", closed(0.0, G),
-        "Proportional feedback gain (0: off).", "", |s| s.control.repetitive.feedback_gain.into()),
-    // [control.ilc]
-    req("control.ilc.learning", Ty::Choice(&["trips", "online"]), "", Range::Any,
-        "How it learns.", "", |s| s.control.ilc.learning.name().into()),
-    req("control.ilc.trips", Ty::Int, "", ints(0, 1000),
-        "Learning trips per speed band before the measured run.", "",
-        |s| s.control.ilc.trips.into()),
-    req("control.ilc.speed_step_kmh", Ty::Float, "km/h", closed(0.0, 50.0),
-        "Spacing of the learned speed bands: maps are learned at the run's mean speed ± (k + ½)·step, \
-         as many as cover its speeds, and the run plays at its speed the interpolation between the \
-         two bands around it, so it is never at a learned speed. 0: one map, learned at the run's \
-         own speed and played at any speed.", "", |s| s.control.ilc.speed_step_kmh.into()),
-    req("control.ilc.schedule_by", Ty::Choice(&["mean-speed", "speed", "averaged-speed"]), "", Range::Any,
-        "Which speed selects the bands when the maps are played: the mean speed since the start of \
-         the run (distance over time: the constant-speed trip that arrives at the same moment), \
-         the speed at the moment, or the speed averaged over the line's memory (an exponential \
-         average with the time constant speed_average_s).", "", |s| super::enum_name(&s.control.ilc.schedule_by).as_str().into()),
-    req("control.ilc.speed_average_s", Ty::Float, "s", open_closed(0.0, 1000.0),
-        "Time constant of the averaged speed that selects the bands with schedule_by = \
-         \"averaged-speed\" (the decay time of the line's lightly damped ringing).", "",
-        |s| s.control.ilc.speed_average_s.into()),
-    req("control.ilc.maps_csv", Ty::Text, "", Range::Any,
-        "Learned maps to play instead of learning: a line_maps.csv as written by `pcsim run`. \
-         Relative to this file's directory (to the working directory with --set). \"\": learn.", "",
-        |s| s.control.ilc.maps_csv.as_str().into()),
-    req("control.ilc.online_correction", Ty::Bool, "", Range::Any,
-        "On-line correction within the trip: the online tables of [control.repetitive] learn \
-         during the run beside the played maps.", "", |s| s.control.ilc.online_correction.into()),
-    req("control.ilc.feedback_gain_nm_per_n", Ty::Float, "N m per N", closed(0.0, G),
-        "Gain of the delay-compensated narrow-band feedback beside the maps, while learning and \
-         when played (0: off).", "", |s| s.control.ilc.feedback_gain_nm_per_n.into()),
-    req("control.ilc.feedback_hz", Ty::Float, "Hz", open_closed(0.0, 1.0e4),
-        "Centre frequency of the narrow-band feedback.", "below half the sample rate",
-        |s| s.control.ilc.feedback_hz.into()),
-    req("control.ilc.feedback_bandwidth_hz", Ty::Float, "Hz", closed(1.0e-3, 1.0e4),
-        "Half-power half-width of the narrow-band feedback.", "at most feedback_hz",
-        |s| s.control.ilc.feedback_bandwidth_hz.into()),
-    opt("control.ilc.feedback_phase_deg", Ty::Float, "degrees", closed(-3600.0, 3600.0),
-        "Phase of the narrow-band feedback.", "",
-        "designed from the identified plant response and the delays so that the loop gain is real \
-         and positive at feedback_hz",
-        |s| (&s.control.ilc.feedback_phase_deg).into(), None),
-    req("control.ilc.second_feedback_gain_nm_per_n", Ty::Float, "N m per N", closed(0.0, G),
-        "Gain of a second delay-compensated narrow-band feedback beside the maps and the first \
-         (0: off): damping for a second lightly damped resonance.", "",
-        |s| s.control.ilc.second_feedback_gain_nm_per_n.into()),
-    req("control.ilc.second_feedback_hz", Ty::Float, "Hz", open_closed(0.0, 1.0e4),
-        "Centre frequency of the second narrow-band feedback.", "below half the sample rate",
-        |s| s.control.ilc.second_feedback_hz.into()),
-    req("control.ilc.second_feedback_bandwidth_hz", Ty::Float, "Hz", closed(1.0e-3, 1.0e4),
-        "Half-power half-width of the second narrow-band feedback.", "at most second_feedback_hz",
-        |s| s.control.ilc.second_feedback_bandwidth_hz.into()),
-    opt("control.ilc.second_feedback_phase_deg", Ty::Float, "degrees", closed(-3600.0, 3600.0),
-        "Phase of the second narrow-band feedback.", "",
-        "designed from the identified plant response and the delays so that the loop gain is real \
-         and positive at second_feedback_hz",
-        |s| (&s.control.ilc.second_feedback_phase_deg).into(), None),
-    req("control.ilc.phase_interpolation", Ty::Bool, "", Range::Any,
-        "Blend the two speed bands around the speed in amplitude and phase, per local spatial \
-         frequency, instead of linearly at each position.", "",
-        |s| s.control.ilc.phase_interpolation.into()),
-    req("control.ilc.speed_trim", Ty::Bool, "", Range::Any,
-        "In-trip speed trim: while the run goes on, the factor on the scheduling speed that best \
-         explains the force measured so far (from 1 s after the start) is re-estimated every \
-         0.25 s from 2 s after the start (steps of 0.1 %); it leaves 1 only where that lowers \
-         the modelled error by speed_trim_threshold_pct.", "", |s| s.control.ilc.speed_trim.into()),
-    req("control.ilc.speed_trim_range_pct", Ty::Float, "%", open_closed(0.0, 20.0),
-        "Largest speed trim, a share of the speed.", "",
-        |s| s.control.ilc.speed_trim_range_pct.into()),
-    req("control.ilc.speed_trim_threshold_pct", Ty::Float, "%", closed_open(0.0, 100.0),
-        "The speed trim leaves 1 only where that lowers the modelled error by this share.", "",
-        |s| s.control.ilc.speed_trim_threshold_pct.into()),
-    req("control.ilc.speed_trim_cutoff_hz", Ty::Float, "Hz", open_closed(0.0, 1.0e4),
-        "The speed trim judges the force below this temporal frequency (where the maps are fully \
-         learned; 1e4: every frequency).", "",
-        |s| s.control.ilc.speed_trim_cutoff_hz.into()),
-    req("control.ilc.speed_trim_max_change_kmh", Ty::Float, "km/h", open_closed(0.0, 1.0e4),
-        "The speed trim acts while the trip's measured speeds span at most this; once they span \
-         more, it is 1 for the rest of the trip (its model is a trip at one constant speed).", "",
-        |s| s.control.ilc.speed_trim_max_change_kmh.into()),
-    req("control.ilc.ramp_accel_m_s2", Ty::Float, "m/s²", closed(0.0, 10.0),
-        "Acceleration of the learning trips on speed ramps (0: none). A run whose speed varies at \
-         a rate of at least half of it, in either direction, also learns speed bands on trips that \
-         rise (or fall) at this acceleration from the start of the line to its end, each labelled \
-         by its start speed, and plays them in place of the constant-speed bands while its measured \
-         acceleration is at least half of it: at the start speed of the learned ramp whose speed \
-         averaged over speed_average_s equals the run's. line_maps.csv does not hold them.", "",
-        |s| s.control.ilc.ramp_accel_m_s2.into()),
-    req("control.ilc.averaged_band_hz", Ty::Bands, "Hz", Range::Any,
-        "Averaged band of the played maps: the part of each speed band's map at these temporal \
-         frequencies is blended at the speed averaged over speed_average_s (the speeds of the line's \
-         memory there), the rest at the schedule_by speed.",
-        "at most 1 band; 0 <= from < to; empty: none; not with time_locked_hz",
-        |s| Value::Bands(s.control.ilc.averaged_band_hz.clone())),
-    req("control.ilc.time_locked_hz", Ty::Bands, "Hz", Range::Any,
-        "Time-locked band of the played maps: the part of each speed band's map at these \
-         temporal frequencies is played by the time since the run's start instead of by position \
-         (free vibrations that began at the start keep their phase in time when the speed \
-         differs from the learned one).", "at most 1 band; 0 <= from < to; empty: none",
-        |s| Value::Bands(s.control.ilc.time_locked_hz.clone())),
-    req("control.ilc.trip_gain", Ty::Float, "", open_closed(0.0, 2.0),
-        "Learning gain γ per trip, dimensionless.", "", |s| s.control.ilc.trip_gain.into()),
-    req("control.ilc.low_cut_hz", Ty::Float, "Hz", Range::Any,
-        "Q rises from 0 at DC to 1 here.", "in [0, pass_hz)", |s| s.control.ilc.low_cut_hz.into()),
-    req("control.ilc.pass_hz", Ty::Float, "Hz", open_closed(0.0, 1.0e4),
-        "Q = 1 up to here.", "", |s| s.control.ilc.pass_hz.into()),
-    req("control.ilc.stop_hz", Ty::Float, "Hz", Range::Any,
-        "Q = 0 from here on (raised cosine from pass_hz).", "in (pass_hz, 1e4]",
-        |s| s.control.ilc.stop_hz.into()),
-    req("control.ilc.notches_hz", Ty::Bands, "Hz", Range::Any,
-        "Bands [from, to] where Q = 0.", "at most 16 bands; 0 <= from < to",
-        |s| Value::Bands(s.control.ilc.notches_hz.clone())),
-    req("control.ilc.grid_m", Ty::Float, "m", closed(0.001, 10.0),
-        "Node spacing of the line map.", "", |s| s.control.ilc.grid_m.into()),
-    req("control.ilc.phase_guard_deg", Ty::Float, "degrees", closed_open(0.0, 180.0),
-        "Phase guard (0: off): a 0.5 Hz band whose response, estimated from the trip-to-trip \
-         changes, differs in phase from the identified one by more than this stops learning.", "",
-        |s| s.control.ilc.phase_guard_deg.into()),
-    req("control.ilc.safeguard", Ty::Bool, "", Range::Any,
-        "Trip-level safeguard: a learning trip whose 20 Hz σ of the measured (delayed, noisy) force \
-         over the window is worse than the best trip's of its band by more than \
-         safeguard_tolerance, or that loses contact more, is rejected (best map restored, trip \
-         gain halved); each band keeps its best learning trip's map.", "",
-        |s| s.control.ilc.safeguard.into()),
-    req("control.ilc.safeguard_tolerance", Ty::Float, "", closed(0.0, 1.0),
-        "Relative tolerance of the safeguard, dimensionless.", "",
-        |s| s.control.ilc.safeguard_tolerance.into()),
-    req("control.ilc.trip_guard", Ty::Bool, "", Range::Any,
-        "In-trip guard of the learning trips: a trip whose measured 20 Hz error over the last \
-         trip_guard_window_s exceeds its band's first trip at the same positions by more than \
-         trip_guard_tolerance falls back to the best map for the rest of the trip and is rejected.",
-        "", |s| s.control.ilc.trip_guard.into()),
-    req("control.ilc.trip_guard_window_s", Ty::Float, "s", open_closed(0.0, 10.0),
-        "Comparison window of the in-trip guard.", "", |s| s.control.ilc.trip_guard_window_s.into()),
-    req("control.ilc.trip_guard_tolerance", Ty::Float, "", closed(0.0, 1.0),
-        "Relative tolerance of the in-trip guard on the RMS, dimensionless.", "",
-        |s| s.control.ilc.trip_guard_tolerance.into()),
-    req("control.ilc.safeguard_halvings", Ty::Int, "", ints(0, 20),
-        "Most halvings of the trip gain by the safeguard (floor trip_gain / 2^n; a rejection at \
-         the floor stops the learning).", "", |s| s.control.ilc.safeguard_halvings.into()),
-    // [control.lead_lag]
-    req("control.lead_lag.gain", Ty::Float, "N m per N", closed(0.0, G),
-        "DC gain K.", "", |s| s.control.lead_lag.gain.into()),
-    req("control.lead_lag.design_freq_hz", Ty::Float, "Hz", open_closed(0.0, 1.0e4),
-        "Design frequency fc, where the phase lead (or lag) is largest.",
-        "below the Nyquist frequency 1/(2 Ts)", |s| s.control.lead_lag.design_freq_hz.into()),
-    req("control.lead_lag.phase_deg", Ty::Float, "degrees",
-        Range::Float { lo: -90.0, lo_open: true, hi: 90.0, hi_open: true },
-        "Phase lead φ at fc (negative: a lag; 0: the plain gain K).", "",
-        |s| s.control.lead_lag.phase_deg.into()),
+];
+
+/// The keys after the controllers' sections, in template order.
+#[rustfmt::skip]
+const FIELDS_AFTER_CONTROLLERS: &[Field] = &[
     // [output]
     req("output.trace_every", Ty::Int, "", ints(1, 1_000_000),
         "Record every n-th plant step in the trace of `pcsim run` (trace.csv, .npz or .mat; 1: \

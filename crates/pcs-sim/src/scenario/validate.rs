@@ -20,7 +20,7 @@ pub const MAX_STEPS: f64 = 5.0e7;
 /// Largest sensor or actuator delay accepted, ms.
 pub const MAX_DELAY_MS: f64 = 1000.0;
 
-use super::{FuzzyConfig, FuzzyRules, Scenario, ScenarioError};
+use super::{Scenario, ScenarioError};
 
 pub use pcs_control::fuzzy::RuleTable;
 use pcs_control::fuzzy::Term;
@@ -123,7 +123,7 @@ fn in_range(field: &str, v: f64, lo: f64, hi: f64, unit: &str) -> R {
 /// `n` if `ratio` is within [`MULTIPLE_TOL`] (relative) of the integer `n`.
 /// A narrow-band feedback of the ILC, `control.ilc.{name}_hz` (`hz`), below the Nyquist frequency
 /// and its bandwidth `control.ilc.{name}_bandwidth_hz` at most `hz`.
-fn feedback_band(name: &str, hz: f64, bandwidth_hz: f64, nyquist: f64) -> R {
+pub(crate) fn feedback_band(name: &str, hz: f64, bandwidth_hz: f64, nyquist: f64) -> R {
     if !(hz < nyquist) {
         return Err(ScenarioError::field(
             &format!("control.ilc.{name}_hz"),
@@ -142,7 +142,7 @@ fn feedback_band(name: &str, hz: f64, bandwidth_hz: f64, nyquist: f64) -> R {
 }
 
 /// At most `max` frequency bands under `field`.
-fn band_count(field: &str, bands: &[[f64; 2]], max: usize) -> R {
+pub(crate) fn band_count(field: &str, bands: &[[f64; 2]], max: usize) -> R {
     if bands.len() > max {
         let unit = if max == 1 { "band" } else { "bands" };
         return Err(ScenarioError::field(
@@ -155,7 +155,7 @@ fn band_count(field: &str, bands: &[[f64; 2]], max: usize) -> R {
 }
 
 /// Every band `[from, to]` finite with 0 <= from < to; the error names `field_of(index)`.
-fn bands_in_order(bands: &[[f64; 2]], field_of: impl Fn(usize) -> String) -> R {
+pub(crate) fn bands_in_order(bands: &[[f64; 2]], field_of: impl Fn(usize) -> String) -> R {
     for (i, [a, b]) in bands.iter().enumerate() {
         if !(a.is_finite() && b.is_finite() && *a >= 0.0 && b > a) {
             return Err(ScenarioError::field(
@@ -219,31 +219,6 @@ pub fn parse_rule_table(field: &str, rows: &[String]) -> Result<RuleTable, Scena
         }
     }
     Ok(table)
-}
-
-impl FuzzyConfig {
-    /// The custom tables (ΔKp, ΔKi, ΔKd) when `rules = "custom"`, parsed; `None` otherwise.
-    pub fn custom_tables(&self) -> Result<Option<[RuleTable; 3]>, ScenarioError> {
-        if self.rules != FuzzyRules::Custom {
-            return Ok(None);
-        }
-        let get = |name: &str, t: &Option<Vec<String>>| {
-            let field = format!("control.fuzzy.{name}");
-            match t {
-                Some(rows) => parse_rule_table(&field, rows),
-                None => Err(ScenarioError::field(
-                    &field,
-                    "(absent)",
-                    "required when control.fuzzy.rules = \"custom\": 7 rows of 7 terms",
-                )),
-            }
-        };
-        Ok(Some([
-            get("custom_dkp", &self.custom_dkp)?,
-            get("custom_dki", &self.custom_dki)?,
-            get("custom_dkd", &self.custom_dkd)?,
-        ]))
-    }
 }
 
 impl Scenario {
@@ -1127,124 +1102,8 @@ impl Scenario {
                 ));
             }
         }
-        let f = &c.fuzzy;
-        if f.rules == FuzzyRules::Custom {
-            f.custom_tables()?;
-        } else {
-            for (name, t) in [
-                ("custom_dkp", &f.custom_dkp),
-                ("custom_dki", &f.custom_dki),
-                ("custom_dkd", &f.custom_dkd),
-            ] {
-                if let Some(t) = t {
-                    return Err(ScenarioError::field(
-                        &format!("control.fuzzy.{name}"),
-                        format!("{t:?}"),
-                        "is used only with control.fuzzy.rules = \"custom\" (remove it or set \
-                         rules = \"custom\")",
-                    ));
-                }
-            }
-        }
-        self.validate_dmc()?;
-        // The lead–lag design frequency must lie below the controller's Nyquist frequency.
-        let nyquist = 0.5e3 / self.control.sample_time_ms;
-        let fc = self.control.lead_lag.design_freq_hz;
-        if fc >= nyquist {
-            return Err(ScenarioError::field(
-                "control.lead_lag.design_freq_hz",
-                fc,
-                format!(
-                    "must be below the Nyquist frequency 1/(2 Ts) = {} Hz",
-                    show(nyquist)
-                ),
-            ));
-        }
-        self.validate_ilc()
-    }
-
-    fn validate_ilc(&self) -> R {
-        let r = &self.control.ilc;
-        let nyquist = 0.5 / (self.control.sample_time_ms * 1e-3);
-        feedback_band("feedback", r.feedback_hz, r.feedback_bandwidth_hz, nyquist)?;
-        let (hz, bandwidth_hz) = (r.second_feedback_hz, r.second_feedback_bandwidth_hz);
-        feedback_band("second_feedback", hz, bandwidth_hz, nyquist)?;
-        if !(r.stop_hz.is_finite() && r.stop_hz > r.pass_hz && r.stop_hz <= 1e4) {
-            return Err(ScenarioError::field(
-                "control.ilc.stop_hz",
-                r.stop_hz,
-                format!("must be in (pass_hz = {}, 1e4] Hz", r.pass_hz),
-            ));
-        }
-        if !(r.low_cut_hz.is_finite() && r.low_cut_hz >= 0.0 && r.low_cut_hz < r.pass_hz) {
-            return Err(ScenarioError::field(
-                "control.ilc.low_cut_hz",
-                r.low_cut_hz,
-                format!("must be in [0, pass_hz = {}) Hz", r.pass_hz),
-            ));
-        }
-        band_count(
-            "control.ilc.notches_hz",
-            &r.notches_hz,
-            pcs_control::ilc::MAX_NOTCHES,
-        )?;
-        band_count("control.ilc.averaged_band_hz", &r.averaged_band_hz, 1)?;
-        bands_in_order(&r.averaged_band_hz, |_| {
-            "control.ilc.averaged_band_hz".into()
-        })?;
-        if let Some([a, b]) = r.averaged_band_hz.first() {
-            if !r.time_locked_hz.is_empty() {
-                return Err(ScenarioError::field(
-                    "control.ilc.averaged_band_hz",
-                    format!("[{a}, {b}]"),
-                    "must be empty when control.ilc.time_locked_hz is set",
-                ));
-            }
-        }
-        band_count("control.ilc.time_locked_hz", &r.time_locked_hz, 1)?;
-        bands_in_order(&r.time_locked_hz, |_| "control.ilc.time_locked_hz".into())?;
-        bands_in_order(&r.notches_hz, |i| format!("control.ilc.notches_hz[{i}]"))?;
-        Ok(())
-    }
-
-    fn validate_dmc(&self) -> R {
-        let d = &self.control.dmc;
-        // The paper: M <= P <= N.
-        if let (Some(m), Some(p)) = (d.control_horizon, d.prediction_horizon) {
-            if m > p {
-                return Err(ScenarioError::field(
-                    "control.dmc.control_horizon",
-                    m,
-                    format!("must be <= control.dmc.prediction_horizon = {p} (M <= P)"),
-                ));
-            }
-        }
-        if let (Some(p), Some(n)) = (d.prediction_horizon, d.model_horizon) {
-            if p > n {
-                return Err(ScenarioError::field(
-                    "control.dmc.prediction_horizon",
-                    p,
-                    format!("must be <= control.dmc.model_horizon = {n} (P <= N)"),
-                ));
-            }
-        }
-        // The paper: P > τ/T, or the prediction never sees past the delay.
-        if self.control.controller.uses_dmc() {
-            if let Some(p) = d.prediction_horizon {
-                let tau = self.sensor_delay_samples() + self.actuator_delay_samples();
-                if (p as usize) <= tau {
-                    return Err(ScenarioError::field(
-                        "control.dmc.prediction_horizon",
-                        p,
-                        format!(
-                            "must exceed the loop delay (sensor + actuator) of {tau} samples \
-                             (P > τ/Ts)"
-                        ),
-                    ));
-                }
-            }
-        }
-        Ok(())
+        // Each controller's checks, from the controller table (`crate::controllers`).
+        crate::controllers::check(self)
     }
 
     /// What the plant needs of the whole scenario: where the control can act, a static force
