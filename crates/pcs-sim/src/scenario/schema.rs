@@ -332,7 +332,7 @@ const SECTIONS_ARRAY: [Section;
         SECTIONS_BEFORE_CONTROLLERS,
         crate::controllers::SECTION_PARTS,
         SECTIONS_AFTER_CONTROLLERS,
-    )] = concat_sections(
+    )] = concat(
     SECTIONS_BEFORE_CONTROLLERS,
     crate::controllers::SECTION_PARTS,
     SECTIONS_AFTER_CONTROLLERS,
@@ -483,7 +483,7 @@ static FIELDS_ARRAY: [Field;
         FIELDS_BEFORE_CONTROLLERS,
         crate::controllers::FIELD_PARTS,
         FIELDS_AFTER_CONTROLLERS,
-    )] = concat_fields(
+    )] = concat(
     FIELDS_BEFORE_CONTROLLERS,
     crate::controllers::FIELD_PARTS,
     FIELDS_AFTER_CONTROLLERS,
@@ -501,44 +501,7 @@ const fn count<T>(before: &[T], parts: &[&[T]], after: &[T]) -> usize {
 }
 
 /// `before`, every part and `after`, one after the other (`N` is their [`count`]).
-const fn concat_fields<const N: usize>(
-    before: &[Field],
-    parts: &[&[Field]],
-    after: &[Field],
-) -> [Field; N] {
-    let mut out = [before[0]; N];
-    let mut n = 0;
-    let mut i = 0;
-    while i < before.len() {
-        out[n] = before[i];
-        n += 1;
-        i += 1;
-    }
-    i = 0;
-    while i < parts.len() {
-        let mut j = 0;
-        while j < parts[i].len() {
-            out[n] = parts[i][j];
-            n += 1;
-            j += 1;
-        }
-        i += 1;
-    }
-    i = 0;
-    while i < after.len() {
-        out[n] = after[i];
-        n += 1;
-        i += 1;
-    }
-    out
-}
-
-/// `before`, every part and `after`, one after the other (`N` is their [`count`]).
-const fn concat_sections<const N: usize>(
-    before: &[Section],
-    parts: &[&[Section]],
-    after: &[Section],
-) -> [Section; N] {
+const fn concat<T: Copy, const N: usize>(before: &[T], parts: &[&[T]], after: &[T]) -> [T; N] {
     let mut out = [before[0]; N];
     let mut n = 0;
     let mut i = 0;
