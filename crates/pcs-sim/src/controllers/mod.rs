@@ -229,6 +229,8 @@ controllers! {
     };
     /// Lead–lag compensator (`pcs_control::lead_lag`); settings in `[control.lead_lag]`.
     LeadLag = "lead-lag", "lead-lag" => lead_lag { lead_lag: LeadLagConfig };
+    /// PI around a Smith predictor on the identified step response; settings in `[control.smith]`.
+    SmithPi = "smith-pi", "Smith PI" => smith_pi { smith: SmithConfig };
 }
 
 impl ControllerKind {
