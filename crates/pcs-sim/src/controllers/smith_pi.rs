@@ -265,13 +265,16 @@ mod tests {
         }
     }
 
-    fn input(e: f64) -> ControlInput {
-        ControlInput {
+    /// One sample of `c` at the error `e` (N), its torque (N m).
+    fn at(c: &mut dyn Controller, e: f64) -> f64 {
+        c.step(&ControlInput {
             error_n: e,
-            ..Default::default()
-        }
+            time_s: 0.0,
+            position_m: 0.0,
+        })
     }
 
+    /// `a` equals the hand-computed `b` to rounding.
     fn close(a: f64, b: f64) -> bool {
         (a - b).abs() <= 1e-12 * (1.0 + b.abs())
     }
@@ -286,11 +289,11 @@ mod tests {
     fn open_loop_samples_by_hand() {
         let mut c = SmithPi::try_new(params(0.5, 0.0, &[0.0, 0.0, 1.0, 1.0], 2)).unwrap();
         for want in [-0.5, -0.25, -0.375, -0.5625] {
-            let u = c.step(&input(1.0));
+            let u = at(&mut c, 1.0);
             assert!(close(u, want), "got {u} want {want}");
         }
         c.reset();
-        assert!(close(c.step(&input(1.0)), -0.5), "reset restarts the sequence");
+        assert!(close(at(&mut c, 1.0), -0.5), "reset restarts the sequence");
     }
 
     /// The integral: Kp = 0, Ki = 10, Ts = 0.01 (Ki Ts = 0.1), no delay (d = 0, weights 0):
@@ -300,16 +303,16 @@ mod tests {
     fn integral_and_its_clamp_by_hand() {
         let mut c = SmithPi::try_new(params(0.0, 10.0, &[1.0, 1.0], 0)).unwrap();
         for want in [-0.1, -0.2, -0.3] {
-            assert!(close(c.step(&input(1.0)), want));
+            assert!(close(at(&mut c, 1.0), want));
         }
         let mut p = params(0.0, 10.0, &[1.0, 1.0], 0);
         p.output_limit_nm = Some(0.25);
         let mut c = SmithPi::try_new(p).unwrap();
         for want in [-0.1, -0.2, -0.25] {
-            let u = c.step(&input(1.0));
+            let u = at(&mut c, 1.0);
             assert!(close(u, want), "got {u} want {want}");
         }
-        assert!(close(c.step(&input(0.0)), -0.2));
+        assert!(close(at(&mut c, 0.0), -0.2));
     }
 
     /// The plant of a step-response model: y_k = Σ_j a_j Δu_{k−j} plus a disturbance.
@@ -342,7 +345,7 @@ mod tests {
             let mut last = 0.0;
             for _ in 0..600 {
                 let e = plant_output(a, &moves, 40.0);
-                let u = c.step(&input(e));
+                let u = at(c.as_mut(), e);
                 moves.push(u - last);
                 last = u;
                 us.push(u);
@@ -415,7 +418,7 @@ mod tests {
         };
         let mut c = crate::controllers::build(&s, &handed).unwrap();
         for want in [-0.5, -0.25, -0.375, -0.5625] {
-            let u = c.step(&input(1.0));
+            let u = at(c.as_mut(), 1.0);
             assert!(close(u, want), "got {u} want {want}");
         }
         let e = crate::controllers::build(&s, &Handed::default()).err().unwrap();
