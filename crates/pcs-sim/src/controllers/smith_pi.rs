@@ -150,32 +150,18 @@ impl SmithPi {
     /// predictor's weights.
     pub fn try_new(p: SmithPiParams) -> Result<Self, ControlError> {
         let ts = p.sample_time_s;
-        if !(ts.is_finite() && ts > 0.0) {
-            return Err(ControlError::out_of_range(
-                "control.sample_time_ms",
-                ts * 1e3,
-                "> 0",
-            ));
-        }
-        for (name, v) in [("control.smith.kp", p.kp), ("control.smith.ki", p.ki)] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(ControlError::out_of_range(name, v, "finite and >= 0"));
-            }
-        }
-        if !(p.gain_scale.is_finite() && p.gain_scale >= 0.0) {
-            return Err(ControlError::out_of_range(
-                "control.gain_scale",
-                p.gain_scale,
-                "finite and >= 0",
-            ));
-        }
-        if let Some(l) = p.output_limit_nm {
-            if !(l.is_finite() && l > 0.0) {
-                return Err(ControlError::out_of_range(
-                    "control.torque_limit_nm",
-                    l,
-                    "finite and > 0",
-                ));
+        // (key, value as the key gives it, whether it must be above 0 rather than at least 0).
+        let limit = p.output_limit_nm.unwrap_or(1.0);
+        for (name, v, above) in [
+            ("control.sample_time_ms", ts * 1e3, true),
+            ("control.smith.kp", p.kp, false),
+            ("control.smith.ki", p.ki, false),
+            ("control.gain_scale", p.gain_scale, false),
+            ("control.torque_limit_nm", limit, true),
+        ] {
+            if !(v.is_finite() && if above { v > 0.0 } else { v >= 0.0 }) {
+                let range = if above { "finite and > 0" } else { "finite and >= 0" };
+                return Err(ControlError::out_of_range(name, v, range));
             }
         }
         let a = &p.step_response;
@@ -463,5 +449,13 @@ mod tests {
         assert!(e.to_string().contains("control.smith.kp"), "{e}");
         let e = SmithPi::try_new(params(1.0, 0.0, &[0.0, 0.0], 2)).unwrap_err();
         assert!(e.to_string().contains("control.dmc.model_horizon"), "{e}");
+        let mut p = params(1.0, 0.0, &[0.0, 1.0], 1);
+        p.output_limit_nm = Some(0.0);
+        let e = SmithPi::try_new(p).unwrap_err();
+        assert!(e.to_string().contains("control.torque_limit_nm = 0"), "{e}");
+        let mut p = params(1.0, 0.0, &[0.0, 1.0], 1);
+        p.sample_time_s = f64::NAN;
+        let e = SmithPi::try_new(p).unwrap_err();
+        assert!(e.to_string().contains("control.sample_time_ms"), "{e}");
     }
 }
