@@ -39,7 +39,7 @@ pub mod sections;
 use crate::contact::Affine;
 use crate::lti::{Dense, Discretised};
 use crate::{check_non_negative, check_positive, ModelError, GRAVITY};
-use banded::{lowest_eigenpairs_rows, SymBand};
+use banded::{lowest_eigenpairs_rows_with, SolveOptions, SymBand};
 use line::{LineLayout, Spacing};
 use profile::WireProfile;
 use rails::Rails;
@@ -785,6 +785,10 @@ pub struct Catenary {
     line_supports: Vec<usize>,
 }
 
+/// Inverse-iteration solves per single eigenvalue of a window model (one beam keeps the
+/// solver's default, 2: its modes, and the regression hashes, are unchanged).
+const WINDOW_INVERSE_SOLVES: usize = 1;
+
 /// Most steps whose integrator a catenary keeps.
 const INTEGRATOR_MEMO_LEN: usize = 8;
 
@@ -811,6 +815,33 @@ impl Catenary {
         if params.is_sectioned() {
             return Self::try_new_sectioned(params);
         }
+        Self::try_new_beam(params, &SolveOptions::default())
+    }
+
+    /// A window model of a sectioned line ([`sections`]): one beam, its eigen-solve started
+    /// from the eigenvalues `near` of a window model built before (none for the first), with one
+    /// inverse-iteration solve per single eigenvalue and without the Löwdin pass (the modes
+    /// M-orthonormal to about 1e-6 instead of 1e-10: docs/catenary.md, "Sections").
+    pub(crate) fn try_new_window(
+        params: CatenaryParams,
+        near: Option<&[f64]>,
+    ) -> Result<Self, ModelError> {
+        params.validate()?;
+        let opt = SolveOptions {
+            single_solves: WINDOW_INVERSE_SOLVES,
+            near,
+            lowdin: false,
+        };
+        Self::try_new_beam(params, &opt)
+    }
+
+    /// The eigenvalues λ = ω² of the modes, (rad/s)².
+    pub(crate) fn eigenvalues(&self) -> Vec<f64> {
+        self.omega.iter().map(|w| w * w).collect()
+    }
+
+    /// One beam (validated parameters, not sectioned), its modes by the solver options `opt`.
+    fn try_new_beam(params: CatenaryParams, opt: &SolveOptions) -> Result<Self, ModelError> {
         let layout = params.layout();
         let spacing = layout.spacing();
         let rails = Rails::of(&layout);
@@ -875,7 +906,7 @@ impl Catenary {
                 c
             }
         };
-        let eig = lowest_eigenpairs_rows(&k, &m, count, 1);
+        let eig = lowest_eigenpairs_rows_with(&k, &m, count, 1, opt);
         if eig.values.len() < count || eig.values.iter().any(|v| !v.is_finite() || *v <= 0.0) {
             return Err(ModelError::Numerical {
                 time_s: 0.0,

@@ -166,7 +166,8 @@ impl Windows {
                     p.sections = SectionParams::default();
                     p.wear_amplitude_m = 0.0;
                     p.support_height_sigma_m = 0.0;
-                    models.push(Arc::new(Catenary::try_new(p)?));
+                    let near = models.last().map(|c| c.eigenvalues());
+                    models.push(Arc::new(Catenary::try_new_window(p, near.as_deref())?));
                     layouts.push(wl);
                     models.len() - 1
                 }
@@ -698,6 +699,64 @@ mod tests {
         assert_eq!(cat.window_models().len(), 4);
         let long = Catenary::try_new(params(120, 6, 4, ModeSelection::CutoffHz(30.0))).unwrap();
         assert_eq!(long.window_models().len(), 4);
+    }
+
+    /// The window models' cheaper solve (a warm start from the model built before, one inverse
+    /// iteration per single eigenvalue, no Löwdin pass) against the one-beam solve of the same
+    /// window (windows of 5 sections of 6 spans, 10 elements per span, modes below 60 Hz):
+    /// every eigenvalue to 1e-9 relative, the modes M-orthonormal to 5e-6 and each one the
+    /// one-beam mode to 5e-6 of its largest component (a sign flip allowed; members of
+    /// near-degenerate groups compared by their eigenvalues only: their basis is arbitrary).
+    #[test]
+    fn window_models_match_the_one_beam_solve_of_their_layout() {
+        let mut p = params(60, 6, 10, ModeSelection::CutoffHz(60.0));
+        (p.sections.behind, p.sections.ahead) = (2, 2);
+        let cat = Catenary::try_new(p).unwrap();
+        assert_eq!(cat.window_models().len(), 4);
+        let mut worst = [0.0f64; 3];
+        for w in cat.window_models() {
+            let mut p = w.params().clone();
+            p.sections = SectionParams::default();
+            let one = Catenary::try_new(p).unwrap();
+            let (n, nm) = (w.dofs.n, w.modes());
+            assert_eq!(nm, one.modes());
+            let lw = w.eigenvalues();
+            let lo = one.eigenvalues();
+            for (a, b) in lw.iter().zip(&lo) {
+                worst[0] = worst[0].max((a - b).abs() / b);
+            }
+            let col = |c: &Catenary, j: usize| -> Vec<f64> {
+                (0..n).map(|i| c.phi[i * nm + j]).collect()
+            };
+            let cols: Vec<Vec<f64>> = (0..nm).map(|j| col(w, j)).collect();
+            let mut mx = vec![0.0; n];
+            for (j, x) in cols.iter().enumerate() {
+                mx.fill(0.0);
+                w.m.mul_vec(x, &mut mx);
+                for (i, y) in cols.iter().enumerate() {
+                    let d: f64 = y.iter().zip(&mx).map(|(a, b)| a * b).sum::<f64>()
+                        - if i == j { 1.0 } else { 0.0 };
+                    worst[1] = worst[1].max(d.abs());
+                }
+                let isolated = |k: usize| (lo[k] - lo[j]).abs() > 1e-4 * lo[j];
+                if (j == 0 || isolated(j - 1)) && (j + 1 == nm || isolated(j + 1)) {
+                    let y = col(&one, j);
+                    let peak = y.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+                    let (dp, dm) = x.iter().zip(&y).fold((0.0f64, 0.0f64), |(p, m), (a, b)| {
+                        (p.max((a - b).abs()), m.max((a + b).abs()))
+                    });
+                    worst[2] = worst[2].max(dp.min(dm) / peak);
+                }
+            }
+        }
+        println!(
+            "window models against the one-beam solve: eigenvalues {:.1e}, M-orthonormality {:.1e}, modes {:.1e}",
+            worst[0], worst[1], worst[2]
+        );
+        assert!(
+            worst[0] < 1e-9 && worst[1] < 5e-6 && worst[2] < 5e-6,
+            "{worst:?}"
+        );
     }
 
     /// Bad cuts and windows are refused, naming the key, the value and the range.

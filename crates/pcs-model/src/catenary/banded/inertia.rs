@@ -216,13 +216,16 @@ impl Newton {
     }
 }
 
-/// The single eigenvalues of the isolating intervals `ivs`, each to about 1e-11 relative, the
-/// Newton iterations of [`LANES`] eigenvalues sharing each streaming pass. Every eigenvalue's
-/// iterates depend on its own interval only, so the result does not depend on the batching.
+/// The single eigenvalues of the isolating intervals `all[which]`, each to about 1e-11 relative,
+/// the Newton iterations of [`LANES`] eigenvalues sharing each streaming pass. Newton starts in
+/// each interval `i` from `centre[i]` (its midpoint, or a warm start's estimate inside it), and
+/// the neighbours' deflation reads their centres. Every eigenvalue's iterates depend on its own
+/// interval and centres only, so the result does not depend on the batching.
 pub(super) fn refine_all(
     k: &SymBand,
     m: &SymBand,
     all: &[Interval],
+    centre: &[f64],
     which: &[usize],
     tiny: f64,
 ) -> Vec<f64> {
@@ -257,7 +260,7 @@ pub(super) fn refine_all(
                     lo,
                     hi,
                     c_lo,
-                    sigma: 0.5 * (lo + hi),
+                    sigma: centre[which[next]],
                     iterations: 0,
                 });
                 next += 1;
@@ -270,7 +273,7 @@ pub(super) fn refine_all(
         let (c, slope) = counts_and_slopes_bw3(k, m, &sig, tiny);
         for (l, lane) in lanes.iter_mut().enumerate() {
             if let Some(nw) = lane {
-                let defl = deflation(all, nw.interval, nw.sigma);
+                let defl = deflation(all, centre, nw.interval, nw.sigma);
                 if let Some(v) = nw.update(c[l], slope[l] - defl) {
                     out[nw.slot] = v;
                     *lane = None;
@@ -284,19 +287,19 @@ pub(super) fn refine_all(
 /// Intervals on each side whose eigenvalues are deflated from Newton's logarithmic derivative.
 const DEFLATE_WINDOW: usize = 16;
 
-/// `Σ_j m_j / (σ − μ_j)` over the neighbouring intervals of interval `t` (μ_j their midpoints,
-/// m_j the number of eigenvalues they hold): the part of `d/dσ ln|det(K − σM)|` that the
+/// `Σ_j m_j / (σ − μ_j)` over the neighbouring intervals of interval `t` (μ_j their centres:
+/// the midpoints, or the estimates of a warm start; m_j the number of eigenvalues they hold): the part of `d/dσ ln|det(K − σM)|` that the
 /// neighbours contribute, approximately. Subtracting it leaves Newton a function dominated by
 /// the one eigenvalue in interval `t`, so it converges from the midpoint in fewer steps; near the
 /// root the term is smooth, so the quadratic convergence and the safeguard are unchanged.
-fn deflation(all: &[Interval], t: usize, sigma: f64) -> f64 {
+fn deflation(all: &[Interval], centre: &[f64], t: usize, sigma: f64) -> f64 {
     let lo = t.saturating_sub(DEFLATE_WINDOW);
     let hi = (t + DEFLATE_WINDOW + 1).min(all.len());
     (lo..hi)
         .filter(|&j| j != t)
         .map(|j| {
-            let (a, b, c_lo, c_hi) = all[j];
-            (c_hi - c_lo) as f64 / (sigma - 0.5 * (a + b))
+            let (_, _, c_lo, c_hi) = all[j];
+            (c_hi - c_lo) as f64 / (sigma - centre[j])
         })
         .sum()
 }

@@ -548,6 +548,49 @@ pub fn lowest_eigenpairs_rows(
     count: usize,
     extra_rows: usize,
 ) -> EigenRows {
+    lowest_eigenpairs_rows_with(k, m, count, extra_rows, &SolveOptions::default())
+}
+
+/// How the eigen-solver starts and how far it iterates the vectors ([`lowest_eigenpairs_rows_with`]).
+#[derive(Debug, Clone, Copy)]
+pub struct SolveOptions<'a> {
+    /// Inverse-iteration solves per single (well separated) eigenvalue, at least 1. The default,
+    /// 2, leaves only rounding; 1 leaves each unwanted component at most |λ − σ|/gap of the
+    /// mode's (σ the Newton-converged shift, gap the relative distance to the next eigenvalue,
+    /// at least 1e-4 outside a near-degenerate group, which always takes 2).
+    pub single_solves: usize,
+    /// Eigenvalues of a nearby pencil (ascending, (rad/s)²), e.g. a window of the same line with
+    /// its joints shifted: the midpoints between them are tried as isolating points (one
+    /// inertia count each instead of a bisection; an interval whose count is not one is bisected
+    /// as usual), and each one is Newton's start inside its interval. The pencil's eigenvalues
+    /// are found whatever these are (the counts decide); they only change how fast.
+    pub near: Option<&'a [f64]>,
+    /// The symmetric (Löwdin) orthogonalisation of each vector against its 12 neighbours on
+    /// each side. Without it the vectors are M-normalised, M-orthogonalised within each
+    /// near-degenerate group, and between the others orthogonal to |λ − σ|/gap (the
+    /// inverse iteration's leftover), which the caller checks.
+    pub lowdin: bool,
+}
+
+impl Default for SolveOptions<'_> {
+    fn default() -> Self {
+        SolveOptions {
+            single_solves: vectors::INVERSE_SOLVES,
+            near: None,
+            lowdin: true,
+        }
+    }
+}
+
+/// [`lowest_eigenpairs_rows`] with the start and the vector iterations of `opt` (the default
+/// options give the same bits as [`lowest_eigenpairs_rows`]).
+pub fn lowest_eigenpairs_rows_with(
+    k: &SymBand,
+    m: &SymBand,
+    count: usize,
+    extra_rows: usize,
+    opt: &SolveOptions,
+) -> EigenRows {
     assert_eq!(k.bw, m.bw, "K and M must share a bandwidth");
     let n = k.order();
     let count = count.min(n);
@@ -558,6 +601,19 @@ pub fn lowest_eigenpairs_rows(
         };
     }
     let tiny = tiny_pivot(k);
+    let (intervals, centre) = match opt.near.and_then(|e| warm_intervals(k, m, e, count, tiny)) {
+        Some(warm) => warm,
+        None => {
+            let iv = cold_intervals(k, m, count, tiny);
+            let centre = iv.iter().map(|iv| 0.5 * (iv.0 + iv.1)).collect();
+            (iv, centre)
+        }
+    };
+    eigenpairs_in(k, m, count, extra_rows, opt, &intervals, &centre, tiny)
+}
+
+/// The isolating intervals of the lowest `count` eigenvalues by bisection from a bracket.
+fn cold_intervals(k: &SymBand, m: &SymBand, count: usize, tiny: f64) -> Vec<Interval> {
     // Bracket: the upper bound grows by 4⁴ per pass until it holds `count` eigenvalues.
     let (mut lo_b, mut c_lo_b) = (0.0, 0usize);
     let mut hi = 1.0;
@@ -585,7 +641,77 @@ pub fn lowest_eigenpairs_rows(
     let mut intervals = isolate(k, m, (0.0, lo_b, 0, c_lo_b), count, tiny);
     intervals.extend(isolate(k, m, (lo_b, hi, c_lo_b, c_hi), count, tiny));
     intervals.sort_by_key(|iv| iv.2);
+    intervals
+}
 
+/// The isolating intervals of the lowest `count` eigenvalues from the eigenvalues `near` of a
+/// nearby pencil, and the centre of each (the near eigenvalue it holds, or its midpoint): the
+/// inertia counts at the midpoints between consecutive near values (and one past the last)
+/// split the axis; a piece holding one eigenvalue is an isolating interval as it is, one holding
+/// several is bisected. `None` when the near values do not reach `count` eigenvalues.
+fn warm_intervals(
+    k: &SymBand,
+    m: &SymBand,
+    near: &[f64],
+    count: usize,
+    tiny: f64,
+) -> Option<(Vec<Interval>, Vec<f64>)> {
+    let nn = near.len();
+    if nn < 2 || near.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
+        return None;
+    }
+    let mut cuts: Vec<f64> = near.windows(2).map(|w| 0.5 * (w[0] + w[1])).collect();
+    cuts.push(near[nn - 1] + 0.5 * (near[nn - 1] - near[nn - 2]));
+    if cuts.windows(2).any(|w| !(w[1] > w[0])) {
+        return None;
+    }
+    let mut c = Vec::with_capacity(cuts.len());
+    for batch in cuts.chunks(LANES) {
+        let sig: [f64; LANES] = std::array::from_fn(|l| batch[l.min(batch.len() - 1)]);
+        let cs = counts(k, m, &sig, tiny);
+        c.extend_from_slice(&cs[..batch.len()]);
+    }
+    if *c.last()? < count {
+        return None;
+    }
+    let mut intervals = Vec::new();
+    let (mut lo, mut c_lo) = (0.0, 0usize);
+    for (&hi, &c_hi) in cuts.iter().zip(&c) {
+        let c_hi = c_hi.max(c_lo);
+        if c_lo >= count {
+            break;
+        }
+        match c_hi - c_lo {
+            0 => {}
+            1 => intervals.push((lo, hi, c_lo, c_hi)),
+            _ => intervals.extend(isolate(k, m, (lo, hi, c_lo, c_hi), count, tiny)),
+        }
+        (lo, c_lo) = (hi, c_hi);
+    }
+    intervals.sort_by_key(|iv| iv.2);
+    let centre = intervals
+        .iter()
+        .map(|&(lo, hi, c_lo, _)| match near.get(c_lo) {
+            Some(&e) if e > lo && e < hi => e,
+            _ => 0.5 * (lo + hi),
+        })
+        .collect();
+    Some((intervals, centre))
+}
+
+/// Refinement and vectors of the eigenvalues in the isolating `intervals` (ascending by count,
+/// with their Newton starts `centre`), M-orthonormalised into rows.
+#[allow(clippy::too_many_arguments)]
+fn eigenpairs_in(
+    k: &SymBand,
+    m: &SymBand,
+    count: usize,
+    extra_rows: usize,
+    opt: &SolveOptions,
+    intervals: &[Interval],
+    centre: &[f64],
+    tiny: f64,
+) -> EigenRows {
     // Refinement: one estimate per eigenvalue index (a multiple interval gives its midpoint).
     let ix: Vec<usize> = (0..intervals.len()).collect();
     let estimates: Vec<f64> = parallel_pieces(
@@ -597,7 +723,7 @@ pub fn lowest_eigenpairs_rows(
                 .copied()
                 .filter(|&i| intervals[i].3 - intervals[i].2 == 1)
                 .collect();
-            let mut refined = refine_all(k, m, &intervals, &single, tiny).into_iter();
+            let mut refined = refine_all(k, m, intervals, centre, &single, tiny).into_iter();
             part.iter()
                 .map(|&i| intervals[i])
                 .flat_map(|iv| {
@@ -621,6 +747,7 @@ pub fn lowest_eigenpairs_rows(
         }
     }
     let workspaces = || (Workspace::new(k, m), LaneWorkspace::new(k, m));
+    let solves = opt.single_solves.max(1);
     let mut pairs: Vec<Pair> = parallel_pieces(&groups, workspaces, |(ws, lanes), part| {
         if k.bw != 3 {
             return part
@@ -638,7 +765,7 @@ pub fn lowest_eigenpairs_rows(
             if b - a == 1 {
                 batch.push(a);
                 if batch.len() == LANES {
-                    out.extend(lanes.vectors(&estimates, &batch));
+                    out.extend(lanes.vectors(&estimates, &batch, solves));
                     batch.clear();
                 }
             } else if b - a <= LANES {
@@ -648,16 +775,38 @@ pub fn lowest_eigenpairs_rows(
             }
         }
         if !batch.is_empty() {
-            out.extend(lanes.vectors(&estimates, &batch));
+            out.extend(lanes.vectors(&estimates, &batch, solves));
         }
         out.sort_by_key(|(j, _)| *j);
         out.into_iter().map(|(_, p)| p).collect()
     });
     // Rayleigh quotients inside a near-degenerate group may come out of order by rounding.
     pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let rows = symmetric_orthogonalisation(m, &pairs, extra_rows);
+    let rows = if opt.lowdin {
+        symmetric_orthogonalisation(m, &pairs, extra_rows)
+    } else {
+        transpose_rows(&pairs, k.order(), extra_rows)
+    };
     let values = pairs.into_iter().map(|p| p.0).collect();
     EigenRows { values, rows }
+}
+
+/// The vectors of `pairs` as rows (`rows[i · NM + j]` = component i of vector j), with
+/// `extra_rows` rows of zeros appended; in tiles of rows so that each vector's slice is read
+/// once.
+fn transpose_rows(pairs: &[Pair], n: usize, extra_rows: usize) -> Vec<f64> {
+    const TILE: usize = 64;
+    let nm = pairs.len();
+    let mut rows = vec![0.0; (n + extra_rows) * nm];
+    for i0 in (0..n).step_by(TILE) {
+        let i1 = (i0 + TILE).min(n);
+        for (j, p) in pairs.iter().enumerate() {
+            for (i, &v) in p.1[i0..i1].iter().enumerate() {
+                rows[(i0 + i) * nm + j] = v;
+            }
+        }
+    }
+    rows
 }
 
 /// (eigenvalue, φ).
@@ -763,8 +912,8 @@ mod tests {
                 .collect()
         };
         assert_eq!(
-            bits(a.vectors(&est, &[0, 2, 3])),
-            bits(b.vectors_body(&est, &[0, 2, 3]))
+            bits(a.vectors(&est, &[0, 2, 3], 2)),
+            bits(b.vectors_body(&est, &[0, 2, 3], 2))
         );
         assert_eq!(bits(a.group(&est, 0, 2)), bits(b.group_body(&est, 0, 2)));
         let e = lowest_eigenpairs(&k, &m, 12);
@@ -778,6 +927,64 @@ mod tests {
         assert_eq!(
             rows.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
             dispatched.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+        );
+    }
+
+    /// A warm start (the eigenvalues of a nearby pencil, good or poor) and one solve per single
+    /// eigenvalue find the same spectrum as the cold default: every eigenvalue to 1e-12
+    /// relative, the vectors M-orthonormal to 1e-9 and with residual ‖Kφ − λMφ‖ / ‖λMφ‖ below
+    /// 1e-9. The near values come from the pencil with one diagonal entry changed (most pieces
+    /// hold one eigenvalue), from the chain (a poor start: bisected), and are the pencil's own.
+    #[test]
+    fn a_warm_start_and_one_solve_find_the_cold_spectrum() {
+        let n = 300;
+        let (k, m) = band3_pencil(n);
+        let cold = lowest_eigenpairs_rows(&k, &m, 80, 0);
+        let mut k2 = k.clone();
+        k2.add(150, 150, 0.05);
+        let shifted = lowest_eigenpairs_rows(&k2, &m, 90, 0).values;
+        let chain = lowest_eigenpairs(&chain(n, 3).0, &chain(n, 3).1, 90).values;
+        for near in [&shifted, &chain, &cold.values] {
+            let opt = SolveOptions {
+                single_solves: 1,
+                near: Some(near),
+                lowdin: true,
+            };
+            let warm = lowest_eigenpairs_rows_with(&k, &m, 80, 0, &opt);
+            assert_eq!(warm.values.len(), 80);
+            for (a, b) in warm.values.iter().zip(&cold.values) {
+                assert!((a - b).abs() < 1e-12 * b, "{a} vs {b}");
+            }
+            let nm = warm.values.len();
+            let col = |j: usize| -> Vec<f64> { (0..n).map(|i| warm.rows[i * nm + j]).collect() };
+            let cols: Vec<Vec<f64>> = (0..nm).map(col).collect();
+            let mut worst = (0.0f64, 0.0f64);
+            for (j, x) in cols.iter().enumerate() {
+                let (mut kx, mut mx) = (vec![0.0; n], vec![0.0; n]);
+                k.mul_vec(x, &mut kx);
+                m.mul_vec(x, &mut mx);
+                let l = warm.values[j];
+                let r: f64 = kx.iter().zip(&mx).map(|(a, b)| (a - l * b).powi(2)).sum();
+                let s: f64 = mx.iter().map(|b| (l * b).powi(2)).sum();
+                worst.0 = worst.0.max((r / s).sqrt());
+                for (i, y) in cols.iter().enumerate() {
+                    let d = dot(y, &mx) - if i == j { 1.0 } else { 0.0 };
+                    worst.1 = worst.1.max(d.abs());
+                }
+            }
+            assert!(worst.0 < 1e-9 && worst.1 < 1e-9, "{worst:?}");
+        }
+        // Near values that do not reach the count fall back to the cold bracket.
+        let few = &cold.values[..10];
+        let opt = SolveOptions {
+            single_solves: 2,
+            near: Some(few),
+            lowdin: true,
+        };
+        let e = lowest_eigenpairs_rows_with(&k, &m, 80, 0, &opt);
+        assert_eq!(
+            e.values.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            cold.values.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
         );
     }
 

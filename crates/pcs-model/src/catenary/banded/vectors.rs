@@ -44,7 +44,7 @@ pub(super) struct Workspace<'a> {
 
 /// Inverse-iteration solves per vector (the shift is already converged, so each solve divides
 /// the unwanted components by |λ − σ|/gap < 1e-7; two leave only rounding).
-const INVERSE_SOLVES: usize = 2;
+pub(super) const INVERSE_SOLVES: usize = 2;
 
 impl<'a> Workspace<'a> {
     pub(super) fn new(k: &'a SymBand, m: &'a SymBand) -> Self {
@@ -196,7 +196,7 @@ impl<'a> LaneWorkspace<'a> {
         /// Inverse iteration from a hashed right-hand side `b`: `x₁ = A⁻¹b`, `x₂ = A⁻¹Mx₁` (each
         /// M-normalised), `A = K − σM`. The Rayleigh quotient of `x₂` needs no product with K:
         /// `Kx₂ = σMx₂ + Mx₁`, so `x₂ᵀKx₂ / x₂ᵀMx₂ = σ + x₂ᵀMx₁ / x₂ᵀMx₂`.
-        pub(super) method vectors(&mut LaneWorkspace<'_>, est: &[f64], idx: &[usize]) -> Vec<(usize, Pair)> = vectors_body;
+        pub(super) method vectors(&mut LaneWorkspace<'_>, est: &[f64], idx: &[usize], solves: usize) -> Vec<(usize, Pair)> = vectors_body;
     }
 
     dual_build! {
@@ -254,9 +254,15 @@ impl<'a> LaneWorkspace<'a> {
     /// The body of [`Self::vectors`], compiled for the baseline target and with AVX2 (no fused
     /// multiply–add, so both give the same bits).
     #[inline(always)]
-    pub(super) fn vectors_body(&mut self, est: &[f64], idx: &[usize]) -> Vec<(usize, Pair)> {
+    pub(super) fn vectors_body(
+        &mut self,
+        est: &[f64],
+        idx: &[usize],
+        solves: usize,
+    ) -> Vec<(usize, Pair)> {
         let nb = idx.len();
         debug_assert!((1..=LANES).contains(&nb));
+        debug_assert!(solves >= 1);
         let sig: [f64; LANES] = std::array::from_fn(|l| est[idx[l.min(nb - 1)]]);
         self.factor(&sig);
         for l in 0..LANES {
@@ -267,14 +273,16 @@ impl<'a> LaneWorkspace<'a> {
                 .for_each(|(i, v)| *v = start_component(i, j));
         }
         let mut rq = sig;
-        for it in 0..INVERSE_SOLVES {
+        for it in 0..solves {
             self.solve();
             for l in 0..LANES {
-                // x ← A⁻¹(M x_prev) now holds the new iterate; mx still holds M x_prev.
+                // x ← A⁻¹(M x_prev) now holds the new iterate; mx still holds M x_prev (the
+                // start itself before the first solve: the quotient below is exact for any
+                // right-hand side b of A x = b, xᵀKx / xᵀMx = σ + xᵀb / xᵀMx).
                 let cross = dot(&self.x[l], &self.mx[l]);
                 self.m.mul_vec(&self.x[l], &mut self.mx[l]);
                 let norm2 = dot(&self.x[l], &self.mx[l]);
-                if it + 1 == INVERSE_SOLVES {
+                if it + 1 == solves {
                     rq[l] = sig[l] + cross / norm2;
                 }
                 let inv = 1.0 / norm2.sqrt();
