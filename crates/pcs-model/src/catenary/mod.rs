@@ -785,6 +785,15 @@ pub struct Catenary {
     line_supports: Vec<usize>,
 }
 
+/// Where the modes of a window model come from ([`Catenary::try_new_window`]).
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum WindowModes<'a> {
+    /// An eigen-solve, started from these eigenvalues of a window model built before.
+    Solve(Option<&'a [f64]>),
+    /// The reflection of this model's modes (its layout is the window's mirror image).
+    Mirror(&'a Catenary),
+}
+
 /// Inverse-iteration solves per single eigenvalue of a window model (one beam keeps the
 /// solver's default, 2: its modes, and the regression hashes, are unchanged).
 const WINDOW_INVERSE_SOLVES: usize = 1;
@@ -815,24 +824,62 @@ impl Catenary {
         if params.is_sectioned() {
             return Self::try_new_sectioned(params);
         }
-        Self::try_new_beam(params, &SolveOptions::default())
+        Self::try_new_beam(params, &SolveOptions::default(), None)
     }
 
-    /// A window model of a sectioned line ([`sections`]): one beam, its eigen-solve started
-    /// from the eigenvalues `near` of a window model built before (none for the first), with one
-    /// inverse-iteration solve per single eigenvalue and without the Löwdin pass (the modes
-    /// M-orthonormal to about 1e-6 instead of 1e-10: docs/catenary.md, "Sections").
+    /// A window model of a sectioned line ([`sections`]): one beam, its modes by `from`.
+    /// Solved: started from the eigenvalues of a window model built before (none for the
+    /// first), with one inverse-iteration solve per single eigenvalue and without the Löwdin
+    /// pass (the modes M-orthonormal to about 1e-6 instead of 1e-10: docs/catenary.md,
+    /// "Sections"). Mirrored: the modes of the model whose layout is this one's mirror image,
+    /// reflected (node k takes the mirrored node's rows, the slopes negated; no eigen-solve),
+    /// or solved when the two meshes are not each other's mirror image.
     pub(crate) fn try_new_window(
         params: CatenaryParams,
-        near: Option<&[f64]>,
+        from: WindowModes,
     ) -> Result<Self, ModelError> {
         params.validate()?;
+        let (near, mirror) = match from {
+            WindowModes::Solve(near) => (near, None),
+            WindowModes::Mirror(c) => (None, Some(c)),
+        };
         let opt = SolveOptions {
             single_solves: WINDOW_INVERSE_SOLVES,
             near,
             lowdin: false,
         };
-        Self::try_new_beam(params, &opt)
+        Self::try_new_beam(params, &opt, mirror)
+    }
+
+    /// This beam's `count` modes reflected onto `mesh` (numbered by `dofs`), the mirror image of
+    /// this beam's mesh (node k at the position of node `nodes − 1 − k` measured from the other
+    /// end, to 1e-7 m; the rows in the solver's layout with one zero row appended); `None` when
+    /// the meshes, the dofs or the count do not match.
+    fn mirrored_modes(&self, mesh: &Mesh, dofs: &Dofs, count: usize) -> Option<banded::EigenRows> {
+        let (nm, nodes) = (self.modes(), mesh.x.len());
+        if nm != count || nodes != self.mesh.x.len() || dofs.n != self.dofs.n || nodes < 2 {
+            return None;
+        }
+        let len = self.mesh.x[nodes - 1];
+        let mut rows = vec![0.0; (dofs.n + 1) * nm];
+        for k in 0..nodes {
+            let r = nodes - 1 - k;
+            if (mesh.x[k] - (len - self.mesh.x[r])).abs() > 1e-7 {
+                return None;
+            }
+            let from = |i: usize| &self.phi[i * nm..(i + 1) * nm];
+            match (dofs.w[k], self.dofs.w[r]) {
+                (Some(i), Some(j)) => rows[i * nm..(i + 1) * nm].copy_from_slice(from(j)),
+                (None, None) => {}
+                _ => return None,
+            }
+            let (i, j) = (dofs.th[k], self.dofs.th[r]);
+            for (a, b) in rows[i * nm..(i + 1) * nm].iter_mut().zip(from(j)) {
+                *a = -b;
+            }
+        }
+        let values = self.omega.iter().map(|w| w * w).collect();
+        Some(banded::EigenRows { values, rows })
     }
 
     /// The eigenvalues λ = ω² of the modes, (rad/s)².
@@ -840,8 +887,13 @@ impl Catenary {
         self.omega.iter().map(|w| w * w).collect()
     }
 
-    /// One beam (validated parameters, not sectioned), its modes by the solver options `opt`.
-    fn try_new_beam(params: CatenaryParams, opt: &SolveOptions) -> Result<Self, ModelError> {
+    /// One beam (validated parameters, not sectioned), its modes reflected from `mirror` when
+    /// given and its mesh is this one's mirror image, else by the solver options `opt`.
+    fn try_new_beam(
+        params: CatenaryParams,
+        opt: &SolveOptions,
+        mirror: Option<&Catenary>,
+    ) -> Result<Self, ModelError> {
         let layout = params.layout();
         let spacing = layout.spacing();
         let rails = Rails::of(&layout);
@@ -906,7 +958,10 @@ impl Catenary {
                 c
             }
         };
-        let eig = lowest_eigenpairs_rows_with(&k, &m, count, 1, opt);
+        let eig = match mirror.and_then(|c| c.mirrored_modes(&mesh, &dofs, count)) {
+            Some(eig) => eig,
+            None => lowest_eigenpairs_rows_with(&k, &m, count, 1, opt),
+        };
         if eig.values.len() < count || eig.values.iter().any(|v| !v.is_finite() || *v <= 0.0) {
             return Err(ModelError::Numerical {
                 time_s: 0.0,
@@ -1009,6 +1064,15 @@ impl Catenary {
     /// The number of windows of a sectioned line (0 for one beam).
     pub fn window_count(&self) -> usize {
         self.windows.as_deref().map_or(0, |w| w.count())
+    }
+
+    /// For each window model of a sectioned line ([`Self::window_models`]), the model whose
+    /// layout is its mirror image and whose modes it took reflected instead of an eigen-solve
+    /// (`None`: solved; empty for one beam).
+    pub fn window_mirrors(&self) -> Vec<Option<usize>> {
+        self.windows
+            .as_deref()
+            .map_or(Vec::new(), |w| w.mirror_of().to_vec())
     }
 
     /// The beam that carries the dynamics at `x` (m) and the position of its origin on the line

@@ -17,7 +17,7 @@
 
 use super::kernel;
 use super::line::{ExpansionJointSpec, JointSpec, LineLayout, Spacing, SupportSpec};
-use super::{Catenary, CatenaryParams, CatenaryState, Phase};
+use super::{Catenary, CatenaryParams, CatenaryState, Phase, WindowModes};
 use crate::ModelError;
 use std::sync::Arc;
 
@@ -127,6 +127,9 @@ pub(crate) struct Windows {
     model_of: Vec<usize>,
     /// The distinct window models.
     models: Vec<Arc<Catenary>>,
+    /// For each model, the model whose layout is its mirror image and whose modes it took
+    /// reflected (`None`: solved).
+    mirror_of: Vec<Option<usize>>,
 }
 
 /// Positions of two window layouts closer than this are the same, m (rounding of the shift).
@@ -152,6 +155,7 @@ impl Windows {
         let mut model_of = Vec::new();
         let mut models: Vec<Arc<Catenary>> = Vec::new();
         let mut layouts: Vec<LineLayout> = Vec::new();
+        let mut mirror_of = Vec::new();
         for ws in 0..=sections - width {
             let (s0, s1) = (bounds[ws], bounds[ws + width]);
             let o = spacing.start(s0);
@@ -166,8 +170,16 @@ impl Windows {
                     p.sections = SectionParams::default();
                     p.wear_amplitude_m = 0.0;
                     p.support_height_sigma_m = 0.0;
+                    // A layout that is the mirror image of one already built takes its modes
+                    // reflected; the others are solved, started from the last model's spectrum.
+                    let mirror = layouts.iter().position(|l| same_layout(&reflected(l), &wl));
                     let near = models.last().map(|c| c.eigenvalues());
-                    models.push(Arc::new(Catenary::try_new_window(p, near.as_deref())?));
+                    let from = match mirror {
+                        Some(i) => WindowModes::Mirror(&models[i]),
+                        None => WindowModes::Solve(near.as_deref()),
+                    };
+                    models.push(Arc::new(Catenary::try_new_window(p, from)?));
+                    mirror_of.push(mirror);
                     layouts.push(wl);
                     models.len() - 1
                 }
@@ -182,7 +194,13 @@ impl Windows {
             origin,
             model_of,
             models,
+            mirror_of,
         })
+    }
+
+    /// For each window model, the model whose modes it took reflected (`None`: solved).
+    pub(crate) fn mirror_of(&self) -> &[Option<usize>] {
+        &self.mirror_of
     }
 
     /// The distinct window models.
@@ -482,6 +500,42 @@ fn window_layout(layout: &LineLayout, spacing: &Spacing, s0: usize, s1: usize) -
     }
 }
 
+/// The mirror image of the window layout `l` (positions measured from its other end).
+fn reflected(l: &LineLayout) -> LineLayout {
+    let len = l.supports.last().map_or(0.0, |s| s.x_m);
+    LineLayout {
+        supports: l
+            .supports
+            .iter()
+            .rev()
+            .map(|s| SupportSpec {
+                x_m: len - s.x_m,
+                ..s.clone()
+            })
+            .collect(),
+        joints: l
+            .joints
+            .iter()
+            .rev()
+            .map(|j| JointSpec {
+                x_m: len - j.x_m,
+                ..j.clone()
+            })
+            .collect(),
+        profile: Vec::new(),
+        expansion_joints: l
+            .expansion_joints
+            .iter()
+            .rev()
+            .map(|e| ExpansionJointSpec {
+                x_m: len - e.x_m,
+                ..e.clone()
+            })
+            .collect(),
+        overlaps: Vec::new(),
+    }
+}
+
 /// Whether two window layouts are the same beam (positions to [`SAME_POSITION_M`], values to the
 /// bit).
 fn same_layout(a: &LineLayout, b: &LineLayout) -> bool {
@@ -713,6 +767,10 @@ mod tests {
         (p.sections.behind, p.sections.ahead) = (2, 2);
         let cat = Catenary::try_new(p).unwrap();
         assert_eq!(cat.window_models().len(), 4);
+        // Windows of 255 m with joints every 12 m: four joint phases φ, and the mirror image of
+        // phase φ is phase 3 − φ (mod 12; 255 = 21 · 12 + 3): two solved, two reflected.
+        let mirrors = cat.window_mirrors();
+        assert_eq!(mirrors, [None, None, Some(1), Some(0)]);
         let mut worst = [0.0f64; 3];
         for w in cat.window_models() {
             let mut p = w.params().clone();
