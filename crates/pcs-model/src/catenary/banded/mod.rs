@@ -509,9 +509,10 @@ const ORTHO_GAP: f64 = 1e-4;
 /// 2. **Refinement**: safeguarded Newton on det(K − σM) inside each isolating interval (the
 ///    logarithmic derivative comes from the same streaming pass; a step that leaves the interval
 ///    is replaced by bisection, and every iterate's count shrinks the interval).
-/// 3. **Vectors**: inverse iteration at the converged shift, three solves from a deterministic
-///    start; eigenvalues closer than 1e-4 (relative) are grouped and M-orthogonalised within the
-///    group; the eigenvalue is the Rayleigh quotient of the vector.
+/// 3. **Vectors**: inverse iteration at the converged shift, two solves from a deterministic
+///    start (one for a single eigenvalue with [`SolveOptions::single_solves`] = 1); eigenvalues
+///    closer than 1e-4 (relative) are grouped and M-orthogonalised within the group; the
+///    eigenvalue is the Rayleigh quotient of the vector.
 ///
 /// Steps 2 and 3 run on the rayon pool over contiguous chunks of intervals/groups (inside a
 /// rayon worker, on that worker's pool: no threads of its own); the arithmetic of a chunk does
