@@ -17,7 +17,7 @@
 
 use super::kernel;
 use super::line::{ExpansionJointSpec, JointSpec, LineLayout, Spacing, SupportSpec};
-use super::{Catenary, CatenaryParams, CatenaryState, Phase};
+use super::{Catenary, CatenaryParams, CatenaryState, Phase, WindowModes};
 use crate::ModelError;
 use std::sync::Arc;
 
@@ -127,6 +127,9 @@ pub(crate) struct Windows {
     model_of: Vec<usize>,
     /// The distinct window models.
     models: Vec<Arc<Catenary>>,
+    /// For each model, the model whose layout is its mirror image and whose modes it took
+    /// reflected (`None`: solved).
+    mirror_of: Vec<Option<usize>>,
 }
 
 /// Positions of two window layouts closer than this are the same, m (rounding of the shift).
@@ -152,6 +155,7 @@ impl Windows {
         let mut model_of = Vec::new();
         let mut models: Vec<Arc<Catenary>> = Vec::new();
         let mut layouts: Vec<LineLayout> = Vec::new();
+        let mut mirror_of = Vec::new();
         for ws in 0..=sections - width {
             let (s0, s1) = (bounds[ws], bounds[ws + width]);
             let o = spacing.start(s0);
@@ -166,7 +170,16 @@ impl Windows {
                     p.sections = SectionParams::default();
                     p.wear_amplitude_m = 0.0;
                     p.support_height_sigma_m = 0.0;
-                    models.push(Arc::new(Catenary::try_new(p)?));
+                    // A layout that is the mirror image of one already built takes its modes
+                    // reflected; the others are solved, started from the last model's spectrum.
+                    let mirror = layouts.iter().position(|l| same_layout(&reflected(l), &wl));
+                    let near = models.last().map(|c| c.eigenvalues());
+                    let from = match mirror {
+                        Some(i) => WindowModes::Mirror(&models[i]),
+                        None => WindowModes::Solve(near.as_deref()),
+                    };
+                    models.push(Arc::new(Catenary::try_new_window(p, from)?));
+                    mirror_of.push(mirror);
                     layouts.push(wl);
                     models.len() - 1
                 }
@@ -181,7 +194,13 @@ impl Windows {
             origin,
             model_of,
             models,
+            mirror_of,
         })
+    }
+
+    /// For each window model, the model whose modes it took reflected (`None`: solved).
+    pub(crate) fn mirror_of(&self) -> &[Option<usize>] {
+        &self.mirror_of
     }
 
     /// The distinct window models.
@@ -481,6 +500,42 @@ fn window_layout(layout: &LineLayout, spacing: &Spacing, s0: usize, s1: usize) -
     }
 }
 
+/// The mirror image of the window layout `l` (positions measured from its other end).
+fn reflected(l: &LineLayout) -> LineLayout {
+    let len = l.supports.last().map_or(0.0, |s| s.x_m);
+    LineLayout {
+        supports: l
+            .supports
+            .iter()
+            .rev()
+            .map(|s| SupportSpec {
+                x_m: len - s.x_m,
+                ..s.clone()
+            })
+            .collect(),
+        joints: l
+            .joints
+            .iter()
+            .rev()
+            .map(|j| JointSpec {
+                x_m: len - j.x_m,
+                ..j.clone()
+            })
+            .collect(),
+        profile: Vec::new(),
+        expansion_joints: l
+            .expansion_joints
+            .iter()
+            .rev()
+            .map(|e| ExpansionJointSpec {
+                x_m: len - e.x_m,
+                ..e.clone()
+            })
+            .collect(),
+        overlaps: Vec::new(),
+    }
+}
+
 /// Whether two window layouts are the same beam (positions to [`SAME_POSITION_M`], values to the
 /// bit).
 fn same_layout(a: &LineLayout, b: &LineLayout) -> bool {
@@ -698,6 +753,68 @@ mod tests {
         assert_eq!(cat.window_models().len(), 4);
         let long = Catenary::try_new(params(120, 6, 4, ModeSelection::CutoffHz(30.0))).unwrap();
         assert_eq!(long.window_models().len(), 4);
+    }
+
+    /// The window models' cheaper solve (a warm start from the model built before, one inverse
+    /// iteration per single eigenvalue, no Löwdin pass) against the one-beam solve of the same
+    /// window (windows of 5 sections of 6 spans, 10 elements per span, modes below 60 Hz):
+    /// every eigenvalue to 1e-9 relative, the modes M-orthonormal to 5e-6 and each one the
+    /// one-beam mode to 5e-6 of its largest component (a sign flip allowed; members of
+    /// near-degenerate groups compared by their eigenvalues only: their basis is arbitrary).
+    #[test]
+    fn window_models_match_the_one_beam_solve_of_their_layout() {
+        let mut p = params(60, 6, 10, ModeSelection::CutoffHz(60.0));
+        (p.sections.behind, p.sections.ahead) = (2, 2);
+        let cat = Catenary::try_new(p).unwrap();
+        assert_eq!(cat.window_models().len(), 4);
+        // Windows of 255 m with joints every 12 m: four joint phases φ, and the mirror image of
+        // phase φ is phase 3 − φ (mod 12; 255 = 21 · 12 + 3): two solved, two reflected.
+        let mirrors = cat.window_mirrors();
+        assert_eq!(mirrors, [None, None, Some(1), Some(0)]);
+        let mut worst = [0.0f64; 3];
+        for w in cat.window_models() {
+            let mut p = w.params().clone();
+            p.sections = SectionParams::default();
+            let one = Catenary::try_new(p).unwrap();
+            let (n, nm) = (w.dofs.n, w.modes());
+            assert_eq!(nm, one.modes());
+            let lw = w.eigenvalues();
+            let lo = one.eigenvalues();
+            for (a, b) in lw.iter().zip(&lo) {
+                worst[0] = worst[0].max((a - b).abs() / b);
+            }
+            let col = |c: &Catenary, j: usize| -> Vec<f64> {
+                (0..n).map(|i| c.phi[i * nm + j]).collect()
+            };
+            let cols: Vec<Vec<f64>> = (0..nm).map(|j| col(w, j)).collect();
+            let mut mx = vec![0.0; n];
+            for (j, x) in cols.iter().enumerate() {
+                mx.fill(0.0);
+                w.m.mul_vec(x, &mut mx);
+                for (i, y) in cols.iter().enumerate() {
+                    let d: f64 = y.iter().zip(&mx).map(|(a, b)| a * b).sum::<f64>()
+                        - if i == j { 1.0 } else { 0.0 };
+                    worst[1] = worst[1].max(d.abs());
+                }
+                let isolated = |k: usize| (lo[k] - lo[j]).abs() > 1e-4 * lo[j];
+                if (j == 0 || isolated(j - 1)) && (j + 1 == nm || isolated(j + 1)) {
+                    let y = col(&one, j);
+                    let peak = y.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+                    let (dp, dm) = x.iter().zip(&y).fold((0.0f64, 0.0f64), |(p, m), (a, b)| {
+                        (p.max((a - b).abs()), m.max((a + b).abs()))
+                    });
+                    worst[2] = worst[2].max(dp.min(dm) / peak);
+                }
+            }
+        }
+        println!(
+            "window models against the one-beam solve: eigenvalues {:.1e}, M-orthonormality {:.1e}, modes {:.1e}",
+            worst[0], worst[1], worst[2]
+        );
+        assert!(
+            worst[0] < 1e-9 && worst[1] < 5e-6 && worst[2] < 5e-6,
+            "{worst:?}"
+        );
     }
 
     /// Bad cuts and windows are refused, naming the key, the value and the range.
