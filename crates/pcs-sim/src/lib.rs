@@ -13,6 +13,7 @@
 pub mod analysis;
 pub mod beyond;
 pub mod build;
+pub mod cache;
 pub mod case;
 pub mod grid;
 pub mod heldout;

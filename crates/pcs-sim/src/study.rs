@@ -18,6 +18,7 @@
 //! reproduce` command writes the files. The criteria of the claims are in [`evaluate_claims`] and
 //! `docs/reproduce.md`.
 
+use crate::cache::DiskCache;
 pub use crate::case::{Case, CaseResult, DelayMode};
 use crate::grid::{Grid, Progress};
 use crate::identify::StepResponse;
@@ -386,6 +387,20 @@ pub fn run_study_beside<T: Send>(
     progress: &(dyn Fn(usize, usize) + Sync),
     beside: impl FnOnce(Arc<Catenary>, &Models) -> T + Send,
 ) -> Result<(Study, T), SimError> {
+    run_study_cached(base, grid, jobs, progress, None, beside)
+}
+
+/// As [`run_study_beside`], with the plant's identified models and the trip learner's learned
+/// maps read from `cache` where it holds them and written to it where it does not
+/// ([`DiskCache`]): the study is the same to the bit with or without the cache, cold or warm.
+pub fn run_study_cached<T: Send>(
+    base: &Scenario,
+    grid: &StudyGrid,
+    jobs: usize,
+    progress: &(dyn Fn(usize, usize) + Sync),
+    cache: Option<&DiskCache>,
+    beside: impl FnOnce(Arc<Catenary>, &Models) -> T + Send,
+) -> Result<(Study, T), SimError> {
     if jobs == 0 {
         return Err(SimError::field("--jobs", jobs, "1 or more"));
     }
@@ -422,18 +437,33 @@ pub fn run_study_beside<T: Send>(
         let (models, free_rows) = rayon::join(
             || {
                 let _t = crate::timeline::span(|| "identify".into());
-                if grid.repetitive {
-                    Models::identify(base, catenary.clone())
-                } else {
-                    Models::identify_step_response(base, catenary.clone())
+                let identify = || {
+                    if grid.repetitive {
+                        Models::identify(base, catenary.clone())
+                    } else {
+                        Models::identify_step_response(base, catenary.clone())
+                    }
+                };
+                match cache {
+                    Some(c) => c.models(base, grid.repetitive, identify),
+                    None => identify(),
                 }
             },
-            || run_cases(&free_list, &catenary, &Models::default(), &tick, true),
+            || {
+                run_cases_with(
+                    &free_list,
+                    &catenary,
+                    &Models::default(),
+                    &tick,
+                    true,
+                    cache,
+                )
+            },
         );
         let models = models?;
         let (taking_rows, side) = rayon::join(
             || {
-                let rows = run_cases(&taking_list, &catenary, &models, &tick, true);
+                let rows = run_cases_with(&taking_list, &catenary, &models, &tick, true, cache);
                 (rows, Instant::now())
             },
             || {
@@ -628,6 +658,48 @@ pub fn run_cases(
     progress: &(dyn Fn(usize, usize) + Sync),
     share: bool,
 ) -> Vec<CaseResult> {
+    run_cases_with(list, catenary, models, progress, share, None)
+}
+
+/// The run of one case: [`run::attempt`], for a trip-learning case through `cache` (its
+/// learned maps read from it when it holds them, written to it after the learning when not).
+fn attempt_case(
+    s: &Scenario,
+    case: &Case,
+    catenary: &Arc<Catenary>,
+    models: &Models,
+    cache: Option<&DiskCache>,
+) -> Result<run::RunOutput, SimError> {
+    let learns = s.control.controller == ControllerKind::Repetitive
+        && s.control.ilc.learning == crate::scenario::RepetitiveLearning::Trips
+        && s.control.ilc.maps_csv.is_empty()
+        && models.line_maps.is_none();
+    let (Some(cache), Some(response), true) = (cache, &models.frequency_response, learns) else {
+        return run::attempt(s, catenary.clone(), case.recording, models);
+    };
+    if let Some(l) = cache.learned_maps(s, response) {
+        let with_maps = Models {
+            line_maps: Some(Arc::new(l)),
+            ..models.clone()
+        };
+        return run::attempt(s, catenary.clone(), case.recording, &with_maps);
+    }
+    let out = run::attempt(s, catenary.clone(), case.recording, models)?;
+    if let Some(l) = &out.learned {
+        cache.put_learned_maps(s, response, l);
+    }
+    Ok(out)
+}
+
+/// [`run_cases`], the trip learner's cases through `cache` ([`attempt_case`]).
+fn run_cases_with(
+    list: &[Case],
+    catenary: &Arc<Catenary>,
+    models: &Models,
+    progress: &(dyn Fn(usize, usize) + Sync),
+    share: bool,
+    cache: Option<&DiskCache>,
+) -> Vec<CaseResult> {
     let owners = run_owners(list, share);
     let mut order: Vec<usize> = (0..list.len()).filter(|&i| owners[i] == i).collect();
     // Longest first: the learning controller's cases, then the rest in list order.
@@ -639,7 +711,7 @@ pub fn run_cases(
                 crate::timeline::span(|| format!("case {} {}", case.controller.name(), case.index));
             match &case.scenario {
                 Err(e) => CaseResult::failed(case, Verdict::Invalid, e.clone()),
-                Ok(s) => match run::attempt(s, catenary.clone(), case.recording, models) {
+                Ok(s) => match attempt_case(s, case, catenary, models, cache) {
                     Ok(out) => CaseResult::from_run(case, out),
                     Err(e) => CaseResult::failed(case, Verdict::Invalid, e.to_string()),
                 },

@@ -69,8 +69,10 @@ fn blank_numbers(line: &str) -> String {
 }
 
 fn pcsim(args: &[&str]) {
+    // The anchor is of the computation: no cache of an earlier run is read.
     let st = Command::new(env!("CARGO_BIN_EXE_pcsim"))
         .args(args)
+        .env("PCSIM_CACHE", "off")
         .output()
         .expect("pcsim starts");
     assert!(

@@ -35,6 +35,7 @@ fn args(out: &Path, jobs: usize, quick: bool, readme: Option<PathBuf>) -> Reprod
         scenario: None,
         set: small(),
         format: Default::default(),
+        no_cache: true,
     }
 }
 
@@ -402,6 +403,7 @@ fn the_study_on_a_scenario_file_with_overrides() {
         scenario: Some(file.clone()),
         set: vec!["control.gain_scale=0.2".into()],
         format: Default::default(),
+        no_cache: true,
     };
     if let Err(e) = reproduce(&a) {
         panic!("reproduce failed: {e}");
@@ -520,7 +522,7 @@ fn the_timeline_is_on_stderr_only_and_only_with_its_variable() {
         for s in small() {
             c.args(["--set", &s]);
         }
-        c.env_remove("PCSIM_TIMELINE");
+        c.env_remove("PCSIM_TIMELINE").env("PCSIM_CACHE", "off");
         if on {
             c.env("PCSIM_TIMELINE", "1");
         }
@@ -623,6 +625,85 @@ fn the_timeline_is_on_stderr_only_and_only_with_its_variable() {
 }
 
 #[test]
+fn a_warm_cache_gives_the_cold_outputs_and_a_changed_plant_misses_it() {
+    let root = temp_dir("cache");
+    let cache = root.join("cache");
+    let run = |out: &str, extra: &[&str], env_off: bool| {
+        let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_pcsim"));
+        c.args(["reproduce", "--quick", "--jobs", "2", "--out"])
+            .arg(root.join(out))
+            .args(extra)
+            .env("PCSIM_CACHE_DIR", &cache)
+            .env_remove("PCSIM_CACHE");
+        if env_off {
+            c.env("PCSIM_CACHE", "off");
+        }
+        for s in small() {
+            c.args(["--set", &s]);
+        }
+        let o = c.output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let stderr = String::from_utf8(o.stderr).unwrap();
+        assert!(!stderr.contains("warning"), "{stderr}");
+        String::from_utf8(o.stdout).unwrap()
+    };
+    let cache_line = |stdout: &str| {
+        stdout
+            .lines()
+            .find(|l| l.trim_start().starts_with("cache"))
+            .unwrap_or_else(|| panic!("no cache line in {stdout}"))
+            .trim()
+            .to_string()
+    };
+    let cold = run("cold", &[], false);
+    assert!(
+        cache_line(&cold).ends_with(": 0 entries read, 11 computed and written"),
+        "{cold}"
+    );
+    let warm = run("warm", &[], false);
+    assert!(
+        cache_line(&warm).ends_with(": 11 entries read, 0 computed and written"),
+        "{warm}"
+    );
+    // Off: neither read nor written, by the flag or the variable.
+    assert_eq!(cache_line(&run("off", &["--no-cache"], false)), "cache off");
+    assert_eq!(cache_line(&run("off2", &[], true)), "cache off");
+    // The same files, byte for byte, but for the reports' two wall times.
+    let same = |a: &str, b: &str| {
+        let (fa, fb) = (files_under(&root.join(a)), files_under(&root.join(b)));
+        assert_eq!(fa, fb);
+        for f in &fa {
+            let read = |d: &str| {
+                let t = std::fs::read(root.join(d).join(f)).unwrap();
+                if f.starts_with("report.") {
+                    String::from_utf8(t)
+                        .unwrap()
+                        .lines()
+                        .filter(|l| {
+                            !l.contains("total wall time") && !l.contains("measured in this run (")
+                        })
+                        .collect::<Vec<_>>()
+                        .join("\n")
+                        .into_bytes()
+                } else {
+                    t
+                }
+            };
+            assert!(read(a) == read(b), "{f} differs between {a} and {b}");
+        }
+    };
+    same("cold", "warm");
+    same("cold", "off");
+    // A changed plant misses every entry (its models and its learned maps).
+    let changed = run("changed", &["--set", "pantograph.uplift_n=125"], false);
+    assert!(
+        cache_line(&changed).ends_with(": 0 entries read, 11 computed and written"),
+        "{changed}"
+    );
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+#[test]
 fn the_default_study_base_is_the_papers_plant() {
     let b = pcsim::commands::reproduce::study_base(None, &[]).unwrap();
     assert_eq!(b, pcs_sim::study::base_scenario());
@@ -672,6 +753,7 @@ fn full_study() {
         scenario: None,
         set: Vec::new(),
         format: Default::default(),
+        no_cache: true,
     };
     if let Err(e) = reproduce(&args) {
         panic!("reproduce failed: {e}");

@@ -59,6 +59,26 @@ pub struct ReproduceArgs {
     /// The formats of the results table (`--format`).
     #[command(flatten)]
     pub format: crate::commands::sweep::ResultsFormatArgs,
+    /// Identify the plant and learn the trip learner's maps anew instead of reading them from
+    /// the cache of earlier runs (the results are the same to the bit either way; the cache is
+    /// then neither read nor written). `PCSIM_CACHE=off` does the same; `PCSIM_CACHE_DIR` moves
+    /// the cache (default: the platform's cache directory, `~/.cache/pcsim` on Linux).
+    #[arg(long)]
+    pub no_cache: bool,
+}
+
+/// The id of this build for the cache: the version and a hash of the executable's bytes, so
+/// that every rebuild invalidates the cache (`None` when the executable cannot be read: no
+/// cache).
+fn build_id() -> Option<String> {
+    let exe = std::env::current_exe().ok()?;
+    let bytes = std::fs::read(exe).ok()?;
+    Some(format!(
+        "pcsim {} executable {} bytes hash {:016x}",
+        env!("CARGO_PKG_VERSION"),
+        bytes.len(),
+        pcs_sim::cache::hash64(&bytes)
+    ))
 }
 
 fn default_jobs() -> usize {
@@ -181,8 +201,18 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
     // The exploration, the long line and the sensitivity figure run on the study's pool beside
     // its runs, from the moment its models are identified (the sensitivity figure is computed
     // whether or not a claim fails, and kept only when one does).
-    let (st, ((exploration, long), (sensitivity, extra_s))) =
-        study::run_study_beside(&base, &grid, args.jobs, &progress, |catenary, models| {
+    let cache = if args.no_cache {
+        None
+    } else {
+        build_id().and_then(pcs_sim::cache::DiskCache::from_env)
+    };
+    let (st, ((exploration, long), (sensitivity, extra_s))) = study::run_study_cached(
+        &base,
+        &grid,
+        args.jobs,
+        &progress,
+        cache.as_ref(),
+        |catenary, models| {
             let t_extra = Instant::now();
             let span = |n: &'static str| pcs_sim::timeline::span(move || n.into());
             let (el, sens) = rayon::join(
@@ -204,7 +234,8 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
                 },
             );
             (el, (sens, t_extra.elapsed().as_secs_f64()))
-        })?;
+        },
+    )?;
     let claims = st.claims();
     let any_fails = claims.iter().any(|c| !c.holds);
     let (exploration, long) = (exploration?, long?);
@@ -325,6 +356,24 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
         );
     }
     println!("  wrote {}", args.out.display());
+    match &cache {
+        Some(c) => {
+            let (hits, misses, replaced) = c.counts();
+            println!(
+                "  cache {}: {hits} entries read, {misses} computed and written{}",
+                c.dir().display(),
+                if replaced > 0 {
+                    format!(" ({replaced} of them replacing entries of another build)")
+                } else {
+                    String::new()
+                }
+            );
+            for w in c.take_warnings() {
+                eprintln!("warning: {w}");
+            }
+        }
+        None => println!("  cache off"),
+    }
     println!("total wall time {total:.2} s");
     Ok(())
 }

@@ -1,0 +1,775 @@
+//! The on-disk cache of the study's identified models and learned maps: work that is the same
+//! from one `pcsim reproduce` to the next, kept between commands so that a repeated study does
+//! not redo it.
+//!
+//! ## What is kept, and under which key
+//! * the plant's identified models ([`Models::identify`]: the DMC step response and the trip
+//!   learner's torque → force response; or the step response alone), keyed by the full TOML
+//!   text of the scenario they are identified on;
+//! * the maps and learning trips of a trip-learning case ([`crate::learn::learn_for_run`]),
+//!   keyed by the case's full scenario TOML and the exact bits of the frequency response the
+//!   learning used.
+//!
+//! Every entry also records the *build id* of the program that wrote it (`pcsim` gives its
+//! version and a hash of its own executable, so any rebuild invalidates every entry). An entry
+//! is used only when its build id and its whole key text equal the lookup's, character for
+//! character (the file name is only a hash of the key), and its payload's checksum matches; the
+//! numbers are stored as the bits of each `f64`, so a hit returns the same values the
+//! computation would, to the bit. A scenario that reads a file (a line file, a roof PSD or
+//! series, a DMC model, line maps) is never cached: its key would not hold the file's content.
+//!
+//! A file that cannot be read as an entry (truncated, corrupt, not an entry) is ignored with a
+//! warning and computed again and overwritten; one written by another build is replaced
+//! (counted, not warned about one by one). Writes are atomic (a temporary file in the same
+//! directory, synced, renamed); a failure to write is a warning, never an error of the command.
+//!
+//! ## Where
+//! [`DiskCache::from_env`]: `PCSIM_CACHE=off` (or `0`, `no`, `false`) disables it;
+//! `PCSIM_CACHE_DIR` names the directory; else the platform's cache directory
+//! (`$XDG_CACHE_HOME/pcsim`, else `$HOME/.cache/pcsim`; `$LOCALAPPDATA\pcsim\cache` on Windows;
+//! `$HOME/Library/Caches/pcsim` on macOS). The cache is not beside the outputs: a study written
+//! to a new directory finds it, and the output directory holds only outputs.
+
+use crate::learn::{LearnedMaps, LearningTrip};
+use crate::run::{MeasuredStats, Models};
+use crate::scenario::Scenario;
+use crate::SimError;
+use pcs_control::ilc::{SafeguardAction, TripReport};
+use pcs_control::line_maps::LineMaps;
+use pcs_control::repetitive::ResponsePoint;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+
+/// The first line of every cache file.
+const MAGIC: &str = "pcsim cache 1";
+
+/// A 64-bit hash of bytes (word-wise multiply–rotate, then a final mix): names the cache files
+/// and checks payloads. Not cryptographic; a hit is decided by comparing the whole key text.
+pub fn hash64(bytes: &[u8]) -> u64 {
+    const K: u64 = 0x9E37_79B9_7F4A_7C15;
+    let mut h: u64 = 0xCBF2_9CE4_8422_2325 ^ (bytes.len() as u64).wrapping_mul(K);
+    let mut chunks = bytes.chunks_exact(8);
+    for c in &mut chunks {
+        let w = u64::from_le_bytes([c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]]);
+        h = (h.rotate_left(23) ^ w).wrapping_mul(K);
+    }
+    let mut tail = [0u8; 8];
+    tail[..chunks.remainder().len()].copy_from_slice(chunks.remainder());
+    h = (h.rotate_left(23) ^ u64::from_le_bytes(tail)).wrapping_mul(K);
+    h ^= h >> 33;
+    h = h.wrapping_mul(0xFF51_AFD7_ED55_8CCD);
+    h ^ (h >> 33)
+}
+
+/// The on-disk cache (module docs). Shared by reference between the worker threads.
+#[derive(Debug)]
+pub struct DiskCache {
+    dir: PathBuf,
+    build: String,
+    hits: AtomicUsize,
+    misses: AtomicUsize,
+    replaced: AtomicUsize,
+    warnings: Mutex<Vec<String>>,
+}
+
+/// Why an entry was not used.
+enum Miss {
+    /// No file.
+    Absent,
+    /// Written by another build, or (a hash collision) for another key.
+    Foreign,
+    /// Not readable as an entry.
+    Corrupt(String),
+}
+
+impl DiskCache {
+    /// A cache in `dir` for the program whose build id is `build` (any text; entries of another
+    /// build id are never used).
+    pub fn new(dir: impl Into<PathBuf>, build: impl Into<String>) -> Self {
+        DiskCache {
+            dir: dir.into(),
+            build: build.into().replace('\n', " "),
+            hits: AtomicUsize::new(0),
+            misses: AtomicUsize::new(0),
+            replaced: AtomicUsize::new(0),
+            warnings: Mutex::new(Vec::new()),
+        }
+    }
+
+    /// The cache the environment asks for (module docs): `None` when `PCSIM_CACHE` disables it
+    /// or no cache directory is known.
+    pub fn from_env(build: impl Into<String>) -> Option<Self> {
+        let var = |k: &str| std::env::var_os(k).filter(|v| !v.is_empty());
+        if let Some(v) = var("PCSIM_CACHE") {
+            let v = v.to_string_lossy().to_ascii_lowercase();
+            if matches!(v.as_str(), "off" | "0" | "no" | "false") {
+                return None;
+            }
+        }
+        let dir = match var("PCSIM_CACHE_DIR") {
+            Some(d) => PathBuf::from(d),
+            None => default_dir()?,
+        };
+        Some(DiskCache::new(dir, build))
+    }
+
+    /// The directory of the entries.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// Entries used, entries computed (absent, foreign or corrupt), and of these the entries of
+    /// another build that were replaced.
+    pub fn counts(&self) -> (usize, usize, usize) {
+        (
+            self.hits.load(Ordering::Relaxed),
+            self.misses.load(Ordering::Relaxed),
+            self.replaced.load(Ordering::Relaxed),
+        )
+    }
+
+    /// The warnings so far (corrupt files, failed writes), emptied.
+    pub fn take_warnings(&self) -> Vec<String> {
+        self.warnings
+            .lock()
+            .map(|mut w| std::mem::take(&mut *w))
+            .unwrap_or_default()
+    }
+
+    fn warn(&self, w: String) {
+        if let Ok(mut v) = self.warnings.lock() {
+            v.push(w);
+        }
+    }
+
+    fn path(&self, kind: &str, key: &str) -> PathBuf {
+        self.dir
+            .join(format!("{kind}-{:016x}.txt", hash64(key.as_bytes())))
+    }
+
+    fn read(&self, path: &Path, kind: &str, key: &str) -> Result<String, Miss> {
+        let text = match std::fs::read(path) {
+            Ok(b) => b,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Err(Miss::Absent),
+            Err(e) => return Err(Miss::Corrupt(format!("cannot be read ({e})"))),
+        };
+        let text = String::from_utf8(text).map_err(|_| Miss::Corrupt("not UTF-8 text".into()))?;
+        let corrupt = |w: &str| Miss::Corrupt(w.to_string());
+        let mut rest = text.as_str();
+        let mut line = || -> Result<&str, Miss> {
+            let (l, r) = rest.split_once('\n').ok_or_else(|| corrupt("truncated"))?;
+            rest = r;
+            Ok(l)
+        };
+        if line()? != MAGIC {
+            return Err(corrupt("not a pcsim cache entry"));
+        }
+        let build = line()?
+            .strip_prefix("build ")
+            .ok_or_else(|| corrupt("no build id"))?;
+        let file_kind = line()?
+            .strip_prefix("kind ")
+            .ok_or_else(|| corrupt("no kind"))?;
+        let key_len: usize = line()?
+            .strip_prefix("key ")
+            .and_then(|n| n.parse().ok())
+            .ok_or_else(|| corrupt("no key length"))?;
+        let (build, file_kind) = (build.to_string(), file_kind.to_string());
+        let payload_head = {
+            if rest.len() < key_len || !rest.is_char_boundary(key_len) {
+                return Err(corrupt("truncated key"));
+            }
+            let (k, r) = rest.split_at(key_len);
+            if build != self.build || file_kind != kind || k != key {
+                return Err(Miss::Foreign);
+            }
+            r.strip_prefix('\n')
+                .ok_or_else(|| corrupt("no end of key"))?
+        };
+        let (head, payload) = payload_head
+            .split_once('\n')
+            .ok_or_else(|| corrupt("truncated"))?;
+        let mut h = head.split(' ');
+        let (Some("payload"), Some(len), Some(sum), None) =
+            (h.next(), h.next(), h.next(), h.next())
+        else {
+            return Err(corrupt("no payload header"));
+        };
+        let len: usize = len.parse().map_err(|_| corrupt("bad payload length"))?;
+        if payload.len() != len {
+            return Err(corrupt("truncated payload"));
+        }
+        if format!("{:016x}", hash64(payload.as_bytes())) != sum {
+            return Err(corrupt("checksum mismatch"));
+        }
+        Ok(payload.to_string())
+    }
+
+    /// The payload of the entry `(kind, key)`, or `None` (absent, of another build, corrupt: a
+    /// corrupt file is warned about).
+    pub fn get(&self, kind: &str, key: &str) -> Option<String> {
+        let path = self.path(kind, key);
+        match self.read(&path, kind, key) {
+            Ok(p) => {
+                self.hits.fetch_add(1, Ordering::Relaxed);
+                Some(p)
+            }
+            Err(m) => {
+                self.misses.fetch_add(1, Ordering::Relaxed);
+                match m {
+                    Miss::Absent => {}
+                    Miss::Foreign => {
+                        self.replaced.fetch_add(1, Ordering::Relaxed);
+                    }
+                    Miss::Corrupt(why) => self.warn(format!(
+                        "cache file {} ignored and rebuilt: {why}",
+                        path.display()
+                    )),
+                }
+                None
+            }
+        }
+    }
+
+    /// Writes the entry `(kind, key)` atomically (a failure is a warning).
+    pub fn put(&self, kind: &str, key: &str, payload: &str) {
+        let path = self.path(kind, key);
+        let text = format!(
+            "{MAGIC}\nbuild {}\nkind {kind}\nkey {}\n{key}\npayload {} {:016x}\n{payload}",
+            self.build,
+            key.len(),
+            payload.len(),
+            hash64(payload.as_bytes())
+        );
+        if let Err(e) = write_atomic(&self.dir, &path, text.as_bytes()) {
+            self.warn(format!("cache file {} not written: {e}", path.display()));
+        }
+    }
+
+    /// `compute()` through the cache: the entry's value when there is one that `decode` reads,
+    /// else the computed value, stored with `encode` when it is `Ok`.
+    fn through<T>(
+        &self,
+        kind: &str,
+        key: &str,
+        decode: impl Fn(&str) -> Option<T>,
+        encode: impl Fn(&T) -> String,
+        compute: impl FnOnce() -> Result<T, SimError>,
+    ) -> Result<T, SimError> {
+        if let Some(p) = self.get(kind, key) {
+            match decode(&p) {
+                Some(v) => return Ok(v),
+                None => {
+                    self.hits.fetch_sub(1, Ordering::Relaxed);
+                    self.misses.fetch_add(1, Ordering::Relaxed);
+                    self.warn(format!(
+                        "cache file {} ignored and rebuilt: its values cannot be read",
+                        self.path(kind, key).display()
+                    ));
+                }
+            }
+        }
+        let v = compute()?;
+        self.put(kind, key, &encode(&v));
+        Ok(v)
+    }
+
+    /// [`Models::identify`] (`frequency_response`) or [`Models::identify_step_response`] of `s`
+    /// through the cache; `compute` makes them.
+    pub fn models(
+        &self,
+        s: &Scenario,
+        frequency_response: bool,
+        compute: impl FnOnce() -> Result<Models, SimError>,
+    ) -> Result<Models, SimError> {
+        let Some(key) = scenario_key(s) else {
+            return compute();
+        };
+        let kind = if frequency_response {
+            "models"
+        } else {
+            "step-response"
+        };
+        self.through(kind, &key, decode_models, encode_models, compute)
+    }
+
+    /// The learned maps of a trip-learning run of `s` on the frequency response `response`,
+    /// if the cache holds them.
+    pub fn learned_maps(&self, s: &Scenario, response: &[ResponsePoint]) -> Option<LearnedMaps> {
+        let key = learned_key(s, response)?;
+        let p = self.get("learned", &key)?;
+        let v = decode_learned(&p);
+        if v.is_none() {
+            self.hits.fetch_sub(1, Ordering::Relaxed);
+            self.misses.fetch_add(1, Ordering::Relaxed);
+            self.warn(format!(
+                "cache file {} ignored and rebuilt: its values cannot be read",
+                self.path("learned", &key).display()
+            ));
+        }
+        v
+    }
+
+    /// Keeps the learned maps of a trip-learning run of `s` on `response` (maps with ramp
+    /// bands are not kept).
+    pub fn put_learned_maps(&self, s: &Scenario, response: &[ResponsePoint], l: &LearnedMaps) {
+        if let (Some(key), Some(p)) = (learned_key(s, response), encode_learned(l)) {
+            self.put("learned", &key, &p);
+        }
+    }
+}
+
+/// The platform's cache directory for pcsim (module docs), if the environment names one.
+pub fn default_dir() -> Option<PathBuf> {
+    let var = |k: &str| {
+        std::env::var_os(k)
+            .filter(|v| !v.is_empty())
+            .map(PathBuf::from)
+    };
+    if cfg!(windows) {
+        return var("LOCALAPPDATA").map(|d| d.join("pcsim").join("cache"));
+    }
+    if cfg!(target_os = "macos") {
+        return var("HOME").map(|d| d.join("Library").join("Caches").join("pcsim"));
+    }
+    var("XDG_CACHE_HOME")
+        .map(|d| d.join("pcsim"))
+        .or_else(|| var("HOME").map(|d| d.join(".cache").join("pcsim")))
+}
+
+/// Writes `bytes` to `path` in `dir` atomically: a temporary file beside it, synced, renamed.
+fn write_atomic(dir: &Path, path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    use std::io::Write;
+    static SERIAL: AtomicUsize = AtomicUsize::new(0);
+    std::fs::create_dir_all(dir)?;
+    let tmp = dir.join(format!(
+        ".tmp-{}-{}",
+        std::process::id(),
+        SERIAL.fetch_add(1, Ordering::Relaxed)
+    ));
+    let r = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if r.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    r
+}
+
+/// Whether `s` (whose TOML text is `toml`) reads a file whose content would shape the cached
+/// values: one of the file keys is set, or any key named `…_file` or `…_csv` has a value.
+fn reads_files(s: &Scenario, toml: &str) -> bool {
+    let named = toml.lines().any(|l| {
+        l.split_once(" = ").is_some_and(|(k, v)| {
+            (k.trim().ends_with("_file") || k.trim().ends_with("_csv")) && v.trim() != "\"\""
+        })
+    });
+    named
+        || !(s.catenary.line_file.is_empty()
+            && s.train.roof.psd_file.is_empty()
+            && s.train.roof.series_file.is_empty()
+            && s.control.dmc.step_response_csv.is_empty()
+            && s.control.ilc.maps_csv.is_empty())
+}
+
+/// The key of what is computed from `s` alone: its full TOML text (`None`: not cacheable).
+fn scenario_key(s: &Scenario) -> Option<String> {
+    let t = toml::to_string(s).ok()?;
+    (!reads_files(s, &t)).then_some(t)
+}
+
+fn learned_key(s: &Scenario, response: &[ResponsePoint]) -> Option<String> {
+    let mut k = scenario_key(s)?;
+    let mut w = Writer::default();
+    for p in response {
+        w.f(p.freq_hz).f(p.gain_n_per_nm).f(p.phase_deg);
+    }
+    k.push_str("\n# frequency response\n");
+    k.push_str(&w.0);
+    Some(k)
+}
+
+/// A payload: whitespace-separated tokens; `f64` as the hex of its bits, text as the hex of its
+/// UTF-8 bytes.
+#[derive(Default)]
+struct Writer(String);
+
+impl Writer {
+    fn tok(&mut self, t: &str) -> &mut Self {
+        if !self.0.is_empty() {
+            self.0.push(' ');
+        }
+        self.0.push_str(t);
+        self
+    }
+    fn u(&mut self, v: u64) -> &mut Self {
+        self.tok(&v.to_string())
+    }
+    fn f(&mut self, v: f64) -> &mut Self {
+        self.tok(&format!("{:x}", v.to_bits()))
+    }
+    fn fs(&mut self, v: &[f64]) -> &mut Self {
+        self.u(v.len() as u64);
+        for &x in v {
+            self.f(x);
+        }
+        self
+    }
+    fn text(&mut self, t: &str) -> &mut Self {
+        let hex: String = t.bytes().map(|b| format!("{b:02x}")).collect();
+        self.tok(&format!("s{hex}"))
+    }
+}
+
+struct Reader<'a>(std::str::SplitAsciiWhitespace<'a>);
+
+impl<'a> Reader<'a> {
+    fn new(p: &'a str) -> Self {
+        Reader(p.split_ascii_whitespace())
+    }
+    fn tok(&mut self) -> Option<&'a str> {
+        self.0.next()
+    }
+    fn expect(&mut self, t: &str) -> Option<()> {
+        (self.tok()? == t).then_some(())
+    }
+    fn u(&mut self) -> Option<u64> {
+        self.tok()?.parse().ok()
+    }
+    fn n(&mut self) -> Option<usize> {
+        usize::try_from(self.u()?).ok()
+    }
+    fn f(&mut self) -> Option<f64> {
+        u64::from_str_radix(self.tok()?, 16)
+            .ok()
+            .map(f64::from_bits)
+    }
+    fn fs(&mut self) -> Option<Vec<f64>> {
+        let n = self.n()?;
+        // A length beyond what the payload can hold is corruption, not an allocation.
+        let mut v = Vec::with_capacity(n.min(1 << 20));
+        for _ in 0..n {
+            v.push(self.f()?);
+        }
+        Some(v)
+    }
+    fn text(&mut self) -> Option<String> {
+        let h = self.tok()?.strip_prefix('s')?;
+        if h.len() % 2 != 0 {
+            return None;
+        }
+        let bytes: Option<Vec<u8>> = (0..h.len())
+            .step_by(2)
+            .map(|i| u8::from_str_radix(h.get(i..i + 2)?, 16).ok())
+            .collect();
+        String::from_utf8(bytes?).ok()
+    }
+    fn end(&mut self) -> Option<()> {
+        self.tok().is_none().then_some(())
+    }
+}
+
+fn encode_models(m: &Models) -> String {
+    let mut w = Writer::default();
+    match &m.step_response {
+        None => {
+            w.tok("none");
+        }
+        Some(sr) => {
+            w.tok("step").fs(&sr.mean).u(sr.individual.len() as u64);
+            for r in &sr.individual {
+                w.fs(r);
+            }
+            w.fs(&sr.instants_m)
+                .u(sr.delay_samples as u64)
+                .f(sr.sample_time_s);
+        }
+    }
+    match &m.frequency_response {
+        None => {
+            w.tok("none");
+        }
+        Some(r) => {
+            w.tok("response").u(r.len() as u64);
+            for p in r {
+                w.f(p.freq_hz).f(p.gain_n_per_nm).f(p.phase_deg);
+            }
+        }
+    }
+    w.0
+}
+
+fn decode_models(p: &str) -> Option<Models> {
+    let mut r = Reader::new(p);
+    let step_response = match r.tok()? {
+        "none" => None,
+        "step" => {
+            let mean = r.fs()?;
+            let n = r.n()?;
+            let mut individual = Vec::with_capacity(n.min(1 << 10));
+            for _ in 0..n {
+                individual.push(r.fs()?);
+            }
+            Some(crate::identify::StepResponse {
+                mean,
+                individual,
+                instants_m: r.fs()?,
+                delay_samples: r.n()?,
+                sample_time_s: r.f()?,
+            })
+        }
+        _ => return None,
+    };
+    let frequency_response = match r.tok()? {
+        "none" => None,
+        "response" => {
+            let n = r.n()?;
+            let mut v = Vec::with_capacity(n.min(1 << 16));
+            for _ in 0..n {
+                v.push(ResponsePoint {
+                    freq_hz: r.f()?,
+                    gain_n_per_nm: r.f()?,
+                    phase_deg: r.f()?,
+                });
+            }
+            Some(v)
+        }
+        _ => return None,
+    };
+    r.end()?;
+    Some(Models {
+        step_response,
+        frequency_response,
+        line_maps: None,
+    })
+}
+
+const ACTIONS: [SafeguardAction; 5] = [
+    SafeguardAction::Off,
+    SafeguardAction::Best,
+    SafeguardAction::Accepted,
+    SafeguardAction::Rejected,
+    SafeguardAction::Frozen,
+];
+
+fn encode_report(w: &mut Writer, u: &TripReport) {
+    w.tok("report")
+        .u(u.trip as u64)
+        .u(u.samples as u64)
+        .f(u.speed_m_s)
+        .f(u.error_rms_n)
+        .fs(&u.band_error_rms_n)
+        .fs(&u.growing_bands)
+        .fs(&u.guarded_bands)
+        .f(u.map_rms_nm)
+        .f(u.map_max_nm)
+        .f(u.measure)
+        .tok(crate::learn::action_name(u.safeguard));
+    match u.best_trip {
+        Some(b) => w.tok("some").u(b as u64),
+        None => w.tok("none"),
+    };
+    w.f(u.learning_gain);
+    match u.guard_fell_back_at_m {
+        Some(x) => w.tok("some").f(x),
+        None => w.tok("none"),
+    };
+}
+
+fn decode_report(r: &mut Reader<'_>) -> Option<TripReport> {
+    r.expect("report")?;
+    let (trip, samples) = (r.n()?, r.n()?);
+    let (speed_m_s, error_rms_n) = (r.f()?, r.f()?);
+    let (band_error_rms_n, growing_bands, guarded_bands) = (r.fs()?, r.fs()?, r.fs()?);
+    let (map_rms_nm, map_max_nm, measure) = (r.f()?, r.f()?, r.f()?);
+    let a = r.tok()?;
+    let safeguard = *ACTIONS
+        .iter()
+        .find(|&&x| crate::learn::action_name(x) == a)?;
+    let best_trip = match r.tok()? {
+        "some" => Some(r.n()?),
+        "none" => None,
+        _ => return None,
+    };
+    let learning_gain = r.f()?;
+    let guard_fell_back_at_m = match r.tok()? {
+        "some" => Some(r.f()?),
+        "none" => None,
+        _ => return None,
+    };
+    Some(TripReport {
+        trip,
+        samples,
+        speed_m_s,
+        error_rms_n,
+        band_error_rms_n,
+        growing_bands,
+        guarded_bands,
+        map_rms_nm,
+        map_max_nm,
+        measure,
+        safeguard,
+        best_trip,
+        learning_gain,
+        guard_fell_back_at_m,
+    })
+}
+
+/// The payload of learned maps; `None` for maps with ramp bands (not kept).
+fn encode_learned(l: &LearnedMaps) -> Option<String> {
+    let m = &l.maps;
+    if m.ramps().is_some() {
+        return None;
+    }
+    let mut w = Writer::default();
+    w.tok("maps")
+        .f(m.start_m())
+        .f(m.grid_m())
+        .fs(m.speeds_kmh());
+    for k in 0..m.speeds_kmh().len() {
+        w.fs(m.map(k));
+    }
+    w.tok("trips").u(l.trips.len() as u64);
+    for t in &l.trips {
+        w.u(t.band as u64)
+            .f(t.speed_kmh)
+            .u(t.trip as u64)
+            .u(t.noise_seed)
+            .f(t.sigma_n)
+            .f(t.contact_loss_pct)
+            .f(t.measured.std_n)
+            .f(t.measured.contact_loss_pct)
+            .u(t.measured.samples as u64)
+            .f(t.torque_max_nm);
+        match &t.update {
+            Some(u) => encode_report(&mut w, u),
+            None => {
+                w.tok("none");
+            }
+        }
+        match &t.error {
+            Some(e) => w.tok("some").text(e),
+            None => w.tok("none"),
+        };
+    }
+    Some(w.0)
+}
+
+fn decode_learned(p: &str) -> Option<LearnedMaps> {
+    let mut r = Reader::new(p);
+    r.expect("maps")?;
+    let (start, grid, speeds) = (r.f()?, r.f()?, r.fs()?);
+    let mut maps = Vec::with_capacity(speeds.len());
+    for _ in 0..speeds.len() {
+        maps.push(r.fs()?);
+    }
+    let maps = LineMaps::try_new(start, grid, speeds, maps).ok()?;
+    r.expect("trips")?;
+    let n = r.n()?;
+    let mut trips = Vec::with_capacity(n.min(1 << 12));
+    for _ in 0..n {
+        let band = r.n()?;
+        let speed_kmh = r.f()?;
+        let trip = u32::try_from(r.u()?).ok()?;
+        let noise_seed = r.u()?;
+        let (sigma_n, contact_loss_pct) = (r.f()?, r.f()?);
+        let measured = MeasuredStats {
+            std_n: r.f()?,
+            contact_loss_pct: r.f()?,
+            samples: r.n()?,
+        };
+        let torque_max_nm = r.f()?;
+        let update = match r.0.clone().next()? {
+            "none" => {
+                r.tok()?;
+                None
+            }
+            _ => Some(decode_report(&mut r)?),
+        };
+        let error = match r.tok()? {
+            "some" => Some(r.text()?),
+            "none" => None,
+            _ => return None,
+        };
+        trips.push(LearningTrip {
+            band,
+            speed_kmh,
+            trip,
+            noise_seed,
+            sigma_n,
+            contact_loss_pct,
+            measured,
+            torque_max_nm,
+            update,
+            error,
+        });
+    }
+    r.end()?;
+    Some(LearnedMaps {
+        maps: Arc::new(maps),
+        trips,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn temp_dir(name: &str) -> PathBuf {
+        let d =
+            std::env::temp_dir().join(format!("pcsim-cache-test-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        d
+    }
+
+    #[test]
+    fn an_entry_round_trips_and_only_for_its_key_and_build() {
+        let d = temp_dir("keys");
+        let c = DiskCache::new(&d, "build A");
+        assert_eq!(c.get("k", "key 1"), None);
+        c.put("k", "key 1", "payload ü 1");
+        assert_eq!(c.get("k", "key 1").as_deref(), Some("payload ü 1"));
+        assert_eq!(c.get("k", "key 2"), None);
+        assert_eq!(c.get("other", "key 1"), None);
+        let b = DiskCache::new(&d, "build B");
+        assert_eq!(b.get("k", "key 1"), None);
+        assert_eq!(b.counts(), (0, 1, 1));
+        assert!(b.take_warnings().is_empty());
+        assert_eq!(c.counts(), (1, 3, 0));
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn a_corrupt_entry_is_ignored_with_a_warning() {
+        let d = temp_dir("corrupt");
+        let c = DiskCache::new(&d, "b");
+        c.put("k", "key", "0123456789");
+        let path = c.path("k", "key");
+        let full = std::fs::read_to_string(&path).unwrap();
+        // Truncated, one payload character changed, garbage: each a miss with a warning.
+        for bad in [
+            full[..full.len() - 3].to_string(),
+            full.replace("0123456789", "0123456780"),
+            "garbage".to_string(),
+        ] {
+            std::fs::write(&path, bad).unwrap();
+            assert_eq!(c.get("k", "key"), None);
+            let w = c.take_warnings();
+            assert_eq!(w.len(), 1, "{w:?}");
+            assert!(w[0].contains("ignored and rebuilt"), "{w:?}");
+        }
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn the_hash_separates_near_texts() {
+        let a = hash64(b"abcdefgh");
+        assert_ne!(a, hash64(b"abcdefgi"));
+        assert_ne!(a, hash64(b"abcdefgh\0"));
+        assert_ne!(hash64(b""), hash64(b"\0"));
+    }
+}
