@@ -33,8 +33,9 @@ pub struct BenchArgs {
     #[arg(long, requires = "per_mode_step")]
     pub modes: Option<usize>,
     /// Also time the study: `pcsim reproduce --quick` and `pcsim reproduce`, this many runs each
-    /// (alternating), each a child process of this executable writing into a temporary
-    /// directory; wall and CPU (user + system) time, median and range. 0: not timed.
+    /// (alternating), each run cold (an empty cache) and then warm (its cache read), each a child
+    /// process of this executable writing into a temporary directory; wall and CPU (user +
+    /// system) time, median and range. 0: not timed.
     #[arg(long, default_value_t = 3)]
     pub study: usize,
     /// Only the study's table (see --study).
@@ -227,42 +228,53 @@ fn children_cpu_s() -> Option<f64> {
     None
 }
 
-/// The study's time: `runs` runs each of `pcsim reproduce --quick` and `pcsim reproduce`
-/// (alternating, so that a change of the machine's load hits both), each a child process of
-/// this executable; prints wall and CPU time, median and range.
+/// The study's time: `runs` rounds of `pcsim reproduce --quick` and `pcsim reproduce`, each
+/// command twice in a round: cold (an empty cache directory of its own: the plant identified
+/// and the maps learned) and then warm (the same directory: both read from the cache of the
+/// cold run), each a child process of this executable (rounds alternate the commands, so that a
+/// change of the machine's load hits all four); prints wall and CPU time, median and range.
 fn study_times(runs: usize) -> Result<(), CliError> {
     let exe = std::env::current_exe()
         .map_err(|e| CliError::Other(anyhow::anyhow!("the bench's own executable: {e}")))?;
     let dir = std::env::temp_dir().join(format!("pcsim-bench-study-{}", std::process::id()));
-    let out = dir.to_string_lossy().into_owned();
-    let variants: [(&str, &[&str]); 2] = [
+    let out = dir.join("out").to_string_lossy().into_owned();
+    let commands: [(&str, &[&str]); 2] = [
         (
             "reproduce --quick",
             &["reproduce", "--quick", "--out", &out],
         ),
         ("reproduce", &["reproduce", "--out", &out]),
     ];
-    let mut times: Vec<(Vec<f64>, Vec<f64>)> = vec![(Vec::new(), Vec::new()); variants.len()];
-    for _ in 0..runs {
-        for (k, (name, args)) in variants.iter().enumerate() {
-            let c0 = children_cpu_s();
-            let t0 = Instant::now();
-            let status = std::process::Command::new(&exe)
-                .args(*args)
-                .stdout(std::process::Stdio::null())
-                .stderr(std::process::Stdio::null())
-                .status()
-                .map_err(|e| CliError::Other(anyhow::anyhow!("pcsim {name}: {e}")))?;
-            let wall = t0.elapsed().as_secs_f64();
-            if !status.success() {
-                let _ = std::fs::remove_dir_all(&dir);
-                return Err(CliError::Other(anyhow::anyhow!(
-                    "pcsim {name} failed ({status}) while timing the study"
-                )));
-            }
-            times[k].0.push(wall);
-            if let (Some(a), Some(b)) = (c0, children_cpu_s()) {
-                times[k].1.push(b - a);
+    let names: Vec<String> = commands
+        .iter()
+        .flat_map(|(n, _)| [format!("pcsim {n}, cold"), format!("pcsim {n}, warm")])
+        .collect();
+    let mut times: Vec<(Vec<f64>, Vec<f64>)> = vec![(Vec::new(), Vec::new()); names.len()];
+    for round in 0..runs {
+        for (k, (name, args)) in commands.iter().enumerate() {
+            let cache = dir.join(format!("cache-{round}-{k}"));
+            for (w, temp) in ["cold", "warm"].iter().enumerate() {
+                let c0 = children_cpu_s();
+                let t0 = Instant::now();
+                let status = std::process::Command::new(&exe)
+                    .args(*args)
+                    .env_remove("PCSIM_CACHE")
+                    .env("PCSIM_CACHE_DIR", &cache)
+                    .stdout(std::process::Stdio::null())
+                    .stderr(std::process::Stdio::null())
+                    .status()
+                    .map_err(|e| CliError::Other(anyhow::anyhow!("pcsim {name}: {e}")))?;
+                let wall = t0.elapsed().as_secs_f64();
+                if !status.success() {
+                    let _ = std::fs::remove_dir_all(&dir);
+                    return Err(CliError::Other(anyhow::anyhow!(
+                        "pcsim {name} ({temp}) failed ({status}) while timing the study"
+                    )));
+                }
+                times[2 * k + w].0.push(wall);
+                if let (Some(a), Some(b)) = (c0, children_cpu_s()) {
+                    times[2 * k + w].1.push(b - a);
+                }
             }
         }
     }
@@ -276,19 +288,14 @@ fn study_times(runs: usize) -> Result<(), CliError> {
         format!("{:.2} ({:.2}–{:.2})", median(v.to_vec()), lo, hi)
     };
     println!(
-        "\nthe study, {runs} runs each (alternating), child processes on this machine: median (range)"
+        "\nthe study, {runs} runs each (alternating), child processes on this machine: median (range); cold: an empty cache (the plant identified, the maps learned), warm: the cache of the cold run read"
     );
     println!(
-        "{:<28} {:>22} {:>22}",
+        "{:<34} {:>22} {:>22}",
         "command", "wall, s", "CPU (user + sys), s"
     );
-    for ((name, _), (wall, cpu)) in variants.iter().zip(&times) {
-        println!(
-            "{:<28} {:>22} {:>22}",
-            format!("pcsim {name}"),
-            range(wall),
-            range(cpu)
-        );
+    for (name, (wall, cpu)) in names.iter().zip(&times) {
+        println!("{:<34} {:>22} {:>22}", name, range(wall), range(cpu));
     }
     Ok(())
 }
