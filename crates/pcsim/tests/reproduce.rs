@@ -657,12 +657,12 @@ fn a_warm_cache_gives_the_cold_outputs_and_a_changed_plant_misses_it() {
     };
     let cold = run("cold", &[], false);
     assert!(
-        cache_line(&cold).ends_with(": 0 entries read, 11 computed and written"),
+        cache_line(&cold).ends_with(": 0 entries read, 12 computed and written"),
         "{cold}"
     );
     let warm = run("warm", &[], false);
     assert!(
-        cache_line(&warm).ends_with(": 11 entries read, 0 computed and written"),
+        cache_line(&warm).ends_with(": 12 entries read, 0 computed and written"),
         "{warm}"
     );
     // Off: neither read nor written, by the flag or the variable.
@@ -697,7 +697,7 @@ fn a_warm_cache_gives_the_cold_outputs_and_a_changed_plant_misses_it() {
     // A changed plant misses every entry (its models and its learned maps).
     let changed = run("changed", &["--set", "pantograph.uplift_n=125"], false);
     assert!(
-        cache_line(&changed).ends_with(": 0 entries read, 11 computed and written"),
+        cache_line(&changed).ends_with(": 0 entries read, 12 computed and written"),
         "{changed}"
     );
     let _ = std::fs::remove_dir_all(&root);

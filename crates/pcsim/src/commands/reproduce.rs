@@ -220,7 +220,7 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
                     rayon::join(
                         || {
                             let _t = span("exploration");
-                            exploration(&base, &catenary)
+                            exploration(&base, &catenary, cache.as_ref())
                         },
                         || {
                             let _t = span("long line");
@@ -587,6 +587,7 @@ struct Exploration {
 fn exploration(
     study_base: &Scenario,
     catenary: &std::sync::Arc<pcs_model::catenary::Catenary>,
+    cache: Option<&pcs_sim::cache::DiskCache>,
 ) -> Result<Exploration, CliError> {
     let mut base = study_base.clone();
     base.pantograph.preset = PantographPreset::Dsa250;
@@ -604,7 +605,11 @@ fn exploration(
     // a delayed loop is the same response with leading zeros).
     let models = {
         let _t = pcs_sim::timeline::span(|| "identify".into());
-        Models::identify_step_response(&base, catenary.clone())?
+        let identify = || Models::identify_step_response(&base, catenary.clone());
+        match cache {
+            Some(c) => c.models(&base, false, identify)?,
+            None => identify()?,
+        }
     };
     let rows = Grid::current()
         .map(&list, |_, &(k, d)| {
