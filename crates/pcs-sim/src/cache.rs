@@ -29,6 +29,12 @@
 //! (`$XDG_CACHE_HOME/pcsim`, else `$HOME/.cache/pcsim`; `$LOCALAPPDATA\pcsim\cache` on Windows;
 //! `$HOME/Library/Caches/pcsim` on macOS). The cache is not beside the outputs: a study written
 //! to a new directory finds it, and the output directory holds only outputs.
+//!
+//! ## How large
+//! [`DiskCache::trim`] keeps the directory's entries within a size ([`DEFAULT_MAX_BYTES`], or
+//! `PCSIM_CACHE_MAX_MB`): the entries used least recently (a hit refreshes an entry's
+//! modification time) are removed first, and temporary files left by a killed command once they
+//! are an hour old. Files that are not the cache's own are never touched.
 
 use crate::learn::{LearnedMaps, LearningTrip};
 use crate::run::{MeasuredStats, Models};
@@ -43,6 +49,10 @@ use std::sync::{Arc, Mutex};
 
 /// The first line of every cache file.
 const MAGIC: &str = "pcsim cache 1";
+
+/// The size the entries are trimmed to when `PCSIM_CACHE_MAX_MB` does not say: 256 MiB (a
+/// `pcsim reproduce` of one plant writes about 3 MB).
+pub const DEFAULT_MAX_BYTES: u64 = 256 << 20;
 
 /// A 64-bit hash of bytes (word-wise multiply–rotate, then a final mix): names the cache files
 /// and checks payloads. Not cryptographic; a hit is decided by comparing the whole key text.
@@ -71,6 +81,7 @@ pub struct DiskCache {
     misses: AtomicUsize,
     replaced: AtomicUsize,
     warnings: Mutex<Vec<String>>,
+    max_bytes: u64,
 }
 
 /// Why an entry was not used.
@@ -94,7 +105,14 @@ impl DiskCache {
             misses: AtomicUsize::new(0),
             replaced: AtomicUsize::new(0),
             warnings: Mutex::new(Vec::new()),
+            max_bytes: DEFAULT_MAX_BYTES,
         }
+    }
+
+    /// The same cache trimmed to `max_bytes` by [`DiskCache::trim`].
+    pub fn with_max_bytes(mut self, max_bytes: u64) -> Self {
+        self.max_bytes = max_bytes;
+        self
     }
 
     /// The cache the environment asks for (module docs): `None` when `PCSIM_CACHE` disables it
@@ -111,7 +129,67 @@ impl DiskCache {
             Some(d) => PathBuf::from(d),
             None => default_dir()?,
         };
-        Some(DiskCache::new(dir, build))
+        let mut cache = DiskCache::new(dir, build);
+        if let Some(v) = var("PCSIM_CACHE_MAX_MB") {
+            match v.to_string_lossy().trim().parse::<u64>() {
+                Ok(mb) => cache.max_bytes = mb.saturating_mul(1 << 20),
+                Err(_) => cache.warn(format!(
+                    "PCSIM_CACHE_MAX_MB = {:?} is not a whole number of MiB (0 or more); \
+                     the cache is kept within the default {} MiB",
+                    v.to_string_lossy(),
+                    DEFAULT_MAX_BYTES >> 20
+                )),
+            }
+        }
+        Some(cache)
+    }
+
+    /// Removes the entries used least recently until the cache's entries take at most its size
+    /// (module docs), and temporary files of killed commands older than an hour; returns the
+    /// number of files removed. Files whose names are not the cache's are left alone; a file
+    /// that cannot be removed is a warning.
+    pub fn trim(&self) -> usize {
+        let Ok(dir) = std::fs::read_dir(&self.dir) else {
+            return 0;
+        };
+        let now = std::time::SystemTime::now();
+        let mut entries = Vec::new();
+        let mut removed = 0;
+        for e in dir.flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            let Ok(meta) = e.metadata() else { continue };
+            if !meta.is_file() {
+                continue;
+            }
+            let modified = meta.modified().unwrap_or(now);
+            if name.starts_with(".tmp-") {
+                let age = now.duration_since(modified).unwrap_or_default();
+                if age.as_secs() >= 3600 && std::fs::remove_file(e.path()).is_ok() {
+                    removed += 1;
+                }
+            } else if is_entry_name(&name) {
+                entries.push((modified, meta.len(), e.path()));
+            }
+        }
+        let mut total: u64 = entries.iter().map(|e| e.1).sum();
+        // Oldest first; ties by name, so that the choice does not depend on the directory order.
+        entries.sort();
+        for (_, len, path) in entries {
+            if total <= self.max_bytes {
+                break;
+            }
+            match std::fs::remove_file(&path) {
+                Ok(()) => {
+                    total -= len;
+                    removed += 1;
+                }
+                Err(err) => self.warn(format!(
+                    "cache file {} not removed when trimming the cache: {err}",
+                    path.display()
+                )),
+            }
+        }
+        removed
     }
 
     /// The directory of the entries.
@@ -213,6 +291,10 @@ impl DiskCache {
         match self.read(&path, kind, key) {
             Ok(p) => {
                 self.hits.fetch_add(1, Ordering::Relaxed);
+                // Used now: the last to go when the cache is trimmed (best effort).
+                if let Ok(f) = std::fs::File::options().append(true).open(&path) {
+                    let _ = f.set_modified(std::time::SystemTime::now());
+                }
                 Some(p)
             }
             Err(m) => {
@@ -317,6 +399,24 @@ impl DiskCache {
         if let (Some(key), Some(p)) = (learned_key(s, response), encode_learned(l)) {
             self.put("learned", &key, &p);
         }
+    }
+}
+
+/// Whether a file name is one the cache writes for an entry (`{kind}-{16 hex digits}.txt`).
+fn is_entry_name(name: &str) -> bool {
+    let Some(stem) = name.strip_suffix(".txt") else {
+        return false;
+    };
+    match stem.rsplit_once('-') {
+        Some((kind, hash)) => {
+            !kind.is_empty()
+                && kind
+                    .bytes()
+                    .all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_')
+                && hash.len() == 16
+                && hash.bytes().all(|b| b.is_ascii_hexdigit())
+        }
+        None => false,
     }
 }
 
@@ -762,6 +862,51 @@ mod tests {
             assert_eq!(w.len(), 1, "{w:?}");
             assert!(w[0].contains("ignored and rebuilt"), "{w:?}");
         }
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn trimming_removes_the_least_recently_used_entries_and_nothing_else() {
+        use std::time::{Duration, SystemTime};
+        let d = temp_dir("trim");
+        let c = DiskCache::new(&d, "b");
+        let payload = "x".repeat(1000);
+        for k in ["a", "b", "c", "d"] {
+            c.put("k", k, &payload);
+        }
+        let size = std::fs::metadata(c.path("k", "a")).unwrap().len();
+        // Ages: a oldest, then b, c, d; then a is read, so it becomes the newest.
+        let t0 = SystemTime::now() - Duration::from_secs(1000);
+        for (i, k) in ["a", "b", "c", "d"].iter().enumerate() {
+            let f = std::fs::File::options()
+                .append(true)
+                .open(c.path("k", k))
+                .unwrap();
+            f.set_modified(t0 + Duration::from_secs(10 * i as u64))
+                .unwrap();
+        }
+        assert!(c.get("k", "a").is_some());
+        // A user's file and a fresh and an old temporary file in the directory.
+        std::fs::write(d.join("notes.txt"), "mine").unwrap();
+        std::fs::write(d.join(".tmp-1-1"), "fresh").unwrap();
+        let old = d.join(".tmp-1-2");
+        std::fs::write(&old, "old").unwrap();
+        let f = std::fs::File::options().append(true).open(&old).unwrap();
+        f.set_modified(SystemTime::now() - Duration::from_secs(7200))
+            .unwrap();
+        // Room for two entries: b and c (the least recently used) go, and the old temporary.
+        let small = DiskCache::new(&d, "b").with_max_bytes(2 * size + size / 2);
+        assert_eq!(small.trim(), 3);
+        let left = |k: &str| c.path("k", k).exists();
+        assert!(left("a") && left("d") && !left("b") && !left("c"));
+        assert!(d.join("notes.txt").exists() && d.join(".tmp-1-1").exists() && !old.exists());
+        // Within its size, nothing more goes.
+        assert_eq!(small.trim(), 0);
+        // A size of 0 empties the cache of its entries only.
+        assert_eq!(DiskCache::new(&d, "b").with_max_bytes(0).trim(), 2);
+        assert!(d.join("notes.txt").exists());
+        assert!(!is_entry_name("notes.txt") && !is_entry_name("k-0123.txt"));
+        assert!(is_entry_name("learned-maps-0123456789abcdef.txt"));
         let _ = std::fs::remove_dir_all(&d);
     }
 

@@ -389,6 +389,7 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
     println!("  wrote {}", args.out.display());
     match &cache {
         Some(c) => {
+            c.trim();
             let (hits, misses, replaced) = c.counts();
             println!(
                 "  cache {}: {hits} entries read, {misses} computed and written{}",
