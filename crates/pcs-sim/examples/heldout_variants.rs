@@ -17,7 +17,7 @@
 //! `control.ilc.schedule_by`, `control.ilc.speed_average_s`, `control.ilc.averaged_band_hz`,
 //! `control.ilc.phase_interpolation`). Prints one summary line per variant and one line per
 //! trip (with the growth test's r and r / r₀).
-use pcs_sim::beyond::{self, Beyond, Options};
+use pcs_sim::beyond::{self, Beyond, BeyondOptions};
 use pcs_sim::case::DelayMode;
 use pcs_sim::grid::Grid;
 use pcs_sim::heldout::{self, Condition};
@@ -225,7 +225,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             });
         }
         "delays" => {
-            let b = Beyond::new(Options::default())?;
+            let b = Beyond::new(BeyondOptions::default())?;
             let response = b.response().to_vec();
             let cases: Vec<(DelayMode, f64)> = b.delay_cases();
             let scen: Vec<Scenario> = cases

@@ -26,7 +26,7 @@ use std::sync::Arc;
 
 /// What `pcsim beyond` runs.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Options {
+pub struct BeyondOptions {
     /// Coarser grid (delays 0, 10, 20, 30 ms; PID budget 16; fewer robustness cases; 7 of the
     /// held-out conditions, no re-learned column).
     pub quick: bool,
@@ -39,9 +39,9 @@ pub struct Options {
     pub pid_budget: usize,
 }
 
-impl Default for Options {
+impl Default for BeyondOptions {
     fn default() -> Self {
-        Options {
+        BeyondOptions {
             quick: false,
             torque_limit_nm: 200.0,
             trips: None,
@@ -279,7 +279,7 @@ pub struct LearningCurve {
 #[derive(Debug, Clone)]
 pub struct Beyond {
     /// What runs.
-    pub options: Options,
+    pub options: BeyondOptions,
     /// The default paper plant with the torque limit.
     pub base: Scenario,
     /// Its line, built once.
@@ -295,7 +295,7 @@ pub struct Beyond {
 impl Beyond {
     /// Builds the plant and its line and measures the plant's response, once, on the nominal
     /// plant (no delay).
-    pub fn new(options: Options) -> Result<Beyond, SimError> {
+    pub fn new(options: BeyondOptions) -> Result<Beyond, SimError> {
         let limit = options.torque_limit_nm.to_string();
         let base = scenario(&[("control.torque_limit_nm", limit)])?;
         let catenary = build::catenary(&base)?;
@@ -847,9 +847,9 @@ mod tests {
     #[test]
     fn the_quick_plan_is_the_coarse_grid() {
         let b = Beyond {
-            options: Options {
+            options: BeyondOptions {
                 quick: true,
-                ..Options::default()
+                ..BeyondOptions::default()
             },
             base: scenario(&[]).unwrap(),
             catenary: build::catenary(

@@ -143,11 +143,11 @@ pub fn parse_step_response_csv(
     s: &Scenario,
 ) -> Result<StepResponse, SimError> {
     let err = |value: String, range: String| SimError::field(MODEL_FILE_KEY, value, &range);
-    let options = crate::table::Options {
+    let options = crate::table::ReadOptions {
         comments: false,
         trim: true,
     };
-    let table = match crate::table::Table::parse(text, options) {
+    let table = match crate::table::CsvTable::parse(text, options) {
         Ok(t) => t,
         Err(e) if e.line.is_none() => {
             return Err(err(

@@ -717,11 +717,11 @@ pub fn parse_maps_csv(text: &str) -> Result<LineMaps, SimError> {
     let bad = |line: usize, what: &str, range: &str| {
         SimError::field(&format!("{KEY} (line {line})"), what, range)
     };
-    let options = crate::table::Options {
+    let options = crate::table::ReadOptions {
         comments: true,
         trim: true,
     };
-    let table = crate::table::Table::parse(text, options).map_err(|e| {
+    let table = crate::table::CsvTable::parse(text, options).map_err(|e| {
         bad(
             e.line.unwrap_or(0),
             &e.message,

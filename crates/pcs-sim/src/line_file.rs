@@ -635,11 +635,11 @@ impl Csv {
         let path = p.to_string_lossy().into_owned();
         let text = std::fs::read_to_string(&p)
             .map_err(|e| err(&path, None, format!("cannot read it: {e}")))?;
-        let options = crate::table::Options {
+        let options = crate::table::ReadOptions {
             comments: true,
             trim: true,
         };
-        let table = crate::table::Table::parse(&text, options)
+        let table = crate::table::CsvTable::parse(&text, options)
             .map_err(|e| err(&path, e.line, e.message))?;
         let hline = table.header_line;
         let names = &table.header;

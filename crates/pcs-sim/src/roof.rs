@@ -3,7 +3,7 @@
 //! `train.roof.series_file` ([`RoofMotion::from_series`]), each read and checked here.
 
 use crate::scenario::{RoofConfig, ScenarioError};
-use crate::table::{Options, Table};
+use crate::table::{CsvTable, ReadOptions};
 use pcs_model::pantograph::lumped::{psd_integral, RoofMotion};
 
 /// The largest RMS of the roof's displacement, mm: `train.roof.rms_mm`'s range, and the bound
@@ -48,9 +48,9 @@ fn read_two_columns(
             )
         }
     };
-    let table = match Table::parse(
+    let table = match CsvTable::parse(
         &text,
-        Options {
+        ReadOptions {
             comments: true,
             trim: true,
         },

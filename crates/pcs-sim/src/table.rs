@@ -1,12 +1,12 @@
 //! CSV tables read through the `csv` crate: every CSV file the program reads (the line file's
 //! tables, the DMC step response, the learned line maps, sweep results, traces) goes through
-//! [`Table::parse`], which keeps the line of each row so that errors can name the file, the
+//! [`CsvTable::parse`], which keeps the line of each row so that errors can name the file, the
 //! line, the column and the value. The readers keep their own checks and error types; this
 //! module only splits the text (RFC 4180 quoting, CRLF or LF line ends).
 
 /// How a table is read.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct Options {
+pub struct ReadOptions {
     /// Lines starting with `#` are comments.
     pub comments: bool,
     /// Spaces around cells (and names in the header) are removed.
@@ -17,7 +17,7 @@ pub struct Options {
 /// are skipped; rows may have any number of cells (the readers check the count and word the
 /// error themselves).
 #[derive(Debug, Clone)]
-pub struct Table {
+pub struct CsvTable {
     /// The column names.
     pub header: Vec<String>,
     /// The header's line.
@@ -46,10 +46,10 @@ impl std::fmt::Display for TableError {
     }
 }
 
-impl Table {
+impl CsvTable {
     /// Splits `text` into its header (the first line that is neither blank nor a comment) and
     /// rows.
-    pub fn parse(text: &str, options: Options) -> Result<Table, TableError> {
+    pub fn parse(text: &str, options: ReadOptions) -> Result<CsvTable, TableError> {
         let mut reader = csv::ReaderBuilder::new()
             .has_headers(false)
             .flexible(true)
@@ -115,7 +115,7 @@ impl Table {
             line: None,
             message: "the table is empty: it needs a header line".into(),
         })?;
-        Ok(Table {
+        Ok(CsvTable {
             header,
             header_line,
             rows,
@@ -132,8 +132,8 @@ impl Table {
 mod tests {
     use super::*;
 
-    fn plain(text: &str) -> Result<Table, TableError> {
-        Table::parse(text, Options::default())
+    fn plain(text: &str) -> Result<CsvTable, TableError> {
+        CsvTable::parse(text, ReadOptions::default())
     }
 
     #[test]
@@ -155,11 +155,11 @@ mod tests {
 
     #[test]
     fn comments_trimming_and_crlf() {
-        let o = Options {
+        let o = ReadOptions {
             comments: true,
             trim: true,
         };
-        let t = Table::parse(
+        let t = CsvTable::parse(
             "# a comment\r\n x_m , y \r\n   \r\n1, 2\r\n# more\r\n3,4\r\n",
             o,
         )

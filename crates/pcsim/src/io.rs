@@ -386,7 +386,7 @@ mod tests {
         let fields = ["plain", "with,comma", "with \"quote\"", "", "cr\r\nlf"];
         // Written as a row under a header, read back through the csv crate.
         let text = csv_line(&["a", "b", "c", "d", "e"]) + &csv_line(&fields);
-        let back = pcs_sim::table::Table::parse(&text, Default::default()).unwrap();
+        let back = pcs_sim::table::CsvTable::parse(&text, Default::default()).unwrap();
         assert_eq!(back.rows, [(2, fields.map(String::from).to_vec())]);
     }
 }

@@ -94,7 +94,7 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
     let limit = args.torque_limit_nm.to_string();
 
     // 1. The plant's response, once, on the nominal plant (no delay).
-    let plan = Beyond::new(beyond::Options {
+    let plan = Beyond::new(beyond::BeyondOptions {
         quick,
         torque_limit_nm: args.torque_limit_nm,
         trips: args.trips,

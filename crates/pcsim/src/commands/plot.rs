@@ -133,7 +133,7 @@ fn line_marks_of(summary: &serde_json::Value) -> Option<LineMarks> {
 fn read_columns(path: &Path, xcol: &str, ycol: &str) -> Result<(Vec<f64>, Vec<f64>), CliError> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| CliError::Input(format!("cannot read {}: {e}", path.display())))?;
-    let table = pcs_sim::table::Table::parse(&text, pcs_sim::table::Options::default())
+    let table = pcs_sim::table::CsvTable::parse(&text, pcs_sim::table::ReadOptions::default())
         .map_err(|e| CliError::Input(format!("{}: {e}", path.display())))?;
     let find = |c: &str| {
         table.column(c).ok_or_else(|| {

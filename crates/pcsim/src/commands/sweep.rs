@@ -151,7 +151,7 @@ fn input(e: impl std::fmt::Display) -> CliError {
 /// and the column and value that are wrong.
 pub fn read_rows(path: &Path) -> Result<Vec<CaseResult>, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let table = pcs_sim::table::Table::parse(&text, pcs_sim::table::Options::default())
+    let table = pcs_sim::table::CsvTable::parse(&text, pcs_sim::table::ReadOptions::default())
         .map_err(|e| format!("{}: {e}", path.display()))?;
     if table.header.iter().map(String::as_str).ne(HEADER) {
         return Err(format!(
@@ -200,7 +200,7 @@ fn pantograph_case_file(dir: &Path, index: usize) -> PathBuf {
 /// the line, and the column and value that are wrong.
 pub fn read_pantograph_rows(path: &Path) -> Result<Vec<PantographRow>, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let table = pcs_sim::table::Table::parse(&text, pcs_sim::table::Options::default())
+    let table = pcs_sim::table::CsvTable::parse(&text, pcs_sim::table::ReadOptions::default())
         .map_err(|e| format!("{}: {e}", path.display()))?;
     if table
         .header
