@@ -10,7 +10,7 @@
 //! rows; the `pcsim beyond` command writes the files, figures and the summary. Every list of
 //! independent runs is a [`Grid`] (results in a fixed order whatever the thread count).
 
-use crate::grid::{Grid, Observer};
+use crate::grid::{Grid, JobObserver};
 use crate::heldout::{self, Condition, HeldoutStudy};
 use crate::run::{self, Recording, RunOutput};
 use crate::scenario::{ActsOn, ControllerKind, PantographPreset, RepetitiveLearning, Scenario};
@@ -432,7 +432,7 @@ impl Beyond {
     /// contender's run, the cases on the grid runner. `observer` sees each case start and
     /// finish and can ask to stop: the cases not yet started are then left out (`None`), the
     /// running ones finish.
-    pub fn delay_sweep(&self, observer: &dyn Observer<DelayCase>) -> Vec<Option<DelayCase>> {
+    pub fn delay_sweep(&self, observer: &dyn JobObserver<DelayCase>) -> Vec<Option<DelayCase>> {
         let budget = self.pid_budget();
         Grid::current().run(&self.delay_cases(), observer, |_, &(mode, d)| {
             let (ts, ta) = mode.delays_ms(d);

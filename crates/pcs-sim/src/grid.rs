@@ -4,7 +4,7 @@
 //!
 //! A [`Grid`] is an executor in the manner of argmin's: what runs is a slice of jobs and a pure
 //! function `f(index, &job)`; how it runs is the grid's settings (a rayon pool of N threads or
-//! the current pool, the shard, the jobs already done, a limit) and an [`Observer`] that sees
+//! the current pool, the shard, the jobs already done, a limit) and an [`JobObserver`] that sees
 //! each job start and finish and can ask to stop. The results come back in job order whatever
 //! the thread count and the scheduling ([`Grid::run`]: one `Option` per job, `None` for a job
 //! not run), so a grid of pure jobs is deterministic to the bit.
@@ -24,7 +24,7 @@ use rayon::prelude::*;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// Watches the jobs of a [`Grid`]. Methods are called from the worker threads.
-pub trait Observer<R>: Sync {
+pub trait JobObserver<R>: Sync {
     /// Job `job` (its index in the job list) is about to start.
     fn started(&self, _job: usize) {}
     /// Job `job` finished with `result`; `done` of the `total` selected jobs are finished.
@@ -36,10 +36,10 @@ pub trait Observer<R>: Sync {
 }
 
 /// No observer.
-impl<R> Observer<R> for () {}
+impl<R> JobObserver<R> for () {}
 
 /// Both observers: each sees every call; a stop request of either stops.
-impl<R, A: Observer<R>, B: Observer<R>> Observer<R> for (A, B) {
+impl<R, A: JobObserver<R>, B: JobObserver<R>> JobObserver<R> for (A, B) {
     fn started(&self, job: usize) {
         self.0.started(job);
         self.1.started(job);
@@ -53,7 +53,7 @@ impl<R, A: Observer<R>, B: Observer<R>> Observer<R> for (A, B) {
     }
 }
 
-impl<R, O: Observer<R> + ?Sized> Observer<R> for &O {
+impl<R, O: JobObserver<R> + ?Sized> JobObserver<R> for &O {
     fn started(&self, job: usize) {
         (**self).started(job)
     }
@@ -68,7 +68,7 @@ impl<R, O: Observer<R> + ?Sized> Observer<R> for &O {
 /// A progress callback as an observer: `f(done, total)` after each job.
 pub struct Progress<'a>(pub &'a (dyn Fn(usize, usize) + Sync));
 
-impl<R> Observer<R> for Progress<'_> {
+impl<R> JobObserver<R> for Progress<'_> {
     fn finished(&self, _job: usize, _result: &R, done: usize, total: usize) {
         (self.0)(done, total)
     }
@@ -194,7 +194,7 @@ impl<'a> Grid<'a> {
     /// Runs `f(index, &job)` for every selected job in parallel; returns one entry per job, in
     /// job order: `Some(result)` for a job that ran, `None` for one outside the selection or
     /// left unrun by a stop request. `observer` sees each job start and finish.
-    pub fn run<J, R, F>(&self, jobs: &[J], observer: &dyn Observer<R>, f: F) -> Vec<Option<R>>
+    pub fn run<J, R, F>(&self, jobs: &[J], observer: &dyn JobObserver<R>, f: F) -> Vec<Option<R>>
     where
         J: Sync,
         R: Send,
@@ -299,7 +299,7 @@ mod tests {
         finished: Mutex<Vec<(usize, usize, usize)>>,
     }
 
-    impl Observer<usize> for StopAfter {
+    impl JobObserver<usize> for StopAfter {
         fn started(&self, job: usize) {
             self.started.lock().unwrap().push(job);
         }

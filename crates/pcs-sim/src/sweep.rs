@@ -36,7 +36,7 @@ use pcs_model::catenary::{Catenary, CatenaryParams};
 use serde::{Deserialize, Serialize};
 
 use crate::build;
-use crate::grid::{Grid, Observer, Progress};
+use crate::grid::{Grid, JobObserver, Progress};
 use crate::run;
 use crate::scenario::{parse_set, ControllerKind, Scenario};
 use crate::verdict::Verdict;
@@ -285,7 +285,11 @@ type SharedCatenary = Result<Arc<Catenary>, String>;
 /// stop the sweep; returns the rows of the cases that ran, in the order of `cases`,
 /// `change_pct` NaN (call [`finalize`] on the complete set). Each distinct catenary of the
 /// cases that run is built once, before the runs.
-pub fn run_on(cases: &[Case], grid: &Grid, observer: &dyn Observer<CaseResult>) -> Vec<CaseResult> {
+pub fn run_on(
+    cases: &[Case],
+    grid: &Grid,
+    observer: &dyn JobObserver<CaseResult>,
+) -> Vec<CaseResult> {
     let selected = grid.selected(cases.len());
     grid.install(|| {
         // One catenary per distinct parameter set (modes are the expensive part of a case).

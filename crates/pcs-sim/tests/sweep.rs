@@ -2,7 +2,7 @@
 //! and runs, shards merged against the whole, diverged and invalid cases as rows, verdicts, and
 //! the baseline comparison.
 
-use pcs_sim::grid::{Grid, Observer};
+use pcs_sim::grid::{Grid, JobObserver};
 use pcs_sim::scenario::{ControllerKind, Scenario};
 use pcs_sim::sweep::{
     cases, finalize, merge, parse_shard, run_cases, run_on, shard_grid, CaseResult, DelayMode,
@@ -182,7 +182,7 @@ fn a_delay_off_the_sample_grid_is_an_error_row() {
 
 struct StopAfter(usize, AtomicUsize);
 
-impl Observer<CaseResult> for StopAfter {
+impl JobObserver<CaseResult> for StopAfter {
     fn finished(&self, _case: usize, r: &CaseResult, _done: usize, _total: usize) {
         assert!(
             r.change_pct.is_nan(),

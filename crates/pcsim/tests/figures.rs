@@ -203,7 +203,7 @@ fn all_figures() -> Vec<(String, String)> {
     let marks = figures::line_marks_from_scenario(&small_scenario());
     let (w0, _) = small_scenario().stats_window_m();
     // A run that lost contact (its 20 Hz force dips below 0 N), and one that did not complete.
-    let mut traces: Vec<(String, beyond::Trace)> = ctrl[..5]
+    let mut traces: Vec<(String, beyond::TraceCurve)> = ctrl[..5]
         .iter()
         .enumerate()
         .map(|(i, c)| {

@@ -70,7 +70,7 @@ fn write_table(path: &Path, header: &str, rows: Vec<Vec<String>>) -> Result<(), 
 /// Stops the delay sweep's cases not yet started on Ctrl-C (the running ones finish).
 struct StopOnCtrlC;
 
-impl pcs_sim::grid::Observer<beyond::DelayCase> for StopOnCtrlC {
+impl pcs_sim::grid::JobObserver<beyond::DelayCase> for StopOnCtrlC {
     fn stop_requested(&self) -> bool {
         crate::signal::interrupted()
     }
@@ -258,7 +258,7 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
     let s22 = plan.headline_scenario();
     let traces = plan.traces(&results);
     let (w0, w1) = s22.stats_window_m();
-    let mut curves: Vec<(String, crate::figures::beyond::Trace)> = Vec::new();
+    let mut curves: Vec<(String, crate::figures::beyond::TraceCurve)> = Vec::new();
     let mut tr_rows = Vec::new();
     for (c, r) in &traces {
         let c = c.name();

@@ -19,7 +19,7 @@ use crate::formats::{tables, Format};
 use crate::io;
 use anyhow::Context;
 use pcs_sim::case::{PantographRow, PANTOGRAPH_HEADER};
-use pcs_sim::grid::Observer;
+use pcs_sim::grid::JobObserver;
 use pcs_sim::sweep::{self, CaseResult, Shard, SweepSpec, HEADER};
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
@@ -376,7 +376,7 @@ struct CaseWriter<'a> {
     error: Mutex<Option<String>>,
 }
 
-impl Observer<CaseResult> for CaseWriter<'_> {
+impl JobObserver<CaseResult> for CaseWriter<'_> {
     fn finished(&self, _case: usize, r: &CaseResult, done: usize, _total: usize) {
         // The pantographs' rows first: a case file on disk means its case is complete.
         if !r.pantographs.is_empty() {

@@ -42,11 +42,11 @@ pub fn sigma_vs_delay(
 }
 
 /// A trace's points, or the reason there is none (the verdict of a run that did not complete).
-pub type Trace = Result<Vec<(f64, f64)>, String>;
+pub type TraceCurve = Result<Vec<(f64, f64)>, String>;
 
 /// Contact-force traces against position with the line's supports, joints and window; a run
 /// without a trace is a legend entry with its reason.
-pub fn traces(title: &str, curves: Vec<(String, Trace)>, marks: Option<LineMarks>) -> String {
+pub fn traces(title: &str, curves: Vec<(String, TraceCurve)>, marks: Option<LineMarks>) -> String {
     let mut plot = LinePlot::new(
         title,
         "position x (m)",
