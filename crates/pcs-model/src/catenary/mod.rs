@@ -790,8 +790,10 @@ pub struct Catenary {
 pub(crate) enum WindowModes<'a> {
     /// An eigen-solve, started from these eigenvalues of a window model built before.
     Solve(Option<&'a [f64]>),
-    /// The reflection of this model's modes (its layout is the window's mirror image).
-    Mirror(&'a Catenary),
+    /// The reflection of this model's modes (its layout is the window's mirror image), or,
+    /// when the two meshes are not each other's mirror image, an eigen-solve started from
+    /// these eigenvalues.
+    Mirror(&'a Catenary, Option<&'a [f64]>),
 }
 
 /// Inverse-iteration solves per single eigenvalue of a window model (one beam keeps the
@@ -824,7 +826,7 @@ impl Catenary {
         if params.is_sectioned() {
             return Self::try_new_sectioned(params);
         }
-        Self::try_new_beam(params, &SolveOptions::default(), None)
+        Self::try_new_beam(params, &SolveOptions::default(), None).map(|(c, _)| c)
     }
 
     /// A window model of a sectioned line ([`sections`]): one beam, its modes by `from`.
@@ -833,15 +835,16 @@ impl Catenary {
     /// pass (the modes M-orthonormal to about 1e-6 instead of 1e-10: docs/catenary.md,
     /// "Sections"). Mirrored: the modes of the model whose layout is this one's mirror image,
     /// reflected (node k takes the mirrored node's rows, the slopes negated; no eigen-solve),
-    /// or solved when the two meshes are not each other's mirror image.
+    /// or solved when the two meshes are not each other's mirror image. Also returns whether
+    /// the modes were taken reflected.
     pub(crate) fn try_new_window(
         params: CatenaryParams,
         from: WindowModes,
-    ) -> Result<Self, ModelError> {
+    ) -> Result<(Self, bool), ModelError> {
         params.validate()?;
         let (near, mirror) = match from {
             WindowModes::Solve(near) => (near, None),
-            WindowModes::Mirror(c) => (None, Some(c)),
+            WindowModes::Mirror(c, near) => (near, Some(c)),
         };
         let opt = SolveOptions {
             single_solves: WINDOW_INVERSE_SOLVES,
@@ -888,12 +891,13 @@ impl Catenary {
     }
 
     /// One beam (validated parameters, not sectioned), its modes reflected from `mirror` when
-    /// given and its mesh is this one's mirror image, else by the solver options `opt`.
+    /// given and its mesh is this one's mirror image, else by the solver options `opt`; and
+    /// whether they were reflected.
     fn try_new_beam(
         params: CatenaryParams,
         opt: &SolveOptions,
         mirror: Option<&Catenary>,
-    ) -> Result<Self, ModelError> {
+    ) -> Result<(Self, bool), ModelError> {
         let layout = params.layout();
         let spacing = layout.spacing();
         let rails = Rails::of(&layout);
@@ -958,7 +962,9 @@ impl Catenary {
                 c
             }
         };
-        let eig = match mirror.and_then(|c| c.mirrored_modes(&mesh, &dofs, count)) {
+        let reflected = mirror.and_then(|c| c.mirrored_modes(&mesh, &dofs, count));
+        let was_reflected = reflected.is_some();
+        let eig = match reflected {
             Some(eig) => eig,
             None => lowest_eigenpairs_rows_with(&k, &m, count, 1, opt),
         };
@@ -1013,7 +1019,7 @@ impl Catenary {
             line_supports,
         };
         cat.residual = cat.residual_flexibility();
-        Ok(cat)
+        Ok((cat, was_reflected))
     }
 
     /// A sectioned line (validated parameters): the whole line's mesh, matrices, sag and profile,

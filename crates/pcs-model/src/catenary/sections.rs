@@ -175,11 +175,13 @@ impl Windows {
                     let mirror = layouts.iter().position(|l| same_layout(&reflected(l), &wl));
                     let near = models.last().map(|c| c.eigenvalues());
                     let from = match mirror {
-                        Some(i) => WindowModes::Mirror(&models[i]),
+                        Some(i) => WindowModes::Mirror(&models[i], near.as_deref()),
                         None => WindowModes::Solve(near.as_deref()),
                     };
-                    models.push(Arc::new(Catenary::try_new_window(p, from)?));
-                    mirror_of.push(mirror);
+                    let (model, reflected) = Catenary::try_new_window(p, from)?;
+                    models.push(Arc::new(model));
+                    // Solved after all when the meshes are not each other's mirror image.
+                    mirror_of.push(mirror.filter(|_| reflected));
                     layouts.push(wl);
                     models.len() - 1
                 }
@@ -840,5 +842,57 @@ mod tests {
         p.sections.ends = vec![4, 2];
         let e = Catenary::try_new(p).unwrap_err().to_string();
         assert!(e.contains("catenary.section_spans"), "{e}");
+    }
+
+    /// A window is reported as reflected (`Catenary::window_mirrors`) only when its modes were
+    /// taken reflected. Two windows (6 spans of 8.5 m, sections of 2, windows of 2 sections,
+    /// 4 elements per span: h = 2.125 m) each with one busbar joint: the second window's joint
+    /// the mirror image of the first's. Exactly mirrored, the second model takes the first's
+    /// modes reflected (each w row the mirrored node's, each slope row negated, the same
+    /// eigenvalues). Mirrored to 5e-10 m (the same layout to the layouts' 1e-9 m), but with the
+    /// first joint 2e-10 m inside the snapping distance h/20 of a node and the second 3e-10 m
+    /// outside it, the meshes differ by a node: the second window is solved, and reported so.
+    #[test]
+    fn a_window_is_reported_reflected_only_when_its_modes_were_reflected() {
+        let build = |off: f64| {
+            let mut p = params(6, 2, 4, ModeSelection::Count(20));
+            (p.sections.behind, p.sections.ahead) = (0, 1);
+            let mut layout = (*p.layout()).clone();
+            let a = 2.125 + 2.125 / 20.0 - 2e-10;
+            let joint = |x_m: f64| JointSpec {
+                x_m,
+                mass_kg: 1.0,
+                step_m: 0.0,
+                kink_rad: 0.0,
+            };
+            layout.joints = vec![joint(a), joint(51.0 - a - off)];
+            p.line = Some(Arc::new(layout));
+            Catenary::try_new(p).unwrap()
+        };
+        let exact = build(0.0);
+        assert_eq!(exact.window_models().len(), 2);
+        assert_eq!(exact.window_mirrors(), [None, Some(0)]);
+        let (a, b) = (&exact.window_models()[0], &exact.window_models()[1]);
+        assert_eq!(a.mesh.x.len(), b.mesh.x.len());
+        assert_eq!(a.eigenvalues(), b.eigenvalues());
+        let (nodes, nm) = (a.mesh.x.len(), a.modes());
+        for k in 0..nodes {
+            let r = nodes - 1 - k;
+            let row = |c: &Catenary, i: usize| c.phi[i * nm..(i + 1) * nm].to_vec();
+            if let (Some(i), Some(j)) = (b.dofs.w[k], a.dofs.w[r]) {
+                assert_eq!(row(b, i), row(a, j), "w at node {k}");
+            }
+            let neg: Vec<f64> = row(a, a.dofs.th[r]).iter().map(|v| -v).collect();
+            assert_eq!(row(b, b.dofs.th[k]), neg, "slope at node {k}");
+        }
+        let near = build(5e-10);
+        assert_eq!(near.window_models().len(), 2);
+        let (a, b) = (&near.window_models()[0], &near.window_models()[1]);
+        assert_eq!(
+            b.mesh.x.len(),
+            a.mesh.x.len() + 1,
+            "the second joint is a node of its own"
+        );
+        assert_eq!(near.window_mirrors(), [None, None]);
     }
 }
