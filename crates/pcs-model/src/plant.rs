@@ -604,24 +604,14 @@ impl Plant {
             with_rate,
             &mut sc.wire,
         );
-        let mut split = [0.0; 2];
-        let mut settled = true;
-        let wire = &sc.wire;
-        let f = self
-            .pantograph
-            .step_with(&mut s.pantograph, p.dt_s, control_nm, |head| {
-                match p.contact.solve_pair(head, wire) {
-                    Some(fs) => {
-                        split = fs;
-                        settled = true;
-                        fs[0] + fs[1]
-                    }
-                    None => {
-                        settled = false;
-                        f64::NAN
-                    }
-                }
-            })?;
+        let (f, split, settled) = step_on_two_rails(
+            &self.pantograph,
+            &mut s.pantograph,
+            p.dt_s,
+            control_nm,
+            &p.contact,
+            &sc.wire,
+        )?;
         sc.forces.copy_from_slice(&split);
         self.integrator.commit_points(&mut s.catenary, &split);
         s.step = next;
@@ -643,6 +633,23 @@ impl Plant {
         }
         let gap = self.pantograph.head_height_m(&s.pantograph) - s.wire_height_m;
         check_step(t, f, gap, 0)
+    }
+
+    /// [`check_step`] on each of the `np` pantographs of a step's end state, the leading one first.
+    fn check_pantographs(&self, s: &PlantState, t: f64, np: usize) -> Result<(), ModelError> {
+        (0..np).try_for_each(|i| {
+            let (f, head, wire) = if i == 0 {
+                (s.force_n, self.head_height_m(s), s.wire_height_m)
+            } else {
+                let ts = &s.trailing[i - 1];
+                (
+                    ts.force_n,
+                    self.trailing_head_height_m(s, i - 1),
+                    ts.wire_height_m,
+                )
+            };
+            check_step(t, f, head - wire, i)
+        })
     }
 
     /// Absolute head height, m.
@@ -744,29 +751,11 @@ impl Plant {
             ts.force_n = sc.forces[i];
             ts.wire_height_m = sc.wire.height(i, &sc.forces);
         }
-        let checked = (0..np).try_for_each(|i| {
-            let (f, head, wire) = if i == 0 {
-                (s.force_n, self.head_height_m(s), s.wire_height_m)
-            } else {
-                let ts = &s.trailing[i - 1];
-                (
-                    ts.force_n,
-                    self.trailing_head_height_m(s, i - 1),
-                    ts.wire_height_m,
-                )
-            };
-            check_step(t, f, head - wire, i)
-        });
+        let checked = self.check_pantographs(s, t, np);
         s.points = Some(sc);
         checked?;
         if !converged {
-            return Err(ModelError::Numerical {
-                time_s: t,
-                what: format!(
-                    "the contact forces of the {np} pantographs did not settle within {MAX_CONTACT_SWEEPS} sweeps of the coupled contact solve"
-                ),
-                advice: "reduce solver.dt_s, or move the pantographs farther apart".to_string(),
-            });
+            return Err(unsettled_sweeps(t, np));
         }
         Ok(())
     }
@@ -874,22 +863,8 @@ impl Plant {
                     forces[j] = f;
                 } else {
                     wire.block_into(j, forces, pair);
-                    let pair = &*pair;
-                    let mut split = [0.0; 2];
-                    let mut settled = true;
-                    pan.step_with(st, p.dt_s, torque(i), |head| {
-                        match p.contact.solve_pair(head, pair) {
-                            Some(fs) => {
-                                split = fs;
-                                settled = true;
-                                fs[0] + fs[1]
-                            }
-                            None => {
-                                settled = false;
-                                f64::NAN
-                            }
-                        }
-                    })?;
+                    let (_, split, settled) =
+                        step_on_two_rails(pan, st, p.dt_s, torque(i), &p.contact, pair)?;
                     for (k, &f) in split.iter().enumerate() {
                         let old = forces[j + k];
                         change = change.max((f - old).abs() / old.abs().max(1.0));
@@ -950,29 +925,22 @@ impl Plant {
                 advice: "reduce contact.damping_n_s_per_m or solver.dt_s".to_string(),
             });
         }
-        (0..np).try_for_each(|i| {
-            let (f, head, wire) = if i == 0 {
-                (s.force_n, self.head_height_m(s), s.wire_height_m)
-            } else {
-                let ts = &s.trailing[i - 1];
-                (
-                    ts.force_n,
-                    self.trailing_head_height_m(s, i - 1),
-                    ts.wire_height_m,
-                )
-            };
-            check_step(t, f, head - wire, i)
-        })?;
+        self.check_pantographs(s, t, np)?;
         if !converged {
-            return Err(ModelError::Numerical {
-                time_s: t,
-                what: format!(
-                    "the contact forces of the {np} pantographs did not settle within {MAX_CONTACT_SWEEPS} sweeps of the coupled contact solve"
-                ),
-                advice: "reduce solver.dt_s, or move the pantographs farther apart".to_string(),
-            });
+            return Err(unsettled_sweeps(t, np));
         }
         Ok(())
+    }
+}
+
+/// The error of a coupled contact solve of `np` pantographs whose forces did not settle.
+fn unsettled_sweeps(t: f64, np: usize) -> ModelError {
+    ModelError::Numerical {
+        time_s: t,
+        what: format!(
+            "the contact forces of the {np} pantographs did not settle within {MAX_CONTACT_SWEEPS} sweeps of the coupled contact solve"
+        ),
+        advice: "reduce solver.dt_s, or move the pantographs farther apart".to_string(),
     }
 }
 
@@ -1088,4 +1056,34 @@ pub fn check_time_step(
         ));
     }
     Ok(())
+}
+
+/// One pantograph's step against two rails (an overlap span): the step with the penalty law
+/// solved on both rails' affine responses at every evaluation (`ContactLaw::solve_pair`).
+/// Returns the step's force (NaN when the last evaluation found no solution), the two rails'
+/// forces of the last evaluation that had one, and whether the last evaluation had one.
+fn step_on_two_rails(
+    pantograph: &Pantograph,
+    state: &mut PantographState,
+    dt_s: f64,
+    control_nm: f64,
+    law: &ContactLaw,
+    wire: &PointsAffine,
+) -> Result<(f64, [f64; 2], bool), ModelError> {
+    let mut split = [0.0; 2];
+    let mut settled = true;
+    let f = pantograph.step_with(state, dt_s, control_nm, |head| {
+        match law.solve_pair(head, wire) {
+            Some(fs) => {
+                split = fs;
+                settled = true;
+                fs[0] + fs[1]
+            }
+            None => {
+                settled = false;
+                f64::NAN
+            }
+        }
+    })?;
+    Ok((f, split, settled))
 }

@@ -506,36 +506,38 @@ fn window_layout(layout: &LineLayout, spacing: &Spacing, s0: usize, s1: usize) -
 fn reflected(l: &LineLayout) -> LineLayout {
     let len = l.supports.last().map_or(0.0, |s| s.x_m);
     LineLayout {
-        supports: l
-            .supports
-            .iter()
-            .rev()
-            .map(|s| SupportSpec {
-                x_m: len - s.x_m,
-                ..s.clone()
-            })
-            .collect(),
-        joints: l
-            .joints
-            .iter()
-            .rev()
-            .map(|j| JointSpec {
-                x_m: len - j.x_m,
-                ..j.clone()
-            })
-            .collect(),
+        supports: mirrored(
+            &l.supports,
+            len,
+            |s| s.x_m,
+            |s, x_m| SupportSpec { x_m, ..s.clone() },
+        ),
+        joints: mirrored(
+            &l.joints,
+            len,
+            |j| j.x_m,
+            |j, x_m| JointSpec { x_m, ..j.clone() },
+        ),
         profile: Vec::new(),
-        expansion_joints: l
-            .expansion_joints
-            .iter()
-            .rev()
-            .map(|e| ExpansionJointSpec {
-                x_m: len - e.x_m,
-                ..e.clone()
-            })
-            .collect(),
+        expansion_joints: mirrored(
+            &l.expansion_joints,
+            len,
+            |e| e.x_m,
+            |e, x_m| ExpansionJointSpec { x_m, ..e.clone() },
+        ),
         overlaps: Vec::new(),
     }
+}
+
+/// The entries of a layout in reverse order, each at `len − x` (`at` reads an entry's position,
+/// `moved` makes the entry at another).
+fn mirrored<T>(
+    items: &[T],
+    len: f64,
+    at: impl Fn(&T) -> f64,
+    moved: impl Fn(&T, f64) -> T,
+) -> Vec<T> {
+    items.iter().rev().map(|i| moved(i, len - at(i))).collect()
 }
 
 /// Whether two window layouts are the same beam (positions to [`SAME_POSITION_M`], values to the
