@@ -3,7 +3,8 @@
 //!
 //! ## The predictor
 //! The model is the step response `a_1 … a_N` of the loop (N of error per N m of torque, `a_j`
-//! the response `j` samples after a unit torque step), the one DMC uses: identified from the
+//! the response `j` samples after a unit torque step), the one DMC uses (its first
+//! `control.dmc.model_horizon` coefficients when that key is set): identified from the
 //! plant or read from `control.dmc.step_response_csv`, so it includes the loop delay `d`
 //! (sensor + actuator, samples) as leading zeros. Without the delay the same plant answers with
 //! `b_j = a_{j+d}` (`b_j = a_N` beyond the model, where it has settled). From the moves
@@ -82,10 +83,15 @@ impl ControllerEntry for Entry {
             super::missing(ControllerKind::SmithPi, "needs an identified step response")
         })?;
         let c = &s.control.smith;
+        // The DMC's model: the first `control.dmc.model_horizon` coefficients when it is set.
+        let mut model = a.to_vec();
+        if let Some(n) = s.control.dmc.model_horizon {
+            model.truncate(n as usize);
+        }
         Ok(Box::new(SmithPi::try_new(SmithPiParams {
             kp: c.kp,
             ki: c.ki,
-            step_response: a.to_vec(),
+            step_response: model,
             delay_samples: s.sensor_delay_samples() + s.actuator_delay_samples(),
             sample_time_s: s.sample_time_s(),
             output_limit_nm: s.control.torque_limit_nm,
@@ -409,6 +415,32 @@ mod tests {
         }
         let e = crate::controllers::build(&s, &Handed::default()).err().unwrap();
         assert!(e.to_string().contains("step response"), "{e}");
+    }
+
+    /// `control.dmc.model_horizon` shapes the predictor's model as it does the DMC's: with
+    /// N = 3 the handed response [0, 0, 1, 1, 5] (d = 2) is the model [0, 0, 1], weights
+    /// [1, 1, 0], and the torques are those of the hand case of `open_loop_samples_by_hand`
+    /// (the whole response would weigh the moves 1, 1, 4, 4 and differ from k = 2 on).
+    #[test]
+    fn the_model_horizon_truncates_the_model() {
+        let s = scenario(&[
+            ("control.controller", "\"smith-pi\""),
+            ("control.actuator_delay_ms", "2"),
+            ("control.smith.kp", "0.5"),
+            ("control.smith.ki", "0"),
+            ("control.dmc.model_horizon", "3"),
+        ])
+        .unwrap();
+        let a = [0.0, 0.0, 1.0, 1.0, 5.0];
+        let handed = Handed {
+            step_response: Some(&a),
+            ..Default::default()
+        };
+        let mut c = crate::controllers::build(&s, &handed).unwrap();
+        for want in [-0.5, -0.25, -0.375, -0.5625] {
+            let u = at(c.as_mut(), 1.0);
+            assert!(close(u, want), "got {u} want {want}");
+        }
     }
 
     /// On the default plant with 20 ms sensor and 20 ms actuator delay, where the PID of the
