@@ -21,7 +21,8 @@
 //! A file that cannot be read as an entry (truncated, corrupt, not an entry) is ignored with a
 //! warning and computed again and overwritten; one written by another build is replaced
 //! (counted, not warned about one by one). Writes are atomic (a temporary file in the same
-//! directory, synced, renamed); a failure to write is a warning, never an error of the command.
+//! directory, synced, renamed); entries that cannot be written (a directory that cannot be made
+//! or written) are one warning, never an error of the command.
 //!
 //! ## Where
 //! [`DiskCache::from_env`]: `PCSIM_CACHE=off` (or `0`, `no`, `false`) disables it;
@@ -81,6 +82,8 @@ pub struct DiskCache {
     misses: AtomicUsize,
     replaced: AtomicUsize,
     warnings: Mutex<Vec<String>>,
+    /// Entries not written, and the first failure's error (one warning for them all).
+    unwritten: Mutex<(usize, String)>,
     max_bytes: u64,
 }
 
@@ -105,6 +108,7 @@ impl DiskCache {
             misses: AtomicUsize::new(0),
             replaced: AtomicUsize::new(0),
             warnings: Mutex::new(Vec::new()),
+            unwritten: Mutex::new((0, String::new())),
             max_bytes: DEFAULT_MAX_BYTES,
         }
     }
@@ -207,12 +211,25 @@ impl DiskCache {
         )
     }
 
-    /// The warnings so far (corrupt files, failed writes), emptied.
+    /// The warnings so far (corrupt files, failed writes: one for them all), emptied.
     pub fn take_warnings(&self) -> Vec<String> {
-        self.warnings
+        let mut w: Vec<String> = self
+            .warnings
             .lock()
             .map(|mut w| std::mem::take(&mut *w))
-            .unwrap_or_default()
+            .unwrap_or_default();
+        if let Ok(mut u) = self.unwritten.lock() {
+            let (n, first) = std::mem::take(&mut *u);
+            if n > 0 {
+                w.push(format!(
+                    "cache directory {}: {n} {} not written ({first}); the study is computed \
+                     as without a cache",
+                    self.dir.display(),
+                    if n == 1 { "entry" } else { "entries" }
+                ));
+            }
+        }
+        w
     }
 
     fn warn(&self, w: String) {
@@ -230,6 +247,8 @@ impl DiskCache {
         let text = match std::fs::read(path) {
             Ok(b) => b,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Err(Miss::Absent),
+            // No such file where the directory cannot be reached: absent (a write says why).
+            Err(_) if !path.is_file() => return Err(Miss::Absent),
             Err(e) => return Err(Miss::Corrupt(format!("cannot be read ({e})"))),
         };
         let text = String::from_utf8(text).map_err(|_| Miss::Corrupt("not UTF-8 text".into()))?;
@@ -325,7 +344,12 @@ impl DiskCache {
             hash64(payload.as_bytes())
         );
         if let Err(e) = write_atomic(&self.dir, &path, text.as_bytes()) {
-            self.warn(format!("cache file {} not written: {e}", path.display()));
+            if let Ok(mut u) = self.unwritten.lock() {
+                if u.0 == 0 {
+                    u.1 = e.to_string();
+                }
+                u.0 += 1;
+            }
         }
     }
 
@@ -907,6 +931,31 @@ mod tests {
         assert!(d.join("notes.txt").exists());
         assert!(!is_entry_name("notes.txt") && !is_entry_name("k-0123.txt"));
         assert!(is_entry_name("learned-maps-0123456789abcdef.txt"));
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    /// A cache directory that cannot be made (its parent is a file): every entry is computed,
+    /// and the command hears of it once, not once per entry read and once per entry written.
+    #[test]
+    fn an_unusable_directory_is_one_warning() {
+        let d = temp_dir("unusable");
+        std::fs::create_dir_all(&d).unwrap();
+        let file = d.join("a-file");
+        std::fs::write(&file, "not a directory").unwrap();
+        let c = DiskCache::new(file.join("cache"), "b");
+        for k in ["1", "2", "3"] {
+            assert_eq!(c.get("k", k), None);
+            c.put("k", k, "payload");
+        }
+        assert_eq!(c.counts(), (0, 3, 0));
+        let w = c.take_warnings();
+        assert_eq!(w.len(), 1, "{w:?}");
+        assert!(
+            w[0].contains("not written") && w[0].contains("3 entries"),
+            "{w:?}"
+        );
+        assert_eq!(c.trim(), 0);
+        assert!(c.take_warnings().is_empty());
         let _ = std::fs::remove_dir_all(&d);
     }
 
