@@ -85,8 +85,30 @@ impl ControllerEntry for Entry {
         let c = &s.control.smith;
         // The DMC's model: the first `control.dmc.model_horizon` coefficients when it is set.
         let mut model = a.to_vec();
-        if let Some(n) = s.control.dmc.model_horizon {
+        let dm = &s.control.dmc;
+        if let Some(n) = dm.model_horizon {
             model.truncate(n as usize);
+        }
+        // A model within the loop delay (one identified at another delay and shifted, say): the
+        // error names the key that set its length.
+        let d = s.sensor_delay_samples() + s.actuator_delay_samples();
+        if model.len() <= d {
+            let n = model.len();
+            let (key, value) = if !dm.step_response_csv.is_empty() {
+                (crate::identify::MODEL_FILE_KEY, format!("`{}` with {n} samples", dm.step_response_csv))
+            } else if dm.model_horizon.is_some() {
+                ("control.dmc.model_horizon", n.to_string())
+            } else {
+                ("control.dmc.identification_steps", n.to_string())
+            };
+            return Err(SimError::field(
+                key,
+                value,
+                &format!(
+                    "must give the Smith predictor's model more samples than the loop delay \
+                     (sensor + actuator) of {d} samples"
+                ),
+            ));
         }
         Ok(Box::new(SmithPi::try_new(SmithPiParams {
             kp: c.kp,
@@ -415,6 +437,36 @@ mod tests {
         }
         let e = crate::controllers::build(&s, &Handed::default()).err().unwrap();
         assert!(e.to_string().contains("step response"), "{e}");
+    }
+
+    /// A handed model within the loop delay (d = 2, two samples) names the key that set its
+    /// length: the identification's when the model horizon is not set, else the horizon.
+    #[test]
+    fn a_model_within_the_delay_names_the_key_of_its_length() {
+        let sets = [
+            ("control.controller", "\"smith-pi\""),
+            ("control.actuator_delay_ms", "2"),
+        ];
+        let a = [0.0, 0.0];
+        let handed = Handed {
+            step_response: Some(&a),
+            ..Default::default()
+        };
+        let e = crate::controllers::build(&scenario(&sets).unwrap(), &handed)
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(
+            e.contains("`control.dmc.identification_steps` = 2") && e.contains("of 2 samples"),
+            "{e}"
+        );
+        let mut with_n = sets.to_vec();
+        with_n.push(("control.dmc.model_horizon", "3"));
+        let e = crate::controllers::build(&scenario(&with_n).unwrap(), &handed)
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(e.contains("`control.dmc.model_horizon` = 2"), "{e}");
     }
 
     /// `control.dmc.model_horizon` shapes the predictor's model as it does the DMC's: with
