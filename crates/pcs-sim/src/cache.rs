@@ -182,11 +182,13 @@ impl DiskCache {
             if total <= self.max_bytes {
                 break;
             }
-            match std::fs::remove_file(&path) {
-                Ok(()) => {
+            match remove_entry(&path) {
+                Ok(true) => {
                     total -= len;
                     removed += 1;
                 }
+                // Removed meanwhile by another command trimming the same cache.
+                Ok(false) => total -= len,
                 Err(err) => self.warn(format!(
                     "cache file {} not removed when trimming the cache: {err}",
                     path.display()
@@ -423,6 +425,16 @@ impl DiskCache {
         if let (Some(key), Some(p)) = (learned_key(s, response), encode_learned(l)) {
             self.put("learned", &key, &p);
         }
+    }
+}
+
+/// Removes the entry file `path`: `Ok(false)` when it is already gone (another command
+/// trimming the same cache removed it first: not a failure).
+fn remove_entry(path: &Path) -> std::io::Result<bool> {
+    match std::fs::remove_file(path) {
+        Ok(()) => Ok(true),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(false),
+        Err(e) => Err(e),
     }
 }
 
@@ -956,6 +968,21 @@ mod tests {
         );
         assert_eq!(c.trim(), 0);
         assert!(c.take_warnings().is_empty());
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    /// Two commands trimming one cache at once: the entry the other removed first is no
+    /// failure (no warning), one that cannot be removed is.
+    #[test]
+    fn an_entry_removed_meanwhile_is_no_failure() {
+        let d = temp_dir("removed");
+        std::fs::create_dir_all(&d).unwrap();
+        let p = d.join("k-0123456789abcdef.txt");
+        std::fs::write(&p, "x").unwrap();
+        assert!(remove_entry(&p).unwrap());
+        assert!(!remove_entry(&p).unwrap());
+        std::fs::create_dir_all(&p).unwrap();
+        assert!(remove_entry(&p).is_err());
         let _ = std::fs::remove_dir_all(&d);
     }
 
