@@ -213,6 +213,11 @@ impl DiskCache {
         )
     }
 
+    /// The entries that could not be written since the last [`DiskCache::take_warnings`].
+    pub fn unwritten(&self) -> usize {
+        self.unwritten.lock().map(|u| u.0).unwrap_or(0)
+    }
+
     /// The warnings so far (corrupt files, failed writes: one for them all), emptied.
     pub fn take_warnings(&self) -> Vec<String> {
         let mut w: Vec<String> = self
@@ -959,7 +964,7 @@ mod tests {
             assert_eq!(c.get("k", k), None);
             c.put("k", k, "payload");
         }
-        assert_eq!(c.counts(), (0, 3, 0));
+        assert_eq!((c.counts(), c.unwritten()), ((0, 3, 0), 3));
         let w = c.take_warnings();
         assert_eq!(w.len(), 1, "{w:?}");
         assert!(

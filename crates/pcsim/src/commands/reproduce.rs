@@ -391,9 +391,15 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
         Some(c) => {
             c.trim();
             let (hits, misses, replaced) = c.counts();
+            let unwritten = c.unwritten();
             println!(
-                "  cache {}: {hits} entries read, {misses} computed and written{}",
+                "  cache {}: {hits} entries read, {misses} computed{}{}",
                 c.dir().display(),
+                if unwritten > 0 {
+                    format!(", {unwritten} of them not written")
+                } else {
+                    " and written".to_string()
+                },
                 if replaced > 0 {
                     format!(" ({replaced} of them replacing entries of another build)")
                 } else {
