@@ -3,7 +3,8 @@
 //!
 //! ## The predictor
 //! The model is the step response `a_1 … a_N` of the loop (N of error per N m of torque, `a_j`
-//! the response `j` samples after a unit torque step), the one DMC uses: identified from the
+//! the response `j` samples after a unit torque step), the one DMC uses (its first
+//! `control.dmc.model_horizon` coefficients when that key is set): identified from the
 //! plant or read from `control.dmc.step_response_csv`, so it includes the loop delay `d`
 //! (sensor + actuator, samples) as leading zeros. Without the delay the same plant answers with
 //! `b_j = a_{j+d}` (`b_j = a_N` beyond the model, where it has settled). From the moves
@@ -82,10 +83,37 @@ impl ControllerEntry for Entry {
             super::missing(ControllerKind::SmithPi, "needs an identified step response")
         })?;
         let c = &s.control.smith;
+        // The DMC's model: the first `control.dmc.model_horizon` coefficients when it is set.
+        let mut model = a.to_vec();
+        let dm = &s.control.dmc;
+        if let Some(n) = dm.model_horizon {
+            model.truncate(n as usize);
+        }
+        // A model within the loop delay (one identified at another delay and shifted, say): the
+        // error names the key that set its length.
+        let d = s.sensor_delay_samples() + s.actuator_delay_samples();
+        if model.len() <= d {
+            let n = model.len();
+            let (key, value) = if !dm.step_response_csv.is_empty() {
+                (crate::identify::MODEL_FILE_KEY, format!("`{}` with {n} samples", dm.step_response_csv))
+            } else if dm.model_horizon.is_some() {
+                ("control.dmc.model_horizon", n.to_string())
+            } else {
+                ("control.dmc.identification_steps", n.to_string())
+            };
+            return Err(SimError::field(
+                key,
+                value,
+                &format!(
+                    "must give the Smith predictor's model more samples than the loop delay \
+                     (sensor + actuator) of {d} samples"
+                ),
+            ));
+        }
         Ok(Box::new(SmithPi::try_new(SmithPiParams {
             kp: c.kp,
             ki: c.ki,
-            step_response: a.to_vec(),
+            step_response: model,
             delay_samples: s.sensor_delay_samples() + s.actuator_delay_samples(),
             sample_time_s: s.sample_time_s(),
             output_limit_nm: s.control.torque_limit_nm,
@@ -409,6 +437,62 @@ mod tests {
         }
         let e = crate::controllers::build(&s, &Handed::default()).err().unwrap();
         assert!(e.to_string().contains("step response"), "{e}");
+    }
+
+    /// A handed model within the loop delay (d = 2, two samples) names the key that set its
+    /// length: the identification's when the model horizon is not set, else the horizon.
+    #[test]
+    fn a_model_within_the_delay_names_the_key_of_its_length() {
+        let sets = [
+            ("control.controller", "\"smith-pi\""),
+            ("control.actuator_delay_ms", "2"),
+        ];
+        let a = [0.0, 0.0];
+        let handed = Handed {
+            step_response: Some(&a),
+            ..Default::default()
+        };
+        let e = crate::controllers::build(&scenario(&sets).unwrap(), &handed)
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(
+            e.contains("`control.dmc.identification_steps` = 2") && e.contains("of 2 samples"),
+            "{e}"
+        );
+        let mut with_n = sets.to_vec();
+        with_n.push(("control.dmc.model_horizon", "3"));
+        let e = crate::controllers::build(&scenario(&with_n).unwrap(), &handed)
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(e.contains("`control.dmc.model_horizon` = 2"), "{e}");
+    }
+
+    /// `control.dmc.model_horizon` shapes the predictor's model as it does the DMC's: with
+    /// N = 3 the handed response [0, 0, 1, 1, 5] (d = 2) is the model [0, 0, 1], weights
+    /// [1, 1, 0], and the torques are those of the hand case of `open_loop_samples_by_hand`
+    /// (the whole response would weigh the moves 1, 1, 4, 4 and differ from k = 2 on).
+    #[test]
+    fn the_model_horizon_truncates_the_model() {
+        let s = scenario(&[
+            ("control.controller", "\"smith-pi\""),
+            ("control.actuator_delay_ms", "2"),
+            ("control.smith.kp", "0.5"),
+            ("control.smith.ki", "0"),
+            ("control.dmc.model_horizon", "3"),
+        ])
+        .unwrap();
+        let a = [0.0, 0.0, 1.0, 1.0, 5.0];
+        let handed = Handed {
+            step_response: Some(&a),
+            ..Default::default()
+        };
+        let mut c = crate::controllers::build(&s, &handed).unwrap();
+        for want in [-0.5, -0.25, -0.375, -0.5625] {
+            let u = at(c.as_mut(), 1.0);
+            assert!(close(u, want), "got {u} want {want}");
+        }
     }
 
     /// On the default plant with 20 ms sensor and 20 ms actuator delay, where the PID of the
