@@ -123,11 +123,8 @@ impl DiskCache {
     /// or no cache directory is known.
     pub fn from_env(build: impl Into<String>) -> Option<Self> {
         let var = |k: &str| std::env::var_os(k).filter(|v| !v.is_empty());
-        if let Some(v) = var("PCSIM_CACHE") {
-            let v = v.to_string_lossy().to_ascii_lowercase();
-            if matches!(v.as_str(), "off" | "0" | "no" | "false") {
-                return None;
-            }
+        if Self::disabled_by_env() {
+            return None;
         }
         let dir = match var("PCSIM_CACHE_DIR") {
             Some(d) => PathBuf::from(d),
@@ -196,6 +193,16 @@ impl DiskCache {
             }
         }
         removed
+    }
+
+    /// Whether `PCSIM_CACHE` turns the cache off (`off`, `0`, `no` or `false`, any case).
+    pub fn disabled_by_env() -> bool {
+        std::env::var_os("PCSIM_CACHE").is_some_and(|v| {
+            matches!(
+                v.to_string_lossy().to_ascii_lowercase().as_str(),
+                "off" | "0" | "no" | "false"
+            )
+        })
     }
 
     /// The directory of the entries.

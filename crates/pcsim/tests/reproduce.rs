@@ -673,8 +673,14 @@ fn a_warm_cache_gives_the_cold_outputs_and_a_changed_plant_misses_it() {
         "{warm}"
     );
     // Off: neither read nor written, by the flag or the variable.
-    assert_eq!(cache_line(&run("off", &["--no-cache"], false)), "cache off");
-    assert_eq!(cache_line(&run("off2", &[], true)), "cache off");
+    assert_eq!(
+        cache_line(&run("off", &["--no-cache"], false)),
+        "cache off (--no-cache)"
+    );
+    assert_eq!(
+        cache_line(&run("off2", &[], true)),
+        "cache off (PCSIM_CACHE turns it off)"
+    );
     // The same files, byte for byte, but for the reports' two wall times.
     let same = |a: &str, b: &str| {
         let (fa, fb) = (files_under(&root.join(a)), files_under(&root.join(b)));

@@ -232,10 +232,19 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
     // The exploration, the long line and the sensitivity figure run on the study's pool beside
     // its runs, from the moment its models are identified (the sensitivity figure is computed
     // whether or not a claim fails, and kept only when one does).
-    let cache = if args.no_cache {
-        None
+    // The cache, or why there is none (said on the command's last lines).
+    let (cache, cache_off) = if args.no_cache {
+        (None, "--no-cache")
+    } else if pcs_sim::cache::DiskCache::disabled_by_env() {
+        (None, "PCSIM_CACHE turns it off")
     } else {
-        build_id().and_then(pcs_sim::cache::DiskCache::from_env)
+        match build_id() {
+            None => (None, "this executable cannot be read to identify its build"),
+            Some(id) => match pcs_sim::cache::DiskCache::from_env(id) {
+                Some(c) => (Some(c), ""),
+                None => (None, "no cache directory: set PCSIM_CACHE_DIR or HOME"),
+            },
+        }
     };
     let (st, ((exploration, long), (sensitivity, extra_s))) = study::run_study_cached(
         &base,
@@ -410,7 +419,7 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
                 eprintln!("warning: {w}");
             }
         }
-        None => println!("  cache off"),
+        None => println!("  cache off ({cache_off})"),
     }
     println!("total wall time {total:.2} s");
     Ok(())
