@@ -293,6 +293,20 @@ mod tests {
         (a - b).abs() <= 1e-12 * (1.0 + b.abs())
     }
 
+    /// The controller `s` builds on the step response `a`, at a constant error of 1 N, gives
+    /// the torques `want`, sample by sample.
+    fn torques_at_unit_error(s: &Scenario, a: &[f64], want: &[f64]) {
+        let handed = Handed {
+            step_response: Some(a),
+            ..Default::default()
+        };
+        let mut c = crate::controllers::build(s, &handed).unwrap();
+        for &w in want {
+            let u = at(c.as_mut(), 1.0);
+            assert!(close(u, w), "got {u} want {w}");
+        }
+    }
+
     /// a = [0, 0, 1, 1], d = 2: b = [1, 1, 1, 1], weights [1, 1, 0, 0]. Kp = 0.5, Ki = 0, a
     /// constant measured error 1 (open loop), by hand:
     /// k = 0: c = 0, e* = 1, u = −0.5 (Δu −0.5);
@@ -425,16 +439,7 @@ mod tests {
         let echo = toml::to_string(&s).unwrap();
         assert_eq!(Scenario::from_toml_str(&echo).unwrap(), s);
         // d = 2 samples (Ts = 1 ms): the hand case of `open_loop_samples_by_hand`.
-        let a = [0.0, 0.0, 1.0, 1.0];
-        let handed = Handed {
-            step_response: Some(&a),
-            ..Default::default()
-        };
-        let mut c = crate::controllers::build(&s, &handed).unwrap();
-        for want in [-0.5, -0.25, -0.375, -0.5625] {
-            let u = at(c.as_mut(), 1.0);
-            assert!(close(u, want), "got {u} want {want}");
-        }
+        torques_at_unit_error(&s, &[0.0, 0.0, 1.0, 1.0], &[-0.5, -0.25, -0.375, -0.5625]);
         let e = crate::controllers::build(&s, &Handed::default()).err().unwrap();
         assert!(e.to_string().contains("step response"), "{e}");
     }
@@ -483,16 +488,11 @@ mod tests {
             ("control.dmc.model_horizon", "3"),
         ])
         .unwrap();
-        let a = [0.0, 0.0, 1.0, 1.0, 5.0];
-        let handed = Handed {
-            step_response: Some(&a),
-            ..Default::default()
-        };
-        let mut c = crate::controllers::build(&s, &handed).unwrap();
-        for want in [-0.5, -0.25, -0.375, -0.5625] {
-            let u = at(c.as_mut(), 1.0);
-            assert!(close(u, want), "got {u} want {want}");
-        }
+        torques_at_unit_error(
+            &s,
+            &[0.0, 0.0, 1.0, 1.0, 5.0],
+            &[-0.5, -0.25, -0.375, -0.5625],
+        );
     }
 
     /// On the default plant with 20 ms sensor and 20 ms actuator delay, where the PID of the
