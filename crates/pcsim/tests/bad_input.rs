@@ -455,9 +455,9 @@ fn malformed_scenario_files_exit_2_with_line_and_column() {
         ),
     ];
     for (file, text, needles) in cases {
-        let path = dir.join(file);
-        std::fs::write(&path, text).unwrap();
-        let p = path.to_string_lossy().into_owned();
+        let p = common::write(&dir, file, text)
+            .to_string_lossy()
+            .into_owned();
         let o = pcsim(file, &["run", "--scenario", &p], true);
         let shown = format!("{file}: exit {}\nstderr: {}", o.code, o.stderr);
         assert_eq!(o.code, 2, "{shown}");

@@ -11,7 +11,6 @@ use std::time::{Duration, Instant};
 #[test]
 fn sigint_in_the_delay_sweep_stops_after_the_running_cases() {
     if !common::has_kill() {
-        eprintln!("skipped: no `kill` command");
         return;
     }
     let dir = common::scratch("quick");
@@ -47,13 +46,8 @@ fn sigint_in_the_delay_sweep_stops_after_the_running_cases() {
         stderr.contains("stopped by Ctrl-C in the delay sweep after"),
         "{stderr}"
     );
-    let mut files: Vec<String> = std::fs::read_dir(&out)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    files.sort();
     assert_eq!(
-        files,
+        common::entries(&out),
         [
             "heldout.csv",
             "heldout_learning_trips.csv",

@@ -71,12 +71,11 @@ fn run_writes_the_model_and_a_run_on_it_gives_the_same_trace() {
 #[test]
 fn a_bad_model_file_exits_with_2_and_writes_nothing() {
     let dir = common::scratch("bad");
-    let bad = dir.join("bad.csv");
-    std::fs::write(
-        &bad,
+    let bad = common::write(
+        &dir,
+        "bad.csv",
         "sample,time_s,mean_n_per_nm\n1,0.001,0\n2,0.002,oops\n",
-    )
-    .unwrap();
+    );
     for (file, says) in [
         (bad.clone(), "`oops`"),
         (dir.join("missing.csv"), "readable"),

@@ -23,8 +23,6 @@ use pcsim::charts::doc::{root_attr, Svg, Text};
 use pcsim::charts::text::text_width;
 use pcsim::charts::{side_by_side, REPORT_WIDTH};
 use pcsim::figures::{self, beyond, diagrams, fuzzy, sweep};
-use std::path::{Path, PathBuf};
-use std::process::Command;
 
 mod common;
 use common::scratch;
@@ -369,36 +367,6 @@ fn width(svg: &str) -> f64 {
     root_attr(svg, "width").expect("a width")
 }
 
-/// Runs `scripts/check-report.sh DIR` (with `CHECK_REPORT_DUMP` when `dump` is given):
-/// `Some(exit code, stdout + stderr)`, or `None` when it skipped (no Chromium) and a browser is
-/// not required.
-fn check_report(dir: &Path, dump: Option<&Path>) -> Option<(i32, String)> {
-    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scripts/check-report.sh");
-    let mut cmd = Command::new("bash");
-    cmd.arg(&script).arg(dir);
-    if let Some(d) = dump {
-        cmd.env("CHECK_REPORT_DUMP", d);
-    }
-    let out = cmd.output().expect("bash runs");
-    let text = format!(
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    match out.status.code() {
-        Some(77) => {
-            assert!(
-                std::env::var_os("PCSIM_REQUIRE_CHROMIUM").is_none(),
-                "PCSIM_REQUIRE_CHROMIUM is set but Chromium is missing:\n{text}"
-            );
-            eprintln!("skipped the browser check (install Debian's chromium to run it): {text}");
-            None
-        }
-        Some(c) => Some((c, text)),
-        None => panic!("check-report.sh killed:\n{text}"),
-    }
-}
-
 #[test]
 fn every_figure_type_keeps_its_text_inside_and_fits_the_report() {
     let figs = all_figures();
@@ -459,7 +427,7 @@ fn every_figure_type_keeps_its_text_inside_in_chromium() {
         std::fs::write(figs.join(name), svg).unwrap();
     }
     let dump = dir.join("dump.tsv");
-    if let Some((code, text)) = check_report(&figs, Some(&dump)) {
+    if let Some((code, text)) = common::check_report(&figs, Some(&dump)) {
         assert_eq!(code, 0, "check-report failed:\n{text}");
         assert!(text.contains("text element(s) inside their SVG"), "{text}");
         // The width estimate the layout and the browser-free check use is never below the
@@ -524,7 +492,7 @@ fn both_checks_fail_on_text_outside_its_box() {
     for (name, svg) in &broken {
         std::fs::write(dir.join(name), svg).unwrap();
     }
-    if let Some((code, text)) = check_report(&dir, None) {
+    if let Some((code, text)) = common::check_report(&dir, None) {
         assert_eq!(code, 1, "check-report passed a broken figure:\n{text}");
         assert!(
             text.contains("OUTSIDE past_the_edge.svg: \"a legend entry past the edge\""),

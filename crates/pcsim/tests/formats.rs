@@ -510,13 +510,12 @@ fn zip64_archives_load_in_numpy() {
 #[test]
 fn sweeps_write_the_results_table_in_the_formats_asked_for() {
     let d = common::scratch("sweep");
-    let spec = d.join("spec.toml");
-    std::fs::write(
-        &spec,
+    let spec = common::write(
+        &d,
+        "spec.toml",
         "controllers = [\"pid\"]\nmodes = [\"sensor\"]\ndelays_ms = [0, 20]\n\
          set = [\"control.gain_scale=0.1\"]\n",
-    )
-    .unwrap();
+    );
     let out = d.join("sw");
     let sweep = |formats: &str| {
         let mut a = vec![

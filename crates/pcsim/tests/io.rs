@@ -3,18 +3,10 @@
 
 mod common;
 
+use common::entries;
 use pcsim::io::*;
 use std::io;
-use std::path::{Path, PathBuf};
-
-fn entries(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
-}
+use std::path::PathBuf;
 
 #[test]
 fn atomic_write_creates_and_replaces() {

@@ -14,12 +14,11 @@ use common::pcsim;
 #[test]
 fn plots_a_sweep_and_traces_and_refuses_a_missing_column() {
     let dir = common::scratch("sweep-and-traces");
-    let spec = dir.join("spec.toml");
-    std::fs::write(
-        &spec,
+    let spec = common::write(
+        &dir,
+        "spec.toml",
         "controllers = [\"none\", \"pid\"]\ndelays_ms = [0, 10]\n",
-    )
-    .unwrap();
+    );
     let sw = dir.join("sweep");
     let mut a = vec![
         "sweep",

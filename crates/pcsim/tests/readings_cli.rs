@@ -6,8 +6,6 @@ mod common;
 
 use common::pcsim;
 use pcs_sim::scenario::Scenario;
-use std::path::PathBuf;
-use std::process::Command;
 
 /// A 10-span line (statistics over spans 3 to 8).
 const SMALL: [&str; 8] = [
@@ -84,24 +82,9 @@ fn two_readings_write_the_table_the_figure_the_report_and_the_best_scenario() {
     assert!(svg.starts_with("<svg") && svg.contains("claims held"));
     // Every text of the figure inside its SVG, in headless Chromium (skipped without it unless
     // PCSIM_REQUIRE_CHROMIUM is set, as in CI).
-    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scripts/check-report.sh");
-    let c = Command::new("bash")
-        .arg(&script)
-        .arg(&out)
-        .output()
-        .unwrap();
-    let text = format!(
-        "{}{}",
-        String::from_utf8_lossy(&c.stdout),
-        String::from_utf8_lossy(&c.stderr)
-    );
-    match c.status.code() {
-        Some(77) => assert!(
-            std::env::var_os("PCSIM_REQUIRE_CHROMIUM").is_none(),
-            "PCSIM_REQUIRE_CHROMIUM is set but Chromium is missing:\n{text}"
-        ),
-        Some(0) => assert!(text.contains("text element(s) inside their SVG"), "{text}"),
-        other => panic!("check-report: {other:?}\n{text}"),
+    if let Some((code, text)) = common::check_report(&out, None) {
+        assert_eq!(code, 0, "check-report failed:\n{text}");
+        assert!(text.contains("text element(s) inside their SVG"), "{text}");
     }
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(report.contains("hypothesis"));

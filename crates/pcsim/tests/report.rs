@@ -4,7 +4,6 @@
 
 use pcsim::report::*;
 use pcsim::svg::{LinePlot, Series};
-use std::path::PathBuf;
 
 mod common;
 
@@ -119,23 +118,10 @@ fn renders_in_headless_chromium() {
         small_report().to_html().as_bytes(),
     )
     .unwrap();
-    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scripts/check-report.sh");
-    let out = std::process::Command::new("bash")
-        .arg(&script)
-        .arg(&dir)
-        .output()
-        .expect("bash runs");
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    match out.status.code() {
-        Some(77) if std::env::var_os("PCSIM_REQUIRE_CHROMIUM").is_none() => {
-            eprintln!("skipped: {stderr}")
-        }
-        Some(0) => {
-            assert!(stdout.contains("OK: 2 figure(s) rendered"), "{stdout}");
-            assert!(dir.join("report.png").metadata().unwrap().len() > 1000);
-        }
-        c => panic!("check-report failed ({c:?}):\n{stdout}\n{stderr}"),
+    if let Some((code, text)) = common::check_report(&dir, None) {
+        assert_eq!(code, 0, "check-report failed:\n{text}");
+        assert!(text.contains("OK: 2 figure(s) rendered"), "{text}");
+        assert!(dir.join("report.png").metadata().unwrap().len() > 1000);
     }
     let _ = std::fs::remove_dir_all(&dir);
 }

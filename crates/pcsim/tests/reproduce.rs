@@ -53,20 +53,9 @@ fn figure_ids() -> Vec<String> {
     v
 }
 
-#[test]
-fn quick_study_writes_everything_and_is_thread_count_independent() {
-    let root = temp_dir("quick");
-    let (a, b) = (root.join("jobs1"), root.join("jobs2"));
-    let readme = root.join("README.md");
-    std::fs::write(
-        &readme,
-        format!("# title\n\nbefore\n{HEADLINE_START}\nold\n{HEADLINE_END}\nafter\n"),
-    )
-    .unwrap();
-    run(&a, 1, None);
-    run(&b, 2, Some(readme.clone()));
-
-    // Every listed file.
+/// Every file the study lists: the figures, the tables (CSV and Markdown), the results, the
+/// claims and the report.
+fn study_files() -> Vec<String> {
     let mut files: Vec<String> = figure_ids()
         .iter()
         .map(|id| format!("figures/{id}.svg"))
@@ -76,7 +65,23 @@ fn quick_study_writes_everything_and_is_thread_count_independent() {
         files.push(format!("tables/{t}.md"));
     }
     files.extend(["results.csv", "claims.json", "report.html", "report.md"].map(String::from));
-    for f in &files {
+    files
+}
+
+#[test]
+fn quick_study_writes_everything_and_is_thread_count_independent() {
+    let root = temp_dir("quick");
+    let (a, b) = (root.join("jobs1"), root.join("jobs2"));
+    let readme = common::write(
+        &root,
+        "README.md",
+        &format!("# title\n\nbefore\n{HEADLINE_START}\nold\n{HEADLINE_END}\nafter\n"),
+    );
+    run(&a, 1, None);
+    run(&b, 2, Some(readme.clone()));
+
+    // Every listed file.
+    for f in &study_files() {
         let p = b.join(f);
         let len = std::fs::metadata(&p).map(|m| m.len()).unwrap_or(0);
         assert!(len > 0, "{} missing or empty", p.display());
@@ -97,23 +102,9 @@ fn quick_study_writes_everything_and_is_thread_count_independent() {
     }
     // The same in Chromium with the real font, over report.html and every figure file
     // (skipped without Chromium unless PCSIM_REQUIRE_CHROMIUM is set, as in CI).
-    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scripts/check-report.sh");
-    let out = std::process::Command::new("bash")
-        .arg(&script)
-        .arg(&b)
-        .output()
-        .unwrap();
-    let text = format!(
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    match out.status.code() {
-        Some(77) if std::env::var_os("PCSIM_REQUIRE_CHROMIUM").is_none() => {
-            eprintln!("skipped the browser check of the report: {text}")
-        }
-        Some(0) => assert!(text.contains("text element(s) inside their SVG"), "{text}"),
-        c => panic!("check-report.sh on the study ({c:?}):\n{text}"),
+    if let Some((code, text)) = common::check_report(&b, None) {
+        assert_eq!(code, 0, "check-report.sh on the study failed:\n{text}");
+        assert!(text.contains("text element(s) inside their SVG"), "{text}");
     }
 
     // results.csv: byte-identical whatever the thread count; one row per grid case.
@@ -388,14 +379,13 @@ fn figures_name_every_verdict_and_every_trace_below_zero() {
 fn the_study_on_a_scenario_file_with_overrides() {
     let root = temp_dir("scenario");
     // A lumped plant from a file, one key changed by --set.
-    let file = root.join("plant.toml");
-    std::fs::write(
-        &file,
+    let file = common::write(
+        &root,
+        "plant.toml",
         "[pantograph]\npreset = \"dsa250\"\n\n[train]\nspeed_kmh = 160.0\nstart_m = 34.0\n\n\
          [catenary]\nspans = 30\n\n[stats]\nskip_start_spans = 12\nskip_end_spans = 6\n\n\
          [solver]\nelements_per_span = 4\n",
-    )
-    .unwrap();
+    );
     let out = root.join("out");
     let a = ReproduceArgs {
         out: out.clone(),
@@ -486,16 +476,8 @@ fn a_file_that_cannot_be_written_is_named_and_the_others_are_whole() {
     assert_eq!(e.code(), 1, "an I/O failure: {text}");
     assert!(text.contains("writing figures/fig05.svg"), "{text}");
     // Every other file is there and whole; no temporary is left, nothing else is written.
-    let mut want: Vec<String> = figure_ids()
-        .iter()
-        .filter(|id| id.as_str() != "fig05")
-        .map(|id| format!("figures/{id}.svg"))
-        .collect();
-    for t in ["table1", "table2", "table3", "table4"] {
-        want.push(format!("tables/{t}.csv"));
-        want.push(format!("tables/{t}.md"));
-    }
-    want.extend(["results.csv", "claims.json", "report.html", "report.md"].map(String::from));
+    let mut want = study_files();
+    want.retain(|f| f != "figures/fig05.svg");
     want.push("figures/fig05.svg/in/x".into());
     let mut got = files_under(&out);
     // The sensitivity figure is kept only when a claim fails.

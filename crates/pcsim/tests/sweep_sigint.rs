@@ -34,16 +34,14 @@ fn case_files(dir: &Path) -> Vec<PathBuf> {
 #[test]
 fn sigint_then_resume_gives_the_uninterrupted_result() {
     if !common::has_kill() {
-        eprintln!("skipped: no `kill` command");
         return;
     }
     let dir = common::scratch("run");
-    let spec = dir.join("spec.toml");
-    std::fs::write(
-        &spec,
+    let spec = common::write(
+        &dir,
+        "spec.toml",
         "controllers = [\"none\", \"pid\", \"fuzzy-pid\"]\ndelays_ms = [0, 5, 10, 15]\n",
-    )
-    .unwrap();
+    );
     let whole = dir.join("whole");
     assert!(sweep(&spec, &whole, &["--jobs", "1"])
         .status()

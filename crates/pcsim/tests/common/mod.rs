@@ -2,7 +2,7 @@
 //! uses only some of them).
 #![allow(dead_code)]
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 
 /// A 6-span line, statistics over the middle 4 (`--set` arguments).
@@ -39,6 +39,32 @@ pub fn scratch(name: &str) -> PathBuf {
     d
 }
 
+/// Writes `text` to the file `name` in `dir` and returns its path.
+pub fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// The names of the entries of `dir`, sorted.
+pub fn entries(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+/// What a finished `pcsim` printed: its stdout, then its stderr.
+pub fn printed(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
 /// Runs the `pcsim` binary with `args` and waits for it.
 pub fn pcsim(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_pcsim"))
@@ -47,12 +73,42 @@ pub fn pcsim(args: &[&str]) -> Output {
         .expect("pcsim starts")
 }
 
-/// Whether a `kill` command is there to send SIGINT with (the tests that need one skip
-/// without it).
+/// Whether a `kill` command is there to send SIGINT with; without one, says that the test is
+/// skipped (the tests that need one return at once).
 pub fn has_kill() -> bool {
-    Command::new("kill")
+    let there = Command::new("kill")
         .arg("-l")
         .stdout(Stdio::null())
         .status()
-        .is_ok()
+        .is_ok();
+    if !there {
+        eprintln!("skipped: no `kill` command");
+    }
+    there
+}
+
+/// Runs `scripts/check-report.sh DIR` (with `CHECK_REPORT_DUMP` when `dump` is given):
+/// `Some(exit code, stdout + stderr)`, or `None` when it skipped (no Chromium) and a browser is
+/// not required.
+pub fn check_report(dir: &Path, dump: Option<&Path>) -> Option<(i32, String)> {
+    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scripts/check-report.sh");
+    let mut cmd = Command::new("bash");
+    cmd.arg(&script).arg(dir);
+    if let Some(d) = dump {
+        cmd.env("CHECK_REPORT_DUMP", d);
+    }
+    let out = cmd.output().expect("bash runs");
+    let text = printed(&out);
+    match out.status.code() {
+        Some(77) => {
+            assert!(
+                std::env::var_os("PCSIM_REQUIRE_CHROMIUM").is_none(),
+                "PCSIM_REQUIRE_CHROMIUM is set but Chromium is missing:\n{text}"
+            );
+            eprintln!("skipped the browser check (install Debian's chromium to run it): {text}");
+            None
+        }
+        Some(c) => Some((c, text)),
+        None => panic!("check-report.sh killed:\n{text}"),
+    }
 }
