@@ -435,6 +435,25 @@ unsafe fn each_reference(
     OK
 }
 
+/// A getter or setter call `call` on `c`: [`guard`], then `each` on every value reference
+/// ([`each_reference`]; `values`: the array of values is not null).
+///
+/// # Safety
+/// As [`each_reference`].
+unsafe fn on_references(
+    c: Component,
+    call: &str,
+    nvr: usize,
+    vr: *const ValueReference,
+    values: bool,
+    each: impl FnMut(&mut Component_, usize, ValueReference) -> Result<(), String>,
+) -> Status {
+    // SAFETY: as the caller guarantees.
+    guard(c, call, |comp| unsafe {
+        each_reference(comp, call, nvr, vr, values, each)
+    })
+}
+
 macro_rules! getter {
     ($fname:ident, $ty:ty, $method:ident, $conv:expr) => {
         /// # Safety
@@ -446,14 +465,12 @@ macro_rules! getter {
             nvr: usize,
             value: *mut $ty,
         ) -> Status {
-            guard(c, stringify!($fname), |comp| {
-                let name = stringify!($fname);
-                each_reference(comp, name, nvr, vr, !value.is_null(), |comp, i, r| {
-                    let x = comp.inst.$method(r)?;
-                    // SAFETY: nvr elements.
-                    unsafe { *value.add(i) = $conv(x) };
-                    Ok(())
-                })
+            let name = stringify!($fname);
+            on_references(c, name, nvr, vr, !value.is_null(), |comp, i, r| {
+                let x = comp.inst.$method(r)?;
+                // SAFETY: nvr elements.
+                unsafe { *value.add(i) = $conv(x) };
+                Ok(())
             })
         }
     };
@@ -508,18 +525,9 @@ pub unsafe extern "C" fn fmi2SetReal(
     nvr: usize,
     value: *const c_double,
 ) -> Status {
-    guard(c, "fmi2SetReal", |comp| {
-        each_reference(
-            comp,
-            "fmi2SetReal",
-            nvr,
-            vr,
-            !value.is_null(),
-            |comp, i, r| {
-                // SAFETY: nvr elements.
-                comp.inst.set_real(r, unsafe { *value.add(i) })
-            },
-        )
+    on_references(c, "fmi2SetReal", nvr, vr, !value.is_null(), |comp, i, r| {
+        // SAFETY: nvr elements.
+        comp.inst.set_real(r, unsafe { *value.add(i) })
     })
 }
 
@@ -534,11 +542,9 @@ macro_rules! setter_none {
             nvr: usize,
             value: *const $ty,
         ) -> Status {
-            guard(c, stringify!($fname), |comp| {
-                let name = stringify!($fname);
-                each_reference(comp, name, nvr, vr, !value.is_null(), |comp, _, r| {
-                    comp.inst.set_other(r, $kind)
-                })
+            let name = stringify!($fname);
+            on_references(c, name, nvr, vr, !value.is_null(), |comp, _, r| {
+                comp.inst.set_other(r, $kind)
             })
         }
     };
@@ -556,20 +562,18 @@ pub unsafe extern "C" fn fmi2SetString(
     nvr: usize,
     value: *const *const c_char,
 ) -> Status {
-    guard(c, "fmi2SetString", |comp| {
-        each_reference(
-            comp,
-            "fmi2SetString",
-            nvr,
-            vr,
-            !value.is_null(),
-            |comp, i, r| {
-                // SAFETY: nvr elements.
-                let s = cstr(unsafe { *value.add(i) }).ok_or("a null string")?;
-                comp.inst.set_string(r, &s)
-            },
-        )
-    })
+    on_references(
+        c,
+        "fmi2SetString",
+        nvr,
+        vr,
+        !value.is_null(),
+        |comp, i, r| {
+            // SAFETY: nvr elements.
+            let s = cstr(unsafe { *value.add(i) }).ok_or("a null string")?;
+            comp.inst.set_string(r, &s)
+        },
+    )
 }
 
 /// # Safety

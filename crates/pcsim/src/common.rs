@@ -102,6 +102,20 @@ impl CliError {
     }
 }
 
+/// How many of `verdicts` have each verdict, in the order of [`Verdict::ALL`], naming only the
+/// verdicts that occur: `"14 ok, 2 contact-loss"` (empty for none).
+pub fn verdict_counts(verdicts: impl IntoIterator<Item = Verdict>) -> String {
+    let all: Vec<Verdict> = verdicts.into_iter().collect();
+    Verdict::ALL
+        .iter()
+        .filter_map(|&v| {
+            let n = all.iter().filter(|&&r| r == v).count();
+            (n > 0).then(|| format!("{n} {v}"))
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 /// The `summary.json` document of a run: its verdict, the window's statistics (every field of
 /// [`pcs_sim::metrics::ContactStats`] at the top level: `mean_n`, `std_n` (20 Hz, the headline),
 /// `std_raw_n`, `stat_max_n`, `stat_min_n`, `max_n`, `min_n`, `contact_loss_pct`, …; `null` for
@@ -369,4 +383,20 @@ pub fn write_spans_csv(
         }),
         io::FloatFormat::RoundTrip,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn verdict_counts_name_the_verdicts_that_occur_in_documentation_order() {
+        use Verdict::*;
+        assert_eq!(
+            verdict_counts([Growing, Ok, ContactLoss, Ok, Growing, Ok]),
+            "3 ok, 1 contact-loss, 2 growing"
+        );
+        assert_eq!(verdict_counts([Invalid]), "1 invalid");
+        assert_eq!(verdict_counts([]), "");
+    }
 }

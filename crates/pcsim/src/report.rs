@@ -417,6 +417,16 @@ impl Report {
     }
 }
 
+/// `items` joined by ", " between `before` and `after`, for a sentence or clause that lists
+/// them; empty when there are none.
+pub fn listed(before: &str, items: &[String], after: &str) -> String {
+    if items.is_empty() {
+        String::new()
+    } else {
+        format!("{before}{}{after}", items.join(", "))
+    }
+}
+
 /// Finds references to external resources in an HTML page: any `http:`, `https:`, `ftp:`,
 /// `file:` or `//` URL, any `src=`, any `href=` / `xlink:href=` not starting with `#`, any
 /// `url(` not starting with `#`, `@import` and `<script`. Returns the offending snippets (empty:
@@ -462,6 +472,14 @@ pub fn external_references(html: &str) -> Vec<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn listed_joins_between_its_words_or_is_empty() {
+        let v = ["a".to_string(), "b c".to_string()];
+        assert_eq!(listed("Not ok: ", &v, "."), "Not ok: a, b c.");
+        assert_eq!(listed("Not ok: ", &v[..1], "."), "Not ok: a.");
+        assert_eq!(listed("Not ok: ", &[], "."), "");
+    }
 
     #[test]
     fn ids_are_sanitised() {

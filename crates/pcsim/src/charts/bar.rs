@@ -247,14 +247,7 @@ impl BarChart {
         };
         let ym = Map::new(&yt, Scale::Linear, r.y1, r.y0);
         let mut s = Svg::new(w, self.height);
-        for (i, line) in title.iter().enumerate() {
-            s.text(
-                &Text::new(w / 2.0, 29.0 + 19.0 * i as f64, line.clone())
-                    .size(15.0)
-                    .bold()
-                    .middle(),
-            );
-        }
+        s.title(&title, w / 2.0, 29.0);
         for t in &yt.ticks {
             let py = ym.map(t.v);
             s.line((r.x0, py), (r.x1, py), "#dddddd", 1.0, None);

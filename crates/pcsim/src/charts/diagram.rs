@@ -226,14 +226,8 @@ impl Canvas {
     /// The document, with `title` (bold, wrapped to the width) at the top.
     pub fn finish(mut self, title: &str) -> String {
         let w = self.svg.width();
-        for (i, l) in wrap(title, 15.0, true, w - 20.0).iter().enumerate() {
-            self.svg.text(
-                &Text::new(w / 2.0, 22.0 + 19.0 * i as f64, l.clone())
-                    .size(15.0)
-                    .bold()
-                    .middle(),
-            );
-        }
+        self.svg
+            .title(&wrap(title, 15.0, true, w - 20.0), w / 2.0, 22.0);
         self.svg.finish()
     }
 }

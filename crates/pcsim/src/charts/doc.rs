@@ -6,6 +6,9 @@
 use super::text::{text_width, xml_escape, ASCENT_EM, DESCENT_EM, FONT_FAMILY};
 use std::fmt::{self, Write};
 
+/// Font size of a chart's title, px.
+pub const TITLE_FONT: f64 = 15.0;
+
 /// A coordinate written with two decimals; `-0.00` and non-finite values are written `0.00`.
 #[derive(Clone, Copy)]
 pub struct P(pub f64);
@@ -249,6 +252,18 @@ impl Svg {
     pub fn raw(&mut self, s: &str) {
         self.body.push_str(s);
     }
+    /// A chart's title: `lines` bold at [`TITLE_FONT`], centred on `cx`, the first baseline at
+    /// `y` and the others 19 px apart.
+    pub fn title(&mut self, lines: &[String], cx: f64, y: f64) {
+        for (i, l) in lines.iter().enumerate() {
+            self.text(
+                &Text::new(cx, y + 19.0 * i as f64, l.clone())
+                    .size(TITLE_FONT)
+                    .bold()
+                    .middle(),
+            );
+        }
+    }
     /// A text element.
     pub fn text(&mut self, t: &Text) {
         let b = &mut self.body;
@@ -331,25 +346,22 @@ impl Svg {
             P(r),
             xml_escape(fill)
         );
-        if let Some((s, w)) = stroke {
-            let _ = write!(
-                self.body,
-                " stroke=\"{}\" stroke-width=\"{}\"",
-                xml_escape(s),
-                P(w)
-            );
-        }
-        self.body.push_str("/>\n");
+        self.outlined_end(stroke, "");
     }
     /// A closed polygon.
     pub fn polygon(&mut self, pts: &[(f64, f64)], fill: &str, stroke: Option<(&str, f64)>) {
         self.body.push_str("<polygon points=\"");
         self.push_points(pts);
         let _ = write!(self.body, "\" fill=\"{}\"", xml_escape(fill));
+        self.outlined_end(stroke, " stroke-linejoin=\"round\"");
+    }
+    /// The end of a filled element: its outline when it has one (colour, width, then the
+    /// attributes `outline`), and `/>`.
+    fn outlined_end(&mut self, stroke: Option<(&str, f64)>, outline: &str) {
         if let Some((s, w)) = stroke {
             let _ = write!(
                 self.body,
-                " stroke=\"{}\" stroke-width=\"{}\" stroke-linejoin=\"round\"",
+                " stroke=\"{}\" stroke-width=\"{}\"{outline}",
                 xml_escape(s),
                 P(w)
             );

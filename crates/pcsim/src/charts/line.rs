@@ -19,7 +19,7 @@
 //! columns under it, and the figure grows to hold it.
 
 use super::axis::{make_ticks, valid_for, AxisSpec, Map, Scale, Tick, Ticks};
-use super::doc::{Rect, Svg, Text};
+use super::doc::{Rect, Svg, Text, TITLE_FONT};
 use super::legend::{
     draw_glyph, draw_marker, draw_off_scale, draw_overlay_marker, Glyph, Legend, LegendEntry,
     Swatch, OVERLAY_DASH,
@@ -32,7 +32,6 @@ use std::fmt::Write;
 pub const PANEL_GAP: f64 = 18.0;
 const TICK_FONT: f64 = 11.0;
 const LABEL_FONT: f64 = 13.0;
-const TITLE_FONT: f64 = 15.0;
 
 /// How a series is drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -867,14 +866,7 @@ impl LinePlot {
         let cx = ((l.area.x0 + l.area.x1) / 2.0)
             .min(self.width - 10.0 - half)
             .max(10.0 + half);
-        for (i, line) in l.title.iter().enumerate() {
-            s.text(
-                &Text::new(cx, 14.0 + 15.0 + 19.0 * i as f64, line.clone())
-                    .size(TITLE_FONT)
-                    .bold()
-                    .middle(),
-            );
-        }
+        s.title(&l.title, cx, 14.0 + 15.0);
         let xm = Map::new(&l.xt, self.x_scale, l.area.x0, l.area.x1);
         let panels = self.panels();
         let reasons = self.reasons();
@@ -895,13 +887,9 @@ impl LinePlot {
             }
             // Reference lines under the data.
             for v in &self.vlines {
-                if !valid_for(self.x_scale, v.value) {
+                let Some(px) = reference_px(self.x_scale, &xm, v.value, (r.x0, r.x1)) else {
                     continue;
-                }
-                let px = xm.map(v.value);
-                if px < r.x0 - 0.01 || px > r.x1 + 0.01 {
-                    continue;
-                }
+                };
                 s.line((px, r.y0), (px, r.y1), "#555555", 1.0, Some("4 3"));
                 if pi == 0 && !v.label.is_empty() {
                     s.text(
@@ -914,13 +902,9 @@ impl LinePlot {
                 }
             }
             for h in &p.hlines {
-                if !valid_for(p.y_scale, h.value) {
+                let Some(py) = reference_px(p.y_scale, &ym, h.value, (r.y0, r.y1)) else {
                     continue;
-                }
-                let py = ym.map(h.value);
-                if py < r.y0 - 0.01 || py > r.y1 + 0.01 {
-                    continue;
-                }
+                };
                 s.line((r.x0, py), (r.x1, py), "#555555", 1.0, Some("6 3"));
                 if !h.label.is_empty() {
                     h.label_horizontal(&mut s, &r, py);
@@ -1101,6 +1085,21 @@ impl LinePlot {
 
 /// Fill of the stretch outside the statistics window.
 const OUTSIDE_FILL: &str = "#ececec";
+
+/// Where a reference line at `value` is drawn on an axis of `scale` mapped by `m`, px: `None`
+/// when the value cannot be on that axis or the line falls outside `(lo, hi)` px (by more than
+/// 0.01 px).
+fn reference_px(scale: Scale, m: &Map, value: f64, (lo, hi): (f64, f64)) -> Option<f64> {
+    if !valid_for(scale, value) {
+        return None;
+    }
+    let px = m.map(value);
+    if px < lo - 0.01 || px > hi + 0.01 {
+        None
+    } else {
+        Some(px)
+    }
+}
 
 struct Layout {
     strips: Vec<Option<Rect>>,

@@ -89,14 +89,7 @@ fn titles(s: &mut Svg, title: &str, w: f64) -> f64 {
     } else {
         wrap(title, 15.0, true, w - 20.0)
     };
-    for (i, l) in lines.iter().enumerate() {
-        s.text(
-            &Text::new(w / 2.0, 24.0 + 19.0 * i as f64, l.clone())
-                .size(15.0)
-                .bold()
-                .middle(),
-        );
-    }
+    s.title(&lines, w / 2.0, 24.0);
     19.0 * lines.len().saturating_sub(1) as f64
 }
 

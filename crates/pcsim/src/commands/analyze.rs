@@ -112,9 +112,7 @@ pub fn write_files(a: &Analysis, out: &Path) -> Result<(), CliError> {
         }
     }
     let frf_header = ["frequency_hz", "position", "abs_p_n_per_nm", "phase_deg"];
-    write_file(out, "frf.csv", |p| {
-        io::write_csv_records(p, &frf_header, frf)
-    })?;
+    write_table(out, "frf.csv", &frf_header, frf)?;
     let mut sens = Vec::new();
     for l in &a.loops {
         for (k, m) in l.s_mag.iter().enumerate() {
@@ -127,9 +125,7 @@ pub fn write_files(a: &Analysis, out: &Path) -> Result<(), CliError> {
         }
     }
     let sens_header = ["frequency_hz", "delay_ms", "position", "abs_s"];
-    write_file(out, "sensitivity.csv", |p| {
-        io::write_csv_records(p, &sens_header, sens)
-    })?;
+    write_table(out, "sensitivity.csv", &sens_header, sens)?;
     let mut rows = Vec::new();
     for l in &a.loops {
         let di = a.delays_ms.iter().position(|&d| d == l.delay_ms);
@@ -152,24 +148,19 @@ pub fn write_files(a: &Analysis, out: &Path) -> Result<(), CliError> {
             sim,
         ]);
     }
-    write_file(out, "margins.csv", |p| {
-        io::write_csv_records(
-            p,
-            &[
-                "delay_ms",
-                "position",
-                "gain_margin_db",
-                "phase_margin_deg",
-                "crossover_hz",
-                "phase_crossover_hz",
-                "stable",
-                "predicted_std_n",
-                "uncontrolled_std_n",
-                "simulated_std_n",
-            ],
-            rows,
-        )
-    })?;
+    let margins_header = [
+        "delay_ms",
+        "position",
+        "gain_margin_db",
+        "phase_margin_deg",
+        "crossover_hz",
+        "phase_crossover_hz",
+        "stable",
+        "predicted_std_n",
+        "uncontrolled_std_n",
+        "simulated_std_n",
+    ];
+    write_table(out, "margins.csv", &margins_header, rows)?;
     let plant = crate::figures::analysis::plant(a);
     write_file(out, "plant_frf.svg", |p| {
         io::atomic_write(p, plant.as_bytes())
@@ -183,6 +174,16 @@ pub fn write_files(a: &Analysis, out: &Path) -> Result<(), CliError> {
         io::atomic_write(p, sensitivity.as_bytes())
     })?;
     Ok(())
+}
+
+/// Writes the CSV table `out/name` of `header` and `rows`; the error names the file.
+fn write_table(
+    out: &Path,
+    name: &str,
+    header: &[&str],
+    rows: Vec<Vec<String>>,
+) -> Result<(), CliError> {
+    write_file(out, name, |p| io::write_csv_records(p, header, rows))
 }
 
 /// Writes `out/name` with `write`; the error names the file.

@@ -13,6 +13,7 @@
 
 use crate::common::CliError;
 use crate::io;
+use crate::report::listed;
 use anyhow::Context;
 use pcs_sim::beyond::{self, action_name, Beyond, CONTENDERS};
 use pcs_sim::heldout;
@@ -450,21 +451,10 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
         "## Delay sweep (the ilc column: held-out runs, learned in bands around the run's speed)\n\nThe ILC's held-out run is ok in {} of {} delay cases{}. Where it is ok it beats the other controller in {} of {} (case, controller) pairs{}.\n",
         results.len() - ilc_not_ok.len(),
         results.len(),
-        if ilc_not_ok.is_empty() {
-            String::new()
-        } else {
-            format!(
-                "; not ok (σ not a valid measurement): {}",
-                ilc_not_ok.join(", ")
-            )
-        },
+        listed("; not ok (σ not a valid measurement): ", &ilc_not_ok, ""),
         cmp.beaten,
         cmp.beaten + not_beaten.len(),
-        if not_beaten.is_empty() {
-            String::new()
-        } else {
-            format!("; not in: {}", not_beaten.join(", "))
-        }
+        listed("; not in: ", &not_beaten, "")
     );
     for mode in DelayMode::MODES {
         let _ = writeln!(md, "## σ (20 Hz, N) vs {} delay\n", mode.name());
@@ -646,14 +636,11 @@ fn heldout_markdown(h: &heldout::HeldoutStudy, hb: &Scenario, quick: bool) -> St
         } else {
             format!("Worse than no control: {}. ", worse.join(", "))
         },
-        if not_ok.is_empty() {
-            String::new()
-        } else {
-            format!(
-                "Not ok (their σ is not a valid measurement): {}.",
-                not_ok.join(", ")
-            )
-        }
+        listed(
+            "Not ok (their σ is not a valid measurement): ",
+            &not_ok,
+            "."
+        )
     );
     let _ = writeln!(md, "| held-out trip | σ none N | σ N | change % | loss % | max torque N m | verdict | goal | σ re-learned on it N (change %) |\n|---|---|---|---|---|---|---|---|---|");
     for r in &h.rows {

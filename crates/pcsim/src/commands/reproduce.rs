@@ -9,7 +9,7 @@
 //! writes the headline figure (Fig. 8) to `docs/figures/headline.svg` next to it. The file
 //! formats and the claim criteria are in `docs/reproduce.md`.
 
-use crate::common::CliError;
+use crate::common::{verdict_counts, CliError};
 use crate::figures::study::label;
 use crate::io::{self, OutputDir};
 use crate::report::{Block, Report, Table};
@@ -365,13 +365,6 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
     }
     let held = claims.iter().filter(|c| c.holds).count();
     let total = t0.elapsed().as_secs_f64();
-    let verdicts: Vec<String> = Verdict::ALL
-        .iter()
-        .filter_map(|&v| {
-            let n = st.grid().filter(|r| r.verdict == v).count();
-            (n > 0).then(|| format!("{n} {v}"))
-        })
-        .collect();
     println!(
         "pcsim reproduce: {} runs ({}; verdicts: {}), {} catenary modes built in {:.3} s, runs {:.3} s (sum of time loops {:.3} s on {} threads), exploration + long line + sensitivity {extra_s:.3} s beside the runs; {held}/10 claims hold (judged on the paper's full delay grid)",
         st.results.len() + 1,
@@ -380,7 +373,7 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
         } else {
             "full grid"
         },
-        verdicts.join(", "),
+        verdict_counts(st.grid().map(|r| r.verdict)),
         st.modes,
         st.catenary_wall_s,
         st.runs_wall_s,
@@ -862,6 +855,15 @@ fn kv(k: &str, v: impl Into<String>) -> (String, String) {
     (k.to_string(), v.into())
 }
 
+/// The result cell of a run-time check: `pass` when it holds, else `fail`.
+fn passes(holds: bool, pass: &str) -> String {
+    if holds {
+        pass.into()
+    } else {
+        "fail".into()
+    }
+}
+
 #[allow(clippy::too_many_arguments)]
 fn report(
     st: &Study,
@@ -894,19 +896,12 @@ fn report(
             std::iter::once(0.0).chain(st.repetitive_delays_ms.iter().copied()).map(|d| format!("{d}")).collect::<Vec<_>>().join(", "),
             st.results.len() + 1,
         ));
-        let counts: Vec<String> = Verdict::ALL
-            .iter()
-            .filter_map(|&v| {
-                let n = st.grid().filter(|r| r.verdict == v).count();
-                (n > 0).then(|| format!("{n} {v}"))
-            })
-            .collect();
         sec.paragraph(format!(
             "Every run has a verdict, judged from the run itself: ok; contact-loss (loss of contact in the statistics window above {} %); growing (σ of the 20 Hz force over the window's last third more than {}× σ over its first third, on its own and relative to the same line without control); diverged (the run stopped before the end of the line: a numerical failure, or the loop drove the pantograph onto its stop); invalid (the case could not be built). Only ok runs have a σ in the claims, tables and figures; elsewhere the verdict is printed in place of a number (docs/outputs.md). Verdicts of the {} grid runs: {}.",
             s.stats.contact_loss_limit_pct,
             s.stats.growth_limit,
             st.results.len(),
-            counts.join(", ")
+            verdict_counts(st.grid().map(|r| r.verdict))
         ));
         let mut cmd = String::from("cargo run --release -- reproduce");
         if args.quick {
@@ -1106,11 +1101,7 @@ fn report(
                 "PID with Kp = Ki = Kd = 0 vs no control".to_string(),
                 "σ bit-identical".to_string(),
                 format!("{:.6} N vs {:.6} N", a.std_n, b.std_n),
-                if a.std_n.to_bits() == b.std_n.to_bits() {
-                    "pass".into()
-                } else {
-                    "fail".into()
-                },
+                passes(a.std_n.to_bits() == b.std_n.to_bits(), "pass"),
             ]),
             _ => t.push([
                 "PID with zero gains".to_string(),
@@ -1146,11 +1137,10 @@ fn report(
                 "PID at 10 ms sensor vs actuator".to_string(),
                 "the same run".into(),
                 format!("verdicts {} vs {}", a.verdict, b.verdict),
-                if a.verdict == b.verdict && a.reason == b.reason {
-                    "pass (both stopped the same way)".into()
-                } else {
-                    "fail".into()
-                },
+                passes(
+                    a.verdict == b.verdict && a.reason == b.reason,
+                    "pass (both stopped the same way)",
+                ),
             ]),
             _ => t.push([
                 "PID at 10 ms sensor vs actuator".to_string(),
@@ -1170,11 +1160,7 @@ fn report(
                     "{} zeros; a_(d+1) = {next:.3e} N per N m",
                     sr.mean.iter().take_while(|v| **v == 0.0).count()
                 ),
-                if zeros && next != 0.0 {
-                    "pass".into()
-                } else {
-                    "fail".into()
-                },
+                passes(zeros && next != 0.0, "pass"),
             ]);
         }
         sec.push(Block::table(t, Some("Run-time checks")));
@@ -1380,13 +1366,6 @@ fn findings(st: &Study, claims: &[Claim]) -> Vec<String> {
             .grid()
             .filter(|r| r.controller == k && r.delay_mode != M::None)
             .collect();
-        let counts: Vec<String> = Verdict::ALL
-            .iter()
-            .filter_map(|&vd| {
-                let n = rows.iter().filter(|r| r.verdict == vd).count();
-                (n > 0).then(|| format!("{n} {vd}"))
-            })
-            .collect();
         let parts: Vec<String> = DelayMode::MODES
             .iter()
             .map(|&m| {
@@ -1411,7 +1390,7 @@ fn findings(st: &Study, claims: &[Claim]) -> Vec<String> {
             "{}: verdicts over its {} delayed runs: {} ({}); it reduces σ below the uncontrolled value at {below} of them.",
             label(k),
             rows.len(),
-            counts.join(", "),
+            verdict_counts(rows.iter().map(|r| r.verdict)),
             parts.join("; "),
         ));
     }

@@ -14,7 +14,7 @@
 //! An interrupted sweep (Ctrl-C, a killed job, a `stop` file in the directory) therefore leaves
 //! only complete files, and `--resume` runs only the cases that have no case file.
 
-use crate::common::{CliError, ScenarioArgs};
+use crate::common::{verdict_counts, CliError, ScenarioArgs};
 use crate::formats::{tables, Format};
 use crate::io;
 use anyhow::Context;
@@ -571,18 +571,11 @@ pub fn sweep(args: &SweepArgs) -> Result<(), CliError> {
     extra.extend(write_pantograph_rows(out, &pantographs)?);
     let results = out.join("results.csv");
     write_rows(&results, &rows)?;
-    let verdicts: Vec<String> = pcs_sim::verdict::Verdict::ALL
-        .iter()
-        .filter_map(|&v| {
-            let n = rows.iter().filter(|r| r.verdict == v).count();
-            (n > 0).then(|| format!("{n} {v}"))
-        })
-        .collect();
     println!(
         "pcsim sweep: {} cases (shard {shard} of {}; verdicts: {}), ran {} now; wrote {}",
         rows.len(),
         all.len(),
-        verdicts.join(", "),
+        verdict_counts(rows.iter().map(|r| r.verdict)),
         ran.len(),
         std::iter::once(&results)
             .chain(&extra)

@@ -3,6 +3,7 @@
 
 use super::{diagrams, fuzzy, line_marks, no_value};
 use crate::charts::{stack, BarChart, BarSeries, LineMarks, LinePlot, Panel, Series};
+use crate::report::listed;
 use pcs_sim::run::RunOutput;
 use pcs_sim::scenario::ControllerKind;
 use pcs_sim::study::{self, CaseResult, DelayMode, Sigma, Study, HEADLINE_DELAY_MS};
@@ -124,14 +125,11 @@ fn below_zero_note(st: &Study, lines: &[(String, Option<&CaseResult>)]) -> Strin
             })
         })
         .collect();
-    if v.is_empty() {
-        String::new()
-    } else {
-        format!(
-            " Below 0 N: {}. Where contact is lost the contact force is 0 N (the contact cannot pull); its 20 Hz low-pass, the quantity plotted and the one the statistics use, overshoots that clipped signal and dips below 0 N. A negative value is the filter's honest output, not a tensile force.",
-            v.join(", ")
-        )
-    }
+    listed(
+        " Below 0 N: ",
+        &v,
+        ". Where contact is lost the contact force is 0 N (the contact cannot pull); its 20 Hz low-pass, the quantity plotted and the one the statistics use, overshoots that clipped signal and dips below 0 N. A negative value is the filter's honest output, not a tensile force.",
+    )
 }
 
 /// A force-against-position figure of `lines` (the first, the uncontrolled run, dashed grey)
@@ -183,14 +181,11 @@ fn not_ok_list(st: &Study, pts: &[(ControllerKind, DelayMode, f64)]) -> String {
             _ => None,
         })
         .collect();
-    if v.is_empty() {
-        String::new()
-    } else {
-        format!(
-            " Runs whose verdict is not ok (no σ; a trace is drawn as evidence only): {}.",
-            v.join(", ")
-        )
-    }
+    listed(
+        " Runs whose verdict is not ok (no σ; a trace is drawn as evidence only): ",
+        &v,
+        ".",
+    )
 }
 
 /// The delays of controller `k`'s grid: 0 ms and the study's delays (the repetitive
