@@ -48,7 +48,7 @@ fn files(dir: &Path) -> Vec<String> {
 }
 
 fn summary(dir: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+    common::read_json(&dir.join("summary.json"))
 }
 
 /// The columns of a CSV, parsed (Rust's parser rounds correctly, so a round-trip float comes
@@ -120,22 +120,10 @@ fn npy(b: &[u8]) -> Npy {
     let descr = h.split('\'').nth(3).unwrap().to_string();
     let scalar = h.contains("'shape': ()");
     let data = &b[10 + hl..];
-    let chunks = |k: usize| data.chunks(k).map(|c| c.to_vec()).collect::<Vec<_>>();
+    let words = || data.chunks(8).map(|c| <[u8; 8]>::try_from(c).unwrap());
     match descr.as_str() {
-        "<f8" => Npy::F64(
-            chunks(8)
-                .iter()
-                .map(|c| f64::from_le_bytes(c[..].try_into().unwrap()))
-                .collect(),
-            scalar,
-        ),
-        "<i8" => Npy::I64(
-            chunks(8)
-                .iter()
-                .map(|c| i64::from_le_bytes(c[..].try_into().unwrap()))
-                .collect(),
-            scalar,
-        ),
+        "<f8" => Npy::F64(words().map(f64::from_le_bytes).collect(), scalar),
+        "<i8" => Npy::I64(words().map(i64::from_le_bytes).collect(), scalar),
         "|b1" => Npy::Bool(data.iter().map(|&x| x != 0).collect(), scalar),
         d if d.starts_with("<U") => {
             let w: usize = d[2..].parse().unwrap();
@@ -510,9 +498,8 @@ fn zip64_archives_load_in_numpy() {
 #[test]
 fn sweeps_write_the_results_table_in_the_formats_asked_for() {
     let d = common::scratch("sweep");
-    let spec = common::write(
+    let spec = common::spec_file(
         &d,
-        "spec.toml",
         "controllers = [\"pid\"]\nmodes = [\"sensor\"]\ndelays_ms = [0, 20]\n\
          set = [\"control.gain_scale=0.1\"]\n",
     );

@@ -11,16 +11,18 @@ fn inside(svg: &str) {
 
 use common::pcsim;
 
+/// Runs `pcsim args` on the small line and asserts that it succeeds.
+fn on_the_small_line(args: &[&str]) {
+    let o = pcsim(&[args, &SMALL[..]].concat());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
 #[test]
 fn plots_a_sweep_and_traces_and_refuses_a_missing_column() {
     let dir = common::scratch("sweep-and-traces");
-    let spec = common::write(
-        &dir,
-        "spec.toml",
-        "controllers = [\"none\", \"pid\"]\ndelays_ms = [0, 10]\n",
-    );
+    let spec = common::spec_file(&dir, common::NONE_AND_PID);
     let sw = dir.join("sweep");
-    let mut a = vec![
+    on_the_small_line(&[
         "sweep",
         "--spec",
         spec.to_str().unwrap(),
@@ -30,9 +32,7 @@ fn plots_a_sweep_and_traces_and_refuses_a_missing_column() {
         // this pantograph, and rows that are not ok have no σ: only their verdicts are marked).
         "--set",
         "control.gain_scale=0.05",
-    ];
-    a.extend(SMALL);
-    assert!(pcsim(&a).status.success());
+    ]);
     assert!(pcsim(&["plot", "--sweep", sw.to_str().unwrap()])
         .status
         .success());
@@ -43,12 +43,9 @@ fn plots_a_sweep_and_traces_and_refuses_a_missing_column() {
     inside(&svg);
 
     let run = dir.join("run");
-    let mut r = vec!["run", "--out", run.to_str().unwrap()];
-    r.extend(SMALL);
-    assert!(pcsim(&r).status.success());
+    on_the_small_line(&["run", "--out", run.to_str().unwrap()]);
     // summary.json carries every key of the CLI contract.
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
+    let summary = common::read_json(&run.join("summary.json"));
     for key in [
         "mean_n",
         "std_n",
@@ -87,18 +84,14 @@ fn plots_a_sweep_and_traces_and_refuses_a_missing_column() {
     // A run of the paper's PID on this pantograph: its trace is drawn, its label says its
     // verdict when that is not ok (read from the summary.json next to the trace).
     let run_pid = dir.join("run-pid");
-    let mut r = vec![
+    on_the_small_line(&[
         "run",
         "--out",
         run_pid.to_str().unwrap(),
         "--set",
         "control.controller=pid",
-    ];
-    r.extend(SMALL);
-    assert!(pcsim(&r).status.success());
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(run_pid.join("summary.json")).unwrap())
-            .unwrap();
+    ]);
+    let summary = common::read_json(&run_pid.join("summary.json"));
     let verdict = summary["verdict"].as_str().unwrap().to_string();
     let out2 = dir.join("traces2.svg");
     let ok = pcsim(&[

@@ -37,22 +37,13 @@ fn two_readings_write_the_table_the_figure_the_report_and_the_best_scenario() {
     assert!(stdout.contains("the paper's central result"), "{stdout}");
     let csv = std::fs::read_to_string(out.join("readings.csv")).unwrap();
     let mut lines = csv.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    for k in [
-        "reading",
-        "pantograph",
-        "acts_on",
-        "gain_scale",
-        "delay_start",
-        "window",
-        "claims_held",
-        "C1",
-        "C10",
-        "table_rms_pct",
-        "central_result",
-    ] {
-        assert!(header.contains(&k), "{k} missing from {header:?}");
-    }
+    let first = lines.next().unwrap();
+    // The reading, its status, the claims one by one and the table's fit lead, in this order.
+    let lead = "reading,pantograph,acts_on,gain_scale,delay_start,window,status,claims_held,\
+                C1,C2,C3,C4,C5,C6,C7,C8,C9,C10,table_rms_pct,";
+    assert!(first.starts_with(lead), "{first}");
+    let header: Vec<&str> = first.split(',').collect();
+    assert!(header.contains(&"central_result"), "{header:?}");
     // The columns of the settings from the paper's text come last, after `runs`.
     let tail = [
         "runs",

@@ -181,8 +181,7 @@ fn quick_study_writes_everything_and_is_thread_count_independent() {
     }
 
     // claims.json: exactly C1..C10 with the five keys and a boolean holds.
-    let claims: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(b.join("claims.json")).unwrap()).unwrap();
+    let claims = common::read_json(&b.join("claims.json"));
     let arr = claims.as_array().expect("claims.json is a list");
     let ids: Vec<&str> = arr.iter().map(|c| c["id"].as_str().unwrap()).collect();
     assert_eq!(
@@ -488,8 +487,7 @@ fn a_file_that_cannot_be_written_is_named_and_the_others_are_whole() {
         let svg = std::fs::read_to_string(out.join(format!("figures/{id}.svg"))).unwrap();
         assert!(svg.trim_end().ends_with("</svg>"), "{id} is cut short");
     }
-    let claims: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("claims.json")).unwrap()).unwrap();
+    let claims = common::read_json(&out.join("claims.json"));
     assert!(claims.is_array() || claims.is_object());
     let rows = pcsim::commands::sweep::read_rows(&out.join("results.csv")).unwrap();
     assert_eq!(rows.len(), 1 + 4 * 19 + 10);

@@ -94,6 +94,13 @@ fn check_attrs(mut a: &str) -> Result<(), String> {
     }
 }
 
+/// Asserts that `s` holds each of `parts`.
+fn assert_has(s: &str, parts: &[&str]) {
+    for p in parts {
+        assert!(s.contains(p), "{p:?} missing from {s}");
+    }
+}
+
 fn assert_complete(s: &str) {
     assert!(
         s.starts_with("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\""),
@@ -226,10 +233,7 @@ fn log_axes_place_decades_evenly() {
         .series(Series::new("", vec![(1.0, 1e-9), (100.0, 10.0)]))
         .render();
     assert_complete(&s);
-    assert!(
-        s.contains(">10⁻⁹</text>") && s.contains(">10¹</text>"),
-        "{s}"
-    );
+    assert_has(&s, &[">10⁻⁹</text>", ">10¹</text>"]);
 }
 
 #[test]
@@ -365,10 +369,7 @@ fn bars_sit_on_zero_and_carry_labels_or_their_reason() {
         .series(BarSeries::new("", vec![308.8]))
         .render();
     assert_complete(&s);
-    assert!(
-        s.contains(">308.80</text>") && s.contains("<polygon"),
-        "{s}"
-    );
+    assert_has(&s, &[">308.80</text>", "<polygon"]);
 }
 
 #[test]

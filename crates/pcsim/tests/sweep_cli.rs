@@ -23,8 +23,6 @@ struct MergeCmd {
 
 const SMALL: [&str; 8] = common::TWELVE_SPANS;
 
-const SPEC: &str = "controllers = [\"none\", \"pid\"]\ndelays_ms = [0, 10]\n";
-
 fn run(spec: &Path, out: &Path, extra: &[&str]) -> Result<(), CliError> {
     let mut argv = vec!["sweep", "--spec", spec.to_str().unwrap()];
     argv.extend(SMALL);
@@ -42,6 +40,15 @@ fn merge_into(out: &Path, shards: &[PathBuf]) -> Result<(), CliError> {
     merge(&cmd.args)
 }
 
+/// Asserts that `r` is an input error (exit code 2) whose message holds `needle`.
+fn is_input(r: Result<(), CliError>, needle: &str) {
+    match r {
+        Err(CliError::Input(m)) => assert!(m.contains(needle), "{m}"),
+        Err(e) => panic!("not an input error: {e}"),
+        Ok(()) => panic!("accepted"),
+    }
+}
+
 fn results(dir: &Path) -> String {
     std::fs::read_to_string(dir.join("results.csv")).expect("results.csv exists")
 }
@@ -53,7 +60,7 @@ fn case_files(dir: &Path) -> Vec<String> {
 #[test]
 fn results_identical_with_one_and_two_threads_and_across_runs() {
     let d = common::scratch("determinism");
-    let spec = common::write(&d, "spec.toml", SPEC);
+    let spec = common::spec_file(&d, common::NONE_AND_PID);
     // A gentle PID (the paper's gains × 0.05), so that every row is `ok`.
     let gentle = ["--set", "control.gain_scale=0.05"];
     run(
@@ -108,7 +115,7 @@ fn results_identical_with_one_and_two_threads_and_across_runs() {
 #[test]
 fn shards_merged_equal_the_unsharded_sweep() {
     let d = common::scratch("shards");
-    let spec = common::write(&d, "spec.toml", SPEC);
+    let spec = common::spec_file(&d, common::NONE_AND_PID);
     run(&spec, &d.join("whole"), &[]).unwrap();
     run(&spec, &d.join("s1"), &["--shard", "1/2"]).unwrap();
     run(&spec, &d.join("s2"), &["--shard", "2/2", "--jobs", "1"]).unwrap();
@@ -124,17 +131,13 @@ fn shards_merged_equal_the_unsharded_sweep() {
     merge_into(&d.join("merged"), &[d.join("s2"), d.join("s1")]).unwrap();
     assert_eq!(results(&d.join("merged")), results(&d.join("whole")));
     // One shard alone is not the whole sweep.
-    let e = merge_into(&d.join("bad"), &[d.join("s1")]).unwrap_err();
-    assert!(
-        matches!(&e, CliError::Input(m) if m.contains("cases 1, 3")),
-        "{e}"
-    );
+    is_input(merge_into(&d.join("bad"), &[d.join("s1")]), "cases 1, 3");
 }
 
 #[test]
 fn interrupted_sweeps_resume_to_the_same_results() {
     let d = common::scratch("resume");
-    let spec = common::write(&d, "spec.toml", SPEC);
+    let spec = common::spec_file(&d, common::NONE_AND_PID);
     run(&spec, &d.join("whole"), &[]).unwrap();
     let whole = results(&d.join("whole"));
 
@@ -165,22 +168,14 @@ fn interrupted_sweeps_resume_to_the_same_results() {
     assert_eq!(before, after, "a finished case is not rerun");
 
     // Resuming with another sweep is refused (exit code 2).
-    let other = common::write(
-        &d,
-        "spec.toml",
-        "controllers = [\"pid\"]\ndelays_ms = [0, 5]\n",
-    );
-    let e = run(&other, &r, &["--resume"]).unwrap_err();
-    assert!(
-        matches!(&e, CliError::Input(m) if m.contains("different sweep")),
-        "{e}"
-    );
+    let other = common::spec_file(&d, "controllers = [\"pid\"]\ndelays_ms = [0, 5]\n");
+    is_input(run(&other, &r, &["--resume"]), "different sweep");
 }
 
 #[test]
 fn an_unstable_case_is_a_row_and_the_sweep_succeeds() {
     let d = common::scratch("unstable");
-    let spec = common::write(&d, "spec.toml", SPEC);
+    let spec = common::spec_file(&d, common::NONE_AND_PID);
     let out = d.join("out");
     run(&spec, &out, &["--set", "control.gain_scale=1e4"]).expect("exit 0");
     let rows = read_rows(&out.join("results.csv")).unwrap();
@@ -205,24 +200,11 @@ fn an_unstable_case_is_a_row_and_the_sweep_succeeds() {
 fn bad_input_is_exit_code_2() {
     let d = common::scratch("bad");
     let out = d.join("out");
-    let bad_key = common::write(
-        &d,
-        "spec.toml",
-        "controllers = [\"pid\"]\ndelay_ms = [0, 10]\n",
-    );
-    let is_input = |r: Result<(), CliError>, needle: &str| match r {
-        Err(CliError::Input(m)) => assert!(m.contains(needle), "{m}"),
-        Err(e) => panic!("not an input error: {e}"),
-        Ok(()) => panic!("accepted"),
-    };
+    let bad_key = common::spec_file(&d, "controllers = [\"pid\"]\ndelay_ms = [0, 10]\n");
     is_input(run(&bad_key, &out, &[]), "delay_ms");
-    let spec = common::write(
-        &d,
-        "spec.toml",
-        "controllers = [\"pid\"]\ndelays_ms = [0, -1]\n",
-    );
+    let spec = common::spec_file(&d, "controllers = [\"pid\"]\ndelays_ms = [0, -1]\n");
     is_input(run(&spec, &out, &[]), "delays_ms[1]");
-    let spec = common::write(&d, "spec.toml", SPEC);
+    let spec = common::spec_file(&d, common::NONE_AND_PID);
     is_input(run(&spec, &out, &["--shard", "3/2"]), "--shard");
     is_input(
         run(&spec, &out, &["--set", "catenary.spans=0"]),
@@ -240,7 +222,7 @@ fn bad_input_is_exit_code_2() {
 fn a_train_sweep_has_a_row_per_pantograph() {
     use pcsim::commands::sweep::read_pantograph_rows;
     let d = common::scratch("pantographs");
-    let spec = common::write(&d, "spec.toml", SPEC);
+    let spec = common::spec_file(&d, common::NONE_AND_PID);
     let train = [
         "--set",
         "train.pantographs=[{offset_m = 0}, {offset_m = 10, sensor_delay_ms = 4}]",
@@ -288,7 +270,7 @@ fn a_train_sweep_has_a_row_per_pantograph() {
 #[test]
 fn a_fresh_sweep_leaves_no_stale_pantograph_rows() {
     let d = common::scratch("stale_pantographs");
-    let spec = common::write(&d, "spec.toml", SPEC);
+    let spec = common::spec_file(&d, common::NONE_AND_PID);
     let out = d.join("out");
     let train = [
         "--set",
@@ -313,7 +295,7 @@ fn a_fresh_sweep_leaves_no_stale_pantograph_rows() {
 #[test]
 fn resume_reruns_a_case_with_a_broken_pantographs_file() {
     let d = common::scratch("broken_pantographs");
-    let spec = common::write(&d, "spec.toml", SPEC);
+    let spec = common::spec_file(&d, common::NONE_AND_PID);
     let train = [
         "--set",
         "train.pantographs=[{offset_m = 0}, {offset_m = 10}]",
@@ -337,7 +319,7 @@ fn resume_reruns_a_case_with_a_broken_pantographs_file() {
 #[test]
 fn merge_refuses_a_shard_without_its_pantographs_file() {
     let d = common::scratch("merge_pantographs");
-    let spec = common::write(&d, "spec.toml", SPEC);
+    let spec = common::spec_file(&d, common::NONE_AND_PID);
     let train = [
         "--set",
         "train.pantographs=[{offset_m = 0}, {offset_m = 10}]",

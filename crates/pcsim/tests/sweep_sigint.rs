@@ -37,9 +37,8 @@ fn sigint_then_resume_gives_the_uninterrupted_result() {
         return;
     }
     let dir = common::scratch("run");
-    let spec = common::write(
+    let spec = common::spec_file(
         &dir,
-        "spec.toml",
         "controllers = [\"none\", \"pid\", \"fuzzy-pid\"]\ndelays_ms = [0, 5, 10, 15]\n",
     );
     let whole = dir.join("whole");

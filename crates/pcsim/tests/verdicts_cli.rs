@@ -267,8 +267,7 @@ fn a_stopped_run_replaces_the_files_of_an_earlier_run() {
         "control.gain_scale=1e4",
     ]);
     assert_eq!(o.status.code(), Some(4));
-    let s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let s = common::read_json(&out.join("summary.json"));
     assert_eq!(s["verdict"], "diverged");
     let _ = check_trace(&std::fs::read_to_string(out.join("trace.csv")).unwrap());
     let _ = std::fs::remove_dir_all(Path::new(&dir));

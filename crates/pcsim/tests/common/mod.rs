@@ -46,6 +46,20 @@ pub fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     p
 }
 
+/// Writes the sweep spec `text` to `dir/spec.toml` and returns its path.
+pub fn spec_file(dir: &Path, text: &str) -> PathBuf {
+    write(dir, "spec.toml", text)
+}
+
+/// A sweep spec of no control and PID at 0 and 10 ms.
+pub const NONE_AND_PID: &str = "controllers = [\"none\", \"pid\"]\ndelays_ms = [0, 10]\n";
+
+/// The JSON document in the file `path`.
+pub fn read_json(path: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(path).unwrap();
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
 /// The names of the entries of `dir`, sorted.
 pub fn entries(dir: &Path) -> Vec<String> {
     let mut v: Vec<String> = std::fs::read_dir(dir)
