@@ -855,7 +855,7 @@ fn kv(k: &str, v: impl Into<String>) -> (String, String) {
     (k.to_string(), v.into())
 }
 
-/// The result cell of a run-time check: `pass` when it holds, else `fail`.
+/// The result cell of a run-time check: the text `pass` when the check holds, else `fail`.
 fn passes(holds: bool, pass: &str) -> String {
     if holds {
         pass.into()
