@@ -96,6 +96,15 @@ struct Data {
     blocks: Vec<Block>,
 }
 
+/// `(y, g)` from the four partial sums of each, added pairwise.
+#[inline(always)]
+fn lane_sums(ys: Lane, gs: Lane) -> (f64, f64) {
+    (
+        (ys[0] + ys[1]) + (ys[2] + ys[3]),
+        (gs[0] + gs[1]) + (gs[2] + gs[3]),
+    )
+}
+
 #[inline(always)]
 fn aos_body(d: &Data, s: &mut State, r: [&[f64]; 4], n: [f64; 4], f: f64) -> (f64, f64) {
     let c = &d.aos;
@@ -123,10 +132,7 @@ fn aos_body(d: &Data, s: &mut State, r: [&[f64]; 4], n: [f64; 4], f: f64) -> (f6
         ys[m & 3] += phi * qp;
         gs[m & 3] += phi * phi * c.g1q;
     }
-    (
-        (ys[0] + ys[1]) + (ys[2] + ys[3]),
-        (gs[0] + gs[1]) + (gs[2] + gs[3]),
-    )
+    lane_sums(ys, gs)
 }
 
 fn aos_scalar(d: &Data, s: &mut State, r: [&[f64]; 4], n: [f64; 4], f: f64) -> (f64, f64) {
@@ -153,10 +159,7 @@ fn arrays_scalar(d: &Data, s: &mut State, r: [&[f64]; 4], n: [f64; 4], f: f64) -
         ys[m & 3] += phi * qp;
         gs[m & 3] += phi * phi * c.g1q[m];
     }
-    (
-        (ys[0] + ys[1]) + (ys[2] + ys[3]),
-        (gs[0] + gs[1]) + (gs[2] + gs[3]),
-    )
+    lane_sums(ys, gs)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -214,10 +217,7 @@ mod avx2 {
             sqp[i..i + 4].copy_from_slice(&qpb);
             svp[i..i + 4].copy_from_slice(&vpb);
         }
-        (
-            (ys[0] + ys[1]) + (ys[2] + ys[3]),
-            (gs[0] + gs[1]) + (gs[2] + gs[3]),
-        )
+        lane_sums(ys, gs)
     }
 
     #[inline(always)]
@@ -253,6 +253,35 @@ mod avx2 {
         a(a(m(cl(p), q), m(cl(r), v)), m(cl(g), f))
     }
 
+    /// The commit of block `i` (modes `i` to `i + 3`) of the force `fv`: its `(q, v, f0)`.
+    #[inline(always)]
+    unsafe fn commit(cb: &Block, s: &State, i: usize, fv: __m256d) -> (__m256d, __m256d, __m256d) {
+        let fm = _mm256_mul_pd(ld(&s.phi, i), fv);
+        let q = _mm256_add_pd(ld(&s.qp, i), _mm256_mul_pd(cl(&cb.g1q), fm));
+        let v = _mm256_add_pd(ld(&s.vp, i), _mm256_mul_pd(cl(&cb.g1v), fm));
+        (q, v, fm)
+    }
+
+    /// The prediction of block `i` from its shape `phi` and committed `[q, v, f0]`: stores its
+    /// phi, qp, vp and adds its terms to the partial sums `[ys, gs]`.
+    #[inline(always)]
+    unsafe fn predict(
+        cb: &Block,
+        s: &mut State,
+        i: usize,
+        phi: __m256d,
+        [q, v, fm]: [__m256d; 3],
+        [ys, gs]: [&mut __m256d; 2],
+    ) {
+        let qp = free(&cb.p11, &cb.p12, &cb.g0q, q, v, fm);
+        let vp = free(&cb.p21, &cb.p22, &cb.g0v, q, v, fm);
+        st(&mut s.phi, i, phi);
+        st(&mut s.qp, i, qp);
+        st(&mut s.vp, i, vp);
+        *ys = _mm256_add_pd(*ys, _mm256_mul_pd(phi, qp));
+        *gs = _mm256_add_pd(*gs, _mm256_mul_pd(_mm256_mul_pd(phi, phi), cl(&cb.g1q)));
+    }
+
     #[inline(always)]
     unsafe fn sums(ys: __m256d, gs: __m256d) -> (f64, f64) {
         let (mut y, mut g) = ([0.0; 4], [0.0; 4]);
@@ -264,13 +293,10 @@ mod avx2 {
     #[target_feature(enable = "avx2")]
     unsafe fn two_pass(d: &Data, s: &mut State, r: [&[f64]; 4], n: [f64; 4], f: f64) -> (f64, f64) {
         let c = &d.blocks;
-        let nm = 4 * c.len();
         let fv = _mm256_set1_pd(f);
         for (b, cb) in c.iter().enumerate() {
             let i = 4 * b;
-            let fm = _mm256_mul_pd(ld(&s.phi, i), fv);
-            let q = _mm256_add_pd(ld(&s.qp, i), _mm256_mul_pd(cl(&cb.g1q), fm));
-            let v = _mm256_add_pd(ld(&s.vp, i), _mm256_mul_pd(cl(&cb.g1v), fm));
+            let (q, v, fm) = commit(cb, s, i, fv);
             st(&mut s.q, i, q);
             st(&mut s.v, i, v);
             st(&mut s.fp, i, fm);
@@ -281,15 +307,8 @@ mod avx2 {
             let i = 4 * b;
             let phi = shape(&n, [ld(r[0], i), ld(r[1], i), ld(r[2], i), ld(r[3], i)]);
             let (q, v, fm) = (ld(&s.q, i), ld(&s.v, i), ld(&s.fp, i));
-            let qp = free(&cb.p11, &cb.p12, &cb.g0q, q, v, fm);
-            let vp = free(&cb.p21, &cb.p22, &cb.g0v, q, v, fm);
-            st(&mut s.phi, i, phi);
-            st(&mut s.qp, i, qp);
-            st(&mut s.vp, i, vp);
-            ys = _mm256_add_pd(ys, _mm256_mul_pd(phi, qp));
-            gs = _mm256_add_pd(gs, _mm256_mul_pd(_mm256_mul_pd(phi, phi), cl(&cb.g1q)));
+            predict(cb, s, i, phi, [q, v, fm], [&mut ys, &mut gs]);
         }
-        let _ = nm;
         sums(ys, gs)
     }
 
@@ -302,16 +321,8 @@ mod avx2 {
         for (b, cb) in c.iter().enumerate() {
             let i = 4 * b;
             let phi = shape(&n, [ld(r[0], i), ld(r[1], i), ld(r[2], i), ld(r[3], i)]);
-            let fm = _mm256_mul_pd(ld(&s.phi, i), fv);
-            let q = _mm256_add_pd(ld(&s.qp, i), _mm256_mul_pd(cl(&cb.g1q), fm));
-            let v = _mm256_add_pd(ld(&s.vp, i), _mm256_mul_pd(cl(&cb.g1v), fm));
-            let qp = free(&cb.p11, &cb.p12, &cb.g0q, q, v, fm);
-            let vp = free(&cb.p21, &cb.p22, &cb.g0v, q, v, fm);
-            st(&mut s.phi, i, phi);
-            st(&mut s.qp, i, qp);
-            st(&mut s.vp, i, vp);
-            ys = _mm256_add_pd(ys, _mm256_mul_pd(phi, qp));
-            gs = _mm256_add_pd(gs, _mm256_mul_pd(_mm256_mul_pd(phi, phi), cl(&cb.g1q)));
+            let (q, v, fm) = commit(cb, s, i, fv);
+            predict(cb, s, i, phi, [q, v, fm], [&mut ys, &mut gs]);
         }
         sums(ys, gs)
     }

@@ -624,12 +624,6 @@ pub fn run_owners(list: &[Case], share: bool) -> Vec<usize> {
 /// time loop of its own (`wall_s` 0).
 fn shared_row(case: &Case, owner: &CaseResult) -> CaseResult {
     CaseResult {
-        case: case.index,
-        controller: case.controller,
-        delay_mode: case.delay_mode,
-        sensor_delay_ms: case.sensor_delay_ms,
-        actuator_delay_ms: case.actuator_delay_ms,
-        verdict: owner.verdict,
         mean_n: owner.mean_n,
         std_n: owner.std_n,
         std_raw_n: owner.std_raw_n,
@@ -639,11 +633,9 @@ fn shared_row(case: &Case, owner: &CaseResult) -> CaseResult {
         min_n: owner.min_n,
         torque_rms_nm: owner.torque_rms_nm,
         growth_ratio: owner.growth_ratio,
-        reason: owner.reason.clone(),
-        wall_s: 0.0,
-        run: None,
         learning_best_std_n: owner.learning_best_std_n,
         pantographs: owner.pantographs.clone(),
+        ..CaseResult::failed(case, owner.verdict, owner.reason.clone())
     }
 }
 

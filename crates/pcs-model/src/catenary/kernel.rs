@@ -515,27 +515,46 @@ mod tests {
         x.iter().map(|v| v.to_bits()).collect()
     }
 
+    /// `scale` times `nm` values of [`val`] from `seed` on.
+    fn values(nm: usize, scale: f64, seed: u64) -> Vec<f64> {
+        (0..nm).map(|m| scale * val(seed + m as u64)).collect()
+    }
+
+    /// `n` rows of `nm` values of [`val`], row `r` from `seed + stride r` on.
+    fn matrix(n: u64, nm: usize, seed: u64, stride: u64) -> Vec<Vec<f64>> {
+        (0..n)
+            .map(|r| (0..nm).map(|m| val(seed + stride * r + m as u64)).collect())
+            .collect()
+    }
+
+    /// The rows `e`, `e + 1`, `e + 2`, `e + 3` of `mat` (cyclically) as the element's `wi`,
+    /// `ti`, `wj`, `tj`.
+    fn rows_of(mat: &[Vec<f64>], e: usize) -> Rows<'_> {
+        let row = |k: usize| &mat[(e + k) % mat.len()][..];
+        Rows {
+            wi: row(0),
+            ti: row(1),
+            wj: row(2),
+            tj: row(3),
+        }
+    }
+
     /// Runs `steps` steps of the pass (the first from an explicit state, the rest implicit) with
     /// either build and returns every sum and the final free state, as bits.
     fn run(nm: usize, rate: bool, use_avx2: bool) -> (Vec<u64>, Vec<u64>) {
         let c = blocks(nm, 7);
-        let mat: Vec<Vec<f64>> = (0..6)
-            .map(|r| (0..nm).map(|m| val(1000 + 97 * r + m as u64)).collect())
-            .collect();
-        let q: Vec<f64> = (0..nm).map(|m| 1e-3 * val(5000 + m as u64)).collect();
-        let v: Vec<f64> = (0..nm).map(|m| 1e-1 * val(6000 + m as u64)).collect();
-        let fp: Vec<f64> = (0..nm).map(|m| 10.0 * val(7000 + m as u64)).collect();
+        let mat = matrix(6, nm, 1000, 97);
+        let (q, v, fp) = (
+            values(nm, 1e-3, 5000),
+            values(nm, 1e-1, 6000),
+            values(nm, 10.0, 7000),
+        );
         let mut free = vec![FreeBlock::default(); nm.div_ceil(LANES)];
         let mut sums = Vec::new();
         let mut f = 0.0;
         for k in 0..40u64 {
             let e = (k / 10) as usize; // the element changes every 10 steps
-            let rows = Rows {
-                wi: &mat[e % 6],
-                ti: &mat[(e + 1) % 6],
-                wj: &mat[(e + 2) % 6],
-                tj: &mat[(e + 3) % 6],
-            };
+            let rows = rows_of(&mat, e);
             let t = (k % 10) as f64 / 10.0;
             let at = Contact {
                 n: [1.0 - t, 0.3 * t, t, -0.2 * t],
@@ -627,18 +646,13 @@ mod tests {
     fn damped_sums_are_the_frictionless_ones_and_the_serial_ones_to_rounding() {
         for nm in [1, 5, 64, 275] {
             let c = blocks(nm, 11);
-            let mat: Vec<Vec<f64>> = (0..4)
-                .map(|r| (0..nm).map(|m| val(2000 + 131 * r + m as u64)).collect())
-                .collect();
-            let rows = Rows {
-                wi: &mat[0],
-                ti: &mat[1],
-                wj: &mat[2],
-                tj: &mat[3],
-            };
-            let q: Vec<f64> = (0..nm).map(|m| 1e-3 * val(5100 + m as u64)).collect();
-            let v: Vec<f64> = (0..nm).map(|m| 1e-1 * val(6100 + m as u64)).collect();
-            let fp: Vec<f64> = (0..nm).map(|m| 10.0 * val(7100 + m as u64)).collect();
+            let mat = matrix(4, nm, 2000, 131);
+            let rows = rows_of(&mat, 0);
+            let (q, v, fp) = (
+                values(nm, 1e-3, 5100),
+                values(nm, 1e-1, 6100),
+                values(nm, 10.0, 7100),
+            );
             let start = Start::Explicit {
                 q: &q,
                 v: &v,
@@ -690,15 +704,8 @@ mod tests {
     fn implicit_start_is_the_committed_state() {
         let nm = 11;
         let c = blocks(nm, 3);
-        let rows_v: Vec<Vec<f64>> = (0..4)
-            .map(|r| (0..nm).map(|m| val(300 + 31 * r + m as u64)).collect())
-            .collect();
-        let rows = Rows {
-            wi: &rows_v[0],
-            ti: &rows_v[1],
-            wj: &rows_v[2],
-            tj: &rows_v[3],
-        };
+        let rows_v = matrix(4, nm, 300, 31);
+        let rows = rows_of(&rows_v, 0);
         let at = Contact {
             n: [0.4, 0.1, 0.6, -0.05],
             rate: None,
@@ -717,35 +724,20 @@ mod tests {
             explicit.iter().map(|x| x[1]).collect(),
             explicit.iter().map(|x| x[2]).collect(),
         );
+        let start = Start::Explicit {
+            q: &q,
+            v: &v,
+            fp: &fp,
+        };
         let mut f1 = free.clone();
-        let a = predict(
-            &c,
-            &rows,
-            &at,
-            Start::Explicit {
-                q: &q,
-                v: &v,
-                fp: &fp,
-            },
-            &mut f1,
-        );
+        let a = predict(&c, &rows, &at, start, &mut f1);
         let mut f2 = free.clone();
         let b = predict(&c, &rows, &at, Start::Implicit { f }, &mut f2);
         assert_eq!(bits(&a), bits(&b));
         assert_eq!(f1, f2);
         let w = &rows_v[2];
         assert_eq!(
-            node_sum(
-                w,
-                &c,
-                Start::Explicit {
-                    q: &q,
-                    v: &v,
-                    fp: &fp
-                },
-                &free
-            )
-            .to_bits(),
+            node_sum(w, &c, start, &free).to_bits(),
             node_sum(w, &c, Start::Implicit { f }, &free).to_bits()
         );
     }
