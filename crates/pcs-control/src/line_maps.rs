@@ -1418,6 +1418,21 @@ mod tests {
         }
     }
 
+    /// The parameters of the tests with `schedule`: Ts = 1 ms, no lead, no limit, no time-locked
+    /// band, linear interpolation, τ = 1 s.
+    fn params(schedule: Schedule) -> ScheduledMapsParams {
+        ScheduledMapsParams {
+            schedule,
+            sample_time_s: 1e-3,
+            output_lead_s: 0.0,
+            output_limit_nm: None,
+            time_locked_hz: None,
+            interpolation: Interpolation::Linear,
+            average_time_s: 1.0,
+            averaged_hz: None,
+        }
+    }
+
     /// One step k ≥ 1 of [`drive_ramp`].
     struct RampStep {
         k: usize,
@@ -1601,16 +1616,7 @@ mod tests {
         // Long maps so that the positions stay on them: u = (x − 10) and 2 (x − 10).
         let xs: Vec<f64> = (0..400).map(|i| 0.5 * i as f64).collect();
         m.maps = vec![xs.clone(), xs.iter().map(|x| 2.0 * x).collect()];
-        let p = ScheduledMapsParams {
-            schedule: Schedule::MeanSpeed,
-            sample_time_s: 1e-3,
-            output_lead_s: 0.0,
-            output_limit_nm: None,
-            time_locked_hz: None,
-            interpolation: Interpolation::Linear,
-            average_time_s: 1.0,
-            averaged_hz: None,
-        };
+        let p = params(Schedule::MeanSpeed);
         let mut c = ScheduledMaps::try_new(p, Arc::new(m)).unwrap();
         let (v1, v2) = (190.0 / 3.6, 200.0 / 3.6);
         let mut out = 0.0;
@@ -1633,14 +1639,9 @@ mod tests {
     fn scheduled_maps_read_ahead_of_the_actuator_delay() {
         let m = Arc::new(two_bands());
         let p = ScheduledMapsParams {
-            schedule: Schedule::Speed,
-            sample_time_s: 1e-3,
             output_lead_s: 0.02,
             output_limit_nm: Some(2.0),
-            time_locked_hz: None,
-            interpolation: Interpolation::Linear,
-            average_time_s: 1.0,
-            averaged_hz: None,
+            ..params(Schedule::Speed)
         };
         let mut c = ScheduledMaps::try_new(p, m).unwrap();
         let v = 195.0 / 3.6;
@@ -1659,14 +1660,8 @@ mod tests {
         assert_eq!(c.step(&inp(x + 1.9)), 0.0);
         // Clamped to the limit: at 195 km/h and 11.05 m (no lead) the blend is 1.58 N m.
         let p = ScheduledMapsParams {
-            schedule: Schedule::Speed,
-            sample_time_s: 1e-3,
-            output_lead_s: 0.0,
             output_limit_nm: Some(1.0),
-            time_locked_hz: None,
-            interpolation: Interpolation::Linear,
-            average_time_s: 1.0,
-            averaged_hz: None,
+            ..params(Schedule::Speed)
         };
         let mut c = ScheduledMaps::try_new(p, Arc::new(two_bands())).unwrap();
         c.step(&inp(11.0));
@@ -1791,14 +1786,8 @@ mod tests {
 
     fn averaged_params(tau: f64) -> ScheduledMapsParams {
         ScheduledMapsParams {
-            schedule: Schedule::AveragedSpeed,
-            sample_time_s: 1e-3,
-            output_lead_s: 0.0,
-            output_limit_nm: None,
-            time_locked_hz: None,
-            interpolation: Interpolation::Linear,
             average_time_s: tau,
-            averaged_hz: None,
+            ..params(Schedule::AveragedSpeed)
         }
     }
 
@@ -1936,14 +1925,8 @@ mod tests {
             phase_deg: 0.0,
         }];
         let p = ScheduledMapsParams {
-            schedule: Schedule::MeanSpeed,
-            sample_time_s: 1e-3,
-            output_lead_s: 0.0,
-            output_limit_nm: None,
-            time_locked_hz: None,
             interpolation: Interpolation::Phase,
-            average_time_s: 1.0,
-            averaged_hz: None,
+            ..params(Schedule::MeanSpeed)
         };
         let trim = SpeedTrimParams {
             range: 0.02,

@@ -12,27 +12,20 @@
 //! cargo run --release -p pcs-sim --example growth_validation -- long   # and the long line
 //! ```
 
-use pcs_sim::analysis::{analyze, AnalysisConfig, Position};
+use pcs_sim::analysis::{analyze, AnalysisConfig};
 use pcs_sim::run::{self, Recording};
 use pcs_sim::scenario::{ControllerKind as K, PantographPreset, Scenario};
 
-fn case(preset: PantographPreset, k: K, gain: f64, delay_ms: f64) -> Scenario {
-    let mut s = Scenario::default();
-    s.pantograph.preset = preset;
-    s.control.controller = k;
-    s.control.gain_scale = gain;
-    s.control.sensor_delay_ms = delay_ms;
-    s
-}
+// The cases are those of the growth test's test (`tests/verdicts.rs`).
+#[path = "../tests/common/mod.rs"]
+mod common;
+use common::on_default_line as case;
 
 fn poles(s: &Scenario) -> String {
-    let cfg = AnalysisConfig {
-        positions: vec![Position::Support, Position::Quarter, Position::Mid],
-        delays_ms: vec![s.control.sensor_delay_ms + s.control.actuator_delay_ms],
-        predict_sigma: false,
-        simulate: false,
-        ..AnalysisConfig::default()
-    };
+    // At a support, a quarter span and mid-span (the default positions).
+    let cfg = AnalysisConfig::loops_only(vec![
+        s.control.sensor_delay_ms + s.control.actuator_delay_ms,
+    ]);
     match analyze(s, &cfg) {
         Ok(a) => a
             .loops

@@ -88,16 +88,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
         }
     }
-    let fb = st
-        .learned
-        .trips
-        .iter()
-        .filter(|t| {
-            t.update
-                .as_ref()
-                .is_some_and(|u| u.guard_fell_back_at_m.is_some())
-        })
-        .count();
+    let fb = st.learned.guard_fall_backs();
     println!("worst learning trip / no control: {worst:.3}; guard fell back on {fb} trips");
     let worst = st
         .rows

@@ -720,6 +720,19 @@ impl Default for AnalysisConfig {
     }
 }
 
+impl AnalysisConfig {
+    /// The loops alone at the total delays `delays_ms`: the default positions and grid, without
+    /// the σ prediction and the simulated runs (the settings of a stability check).
+    pub fn loops_only(delays_ms: Vec<f64>) -> AnalysisConfig {
+        AnalysisConfig {
+            delays_ms,
+            predict_sigma: false,
+            simulate: false,
+            ..AnalysisConfig::default()
+        }
+    }
+}
+
 /// The sensitivity at one (delay, position).
 #[derive(Debug, Clone, PartialEq)]
 pub struct LoopResult {

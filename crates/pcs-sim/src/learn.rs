@@ -216,6 +216,18 @@ impl LearnedMaps {
         out
     }
 
+    /// How many learning trips the in-trip guard fell back on (to the best map, during the trip).
+    pub fn guard_fall_backs(&self) -> usize {
+        self.trips
+            .iter()
+            .filter(|t| {
+                t.update
+                    .as_ref()
+                    .is_some_and(|u| u.guard_fell_back_at_m.is_some())
+            })
+            .count()
+    }
+
     /// The trips of band `band`.
     pub fn band_trips(&self, band: usize) -> impl Iterator<Item = &LearningTrip> {
         self.trips.iter().filter(move |t| t.band == band)

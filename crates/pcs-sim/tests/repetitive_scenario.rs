@@ -363,16 +363,7 @@ fn the_trip_guard_bounds_every_learning_trip_by_no_control() {
         let w: Vec<f64> = (0..2)
             .map(|b| l.worst_against_no_control(b).unwrap().0)
             .collect();
-        let fell: usize = l
-            .trips
-            .iter()
-            .filter(|t| {
-                t.update
-                    .as_ref()
-                    .is_some_and(|u| u.guard_fell_back_at_m.is_some())
-            })
-            .count();
-        (w, fell)
+        (w, l.guard_fall_backs())
     };
     let (off, _) = worst("false");
     let (on, fell) = worst("true");

@@ -13,18 +13,7 @@ use pcs_sim::sweep;
 use pcs_sim::verdict::Verdict;
 use pcs_sim::FailureKind;
 
-/// The default line with a pantograph, controller, gain scale and sensor delay.
-fn on_default_line(p: PantographPreset, k: K, gain: f64, delay_ms: f64) -> Scenario {
-    let mut s = Scenario::default();
-    s.pantograph.preset = p;
-    s.control.controller = k;
-    s.control.gain_scale = gain;
-    s.control.sensor_delay_ms = delay_ms;
-    s.validate().expect("valid case");
-    s
-}
-
-use common::twelve_spans as small;
+use common::{on_default_line, twelve_spans as small};
 
 fn attempt(s: &Scenario) -> run::RunOutput {
     run::attempt(
@@ -38,13 +27,12 @@ fn attempt(s: &Scenario) -> run::RunOutput {
 
 /// Unstable closed-loop poles at a support, a quarter span and mid-span.
 fn unstable_poles(s: &Scenario) -> Vec<i32> {
-    let cfg = AnalysisConfig {
-        positions: vec![Position::Support, Position::Quarter, Position::Mid],
-        delays_ms: vec![s.control.sensor_delay_ms + s.control.actuator_delay_ms],
-        predict_sigma: false,
-        simulate: false,
-        ..AnalysisConfig::default()
-    };
+    let delay_ms = s.control.sensor_delay_ms + s.control.actuator_delay_ms;
+    let cfg = AnalysisConfig::loops_only(vec![delay_ms]);
+    assert_eq!(
+        cfg.positions,
+        [Position::Support, Position::Quarter, Position::Mid]
+    );
     analyze(s, &cfg)
         .unwrap()
         .loops

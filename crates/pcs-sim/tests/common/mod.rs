@@ -1,8 +1,9 @@
-//! Helpers shared by several test files (each includes this module with `mod common;`).
+//! Helpers shared by several test files (each includes this module with `mod common;`) and the
+//! growth test's validation example.
 
 use pcs_model::catenary::Catenary;
 use pcs_sim::run::{self, Recording, RunOutput};
-use pcs_sim::scenario::{ControllerKind, Scenario};
+use pcs_sim::scenario::{ControllerKind, PantographPreset, Scenario};
 use std::sync::Arc;
 
 /// A small, fast plant shared by the repetitive/ILC tests: the lumped dsa250 with the force on
@@ -39,6 +40,24 @@ pub fn twelve_spans(sets: &[(&str, &str)]) -> Scenario {
     ];
     v.extend_from_slice(sets);
     Scenario::from_toml_with_overrides(None, &v).expect("valid small scenario")
+}
+
+/// The default line with a pantograph, controller, gain scale and sensor delay (the cases of
+/// the growth test's validation, in its test and its example).
+#[allow(dead_code)]
+pub fn on_default_line(
+    p: PantographPreset,
+    k: ControllerKind,
+    gain: f64,
+    delay_ms: f64,
+) -> Scenario {
+    let mut s = Scenario::default();
+    s.pantograph.preset = p;
+    s.control.controller = k;
+    s.control.gain_scale = gain;
+    s.control.sensor_delay_ms = delay_ms;
+    s.validate().expect("valid case");
+    s
 }
 
 /// The run of `s` on `cat` without control (everything else as `s`).
