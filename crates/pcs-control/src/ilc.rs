@@ -1285,13 +1285,8 @@ mod tests {
 
     #[test]
     fn fft_gives_the_per_butterfly_bits() {
-        let mut seed = 0x9E37_79B9_7F4A_7C15u64;
-        let mut next = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut uniform = crate::test_rng::uniform(0x9E37_79B9_7F4A_7C15);
+        let mut next = || uniform() - 0.5;
         // Up to 2^15 points, each size twice (the second transform reads the cached table),
         // with sizes interleaved so that the cache also evicts.
         for log in (0..=15).chain((0..=15).rev()) {

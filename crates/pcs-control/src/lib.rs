@@ -118,3 +118,5 @@ pub mod line_maps;
 pub mod narrowband;
 pub mod pid;
 pub mod repetitive;
+#[cfg(test)]
+mod test_rng;

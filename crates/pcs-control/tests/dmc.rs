@@ -7,6 +7,8 @@ use pcs_control::{ControlError, ControlInput, Controller};
 
 mod common;
 use common::allocations;
+#[path = "../src/test_rng.rs"]
+mod test_rng;
 
 const A: f64 = 0.9;
 const B: f64 = 0.5;
@@ -622,13 +624,7 @@ mod textbook {
 
 #[test]
 fn ring_buffer_with_fused_pass_equals_the_textbook_form_bit_for_bit() {
-    let mut seed = 0x2545_f491_4f6c_dd1du64;
-    let mut rnd = move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rnd = test_rng::uniform(0x2545_f491_4f6c_dd1d);
     let (n, d) = (97, 6);
     let a = fopdt_step(0.97, 0.05, d, n);
     let h_random: Vec<f64> = (0..n).map(|_| 0.5 + rnd()).collect();

@@ -22,59 +22,53 @@ const CASES: [(f64, f64); 4] = [
     (3_000.0, 8_000.0),
 ];
 
-#[test]
-fn unit_gain_at_dc() {
+/// Over every design (orders 1 to 12 of each of [`CASES`]) and every frequency `freqs(fc, fs)`
+/// gives: asserts `||H(f)| − reference(order, fc, fs, f)| < tol`, naming the design and the
+/// frequency, and returns the largest deviation.
+fn worst_gain_error(
+    tol: f64,
+    freqs: impl Fn(f64, f64) -> Vec<f64>,
+    reference: impl Fn(usize, f64, f64, f64) -> f64,
+) -> f64 {
     let mut worst = 0.0f64;
     for order in 1..=12 {
         for &(fc, fs) in &CASES {
             let f = Butterworth::try_new(order, fc, fs).unwrap();
-            let g = f.gain_at(0.0);
-            worst = worst.max((g - 1.0).abs());
-            assert!(
-                (g - 1.0).abs() < 1e-12,
-                "order {order} fc {fc} fs {fs}: |H(0)| = {g}"
-            );
+            for fr in freqs(fc, fs) {
+                let g = f.gain_at(fr);
+                let r = reference(order, fc, fs, fr);
+                worst = worst.max((g - r).abs());
+                assert!(
+                    (g - r).abs() < tol,
+                    "order {order} fc {fc} fs {fs}: |H({fr})| = {g} vs {r}"
+                );
+            }
         }
     }
+    worst
+}
+
+#[test]
+fn unit_gain_at_dc() {
+    let worst = worst_gain_error(1e-12, |_, _| vec![0.0], |_, _, _, _| 1.0);
     println!("measured: max ||H(0)| - 1| = {worst:.2e}");
 }
 
 #[test]
 fn half_power_at_cutoff() {
-    let mut worst = 0.0f64;
-    for order in 1..=12 {
-        for &(fc, fs) in &CASES {
-            let f = Butterworth::try_new(order, fc, fs).unwrap();
-            let g = f.gain_at(fc);
-            worst = worst.max((g - 0.5f64.sqrt()).abs());
-            assert!(
-                (g - 0.5f64.sqrt()).abs() < 1e-9,
-                "order {order} fc {fc} fs {fs}: |H(fc)| = {g}"
-            );
-        }
-    }
+    let worst = worst_gain_error(1e-9, |fc, _| vec![fc], |_, _, _, _| 0.5f64.sqrt());
     println!("measured: max ||H(fc)| - 1/sqrt(2)| = {worst:.2e}");
 }
 
 #[test]
 fn magnitude_matches_prewarped_analog_butterworth() {
-    let mut worst = 0.0f64;
-    for order in 1..=12 {
-        for &(fc, fs) in &CASES {
-            let f = Butterworth::try_new(order, fc, fs).unwrap();
-            // 200 frequencies from fs/10⁴ to just below Nyquist.
-            for i in 1..=200 {
-                let fr = fs * 0.4999 * (i as f64 / 200.0).powi(2);
-                let g = f.gain_at(fr);
-                let r = reference_gain(order, fc, fs, fr);
-                worst = worst.max((g - r).abs());
-                assert!(
-                    (g - r).abs() < 1e-9,
-                    "order {order} fc {fc} fs {fs} f {fr}: {g} vs {r}"
-                );
-            }
-        }
-    }
+    // 200 frequencies from fs/10⁴ to just below Nyquist.
+    let freqs = |_, fs: f64| {
+        (1..=200)
+            .map(|i| fs * 0.4999 * (i as f64 / 200.0).powi(2))
+            .collect()
+    };
+    let worst = worst_gain_error(1e-9, freqs, reference_gain);
     println!("measured: max ||H(f)| - analog| over 12 orders x 4 designs x 200 f = {worst:.2e}");
 }
 

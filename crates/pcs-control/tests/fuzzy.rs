@@ -5,6 +5,9 @@ use pcs_control::fuzzy::{
 };
 use pcs_control::{ControlInput, Controller};
 
+#[path = "../src/test_rng.rs"]
+mod test_rng;
+
 fn trad(defuzz: Defuzz) -> FuzzyScheduler {
     FuzzyScheduler::new(RuleBase::traditional(), MembershipKind::LiuJinkun, defuzz)
 }
@@ -455,13 +458,7 @@ fn reference_infer(rules: &RuleBase, kind: MembershipKind, e: f64, ec: f64) -> [
 
 #[test]
 fn fast_inference_equals_the_straightforward_reference() {
-    let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-    let mut rnd = move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rnd = test_rng::uniform(0x9e37_79b9_7f4a_7c15);
     // Random points over [−4.5, 4.5]² (a third of them saturated), the universe edges and
     // beyond, the term peaks, and non-finite inputs.
     let mut pts: Vec<(f64, f64)> = (0..4000)

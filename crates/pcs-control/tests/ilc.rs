@@ -151,32 +151,37 @@ fn phase_error_above_90_degrees_diverges_and_is_flagged() {
 
 #[test]
 fn bad_settings_name_their_field() {
-    let mut p = params(0.5, 0.0, None);
-    p.learning_gain = 2.5;
-    let e = Ilc::try_new(p).unwrap_err().to_string();
-    assert!(
-        e.contains("control.ilc.learning_gain") && e.contains("2.5"),
-        "{e}"
-    );
-    let mut p = params(0.5, 0.0, None);
-    p.stop_hz = 10.0;
-    let e = Ilc::try_new(p).unwrap_err().to_string();
-    assert!(
-        e.contains("control.ilc.stop_hz") && e.contains("pass_hz = 15"),
-        "{e}"
-    );
-    let mut p = params(0.5, 0.0, None);
-    p.notches_hz = vec![(5.0, 4.0)];
-    let e = Ilc::try_new(p).unwrap_err().to_string();
-    assert!(e.contains("control.ilc.notches_hz[0]"), "{e}");
-    let mut p = params(0.5, 0.0, None);
-    p.response[3].gain_n_per_nm = 0.0;
-    let e = Ilc::try_new(p).unwrap_err().to_string();
-    assert!(e.contains("control.ilc.response[3].gain_n_per_nm"), "{e}");
-    let mut p = params(0.5, 0.0, Some(200.0));
-    p.grid_m = 0.05;
-    let e = Ilc::try_new(p).unwrap_err().to_string();
-    assert!(e.contains("control.ilc.phase_guard_deg"), "{e}");
+    let with = |guard_deg: Option<f64>, change: fn(&mut IlcParams)| {
+        let mut p = params(0.5, 0.0, guard_deg);
+        change(&mut p);
+        p
+    };
+    let cases: [(IlcParams, &[&str]); 5] = [
+        (
+            with(None, |p| p.learning_gain = 2.5),
+            &["control.ilc.learning_gain", "2.5"],
+        ),
+        (
+            with(None, |p| p.stop_hz = 10.0),
+            &["control.ilc.stop_hz", "pass_hz = 15"],
+        ),
+        (
+            with(None, |p| p.notches_hz = vec![(5.0, 4.0)]),
+            &["control.ilc.notches_hz[0]"],
+        ),
+        (
+            with(None, |p| p.response[3].gain_n_per_nm = 0.0),
+            &["control.ilc.response[3].gain_n_per_nm"],
+        ),
+        (
+            with(Some(200.0), |p| p.grid_m = 0.05),
+            &["control.ilc.phase_guard_deg"],
+        ),
+    ];
+    for (p, words) in cases {
+        let e = Ilc::try_new(p).unwrap_err().to_string();
+        assert!(words.iter().all(|w| e.contains(w)), "{e}");
+    }
 }
 
 /// The model's gain too small by 0.3 (|Δ| = 3.33): with γ = 1, |1 − γΔ| = 2.33 per trip, the

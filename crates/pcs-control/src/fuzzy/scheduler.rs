@@ -571,13 +571,7 @@ mod tests {
         // Firing strengths of real inferences over a grid of inputs (2–4 firing terms, the
         // supports' union varying), and arbitrary ones (any subset of terms, gaps between the
         // firing supports, none at all for one output).
-        let mut seed = 0x2545_F491_4F6C_DD1Du64;
-        let mut next = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = crate::test_rng::uniform(0x2545_F491_4F6C_DD1D);
         for kind in [MembershipKind::LiuJinkun, MembershipKind::Triangles] {
             let s = FuzzyScheduler::new(RuleBase::improved(), kind, Defuzz::Centroid101);
             let mut cases = Vec::new();
