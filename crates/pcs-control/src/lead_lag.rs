@@ -161,13 +161,6 @@ mod tests {
         }
     }
 
-    fn input(e: f64) -> ControlInput {
-        ControlInput {
-            error_n: e,
-            ..Default::default()
-        }
-    }
-
     fn close(a: f64, b: f64) -> bool {
         (a - b).abs() <= 1e-12 * (1.0 + b.abs())
     }
@@ -186,12 +179,12 @@ mod tests {
     fn step_response_samples_by_hand() {
         let mut c = LeadLag::try_new(hand_case(1.0)).unwrap();
         for want in [3.0, 0.0, 1.5, 0.75, 1.125, 0.9375] {
-            let u = c.step(&input(1.0));
+            let u = c.step(&ControlInput::error(1.0));
             assert!(close(-u, want), "got {} want {want}", -u);
         }
         let mut last = 0.0;
         for _ in 0..200 {
-            last = c.step(&input(1.0));
+            last = c.step(&ControlInput::error(1.0));
         }
         assert!(close(-last, 1.0), "final value {}", -last);
     }
@@ -211,7 +204,7 @@ mod tests {
         assert!(close((b0 + b1) / (1.0 + a1), 3.7));
         let mut u = 0.0;
         for _ in 0..20_000 {
-            u = c.step(&input(1.0));
+            u = c.step(&ControlInput::error(1.0));
         }
         assert!((u + 3.7).abs() < 1e-9, "u = {u}");
     }
@@ -260,7 +253,7 @@ mod tests {
         })
         .unwrap();
         for e in [1.0, -3.0, 0.5] {
-            assert!(close(c.step(&input(e)), -2.0 * e));
+            assert!(close(c.step(&ControlInput::error(e)), -2.0 * e));
         }
     }
 
@@ -273,17 +266,17 @@ mod tests {
         })
         .unwrap();
         for _ in 0..50 {
-            let u = c.step(&input(10.0));
+            let u = c.step(&ControlInput::error(10.0));
             assert!(u.abs() <= 2.0 + 1e-12, "u = {u}");
         }
         // The stored state is the clamped one (|v| <= L/gain_scale = 1): with zero error the
         // output decays from the bound, v_k = -a1 v_{k-1} after the first sample.
-        let u1 = c.step(&input(0.0));
-        let u2 = c.step(&input(0.0));
+        let u1 = c.step(&ControlInput::error(0.0));
+        let u2 = c.step(&ControlInput::error(0.0));
         assert!(close(u2, -0.5 * u1), "u1 {u1} u2 {u2}");
         c.reset();
         // After reset the first sample is b0 e alone: 3 · 0.1 · gain_scale 2.
-        assert!(close(-c.step(&input(0.1)), 0.6));
+        assert!(close(-c.step(&ControlInput::error(0.1)), 0.6));
     }
 
     #[test]

@@ -26,6 +26,17 @@ pub struct ControlInput {
     pub position_m: f64,
 }
 
+impl ControlInput {
+    /// The input that carries the error `error_n` (N) alone, at time 0 and position 0 (a
+    /// controller that reads neither, or a test of one).
+    pub fn error(error_n: f64) -> ControlInput {
+        ControlInput {
+            error_n,
+            ..ControlInput::default()
+        }
+    }
+}
+
 /// PID gains in force: Kp in N m/N, Ki in N m/(N s), Kd in N m s/N.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Gains {

@@ -260,49 +260,36 @@ impl Controller for Pid {
 mod tests {
     use super::*;
 
-    fn input(e: f64) -> ControlInput {
-        ControlInput {
-            error_n: e,
-            ..Default::default()
+    /// Gains `kp`, `ki`, `kd` sampled every `ts` (s), with no derivative filter, no limit and
+    /// `gain_scale = 1`.
+    fn unfiltered(kp: f64, ki: f64, kd: f64, ts: f64) -> PidParams {
+        PidParams {
+            kp,
+            ki,
+            kd,
+            derivative_filter_s: 0.0,
+            ..PidParams::paper(ts)
         }
     }
 
     #[test]
     fn pure_integral_accumulates_backward_euler() {
         // Ki = 2, Ts = 0.5: I = 0.5, 1.0, 1.5 for e = 1; u = −Ki I = −1, −2, −3.
-        let p = PidParams {
-            kp: 0.0,
-            ki: 2.0,
-            kd: 0.0,
-            sample_time_s: 0.5,
-            derivative_filter_s: 0.0,
-            output_limit_nm: None,
-            gain_scale: 1.0,
-        };
-        let mut pid = Pid::try_new(p).unwrap();
-        assert_eq!(pid.step(&input(1.0)), -1.0);
-        assert_eq!(pid.step(&input(1.0)), -2.0);
-        assert_eq!(pid.step(&input(1.0)), -3.0);
+        let mut pid = Pid::try_new(unfiltered(0.0, 2.0, 0.0, 0.5)).unwrap();
+        assert_eq!(pid.step(&ControlInput::error(1.0)), -1.0);
+        assert_eq!(pid.step(&ControlInput::error(1.0)), -2.0);
+        assert_eq!(pid.step(&ControlInput::error(1.0)), -3.0);
         pid.reset();
-        assert_eq!(pid.step(&input(1.0)), -1.0);
+        assert_eq!(pid.step(&ControlInput::error(1.0)), -1.0);
     }
 
     #[test]
     fn unfiltered_derivative_is_backward_difference() {
         // Kd = 1, Ts = 0.25, Tf = 0: D = (e_k − e_{k−1}) / Ts = 4, 8, −12 for e = 1, 3, 0.
-        let p = PidParams {
-            kp: 0.0,
-            ki: 0.0,
-            kd: 1.0,
-            sample_time_s: 0.25,
-            derivative_filter_s: 0.0,
-            output_limit_nm: None,
-            gain_scale: 1.0,
-        };
-        let mut pid = Pid::try_new(p).unwrap();
-        assert_eq!(pid.step(&input(1.0)), -4.0);
-        assert_eq!(pid.step(&input(3.0)), -8.0);
-        assert_eq!(pid.step(&input(0.0)), 12.0);
+        let mut pid = Pid::try_new(unfiltered(0.0, 0.0, 1.0, 0.25)).unwrap();
+        assert_eq!(pid.step(&ControlInput::error(1.0)), -4.0);
+        assert_eq!(pid.step(&ControlInput::error(3.0)), -8.0);
+        assert_eq!(pid.step(&ControlInput::error(0.0)), 12.0);
         assert_eq!(pid.core().derivative(), -12.0);
     }
 

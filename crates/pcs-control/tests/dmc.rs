@@ -61,13 +61,6 @@ impl Fopdt {
     }
 }
 
-fn input(e: f64) -> ControlInput {
-    ControlInput {
-        error_n: e,
-        ..Default::default()
-    }
-}
-
 fn exact_dmc() -> Dmc {
     Dmc::try_new(DmcParams::with_defaults(fopdt_step(A, B, D, N), D)).unwrap()
 }
@@ -84,7 +77,7 @@ fn run(
     let (mut es, mut us) = (Vec::new(), Vec::new());
     for k in 0..steps {
         let e = plant.y + dist(k) - w(k);
-        let u = c.step(&input(e));
+        let u = c.step(&ControlInput::error(e));
         es.push(e);
         us.push(u);
         plant.advance(u);
@@ -131,7 +124,7 @@ fn closed_loop_prediction_is_exact_after_the_set_point_step() {
     let mut plant = Fopdt::new(A, B, D);
     for k in 0..300 {
         let e = plant.y - 1.0;
-        dmc.step(&input(e));
+        dmc.step(&ControlInput::error(e));
         let eps = dmc.prediction_error();
         if k == 0 {
             assert_eq!(eps, -1.0);
@@ -157,10 +150,10 @@ fn dmc_rejects_constant_output_disturbance() {
 #[test]
 fn positive_error_gives_negative_first_move() {
     let mut dmc = exact_dmc();
-    let u = dmc.step(&input(3.0));
+    let u = dmc.step(&ControlInput::error(3.0));
     assert!(u < 0.0, "u = {u}");
     let mut dmc = exact_dmc();
-    assert!(dmc.step(&input(-3.0)) > 0.0);
+    assert!(dmc.step(&ControlInput::error(-3.0)) > 0.0);
 }
 
 fn base() -> DmcParams {
@@ -302,7 +295,7 @@ fn measure_relative_weight() {
             let mut u_prev = 0.0_f64;
             let mut max_du = 0.0_f64;
             for _ in 0..400 {
-                let u = dmc.step(&input(plant.y - 1.0));
+                let u = dmc.step(&ControlInput::error(plant.y - 1.0));
                 max_du = max_du.max((u - u_prev).abs());
                 u_prev = u;
                 ys.push(plant.advance(u));
@@ -483,7 +476,7 @@ mod dmc_fuzzy {
             let mut es = Vec::new();
             for k in 0..4000 {
                 let e = plant.y + dist(k);
-                let u = c.step(&input(e));
+                let u = c.step(&ControlInput::error(e));
                 es.push(e);
                 plant.advance(u);
             }
@@ -519,7 +512,9 @@ mod dmc_fuzzy {
             let (mut plant, mut acc) = (Fopdt::new(FA, FB, FD), 0.0);
             let before = allocations();
             for k in 0..500 {
-                let u = c.step(&input(plant.y + if k > 10 { 2.0 } else { 0.0 }));
+                let u = c.step(&ControlInput::error(
+                    plant.y + if k > 10 { 2.0 } else { 0.0 },
+                ));
                 acc += u;
                 plant.advance(u);
             }
@@ -559,7 +554,7 @@ mod dmc_fuzzy {
                 let t = std::time::Instant::now();
                 let mut acc = 0.0;
                 for k in 0..steps {
-                    acc += c.step(&input(((k % 97) as f64 - 48.0) * 0.1));
+                    acc += c.step(&ControlInput::error(((k % 97) as f64 - 48.0) * 0.1));
                 }
                 let ns = t.elapsed().as_nanos() as f64 / steps as f64;
                 println!("N = {n}: {name}: {ns:.0} ns/update (checksum {acc:.3e})");

@@ -234,13 +234,6 @@ fn query_table_error_is_bounded() {
 
 const MEAN61_BOUND: f64 = 0.002;
 
-fn input(e: f64) -> ControlInput {
-    ControlInput {
-        error_n: e,
-        ..Default::default()
-    }
-}
-
 #[test]
 fn scheduler_sees_reference_minus_output() {
     // Ke = 1, Kec = 0 (EC = 0): e = +2 N (force above target) must reach the tables as E = −2.
@@ -254,7 +247,7 @@ fn scheduler_sees_reference_minus_output() {
     };
     let mut f = FuzzyPid::try_new(cfg, 0.001).unwrap();
     let s = f.scheduler().clone();
-    let u = f.step(&input(2.0));
+    let u = f.step(&ControlInput::error(2.0));
     assert!(u < 0.0, "force above target must lower the head: u = {u}");
     let d = s.infer(-2.0, 0.0);
     assert!(d[0] > 0.1);
@@ -264,7 +257,7 @@ fn scheduler_sees_reference_minus_output() {
     assert_eq!(g.kd, 0.0049 + 0.00049 * d[2]);
     assert!(g.kp > 3.7);
     f.reset();
-    f.step(&input(-2.0));
+    f.step(&ControlInput::error(-2.0));
     assert!(f.gains().unwrap().kp < 3.7);
     assert_eq!(f.delta(), s.infer(2.0, 0.0));
 }
@@ -282,7 +275,10 @@ fn zero_delta_factors_reduce_to_the_pid() {
     let mut p = Pid::try_new(PidParams::paper(0.001)).unwrap();
     for k in 0..200 {
         let e = 20.0 * (0.07 * k as f64).sin() + 3.0;
-        assert_eq!(f.step(&input(e)).to_bits(), p.step(&input(e)).to_bits());
+        assert_eq!(
+            f.step(&ControlInput::error(e)).to_bits(),
+            p.step(&ControlInput::error(e)).to_bits()
+        );
     }
 }
 
@@ -298,7 +294,7 @@ fn gains_are_clamped_at_zero_and_scaled() {
         ..FuzzyPidConfig::traditional()
     };
     let mut f = FuzzyPid::try_new(cfg, 0.001).unwrap();
-    f.step(&input(-2.0)); // E = +2: ΔKp < 0 (see above)
+    f.step(&ControlInput::error(-2.0)); // E = +2: ΔKp < 0 (see above)
     let g = f.gains().unwrap();
     assert_eq!(g.kp, 0.0);
     assert_eq!(g.ki, 0.5 * (7.5 + 0.75 * f.delta()[1]));
@@ -316,8 +312,8 @@ fn query_table_setting_tracks_full_inference() {
     assert!(a.query_table().is_none() && b.query_table().is_some());
     for k in 0..500 {
         let e = 25.0 * (0.013 * k as f64).sin();
-        a.step(&input(e));
-        b.step(&input(e));
+        a.step(&ControlInput::error(e));
+        b.step(&ControlInput::error(e));
         let (ga, gb) = (a.gains().unwrap(), b.gains().unwrap());
         // |ΔKp error| < 0.05 (the table bound) times K_Δp = 0.37.
         assert!((ga.kp - gb.kp).abs() < 0.05 * 0.37);
@@ -415,7 +411,7 @@ fn bench_update_cost() {
         let t0 = Instant::now();
         let mut acc = 0.0;
         for k in 0..n {
-            acc += f.step(&input(25.0 * (0.0131 * k as f64).sin()));
+            acc += f.step(&ControlInput::error(25.0 * (0.0131 * k as f64).sin()));
         }
         let per = t0.elapsed().as_secs_f64() / n as f64;
         eprintln!("{name}: {:.3} us per update (checksum {acc:.3})", per * 1e6);

@@ -3,13 +3,6 @@
 use pcs_control::pid::{Pid, PidCore, PidParams};
 use pcs_control::{ControlInput, Controller, Gains};
 
-fn input(e: f64) -> ControlInput {
-    ControlInput {
-        error_n: e,
-        ..Default::default()
-    }
-}
-
 fn params(kp: f64, ki: f64, kd: f64, ts: f64, tf: f64) -> PidParams {
     PidParams {
         kp,
@@ -35,7 +28,7 @@ fn hand_computed_five_samples() {
     let e = [1.0, 3.0, -2.0, 0.0, 4.0];
     let want = [-5.5, -16.25, 11.375, -2.3125, -24.15625];
     for k in 0..5 {
-        let u = pid.step(&input(e[k]));
+        let u = pid.step(&ControlInput::error(e[k]));
         assert!(
             (u - want[k]).abs() < 1e-12,
             "k = {}: {u} vs {}",
@@ -52,11 +45,11 @@ fn force_above_target_lowers_the_head() {
     // e = Fc − f0 > 0 ⇒ u < 0 (u positive raises the head), for every sample of a held error.
     let mut pid = Pid::try_new(PidParams::paper(0.001)).unwrap();
     for _ in 0..100 {
-        assert!(pid.step(&input(5.0)) < 0.0);
+        assert!(pid.step(&ControlInput::error(5.0)) < 0.0);
     }
     let mut pid = Pid::try_new(PidParams::paper(0.001)).unwrap();
     for _ in 0..100 {
-        assert!(pid.step(&input(-5.0)) > 0.0);
+        assert!(pid.step(&ControlInput::error(-5.0)) > 0.0);
     }
 }
 
@@ -71,8 +64,14 @@ fn zero_gains_give_exactly_zero() {
     for k in 0..1000 {
         let e = 30.0 * (0.01 * k as f64).sin();
         // Bit-exact +0.0 (not −0.0), so a zero-gain run equals the uncontrolled one bit for bit.
-        assert_eq!(pid.step(&input(e)).to_bits(), 0.0f64.to_bits());
-        assert_eq!(scaled.step(&input(e)).to_bits(), 0.0f64.to_bits());
+        assert_eq!(
+            pid.step(&ControlInput::error(e)).to_bits(),
+            0.0f64.to_bits()
+        );
+        assert_eq!(
+            scaled.step(&ControlInput::error(e)).to_bits(),
+            0.0f64.to_bits()
+        );
     }
 }
 
@@ -85,7 +84,7 @@ fn anti_windup_respects_limit_and_recovers() {
     };
     let mut pid = Pid::try_new(p).unwrap();
     for _ in 0..2000 {
-        let u = pid.step(&input(100.0));
+        let u = pid.step(&ControlInput::error(100.0));
         assert!(u.abs() <= 50.0);
         assert_eq!(u, -50.0);
     }
@@ -95,7 +94,7 @@ fn anti_windup_respects_limit_and_recovers() {
     // The error changes sign (−5 N): Kp e = −18.5 N m and the derivative kick are against the
     // old saturation, so the torque turns positive at the first sample and stays so.
     for k in 0..200 {
-        let u = pid.step(&input(-5.0));
+        let u = pid.step(&ControlInput::error(-5.0));
         assert!(u > 0.0 && u <= 50.0, "k = {k}: u = {u}");
     }
     // The derivative kick of the step −105 N saturates the *other* side for a few samples:
@@ -104,16 +103,16 @@ fn anti_windup_respects_limit_and_recovers() {
     // there integrating (e < 0) would deepen it, so I stays 0; from k = 6 it integrates. After
     // 201 samples I = −5 N · 196 · 1 ms = −0.98 N s and the derivative has decayed
     // (0.75^200 ≈ 1e-25): u = −(Kp e + Ki I) = 18.5 + 7.35 = 25.85 N m.
-    let u = pid.step(&input(-5.0));
+    let u = pid.step(&ControlInput::error(-5.0));
     let i = -5.0 * 0.196;
     assert!((u - (18.5 - 7.5 * i)).abs() < 1e-9, "{u}");
 
     // Same run without a limit: the integral winds up and the torque stays negative.
     let mut free = Pid::try_new(PidParams::paper(0.001)).unwrap();
     for _ in 0..2000 {
-        free.step(&input(100.0));
+        free.step(&ControlInput::error(100.0));
     }
-    assert!(free.step(&input(-5.0)) < 0.0);
+    assert!(free.step(&ControlInput::error(-5.0)) < 0.0);
 }
 
 #[test]
@@ -143,7 +142,10 @@ fn gain_scale_halves_pure_p_output() {
     })
     .unwrap();
     for e in [1.0, -7.5, 12.25, 0.0, 3.0] {
-        let (a, b) = (full.step(&input(e)), half.step(&input(e)));
+        let (a, b) = (
+            full.step(&ControlInput::error(e)),
+            half.step(&ControlInput::error(e)),
+        );
         assert_eq!(a, -3.7 * e);
         assert_eq!(b, 0.5 * a);
     }
