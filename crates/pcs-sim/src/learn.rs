@@ -339,8 +339,25 @@ pub fn learn_line_maps(
             let plant = build::plant(&sb, catenary.clone())?;
             learn_band(&sb, &plant, r, b, |j| learning_seed(base_seed, b, j))
         });
-    let mut maps = Vec::with_capacity(bands.len());
     let mut trips = Vec::new();
+    let maps = band_maps(s, r, bands, learned, &mut trips)?;
+    Ok(LearnedMaps {
+        maps: Arc::new(maps),
+        trips,
+    })
+}
+
+/// The maps of the bands `bands` of `s` learned as `learned` (one result per band, the first
+/// error returned), on the grid of the first band's controller (the scenario's start and `r`'s
+/// grid when there is no band); each band's trips are appended to `trips`, in band order.
+fn band_maps(
+    s: &Scenario,
+    r: &IlcSettings,
+    bands: Vec<f64>,
+    learned: Vec<Result<(Ilc, Vec<LearningTrip>), SimError>>,
+    trips: &mut Vec<LearningTrip>,
+) -> Result<LineMaps, SimError> {
+    let mut maps = Vec::with_capacity(bands.len());
     let mut start_grid = None;
     for l in learned {
         let (c, t) = l?;
@@ -349,10 +366,7 @@ pub fn learn_line_maps(
         trips.extend(t);
     }
     let (start, grid) = start_grid.unwrap_or((s.train.start_m, r.grid_m));
-    Ok(LearnedMaps {
-        maps: Arc::new(LineMaps::try_new(start, grid, bands, maps)?),
-        trips,
-    })
+    Ok(LineMaps::try_new(start, grid, bands, maps)?)
 }
 
 /// The band number of the first rising ramp band in the learning seeds and in
@@ -456,16 +470,7 @@ pub fn learn_ramp_bands(
                     learning_seed(base_seed, offset + b, j)
                 })
             });
-        let mut maps = Vec::with_capacity(bands.len());
-        let mut grid = None;
-        for l in learned {
-            let (c, t) = l?;
-            grid.get_or_insert((c.params().start_m, c.params().grid_m));
-            maps.push(c.map().to_vec());
-            trips.extend(t);
-        }
-        let (start, g) = grid.unwrap_or((s.train.start_m, r.grid_m));
-        Ok(Some(LineMaps::try_new(start, g, bands, maps)?))
+        Ok(Some(band_maps(s, r, bands, learned, &mut trips)?))
     };
     let up = learn_dir(rising, al, RISING_BAND_OFFSET)?;
     let down = learn_dir(falling, -al, FALLING_BAND_OFFSET)?;

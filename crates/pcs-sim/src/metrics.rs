@@ -582,37 +582,36 @@ mod tests {
                 position_len: 999
             }
         );
-        let mut bad = force.clone();
-        bad[17] = f64::NAN;
-        let e = contact_stats(&bad, &pos, FS, (0.0, 1.0), &cfg).unwrap_err();
-        assert!(e.to_string().contains("force_n[17] = NaN"), "{e}");
-        let mut bad = pos.clone();
-        bad[3] = f64::INFINITY;
-        let e = contact_stats(&force, &bad, FS, (0.0, 1.0), &cfg).unwrap_err();
-        assert!(e.to_string().contains("position_m[3] = inf"), "{e}");
-        let e = contact_stats(
-            &force,
-            &pos,
-            FS,
-            (0.0, 1.0),
-            &ForceFilter { order: 0, ..cfg },
-        )
-        .unwrap_err();
-        assert!(e.to_string().contains("stats.filter_order"), "{e}");
-        let e = contact_stats(
-            &force,
-            &pos,
-            FS,
-            (0.0, 1.0),
-            &ForceFilter {
-                cutoff_hz: 6000.0,
-                ..cfg
-            },
-        )
-        .unwrap_err();
-        assert!(e.to_string().contains("stats.cutoff_hz = 6000"), "{e}");
-        let e = contact_stats(&force, &pos, -1.0, (0.0, 1.0), &cfg).unwrap_err();
-        assert!(e.to_string().contains("stats.sample_rate_hz"), "{e}");
+        let mut bad_force = force.clone();
+        bad_force[17] = f64::NAN;
+        let mut bad_pos = pos.clone();
+        bad_pos[3] = f64::INFINITY;
+        let cases = [
+            (&bad_force, &pos, FS, cfg, "force_n[17] = NaN"),
+            (&force, &bad_pos, FS, cfg, "position_m[3] = inf"),
+            (
+                &force,
+                &pos,
+                FS,
+                ForceFilter { order: 0, ..cfg },
+                "stats.filter_order",
+            ),
+            (
+                &force,
+                &pos,
+                FS,
+                ForceFilter {
+                    cutoff_hz: 6000.0,
+                    ..cfg
+                },
+                "stats.cutoff_hz = 6000",
+            ),
+            (&force, &pos, -1.0, cfg, "stats.sample_rate_hz"),
+        ];
+        for (force, pos, fs, cfg, what) in cases {
+            let e = contact_stats(force, pos, fs, (0.0, 1.0), &cfg).unwrap_err();
+            assert!(e.to_string().contains(what), "{e}");
+        }
     }
 
     #[test]

@@ -1400,12 +1400,7 @@ impl Catenary {
         let inv_w2: Vec<f64> = self.omega.iter().map(|w| 1.0 / (w * w)).collect();
         let mut out = Vec::with_capacity(16 * (nodes - 1));
         for e in 0..nodes - 1 {
-            let idx = [
-                self.dofs.w[e],
-                Some(self.dofs.th[e]),
-                self.dofs.w[e + 1],
-                Some(self.dofs.th[e + 1]),
-            ];
+            let idx = self.dofs.element(e);
             let cols = [
                 self.w_at(e),
                 self.th_at(e),
@@ -1506,12 +1501,7 @@ impl Catenary {
         let mut load = vec![0.0; self.dofs.n];
         let e = self.locate(xf, 0);
         let (n, _) = self.shape(e, xf);
-        let idx = [
-            self.dofs.w[e],
-            Some(self.dofs.th[e]),
-            self.dofs.w[e + 1],
-            Some(self.dofs.th[e + 1]),
-        ];
+        let idx = self.dofs.element(e);
         for a in 0..4 {
             if let Some(i) = idx[a] {
                 load[i] += n[a] * f;
@@ -1520,12 +1510,7 @@ impl Catenary {
         banded::Ldl::shifted(&self.k, &self.m, 0.0).solve(&mut load);
         let e = self.locate(x, 0);
         let (n, _) = self.shape(e, x);
-        let idx = [
-            self.dofs.w[e],
-            Some(self.dofs.th[e]),
-            self.dofs.w[e + 1],
-            Some(self.dofs.th[e + 1]),
-        ];
+        let idx = self.dofs.element(e);
         (0..4).map(|a| idx[a].map_or(0.0, |i| n[a] * load[i])).sum()
     }
 
