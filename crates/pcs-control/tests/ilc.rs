@@ -391,18 +391,25 @@ fn trip_guard_falls_back_before_a_trip_gets_worse_than_no_control() {
         c.end_trip().unwrap();
     }
     // Its settings name their fields.
-    let mut p = params(0.5, 0.0, None);
-    p.trip_guard = Some(TripGuard {
-        window_s: 0.0,
-        ..guard
-    });
-    let e = Ilc::try_new(p).unwrap_err().to_string();
-    assert!(e.contains("control.ilc.trip_guard_window_s"), "{e}");
-    let mut p = params(0.5, 0.0, None);
-    p.trip_guard = Some(TripGuard {
-        cutoff_hz: 600.0,
-        ..guard
-    });
-    let e = Ilc::try_new(p).unwrap_err().to_string();
-    assert!(e.contains("control.ilc.trip_guard_cutoff_hz"), "{e}");
+    for (bad, field) in [
+        (
+            TripGuard {
+                window_s: 0.0,
+                ..guard
+            },
+            "control.ilc.trip_guard_window_s",
+        ),
+        (
+            TripGuard {
+                cutoff_hz: 600.0,
+                ..guard
+            },
+            "control.ilc.trip_guard_cutoff_hz",
+        ),
+    ] {
+        let mut p = params(0.5, 0.0, None);
+        p.trip_guard = Some(bad);
+        let e = Ilc::try_new(p).unwrap_err().to_string();
+        assert!(e.contains(field), "{e}");
+    }
 }

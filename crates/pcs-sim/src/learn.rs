@@ -903,16 +903,20 @@ mod tests {
             e.contains("control.ilc.maps_csv (line 3)") && e.contains("finite"),
             "{e}"
         );
-        let e = parse_maps_csv("pos,u\n").unwrap_err().to_string();
-        assert!(e.contains("position_m"), "{e}");
-        let e = parse_maps_csv("position_m,u_200kmh_nm\n0,1\n0.1,2\n0.3,3\n")
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("uniformly spaced"), "{e}");
-        let e = parse_maps_csv("position_m,u_200kmh_nm,u_190kmh_nm\n0,1,1\n1,2,2\n")
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("strictly increasing"), "{e}");
+        for (csv, what) in [
+            ("pos,u\n", "position_m"),
+            (
+                "position_m,u_200kmh_nm\n0,1\n0.1,2\n0.3,3\n",
+                "uniformly spaced",
+            ),
+            (
+                "position_m,u_200kmh_nm,u_190kmh_nm\n0,1,1\n1,2,2\n",
+                "strictly increasing",
+            ),
+        ] {
+            let e = parse_maps_csv(csv).unwrap_err().to_string();
+            assert!(e.contains(what), "{e}");
+        }
     }
 
     #[test]

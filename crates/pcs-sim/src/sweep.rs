@@ -532,22 +532,19 @@ mod tests {
 
     #[test]
     fn spec_errors_name_the_key() {
-        let e = spec("delay_ms = [1]").unwrap_err().to_string();
-        assert!(e.contains("delay_ms"), "{e}");
-        let e = spec("modes = [\"sideways\"]").unwrap_err().to_string();
-        assert!(e.contains("sideways"), "{e}");
-        let e = spec("modes = [\"none\"]").unwrap_err().to_string();
-        assert!(e.contains("modes[0]"), "{e}");
         let e = spec("delays_ms = [0, -5]").unwrap_err().to_string();
         assert!(e.starts_with("sweep spec field `delays_ms[1]` = -5"), "{e}");
-        let e = spec("delays_ms = [5, 5]").unwrap_err().to_string();
-        assert!(e.contains("delays_ms[1]"), "{e}");
-        let e = spec("controllers = [\"pid\", \"pid\"]")
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("controllers[1]"), "{e}");
-        let e = spec("set = [\"nokey\"]").unwrap_err().to_string();
-        assert!(e.contains("set[0]"), "{e}");
+        for (text, key) in [
+            ("delay_ms = [1]", "delay_ms"),
+            ("modes = [\"sideways\"]", "sideways"),
+            ("modes = [\"none\"]", "modes[0]"),
+            ("delays_ms = [5, 5]", "delays_ms[1]"),
+            ("controllers = [\"pid\", \"pid\"]", "controllers[1]"),
+            ("set = [\"nokey\"]", "set[0]"),
+        ] {
+            let e = spec(text).unwrap_err().to_string();
+            assert!(e.contains(key), "{text}: {e}");
+        }
         assert!(spec("delays_ms = [0, 5.0, 10]").is_ok());
     }
 
