@@ -237,30 +237,29 @@ pub const PANTOGRAPH_HEADER: [&str; 14] = [
 impl PantographRow {
     /// The row's fields as text, in [`PANTOGRAPH_HEADER`] order (floats by [`format_value`]).
     pub fn to_record(&self) -> Vec<String> {
-        let own = [
+        let f = format_value;
+        vec![
             self.case.to_string(),
             self.pantograph.to_string(),
-            format_value(self.offset_m),
-        ];
-        let figures = [
-            self.mean_n,
-            self.std_n,
-            self.std_raw_n,
-            self.contact_loss_pct,
-            self.max_n,
-            self.min_n,
-            self.torque_rms_nm,
-            self.growth_ratio,
-        ];
-        record(own, self.verdict, &figures, &self.reason)
+            f(self.offset_m),
+            self.verdict.name().to_string(),
+            self.verdict.is_ok().to_string(),
+            f(self.mean_n),
+            f(self.std_n),
+            f(self.std_raw_n),
+            f(self.contact_loss_pct),
+            f(self.max_n),
+            f(self.min_n),
+            f(self.torque_rms_nm),
+            f(self.growth_ratio),
+            self.reason.clone(),
+        ]
     }
 
     /// Reads a row written by [`PantographRow::to_record`] (an empty number is NaN).
     pub fn from_record<S: AsRef<str>>(fields: &[S]) -> Result<PantographRow, RowError> {
         let f = Fields::new(fields, &PANTOGRAPH_HEADER)?;
-        let (verdict, figures, reason) = f.verdict_figures_reason(3)?;
-        let [mean_n, std_n, std_raw_n, contact_loss_pct, max_n, min_n, torque_rms_nm, growth_ratio] =
-            figures;
+        let verdict = f.verdict_and_stable(3, 4)?;
         Ok(PantographRow {
             case: f.get(0).parse().map_err(|_| f.bad(0, "a case index"))?,
             pantograph: match f.get(1).parse() {
@@ -269,15 +268,15 @@ impl PantographRow {
             },
             offset_m: f.num(2)?,
             verdict,
-            mean_n,
-            std_n,
-            std_raw_n,
-            contact_loss_pct,
-            max_n,
-            min_n,
-            torque_rms_nm,
-            growth_ratio,
-            reason,
+            mean_n: f.num(5)?,
+            std_n: f.num(6)?,
+            std_raw_n: f.num(7)?,
+            contact_loss_pct: f.num(8)?,
+            max_n: f.num(9)?,
+            min_n: f.num(10)?,
+            torque_rms_nm: f.num(11)?,
+            growth_ratio: f.num(12)?,
+            reason: f.get(13).to_string(),
         })
     }
 }
@@ -375,16 +374,10 @@ impl<'a, S: AsRef<str>> Fields<'a, S> {
         parse_value(self.header[i], self.get(i))
     }
 
-    /// The columns after a row's own ones, from column `v` on (the one layout of both row
-    /// kinds): the verdict, the `stable` flag (which must agree with it), the `N` figures and
-    /// the reason (the last column).
-    fn verdict_figures_reason<const N: usize>(
-        &self,
-        v: usize,
-    ) -> Result<(Verdict, [f64; N], String), RowError> {
+    /// The verdict in column `v` and the `stable` flag in column `st`, which must agree.
+    fn verdict_and_stable(&self, v: usize, st: usize) -> Result<Verdict, RowError> {
         let verdict = Verdict::parse(self.get(v))
             .ok_or_else(|| self.bad(v, "ok, contact-loss, growing, diverged or invalid"))?;
-        let st = v + 1;
         let stable = match self.get(st) {
             "true" => true,
             "false" => false,
@@ -393,30 +386,8 @@ impl<'a, S: AsRef<str>> Fields<'a, S> {
         if stable != verdict.is_ok() {
             return Err(self.bad(st, "true exactly when the verdict is ok"));
         }
-        let mut figures = [f64::NAN; N];
-        for (k, x) in figures.iter_mut().enumerate() {
-            *x = self.num(st + 1 + k)?;
-        }
-        debug_assert_eq!(st + 1 + N, self.fields.len() - 1);
-        Ok((verdict, figures, self.get(st + 1 + N).to_string()))
+        Ok(verdict)
     }
-}
-
-/// A row's fields as text: its `own` leading columns, the verdict and `stable` columns, the
-/// `figures` (by [`format_value`]) and the reason: the [`Fields::verdict_figures_reason`]
-/// layout.
-fn record<const K: usize>(
-    own: [String; K],
-    verdict: Verdict,
-    figures: &[f64],
-    reason: &str,
-) -> Vec<String> {
-    let mut fields = Vec::from(own);
-    fields.push(verdict.name().to_string());
-    fields.push(verdict.is_ok().to_string());
-    fields.extend(figures.iter().map(|&x| format_value(x)));
-    fields.push(reason.to_string());
-    fields
 }
 
 impl CaseResult {
@@ -531,33 +502,32 @@ impl CaseResult {
 
     /// The row's fields as text, in [`HEADER`] order (floats by [`format_value`]).
     pub fn to_record(&self) -> Vec<String> {
-        let own = [
+        let f = format_value;
+        vec![
             self.case.to_string(),
             self.controller.name().to_string(),
             self.delay_mode.name().to_string(),
-            format_value(self.sensor_delay_ms),
-            format_value(self.actuator_delay_ms),
-        ];
-        let figures = [
-            self.mean_n,
-            self.std_n,
-            self.std_raw_n,
-            self.change_pct,
-            self.contact_loss_pct,
-            self.max_n,
-            self.min_n,
-            self.torque_rms_nm,
-            self.growth_ratio,
-        ];
-        record(own, self.verdict, &figures, &self.reason)
+            f(self.sensor_delay_ms),
+            f(self.actuator_delay_ms),
+            self.verdict.name().to_string(),
+            self.stable().to_string(),
+            f(self.mean_n),
+            f(self.std_n),
+            f(self.std_raw_n),
+            f(self.change_pct),
+            f(self.contact_loss_pct),
+            f(self.max_n),
+            f(self.min_n),
+            f(self.torque_rms_nm),
+            f(self.growth_ratio),
+            self.reason.clone(),
+        ]
     }
 
     /// Reads a row written by [`CaseResult::to_record`] (an empty number is NaN).
     pub fn from_record<S: AsRef<str>>(fields: &[S]) -> Result<CaseResult, RowError> {
         let f = Fields::new(fields, &HEADER)?;
-        let (verdict, figures, reason) = f.verdict_figures_reason(5)?;
-        let [mean_n, std_n, std_raw_n, change_pct, contact_loss_pct, max_n, min_n, torque_rms_nm, growth_ratio] =
-            figures;
+        let verdict = f.verdict_and_stable(5, 6)?;
         Ok(CaseResult {
             case: f.get(0).parse().map_err(|_| f.bad(0, "a case index"))?,
             controller: ControllerKind::ALL
@@ -569,16 +539,16 @@ impl CaseResult {
             sensor_delay_ms: f.num(3)?,
             actuator_delay_ms: f.num(4)?,
             verdict,
-            mean_n,
-            std_n,
-            std_raw_n,
-            change_pct,
-            contact_loss_pct,
-            max_n,
-            min_n,
-            torque_rms_nm,
-            growth_ratio,
-            reason,
+            mean_n: f.num(7)?,
+            std_n: f.num(8)?,
+            std_raw_n: f.num(9)?,
+            change_pct: f.num(10)?,
+            contact_loss_pct: f.num(11)?,
+            max_n: f.num(12)?,
+            min_n: f.num(13)?,
+            torque_rms_nm: f.num(14)?,
+            growth_ratio: f.num(15)?,
+            reason: f.get(16).to_string(),
             wall_s: 0.0,
             run: None,
             learning_best_std_n: None,
