@@ -391,8 +391,9 @@ impl<'a, S: AsRef<str>> Fields<'a, S> {
 }
 
 impl CaseResult {
-    /// A row with NaN statistics, the verdict and the reason (a case that could not be built:
-    /// [`Verdict::Invalid`]).
+    /// The row of `case` with NaN statistics, the verdict and the reason, no run and no wall
+    /// time (a case that could not be built: [`Verdict::Invalid`]; the other rows fill in its
+    /// statistics).
     pub fn failed(case: &Case, verdict: Verdict, reason: String) -> CaseResult {
         CaseResult {
             case: case.index,
@@ -428,16 +429,9 @@ impl CaseResult {
             None => a.detail.clone(),
         };
         let row = CaseResult {
-            case: case.index,
-            controller: case.controller,
-            delay_mode: case.delay_mode,
-            sensor_delay_ms: case.sensor_delay_ms,
-            actuator_delay_ms: case.actuator_delay_ms,
-            verdict: a.verdict,
             mean_n: st.mean_n,
             std_n: st.std_n,
             std_raw_n: st.std_raw_n,
-            change_pct: f64::NAN,
             contact_loss_pct: st.contact_loss_pct,
             max_n: st.max_n,
             min_n: st.min_n,
@@ -447,9 +441,7 @@ impl CaseResult {
                 out.torque_rms_nm
             },
             growth_ratio: a.growth_ratio,
-            reason,
             wall_s: out.wall_s,
-            run: None,
             pantographs: out
                 .pantographs
                 .iter()
@@ -485,6 +477,7 @@ impl CaseResult {
                     )
                 })
             }),
+            ..CaseResult::failed(case, a.verdict, reason)
         };
         CaseResult {
             run: (case.recording == Recording::Full).then(|| Box::new(out)),

@@ -216,6 +216,18 @@ impl LearnedMaps {
         out
     }
 
+    /// How many learning trips the in-trip guard fell back on (to the best map, during the trip).
+    pub fn guard_fall_backs(&self) -> usize {
+        self.trips
+            .iter()
+            .filter(|t| {
+                t.update
+                    .as_ref()
+                    .is_some_and(|u| u.guard_fell_back_at_m.is_some())
+            })
+            .count()
+    }
+
     /// The trips of band `band`.
     pub fn band_trips(&self, band: usize) -> impl Iterator<Item = &LearningTrip> {
         self.trips.iter().filter(move |t| t.band == band)
@@ -327,8 +339,25 @@ pub fn learn_line_maps(
             let plant = build::plant(&sb, catenary.clone())?;
             learn_band(&sb, &plant, r, b, |j| learning_seed(base_seed, b, j))
         });
-    let mut maps = Vec::with_capacity(bands.len());
     let mut trips = Vec::new();
+    let maps = band_maps(s, r, bands, learned, &mut trips)?;
+    Ok(LearnedMaps {
+        maps: Arc::new(maps),
+        trips,
+    })
+}
+
+/// The maps of the bands `bands` of `s` learned as `learned` (one result per band, the first
+/// error returned), on the grid of the first band's controller (the scenario's start and `r`'s
+/// grid when there is no band); each band's trips are appended to `trips`, in band order.
+fn band_maps(
+    s: &Scenario,
+    r: &IlcSettings,
+    bands: Vec<f64>,
+    learned: Vec<Result<(Ilc, Vec<LearningTrip>), SimError>>,
+    trips: &mut Vec<LearningTrip>,
+) -> Result<LineMaps, SimError> {
+    let mut maps = Vec::with_capacity(bands.len());
     let mut start_grid = None;
     for l in learned {
         let (c, t) = l?;
@@ -337,10 +366,7 @@ pub fn learn_line_maps(
         trips.extend(t);
     }
     let (start, grid) = start_grid.unwrap_or((s.train.start_m, r.grid_m));
-    Ok(LearnedMaps {
-        maps: Arc::new(LineMaps::try_new(start, grid, bands, maps)?),
-        trips,
-    })
+    Ok(LineMaps::try_new(start, grid, bands, maps)?)
 }
 
 /// The band number of the first rising ramp band in the learning seeds and in
@@ -444,16 +470,7 @@ pub fn learn_ramp_bands(
                     learning_seed(base_seed, offset + b, j)
                 })
             });
-        let mut maps = Vec::with_capacity(bands.len());
-        let mut grid = None;
-        for l in learned {
-            let (c, t) = l?;
-            grid.get_or_insert((c.params().start_m, c.params().grid_m));
-            maps.push(c.map().to_vec());
-            trips.extend(t);
-        }
-        let (start, g) = grid.unwrap_or((s.train.start_m, r.grid_m));
-        Ok(Some(LineMaps::try_new(start, g, bands, maps)?))
+        Ok(Some(band_maps(s, r, bands, learned, &mut trips)?))
     };
     let up = learn_dir(rising, al, RISING_BAND_OFFSET)?;
     let down = learn_dir(falling, -al, FALLING_BAND_OFFSET)?;
@@ -886,16 +903,20 @@ mod tests {
             e.contains("control.ilc.maps_csv (line 3)") && e.contains("finite"),
             "{e}"
         );
-        let e = parse_maps_csv("pos,u\n").unwrap_err().to_string();
-        assert!(e.contains("position_m"), "{e}");
-        let e = parse_maps_csv("position_m,u_200kmh_nm\n0,1\n0.1,2\n0.3,3\n")
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("uniformly spaced"), "{e}");
-        let e = parse_maps_csv("position_m,u_200kmh_nm,u_190kmh_nm\n0,1,1\n1,2,2\n")
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("strictly increasing"), "{e}");
+        for (csv, what) in [
+            ("pos,u\n", "position_m"),
+            (
+                "position_m,u_200kmh_nm\n0,1\n0.1,2\n0.3,3\n",
+                "uniformly spaced",
+            ),
+            (
+                "position_m,u_200kmh_nm,u_190kmh_nm\n0,1,1\n1,2,2\n",
+                "strictly increasing",
+            ),
+        ] {
+            let e = parse_maps_csv(csv).unwrap_err().to_string();
+            assert!(e.contains(what), "{e}");
+        }
     }
 
     #[test]
