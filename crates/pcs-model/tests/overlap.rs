@@ -4,6 +4,7 @@
 
 use pcs_model::catenary::line::{LineLayout, OverlapSpec};
 use pcs_model::catenary::points::PointsAffine;
+use pcs_model::catenary::sections::SectionParams;
 use pcs_model::catenary::{
     static_sag, Catenary, CatenaryParams, CatenaryProperties, ModeSelection,
 };
@@ -670,4 +671,94 @@ fn a_train_over_overlaps_is_refused_where_it_cannot_run() {
         e.contains("train.pantographs") && e.contains("at most 4"),
         "{e}"
     );
+}
+
+/// `p` cut into anchor sections at the supports `ends`, with `behind` sections kept behind the
+/// pantograph's and `ahead` held ahead of it.
+fn cut(mut p: CatenaryParams, ends: &[usize], behind: usize, ahead: usize) -> CatenaryParams {
+    p.sections = SectionParams {
+        ends: ends.to_vec(),
+        behind,
+        ahead,
+    };
+    p
+}
+
+/// Five rails of 8 spans (overlap spans from supports 8, 16, 24 and 32 of a line of 41 spans,
+/// the line file's default ramps).
+fn five_rails() -> CatenaryParams {
+    let ramp = (0.02, 0.7 * SPAN);
+    params(41, (1..=4).map(|i| overlap(8 * i, ramp, ramp)).collect())
+}
+
+/// Every step's force of every pantograph (the leading one first) running `plant` until the
+/// leading one reaches `end_m`, and the windows the state was in (none on one model).
+fn forces(plant: &Plant, end_m: f64) -> (Vec<Vec<f64>>, Vec<usize>) {
+    let np = plant.pantographs();
+    let mut s = plant.initial_state().unwrap();
+    let (mut out, mut windows) = (vec![Vec::new(); np], Vec::new());
+    while s.position_m < end_m {
+        if np == 1 {
+            plant.step(&mut s, 0.0).unwrap();
+        } else {
+            plant.step_multi(&mut s, 0.0, &[]).unwrap();
+        }
+        for (i, f) in out.iter_mut().enumerate() {
+            f.push(of(&s, i).0);
+        }
+        if let Some((w, _)) = plant.catenary().state_window(&s.catenary) {
+            if windows.last() != Some(&w) {
+                windows.push(w);
+            }
+        }
+    }
+    (out, windows)
+}
+
+/// The largest difference between two runs' forces, N.
+fn worst(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
+    a.iter()
+        .zip(b)
+        .flat_map(|(x, y)| x.iter().zip(y).map(|(p, q)| (p - q).abs()))
+        .fold(0.0, f64::max)
+}
+
+/// A line of five rails cut into anchor sections at its overlaps (each rail a section; one end
+/// given at an overlap span's first support, the others at its last: both are the break)
+/// against the same line solved as one model, one pantograph and a train of two 17 m apart, at
+/// 100 km/h through all four overlap spans: every step's force within 1e-8 N (measured 2e-10
+/// N), the window shifting at every section. The rails are structurally independent and a
+/// window holds whole rails, so a window has exactly its rails' dynamics and the rails it
+/// leaves out are at rest (ahead) or cannot reach the pantograph (behind): the window
+/// truncates nothing, what is left is rounding and the window models' own eigen-solve. The
+/// same line with one rail throughout (no overlaps) cut at the same supports differs from its
+/// one model by 1.5 to 24 N (printed: the pinned window ends and the projection at a shift
+/// truncate one continuous beam). The test can fail: a shift on leaving an overlap span that
+/// carried over the last step's modal force from the ending rail's point alone (the one-point
+/// hand-over) differs by 0.08 N.
+#[test]
+fn a_sectioned_line_with_overlaps_is_its_one_model_line() {
+    let ends = [8, 17, 25, 33];
+    for (behind, offsets) in [(0, &[][..]), (1, &[][..]), (1, &[17.0][..])] {
+        let one = train(five_rails(), 34.0, 100.0, offsets);
+        let sec = train(cut(five_rails(), &ends, behind, 1), 34.0, 100.0, offsets);
+        assert_eq!(sec.catenary().window_count(), 5 - behind - 1);
+        let (a, _) = forces(&one, 320.0);
+        let (b, shifts) = forces(&sec, 320.0);
+        let d = worst(&a, &b);
+        // Without overlaps, the same cut of one continuous rail.
+        let plain = |p: CatenaryParams| train(p, 34.0, 100.0, offsets);
+        let (c, _) = forces(&plain(params(41, Vec::new())), 320.0);
+        let (e, _) = forces(&plain(cut(params(41, Vec::new()), &ends, behind, 1)), 320.0);
+        println!(
+            "sections behind {behind}, {} pantographs: windows {shifts:?}; worst force difference to the one model {d:.3e} N with overlaps, {:.3e} N without",
+            offsets.len() + 1,
+            worst(&c, &e)
+        );
+        assert_eq!(
+            shifts,
+            (0..sec.catenary().window_count()).collect::<Vec<_>>()
+        );
+        assert!(d < 1e-8, "{d:e} N");
+    }
 }

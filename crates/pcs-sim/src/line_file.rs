@@ -466,6 +466,31 @@ impl LineFile {
         Ok(out)
     }
 
+    /// The anchor sections' ends `ends` (supports, from [`Self::check_section_ends`]) against
+    /// the overlap spans: an end at either support of an overlap span is that overlap's break
+    /// (the section before ends with the ending rail, the next begins with the starting rail),
+    /// so one overlap span takes at most one end; the error names the file, the line, both
+    /// entries and the span. Call after [`Self::check_overlaps`].
+    pub fn check_section_ends_at_overlaps(&self, ends: &[usize]) -> Result<(), ScenarioError> {
+        let starts = self.check_overlaps()?;
+        let xs: Vec<f64> = self.supports.iter().map(|s| s.x_m).collect();
+        for &k in &starts {
+            let i = ends.iter().position(|&e| e == k);
+            let j = ends.iter().position(|&e| e == k + 1);
+            if let (Some(i), Some(j), Some(&x1)) = (i, j, xs.get(k + 1)) {
+                return Err(err(
+                    &self.path,
+                    self.section_ends_line,
+                    format!(
+                        "`section_ends_m[{i}]` = {} and `section_ends_m[{j}]` = {x1} are out of range: an end at either support of the overlap span from {} to {x1} m is the overlap's break (the section before ends with the ending rail, the next begins with the starting rail); give one of the two",
+                        xs[k], xs[k]
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// The supports where the file's anchor sections end (see [`Self::check_section_ends`];
     /// values that are not supports are left out: call on a validated file).
     pub fn section_end_supports(&self) -> Vec<usize> {

@@ -344,3 +344,103 @@ fn the_waves_decay_with_distance_from_the_pantograph() {
     }
     assert!(b[7] < 0.5 * b[0] && a[7] < 0.5 * a[0], "{b:?} {a:?}");
 }
+
+/// A line file of `spans` spans of 8.5 m with busbar joints every 12 m (none inside an overlap
+/// span), an overlap span starting every `every` spans when `overlaps`, and `section_ends_m`
+/// at those supports when `cut` (its path, in the directory `name`).
+fn overlap_line(name: &str, spans: usize, every: usize, overlaps: bool, cut: bool) -> String {
+    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
+    std::fs::create_dir_all(&d).unwrap();
+    let starts: Vec<usize> = (1..)
+        .map(|i| i * every)
+        .take_while(|&k| k + 2 < spans)
+        .collect();
+    let mut t = String::from("format = 1\n");
+    if cut {
+        let ends: Vec<String> = starts
+            .iter()
+            .map(|&k| format!("{:?}", k as f64 * 8.5))
+            .collect();
+        t += &format!("section_ends_m = [{}]\n", ends.join(", "));
+    }
+    for k in 0..=spans {
+        t += &format!("\n[[supports]]\nx_m = {:?}\n", k as f64 * 8.5);
+    }
+    let in_overlap = |x: f64| {
+        overlaps
+            && starts
+                .iter()
+                .any(|&k| x >= k as f64 * 8.5 && x <= (k + 1) as f64 * 8.5)
+    };
+    let mut x = 12.0;
+    while x < spans as f64 * 8.5 {
+        if !in_overlap(x) {
+            t += &format!("\n[[joints]]\nx_m = {x:?}\n");
+        }
+        x += 12.0;
+    }
+    if overlaps {
+        for &k in &starts {
+            t += &format!("\n[[overlaps]]\nstart_m = {:?}\n", k as f64 * 8.5);
+        }
+    }
+    let p = d.join(format!(
+        "line-{}-{}.toml",
+        u8::from(overlaps),
+        u8::from(cut)
+    ));
+    std::fs::write(&p, &t).unwrap();
+    p.to_string_lossy().into_owned()
+}
+
+/// The largest difference between two force traces of one run's steps, N.
+fn worst_difference(a: &RunOutput, b: &RunOutput) -> f64 {
+    let (fa, fb) = (
+        &a.trace.pantograph.contact_force_n,
+        &b.trace.pantograph.contact_force_n,
+    );
+    assert_eq!(fa.len(), fb.len());
+    fa.iter()
+        .zip(fb)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn overlaps_on_a_sectioned_line_experiment() {
+    let spans = 288;
+    for overlaps in [false, true] {
+        let one = overlap_line("sections-overlaps", spans, 36, overlaps, false);
+        let cut = overlap_line("sections-overlaps", spans, 36, overlaps, true);
+        let scen = |path: &str| {
+            with(&[
+                ("catenary.line_file", path),
+                ("catenary.spans", "288"),
+                ("stats.skip_start_spans", "40"),
+                ("stats.skip_end_spans", "8"),
+            ])
+            .unwrap()
+        };
+        let (s1, s2) = (scen(&one), scen(&cut));
+        let t0 = std::time::Instant::now();
+        let a = run(&s1, Recording::Full);
+        let t1 = t0.elapsed();
+        let cat = build::catenary(&s2).unwrap();
+        let t0 = std::time::Instant::now();
+        let b = run(&s2, Recording::Full);
+        let t2 = t0.elapsed();
+        let (ds, dx, dn) = rel_stats(&a, &b);
+        println!(
+            "overlaps {overlaps}: window {:?}, {} windows, {} models; σ {:.5} N one model; sectioned σ {:+.4} %, max {:+.4} %, min {:+.4} %; worst trace difference {:.4} N (mean {:.2} N); times {t1:?} {t2:?}",
+            s2.section_window(),
+            cat.window_count(),
+            cat.window_models().len(),
+            a.stats.std_n,
+            100.0 * ds,
+            100.0 * dx,
+            100.0 * dn,
+            worst_difference(&a, &b),
+            a.stats.mean_n
+        );
+    }
+}

@@ -198,19 +198,22 @@ impl CatenaryParams {
             }
         }
         self.sections.validate(self.spans)?;
-        if let Some(l) = self.line.as_ref().filter(|l| !l.overlaps.is_empty()) {
-            if self.is_sectioned() {
-                let ends: Vec<String> = self
-                    .sections
-                    .ends
-                    .iter()
-                    .map(|&k| l.supports.get(k).map_or(f64::NAN, |s| s.x_m).to_string())
-                    .collect();
-                return Err(ModelError::out_of_range(
-                    "catenary.line_file: section_ends_m",
-                    format!("[{}]", ends.join(", ")),
-                "a line with overlap spans is solved as one beam: the moving window of sections does not carry two rails; leave out section_ends_m (and catenary.section_spans)",
-                ));
+        if let Some(l) = &self.line {
+            // An end at either support of an overlap span is that overlap's break (the section
+            // before ends with the ending rail, the next begins with the starting rail): one
+            // end per overlap span.
+            let ends = &self.sections.ends;
+            for o in &l.overlaps {
+                if ends.contains(&o.span) && ends.contains(&(o.span + 1)) {
+                    let (x0, x1) = (l.supports[o.span].x_m, l.supports[o.span + 1].x_m);
+                    return Err(ModelError::out_of_range(
+                        "catenary.line_file: section_ends_m",
+                        format!("[{x0}, {x1}]"),
+                        &format!(
+                            "an end at either support of the overlap span from {x0} to {x1} m is the overlap's break (the section before ends with the ending rail, the next begins with the starting rail): give one of the two"
+                        ),
+                    ));
+                }
             }
         }
         self.validate_fields()
@@ -819,6 +822,63 @@ impl Clone for IntegratorMemo {
     }
 }
 
+/// The finite-element line a catenary is built on: on a line with overlap spans the rails
+/// strung along the model coordinate ([`rails`]), a gap without elements between each two and
+/// the rail ends on both sides of a gap pinned; the mesh, matrices and static sag of that line,
+/// and the mesh node of each of the line's supports on the rail running there.
+struct LineModel {
+    rails: Option<Arc<Rails>>,
+    mesh: Mesh,
+    dofs: Dofs,
+    k: SymBand,
+    m: SymBand,
+    sag: StaticSag,
+    line_supports: Vec<usize>,
+}
+
+impl LineModel {
+    fn of(params: &CatenaryParams, layout: &LineLayout, spacing: &Spacing) -> LineModel {
+        let rails = Rails::of(layout);
+        let (mesh, dofs, (k, m), sag) = match &rails {
+            None => {
+                let mesh = build_mesh(params, layout);
+                let dofs = number_dofs(mesh.x.len());
+                let km = assemble(params, layout, &mesh, &dofs);
+                let sag = static_sag_on(params, layout, spacing, &mesh);
+                (mesh, dofs, km, sag)
+            }
+            Some(r) => {
+                let (unfolded, gaps) = r.unfolded(layout);
+                let mesh = build_mesh_gaps(params, &unfolded, &gaps);
+                let dofs = number_dofs_pinned(mesh.x.len(), &mesh.breaks);
+                let km = assemble(params, &unfolded, &mesh, &dofs);
+                let sag = static_sag_on(params, &unfolded, &unfolded.spacing(), &mesh);
+                (mesh, dofs, km, sag)
+            }
+        };
+        let line_supports = match &rails {
+            None => mesh.support_nodes.clone(),
+            Some(r) => (0..=spacing.spans())
+                .map(|k| {
+                    let x = spacing.start(k);
+                    let u = r.model_position(x, r.at(x).0);
+                    let i = mesh.x.partition_point(|&xn| xn < u);
+                    i.min(mesh.x.len() - 1)
+                })
+                .collect(),
+        };
+        LineModel {
+            rails: rails.map(Arc::new),
+            mesh,
+            dofs,
+            k,
+            m,
+            sag,
+            line_supports,
+        }
+    }
+}
+
 impl Catenary {
     /// Builds and validates the catenary, computing its modes.
     pub fn try_new(params: CatenaryParams) -> Result<Self, ModelError> {
@@ -900,38 +960,15 @@ impl Catenary {
     ) -> Result<(Self, bool), ModelError> {
         let layout = params.layout();
         let spacing = layout.spacing();
-        let rails = Rails::of(&layout);
-        let (mesh, dofs, (k, m), sag) = match &rails {
-            None => {
-                let mesh = build_mesh(&params, &layout);
-                let dofs = number_dofs(mesh.x.len());
-                let km = assemble(&params, &layout, &mesh, &dofs);
-                let sag = static_sag_on(&params, &layout, &spacing, &mesh);
-                (mesh, dofs, km, sag)
-            }
-            Some(r) => {
-                // The rails strung along the model coordinate, a gap without elements between
-                // each two; the rail ends on both sides of a gap pinned.
-                let (unfolded, gaps) = r.unfolded(&layout);
-                let mesh = build_mesh_gaps(&params, &unfolded, &gaps);
-                let dofs = number_dofs_pinned(mesh.x.len(), &mesh.breaks);
-                let km = assemble(&params, &unfolded, &mesh, &dofs);
-                let sag = static_sag_on(&params, &unfolded, &unfolded.spacing(), &mesh);
-                (mesh, dofs, km, sag)
-            }
-        };
-        let line_supports = match &rails {
-            None => mesh.support_nodes.clone(),
-            Some(r) => (0..=spacing.spans())
-                .map(|k| {
-                    let x = spacing.start(k);
-                    let u = r.model_position(x, r.at(x).0);
-                    let i = mesh.x.partition_point(|&xn| xn < u);
-                    i.min(mesh.x.len() - 1)
-                })
-                .collect(),
-        };
-        let rails = rails.map(Arc::new);
+        let LineModel {
+            rails,
+            mesh,
+            dofs,
+            k,
+            m,
+            sag,
+            line_supports,
+        } = LineModel::of(&params, &layout, &spacing);
         let count = match params.modes {
             ModeSelection::Count(n) => {
                 if n > dofs.n {
@@ -1027,13 +1064,17 @@ impl Catenary {
     fn try_new_sectioned(params: CatenaryParams) -> Result<Self, ModelError> {
         let layout = params.layout();
         let spacing = layout.spacing();
-        let mesh = build_mesh(&params, &layout);
-        let dofs = number_dofs(mesh.x.len());
-        let (k, m) = assemble(&params, &layout, &mesh, &dofs);
-        let windows = Windows::build(&params, &layout, &spacing)?;
-        let sag = static_sag_on(&params, &layout, &spacing, &mesh);
+        let LineModel {
+            rails,
+            mesh,
+            dofs,
+            k,
+            m,
+            sag,
+            line_supports,
+        } = LineModel::of(&params, &layout, &spacing);
+        let windows = Windows::build(&params, &layout, &spacing, rails.as_deref())?;
         let profile = wire_profile(&params, &layout);
-        let line_supports = mesh.support_nodes.clone();
         Ok(Catenary {
             params,
             layout,
@@ -1052,7 +1093,7 @@ impl Catenary {
             dofs,
             integrators: IntegratorMemo::default(),
             windows: Some(Arc::new(windows)),
-            rails: None,
+            rails,
             line_supports,
         })
     }
@@ -1088,7 +1129,7 @@ impl Catenary {
         match &self.windows {
             None => (self, 0.0),
             Some(w) => {
-                let (m, o, _) = w.window(w.window_for(&self.spacing, x));
+                let (m, o, _) = w.window(w.window_for(x));
                 (m, o)
             }
         }
@@ -1714,7 +1755,7 @@ impl Catenary {
     /// the modal static deflection `q_n = φ_n(x) f / ω_n²`.
     pub fn state_under_static_force(&self, x: f64, f: f64) -> CatenaryState {
         if let Some(w) = &self.windows {
-            let ws = w.window_for(&self.spacing, x);
+            let ws = w.window_for(x);
             let (m, o, mi) = w.window(ws);
             let mut s = m.state_under_static_force(x - o, f);
             s.window = ws;
@@ -1749,6 +1790,7 @@ impl Catenary {
             pts_x: Vec::new(),
             pts_f: Vec::new(),
             pts_cursor: Vec::new(),
+            from_points: false,
         }
     }
 }
@@ -1813,6 +1855,9 @@ pub struct CatenaryState {
     pts_x: Vec<f64>,
     pts_f: Vec<f64>,
     pts_cursor: Vec<usize>,
+    /// Whether the last step was a pass of several points (`pts_x`, `pts_f` hold its points and
+    /// forces, whose modal force a hand-over carries over), not of one.
+    from_points: bool,
 }
 
 /// Which form a [`CatenaryState`] is in.
@@ -1959,9 +2004,9 @@ impl CatenaryIntegrator {
             Some(w) => {
                 // A sectioned line: shift the window when the pantograph enters a section whose
                 // window starts elsewhere, then the window's modes at the local position.
-                let to = w.window_for(&cat.spacing, x_next);
+                let to = w.window_for(x_next);
                 if to != s.window {
-                    w.hand_over(s, to);
+                    w.shift(s, to);
                 }
                 let (model, o, mi) = w.window(s.window);
                 s.x_last = x_next;
@@ -2055,6 +2100,7 @@ impl CatenaryIntegrator {
             s.coeffs = Some(Arc::clone(blocks));
         }
         s.phase = Phase::Implicit(f);
+        s.from_points = false;
     }
 }
 

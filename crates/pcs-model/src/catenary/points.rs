@@ -175,6 +175,7 @@ impl Catenary {
         s.pts_x = xs.to_vec();
         s.pts_f = fs.to_vec();
         s.pts_cursor = xs.iter().map(|&x| m.locate(x - o, 0)).collect();
+        s.from_points = true;
         s
     }
 
@@ -185,7 +186,16 @@ impl Catenary {
     /// leaving an overlap span); the one-point pass continues from the points' state as it is.
     /// Within the room of [`Self::reserve_points`] it does not allocate.
     pub fn enter_points(&self, s: &mut CatenaryState, xs: &[f64]) {
+        // On a sectioned line, a shift of the window in this step is made first, while the
+        // state still holds the last step's points and forces.
+        if let Some(w) = &self.windows {
+            let to = w.window_for(xs[0]);
+            if to != s.window {
+                w.shift(s, to);
+            }
+        }
         s.make_explicit();
+        s.from_points = false;
         let (m, o) = self.points_model(xs[0]);
         let np = xs.len();
         s.pts_phi.clear();
@@ -216,7 +226,7 @@ impl Catenary {
     pub fn reach_behind(&self, from_m: f64) -> f64 {
         match &self.windows {
             None => f64::INFINITY,
-            Some(w) => w.reach_behind(&self.spacing, from_m),
+            Some(w) => w.reach_behind(from_m, |x| self.model_position(x)),
         }
     }
 }
@@ -334,7 +344,7 @@ impl CatenaryIntegrator {
         match &cat.windows {
             None => self.predict_points_on(cat, s, xs, 0.0, speed, with_rate, out),
             Some(w) => {
-                let to = w.window_for(&cat.spacing, xs[0]);
+                let to = w.window_for(xs[0]);
                 if to != s.window {
                     w.hand_over_points(s, to);
                 }
@@ -478,6 +488,7 @@ impl CatenaryIntegrator {
         s.pts_f.copy_from_slice(forces);
         s.f_last = forces[0];
         s.phase = Phase::Explicit;
+        s.from_points = true;
     }
 }
 

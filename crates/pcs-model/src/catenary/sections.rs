@@ -16,7 +16,8 @@
 //! (absolute positions): the window carries only the dynamic displacement.
 
 use super::kernel;
-use super::line::{ExpansionJointSpec, JointSpec, LineLayout, Spacing, SupportSpec};
+use super::line::{ExpansionJointSpec, JointSpec, LineLayout, OverlapSpec, Spacing, SupportSpec};
+use super::rails::Rails;
 use super::{Catenary, CatenaryParams, CatenaryState, Phase, WindowModes};
 use crate::ModelError;
 use std::sync::Arc;
@@ -112,16 +113,37 @@ impl SectionParams {
     }
 }
 
+/// One anchor section of a sectioned line.
+#[derive(Debug, Clone, Copy)]
+struct Section {
+    /// Its first and last support in the model's order of supports (the line's, or on a line
+    /// with overlap spans the unfolded line's, [`super::rails`]): two sections share a support
+    /// at a cut inside a rail; at an overlap's break the next one starts at the support after
+    /// (the starting rail's first), across the gap between the rails.
+    model: (usize, usize),
+    /// Its first and last support in the line (at an overlap's break the two sections overlap
+    /// by the overlap span).
+    line: (usize, usize),
+    /// Where a pantograph enters it (its ending rail's point, the one its window follows, leaves
+    /// the section before), m on the line: its first support, or after an overlap's break the
+    /// end of the overlap span.
+    entry_m: f64,
+}
+
 /// The window models of a sectioned line and where each window lies.
 #[derive(Debug)]
 pub(crate) struct Windows {
-    /// Support index where each section starts, then the last support (`sections + 1` values).
-    bounds: Vec<usize>,
+    sections: Vec<Section>,
+    /// The line's length, m.
+    line_end_m: f64,
+    /// The model coordinates of the supports in the model's order (the line's spacing on a
+    /// line without overlaps).
+    spacing: Spacing,
     behind: usize,
     /// Sections per window.
     width: usize,
-    /// Position of the first support of the window starting at each section (`sections −
-    /// width + 1` windows), m.
+    /// Model coordinate of the first support of the window starting at each section (`sections
+    /// − width + 1` windows), m.
     origin: Vec<f64>,
     /// The model of each window (index into `models`).
     model_of: Vec<usize>,
@@ -138,28 +160,103 @@ const SAME_POSITION_M: f64 = 1e-9;
 /// Nodes of two windows closer than this are the same node, m.
 const SAME_NODE_M: f64 = 1e-7;
 
+/// The anchor sections of the line `layout` (spacing `spacing`, rails `rails` on a line with
+/// overlap spans) cut at the supports `ends` (validated: an end at either support of an overlap
+/// span is that overlap's break), and the model's order of supports (see [`Section::model`]).
+fn sections_of(
+    ends: &[usize],
+    layout: &LineLayout,
+    spacing: &Spacing,
+    rails: Option<&Rails>,
+) -> (Vec<Section>, Spacing) {
+    let spans = spacing.spans();
+    let Some(rails) = rails else {
+        let mut bounds = vec![0];
+        bounds.extend(ends);
+        bounds.push(spans);
+        let sections = bounds
+            .windows(2)
+            .map(|b| Section {
+                model: (b[0], b[1]),
+                line: (b[0], b[1]),
+                entry_m: spacing.start(b[0]),
+            })
+            .collect();
+        return (sections, spacing.clone());
+    };
+    // The first support of each rail in the model's order.
+    let mut offset = Vec::with_capacity(rails.rails.len());
+    let mut n = 0;
+    for r in &rails.rails {
+        offset.push(n);
+        n += r.supports.1 - r.supports.0 + 1;
+    }
+    let model_index = |r: usize, k: usize| offset[r] + k - rails.rails[r].supports.0;
+    let last_rail = rails.rails.len() - 1;
+    let mut sections = Vec::with_capacity(ends.len() + 1);
+    let mut start = (0, 0, spacing.start(0));
+    for &k in ends {
+        let (line0, model0, entry_m) = start;
+        match layout
+            .overlaps
+            .iter()
+            .position(|o| k == o.span || k == o.span + 1)
+        {
+            // A break: this section ends with rail i, the next begins with rail i + 1.
+            Some(i) => {
+                let end = rails.rails[i].supports.1;
+                sections.push(Section {
+                    model: (model0, model_index(i, end)),
+                    line: (line0, end),
+                    entry_m,
+                });
+                let begin = rails.rails[i + 1].supports.0;
+                start = (begin, model_index(i + 1, begin), spacing.start(end));
+            }
+            // A cut inside a rail: a shared support.
+            None => {
+                let r = rails.at(spacing.start(k)).0;
+                let u = model_index(r, k);
+                sections.push(Section {
+                    model: (model0, u),
+                    line: (line0, k),
+                    entry_m,
+                });
+                start = (k, u, spacing.start(k));
+            }
+        }
+    }
+    let (line0, model0, entry_m) = start;
+    sections.push(Section {
+        model: (model0, model_index(last_rail, spans)),
+        line: (line0, spans),
+        entry_m,
+    });
+    (sections, rails.unfolded(layout).0.spacing())
+}
+
 impl Windows {
-    /// The windows of the whole line `layout` (spacing `spacing`) cut by `params.sections`.
+    /// The windows of the whole line `layout` (spacing `spacing`, rails `rails` on a line with
+    /// overlap spans) cut by `params.sections`.
     pub(crate) fn build(
         params: &CatenaryParams,
         layout: &LineLayout,
         spacing: &Spacing,
+        rails: Option<&Rails>,
     ) -> Result<Windows, ModelError> {
         let sec = &params.sections;
-        let mut bounds = vec![0];
-        bounds.extend(&sec.ends);
-        bounds.push(spacing.spans());
-        let sections = bounds.len() - 1;
+        let (sections, model_spacing) = sections_of(&sec.ends, layout, spacing, rails);
         let width = sec.behind + 1 + sec.ahead;
         let mut origin = Vec::new();
         let mut model_of = Vec::new();
         let mut models: Vec<Arc<Catenary>> = Vec::new();
         let mut layouts: Vec<LineLayout> = Vec::new();
         let mut mirror_of = Vec::new();
-        for ws in 0..=sections - width {
-            let (s0, s1) = (bounds[ws], bounds[ws + width]);
-            let o = spacing.start(s0);
-            let wl = window_layout(layout, spacing, s0, s1);
+        for ws in 0..=sections.len() - width {
+            let (first, last) = (sections[ws], sections[ws + width - 1]);
+            let o = model_spacing.start(first.model.0);
+            let end = model_spacing.start(last.model.1);
+            let wl = window_layout(layout, spacing, rails, (first, last), (o, end));
             let found = layouts.iter().position(|l| same_layout(l, &wl));
             let m = match found {
                 Some(i) => i,
@@ -190,7 +287,9 @@ impl Windows {
             model_of.push(m);
         }
         Ok(Windows {
-            bounds,
+            sections,
+            line_end_m: spacing.start(spacing.spans()),
+            spacing: model_spacing,
             behind: sec.behind,
             width,
             origin,
@@ -210,16 +309,18 @@ impl Windows {
         &self.models
     }
 
-    /// The window the pantograph at `x` runs in (on the whole line's `spacing`).
+    /// The window the pantograph whose contact point is at model coordinate `u` runs in (on a
+    /// line with overlap spans, over a span, the ending rail's point: its window holds the
+    /// starting rail's too, the section ahead).
     #[inline]
-    pub(crate) fn window_for(&self, spacing: &Spacing, x: f64) -> usize {
-        let span = spacing.locate(x);
+    pub(crate) fn window_for(&self, u: f64) -> usize {
+        let span = self.spacing.locate(u);
         let sec = self
-            .bounds
-            .partition_point(|&b| b <= span)
+            .sections
+            .partition_point(|s| s.model.0 <= span)
             .saturating_sub(1);
         sec.saturating_sub(self.behind)
-            .min(self.bounds.len() - 1 - self.width)
+            .min(self.sections.len() - self.width)
     }
 
     /// The model and origin (m) of window `w`, and the model's index.
@@ -234,9 +335,12 @@ impl Windows {
         self.origin.len()
     }
 
-    /// The support range (first, last support index) of window `w`.
+    /// The support range (first, last support index of the line) of window `w`.
     pub(crate) fn supports_of(&self, w: usize) -> (usize, usize) {
-        (self.bounds[w], self.bounds[w + self.width])
+        (
+            self.sections[w].line.0,
+            self.sections[w + self.width - 1].line.1,
+        )
     }
 
     /// Moves the state `s` (of its window) onto window `to`: the nodal displacement and velocity
@@ -268,6 +372,16 @@ impl Windows {
         s.window = to;
         s.model = m_new;
         s.f_last = f;
+    }
+
+    /// Moves the state `s` onto window `to`: [`Self::hand_over_points`] after a pass of several
+    /// points (their forces are the last step's modal force), else [`Self::hand_over`].
+    pub(crate) fn shift(&self, s: &mut CatenaryState, to: usize) {
+        if s.from_points {
+            self.hand_over_points(s, to);
+        } else {
+            self.hand_over(s, to);
+        }
     }
 
     /// [`Self::hand_over`] of a state with several contact points (`super::points`): the state
@@ -305,22 +419,26 @@ impl Windows {
         s.model = m_new;
     }
 
-    /// The shortest distance behind a pantograph at or after `from_m` (m) that its window holds
-    /// on every section it reaches (infinite when every such window starts at the line's start):
-    /// a point that far behind it, and on the line, always lies inside its window.
-    pub(crate) fn reach_behind(&self, spacing: &Spacing, from_m: f64) -> f64 {
-        let sections = self.bounds.len() - 1;
+    /// The shortest distance behind a pantograph at or after `from_m` (m, on the line) that its
+    /// window holds on every section it reaches (infinite when every such window starts at the
+    /// line's start): a pantograph that far behind it, and on the line, always has its contact
+    /// points (both rails' over an overlap span) inside its window. `model` gives the model
+    /// coordinate of a line position on the rail the window follows there (the ending rail's
+    /// over a span).
+    pub(crate) fn reach_behind(&self, from_m: f64, model: impl Fn(f64) -> f64) -> f64 {
         let mut reach = f64::INFINITY;
-        for sec in 0..sections {
-            let end = spacing.start(self.bounds[sec + 1]);
+        for (sec, s) in self.sections.iter().enumerate() {
+            let end = self
+                .sections
+                .get(sec + 1)
+                .map_or(self.line_end_m, |n| n.entry_m);
             if end <= from_m {
                 continue;
             }
-            let x = spacing.start(self.bounds[sec]).max(from_m);
-            let ws = self.window_for(spacing, x);
-            let o = self.origin[ws];
-            if o > 0.0 {
-                reach = reach.min(x - o);
+            let x = s.entry_m.max(from_m);
+            let ws = self.window_for(model(x));
+            if ws > 0 {
+                reach = reach.min(x - self.sections[ws].entry_m);
             }
         }
         reach
@@ -456,29 +574,43 @@ fn project2(
     }
 }
 
-/// The layout of the window from support `s0` to support `s1` of the whole line, relative to
-/// support `s0`: its supports (values kept, height offsets dropped: they shape the static wire,
-/// not the dynamics), the busbar joints strictly inside (masses only) and the expansion joints.
-fn window_layout(layout: &LineLayout, spacing: &Spacing, s0: usize, s1: usize) -> LineLayout {
-    let o = spacing.start(s0);
-    let end = spacing.start(s1);
+/// The layout of the window of the sections `first` to `last` of the whole line (model
+/// coordinates `o` to `end`), relative to its first support: its supports (values kept, height
+/// offsets dropped: they shape the static wire, not the dynamics), the busbar joints strictly
+/// inside (masses only), the expansion joints and the overlap spans with both rails inside
+/// (their rises and ramps kept: they shape the static wire alone, which the window takes from
+/// the whole line). A joint is inside by its model coordinate (on the rail it is on).
+fn window_layout(
+    layout: &LineLayout,
+    spacing: &Spacing,
+    rails: Option<&Rails>,
+    (first, last): (Section, Section),
+    (o, end): (f64, f64),
+) -> LineLayout {
+    let (s0, s1) = (first.line.0, last.line.1);
+    let o_line = spacing.start(s0);
     let supports = (s0..=s1)
         .map(|k| SupportSpec {
             x_m: match spacing {
                 Spacing::Uniform { span, .. } => (k - s0) as f64 * span,
-                Spacing::Positions(_) => spacing.start(k) - o,
+                Spacing::Positions(_) => spacing.start(k) - o_line,
             },
             k_n_per_m: layout.supports[k].k_n_per_m,
             m_kg: layout.supports[k].m_kg,
             height_offset_m: 0.0,
         })
         .collect();
+    let model = |x: f64| rails.map_or(x, |r| r.model_position(x, r.at(x).0));
+    let inside = |x: f64| {
+        let u = model(x);
+        u > o && u < end
+    };
     let joints = layout
         .joints
         .iter()
-        .filter(|j| j.x_m > o && j.x_m < end)
+        .filter(|j| inside(j.x_m))
         .map(|j| JointSpec {
-            x_m: j.x_m - o,
+            x_m: j.x_m - o_line,
             mass_kg: j.mass_kg,
             step_m: 0.0,
             kink_rad: 0.0,
@@ -487,18 +619,38 @@ fn window_layout(layout: &LineLayout, spacing: &Spacing, s0: usize, s1: usize) -
     let expansion_joints = layout
         .expansion_joints
         .iter()
-        .filter(|e| e.x_m > o && e.x_m < end)
+        .filter(|e| inside(e.x_m))
         .map(|e| ExpansionJointSpec {
-            x_m: e.x_m - o,
+            x_m: e.x_m - o_line,
             ..e.clone()
         })
         .collect();
+    // Overlap i is inside when its ending rail's end and its starting rail's start both are:
+    // the gap between them lies in the window's model range.
+    let overlaps = match rails {
+        None => Vec::new(),
+        Some(r) => layout
+            .overlaps
+            .iter()
+            .enumerate()
+            .filter(|&(i, _)| {
+                // A window starts or ends at a section's end, never at a rail's end inside the
+                // window, so these are exact.
+                let (a, b) = (&r.rails[i], &r.rails[i + 1]);
+                a.end_m + a.shift_m > o && b.start_m + b.shift_m < end
+            })
+            .map(|(_, ov)| OverlapSpec {
+                span: ov.span - s0,
+                ..ov.clone()
+            })
+            .collect(),
+    };
     LineLayout {
         supports,
         joints,
         profile: Vec::new(),
         expansion_joints,
-        overlaps: Vec::new(),
+        overlaps,
     }
 }
 
@@ -525,7 +677,19 @@ fn reflected(l: &LineLayout) -> LineLayout {
             |e| e.x_m,
             |e, x_m| ExpansionJointSpec { x_m, ..e.clone() },
         ),
-        overlaps: Vec::new(),
+        // Span k is span n − 1 − k of the mirror image, whose ending rail is the starting one.
+        overlaps: l
+            .overlaps
+            .iter()
+            .rev()
+            .map(|o| OverlapSpec {
+                span: l.spans() - 1 - o.span,
+                ending_rise_m: o.starting_rise_m,
+                ending_ramp_m: o.starting_ramp_m,
+                starting_rise_m: o.ending_rise_m,
+                starting_ramp_m: o.ending_ramp_m,
+            })
+            .collect(),
     }
 }
 
@@ -541,10 +705,16 @@ fn mirrored<T>(
 }
 
 /// Whether two window layouts are the same beam (positions to [`SAME_POSITION_M`], values to the
-/// bit).
+/// bit, the overlap spans at the same supports: their rises and ramps shape the static wire
+/// alone, which a window never reads).
 fn same_layout(a: &LineLayout, b: &LineLayout) -> bool {
     let near = |x: f64, y: f64| (x - y).abs() <= SAME_POSITION_M;
-    a.supports.len() == b.supports.len()
+    a.overlaps.len() == b.overlaps.len()
+        && a.overlaps
+            .iter()
+            .zip(&b.overlaps)
+            .all(|(s, t)| s.span == t.span)
+        && a.supports.len() == b.supports.len()
         && a.joints.len() == b.joints.len()
         && a.expansion_joints.len() == b.expansion_joints.len()
         && a.supports
@@ -724,7 +894,7 @@ mod tests {
             if x >= cat.length_m() - 1.0 {
                 break;
             }
-            let to = cat.windows.as_ref().unwrap().window_for(cat.spacing(), x);
+            let to = cat.windows.as_ref().unwrap().window_for(x);
             if to != cat.state_window(&s).unwrap().0 {
                 let mut t = s.clone();
                 let e0 = cat.modal_energy(&t);

@@ -561,20 +561,7 @@ impl Scenario {
         }
         let ends = f.check_section_ends()?;
         f.check_overlaps()?;
-        if !f.overlaps.is_empty() {
-            if let Some(line) = f.section_ends_line {
-                return Err(ScenarioError::LineFile {
-                    path: f.path.clone(),
-                    line: Some(line),
-                    message: format!(
-                        "`section_ends_m` = {:?} is not used with overlaps: a line with overlap \
-                         spans is solved as one beam (the moving window of sections does not \
-                         carry two rails); leave section_ends_m out",
-                        f.section_ends_m
-                    ),
-                });
-            }
-        }
+        f.check_section_ends_at_overlaps(&ends)?;
         if !ends.is_empty() {
             if let Some(m) = self.solver.modes {
                 return Err(ScenarioError::field(
