@@ -762,3 +762,130 @@ fn a_sectioned_line_with_overlaps_is_its_one_model_line() {
         assert!(d < 1e-8, "{d:e} N");
     }
 }
+
+/// The hand-over of `the_force_hands_over_continuously` where the window shifts: the five rails
+/// cut at their overlaps with no section behind (the window holds the pantograph's rail and
+/// the next, and shifts on the step the pantograph leaves an overlap span, its two points'
+/// modal force carried over), at 100 km/h with the default ramps. Over every span the total
+/// force changes by less than 1 N from one 0.1 ms step to the next (that test's bound; the one
+/// model's largest change, printed, the same to 1e-8 N), and on the step of each shift by no
+/// more than on the one model's same step plus 1e-8 N.
+#[test]
+fn the_force_hands_over_continuously_where_the_window_shifts() {
+    let spans: Vec<(f64, f64)> = (1..=4)
+        .map(|i| (8.0 * i as f64 * SPAN, (8.0 * i as f64 + 1.0) * SPAN))
+        .collect();
+    // Each step's change of the force, whether it ends over a span, and the steps where the
+    // window shifted (with the position there).
+    let run = |p: CatenaryParams| {
+        let plant = plant_at(p, 34.0, 100.0);
+        let mut s = plant.initial_state().unwrap();
+        let (mut prev, mut window) = (s.force_n, None);
+        let (mut steps, mut shifts) = (Vec::new(), Vec::new());
+        while s.position_m < 320.0 {
+            plant.step(&mut s, 0.0).unwrap();
+            let over = spans.iter().any(|&(a, b)| (a..b).contains(&s.position_m));
+            steps.push(((s.force_n - prev).abs(), over));
+            prev = s.force_n;
+            let w = plant.catenary().state_window(&s.catenary).map(|w| w.0);
+            if window.is_some() && w != window {
+                shifts.push((steps.len() - 1, s.position_m));
+            }
+            window = w;
+        }
+        (steps, shifts)
+    };
+    let (one, _) = run(five_rails());
+    let (sec, shifts) = run(cut(five_rails(), &[8, 16, 24, 32], 0, 1));
+    let largest = |j: &[(f64, bool)]| j.iter().filter(|x| x.1).map(|x| x.0).fold(0.0, f64::max);
+    println!(
+        "largest step-to-step change over the overlap spans: {:.4} N sectioned, {:.4} N one model; at the {} shifts {:?} N (one model {:?} N)",
+        largest(&sec),
+        largest(&one),
+        shifts.len(),
+        shifts.iter().map(|&(i, _)| sec[i].0).collect::<Vec<_>>(),
+        shifts.iter().map(|&(i, _)| one[i].0).collect::<Vec<_>>(),
+    );
+    assert_eq!(shifts.len(), 3);
+    assert!(largest(&sec) < 1.0, "{} N", largest(&sec));
+    assert!((largest(&sec) - largest(&one)).abs() < 1e-8);
+    for (&(i, x), &(_, b)) in shifts.iter().zip(&spans) {
+        // The first step after the span.
+        assert!(x >= b && x < b + 0.01 && sec[i - 1].1, "a shift at {x} m");
+        assert!(sec[i].0 <= one[i].0 + 1e-8, "{} N at {x} m", sec[i].0);
+    }
+}
+
+/// With the starting rail raised far away over the whole overlap span (1 m at its start, never
+/// touched before mid-span), a sectioned line whose last section holds the overlap runs as the
+/// ending rail alone cut at the same supports (sections of 4 spans, one behind and one ahead:
+/// the same windows of the ending rail, the starting rail an independent beam beside it in the
+/// last ones), every step's force within 1e-6 N (measured 1e-7 N: the windows' modes are
+/// solved for each layout, the rail with the starting rail beside it and the rail alone,
+/// each to the window solve's precision), the far rail never touched, the window shifting
+/// once.
+#[test]
+fn a_far_starting_rail_on_a_sectioned_line_is_the_ending_rail_alone() {
+    let ends = [4, 8, 12];
+    let with = plant(
+        cut(
+            params(24, vec![overlap(16, (0.05, 3.0), (1.0, SPAN))]),
+            &ends,
+            1,
+            1,
+        ),
+        17.0,
+    );
+    let alone = plant(cut(params(17, Vec::new()), &ends, 1, 1), 17.0);
+    let (mut a, mut b) = (
+        with.initial_state().unwrap(),
+        alone.initial_state().unwrap(),
+    );
+    let mut worst: f64 = (a.force_n - b.force_n).abs();
+    let (mut on_two, mut windows) = (0, vec![0]);
+    for _ in 0..with.steps_until(16.5 * SPAN) {
+        with.step(&mut a, 0.0).unwrap();
+        alone.step(&mut b, 0.0).unwrap();
+        worst = worst.max((a.force_n - b.force_n).abs());
+        if let Some([_, fb]) = a.overlap_forces_n {
+            assert_eq!(fb, 0.0, "the far rail is never touched");
+            on_two += 1;
+        }
+        let (wa, wb) = (
+            with.catenary().state_window(&a.catenary).unwrap(),
+            alone.catenary().state_window(&b.catenary).unwrap(),
+        );
+        assert_eq!(wa.0, wb.0);
+        if windows.last() != Some(&wa.0) {
+            windows.push(wa.0);
+        }
+    }
+    println!(
+        "far starting rail on a sectioned line against the ending rail alone: worst force difference {worst:.3e} N ({on_two} steps over the overlap span, windows {windows:?})"
+    );
+    assert_eq!(windows, [0, 1]);
+    assert!(on_two > 300, "{on_two}");
+    assert!(worst < 1e-6, "{worst:e} N");
+}
+
+/// Windows of the same layout share one model on a line with overlaps too: ten rails of 7
+/// spans (overlap spans every 6 spans, no busbar joints), cut at every overlap, one section
+/// behind and one ahead: 8 windows of three whole rails, one model. And the windows' layouts
+/// compare their overlaps: 48 spans cut every 4 spans, one overlap span (supports 22 to 23,
+/// inside a section): the 10 windows of 12 spans are the same beam but for the three holding
+/// the overlap (at spans 10, 6 and 2 of the window), so 4 models; without the overlap, 1.
+#[test]
+fn identical_sections_share_one_model_with_overlaps() {
+    let ramp = (0.02, 0.7 * SPAN);
+    let line = params(61, (1..=9).map(|i| overlap(6 * i, ramp, ramp)).collect());
+    let breaks: Vec<usize> = (1..=9).map(|i| 6 * i).collect();
+    let cat = Catenary::try_new(cut(line, &breaks, 1, 1)).unwrap();
+    assert_eq!((cat.window_count(), cat.window_models().len()), (8, 1));
+    let every4: Vec<usize> = (1..12).map(|i| 4 * i).collect();
+    let count = |overlaps: Vec<OverlapSpec>| {
+        let c = Catenary::try_new(cut(params(48, overlaps), &every4, 1, 1)).unwrap();
+        (c.window_count(), c.window_models().len())
+    };
+    assert_eq!(count(vec![overlap(22, ramp, ramp)]), (10, 4));
+    assert_eq!(count(Vec::new()), (10, 1));
+}
