@@ -292,10 +292,15 @@ fn bad_overlap_entries_are_refused_naming_file_line_field_value_and_range() {
             "at most 4 pantographs on a line with overlap spans",
         ],
     );
-    let with_sections = format!("section_ends_m = [51.0]\n{}", &base["format = 1\n".len()..]);
+    // Section ends at both supports of one overlap span (51 and 59.5 m): an end at either is
+    // the overlap's break, one end per span.
+    let with_sections = format!(
+        "section_ends_m = [25.5, 51.0, 59.5]\n{}",
+        &base["format = 1\n".len()..]
+    );
     std::fs::write(
         &file,
-        format!("{with_sections}[[overlaps]]\nstart_m = 25.5\n"),
+        format!("{with_sections}[[overlaps]]\nstart_m = 51.0\n"),
     )
     .unwrap();
     let e = Scenario::from_toml_with_overrides(
@@ -314,9 +319,9 @@ fn bad_overlap_entries_are_refused_naming_file_line_field_value_and_range() {
         &[
             &file,
             "line 1",
-            "`section_ends_m` = [51.0]",
-            "one beam",
-            "leave section_ends_m out",
+            "`section_ends_m[1]` = 51 and `section_ends_m[2]` = 59.5",
+            "overlap span from 51 to 59.5 m",
+            "give one of the two",
         ],
     );
 }

@@ -406,41 +406,163 @@ fn worst_difference(a: &RunOutput, b: &RunOutput) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// A line of 288 spans (2.4 km) with an overlap span every 36 spans (306 m: eight rails,
+/// busbar joints every 12 m outside the spans), cut at every overlap (`section_ends_m`, the
+/// default window: two sections behind and two ahead), against the same file solved as one
+/// model: σ, max and min within 1e-6 (measured below 1e-7) and every step's force within
+/// 0.01 N (measured 1e-4 N). A window holds whole rails, which are structurally independent,
+/// so it truncates nothing: what is left is the window models' own eigen-solve. The same line
+/// with one rail throughout cut at the same supports keeps its statistics within the window's
+/// 0.1 % (measured σ +0.015 %) with force differences of 2.4 N: there the window truncates one
+/// continuous beam.
 #[test]
-fn overlaps_on_a_sectioned_line_experiment() {
-    let spans = 288;
-    for overlaps in [false, true] {
-        let one = overlap_line("sections-overlaps", spans, 36, overlaps, false);
-        let cut = overlap_line("sections-overlaps", spans, 36, overlaps, true);
-        let scen = |path: &str| {
+fn a_sectioned_line_with_overlaps_is_its_one_model_line() {
+    for overlaps in [true, false] {
+        let scen = |cut: bool| {
+            let path = overlap_line("sections-overlaps", 288, 36, overlaps, cut);
             with(&[
-                ("catenary.line_file", path),
+                ("catenary.line_file", &path),
                 ("catenary.spans", "288"),
                 ("stats.skip_start_spans", "40"),
                 ("stats.skip_end_spans", "8"),
             ])
             .unwrap()
         };
-        let (s1, s2) = (scen(&one), scen(&cut));
-        let t0 = std::time::Instant::now();
+        let (s1, s2) = (scen(false), scen(true));
         let a = run(&s1, Recording::Full);
-        let t1 = t0.elapsed();
         let cat = build::catenary(&s2).unwrap();
-        let t0 = std::time::Instant::now();
         let b = run(&s2, Recording::Full);
-        let t2 = t0.elapsed();
         let (ds, dx, dn) = rel_stats(&a, &b);
+        let d = worst_difference(&a, &b);
         println!(
-            "overlaps {overlaps}: window {:?}, {} windows, {} models; σ {:.5} N one model; sectioned σ {:+.4} %, max {:+.4} %, min {:+.4} %; worst trace difference {:.4} N (mean {:.2} N); times {t1:?} {t2:?}",
+            "{}: window {:?}, {} windows, {} models; one model σ {:.5} N; sectioned σ {ds:+.2e}, max {dx:+.2e}, min {dn:+.2e} relative; worst force difference {d:.3e} N",
+            if overlaps { "overlaps every 306 m" } else { "one rail" },
             s2.section_window(),
             cat.window_count(),
             cat.window_models().len(),
             a.stats.std_n,
-            100.0 * ds,
-            100.0 * dx,
-            100.0 * dn,
-            worst_difference(&a, &b),
-            a.stats.mean_n
         );
+        assert_eq!(cat.window_count(), 4);
+        let bound = if overlaps { 1e-6 } else { 1e-3 };
+        for r in [ds, dx, dn] {
+            assert!(r.abs() < bound, "{r:e}");
+        }
+        if overlaps {
+            assert!(d < 0.01, "{d} N");
+        }
     }
+}
+
+/// A seeded fuzz of line files with overlap spans and section ends (12 to 30 spans of 8.5 m,
+/// up to three overlaps, ends at an overlap's supports, at both, at other supports, between
+/// supports, out of order; random windows): every file either builds and runs to the end of
+/// the line or is refused with a message naming the key (or the file's entry), never a panic.
+#[test]
+fn fuzzed_line_files_with_overlaps_and_sections_run_or_are_refused() {
+    use pcs_model::rng::SplitMix64;
+    use std::panic::{catch_unwind, AssertUnwindSafe};
+    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("sections-overlaps-fuzz");
+    std::fs::create_dir_all(&d).unwrap();
+    let file = d.join("line.toml");
+    let path = file.to_string_lossy().into_owned();
+    let mut rng = SplitMix64::new(0x5ec7_0e1a);
+    let mut pick = |n: u64| (rng.next_u64() % n) as usize;
+    let (mut ran, mut refused, mut sectioned_overlaps) = (0, 0, 0);
+    for _ in 0..40 {
+        let spans = 12 + pick(19);
+        let mut starts: Vec<usize> = Vec::new();
+        for _ in 0..pick(4) {
+            let k = 1 + pick(spans as u64 - 2);
+            if starts.iter().all(|&s| s.abs_diff(k) > 1 + pick(2)) {
+                starts.push(k);
+            }
+        }
+        starts.sort();
+        let mut ends: Vec<f64> = Vec::new();
+        for &k in &starts {
+            match pick(4) {
+                0 => ends.push(k as f64 * 8.5),
+                1 => ends.push((k + 1) as f64 * 8.5),
+                2 => ends.extend([k as f64 * 8.5, (k + 1) as f64 * 8.5]),
+                _ => {}
+            }
+        }
+        for _ in 0..pick(3) {
+            let k = 1 + pick(spans as u64 - 1);
+            ends.push(k as f64 * 8.5 + if pick(6) == 0 { 3.0 } else { 0.0 });
+        }
+        if pick(5) != 0 {
+            ends.sort_by(f64::total_cmp);
+        }
+        let mut t = String::from("format = 1\n");
+        if !ends.is_empty() {
+            let e: Vec<String> = ends.iter().map(|x| format!("{x:?}")).collect();
+            t += &format!("section_ends_m = [{}]\n", e.join(", "));
+        }
+        for k in 0..=spans {
+            t += &format!("[[supports]]\nx_m = {:?}\n", k as f64 * 8.5);
+        }
+        for &k in &starts {
+            t += &format!("[[overlaps]]\nstart_m = {:?}\n", k as f64 * 8.5);
+        }
+        std::fs::write(&file, &t).unwrap();
+        let spans_s = spans.to_string();
+        // Mostly windows a short line can hold (0 or 1 behind, 1 ahead), some that it cannot.
+        let (behind, ahead) = match pick(4) {
+            0 => (pick(4).to_string(), pick(3).to_string()),
+            _ => (pick(2).to_string(), "1".to_string()),
+        };
+        let start = format!("{:?}", 1.0 + pick(40) as f64 / 2.0);
+        let mut sets = vec![
+            ("catenary.line_file", path.as_str()),
+            ("catenary.spans", spans_s.as_str()),
+            ("stats.skip_start_spans", "2"),
+            ("stats.skip_end_spans", "2"),
+            ("train.speed_kmh", "250"),
+            ("train.start_m", start.as_str()),
+        ];
+        if pick(6) != 0 {
+            sets.push(("catenary.sections_behind", behind.as_str()));
+            sets.push(("catenary.sections_ahead", ahead.as_str()));
+        }
+        let outcome = catch_unwind(AssertUnwindSafe(|| {
+            let s = with(&sets).map_err(|e| e.to_string())?;
+            let cat = build::catenary(&s).map_err(|e| e.to_string())?;
+            let both = cat.is_sectioned() && cat.rails().is_some();
+            run::attempt(&s, cat, Recording::Minimal, &Models::default())
+                .map_err(|e| e.to_string())?;
+            Ok::<bool, String>(both)
+        }));
+        match outcome {
+            Ok(Ok(both)) => {
+                ran += 1;
+                sectioned_overlaps += usize::from(both);
+            }
+            Ok(Err(m)) => {
+                refused += 1;
+                println!("{m}");
+                assert!(
+                    [
+                        "section_ends_m",
+                        "overlaps[",
+                        "catenary.",
+                        "train.",
+                        "stats.",
+                        "solver."
+                    ]
+                    .iter()
+                    .any(|k| m.contains(k)),
+                    "{t}\n{sets:?}\n→ {m}"
+                );
+            }
+            Err(_) => panic!("panicked on\n{t}\n{sets:?}"),
+        }
+    }
+    println!(
+        "fuzzed line files: {ran} ran ({sectioned_overlaps} sectioned with overlaps), {refused} refused"
+    );
+    assert!(
+        ran > 5 && sectioned_overlaps > 3 && refused > 5,
+        "{ran} {sectioned_overlaps} {refused}"
+    );
 }
