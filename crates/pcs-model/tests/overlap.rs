@@ -889,3 +889,41 @@ fn identical_sections_share_one_model_with_overlaps() {
     assert_eq!(count(vec![overlap(22, ramp, ramp)]), (10, 4));
     assert_eq!(count(Vec::new()), (10, 1));
 }
+
+/// On the five rails cut at their overlaps with one section behind, the window holds 68 m
+/// behind the leading pantograph: from each section's entry (the end of the overlap span
+/// before it) back to the entry of the section behind, a whole rail but its overlap spans. A
+/// pantograph 68 m behind is accepted; 68.1 m behind, it would be over the overlap span before
+/// the window's first rail when the leading one enters a section, and is refused naming
+/// `catenary.sections_behind`; with no section behind, any trailing pantograph is.
+#[test]
+fn the_window_holds_the_train_on_a_sectioned_line_with_overlaps() {
+    let ends = [8, 17, 25, 33];
+    let cat =
+        |behind: usize| Arc::new(Catenary::try_new(cut(five_rails(), &ends, behind, 1)).unwrap());
+    let params = PlantParams {
+        speed_m_s: 100.0 / 3.6,
+        accel_m_s2: 0.0,
+        start_m: 80.0,
+        dt_s: DT,
+        contact: ContactLaw::default(),
+    };
+    let t = |offset_m: f64| {
+        vec![Trailing {
+            offset_m,
+            pantograph: lumped(),
+        }]
+    };
+    assert_eq!(cat(1).reach_behind(params.start_m), 68.0);
+    assert!(Plant::try_new_multi(cat(1), lumped(), t(68.0), params).is_ok());
+    for (behind, offset) in [(1, 68.1), (0, 2.0)] {
+        let e = Plant::try_new_multi(cat(behind), lumped(), t(offset), params)
+            .unwrap_err()
+            .to_string();
+        println!("{e}");
+        assert!(
+            e.contains("train.pantographs[1].offset_m") && e.contains("catenary.sections_behind"),
+            "{e}"
+        );
+    }
+}
