@@ -473,3 +473,49 @@ fn fuzzed_trains_on_an_overlap_line_run_or_are_refused_and_never_panic() {
         "{ran} ran, {refused} refused, {over} over"
     );
 }
+
+/// The long example of docs/lines.md (`sectioned-overlaps-scenario.toml`: 2040 m, seven rails
+/// cut into sections at their six overlaps, 160 km/h) reads, builds sectioned on its rails
+/// (3 windows of 5 sections, 3 models) and runs `ok`, with σ, max and min within 1e-6 of the
+/// same file solved as one model (without `section_ends_m`).
+#[test]
+fn the_sectioned_overlap_example_is_its_one_model_line() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../docs/examples/lines");
+    let s = Scenario::load(root.join("sectioned-overlaps-scenario.toml")).unwrap();
+    let cat = build::catenary(&s).unwrap();
+    assert!(cat.is_sectioned() && cat.rails().is_some());
+    assert_eq!((cat.window_count(), cat.window_models().len()), (3, 3));
+    let a = run::attempt(&s, cat, Recording::Minimal, &Models::default()).unwrap();
+    assert_eq!(a.assessment.verdict.to_string(), "ok", "{:?}", a.assessment);
+    let d = dir("sectioned-example");
+    for f in [
+        "sectioned-overlaps-supports.csv",
+        "sectioned-overlaps-joints.csv",
+    ] {
+        std::fs::copy(root.join(f), d.join(f)).unwrap();
+    }
+    let text = std::fs::read_to_string(root.join("sectioned-overlaps.toml")).unwrap();
+    let one: String = text
+        .lines()
+        .filter(|l| !l.starts_with("section_ends_m"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    std::fs::write(d.join("one-model.toml"), one).unwrap();
+    let path = d.join("one-model.toml").to_string_lossy().into_owned();
+    let scen = root.join("sectioned-overlaps-scenario.toml");
+    let s1 = Scenario::load_with_overrides(Some(&scen), &[("catenary.line_file", &path)]).unwrap();
+    let c1 = build::catenary(&s1).unwrap();
+    assert!(!c1.is_sectioned());
+    let b = run::attempt(&s1, c1, Recording::Minimal, &Models::default()).unwrap();
+    let rel = |x: f64, y: f64| ((x - y) / y).abs();
+    let (ds, dx, dn) = (
+        rel(a.stats.std_n, b.stats.std_n),
+        rel(a.stats.max_n, b.stats.max_n),
+        rel(a.stats.min_n, b.stats.min_n),
+    );
+    println!(
+        "sectioned example: σ {:.3} N, min {:.3} N, max {:.3} N; one model σ {:.3} N; relative differences {ds:.1e}, {dx:.1e}, {dn:.1e}",
+        a.stats.std_n, a.stats.min_n, a.stats.max_n, b.stats.std_n
+    );
+    assert!(ds < 1e-6 && dx < 1e-6 && dn < 1e-6);
+}
