@@ -35,6 +35,16 @@ fn params(spans: usize, overlaps: Vec<OverlapSpec>) -> CatenaryParams {
     p
 }
 
+/// The wire at two points at rest: static heights `h` (m), compliance matrix `c` (m/N).
+fn at_rest(h: [f64; 2], c: &[f64]) -> PointsAffine {
+    PointsAffine {
+        height0: h.to_vec(),
+        rate0: vec![0.0; 2],
+        height_per_n: c.to_vec(),
+        rate_per_n: vec![0.0; 4],
+    }
+}
+
 fn overlap(span: usize, ending: (f64, f64), starting: (f64, f64)) -> OverlapSpec {
     OverlapSpec {
         span,
@@ -215,12 +225,7 @@ fn mid_overlap_shares_the_force_by_stiffness() {
     let h = [cat.static_height(us[0]).0, cat.static_height(us[1]).0];
     let head_h = h[0].max(h[1]) + 2e-3;
     let law = ContactLaw::default();
-    let wire = PointsAffine {
-        height0: h.to_vec(),
-        rate0: vec![0.0; 2],
-        height_per_n: c.clone(),
-        rate_per_n: vec![0.0; 4],
-    };
+    let wire = at_rest(h, &c);
     let head = Affine {
         height0: head_h,
         ..Affine::default()
@@ -248,12 +253,7 @@ fn mid_overlap_shares_the_force_by_stiffness() {
     let c = cat.static_compliances(&us);
     let h = [cat.static_height(us[0]).0, cat.static_height(us[1]).0];
     assert!(h[0] > h[1] + 0.02, "{h:?}");
-    let wire = PointsAffine {
-        height0: h.to_vec(),
-        rate0: vec![0.0; 2],
-        height_per_n: c.clone(),
-        rate_per_n: vec![0.0; 4],
-    };
+    let wire = at_rest(h, &c);
     let head = Affine {
         height0: h[1] + 1e-3,
         height_per_n: -1e-5,

@@ -71,6 +71,42 @@ pub struct OverlapSpec {
     pub starting_ramp_m: f64,
 }
 
+/// An entry of a layout at one position along the line: a support or a joint.
+pub trait Placed: Clone {
+    /// Its position, m.
+    fn x_m(&self) -> f64;
+    /// The same entry at `x_m` (m).
+    fn at(&self, x_m: f64) -> Self;
+}
+
+macro_rules! placed {
+    ($($t:ty),*) => {$(
+        impl Placed for $t {
+            fn x_m(&self) -> f64 {
+                self.x_m
+            }
+            fn at(&self, x_m: f64) -> Self {
+                Self { x_m, ..self.clone() }
+            }
+        }
+    )*};
+}
+placed!(SupportSpec, JointSpec, ExpansionJointSpec);
+
+/// The entries of `items` whose position `keep` takes, in order, each moved to `to` of its
+/// position.
+pub fn relocated<T: Placed>(
+    items: &[T],
+    keep: impl Fn(f64) -> bool,
+    to: impl Fn(f64) -> f64,
+) -> Vec<T> {
+    items
+        .iter()
+        .filter(|i| keep(i.x_m()))
+        .map(|i| i.at(to(i.x_m())))
+        .collect()
+}
+
 /// Shape of a rail's end ramp: the rise at a distance `d` (m) from where the ramp begins, over a
 /// ramp of `length` (m) rising by `rise` (m) at the rail's end, and its slope along `d`; zero
 /// before the ramp.

@@ -11,7 +11,7 @@
 //! the static correction and the static sag are those of this unfolded beam; every position the
 //! catenary's modal functions take on such a line is a model coordinate.
 
-use super::line::{ramp_height, LineLayout, SupportSpec};
+use super::line::{ramp_height, relocated, LineLayout, SupportSpec};
 
 /// The model-coordinate gap between two consecutive rails, m (its value has no effect).
 pub const RAIL_GAP_M: f64 = 1.0;
@@ -145,25 +145,9 @@ impl Rails {
                 ..s.clone()
             }));
         }
-        let rail_of = |x: f64| self.at(x).0;
-        let joints = layout
-            .joints
-            .iter()
-            .map(|j| {
-                let mut j = j.clone();
-                j.x_m += self.rails[rail_of(j.x_m)].shift_m;
-                j
-            })
-            .collect();
-        let expansion_joints = layout
-            .expansion_joints
-            .iter()
-            .map(|e| {
-                let mut e = e.clone();
-                e.x_m += self.rails[rail_of(e.x_m)].shift_m;
-                e
-            })
-            .collect();
+        let moved = |x: f64| x + self.rails[self.at(x).0].shift_m;
+        let joints = relocated(&layout.joints, |_| true, moved);
+        let expansion_joints = relocated(&layout.expansion_joints, |_| true, moved);
         (
             LineLayout {
                 supports,

@@ -16,7 +16,7 @@
 //! (absolute positions): the window carries only the dynamic displacement.
 
 use super::kernel;
-use super::line::{ExpansionJointSpec, JointSpec, LineLayout, OverlapSpec, Spacing, SupportSpec};
+use super::line::{relocated, JointSpec, LineLayout, OverlapSpec, Placed, Spacing, SupportSpec};
 use super::rails::Rails;
 use super::{Catenary, CatenaryParams, CatenaryState, Phase, WindowModes};
 use crate::ModelError;
@@ -605,26 +605,17 @@ fn window_layout(
         let u = model(x);
         u > o && u < end
     };
-    let joints = layout
-        .joints
-        .iter()
-        .filter(|j| inside(j.x_m))
+    let to = |x: f64| x - o_line;
+    // The joints' steps and kinks shape the static wire alone.
+    let joints = relocated(&layout.joints, inside, to)
+        .into_iter()
         .map(|j| JointSpec {
-            x_m: j.x_m - o_line,
-            mass_kg: j.mass_kg,
             step_m: 0.0,
             kink_rad: 0.0,
+            ..j
         })
         .collect();
-    let expansion_joints = layout
-        .expansion_joints
-        .iter()
-        .filter(|e| inside(e.x_m))
-        .map(|e| ExpansionJointSpec {
-            x_m: e.x_m - o_line,
-            ..e.clone()
-        })
-        .collect();
+    let expansion_joints = relocated(&layout.expansion_joints, inside, to);
     // Overlap i is inside when its ending rail's end and its starting rail's start both are:
     // the gap between them lies in the window's model range.
     let overlaps = match rails {
@@ -658,25 +649,10 @@ fn window_layout(
 fn reflected(l: &LineLayout) -> LineLayout {
     let len = l.supports.last().map_or(0.0, |s| s.x_m);
     LineLayout {
-        supports: mirrored(
-            &l.supports,
-            len,
-            |s| s.x_m,
-            |s, x_m| SupportSpec { x_m, ..s.clone() },
-        ),
-        joints: mirrored(
-            &l.joints,
-            len,
-            |j| j.x_m,
-            |j, x_m| JointSpec { x_m, ..j.clone() },
-        ),
+        supports: mirrored(&l.supports, len),
+        joints: mirrored(&l.joints, len),
         profile: Vec::new(),
-        expansion_joints: mirrored(
-            &l.expansion_joints,
-            len,
-            |e| e.x_m,
-            |e, x_m| ExpansionJointSpec { x_m, ..e.clone() },
-        ),
+        expansion_joints: mirrored(&l.expansion_joints, len),
         // Span k is span n − 1 − k of the mirror image, whose ending rail is the starting one.
         overlaps: l
             .overlaps
@@ -693,15 +669,9 @@ fn reflected(l: &LineLayout) -> LineLayout {
     }
 }
 
-/// The entries of a layout in reverse order, each at `len − x` (`at` reads an entry's position,
-/// `moved` makes the entry at another).
-fn mirrored<T>(
-    items: &[T],
-    len: f64,
-    at: impl Fn(&T) -> f64,
-    moved: impl Fn(&T, f64) -> T,
-) -> Vec<T> {
-    items.iter().rev().map(|i| moved(i, len - at(i))).collect()
+/// The entries of a layout in reverse order, each at `len − x`.
+fn mirrored<T: Placed>(items: &[T], len: f64) -> Vec<T> {
+    items.iter().rev().map(|i| i.at(len - i.x_m())).collect()
 }
 
 /// Whether two window layouts are the same beam (positions to [`SAME_POSITION_M`], values to the
