@@ -409,8 +409,8 @@ fn worst_difference(a: &RunOutput, b: &RunOutput) -> f64 {
 /// A line of 288 spans (2.4 km) with an overlap span every 36 spans (306 m: eight rails,
 /// busbar joints every 12 m outside the spans), cut at every overlap (`section_ends_m`, the
 /// default window: two sections behind and two ahead), against the same file solved as one
-/// model: σ, max and min within 1e-6 (measured below 1e-7) and every step's force within
-/// 0.01 N (measured 1e-4 N). A window holds whole rails, which are structurally independent,
+/// model: σ, max and min within 1e-6 (measured below 1e-7), every step's force within 0.01 N
+/// (measured 1e-4 N) and the largest support uplift within 1e-6. A window holds whole rails, which are structurally independent,
 /// so it truncates nothing: what is left is the window models' own eigen-solve. The same line
 /// with one rail throughout cut at the same supports keeps its statistics within the window's
 /// 0.1 % (measured σ +0.015 %) with force differences of 2.4 N: there the window truncates one
@@ -449,6 +449,10 @@ fn a_sectioned_line_with_overlaps_is_its_one_model_line() {
         }
         if overlaps {
             assert!(d < 0.01, "{d} N");
+            // The support uplift, read on the rail running at each support of the line.
+            let (ua, ub) = (a.max_support_uplift_mm, b.max_support_uplift_mm);
+            println!("largest support uplift {ua:.6} mm one model, {ub:.6} mm sectioned");
+            assert!(ua > 0.0 && (ua - ub).abs() < 1e-6 * ua, "{ua} {ub}");
         }
     }
 }

@@ -709,6 +709,7 @@ fn same_layout(a: &LineLayout, b: &LineLayout) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::catenary::line::ExpansionJointSpec;
     use crate::catenary::ModeSelection;
 
     fn params(
