@@ -14,6 +14,14 @@
 //!
 //! The static sag, the support heights and the wire profile remain those of the whole line
 //! (absolute positions): the window carries only the dynamic displacement.
+//!
+//! On a line with overlap spans ([`super::rails`]) every position is a model coordinate of the
+//! unfolded line: a section is a range of its supports, an end at either support of an overlap
+//! span is that overlap's break (the section before ends with the ending rail, the next begins
+//! with the starting rail, across the gap between them), a window's layout keeps the overlaps
+//! with both rails inside it, and the window follows the ending rail's point over a span, so it
+//! holds both rails there. A window of whole rails truncates nothing: the rails are
+//! structurally independent.
 
 use super::kernel;
 use super::line::{relocated, JointSpec, LineLayout, OverlapSpec, Placed, Spacing, SupportSpec};
