@@ -116,6 +116,50 @@ fn train_with(
     Plant::try_new_multi(cat, lumped(), trailing, params).unwrap()
 }
 
+/// Runs `with` (a line whose starting rail over an overlap span is raised far away) and `alone`
+/// (its ending rail alone) side by side until the leading pantograph is at `until_m` (m: the
+/// span's middle, where the starting rail is still 0.25 m above the nominal height), calling `each`
+/// on both states after every step: the largest difference of any pantograph's force (N, the
+/// start included), the steps with the leading one over the span and the steps run; the far
+/// rail is never touched.
+fn far_against_alone(
+    with: &Plant,
+    alone: &Plant,
+    until_m: f64,
+    mut each: impl FnMut(&PlantState, &PlantState),
+) -> (f64, usize, u64) {
+    let np = with.pantographs();
+    let (mut a, mut b) = (
+        with.initial_state().unwrap(),
+        alone.initial_state().unwrap(),
+    );
+    let difference = |a: &PlantState, b: &PlantState| {
+        (0..np)
+            .map(|i| (of(a, i).0 - of(b, i).0).abs())
+            .fold(0.0, f64::max)
+    };
+    let mut worst = difference(&a, &b);
+    let mut on_two = 0;
+    let steps = with.steps_until(until_m);
+    let trailing = vec![0.0; np - 1];
+    for _ in 0..steps {
+        if np == 1 {
+            with.step(&mut a, 0.0).unwrap();
+            alone.step(&mut b, 0.0).unwrap();
+        } else {
+            with.step_multi(&mut a, 0.0, &trailing).unwrap();
+            alone.step_multi(&mut b, 0.0, &trailing).unwrap();
+        }
+        worst = worst.max(difference(&a, &b));
+        if let Some([_, fb]) = a.overlap_forces_n {
+            assert_eq!(fb, 0.0, "the far rail is never touched");
+            on_two += 1;
+        }
+        each(&a, &b);
+    }
+    (worst, on_two, steps)
+}
+
 /// With the starting rail raised far away over the whole overlap span (1 m at its start, never
 /// touched before mid-span), the run on the ending rail equals the run on that rail alone (the
 /// line ending at the overlap's last support), to 1e-9 N: the rails are structurally
@@ -125,25 +169,10 @@ fn a_far_starting_rail_is_the_ending_rail_alone() {
     // Overlap span 8: supports 8 and 9 (68 to 76.5 m); the ending rail is the 9-span line.
     let with = plant(params(16, vec![overlap(8, (0.05, 3.0), (1.0, SPAN))]), 17.0);
     let alone = plant(params(9, Vec::new()), 17.0);
-    let (mut a, mut b) = (
-        with.initial_state().unwrap(),
-        alone.initial_state().unwrap(),
-    );
-    let mut worst: f64 = (a.force_n - b.force_n).abs();
-    let mut steps_on_two = 0;
-    // Up to mid-span, where the starting rail is still 0.25 m above the nominal height.
-    for _ in 0..with.steps_until(68.0 + SPAN / 2.0) {
-        with.step(&mut a, 0.0).unwrap();
-        alone.step(&mut b, 0.0).unwrap();
-        worst = worst.max((a.force_n - b.force_n).abs());
-        if let Some([_, fb]) = a.overlap_forces_n {
-            assert_eq!(fb, 0.0, "the far rail is never touched");
-            steps_on_two += 1;
-        }
-    }
+    let (worst, steps_on_two, steps) =
+        far_against_alone(&with, &alone, 68.0 + SPAN / 2.0, |_, _| {});
     println!(
-        "far starting rail against the ending rail alone: worst force difference {worst:.3e} N over {} steps ({steps_on_two} over the overlap span)",
-        with.steps_until(68.0 + SPAN / 2.0)
+        "far starting rail against the ending rail alone: worst force difference {worst:.3e} N over {steps} steps ({steps_on_two} over the overlap span)"
     );
     assert!(steps_on_two > 300, "{steps_on_two}");
     assert!(worst < 1e-9, "{worst:e} N");
@@ -480,25 +509,9 @@ fn a_far_starting_rail_is_the_ending_rail_alone_with_two_pantographs() {
         &[12.75],
     );
     let alone = train(params(9, Vec::new()), 30.0, 200.0, &[12.75]);
-    let (mut a, mut b) = (
-        with.initial_state().unwrap(),
-        alone.initial_state().unwrap(),
-    );
-    let mut worst: f64 = 0.0;
-    let mut on_two = 0;
-    let steps = with.steps_until(68.0 + SPAN / 2.0);
-    for _ in 0..steps {
-        with.step_multi(&mut a, 0.0, &[0.0]).unwrap();
-        alone.step_multi(&mut b, 0.0, &[0.0]).unwrap();
-        for i in 0..2 {
-            worst = worst.max((of(&a, i).0 - of(&b, i).0).abs());
-        }
-        if let Some([_, fb]) = a.overlap_forces_n {
-            assert_eq!(fb, 0.0, "the far rail is never touched");
-            on_two += 1;
-        }
+    let (worst, on_two, steps) = far_against_alone(&with, &alone, 68.0 + SPAN / 2.0, |a, _| {
         assert!(a.trailing[0].overlap_forces_n.is_none());
-    }
+    });
     println!(
         "far starting rail, two pantographs, against the ending rail alone: worst force difference {worst:.3e} N over {steps} steps ({on_two} with the leading one over the overlap span)"
     );
@@ -837,20 +850,8 @@ fn a_far_starting_rail_on_a_sectioned_line_is_the_ending_rail_alone() {
         17.0,
     );
     let alone = plant(cut(params(17, Vec::new()), &ends, 1, 1), 17.0);
-    let (mut a, mut b) = (
-        with.initial_state().unwrap(),
-        alone.initial_state().unwrap(),
-    );
-    let mut worst: f64 = (a.force_n - b.force_n).abs();
-    let (mut on_two, mut windows) = (0, vec![0]);
-    for _ in 0..with.steps_until(16.5 * SPAN) {
-        with.step(&mut a, 0.0).unwrap();
-        alone.step(&mut b, 0.0).unwrap();
-        worst = worst.max((a.force_n - b.force_n).abs());
-        if let Some([_, fb]) = a.overlap_forces_n {
-            assert_eq!(fb, 0.0, "the far rail is never touched");
-            on_two += 1;
-        }
+    let mut windows = vec![0];
+    let (worst, on_two, _) = far_against_alone(&with, &alone, 16.5 * SPAN, |a, b| {
         let (wa, wb) = (
             with.catenary().state_window(&a.catenary).unwrap(),
             alone.catenary().state_window(&b.catenary).unwrap(),
@@ -859,7 +860,7 @@ fn a_far_starting_rail_on_a_sectioned_line_is_the_ending_rail_alone() {
         if windows.last() != Some(&wa.0) {
             windows.push(wa.0);
         }
-    }
+    });
     println!(
         "far starting rail on a sectioned line against the ending rail alone: worst force difference {worst:.3e} N ({on_two} steps over the overlap span, windows {windows:?})"
     );
