@@ -647,18 +647,23 @@ fn two_pantographs_hand_over_through_two_overlaps_at_once() {
     assert!((3055..=3065).contains(&h.at_once), "{}", h.at_once);
 }
 
+/// The plant parameters of a run at 100 km/h from `start_m` (m), the default contact.
+fn at_100_kmh(start_m: f64) -> PlantParams {
+    PlantParams {
+        speed_m_s: 100.0 / 3.6,
+        accel_m_s2: 0.0,
+        start_m,
+        dt_s: DT,
+        contact: ContactLaw::default(),
+    }
+}
+
 /// A train on a line with overlap spans: every pantograph must start on one rail, and at most
 /// half the pantographs of a line without them (two contact points each over a span).
 #[test]
 fn a_train_over_overlaps_is_refused_where_it_cannot_run() {
     let cat = Arc::new(Catenary::try_new(three_rails()).unwrap());
-    let params = PlantParams {
-        speed_m_s: 100.0 / 3.6,
-        accel_m_s2: 0.0,
-        start_m: 70.0,
-        dt_s: DT,
-        contact: ContactLaw::default(),
-    };
+    let params = at_100_kmh(70.0);
     let t = |offset_m: f64| Trailing {
         offset_m,
         pantograph: lumped(),
@@ -902,13 +907,7 @@ fn the_window_holds_the_train_on_a_sectioned_line_with_overlaps() {
     let ends = [8, 17, 25, 33];
     let cat =
         |behind: usize| Arc::new(Catenary::try_new(cut(five_rails(), &ends, behind, 1)).unwrap());
-    let params = PlantParams {
-        speed_m_s: 100.0 / 3.6,
-        accel_m_s2: 0.0,
-        start_m: 80.0,
-        dt_s: DT,
-        contact: ContactLaw::default(),
-    };
+    let params = at_100_kmh(80.0);
     let t = |offset_m: f64| {
         vec![Trailing {
             offset_m,
