@@ -924,6 +924,60 @@ mod tests {
         // phase φ is phase 3 − φ (mod 12; 255 = 21 · 12 + 3): two solved, two reflected.
         let mirrors = cat.window_mirrors();
         assert_eq!(mirrors, [None, None, Some(1), Some(0)]);
+        let worst = against_the_one_beam_solve(&cat);
+        println!(
+            "window models against the one-beam solve: eigenvalues {:.1e}, M-orthonormality {:.1e}, modes {:.1e}",
+            worst[0], worst[1], worst[2]
+        );
+        assert!(
+            worst[0] < 1e-9 && worst[1] < 5e-6 && worst[2] < 5e-6,
+            "{worst:?}"
+        );
+    }
+
+    /// The same with overlap spans inside the sections: 24 spans without joints cut every 4,
+    /// windows of 3 sections, overlap spans at supports 5 and 18. The last window's layout is
+    /// the first's mirror image (its overlap at span 6 of 12, the first's at span 5) and the
+    /// third's the second's (spans 10 and 1): two solved, two taken reflected, each against
+    /// the one-beam solve of its layout (its rails unfolded) to the same bounds.
+    #[test]
+    fn window_models_with_overlaps_match_the_one_beam_solve_and_reflect() {
+        let mut p = params(24, 4, 10, ModeSelection::CutoffHz(60.0));
+        p.properties.joint_mass_kg = 0.0;
+        let mut layout = (*p.layout()).clone();
+        layout.overlaps = [5, 18]
+            .iter()
+            .map(|&span| OverlapSpec {
+                span,
+                ending_rise_m: 0.02,
+                ending_ramp_m: 5.95,
+                starting_rise_m: 0.02,
+                starting_ramp_m: 5.95,
+            })
+            .collect();
+        p.line = Some(Arc::new(layout));
+        let cat = Catenary::try_new(p).unwrap();
+        assert_eq!(cat.window_count(), 4);
+        assert_eq!(cat.window_mirrors(), [None, None, Some(1), Some(0)]);
+        for w in cat.window_models() {
+            assert_eq!(w.rails().map(|r| r.rails.len()), Some(2));
+        }
+        let worst = against_the_one_beam_solve(&cat);
+        println!(
+            "window models with overlaps against the one-beam solve: eigenvalues {:.1e}, M-orthonormality {:.1e}, modes {:.1e}",
+            worst[0], worst[1], worst[2]
+        );
+        assert!(
+            worst[0] < 1e-9 && worst[1] < 5e-6 && worst[2] < 5e-6,
+            "{worst:?}"
+        );
+    }
+
+    /// Every window model of `cat` against the one-beam solve of its layout: the largest
+    /// relative eigenvalue error, departure from M-orthonormality, and mode error (of its
+    /// largest component, a sign flip allowed; members of near-degenerate groups compared by
+    /// their eigenvalues only: their basis is arbitrary).
+    fn against_the_one_beam_solve(cat: &Catenary) -> [f64; 3] {
         let mut worst = [0.0f64; 3];
         for w in cat.window_models() {
             let mut p = w.params().clone();
@@ -960,14 +1014,7 @@ mod tests {
                 }
             }
         }
-        println!(
-            "window models against the one-beam solve: eigenvalues {:.1e}, M-orthonormality {:.1e}, modes {:.1e}",
-            worst[0], worst[1], worst[2]
-        );
-        assert!(
-            worst[0] < 1e-9 && worst[1] < 5e-6 && worst[2] < 5e-6,
-            "{worst:?}"
-        );
+        worst
     }
 
     /// Bad cuts and windows are refused, naming the key, the value and the range.
