@@ -827,6 +827,67 @@ mod tests {
         assert!(worst < 1e-10 * peak, "{worst} of {peak}");
     }
 
+    /// The same across an overlap's break: 12 spans cut at supports 2, 4, 6 (the break of the
+    /// overlap span from support 5 to 6), 8 and 10, every mode kept. A static force on the
+    /// ending rail in the section before the break, handed over from the window of sections 1
+    /// to 3 to that of sections 2 to 4: every node of the kept sections (the ending rail's last
+    /// two spans, the starting rail's first three) reads the same to 1e-10 of the peak
+    /// (measured 1e-16 m of 2.4e-3 m), the starting rail at rest before and after (to 1e-10 of
+    /// the peak: its modes are orthogonal to the ending rail's to the solver's precision), the
+    /// dropped section gone.
+    #[test]
+    fn a_state_is_carried_over_exactly_across_an_overlap_break() {
+        let mut p = params(12, 2, 4, ModeSelection::CutoffHz(1e7));
+        p.properties.joint_mass_kg = 0.0;
+        p.sections.ends = vec![2, 4, 6, 8, 10];
+        let mut layout = (*p.layout()).clone();
+        layout.overlaps = vec![OverlapSpec {
+            span: 5,
+            ending_rise_m: 0.02,
+            ending_ramp_m: 5.95,
+            starting_rise_m: 0.02,
+            starting_ramp_m: 5.95,
+        }];
+        p.line = Some(Arc::new(layout));
+        let cat = Catenary::try_new(p).unwrap();
+        assert_eq!(cat.window_count(), 4);
+        let xf = 4.0 * 8.5 + 2.0; // the ending rail, section 2
+        let mut s = cat.state_under_static_force(xf, 150.0);
+        assert_eq!(cat.state_window(&s).unwrap(), (1, (2, 8)));
+        // Unfolded supports: the ending rail's 0 to 6 are 0 to 6, the starting rail's 5 to 12
+        // are 7 to 14.
+        let (ending, starting) = (nodes_between(&cat, (4, 6)), nodes_between(&cat, (7, 10)));
+        let read = |s: &CatenaryState, n: &[usize]| -> Vec<f64> {
+            n.iter().map(|&k| cat.node_displacement(s, k)).collect()
+        };
+        let before = read(&s, &ending);
+        let peak = before.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+        assert!(peak > 1e-5, "{peak}");
+        let on_starting = |s: &CatenaryState| {
+            read(s, &starting)
+                .iter()
+                .fold(0.0f64, |a, b| a.max(b.abs()))
+        };
+        let rest_before = on_starting(&s);
+        cat.hand_over(&mut s, 2);
+        assert_eq!(cat.state_window(&s).unwrap(), (2, (4, 10)));
+        let after = read(&s, &ending);
+        let worst = before
+            .iter()
+            .zip(&after)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0f64, f64::max);
+        let rest_after = on_starting(&s);
+        println!(
+            "across an overlap's break: worst kept node {worst:.3e} of {peak:.3e} m; the starting rail {rest_before:.3e} m before, {rest_after:.3e} m after"
+        );
+        assert!(worst < 1e-10 * peak, "{worst} of {peak}");
+        assert!(rest_before < 1e-10 * peak && rest_after < 1e-10 * peak);
+        for v in read(&s, &nodes_between(&cat, (2, 4))) {
+            assert_eq!(v, 0.0);
+        }
+    }
+
     /// With the modes below 60 Hz only, the static deflection under a point force three spans
     /// inside the kept sections is carried over to 1e-3 of its peak (the part of it outside the
     /// new window's modes is what the projection loses).
