@@ -4,6 +4,7 @@
 
 use pcs_model::catenary::line::{LineLayout, OverlapSpec};
 use pcs_model::catenary::points::PointsAffine;
+use pcs_model::catenary::sections::SectionParams;
 use pcs_model::catenary::{
     static_sag, Catenary, CatenaryParams, CatenaryProperties, ModeSelection,
 };
@@ -32,6 +33,16 @@ fn params(spans: usize, overlaps: Vec<OverlapSpec>) -> CatenaryParams {
     let mut p = CatenaryParams::uniform(spans, props, 10, ModeSelection::CutoffHz(60.0));
     p.line = Some(Arc::new(line));
     p
+}
+
+/// The wire at two points at rest: static heights `h` (m), compliance matrix `c` (m/N).
+fn at_rest(h: [f64; 2], c: &[f64]) -> PointsAffine {
+    PointsAffine {
+        height0: h.to_vec(),
+        rate0: vec![0.0; 2],
+        height_per_n: c.to_vec(),
+        rate_per_n: vec![0.0; 4],
+    }
 }
 
 fn overlap(span: usize, ending: (f64, f64), starting: (f64, f64)) -> OverlapSpec {
@@ -105,6 +116,50 @@ fn train_with(
     Plant::try_new_multi(cat, lumped(), trailing, params).unwrap()
 }
 
+/// Runs `with` (a line whose starting rail over an overlap span is raised far away) and `alone`
+/// (its ending rail alone) side by side until the leading pantograph is at `until_m` (m: the
+/// span's middle, where the starting rail is still 0.25 m above the nominal height), calling `each`
+/// on both states after every step: the largest difference of any pantograph's force (N, the
+/// start included), the steps with the leading one over the span and the steps run; the far
+/// rail is never touched.
+fn far_against_alone(
+    with: &Plant,
+    alone: &Plant,
+    until_m: f64,
+    mut each: impl FnMut(&PlantState, &PlantState),
+) -> (f64, usize, u64) {
+    let np = with.pantographs();
+    let (mut a, mut b) = (
+        with.initial_state().unwrap(),
+        alone.initial_state().unwrap(),
+    );
+    let difference = |a: &PlantState, b: &PlantState| {
+        (0..np)
+            .map(|i| (of(a, i).0 - of(b, i).0).abs())
+            .fold(0.0, f64::max)
+    };
+    let mut worst = difference(&a, &b);
+    let mut on_two = 0;
+    let steps = with.steps_until(until_m);
+    let trailing = vec![0.0; np - 1];
+    for _ in 0..steps {
+        if np == 1 {
+            with.step(&mut a, 0.0).unwrap();
+            alone.step(&mut b, 0.0).unwrap();
+        } else {
+            with.step_multi(&mut a, 0.0, &trailing).unwrap();
+            alone.step_multi(&mut b, 0.0, &trailing).unwrap();
+        }
+        worst = worst.max(difference(&a, &b));
+        if let Some([_, fb]) = a.overlap_forces_n {
+            assert_eq!(fb, 0.0, "the far rail is never touched");
+            on_two += 1;
+        }
+        each(&a, &b);
+    }
+    (worst, on_two, steps)
+}
+
 /// With the starting rail raised far away over the whole overlap span (1 m at its start, never
 /// touched before mid-span), the run on the ending rail equals the run on that rail alone (the
 /// line ending at the overlap's last support), to 1e-9 N: the rails are structurally
@@ -114,25 +169,10 @@ fn a_far_starting_rail_is_the_ending_rail_alone() {
     // Overlap span 8: supports 8 and 9 (68 to 76.5 m); the ending rail is the 9-span line.
     let with = plant(params(16, vec![overlap(8, (0.05, 3.0), (1.0, SPAN))]), 17.0);
     let alone = plant(params(9, Vec::new()), 17.0);
-    let (mut a, mut b) = (
-        with.initial_state().unwrap(),
-        alone.initial_state().unwrap(),
-    );
-    let mut worst: f64 = (a.force_n - b.force_n).abs();
-    let mut steps_on_two = 0;
-    // Up to mid-span, where the starting rail is still 0.25 m above the nominal height.
-    for _ in 0..with.steps_until(68.0 + SPAN / 2.0) {
-        with.step(&mut a, 0.0).unwrap();
-        alone.step(&mut b, 0.0).unwrap();
-        worst = worst.max((a.force_n - b.force_n).abs());
-        if let Some([_, fb]) = a.overlap_forces_n {
-            assert_eq!(fb, 0.0, "the far rail is never touched");
-            steps_on_two += 1;
-        }
-    }
+    let (worst, steps_on_two, steps) =
+        far_against_alone(&with, &alone, 68.0 + SPAN / 2.0, |_, _| {});
     println!(
-        "far starting rail against the ending rail alone: worst force difference {worst:.3e} N over {} steps ({steps_on_two} over the overlap span)",
-        with.steps_until(68.0 + SPAN / 2.0)
+        "far starting rail against the ending rail alone: worst force difference {worst:.3e} N over {steps} steps ({steps_on_two} over the overlap span)"
     );
     assert!(steps_on_two > 300, "{steps_on_two}");
     assert!(worst < 1e-9, "{worst:e} N");
@@ -214,12 +254,7 @@ fn mid_overlap_shares_the_force_by_stiffness() {
     let h = [cat.static_height(us[0]).0, cat.static_height(us[1]).0];
     let head_h = h[0].max(h[1]) + 2e-3;
     let law = ContactLaw::default();
-    let wire = PointsAffine {
-        height0: h.to_vec(),
-        rate0: vec![0.0; 2],
-        height_per_n: c.clone(),
-        rate_per_n: vec![0.0; 4],
-    };
+    let wire = at_rest(h, &c);
     let head = Affine {
         height0: head_h,
         ..Affine::default()
@@ -247,12 +282,7 @@ fn mid_overlap_shares_the_force_by_stiffness() {
     let c = cat.static_compliances(&us);
     let h = [cat.static_height(us[0]).0, cat.static_height(us[1]).0];
     assert!(h[0] > h[1] + 0.02, "{h:?}");
-    let wire = PointsAffine {
-        height0: h.to_vec(),
-        rate0: vec![0.0; 2],
-        height_per_n: c.clone(),
-        rate_per_n: vec![0.0; 4],
-    };
+    let wire = at_rest(h, &c);
     let head = Affine {
         height0: h[1] + 1e-3,
         height_per_n: -1e-5,
@@ -479,25 +509,9 @@ fn a_far_starting_rail_is_the_ending_rail_alone_with_two_pantographs() {
         &[12.75],
     );
     let alone = train(params(9, Vec::new()), 30.0, 200.0, &[12.75]);
-    let (mut a, mut b) = (
-        with.initial_state().unwrap(),
-        alone.initial_state().unwrap(),
-    );
-    let mut worst: f64 = 0.0;
-    let mut on_two = 0;
-    let steps = with.steps_until(68.0 + SPAN / 2.0);
-    for _ in 0..steps {
-        with.step_multi(&mut a, 0.0, &[0.0]).unwrap();
-        alone.step_multi(&mut b, 0.0, &[0.0]).unwrap();
-        for i in 0..2 {
-            worst = worst.max((of(&a, i).0 - of(&b, i).0).abs());
-        }
-        if let Some([_, fb]) = a.overlap_forces_n {
-            assert_eq!(fb, 0.0, "the far rail is never touched");
-            on_two += 1;
-        }
+    let (worst, on_two, steps) = far_against_alone(&with, &alone, 68.0 + SPAN / 2.0, |a, _| {
         assert!(a.trailing[0].overlap_forces_n.is_none());
-    }
+    });
     println!(
         "far starting rail, two pantographs, against the ending rail alone: worst force difference {worst:.3e} N over {steps} steps ({on_two} with the leading one over the overlap span)"
     );
@@ -633,18 +647,23 @@ fn two_pantographs_hand_over_through_two_overlaps_at_once() {
     assert!((3055..=3065).contains(&h.at_once), "{}", h.at_once);
 }
 
+/// The plant parameters of a run at 100 km/h from `start_m` (m), the default contact.
+fn at_100_kmh(start_m: f64) -> PlantParams {
+    PlantParams {
+        speed_m_s: 100.0 / 3.6,
+        accel_m_s2: 0.0,
+        start_m,
+        dt_s: DT,
+        contact: ContactLaw::default(),
+    }
+}
+
 /// A train on a line with overlap spans: every pantograph must start on one rail, and at most
 /// half the pantographs of a line without them (two contact points each over a span).
 #[test]
 fn a_train_over_overlaps_is_refused_where_it_cannot_run() {
     let cat = Arc::new(Catenary::try_new(three_rails()).unwrap());
-    let params = PlantParams {
-        speed_m_s: 100.0 / 3.6,
-        accel_m_s2: 0.0,
-        start_m: 70.0,
-        dt_s: DT,
-        contact: ContactLaw::default(),
-    };
+    let params = at_100_kmh(70.0);
     let t = |offset_m: f64| Trailing {
         offset_m,
         pantograph: lumped(),
@@ -670,4 +689,241 @@ fn a_train_over_overlaps_is_refused_where_it_cannot_run() {
         e.contains("train.pantographs") && e.contains("at most 4"),
         "{e}"
     );
+}
+
+/// `p` cut into anchor sections at the supports `ends`, with `behind` sections kept behind the
+/// pantograph's and `ahead` held ahead of it.
+fn cut(mut p: CatenaryParams, ends: &[usize], behind: usize, ahead: usize) -> CatenaryParams {
+    p.sections = SectionParams {
+        ends: ends.to_vec(),
+        behind,
+        ahead,
+    };
+    p
+}
+
+/// Five rails of 8 spans (overlap spans from supports 8, 16, 24 and 32 of a line of 41 spans,
+/// the line file's default ramps).
+fn five_rails() -> CatenaryParams {
+    let ramp = (0.02, 0.7 * SPAN);
+    params(41, (1..=4).map(|i| overlap(8 * i, ramp, ramp)).collect())
+}
+
+/// Every step's force of every pantograph (the leading one first) running `plant` until the
+/// leading one reaches `end_m`, and the windows the state was in (none on one model).
+fn forces(plant: &Plant, end_m: f64) -> (Vec<Vec<f64>>, Vec<usize>) {
+    let np = plant.pantographs();
+    let mut s = plant.initial_state().unwrap();
+    let (mut out, mut windows) = (vec![Vec::new(); np], Vec::new());
+    while s.position_m < end_m {
+        if np == 1 {
+            plant.step(&mut s, 0.0).unwrap();
+        } else {
+            plant.step_multi(&mut s, 0.0, &[]).unwrap();
+        }
+        for (i, f) in out.iter_mut().enumerate() {
+            f.push(of(&s, i).0);
+        }
+        if let Some((w, _)) = plant.catenary().state_window(&s.catenary) {
+            if windows.last() != Some(&w) {
+                windows.push(w);
+            }
+        }
+    }
+    (out, windows)
+}
+
+/// The largest difference between two runs' forces, N.
+fn worst(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
+    a.iter()
+        .zip(b)
+        .flat_map(|(x, y)| x.iter().zip(y).map(|(p, q)| (p - q).abs()))
+        .fold(0.0, f64::max)
+}
+
+/// A line of five rails cut into anchor sections at its overlaps (each rail a section; one end
+/// given at an overlap span's first support, the others at its last: both are the break)
+/// against the same line solved as one model, one pantograph and a train of two 17 m apart, at
+/// 100 km/h through all four overlap spans: every step's force within 1e-8 N (measured 2e-10
+/// N), the window shifting at every section. The rails are structurally independent and a
+/// window holds whole rails, so a window has exactly its rails' dynamics and the rails it
+/// leaves out are at rest (ahead) or cannot reach the pantograph (behind): the window
+/// truncates nothing, what is left is rounding and the window models' own eigen-solve. The
+/// same line with one rail throughout (no overlaps) cut at the same supports differs from its
+/// one model by 1.5 to 24 N (printed: the pinned window ends and the projection at a shift
+/// truncate one continuous beam). The test can fail: a shift on leaving an overlap span that
+/// carried over the last step's modal force from the ending rail's point alone (the one-point
+/// hand-over) differs by 0.08 N.
+#[test]
+fn a_sectioned_line_with_overlaps_is_its_one_model_line() {
+    let ends = [8, 17, 25, 33];
+    for (behind, offsets) in [(0, &[][..]), (1, &[][..]), (1, &[17.0][..])] {
+        let one = train(five_rails(), 34.0, 100.0, offsets);
+        let sec = train(cut(five_rails(), &ends, behind, 1), 34.0, 100.0, offsets);
+        assert_eq!(sec.catenary().window_count(), 5 - behind - 1);
+        let (a, _) = forces(&one, 320.0);
+        let (b, shifts) = forces(&sec, 320.0);
+        let d = worst(&a, &b);
+        // Without overlaps, the same cut of one continuous rail.
+        let plain = |p: CatenaryParams| train(p, 34.0, 100.0, offsets);
+        let (c, _) = forces(&plain(params(41, Vec::new())), 320.0);
+        let (e, _) = forces(&plain(cut(params(41, Vec::new()), &ends, behind, 1)), 320.0);
+        println!(
+            "sections behind {behind}, {} pantographs: windows {shifts:?}; worst force difference to the one model {d:.3e} N with overlaps, {:.3e} N without",
+            offsets.len() + 1,
+            worst(&c, &e)
+        );
+        assert_eq!(
+            shifts,
+            (0..sec.catenary().window_count()).collect::<Vec<_>>()
+        );
+        assert!(d < 1e-8, "{d:e} N");
+    }
+}
+
+/// The hand-over of `the_force_hands_over_continuously` where the window shifts: the five rails
+/// cut at their overlaps with no section behind (the window holds the pantograph's rail and
+/// the next, and shifts on the step the pantograph leaves an overlap span, its two points'
+/// modal force carried over), at 100 km/h with the default ramps. Over every span the total
+/// force changes by less than 1 N from one 0.1 ms step to the next (that test's bound; the one
+/// model's largest change, printed, the same to 1e-8 N), and on the step of each shift by no
+/// more than on the one model's same step plus 1e-8 N.
+#[test]
+fn the_force_hands_over_continuously_where_the_window_shifts() {
+    let spans: Vec<(f64, f64)> = (1..=4)
+        .map(|i| (8.0 * i as f64 * SPAN, (8.0 * i as f64 + 1.0) * SPAN))
+        .collect();
+    // Each step's change of the force, whether it ends over a span, and the steps where the
+    // window shifted (with the position there).
+    let run = |p: CatenaryParams| {
+        let plant = plant_at(p, 34.0, 100.0);
+        let mut s = plant.initial_state().unwrap();
+        let (mut prev, mut window) = (s.force_n, None);
+        let (mut steps, mut shifts) = (Vec::new(), Vec::new());
+        while s.position_m < 320.0 {
+            plant.step(&mut s, 0.0).unwrap();
+            let over = spans.iter().any(|&(a, b)| (a..b).contains(&s.position_m));
+            steps.push(((s.force_n - prev).abs(), over));
+            prev = s.force_n;
+            let w = plant.catenary().state_window(&s.catenary).map(|w| w.0);
+            if window.is_some() && w != window {
+                shifts.push((steps.len() - 1, s.position_m));
+            }
+            window = w;
+        }
+        (steps, shifts)
+    };
+    let (one, _) = run(five_rails());
+    let (sec, shifts) = run(cut(five_rails(), &[8, 16, 24, 32], 0, 1));
+    let largest = |j: &[(f64, bool)]| j.iter().filter(|x| x.1).map(|x| x.0).fold(0.0, f64::max);
+    println!(
+        "largest step-to-step change over the overlap spans: {:.4} N sectioned, {:.4} N one model; at the {} shifts {:?} N (one model {:?} N)",
+        largest(&sec),
+        largest(&one),
+        shifts.len(),
+        shifts.iter().map(|&(i, _)| sec[i].0).collect::<Vec<_>>(),
+        shifts.iter().map(|&(i, _)| one[i].0).collect::<Vec<_>>(),
+    );
+    assert_eq!(shifts.len(), 3);
+    assert!(largest(&sec) < 1.0, "{} N", largest(&sec));
+    assert!((largest(&sec) - largest(&one)).abs() < 1e-8);
+    for (&(i, x), &(_, b)) in shifts.iter().zip(&spans) {
+        // The first step after the span.
+        assert!(x >= b && x < b + 0.01 && sec[i - 1].1, "a shift at {x} m");
+        assert!(sec[i].0 <= one[i].0 + 1e-8, "{} N at {x} m", sec[i].0);
+    }
+}
+
+/// With the starting rail raised far away over the whole overlap span (1 m at its start, never
+/// touched before mid-span), a sectioned line whose last section holds the overlap runs as the
+/// ending rail alone cut at the same supports (sections of 4 spans, one behind and one ahead:
+/// the same windows of the ending rail, the starting rail an independent beam beside it in the
+/// last ones), every step's force within 1e-6 N (measured 1e-7 N: the windows' modes are
+/// solved for each layout, the rail with the starting rail beside it and the rail alone,
+/// each to the window solve's precision), the far rail never touched, the window shifting
+/// once.
+#[test]
+fn a_far_starting_rail_on_a_sectioned_line_is_the_ending_rail_alone() {
+    let ends = [4, 8, 12];
+    let with = plant(
+        cut(
+            params(24, vec![overlap(16, (0.05, 3.0), (1.0, SPAN))]),
+            &ends,
+            1,
+            1,
+        ),
+        17.0,
+    );
+    let alone = plant(cut(params(17, Vec::new()), &ends, 1, 1), 17.0);
+    let mut windows = vec![0];
+    let (worst, on_two, _) = far_against_alone(&with, &alone, 16.5 * SPAN, |a, b| {
+        let (wa, wb) = (
+            with.catenary().state_window(&a.catenary).unwrap(),
+            alone.catenary().state_window(&b.catenary).unwrap(),
+        );
+        assert_eq!(wa.0, wb.0);
+        if windows.last() != Some(&wa.0) {
+            windows.push(wa.0);
+        }
+    });
+    println!(
+        "far starting rail on a sectioned line against the ending rail alone: worst force difference {worst:.3e} N ({on_two} steps over the overlap span, windows {windows:?})"
+    );
+    assert_eq!(windows, [0, 1]);
+    assert!(on_two > 300, "{on_two}");
+    assert!(worst < 1e-6, "{worst:e} N");
+}
+
+/// Windows of the same layout share one model on a line with overlaps too: ten rails of 7
+/// spans (overlap spans every 6 spans, no busbar joints), cut at every overlap, one section
+/// behind and one ahead: 8 windows of three whole rails, one model. And the windows' layouts
+/// compare their overlaps: 48 spans cut every 4 spans, one overlap span (supports 22 to 23,
+/// inside a section): the 10 windows of 12 spans are the same beam but for the three holding
+/// the overlap (at spans 10, 6 and 2 of the window), so 4 models; without the overlap, 1.
+#[test]
+fn identical_sections_share_one_model_with_overlaps() {
+    let ramp = (0.02, 0.7 * SPAN);
+    let line = params(61, (1..=9).map(|i| overlap(6 * i, ramp, ramp)).collect());
+    let breaks: Vec<usize> = (1..=9).map(|i| 6 * i).collect();
+    let cat = Catenary::try_new(cut(line, &breaks, 1, 1)).unwrap();
+    assert_eq!((cat.window_count(), cat.window_models().len()), (8, 1));
+    let every4: Vec<usize> = (1..12).map(|i| 4 * i).collect();
+    let count = |overlaps: Vec<OverlapSpec>| {
+        let c = Catenary::try_new(cut(params(48, overlaps), &every4, 1, 1)).unwrap();
+        (c.window_count(), c.window_models().len())
+    };
+    assert_eq!(count(vec![overlap(22, ramp, ramp)]), (10, 4));
+    assert_eq!(count(Vec::new()), (10, 1));
+}
+
+/// On the five rails cut at their overlaps with one section behind, the window holds 68 m
+/// behind the leading pantograph: from each section's entry (the end of the overlap span
+/// before it) back to the entry of the section behind, a whole rail but its overlap spans. A
+/// pantograph 68 m behind is accepted; 68.1 m behind, it would be over the overlap span before
+/// the window's first rail when the leading one enters a section, and is refused naming
+/// `catenary.sections_behind`; with no section behind, any trailing pantograph is.
+#[test]
+fn the_window_holds_the_train_on_a_sectioned_line_with_overlaps() {
+    let ends = [8, 17, 25, 33];
+    let cat =
+        |behind: usize| Arc::new(Catenary::try_new(cut(five_rails(), &ends, behind, 1)).unwrap());
+    let params = at_100_kmh(80.0);
+    let t = |offset_m: f64| {
+        vec![Trailing {
+            offset_m,
+            pantograph: lumped(),
+        }]
+    };
+    assert_eq!(cat(1).reach_behind(params.start_m), 68.0);
+    assert!(Plant::try_new_multi(cat(1), lumped(), t(68.0), params).is_ok());
+    for (behind, offset) in [(1, 68.1), (0, 2.0)] {
+        let e = Plant::try_new_multi(cat(behind), lumped(), t(offset), params)
+            .unwrap_err()
+            .to_string();
+        println!("{e}");
+        assert!(
+            e.contains("train.pantographs[1].offset_m") && e.contains("catenary.sections_behind"),
+            "{e}"
+        );
+    }
 }

@@ -344,3 +344,229 @@ fn the_waves_decay_with_distance_from_the_pantograph() {
     }
     assert!(b[7] < 0.5 * b[0] && a[7] < 0.5 * a[0], "{b:?} {a:?}");
 }
+
+/// A line file of `spans` spans of 8.5 m with busbar joints every 12 m (none inside an overlap
+/// span), an overlap span starting every `every` spans when `overlaps`, and `section_ends_m`
+/// at those supports when `cut` (its path, in the directory `name`).
+fn overlap_line(name: &str, spans: usize, every: usize, overlaps: bool, cut: bool) -> String {
+    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
+    std::fs::create_dir_all(&d).unwrap();
+    let starts: Vec<usize> = (1..)
+        .map(|i| i * every)
+        .take_while(|&k| k + 2 < spans)
+        .collect();
+    let mut t = String::from("format = 1\n");
+    if cut {
+        let ends: Vec<String> = starts
+            .iter()
+            .map(|&k| format!("{:?}", k as f64 * 8.5))
+            .collect();
+        t += &format!("section_ends_m = [{}]\n", ends.join(", "));
+    }
+    for k in 0..=spans {
+        t += &format!("\n[[supports]]\nx_m = {:?}\n", k as f64 * 8.5);
+    }
+    let in_overlap = |x: f64| {
+        overlaps
+            && starts
+                .iter()
+                .any(|&k| x >= k as f64 * 8.5 && x <= (k + 1) as f64 * 8.5)
+    };
+    let mut x = 12.0;
+    while x < spans as f64 * 8.5 {
+        if !in_overlap(x) {
+            t += &format!("\n[[joints]]\nx_m = {x:?}\n");
+        }
+        x += 12.0;
+    }
+    if overlaps {
+        for &k in &starts {
+            t += &format!("\n[[overlaps]]\nstart_m = {:?}\n", k as f64 * 8.5);
+        }
+    }
+    let p = d.join(format!(
+        "line-{}-{}.toml",
+        u8::from(overlaps),
+        u8::from(cut)
+    ));
+    std::fs::write(&p, &t).unwrap();
+    p.to_string_lossy().into_owned()
+}
+
+/// The largest difference between two force traces of one run's steps, N.
+fn worst_difference(a: &RunOutput, b: &RunOutput) -> f64 {
+    let (fa, fb) = (
+        &a.trace.pantograph.contact_force_n,
+        &b.trace.pantograph.contact_force_n,
+    );
+    assert_eq!(fa.len(), fb.len());
+    fa.iter()
+        .zip(fb)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
+/// A line of 288 spans (2.4 km) with an overlap span every 36 spans (306 m: eight rails,
+/// busbar joints every 12 m outside the spans), cut at every overlap (`section_ends_m`, the
+/// default window: two sections behind and two ahead), against the same file solved as one
+/// model: σ, max and min within 1e-6 (measured below 1e-7), every step's force within 0.01 N
+/// (measured 1e-4 N) and the largest support uplift within 1e-6. A window holds whole rails, which are structurally independent,
+/// so it truncates nothing: what is left is the window models' own eigen-solve. The same line
+/// with one rail throughout cut at the same supports keeps its statistics within the window's
+/// 0.1 % (measured σ +0.015 %) with force differences of 2.4 N: there the window truncates one
+/// continuous beam.
+#[test]
+fn a_sectioned_line_with_overlaps_is_its_one_model_line() {
+    for overlaps in [true, false] {
+        let scen = |cut: bool| {
+            let path = overlap_line("sections-overlaps", 288, 36, overlaps, cut);
+            with(&[
+                ("catenary.line_file", &path),
+                ("catenary.spans", "288"),
+                ("stats.skip_start_spans", "40"),
+                ("stats.skip_end_spans", "8"),
+            ])
+            .unwrap()
+        };
+        let (s1, s2) = (scen(false), scen(true));
+        let a = run(&s1, Recording::Full);
+        let cat = build::catenary(&s2).unwrap();
+        let b = run(&s2, Recording::Full);
+        let (ds, dx, dn) = rel_stats(&a, &b);
+        let d = worst_difference(&a, &b);
+        println!(
+            "{}: window {:?}, {} windows, {} models; one model σ {:.5} N; sectioned σ {ds:+.2e}, max {dx:+.2e}, min {dn:+.2e} relative; worst force difference {d:.3e} N",
+            if overlaps { "overlaps every 306 m" } else { "one rail" },
+            s2.section_window(),
+            cat.window_count(),
+            cat.window_models().len(),
+            a.stats.std_n,
+        );
+        assert_eq!(cat.window_count(), 4);
+        let bound = if overlaps { 1e-6 } else { 1e-3 };
+        for r in [ds, dx, dn] {
+            assert!(r.abs() < bound, "{r:e}");
+        }
+        if overlaps {
+            assert!(d < 0.01, "{d} N");
+            // The support uplift, read on the rail running at each support of the line.
+            let (ua, ub) = (a.max_support_uplift_mm, b.max_support_uplift_mm);
+            println!("largest support uplift {ua:.6} mm one model, {ub:.6} mm sectioned");
+            assert!(ua > 0.0 && (ua - ub).abs() < 1e-6 * ua, "{ua} {ub}");
+        }
+    }
+}
+
+/// A seeded fuzz of line files with overlap spans and section ends (12 to 30 spans of 8.5 m,
+/// up to three overlaps, ends at an overlap's supports, at both, at other supports, between
+/// supports, out of order; random windows): every file either builds and runs to the end of
+/// the line or is refused with a message naming the key (or the file's entry), never a panic.
+#[test]
+fn fuzzed_line_files_with_overlaps_and_sections_run_or_are_refused() {
+    use pcs_model::rng::SplitMix64;
+    use std::panic::{catch_unwind, AssertUnwindSafe};
+    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("sections-overlaps-fuzz");
+    std::fs::create_dir_all(&d).unwrap();
+    let file = d.join("line.toml");
+    let path = file.to_string_lossy().into_owned();
+    let mut rng = SplitMix64::new(0x5ec7_0e1a);
+    let mut pick = |n: u64| (rng.next_u64() % n) as usize;
+    let (mut ran, mut refused, mut sectioned_overlaps) = (0, 0, 0);
+    for _ in 0..40 {
+        let spans = 12 + pick(19);
+        let mut starts: Vec<usize> = Vec::new();
+        for _ in 0..pick(4) {
+            let k = 1 + pick(spans as u64 - 2);
+            if starts.iter().all(|&s| s.abs_diff(k) > 1 + pick(2)) {
+                starts.push(k);
+            }
+        }
+        starts.sort();
+        let mut ends: Vec<f64> = Vec::new();
+        for &k in &starts {
+            match pick(4) {
+                0 => ends.push(k as f64 * 8.5),
+                1 => ends.push((k + 1) as f64 * 8.5),
+                2 => ends.extend([k as f64 * 8.5, (k + 1) as f64 * 8.5]),
+                _ => {}
+            }
+        }
+        for _ in 0..pick(3) {
+            let k = 1 + pick(spans as u64 - 1);
+            ends.push(k as f64 * 8.5 + if pick(6) == 0 { 3.0 } else { 0.0 });
+        }
+        if pick(5) != 0 {
+            ends.sort_by(f64::total_cmp);
+        }
+        let mut t = String::from("format = 1\n");
+        if !ends.is_empty() {
+            let e: Vec<String> = ends.iter().map(|x| format!("{x:?}")).collect();
+            t += &format!("section_ends_m = [{}]\n", e.join(", "));
+        }
+        for k in 0..=spans {
+            t += &format!("[[supports]]\nx_m = {:?}\n", k as f64 * 8.5);
+        }
+        for &k in &starts {
+            t += &format!("[[overlaps]]\nstart_m = {:?}\n", k as f64 * 8.5);
+        }
+        std::fs::write(&file, &t).unwrap();
+        let spans_s = spans.to_string();
+        // Mostly windows a short line can hold (0 or 1 behind, 1 ahead), some that it cannot.
+        let (behind, ahead) = match pick(4) {
+            0 => (pick(4).to_string(), pick(3).to_string()),
+            _ => (pick(2).to_string(), "1".to_string()),
+        };
+        let start = format!("{:?}", 1.0 + pick(40) as f64 / 2.0);
+        let mut sets = vec![
+            ("catenary.line_file", path.as_str()),
+            ("catenary.spans", spans_s.as_str()),
+            ("stats.skip_start_spans", "2"),
+            ("stats.skip_end_spans", "2"),
+            ("train.speed_kmh", "250"),
+            ("train.start_m", start.as_str()),
+        ];
+        if pick(6) != 0 {
+            sets.push(("catenary.sections_behind", behind.as_str()));
+            sets.push(("catenary.sections_ahead", ahead.as_str()));
+        }
+        let outcome = catch_unwind(AssertUnwindSafe(|| {
+            let s = with(&sets).map_err(|e| e.to_string())?;
+            let cat = build::catenary(&s).map_err(|e| e.to_string())?;
+            let both = cat.is_sectioned() && cat.rails().is_some();
+            run::attempt(&s, cat, Recording::Minimal, &Models::default())
+                .map_err(|e| e.to_string())?;
+            Ok::<bool, String>(both)
+        }));
+        match outcome {
+            Ok(Ok(both)) => {
+                ran += 1;
+                sectioned_overlaps += usize::from(both);
+            }
+            Ok(Err(m)) => {
+                refused += 1;
+                println!("{m}");
+                assert!(
+                    [
+                        "section_ends_m",
+                        "overlaps[",
+                        "catenary.",
+                        "train.",
+                        "stats.",
+                        "solver."
+                    ]
+                    .iter()
+                    .any(|k| m.contains(k)),
+                    "{t}\n{sets:?}\n→ {m}"
+                );
+            }
+            Err(_) => panic!("panicked on\n{t}\n{sets:?}"),
+        }
+    }
+    println!(
+        "fuzzed line files: {ran} ran ({sectioned_overlaps} sectioned with overlaps), {refused} refused"
+    );
+    assert!(
+        ran > 5 && sectioned_overlaps > 3 && refused > 5,
+        "{ran} {sectioned_overlaps} {refused}"
+    );
+}
