@@ -3,7 +3,7 @@
 //! This is the one place where user-facing fields (with units in their names) become SI model
 //! parameters, and where the scenario's choices are mapped onto the crates below.
 
-use crate::scenario::{ActsOn, Scenario};
+use crate::scenario::Scenario;
 use crate::SimError;
 use pcs_control::line_maps::LineMaps;
 use pcs_control::repetitive::ResponsePoint;
@@ -11,7 +11,6 @@ use pcs_control::Controller;
 use pcs_model::catenary::line::LineLayout;
 use pcs_model::catenary::sections::SectionParams;
 use pcs_model::catenary::{Catenary, CatenaryParams, ModeSelection};
-use pcs_model::pantograph::lumped::{LumpedPantograph, LumpedParams};
 use pcs_model::pantograph::multibody::{MultibodyPantograph, MultibodyParams};
 use pcs_model::pantograph::Pantograph;
 use pcs_model::plant::{Plant, PlantParams, Trailing};
@@ -184,54 +183,10 @@ pub fn default_lever_m_per_rad() -> Result<f64, SimError> {
     Ok(MultibodyPantograph::try_new(MultibodyParams::default())?.lever_m_per_rad())
 }
 
-/// The pantograph of a scenario.
+/// The pantograph of a scenario: its preset's model's builder in the pantograph table
+/// (`crate::scenario::pantographs`).
 pub fn pantograph(s: &Scenario) -> Result<Pantograph, SimError> {
-    match s.lumped_values() {
-        None => {
-            if s.control.acts_on != ActsOn::Hinge {
-                return Err(SimError::field(
-                    "control.acts_on",
-                    s.control.acts_on.name(),
-                    "the multibody pantograph is driven at its lower-arm hinge: use \"hinge\"",
-                ));
-            }
-            Ok(Pantograph::Multibody(Box::new(multibody(s)?)))
-        }
-        Some(v) => {
-            let n = v.masses_kg.len();
-            let control_mass = match s.control.acts_on {
-                ActsOn::Head => 0,
-                ActsOn::UpperFrame if n >= 3 => 1,
-                ActsOn::UpperFrame => {
-                    return Err(SimError::field(
-                        "control.acts_on",
-                        "upper-frame",
-                        &format!("this pantograph has {n} masses; use head or lower-frame"),
-                    ))
-                }
-                // The hinge of a lumped pantograph is taken to be its lowest (frame) mass.
-                ActsOn::LowerFrame | ActsOn::Hinge => n - 1,
-            };
-            let lever = match s.control.lever_m {
-                Some(l) => l,
-                None => default_lever_m_per_rad()?,
-            };
-            let params = LumpedParams {
-                masses_kg: v.masses_kg,
-                stiffness_n_per_m: v.stiffness_n_per_m,
-                damping_n_s_per_m: v.damping_n_s_per_m,
-                uplift_n: s.uplift_n(),
-                control_mass,
-                lever_m_per_rad: lever,
-            };
-            let mut p = LumpedPantograph::try_new(params, s.dt_s())?;
-            let r = &s.train.roof;
-            if let Some(m) = crate::roof::motion(r, r.seed)? {
-                p = p.with_roof(m);
-            }
-            Ok(Pantograph::Lumped(p))
-        }
-    }
+    crate::scenario::pantographs::build(s)
 }
 
 /// The coupled plant of a scenario on a given (shared) catenary.

@@ -20,12 +20,15 @@ use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 
 mod overrides;
+pub mod pantographs;
 mod presets;
 pub mod schema;
 pub(crate) mod validate;
 
 pub use overrides::{apply_overrides, parse_set, parse_value};
-pub use presets::{presets_table, CatenaryPreset, LumpedPreset, PantographPreset};
+pub use pantographs::lumped::{LumpedPreset, LumpedValues};
+pub use pantographs::{PantographConfig, PantographPreset};
+pub use presets::{presets_table, CatenaryPreset};
 // The catenary's physical values (a preset's, and the resolved ones) are the model's type.
 pub use pcs_model::catenary::CatenaryProperties;
 pub use validate::{parse_rule_table, RuleTable};
@@ -278,31 +281,6 @@ impl Default for IrregularityConfig {
             joint_kink_sigma_mrad: 0.0,
         }
     }
-}
-
-/// `[pantograph]`: a preset plus optional overrides of a lumped preset's arrays.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct PantographConfig {
-    /// The pantograph model.
-    pub preset: PantographPreset,
-    /// Static uplift force, N (absent: the target f0 = 70 + 0.00097 v²).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub uplift_n: Option<f64>,
-    /// Lumped masses from head down, kg (absent: the preset's).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub masses_kg: Option<Vec<f64>>,
-    /// Lumped stiffnesses, N/m (absent: the preset's).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub stiffness_n_per_m: Option<Vec<f64>>,
-    /// Lumped dampings, N s/m (absent: the preset's).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub damping_n_s_per_m: Option<Vec<f64>>,
-    /// `[pantograph.multibody]`: every parameter of the multibody pantograph (paper §2.1,
-    /// Eq. 1), used with `preset = "multibody"`: the model's own design type, whose defaults are
-    /// the documented DSA250-class design of `docs/multibody.md`. The air-spring uplift is
-    /// `pantograph.uplift_n` (less the aerodynamic force on the head).
-    pub multibody: MultibodyDesign,
 }
 
 /// `[train]`.
@@ -639,17 +617,6 @@ impl CatenaryValues {
     }
 }
 
-/// The resolved lumped pantograph: preset arrays merged with the overrides (index 0 = head).
-#[derive(Debug, Clone, PartialEq)]
-pub struct LumpedValues {
-    /// Masses from head down, kg.
-    pub masses_kg: Vec<f64>,
-    /// Stiffnesses below each mass (the last to the roof), N/m.
-    pub stiffness_n_per_m: Vec<f64>,
-    /// Dampings below each mass, N s/m.
-    pub damping_n_s_per_m: Vec<f64>,
-}
-
 impl Scenario {
     /// Parses a scenario from TOML text and validates it.
     pub fn from_toml_str(text: &str) -> Result<Scenario, ScenarioError> {
@@ -872,17 +839,6 @@ impl Scenario {
                     .collect()
             }
         }
-    }
-
-    /// The lumped pantograph merged with the overrides, or `None` for the multibody preset.
-    pub fn lumped_values(&self) -> Option<LumpedValues> {
-        let l = self.pantograph.preset.lumped()?;
-        let pick = |o: &Option<Vec<f64>>, d: &[f64]| o.clone().unwrap_or_else(|| d.to_vec());
-        Some(LumpedValues {
-            masses_kg: pick(&self.pantograph.masses_kg, l.masses_kg),
-            stiffness_n_per_m: pick(&self.pantograph.stiffness_n_per_m, l.stiffness_n_per_m),
-            damping_n_s_per_m: pick(&self.pantograph.damping_n_s_per_m, l.damping_n_s_per_m),
-        })
     }
 
     /// Target mean contact force f0 = 70 + 0.00097 v², N (v: [`Scenario::mean_speed_kmh`]).

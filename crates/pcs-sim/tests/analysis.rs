@@ -10,7 +10,7 @@ use pcs_control::{ControlInput, Controller};
 use pcs_model::catenary::Catenary;
 use pcs_model::contact::ContactLaw;
 use pcs_model::pantograph::lumped::{LumpedPantograph, LumpedParams};
-use pcs_model::pantograph::{Pantograph, PantographModel};
+use pcs_model::pantograph::Pantograph;
 use pcs_model::rng::SplitMix64;
 use pcs_sim::analysis::{
     controller_response, delay, first_harmonic, log_grid, loop_gain, margins,
@@ -453,15 +453,15 @@ fn nyquist_count_of_an_integrator_with_delay() {
     assert_eq!(nyquist_unstable_poles(&lag(-3.0)), Some(1));
 }
 
-/// One model's step against its own linearisation ([`PantographModel::linearisation`]): the
+/// One model's step against its own linearisation (`PantographModel::linearisation`): the
 /// model stands in static contact (stiffness kc, damping cc) with a wire at `wire_m`, and is
 /// driven either by the wire's height `a sin ωt` or by the hinge torque `a sin ωt`, the
 /// amplitude faded in over 2 s (raised cosine, so the free modes are barely excited) and the
 /// response fitted after 4 s over an integer number of periods (orthogonality of cos, sin and
 /// the constant over whole periods). Returns the measured and the linear `ΔF / input`:
 /// `−1 / (1/K̃c + H_hh)` (N/m) for the wire, `H_hu / (1/K̃c + H_hh)` (N per N m) for the torque.
-fn linear_against_step<P: PantographModel>(
-    p: &P,
+fn linear_against_step(
+    p: &Pantograph,
     law: &ContactLaw,
     wire_m: f64,
     dt: f64,
@@ -535,54 +535,40 @@ fn linear_against_step<P: PantographModel>(
     (measured, linear)
 }
 
-/// The linearisation each model owns describes the small motions of its own step: for a damped
-/// three-mass chain and the multibody frame (with a head damper), wire-driven and torque-driven,
-/// at 2, 5, 10 and 20 Hz (across the frame, middle and head-on-contact modes). The remaining
-/// error is the steps' own: O((ω dt)²) ≈ 1e-5 at 20 Hz and dt = 0.1 ms, plus the multibody
-/// frame's geometric nonlinearity at the chosen amplitudes. `cargo test --release -p pcs-sim
-/// --test analysis linearisation_of_each_model -- --nocapture` prints the table.
+/// The linearisation each model owns describes the small motions of its own step: for the first
+/// preset of each model of the pantograph table (`PantographPreset::MODELS`, each model as the
+/// scenario builds it, a new one without an edit here), wire-driven and torque-driven, at 2, 5, 10 and 20 Hz (across the
+/// frame, middle and head-on-contact modes), about the static contact with the head at height 0
+/// (the multibody frame's working point; a lumped chain is linear). The remaining error is the
+/// steps' own: O((ω dt)²) ≈ 1e-5 at 20 Hz and dt = 0.1 ms, plus the multibody frame's geometric
+/// nonlinearity at the chosen amplitudes. `cargo test --release -p pcs-sim --test analysis
+/// linearisation_of_each_model -- --nocapture` prints the table.
 #[test]
 fn linearisation_of_each_model_matches_its_own_step() {
-    use pcs_model::pantograph::multibody::{MultibodyDesign, MultibodyPantograph, MultibodyParams};
+    use pcs_sim::scenario::{ActsOn, PantographPreset};
     let dt = 1e-4;
     let law = ContactLaw {
         stiffness: 82_300.0,
         damping: 50.0,
     };
-    let lumped = LumpedPantograph::try_new(
-        LumpedParams {
-            damping_n_s_per_m: vec![20.0, 20.0, 70.0],
-            ..LumpedParams::dsa250()
-        },
-        dt,
-    )
-    .unwrap();
-    let mp = MultibodyParams {
-        design: MultibodyDesign {
-            head_damping_n_s_per_m: 20.0,
-            ..MultibodyDesign::default()
-        },
-        ..MultibodyParams::default()
-    };
-    let static_force = mp.static_force_n;
-    let multibody = MultibodyPantograph::try_new(mp).unwrap();
-    // Wire where the frame's static contact is its working point (head surface at y = 0).
-    let mb_wire = -static_force / law.stiffness;
     let mut worst: f64 = 0.0;
-    for f_hz in [2.0, 5.0, 10.0, 20.0] {
-        for drive_wire in [true, false] {
-            let (amp_l, amp_m) = if drive_wire { (2e-5, 2e-5) } else { (0.5, 0.5) };
-            let cases = [
-                (
-                    "lumped",
-                    linear_against_step(&lumped, &law, 0.0, dt, f_hz, amp_l, drive_wire),
-                ),
-                (
-                    "multibody",
-                    linear_against_step(&multibody, &law, mb_wire, dt, f_hz, amp_m, drive_wire),
-                ),
-            ];
-            for (name, (sim, lin)) in cases {
+    for preset in PantographPreset::MODELS {
+        let mut s = Scenario::default();
+        s.pantograph.preset = preset;
+        s.control.acts_on = ActsOn::Hinge;
+        s.solver.dt_s = dt;
+        let p = build::pantograph(&s).unwrap();
+        // The wire at which the static head height is 0 (a few fixed-point steps).
+        let mut wire = 0.0;
+        for _ in 0..4 {
+            let (st, _) = p.equilibrium(wire, 0.0, &law).unwrap();
+            wire -= p.head_height_m(&st);
+        }
+        let name = preset.name();
+        for f_hz in [2.0, 5.0, 10.0, 20.0] {
+            for drive_wire in [true, false] {
+                let amp = if drive_wire { 2e-5 } else { 0.5 };
+                let (sim, lin) = linear_against_step(&p, &law, wire, dt, f_hz, amp, drive_wire);
                 let err = (sim - lin).abs() / lin.abs();
                 eprintln!(
                     "{name:>9} {:>6} {f_hz:>4} Hz: |G| step {:.6e} linear {:.6e}, phase step \

@@ -1,11 +1,12 @@
-//! Catenary and pantograph presets as data, with their sources.
+//! Catenary presets as data, with their sources, and the text of `pcsim presets` (the
+//! pantograph presets are in their models' files, `super::pantographs`).
 //!
 //! Every value here is copied from its source's tables; `tests/scenario.rs` checks each number
 //! against those tables, so a typo here fails a test. Each preset's `source()` names its primary
 //! source with the kind (journal, thesis, standard) and year, or says that none is established.
 
+use super::PantographPreset;
 use pcs_model::catenary::CatenaryProperties;
-use pcs_model::pantograph::lumped;
 use serde::{Deserialize, Serialize};
 
 /// A named rigid-catenary parameter set (`catenary.preset`).
@@ -77,107 +78,6 @@ impl CatenaryPreset {
     }
 }
 
-/// A named pantograph (`pantograph.preset`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum PantographPreset {
-    /// DSA250 three-mass lumped model (the default for now).
-    #[default]
-    Dsa250,
-    /// DSA380 three-mass lumped model.
-    Dsa380,
-    /// TSG18F three-mass lumped model.
-    Tsg18f,
-    /// The EN 50318:2002 two-mass reference pantograph.
-    En50318,
-    /// The paper's multibody frame (§2.1, Eq. 1); its parameters live in `pcs-model`.
-    Multibody,
-}
-
-/// A lumped pantograph preset: masses in series, index 0 = head (the paper's index 1); the last
-/// mass sits on a spring and damper to the roof.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LumpedPreset {
-    /// Masses from head down, kg.
-    pub masses_kg: &'static [f64],
-    /// Stiffness below each mass (k1 between m1 and m2, …, the last to the roof), N/m.
-    pub stiffness_n_per_m: &'static [f64],
-    /// Damping below each mass, in the same places as the stiffnesses, N s/m.
-    pub damping_n_s_per_m: &'static [f64],
-}
-
-impl PantographPreset {
-    /// Every pantograph preset, in the order `pcsim presets` lists them.
-    pub const ALL: [PantographPreset; 5] = [
-        PantographPreset::Dsa250,
-        PantographPreset::Dsa380,
-        PantographPreset::Tsg18f,
-        PantographPreset::En50318,
-        PantographPreset::Multibody,
-    ];
-
-    /// The name used in scenario files.
-    pub fn name(self) -> &'static str {
-        match self {
-            PantographPreset::Dsa250 => "dsa250",
-            PantographPreset::Dsa380 => "dsa380",
-            PantographPreset::Tsg18f => "tsg18f",
-            PantographPreset::En50318 => "en50318",
-            PantographPreset::Multibody => "multibody",
-        }
-    }
-
-    /// The lumped parameters, or `None` for the multibody frame.
-    pub fn lumped(self) -> Option<LumpedPreset> {
-        let p = match self {
-            PantographPreset::Dsa250 => LumpedPreset {
-                masses_kg: &lumped::DSA250_MASSES_KG,
-                stiffness_n_per_m: &lumped::DSA250_STIFFNESS_N_PER_M,
-                damping_n_s_per_m: &lumped::DSA250_DAMPING_N_S_PER_M,
-            },
-            PantographPreset::Dsa380 => LumpedPreset {
-                masses_kg: &[7.12, 6.0, 5.8],
-                stiffness_n_per_m: &[9430.0, 14100.0, 0.1],
-                damping_n_s_per_m: &[0.0, 0.0, 70.0],
-            },
-            PantographPreset::Tsg18f => LumpedPreset {
-                masses_kg: &[10.31, 6.15, 15.30],
-                stiffness_n_per_m: &[53415.8, 6754.2, 40687.0],
-                damping_n_s_per_m: &[29.60, 0.20, 1.14],
-            },
-            PantographPreset::En50318 => LumpedPreset {
-                masses_kg: &[7.2, 15.0],
-                stiffness_n_per_m: &[4200.0, 50.0],
-                damping_n_s_per_m: &[10.0, 90.0],
-            },
-            PantographPreset::Multibody => return None,
-        };
-        Some(p)
-    }
-
-    /// Where the values come from.
-    pub fn source(self) -> &'static str {
-        match self {
-            PantographPreset::Dsa250 | PantographPreset::Dsa380 | PantographPreset::Tsg18f => {
-                "source not established: values of a three-mass model as used in the \
-                 pantograph-catenary literature; no primary (journal, thesis or manufacturer) \
-                 source for these exact values is known to pcsim"
-            }
-            PantographPreset::En50318 => {
-                "standard: EN 50318:2002 (superseded by EN 50318:2018), two-mass reference \
-                 pantograph; values as commonly reproduced from it, not checked against the \
-                 standard's text here"
-            }
-            PantographPreset::Multibody => {
-                "structure: Qi et al., IAVSD 2021, Lecture Notes in Mechanical Engineering, pp. \
-                 144-157 (2022), §2.1 (the paper gives no values); values: a DSA250-class design \
-                 documented with pcsim (docs/multibody.md), the head from the dsa250 preset; no \
-                 published source for the frame values"
-            }
-        }
-    }
-}
-
 /// The text of `pcsim presets`: every preset with its values and source.
 pub fn presets_table() -> String {
     use std::fmt::Write;
@@ -226,12 +126,6 @@ pub fn presets_table() -> String {
         s,
         "Pantograph presets (pantograph.preset; lumped: index 1 = head, the last on the roof)"
     );
-    let list = |xs: &[f64]| {
-        xs.iter()
-            .map(|x| x.to_string())
-            .collect::<Vec<_>>()
-            .join(" / ")
-    };
     for p in PantographPreset::ALL {
         let default = if p == PantographPreset::default() {
             " (default)"
@@ -239,20 +133,7 @@ pub fn presets_table() -> String {
             ""
         };
         let _ = writeln!(s, "  {}{}: {}", p.name(), default, p.source());
-        match p.lumped() {
-            Some(l) => {
-                let _ = writeln!(s, "      masses_kg          {}", list(l.masses_kg));
-                let _ = writeln!(s, "      stiffness_n_per_m  {}", list(l.stiffness_n_per_m));
-                let _ = writeln!(s, "      damping_n_s_per_m  {}", list(l.damping_n_s_per_m));
-            }
-            None => {
-                let _ = writeln!(
-                    s,
-                    "      multibody frame (lower arm, upper arm and lever, push rod, head); every \
-                     value is a key under [pantograph.multibody] (`pcsim scenario` lists them)"
-                );
-            }
-        }
+        p.describe(&mut s);
     }
     s
 }
@@ -260,17 +141,6 @@ pub fn presets_table() -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn lumped_arrays_have_consistent_lengths() {
-        for p in PantographPreset::ALL {
-            if let Some(l) = p.lumped() {
-                assert_eq!(l.masses_kg.len(), l.stiffness_n_per_m.len(), "{}", p.name());
-                assert_eq!(l.masses_kg.len(), l.damping_n_s_per_m.len(), "{}", p.name());
-            }
-        }
-        assert!(PantographPreset::Multibody.lumped().is_none());
-    }
 
     #[test]
     fn names_match_serde_names() {

@@ -322,24 +322,25 @@ impl Field {
 /// A section: its dotted path and what it is.
 type Section = (&'static str, &'static str);
 
-/// The sections in the order of the template, with what each is: those before the
-/// controllers', each controller's in the order of the controller table (`crate::controllers`),
-/// then the rest.
+/// The sections in the order of the template, with what each is: those before the pantograph
+/// models', each model's in the order of the pantograph table (`super::pantographs`), those
+/// before the controllers', each controller's in the order of the controller table
+/// (`crate::controllers`), then the rest.
 pub const SECTIONS: &[(&str, &str)] = &SECTIONS_ARRAY;
 
-const SECTIONS_ARRAY: [Section;
-    count(
-        SECTIONS_BEFORE_CONTROLLERS,
-        crate::controllers::SECTION_PARTS,
-        SECTIONS_AFTER_CONTROLLERS,
-    )] = concat(
-    SECTIONS_BEFORE_CONTROLLERS,
-    crate::controllers::SECTION_PARTS,
-    SECTIONS_AFTER_CONTROLLERS,
-);
+const SECTIONS_ARRAY: [Section; count(SECTION_GROUPS)] = concat(SECTION_GROUPS);
 
-/// The sections before the controllers', in template order.
-const SECTIONS_BEFORE_CONTROLLERS: &[Section] = &[
+/// The groups of sections, in template order.
+const SECTION_GROUPS: &[&[&[Section]]] = &[
+    &[SECTIONS_BEFORE_PANTOGRAPHS],
+    super::pantographs::SECTION_PARTS,
+    &[SECTIONS_BEFORE_CONTROLLERS],
+    crate::controllers::SECTION_PARTS,
+    &[SECTIONS_AFTER_CONTROLLERS],
+];
+
+/// The sections before the pantograph models', in template order.
+const SECTIONS_BEFORE_PANTOGRAPHS: &[Section] = &[
     (
         "catenary",
         "Rigid catenary (paper §2.2, Fig. 2, Eq. 2): conductor rail as one Euler–Bernoulli beam over \
@@ -358,14 +359,10 @@ const SECTIONS_BEFORE_CONTROLLERS: &[Section] = &[
         "Pantograph. Lumped presets: masses in series, index 1 = head, the last on a spring and \
          damper to the roof, the static uplift on the lowest mass.",
     ),
-    (
-        "pantograph.multibody",
-        "The multibody frame (paper §2.1, Eq. 1), with pantograph.preset = \"multibody\" only: lower \
-         arm, upper arm with its lever, push rod closing the four-bar, pan-head on a spring. \
-         Defaults: a DSA250-class design. The air-spring uplift is pantograph.uplift_n less the \
-         aerodynamic force; the geometry must close the four-bar and lift the head over the whole \
-         angle range (checked when the scenario is read).",
-    ),
+];
+
+/// The sections between the pantograph models' and the controllers', in template order.
+const SECTIONS_BEFORE_CONTROLLERS: &[Section] = &[
     ("train", "The train: it runs from start_m towards the far end."),
     (
         "train.roof",
@@ -463,75 +460,68 @@ fn cat(s: &Scenario) -> super::CatenaryValues {
     s.catenary_values()
 }
 
-fn lumped(s: &Scenario, f: fn(&super::LumpedValues) -> &Vec<f64>) -> Value {
-    s.lumped_values()
-        .map_or(Value::Floats(Vec::new()), |l| Value::Floats(f(&l).clone()))
-}
-
 const CHOICES_CATENARY: &[&str] = &["hu2025-case1", "hu2025-case2", "chen2024"];
-const CHOICES_PANTOGRAPH: &[&str] = &["dsa250", "dsa380", "tsg18f", "en50318", "multibody"];
+const CHOICES_PANTOGRAPH: &[&str] = &super::PantographPreset::NAMES;
 const CHOICES_CONTROLLER: &[&str] = &super::ControllerKind::NAMES;
 const CHOICES_ACTS_ON: &[&str] = &["hinge", "head", "upper-frame", "lower-frame"];
 
-/// Every key of the scenario, in template order: the keys before the controllers' sections,
-/// each controller's rows in the order of the controller table (`crate::controllers`), then the
-/// rest.
+/// Every key of the scenario, in template order: the keys before the pantograph models' keys,
+/// each model's rows in the order of the pantograph table (`super::pantographs`), the keys
+/// before the controllers' sections, each controller's rows in the order of the controller
+/// table (`crate::controllers`), then the rest.
 pub const FIELDS: &[Field] = &FIELDS_ARRAY;
 
-static FIELDS_ARRAY: [Field;
-    count(
-        FIELDS_BEFORE_CONTROLLERS,
-        crate::controllers::FIELD_PARTS,
-        FIELDS_AFTER_CONTROLLERS,
-    )] = concat(
-    FIELDS_BEFORE_CONTROLLERS,
-    crate::controllers::FIELD_PARTS,
-    FIELDS_AFTER_CONTROLLERS,
-);
+static FIELDS_ARRAY: [Field; count(FIELD_GROUPS)] = concat(FIELD_GROUPS);
 
-/// The number of items in `before`, every part and `after`.
-const fn count<T>(before: &[T], parts: &[&[T]], after: &[T]) -> usize {
-    let mut n = before.len() + after.len();
-    let mut i = 0;
-    while i < parts.len() {
-        n += parts[i].len();
-        i += 1;
+/// The groups of rows, in template order.
+const FIELD_GROUPS: &[&[&[Field]]] = &[
+    &[FIELDS_BEFORE_PANTOGRAPHS],
+    super::pantographs::FIELD_PARTS,
+    &[FIELDS_BEFORE_CONTROLLERS],
+    crate::controllers::FIELD_PARTS,
+    &[FIELDS_AFTER_CONTROLLERS],
+];
+
+/// The number of items in every part of every group.
+const fn count<T>(groups: &[&[&[T]]]) -> usize {
+    let mut n = 0;
+    let mut g = 0;
+    while g < groups.len() {
+        let mut i = 0;
+        while i < groups[g].len() {
+            n += groups[g][i].len();
+            i += 1;
+        }
+        g += 1;
     }
     n
 }
 
-/// `before`, every part and `after`, one after the other (`N` is their [`count`]).
-const fn concat<T: Copy, const N: usize>(before: &[T], parts: &[&[T]], after: &[T]) -> [T; N] {
-    let mut out = [before[0]; N];
+/// Every part of every group, one after the other (`N` is their [`count`]; the first part is
+/// not empty).
+const fn concat<T: Copy, const N: usize>(groups: &[&[&[T]]]) -> [T; N] {
+    let mut out = [groups[0][0][0]; N];
     let mut n = 0;
-    let mut i = 0;
-    while i < before.len() {
-        out[n] = before[i];
-        n += 1;
-        i += 1;
-    }
-    i = 0;
-    while i < parts.len() {
-        let mut j = 0;
-        while j < parts[i].len() {
-            out[n] = parts[i][j];
-            n += 1;
-            j += 1;
+    let mut g = 0;
+    while g < groups.len() {
+        let mut i = 0;
+        while i < groups[g].len() {
+            let mut j = 0;
+            while j < groups[g][i].len() {
+                out[n] = groups[g][i][j];
+                n += 1;
+                j += 1;
+            }
+            i += 1;
         }
-        i += 1;
-    }
-    i = 0;
-    while i < after.len() {
-        out[n] = after[i];
-        n += 1;
-        i += 1;
+        g += 1;
     }
     out
 }
 
-/// The keys before the controllers' sections, in template order.
+/// The keys before the pantograph models' keys, in template order.
 #[rustfmt::skip]
-const FIELDS_BEFORE_CONTROLLERS: &[Field] = &[
+const FIELDS_BEFORE_PANTOGRAPHS: &[Field] = &[
     // [catenary]
     req("catenary.preset", Ty::Choice(CHOICES_CATENARY), "", Range::Any,
         "Parameter set (see `pcsim presets`).", "",
@@ -632,90 +622,11 @@ const FIELDS_BEFORE_CONTROLLERS: &[Field] = &[
         "uplift / contact.stiffness_n_per_m <= 0.1 m; multibody: >= the aerodynamic force 0.00097 v²",
         "the target f0 = 70 + 0.00097 v² (v in km/h)",
         |s| (&s.pantograph.uplift_n).into(), Some(|s| target_force_n(s.mean_speed_kmh()).into())),
-    opt("pantograph.masses_kg", Ty::Floats, "kg", closed(0.01, 1.0e4),
-        "Masses from head down.", "lumped presets only; one value per mass of the preset", PRESET,
-        |s| s.pantograph.masses_kg.clone().map_or(Value::Absent, Value::Floats),
-        Some(|s| lumped(s, |l| &l.masses_kg))),
-    opt("pantograph.stiffness_n_per_m", Ty::Floats, "N/m", open_closed(0.0, 1.0e9),
-        "Stiffness below each mass (the last to the roof).", "lumped presets only; same length",
-        PRESET,
-        |s| s.pantograph.stiffness_n_per_m.clone().map_or(Value::Absent, Value::Floats),
-        Some(|s| lumped(s, |l| &l.stiffness_n_per_m))),
-    opt("pantograph.damping_n_s_per_m", Ty::Floats, "N s/m", closed(0.0, 1.0e6),
-        "Damping below each mass.", "lumped presets only; same length", PRESET,
-        |s| s.pantograph.damping_n_s_per_m.clone().map_or(Value::Absent, Value::Floats),
-        Some(|s| lumped(s, |l| &l.damping_n_s_per_m))),
-    // [pantograph.multibody]
-    req("pantograph.multibody.lower_arm_length_m", Ty::Float, "m", closed(0.01, 10.0),
-        "Lower-arm length L1, main hinge to elbow.", "", |s| s.pantograph.multibody.lower_arm_length_m.into()),
-    req("pantograph.multibody.upper_arm_length_m", Ty::Float, "m", closed(0.01, 10.0),
-        "Upper-arm length L2, elbow to apex.", "", |s| s.pantograph.multibody.upper_arm_length_m.into()),
-    req("pantograph.multibody.lever_length_m", Ty::Float, "m", closed(0.01, 10.0),
-        "Length of the upper arm's lever, elbow to push-rod joint.", "",
-        |s| s.pantograph.multibody.lever_length_m.into()),
-    req("pantograph.multibody.lever_bend_deg", Ty::Float, "degrees", closed(-180.0, 180.0),
-        "Bend of the lever from the upper arm's backward direction.", "",
-        |s| s.pantograph.multibody.lever_bend_deg.into()),
-    req("pantograph.multibody.push_rod_length_m", Ty::Float, "m", closed(0.01, 10.0),
-        "Push-rod length L3, base hinge to lever joint.", "",
-        |s| s.pantograph.multibody.push_rod_length_m.into()),
-    req("pantograph.multibody.push_rod_base_x_m", Ty::Float, "m", closed(-10.0, 10.0),
-        "Push-rod base hinge, horizontal position from the main hinge.", "",
-        |s| s.pantograph.multibody.push_rod_base_x_m.into()),
-    req("pantograph.multibody.push_rod_base_y_m", Ty::Float, "m", closed(-10.0, 10.0),
-        "Push-rod base hinge, vertical position from the main hinge.", "",
-        |s| s.pantograph.multibody.push_rod_base_y_m.into()),
-    req("pantograph.multibody.lower_arm_mass_kg", Ty::Float, "kg", closed(0.01, 1000.0),
-        "Lower-arm mass.", "", |s| s.pantograph.multibody.lower_arm_mass_kg.into()),
-    req("pantograph.multibody.lower_arm_com_m", Ty::Float, "m", closed(0.0, 10.0),
-        "Lower arm's centre of mass, from the main hinge.", "at most lower_arm_length_m",
-        |s| s.pantograph.multibody.lower_arm_com_m.into()),
-    req("pantograph.multibody.lower_arm_inertia_kg_m2", Ty::Float, "kg m²", closed(0.0, 1000.0),
-        "Lower-arm moment of inertia about its centre of mass.", "",
-        |s| s.pantograph.multibody.lower_arm_inertia_kg_m2.into()),
-    req("pantograph.multibody.upper_arm_mass_kg", Ty::Float, "kg", closed(0.01, 1000.0),
-        "Upper-arm mass (lever and upper guide rod included).", "",
-        |s| s.pantograph.multibody.upper_arm_mass_kg.into()),
-    req("pantograph.multibody.upper_arm_com_m", Ty::Float, "m", closed(0.0, 10.0),
-        "Upper arm's centre of mass, from the elbow.", "at most upper_arm_length_m",
-        |s| s.pantograph.multibody.upper_arm_com_m.into()),
-    req("pantograph.multibody.upper_arm_inertia_kg_m2", Ty::Float, "kg m²", closed(0.0, 1000.0),
-        "Upper-arm moment of inertia about its centre of mass.", "",
-        |s| s.pantograph.multibody.upper_arm_inertia_kg_m2.into()),
-    req("pantograph.multibody.push_rod_mass_kg", Ty::Float, "kg", closed(0.01, 1000.0),
-        "Push-rod mass.", "", |s| s.pantograph.multibody.push_rod_mass_kg.into()),
-    req("pantograph.multibody.push_rod_com_m", Ty::Float, "m", closed(0.0, 10.0),
-        "Push rod's centre of mass, from its base hinge.", "at most push_rod_length_m",
-        |s| s.pantograph.multibody.push_rod_com_m.into()),
-    req("pantograph.multibody.push_rod_inertia_kg_m2", Ty::Float, "kg m²", closed(0.0, 1000.0),
-        "Push-rod moment of inertia about its centre of mass.", "",
-        |s| s.pantograph.multibody.push_rod_inertia_kg_m2.into()),
-    req("pantograph.multibody.head_mass_kg", Ty::Float, "kg", closed(0.01, 1000.0),
-        "Pan-head mass.", "", |s| s.pantograph.multibody.head_mass_kg.into()),
-    req("pantograph.multibody.head_stiffness_n_per_m", Ty::Float, "N/m", open_closed(0.0, 1.0e8),
-        "Pan-head suspension stiffness.", "", |s| s.pantograph.multibody.head_stiffness_n_per_m.into()),
-    req("pantograph.multibody.head_damping_n_s_per_m", Ty::Float, "N s/m", closed(0.0, 1.0e5),
-        "Pan-head suspension damping.", "", |s| s.pantograph.multibody.head_damping_n_s_per_m.into()),
-    req("pantograph.multibody.head_offset_m", Ty::Float, "m", closed(0.0, 1.0),
-        "Unloaded height of the contact surface above the apex.", "",
-        |s| s.pantograph.multibody.head_offset_m.into()),
-    req("pantograph.multibody.hinge_damping_at_head_n_s_per_m", Ty::Float, "N s/m",
-        closed(0.0, 1.0e5),
-        "Main-hinge damper, as the equivalent vertical damping at the head.", "",
-        |s| s.pantograph.multibody.hinge_damping_at_head_n_s_per_m.into()),
-    req("pantograph.multibody.working_height_m", Ty::Float, "m", closed(0.01, 10.0),
-        "Height of the loaded contact surface above the main hinge in static contact.",
-        "within the frame's reach over its angle range",
-        |s| s.pantograph.multibody.working_height_m.into()),
-    req("pantograph.multibody.min_lower_arm_angle_deg", Ty::Float, "degrees",
-        Range::Float { lo: -90.0, lo_open: true, hi: 90.0, hi_open: true },
-        "Lower stop of the lower-arm angle, from the horizontal.", "",
-        |s| s.pantograph.multibody.min_lower_arm_angle_deg.into()),
-    req("pantograph.multibody.max_lower_arm_angle_deg", Ty::Float, "degrees",
-        Range::Float { lo: -90.0, lo_open: true, hi: 90.0, hi_open: true },
-        "Upper stop of the lower-arm angle.",
-        "above min_lower_arm_angle_deg; the four-bar must close and lift the head over the range",
-        |s| s.pantograph.multibody.max_lower_arm_angle_deg.into()),
+];
+
+/// The rows between the pantograph models' and the controllers', in template order.
+#[rustfmt::skip]
+const FIELDS_BEFORE_CONTROLLERS: &[Field] = &[
     // [train]
     req("train.speed_kmh", Ty::Float, "km/h",
         closed(super::validate::MIN_SPEED_KMH, super::validate::MAX_SPEED_KMH),

@@ -78,7 +78,7 @@ pub fn show(x: f64) -> String {
 }
 
 /// A model error found at validation as a scenario error (the model names scenario keys).
-fn model_error(e: pcs_model::ModelError) -> ScenarioError {
+pub(crate) fn model_error(e: pcs_model::ModelError) -> ScenarioError {
     match e {
         pcs_model::ModelError::OutOfRange { name, value, range } => {
             ScenarioError::field(&name, value, range)
@@ -90,7 +90,7 @@ fn model_error(e: pcs_model::ModelError) -> ScenarioError {
 }
 
 /// The first key (in alphabetical order) whose value differs between two sections.
-fn first_difference<T: serde::Serialize>(a: &T, b: &T) -> String {
+pub(crate) fn first_difference<T: serde::Serialize>(a: &T, b: &T) -> String {
     let (Ok(toml::Value::Table(ta)), Ok(toml::Value::Table(tb))) =
         (toml::Value::try_from(a), toml::Value::try_from(b))
     else {
@@ -108,7 +108,7 @@ fn show4(x: f64) -> String {
 }
 
 /// Checks `lo <= v <= hi` (finite), naming the field, the value and the range with its unit.
-fn in_range(field: &str, v: f64, lo: f64, hi: f64, unit: &str) -> R {
+pub(crate) fn in_range(field: &str, v: f64, lo: f64, hi: f64, unit: &str) -> R {
     if v.is_finite() && v >= lo && v <= hi {
         Ok(())
     } else {
@@ -173,7 +173,7 @@ fn as_integer(ratio: f64) -> Option<f64> {
     ((ratio - n).abs() <= MULTIPLE_TOL * n.abs().max(1.0)).then_some(n)
 }
 
-fn fmt_list(xs: &[f64]) -> String {
+pub(crate) fn fmt_list(xs: &[f64]) -> String {
     let items: Vec<String> = xs.iter().map(|x| x.to_string()).collect();
     format!("[{}]", items.join(", "))
 }
@@ -802,89 +802,10 @@ impl Scenario {
         Ok(())
     }
 
+    /// The pantograph table's checks (`super::pantographs::check`): the keys of the other
+    /// models unset, then the preset's model's checks that relate keys.
     fn validate_pantograph(&self) -> R {
-        let p = &self.pantograph;
-        let arrays = [
-            ("pantograph.masses_kg", &p.masses_kg),
-            ("pantograph.stiffness_n_per_m", &p.stiffness_n_per_m),
-            ("pantograph.damping_n_s_per_m", &p.damping_n_s_per_m),
-        ];
-        let Some(lumped) = p.preset.lumped() else {
-            self.validate_multibody()?;
-            if let Some((field, Some(a))) = arrays.iter().find(|(_, a)| a.is_some()) {
-                return Err(ScenarioError::field(
-                    field,
-                    fmt_list(a),
-                    "only for lumped presets (dsa250, dsa380, tsg18f, en50318), \
-                     not for pantograph.preset = \"multibody\"",
-                ));
-            }
-            return Ok(());
-        };
-        if p.multibody != super::MultibodyDesign::default() {
-            let key = first_difference(&p.multibody, &super::MultibodyDesign::default());
-            return Err(ScenarioError::field(
-                &format!("pantograph.multibody.{key}"),
-                "(set)",
-                format!(
-                    "only for pantograph.preset = \"multibody\", not for the lumped preset \"{}\" \
-                     (remove it, or choose the multibody preset)",
-                    p.preset.name()
-                ),
-            ));
-        }
-        let n = lumped.masses_kg.len();
-        for (field, a) in arrays {
-            if let Some(a) = a {
-                if a.len() != n {
-                    return Err(ScenarioError::field(
-                        field,
-                        fmt_list(a),
-                        format!(
-                            "must have {n} values, one per mass of pantograph.preset = \"{}\" \
-                             (got {})",
-                            p.preset.name(),
-                            a.len()
-                        ),
-                    ));
-                }
-            }
-        }
-        Ok(())
-    }
-
-    /// `[pantograph.multibody]`: the range of each value, then the model's own checks of the
-    /// geometry (the four-bar closes and lifts the head over the angle range, the working height
-    /// is within reach), which are cheap and so run at validation.
-    fn validate_multibody(&self) -> R {
-        let m = &self.pantograph.multibody;
-        let k = |n: &str| format!("pantograph.multibody.{n}");
-        for (n, v, len) in [
-            ("lower_arm_com_m", m.lower_arm_com_m, m.lower_arm_length_m),
-            ("upper_arm_com_m", m.upper_arm_com_m, m.upper_arm_length_m),
-            ("push_rod_com_m", m.push_rod_com_m, m.push_rod_length_m),
-        ] {
-            in_range(&k(n), v, 0.0, len, " m (on the body: 0 to its length)")?;
-        }
-        if !(m.max_lower_arm_angle_deg.is_finite()
-            && m.max_lower_arm_angle_deg > m.min_lower_arm_angle_deg
-            && m.max_lower_arm_angle_deg < 90.0)
-        {
-            return Err(ScenarioError::field(
-                &k("max_lower_arm_angle_deg"),
-                show(m.max_lower_arm_angle_deg),
-                format!(
-                    "must be in (min_lower_arm_angle_deg = {}, 90) degrees",
-                    m.min_lower_arm_angle_deg
-                ),
-            ));
-        }
-        let aero = crate::build::aero_force_n(self.mean_speed_kmh());
-        let static_force = (self.uplift_n() - aero).max(0.0);
-        let p = crate::build::multibody_params_with(self, aero, static_force);
-        pcs_model::pantograph::multibody::MultibodyPantograph::try_new(p)
-            .map(|_| ())
-            .map_err(model_error)
+        super::pantographs::check(self)
     }
 
     fn validate_train_contact(&self) -> R {
@@ -1132,48 +1053,7 @@ impl Scenario {
     /// What the plant needs of the whole scenario: where the control can act, a static force
     /// the multibody air spring can make, and a time step the integrator resolves.
     fn validate_plant(&self) -> R {
-        let acts_on = self.control.acts_on;
-        let head_mass_kg = match self.lumped_values() {
-            None => {
-                if acts_on != super::ActsOn::Hinge {
-                    return Err(ScenarioError::field(
-                        "control.acts_on",
-                        format!("\"{}\"", acts_on.name()),
-                        "the multibody pantograph is driven at its lower-arm hinge: use \"hinge\"",
-                    ));
-                }
-                let aero = crate::build::aero_force_n(self.train.speed_kmh);
-                if self.uplift_n() < aero {
-                    return Err(ScenarioError::field(
-                        "pantograph.uplift_n",
-                        show(self.uplift_n()),
-                        format!(
-                            "must be at least the aerodynamic uplift 0.00097 v² = {} N at \
-                             train.speed_kmh = {}: the multibody air spring cannot pull the head \
-                             down",
-                            show(aero),
-                            self.train.speed_kmh
-                        ),
-                    ));
-                }
-                self.pantograph.multibody.head_mass_kg
-            }
-            Some(l) => {
-                if acts_on == super::ActsOn::UpperFrame && l.masses_kg.len() < 3 {
-                    return Err(ScenarioError::field(
-                        "control.acts_on",
-                        "\"upper-frame\"",
-                        format!(
-                            "pantograph.preset = \"{}\" has {} masses and no upper frame; use \
-                             \"head\", \"lower-frame\" or \"hinge\"",
-                            self.pantograph.preset.name(),
-                            l.masses_kg.len()
-                        ),
-                    ));
-                }
-                l.masses_kg[0]
-            }
-        };
+        let head_mass_kg = super::pantographs::check_plant(self)?;
         let mesh = pcs_model::catenary::Mesh::of(&crate::build::catenary_params(self));
         pcs_model::plant::check_time_step(
             self.solver.dt_s,
