@@ -855,6 +855,7 @@ fn fuzzy_and_dmc_settings() {
     );
     field_err(
         &[
+            ("control.controller", "dmc"),
             ("control.dmc.control_horizon", "10"),
             ("control.dmc.prediction_horizon", "5"),
         ],
@@ -862,6 +863,7 @@ fn fuzzy_and_dmc_settings() {
     );
     field_err(
         &[
+            ("control.controller", "dmc"),
             ("control.dmc.prediction_horizon", "50"),
             ("control.dmc.model_horizon", "40"),
         ],
@@ -882,6 +884,48 @@ fn fuzzy_and_dmc_settings() {
         &[("control.dmc.control_weight", "-1")],
         "control.dmc.control_weight",
     );
+}
+
+/// The checks of the DMC's prediction and control horizons apply to the controllers that read
+/// them (those that predict with the DMC): a Smith PI, which reads the step response and the
+/// model horizon only, takes a prediction horizon beyond the model horizon or within the loop
+/// delay, as the controllers without a model do; DMC and DMC-Fuzzy-PID refuse them.
+#[test]
+fn dmc_horizon_checks_apply_to_the_controllers_that_read_them() {
+    let cases: [&[(&str, &str)]; 3] = [
+        // P > N.
+        &[
+            ("control.dmc.prediction_horizon", "50"),
+            ("control.dmc.model_horizon", "40"),
+        ],
+        // M > P.
+        &[
+            ("control.dmc.control_horizon", "10"),
+            ("control.dmc.prediction_horizon", "5"),
+        ],
+        // P within the loop delay of 40 samples (the model horizon beyond it, for the Smith PI).
+        &[
+            ("control.sensor_delay_ms", "20"),
+            ("control.actuator_delay_ms", "20"),
+            ("control.dmc.prediction_horizon", "40"),
+        ],
+    ];
+    for case in cases {
+        for (controller, refused) in [
+            ("dmc", true),
+            ("dmc-fuzzy-pid", true),
+            ("smith-pi", false),
+            ("pid", false),
+        ] {
+            let mut sets = vec![("control.controller", controller)];
+            sets.extend_from_slice(case);
+            let r = with(&sets);
+            assert_eq!(r.is_err(), refused, "{sets:?}: {r:?}");
+            if let Err(e) = r {
+                assert!(e.key().unwrap().starts_with("control.dmc."), "{e}");
+            }
+        }
+    }
 }
 
 #[test]

@@ -16,6 +16,7 @@ pub struct Entry;
 
 impl ControllerEntry for Entry {
     const NEEDS: Needs = Needs::StepResponse;
+    const PREDICTS_WITH_DMC: bool = true;
 
     /// Its rows of the field table.
     #[rustfmt::skip]
@@ -55,9 +56,12 @@ impl ControllerEntry for Entry {
         ),
     ];
 
-    /// The paper's M <= P <= N, and, for a controller that predicts with DMC, P beyond the loop
-    /// delay.
+    /// For a controller that predicts with the DMC (the others do not read the prediction and
+    /// control horizons): the paper's M <= P <= N, and P beyond the loop delay.
     fn check(s: &Scenario) -> Result<(), ScenarioError> {
+        if !s.control.controller.predicts_with_dmc() {
+            return Ok(());
+        }
         let d = &s.control.dmc;
         // The paper: M <= P <= N.
         if let (Some(m), Some(p)) = (d.control_horizon, d.prediction_horizon) {
@@ -79,19 +83,17 @@ impl ControllerEntry for Entry {
             }
         }
         // The paper: P > τ/T, or the prediction never sees past the delay.
-        if s.control.controller.uses_dmc() {
-            if let Some(p) = d.prediction_horizon {
-                let tau = s.sensor_delay_samples() + s.actuator_delay_samples();
-                if (p as usize) <= tau {
-                    return Err(ScenarioError::field(
-                        "control.dmc.prediction_horizon",
-                        p,
-                        format!(
-                            "must exceed the loop delay (sensor + actuator) of {tau} samples \
-                             (P > τ/Ts)"
-                        ),
-                    ));
-                }
+        if let Some(p) = d.prediction_horizon {
+            let tau = s.sensor_delay_samples() + s.actuator_delay_samples();
+            if (p as usize) <= tau {
+                return Err(ScenarioError::field(
+                    "control.dmc.prediction_horizon",
+                    p,
+                    format!(
+                        "must exceed the loop delay (sensor + actuator) of {tau} samples \
+                         (P > τ/Ts)"
+                    ),
+                ));
             }
         }
         Ok(())

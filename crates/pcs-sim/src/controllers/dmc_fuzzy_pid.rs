@@ -14,6 +14,7 @@ pub struct Entry;
 
 impl ControllerEntry for Entry {
     const NEEDS: Needs = Needs::StepResponse;
+    const PREDICTS_WITH_DMC: bool = true;
 
     fn build(s: &Scenario, handed: &Handed) -> Result<Box<dyn Controller>, SimError> {
         let a = handed.step_response.ok_or_else(|| {

@@ -50,6 +50,10 @@ pub struct Handed<'a> {
 pub trait ControllerEntry {
     /// What it needs handed over beyond the scenario.
     const NEEDS: Needs = Needs::Nothing;
+    /// Whether it predicts with the DMC, reading `[control.dmc]`'s prediction and control
+    /// horizons (so that their checks apply to it); every `Needs::StepResponse` controller reads
+    /// the model horizon.
+    const PREDICTS_WITH_DMC: bool = false;
     /// Its rows of the field table, in template order (empty: it has no section of its own).
     const FIELDS: &'static [Field] = &[];
     /// Its sections with what each is, in template order (`(dotted section, doc)`).
@@ -105,6 +109,16 @@ macro_rules! controllers {
             /// What this controller needs handed over beyond the scenario.
             pub fn needs(self) -> Needs {
                 Self::NEEDS[self as usize]
+            }
+
+            /// Whether each predicts with the DMC, in the order of [`ControllerKind::ALL`].
+            const PREDICTS_WITH_DMC: [bool; [$($name),+].len()] =
+                [$(<$module::Entry as ControllerEntry>::PREDICTS_WITH_DMC),+];
+
+            /// Whether this controller predicts with the DMC (and so reads
+            /// `control.dmc.prediction_horizon` and `control.dmc.control_horizon`).
+            pub fn predicts_with_dmc(self) -> bool {
+                Self::PREDICTS_WITH_DMC[self as usize]
             }
         }
 
