@@ -1439,28 +1439,57 @@ fn the_field_table_has_every_key_once_and_only_keys_that_exist() {
     }
 }
 
-#[test]
-fn docs_scenario_md_holds_the_generated_key_reference() {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/scenario.md");
+/// Checks that the text between `start` and `end` in `docs/NAME` is `generated` (or, with
+/// `PCSIM_UPDATE_DOCS` set, rewrites it).
+fn doc_holds_generated(name: &str, start: &str, end: &str, generated: &str, test: &str) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../docs")
+        .join(name);
     let text = std::fs::read_to_string(&path).unwrap();
-    let (start, end) = ("<!-- keys:start -->\n", "<!-- keys:end -->");
     let a = text
         .find(start)
-        .expect("docs/scenario.md has <!-- keys:start -->")
+        .unwrap_or_else(|| panic!("docs/{name} has {start}"))
         + start.len();
     let b = text
         .find(end)
-        .expect("docs/scenario.md has <!-- keys:end -->");
-    let generated = pcs_sim::scenario::schema::markdown();
+        .unwrap_or_else(|| panic!("docs/{name} has {end}"));
     if std::env::var_os("PCSIM_UPDATE_DOCS").is_some() {
         let new = format!("{}{generated}{}", &text[..a], &text[b..]);
         std::fs::write(&path, new).unwrap();
         return;
     }
     assert!(
-        text[a..b] == generated,
-        "docs/scenario.md is stale: run `PCSIM_UPDATE_DOCS=1 cargo test --release -p pcs-sim \
-         --test scenario docs_scenario_md` and commit it"
+        text[a..b] == *generated,
+        "docs/{name} is stale: run `PCSIM_UPDATE_DOCS=1 cargo test --release -p pcs-sim \
+         --test scenario {test}` and commit it"
+    );
+}
+
+#[test]
+fn docs_scenario_md_holds_the_generated_key_reference() {
+    doc_holds_generated(
+        "scenario.md",
+        "<!-- keys:start -->\n",
+        "<!-- keys:end -->",
+        &pcs_sim::scenario::schema::markdown(),
+        "docs_scenario_md",
+    );
+}
+
+/// `docs/pantographs.md` lists the controllers several pantographs can each have, generated
+/// from the controller table (those that need nothing).
+#[test]
+fn docs_pantographs_md_lists_the_per_pantograph_controllers() {
+    let names: Vec<String> = pcs_sim::scenario::PER_PANTOGRAPH_CONTROLLERS
+        .iter()
+        .map(|k| format!("`\"{}\"`", k.name()))
+        .collect();
+    doc_holds_generated(
+        "pantographs.md",
+        "<!-- per-pantograph:start -->",
+        "<!-- per-pantograph:end -->",
+        &names.join(", "),
+        "docs_pantographs_md",
     );
 }
 
