@@ -347,8 +347,8 @@ impl Scenario {
                             &format!("train.pantographs[{i}].preset"),
                             format!("\"{}\"", one.pantograph.preset.name()),
                             "a lumped preset, or a roof at rest (train.roof.rms_mm = 0, no train.roof.psd_file): the roof motion drives a \
-                             lumped pantograph's lowest stage, and the multibody frame's base \
-                             motion is not modelled",
+                             lumped pantograph's lowest stage, and the base motion of the other \
+                             models is not modelled",
                         ));
                     }
                     one.validate_pantograph()
@@ -837,9 +837,10 @@ impl Scenario {
                 key,
                 value,
                 format!(
-                    "the roof motion drives a lumped pantograph's lowest stage; the multibody \
-                     frame's base motion is not modelled: {unset} with pantograph.preset = \
-                     \"multibody\", or choose a lumped preset"
+                    "the roof motion drives a lumped pantograph's lowest stage; the base motion \
+                     of pantograph.preset = \"{}\" is not modelled: {unset} with it, or choose \
+                     a lumped preset",
+                    self.pantograph.preset.name()
                 ),
             )),
         };
