@@ -360,10 +360,11 @@ fn base_scenario(g: &mut Gen) -> Entries {
         set(&mut e, "catenary.spans", (49 + g.below(30)).to_string());
         set(&mut e, "train.start_m", float(g.range(0.0, 300.0)));
     }
-    let pant = *g.pick(&["dsa250", "dsa380", "tsg18f", "en50318", "multibody"]);
-    set(&mut e, "pantograph.preset", format!("{pant:?}"));
-    if pant != "multibody" && g.chance(0.3) {
-        let n = if pant == "en50318" { 2 } else { 3 };
+    // Every preset of the pantograph table, so a new model is fuzzed from the day it is added.
+    let preset = *g.pick(&pcs_sim::scenario::PantographPreset::ALL);
+    set(&mut e, "pantograph.preset", format!("{:?}", preset.name()));
+    if let Some(l) = preset.lumped().filter(|_| g.chance(0.3)) {
+        let n = l.masses_kg.len();
         let arr = |g: &mut Gen, lo: f64, hi: f64| {
             float_array(&(0..n).map(|_| g.range(lo, hi)).collect::<Vec<_>>())
         };
@@ -438,9 +439,10 @@ fn base_scenario(g: &mut Gen) -> Entries {
     if g.chance(0.25) {
         set(&mut e, "pantograph.uplift_n", float(g.range(60.0, 160.0)));
     }
-    if pant == "multibody" {
+    // The keys of the preset's model's own sections (`[pantograph.multibody]`, ...).
+    for (section, _) in preset.sections() {
         for &(key, kind) in keys() {
-            if key.starts_with("pantograph.multibody.") && g.chance(0.15) {
+            if key.starts_with(&format!("{section}.")) && g.chance(0.15) {
                 let v = valid_value(g, kind);
                 set(&mut e, key, v);
             }

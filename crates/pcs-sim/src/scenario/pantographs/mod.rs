@@ -105,6 +105,14 @@ macro_rules! pantographs {
                 }
             }
 
+            /// Its model's own sections (`(dotted section, doc)`; none for a model whose keys
+            /// are `[pantograph]`'s).
+            pub fn sections(self) -> &'static [(&'static str, &'static str)] {
+                match self {
+                    $($(PantographPreset::$preset)|+ => <$module::Entry as ModelEntry>::SECTIONS,)+
+                }
+            }
+
             /// Its lines of `pcsim presets` under its name and source.
             pub fn describe(self, out: &mut String) {
                 match self {
