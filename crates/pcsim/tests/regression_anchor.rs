@@ -19,7 +19,7 @@ const EXPECTED: &[(&str, u64)] = &[
     ("reproduce/report.md", 0x3188e4ca7b8992e1),
     ("sweep/results.csv", 0xd9f5729e0e4410b4),
     ("run/trace.csv", 0xf656b6f2125bc626),
-    ("run/summary.json", 0xf28ca516b2381d73),
+    ("run/summary.json", 0x061441f9cda5ac6a),
     ("run/spans.csv", 0xc8c7c6a859d13c0a),
 ];
 

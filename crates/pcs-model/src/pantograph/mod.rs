@@ -15,11 +15,13 @@
 
 pub mod lumped;
 pub mod multibody;
+pub mod one_mass;
 
 use crate::contact::{Affine, ContactLaw};
 use crate::ModelError;
 use lumped::{LumpedPantograph, LumpedState};
 use multibody::{MultibodyPantograph, MultibodyState};
+use one_mass::{OneMassPantograph, OneMassState};
 
 /// Largest number of coordinates of a [`Linearisation`].
 pub const MAX_DOF: usize = 3;
@@ -257,4 +259,6 @@ models! {
     Lumped(LumpedPantograph) => LumpedState,
     /// The paper's multibody frame (boxed: it is much larger than the lumped model).
     Multibody(Box<MultibodyPantograph>) => MultibodyState,
+    /// One mass on a spring and a damper to the roof.
+    OneMass(OneMassPantograph) => OneMassState,
 }

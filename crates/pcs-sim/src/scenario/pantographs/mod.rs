@@ -205,6 +205,13 @@ pantographs! {
         /// air-spring uplift is `pantograph.uplift_n` (less the aerodynamic force on the head).
         multibody: MultibodyDesign,
     };
+    one_mass [
+        /// A head on a spring and a damper to the roof.
+        OneMass = "one-mass",
+    ] {
+        /// `[pantograph.one_mass]`: the one-mass pantograph's mass, spring and damper.
+        one_mass: pcs_model::pantograph::one_mass::OneMassDesign,
+    };
 }
 
 // `[pantograph.multibody]` is the model's design type, read through pcs-model's `serde` feature.

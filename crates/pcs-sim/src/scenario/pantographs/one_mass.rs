@@ -1,0 +1,138 @@
+//! The one-mass pantograph's scenario face (`pcs_model::pantograph::one_mass`): the head on a
+//! spring and a damper to the roof, its preset `one-mass` with its source, the keys of
+//! `[pantograph.one_mass]` (the model's own design type, `OneMassDesign`, behind `pcs-model`'s
+//! `serde` feature), its check (damping below critical) and the builder.
+
+use super::{ModelEntry, PantographPreset};
+use crate::scenario::schema::{closed, open_closed, req, Field, Ty};
+use crate::scenario::validate::{first_difference, model_error};
+use crate::scenario::{ActsOn, Scenario, ScenarioError};
+use crate::SimError;
+use pcs_model::pantograph::one_mass::{OneMassDesign, OneMassPantograph, OneMassParams};
+use pcs_model::pantograph::Pantograph;
+
+/// The one-mass model's entry of the pantograph table.
+pub struct Entry;
+
+/// The model of a scenario (validated or not: the model checks its own parameters).
+fn model(s: &Scenario) -> Result<OneMassPantograph, pcs_model::ModelError> {
+    let lever = match s.control.lever_m {
+        Some(l) => l,
+        None => crate::build::default_lever_m_per_rad().unwrap_or(f64::NAN),
+    };
+    let p = OneMassParams {
+        design: s.pantograph.one_mass.clone(),
+        uplift_n: s.uplift_n(),
+        lever_m_per_rad: lever,
+    };
+    OneMassPantograph::try_new(p, s.dt_s())
+}
+
+impl ModelEntry for Entry {
+    #[rustfmt::skip]
+    const FIELDS: &'static [Field] = &[
+        req("pantograph.one_mass.mass_kg", Ty::Float, "kg", closed(0.01, 1.0e4),
+            "Head mass.", "", |s| s.pantograph.one_mass.mass_kg.into()),
+        req("pantograph.one_mass.stiffness_n_per_m", Ty::Float, "N/m", open_closed(0.0, 1.0e9),
+            "Stiffness of the spring to the roof.", "",
+            |s| s.pantograph.one_mass.stiffness_n_per_m.into()),
+        req("pantograph.one_mass.damping_n_s_per_m", Ty::Float, "N s/m", closed(0.0, 1.0e6),
+            "Damping of the damper to the roof.", "below critical, 2 √(stiffness × mass)",
+            |s| s.pantograph.one_mass.damping_n_s_per_m.into()),
+    ];
+
+    const SECTIONS: &'static [(&'static str, &'static str)] = &[(
+        "pantograph.one_mass",
+        "A one-mass pantograph, with pantograph.preset = \"one-mass\" only: the head on a spring and \
+         a damper to the roof, the static uplift and the control force (torque / lever_m) on it. \
+         Defaults: the dsa250 head on its head spring with a light damper.",
+    )];
+
+    fn source(_: PantographPreset) -> &'static str {
+        "source not established: a one-mass model (the dsa250 preset's head mass and head \
+         spring, a damper chosen for it) for teaching and tests; no published pantograph has \
+         these values"
+    }
+
+    fn describe(_: PantographPreset, out: &mut String) {
+        out.push_str(
+            "      head on a spring and a damper to the roof; its values are the keys under \
+             [pantograph.one_mass] (`pcsim scenario` lists them)\n",
+        );
+    }
+
+    fn check_unset(s: &Scenario) -> Result<(), ScenarioError> {
+        let d = &s.pantograph.one_mass;
+        if *d == OneMassDesign::default() {
+            return Ok(());
+        }
+        let key = first_difference(d, &OneMassDesign::default());
+        Err(ScenarioError::field(
+            &format!("pantograph.one_mass.{key}"),
+            "(set)",
+            format!(
+                "only for pantograph.preset = \"one-mass\", not for pantograph.preset = \"{}\" \
+                 (remove it, or choose the one-mass preset)",
+                s.pantograph.preset.name()
+            ),
+        ))
+    }
+
+    /// The model's own checks (damping below critical).
+    fn check(s: &Scenario) -> Result<(), ScenarioError> {
+        model(s).map(|_| ()).map_err(model_error)
+    }
+
+    /// Every `control.acts_on` but the upper frame, which it has not, acts on the head.
+    fn check_plant(s: &Scenario) -> Result<f64, ScenarioError> {
+        if s.control.acts_on == ActsOn::UpperFrame {
+            return Err(ScenarioError::field(
+                "control.acts_on",
+                "\"upper-frame\"",
+                "pantograph.preset = \"one-mass\" has one mass and no upper frame; use \"head\", \
+                 \"lower-frame\" or \"hinge\"",
+            ));
+        }
+        Ok(s.pantograph.one_mass.mass_kg)
+    }
+
+    fn build(s: &Scenario) -> Result<Pantograph, SimError> {
+        if s.control.lever_m.is_none() {
+            crate::build::default_lever_m_per_rad()?;
+        }
+        Ok(Pantograph::OneMass(model(s)?))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::scenario::Scenario;
+
+    fn with(sets: &[(&str, &str)]) -> Result<Scenario, crate::scenario::ScenarioError> {
+        let mut all = vec![("pantograph.preset", "\"one-mass\"")];
+        all.extend_from_slice(sets);
+        Scenario::from_toml_with_overrides(None, &all)
+    }
+
+    /// Its keys reach the model; damping at critical is refused naming the key; its keys are
+    /// refused under another preset; the upper frame is refused.
+    #[test]
+    fn keys_reach_the_model_and_are_checked() {
+        let s = with(&[("pantograph.one_mass.mass_kg", "9")]).unwrap();
+        let p = crate::build::pantograph(&s).unwrap();
+        assert_eq!(p.head_mass_kg(), 9.0);
+        assert_eq!(p.linearisation().dof, 1);
+        // 2 √(8380 × 7.51) = 501.7 N s/m.
+        let e = with(&[("pantograph.one_mass.damping_n_s_per_m", "502")]).unwrap_err();
+        assert_eq!(e.key(), Some("pantograph.one_mass.damping_n_s_per_m"), "{e}");
+        with(&[("pantograph.one_mass.damping_n_s_per_m", "501")]).unwrap();
+        let e = Scenario::from_toml_with_overrides(
+            None,
+            &[("pantograph.one_mass.mass_kg", "9")],
+        )
+        .unwrap_err();
+        assert_eq!(e.key(), Some("pantograph.one_mass.mass_kg"), "{e}");
+        let e = with(&[("control.acts_on", "\"upper-frame\"")]).unwrap_err();
+        assert_eq!(e.key(), Some("control.acts_on"), "{e}");
+    }
+}
