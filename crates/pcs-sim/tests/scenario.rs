@@ -514,28 +514,24 @@ fn unknown_keys_are_named_with_their_full_path() {
 
 #[test]
 fn wrong_types_name_the_key() {
-    let msg = err(&[("catenary.spans", "abc")]).to_string();
-    assert!(msg.contains("`catenary.spans`: invalid type"), "{msg}");
-    let msg = err(&[("catenary.spans", "2.5")]).to_string();
-    assert!(msg.contains("`catenary.spans`: invalid type"), "{msg}");
-    let msg = err(&[("train.speed_kmh", "fast")]).to_string();
-    assert!(msg.contains("`train.speed_kmh`: invalid type"), "{msg}");
-    let msg = err(&[("catenary.spans", "-3")]).to_string();
-    assert!(msg.contains("`catenary.spans`: invalid value"), "{msg}");
-    let msg = err(&[("pantograph.preset", "dsa999")]).to_string();
-    assert!(
-        msg.contains("`pantograph.preset`: unknown variant `dsa999`"),
-        "{msg}"
-    );
-    let msg = err(&[("stats.zero_phase", "yes")]).to_string();
-    assert!(msg.contains("`stats.zero_phase`: invalid type"), "{msg}");
-    let msg = err(&[("pantograph.masses_kg", "[1, \"a\", 3]")]).to_string();
-    assert!(msg.contains("`pantograph.masses_kg"), "{msg}");
-    // A section given a value, and a value given a section.
-    let msg = err(&[("catenary", "3")]).to_string();
-    assert!(msg.contains("`catenary`: invalid type"), "{msg}");
-    let msg = err(&[("catenary.spans.x", "3")]).to_string();
-    assert!(msg.contains("`catenary.spans`: invalid type"), "{msg}");
+    // (key, value, what the message says), a section given a value and a value given a
+    // section among them.
+    #[rustfmt::skip]
+    let cases = [
+        ("catenary.spans", "abc", "`catenary.spans`: invalid type"),
+        ("catenary.spans", "2.5", "`catenary.spans`: invalid type"),
+        ("train.speed_kmh", "fast", "`train.speed_kmh`: invalid type"),
+        ("catenary.spans", "-3", "`catenary.spans`: invalid value"),
+        ("pantograph.preset", "dsa999", "`pantograph.preset`: unknown variant `dsa999`"),
+        ("stats.zero_phase", "yes", "`stats.zero_phase`: invalid type"),
+        ("pantograph.masses_kg", "[1, \"a\", 3]", "`pantograph.masses_kg"),
+        ("catenary", "3", "`catenary`: invalid type"),
+        ("catenary.spans.x", "3", "`catenary.spans`: invalid type"),
+    ];
+    for (key, value, says) in cases {
+        let msg = err(&[(key, value)]).to_string();
+        assert!(msg.contains(says), "{key} = {value}: {msg}");
+    }
     // In a file, with the position.
     let msg = Scenario::from_toml_str("[solver]\ndt_s = \"small\"\n")
         .unwrap_err()
@@ -661,36 +657,24 @@ fn lumped_arrays() {
         "pantograph.masses_kg",
     );
     assert!(m.contains("must have 3 values"), "{m}");
-    field_err(
-        &[
-            ("pantograph.preset", "en50318"),
-            ("pantograph.stiffness_n_per_m", "[1, 2, 3]"),
-        ],
-        "pantograph.stiffness_n_per_m",
-    );
-    field_err(
-        &[("pantograph.damping_n_s_per_m", "[0, 0]")],
-        "pantograph.damping_n_s_per_m",
-    );
-    field_err(
-        &[("pantograph.masses_kg", "[7.5, 0, 4]")],
-        "pantograph.masses_kg[1]",
-    );
-    field_err(
-        &[("pantograph.stiffness_n_per_m", "[1, 2, -3]")],
-        "pantograph.stiffness_n_per_m[2]",
-    );
-    field_err(
-        &[("pantograph.damping_n_s_per_m", "[-1, 0, 0]")],
-        "pantograph.damping_n_s_per_m[0]",
-    );
-    field_err(
-        &[
-            ("pantograph.preset", "multibody"),
-            ("pantograph.masses_kg", "[1, 2, 3]"),
-        ],
-        "pantograph.masses_kg",
-    );
+    // A wrong length for the preset, a value out of range (named with its index), an array
+    // under the multibody preset: each refused, naming the key.
+    #[rustfmt::skip]
+    let cases: [(&[(&str, &str)], &str); 7] = [
+        (&[("pantograph.preset", "en50318"), ("pantograph.stiffness_n_per_m", "[1, 2, 3]")],
+            "pantograph.stiffness_n_per_m"),
+        (&[("pantograph.damping_n_s_per_m", "[0, 0]")], "pantograph.damping_n_s_per_m"),
+        (&[("pantograph.masses_kg", "[7.5, 0, 4]")], "pantograph.masses_kg[1]"),
+        (&[("pantograph.stiffness_n_per_m", "[1, 2, -3]")], "pantograph.stiffness_n_per_m[2]"),
+        (&[("pantograph.damping_n_s_per_m", "[-1, 0, 0]")], "pantograph.damping_n_s_per_m[0]"),
+        (&[("pantograph.preset", "multibody"), ("pantograph.masses_kg", "[1, 2, 3]")],
+            "pantograph.masses_kg"),
+        (&[("pantograph.preset", "one-mass"), ("pantograph.masses_kg", "[1]")],
+            "pantograph.masses_kg"),
+    ];
+    for (sets, field) in cases {
+        field_err(sets, field);
+    }
     // Overrides replace the preset's arrays.
     let s = with(&[("pantograph.masses_kg", "[8, 6, 5]")]).unwrap();
     assert_eq!(s.lumped_values().unwrap().masses_kg, [8.0, 6.0, 5.0]);
@@ -1061,7 +1045,8 @@ fn ilc_settings() {
         ),
         (1.0, 20)
     );
-    for (key, bad, range) in [
+    #[rustfmt::skip]
+    let cases = [
         ("safeguard_tolerance", "-0.01", "must be in [0, 1]"),
         ("safeguard_tolerance", "1.5", "must be in [0, 1]"),
         ("safeguard_tolerance", "nan", "must be in [0, 1]"),
@@ -1070,41 +1055,18 @@ fn ilc_settings() {
         ("trips", "1001", "must be an integer in 0..=1000"),
         ("speed_step_kmh", "-1", "must be in [0, 50] km/h"),
         ("speed_step_kmh", "51", "must be in [0, 50] km/h"),
-        (
-            "feedback_gain_nm_per_n",
-            "-0.5",
-            "must be in [0, 1e6] N m per N",
-        ),
+        ("feedback_gain_nm_per_n", "-0.5", "must be in [0, 1e6] N m per N"),
         ("feedback_hz", "600", "below half the sample rate, 500 Hz"),
         ("feedback_hz", "0", "must be in (0, 10000] Hz"),
-        (
-            "feedback_bandwidth_hz",
-            "4",
-            "must be in (0, feedback_hz = 3.5] Hz",
-        ),
-        (
-            "feedback_phase_deg",
-            "inf",
-            "must be in [-3600, 3600] degrees",
-        ),
+        ("feedback_bandwidth_hz", "4", "must be in (0, feedback_hz = 3.5] Hz"),
+        ("feedback_phase_deg", "inf", "must be in [-3600, 3600] degrees"),
         ("trip_guard_window_s", "0", "must be in (0, 10] s"),
         ("trip_guard_tolerance", "2", "must be in [0, 1]"),
-        (
-            "second_feedback_gain_nm_per_n",
-            "-1",
-            "must be in [0, 1e6] N m per N",
-        ),
-        (
-            "second_feedback_hz",
-            "600",
-            "below half the sample rate, 500 Hz",
-        ),
-        (
-            "second_feedback_bandwidth_hz",
-            "18",
-            "must be in (0, second_feedback_hz = 17.5] Hz",
-        ),
-    ] {
+        ("second_feedback_gain_nm_per_n", "-1", "must be in [0, 1e6] N m per N"),
+        ("second_feedback_hz", "600", "below half the sample rate, 500 Hz"),
+        ("second_feedback_bandwidth_hz", "18", "must be in (0, second_feedback_hz = 17.5] Hz"),
+    ];
+    for (key, bad, range) in cases {
         let field = format!("control.ilc.{key}");
         let msg = field_err(&[(field.as_str(), bad)], &field);
         let shown: f64 = bad.parse().unwrap();

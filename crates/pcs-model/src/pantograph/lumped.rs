@@ -371,7 +371,7 @@ impl PantographModel for LumpedPantograph {
         contact: &ContactLaw,
     ) -> Result<(LumpedState, f64), ModelError> {
         let f = self.params.uplift_n;
-        let head = wire_height0_m + wire_compliance_m_per_n * f + f / contact.stiffness;
+        let head = super::static_head_height_m(wire_height0_m, wire_compliance_m_per_n, f, contact);
         Ok((
             LumpedState {
                 x: [0.0; 6],

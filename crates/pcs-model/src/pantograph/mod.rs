@@ -54,6 +54,18 @@ pub struct Linearisation {
     pub control: [f64; MAX_DOF],
 }
 
+/// The head's static height against a wire of static height `h0 + compliance·F` under the
+/// static contact force `f` (N): the wire's height under `f` plus the contact's penetration
+/// `f / kc`, m (the equilibrium of a model whose static contact force is its uplift).
+pub fn static_head_height_m(
+    wire_height0_m: f64,
+    compliance_m_per_n: f64,
+    f: f64,
+    contact: &ContactLaw,
+) -> f64 {
+    wire_height0_m + compliance_m_per_n * f + f / contact.stiffness
+}
+
 /// What the plant, the runs and the analysis need of a pantograph model.
 ///
 /// A new model implements this in its own file of this module and gets one line in the

@@ -160,7 +160,7 @@ impl PantographModel for OneMassPantograph {
         contact: &ContactLaw,
     ) -> Result<(OneMassState, f64), ModelError> {
         let f = self.p.uplift_n;
-        let head = wire_height0_m + wire_compliance_m_per_n * f + f / contact.stiffness;
+        let head = super::static_head_height_m(wire_height0_m, wire_compliance_m_per_n, f, contact);
         Ok((
             OneMassState {
                 y_m: 0.0,

@@ -3,7 +3,7 @@
 //! identified step response (`crate::identify`, or `control.dmc.step_response_csv`).
 
 use super::{ControllerEntry, ControllerKind, Handed, Needs};
-use crate::scenario::schema::{closed, ints, opt, req, Field, Range, Ty, CTRL};
+use crate::scenario::schema::{closed, ints, opt_field, req, Field, Range, Ty, CTRL};
 use crate::scenario::validate::{MAX_DMC_HORIZON as HMAX, MAX_IDENTIFICATION_STEPS as IDMAX};
 use crate::scenario::{DmcFuzzyWiring, Scenario, ScenarioError};
 use crate::SimError;
@@ -22,25 +22,21 @@ impl ControllerEntry for Entry {
     #[rustfmt::skip]
     const FIELDS: &'static [Field] = &[
         // [control.dmc]
-        opt("control.dmc.model_horizon", Ty::Int, "samples", ints(1, HMAX as u64),
-            "Model horizon N (step-response coefficients).", "", CTRL,
-            |s| (&s.control.dmc.model_horizon).into(), None),
-        opt("control.dmc.prediction_horizon", Ty::Int, "samples", ints(1, HMAX as u64),
+        opt_field!(control.dmc.model_horizon, Ty::Int, "samples", ints(1, HMAX as u64),
+            "Model horizon N (step-response coefficients).", "", CTRL),
+        opt_field!(control.dmc.prediction_horizon, Ty::Int, "samples", ints(1, HMAX as u64),
             "Prediction horizon P.", "<= model_horizon; > loop delay / Ts for the DMC controllers",
-            CTRL, |s| (&s.control.dmc.prediction_horizon).into(), None),
-        opt("control.dmc.control_horizon", Ty::Int, "samples", ints(1, HMAX as u64),
-            "Control horizon M.", "<= prediction_horizon", CTRL,
-            |s| (&s.control.dmc.control_horizon).into(), None),
-        opt("control.dmc.control_weight", Ty::Float, "(N/(N m))²", closed(0.0, 1.0e12),
-            "Control weight r (R = r I).", "", CTRL,
-            |s| (&s.control.dmc.control_weight).into(), None),
+            CTRL),
+        opt_field!(control.dmc.control_horizon, Ty::Int, "samples", ints(1, HMAX as u64),
+            "Control horizon M.", "<= prediction_horizon", CTRL),
+        opt_field!(control.dmc.control_weight, Ty::Float, "(N/(N m))²", closed(0.0, 1.0e12),
+            "Control weight r (R = r I).", "", CTRL),
         req("control.dmc.wiring",
             Ty::Choice(&["predicted-error", "dmc-plus-correction", "literal"]), "", Range::Any,
             "How DMC and the fuzzy PID are combined.", "",
             |s| crate::scenario::enum_name(&s.control.dmc.wiring).as_str().into()),
-        opt("control.dmc.identification_steps", Ty::Int, "samples", ints(1, IDMAX as u64),
-            "Samples of the step-response identification run.", "", CTRL,
-            |s| (&s.control.dmc.identification_steps).into(), None),
+        opt_field!(control.dmc.identification_steps, Ty::Int, "samples", ints(1, IDMAX as u64),
+            "Samples of the step-response identification run.", "", CTRL),
         req("control.dmc.step_response_csv", Ty::Text, "", Range::Any,
             "Step-response model file to load instead of identifying: a step_response.csv as written \
              by `pcsim run` or `pcsim identify` (columns sample, time_s, mean_n_per_nm; sampled every \

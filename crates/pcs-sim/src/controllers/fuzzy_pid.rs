@@ -4,7 +4,7 @@
 //! `[control]`.
 
 use super::{ControllerEntry, ControllerKind, Handed};
-use crate::scenario::schema::{ints, open_closed, opt, req, Field, Range, Ty, Value, CTRL};
+use crate::scenario::schema::{ints, open_closed, opt, opt_field, req, req_field, Field, Range, Ty, Value, CTRL};
 use crate::scenario::validate::{parse_rule_table, MAX_GAIN as G};
 use crate::scenario::{Defuzz, MembershipKind, RuleTable, Scenario, ScenarioError};
 use crate::SimError;
@@ -30,22 +30,20 @@ impl ControllerEntry for Entry {
         req("control.fuzzy.defuzz", Ty::Choice(&["discrete101", "exact"]), "", Range::Any,
             "Defuzzification.", "",
             |s| crate::scenario::enum_name(&s.control.fuzzy.defuzz).as_str().into()),
-        req("control.fuzzy.query_table", Ty::Bool, "", Range::Any,
-            "Precompute a query table instead of inferring at every sample.", "",
-            |s| s.control.fuzzy.query_table.into()),
-        opt("control.fuzzy.query_table_n", Ty::Int, "", ints(2, 1001),
-            "Grid points per axis of the query table.", "", CTRL,
-            |s| (&s.control.fuzzy.query_table_n).into(), None),
-        opt("control.fuzzy.ke", Ty::Float, "1/N", open_closed(0.0, G),
-            "Error quantisation factor Ke.", "", CTRL, |s| (&s.control.fuzzy.ke).into(), None),
-        opt("control.fuzzy.kec", Ty::Float, "s/N", open_closed(0.0, G),
-            "Error-rate quantisation factor Kec.", "", CTRL, |s| (&s.control.fuzzy.kec).into(), None),
-        opt("control.fuzzy.k_dp", Ty::Float, "N m/N", open_closed(0.0, G),
-            "Scale K_Δp of ΔKp.", "", CTRL, |s| (&s.control.fuzzy.k_dp).into(), None),
-        opt("control.fuzzy.k_di", Ty::Float, "N m/(N s)", open_closed(0.0, G),
-            "Scale K_Δi of ΔKi.", "", CTRL, |s| (&s.control.fuzzy.k_di).into(), None),
-        opt("control.fuzzy.k_dd", Ty::Float, "N m s/N", open_closed(0.0, G),
-            "Scale K_Δd of ΔKd.", "", CTRL, |s| (&s.control.fuzzy.k_dd).into(), None),
+        req_field!(control.fuzzy.query_table, Ty::Bool, "", Range::Any,
+            "Precompute a query table instead of inferring at every sample.", ""),
+        opt_field!(control.fuzzy.query_table_n, Ty::Int, "", ints(2, 1001),
+            "Grid points per axis of the query table.", "", CTRL),
+        opt_field!(control.fuzzy.ke, Ty::Float, "1/N", open_closed(0.0, G),
+            "Error quantisation factor Ke.", "", CTRL),
+        opt_field!(control.fuzzy.kec, Ty::Float, "s/N", open_closed(0.0, G),
+            "Error-rate quantisation factor Kec.", "", CTRL),
+        opt_field!(control.fuzzy.k_dp, Ty::Float, "N m/N", open_closed(0.0, G),
+            "Scale K_Δp of ΔKp.", "", CTRL),
+        opt_field!(control.fuzzy.k_di, Ty::Float, "N m/(N s)", open_closed(0.0, G),
+            "Scale K_Δi of ΔKi.", "", CTRL),
+        opt_field!(control.fuzzy.k_dd, Ty::Float, "N m s/N", open_closed(0.0, G),
+            "Scale K_Δd of ΔKd.", "", CTRL),
         opt("control.fuzzy.custom_dkp", Ty::Rows, "", Range::Any,
             "Custom ΔKp table: 7 strings (rows E = NB..PB), each of 7 terms (columns EC = NB..PB) \
              from NB NM NS ZO PS PM PB.", "only with rules = \"custom\"", "none",

@@ -2,7 +2,7 @@
 //! `[control.lead_lag]`.
 
 use super::{ControllerEntry, Handed};
-use crate::scenario::schema::{closed, open_closed, req, Field, Range, Ty};
+use crate::scenario::schema::{closed, open_closed, req_field, Field, Range, Ty};
 use crate::scenario::validate::{show, MAX_GAIN as G};
 use crate::scenario::{Scenario, ScenarioError};
 use crate::SimError;
@@ -18,15 +18,14 @@ impl ControllerEntry for Entry {
     #[rustfmt::skip]
     const FIELDS: &'static [Field] = &[
         // [control.lead_lag]
-        req("control.lead_lag.gain", Ty::Float, "N m per N", closed(0.0, G),
-            "DC gain K.", "", |s| s.control.lead_lag.gain.into()),
-        req("control.lead_lag.design_freq_hz", Ty::Float, "Hz", open_closed(0.0, 1.0e4),
+        req_field!(control.lead_lag.gain, Ty::Float, "N m per N", closed(0.0, G),
+            "DC gain K.", ""),
+        req_field!(control.lead_lag.design_freq_hz, Ty::Float, "Hz", open_closed(0.0, 1.0e4),
             "Design frequency fc, where the phase lead (or lag) is largest.",
-            "below the Nyquist frequency 1/(2 Ts)", |s| s.control.lead_lag.design_freq_hz.into()),
-        req("control.lead_lag.phase_deg", Ty::Float, "degrees",
+            "below the Nyquist frequency 1/(2 Ts)"),
+        req_field!(control.lead_lag.phase_deg, Ty::Float, "degrees",
             Range::Float { lo: -90.0, lo_open: true, hi: 90.0, hi_open: true },
-            "Phase lead φ at fc (negative: a lag; 0: the plain gain K).", "",
-            |s| s.control.lead_lag.phase_deg.into()),
+            "Phase lead φ at fc (negative: a lag; 0: the plain gain K).", ""),
     ];
     const SECTIONS: &'static [(&'static str, &'static str)] = &[
         (

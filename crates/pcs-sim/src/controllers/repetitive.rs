@@ -7,7 +7,7 @@
 //! simulates.
 
 use super::{ControllerEntry, ControllerKind, Handed, Needs};
-use crate::scenario::schema::{closed, closed_open, ints, open_closed, opt, req, Field, Range, Ty, Value};
+use crate::scenario::schema::{closed, closed_open, ints, open_closed, opt_field, req, req_field, Field, Range, Ty, Value};
 use crate::scenario::validate::{band_count, bands_in_order, feedback_band, MAX_GAIN as G};
 use crate::scenario::{Schedule, Scenario, ScenarioError};
 use crate::tuning::{self, IlcSettings, Periods, RepetitiveSettings};
@@ -32,113 +32,95 @@ impl ControllerEntry for Entry {
     #[rustfmt::skip]
     const FIELDS: &'static [Field] = &[
         // [control.repetitive]
-        req("control.repetitive.learning_gain", Ty::Float, "", open_closed(0.0, 2.0),
-            "Learning gain γ per pass, dimensionless.", "",
-            |s| s.control.repetitive.learning_gain.into()),
-        req("control.repetitive.forgetting", Ty::Float, "", closed_open(0.0, 1.0),
-            "Forgetting factor λ per pass, dimensionless.", "",
-            |s| s.control.repetitive.forgetting.into()),
-        req("control.repetitive.harmonics", Ty::Int, "",
+        req_field!(control.repetitive.learning_gain, Ty::Float, "", open_closed(0.0, 2.0),
+            "Learning gain γ per pass, dimensionless.", ""),
+        req_field!(control.repetitive.forgetting, Ty::Float, "", closed_open(0.0, 1.0),
+            "Forgetting factor λ per pass, dimensionless.", ""),
+        req_field!(control.repetitive.harmonics, Ty::Int, "",
             ints(1, crate::scenario::validate::MAX_REPETITIVE_HARMONICS as u64),
-            "Harmonics per period.", "", |s| s.control.repetitive.harmonics.into()),
-        req("control.repetitive.max_freq_hz", Ty::Float, "Hz", open_closed(0.0, 1.0e4),
-            "Highest harmonic frequency that learns and plays.", "",
-            |s| s.control.repetitive.max_freq_hz.into()),
+            "Harmonics per period.", ""),
+        req_field!(control.repetitive.max_freq_hz, Ty::Float, "Hz", open_closed(0.0, 1.0e4),
+            "Highest harmonic frequency that learns and plays.", ""),
         req("control.repetitive.periods", Ty::Choice(&["lcm", "span", "span-and-joint"]), "",
             Range::Any,
             "Periods learned: \"lcm\": one table over the least common multiple of span and joint \
              spacing (204 m by default); \"span\": one over the span; \"span-and-joint\": one over the \
              span plus one over the joint spacing.", "",
             |s| s.control.repetitive.periods.name().into()),
-        req("control.repetitive.feedback_gain", Ty::Float, "N m per N", closed(0.0, G),
-            "Proportional feedback gain (0: off).", "", |s| s.control.repetitive.feedback_gain.into()),
+        req_field!(control.repetitive.feedback_gain, Ty::Float, "N m per N", closed(0.0, G),
+            "Proportional feedback gain (0: off).", ""),
         // [control.ilc]
         req("control.ilc.learning", Ty::Choice(&["trips", "online"]), "", Range::Any,
             "How it learns.", "", |s| s.control.ilc.learning.name().into()),
-        req("control.ilc.trips", Ty::Int, "", ints(0, 1000),
-            "Learning trips per speed band before the measured run.", "",
-            |s| s.control.ilc.trips.into()),
-        req("control.ilc.speed_step_kmh", Ty::Float, "km/h", closed(0.0, 50.0),
+        req_field!(control.ilc.trips, Ty::Int, "", ints(0, 1000),
+            "Learning trips per speed band before the measured run.", ""),
+        req_field!(control.ilc.speed_step_kmh, Ty::Float, "km/h", closed(0.0, 50.0),
             "Spacing of the learned speed bands: maps are learned at the run's mean speed ± (k + ½)·step, \
              as many as cover its speeds, and the run plays at its speed the interpolation between the \
              two bands around it, so it is never at a learned speed. 0: one map, learned at the run's \
-             own speed and played at any speed.", "", |s| s.control.ilc.speed_step_kmh.into()),
+             own speed and played at any speed.", ""),
         req("control.ilc.schedule_by", Ty::Choice(&["mean-speed", "speed", "averaged-speed"]), "", Range::Any,
             "Which speed selects the bands when the maps are played: the mean speed since the start of \
              the run (distance over time: the constant-speed trip that arrives at the same moment), \
              the speed at the moment, or the speed averaged over the line's memory (an exponential \
              average with the time constant speed_average_s).", "", |s| crate::scenario::enum_name(&s.control.ilc.schedule_by).as_str().into()),
-        req("control.ilc.speed_average_s", Ty::Float, "s", open_closed(0.0, 1000.0),
+        req_field!(control.ilc.speed_average_s, Ty::Float, "s", open_closed(0.0, 1000.0),
             "Time constant of the averaged speed that selects the bands with schedule_by = \
-             \"averaged-speed\" (the decay time of the line's lightly damped ringing).", "",
-            |s| s.control.ilc.speed_average_s.into()),
+             \"averaged-speed\" (the decay time of the line's lightly damped ringing).", ""),
         req("control.ilc.maps_csv", Ty::Text, "", Range::Any,
             "Learned maps to play instead of learning: a line_maps.csv as written by `pcsim run`. \
              Relative to this file's directory (to the working directory with --set). \"\": learn.", "",
             |s| s.control.ilc.maps_csv.as_str().into()),
-        req("control.ilc.online_correction", Ty::Bool, "", Range::Any,
+        req_field!(control.ilc.online_correction, Ty::Bool, "", Range::Any,
             "On-line correction within the trip: the online tables of [control.repetitive] learn \
-             during the run beside the played maps.", "", |s| s.control.ilc.online_correction.into()),
-        req("control.ilc.feedback_gain_nm_per_n", Ty::Float, "N m per N", closed(0.0, G),
+             during the run beside the played maps.", ""),
+        req_field!(control.ilc.feedback_gain_nm_per_n, Ty::Float, "N m per N", closed(0.0, G),
             "Gain of the delay-compensated narrow-band feedback beside the maps, while learning and \
-             when played (0: off).", "", |s| s.control.ilc.feedback_gain_nm_per_n.into()),
-        req("control.ilc.feedback_hz", Ty::Float, "Hz", open_closed(0.0, 1.0e4),
-            "Centre frequency of the narrow-band feedback.", "below half the sample rate",
-            |s| s.control.ilc.feedback_hz.into()),
-        req("control.ilc.feedback_bandwidth_hz", Ty::Float, "Hz", closed(1.0e-3, 1.0e4),
-            "Half-power half-width of the narrow-band feedback.", "at most feedback_hz",
-            |s| s.control.ilc.feedback_bandwidth_hz.into()),
-        opt("control.ilc.feedback_phase_deg", Ty::Float, "degrees", closed(-3600.0, 3600.0),
+             when played (0: off).", ""),
+        req_field!(control.ilc.feedback_hz, Ty::Float, "Hz", open_closed(0.0, 1.0e4),
+            "Centre frequency of the narrow-band feedback.", "below half the sample rate"),
+        req_field!(control.ilc.feedback_bandwidth_hz, Ty::Float, "Hz", closed(1.0e-3, 1.0e4),
+            "Half-power half-width of the narrow-band feedback.", "at most feedback_hz"),
+        opt_field!(control.ilc.feedback_phase_deg, Ty::Float, "degrees", closed(-3600.0, 3600.0),
             "Phase of the narrow-band feedback.", "",
             "designed from the identified plant response and the delays so that the loop gain is real \
-             and positive at feedback_hz",
-            |s| (&s.control.ilc.feedback_phase_deg).into(), None),
-        req("control.ilc.second_feedback_gain_nm_per_n", Ty::Float, "N m per N", closed(0.0, G),
+             and positive at feedback_hz"),
+        req_field!(control.ilc.second_feedback_gain_nm_per_n, Ty::Float, "N m per N", closed(0.0, G),
             "Gain of a second delay-compensated narrow-band feedback beside the maps and the first \
-             (0: off): damping for a second lightly damped resonance.", "",
-            |s| s.control.ilc.second_feedback_gain_nm_per_n.into()),
-        req("control.ilc.second_feedback_hz", Ty::Float, "Hz", open_closed(0.0, 1.0e4),
-            "Centre frequency of the second narrow-band feedback.", "below half the sample rate",
-            |s| s.control.ilc.second_feedback_hz.into()),
-        req("control.ilc.second_feedback_bandwidth_hz", Ty::Float, "Hz", closed(1.0e-3, 1.0e4),
-            "Half-power half-width of the second narrow-band feedback.", "at most second_feedback_hz",
-            |s| s.control.ilc.second_feedback_bandwidth_hz.into()),
-        opt("control.ilc.second_feedback_phase_deg", Ty::Float, "degrees", closed(-3600.0, 3600.0),
+             (0: off): damping for a second lightly damped resonance.", ""),
+        req_field!(control.ilc.second_feedback_hz, Ty::Float, "Hz", open_closed(0.0, 1.0e4),
+            "Centre frequency of the second narrow-band feedback.", "below half the sample rate"),
+        req_field!(control.ilc.second_feedback_bandwidth_hz, Ty::Float, "Hz", closed(1.0e-3, 1.0e4),
+            "Half-power half-width of the second narrow-band feedback.", "at most second_feedback_hz"),
+        opt_field!(control.ilc.second_feedback_phase_deg, Ty::Float, "degrees", closed(-3600.0, 3600.0),
             "Phase of the second narrow-band feedback.", "",
             "designed from the identified plant response and the delays so that the loop gain is real \
-             and positive at second_feedback_hz",
-            |s| (&s.control.ilc.second_feedback_phase_deg).into(), None),
-        req("control.ilc.phase_interpolation", Ty::Bool, "", Range::Any,
+             and positive at second_feedback_hz"),
+        req_field!(control.ilc.phase_interpolation, Ty::Bool, "", Range::Any,
             "Blend the two speed bands around the speed in amplitude and phase, per local spatial \
-             frequency, instead of linearly at each position.", "",
-            |s| s.control.ilc.phase_interpolation.into()),
-        req("control.ilc.speed_trim", Ty::Bool, "", Range::Any,
+             frequency, instead of linearly at each position.", ""),
+        req_field!(control.ilc.speed_trim, Ty::Bool, "", Range::Any,
             "In-trip speed trim: while the run goes on, the factor on the scheduling speed that best \
              explains the force measured so far (from 1 s after the start) is re-estimated every \
              0.25 s from 2 s after the start (steps of 0.1 %); it leaves 1 only where that lowers \
-             the modelled error by speed_trim_threshold_pct.", "", |s| s.control.ilc.speed_trim.into()),
-        req("control.ilc.speed_trim_range_pct", Ty::Float, "%", open_closed(0.0, 20.0),
-            "Largest speed trim, a share of the speed.", "",
-            |s| s.control.ilc.speed_trim_range_pct.into()),
-        req("control.ilc.speed_trim_threshold_pct", Ty::Float, "%", closed_open(0.0, 100.0),
-            "The speed trim leaves 1 only where that lowers the modelled error by this share.", "",
-            |s| s.control.ilc.speed_trim_threshold_pct.into()),
-        req("control.ilc.speed_trim_cutoff_hz", Ty::Float, "Hz", open_closed(0.0, 1.0e4),
+             the modelled error by speed_trim_threshold_pct.", ""),
+        req_field!(control.ilc.speed_trim_range_pct, Ty::Float, "%", open_closed(0.0, 20.0),
+            "Largest speed trim, a share of the speed.", ""),
+        req_field!(control.ilc.speed_trim_threshold_pct, Ty::Float, "%", closed_open(0.0, 100.0),
+            "The speed trim leaves 1 only where that lowers the modelled error by this share.", ""),
+        req_field!(control.ilc.speed_trim_cutoff_hz, Ty::Float, "Hz", open_closed(0.0, 1.0e4),
             "The speed trim judges the force below this temporal frequency (where the maps are fully \
-             learned; 1e4: every frequency).", "",
-            |s| s.control.ilc.speed_trim_cutoff_hz.into()),
-        req("control.ilc.speed_trim_max_change_kmh", Ty::Float, "km/h", open_closed(0.0, 1.0e4),
+             learned; 1e4: every frequency).", ""),
+        req_field!(control.ilc.speed_trim_max_change_kmh, Ty::Float, "km/h", open_closed(0.0, 1.0e4),
             "The speed trim acts while the trip's measured speeds span at most this; once they span \
-             more, it is 1 for the rest of the trip (its model is a trip at one constant speed).", "",
-            |s| s.control.ilc.speed_trim_max_change_kmh.into()),
-        req("control.ilc.ramp_accel_m_s2", Ty::Float, "m/s²", closed(0.0, 10.0),
+             more, it is 1 for the rest of the trip (its model is a trip at one constant speed).", ""),
+        req_field!(control.ilc.ramp_accel_m_s2, Ty::Float, "m/s²", closed(0.0, 10.0),
             "Acceleration of the learning trips on speed ramps (0: none). A run whose speed varies at \
              a rate of at least half of it, in either direction, also learns speed bands on trips that \
              rise (or fall) at this acceleration from the start of the line to its end, each labelled \
              by its start speed, and plays them in place of the constant-speed bands while its measured \
              acceleration is at least half of it: at the start speed of the learned ramp whose speed \
-             averaged over speed_average_s equals the run's. line_maps.csv does not hold them.", "",
-            |s| s.control.ilc.ramp_accel_m_s2.into()),
+             averaged over speed_average_s equals the run's. line_maps.csv does not hold them.", ""),
         req("control.ilc.averaged_band_hz", Ty::Bands, "Hz", Range::Any,
             "Averaged band of the played maps: the part of each speed band's map at these temporal \
              frequencies is blended at the speed averaged over speed_average_s (the speeds of the line's \
@@ -151,46 +133,41 @@ impl ControllerEntry for Entry {
              (free vibrations that began at the start keep their phase in time when the speed \
              differs from the learned one).", "at most 1 band; 0 <= from < to; empty: none",
             |s| Value::Bands(s.control.ilc.time_locked_hz.clone())),
-        req("control.ilc.trip_gain", Ty::Float, "", open_closed(0.0, 2.0),
-            "Learning gain γ per trip, dimensionless.", "", |s| s.control.ilc.trip_gain.into()),
-        req("control.ilc.low_cut_hz", Ty::Float, "Hz", Range::Any,
-            "Q rises from 0 at DC to 1 here.", "in [0, pass_hz)", |s| s.control.ilc.low_cut_hz.into()),
-        req("control.ilc.pass_hz", Ty::Float, "Hz", open_closed(0.0, 1.0e4),
-            "Q = 1 up to here.", "", |s| s.control.ilc.pass_hz.into()),
-        req("control.ilc.stop_hz", Ty::Float, "Hz", Range::Any,
-            "Q = 0 from here on (raised cosine from pass_hz).", "in (pass_hz, 1e4]",
-            |s| s.control.ilc.stop_hz.into()),
+        req_field!(control.ilc.trip_gain, Ty::Float, "", open_closed(0.0, 2.0),
+            "Learning gain γ per trip, dimensionless.", ""),
+        req_field!(control.ilc.low_cut_hz, Ty::Float, "Hz", Range::Any,
+            "Q rises from 0 at DC to 1 here.", "in [0, pass_hz)"),
+        req_field!(control.ilc.pass_hz, Ty::Float, "Hz", open_closed(0.0, 1.0e4),
+            "Q = 1 up to here.", ""),
+        req_field!(control.ilc.stop_hz, Ty::Float, "Hz", Range::Any,
+            "Q = 0 from here on (raised cosine from pass_hz).", "in (pass_hz, 1e4]"),
         req("control.ilc.notches_hz", Ty::Bands, "Hz", Range::Any,
             "Bands [from, to] where Q = 0.", "at most 16 bands; 0 <= from < to",
             |s| Value::Bands(s.control.ilc.notches_hz.clone())),
-        req("control.ilc.grid_m", Ty::Float, "m", closed(0.001, 10.0),
-            "Node spacing of the line map.", "", |s| s.control.ilc.grid_m.into()),
-        req("control.ilc.phase_guard_deg", Ty::Float, "degrees", closed_open(0.0, 180.0),
+        req_field!(control.ilc.grid_m, Ty::Float, "m", closed(0.001, 10.0),
+            "Node spacing of the line map.", ""),
+        req_field!(control.ilc.phase_guard_deg, Ty::Float, "degrees", closed_open(0.0, 180.0),
             "Phase guard (0: off): a 0.5 Hz band whose response, estimated from the trip-to-trip \
-             changes, differs in phase from the identified one by more than this stops learning.", "",
-            |s| s.control.ilc.phase_guard_deg.into()),
-        req("control.ilc.safeguard", Ty::Bool, "", Range::Any,
+             changes, differs in phase from the identified one by more than this stops learning.", ""),
+        req_field!(control.ilc.safeguard, Ty::Bool, "", Range::Any,
             "Trip-level safeguard: a learning trip whose 20 Hz σ of the measured (delayed, noisy) force \
              over the window is worse than the best trip's of its band by more than \
              safeguard_tolerance, or that loses contact more, is rejected (best map restored, trip \
-             gain halved); each band keeps its best learning trip's map.", "",
-            |s| s.control.ilc.safeguard.into()),
-        req("control.ilc.safeguard_tolerance", Ty::Float, "", closed(0.0, 1.0),
-            "Relative tolerance of the safeguard, dimensionless.", "",
-            |s| s.control.ilc.safeguard_tolerance.into()),
-        req("control.ilc.trip_guard", Ty::Bool, "", Range::Any,
+             gain halved); each band keeps its best learning trip's map.", ""),
+        req_field!(control.ilc.safeguard_tolerance, Ty::Float, "", closed(0.0, 1.0),
+            "Relative tolerance of the safeguard, dimensionless.", ""),
+        req_field!(control.ilc.trip_guard, Ty::Bool, "", Range::Any,
             "In-trip guard of the learning trips: a trip whose measured 20 Hz error over the last \
              trip_guard_window_s exceeds its band's first trip at the same positions by more than \
              trip_guard_tolerance falls back to the best map for the rest of the trip and is rejected.",
-            "", |s| s.control.ilc.trip_guard.into()),
-        req("control.ilc.trip_guard_window_s", Ty::Float, "s", open_closed(0.0, 10.0),
-            "Comparison window of the in-trip guard.", "", |s| s.control.ilc.trip_guard_window_s.into()),
-        req("control.ilc.trip_guard_tolerance", Ty::Float, "", closed(0.0, 1.0),
-            "Relative tolerance of the in-trip guard on the RMS, dimensionless.", "",
-            |s| s.control.ilc.trip_guard_tolerance.into()),
-        req("control.ilc.safeguard_halvings", Ty::Int, "", ints(0, 20),
+            ""),
+        req_field!(control.ilc.trip_guard_window_s, Ty::Float, "s", open_closed(0.0, 10.0),
+            "Comparison window of the in-trip guard.", ""),
+        req_field!(control.ilc.trip_guard_tolerance, Ty::Float, "", closed(0.0, 1.0),
+            "Relative tolerance of the in-trip guard on the RMS, dimensionless.", ""),
+        req_field!(control.ilc.safeguard_halvings, Ty::Int, "", ints(0, 20),
             "Most halvings of the trip gain by the safeguard (floor trip_gain / 2^n; a rejection at \
-             the floor stops the learning).", "", |s| s.control.ilc.safeguard_halvings.into()),
+             the floor stops the learning).", ""),
     ];
     const SECTIONS: &'static [(&'static str, &'static str)] = &[
         (

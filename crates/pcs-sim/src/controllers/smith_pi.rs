@@ -27,7 +27,7 @@
 //! nothing (a ring of the last N moves).
 
 use super::{ControllerEntry, ControllerKind, Handed, Needs};
-use crate::scenario::schema::{closed, req, Field, Ty};
+use crate::scenario::schema::{closed, req_field, Field, Ty};
 use crate::scenario::validate::MAX_GAIN as G;
 use crate::scenario::{Scenario, ScenarioError};
 use crate::SimError;
@@ -43,10 +43,10 @@ impl ControllerEntry for Entry {
     #[rustfmt::skip]
     const FIELDS: &'static [Field] = &[
         // [control.smith]
-        req("control.smith.kp", Ty::Float, "N m per N", closed(0.0, G),
-            "Proportional gain Kp of the PI.", "", |s| s.control.smith.kp.into()),
-        req("control.smith.ki", Ty::Float, "N m per (N s)", closed(0.0, G),
-            "Integral gain Ki of the PI.", "", |s| s.control.smith.ki.into()),
+        req_field!(control.smith.kp, Ty::Float, "N m per N", closed(0.0, G),
+            "Proportional gain Kp of the PI.", ""),
+        req_field!(control.smith.ki, Ty::Float, "N m per (N s)", closed(0.0, G),
+            "Integral gain Ki of the PI.", ""),
     ];
     const SECTIONS: &'static [(&'static str, &'static str)] = &[(
         "control.smith",

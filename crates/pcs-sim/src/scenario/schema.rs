@@ -447,12 +447,75 @@ pub(crate) const fn opt(
     }
 }
 
+/// A required row read from the scenario's field of the same dotted path:
+/// `req_field!(a.b.c, ty, unit, range, doc, also)` is
+/// `req("a.b.c", ty, unit, range, doc, also, |s| s.a.b.c.into())`, so that a key is stated once.
+macro_rules! req_field {
+    ($first:ident $(. $rest:ident)*, $ty:expr, $unit:expr, $range:expr, $doc:expr, $also:expr $(,)?) => {
+        $crate::scenario::schema::req(
+            concat!(stringify!($first) $(, ".", stringify!($rest))*),
+            $ty,
+            $unit,
+            $range,
+            $doc,
+            $also,
+            |s| s.$first $(.$rest)*.into(),
+        )
+    };
+}
+pub(crate) use req_field;
+
+/// An optional row read from the scenario's `Option` field of the same dotted path:
+/// `opt_field!(a.b.c, ty, unit, range, doc, also, absent)` is
+/// `opt("a.b.c", ty, unit, range, doc, also, absent, |s| (&s.a.b.c).into(), None)`; a last
+/// argument `applies` (the value that applies when absent) stands for that `None`.
+macro_rules! opt_field {
+    ($first:ident $(. $rest:ident)*, $ty:expr, $unit:expr, $range:expr, $doc:expr, $also:expr,
+     $absent:expr $(,)?) => {
+        $crate::scenario::schema::opt_field!(
+            $first $(. $rest)*, $ty, $unit, $range, $doc, $also, $absent, None
+        )
+    };
+    ($first:ident $(. $rest:ident)*, $ty:expr, $unit:expr, $range:expr, $doc:expr, $also:expr,
+     $absent:expr, $applies:expr $(,)?) => {
+        $crate::scenario::schema::opt(
+            concat!(stringify!($first) $(, ".", stringify!($rest))*),
+            $ty,
+            $unit,
+            $range,
+            $doc,
+            $also,
+            $absent,
+            |s| (&s.$first $(.$rest)*).into(),
+            $applies,
+        )
+    };
+}
+pub(crate) use opt_field;
+
 use super::validate::{
     MAX_CONTACT_STIFFNESS as KC_MAX, MAX_GAIN as G, MAX_JOINT_SIGMA, MAX_SPANS,
     MAX_SUPPORT_SIGMA_MM, MAX_UPLIFT_N, MAX_WEAR_MM, MIN_CONTACT_STIFFNESS as KC_MIN,
 };
 
 const PRESET: &str = "the preset's value";
+
+/// A catenary value that overrides the preset's (`catenary.NAME`, a number; absent: the
+/// preset's, which the resolved values hold): `preset_row!(NAME, unit, range, doc, also)`.
+macro_rules! preset_row {
+    ($name:ident, $unit:expr, $range:expr, $doc:expr, $also:expr) => {
+        opt_field!(
+            catenary.$name,
+            Ty::Float,
+            $unit,
+            $range,
+            $doc,
+            $also,
+            PRESET,
+            Some(|s| cat(s).properties.$name.into())
+        )
+    };
+}
 /// What applies when an optional controller key is absent.
 pub(crate) const CTRL: &str = "the controller's default";
 
@@ -526,42 +589,31 @@ const FIELDS_BEFORE_PANTOGRAPHS: &[Field] = &[
     req("catenary.preset", Ty::Choice(CHOICES_CATENARY), "", Range::Any,
         "Parameter set (see `pcsim presets`).", "",
         |s| s.catenary.preset.name().into()),
-    req("catenary.spans", Ty::Int, "", ints(2, MAX_SPANS as u64),
+    req_field!(catenary.spans, Ty::Int, "", ints(2, MAX_SPANS as u64),
         "Number of spans N; the beam runs from 0 to N·span, pinned at both ends.",
-        "spans × solver.elements_per_span <= 100000",
-        |s| s.catenary.spans.into()),
-    opt("catenary.span_m", Ty::Float, "m", closed(0.5, 1000.0),
-        "Span length (distance between supports).", "", PRESET,
-        |s| (&s.catenary.span_m).into(), Some(|s| cat(s).properties.span_m.into())),
-    opt("catenary.rho_a_kg_per_m", Ty::Float, "kg/m", closed(0.01, 1.0e4),
-        "Mass per unit length of rail and wire ρA.", "", PRESET,
-        |s| (&s.catenary.rho_a_kg_per_m).into(), Some(|s| cat(s).properties.rho_a_kg_per_m.into())),
-    opt("catenary.ei_n_m2", Ty::Float, "N m²", closed(1.0, 1.0e12),
-        "Bending stiffness EI.", "the rail's static sag between the supports at most 0.1 m", PRESET,
-        |s| (&s.catenary.ei_n_m2).into(), Some(|s| cat(s).properties.ei_n_m2.into())),
-    opt("catenary.k_eq_n_per_m", Ty::Float, "N/m", open_closed(0.0, 1.0e13),
+        "spans × solver.elements_per_span <= 100000"),
+    preset_row!(span_m, "m", closed(0.5, 1000.0),
+        "Span length (distance between supports).", ""),
+    preset_row!(rho_a_kg_per_m, "kg/m", closed(0.01, 1.0e4),
+        "Mass per unit length of rail and wire ρA.", ""),
+    preset_row!(ei_n_m2, "N m²", closed(1.0, 1.0e12),
+        "Bending stiffness EI.", "the rail's static sag between the supports at most 0.1 m"),
+    preset_row!(k_eq_n_per_m, "N/m", open_closed(0.0, 1.0e13),
         "Equivalent stiffness of one suspension k_eq.",
-        "each support's sag under the weight it carries at most 0.1 m", PRESET,
-        |s| (&s.catenary.k_eq_n_per_m).into(), Some(|s| cat(s).properties.k_eq_n_per_m.into())),
-    opt("catenary.m_eq_kg", Ty::Float, "kg", closed(0.0, 1.0e5),
-        "Equivalent mass of one suspension m_eq.", "", PRESET,
-        |s| (&s.catenary.m_eq_kg).into(), Some(|s| cat(s).properties.m_eq_kg.into())),
-    opt("catenary.joint_mass_kg", Ty::Float, "kg", closed(0.0, 1.0e4),
-        "Mass of one busbar joint (0: no joints).", "", PRESET,
-        |s| (&s.catenary.joint_mass_kg).into(), Some(|s| cat(s).properties.joint_mass_kg.into())),
-    opt("catenary.joint_spacing_m", Ty::Float, "m", closed(0.01, 1.0e5),
+        "each support's sag under the weight it carries at most 0.1 m"),
+    preset_row!(m_eq_kg, "kg", closed(0.0, 1.0e5),
+        "Equivalent mass of one suspension m_eq.", ""),
+    preset_row!(joint_mass_kg, "kg", closed(0.0, 1.0e4),
+        "Mass of one busbar joint (0: no joints).", ""),
+    preset_row!(joint_spacing_m, "m", closed(0.01, 1.0e5),
         "Distance between busbar joints.",
-        "at least one beam element (span / solver.elements_per_span) when joints have mass", PRESET,
-        |s| (&s.catenary.joint_spacing_m).into(), Some(|s| cat(s).properties.joint_spacing_m.into())),
-    req("catenary.joint_offset_m", Ty::Float, "m", Range::Any,
-        "Position of the first busbar joint.", "in [0, spans × span)",
-        |s| s.catenary.joint_offset_m.into()),
-    opt("catenary.rayleigh_alpha_per_s", Ty::Float, "1/s", closed(0.0, 1.0e3),
-        "Rayleigh damping C = αM + βK: α.", "", PRESET,
-        |s| (&s.catenary.rayleigh_alpha_per_s).into(), Some(|s| cat(s).properties.rayleigh_alpha_per_s.into())),
-    opt("catenary.rayleigh_beta_s", Ty::Float, "s", closed(0.0, 1.0),
-        "Rayleigh damping β.", "", PRESET,
-        |s| (&s.catenary.rayleigh_beta_s).into(), Some(|s| cat(s).properties.rayleigh_beta_s.into())),
+        "at least one beam element (span / solver.elements_per_span) when joints have mass"),
+    req_field!(catenary.joint_offset_m, Ty::Float, "m", Range::Any,
+        "Position of the first busbar joint.", "in [0, spans × span)"),
+    preset_row!(rayleigh_alpha_per_s, "1/s", closed(0.0, 1.0e3),
+        "Rayleigh damping C = αM + βK: α.", ""),
+    preset_row!(rayleigh_beta_s, "s", closed(0.0, 1.0),
+        "Rayleigh damping β.", ""),
     req("catenary.line_file", Ty::Text, "", Range::Any,
         "Line file describing the line's own supports (positions, suspension values, height \
          offsets), busbar joints (positions, masses, height steps, kinks) and measured wire \
@@ -571,90 +623,78 @@ const FIELDS_BEFORE_PANTOGRAPHS: &[Field] = &[
          joint_spacing_m and joint_offset_m are left out, and k_eq_n_per_m, m_eq_kg and \
          joint_mass_kg are the values of entries that give none",
         |s| s.catenary.line_file.as_str().into()),
-    opt("catenary.section_spans", Ty::Int, "", ints(1, MAX_SPANS as u64),
+    opt_field!(catenary.section_spans, Ty::Int, "", ints(1, MAX_SPANS as u64),
         "Cut the uniform line into anchor sections of this many spans of continuous rail (no \
          expansion joint at a section end; the last section takes the remaining spans). The \
          pantograph then runs in a moving window of sections, each window one beam with its own \
          modes; cost linear in the line's length (see docs/catenary.md). A count of at least \
          catenary.spans is one section.",
         "not with catenary.line_file (its section_ends_m cut it) nor with solver.modes",
-        "one section: the whole line is one beam",
-        |s| (&s.catenary.section_spans).into(), None),
-    opt("catenary.sections_behind", Ty::Int, "", ints(0, 8),
+        "one section: the whole line is one beam"),
+    opt_field!(catenary.sections_behind, Ty::Int, "", ints(0, 8),
         "Sections the moving window keeps behind the pantograph's section.",
         "the window, sections_behind + 1 + sections_ahead, at most the line's sections",
-        "the fewest sections that reach 500 m (1000 m on a line file with expansion joints), at least 1",
-        |s| (&s.catenary.sections_behind).into(), None),
-    opt("catenary.sections_ahead", Ty::Int, "", ints(1, 8),
+        "the fewest sections that reach 500 m (1000 m on a line file with expansion joints), at least 1"),
+    opt_field!(catenary.sections_ahead, Ty::Int, "", ints(1, 8),
         "Sections the moving window holds ahead of the pantograph's section.",
         "the window, sections_behind + 1 + sections_ahead, at most the line's sections",
-        "the fewest sections that reach 500 m (1000 m on a line file with expansion joints), at least 1",
-        |s| (&s.catenary.sections_ahead).into(), None),
+        "the fewest sections that reach 500 m (1000 m on a line file with expansion joints), at least 1"),
     // [catenary.irregularity]
-    req("catenary.irregularity.wear_amplitude_mm", Ty::Float, "mm", closed(0.0, MAX_WEAR_MM),
-        "Wear amplitude A_w (0: off; typical 0.2–3).", "",
-        |s| s.catenary.irregularity.wear_amplitude_mm.into()),
-    req("catenary.irregularity.wear_wavelength_m", Ty::Float, "m", closed(0.01, 1.0e4),
+    req_field!(catenary.irregularity.wear_amplitude_mm, Ty::Float, "mm", closed(0.0, MAX_WEAR_MM),
+        "Wear amplitude A_w (0: off; typical 0.2–3).", ""),
+    req_field!(catenary.irregularity.wear_wavelength_m, Ty::Float, "m", closed(0.01, 1.0e4),
         "Wear wavelength λ_w (typical 0.4–1.2).",
-        "with wear, at least 4 time steps of travel (4 × speed × solver.dt_s)",
-        |s| s.catenary.irregularity.wear_wavelength_m.into()),
-    req("catenary.irregularity.support_height_sigma_mm", Ty::Float, "mm",
+        "with wear, at least 4 time steps of travel (4 × speed × solver.dt_s)"),
+    req_field!(catenary.irregularity.support_height_sigma_mm, Ty::Float, "mm",
         closed(0.0, MAX_SUPPORT_SIGMA_MM),
-        "Standard deviation of the support-height errors (0: off).", "",
-        |s| s.catenary.irregularity.support_height_sigma_mm.into()),
-    req("catenary.irregularity.seed", Ty::Int, "", Range::Any,
-        "Seed of the support-height errors and of the busbar joints' steps and kinks.", "",
-        |s| s.catenary.irregularity.seed.into()),
-    req("catenary.irregularity.joint_step_sigma_mm", Ty::Float, "mm",
+        "Standard deviation of the support-height errors (0: off).", ""),
+    req_field!(catenary.irregularity.seed, Ty::Int, "", Range::Any,
+        "Seed of the support-height errors and of the busbar joints' steps and kinks.", ""),
+    req_field!(catenary.irregularity.joint_step_sigma_mm, Ty::Float, "mm",
         closed(0.0, MAX_JOINT_SIGMA),
         "Standard deviation of a seeded height step at every busbar joint (0: off; added to a line file's steps).",
-        "", |s| s.catenary.irregularity.joint_step_sigma_mm.into()),
-    req("catenary.irregularity.joint_kink_sigma_mrad", Ty::Float, "mrad",
+        ""),
+    req_field!(catenary.irregularity.joint_kink_sigma_mrad, Ty::Float, "mrad",
         closed(0.0, MAX_JOINT_SIGMA),
         "Standard deviation of a seeded kink at every busbar joint (0: off; added to a line file's kinks).",
-        "", |s| s.catenary.irregularity.joint_kink_sigma_mrad.into()),
+        ""),
     // [pantograph]
     req("pantograph.preset", Ty::Choice(CHOICES_PANTOGRAPH), "", Range::Any,
         "Model (see `pcsim presets`).", "",
         |s| s.pantograph.preset.name().into()),
-    opt("pantograph.uplift_n", Ty::Float, "N", open_closed(0.0, MAX_UPLIFT_N),
+    opt_field!(pantograph.uplift_n, Ty::Float, "N", open_closed(0.0, MAX_UPLIFT_N),
         "Static uplift force (on the multibody frame: the air spring's, plus the aerodynamic force).",
         "uplift / contact.stiffness_n_per_m <= 0.1 m; multibody: >= the aerodynamic force 0.00097 v²",
         "the target f0 = 70 + 0.00097 v² (v in km/h)",
-        |s| (&s.pantograph.uplift_n).into(), Some(|s| target_force_n(s.mean_speed_kmh()).into())),
+        Some(|s| target_force_n(s.mean_speed_kmh()).into())),
 ];
 
 /// The rows between the pantograph models' and the controllers', in template order.
 #[rustfmt::skip]
 const FIELDS_BEFORE_CONTROLLERS: &[Field] = &[
     // [train]
-    req("train.speed_kmh", Ty::Float, "km/h",
+    req_field!(train.speed_kmh, Ty::Float, "km/h",
         closed(super::validate::MIN_SPEED_KMH, super::validate::MAX_SPEED_KMH),
-        "Speed.", "the run at most 5e7 time steps", |s| s.train.speed_kmh.into()),
-    req("train.start_m", Ty::Float, "m", Range::Any,
+        "Speed.", "the run at most 5e7 time steps"),
+    req_field!(train.start_m, Ty::Float, "m", Range::Any,
         "Start position of the pantograph.",
-        "in [0, spans × span) and before the end of the statistics window",
-        |s| s.train.start_m.into()),
-    opt("train.end_speed_kmh", Ty::Float, "km/h",
+        "in [0, spans × span) and before the end of the statistics window"),
+    opt_field!(train.end_speed_kmh, Ty::Float, "km/h",
         closed(super::validate::MIN_SPEED_KMH, super::validate::MAX_SPEED_KMH),
         "Speed at the end of the line: the train accelerates (or brakes) uniformly from speed_kmh \
          at start_m to it. The aerodynamic uplift and the target f0 are those of the mean of the \
          two speeds.", "", "constant speed: speed_kmh",
-        |s| (&s.train.end_speed_kmh).into(), Some(|s| s.train.speed_kmh.into())),
-    req("train.roof.rms_mm", Ty::Float, "mm", closed(0.0, crate::roof::RMS_MAX_MM),
+        Some(|s| s.train.speed_kmh.into())),
+    req_field!(train.roof.rms_mm, Ty::Float, "mm", closed(0.0, crate::roof::RMS_MAX_MM),
         "RMS of the roof's vertical displacement (0: off).",
-        "a lumped pantograph preset only",
-        |s| s.train.roof.rms_mm.into()),
-    req("train.roof.f_min_hz", Ty::Float, "Hz", closed(0.01, 1000.0),
-        "Lowest frequency of the roof motion's spectrum.", "below train.roof.f_max_hz",
-        |s| s.train.roof.f_min_hz.into()),
-    req("train.roof.f_max_hz", Ty::Float, "Hz", closed(0.01, 1000.0),
+        "a lumped pantograph preset only"),
+    req_field!(train.roof.f_min_hz, Ty::Float, "Hz", closed(0.01, 1000.0),
+        "Lowest frequency of the roof motion's spectrum.", "below train.roof.f_max_hz"),
+    req_field!(train.roof.f_max_hz, Ty::Float, "Hz", closed(0.01, 1000.0),
         "Highest frequency of the roof motion's spectrum.",
-        "at least 20 time steps per period (1 / (20 × solver.dt_s))",
-        |s| s.train.roof.f_max_hz.into()),
-    req("train.roof.seed", Ty::Int, "", Range::Any,
-        "Seed of the roof motion's phases.", "",
-        |s| s.train.roof.seed.into()),
+        "at least 20 time steps per period (1 / (20 × solver.dt_s))"),
+    req_field!(train.roof.seed, Ty::Int, "", Range::Any,
+        "Seed of the roof motion's phases.", ""),
     req("train.roof.psd_file", Ty::Text, "", Range::Any,
         "A measured displacement PSD of the roof instead of the flat band: a CSV with the header \
          frequency_hz,psd_m2_per_hz (# comments allowed), at least 2 rows, frequencies above 0 and \
@@ -681,95 +721,79 @@ const FIELDS_BEFORE_CONTROLLERS: &[Field] = &[
     req("contact.damping_n_s_per_m", Ty::Float, "N s/m", closed(0.0, 1.0e6),
         "Contact damping cc.", "", |s| s.contact.damping.into()),
     // [solver]
-    req("solver.dt_s", Ty::Float, "s", open_closed(0.0, 0.01),
+    req_field!(solver.dt_s, Ty::Float, "s", open_closed(0.0, 0.01),
         "Integration time step.",
         "divides control.sample_time_ms; at most 1/20 of the head-on-contact period and one beam \
-         element of travel",
-        |s| s.solver.dt_s.into()),
-    opt("solver.modes", Ty::Int, "", ints(1, u32::MAX as u64),
+         element of travel"),
+    opt_field!(solver.modes, Ty::Int, "", ints(1, u32::MAX as u64),
         "Number of catenary modes NM.",
         "at least catenary.spans, at most 2 × elements_per_span × spans",
-        "all modes below mode_cutoff_hz",
-        |s| (&s.solver.modes).into(), None),
-    req("solver.mode_cutoff_hz", Ty::Float, "Hz", open_closed(0.0, 1.0e5),
+        "all modes below mode_cutoff_hz"),
+    req_field!(solver.mode_cutoff_hz, Ty::Float, "Hz", open_closed(0.0, 1.0e5),
         "Keep the modes below this frequency when `modes` is absent.",
-        "keeps at least catenary.spans modes (checked when the modes are built)",
-        |s| s.solver.mode_cutoff_hz.into()),
-    req("solver.elements_per_span", Ty::Int, "",
+        "keeps at least catenary.spans modes (checked when the modes are built)"),
+    req_field!(solver.elements_per_span, Ty::Int, "",
         ints(2, super::validate::MAX_ELEMENTS_PER_SPAN as u64),
-        "Finite elements per span.", "", |s| s.solver.elements_per_span.into()),
+        "Finite elements per span.", ""),
     // [stats]
-    req("stats.skip_start_spans", Ty::Int, "", Range::Any,
-        "Spans skipped at the start of the line.", "skip_start_spans + skip_end_spans < spans",
-        |s| s.stats.skip_start_spans.into()),
-    req("stats.skip_end_spans", Ty::Int, "", Range::Any,
-        "Spans skipped at the end of the line.", "", |s| s.stats.skip_end_spans.into()),
-    req("stats.cutoff_hz", Ty::Float, "Hz", Range::Any,
-        "Low-pass cutoff of the filtered force.", "> 0 and < 1/(2 solver.dt_s)",
-        |s| s.stats.cutoff_hz.into()),
-    req("stats.filter_order", Ty::Int, "", ints(1, 12),
-        "Butterworth filter order.", "", |s| s.stats.filter_order.into()),
-    req("stats.zero_phase", Ty::Bool, "", Range::Any,
-        "Filter forwards and backwards (zero phase) instead of one causal pass.", "",
-        |s| s.stats.zero_phase.into()),
-    req("stats.contact_loss_limit_pct", Ty::Float, "%", closed(0.0, 100.0),
+    req_field!(stats.skip_start_spans, Ty::Int, "", Range::Any,
+        "Spans skipped at the start of the line.", "skip_start_spans + skip_end_spans < spans"),
+    req_field!(stats.skip_end_spans, Ty::Int, "", Range::Any,
+        "Spans skipped at the end of the line.", ""),
+    req_field!(stats.cutoff_hz, Ty::Float, "Hz", Range::Any,
+        "Low-pass cutoff of the filtered force.", "> 0 and < 1/(2 solver.dt_s)"),
+    req_field!(stats.filter_order, Ty::Int, "", ints(1, 12),
+        "Butterworth filter order.", ""),
+    req_field!(stats.zero_phase, Ty::Bool, "", Range::Any,
+        "Filter forwards and backwards (zero phase) instead of one causal pass.", ""),
+    req_field!(stats.contact_loss_limit_pct, Ty::Float, "%", closed(0.0, 100.0),
         "Largest loss of contact over the window that still gives the verdict `ok`; more is the \
-         verdict `contact-loss` (0: any loss of contact counts).", "",
-        |s| s.stats.contact_loss_limit_pct.into()),
-    req("stats.growth_limit", Ty::Float, "", Range::Any,
+         verdict `contact-loss` (0: any loss of contact counts).", ""),
+    req_field!(stats.growth_limit, Ty::Float, "", Range::Any,
         "Growth test: the verdict is `growing` when σ of the 20 Hz force over the window's last \
          third exceeds σ over its first third by more than this factor, both on its own and \
-         relative to the same line without control.", ">= 1; inf disables the test",
-        |s| s.stats.growth_limit.into()),
+         relative to the same line without control.", ">= 1; inf disables the test"),
     // [control]
     req("control.controller", Ty::Choice(CHOICES_CONTROLLER), "", Range::Any,
         "Controller.", "", |s| s.control.controller.name().into()),
-    req("control.sample_time_ms", Ty::Float, "ms", open_closed(0.0, 1000.0),
-        "Controller sample time Ts.", "a multiple of solver.dt_s",
-        |s| s.control.sample_time_ms.into()),
-    req("control.sensor_delay_ms", Ty::Float, "ms",
+    req_field!(control.sample_time_ms, Ty::Float, "ms", open_closed(0.0, 1000.0),
+        "Controller sample time Ts.", "a multiple of solver.dt_s"),
+    req_field!(control.sensor_delay_ms, Ty::Float, "ms",
         closed(0.0, super::validate::MAX_DELAY_MS),
-        "Sensor (input) delay.", "a multiple of sample_time_ms",
-        |s| s.control.sensor_delay_ms.into()),
-    req("control.actuator_delay_ms", Ty::Float, "ms",
+        "Sensor (input) delay.", "a multiple of sample_time_ms"),
+    req_field!(control.actuator_delay_ms, Ty::Float, "ms",
         closed(0.0, super::validate::MAX_DELAY_MS),
-        "Actuator (output) delay.", "a multiple of sample_time_ms",
-        |s| s.control.actuator_delay_ms.into()),
-    req("control.gain_scale", Ty::Float, "", closed(0.0, G),
-        "Factor on the controller output (dimensionless).", "", |s| s.control.gain_scale.into()),
-    req("control.kp", Ty::Float, "N m per N", closed(0.0, G),
-        "Proportional gain Kp.", "", |s| s.control.kp.into()),
-    req("control.ki", Ty::Float, "N m per (N s)", closed(0.0, G),
-        "Integral gain Ki.", "", |s| s.control.ki.into()),
-    req("control.kd", Ty::Float, "N m per (N/s)", closed(0.0, G),
-        "Derivative gain Kd.", "", |s| s.control.kd.into()),
-    opt("control.derivative_filter_ms", Ty::Float, "ms", open_closed(0.0, 1.0e4),
-        "Time constant of the derivative's first-order filter.", "", CTRL,
-        |s| (&s.control.derivative_filter_ms).into(), None),
+        "Actuator (output) delay.", "a multiple of sample_time_ms"),
+    req_field!(control.gain_scale, Ty::Float, "", closed(0.0, G),
+        "Factor on the controller output (dimensionless).", ""),
+    req_field!(control.kp, Ty::Float, "N m per N", closed(0.0, G),
+        "Proportional gain Kp.", ""),
+    req_field!(control.ki, Ty::Float, "N m per (N s)", closed(0.0, G),
+        "Integral gain Ki.", ""),
+    req_field!(control.kd, Ty::Float, "N m per (N/s)", closed(0.0, G),
+        "Derivative gain Kd.", ""),
+    opt_field!(control.derivative_filter_ms, Ty::Float, "ms", open_closed(0.0, 1.0e4),
+        "Time constant of the derivative's first-order filter.", "", CTRL),
     req("control.acts_on", Ty::Choice(CHOICES_ACTS_ON), "", Range::Any,
         "Where the control acts. \"hinge\": torque on the multibody lower-arm hinge; on a lumped \
          pantograph it becomes a force torque / lever_m on the lowest (lower-frame) mass. The \
          others: a force torque / lever_m on that lumped mass.",
         "the multibody pantograph takes \"hinge\" only; \"upper-frame\" needs three masses",
         |s| s.control.acts_on.name().into()),
-    opt("control.lever_m", Ty::Float, "m", open_closed(0.0, 100.0),
+    opt_field!(control.lever_m, Ty::Float, "m", open_closed(0.0, 100.0),
         "Lever converting torque to force on a lumped mass.", "",
-        "∂y_head/∂θ of the multibody model",
-        |s| (&s.control.lever_m).into(), None),
-    req("control.actuator_time_constant_ms", Ty::Float, "ms", closed(0.0, 1.0e4),
-        "First-order actuator lag (0: off).", "", |s| s.control.actuator_time_constant_ms.into()),
-    opt("control.torque_limit_nm", Ty::Float, "N m", open_closed(0.0, 1.0e6),
-        "Saturation of the control torque.", "", "no limit",
-        |s| (&s.control.torque_limit_nm).into(), None),
-    req("control.sensor_noise_n", Ty::Float, "N", closed(0.0, 1.0e4),
-        "Standard deviation of Gaussian sensor noise (0: off).", "",
-        |s| s.control.sensor_noise_n.into()),
-    req("control.noise_seed", Ty::Int, "", Range::Any,
-        "Seed of the sensor noise.", "", |s| s.control.noise_seed.into()),
-    opt("control.anti_alias_hz", Ty::Float, "Hz", Range::Any,
+        "∂y_head/∂θ of the multibody model"),
+    req_field!(control.actuator_time_constant_ms, Ty::Float, "ms", closed(0.0, 1.0e4),
+        "First-order actuator lag (0: off).", ""),
+    opt_field!(control.torque_limit_nm, Ty::Float, "N m", open_closed(0.0, 1.0e6),
+        "Saturation of the control torque.", "", "no limit"),
+    req_field!(control.sensor_noise_n, Ty::Float, "N", closed(0.0, 1.0e4),
+        "Standard deviation of Gaussian sensor noise (0: off).", ""),
+    req_field!(control.noise_seed, Ty::Int, "", Range::Any,
+        "Seed of the sensor noise.", ""),
+    opt_field!(control.anti_alias_hz, Ty::Float, "Hz", Range::Any,
         "Cutoff of the sensor's anti-alias low-pass.", "> 0 and < 1/(2 solver.dt_s)",
-        "no anti-alias filter",
-        |s| (&s.control.anti_alias_hz).into(), None),
+        "no anti-alias filter"),
     opt("control.delay_start", Ty::Choice(&["static", "zero"]), "", Range::Any,
         "What the sensor delay line holds before its first measurement arrives: \"static\" the \
          static force (error 0: the loop at rest before the start), \"zero\" a measured force of \
@@ -786,10 +810,9 @@ const FIELDS_BEFORE_CONTROLLERS: &[Field] = &[
 #[rustfmt::skip]
 const FIELDS_AFTER_CONTROLLERS: &[Field] = &[
     // [output]
-    req("output.trace_every", Ty::Int, "", ints(1, 1_000_000),
+    req_field!(output.trace_every, Ty::Int, "", ints(1, 1_000_000),
         "Record every n-th plant step in the trace of `pcsim run` (trace.csv, .npz or .mat; 1: \
-         every step; `--trace-every N` sets it, `--trace none` records no trace).", "",
-        |s| s.output.trace_every.into()),
+         every step; `--trace-every N` sets it, `--trace none` records no trace).", ""),
 ];
 
 /// The field of a dotted key.

@@ -54,6 +54,30 @@ pub trait ModelEntry {
 /// (each preset with its doc; the braces only for a model with keys of its own, which become
 /// fields of `[pantograph]` with their attributes; the first preset of the first line is the
 /// default).
+/// A model's own section left as it is (`value` equal to its default) when the scenario's
+/// preset is another model's: the first key set (`section.key`) is the error, which names the
+/// `owner` preset that takes it. For [`ModelEntry::check_unset`].
+pub(crate) fn section_unset<T: Serialize + PartialEq + Default>(
+    s: &Scenario,
+    section: &str,
+    owner: &str,
+    value: &T,
+) -> Result<(), ScenarioError> {
+    if *value == T::default() {
+        return Ok(());
+    }
+    let key = crate::scenario::validate::first_difference(value, &T::default());
+    Err(ScenarioError::field(
+        &format!("{section}.{key}"),
+        "(set)",
+        format!(
+            "only for pantograph.preset = \"{owner}\", not for pantograph.preset = \"{}\" \
+             (remove it, or choose the {owner} preset)",
+            s.pantograph.preset.name()
+        ),
+    ))
+}
+
 /// The first of a model's presets (a helper of [`pantographs!`]).
 macro_rules! first_preset {
     ($first:ident $(, $rest:ident)*) => {

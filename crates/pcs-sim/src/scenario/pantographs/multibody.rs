@@ -4,28 +4,12 @@
 //! checks (the model's own geometry checks run at validation) and the builder.
 
 use super::{ModelEntry, PantographPreset};
-use crate::scenario::schema::{closed, open_closed, req, Field, Range, Ty};
-use crate::scenario::validate::{first_difference, in_range, model_error, show};
+use crate::scenario::schema::{closed, open_closed, req_field, Field, Range, Ty};
+use crate::scenario::validate::{in_range, model_error, show};
 use crate::scenario::{ActsOn, Scenario, ScenarioError};
 use crate::SimError;
-use pcs_model::pantograph::multibody::{MultibodyDesign, MultibodyPantograph};
+use pcs_model::pantograph::multibody::MultibodyPantograph;
 use pcs_model::pantograph::Pantograph;
-
-/// One row of `[pantograph.multibody]`: a number in `unit` within `range`, its doc and its
-/// conditions on other keys.
-macro_rules! row {
-    ($name:ident, $unit:literal, $range:expr, $doc:literal, $also:literal) => {
-        req(
-            concat!("pantograph.multibody.", stringify!($name)),
-            Ty::Float,
-            $unit,
-            $range,
-            $doc,
-            $also,
-            |s| s.pantograph.multibody.$name.into(),
-        )
-    };
-}
 
 /// Both stops of the lower-arm angle: open (−90, 90) degrees.
 const ANGLE: Range = Range::Float {
@@ -41,53 +25,53 @@ pub struct Entry;
 impl ModelEntry for Entry {
     #[rustfmt::skip]
     const FIELDS: &'static [Field] = &[
-        row!(lower_arm_length_m, "m", closed(0.01, 10.0),
+        req_field!(pantograph.multibody.lower_arm_length_m, Ty::Float, "m", closed(0.01, 10.0),
             "Lower-arm length L1, main hinge to elbow.", ""),
-        row!(upper_arm_length_m, "m", closed(0.01, 10.0),
+        req_field!(pantograph.multibody.upper_arm_length_m, Ty::Float, "m", closed(0.01, 10.0),
             "Upper-arm length L2, elbow to apex.", ""),
-        row!(lever_length_m, "m", closed(0.01, 10.0),
+        req_field!(pantograph.multibody.lever_length_m, Ty::Float, "m", closed(0.01, 10.0),
             "Length of the upper arm's lever, elbow to push-rod joint.", ""),
-        row!(lever_bend_deg, "degrees", closed(-180.0, 180.0),
+        req_field!(pantograph.multibody.lever_bend_deg, Ty::Float, "degrees", closed(-180.0, 180.0),
             "Bend of the lever from the upper arm's backward direction.", ""),
-        row!(push_rod_length_m, "m", closed(0.01, 10.0),
+        req_field!(pantograph.multibody.push_rod_length_m, Ty::Float, "m", closed(0.01, 10.0),
             "Push-rod length L3, base hinge to lever joint.", ""),
-        row!(push_rod_base_x_m, "m", closed(-10.0, 10.0),
+        req_field!(pantograph.multibody.push_rod_base_x_m, Ty::Float, "m", closed(-10.0, 10.0),
             "Push-rod base hinge, horizontal position from the main hinge.", ""),
-        row!(push_rod_base_y_m, "m", closed(-10.0, 10.0),
+        req_field!(pantograph.multibody.push_rod_base_y_m, Ty::Float, "m", closed(-10.0, 10.0),
             "Push-rod base hinge, vertical position from the main hinge.", ""),
-        row!(lower_arm_mass_kg, "kg", closed(0.01, 1000.0),
+        req_field!(pantograph.multibody.lower_arm_mass_kg, Ty::Float, "kg", closed(0.01, 1000.0),
             "Lower-arm mass.", ""),
-        row!(lower_arm_com_m, "m", closed(0.0, 10.0),
+        req_field!(pantograph.multibody.lower_arm_com_m, Ty::Float, "m", closed(0.0, 10.0),
             "Lower arm's centre of mass, from the main hinge.", "at most lower_arm_length_m"),
-        row!(lower_arm_inertia_kg_m2, "kg m²", closed(0.0, 1000.0),
+        req_field!(pantograph.multibody.lower_arm_inertia_kg_m2, Ty::Float, "kg m²", closed(0.0, 1000.0),
             "Lower-arm moment of inertia about its centre of mass.", ""),
-        row!(upper_arm_mass_kg, "kg", closed(0.01, 1000.0),
+        req_field!(pantograph.multibody.upper_arm_mass_kg, Ty::Float, "kg", closed(0.01, 1000.0),
             "Upper-arm mass (lever and upper guide rod included).", ""),
-        row!(upper_arm_com_m, "m", closed(0.0, 10.0),
+        req_field!(pantograph.multibody.upper_arm_com_m, Ty::Float, "m", closed(0.0, 10.0),
             "Upper arm's centre of mass, from the elbow.", "at most upper_arm_length_m"),
-        row!(upper_arm_inertia_kg_m2, "kg m²", closed(0.0, 1000.0),
+        req_field!(pantograph.multibody.upper_arm_inertia_kg_m2, Ty::Float, "kg m²", closed(0.0, 1000.0),
             "Upper-arm moment of inertia about its centre of mass.", ""),
-        row!(push_rod_mass_kg, "kg", closed(0.01, 1000.0),
+        req_field!(pantograph.multibody.push_rod_mass_kg, Ty::Float, "kg", closed(0.01, 1000.0),
             "Push-rod mass.", ""),
-        row!(push_rod_com_m, "m", closed(0.0, 10.0),
+        req_field!(pantograph.multibody.push_rod_com_m, Ty::Float, "m", closed(0.0, 10.0),
             "Push rod's centre of mass, from its base hinge.", "at most push_rod_length_m"),
-        row!(push_rod_inertia_kg_m2, "kg m²", closed(0.0, 1000.0),
+        req_field!(pantograph.multibody.push_rod_inertia_kg_m2, Ty::Float, "kg m²", closed(0.0, 1000.0),
             "Push-rod moment of inertia about its centre of mass.", ""),
-        row!(head_mass_kg, "kg", closed(0.01, 1000.0),
+        req_field!(pantograph.multibody.head_mass_kg, Ty::Float, "kg", closed(0.01, 1000.0),
             "Pan-head mass.", ""),
-        row!(head_stiffness_n_per_m, "N/m", open_closed(0.0, 1.0e8),
+        req_field!(pantograph.multibody.head_stiffness_n_per_m, Ty::Float, "N/m", open_closed(0.0, 1.0e8),
             "Pan-head suspension stiffness.", ""),
-        row!(head_damping_n_s_per_m, "N s/m", closed(0.0, 1.0e5),
+        req_field!(pantograph.multibody.head_damping_n_s_per_m, Ty::Float, "N s/m", closed(0.0, 1.0e5),
             "Pan-head suspension damping.", ""),
-        row!(head_offset_m, "m", closed(0.0, 1.0),
+        req_field!(pantograph.multibody.head_offset_m, Ty::Float, "m", closed(0.0, 1.0),
             "Unloaded height of the contact surface above the apex.", ""),
-        row!(hinge_damping_at_head_n_s_per_m, "N s/m", closed(0.0, 1.0e5),
+        req_field!(pantograph.multibody.hinge_damping_at_head_n_s_per_m, Ty::Float, "N s/m", closed(0.0, 1.0e5),
             "Main-hinge damper, as the equivalent vertical damping at the head.", ""),
-        row!(working_height_m, "m", closed(0.01, 10.0),
+        req_field!(pantograph.multibody.working_height_m, Ty::Float, "m", closed(0.01, 10.0),
             "Height of the loaded contact surface above the main hinge in static contact.", "within the frame's reach over its angle range"),
-        row!(min_lower_arm_angle_deg, "degrees", ANGLE,
+        req_field!(pantograph.multibody.min_lower_arm_angle_deg, Ty::Float, "degrees", ANGLE,
             "Lower stop of the lower-arm angle, from the horizontal.", ""),
-        row!(max_lower_arm_angle_deg, "degrees", ANGLE,
+        req_field!(pantograph.multibody.max_lower_arm_angle_deg, Ty::Float, "degrees", ANGLE,
             "Upper stop of the lower-arm angle.", "above min_lower_arm_angle_deg; the four-bar must close and lift the head over the range"),
     ];
 
@@ -115,20 +99,7 @@ impl ModelEntry for Entry {
     }
 
     fn check_unset(s: &Scenario) -> Result<(), ScenarioError> {
-        let m = &s.pantograph.multibody;
-        if *m == MultibodyDesign::default() {
-            return Ok(());
-        }
-        let key = first_difference(m, &MultibodyDesign::default());
-        Err(ScenarioError::field(
-            &format!("pantograph.multibody.{key}"),
-            "(set)",
-            format!(
-                "only for pantograph.preset = \"multibody\", not for pantograph.preset = \"{}\" \
-                 (remove it, or choose the multibody preset)",
-                s.pantograph.preset.name()
-            ),
-        ))
+        super::section_unset(s, "pantograph.multibody", "multibody", &s.pantograph.multibody)
     }
 
     /// The centres of mass on their bodies, the angle stops in order, then the model's own

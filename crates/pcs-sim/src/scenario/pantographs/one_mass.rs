@@ -4,11 +4,11 @@
 //! `serde` feature), its check (damping below critical) and the builder.
 
 use super::{ModelEntry, PantographPreset};
-use crate::scenario::schema::{closed, open_closed, req, Field, Ty};
-use crate::scenario::validate::{first_difference, model_error};
+use crate::scenario::schema::{closed, open_closed, req_field, Field, Ty};
+use crate::scenario::validate::model_error;
 use crate::scenario::{ActsOn, Scenario, ScenarioError};
 use crate::SimError;
-use pcs_model::pantograph::one_mass::{OneMassDesign, OneMassPantograph, OneMassParams};
+use pcs_model::pantograph::one_mass::{OneMassPantograph, OneMassParams};
 use pcs_model::pantograph::Pantograph;
 
 /// The one-mass model's entry of the pantograph table.
@@ -31,14 +31,12 @@ fn model(s: &Scenario) -> Result<OneMassPantograph, pcs_model::ModelError> {
 impl ModelEntry for Entry {
     #[rustfmt::skip]
     const FIELDS: &'static [Field] = &[
-        req("pantograph.one_mass.mass_kg", Ty::Float, "kg", closed(0.01, 1.0e4),
-            "Head mass.", "", |s| s.pantograph.one_mass.mass_kg.into()),
-        req("pantograph.one_mass.stiffness_n_per_m", Ty::Float, "N/m", open_closed(0.0, 1.0e9),
-            "Stiffness of the spring to the roof.", "",
-            |s| s.pantograph.one_mass.stiffness_n_per_m.into()),
-        req("pantograph.one_mass.damping_n_s_per_m", Ty::Float, "N s/m", closed(0.0, 1.0e6),
-            "Damping of the damper to the roof.", "below critical, 2 √(stiffness × mass)",
-            |s| s.pantograph.one_mass.damping_n_s_per_m.into()),
+        req_field!(pantograph.one_mass.mass_kg, Ty::Float, "kg", closed(0.01, 1.0e4),
+            "Head mass.", ""),
+        req_field!(pantograph.one_mass.stiffness_n_per_m, Ty::Float, "N/m", open_closed(0.0, 1.0e9),
+            "Stiffness of the spring to the roof.", ""),
+        req_field!(pantograph.one_mass.damping_n_s_per_m, Ty::Float, "N s/m", closed(0.0, 1.0e6),
+            "Damping of the damper to the roof.", "below critical, 2 √(stiffness × mass)"),
     ];
 
     const SECTIONS: &'static [(&'static str, &'static str)] = &[(
@@ -62,20 +60,7 @@ impl ModelEntry for Entry {
     }
 
     fn check_unset(s: &Scenario) -> Result<(), ScenarioError> {
-        let d = &s.pantograph.one_mass;
-        if *d == OneMassDesign::default() {
-            return Ok(());
-        }
-        let key = first_difference(d, &OneMassDesign::default());
-        Err(ScenarioError::field(
-            &format!("pantograph.one_mass.{key}"),
-            "(set)",
-            format!(
-                "only for pantograph.preset = \"one-mass\", not for pantograph.preset = \"{}\" \
-                 (remove it, or choose the one-mass preset)",
-                s.pantograph.preset.name()
-            ),
-        ))
+        super::section_unset(s, "pantograph.one_mass", "one-mass", &s.pantograph.one_mass)
     }
 
     /// The model's own checks (damping below critical).
