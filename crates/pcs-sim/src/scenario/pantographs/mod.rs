@@ -129,6 +129,14 @@ macro_rules! pantographs {
                 }
             }
 
+            /// The name of its model: its module in the pantograph table (`"lumped"`,
+            /// `"multibody"`, ...).
+            pub fn model(self) -> &'static str {
+                match self {
+                    $($(PantographPreset::$preset)|+ => stringify!($module),)+
+                }
+            }
+
             /// Its model's own sections (`(dotted section, doc)`; none for a model whose keys
             /// are `[pantograph]`'s).
             pub fn sections(self) -> &'static [(&'static str, &'static str)] {
@@ -253,5 +261,8 @@ mod tests {
             assert_eq!(p.name(), n);
         }
         assert_eq!(PantographPreset::default(), PantographPreset::Dsa250);
+        assert_eq!(PantographPreset::En50318.model(), "lumped");
+        assert_eq!(PantographPreset::Multibody.model(), "multibody");
+        assert_eq!(PantographPreset::OneMass.model(), "one_mass");
     }
 }
