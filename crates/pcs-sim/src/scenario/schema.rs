@@ -447,13 +447,21 @@ pub(crate) const fn opt(
     }
 }
 
+/// The dotted key of a scenario field's path: `dotted_key!(a.b.c)` is `"a.b.c"`.
+macro_rules! dotted_key {
+    ($first:ident $(. $rest:ident)*) => {
+        concat!(stringify!($first) $(, ".", stringify!($rest))*)
+    };
+}
+pub(crate) use dotted_key;
+
 /// A required row read from the scenario's field of the same dotted path:
 /// `req_field!(a.b.c, ty, unit, range, doc, also)` is
 /// `req("a.b.c", ty, unit, range, doc, also, |s| s.a.b.c.into())`, so that a key is stated once.
 macro_rules! req_field {
     ($first:ident $(. $rest:ident)*, $ty:expr, $unit:expr, $range:expr, $doc:expr, $also:expr $(,)?) => {
         $crate::scenario::schema::req(
-            concat!(stringify!($first) $(, ".", stringify!($rest))*),
+            $crate::scenario::schema::dotted_key!($first $(. $rest)*),
             $ty,
             $unit,
             $range,
@@ -479,7 +487,7 @@ macro_rules! opt_field {
     ($first:ident $(. $rest:ident)*, $ty:expr, $unit:expr, $range:expr, $doc:expr, $also:expr,
      $absent:expr, $applies:expr $(,)?) => {
         $crate::scenario::schema::opt(
-            concat!(stringify!($first) $(, ".", stringify!($rest))*),
+            $crate::scenario::schema::dotted_key!($first $(. $rest)*),
             $ty,
             $unit,
             $range,
