@@ -514,28 +514,24 @@ fn unknown_keys_are_named_with_their_full_path() {
 
 #[test]
 fn wrong_types_name_the_key() {
-    let msg = err(&[("catenary.spans", "abc")]).to_string();
-    assert!(msg.contains("`catenary.spans`: invalid type"), "{msg}");
-    let msg = err(&[("catenary.spans", "2.5")]).to_string();
-    assert!(msg.contains("`catenary.spans`: invalid type"), "{msg}");
-    let msg = err(&[("train.speed_kmh", "fast")]).to_string();
-    assert!(msg.contains("`train.speed_kmh`: invalid type"), "{msg}");
-    let msg = err(&[("catenary.spans", "-3")]).to_string();
-    assert!(msg.contains("`catenary.spans`: invalid value"), "{msg}");
-    let msg = err(&[("pantograph.preset", "dsa999")]).to_string();
-    assert!(
-        msg.contains("`pantograph.preset`: unknown variant `dsa999`"),
-        "{msg}"
-    );
-    let msg = err(&[("stats.zero_phase", "yes")]).to_string();
-    assert!(msg.contains("`stats.zero_phase`: invalid type"), "{msg}");
-    let msg = err(&[("pantograph.masses_kg", "[1, \"a\", 3]")]).to_string();
-    assert!(msg.contains("`pantograph.masses_kg"), "{msg}");
-    // A section given a value, and a value given a section.
-    let msg = err(&[("catenary", "3")]).to_string();
-    assert!(msg.contains("`catenary`: invalid type"), "{msg}");
-    let msg = err(&[("catenary.spans.x", "3")]).to_string();
-    assert!(msg.contains("`catenary.spans`: invalid type"), "{msg}");
+    // (key, value, what the message says), a section given a value and a value given a
+    // section among them.
+    #[rustfmt::skip]
+    let cases = [
+        ("catenary.spans", "abc", "`catenary.spans`: invalid type"),
+        ("catenary.spans", "2.5", "`catenary.spans`: invalid type"),
+        ("train.speed_kmh", "fast", "`train.speed_kmh`: invalid type"),
+        ("catenary.spans", "-3", "`catenary.spans`: invalid value"),
+        ("pantograph.preset", "dsa999", "`pantograph.preset`: unknown variant `dsa999`"),
+        ("stats.zero_phase", "yes", "`stats.zero_phase`: invalid type"),
+        ("pantograph.masses_kg", "[1, \"a\", 3]", "`pantograph.masses_kg"),
+        ("catenary", "3", "`catenary`: invalid type"),
+        ("catenary.spans.x", "3", "`catenary.spans`: invalid type"),
+    ];
+    for (key, value, says) in cases {
+        let msg = err(&[(key, value)]).to_string();
+        assert!(msg.contains(says), "{key} = {value}: {msg}");
+    }
     // In a file, with the position.
     let msg = Scenario::from_toml_str("[solver]\ndt_s = \"small\"\n")
         .unwrap_err()
@@ -661,36 +657,24 @@ fn lumped_arrays() {
         "pantograph.masses_kg",
     );
     assert!(m.contains("must have 3 values"), "{m}");
-    field_err(
-        &[
-            ("pantograph.preset", "en50318"),
-            ("pantograph.stiffness_n_per_m", "[1, 2, 3]"),
-        ],
-        "pantograph.stiffness_n_per_m",
-    );
-    field_err(
-        &[("pantograph.damping_n_s_per_m", "[0, 0]")],
-        "pantograph.damping_n_s_per_m",
-    );
-    field_err(
-        &[("pantograph.masses_kg", "[7.5, 0, 4]")],
-        "pantograph.masses_kg[1]",
-    );
-    field_err(
-        &[("pantograph.stiffness_n_per_m", "[1, 2, -3]")],
-        "pantograph.stiffness_n_per_m[2]",
-    );
-    field_err(
-        &[("pantograph.damping_n_s_per_m", "[-1, 0, 0]")],
-        "pantograph.damping_n_s_per_m[0]",
-    );
-    field_err(
-        &[
-            ("pantograph.preset", "multibody"),
-            ("pantograph.masses_kg", "[1, 2, 3]"),
-        ],
-        "pantograph.masses_kg",
-    );
+    // A wrong length for the preset, a value out of range (named with its index), an array
+    // under the multibody preset: each refused, naming the key.
+    #[rustfmt::skip]
+    let cases: [(&[(&str, &str)], &str); 7] = [
+        (&[("pantograph.preset", "en50318"), ("pantograph.stiffness_n_per_m", "[1, 2, 3]")],
+            "pantograph.stiffness_n_per_m"),
+        (&[("pantograph.damping_n_s_per_m", "[0, 0]")], "pantograph.damping_n_s_per_m"),
+        (&[("pantograph.masses_kg", "[7.5, 0, 4]")], "pantograph.masses_kg[1]"),
+        (&[("pantograph.stiffness_n_per_m", "[1, 2, -3]")], "pantograph.stiffness_n_per_m[2]"),
+        (&[("pantograph.damping_n_s_per_m", "[-1, 0, 0]")], "pantograph.damping_n_s_per_m[0]"),
+        (&[("pantograph.preset", "multibody"), ("pantograph.masses_kg", "[1, 2, 3]")],
+            "pantograph.masses_kg"),
+        (&[("pantograph.preset", "one-mass"), ("pantograph.masses_kg", "[1]")],
+            "pantograph.masses_kg"),
+    ];
+    for (sets, field) in cases {
+        field_err(sets, field);
+    }
     // Overrides replace the preset's arrays.
     let s = with(&[("pantograph.masses_kg", "[8, 6, 5]")]).unwrap();
     assert_eq!(s.lumped_values().unwrap().masses_kg, [8.0, 6.0, 5.0]);
@@ -855,6 +839,7 @@ fn fuzzy_and_dmc_settings() {
     );
     field_err(
         &[
+            ("control.controller", "dmc"),
             ("control.dmc.control_horizon", "10"),
             ("control.dmc.prediction_horizon", "5"),
         ],
@@ -862,6 +847,7 @@ fn fuzzy_and_dmc_settings() {
     );
     field_err(
         &[
+            ("control.controller", "dmc"),
             ("control.dmc.prediction_horizon", "50"),
             ("control.dmc.model_horizon", "40"),
         ],
@@ -882,6 +868,48 @@ fn fuzzy_and_dmc_settings() {
         &[("control.dmc.control_weight", "-1")],
         "control.dmc.control_weight",
     );
+}
+
+/// The checks of the DMC's prediction and control horizons apply to the controllers that read
+/// them (those that predict with the DMC): a Smith PI, which reads the step response and the
+/// model horizon only, takes a prediction horizon beyond the model horizon or within the loop
+/// delay, as the controllers without a model do; DMC and DMC-Fuzzy-PID refuse them.
+#[test]
+fn dmc_horizon_checks_apply_to_the_controllers_that_read_them() {
+    let cases: [&[(&str, &str)]; 3] = [
+        // P > N.
+        &[
+            ("control.dmc.prediction_horizon", "50"),
+            ("control.dmc.model_horizon", "40"),
+        ],
+        // M > P.
+        &[
+            ("control.dmc.control_horizon", "10"),
+            ("control.dmc.prediction_horizon", "5"),
+        ],
+        // P within the loop delay of 40 samples (the model horizon beyond it, for the Smith PI).
+        &[
+            ("control.sensor_delay_ms", "20"),
+            ("control.actuator_delay_ms", "20"),
+            ("control.dmc.prediction_horizon", "40"),
+        ],
+    ];
+    for case in cases {
+        for (controller, refused) in [
+            ("dmc", true),
+            ("dmc-fuzzy-pid", true),
+            ("smith-pi", false),
+            ("pid", false),
+        ] {
+            let mut sets = vec![("control.controller", controller)];
+            sets.extend_from_slice(case);
+            let r = with(&sets);
+            assert_eq!(r.is_err(), refused, "{sets:?}: {r:?}");
+            if let Err(e) = r {
+                assert!(e.key().unwrap().starts_with("control.dmc."), "{e}");
+            }
+        }
+    }
 }
 
 #[test]
@@ -1017,7 +1045,8 @@ fn ilc_settings() {
         ),
         (1.0, 20)
     );
-    for (key, bad, range) in [
+    #[rustfmt::skip]
+    let cases = [
         ("safeguard_tolerance", "-0.01", "must be in [0, 1]"),
         ("safeguard_tolerance", "1.5", "must be in [0, 1]"),
         ("safeguard_tolerance", "nan", "must be in [0, 1]"),
@@ -1026,41 +1055,18 @@ fn ilc_settings() {
         ("trips", "1001", "must be an integer in 0..=1000"),
         ("speed_step_kmh", "-1", "must be in [0, 50] km/h"),
         ("speed_step_kmh", "51", "must be in [0, 50] km/h"),
-        (
-            "feedback_gain_nm_per_n",
-            "-0.5",
-            "must be in [0, 1e6] N m per N",
-        ),
+        ("feedback_gain_nm_per_n", "-0.5", "must be in [0, 1e6] N m per N"),
         ("feedback_hz", "600", "below half the sample rate, 500 Hz"),
         ("feedback_hz", "0", "must be in (0, 10000] Hz"),
-        (
-            "feedback_bandwidth_hz",
-            "4",
-            "must be in (0, feedback_hz = 3.5] Hz",
-        ),
-        (
-            "feedback_phase_deg",
-            "inf",
-            "must be in [-3600, 3600] degrees",
-        ),
+        ("feedback_bandwidth_hz", "4", "must be in (0, feedback_hz = 3.5] Hz"),
+        ("feedback_phase_deg", "inf", "must be in [-3600, 3600] degrees"),
         ("trip_guard_window_s", "0", "must be in (0, 10] s"),
         ("trip_guard_tolerance", "2", "must be in [0, 1]"),
-        (
-            "second_feedback_gain_nm_per_n",
-            "-1",
-            "must be in [0, 1e6] N m per N",
-        ),
-        (
-            "second_feedback_hz",
-            "600",
-            "below half the sample rate, 500 Hz",
-        ),
-        (
-            "second_feedback_bandwidth_hz",
-            "18",
-            "must be in (0, second_feedback_hz = 17.5] Hz",
-        ),
-    ] {
+        ("second_feedback_gain_nm_per_n", "-1", "must be in [0, 1e6] N m per N"),
+        ("second_feedback_hz", "600", "below half the sample rate, 500 Hz"),
+        ("second_feedback_bandwidth_hz", "18", "must be in (0, second_feedback_hz = 17.5] Hz"),
+    ];
+    for (key, bad, range) in cases {
         let field = format!("control.ilc.{key}");
         let msg = field_err(&[(field.as_str(), bad)], &field);
         let shown: f64 = bad.parse().unwrap();
@@ -1395,28 +1401,57 @@ fn the_field_table_has_every_key_once_and_only_keys_that_exist() {
     }
 }
 
-#[test]
-fn docs_scenario_md_holds_the_generated_key_reference() {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/scenario.md");
+/// Checks that the text between `start` and `end` in `docs/NAME` is `generated` (or, with
+/// `PCSIM_UPDATE_DOCS` set, rewrites it).
+fn doc_holds_generated(name: &str, start: &str, end: &str, generated: &str, test: &str) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../docs")
+        .join(name);
     let text = std::fs::read_to_string(&path).unwrap();
-    let (start, end) = ("<!-- keys:start -->\n", "<!-- keys:end -->");
     let a = text
         .find(start)
-        .expect("docs/scenario.md has <!-- keys:start -->")
+        .unwrap_or_else(|| panic!("docs/{name} has {start}"))
         + start.len();
     let b = text
         .find(end)
-        .expect("docs/scenario.md has <!-- keys:end -->");
-    let generated = pcs_sim::scenario::schema::markdown();
+        .unwrap_or_else(|| panic!("docs/{name} has {end}"));
     if std::env::var_os("PCSIM_UPDATE_DOCS").is_some() {
         let new = format!("{}{generated}{}", &text[..a], &text[b..]);
         std::fs::write(&path, new).unwrap();
         return;
     }
     assert!(
-        text[a..b] == generated,
-        "docs/scenario.md is stale: run `PCSIM_UPDATE_DOCS=1 cargo test --release -p pcs-sim \
-         --test scenario docs_scenario_md` and commit it"
+        text[a..b] == *generated,
+        "docs/{name} is stale: run `PCSIM_UPDATE_DOCS=1 cargo test --release -p pcs-sim \
+         --test scenario {test}` and commit it"
+    );
+}
+
+#[test]
+fn docs_scenario_md_holds_the_generated_key_reference() {
+    doc_holds_generated(
+        "scenario.md",
+        "<!-- keys:start -->\n",
+        "<!-- keys:end -->",
+        &pcs_sim::scenario::schema::markdown(),
+        "docs_scenario_md",
+    );
+}
+
+/// `docs/pantographs.md` lists the controllers several pantographs can each have, generated
+/// from the controller table (those that need nothing).
+#[test]
+fn docs_pantographs_md_lists_the_per_pantograph_controllers() {
+    let names: Vec<String> = pcs_sim::scenario::PER_PANTOGRAPH_CONTROLLERS
+        .iter()
+        .map(|k| format!("`\"{}\"`", k.name()))
+        .collect();
+    doc_holds_generated(
+        "pantographs.md",
+        "<!-- per-pantograph:start -->",
+        "<!-- per-pantograph:end -->",
+        &names.join(", "),
+        "docs_pantographs_md",
     );
 }
 

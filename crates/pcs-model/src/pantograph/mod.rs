@@ -15,11 +15,13 @@
 
 pub mod lumped;
 pub mod multibody;
+pub mod one_mass;
 
 use crate::contact::{Affine, ContactLaw};
 use crate::ModelError;
 use lumped::{LumpedPantograph, LumpedState};
 use multibody::{MultibodyPantograph, MultibodyState};
+use one_mass::{OneMassPantograph, OneMassState};
 
 /// Largest number of coordinates of a [`Linearisation`].
 pub const MAX_DOF: usize = 3;
@@ -50,6 +52,18 @@ pub struct Linearisation {
     pub head: usize,
     /// Generalised force of each coordinate per N m of control torque.
     pub control: [f64; MAX_DOF],
+}
+
+/// The head's static height against a wire of static height `h0 + compliance·F` under the
+/// static contact force `f` (N): the wire's height under `f` plus the contact's penetration
+/// `f / kc`, m (the equilibrium of a model whose static contact force is its uplift).
+pub fn static_head_height_m(
+    wire_height0_m: f64,
+    compliance_m_per_n: f64,
+    f: f64,
+    contact: &ContactLaw,
+) -> f64 {
+    wire_height0_m + compliance_m_per_n * f + f / contact.stiffness
 }
 
 /// What the plant, the runs and the analysis need of a pantograph model.
@@ -257,4 +271,6 @@ models! {
     Lumped(LumpedPantograph) => LumpedState,
     /// The paper's multibody frame (boxed: it is much larger than the lumped model).
     Multibody(Box<MultibodyPantograph>) => MultibodyState,
+    /// One mass on a spring and a damper to the roof.
+    OneMass(OneMassPantograph) => OneMassState,
 }

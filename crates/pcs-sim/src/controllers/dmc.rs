@@ -3,7 +3,7 @@
 //! identified step response (`crate::identify`, or `control.dmc.step_response_csv`).
 
 use super::{ControllerEntry, ControllerKind, Handed, Needs};
-use crate::scenario::schema::{closed, ints, opt, req, Field, Range, Ty, CTRL};
+use crate::scenario::schema::{closed, ints, opt_field, req, Field, Range, Ty, CTRL};
 use crate::scenario::validate::{MAX_DMC_HORIZON as HMAX, MAX_IDENTIFICATION_STEPS as IDMAX};
 use crate::scenario::{DmcFuzzyWiring, Scenario, ScenarioError};
 use crate::SimError;
@@ -16,30 +16,27 @@ pub struct Entry;
 
 impl ControllerEntry for Entry {
     const NEEDS: Needs = Needs::StepResponse;
+    const PREDICTS_WITH_DMC: bool = true;
 
     /// Its rows of the field table.
     #[rustfmt::skip]
     const FIELDS: &'static [Field] = &[
         // [control.dmc]
-        opt("control.dmc.model_horizon", Ty::Int, "samples", ints(1, HMAX as u64),
-            "Model horizon N (step-response coefficients).", "", CTRL,
-            |s| (&s.control.dmc.model_horizon).into(), None),
-        opt("control.dmc.prediction_horizon", Ty::Int, "samples", ints(1, HMAX as u64),
+        opt_field!(control.dmc.model_horizon, Ty::Int, "samples", ints(1, HMAX as u64),
+            "Model horizon N (step-response coefficients).", "", CTRL),
+        opt_field!(control.dmc.prediction_horizon, Ty::Int, "samples", ints(1, HMAX as u64),
             "Prediction horizon P.", "<= model_horizon; > loop delay / Ts for the DMC controllers",
-            CTRL, |s| (&s.control.dmc.prediction_horizon).into(), None),
-        opt("control.dmc.control_horizon", Ty::Int, "samples", ints(1, HMAX as u64),
-            "Control horizon M.", "<= prediction_horizon", CTRL,
-            |s| (&s.control.dmc.control_horizon).into(), None),
-        opt("control.dmc.control_weight", Ty::Float, "(N/(N m))²", closed(0.0, 1.0e12),
-            "Control weight r (R = r I).", "", CTRL,
-            |s| (&s.control.dmc.control_weight).into(), None),
+            CTRL),
+        opt_field!(control.dmc.control_horizon, Ty::Int, "samples", ints(1, HMAX as u64),
+            "Control horizon M.", "<= prediction_horizon", CTRL),
+        opt_field!(control.dmc.control_weight, Ty::Float, "(N/(N m))²", closed(0.0, 1.0e12),
+            "Control weight r (R = r I).", "", CTRL),
         req("control.dmc.wiring",
             Ty::Choice(&["predicted-error", "dmc-plus-correction", "literal"]), "", Range::Any,
             "How DMC and the fuzzy PID are combined.", "",
             |s| crate::scenario::enum_name(&s.control.dmc.wiring).as_str().into()),
-        opt("control.dmc.identification_steps", Ty::Int, "samples", ints(1, IDMAX as u64),
-            "Samples of the step-response identification run.", "", CTRL,
-            |s| (&s.control.dmc.identification_steps).into(), None),
+        opt_field!(control.dmc.identification_steps, Ty::Int, "samples", ints(1, IDMAX as u64),
+            "Samples of the step-response identification run.", "", CTRL),
         req("control.dmc.step_response_csv", Ty::Text, "", Range::Any,
             "Step-response model file to load instead of identifying: a step_response.csv as written \
              by `pcsim run` or `pcsim identify` (columns sample, time_s, mean_n_per_nm; sampled every \
@@ -55,9 +52,12 @@ impl ControllerEntry for Entry {
         ),
     ];
 
-    /// The paper's M <= P <= N, and, for a controller that predicts with DMC, P beyond the loop
-    /// delay.
+    /// For a controller that predicts with the DMC (the others do not read the prediction and
+    /// control horizons): the paper's M <= P <= N, and P beyond the loop delay.
     fn check(s: &Scenario) -> Result<(), ScenarioError> {
+        if !s.control.controller.predicts_with_dmc() {
+            return Ok(());
+        }
         let d = &s.control.dmc;
         // The paper: M <= P <= N.
         if let (Some(m), Some(p)) = (d.control_horizon, d.prediction_horizon) {
@@ -79,19 +79,17 @@ impl ControllerEntry for Entry {
             }
         }
         // The paper: P > τ/T, or the prediction never sees past the delay.
-        if s.control.controller.uses_dmc() {
-            if let Some(p) = d.prediction_horizon {
-                let tau = s.sensor_delay_samples() + s.actuator_delay_samples();
-                if (p as usize) <= tau {
-                    return Err(ScenarioError::field(
-                        "control.dmc.prediction_horizon",
-                        p,
-                        format!(
-                            "must exceed the loop delay (sensor + actuator) of {tau} samples \
-                             (P > τ/Ts)"
-                        ),
-                    ));
-                }
+        if let Some(p) = d.prediction_horizon {
+            let tau = s.sensor_delay_samples() + s.actuator_delay_samples();
+            if (p as usize) <= tau {
+                return Err(ScenarioError::field(
+                    "control.dmc.prediction_horizon",
+                    p,
+                    format!(
+                        "must exceed the loop delay (sensor + actuator) of {tau} samples \
+                         (P > τ/Ts)"
+                    ),
+                ));
             }
         }
         Ok(())
