@@ -177,7 +177,7 @@ fn presets_json() -> (String, String) {
         .iter()
         .map(|&p| {
             let mut o = serde_json::json!({
-                "model": if p.lumped().is_some() { "lumped" } else { "multibody" },
+                "model": p.model(),
                 "default": p == PantographPreset::default(),
                 "source": p.source(),
             });

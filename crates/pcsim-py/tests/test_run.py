@@ -157,6 +157,10 @@ def test_scenario_and_presets_mirror_the_cli(pcsim_bin):
     assert set(p) == {"catenary", "pantograph"}
     assert sum(v["default"] for v in p["catenary"].values()) == 1
     assert "dsa250" in p["pantograph"] and p["pantograph"]["dsa250"]["masses_kg"]
+    # Each preset names its own model, not "lumped or else multibody".
+    models = {name: v["model"] for name, v in p["pantograph"].items()}
+    assert models["dsa250"] == "lumped" and models["multibody"] == "multibody"
+    assert models["one-mass"] == "one_mass"
     # A resolved scenario reads back to the same run.
     text = pcsim.scenario(overrides=SMALL, commented=False)
     assert bits(pcsim.run(text, trace=False).std_n) == bits(pcsim.run(overrides=SMALL, trace=False).std_n)
