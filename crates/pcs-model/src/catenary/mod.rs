@@ -35,17 +35,19 @@ pub mod profile;
 pub mod rails;
 pub mod sag;
 pub mod sections;
+pub mod store;
 
 use crate::contact::Affine;
 use crate::lti::{Dense, Discretised};
 use crate::{check_non_negative, check_positive, ModelError, GRAVITY};
-use banded::{lowest_eigenpairs_rows_with, SolveOptions, SymBand};
+use banded::{SolveOptions, SymBand};
 use line::{LineLayout, Spacing};
 use profile::WireProfile;
 use rails::Rails;
 use sag::StaticSag;
 use sections::{SectionParams, Windows};
 use std::sync::Arc;
+use store::{lowest_eigenpairs_rows_stored, ModeStore};
 
 /// How many modes to keep.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -822,11 +824,21 @@ impl Clone for IntegratorMemo {
 impl Catenary {
     /// Builds and validates the catenary, computing its modes.
     pub fn try_new(params: CatenaryParams) -> Result<Self, ModelError> {
+        Self::try_new_with(params, None)
+    }
+
+    /// [`Catenary::try_new`], the eigen-solutions (of the beam, or of each solved window model
+    /// of a sectioned line) taken from `store` when it holds them and kept in it when computed
+    /// ([`store`]): the same model to the bit either way.
+    pub fn try_new_with(
+        params: CatenaryParams,
+        store: Option<&dyn ModeStore>,
+    ) -> Result<Self, ModelError> {
         params.validate()?;
         if params.is_sectioned() {
-            return Self::try_new_sectioned(params);
+            return Self::try_new_sectioned(params, store);
         }
-        Self::try_new_beam(params, &SolveOptions::default(), None).map(|(c, _)| c)
+        Self::try_new_beam(params, &SolveOptions::default(), None, store).map(|(c, _)| c)
     }
 
     /// A window model of a sectioned line ([`sections`]): one beam, its modes by `from`.
@@ -836,10 +848,11 @@ impl Catenary {
     /// "Sections"). Mirrored: the modes of the model whose layout is this one's mirror image,
     /// reflected (node k takes the mirrored node's rows, the slopes negated; no eigen-solve),
     /// or solved when the two meshes are not each other's mirror image. Also returns whether
-    /// the modes were taken reflected.
+    /// the modes were taken reflected. A solve goes through `store` ([`store`]).
     pub(crate) fn try_new_window(
         params: CatenaryParams,
         from: WindowModes,
+        store: Option<&dyn ModeStore>,
     ) -> Result<(Self, bool), ModelError> {
         params.validate()?;
         let (near, mirror) = match from {
@@ -851,7 +864,7 @@ impl Catenary {
             near,
             lowdin: false,
         };
-        Self::try_new_beam(params, &opt, mirror)
+        Self::try_new_beam(params, &opt, mirror, store)
     }
 
     /// This beam's `count` modes reflected onto `mesh` (numbered by `dofs`), the mirror image of
@@ -892,11 +905,12 @@ impl Catenary {
 
     /// One beam (validated parameters, not sectioned), its modes reflected from `mirror` when
     /// given and its mesh is this one's mirror image, else by the solver options `opt`; and
-    /// whether they were reflected.
+    /// whether they were reflected. A solve goes through `store`.
     fn try_new_beam(
         params: CatenaryParams,
         opt: &SolveOptions,
         mirror: Option<&Catenary>,
+        store: Option<&dyn ModeStore>,
     ) -> Result<(Self, bool), ModelError> {
         let layout = params.layout();
         let spacing = layout.spacing();
@@ -966,7 +980,7 @@ impl Catenary {
         let was_reflected = reflected.is_some();
         let eig = match reflected {
             Some(eig) => eig,
-            None => lowest_eigenpairs_rows_with(&k, &m, count, 1, opt),
+            None => lowest_eigenpairs_rows_stored(store, &k, &m, count, 1, opt),
         };
         if eig.values.len() < count || eig.values.iter().any(|v| !v.is_finite() || *v <= 0.0) {
             return Err(ModelError::Numerical {
@@ -1024,13 +1038,16 @@ impl Catenary {
 
     /// A sectioned line (validated parameters): the whole line's mesh, matrices, sag and profile,
     /// and the window models ([`sections`]) instead of modes.
-    fn try_new_sectioned(params: CatenaryParams) -> Result<Self, ModelError> {
+    fn try_new_sectioned(
+        params: CatenaryParams,
+        store: Option<&dyn ModeStore>,
+    ) -> Result<Self, ModelError> {
         let layout = params.layout();
         let spacing = layout.spacing();
         let mesh = build_mesh(&params, &layout);
         let dofs = number_dofs(mesh.x.len());
         let (k, m) = assemble(&params, &layout, &mesh, &dofs);
-        let windows = Windows::build(&params, &layout, &spacing)?;
+        let windows = Windows::build(&params, &layout, &spacing, store)?;
         let sag = static_sag_on(&params, &layout, &spacing, &mesh);
         let profile = wire_profile(&params, &layout);
         let line_supports = mesh.support_nodes.clone();

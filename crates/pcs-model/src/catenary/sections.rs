@@ -17,6 +17,7 @@
 
 use super::kernel;
 use super::line::{ExpansionJointSpec, JointSpec, LineLayout, Spacing, SupportSpec};
+use super::store::ModeStore;
 use super::{Catenary, CatenaryParams, CatenaryState, Phase, WindowModes};
 use crate::ModelError;
 use std::sync::Arc;
@@ -139,11 +140,13 @@ const SAME_POSITION_M: f64 = 1e-9;
 const SAME_NODE_M: f64 = 1e-7;
 
 impl Windows {
-    /// The windows of the whole line `layout` (spacing `spacing`) cut by `params.sections`.
+    /// The windows of the whole line `layout` (spacing `spacing`) cut by `params.sections`; the
+    /// solved models' eigen-solutions through `store`.
     pub(crate) fn build(
         params: &CatenaryParams,
         layout: &LineLayout,
         spacing: &Spacing,
+        store: Option<&dyn ModeStore>,
     ) -> Result<Windows, ModelError> {
         let sec = &params.sections;
         let mut bounds = vec![0];
@@ -178,7 +181,7 @@ impl Windows {
                         Some(i) => WindowModes::Mirror(&models[i], near.as_deref()),
                         None => WindowModes::Solve(near.as_deref()),
                     };
-                    let (model, reflected) = Catenary::try_new_window(p, from)?;
+                    let (model, reflected) = Catenary::try_new_window(p, from, store)?;
                     models.push(Arc::new(model));
                     // Solved after all when the meshes are not each other's mirror image.
                     mirror_of.push(mirror.filter(|_| reflected));

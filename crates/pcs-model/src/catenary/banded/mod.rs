@@ -84,6 +84,11 @@ impl SymBand {
     pub fn bandwidth(&self) -> usize {
         self.bw
     }
+    /// The stored lower band, row by row (`bandwidth() + 1` values per row: A[i][i − k] at
+    /// `i · (bw + 1) + k`); entries outside the matrix are zero.
+    pub fn raw(&self) -> &[f64] {
+        &self.data
+    }
     /// Entry (i, j); zero outside the band.
     #[inline]
     pub fn get(&self, i: usize, j: usize) -> f64 {
