@@ -108,7 +108,20 @@ pub fn catenary(s: &Scenario) -> Result<Arc<Catenary>, SimError> {
             "was not read: a scenario with a line file is read with Scenario::load_line",
         ));
     }
-    Ok(Arc::new(Catenary::try_new(catenary_params(s))?))
+    Ok(Arc::new(catenary_of(catenary_params(s))?))
+}
+
+/// Builds the catenary of `p`, its modes through the process's store of modes
+/// ([`crate::cache::mode_store`]; computed when there is none): the same model to the bit
+/// either way.
+pub fn catenary_of(p: CatenaryParams) -> Result<Catenary, pcs_model::ModelError> {
+    let store = crate::cache::mode_store();
+    Catenary::try_new_with(
+        p,
+        store
+            .as_deref()
+            .map(|c| c as &dyn pcs_model::catenary::store::ModeStore),
+    )
 }
 
 /// The catenary of `s`, from `nominal` (the catenary of `base`) without a new eigen-solve when

@@ -44,6 +44,7 @@ use crate::SimError;
 use pcs_control::ilc::{SafeguardAction, TripReport};
 use pcs_control::line_maps::LineMaps;
 use pcs_control::repetitive::ResponsePoint;
+use pcs_model::catenary::store::ModeStore;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
@@ -253,54 +254,52 @@ impl DiskCache {
     }
 
     fn path(&self, kind: &str, key: &str) -> PathBuf {
-        self.dir
-            .join(format!("{kind}-{:016x}.txt", hash64(key.as_bytes())))
+        self.path_of(kind, key.as_bytes(), "txt")
     }
 
-    fn read(&self, path: &Path, kind: &str, key: &str) -> Result<String, Miss> {
-        let text = match std::fs::read(path) {
+    /// The file of entry `(kind, key)`: a text entry's ends in `.txt`, a binary one's in `.bin`.
+    fn path_of(&self, kind: &str, key: &[u8], ext: &str) -> PathBuf {
+        self.dir.join(format!("{kind}-{:016x}.{ext}", hash64(key)))
+    }
+
+    /// The payload of the entry file `path` if it is the entry `(kind, key)` of this build.
+    fn read(&self, path: &Path, kind: &str, key: &[u8]) -> Result<Vec<u8>, Miss> {
+        let bytes = match std::fs::read(path) {
             Ok(b) => b,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Err(Miss::Absent),
             // No such file where the directory cannot be reached: absent (a write says why).
             Err(_) if !path.is_file() => return Err(Miss::Absent),
             Err(e) => return Err(Miss::Corrupt(format!("cannot be read ({e})"))),
         };
-        let text = String::from_utf8(text).map_err(|_| Miss::Corrupt("not UTF-8 text".into()))?;
         let corrupt = |w: &str| Miss::Corrupt(w.to_string());
-        let mut rest = text.as_str();
-        let mut line = || -> Result<&str, Miss> {
-            let (l, r) = rest.split_once('\n').ok_or_else(|| corrupt("truncated"))?;
-            rest = r;
-            Ok(l)
-        };
-        if line()? != MAGIC {
+        let mut rest = bytes.as_slice();
+        if take_line(&mut rest)? != MAGIC {
             return Err(corrupt("not a pcsim cache entry"));
         }
-        let build = line()?
+        let build = take_line(&mut rest)?
             .strip_prefix("build ")
             .ok_or_else(|| corrupt("no build id"))?;
-        let file_kind = line()?
+        let file_kind = take_line(&mut rest)?
             .strip_prefix("kind ")
             .ok_or_else(|| corrupt("no kind"))?;
-        let key_len: usize = line()?
+        let key_len: usize = take_line(&mut rest)?
             .strip_prefix("key ")
             .and_then(|n| n.parse().ok())
             .ok_or_else(|| corrupt("no key length"))?;
-        let (build, file_kind) = (build.to_string(), file_kind.to_string());
-        let payload_head = {
-            if rest.len() < key_len || !rest.is_char_boundary(key_len) {
-                return Err(corrupt("truncated key"));
-            }
-            let (k, r) = rest.split_at(key_len);
-            if build != self.build || file_kind != kind || k != key {
-                return Err(Miss::Foreign);
-            }
-            r.strip_prefix('\n')
-                .ok_or_else(|| corrupt("no end of key"))?
-        };
-        let (head, payload) = payload_head
-            .split_once('\n')
-            .ok_or_else(|| corrupt("truncated"))?;
+        if build != self.build || file_kind != kind {
+            return Err(Miss::Foreign);
+        }
+        if rest.len() < key_len {
+            return Err(corrupt("truncated key"));
+        }
+        let (k, r) = rest.split_at(key_len);
+        if k != key {
+            return Err(Miss::Foreign);
+        }
+        rest = r
+            .strip_prefix(b"\n")
+            .ok_or_else(|| corrupt("no end of key"))?;
+        let head = take_line(&mut rest)?;
         let mut h = head.split(' ');
         let (Some("payload"), Some(len), Some(sum), None) =
             (h.next(), h.next(), h.next(), h.next())
@@ -308,24 +307,52 @@ impl DiskCache {
             return Err(corrupt("no payload header"));
         };
         let len: usize = len.parse().map_err(|_| corrupt("bad payload length"))?;
-        if payload.len() != len {
+        let sum = sum.to_string();
+        if rest.len() != len {
             return Err(corrupt("truncated payload"));
         }
-        if format!("{:016x}", hash64(payload.as_bytes())) != sum {
+        if format!("{:016x}", hash64(rest)) != sum {
             return Err(corrupt("checksum mismatch"));
         }
-        Ok(payload.to_string())
+        Ok(rest.to_vec())
     }
 
     /// The payload of the entry `(kind, key)`, or `None` (absent, of another build, corrupt: a
     /// corrupt file is warned about).
     pub fn get(&self, kind: &str, key: &str) -> Option<String> {
         let path = self.path(kind, key);
-        match self.read(&path, kind, key) {
+        let p = self.get_at(&path, kind, key.as_bytes())?;
+        match String::from_utf8(p) {
+            Ok(p) => Some(p),
+            Err(_) => {
+                self.unhit(&path, "not UTF-8 text");
+                None
+            }
+        }
+    }
+
+    /// The payload of the binary entry `(kind, key)` ([`DiskCache::put_bytes`]), as
+    /// [`DiskCache::get`].
+    pub fn get_bytes(&self, kind: &str, key: &[u8]) -> Option<Vec<u8>> {
+        self.get_at(&self.path_of(kind, key, "bin"), kind, key)
+    }
+
+    /// A hit that turned out unusable: counted as computed, with a warning.
+    fn unhit(&self, path: &Path, why: &str) {
+        self.hits.fetch_sub(1, Ordering::Relaxed);
+        self.misses.fetch_add(1, Ordering::Relaxed);
+        self.warn(format!(
+            "cache file {} ignored and rebuilt: {why}",
+            path.display()
+        ));
+    }
+
+    fn get_at(&self, path: &Path, kind: &str, key: &[u8]) -> Option<Vec<u8>> {
+        match self.read(path, kind, key) {
             Ok(p) => {
                 self.hits.fetch_add(1, Ordering::Relaxed);
                 // Used now: the last to go when the cache is trimmed (best effort).
-                if let Ok(f) = std::fs::File::options().append(true).open(&path) {
+                if let Ok(f) = std::fs::File::options().append(true).open(path) {
                     let _ = f.set_modified(std::time::SystemTime::now());
                 }
                 Some(p)
@@ -350,14 +377,28 @@ impl DiskCache {
     /// Writes the entry `(kind, key)` atomically (a failure is a warning).
     pub fn put(&self, kind: &str, key: &str, payload: &str) {
         let path = self.path(kind, key);
-        let text = format!(
-            "{MAGIC}\nbuild {}\nkind {kind}\nkey {}\n{key}\npayload {} {:016x}\n{payload}",
+        self.put_at(&path, kind, key.as_bytes(), payload.as_bytes());
+    }
+
+    /// Writes the binary entry `(kind, key)` atomically (a failure is a warning): the header
+    /// of a text entry, then the key's and the payload's bytes as they are.
+    pub fn put_bytes(&self, kind: &str, key: &[u8], payload: &[u8]) {
+        self.put_at(&self.path_of(kind, key, "bin"), kind, key, payload);
+    }
+
+    fn put_at(&self, path: &Path, kind: &str, key: &[u8], payload: &[u8]) {
+        let mut bytes = format!(
+            "{MAGIC}\nbuild {}\nkind {kind}\nkey {}\n",
             self.build,
-            key.len(),
-            payload.len(),
-            hash64(payload.as_bytes())
+            key.len()
+        )
+        .into_bytes();
+        bytes.extend_from_slice(key);
+        bytes.extend_from_slice(
+            format!("\npayload {} {:016x}\n", payload.len(), hash64(payload)).as_bytes(),
         );
-        if let Err(e) = write_atomic(&self.dir, &path, text.as_bytes()) {
+        bytes.extend_from_slice(payload);
+        if let Err(e) = write_atomic(&self.dir, path, &bytes) {
             if let Ok(mut u) = self.unwritten.lock() {
                 if u.0 == 0 {
                     u.1 = e.to_string();
@@ -380,14 +421,7 @@ impl DiskCache {
         if let Some(p) = self.get(kind, key) {
             match decode(&p) {
                 Some(v) => return Ok(v),
-                None => {
-                    self.hits.fetch_sub(1, Ordering::Relaxed);
-                    self.misses.fetch_add(1, Ordering::Relaxed);
-                    self.warn(format!(
-                        "cache file {} ignored and rebuilt: its values cannot be read",
-                        self.path(kind, key).display()
-                    ));
-                }
+                None => self.unhit(&self.path(kind, key), "its values cannot be read"),
             }
         }
         let v = compute()?;
@@ -421,12 +455,7 @@ impl DiskCache {
         let p = self.get("learned", &key)?;
         let v = decode_learned(&p);
         if v.is_none() {
-            self.hits.fetch_sub(1, Ordering::Relaxed);
-            self.misses.fetch_add(1, Ordering::Relaxed);
-            self.warn(format!(
-                "cache file {} ignored and rebuilt: its values cannot be read",
-                self.path("learned", &key).display()
-            ));
+            self.unhit(&self.path("learned", &key), "its values cannot be read");
         }
         v
     }
@@ -440,6 +469,87 @@ impl DiskCache {
     }
 }
 
+/// The kind of the catenary modes' entries ([`pcs_model::catenary::store`]).
+pub const MODES_KIND: &str = "modes";
+
+/// The cache as the store of the catenary modes: binary entries of kind [`MODES_KIND`], keyed
+/// by the eigen-problem's own bytes (so a line file's line is kept too: the key is the assembled
+/// problem, not the file). Writing an entry trims the cache to its size.
+impl ModeStore for DiskCache {
+    fn get(&self, key: &[u8]) -> Option<Vec<u8>> {
+        self.get_bytes(MODES_KIND, key)
+    }
+
+    fn put(&self, key: &[u8], value: &[u8]) {
+        self.put_bytes(MODES_KIND, key, value);
+        self.trim();
+    }
+}
+
+/// The process's store of catenary modes ([`set_mode_store`]).
+enum Slot {
+    /// None set: no store.
+    Unset,
+    /// Made on first use.
+    Lazy(Box<dyn FnOnce() -> Option<DiskCache> + Send>),
+    /// Made (or set): the store, or none.
+    Ready(Option<Arc<DiskCache>>),
+}
+
+static MODE_STORE: Mutex<Slot> = Mutex::new(Slot::Unset);
+
+fn mode_slot() -> std::sync::MutexGuard<'static, Slot> {
+    MODE_STORE.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Sets the cache that [`crate::build::catenary`] (and so every command that builds a catenary)
+/// keeps the catenary modes in, for the rest of the process; `None`: none (the modes are always
+/// computed). A library user that sets none gets none.
+pub fn set_mode_store(cache: Option<DiskCache>) {
+    *mode_slot() = Slot::Ready(cache.map(Arc::new));
+}
+
+/// [`set_mode_store`] with the cache `make` gives, made when a catenary is first built (a
+/// command that builds none pays nothing).
+pub fn set_mode_store_with(make: impl FnOnce() -> Option<DiskCache> + Send + 'static) {
+    *mode_slot() = Slot::Lazy(Box::new(make));
+}
+
+/// The process's store of catenary modes ([`set_mode_store`]), made now if it is to be made.
+pub fn mode_store() -> Option<Arc<DiskCache>> {
+    let mut slot = mode_slot();
+    if let Slot::Lazy(_) = &*slot {
+        let Slot::Lazy(make) = std::mem::replace(&mut *slot, Slot::Unset) else {
+            unreachable!("matched just above")
+        };
+        *slot = Slot::Ready(make().map(Arc::new));
+    }
+    match &*slot {
+        Slot::Ready(c) => c.clone(),
+        _ => None,
+    }
+}
+
+/// The process's store of catenary modes if it has been made (without making it).
+pub fn mode_store_if_made() -> Option<Arc<DiskCache>> {
+    match &*mode_slot() {
+        Slot::Ready(c) => c.clone(),
+        _ => None,
+    }
+}
+
+/// The header line at the start of `rest` (as text), `rest` moved past it.
+fn take_line<'a>(rest: &mut &'a [u8]) -> Result<&'a str, Miss> {
+    let corrupt = |w: &str| Miss::Corrupt(w.to_string());
+    let i = rest
+        .iter()
+        .position(|&b| b == b'\n')
+        .ok_or_else(|| corrupt("truncated"))?;
+    let l = std::str::from_utf8(&rest[..i]).map_err(|_| corrupt("not UTF-8 text"))?;
+    *rest = &rest[i + 1..];
+    Ok(l)
+}
+
 /// Removes the entry file `path`: `Ok(false)` when it is already gone (another command
 /// trimming the same cache removed it first: not a failure).
 fn remove_entry(path: &Path) -> std::io::Result<bool> {
@@ -450,9 +560,13 @@ fn remove_entry(path: &Path) -> std::io::Result<bool> {
     }
 }
 
-/// Whether a file name is one the cache writes for an entry (`{kind}-{16 hex digits}.txt`).
+/// Whether a file name is one the cache writes for an entry (`{kind}-{16 hex digits}.txt`, or
+/// `.bin` for a binary one).
 fn is_entry_name(name: &str) -> bool {
-    let Some(stem) = name.strip_suffix(".txt") else {
+    let Some(stem) = name
+        .strip_suffix(".txt")
+        .or_else(|| name.strip_suffix(".bin"))
+    else {
         return false;
     };
     match stem.rsplit_once('-') {

@@ -328,7 +328,7 @@ pub fn run_on(
 }
 
 fn build_catenary(p: CatenaryParams) -> SharedCatenary {
-    match catch_unwind(|| Catenary::try_new(p)) {
+    match catch_unwind(|| crate::build::catenary_of(p)) {
         Ok(Ok(c)) => Ok(Arc::new(c)),
         Ok(Err(e)) => Err(format!("catenary: {e}")),
         Err(panic) => Err(format!("catenary: internal error: {}", panic_text(&panic))),

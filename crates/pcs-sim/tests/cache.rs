@@ -1,18 +1,22 @@
-//! The on-disk cache of identified models and learned maps (`pcs_sim::cache`): what comes out
-//! is what went in, to the bit; a changed plant, another build, a corrupt file all miss and
+//! The on-disk cache of identified models, learned maps and catenary modes (`pcs_sim::cache`):
+//! what comes out is what went in, to the bit; a changed plant, another build, a corrupt file all miss and
 //! are computed again.
 
 mod common;
 
 use common::small;
 use pcs_control::repetitive::ResponsePoint;
+use pcs_model::catenary::store::ModeStore;
+use pcs_model::catenary::Catenary;
 use pcs_sim::build;
 use pcs_sim::cache::DiskCache;
 use pcs_sim::identify::StepResponse;
 use pcs_sim::learn::LearnedMaps;
 use pcs_sim::run::{self, Models, Recording};
+use pcs_sim::scenario::Scenario;
 use std::cell::Cell;
 use std::path::PathBuf;
+use std::sync::Arc;
 
 fn temp_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("pcsim-cache-{name}-{}", std::process::id()));
@@ -192,5 +196,161 @@ fn learned_maps_come_back_equal_and_a_changed_run_misses() {
     r2[0].gain_n_per_nm = f64::from_bits(r2[0].gain_n_per_nm.to_bits() + 1);
     assert!(cache.learned_maps(&s, &r2).is_none());
     assert!(cache.take_warnings().is_empty());
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Every number of a catenary's modes (frequencies, damping, shapes and the static correction;
+/// each window model's on a sectioned line), as bits.
+fn mode_bits(c: &Catenary) -> Vec<u64> {
+    let models: Vec<&Catenary> = if c.is_sectioned() {
+        c.window_models().iter().map(|m| &**m).collect()
+    } else {
+        vec![c]
+    };
+    let mut v = Vec::new();
+    for m in models {
+        v.extend(m.frequencies_hz().iter().map(|x| x.to_bits()));
+        v.extend(m.damping_ratios().iter().map(|x| x.to_bits()));
+        for n in 0..m.modes() {
+            v.extend(m.mode_vector(n).iter().map(|x| x.to_bits()));
+        }
+        for i in 0..40 {
+            v.push(m.static_compliance(0.37 * i as f64).to_bits());
+        }
+    }
+    v
+}
+
+/// The modes' entries in `d`.
+fn mode_files(d: &std::path::Path) -> Vec<PathBuf> {
+    let mut f: Vec<PathBuf> = std::fs::read_dir(d)
+        .map(|r| r.flatten().map(|e| e.path()).collect())
+        .unwrap_or_default();
+    f.retain(|p| {
+        let n = p.file_name().unwrap().to_string_lossy();
+        n.starts_with("modes-") && n.ends_with(".bin")
+    });
+    f.sort();
+    f
+}
+
+#[test]
+fn catenary_modes_come_back_to_the_bit_and_only_for_their_problem() {
+    let d = temp_dir("modes");
+    let cache = DiskCache::new(&d, "test build");
+    let store = Some(&cache as &dyn ModeStore);
+    // One beam, and a sectioned line of 10 sections of 4 spans in windows of 3 (its window
+    // models solved, warm-started from each other, or reflected).
+    let sectioned = small(&[
+        ("catenary.section_spans", "4"),
+        ("catenary.sections_behind", "1"),
+        ("catenary.sections_ahead", "1"),
+    ]);
+    for s in [small(&[]), sectioned] {
+        let p = build::catenary_params(&s);
+        let plain = mode_bits(&Catenary::try_new(p.clone()).unwrap());
+        let (h0, m0, _) = cache.counts();
+        let cold = Catenary::try_new_with(p.clone(), store).unwrap();
+        let (h1, m1, _) = cache.counts();
+        let solves = m1 - m0;
+        assert!(
+            solves >= 1 && h1 == h0,
+            "cold: computed {solves}, read {}",
+            h1 - h0
+        );
+        let warm = Catenary::try_new_with(p.clone(), store).unwrap();
+        assert_eq!(cache.counts().0, h1 + solves, "warm: every solve read");
+        assert_eq!(cache.counts().1, m1, "warm: none computed");
+        assert!(mode_bits(&cold) == plain && mode_bits(&warm) == plain);
+        // A run on the loaded modes is the run on the computed ones, to the bit.
+        let run_on = |c: Catenary| {
+            let r = run::attempt(&s, Arc::new(c), Recording::Full, &Models::default()).unwrap();
+            r.trace
+                .pantograph
+                .contact_force_n
+                .iter()
+                .map(|x| x.to_bits())
+                .collect::<Vec<_>>()
+        };
+        assert!(run_on(warm) == run_on(Catenary::try_new(p).unwrap()));
+    }
+    assert!(cache.take_warnings().is_empty());
+    let files = mode_files(&d);
+    assert!(!files.is_empty());
+    // A changed line (its stiffness, its mesh, its mode count) misses.
+    let p = build::catenary_params(&small(&[]));
+    for s in [
+        small(&[("catenary.ei_n_m2", "2.7000001e5")]),
+        small(&[("solver.elements_per_span", "5")]),
+        small(&[("solver.modes", "60")]),
+    ] {
+        let (h, m, _) = cache.counts();
+        Catenary::try_new_with(build::catenary_params(&s), store).unwrap();
+        assert_eq!(cache.counts().0, h, "{:?} must miss", s.catenary);
+        assert_eq!(cache.counts().1, m + 1);
+    }
+    // A corrupt entry: a warning, computed again, the same bits.
+    let plain = mode_bits(&Catenary::try_new(p.clone()).unwrap());
+    for f in &files {
+        let b = std::fs::read(f).unwrap();
+        std::fs::write(f, &b[..b.len() - 5]).unwrap();
+    }
+    let again = Catenary::try_new_with(p.clone(), store).unwrap();
+    assert!(mode_bits(&again) == plain);
+    let w = cache.take_warnings();
+    assert!(w.iter().any(|w| w.contains("ignored and rebuilt")), "{w:?}");
+    // Another build misses, and replaces the entry.
+    let other = DiskCache::new(&d, "another build");
+    Catenary::try_new_with(p, Some(&other as &dyn ModeStore)).unwrap();
+    assert_eq!(other.counts(), (0, 1, 1));
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// A line file's line is kept by its assembled problem, not by the file: the same line in
+/// another file (another name, another comment) reads the first one's modes.
+#[test]
+fn a_line_files_modes_are_kept_by_the_line_not_the_file() {
+    let d = temp_dir("line-file");
+    std::fs::create_dir_all(&d).unwrap();
+    let mut line = String::from("format = 1\n");
+    for k in 0..=12 {
+        line += &format!(
+            "\n[[supports]]\nx_m = {:?}\nk_eq_n_per_m = {:?}\nm_eq_kg = 7.0\n",
+            8.5 * k as f64,
+            6.0e5 + 1.0e4 * k as f64
+        );
+    }
+    let scenario = |name: &str, text: &str| {
+        let path = d.join(name);
+        std::fs::write(&path, text).unwrap();
+        let path = path.to_string_lossy().into_owned();
+        Scenario::from_toml_with_overrides(
+            None,
+            &[
+                ("catenary.line_file", path.as_str()),
+                ("catenary.spans", "12"),
+                ("stats.skip_start_spans", "4"),
+                ("stats.skip_end_spans", "2"),
+                ("train.start_m", "17"),
+            ],
+        )
+        .unwrap()
+    };
+    let a = scenario("a.toml", &line);
+    let b = scenario("b.toml", &format!("# the same line\n{line}"));
+    let cache = DiskCache::new(d.join("cache"), "test build");
+    let store = Some(&cache as &dyn ModeStore);
+    let ca = Catenary::try_new_with(build::catenary_params(&a), store).unwrap();
+    assert_eq!(cache.counts(), (0, 1, 0));
+    let cb = Catenary::try_new_with(build::catenary_params(&b), store).unwrap();
+    assert_eq!(cache.counts(), (1, 1, 0));
+    assert!(mode_bits(&ca) == mode_bits(&cb));
+    // Another stiffness at one support: another problem.
+    let c = scenario(
+        "c.toml",
+        &line.replacen("k_eq_n_per_m = 610000.0", "k_eq_n_per_m = 610000.5", 1),
+    );
+    Catenary::try_new_with(build::catenary_params(&c), store).unwrap();
+    assert_eq!(cache.counts(), (1, 2, 0));
     let _ = std::fs::remove_dir_all(&d);
 }

@@ -209,7 +209,7 @@ fn catenary(p: CatenaryParams) -> Result<Arc<Catenary>, pcs_model::ModelError> {
             return Ok(c.clone());
         }
     }
-    let c = Arc::new(Catenary::try_new(p.clone())?);
+    let c = Arc::new(build::catenary_of(p.clone())?);
     if let Ok(mut cache) = CATENARIES.lock() {
         if cache.len() >= CACHED_CATENARIES {
             cache.remove(0);
