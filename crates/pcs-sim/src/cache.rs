@@ -196,6 +196,86 @@ impl DiskCache {
         removed
     }
 
+    /// What the directory holds: per kind of entry (sorted by kind), the number of entries, of
+    /// these the ones written by this build, and their bytes; then the temporary files of
+    /// unfinished writes as `(count, bytes)`. An absent directory holds nothing.
+    pub fn usage(&self) -> std::io::Result<(Vec<KindUsage>, (usize, u64))> {
+        let dir = match std::fs::read_dir(&self.dir) {
+            Ok(d) => d,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok((Vec::new(), (0, 0))),
+            Err(e) => return Err(e),
+        };
+        let mut kinds: Vec<KindUsage> = Vec::new();
+        let mut tmp = (0, 0);
+        for e in dir.flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            let Ok(meta) = e.metadata() else { continue };
+            if !meta.is_file() {
+                continue;
+            }
+            if name.starts_with(".tmp-") {
+                tmp = (tmp.0 + 1, tmp.1 + meta.len());
+                continue;
+            }
+            let Some(kind) = entry_kind(&name) else {
+                continue;
+            };
+            let ours = self.is_this_builds(&e.path());
+            let k = match kinds.iter().position(|k| k.kind == kind) {
+                Some(i) => &mut kinds[i],
+                None => {
+                    kinds.push(KindUsage {
+                        kind: kind.to_string(),
+                        ..KindUsage::default()
+                    });
+                    kinds.last_mut().expect("just pushed")
+                }
+            };
+            k.entries += 1;
+            k.of_this_build += ours as usize;
+            k.bytes += meta.len();
+        }
+        kinds.sort_by(|a, b| a.kind.cmp(&b.kind));
+        Ok((kinds, tmp))
+    }
+
+    /// Whether the entry file `path` names this build in its header (read: its first lines).
+    fn is_this_builds(&self, path: &Path) -> bool {
+        use std::io::Read;
+        let want = format!("{MAGIC}\nbuild {}\n", self.build);
+        let mut head = vec![0; want.len()];
+        std::fs::File::open(path)
+            .and_then(|mut f| f.read_exact(&mut head))
+            .is_ok()
+            && head == want.as_bytes()
+    }
+
+    /// Removes the cache's own files from its directory (its entries and the temporary files
+    /// of unfinished writes; nothing else) and returns how many and their bytes. A file another
+    /// command removed first is not counted; one that cannot be removed is an error.
+    pub fn clear(&self) -> std::io::Result<(usize, u64)> {
+        let dir = match std::fs::read_dir(&self.dir) {
+            Ok(d) => d,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok((0, 0)),
+            Err(e) => return Err(e),
+        };
+        let (mut n, mut bytes) = (0, 0);
+        for e in dir.flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            let Ok(meta) = e.metadata() else { continue };
+            if meta.is_file() && (name.starts_with(".tmp-") || is_entry_name(&name)) {
+                let path = e.path();
+                if remove_entry(&path).map_err(|err| {
+                    std::io::Error::new(err.kind(), format!("{}: {err}", path.display()))
+                })? {
+                    n += 1;
+                    bytes += meta.len();
+                }
+            }
+        }
+        Ok((n, bytes))
+    }
+
     /// Whether `PCSIM_CACHE` turns the cache off (`off`, `0`, `no` or `false`, any case).
     pub fn disabled_by_env() -> bool {
         std::env::var_os("PCSIM_CACHE").is_some_and(|v| {
@@ -558,6 +638,24 @@ fn remove_entry(path: &Path) -> std::io::Result<bool> {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(false),
         Err(e) => Err(e),
     }
+}
+
+/// One kind of entry in the cache directory ([`DiskCache::usage`]).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct KindUsage {
+    /// The kind (`models`, `step-response`, `learned`, `modes`).
+    pub kind: String,
+    /// Entries of this kind.
+    pub entries: usize,
+    /// Of these, the entries written by this build (the others are never read by it).
+    pub of_this_build: usize,
+    /// Their size, bytes.
+    pub bytes: u64,
+}
+
+/// The kind of an entry's file name, `None` when the name is not an entry's.
+fn entry_kind(name: &str) -> Option<&str> {
+    is_entry_name(name).then(|| name.rsplit_once('-').map_or("", |(k, _)| k))
 }
 
 /// Whether a file name is one the cache writes for an entry (`{kind}-{16 hex digits}.txt`, or

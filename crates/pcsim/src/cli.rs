@@ -132,6 +132,9 @@ enum Command {
     Fmu(crate::commands::fmu::FmuArgs),
     /// Measure the speed figures (time loop, modes, controller updates) in one process.
     Bench(crate::commands::bench::BenchArgs),
+    /// Show or clear the cache of earlier commands' work (catenary modes, identified models,
+    /// learned maps).
+    Cache(crate::commands::cache::CacheArgs),
     /// Write the fuzzy rule surfaces (ΔKp, ΔKi, ΔKd over E × EC) of the traditional and the
     /// improved rule bases as CSV grids and SVG surfaces (the paper's Fig. 9).
     Surface {
@@ -158,13 +161,17 @@ pub fn main() -> i32 {
             return code;
         }
     };
-    match dispatch(cli) {
+    // Every command keeps the catenary modes it computes in the cache, and reads them there.
+    crate::commands::cache::use_for_modes();
+    let code = match dispatch(cli) {
         Ok(()) => 0,
         Err(e) => {
             eprintln!("error: {e}");
             e.code()
         }
-    }
+    };
+    crate::commands::cache::print_mode_warnings();
+    code
 }
 
 fn dispatch(cli: Cli) -> Result<(), CliError> {
@@ -184,6 +191,7 @@ fn dispatch(cli: Cli) -> Result<(), CliError> {
         Command::Merge(a) => crate::commands::sweep::merge(&a),
         Command::Fmu(a) => crate::commands::fmu::fmu(&a),
         Command::Bench(args) => crate::commands::bench::bench(&args),
+        Command::Cache(a) => crate::commands::cache::cache(&a),
         Command::Surface { n, out } => cmd_surface(n, &out),
         Command::Scenario => {
             print!("{}", Scenario::default().to_commented_toml());

@@ -39,23 +39,35 @@ pub fn solve_key(
 ) -> Vec<u8> {
     let (kd, md) = (k.raw(), m.raw());
     let near = opt.near.unwrap_or(&[]);
-    let mut key = Vec::with_capacity(LAYOUT.len() + 8 * (10 + kd.len() + md.len() + near.len()));
+    let head = [
+        count,
+        extra_rows,
+        opt.single_solves,
+        opt.lowdin as usize,
+        opt.near.is_some() as usize,
+        near.len(),
+        k.order(),
+        k.bandwidth(),
+        m.order(),
+        m.bandwidth(),
+    ];
+    let mut key =
+        Vec::with_capacity(LAYOUT.len() + 8 * (head.len() + near.len() + kd.len() + md.len()));
     key.extend_from_slice(LAYOUT);
-    let mut u = |v: usize| key.extend_from_slice(&(v as u64).to_le_bytes());
-    u(count);
-    u(extra_rows);
-    u(opt.single_solves);
-    u(opt.lowdin as usize);
-    u(opt.near.is_some() as usize);
-    u(near.len());
-    u(k.order());
-    u(k.bandwidth());
-    u(m.order());
-    u(m.bandwidth());
-    for &x in near.iter().chain(kd).chain(md) {
-        key.extend_from_slice(&x.to_bits().to_le_bytes());
+    key.extend(head.iter().flat_map(|&v| (v as u64).to_le_bytes()));
+    for v in [near, kd, md] {
+        put_bits(&mut key, v);
     }
     key
+}
+
+/// Appends the bits of `values` to `out`, little-endian.
+fn put_bits(out: &mut Vec<u8>, values: &[f64]) {
+    let start = out.len();
+    out.resize(start + 8 * values.len(), 0);
+    for (c, x) in out[start..].chunks_exact_mut(8).zip(values) {
+        c.copy_from_slice(&x.to_bits().to_le_bytes());
+    }
 }
 
 /// The bytes of a solution: the mode count, the row count, then the eigenvalues and the rows.
@@ -63,9 +75,8 @@ pub fn encode_solution(e: &EigenRows) -> Vec<u8> {
     let mut v = Vec::with_capacity(16 + 8 * (e.values.len() + e.rows.len()));
     v.extend_from_slice(&(e.values.len() as u64).to_le_bytes());
     v.extend_from_slice(&(e.rows.len() as u64).to_le_bytes());
-    for &x in e.values.iter().chain(&e.rows) {
-        v.extend_from_slice(&x.to_bits().to_le_bytes());
-    }
+    put_bits(&mut v, &e.values);
+    put_bits(&mut v, &e.rows);
     v
 }
 

@@ -3,6 +3,7 @@
 pub mod analyze;
 pub mod bench;
 pub mod beyond;
+pub mod cache;
 pub mod fmu;
 pub mod plot;
 pub mod readings;

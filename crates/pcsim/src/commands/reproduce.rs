@@ -55,26 +55,12 @@ pub struct ReproduceArgs {
     /// The formats of the results table (`--format`).
     #[command(flatten)]
     pub format: crate::commands::sweep::ResultsFormatArgs,
-    /// Identify the plant and learn the trip learner's maps anew instead of reading them from
-    /// the cache of earlier runs (the results are the same to the bit either way; the cache is
-    /// then neither read nor written). `PCSIM_CACHE=off` does the same; `PCSIM_CACHE_DIR` moves
+    /// Identify the plant, learn the trip learner's maps and compute the catenary modes anew
+    /// instead of reading them from the cache of earlier runs (the results are the same to the
+    /// bit either way; the cache is then neither read nor written). `PCSIM_CACHE=off` does the same; `PCSIM_CACHE_DIR` moves
     /// the cache (default: the platform's cache directory, `~/.cache/pcsim` on Linux).
     #[arg(long)]
     pub no_cache: bool,
-}
-
-/// The id of this build for the cache: the version and a hash of the executable's bytes, so
-/// that every rebuild invalidates the cache (`None` when the executable cannot be read: no
-/// cache).
-fn build_id() -> Option<String> {
-    let exe = std::env::current_exe().ok()?;
-    let bytes = std::fs::read(exe).ok()?;
-    Some(format!(
-        "pcsim {} executable {} bytes hash {:016x}",
-        env!("CARGO_PKG_VERSION"),
-        bytes.len(),
-        pcs_sim::cache::hash64(&bytes)
-    ))
 }
 
 fn default_jobs() -> usize {
@@ -234,11 +220,12 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
     // whether or not a claim fails, and kept only when one does).
     // The cache, or why there is none (said on the command's last lines).
     let (cache, cache_off) = if args.no_cache {
+        pcs_sim::cache::set_mode_store(None);
         (None, "--no-cache")
     } else if pcs_sim::cache::DiskCache::disabled_by_env() {
         (None, "PCSIM_CACHE turns it off")
     } else {
-        match build_id() {
+        match crate::commands::cache::build_id() {
             None => (None, "this executable cannot be read to identify its build"),
             Some(id) => match pcs_sim::cache::DiskCache::from_env(id) {
                 Some(c) => (Some(c), ""),
@@ -420,6 +407,10 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
             }
         }
         None => println!("  cache off ({cache_off})"),
+    }
+    if let Some(c) = pcs_sim::cache::mode_store_if_made() {
+        let (hits, misses, _) = c.counts();
+        println!("  catenary modes: {hits} read from the cache, {misses} computed");
     }
     println!("total wall time {total:.2} s");
     Ok(())
