@@ -549,6 +549,18 @@ impl DiskCache {
     }
 }
 
+/// A build id for [`DiskCache::new`] of the program whose code is the file `path` (an
+/// executable, a shared library): `name`, then the file's length and a hash of its bytes, so
+/// that every rebuild is another build. `None` when the file cannot be read (then no cache).
+pub fn build_id_of(name: &str, path: &Path) -> Option<String> {
+    let bytes = std::fs::read(path).ok()?;
+    Some(format!(
+        "{name} {} bytes hash {:016x}",
+        bytes.len(),
+        hash64(&bytes)
+    ))
+}
+
 /// The kind of the catenary modes' entries ([`pcs_model::catenary::store`]).
 pub const MODES_KIND: &str = "modes";
 

@@ -980,8 +980,35 @@ fn sweep_case<'py>(
 
 // ---------------------------------------------------------------------------------------------
 
+/// The file this extension module was loaded from: the mapping of the process that holds this
+/// function's code (`/proc/self/maps`; `None` elsewhere than on Linux).
+fn own_library() -> Option<std::path::PathBuf> {
+    let at = own_library as fn() -> Option<std::path::PathBuf> as usize;
+    let maps = std::fs::read_to_string("/proc/self/maps").ok()?;
+    maps.lines().find_map(|l| {
+        // address perms offset dev inode path
+        let mut f = l.split_whitespace();
+        let (a, b) = f.next()?.split_once('-')?;
+        let (a, b) = (
+            usize::from_str_radix(a, 16).ok()?,
+            usize::from_str_radix(b, 16).ok()?,
+        );
+        let path = f.nth(4)?;
+        ((a..b).contains(&at) && path.starts_with('/')).then(|| path.into())
+    })
+}
+
 #[pymodule]
 fn _pcsim(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    // The catenary modes kept in the cache as the command line keeps them (PCSIM_CACHE,
+    // PCSIM_CACHE_DIR), under the build id of this module's own file.
+    pcs_sim::cache::set_mode_store_with(|| {
+        let id = pcs_sim::cache::build_id_of(
+            &format!("pcsim-py {} library", env!("CARGO_PKG_VERSION")),
+            &own_library()?,
+        )?;
+        pcs_sim::cache::DiskCache::from_env(id)
+    });
     m.add_function(wrap_pyfunction!(scenario_toml, m)?)?;
     m.add_function(wrap_pyfunction!(presets_json, m)?)?;
     m.add_function(wrap_pyfunction!(run_builtin, m)?)?;

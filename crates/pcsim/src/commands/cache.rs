@@ -35,13 +35,10 @@ enum CacheAction {
 /// cache).
 pub fn build_id() -> Option<String> {
     let exe = std::env::current_exe().ok()?;
-    let bytes = std::fs::read(exe).ok()?;
-    Some(format!(
-        "pcsim {} executable {} bytes hash {:016x}",
-        env!("CARGO_PKG_VERSION"),
-        bytes.len(),
-        pcs_sim::cache::hash64(&bytes)
-    ))
+    pcs_sim::cache::build_id_of(
+        &format!("pcsim {} executable", env!("CARGO_PKG_VERSION")),
+        &exe,
+    )
 }
 
 /// Makes the environment's cache ([`DiskCache::from_env`]) the store of catenary modes of
