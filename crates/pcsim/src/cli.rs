@@ -161,8 +161,12 @@ pub fn main() -> i32 {
             return code;
         }
     };
-    // Every command keeps the catenary modes it computes in the cache, and reads them there.
-    crate::commands::cache::use_for_modes();
+    // Every command keeps the catenary modes it computes in the cache, and reads them there;
+    // but the bench, whose own figures of the mode build are the eigen-solve's (its child
+    // commands use the cache as the environment says).
+    if !matches!(cli.command, Command::Bench(_)) {
+        crate::commands::cache::use_for_modes();
+    }
     let code = match dispatch(cli) {
         Ok(()) => 0,
         Err(e) => {

@@ -40,6 +40,7 @@ pub mod store;
 use crate::contact::Affine;
 use crate::lti::{Dense, Discretised};
 use crate::{check_non_negative, check_positive, ModelError, GRAVITY};
+use banded::lowest_eigenpairs_rows_with;
 use banded::{SolveOptions, SymBand};
 use line::{LineLayout, Spacing};
 use profile::WireProfile;
@@ -47,7 +48,7 @@ use rails::Rails;
 use sag::StaticSag;
 use sections::{SectionParams, Windows};
 use std::sync::Arc;
-use store::{lowest_eigenpairs_rows_stored, ModeStore};
+use store::ModeStore;
 
 /// How many modes to keep.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -388,6 +389,14 @@ struct Dofs {
 }
 
 impl Dofs {
+    /// The numbering as words, for a store's key: per node its displacement's dof + 1 (0:
+    /// none) and its slope's dof, then the count.
+    fn key_words(&self) -> Vec<u64> {
+        let w = self.w.iter().map(|w| w.map_or(0, |i| i as u64 + 1));
+        let th = self.th.iter().map(|&i| i as u64);
+        w.chain(th).chain([self.n as u64]).collect()
+    }
+
     /// The unknowns of element `e` (nodes `e` and `e + 1`) in the Hermite element's order
     /// (w₁, θ₁, w₂, θ₂); `None` for a removed displacement.
     fn element(&self, e: usize) -> [Option<usize>; 4] {
@@ -978,9 +987,21 @@ impl Catenary {
         };
         let reflected = mirror.and_then(|c| c.mirrored_modes(&mesh, &dofs, count));
         let was_reflected = reflected.is_some();
-        let eig = match reflected {
-            Some(eig) => eig,
-            None => lowest_eigenpairs_rows_stored(store, &k, &m, count, 1, opt),
+        // A solved model goes through the store: its modes and their static correction, keyed
+        // by the eigen-problem and the dof numbering ([`store`]).
+        let store = store.filter(|_| !was_reflected);
+        let key = store.map(|_| store::solve_key(&k, &m, count, 1, opt, &dofs.key_words()));
+        let residual_len = 16 * (mesh.x.len() - 1);
+        let stored = match (store, &key) {
+            (Some(s), Some(key)) => s
+                .get(key)
+                .and_then(|b| store::decode_model(&b, dofs.n, 1, residual_len)),
+            _ => None,
+        };
+        let (eig, stored_residual) = match (reflected, stored) {
+            (Some(eig), _) => (eig, None),
+            (None, Some((eig, r))) => (eig, Some(r)),
+            (None, None) => (lowest_eigenpairs_rows_with(&k, &m, count, 1, opt), None),
         };
         if eig.values.len() < count || eig.values.iter().any(|v| !v.is_finite() || *v <= 0.0) {
             return Err(ModelError::Numerical {
@@ -1001,6 +1022,9 @@ impl Catenary {
             .map(|node| dofs.w[node].unwrap_or(dofs.n) * nm)
             .collect();
         let th_row = (0..nodes).map(|node| dofs.th[node] * nm).collect();
+        // The eigenvalues as solved, to be kept (ω² does not give them back to the bit).
+        let solved_values =
+            (store.is_some() && stored_residual.is_none()).then(|| eig.values.clone());
         let phi = eig.rows;
         let omega: Vec<f64> = eig.values.iter().map(|&l| l.max(0.0).sqrt()).collect();
         let zeta = omega
@@ -1032,7 +1056,15 @@ impl Catenary {
             rails,
             line_supports,
         };
-        cat.residual = cat.residual_flexibility();
+        match stored_residual {
+            Some(r) => cat.residual = r,
+            None => {
+                cat.residual = cat.residual_flexibility();
+                if let (Some(s), Some(key), Some(values)) = (store, &key, &solved_values) {
+                    s.put(key, &store::encode_model(values, &cat.phi, &cat.residual));
+                }
+            }
+        }
         Ok((cat, was_reflected))
     }
 

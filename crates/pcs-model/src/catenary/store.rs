@@ -4,13 +4,14 @@
 //! a pure function of its inputs: the assembled stiffness and mass bands, the number of modes,
 //! the zero rows appended, and the solver options (inverse-iteration solves, the Löwdin pass, the
 //! start spectrum of a warm-started window solve). A [`ModeStore`] lets the caller keep its
-//! result: the key ([`solve_key`]) is those inputs themselves, bit for bit, so no other line,
-//! mesh or solver setting can ever meet another problem's modes; the value is the eigenvalues
-//! and the mode rows as the bits of each `f64`, so a loaded model is the computed one to the
-//! bit. This crate has no file-system policy: where and how the bytes are kept (and which
+//! result: the key ([`solve_key`]) is those inputs themselves, bit for bit, and the beam's
+//! numbering of its degrees of freedom, so no other line, mesh or solver setting can ever meet
+//! another problem's modes; the value is the eigenvalues, the mode rows and the static
+//! correction computed from them (the residual flexibility, which depends on the same inputs),
+//! as the bits of each `f64`, so a loaded model is the computed one to the bit. This crate has no file-system policy: where and how the bytes are kept (and which
 //! program build may read them) is the store's business.
 
-use super::banded::{lowest_eigenpairs_rows_with, EigenRows, SolveOptions, SymBand};
+use super::banded::{EigenRows, SolveOptions, SymBand};
 
 /// A store of bytes by key bytes, supplied by the caller of [`super::Catenary::try_new_with`].
 ///
@@ -25,17 +26,21 @@ pub trait ModeStore: Send + Sync {
 }
 
 /// The version of the key and value layout (a change of layout misses every old entry).
-const LAYOUT: &[u8] = b"pcs-model eigen-solution 1\n";
+const LAYOUT: &[u8] = b"pcs-model modal model 1\n";
 
 /// The key of the eigen-problem `K φ = λ M φ` for `count` modes with `extra_rows` zero rows and
-/// the options `opt`: every input of [`lowest_eigenpairs_rows_with`], as bytes (the bands'
-/// order, bandwidth and every stored entry as the bits of its `f64`).
+/// the options `opt` (every input of
+/// [`lowest_eigenpairs_rows_with`](super::banded::lowest_eigenpairs_rows_with), as bytes: the
+/// bands' order, bandwidth and every stored entry as the bits of its `f64`), followed by
+/// `more`, whatever else the stored value depends on (a beam's: its degree-of-freedom
+/// numbering).
 pub fn solve_key(
     k: &SymBand,
     m: &SymBand,
     count: usize,
     extra_rows: usize,
     opt: &SolveOptions,
+    more: &[u64],
 ) -> Vec<u8> {
     let (kd, md) = (k.raw(), m.raw());
     let near = opt.near.unwrap_or(&[]);
@@ -51,10 +56,13 @@ pub fn solve_key(
         m.order(),
         m.bandwidth(),
     ];
-    let mut key =
-        Vec::with_capacity(LAYOUT.len() + 8 * (head.len() + near.len() + kd.len() + md.len()));
+    let mut key = Vec::with_capacity(
+        LAYOUT.len() + 8 * (head.len() + 1 + more.len() + near.len() + kd.len() + md.len()),
+    );
     key.extend_from_slice(LAYOUT);
     key.extend(head.iter().flat_map(|&v| (v as u64).to_le_bytes()));
+    key.extend_from_slice(&(more.len() as u64).to_le_bytes());
+    key.extend(more.iter().flat_map(|v| v.to_le_bytes()));
     for v in [near, kd, md] {
         put_bits(&mut key, v);
     }
@@ -70,63 +78,54 @@ fn put_bits(out: &mut Vec<u8>, values: &[f64]) {
     }
 }
 
-/// The bytes of a solution: the mode count, the row count, then the eigenvalues and the rows.
-pub fn encode_solution(e: &EigenRows) -> Vec<u8> {
-    let mut v = Vec::with_capacity(16 + 8 * (e.values.len() + e.rows.len()));
-    v.extend_from_slice(&(e.values.len() as u64).to_le_bytes());
-    v.extend_from_slice(&(e.rows.len() as u64).to_le_bytes());
-    put_bits(&mut v, &e.values);
-    put_bits(&mut v, &e.rows);
+/// The bytes of a modal model: the mode count, the row count and the residual's length, then
+/// the eigenvalues, the rows (component-major, as [`EigenRows`]) and the residual flexibility.
+pub fn encode_model(values: &[f64], rows: &[f64], residual: &[f64]) -> Vec<u8> {
+    let n = values.len() + rows.len() + residual.len();
+    let mut v = Vec::with_capacity(8 * (3 + n));
+    for len in [values.len(), rows.len(), residual.len()] {
+        v.extend_from_slice(&(len as u64).to_le_bytes());
+    }
+    for part in [values, rows, residual] {
+        put_bits(&mut v, part);
+    }
     v
 }
 
-/// The solution in `bytes` if it has the shape a problem of order `n` with `extra_rows` zero rows
-/// has (`n + extra_rows` rows of one value per mode); `None` otherwise.
-pub fn decode_solution(bytes: &[u8], n: usize, extra_rows: usize) -> Option<EigenRows> {
-    let mut words = bytes
-        .chunks_exact(8)
-        .map(|c| u64::from_le_bytes(c.try_into().expect("chunks of 8 bytes")));
+/// The modal model in `bytes` (eigen-solution, residual) if it has the shape a beam of order
+/// `n` with `extra_rows` zero rows and a residual of `residual_len` values has; `None`
+/// otherwise.
+pub fn decode_model(
+    bytes: &[u8],
+    n: usize,
+    extra_rows: usize,
+    residual_len: usize,
+) -> Option<(EigenRows, Vec<f64>)> {
     if bytes.len() % 8 != 0 {
         return None;
     }
-    let nm = usize::try_from(words.next()?).ok()?;
-    let nr = usize::try_from(words.next()?).ok()?;
-    if nr != (n + extra_rows).checked_mul(nm)? || bytes.len() != 8 * (2 + nm + nr) {
+    let mut words = bytes
+        .chunks_exact(8)
+        .map(|c| u64::from_le_bytes(c.try_into().expect("chunks of 8 bytes")));
+    let mut len = || usize::try_from(words.next()?).ok();
+    let (nm, nr, nres) = (len()?, len()?, len()?);
+    if nr != (n + extra_rows).checked_mul(nm)?
+        || nres != residual_len
+        || bytes.len() / 8 != 3 + nm + nr + nres
+    {
         return None;
     }
-    let values: Vec<f64> = words.by_ref().take(nm).map(f64::from_bits).collect();
-    let rows: Vec<f64> = words.map(f64::from_bits).collect();
-    Some(EigenRows { values, rows })
-}
-
-/// [`lowest_eigenpairs_rows_with`] through `store`: the kept solution of this very problem when
-/// the store has one that reads, else the solve, then kept. The same bits either way.
-pub fn lowest_eigenpairs_rows_stored(
-    store: Option<&dyn ModeStore>,
-    k: &SymBand,
-    m: &SymBand,
-    count: usize,
-    extra_rows: usize,
-    opt: &SolveOptions,
-) -> EigenRows {
-    let Some(store) = store else {
-        return lowest_eigenpairs_rows_with(k, m, count, extra_rows, opt);
-    };
-    let key = solve_key(k, m, count, extra_rows, opt);
-    if let Some(e) = store
-        .get(&key)
-        .and_then(|b| decode_solution(&b, k.order(), extra_rows))
-    {
-        return e;
-    }
-    let e = lowest_eigenpairs_rows_with(k, m, count, extra_rows, opt);
-    store.put(&key, &encode_solution(&e));
-    e
+    let mut take = |k: usize| -> Vec<f64> { words.by_ref().take(k).map(f64::from_bits).collect() };
+    let values = take(nm);
+    let rows = take(nr);
+    let residual = take(nres);
+    Some((EigenRows { values, rows }, residual))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::catenary::banded::lowest_eigenpairs_rows_with;
     use std::collections::HashMap;
     use std::sync::Mutex;
 
@@ -170,29 +169,32 @@ mod tests {
     }
 
     #[test]
-    fn a_stored_solution_is_the_solve_to_the_bit_and_only_for_its_problem() {
-        let store = Memory::default();
+    fn a_model_round_trips_to_the_bit_and_each_input_is_in_the_key() {
         let (k, m) = chain(40, 3.0);
         let opt = SolveOptions::default();
-        let solved = lowest_eigenpairs_rows_with(&k, &m, 6, 1, &opt);
+        let e = lowest_eigenpairs_rows_with(&k, &m, 6, 1, &opt);
         // The chain's eigenvalues are 2·3·(1 − cos(jπ/41)): the solve is the real one.
-        for (j, l) in solved.values.iter().enumerate() {
+        for (j, l) in e.values.iter().enumerate() {
             let exact = 6.0 * (1.0 - (std::f64::consts::PI * (j + 1) as f64 / 41.0).cos());
             assert!((l - exact).abs() < 1e-9 * exact, "{l} {exact}");
         }
-        let s: Option<&dyn ModeStore> = Some(&store);
-        let cold = lowest_eigenpairs_rows_stored(s, &k, &m, 6, 1, &opt);
-        let warm = lowest_eigenpairs_rows_stored(s, &k, &m, 6, 1, &opt);
-        assert_eq!(bits(&cold), bits(&solved));
-        assert_eq!(bits(&warm), bits(&solved));
-        assert_eq!(*store.1.lock().unwrap(), (1, 1));
-        // Any other input is another key: one stiffness bit, the count, the options, the start.
+        let residual = [-0.0, 5e-324, f64::NAN, 1.5];
+        let b = encode_model(&e.values, &e.rows, &residual);
+        let (d, r) = decode_model(&b, 40, 1, 4).unwrap();
+        assert_eq!(bits(&d), bits(&e));
+        assert_eq!(
+            r.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+            residual.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+        );
+        // Any other input is another key: one stiffness bit, the count, the zero rows, the
+        // options, the start spectrum, the numbering, K and M swapped.
         let (k2, _) = chain(40, f64::from_bits(3.0f64.to_bits() + 1));
         let near = [1.0, 2.0];
+        let key = solve_key(&k, &m, 6, 1, &opt, &[1, 2]);
         let others = [
-            solve_key(&k2, &m, 6, 1, &opt),
-            solve_key(&k, &m, 7, 1, &opt),
-            solve_key(&k, &m, 6, 0, &opt),
+            solve_key(&k2, &m, 6, 1, &opt, &[1, 2]),
+            solve_key(&k, &m, 7, 1, &opt, &[1, 2]),
+            solve_key(&k, &m, 6, 0, &opt, &[1, 2]),
             solve_key(
                 &k,
                 &m,
@@ -202,6 +204,7 @@ mod tests {
                     lowdin: false,
                     ..opt
                 },
+                &[1, 2],
             ),
             solve_key(
                 &k,
@@ -212,6 +215,7 @@ mod tests {
                     single_solves: 1,
                     ..opt
                 },
+                &[1, 2],
             ),
             solve_key(
                 &k,
@@ -222,10 +226,12 @@ mod tests {
                     near: Some(&near),
                     ..opt
                 },
+                &[1, 2],
             ),
-            solve_key(&m, &k, 6, 1, &opt),
+            solve_key(&k, &m, 6, 1, &opt, &[1, 3]),
+            solve_key(&k, &m, 6, 1, &opt, &[1]),
+            solve_key(&m, &k, 6, 1, &opt, &[1, 2]),
         ];
-        let key = solve_key(&k, &m, 6, 1, &opt);
         for (i, o) in others.iter().enumerate() {
             assert_ne!(*o, key, "key {i}");
         }
@@ -235,18 +241,14 @@ mod tests {
     fn a_value_of_the_wrong_shape_is_not_used() {
         let (k, m) = chain(20, 1.0);
         let e = lowest_eigenpairs_rows_with(&k, &m, 4, 1, &SolveOptions::default());
-        let b = encode_solution(&e);
-        assert!(decode_solution(&b, 20, 1).is_some());
-        assert!(decode_solution(&b, 21, 1).is_none());
-        assert!(decode_solution(&b, 20, 0).is_none());
-        assert!(decode_solution(&b[..b.len() - 8], 20, 1).is_none());
-        assert!(decode_solution(&b[..b.len() - 1], 20, 1).is_none());
-        // A store holding garbage under the key: the solve, the same bits.
-        let store = Memory::default();
-        let opt = SolveOptions::default();
-        store.put(&solve_key(&k, &m, 4, 1, &opt), b"garbage!");
-        let got = lowest_eigenpairs_rows_stored(Some(&store), &k, &m, 4, 1, &opt);
-        assert_eq!(bits(&got), bits(&e));
+        let b = encode_model(&e.values, &e.rows, &[1.0; 16]);
+        assert!(decode_model(&b, 20, 1, 16).is_some());
+        assert!(decode_model(&b, 21, 1, 16).is_none());
+        assert!(decode_model(&b, 20, 0, 16).is_none());
+        assert!(decode_model(&b, 20, 1, 15).is_none());
+        assert!(decode_model(&b[..b.len() - 8], 20, 1, 16).is_none());
+        assert!(decode_model(&b[..b.len() - 1], 20, 1, 16).is_none());
+        assert!(decode_model(b"garbage!", 20, 1, 16).is_none());
     }
 
     /// A catenary built through a store is the one built without, to the bit, cold and warm:
