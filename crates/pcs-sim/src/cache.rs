@@ -1,6 +1,6 @@
-//! The on-disk cache of the study's identified models and learned maps: work that is the same
-//! from one `pcsim reproduce` to the next, kept between commands so that a repeated study does
-//! not redo it.
+//! The on-disk cache of the catenary modes and of the study's identified models and learned
+//! maps: work that is the same from one command to the next, kept between commands so that a
+//! repeated run or study does not redo it.
 //!
 //! ## What is kept, and under which key
 //! * the plant's identified models ([`Models::identify`]: the DMC step response and the trip
@@ -8,7 +8,12 @@
 //!   text of the scenario they are identified on;
 //! * the maps and learning trips of a trip-learning case ([`crate::learn::learn_for_run`]),
 //!   keyed by the case's full scenario TOML and the exact bits of the frequency response the
-//!   learning used.
+//!   learning used;
+//! * the modal model of every catenary built by [`crate::build::catenary_of`] (a beam's, or each
+//!   solved window model's of a sectioned line): binary entries of kind [`MODES_KIND`], keyed by
+//!   the eigen-problem's own bytes ([`pcs_model::catenary::store`]), so a line file's line is
+//!   kept too (the key is the assembled problem, not the file). Used by every command of a
+//!   process that sets the store ([`set_mode_store`]).
 //!
 //! Every entry also records the *build id* of the program that wrote it (`pcsim` gives its
 //! version and a hash of its own executable, so any rebuild invalidates every entry). An entry
