@@ -101,7 +101,7 @@ pub fn decode_model(
     extra_rows: usize,
     residual_len: usize,
 ) -> Option<(EigenRows, Vec<f64>)> {
-    if bytes.len() % 8 != 0 {
+    if !bytes.len().is_multiple_of(8) {
         return None;
     }
     let mut words = bytes
