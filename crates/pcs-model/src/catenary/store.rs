@@ -191,47 +191,29 @@ mod tests {
         let (k2, _) = chain(40, f64::from_bits(3.0f64.to_bits() + 1));
         let near = [1.0, 2.0];
         let key = solve_key(&k, &m, 6, 1, &opt, &[1, 2]);
-        let others = [
+        let mut others = vec![
             solve_key(&k2, &m, 6, 1, &opt, &[1, 2]),
             solve_key(&k, &m, 7, 1, &opt, &[1, 2]),
             solve_key(&k, &m, 6, 0, &opt, &[1, 2]),
-            solve_key(
-                &k,
-                &m,
-                6,
-                1,
-                &SolveOptions {
-                    lowdin: false,
-                    ..opt
-                },
-                &[1, 2],
-            ),
-            solve_key(
-                &k,
-                &m,
-                6,
-                1,
-                &SolveOptions {
-                    single_solves: 1,
-                    ..opt
-                },
-                &[1, 2],
-            ),
-            solve_key(
-                &k,
-                &m,
-                6,
-                1,
-                &SolveOptions {
-                    near: Some(&near),
-                    ..opt
-                },
-                &[1, 2],
-            ),
             solve_key(&k, &m, 6, 1, &opt, &[1, 3]),
             solve_key(&k, &m, 6, 1, &opt, &[1]),
             solve_key(&m, &k, 6, 1, &opt, &[1, 2]),
         ];
+        let options = [
+            SolveOptions {
+                lowdin: false,
+                ..opt
+            },
+            SolveOptions {
+                single_solves: 1,
+                ..opt
+            },
+            SolveOptions {
+                near: Some(&near),
+                ..opt
+            },
+        ];
+        others.extend(options.iter().map(|o| solve_key(&k, &m, 6, 1, o, &[1, 2])));
         for (i, o) in others.iter().enumerate() {
             assert_ne!(*o, key, "key {i}");
         }
@@ -269,14 +251,18 @@ mod tests {
             } else {
                 vec![c]
             };
-            let mut v = Vec::new();
+            // The model as the loop evaluates it: every mode's shape and the static
+            // correction at points along each model, and the frequencies.
+            let mut v: Vec<u64> = Vec::new();
             for m in models {
-                v.extend(m.frequencies_hz().iter().map(|x| x.to_bits()));
-                v.extend(m.damping_ratios().iter().map(|x| x.to_bits()));
-                for n in 0..m.modes() {
-                    v.extend(m.mode_vector(n).iter().map(|x| x.to_bits()));
+                let mut phi = vec![0.0; m.modes()];
+                for i in 0..25 {
+                    let x = m.length_m() * i as f64 / 24.0;
+                    m.mode_shapes_at(x, &mut phi);
+                    v.extend(phi.iter().map(|p| p.to_bits()));
+                    v.push(m.static_compliance(x).to_bits());
                 }
-                v.push(m.static_compliance(3.3).to_bits());
+                v.extend(m.frequencies_hz().iter().map(|f| f.to_bits()));
             }
             v
         };
