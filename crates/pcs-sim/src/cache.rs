@@ -349,7 +349,7 @@ impl DiskCache {
 
     /// The payload of the entry file `path` if it is the entry `(kind, key)` of this build.
     fn read(&self, path: &Path, kind: &str, key: &[u8]) -> Result<Vec<u8>, Miss> {
-        let bytes = match std::fs::read(path) {
+        let mut bytes = match std::fs::read(path) {
             Ok(b) => b,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Err(Miss::Absent),
             // No such file where the directory cannot be reached: absent (a write says why).
@@ -399,7 +399,10 @@ impl DiskCache {
         if format!("{:016x}", hash64(rest)) != sum {
             return Err(corrupt("checksum mismatch"));
         }
-        Ok(rest.to_vec())
+        // The payload moved to the front of the file's buffer (no second buffer of its size).
+        let start = bytes.len() - rest.len();
+        bytes.drain(..start);
+        Ok(bytes)
     }
 
     /// The payload of the entry `(kind, key)`, or `None` (absent, of another build, corrupt: a
