@@ -581,6 +581,10 @@ impl ModeStore for DiskCache {
     }
 
     fn put(&self, key: &[u8], value: &[u8]) {
+        // An entry larger than the whole cache would be trimmed away at once: not written.
+        if (key.len() + value.len()) as u64 > self.max_bytes {
+            return;
+        }
         self.put_bytes(MODES_KIND, key, value);
         self.trim();
     }
@@ -1227,6 +1231,19 @@ mod tests {
         assert!(!remove_entry(&p).unwrap());
         std::fs::create_dir_all(&p).unwrap();
         assert!(remove_entry(&p).is_err());
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    /// A modes entry larger than the cache's size is not written; one within it is.
+    #[test]
+    fn a_modes_entry_larger_than_the_cache_is_not_written() {
+        let d = temp_dir("large");
+        let c = DiskCache::new(&d, "b").with_max_bytes(1000);
+        let store: &dyn ModeStore = &c;
+        store.put(b"big", &[7; 1000]);
+        assert_eq!(store.get(b"big"), None);
+        store.put(b"small", &[7; 100]);
+        assert_eq!(store.get(b"small").as_deref(), Some(&[7u8; 100][..]));
         let _ = std::fs::remove_dir_all(&d);
     }
 
