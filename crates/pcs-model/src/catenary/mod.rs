@@ -35,17 +35,20 @@ pub mod profile;
 pub mod rails;
 pub mod sag;
 pub mod sections;
+pub mod store;
 
 use crate::contact::Affine;
 use crate::lti::{Dense, Discretised};
 use crate::{check_non_negative, check_positive, ModelError, GRAVITY};
-use banded::{lowest_eigenpairs_rows_with, SolveOptions, SymBand};
+use banded::lowest_eigenpairs_rows_with;
+use banded::{SolveOptions, SymBand};
 use line::{LineLayout, Spacing};
 use profile::WireProfile;
 use rails::Rails;
 use sag::StaticSag;
 use sections::{SectionParams, Windows};
 use std::sync::Arc;
+use store::ModeStore;
 
 /// How many modes to keep.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -389,6 +392,14 @@ struct Dofs {
 }
 
 impl Dofs {
+    /// The numbering as words, for a store's key: per node its displacement's dof + 1 (0:
+    /// none) and its slope's dof, then the count.
+    fn key_words(&self) -> Vec<u64> {
+        let w = self.w.iter().map(|w| w.map_or(0, |i| i as u64 + 1));
+        let th = self.th.iter().map(|&i| i as u64);
+        w.chain(th).chain([self.n as u64]).collect()
+    }
+
     /// The unknowns of element `e` (nodes `e` and `e + 1`) in the Hermite element's order
     /// (w₁, θ₁, w₂, θ₂); `None` for a removed displacement.
     fn element(&self, e: usize) -> [Option<usize>; 4] {
@@ -882,11 +893,21 @@ impl LineModel {
 impl Catenary {
     /// Builds and validates the catenary, computing its modes.
     pub fn try_new(params: CatenaryParams) -> Result<Self, ModelError> {
+        Self::try_new_with(params, None)
+    }
+
+    /// [`Catenary::try_new`], the eigen-solutions (of the beam, or of each solved window model
+    /// of a sectioned line) taken from `store` when it holds them and kept in it when computed
+    /// ([`store`]): the same model to the bit either way.
+    pub fn try_new_with(
+        params: CatenaryParams,
+        store: Option<&dyn ModeStore>,
+    ) -> Result<Self, ModelError> {
         params.validate()?;
         if params.is_sectioned() {
-            return Self::try_new_sectioned(params);
+            return Self::try_new_sectioned(params, store);
         }
-        Self::try_new_beam(params, &SolveOptions::default(), None).map(|(c, _)| c)
+        Self::try_new_beam(params, &SolveOptions::default(), None, store).map(|(c, _)| c)
     }
 
     /// A window model of a sectioned line ([`sections`]): one beam, its modes by `from`.
@@ -896,10 +917,11 @@ impl Catenary {
     /// "Sections"). Mirrored: the modes of the model whose layout is this one's mirror image,
     /// reflected (node k takes the mirrored node's rows, the slopes negated; no eigen-solve),
     /// or solved when the two meshes are not each other's mirror image. Also returns whether
-    /// the modes were taken reflected.
+    /// the modes were taken reflected. A solve goes through `store` ([`store`]).
     pub(crate) fn try_new_window(
         params: CatenaryParams,
         from: WindowModes,
+        store: Option<&dyn ModeStore>,
     ) -> Result<(Self, bool), ModelError> {
         params.validate()?;
         let (near, mirror) = match from {
@@ -911,7 +933,7 @@ impl Catenary {
             near,
             lowdin: false,
         };
-        Self::try_new_beam(params, &opt, mirror)
+        Self::try_new_beam(params, &opt, mirror, store)
     }
 
     /// This beam's `count` modes reflected onto `mesh` (numbered by `dofs`), the mirror image of
@@ -952,11 +974,12 @@ impl Catenary {
 
     /// One beam (validated parameters, not sectioned), its modes reflected from `mirror` when
     /// given and its mesh is this one's mirror image, else by the solver options `opt`; and
-    /// whether they were reflected.
+    /// whether they were reflected. A solve goes through `store`.
     fn try_new_beam(
         params: CatenaryParams,
         opt: &SolveOptions,
         mirror: Option<&Catenary>,
+        store: Option<&dyn ModeStore>,
     ) -> Result<(Self, bool), ModelError> {
         let layout = params.layout();
         let spacing = layout.spacing();
@@ -1001,9 +1024,21 @@ impl Catenary {
         };
         let reflected = mirror.and_then(|c| c.mirrored_modes(&mesh, &dofs, count));
         let was_reflected = reflected.is_some();
-        let eig = match reflected {
-            Some(eig) => eig,
-            None => lowest_eigenpairs_rows_with(&k, &m, count, 1, opt),
+        // A solved model goes through the store: its modes and their static correction, keyed
+        // by the eigen-problem and the dof numbering ([`store`]).
+        let store = store.filter(|_| !was_reflected);
+        let key = store.map(|_| store::solve_key(&k, &m, count, 1, opt, &dofs.key_words()));
+        let residual_len = 16 * (mesh.x.len() - 1);
+        let stored = match (store, &key) {
+            (Some(s), Some(key)) => s
+                .get(key)
+                .and_then(|b| store::decode_model(&b, dofs.n, 1, residual_len)),
+            _ => None,
+        };
+        let (eig, stored_residual) = match (reflected, stored) {
+            (Some(eig), _) => (eig, None),
+            (None, Some((eig, r))) => (eig, Some(r)),
+            (None, None) => (lowest_eigenpairs_rows_with(&k, &m, count, 1, opt), None),
         };
         if eig.values.len() < count || eig.values.iter().any(|v| !v.is_finite() || *v <= 0.0) {
             return Err(ModelError::Numerical {
@@ -1024,6 +1059,9 @@ impl Catenary {
             .map(|node| dofs.w[node].unwrap_or(dofs.n) * nm)
             .collect();
         let th_row = (0..nodes).map(|node| dofs.th[node] * nm).collect();
+        // The eigenvalues as solved, to be kept (ω² does not give them back to the bit).
+        let solved_values =
+            (store.is_some() && stored_residual.is_none()).then(|| eig.values.clone());
         let phi = eig.rows;
         let omega: Vec<f64> = eig.values.iter().map(|&l| l.max(0.0).sqrt()).collect();
         let zeta = omega
@@ -1055,13 +1093,24 @@ impl Catenary {
             rails,
             line_supports,
         };
-        cat.residual = cat.residual_flexibility();
+        match stored_residual {
+            Some(r) => cat.residual = r,
+            None => {
+                cat.residual = cat.residual_flexibility();
+                if let (Some(s), Some(key), Some(values)) = (store, &key, &solved_values) {
+                    s.put(key, &store::encode_model(values, &cat.phi, &cat.residual));
+                }
+            }
+        }
         Ok((cat, was_reflected))
     }
 
     /// A sectioned line (validated parameters): the whole line's mesh, matrices, sag and profile,
     /// and the window models ([`sections`]) instead of modes.
-    fn try_new_sectioned(params: CatenaryParams) -> Result<Self, ModelError> {
+    fn try_new_sectioned(
+        params: CatenaryParams,
+        store: Option<&dyn ModeStore>,
+    ) -> Result<Self, ModelError> {
         let layout = params.layout();
         let spacing = layout.spacing();
         let LineModel {
@@ -1073,7 +1122,7 @@ impl Catenary {
             sag,
             line_supports,
         } = LineModel::of(&params, &layout, &spacing);
-        let windows = Windows::build(&params, &layout, &spacing, rails.as_deref())?;
+        let windows = Windows::build(&params, &layout, &spacing, rails.as_deref(), store)?;
         let profile = wire_profile(&params, &layout);
         Ok(Catenary {
             params,

@@ -26,6 +26,7 @@
 use super::kernel;
 use super::line::{relocated, JointSpec, LineLayout, OverlapSpec, Placed, Spacing, SupportSpec};
 use super::rails::Rails;
+use super::store::ModeStore;
 use super::{Catenary, CatenaryParams, CatenaryState, Phase, WindowModes};
 use crate::ModelError;
 use std::sync::Arc;
@@ -245,12 +246,14 @@ fn sections_of(
 
 impl Windows {
     /// The windows of the whole line `layout` (spacing `spacing`, rails `rails` on a line with
-    /// overlap spans) cut by `params.sections`.
+    /// overlap spans) cut by `params.sections`; the solved models' eigen-solutions through
+    /// `store`.
     pub(crate) fn build(
         params: &CatenaryParams,
         layout: &LineLayout,
         spacing: &Spacing,
         rails: Option<&Rails>,
+        store: Option<&dyn ModeStore>,
     ) -> Result<Windows, ModelError> {
         let sec = &params.sections;
         let (sections, model_spacing) = sections_of(&sec.ends, layout, spacing, rails);
@@ -283,7 +286,7 @@ impl Windows {
                         Some(i) => WindowModes::Mirror(&models[i], near.as_deref()),
                         None => WindowModes::Solve(near.as_deref()),
                     };
-                    let (model, reflected) = Catenary::try_new_window(p, from)?;
+                    let (model, reflected) = Catenary::try_new_window(p, from, store)?;
                     models.push(Arc::new(model));
                     // Solved after all when the meshes are not each other's mirror image.
                     mirror_of.push(mirror.filter(|_| reflected));
