@@ -12,7 +12,7 @@ mod common;
 
 use std::io::Read;
 use std::path::Path;
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 use std::time::{Duration, Instant};
 
 /// Longest any case may take before it counts as a hang, s (the slowest case, the diverging PID
@@ -35,7 +35,7 @@ struct Outcome {
 fn pcsim(name: &str, args: &[&str], with_out: bool) -> Outcome {
     let dir = common::scratch(name);
     let out = dir.join("out");
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_pcsim"));
+    let mut cmd = common::command();
     cmd.args(args).current_dir(&dir);
     if with_out {
         cmd.arg("--out").arg(&out);
@@ -132,7 +132,7 @@ fn a_valid_small_run_writes_its_files_without_nan() {
     let dir = common::scratch("valid");
     let out = dir.join("out");
     let args = small(&["--set", "train.speed_kmh=120"]);
-    let status = Command::new(env!("CARGO_BIN_EXE_pcsim"))
+    let status = common::command()
         .args(&args)
         .arg("--out")
         .arg(&out)
@@ -518,7 +518,7 @@ fn command_line_argument_errors_exit_2() {
 fn a_closed_stdout_is_not_a_panic() {
     let dir = common::scratch("closed-stdout");
     let out = dir.join("out");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_pcsim"))
+    let mut child = common::command()
         .arg("run")
         .args(SMALL)
         .args(["--trace", "none", "--out"])

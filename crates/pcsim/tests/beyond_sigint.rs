@@ -15,7 +15,7 @@ fn sigint_in_the_delay_sweep_stops_after_the_running_cases() {
     }
     let dir = common::scratch("quick");
     let out = dir.join("out");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_pcsim"))
+    let mut child = common::command()
         .args(["beyond", "--quick", "--out"])
         .arg(&out)
         .stdout(Stdio::null())

@@ -4,7 +4,6 @@
 mod common;
 
 use std::path::Path;
-use std::process::Command;
 
 /// A DMC-Fuzzy-PID loop with 2 + 3 ms of delay on the 6-span line (`common::SIX_SPANS`), so
 /// each run is quick.
@@ -22,7 +21,7 @@ const CASE: [&str; 10] = [
 ];
 
 fn pcsim_run(out: &Path, extra: &[String]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_pcsim"))
+    common::command()
         .arg("run")
         .args(common::SIX_SPANS)
         .args(CASE)

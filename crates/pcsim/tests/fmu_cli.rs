@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::process::Command;
 
 fn pcsim() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_pcsim"))
+    common::command()
 }
 
 mod common;

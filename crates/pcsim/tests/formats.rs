@@ -19,10 +19,7 @@ struct Out {
 }
 
 fn pcsim(args: &[&str]) -> Out {
-    let o = Command::new(env!("CARGO_BIN_EXE_pcsim"))
-        .args(args)
-        .output()
-        .expect("pcsim starts");
+    let o = common::command().args(args).output().expect("pcsim starts");
     Out {
         code: o.status.code().unwrap_or(-1),
         stderr: String::from_utf8_lossy(&o.stderr).into_owned(),

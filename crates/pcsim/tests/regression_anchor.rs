@@ -8,7 +8,6 @@
 //! to print the current hashes.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 mod common;
 
@@ -70,7 +69,7 @@ fn blank_numbers(line: &str) -> String {
 
 fn pcsim(args: &[&str]) {
     // The anchor is of the computation: no cache of an earlier run is read.
-    let st = Command::new(env!("CARGO_BIN_EXE_pcsim"))
+    let st = common::command()
         .args(args)
         .env("PCSIM_CACHE", "off")
         .output()

@@ -503,7 +503,7 @@ fn a_file_that_cannot_be_written_is_named_and_the_others_are_whole() {
 fn the_timeline_is_on_stderr_only_and_only_with_its_variable() {
     let root = temp_dir("timeline");
     let run = |on: bool, out: &str| {
-        let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_pcsim"));
+        let mut c = common::command();
         c.args(["reproduce", "--quick", "--jobs", "1", "--out"])
             .arg(root.join(out));
         for s in small() {
@@ -616,7 +616,7 @@ fn a_warm_cache_gives_the_cold_outputs_and_a_changed_plant_misses_it() {
     let root = temp_dir("cache");
     let cache = root.join("cache");
     let run = |out: &str, extra: &[&str], env_off: bool| {
-        let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_pcsim"));
+        let mut c = common::command();
         c.args(["reproduce", "--quick", "--jobs", "2", "--out"])
             .arg(root.join(out))
             .args(extra)

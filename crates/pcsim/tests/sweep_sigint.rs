@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 const SMALL: [&str; 8] = common::TWELVE_SPANS;
 
 fn sweep(spec: &Path, out: &Path, extra: &[&str]) -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_pcsim"));
+    let mut c = common::command();
     c.arg("sweep")
         .arg("--spec")
         .arg(spec)

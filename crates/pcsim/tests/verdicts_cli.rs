@@ -6,7 +6,6 @@
 mod common;
 
 use std::path::Path;
-use std::process::Command;
 
 /// A 6-span line (statistics over the middle 4).
 const SMALL: [&str; 8] = common::SIX_SPANS;
@@ -23,7 +22,7 @@ struct Run {
 fn run(name: &str, sets: &[&str]) -> Run {
     let dir = common::scratch(name);
     let out = dir.join("out");
-    let o = Command::new(env!("CARGO_BIN_EXE_pcsim"))
+    let o = common::command()
         .arg("run")
         .args(sets)
         .arg("--out")
@@ -248,7 +247,7 @@ fn a_stopped_run_replaces_the_files_of_an_earlier_run() {
     let dir = common::scratch("replace");
     let out = dir.join("out");
     let pcsim = |sets: &[&str]| {
-        Command::new(env!("CARGO_BIN_EXE_pcsim"))
+        common::command()
             .arg("run")
             .args(SMALL)
             .args(sets)

@@ -79,12 +79,24 @@ pub fn printed(o: &Output) -> String {
     )
 }
 
-/// Runs the `pcsim` binary with `args` and waits for it.
+/// The `pcsim` binary as a command, its cache of catenary modes and study models in the test
+/// run's own directory (`PCSIM_CACHE_DIR` under the target's test scratch, shared by the tests:
+/// entries are written atomically) rather than the user's cache, unless the environment names
+/// one. A test that sets `PCSIM_CACHE_DIR` or `PCSIM_CACHE` itself overrides this.
+pub fn command() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_pcsim"));
+    if std::env::var_os("PCSIM_CACHE_DIR").is_none() {
+        c.env(
+            "PCSIM_CACHE_DIR",
+            Path::new(env!("CARGO_TARGET_TMPDIR")).join("pcsim-cache"),
+        );
+    }
+    c
+}
+
+/// Runs the `pcsim` binary ([`command`]) with `args` and waits for it.
 pub fn pcsim(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_pcsim"))
-        .args(args)
-        .output()
-        .expect("pcsim starts")
+    command().args(args).output().expect("pcsim starts")
 }
 
 /// Whether a `kill` command is there to send SIGINT with; without one, says that the test is
