@@ -346,6 +346,101 @@ mod tests {
         assert!(worst < 1e-12, "{worst:e}");
     }
 
+    /// `exp(a t)` of a small matrix by its Taylor series after halving `t` until `|a t| < 1/8`,
+    /// then squaring back: independent of the closed form the model uses.
+    fn expm<const N: usize>(a: [[f64; N]; N], t: f64) -> [[f64; N]; N] {
+        let norm = a.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs())) * N as f64 * t;
+        let halvings = (norm * 8.0).log2().ceil().max(0.0) as i32;
+        let h = t / 2f64.powi(halvings);
+        let mul = |x: &[[f64; N]; N], y: &[[f64; N]; N]| {
+            let mut z = [[0.0; N]; N];
+            for i in 0..N {
+                for j in 0..N {
+                    z[i][j] = (0..N).map(|k| x[i][k] * y[k][j]).sum();
+                }
+            }
+            z
+        };
+        let ah = a.map(|r| r.map(|x| x * h));
+        let (mut sum, mut term) = ([[0.0; N]; N], [[0.0; N]; N]);
+        for i in 0..N {
+            (sum[i][i], term[i][i]) = (1.0, 1.0);
+        }
+        for n in 1..30 {
+            term = mul(&term, &ah).map(|r| r.map(|x| x / n as f64));
+            for i in 0..N {
+                for j in 0..N {
+                    sum[i][j] += term[i][j];
+                }
+            }
+        }
+        for _ in 0..halvings {
+            sum = mul(&sum, &sum);
+        }
+        sum
+    }
+
+    /// One step against the exact flow of the augmented linear system `(y, ẏ, h, ḣ, u)` (the
+    /// net force h linear over the step, the control force u held) by a matrix exponential:
+    /// mass, spring and damper of the default design and of a stiff, light, heavily damped one,
+    /// from arbitrary states, forces and torques; upward y and force, a positive torque lifting.
+    #[test]
+    fn step_is_the_exact_flow_of_the_linear_system() {
+        let designs = [
+            OneMassDesign::default(),
+            OneMassDesign {
+                mass_kg: 0.8,
+                stiffness_n_per_m: 2.0e5,
+                damping_n_s_per_m: 600.0,
+            },
+        ];
+        let mut worst: f64 = 0.0;
+        for design in designs {
+            let (m, k, c) = (design.mass_kg, design.stiffness_n_per_m, design.damping_n_s_per_m);
+            let (up, lever) = (120.0, 0.7);
+            let p = OneMassPantograph::try_new(
+                OneMassParams {
+                    design,
+                    uplift_n: up,
+                    lever_m_per_rad: lever,
+                },
+                DT,
+            )
+            .unwrap();
+            let a = [
+                [0.0, 1.0, 0.0, 0.0, 0.0],
+                [-k / m, -c / m, 1.0 / m, 0.0, 1.0 / m],
+                [0.0, 0.0, 0.0, 1.0, 0.0],
+                [0.0; 5],
+                [0.0; 5],
+            ];
+            let e = expm(a, DT);
+            for (y, v, h0, f1, tau) in [
+                (1e-3, -0.02, 5.0, 90.0, 4.0),
+                (-2e-3, 0.1, -30.0, 160.0, -12.0),
+                (0.0, 0.0, 0.0, 120.0, 1.0),
+            ] {
+                let mut s = OneMassState {
+                    y_m: y,
+                    v_m_s: v,
+                    head_static_m: 5.3,
+                    head_input_n: h0,
+                };
+                let f = p.step_with(&mut s, DT, tau, |_| f1).unwrap();
+                assert_eq!(f, f1);
+                let h1 = up - f1;
+                let z = [y, v, h0, (h1 - h0) / DT, tau / lever];
+                let exact = [0, 1].map(|i| (0..5).map(|j| e[i][j] * z[j]).sum::<f64>());
+                worst = worst
+                    .max((s.y_m - exact[0]).abs() / 1e-3)
+                    .max((s.v_m_s - exact[1]).abs() / 1e-1);
+                assert_eq!(s.head_input_n, h1);
+            }
+        }
+        eprintln!("worst relative error {worst:e}");
+        assert!(worst < 1e-10, "{worst:e}");
+    }
+
     /// Damping at or above critical, or a non-positive mass, is refused naming the key.
     #[test]
     fn overdamped_or_massless_is_refused() {
