@@ -396,7 +396,11 @@ mod tests {
         ];
         let mut worst: f64 = 0.0;
         for design in designs {
-            let (m, k, c) = (design.mass_kg, design.stiffness_n_per_m, design.damping_n_s_per_m);
+            let (m, k, c) = (
+                design.mass_kg,
+                design.stiffness_n_per_m,
+                design.damping_n_s_per_m,
+            );
             let (up, lever) = (120.0, 0.7);
             let p = OneMassPantograph::try_new(
                 OneMassParams {

@@ -161,10 +161,16 @@ macro_rules! pantographs {
             &[$(<$module::Entry as ModelEntry>::SECTIONS),+];
 
         /// The keys of every other model than the preset's left unset (in table order), then
-        /// the preset's model's checks that relate keys.
+        /// the preset's model's checks that relate keys. A model's own sections apply to every
+        /// pantograph of the train, so they are not refused when a trailing entry of
+        /// `train.pantographs` takes one of its presets (that entry's scenario runs the model's
+        /// checks); keys of `[pantograph]` itself (the lumped arrays) are the leading one's.
         pub fn check(s: &Scenario) -> Result<(), ScenarioError> {
             $(
-                if !matches!(s.pantograph.preset, $(PantographPreset::$preset)|+) {
+                let is_own = |p: PantographPreset| matches!(p, $(PantographPreset::$preset)|+);
+                let behind = !<$module::Entry as ModelEntry>::SECTIONS.is_empty()
+                    && s.train.pantographs.iter().skip(1).filter_map(|e| e.preset).any(is_own);
+                if !is_own(s.pantograph.preset) && !behind {
                     <$module::Entry as ModelEntry>::check_unset(s)?;
                 }
             )+

@@ -120,4 +120,46 @@ mod tests {
         let e = with(&[("control.acts_on", "\"upper-frame\"")]).unwrap_err();
         assert_eq!(e.key(), Some("control.acts_on"), "{e}");
     }
+
+    /// `[pantograph.one_mass]` applies to every pantograph: a trailing one-mass pantograph
+    /// behind a lumped one takes its keys and their checks (an error naming the key and the
+    /// entry), while a train without a one-mass pantograph still refuses them, as the lumped
+    /// arrays stay the leading pantograph's.
+    #[test]
+    fn a_trailing_one_mass_pantograph_takes_its_section() {
+        let train = (
+            "train.pantographs",
+            "[{offset_m = 0}, {offset_m = 31, preset = \"one-mass\"}]",
+        );
+        let s = Scenario::from_toml_with_overrides(
+            None,
+            &[train, ("pantograph.one_mass.mass_kg", "9")],
+        )
+        .unwrap();
+        let p = crate::build::pantograph(&s.for_pantograph(1)).unwrap();
+        assert_eq!(p.head_mass_kg(), 9.0);
+        let e = Scenario::from_toml_with_overrides(
+            None,
+            &[train, ("pantograph.one_mass.damping_n_s_per_m", "600")],
+        )
+        .unwrap_err();
+        assert_eq!(e.key(), Some("pantograph.one_mass.damping_n_s_per_m"), "{e}");
+        assert!(e.to_string().contains("train.pantographs[1]"), "{e}");
+        let other = (
+            "train.pantographs",
+            "[{offset_m = 0}, {offset_m = 31, preset = \"dsa380\"}]",
+        );
+        let e = Scenario::from_toml_with_overrides(
+            None,
+            &[other, ("pantograph.one_mass.mass_kg", "9")],
+        )
+        .unwrap_err();
+        assert_eq!(e.key(), Some("pantograph.one_mass.mass_kg"), "{e}");
+        let lumped_behind = (
+            "train.pantographs",
+            "[{offset_m = 0}, {offset_m = 31, preset = \"dsa250\"}]",
+        );
+        let e = with(&[lumped_behind, ("pantograph.masses_kg", "[1, 2, 3]")]).unwrap_err();
+        assert_eq!(e.key(), Some("pantograph.masses_kg"), "{e}");
+    }
 }
