@@ -785,11 +785,12 @@ const FIELDS_BEFORE_CONTROLLERS: &[Field] = &[
     req("control.acts_on", Ty::Choice(CHOICES_ACTS_ON), "", Range::Any,
         "Where the control acts. \"hinge\": torque on the multibody lower-arm hinge; on a lumped \
          pantograph it becomes a force torque / lever_m on the lowest (lower-frame) mass. The \
-         others: a force torque / lever_m on that lumped mass.",
+         others: a force torque / lever_m on that lumped mass. On the one-mass pantograph every \
+         choice but \"upper-frame\" is a force torque / lever_m on its head.",
         "the multibody pantograph takes \"hinge\" only; \"upper-frame\" needs three masses",
         |s| s.control.acts_on.name().into()),
     opt_field!(control.lever_m, Ty::Float, "m", open_closed(0.0, 100.0),
-        "Lever converting torque to force on a lumped mass.", "",
+        "Lever converting torque to force on a lumped or one-mass pantograph's mass.", "",
         "∂y_head/∂θ of the multibody model"),
     req_field!(control.actuator_time_constant_ms, Ty::Float, "ms", closed(0.0, 1.0e4),
         "First-order actuator lag (0: off).", ""),

@@ -77,8 +77,9 @@ impl ModelEntry for Entry {
 
     const SECTIONS: &'static [(&'static str, &'static str)] = &[(
         "pantograph.multibody",
-        "The multibody frame (paper §2.1, Eq. 1), with pantograph.preset = \"multibody\" only: lower \
-         arm, upper arm with its lever, push rod closing the four-bar, pan-head on a spring. \
+        "The multibody frame (paper §2.1, Eq. 1), with pantograph.preset = \"multibody\" only (the \
+         leading pantograph's or a train.pantographs entry's): lower arm, upper arm with its \
+         lever, push rod closing the four-bar, pan-head on a spring. \
          Defaults: a DSA250-class design. The air-spring uplift is pantograph.uplift_n less the \
          aerodynamic force; the geometry must close the four-bar and lift the head over the whole \
          angle range (checked when the scenario is read).",

@@ -41,8 +41,9 @@ impl ModelEntry for Entry {
 
     const SECTIONS: &'static [(&'static str, &'static str)] = &[(
         "pantograph.one_mass",
-        "A one-mass pantograph, with pantograph.preset = \"one-mass\" only: the head on a spring and \
-         a damper to the roof, the static uplift and the control force (torque / lever_m) on it. \
+        "A one-mass pantograph, with pantograph.preset = \"one-mass\" only (the leading \
+         pantograph's or a train.pantographs entry's): the head on a spring and a damper to the \
+         roof, the static uplift and the control force (torque / lever_m) on it. \
          Defaults: the dsa250 head on its head spring with a light damper.",
     )];
 
