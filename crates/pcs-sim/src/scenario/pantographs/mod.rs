@@ -67,9 +67,19 @@ pub(crate) fn section_unset<T: Serialize + PartialEq + Default>(
         return Ok(());
     }
     let key = crate::scenario::validate::first_difference(value, &T::default());
+    // The value as set (a number as the other messages show it).
+    let shown = match toml::Value::try_from(value)
+        .ok()
+        .as_ref()
+        .and_then(|t| t.get(&key))
+    {
+        Some(toml::Value::Float(x)) => crate::scenario::validate::show(*x),
+        Some(v) => v.to_string(),
+        None => "(set)".into(),
+    };
     Err(ScenarioError::field(
         &format!("{section}.{key}"),
-        "(set)",
+        shown,
         format!(
             "only for pantograph.preset = \"{owner}\", not for pantograph.preset = \"{}\" \
              (remove it, or choose the {owner} preset)",

@@ -118,6 +118,8 @@ mod tests {
         )
         .unwrap_err();
         assert_eq!(e.key(), Some("pantograph.one_mass.mass_kg"), "{e}");
+        // The error shows the value set, not a placeholder.
+        assert!(e.to_string().contains("`pantograph.one_mass.mass_kg` = 9 "), "{e}");
         let e = with(&[("control.acts_on", "\"upper-frame\"")]).unwrap_err();
         assert_eq!(e.key(), Some("control.acts_on"), "{e}");
     }
