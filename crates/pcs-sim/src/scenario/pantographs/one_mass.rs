@@ -148,6 +148,11 @@ mod tests {
         .unwrap_err();
         assert_eq!(e.key(), Some("pantograph.one_mass.damping_n_s_per_m"), "{e}");
         assert!(e.to_string().contains("train.pantographs[1]"), "{e}");
+        // Behind a lumped one under a moving roof, it is refused (its base motion is not
+        // modelled).
+        let e = Scenario::from_toml_with_overrides(None, &[train, ("train.roof.rms_mm", "1")])
+            .unwrap_err();
+        assert_eq!(e.key(), Some("train.pantographs[1].preset"), "{e}");
         let other = (
             "train.pantographs",
             "[{offset_m = 0}, {offset_m = 31, preset = \"dsa380\"}]",
