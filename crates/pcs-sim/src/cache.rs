@@ -39,8 +39,10 @@
 //! ## How large
 //! [`DiskCache::trim`] keeps the directory's entries within a size ([`DEFAULT_MAX_BYTES`], or
 //! `PCSIM_CACHE_MAX_MB`): the entries used least recently (a hit refreshes an entry's
-//! modification time) are removed first, and temporary files left by a killed command once they
-//! are an hour old. Files that are not the cache's own are never touched.
+//! modification time) are removed first, the command's own (read or written by this cache) last,
+//! and temporary files left by a killed command once they are an hour old. A catenary's modes
+//! that do not fit beside the command's own entries are not written: a long line's windows,
+//! solved in the same order by every run, would otherwise each push out the next one needed. Files that are not the cache's own are never touched.
 
 use crate::learn::{LearnedMaps, LearningTrip};
 use crate::run::{MeasuredStats, Models};
@@ -91,6 +93,9 @@ pub struct DiskCache {
     /// Entries not written, and the first failure's error (one warning for them all).
     unwritten: Mutex<(usize, String)>,
     max_bytes: u64,
+    /// The entry files this cache has read or written, and their sizes: the command's own
+    /// working set, trimmed last.
+    used: Mutex<std::collections::HashMap<PathBuf, u64>>,
 }
 
 /// Why an entry was not used.
@@ -116,6 +121,7 @@ impl DiskCache {
             warnings: Mutex::new(Vec::new()),
             unwritten: Mutex::new((0, String::new())),
             max_bytes: DEFAULT_MAX_BYTES,
+            used: Mutex::new(std::collections::HashMap::new()),
         }
     }
 
@@ -175,13 +181,17 @@ impl DiskCache {
                     removed += 1;
                 }
             } else if is_entry_name(&name) {
-                entries.push((modified, meta.len(), e.path()));
+                let path = e.path();
+                entries.push((self.was_used(&path), modified, meta.len(), path));
             }
         }
-        let mut total: u64 = entries.iter().map(|e| e.1).sum();
-        // Oldest first; ties by name, so that the choice does not depend on the directory order.
+        let mut total: u64 = entries.iter().map(|e| e.2).sum();
+        // The entries this cache has not used first (a command's own entries are what its
+        // next run asks for in the same order: removing the oldest of them first would remove
+        // each one just before it is read again); then oldest first; ties by name, so that
+        // the choice does not depend on the directory order.
         entries.sort();
-        for (_, len, path) in entries {
+        for (_, _, len, path) in entries {
             if total <= self.max_bytes {
                 break;
             }
@@ -439,6 +449,9 @@ impl DiskCache {
         match self.read(path, kind, key) {
             Ok(p) => {
                 self.hits.fetch_add(1, Ordering::Relaxed);
+                if let Ok(meta) = std::fs::metadata(path) {
+                    self.note_used(path, meta.len());
+                }
                 // Used now: the last to go when the cache is trimmed (best effort).
                 if let Ok(f) = std::fs::File::options().append(true).open(path) {
                     let _ = f.set_modified(std::time::SystemTime::now());
@@ -474,6 +487,15 @@ impl DiskCache {
         self.put_at(&self.path_of(kind, key, "bin"), kind, key, payload);
     }
 
+    /// The size of the file of an entry of `kind` with a key and a payload of these lengths.
+    fn entry_file_len(&self, kind: &str, key_len: usize, payload_len: usize) -> u64 {
+        let head = format!(
+            "{MAGIC}\nbuild {}\nkind {kind}\nkey {key_len}\n\npayload {payload_len} {:016x}\n",
+            self.build, 0
+        );
+        (head.len() + key_len + payload_len) as u64
+    }
+
     fn put_at(&self, path: &Path, kind: &str, key: &[u8], payload: &[u8]) {
         let mut bytes = format!(
             "{MAGIC}\nbuild {}\nkind {kind}\nkey {}\n",
@@ -486,14 +508,35 @@ impl DiskCache {
             format!("\npayload {} {:016x}\n", payload.len(), hash64(payload)).as_bytes(),
         );
         bytes.extend_from_slice(payload);
-        if let Err(e) = write_atomic(&self.dir, path, &bytes) {
-            if let Ok(mut u) = self.unwritten.lock() {
-                if u.0 == 0 {
-                    u.1 = e.to_string();
+        match write_atomic(&self.dir, path, &bytes) {
+            Ok(()) => self.note_used(path, bytes.len() as u64),
+            Err(e) => {
+                if let Ok(mut u) = self.unwritten.lock() {
+                    if u.0 == 0 {
+                        u.1 = e.to_string();
+                    }
+                    u.0 += 1;
                 }
-                u.0 += 1;
             }
         }
+    }
+
+    /// Records that the entry file `path` (of `len` bytes) was read or written by this cache.
+    fn note_used(&self, path: &Path, len: u64) {
+        if let Ok(mut u) = self.used.lock() {
+            u.insert(path.to_path_buf(), len);
+        }
+    }
+
+    fn was_used(&self, path: &Path) -> bool {
+        self.used.lock().is_ok_and(|u| u.contains_key(path))
+    }
+
+    /// The bytes of the entries this cache has read or written, but the file `path`'s.
+    fn used_bytes_but(&self, path: &Path) -> u64 {
+        self.used.lock().map_or(0, |u| {
+            u.iter().filter(|(p, _)| *p != path).map(|(_, l)| l).sum()
+        })
     }
 
     /// `compute()` through the cache: the entry's value when there is one that `decode` reads,
@@ -581,8 +624,13 @@ impl ModeStore for DiskCache {
     }
 
     fn put(&self, key: &[u8], value: &[u8]) {
-        // An entry larger than the whole cache would be trimmed away at once: not written.
-        if (key.len() + value.len()) as u64 > self.max_bytes {
+        // An entry that does not fit beside the entries this command has used (and so will
+        // use again in the same order next time) is not written: it would push them out of
+        // the cache, each one just before it is needed again. One larger than the whole cache
+        // is not written either (it would be trimmed away at once).
+        let path = self.path_of(MODES_KIND, key, "bin");
+        let size = self.entry_file_len(MODES_KIND, key.len(), value.len());
+        if self.used_bytes_but(&path).saturating_add(size) > self.max_bytes {
             return;
         }
         self.put_bytes(MODES_KIND, key, value);

@@ -354,3 +354,49 @@ fn a_line_files_modes_are_kept_by_the_line_not_the_file() {
     assert_eq!(cache.counts(), (1, 2, 0));
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// A line whose window models take more than the cache's size, run twice in the same order (a
+/// long sectioned line, every command solving its windows one after the other): the second
+/// run reads the entries the first one kept instead of trimming each one away just before it
+/// is needed again (least recently used with a cyclic order misses every time).
+#[test]
+fn modes_of_more_than_the_cache_holds_are_read_by_the_next_run() {
+    let d = temp_dir("cyclic");
+    // Entries of 100 payload bytes and a key of 8 bytes, a file of 177 bytes each (69 bytes
+    // of header lines, 14 + 8 + 11 + 6 + 30): four of them do not fit in 600 bytes, three do.
+    let run = || {
+        let c = DiskCache::new(&d, "b").with_max_bytes(600);
+        let store: &dyn ModeStore = &c;
+        let mut hits = 0;
+        for k in 0u64..4 {
+            let key = k.to_le_bytes();
+            match store.get(&key) {
+                Some(v) => {
+                    assert_eq!(v, vec![k as u8; 100], "entry {k}");
+                    hits += 1;
+                }
+                None => store.put(&key, &[k as u8; 100]),
+            }
+        }
+        assert!(c.take_warnings().is_empty());
+        hits
+    };
+    assert_eq!(run(), 0);
+    let sizes: Vec<u64> = std::fs::read_dir(&d)
+        .unwrap()
+        .flatten()
+        .map(|e| e.metadata().unwrap().len())
+        .collect();
+    assert_eq!(
+        sizes, [177; 3],
+        "three entries kept, within the cache's size"
+    );
+    for second in 0..2 {
+        let hits = run();
+        assert_eq!(
+            hits, 3,
+            "run {second} after the first: the three entries kept read"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
