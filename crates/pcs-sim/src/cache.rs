@@ -175,12 +175,12 @@ impl DiskCache {
                 continue;
             }
             let modified = meta.modified().unwrap_or(now);
-            if name.starts_with(".tmp-") {
+            if is_tmp_name(&name) {
                 let age = now.duration_since(modified).unwrap_or_default();
                 if age.as_secs() >= 3600 && std::fs::remove_file(e.path()).is_ok() {
                     removed += 1;
                 }
-            } else if is_entry_name(&name) {
+            } else if is_entry(&e.path(), &name) {
                 let path = e.path();
                 entries.push((self.was_used(&path), modified, meta.len(), path));
             }
@@ -228,11 +228,11 @@ impl DiskCache {
             if !meta.is_file() {
                 continue;
             }
-            if name.starts_with(".tmp-") {
+            if is_tmp_name(&name) {
                 tmp = (tmp.0 + 1, tmp.1 + meta.len());
                 continue;
             }
-            let Some(kind) = entry_kind(&name) else {
+            let Some(kind) = entry_kind(&name).filter(|_| is_entry(&e.path(), &name)) else {
                 continue;
             };
             let ours = self.is_this_builds(&e.path());
@@ -278,7 +278,7 @@ impl DiskCache {
         for e in dir.flatten() {
             let name = e.file_name().to_string_lossy().into_owned();
             let Ok(meta) = e.metadata() else { continue };
-            if meta.is_file() && (name.starts_with(".tmp-") || is_entry_name(&name)) {
+            if meta.is_file() && (is_tmp_name(&name) || is_entry(&e.path(), &name)) {
                 let path = e.path();
                 if remove_entry(&path).map_err(|err| {
                     std::io::Error::new(err.kind(), format!("{}: {err}", path.display()))
@@ -728,6 +728,28 @@ pub struct KindUsage {
 /// The kind of an entry's file name, `None` when the name is not an entry's.
 fn entry_kind(name: &str) -> Option<&str> {
     is_entry_name(name).then(|| name.rsplit_once('-').map_or("", |(k, _)| k))
+}
+
+/// Whether a file name is one of the cache's temporary files (`.tmp-{process}-{serial}`,
+/// [`write_atomic`]).
+fn is_tmp_name(name: &str) -> bool {
+    let digits = |t: &str| !t.is_empty() && t.bytes().all(|b| b.is_ascii_digit());
+    name.strip_prefix(".tmp-")
+        .and_then(|r| r.split_once('-'))
+        .is_some_and(|(p, n)| digits(p) && digits(n))
+}
+
+/// Whether the file `path` named `name` is an entry of the cache: an entry's name, and the
+/// file begins as the cache's files do (a user's file of such a name is left alone).
+fn is_entry(path: &Path, name: &str) -> bool {
+    use std::io::Read;
+    const START: &[u8] = b"pcsim cache ";
+    let mut head = [0; START.len()];
+    is_entry_name(name)
+        && std::fs::File::open(path)
+            .and_then(|mut f| f.read_exact(&mut head))
+            .is_ok()
+        && head == START
 }
 
 /// Whether a file name is one the cache writes for an entry (`{kind}-{16 hex digits}.txt`, or
@@ -1239,6 +1261,49 @@ mod tests {
         assert!(d.join("notes.txt").exists());
         assert!(!is_entry_name("notes.txt") && !is_entry_name("k-0123.txt"));
         assert!(is_entry_name("learned-maps-0123456789abcdef.txt"));
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    /// A user's files whose names look like the cache's (an entry's name, a name beginning
+    /// `.tmp-`) are neither trimmed, nor cleared, nor listed; the cache's own files are.
+    #[test]
+    fn files_named_like_the_caches_are_left_alone() {
+        use std::time::{Duration, SystemTime};
+        let d = temp_dir("lookalike");
+        std::fs::create_dir_all(&d).unwrap();
+        let two_hours_old = |p: &std::path::Path, text: &str| {
+            std::fs::write(p, text).unwrap();
+            let f = std::fs::File::options().append(true).open(p).unwrap();
+            f.set_modified(SystemTime::now() - Duration::from_secs(7200))
+                .unwrap();
+        };
+        let mine = [
+            d.join("notes-0123456789abcdef.txt"),
+            d.join("photo-0123456789abcdef.bin"),
+            d.join(".tmp-notes"),
+        ];
+        for p in &mine {
+            two_hours_old(p, "mine");
+        }
+        let killed = d.join(".tmp-12-3");
+        let c = DiskCache::new(&d, "b");
+        for round in 0..2 {
+            two_hours_old(&killed, "pcsim cache 1\nbuild b\n");
+            c.put("k", "key", "payload");
+            let (kinds, tmp) = c.usage().unwrap();
+            assert_eq!(kinds.len(), 1, "{kinds:?}");
+            assert_eq!((kinds[0].kind.as_str(), kinds[0].entries), ("k", 1));
+            assert_eq!(tmp.0, 1);
+            if round == 0 {
+                assert_eq!(c.clear().unwrap().0, 2);
+            } else {
+                assert_eq!(DiskCache::new(&d, "b").with_max_bytes(0).trim(), 2);
+            }
+            assert!(!killed.exists() && !c.path("k", "key").exists());
+            for p in &mine {
+                assert_eq!(std::fs::read_to_string(p).unwrap(), "mine", "{p:?}");
+            }
+        }
         let _ = std::fs::remove_dir_all(&d);
     }
 
