@@ -332,8 +332,8 @@ impl DiskCache {
             let (n, first) = std::mem::take(&mut *u);
             if n > 0 {
                 w.push(format!(
-                    "cache directory {}: {n} {} not written ({first}); the study is computed \
-                     as without a cache",
+                    "cache directory {}: {n} {} not written ({first}); the results are \
+                     those computed without a cache",
                     self.dir.display(),
                     if n == 1 { "entry" } else { "entries" }
                 ));
@@ -1323,8 +1323,12 @@ mod tests {
         assert_eq!((c.counts(), c.unwritten()), ((0, 3, 0), 3));
         let w = c.take_warnings();
         assert_eq!(w.len(), 1, "{w:?}");
+        // Said of any command (a run, a sweep), not of a study only.
         assert!(
-            w[0].contains("not written") && w[0].contains("3 entries"),
+            w[0].contains("not written")
+                && w[0].contains("3 entries")
+                && w[0].contains("the results are those computed without a cache")
+                && !w[0].contains("study"),
             "{w:?}"
         );
         assert_eq!(c.trim(), 0);
