@@ -210,6 +210,13 @@ fn catenary(p: CatenaryParams) -> Result<Arc<Catenary>, pcs_model::ModelError> {
         }
     }
     let c = Arc::new(build::catenary_of(p.clone())?);
+    // What went wrong with the cache of modes (an entry that could not be written, a corrupt
+    // one) is said on stderr, as the command line says it; the model is the same either way.
+    if let Some(store) = pcs_sim::cache::mode_store_if_made() {
+        for w in store.take_warnings() {
+            eprintln!("warning: {w}");
+        }
+    }
     if let Ok(mut cache) = CATENARIES.lock() {
         if cache.len() >= CACHED_CATENARIES {
             cache.remove(0);

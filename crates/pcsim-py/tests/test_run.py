@@ -165,3 +165,30 @@ def test_scenario_and_presets_mirror_the_cli(pcsim_bin):
     text = pcsim.scenario(overrides=SMALL, commented=False)
     assert bits(pcsim.run(text, trace=False).std_n) == bits(pcsim.run(overrides=SMALL, trace=False).std_n)
     assert "spans = 12" in text
+
+
+def test_a_cache_that_cannot_be_written_is_a_warning_not_an_error(tmp_path):
+    """The catenary modes' cache in a directory that cannot be made (under a file): the run
+    is the one without a cache, and stderr says why nothing was kept (in a fresh process, whose
+    cache is set up from its environment on the first catenary built)."""
+    import os
+    import subprocess
+    import sys
+
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a directory")
+    code = (
+        "import json, pcsim\n"
+        f"r = pcsim.run(overrides={LINE!r}, trace=False)\n"
+        "print(json.dumps(r.summary['std_n']))\n"
+    )
+    env = {**os.environ, "PCSIM_CACHE_DIR": str(blocker / "cache")}
+    env.pop("PCSIM_CACHE", None)
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+    assert r.returncode == 0, r.stderr
+    assert "warning: cache directory" in r.stderr and "not written" in r.stderr, r.stderr
+    off = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env={**env, "PCSIM_CACHE": "off"}
+    )
+    assert off.returncode == 0 and off.stderr == "", off.stderr
+    assert r.stdout == off.stdout
