@@ -39,8 +39,10 @@
 //! ## How large
 //! [`DiskCache::trim`] keeps the directory's entries within a size ([`DEFAULT_MAX_BYTES`], or
 //! `PCSIM_CACHE_MAX_MB`): the entries used least recently (a hit refreshes an entry's
-//! modification time) are removed first, and temporary files left by a killed command once they
-//! are an hour old. Files that are not the cache's own are never touched.
+//! modification time) are removed first, the command's own (read or written by this cache) last,
+//! and temporary files left by a killed command once they are an hour old. A catenary's modes
+//! that do not fit beside the command's own entries are not written: a long line's windows,
+//! solved in the same order by every run, would otherwise each push out the next one needed. Files that are not the cache's own are never touched.
 
 use crate::learn::{LearnedMaps, LearningTrip};
 use crate::run::{MeasuredStats, Models};
@@ -91,6 +93,9 @@ pub struct DiskCache {
     /// Entries not written, and the first failure's error (one warning for them all).
     unwritten: Mutex<(usize, String)>,
     max_bytes: u64,
+    /// The entry files this cache has read or written, and their sizes: the command's own
+    /// working set, trimmed last.
+    used: Mutex<std::collections::HashMap<PathBuf, u64>>,
 }
 
 /// Why an entry was not used.
@@ -116,6 +121,7 @@ impl DiskCache {
             warnings: Mutex::new(Vec::new()),
             unwritten: Mutex::new((0, String::new())),
             max_bytes: DEFAULT_MAX_BYTES,
+            used: Mutex::new(std::collections::HashMap::new()),
         }
     }
 
@@ -169,19 +175,23 @@ impl DiskCache {
                 continue;
             }
             let modified = meta.modified().unwrap_or(now);
-            if name.starts_with(".tmp-") {
+            if is_tmp_name(&name) {
                 let age = now.duration_since(modified).unwrap_or_default();
                 if age.as_secs() >= 3600 && std::fs::remove_file(e.path()).is_ok() {
                     removed += 1;
                 }
-            } else if is_entry_name(&name) {
-                entries.push((modified, meta.len(), e.path()));
+            } else if is_entry(&e.path(), &name) {
+                let path = e.path();
+                entries.push((self.was_used(&path), modified, meta.len(), path));
             }
         }
-        let mut total: u64 = entries.iter().map(|e| e.1).sum();
-        // Oldest first; ties by name, so that the choice does not depend on the directory order.
+        let mut total: u64 = entries.iter().map(|e| e.2).sum();
+        // The entries this cache has not used first (a command's own entries are what its
+        // next run asks for in the same order: removing the oldest of them first would remove
+        // each one just before it is read again); then oldest first; ties by name, so that
+        // the choice does not depend on the directory order.
         entries.sort();
-        for (_, len, path) in entries {
+        for (_, _, len, path) in entries {
             if total <= self.max_bytes {
                 break;
             }
@@ -218,11 +228,11 @@ impl DiskCache {
             if !meta.is_file() {
                 continue;
             }
-            if name.starts_with(".tmp-") {
+            if is_tmp_name(&name) {
                 tmp = (tmp.0 + 1, tmp.1 + meta.len());
                 continue;
             }
-            let Some(kind) = entry_kind(&name) else {
+            let Some(kind) = entry_kind(&name).filter(|_| is_entry(&e.path(), &name)) else {
                 continue;
             };
             let ours = self.is_this_builds(&e.path());
@@ -268,7 +278,7 @@ impl DiskCache {
         for e in dir.flatten() {
             let name = e.file_name().to_string_lossy().into_owned();
             let Ok(meta) = e.metadata() else { continue };
-            if meta.is_file() && (name.starts_with(".tmp-") || is_entry_name(&name)) {
+            if meta.is_file() && (is_tmp_name(&name) || is_entry(&e.path(), &name)) {
                 let path = e.path();
                 if remove_entry(&path).map_err(|err| {
                     std::io::Error::new(err.kind(), format!("{}: {err}", path.display()))
@@ -322,8 +332,8 @@ impl DiskCache {
             let (n, first) = std::mem::take(&mut *u);
             if n > 0 {
                 w.push(format!(
-                    "cache directory {}: {n} {} not written ({first}); the study is computed \
-                     as without a cache",
+                    "cache directory {}: {n} {} not written ({first}); the results are \
+                     those computed without a cache",
                     self.dir.display(),
                     if n == 1 { "entry" } else { "entries" }
                 ));
@@ -439,6 +449,9 @@ impl DiskCache {
         match self.read(path, kind, key) {
             Ok(p) => {
                 self.hits.fetch_add(1, Ordering::Relaxed);
+                if let Ok(meta) = std::fs::metadata(path) {
+                    self.note_used(path, meta.len());
+                }
                 // Used now: the last to go when the cache is trimmed (best effort).
                 if let Ok(f) = std::fs::File::options().append(true).open(path) {
                     let _ = f.set_modified(std::time::SystemTime::now());
@@ -474,6 +487,15 @@ impl DiskCache {
         self.put_at(&self.path_of(kind, key, "bin"), kind, key, payload);
     }
 
+    /// The size of the file of an entry of `kind` with a key and a payload of these lengths.
+    fn entry_file_len(&self, kind: &str, key_len: usize, payload_len: usize) -> u64 {
+        let head = format!(
+            "{MAGIC}\nbuild {}\nkind {kind}\nkey {key_len}\n\npayload {payload_len} {:016x}\n",
+            self.build, 0
+        );
+        (head.len() + key_len + payload_len) as u64
+    }
+
     fn put_at(&self, path: &Path, kind: &str, key: &[u8], payload: &[u8]) {
         let mut bytes = format!(
             "{MAGIC}\nbuild {}\nkind {kind}\nkey {}\n",
@@ -486,14 +508,35 @@ impl DiskCache {
             format!("\npayload {} {:016x}\n", payload.len(), hash64(payload)).as_bytes(),
         );
         bytes.extend_from_slice(payload);
-        if let Err(e) = write_atomic(&self.dir, path, &bytes) {
-            if let Ok(mut u) = self.unwritten.lock() {
-                if u.0 == 0 {
-                    u.1 = e.to_string();
+        match write_atomic(&self.dir, path, &bytes) {
+            Ok(()) => self.note_used(path, bytes.len() as u64),
+            Err(e) => {
+                if let Ok(mut u) = self.unwritten.lock() {
+                    if u.0 == 0 {
+                        u.1 = e.to_string();
+                    }
+                    u.0 += 1;
                 }
-                u.0 += 1;
             }
         }
+    }
+
+    /// Records that the entry file `path` (of `len` bytes) was read or written by this cache.
+    fn note_used(&self, path: &Path, len: u64) {
+        if let Ok(mut u) = self.used.lock() {
+            u.insert(path.to_path_buf(), len);
+        }
+    }
+
+    fn was_used(&self, path: &Path) -> bool {
+        self.used.lock().is_ok_and(|u| u.contains_key(path))
+    }
+
+    /// The bytes of the entries this cache has read or written, but the file `path`'s.
+    fn used_bytes_but(&self, path: &Path) -> u64 {
+        self.used.lock().map_or(0, |u| {
+            u.iter().filter(|(p, _)| *p != path).map(|(_, l)| l).sum()
+        })
     }
 
     /// `compute()` through the cache: the entry's value when there is one that `decode` reads,
@@ -581,8 +624,13 @@ impl ModeStore for DiskCache {
     }
 
     fn put(&self, key: &[u8], value: &[u8]) {
-        // An entry larger than the whole cache would be trimmed away at once: not written.
-        if (key.len() + value.len()) as u64 > self.max_bytes {
+        // An entry that does not fit beside the entries this command has used (and so will
+        // use again in the same order next time) is not written: it would push them out of
+        // the cache, each one just before it is needed again. One larger than the whole cache
+        // is not written either (it would be trimmed away at once).
+        let path = self.path_of(MODES_KIND, key, "bin");
+        let size = self.entry_file_len(MODES_KIND, key.len(), value.len());
+        if self.used_bytes_but(&path).saturating_add(size) > self.max_bytes {
             return;
         }
         self.put_bytes(MODES_KIND, key, value);
@@ -680,6 +728,28 @@ pub struct KindUsage {
 /// The kind of an entry's file name, `None` when the name is not an entry's.
 fn entry_kind(name: &str) -> Option<&str> {
     is_entry_name(name).then(|| name.rsplit_once('-').map_or("", |(k, _)| k))
+}
+
+/// Whether a file name is one of the cache's temporary files (`.tmp-{process}-{serial}`,
+/// [`write_atomic`]).
+fn is_tmp_name(name: &str) -> bool {
+    let digits = |t: &str| !t.is_empty() && t.bytes().all(|b| b.is_ascii_digit());
+    name.strip_prefix(".tmp-")
+        .and_then(|r| r.split_once('-'))
+        .is_some_and(|(p, n)| digits(p) && digits(n))
+}
+
+/// Whether the file `path` named `name` is an entry of the cache: an entry's name, and the
+/// file begins as the cache's files do (a user's file of such a name is left alone).
+fn is_entry(path: &Path, name: &str) -> bool {
+    use std::io::Read;
+    const START: &[u8] = b"pcsim cache ";
+    let mut head = [0; START.len()];
+    is_entry_name(name)
+        && std::fs::File::open(path)
+            .and_then(|mut f| f.read_exact(&mut head))
+            .is_ok()
+        && head == START
 }
 
 /// Whether a file name is one the cache writes for an entry (`{kind}-{16 hex digits}.txt`, or
@@ -1194,6 +1264,49 @@ mod tests {
         let _ = std::fs::remove_dir_all(&d);
     }
 
+    /// A user's files whose names look like the cache's (an entry's name, a name beginning
+    /// `.tmp-`) are neither trimmed, nor cleared, nor listed; the cache's own files are.
+    #[test]
+    fn files_named_like_the_caches_are_left_alone() {
+        use std::time::{Duration, SystemTime};
+        let d = temp_dir("lookalike");
+        std::fs::create_dir_all(&d).unwrap();
+        let two_hours_old = |p: &std::path::Path, text: &str| {
+            std::fs::write(p, text).unwrap();
+            let f = std::fs::File::options().append(true).open(p).unwrap();
+            f.set_modified(SystemTime::now() - Duration::from_secs(7200))
+                .unwrap();
+        };
+        let mine = [
+            d.join("notes-0123456789abcdef.txt"),
+            d.join("photo-0123456789abcdef.bin"),
+            d.join(".tmp-notes"),
+        ];
+        for p in &mine {
+            two_hours_old(p, "mine");
+        }
+        let killed = d.join(".tmp-12-3");
+        let c = DiskCache::new(&d, "b");
+        for round in 0..2 {
+            two_hours_old(&killed, "pcsim cache 1\nbuild b\n");
+            c.put("k", "key", "payload");
+            let (kinds, tmp) = c.usage().unwrap();
+            assert_eq!(kinds.len(), 1, "{kinds:?}");
+            assert_eq!((kinds[0].kind.as_str(), kinds[0].entries), ("k", 1));
+            assert_eq!(tmp.0, 1);
+            if round == 0 {
+                assert_eq!(c.clear().unwrap().0, 2);
+            } else {
+                assert_eq!(DiskCache::new(&d, "b").with_max_bytes(0).trim(), 2);
+            }
+            assert!(!killed.exists() && !c.path("k", "key").exists());
+            for p in &mine {
+                assert_eq!(std::fs::read_to_string(p).unwrap(), "mine", "{p:?}");
+            }
+        }
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
     /// A cache directory that cannot be made (its parent is a file): every entry is computed,
     /// and the command hears of it once, not once per entry read and once per entry written.
     #[test]
@@ -1210,8 +1323,12 @@ mod tests {
         assert_eq!((c.counts(), c.unwritten()), ((0, 3, 0), 3));
         let w = c.take_warnings();
         assert_eq!(w.len(), 1, "{w:?}");
+        // Said of any command (a run, a sweep), not of a study only.
         assert!(
-            w[0].contains("not written") && w[0].contains("3 entries"),
+            w[0].contains("not written")
+                && w[0].contains("3 entries")
+                && w[0].contains("the results are those computed without a cache")
+                && !w[0].contains("study"),
             "{w:?}"
         );
         assert_eq!(c.trim(), 0);
