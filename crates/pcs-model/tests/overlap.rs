@@ -95,7 +95,23 @@ fn train_with(
     offsets: &[f64],
     contact: ContactLaw,
 ) -> Plant {
-    let cat = Arc::new(Catenary::try_new(p).unwrap());
+    train_on(
+        Arc::new(Catenary::try_new(p).unwrap()),
+        start_m,
+        kmh,
+        offsets,
+        contact,
+    )
+}
+
+/// [`train_with`] on the catenary `cat`.
+fn train_on(
+    cat: Arc<Catenary>,
+    start_m: f64,
+    kmh: f64,
+    offsets: &[f64],
+    contact: ContactLaw,
+) -> Plant {
     let params = PlantParams {
         speed_m_s: kmh / 3.6,
         accel_m_s2: 0.0,
@@ -925,5 +941,164 @@ fn the_window_holds_the_train_on_a_sectioned_line_with_overlaps() {
             e.contains("train.pantographs[1].offset_m") && e.contains("catenary.sections_behind"),
             "{e}"
         );
+    }
+}
+
+/// The modes of `new` (from its rails' own solves) against `old` (the same model solved as one
+/// eigen-problem holding all its rails): the largest relative eigenvalue difference, the
+/// largest departure of `new`'s modes from M-orthonormality, and the largest difference of a
+/// mode (of its largest component): an isolated mode against `old`'s, a sign flip allowed; a
+/// group of near-equal eigenvalues (1e-4 relative, the identical rails' degenerate ones among
+/// them) by subspace: each of `old`'s modes of the group less its M-projection onto `new`'s
+/// modes of the same group (their basis is arbitrary). Also the size of the largest group.
+fn against_one_solve(new: &Catenary, old: &Catenary) -> ([f64; 3], usize) {
+    let nm = new.modes();
+    assert_eq!(nm, old.modes());
+    let lam = |c: &Catenary| -> Vec<f64> {
+        c.frequencies_hz()
+            .iter()
+            .map(|f| (2.0 * std::f64::consts::PI * f).powi(2))
+            .collect()
+    };
+    let (ln, lo) = (lam(new), lam(old));
+    let (_, m) = new.matrices();
+    let n = m.order();
+    let xs: Vec<Vec<f64>> = (0..nm).map(|j| new.mode_vector(j)).collect();
+    let ys: Vec<Vec<f64>> = (0..nm).map(|j| old.mode_vector(j)).collect();
+    let mx: Vec<Vec<f64>> = xs
+        .iter()
+        .map(|x| {
+            let mut y = vec![0.0; n];
+            m.mul_vec(x, &mut y);
+            y
+        })
+        .collect();
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(p, q)| p * q).sum::<f64>();
+    let mut worst = [0.0f64; 3];
+    for (a, b) in ln.iter().zip(&lo) {
+        worst[0] = worst[0].max((a - b).abs() / b);
+    }
+    for j in 0..nm {
+        // Modes of different rails are orthogonal exactly (disjoint): the pairs that can
+        // depart are those of one rail, near each other in the order.
+        for i in j.saturating_sub(40)..(j + 40).min(nm) {
+            let d = dot(&xs[i], &mx[j]) - if i == j { 1.0 } else { 0.0 };
+            worst[1] = worst[1].max(d.abs());
+        }
+    }
+    let mut largest = 0;
+    let mut j = 0;
+    while j < nm {
+        let mut g = j + 1;
+        while g < nm && (lo[g] - lo[g - 1]).abs() <= 1e-4 * lo[g - 1] {
+            g += 1;
+        }
+        largest = largest.max(g - j);
+        for y in &ys[j..g] {
+            let peak = y.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            let mut r = y.clone();
+            for (x, mxk) in xs[j..g].iter().zip(&mx[j..g]) {
+                let c = dot(y, mxk);
+                for (ri, xi) in r.iter_mut().zip(x) {
+                    *ri -= c * xi;
+                }
+            }
+            let e = r.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            worst[2] = worst[2].max(e / peak);
+        }
+        j = g;
+    }
+    (worst, largest)
+}
+
+/// A store of bytes in memory that counts its puts.
+#[derive(Default)]
+struct Memory(std::sync::Mutex<(std::collections::HashMap<Vec<u8>, Vec<u8>>, usize)>);
+
+impl pcs_model::catenary::store::ModeStore for Memory {
+    fn get(&self, key: &[u8]) -> Option<Vec<u8>> {
+        self.0.lock().unwrap().0.get(key).cloned()
+    }
+    fn put(&self, key: &[u8], value: &[u8]) {
+        let mut m = self.0.lock().unwrap();
+        m.0.insert(key.to_vec(), value.to_vec());
+        m.1 += 1;
+    }
+}
+
+/// The modes of a model of several rails come from each distinct rail's own eigen-solve: the
+/// five identical rails of 9 spans (one model, and cut at their overlaps in windows of three
+/// rails) take one solve (one entry put in the store), and a line of three rails of 7, 9 and
+/// 10 spans (`two_overlaps_make_three_rails`' line, with its busbar joints) three. Against
+/// the same models solved as one eigen-problem holding all their rails (the solve before):
+/// every eigenvalue within 1e-9 relative, the modes M-orthonormal within 5e-6 and each the
+/// one solve's within 5e-6 of its largest component (a sign flip allowed; the five-fold
+/// degenerate eigenvalues of the identical rails by subspace); every step's force of a run at
+/// 100 km/h through all overlap spans within 1e-7 N.
+#[test]
+fn rail_solves_are_the_one_solve_of_all_rails() {
+    let ends = [8, 17, 25, 33];
+    let three = {
+        let ramp = (0.02, 0.7 * SPAN);
+        let mut p = params(24, vec![overlap(6, ramp, ramp), overlap(14, ramp, ramp)]);
+        let mut l = (**p.line.as_ref().unwrap()).clone();
+        l.joints = LineLayout::uniform(24, SPAN, 1.0, 1.0, 0.9, 17.0, 12.0).joints;
+        p.line = Some(Arc::new(l));
+        p
+    };
+    let cases = [
+        (
+            "five identical rails, one model",
+            five_rails(),
+            1usize,
+            320.0,
+        ),
+        (
+            "five identical rails, windows of three",
+            cut(five_rails(), &ends, 1, 1),
+            1,
+            320.0,
+        ),
+        ("three rails with joints, one model", three, 3, 190.0),
+    ];
+    for (what, p, solves, end_m) in cases {
+        let store = Memory::default();
+        let new = Catenary::try_new_with(p.clone(), Some(&store)).unwrap();
+        assert_eq!(store.0.lock().unwrap().1, solves, "{what}: solves");
+        let old = Catenary::try_new_split(p.clone(), None, false).unwrap();
+        let pairs: Vec<(&Catenary, &Catenary)> = if new.is_sectioned() {
+            new.window_models()
+                .iter()
+                .zip(old.window_models())
+                .map(|(a, b)| (&**a, &**b))
+                .collect()
+        } else {
+            vec![(&new, &old)]
+        };
+        let (mut most, mut group) = ([0.0f64; 3], 0);
+        for (a, b) in pairs {
+            let (w, g) = against_one_solve(a, b);
+            for k in 0..3 {
+                most[k] = most[k].max(w[k]);
+            }
+            group = group.max(g);
+        }
+        let run = |c: Catenary| {
+            forces(
+                &train_on(Arc::new(c), 34.0, 100.0, &[], ContactLaw::default()),
+                end_m,
+            )
+            .0
+        };
+        let d = worst(&run(new), &run(old));
+        println!(
+            "{what}: {solves} rail solves; against the one solve: eigenvalues {:.1e}, M-orthonormality {:.1e}, modes {:.1e} (groups of up to {group}); every step's force {d:.1e} N",
+            most[0], most[1], most[2]
+        );
+        assert!(
+            most[0] < 1e-9 && most[1] < 5e-6 && most[2] < 5e-6,
+            "{what}: {most:?}"
+        );
+        assert!(d < 1e-7, "{what}: {d:e} N");
     }
 }

@@ -44,7 +44,7 @@ use banded::lowest_eigenpairs_rows_with;
 use banded::{SolveOptions, SymBand};
 use line::{LineLayout, Spacing};
 use profile::WireProfile;
-use rails::Rails;
+use rails::{RailSolves, Rails};
 use sag::StaticSag;
 use sections::{SectionParams, Windows};
 use std::sync::Arc;
@@ -903,11 +903,25 @@ impl Catenary {
         params: CatenaryParams,
         store: Option<&dyn ModeStore>,
     ) -> Result<Self, ModelError> {
+        Self::try_new_split(params, store, true)
+    }
+
+    /// [`Catenary::try_new_with`], with `split` false a model of several rails solved as one
+    /// eigen-problem holding all of them instead of from each distinct rail's own solve (the
+    /// solve before; for verification only).
+    #[doc(hidden)]
+    pub fn try_new_split(
+        params: CatenaryParams,
+        store: Option<&dyn ModeStore>,
+        split: bool,
+    ) -> Result<Self, ModelError> {
         params.validate()?;
+        let mut solves = RailSolves::new(split);
         if params.is_sectioned() {
-            return Self::try_new_sectioned(params, store);
+            return Self::try_new_sectioned(params, store, &mut solves);
         }
-        Self::try_new_beam(params, &SolveOptions::default(), None, store).map(|(c, _)| c)
+        Self::try_new_beam(params, &SolveOptions::default(), None, store, &mut solves)
+            .map(|(c, _)| c)
     }
 
     /// A window model of a sectioned line ([`sections`]): one beam, its modes by `from`.
@@ -922,6 +936,7 @@ impl Catenary {
         params: CatenaryParams,
         from: WindowModes,
         store: Option<&dyn ModeStore>,
+        solves: &mut RailSolves,
     ) -> Result<(Self, bool), ModelError> {
         params.validate()?;
         let (near, mirror) = match from {
@@ -933,7 +948,7 @@ impl Catenary {
             near,
             lowdin: false,
         };
-        Self::try_new_beam(params, &opt, mirror, store)
+        Self::try_new_beam(params, &opt, mirror, store, solves)
     }
 
     /// This beam's `count` modes reflected onto `mesh` (numbered by `dofs`), the mirror image of
@@ -973,13 +988,16 @@ impl Catenary {
     }
 
     /// One beam (validated parameters, not sectioned), its modes reflected from `mirror` when
-    /// given and its mesh is this one's mirror image, else by the solver options `opt`; and
-    /// whether they were reflected. A solve goes through `store`.
+    /// given and its mesh is this one's mirror image, else, on a line of several rails with
+    /// modes below a cut-off, from its rails' solves in `solves` (by the solver options `opt`),
+    /// else by the solver options `opt`; and whether they were reflected. A solve goes through
+    /// `store`.
     fn try_new_beam(
         params: CatenaryParams,
         opt: &SolveOptions,
         mirror: Option<&Catenary>,
         store: Option<&dyn ModeStore>,
+        solves: &mut RailSolves,
     ) -> Result<(Self, bool), ModelError> {
         let layout = params.layout();
         let spacing = layout.spacing();
@@ -1024,33 +1042,19 @@ impl Catenary {
         };
         let reflected = mirror.and_then(|c| c.mirrored_modes(&mesh, &dofs, count));
         let was_reflected = reflected.is_some();
-        // A solved model goes through the store: its modes and their static correction, keyed
-        // by the eigen-problem and the dof numbering ([`store`]).
-        let store = store.filter(|_| !was_reflected);
-        let key = store.map(|_| store::solve_key(&k, &m, count, 1, opt, &dofs.key_words()));
-        let residual_len = 16 * (mesh.x.len() - 1);
-        let stored = match (store, &key) {
-            (Some(s), Some(key)) => s
-                .get(key)
-                .and_then(|b| store::decode_model(&b, dofs.n, 1, residual_len)),
+        // A model of several rails (modes below a cut-off) takes its modes from its rails' own
+        // solves, which go through the store ([`rails::RailSolves::modes_of`]).
+        let from_rails = match (&rails, &reflected, params.modes) {
+            (Some(r), None, ModeSelection::CutoffHz(_)) if solves.split => {
+                solves.modes_of(&params, &layout, r, &mesh, &dofs, opt, store)?
+            }
             _ => None,
         };
-        let (eig, stored_residual) = match (reflected, stored) {
-            (Some(eig), _) => (eig, None),
-            (None, Some((eig, r))) => (eig, Some(r)),
-            (None, None) => (lowest_eigenpairs_rows_with(&k, &m, count, 1, opt), None),
+        let (omega, zeta, phi, residual, to_store) = match from_rails {
+            Some(r) => (r.omega, r.zeta, r.phi, Some(r.residual), None),
+            None => Self::beam_modes(&params, &k, &m, &dofs, &mesh, count, opt, reflected, store)?,
         };
-        if eig.values.len() < count || eig.values.iter().any(|v| !v.is_finite() || *v <= 0.0) {
-            return Err(ModelError::Numerical {
-                time_s: 0.0,
-                what: format!(
-                    "the eigen-solver found {} of {count} modes (or a non-positive one)",
-                    eig.values.len()
-                ),
-                advice: "check catenary.ei_n_m2, catenary.rho_a_kg_per_m and catenary.k_eq_n_per_m for extreme values".to_string(),
-            });
-        }
-        let nm = eig.values.len();
+        let nm = omega.len();
         let nodes = mesh.x.len();
         // The solver returns the shapes component-major (all modes at one dof in a row), the
         // layout the hot loop reads; the extra last row is the zero displacement at the pinned
@@ -1059,18 +1063,6 @@ impl Catenary {
             .map(|node| dofs.w[node].unwrap_or(dofs.n) * nm)
             .collect();
         let th_row = (0..nodes).map(|node| dofs.th[node] * nm).collect();
-        // The eigenvalues as solved, to be kept (ω² does not give them back to the bit).
-        let solved_values =
-            (store.is_some() && stored_residual.is_none()).then(|| eig.values.clone());
-        let phi = eig.rows;
-        let omega: Vec<f64> = eig.values.iter().map(|&l| l.max(0.0).sqrt()).collect();
-        let zeta = omega
-            .iter()
-            .map(|&om| {
-                0.5 * (params.properties.rayleigh_alpha_per_s / om
-                    + params.properties.rayleigh_beta_s * om)
-            })
-            .collect();
         let profile = wire_profile(&params, &layout);
         let mut cat = Catenary {
             params,
@@ -1093,16 +1085,84 @@ impl Catenary {
             rails,
             line_supports,
         };
-        match stored_residual {
+        match residual {
             Some(r) => cat.residual = r,
             None => {
                 cat.residual = cat.residual_flexibility();
-                if let (Some(s), Some(key), Some(values)) = (store, &key, &solved_values) {
-                    s.put(key, &store::encode_model(values, &cat.phi, &cat.residual));
+                if let Some((s, key, values)) = to_store {
+                    s.put(&key, &store::encode_model(&values, &cat.phi, &cat.residual));
                 }
             }
         }
         Ok((cat, was_reflected))
+    }
+
+    /// The modes of one beam (matrices `k`, `m`, numbered by `dofs` on `mesh`): `reflected`
+    /// when given, else from `store` or solved by `opt` (`count` modes): ω (rad/s), ζ, the mode
+    /// rows with one zero row appended, the residual flexibility when the store held it, and
+    /// when it did not, the store, key and eigenvalues to keep with the residual once computed.
+    #[allow(clippy::too_many_arguments, clippy::type_complexity)]
+    fn beam_modes<'s>(
+        params: &CatenaryParams,
+        k: &SymBand,
+        m: &SymBand,
+        dofs: &Dofs,
+        mesh: &Mesh,
+        count: usize,
+        opt: &SolveOptions,
+        reflected: Option<banded::EigenRows>,
+        store: Option<&'s dyn ModeStore>,
+    ) -> Result<
+        (
+            Vec<f64>,
+            Vec<f64>,
+            Vec<f64>,
+            Option<Vec<f64>>,
+            Option<(&'s dyn ModeStore, Vec<u8>, Vec<f64>)>,
+        ),
+        ModelError,
+    > {
+        let was_reflected = reflected.is_some();
+        // A solved model goes through the store: its modes and their static correction, keyed
+        // by the eigen-problem and the dof numbering ([`store`]).
+        let store = store.filter(|_| !was_reflected);
+        let key = store.map(|_| store::solve_key(k, m, count, 1, opt, &dofs.key_words()));
+        let residual_len = 16 * (mesh.x.len() - 1);
+        let stored = match (store, &key) {
+            (Some(s), Some(key)) => s
+                .get(key)
+                .and_then(|b| store::decode_model(&b, dofs.n, 1, residual_len)),
+            _ => None,
+        };
+        let (eig, stored_residual) = match (reflected, stored) {
+            (Some(eig), _) => (eig, None),
+            (None, Some((eig, r))) => (eig, Some(r)),
+            (None, None) => (lowest_eigenpairs_rows_with(k, m, count, 1, opt), None),
+        };
+        if eig.values.len() < count || eig.values.iter().any(|v| !v.is_finite() || *v <= 0.0) {
+            return Err(ModelError::Numerical {
+                time_s: 0.0,
+                what: format!(
+                    "the eigen-solver found {} of {count} modes (or a non-positive one)",
+                    eig.values.len()
+                ),
+                advice: "check catenary.ei_n_m2, catenary.rho_a_kg_per_m and catenary.k_eq_n_per_m for extreme values".to_string(),
+            });
+        }
+        // The eigenvalues as solved, to be kept (ω² does not give them back to the bit).
+        let to_store = match (store, key) {
+            (Some(s), Some(key)) if stored_residual.is_none() => Some((s, key, eig.values.clone())),
+            _ => None,
+        };
+        let omega: Vec<f64> = eig.values.iter().map(|&l| l.max(0.0).sqrt()).collect();
+        let zeta = omega
+            .iter()
+            .map(|&om| {
+                0.5 * (params.properties.rayleigh_alpha_per_s / om
+                    + params.properties.rayleigh_beta_s * om)
+            })
+            .collect();
+        Ok((omega, zeta, eig.rows, stored_residual, to_store))
     }
 
     /// A sectioned line (validated parameters): the whole line's mesh, matrices, sag and profile,
@@ -1110,6 +1170,7 @@ impl Catenary {
     fn try_new_sectioned(
         params: CatenaryParams,
         store: Option<&dyn ModeStore>,
+        solves: &mut RailSolves,
     ) -> Result<Self, ModelError> {
         let layout = params.layout();
         let spacing = layout.spacing();
@@ -1122,7 +1183,7 @@ impl Catenary {
             sag,
             line_supports,
         } = LineModel::of(&params, &layout, &spacing);
-        let windows = Windows::build(&params, &layout, &spacing, rails.as_deref(), store)?;
+        let windows = Windows::build(&params, &layout, &spacing, rails.as_deref(), store, solves)?;
         let profile = wire_profile(&params, &layout);
         Ok(Catenary {
             params,

@@ -11,7 +11,12 @@
 //! the static correction and the static sag are those of this unfolded beam; every position the
 //! catenary's modal functions take on such a line is a model coordinate.
 
+use super::banded::SolveOptions;
 use super::line::{ramp_height, relocated, LineLayout, SupportSpec};
+use super::sections::{reflected, same_layout, SectionParams};
+use super::store::ModeStore;
+use super::{Catenary, CatenaryParams};
+use crate::ModelError;
 
 /// The model-coordinate gap between two consecutive rails, m (its value has no effect).
 pub const RAIL_GAP_M: f64 = 1.0;
@@ -158,5 +163,229 @@ impl Rails {
             },
             gaps,
         )
+    }
+}
+
+impl Rails {
+    /// Rail `r` of `layout` (validated) as a line of its own, positions from its first support:
+    /// its supports (values kept, height offsets dropped: they shape the static wire only), the
+    /// busbar joints (masses only) and the expansion joints on it (a joint is on the rail
+    /// [`Rails::at`] gives at its position, as in [`Rails::unfolded`]); no overlap, no profile.
+    /// Its beam, pinned at both ends, is the rail's block of the unfolded beam.
+    pub fn rail_layout(&self, layout: &LineLayout, r: usize) -> LineLayout {
+        let rail = &self.rails[r];
+        let (a, b) = rail.supports;
+        let x0 = rail.start_m;
+        let supports = layout.supports[a..=b]
+            .iter()
+            .map(|s| SupportSpec {
+                x_m: s.x_m - x0,
+                height_offset_m: 0.0,
+                ..s.clone()
+            })
+            .collect();
+        let on = |x: f64| self.at(x).0 == r;
+        let joints = relocated(&layout.joints, on, |x| x - x0)
+            .into_iter()
+            .map(|j| super::line::JointSpec {
+                step_m: 0.0,
+                kink_rad: 0.0,
+                ..j
+            })
+            .collect();
+        LineLayout {
+            supports,
+            joints,
+            profile: Vec::new(),
+            expansion_joints: relocated(&layout.expansion_joints, on, |x| x - x0),
+            overlaps: Vec::new(),
+        }
+    }
+
+    /// The mesh nodes of each rail in the unfolded beam's mesh whose gaps between rails are the
+    /// elements `breaks` ([`super::Mesh::breaks`], one per gap, ascending): first and last
+    /// node of each.
+    pub fn node_ranges(&self, breaks: &[usize], nodes: usize) -> Vec<(usize, usize)> {
+        (0..self.rails.len())
+            .map(|r| {
+                let first = if r == 0 { 0 } else { breaks[r - 1] + 1 };
+                let last = breaks.get(r).copied().unwrap_or(nodes - 1);
+                (first, last)
+            })
+            .collect()
+    }
+}
+
+/// Nodes of a rail's own mesh and of its block of the unfolded mesh closer than this are the
+/// same node, m.
+const SAME_NODE_M: f64 = 1e-7;
+
+/// The modes of a model of several rails from its rails' own solves ([`RailSolves::modes_of`]):
+/// the circular frequencies (rad/s), damping ratios, the mode rows in the catenary's layout
+/// (one row per dof of the unfolded beam, all modes in it, a final zero row) and the residual
+/// flexibility per element.
+pub(super) struct RailModes {
+    pub omega: Vec<f64>,
+    pub zeta: Vec<f64>,
+    pub phi: Vec<f64>,
+    pub residual: Vec<f64>,
+}
+
+/// The rails solved for the models of one line (every window of a sectioned line shares it):
+/// each distinct rail layout is solved once, a layout that is the mirror image of one already
+/// built takes its modes reflected.
+#[derive(Debug)]
+pub(crate) struct RailSolves {
+    /// Whether a model of several rails takes its modes from its rails' solves; `false`: one
+    /// eigen-problem holding all its rails (kept for verification).
+    pub(crate) split: bool,
+    layouts: Vec<LineLayout>,
+    models: Vec<std::sync::Arc<Catenary>>,
+    /// For each rail model, the model whose modes it took reflected (`None`: solved).
+    mirror_of: Vec<Option<usize>>,
+}
+
+impl Default for RailSolves {
+    fn default() -> Self {
+        RailSolves::new(true)
+    }
+}
+
+impl RailSolves {
+    /// No rail solved yet; `split`: see [`RailSolves::split`].
+    pub(crate) fn new(split: bool) -> Self {
+        RailSolves {
+            split,
+            layouts: Vec::new(),
+            models: Vec::new(),
+            mirror_of: Vec::new(),
+        }
+    }
+
+    /// The model of the rail whose layout is `rl` (a line of one rail), built by the solver
+    /// options `opt` for `params` if no rail of this layout was built before: from the modes of
+    /// a model built before whose layout is its mirror image (reflected), else solved, started
+    /// from the spectrum of the rail solved last. A solve goes through `store`.
+    fn model(
+        &mut self,
+        params: &CatenaryParams,
+        rl: LineLayout,
+        opt: &SolveOptions,
+        store: Option<&dyn ModeStore>,
+    ) -> Result<std::sync::Arc<Catenary>, ModelError> {
+        if let Some(i) = self.layouts.iter().position(|l| same_layout(l, &rl)) {
+            return Ok(self.models[i].clone());
+        }
+        let mut p = params.clone();
+        p.spans = rl.spans();
+        p.line = Some(std::sync::Arc::new(rl.clone()));
+        p.sections = SectionParams::default();
+        p.wear_amplitude_m = 0.0;
+        p.support_height_sigma_m = 0.0;
+        let mirror = self
+            .layouts
+            .iter()
+            .position(|l| same_layout(&reflected(l), &rl));
+        let last = self
+            .mirror_of
+            .iter()
+            .rposition(|m| m.is_none())
+            .map(|i| self.models[i].eigenvalues());
+        let opt = SolveOptions {
+            near: last.as_deref().or(opt.near),
+            ..*opt
+        };
+        let from = mirror.map(|i| self.models[i].clone());
+        // A rail has no rails of its own.
+        let (model, was_reflected) =
+            Catenary::try_new_beam(p, &opt, from.as_deref(), store, &mut RailSolves::new(false))?;
+        self.models.push(std::sync::Arc::new(model));
+        self.mirror_of.push(mirror.filter(|_| was_reflected));
+        self.layouts.push(rl);
+        Ok(self.models.last().expect("pushed").clone())
+    }
+
+    /// The modes of the unfolded beam of `layout`'s rails `rails` (mesh `mesh`, numbered by
+    /// `dofs`) from the eigen-solves of its rails, each rail a beam of its own pinned at both
+    /// ends ([`Rails::rail_layout`]; identical layouts share one model, [`Self::model`]): the
+    /// beam's matrices are block-diagonal, one block per rail, so its eigenpairs are the union of
+    /// the rails', each mode zero on the other rails. The union is ordered by eigenvalue, equal
+    /// eigenvalues (identical rails) by rail in line order, then by the mode's order in its
+    /// rail; the residual flexibility of each rail's elements is the rail model's, that of the
+    /// gap element between two rails the end slopes' own. `None` when a rail's mesh is not its
+    /// block of `mesh` node for node (to 1e-7 m): the caller then solves the beam as one.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn modes_of(
+        &mut self,
+        params: &CatenaryParams,
+        layout: &LineLayout,
+        rails: &Rails,
+        mesh: &super::Mesh,
+        dofs: &super::Dofs,
+        opt: &SolveOptions,
+        store: Option<&dyn ModeStore>,
+    ) -> Result<Option<RailModes>, ModelError> {
+        let nodes = mesh.x.len();
+        let ranges = rails.node_ranges(&mesh.breaks, nodes);
+        let mut models = Vec::with_capacity(ranges.len());
+        for (r, &(first, last)) in ranges.iter().enumerate() {
+            let c = self.model(params, rails.rail_layout(layout, r), opt, store)?;
+            let same = c.mesh.x.len() == last - first + 1
+                && (0..=last - first).all(|k| {
+                    let i = first + k;
+                    (c.mesh.x[k] + mesh.x[first] - mesh.x[i]).abs() <= SAME_NODE_M
+                        && c.dofs.w[k].is_some() == dofs.w[i].is_some()
+                });
+            if !same {
+                return Ok(None);
+            }
+            models.push(c);
+        }
+        // The union by eigenvalue (ω ascending is λ ascending), ties by rail, then in the rail.
+        let mut order: Vec<(f64, usize, usize)> = models
+            .iter()
+            .enumerate()
+            .flat_map(|(r, c)| c.omega.iter().enumerate().map(move |(j, &w)| (w, r, j)))
+            .collect();
+        order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+        let nm = order.len();
+        let mut column: Vec<Vec<usize>> = models.iter().map(|c| vec![0; c.modes()]).collect();
+        for (p, &(_, r, j)) in order.iter().enumerate() {
+            column[r][j] = p;
+        }
+        let omega = order.iter().map(|&(w, _, _)| w).collect();
+        let zeta = order.iter().map(|&(_, r, j)| models[r].zeta[j]).collect();
+        let mut phi = vec![0.0; (dofs.n + 1) * nm];
+        let mut residual = vec![0.0; 16 * (nodes - 1)];
+        for (r, (c, &(first, last))) in models.iter().zip(&ranges).enumerate() {
+            let nr = c.modes();
+            let mut copy = |to: usize, from: usize| {
+                let row = &c.phi[from * nr..(from + 1) * nr];
+                let out = &mut phi[to * nm..(to + 1) * nm];
+                for (&v, &p) in row.iter().zip(&column[r]) {
+                    out[p] = v;
+                }
+            };
+            for k in 0..=last - first {
+                if let (Some(i), Some(j)) = (dofs.w[first + k], c.dofs.w[k]) {
+                    copy(i, j);
+                }
+                copy(dofs.th[first + k], c.dofs.th[k]);
+            }
+            residual[16 * first..16 * last].copy_from_slice(&c.residual);
+        }
+        // The gap element after rail r: its only dofs are the two rails' end slopes (their
+        // displacements are pinned), uncoupled; each one's residual is its rail's.
+        for (r, &e) in mesh.breaks.iter().enumerate() {
+            let (a, b) = (&models[r].residual, &models[r + 1].residual);
+            residual[16 * e + 5] = a[a.len() - 1];
+            residual[16 * e + 15] = b[5];
+        }
+        Ok(Some(RailModes {
+            omega,
+            zeta,
+            phi,
+            residual,
+        }))
     }
 }

@@ -25,7 +25,7 @@
 
 use super::kernel;
 use super::line::{relocated, JointSpec, LineLayout, OverlapSpec, Placed, Spacing, SupportSpec};
-use super::rails::Rails;
+use super::rails::{RailSolves, Rails};
 use super::store::ModeStore;
 use super::{Catenary, CatenaryParams, CatenaryState, Phase, WindowModes};
 use crate::ModelError;
@@ -254,6 +254,7 @@ impl Windows {
         spacing: &Spacing,
         rails: Option<&Rails>,
         store: Option<&dyn ModeStore>,
+        solves: &mut RailSolves,
     ) -> Result<Windows, ModelError> {
         let sec = &params.sections;
         let (sections, model_spacing) = sections_of(&sec.ends, layout, spacing, rails);
@@ -286,7 +287,7 @@ impl Windows {
                         Some(i) => WindowModes::Mirror(&models[i], near.as_deref()),
                         None => WindowModes::Solve(near.as_deref()),
                     };
-                    let (model, reflected) = Catenary::try_new_window(p, from, store)?;
+                    let (model, reflected) = Catenary::try_new_window(p, from, store, solves)?;
                     models.push(Arc::new(model));
                     // Solved after all when the meshes are not each other's mirror image.
                     mirror_of.push(mirror.filter(|_| reflected));
@@ -657,7 +658,7 @@ fn window_layout(
 }
 
 /// The mirror image of the window layout `l` (positions measured from its other end).
-fn reflected(l: &LineLayout) -> LineLayout {
+pub(super) fn reflected(l: &LineLayout) -> LineLayout {
     let len = l.supports.last().map_or(0.0, |s| s.x_m);
     LineLayout {
         supports: mirrored(&l.supports, len),
@@ -688,7 +689,7 @@ fn mirrored<T: Placed>(items: &[T], len: f64) -> Vec<T> {
 /// Whether two window layouts are the same beam (positions to [`SAME_POSITION_M`], values to the
 /// bit, the overlap spans at the same supports: their rises and ramps shape the static wire
 /// alone, which a window never reads).
-fn same_layout(a: &LineLayout, b: &LineLayout) -> bool {
+pub(super) fn same_layout(a: &LineLayout, b: &LineLayout) -> bool {
     let near = |x: f64, y: f64| (x - y).abs() <= SAME_POSITION_M;
     a.overlaps.len() == b.overlaps.len()
         && a.overlaps
@@ -1037,7 +1038,8 @@ mod tests {
         );
     }
 
-    /// Every window model of `cat` against the one-beam solve of its layout: the largest
+    /// Every window model of `cat` against the one-beam solve of its layout (with overlap spans,
+    /// one eigen-problem holding all its rails, the solve before rail solves): the largest
     /// relative eigenvalue error, departure from M-orthonormality, and mode error (of its
     /// largest component, a sign flip allowed; members of near-degenerate groups compared by
     /// their eigenvalues only: their basis is arbitrary).
@@ -1046,7 +1048,8 @@ mod tests {
         for w in cat.window_models() {
             let mut p = w.params().clone();
             p.sections = SectionParams::default();
-            let one = Catenary::try_new(p).unwrap();
+            // With overlaps: the one eigen-problem holding all the window's rails.
+            let one = Catenary::try_new_split(p, None, false).unwrap();
             let (n, nm) = (w.dofs.n, w.modes());
             assert_eq!(nm, one.modes());
             let lw = w.eigenvalues();
