@@ -854,10 +854,11 @@ fn the_force_hands_over_continuously_where_the_window_shifts() {
 /// touched before mid-span), a sectioned line whose last section holds the overlap runs as the
 /// ending rail alone cut at the same supports (sections of 4 spans, one behind and one ahead:
 /// the same windows of the ending rail, the starting rail an independent beam beside it in the
-/// last ones), every step's force within 1e-6 N (measured 1e-7 N: the windows' modes are
-/// solved for each layout, the rail with the starting rail beside it and the rail alone,
-/// each to the window solve's precision), the far rail never touched, the window shifting
-/// once.
+/// last ones), every step's force within 1e-9 N (measured 4.8e-12 N: a window's modes are its
+/// rails' own solves, and the ending rail's part in a window is the same beam as the rail
+/// alone's window; solved as one eigen-problem holding both rails, as before, the windows
+/// differed by 1.1e-7 N, each to the window solve's precision), the far rail never touched,
+/// the window shifting once.
 #[test]
 fn a_far_starting_rail_on_a_sectioned_line_is_the_ending_rail_alone() {
     let ends = [4, 8, 12];
@@ -887,7 +888,7 @@ fn a_far_starting_rail_on_a_sectioned_line_is_the_ending_rail_alone() {
     );
     assert_eq!(windows, [0, 1]);
     assert!(on_two > 300, "{on_two}");
-    assert!(worst < 1e-6, "{worst:e} N");
+    assert!(worst < 1e-9, "{worst:e} N");
 }
 
 /// Windows of the same layout share one model on a line with overlaps too: ten rails of 7
