@@ -989,8 +989,8 @@ impl Catenary {
 
     /// One beam (validated parameters, not sectioned), its modes reflected from `mirror` when
     /// given and its mesh is this one's mirror image, else, on a line of several rails with
-    /// modes below a cut-off, from its rails' solves in `solves` (by the solver options `opt`),
-    /// else by the solver options `opt`; and whether they were reflected. A solve goes through
+    /// modes below a cut-off, from its rails' solves in `solves`, else by the solver options
+    /// `opt`; and whether they were reflected. A solve goes through
     /// `store`.
     fn try_new_beam(
         params: CatenaryParams,
@@ -1046,7 +1046,7 @@ impl Catenary {
         // solves, which go through the store ([`rails::RailSolves::modes_of`]).
         let from_rails = match (&rails, &reflected, params.modes) {
             (Some(r), None, ModeSelection::CutoffHz(_)) if solves.split => {
-                solves.modes_of(&params, &layout, r, &mesh, &dofs, opt, store)?
+                solves.modes_of(&params, &layout, r, &mesh, &dofs, store)?
             }
             _ => None,
         };

@@ -262,15 +262,16 @@ impl RailSolves {
         }
     }
 
-    /// The model of the rail whose layout is `rl` (a line of one rail), built by the solver
-    /// options `opt` for `params` if no rail of this layout was built before: from the modes of
-    /// a model built before whose layout is its mirror image (reflected), else solved, started
-    /// from the spectrum of the rail solved last. A solve goes through `store`.
+    /// The model of the rail whose layout is `rl` (a line of one rail) for `params`, built if no
+    /// rail of this layout was built before: from the modes of a model built before whose
+    /// layout is its mirror image (reflected), else solved by the one beam's solver options
+    /// (two inverse-iteration solves, the Löwdin pass, in a window too: a rail is small, and
+    /// its modes are then the same in a window and in the one model), started from the
+    /// spectrum of the rail solved last. A solve goes through `store`.
     fn model(
         &mut self,
         params: &CatenaryParams,
         rl: LineLayout,
-        opt: &SolveOptions,
         store: Option<&dyn ModeStore>,
     ) -> Result<std::sync::Arc<Catenary>, ModelError> {
         if let Some(i) = self.layouts.iter().position(|l| same_layout(l, &rl)) {
@@ -292,8 +293,8 @@ impl RailSolves {
             .rposition(|m| m.is_none())
             .map(|i| self.models[i].eigenvalues());
         let opt = SolveOptions {
-            near: last.as_deref().or(opt.near),
-            ..*opt
+            near: last.as_deref(),
+            ..SolveOptions::default()
         };
         let from = mirror.map(|i| self.models[i].clone());
         // A rail has no rails of its own.
@@ -314,7 +315,6 @@ impl RailSolves {
     /// rail; the residual flexibility of each rail's elements is the rail model's, that of the
     /// gap element between two rails the end slopes' own. `None` when a rail's mesh is not its
     /// block of `mesh` node for node (to 1e-7 m): the caller then solves the beam as one.
-    #[allow(clippy::too_many_arguments)]
     pub(super) fn modes_of(
         &mut self,
         params: &CatenaryParams,
@@ -322,14 +322,13 @@ impl RailSolves {
         rails: &Rails,
         mesh: &super::Mesh,
         dofs: &super::Dofs,
-        opt: &SolveOptions,
         store: Option<&dyn ModeStore>,
     ) -> Result<Option<RailModes>, ModelError> {
         let nodes = mesh.x.len();
         let ranges = rails.node_ranges(&mesh.breaks, nodes);
         let mut models = Vec::with_capacity(ranges.len());
         for (r, &(first, last)) in ranges.iter().enumerate() {
-            let c = self.model(params, rails.rail_layout(layout, r), opt, store)?;
+            let c = self.model(params, rails.rail_layout(layout, r), store)?;
             let same = c.mesh.x.len() == last - first + 1
                 && (0..=last - first).all(|k| {
                     let i = first + k;
