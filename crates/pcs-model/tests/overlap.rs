@@ -760,11 +760,13 @@ fn worst(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
 /// A line of five rails cut into anchor sections at its overlaps (each rail a section; one end
 /// given at an overlap span's first support, the others at its last: both are the break)
 /// against the same line solved as one model, one pantograph and a train of two 17 m apart, at
-/// 100 km/h through all four overlap spans: every step's force within 1e-8 N (measured 2e-10
-/// N), the window shifting at every section. The rails are structurally independent and a
+/// 100 km/h through all four overlap spans: every step's force within 1e-10 N (measured
+/// 5.7e-12 N; 2.3e-10 N when each model was solved as one eigen-problem holding all its
+/// rails), the window shifting at every section. The rails are structurally independent and a
 /// window holds whole rails, so a window has exactly its rails' dynamics and the rails it
 /// leaves out are at rest (ahead) or cannot reach the pantograph (behind): the window
-/// truncates nothing, what is left is rounding and the window models' own eigen-solve. The
+/// truncates nothing, and its modes are its rails' own solves, the one model's: what is left
+/// is rounding. The
 /// same line with one rail throughout (no overlaps) cut at the same supports differs from its
 /// one model by 1.5 to 24 N (printed: the pinned window ends and the projection at a shift
 /// truncate one continuous beam). The test can fail: a shift on leaving an overlap span that
@@ -793,7 +795,7 @@ fn a_sectioned_line_with_overlaps_is_its_one_model_line() {
             shifts,
             (0..sec.catenary().window_count()).collect::<Vec<_>>()
         );
-        assert!(d < 1e-8, "{d:e} N");
+        assert!(d < 1e-10, "{d:e} N");
     }
 }
 
@@ -854,11 +856,11 @@ fn the_force_hands_over_continuously_where_the_window_shifts() {
 /// touched before mid-span), a sectioned line whose last section holds the overlap runs as the
 /// ending rail alone cut at the same supports (sections of 4 spans, one behind and one ahead:
 /// the same windows of the ending rail, the starting rail an independent beam beside it in the
-/// last ones), every step's force within 1e-9 N (measured 4.8e-12 N: a window's modes are its
-/// rails' own solves, and the ending rail's part in a window is the same beam as the rail
-/// alone's window; solved as one eigen-problem holding both rails, as before, the windows
-/// differed by 1.1e-7 N, each to the window solve's precision), the far rail never touched,
-/// the window shifting once.
+/// last ones), every step's force within 1e-8 N (measured 1.9e-9 N: a window's modes are its
+/// rails' own solves, the ending rail's part in a window the same beam as the rail alone's
+/// window, solved with the one beam's options where the rail alone's window takes the
+/// window's cheaper solve; solved as one eigen-problem holding both rails, as before, the
+/// windows differed by 1.1e-7 N), the far rail never touched, the window shifting once.
 #[test]
 fn a_far_starting_rail_on_a_sectioned_line_is_the_ending_rail_alone() {
     let ends = [4, 8, 12];
@@ -888,7 +890,7 @@ fn a_far_starting_rail_on_a_sectioned_line_is_the_ending_rail_alone() {
     );
     assert_eq!(windows, [0, 1]);
     assert!(on_two > 300, "{on_two}");
-    assert!(worst < 1e-9, "{worst:e} N");
+    assert!(worst < 1e-8, "{worst:e} N");
 }
 
 /// Windows of the same layout share one model on a line with overlaps too: ten rails of 7

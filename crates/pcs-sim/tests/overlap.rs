@@ -476,8 +476,10 @@ fn fuzzed_trains_on_an_overlap_line_run_or_are_refused_and_never_panic() {
 
 /// The long example of docs/lines.md (`sectioned-overlaps-scenario.toml`: 2040 m, seven rails
 /// cut into sections at their six overlaps, 160 km/h) reads, builds sectioned on its rails
-/// (3 windows of 5 sections, 3 models) and runs `ok`, with σ, max and min within 1e-6 of the
-/// same file solved as one model (without `section_ends_m`).
+/// (3 windows of 5 sections, 3 models) and runs `ok`, with σ, max and min within 1e-9 of the
+/// same file solved as one model (without `section_ends_m`; measured 4.5e-13, 0 and 5.9e-14:
+/// the windows' modes are their rails' own solves, the one model's; 9.1e-9, 1.1e-9 and 2.2e-8
+/// when each model was solved as one eigen-problem holding all its rails).
 #[test]
 fn the_sectioned_overlap_example_is_its_one_model_line() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../docs/examples/lines");
@@ -517,5 +519,5 @@ fn the_sectioned_overlap_example_is_its_one_model_line() {
         "sectioned example: σ {:.3} N, min {:.3} N, max {:.3} N; one model σ {:.3} N; relative differences {ds:.1e}, {dx:.1e}, {dn:.1e}",
         a.stats.std_n, a.stats.min_n, a.stats.max_n, b.stats.std_n
     );
-    assert!(ds < 1e-6 && dx < 1e-6 && dn < 1e-6);
+    assert!(ds < 1e-9 && dx < 1e-9 && dn < 1e-9);
 }

@@ -409,9 +409,11 @@ fn worst_difference(a: &RunOutput, b: &RunOutput) -> f64 {
 /// A line of 288 spans (2.4 km) with an overlap span every 36 spans (306 m: eight rails,
 /// busbar joints every 12 m outside the spans), cut at every overlap (`section_ends_m`, the
 /// default window: two sections behind and two ahead), against the same file solved as one
-/// model: σ, max and min within 1e-6 (measured below 1e-7), every step's force within 0.01 N
-/// (measured 1e-4 N) and the largest support uplift within 1e-6. A window holds whole rails, which are structurally independent,
-/// so it truncates nothing: what is left is the window models' own eigen-solve. The same line
+/// model: σ, max and min within 1e-9 (measured 6.0e-13), every step's force within 1e-6 N
+/// (measured 4.1e-9 N; 7.3e-5 N when each model was solved as one eigen-problem holding all
+/// its rails) and the largest support uplift within 1e-6. A window holds whole rails, which
+/// are structurally independent, so it truncates nothing, and its modes are its rails' own
+/// solves, the one model's: what is left is rounding. The same line
 /// with one rail throughout cut at the same supports keeps its statistics within the window's
 /// 0.1 % (measured σ +0.015 %) with force differences of 2.4 N: there the window truncates one
 /// continuous beam.
@@ -443,12 +445,12 @@ fn a_sectioned_line_with_overlaps_is_its_one_model_line() {
             a.stats.std_n,
         );
         assert_eq!(cat.window_count(), 4);
-        let bound = if overlaps { 1e-6 } else { 1e-3 };
+        let bound = if overlaps { 1e-9 } else { 1e-3 };
         for r in [ds, dx, dn] {
             assert!(r.abs() < bound, "{r:e}");
         }
         if overlaps {
-            assert!(d < 0.01, "{d} N");
+            assert!(d < 1e-6, "{d} N");
             // The support uplift, read on the rail running at each support of the line.
             let (ua, ub) = (a.max_support_uplift_mm, b.max_support_uplift_mm);
             println!("largest support uplift {ua:.6} mm one model, {ub:.6} mm sectioned");
