@@ -1014,9 +1014,12 @@ fn against_one_solve(new: &Catenary, old: &Catenary) -> ([f64; 3], usize) {
     (worst, largest)
 }
 
+/// The entries of [`Memory`], by key.
+type Entries = std::collections::HashMap<Vec<u8>, Vec<u8>>;
+
 /// A store of bytes in memory that counts its puts.
 #[derive(Default)]
-struct Memory(std::sync::Mutex<(std::collections::HashMap<Vec<u8>, Vec<u8>>, usize)>);
+struct Memory(std::sync::Mutex<(Entries, usize)>);
 
 impl pcs_model::catenary::store::ModeStore for Memory {
     fn get(&self, key: &[u8]) -> Option<Vec<u8>> {
