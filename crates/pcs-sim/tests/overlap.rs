@@ -479,7 +479,8 @@ fn fuzzed_trains_on_an_overlap_line_run_or_are_refused_and_never_panic() {
 /// (3 windows of 5 sections, 3 models) and runs `ok`, with σ, max and min within 1e-9 of the
 /// same file solved as one model (without `section_ends_m`; measured 4.5e-13, 0 and 5.9e-14:
 /// the windows' modes are their rails' own solves, the one model's; 9.1e-9, 1.1e-9 and 2.2e-8
-/// when each model was solved as one eigen-problem holding all its rails).
+/// when each model was solved as one eigen-problem holding all its rails). Each window model's
+/// eigenvalues against that one eigen-problem of its five rails: within 1e-9 relative.
 #[test]
 fn the_sectioned_overlap_example_is_its_one_model_line() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../docs/examples/lines");
@@ -487,6 +488,19 @@ fn the_sectioned_overlap_example_is_its_one_model_line() {
     let cat = build::catenary(&s).unwrap();
     assert!(cat.is_sectioned() && cat.rails().is_some());
     assert_eq!((cat.window_count(), cat.window_models().len()), (3, 3));
+    let together =
+        pcs_model::catenary::Catenary::try_new_split(cat.params().clone(), None, false).unwrap();
+    let mut worst = 0.0f64;
+    for (w, t) in cat.window_models().iter().zip(together.window_models()) {
+        let (fw, ft) = (w.frequencies_hz(), t.frequencies_hz());
+        assert_eq!(fw.len(), ft.len());
+        for (a, b) in fw.iter().zip(&ft) {
+            // λ = ω²: twice the frequency's relative difference.
+            worst = worst.max(2.0 * ((a - b) / b).abs());
+        }
+    }
+    println!("sectioned example: window models' eigenvalues against one solve of their rails {worst:.1e} relative");
+    assert!(worst < 1e-9, "{worst:e}");
     let a = run::attempt(&s, cat, Recording::Minimal, &Models::default()).unwrap();
     assert_eq!(a.assessment.verdict.to_string(), "ok", "{:?}", a.assessment);
     let d = dir("sectioned-example");
