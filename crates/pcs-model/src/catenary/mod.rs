@@ -930,7 +930,9 @@ impl Catenary {
     /// pass (the modes M-orthonormal to about 1e-6 instead of 1e-10: docs/catenary.md,
     /// "Sections"). Mirrored: the modes of the model whose layout is this one's mirror image,
     /// reflected (node k takes the mirrored node's rows, the slopes negated; no eigen-solve),
-    /// or solved when the two meshes are not each other's mirror image. Also returns whether
+    /// or solved when the two meshes are not each other's mirror image. A window of several
+    /// rails takes its modes from its rails' solves in `solves` instead of a solve of its own
+    /// (each rail with the one beam's options, [`rails::RailSolves`]). Also returns whether
     /// the modes were taken reflected. A solve goes through `store` ([`store`]).
     pub(crate) fn try_new_window(
         params: CatenaryParams,

@@ -247,7 +247,8 @@ fn sections_of(
 impl Windows {
     /// The windows of the whole line `layout` (spacing `spacing`, rails `rails` on a line with
     /// overlap spans) cut by `params.sections`; the solved models' eigen-solutions through
-    /// `store`.
+    /// `store`, a window model of several rails from the rails' solves in `solves` (shared by
+    /// every window: a rail held by several windows is solved once).
     pub(crate) fn build(
         params: &CatenaryParams,
         layout: &LineLayout,
