@@ -1035,7 +1035,9 @@ impl pcs_model::catenary::store::ModeStore for Memory {
 /// The modes of a model of several rails come from each distinct rail's own eigen-solve: the
 /// five identical rails of 9 spans (one model, and cut at their overlaps in windows of three
 /// rails) take one solve (one entry put in the store), and a line of three rails of 7, 9 and
-/// 10 spans (`two_overlaps_make_three_rails`' line, with its busbar joints) three. Against
+/// 10 spans (`two_overlaps_make_three_rails`' line, with its busbar joints) three; built again
+/// through the store, nothing is solved and the model is the same to the bit (and the same as
+/// without a store). Against
 /// the same models solved as one eigen-problem holding all their rails (the solve before):
 /// every eigenvalue within 1e-9 relative, the modes M-orthonormal within 5e-6 and each the
 /// one solve's within 5e-6 of its largest component (a sign flip allowed; the five-fold
@@ -1071,6 +1073,35 @@ fn rail_solves_are_the_one_solve_of_all_rails() {
         let store = Memory::default();
         let new = Catenary::try_new_with(p.clone(), Some(&store)).unwrap();
         assert_eq!(store.0.lock().unwrap().1, solves, "{what}: solves");
+        // Built again through the filled store: every rail read from it (nothing put), the
+        // same modes to the bit.
+        let warm = Catenary::try_new_with(p.clone(), Some(&store)).unwrap();
+        assert_eq!(store.0.lock().unwrap().1, solves, "{what}: warm");
+        let bits = |c: &Catenary| -> Vec<u64> {
+            let models: Vec<&Catenary> = if c.is_sectioned() {
+                c.window_models().iter().map(|m| &**m).collect()
+            } else {
+                vec![c]
+            };
+            let mut v = Vec::new();
+            for m in models {
+                v.extend(m.frequencies_hz().iter().map(|f| f.to_bits()));
+                for j in 0..m.modes() {
+                    v.extend(m.mode_vector(j).iter().map(|x| x.to_bits()));
+                }
+                v.extend((0..50).map(|i| {
+                    m.static_compliance(m.length_m() * i as f64 / 49.0)
+                        .to_bits()
+                }));
+            }
+            v
+        };
+        assert_eq!(bits(&warm), bits(&new), "{what}: warm");
+        assert_eq!(
+            bits(&Catenary::try_new(p.clone()).unwrap()),
+            bits(&new),
+            "{what}: without a store"
+        );
         let old = Catenary::try_new_split(p.clone(), None, false).unwrap();
         let pairs: Vec<(&Catenary, &Catenary)> = if new.is_sectioned() {
             new.window_models()
