@@ -19,8 +19,9 @@
 //! and some forty dependent adds and multiplies from one iterate to the next
 //! ([`MULTIBODY_CHAIN`]); its floor is that chain's latency ([`latency_probe`]).
 //!
-//! The probes are compiled like the kernel: with AVX2 when the CPU has it (checked at run time),
-//! else for baseline x86-64; they only have to be timed.
+//! The arithmetic and memory probes run at every vector width the CPU has ([`probe_widths`]:
+//! baseline x86-64, AVX2, AVX-512F, checked at run time), so that the floor is that of the
+//! fastest width per value on this machine; they only have to be timed.
 
 /// What one mode-step of the kernel must do.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -150,22 +151,47 @@ const MUL_CHAINS: usize = 8;
 /// Independent add chains of the arithmetic probe (8 : 6, near the kernel's 16 : 11).
 const ADD_CHAINS: usize = 6;
 
-/// Runs `iterations` rounds of [`MUL_CHAINS`] independent 4-wide multiplies and [`ADD_CHAINS`]
-/// independent 4-wide adds (the kernel's mix of multiplies and adds); returns a checksum. Time it
-/// and divide by `iterations × 8 × 4` for the time per multiply in that mix.
-pub fn arithmetic_probe(iterations: usize) -> f64 {
+/// The vector widths, in `f64` lanes, that this CPU runs the probes at: 2 (x86-64 baseline,
+/// SSE2; elsewhere plain code), and 4 with AVX2 and 8 with AVX-512F where the CPU has them. The
+/// floor takes, for each probe, the fastest width per value.
+pub fn probe_widths() -> Vec<usize> {
+    let mut w = vec![2];
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked just above).
-            return unsafe { avx2::arithmetic(iterations) };
+            w.push(4);
+        }
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            w.push(8);
         }
     }
-    arithmetic_body(iterations)
+    w
 }
 
-/// Multiplies per round of [`arithmetic_probe`] (lanes counted).
-pub const ARITHMETIC_PROBE_MULTIPLIES: usize = MUL_CHAINS * 4;
+/// Runs `iterations` rounds of [`MUL_CHAINS`] independent `lanes`-wide multiplies and
+/// [`ADD_CHAINS`] independent `lanes`-wide adds (the kernel's mix of multiplies and adds);
+/// returns a checksum, or `None` for a width not in [`probe_widths`]. Time it and divide by
+/// `iterations ×` [`arithmetic_probe_multiplies`] for the time per multiply in that mix.
+pub fn arithmetic_probe(lanes: usize, iterations: usize) -> Option<f64> {
+    if !probe_widths().contains(&lanes) {
+        return None;
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        // SAFETY: the CPU supports the width's instruction set (checked just above).
+        match lanes {
+            8 => return Some(unsafe { avx512::arithmetic(iterations) }),
+            4 => return Some(unsafe { avx2::arithmetic(iterations) }),
+            _ => {}
+        }
+    }
+    Some(arithmetic_body(iterations))
+}
+
+/// Multiplies per round of [`arithmetic_probe`] at `lanes` lanes (lanes counted).
+pub fn arithmetic_probe_multiplies(lanes: usize) -> usize {
+    MUL_CHAINS * lanes
+}
 
 fn arithmetic_body(iterations: usize) -> f64 {
     // Baseline x86-64 has SSE2: two lanes per register.
@@ -176,8 +202,8 @@ fn arithmetic_body(iterations: usize) -> f64 {
         unsafe {
             let c = _mm_set1_pd(std::hint::black_box(1.0 + 1e-12));
             let d = _mm_set1_pd(std::hint::black_box(1e-300));
-            let mut m = [_mm_set1_pd(1.0); 2 * MUL_CHAINS];
-            let mut a = [_mm_setzero_pd(); 2 * ADD_CHAINS];
+            let mut m = [_mm_set1_pd(1.0); MUL_CHAINS];
+            let mut a = [_mm_setzero_pd(); ADD_CHAINS];
             for _ in 0..iterations {
                 for x in m.iter_mut() {
                     *x = _mm_mul_pd(*x, c);
@@ -199,8 +225,8 @@ fn arithmetic_body(iterations: usize) -> f64 {
     {
         let c = std::hint::black_box(1.0 + 1e-12);
         let d = std::hint::black_box(1e-300);
-        let mut m = [1.0f64; 4 * MUL_CHAINS];
-        let mut a = [0.0f64; 4 * ADD_CHAINS];
+        let mut m = [1.0f64; 2 * MUL_CHAINS];
+        let mut a = [0.0f64; 2 * ADD_CHAINS];
         for _ in 0..iterations {
             for x in m.iter_mut() {
                 *x *= c;
@@ -213,122 +239,203 @@ fn arithmetic_body(iterations: usize) -> f64 {
     }
 }
 
-/// Four values on a 32-byte boundary (one aligned 256-bit load).
+/// Eight values on a 64-byte boundary: one aligned 512-bit load, or two 256-bit ones (the
+/// kernel's blocks of eight modes).
 #[derive(Debug, Clone, Copy, Default)]
-#[repr(C, align(32))]
-struct Quad([f64; 4]);
+#[repr(C, align(64))]
+struct Oct([f64; 8]);
 
 /// The kernel's memory traffic without its arithmetic, over a working set of the kernel's size:
-/// per block of four modes 12 aligned 256-bit loads from a read-only stream (the coefficients
-/// and the mode shapes) and 3 loads and stores on a read-write stream (the state between steps),
-/// that is [`ModeStepCost::bytes_read`] and [`ModeStepCost::bytes_written`] per mode.
+/// per block of eight modes 12 aligned loads of eight values from a read-only stream (the
+/// coefficients and the mode shapes) and 3 loads and stores on a read-write stream (the state
+/// between steps), that is [`ModeStepCost::bytes_read`] and [`ModeStepCost::bytes_written`] per
+/// mode. On x86-64 the loads and stores are bare moves (inline assembly, no arithmetic on the
+/// values, so no arithmetic pipe limits them), 256-bit or 512-bit wide.
 #[derive(Debug, Clone)]
 pub struct StreamProbe {
-    read_only: Vec<Quad>,
-    read_write: Vec<Quad>,
+    read_only: Vec<Oct>,
+    read_write: Vec<Oct>,
 }
 
 impl StreamProbe {
-    /// Buffers for `modes` modes (rounded up to a multiple of four).
+    /// Buffers for `modes` modes (rounded up to a multiple of eight).
     pub fn new(modes: usize) -> Self {
-        let blocks = modes.div_ceil(4);
+        let blocks = modes.div_ceil(8);
         StreamProbe {
-            read_only: vec![Quad([1.0; 4]); 12 * blocks],
-            read_write: vec![Quad::default(); 3 * blocks],
+            read_only: vec![Oct([1.0; 8]); 12 * blocks],
+            read_write: vec![Oct::default(); 3 * blocks],
         }
     }
 
-    /// Modes covered (a multiple of four).
+    /// Modes covered (a multiple of eight).
     pub fn modes(&self) -> usize {
-        self.read_write.len() / 3 * 4
+        self.read_write.len() / 3 * 8
     }
 
-    /// One pass over the buffers; returns a checksum. Time it and divide by [`Self::modes`].
-    pub fn run(&mut self) -> f64 {
+    /// One pass over the buffers with loads and stores `lanes` values wide; returns a checksum,
+    /// or `None` for a width not in [`probe_widths`]. Time it and divide by [`Self::modes`].
+    pub fn run(&mut self, lanes: usize) -> Option<f64> {
+        if !probe_widths().contains(&lanes) {
+            return None;
+        }
         #[cfg(target_arch = "x86_64")]
         {
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU supports AVX2 (checked just above).
-                return unsafe { avx2::stream(&self.read_only, &mut self.read_write) };
+            let (ro, rw) = (&self.read_only, &mut self.read_write);
+            // SAFETY: the CPU supports the width's instruction set (checked just above); the
+            // moves stay inside each block's `Oct`s.
+            match lanes {
+                8 => unsafe { avx512::stream(ro, rw) },
+                4 => unsafe { avx2::stream(ro, rw) },
+                _ => stream_body(ro, rw),
             }
+            Some(self.read_write[0].0[0] + self.read_only[0].0[0])
         }
-        stream_body(&self.read_only, &mut self.read_write)
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            stream_body(&self.read_only, &mut self.read_write);
+            Some(self.read_write[0].0[0])
+        }
     }
 }
 
-fn stream_body(read_only: &[Quad], read_write: &mut [Quad]) -> f64 {
-    let mut acc = [[0.0f64; 4]; 4];
+/// The baseline stream: `max` and `min` keep every load live (not an add, so that the add pipes
+/// stay free); slower than bare moves where an arithmetic pipe limits it. The accumulators start
+/// at +∞, so the read-write values are written back unchanged.
+fn stream_body(read_only: &[Oct], read_write: &mut [Oct]) {
+    let mut acc = [[std::hint::black_box(f64::INFINITY); 8]; 4];
     for (ro, rw) in read_only
         .chunks_exact(12)
         .zip(read_write.chunks_exact_mut(3))
     {
         for (k, x) in ro.iter().enumerate() {
-            for l in 0..4 {
+            for l in 0..8 {
                 acc[k % 4][l] = acc[k % 4][l].max(x.0[l]);
             }
         }
         for x in rw.iter_mut() {
-            for l in 0..4 {
-                x.0[l] = x.0[l].max(acc[0][l]);
+            for l in 0..8 {
+                x.0[l] = x.0[l].min(acc[0][l]);
             }
         }
     }
-    acc.iter().flatten().sum()
+}
+
+/// The probes at one vector width, compiled for its instruction set: the arithmetic mix with
+/// `$mul`, `$add` on `$v`, and the stream as bare moves of the register class `$class` (the
+/// block's twelve read-only loads, then three loads and stores of the read-write stream, per
+/// `$step` bytes of each `Oct`).
+#[cfg(target_arch = "x86_64")]
+macro_rules! width_probes {
+    ($module:ident, $feature:literal, $v:ty, $set1:ident, $zero:ident, $mul:ident, $add:ident,
+     $storeu:ident, $lanes:literal, $class:ident, $step:literal) => {
+        mod $module {
+            use std::arch::x86_64::*;
+
+            #[target_feature(enable = $feature)]
+            pub(super) unsafe fn arithmetic(iterations: usize) -> f64 {
+                use super::{ADD_CHAINS, MUL_CHAINS};
+                let c = $set1(std::hint::black_box(1.0 + 1e-12));
+                let d = $set1(std::hint::black_box(1e-300));
+                let mut m: [$v; MUL_CHAINS] = [$set1(1.0); MUL_CHAINS];
+                let mut a: [$v; ADD_CHAINS] = [$zero(); ADD_CHAINS];
+                for _ in 0..iterations {
+                    for x in m.iter_mut() {
+                        *x = $mul(*x, c);
+                    }
+                    for x in a.iter_mut() {
+                        *x = $add(*x, d);
+                    }
+                }
+                let mut s = $zero();
+                for x in m.iter().chain(a.iter()) {
+                    s = $add(s, *x);
+                }
+                let mut t = [0.0; $lanes];
+                $storeu(t.as_mut_ptr(), s);
+                t.iter().sum()
+            }
+
+            #[target_feature(enable = $feature)]
+            pub(super) unsafe fn stream(read_only: &[super::Oct], read_write: &mut [super::Oct]) {
+                for (ro, rw) in read_only
+                    .chunks_exact(12)
+                    .zip(read_write.chunks_exact_mut(3))
+                {
+                    let (r, w) = (ro.as_ptr(), rw.as_mut_ptr());
+                    for h in (0..64usize).step_by($step) {
+                        // SAFETY: `r` points to 12 and `w` to 3 `Oct`s of 64 bytes, `h` is
+                        // below 64 and a multiple of the move's width, to which `Oct`'s 64-byte
+                        // alignment aligns every address.
+                        std::arch::asm!(
+                            "vmovapd {a0}, [{r} + {h}]",
+                            "vmovapd {a1}, [{r} + {h} + 64]",
+                            "vmovapd {a2}, [{r} + {h} + 128]",
+                            "vmovapd {a3}, [{r} + {h} + 192]",
+                            "vmovapd {a4}, [{r} + {h} + 256]",
+                            "vmovapd {a5}, [{r} + {h} + 320]",
+                            "vmovapd {a6}, [{r} + {h} + 384]",
+                            "vmovapd {a7}, [{r} + {h} + 448]",
+                            "vmovapd {a0}, [{r} + {h} + 512]",
+                            "vmovapd {a1}, [{r} + {h} + 576]",
+                            "vmovapd {a2}, [{r} + {h} + 640]",
+                            "vmovapd {a3}, [{r} + {h} + 704]",
+                            "vmovapd {b0}, [{w} + {h}]",
+                            "vmovapd {b1}, [{w} + {h} + 64]",
+                            "vmovapd {b2}, [{w} + {h} + 128]",
+                            "vmovapd [{w} + {h}], {b0}",
+                            "vmovapd [{w} + {h} + 64], {b1}",
+                            "vmovapd [{w} + {h} + 128], {b2}",
+                            r = in(reg) r,
+                            w = in(reg) w,
+                            h = in(reg) h,
+                            a0 = out($class) _,
+                            a1 = out($class) _,
+                            a2 = out($class) _,
+                            a3 = out($class) _,
+                            a4 = out($class) _,
+                            a5 = out($class) _,
+                            a6 = out($class) _,
+                            a7 = out($class) _,
+                            b0 = out($class) _,
+                            b1 = out($class) _,
+                            b2 = out($class) _,
+                            options(nostack, preserves_flags),
+                        );
+                    }
+                }
+            }
+        }
+    };
 }
 
 #[cfg(target_arch = "x86_64")]
-mod avx2 {
-    use std::arch::x86_64::*;
-
-    #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn arithmetic(iterations: usize) -> f64 {
-        use super::{ADD_CHAINS, MUL_CHAINS};
-        let c = _mm256_set1_pd(std::hint::black_box(1.0 + 1e-12));
-        let d = _mm256_set1_pd(std::hint::black_box(1e-300));
-        let mut m = [_mm256_set1_pd(1.0); MUL_CHAINS];
-        let mut a = [_mm256_setzero_pd(); ADD_CHAINS];
-        for _ in 0..iterations {
-            for x in m.iter_mut() {
-                *x = _mm256_mul_pd(*x, c);
-            }
-            for x in a.iter_mut() {
-                *x = _mm256_add_pd(*x, d);
-            }
-        }
-        let mut s = _mm256_setzero_pd();
-        for x in m.iter().chain(a.iter()) {
-            s = _mm256_add_pd(s, *x);
-        }
-        let mut t = [0.0; 4];
-        _mm256_storeu_pd(t.as_mut_ptr(), s);
-        t.iter().sum()
-    }
-
-    /// The kernel's loads and stores, with `max` (not an add, so the arithmetic pipes are free)
-    /// to keep every load live.
-    #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn stream(read_only: &[super::Quad], read_write: &mut [super::Quad]) -> f64 {
-        let mut acc = [_mm256_setzero_pd(); 4];
-        for (ro, rw) in read_only
-            .chunks_exact(12)
-            .zip(read_write.chunks_exact_mut(3))
-        {
-            for (k, x) in ro.iter().enumerate() {
-                acc[k % 4] = _mm256_max_pd(acc[k % 4], _mm256_load_pd(x.0.as_ptr()));
-            }
-            for (k, x) in rw.iter_mut().enumerate() {
-                let v = _mm256_load_pd(x.0.as_ptr());
-                _mm256_store_pd(x.0.as_mut_ptr(), _mm256_max_pd(v, acc[k]));
-            }
-        }
-        let mut t = [0.0; 4];
-        _mm256_storeu_pd(
-            t.as_mut_ptr(),
-            _mm256_add_pd(_mm256_add_pd(acc[0], acc[1]), _mm256_add_pd(acc[2], acc[3])),
-        );
-        t.iter().sum()
-    }
-}
+width_probes!(
+    avx2,
+    "avx2",
+    __m256d,
+    _mm256_set1_pd,
+    _mm256_setzero_pd,
+    _mm256_mul_pd,
+    _mm256_add_pd,
+    _mm256_storeu_pd,
+    4,
+    ymm_reg,
+    32
+);
+#[cfg(target_arch = "x86_64")]
+width_probes!(
+    avx512,
+    "avx512f",
+    __m512d,
+    _mm512_set1_pd,
+    _mm512_setzero_pd,
+    _mm512_mul_pd,
+    _mm512_add_pd,
+    _mm512_storeu_pd,
+    8,
+    zmm_reg,
+    64
+);
 
 #[cfg(test)]
 mod tests {
@@ -336,10 +443,15 @@ mod tests {
 
     #[test]
     fn probes_compute_what_they_say() {
-        // (1 + 1e-12)^10 on each multiply lane, 10 × 1e-300 on each add lane.
-        let a = arithmetic_probe(10);
-        let want = (MUL_CHAINS * 4) as f64 * (1.0f64 + 1e-12).powi(10);
-        assert!((a - want).abs() < 1e-9, "{a} vs {want}");
+        // (1 + 1e-12)^10 on each multiply lane, 10 × 1e-300 on each add lane, at every width.
+        let widths = probe_widths();
+        assert_eq!(widths[0], 2);
+        for &w in &widths {
+            let a = arithmetic_probe(w, 10).expect("a width of this CPU");
+            let want = arithmetic_probe_multiplies(w) as f64 * (1.0f64 + 1e-12).powi(10);
+            assert!((a - want).abs() < 1e-9, "{w} lanes: {a} vs {want}");
+        }
+        assert_eq!(arithmetic_probe(3, 10), None);
         assert_eq!(latency_probe(LatencyOp::Add, 8), 0.7);
         assert!((latency_probe(LatencyOp::Sqrt, 200) - 1.0).abs() < 1e-15);
         let d = latency_probe(LatencyOp::Div, 3);
@@ -351,11 +463,24 @@ mod tests {
         );
         let mut p = StreamProbe::new(7);
         assert_eq!(p.modes(), 8);
-        // Each of the four accumulators holds the max of the ones read: 4 lanes of 1.0.
-        assert_eq!(p.run(), 4.0 * 4.0);
-        assert!(p.read_write.iter().all(|q| q.0 == [1.0; 4]));
+        // The read-write stream is read and written back unchanged at every width.
+        for (k, x) in p
+            .read_write
+            .iter_mut()
+            .flat_map(|o| o.0.iter_mut())
+            .enumerate()
+        {
+            *x = k as f64;
+        }
+        for &w in &widths {
+            assert_eq!(p.run(w), Some(1.0), "{w} lanes");
+            let back = p.read_write.iter().flat_map(|o| o.0.iter());
+            assert!(back.enumerate().all(|(k, &x)| x == k as f64));
+        }
+        assert_eq!(p.run(16), None);
         // The counts add up: 12 values read-only and 3 read-write per mode, 8 bytes each.
         assert_eq!(FRICTIONLESS.bytes_read, (12 + 3) * 8);
         assert_eq!(FRICTIONLESS.bytes_written, 3 * 8);
+        assert_eq!(p.read_only.len() * 64, 12 * 8 * p.modes());
     }
 }

@@ -16,27 +16,34 @@
 //! four mode-shape rows (32 bytes) and the free state (24 bytes), and writes the free state back
 //! in place.
 //!
-//! **Layout.** Coefficients and free state are kept in blocks of four modes, each quantity as four
-//! adjacent values, so that four modes are one aligned 256-bit load per quantity.
+//! **Layout.** Coefficients and free state are kept in blocks of eight modes, each quantity as
+//! eight adjacent values on a 64-byte boundary, so that eight modes are one aligned 512-bit load
+//! per quantity, and four modes (half a block) one aligned 256-bit load.
 //!
 //! **Same bits.** Every mode does the same IEEE operations in the same order as the plain
 //! one-mode-at-a-time two-pass loop: no fused multiply–add, no reassociation. Each of the sums
 //! (`y`, `g`, and with contact damping `r`, `gr`) is four partial sums by mode index modulo 4,
-//! which are exactly the four lanes of a vector accumulator, added as `(s0 + s1) + (s2 + s3)` at
-//! the end; so no add waits for the previous mode's (the damped sums were serial in mode order
+//! which are exactly the four lanes of a 256-bit accumulator, added as `(s0 + s1) + (s2 + s3)`
+//! at the end; so no add waits for the previous mode's (the damped sums were serial in mode order
 //! before, one add latency per mode; the partial sums differ from those in the last bits only,
-//! see the tests). The last, partial block is
-//! computed zero-padded; its padding lanes hold exact zeros, which leave every sum unchanged (a
-//! sum that starts at +0 is never −0, so adding ±0 to it is exact). The kernel has a scalar build
-//! (the reference, any CPU) and an AVX2 build written with explicit 256-bit multiplies and adds,
-//! chosen at run time by `is_x86_feature_detected!`; both give the same bits (tested below), so
-//! results do not depend on the machine.
+//! see the tests). The 512-bit build adds the low half of each eight-mode product (modes
+//! `8b..8b+3`) and then its high half (`8b+4..8b+7`) into the same four accumulators, so each
+//! partial sum adds its modes in mode order, as the 256-bit build and the scalar loop do. The
+//! last, partial block is computed zero-padded; its padding lanes hold exact zeros, which leave
+//! every sum unchanged (a sum that starts at +0 is never −0, so adding ±0 to it is exact). The
+//! kernel has three builds ([`KernelBuild`]): the scalar reference (any CPU), and AVX2 and
+//! AVX-512 builds written with explicit 256-bit and 512-bit multiplies and adds; the widest the
+//! CPU has is chosen at run time by `is_x86_feature_detected!`. All give the same bits (tested
+//! below and in `pcsim`'s `kernel_builds` test on whole runs), so results do not depend on the
+//! machine.
 
-/// Modes per block (one 256-bit register of `f64`).
-pub(crate) const LANES: usize = 4;
+use std::sync::atomic::{AtomicU8, Ordering};
+
+/// Modes per block (one 512-bit register of `f64`, two 256-bit ones).
+pub(crate) const LANES: usize = 8;
 pub(crate) type Lane = [f64; LANES];
 
-/// The transition coefficients of four consecutive modes (see `Catenary::integrator`):
+/// The transition coefficients of eight consecutive modes (see `Catenary::integrator`):
 /// `q⁺ = p11 q + p12 q̇ + g0q f₀ + g1q f₁`, `q̇⁺ = p21 q + p22 q̇ + g0v f₀ + g1v f₁`, with the
 /// modal forces `f₀`, `f₁` at the start and the end of the step (first-order hold). The padding
 /// lanes of the last block are zeros.
@@ -53,11 +60,11 @@ pub(crate) struct CoeffBlock {
     pub g1v: Lane,
 }
 
-/// The free response of four modes at the end of the last predicted step (`qp`, `vp`: the modal
+/// The free response of eight modes at the end of the last predicted step (`qp`, `vp`: the modal
 /// displacement and velocity if the end-of-step force were zero) and their shapes at the contact
-/// point (`phi`). The padding lanes of the last block stay zero.
+/// point (`phi`). The padding lanes of the last block stay zero (±0).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-#[repr(C, align(32))]
+#[repr(C, align(64))]
 pub(crate) struct FreeBlock {
     pub qp: Lane,
     pub vp: Lane,
@@ -96,6 +103,104 @@ pub(crate) struct Contact {
     pub rate: Option<([f64; 4], f64)>,
 }
 
+/// A build of the modal pass. Every build gives the same bits; they differ in speed only.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum KernelBuild {
+    /// One mode at a time, plain `f64` arithmetic (any CPU; the reference).
+    Scalar,
+    /// Four modes per 256-bit multiply and add (x86-64 with AVX2).
+    Avx2,
+    /// Eight modes per 512-bit multiply and add (x86-64 with AVX-512F).
+    Avx512,
+}
+
+/// The build forced by [`use_kernel_build`]: 0 none, else `1 + ` the build's index.
+static FORCED: AtomicU8 = AtomicU8::new(0);
+
+impl KernelBuild {
+    /// Every build, narrowest first.
+    pub const ALL: [KernelBuild; 3] = [KernelBuild::Scalar, KernelBuild::Avx2, KernelBuild::Avx512];
+
+    /// Its name as `pcsim bench` prints it.
+    pub fn name(self) -> &'static str {
+        match self {
+            KernelBuild::Scalar => "scalar",
+            KernelBuild::Avx2 => "avx2",
+            KernelBuild::Avx512 => "avx512",
+        }
+    }
+
+    /// Whether this CPU can run it.
+    pub fn supported(self) -> bool {
+        match self {
+            KernelBuild::Scalar => true,
+            #[cfg(target_arch = "x86_64")]
+            KernelBuild::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
+            #[cfg(target_arch = "x86_64")]
+            KernelBuild::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
+    }
+
+    /// The builds this CPU can run, narrowest first.
+    pub fn available() -> Vec<KernelBuild> {
+        Self::ALL.into_iter().filter(|b| b.supported()).collect()
+    }
+
+    /// The build the pass runs now: the one given to [`use_kernel_build`], else the widest this
+    /// CPU can run.
+    #[inline]
+    pub fn current() -> KernelBuild {
+        match FORCED.load(Ordering::Relaxed) {
+            1 => KernelBuild::Scalar,
+            2 => KernelBuild::Avx2,
+            3 => KernelBuild::Avx512,
+            _ => Self::widest(),
+        }
+    }
+
+    #[inline]
+    fn widest() -> KernelBuild {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                return KernelBuild::Avx512;
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                return KernelBuild::Avx2;
+            }
+        }
+        KernelBuild::Scalar
+    }
+}
+
+/// Makes every modal pass of this process (every thread) run `build`, or with `None` the widest
+/// build the CPU can run (the default), for tests and benchmarks that compare the builds; the
+/// results are the same bits whichever runs. An error names a build this CPU cannot run.
+pub fn use_kernel_build(build: Option<KernelBuild>) -> Result<(), crate::ModelError> {
+    let code = match build {
+        None => 0,
+        Some(b) if b.supported() => 1 + KernelBuild::ALL.iter().position(|&x| x == b).unwrap_or(0),
+        Some(b) => {
+            return Err(crate::ModelError::out_of_range(
+                "kernel build",
+                b.name(),
+                &format!(
+                    "a build this CPU can run: {}",
+                    KernelBuild::available()
+                        .iter()
+                        .map(|b| b.name())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            ))
+        }
+    };
+    FORCED.store(code as u8, Ordering::Relaxed);
+    Ok(())
+}
+
 /// Checks the lengths the pass relies on; returns the number of modes.
 fn check(c: &[CoeffBlock], rows: &Rows<'_>, start: &Start<'_>, free: &[FreeBlock]) -> usize {
     let nm = rows.wi.len();
@@ -129,14 +234,32 @@ pub(crate) fn predict(
     free: &mut [FreeBlock],
 ) -> [f64; 4] {
     let nm = check(c, rows, &start, free);
+    predict_with(KernelBuild::current(), c, rows, at, start, free, nm)
+}
+
+/// [`predict`] with the given build, lengths checked (`nm` modes).
+#[inline(always)]
+fn predict_with(
+    build: KernelBuild,
+    c: &[CoeffBlock],
+    rows: &Rows<'_>,
+    at: &Contact,
+    start: Start<'_>,
+    free: &mut [FreeBlock],
+    nm: usize,
+) -> [f64; 4] {
     #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked just above) and `check` has verified every
-            // length the AVX2 pass indexes by.
-            return unsafe { avx2::predict(c, rows, at, start, free, nm) };
-        }
+    match build {
+        // SAFETY: `KernelBuild::current` only gives a build the CPU supports (the widest
+        // detected, or one `use_kernel_build` checked), and `check` has verified every length
+        // the pass indexes by.
+        KernelBuild::Avx512 => return unsafe { avx512::predict(c, rows, at, start, free) },
+        // SAFETY: as above.
+        KernelBuild::Avx2 => return unsafe { avx2::predict(c, rows, at, start, free) },
+        KernelBuild::Scalar => {}
     }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = build;
     scalar::predict(c, rows, at, start, free, nm)
 }
 
@@ -154,14 +277,29 @@ pub(crate) fn node_sum(w: &[f64], c: &[CoeffBlock], start: Start<'_>, free: &[Fr
             assert!(c.len() == nb && free.len() == nb, "node sum: block count")
         }
     }
+    node_sum_with(KernelBuild::current(), w, c, start, free)
+}
+
+/// [`node_sum`] with the given build, lengths checked.
+#[inline(always)]
+fn node_sum_with(
+    build: KernelBuild,
+    w: &[f64],
+    c: &[CoeffBlock],
+    start: Start<'_>,
+    free: &[FreeBlock],
+) -> f64 {
     #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked just above), lengths checked above.
-            return unsafe { avx2::node_sum(w, c, start, free, nm) };
-        }
+    match build {
+        // SAFETY: the CPU supports the build (see `predict_with`), lengths checked by the caller.
+        KernelBuild::Avx512 => return unsafe { avx512::node_sum(w, c, start, free) },
+        // SAFETY: as above.
+        KernelBuild::Avx2 => return unsafe { avx2::node_sum(w, c, start, free) },
+        KernelBuild::Scalar => {}
     }
-    scalar::node_sum(w, c, start, free, nm)
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = build;
+    scalar::node_sum(w, c, start, free, w.len())
 }
 
 /// The start-of-step state of mode `m`: `(q, q̇, f₀)`, from the free block and force `f` of an
@@ -187,8 +325,9 @@ pub(crate) mod scalar {
         nm: usize,
     ) -> [f64; 4] {
         let n = at.n;
-        // Four partial sums of each quantity, by mode index modulo 4 (the AVX2 build's lanes).
-        let mut sums = [[0.0f64; LANES]; 4];
+        // Four partial sums of each quantity, by mode index modulo 4 (the lanes of the vector
+        // builds' accumulators).
+        let mut sums = [[0.0f64; 4]; 4];
         for m in 0..nm {
             let (b, l) = (m / LANES, m % LANES);
             let [q, v, fm] = match start {
@@ -235,251 +374,386 @@ pub(crate) mod scalar {
     }
 }
 
-/// The AVX2 build: four modes per 256-bit register, explicit multiplies and adds in the order of
-/// the reference build (never fused).
+/// The vector builds' pass, written once for a vector of `W` modes ([`simd::Vector`]: 256-bit
+/// for AVX2, 512-bit for AVX-512) and compiled for each instruction set by the functions of
+/// `avx2` and `avx512` (the bodies here are inlined into them).
 #[cfg(target_arch = "x86_64")]
-mod avx2 {
+mod simd {
     use super::*;
     use std::arch::x86_64::*;
 
-    /// Four values of `s` from `i` on; in the last, partial block (`TAIL`) the values past the
-    /// end of `s` are zeros. Without `TAIL` the caller guarantees `i + 4 <= s.len()`.
-    #[inline(always)]
-    unsafe fn load<const TAIL: bool>(s: &[f64], i: usize) -> __m256d {
-        if TAIL {
-            let mut t = [0.0; LANES];
-            for (k, x) in s[i..].iter().enumerate() {
-                t[k] = *x;
+    /// A vector of `W` modes' values and the operations the pass does on it, elementwise IEEE
+    /// multiplies and adds (never fused). Every method must be inlined into a function compiled
+    /// with the instruction set of its type.
+    pub(super) trait Vector: Copy {
+        /// Modes per vector (4 or 8; a divisor of [`LANES`]).
+        const W: usize;
+        unsafe fn splat(x: f64) -> Self;
+        unsafe fn zero() -> Self;
+        unsafe fn add(self, b: Self) -> Self;
+        unsafe fn mul(self, b: Self) -> Self;
+        /// `x[h..h + W]`, an aligned load (`h` a multiple of `W`).
+        unsafe fn lane(x: &Lane, h: usize) -> Self;
+        /// Stores into `x[h..h + W]` (aligned).
+        unsafe fn store(self, x: &mut Lane, h: usize);
+        /// `W` values of `s` from `i` on; with `TAIL` those past the end of `s` are zeros, without
+        /// it the caller guarantees `i + W <= s.len()`.
+        unsafe fn load<const TAIL: bool>(s: &[f64], i: usize) -> Self;
+        /// Adds the vector's modes into the four partial sums by mode index modulo 4, in mode
+        /// order (for eight modes: the low half, then the high half).
+        unsafe fn add_into(self, acc: __m256d) -> __m256d;
+    }
+
+    impl Vector for __m256d {
+        const W: usize = 4;
+        #[inline(always)]
+        unsafe fn splat(x: f64) -> Self {
+            _mm256_set1_pd(x)
+        }
+        #[inline(always)]
+        unsafe fn zero() -> Self {
+            _mm256_setzero_pd()
+        }
+        #[inline(always)]
+        unsafe fn add(self, b: Self) -> Self {
+            _mm256_add_pd(self, b)
+        }
+        #[inline(always)]
+        unsafe fn mul(self, b: Self) -> Self {
+            _mm256_mul_pd(self, b)
+        }
+        #[inline(always)]
+        unsafe fn lane(x: &Lane, h: usize) -> Self {
+            debug_assert!(h + 4 <= LANES);
+            _mm256_load_pd(x.as_ptr().add(h))
+        }
+        #[inline(always)]
+        unsafe fn store(self, x: &mut Lane, h: usize) {
+            debug_assert!(h + 4 <= LANES);
+            _mm256_store_pd(x.as_mut_ptr().add(h), self)
+        }
+        #[inline(always)]
+        unsafe fn load<const TAIL: bool>(s: &[f64], i: usize) -> Self {
+            if TAIL {
+                let mut t = [0.0; 4];
+                for (k, x) in s[i..].iter().take(4).enumerate() {
+                    t[k] = *x;
+                }
+                _mm256_loadu_pd(t.as_ptr())
+            } else {
+                debug_assert!(i + 4 <= s.len());
+                _mm256_loadu_pd(s.as_ptr().add(i))
             }
-            _mm256_loadu_pd(t.as_ptr())
-        } else {
-            debug_assert!(i + LANES <= s.len());
-            _mm256_loadu_pd(s.as_ptr().add(i))
+        }
+        #[inline(always)]
+        unsafe fn add_into(self, acc: __m256d) -> __m256d {
+            _mm256_add_pd(acc, self)
         }
     }
 
-    #[inline(always)]
-    unsafe fn lane(x: &Lane) -> __m256d {
-        _mm256_load_pd(x.as_ptr())
-    }
-
-    #[inline(always)]
-    unsafe fn to_lane(x: __m256d) -> Lane {
-        let mut t = [0.0; LANES];
-        _mm256_storeu_pd(t.as_mut_ptr(), x);
-        t
-    }
-
-    #[inline(always)]
-    unsafe fn add(a: __m256d, b: __m256d) -> __m256d {
-        _mm256_add_pd(a, b)
-    }
-
-    #[inline(always)]
-    unsafe fn mul(a: __m256d, b: __m256d) -> __m256d {
-        _mm256_mul_pd(a, b)
+    impl Vector for __m512d {
+        const W: usize = 8;
+        #[inline(always)]
+        unsafe fn splat(x: f64) -> Self {
+            _mm512_set1_pd(x)
+        }
+        #[inline(always)]
+        unsafe fn zero() -> Self {
+            _mm512_setzero_pd()
+        }
+        #[inline(always)]
+        unsafe fn add(self, b: Self) -> Self {
+            _mm512_add_pd(self, b)
+        }
+        #[inline(always)]
+        unsafe fn mul(self, b: Self) -> Self {
+            _mm512_mul_pd(self, b)
+        }
+        #[inline(always)]
+        unsafe fn lane(x: &Lane, h: usize) -> Self {
+            debug_assert!(h == 0);
+            _mm512_load_pd(x.as_ptr())
+        }
+        #[inline(always)]
+        unsafe fn store(self, x: &mut Lane, h: usize) {
+            debug_assert!(h == 0);
+            _mm512_store_pd(x.as_mut_ptr(), self)
+        }
+        #[inline(always)]
+        unsafe fn load<const TAIL: bool>(s: &[f64], i: usize) -> Self {
+            if TAIL {
+                // Only the lanes of the mask are read (masked loads do not touch the others).
+                let k = s.len().saturating_sub(i).min(8);
+                _mm512_maskz_loadu_pd(((1u32 << k) - 1) as __mmask8, s.as_ptr().add(i))
+            } else {
+                debug_assert!(i + 8 <= s.len());
+                _mm512_loadu_pd(s.as_ptr().add(i))
+            }
+        }
+        #[inline(always)]
+        unsafe fn add_into(self, acc: __m256d) -> __m256d {
+            let lo = _mm512_castpd512_pd256(self);
+            let hi = _mm512_extractf64x4_pd::<1>(self);
+            _mm256_add_pd(_mm256_add_pd(acc, lo), hi)
+        }
     }
 
     /// `((a0 x0 + a1 x1) + a2 x2) + a3 x3`.
     #[inline(always)]
-    unsafe fn dot4(a: [__m256d; 4], x: [__m256d; 4]) -> __m256d {
-        add(
-            add(add(mul(a[0], x[0]), mul(a[1], x[1])), mul(a[2], x[2])),
-            mul(a[3], x[3]),
-        )
+    unsafe fn dot4<V: Vector>(a: &[V; 4], x: &[V; 4]) -> V {
+        a[0].mul(x[0])
+            .add(a[1].mul(x[1]))
+            .add(a[2].mul(x[2]))
+            .add(a[3].mul(x[3]))
     }
 
-    /// One block: adds its terms to the four partial sums of `y` and `g`, and with `RATE` of `r`
-    /// and `gr`.
+    /// The step's invariants, broadcast: shape and slope weights, force, speed.
+    pub(super) struct Inv<V> {
+        pub n: [V; 4],
+        pub d: [V; 4],
+        pub fv: V,
+        pub speed: V,
+    }
+
+    impl<V: Vector> Inv<V> {
+        #[inline(always)]
+        pub(super) unsafe fn new(at: &Contact, start: &Start<'_>) -> Self {
+            let (d, speed) = at.rate.unwrap_or(([0.0; 4], 0.0));
+            let f = match start {
+                Start::Implicit { f } => *f,
+                Start::Explicit { .. } => 0.0,
+            };
+            Inv {
+                n: at.n.map(|x| V::splat(x)),
+                d: d.map(|x| V::splat(x)),
+                fv: V::splat(f),
+                speed: V::splat(speed),
+            }
+        }
+    }
+
+    /// The modes `h..h + W` of one block, `i` the index of the first: writes their free state
+    /// and adds their terms to the four partial sums of `y` and `g`, and with `RATE` of `r` and
+    /// `gr`.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    unsafe fn block<const IMPLICIT: bool, const RATE: bool, const TAIL: bool>(
+    unsafe fn block<V: Vector, const IMPLICIT: bool, const RATE: bool, const TAIL: bool>(
         cb: &CoeffBlock,
         fb: &mut FreeBlock,
+        h: usize,
         rows: &Rows<'_>,
         start: &Start<'_>,
         i: usize,
-        n: &[__m256d; 4],
-        d: &[__m256d; 4],
-        fv: __m256d,
-        speed: __m256d,
+        inv: &Inv<V>,
         sums: &mut [__m256d; 4],
     ) {
         // The shape rows first: they die as soon as the shape (and slope) is formed, which
         // keeps the register file free for the rest of the block.
         let x = [
-            load::<TAIL>(rows.wi, i),
-            load::<TAIL>(rows.ti, i),
-            load::<TAIL>(rows.wj, i),
-            load::<TAIL>(rows.tj, i),
+            V::load::<TAIL>(rows.wi, i),
+            V::load::<TAIL>(rows.ti, i),
+            V::load::<TAIL>(rows.wj, i),
+            V::load::<TAIL>(rows.tj, i),
         ];
-        let phi_new = dot4(*n, x);
+        let phi = dot4(&inv.n, &x);
         let sd = if RATE {
-            mul(speed, dot4(*d, x))
+            inv.speed.mul(dot4(&inv.d, &x))
         } else {
-            _mm256_setzero_pd()
+            V::zero()
         };
         let (q, v, fm) = if IMPLICIT {
-            let fm = mul(lane(&fb.phi), fv);
+            let fm = V::lane(&fb.phi, h).mul(inv.fv);
             (
-                add(lane(&fb.qp), mul(lane(&cb.g1q), fm)),
-                add(lane(&fb.vp), mul(lane(&cb.g1v), fm)),
+                V::lane(&fb.qp, h).add(V::lane(&cb.g1q, h).mul(fm)),
+                V::lane(&fb.vp, h).add(V::lane(&cb.g1v, h).mul(fm)),
                 fm,
             )
         } else {
             match start {
-                Start::Explicit { q, v, fp } => {
-                    (load::<TAIL>(q, i), load::<TAIL>(v, i), load::<TAIL>(fp, i))
-                }
+                Start::Explicit { q, v, fp } => (
+                    V::load::<TAIL>(q, i),
+                    V::load::<TAIL>(v, i),
+                    V::load::<TAIL>(fp, i),
+                ),
                 Start::Implicit { .. } => unreachable!("IMPLICIT is false"),
             }
         };
-        let phi = phi_new;
-        let qp = add(
-            add(mul(lane(&cb.p11), q), mul(lane(&cb.p12), v)),
-            mul(lane(&cb.g0q), fm),
-        );
-        let vp = add(
-            add(mul(lane(&cb.p21), q), mul(lane(&cb.p22), v)),
-            mul(lane(&cb.g0v), fm),
-        );
-        _mm256_store_pd(fb.phi.as_mut_ptr(), phi);
-        _mm256_store_pd(fb.qp.as_mut_ptr(), qp);
-        _mm256_store_pd(fb.vp.as_mut_ptr(), vp);
-        let g1q = lane(&cb.g1q);
-        if !RATE {
-            sums[0] = add(sums[0], mul(phi, qp));
-            sums[1] = add(sums[1], mul(mul(phi, phi), g1q));
-        } else {
-            let pp = mul(phi, phi);
-            sums[0] = add(sums[0], mul(phi, qp));
-            sums[1] = add(sums[1], mul(pp, g1q));
-            let tr = add(mul(phi, vp), mul(sd, qp));
-            let tgr = add(mul(pp, lane(&cb.g1v)), mul(mul(sd, phi), g1q));
-            sums[2] = add(sums[2], tr);
-            sums[3] = add(sums[3], tgr);
+        let qp = V::lane(&cb.p11, h)
+            .mul(q)
+            .add(V::lane(&cb.p12, h).mul(v))
+            .add(V::lane(&cb.g0q, h).mul(fm));
+        let vp = V::lane(&cb.p21, h)
+            .mul(q)
+            .add(V::lane(&cb.p22, h).mul(v))
+            .add(V::lane(&cb.g0v, h).mul(fm));
+        phi.store(&mut fb.phi, h);
+        qp.store(&mut fb.qp, h);
+        vp.store(&mut fb.vp, h);
+        let g1q = V::lane(&cb.g1q, h);
+        let pp = phi.mul(phi);
+        sums[0] = phi.mul(qp).add_into(sums[0]);
+        sums[1] = pp.mul(g1q).add_into(sums[1]);
+        if RATE {
+            let tr = phi.mul(vp).add(sd.mul(qp));
+            let tgr = pp.mul(V::lane(&cb.g1v, h)).add(sd.mul(phi).mul(g1q));
+            sums[2] = tr.add_into(sums[2]);
+            sums[3] = tgr.add_into(sums[3]);
         }
     }
 
-    /// The pass for one start form and contact path. Each instantiation is a function of its
-    /// own, so that its loop's registers are allocated for that loop alone (inlined into one
-    /// function, the four passes' invariants crowd each other's loops and spill). The step's
-    /// invariants (shape and slope weights, force, speed) come broadcast, by reference: where
-    /// the damped loop runs out of registers it reads them as memory operands instead of moving
-    /// registers around.
-    #[inline(never)]
-    #[target_feature(enable = "avx2")]
-    #[allow(clippy::too_many_arguments)]
-    unsafe fn pass<const IMPLICIT: bool, const RATE: bool>(
+    /// `(s0 + s1) + (s2 + s3)` of a 256-bit accumulator.
+    #[inline(always)]
+    pub(super) unsafe fn total(v: __m256d) -> f64 {
+        let mut s = [0.0; 4];
+        _mm256_storeu_pd(s.as_mut_ptr(), v);
+        (s[0] + s[1]) + (s[2] + s[3])
+    }
+
+    /// The pass for one start form and contact path, `W` modes at a time: the blocks in order,
+    /// each in its `LANES / W` parts in order; in the last block only the parts that hold modes.
+    #[inline(always)]
+    pub(super) unsafe fn pass<V: Vector, const IMPLICIT: bool, const RATE: bool>(
         c: &[CoeffBlock],
         rows: &Rows<'_>,
         start: &Start<'_>,
         free: &mut [FreeBlock],
-        n: &[__m256d; 4],
-        d: &[__m256d; 4],
-        fv: __m256d,
-        speed: __m256d,
+        inv: &Inv<V>,
     ) -> [f64; 4] {
-        let z = _mm256_setzero_pd();
-        let mut sums = [z; 4];
+        let mut sums = [_mm256_setzero_pd(); 4];
         let nm = rows.wi.len();
         let full = nm / LANES;
         let (c_full, c_tail) = c.split_at(full);
         let (f_full, f_tail) = free.split_at_mut(full);
         for (b, (cb, fb)) in c_full.iter().zip(f_full.iter_mut()).enumerate() {
-            let i = b * LANES;
-            block::<IMPLICIT, RATE, false>(cb, fb, rows, start, i, n, d, fv, speed, &mut sums);
+            for h in (0..LANES).step_by(V::W) {
+                let i = b * LANES + h;
+                block::<V, IMPLICIT, RATE, false>(cb, fb, h, rows, start, i, inv, &mut sums);
+            }
         }
         if let (Some(cb), Some(fb)) = (c_tail.first(), f_tail.first_mut()) {
-            let i = full * LANES;
-            block::<IMPLICIT, RATE, true>(cb, fb, rows, start, i, n, d, fv, speed, &mut sums);
+            for h in (0..LANES).step_by(V::W) {
+                let i = full * LANES + h;
+                if i + V::W <= nm {
+                    block::<V, IMPLICIT, RATE, false>(cb, fb, h, rows, start, i, inv, &mut sums);
+                } else if i < nm {
+                    block::<V, IMPLICIT, RATE, true>(cb, fb, h, rows, start, i, inv, &mut sums);
+                }
+            }
         }
-        let total = |v: __m256d| {
-            let s = to_lane(v);
-            (s[0] + s[1]) + (s[2] + s[3])
-        };
         if RATE {
-            sums.map(total)
+            sums.map(|s| total(s))
         } else {
             [total(sums[0]), total(sums[1]), 0.0, 0.0]
         }
     }
 
-    #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn predict(
-        c: &[CoeffBlock],
-        rows: &Rows<'_>,
-        at: &Contact,
-        start: Start<'_>,
-        free: &mut [FreeBlock],
-        _nm: usize,
-    ) -> [f64; 4] {
-        let n = at.n.map(|x| _mm256_set1_pd(x));
-        let z = _mm256_setzero_pd();
-        let fv = match start {
-            Start::Implicit { f } => _mm256_set1_pd(f),
-            Start::Explicit { .. } => z,
-        };
-        let s = &start;
-        match (start, at.rate) {
-            (Start::Implicit { .. }, None) => {
-                pass::<true, false>(c, rows, s, free, &n, &[z; 4], fv, z)
-            }
-            (Start::Explicit { .. }, None) => {
-                pass::<false, false>(c, rows, s, free, &n, &[z; 4], fv, z)
-            }
-            (_, Some((d, speed))) => {
-                let (d, speed) = (d.map(|x| _mm256_set1_pd(x)), _mm256_set1_pd(speed));
-                match start {
-                    Start::Implicit { .. } => {
-                        pass::<true, true>(c, rows, s, free, &n, &d, fv, speed)
-                    }
-                    Start::Explicit { .. } => {
-                        pass::<false, true>(c, rows, s, free, &n, &d, fv, speed)
-                    }
-                }
-            }
-        }
-    }
-
-    #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn node_sum(
+    /// [`super::node_sum`], `W` modes at a time.
+    #[inline(always)]
+    pub(super) unsafe fn node_sum<V: Vector>(
         w: &[f64],
         c: &[CoeffBlock],
         start: Start<'_>,
         free: &[FreeBlock],
-        nm: usize,
     ) -> f64 {
+        let nm = w.len();
         let mut acc = _mm256_setzero_pd();
         match start {
             Start::Explicit { q, .. } => {
-                let full = nm - nm % LANES;
-                for i in (0..full).step_by(LANES) {
-                    acc = add(acc, mul(load::<false>(w, i), load::<false>(q, i)));
+                let full = nm - nm % V::W;
+                for i in (0..full).step_by(V::W) {
+                    let x = V::load::<false>(w, i).mul(V::load::<false>(q, i));
+                    acc = x.add_into(acc);
                 }
                 if full < nm {
-                    acc = add(acc, mul(load::<true>(w, full), load::<true>(q, full)));
+                    let x = V::load::<true>(w, full).mul(V::load::<true>(q, full));
+                    acc = x.add_into(acc);
                 }
             }
             Start::Implicit { f } => {
-                let fv = _mm256_set1_pd(f);
-                let full = nm / LANES;
+                let fv = V::splat(f);
                 for (b, (cb, fb)) in c.iter().zip(free).enumerate() {
-                    let fm = mul(lane(&fb.phi), fv);
-                    let q = add(lane(&fb.qp), mul(lane(&cb.g1q), fm));
-                    let x = if b < full {
-                        load::<false>(w, b * LANES)
-                    } else {
-                        load::<true>(w, b * LANES)
-                    };
-                    acc = add(acc, mul(x, q));
+                    for h in (0..LANES).step_by(V::W) {
+                        let i = b * LANES + h;
+                        if i >= nm {
+                            break;
+                        }
+                        let fm = V::lane(&fb.phi, h).mul(fv);
+                        let q = V::lane(&fb.qp, h).add(V::lane(&cb.g1q, h).mul(fm));
+                        let x = if i + V::W <= nm {
+                            V::load::<false>(w, i)
+                        } else {
+                            V::load::<true>(w, i)
+                        };
+                        acc = x.mul(q).add_into(acc);
+                    }
                 }
             }
         }
-        let s = to_lane(acc);
-        (s[0] + s[1]) + (s[2] + s[3])
+        total(acc)
     }
 }
+
+/// Defines the module of one vector build: its passes, each a function of its own compiled for
+/// `$feature` with `$v` vectors, so that each loop's registers are allocated for that loop alone
+/// (inlined into one function, the four passes' invariants crowd each other's loops and spill).
+/// The step's invariants (shape and slope weights, force, speed) come broadcast, by reference:
+/// where a loop runs out of registers it reads them as memory operands instead of moving
+/// registers around.
+#[cfg(target_arch = "x86_64")]
+macro_rules! vector_build {
+    ($module:ident, $feature:literal, $v:ty) => {
+        mod $module {
+            use super::simd::{self, Inv};
+            use super::*;
+            use std::arch::x86_64::*;
+
+            #[inline(never)]
+            #[target_feature(enable = $feature)]
+            unsafe fn pass<const IMPLICIT: bool, const RATE: bool>(
+                c: &[CoeffBlock],
+                rows: &Rows<'_>,
+                start: &Start<'_>,
+                free: &mut [FreeBlock],
+                inv: &Inv<$v>,
+            ) -> [f64; 4] {
+                simd::pass::<$v, IMPLICIT, RATE>(c, rows, start, free, inv)
+            }
+
+            #[target_feature(enable = $feature)]
+            pub(super) unsafe fn predict(
+                c: &[CoeffBlock],
+                rows: &Rows<'_>,
+                at: &Contact,
+                start: Start<'_>,
+                free: &mut [FreeBlock],
+            ) -> [f64; 4] {
+                let inv = Inv::<$v>::new(at, &start);
+                let s = &start;
+                match (start, at.rate.is_some()) {
+                    (Start::Implicit { .. }, false) => pass::<true, false>(c, rows, s, free, &inv),
+                    (Start::Explicit { .. }, false) => pass::<false, false>(c, rows, s, free, &inv),
+                    (Start::Implicit { .. }, true) => pass::<true, true>(c, rows, s, free, &inv),
+                    (Start::Explicit { .. }, true) => pass::<false, true>(c, rows, s, free, &inv),
+                }
+            }
+
+            #[target_feature(enable = $feature)]
+            pub(super) unsafe fn node_sum(
+                w: &[f64],
+                c: &[CoeffBlock],
+                start: Start<'_>,
+                free: &[FreeBlock],
+            ) -> f64 {
+                simd::node_sum::<$v>(w, c, start, free)
+            }
+        }
+    };
+}
+
+#[cfg(target_arch = "x86_64")]
+vector_build!(avx2, "avx2", __m256d);
+#[cfg(target_arch = "x86_64")]
+vector_build!(avx512, "avx512f", __m512d);
 
 #[cfg(test)]
 mod tests {
@@ -540,8 +814,8 @@ mod tests {
     }
 
     /// Runs `steps` steps of the pass (the first from an explicit state, the rest implicit) with
-    /// either build and returns every sum and the final free state, as bits.
-    fn run(nm: usize, rate: bool, use_avx2: bool) -> (Vec<u64>, Vec<u64>) {
+    /// the given build and returns every sum and node sum, and the final free state, as bits.
+    fn run(nm: usize, rate: bool, build: KernelBuild) -> (Vec<u64>, Vec<u64>) {
         let c = blocks(nm, 7);
         let mat = matrix(6, nm, 1000, 97);
         let (q, v, fp) = (
@@ -569,32 +843,14 @@ mod tests {
             } else {
                 Start::Implicit { f }
             };
-            check(&c, &rows, &start, &free);
-            let out = if use_avx2 {
-                #[cfg(target_arch = "x86_64")]
-                {
-                    // SAFETY: only called when the CPU has AVX2; lengths checked above.
-                    unsafe { avx2::predict(&c, &rows, &at, start, &mut free, nm) }
-                }
-                #[cfg(not(target_arch = "x86_64"))]
-                unreachable!()
-            } else {
-                scalar::predict(&c, &rows, &at, start, &mut free, nm)
-            };
+            // The node sum of the start state (explicit or implicit) before the pass, and of the
+            // implicit state after it.
             let w = &mat[(e + 4) % 6];
-            let node = if use_avx2 {
-                #[cfg(target_arch = "x86_64")]
-                {
-                    // SAFETY: as above.
-                    unsafe { avx2::node_sum(w, &c, Start::Implicit { f }, &free, nm) }
-                }
-                #[cfg(not(target_arch = "x86_64"))]
-                unreachable!()
-            } else {
-                scalar::node_sum(w, &c, Start::Implicit { f }, &free, nm)
-            };
+            sums.push(node_sum_with(build, w, &c, start, &free).to_bits());
+            check(&c, &rows, &start, &free);
+            let out = predict_with(build, &c, &rows, &at, start, &mut free, nm);
+            sums.push(node_sum_with(build, w, &c, Start::Implicit { f }, &free).to_bits());
             sums.extend(bits(&out));
-            sums.push(node.to_bits());
             f = 100.0 + 1e4 * out[0] + 10.0 * val(9000 + k);
         }
         let state: Vec<f64> = free
@@ -604,35 +860,36 @@ mod tests {
         (sums, bits(&state))
     }
 
+    /// The scalar, AVX2 and AVX-512 builds (those this CPU has) give the same bits: every sum,
+    /// node sum and the free state, over 40 steps, for mode counts with every remainder modulo 8.
+    /// The free state's padding lanes stay zero (of either sign) in every build.
     #[test]
-    fn simd_and_baseline_builds_agree_bit_for_bit() {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if !std::arch::is_x86_feature_detected!("avx2") {
-                eprintln!("no AVX2 on this CPU: only the scalar build runs here");
-                return;
-            }
-            for nm in [1, 2, 3, 4, 5, 7, 8, 13, 64, 275] {
-                for rate in [false, true] {
-                    let (s1, f1) = run(nm, rate, false);
-                    let (s2, f2) = run(nm, rate, true);
-                    assert_eq!(s1, s2, "sums differ: {nm} modes, contact damping {rate}");
-                    // The padding lanes of the last block must stay zero in the AVX2 build.
-                    let real = |f: &[u64]| -> Vec<u64> {
-                        f.chunks(3 * LANES)
-                            .enumerate()
-                            .flat_map(|(b, ch)| {
-                                ch.chunks(LANES).flat_map(move |q| {
-                                    q.iter()
-                                        .enumerate()
-                                        .filter(move |(l, _)| b * LANES + l < nm)
-                                        .map(|(_, x)| *x)
-                                })
-                            })
-                            .collect()
-                    };
-                    assert_eq!(real(&f1), real(&f2), "state differs: {nm} modes");
-                    assert!(f2.iter().all(|&x| f64::from_bits(x).is_finite()));
+    fn every_build_agrees_bit_for_bit() {
+        let builds = KernelBuild::available();
+        if builds.len() < KernelBuild::ALL.len() {
+            eprintln!("only {builds:?} run on this CPU");
+        }
+        // The free state's values are per block `qp`, `vp`, `phi`, `LANES` each.
+        let is_real = |nm: usize, k: usize| (k / (3 * LANES)) * LANES + k % LANES < nm;
+        for nm in [1, 2, 3, 4, 5, 6, 7, 8, 9, 11, 12, 13, 15, 16, 17, 64, 275] {
+            for rate in [false, true] {
+                let (s1, f1) = run(nm, rate, KernelBuild::Scalar);
+                assert!(f1.iter().all(|&x| f64::from_bits(x).is_finite()));
+                assert!(f1
+                    .iter()
+                    .enumerate()
+                    .any(|(k, &x)| is_real(nm, k) && x != 0));
+                for &b in &builds[1..] {
+                    let (s2, f2) = run(nm, rate, b);
+                    assert_eq!(s1, s2, "sums differ: {nm} modes, damping {rate}, {b:?}");
+                    for (k, (&x, &y)) in f1.iter().zip(&f2).enumerate() {
+                        if is_real(nm, k) {
+                            assert_eq!(x, y, "state differs: {nm} modes, {b:?}, value {k}");
+                        } else {
+                            assert_eq!(f64::from_bits(x), 0.0, "padding: {nm} modes, scalar");
+                            assert_eq!(f64::from_bits(y), 0.0, "padding: {nm} modes, {b:?}");
+                        }
+                    }
                 }
             }
         }

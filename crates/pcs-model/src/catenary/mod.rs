@@ -29,6 +29,7 @@
 pub mod banded;
 pub mod floor;
 mod kernel;
+pub use kernel::{use_kernel_build, KernelBuild};
 pub mod line;
 pub mod points;
 pub mod profile;

@@ -12,7 +12,7 @@
 use crate::common::CliError;
 use pcs_control::fuzzy::FuzzyPidConfig;
 use pcs_control::{ControlInput, Controller};
-use pcs_model::catenary::{floor, Catenary};
+use pcs_model::catenary::{floor, use_kernel_build, Catenary, KernelBuild};
 use pcs_model::plant::Plant;
 use pcs_sim::run::{run_on, run_on_with_model, Recording};
 use pcs_sim::scenario::Scenario;
@@ -378,10 +378,13 @@ fn plant_steps(plant: &Plant, steps: u64) -> Result<f64, CliError> {
 
 /// The floor parts probed on this machine (fastest of the repeats), ns: one multiply in the
 /// kernel's mix of multiplies and adds at peak rate, one mode's memory traffic over the
-/// kernel's working set, and the latencies `[add, div, sqrt, sin_cos]`.
+/// kernel's working set (each the fastest over the vector widths the CPU has), and the
+/// latencies `[add, div, sqrt, sin_cos]`.
 struct Floor {
     multiply_ns: f64,
     memory_ns: f64,
+    /// Per vector width (`f64` lanes): `(lanes, multiply ns, memory ns)`.
+    widths: Vec<(usize, f64, f64)>,
     latency_ns: [f64; 4],
     working_set_kib: f64,
 }
@@ -394,8 +397,23 @@ impl Floor {
                 .fold(f64::INFINITY, f64::min)
         };
         let iters = 2_000_000;
-        let multiply = best(&mut || floor::arithmetic_probe(iters))
-            / (iters * floor::ARITHMETIC_PROBE_MULTIPLIES) as f64;
+        let mut stream = floor::StreamProbe::new(modes);
+        let passes = 2000;
+        let widths: Vec<(usize, f64, f64)> = floor::probe_widths()
+            .into_iter()
+            .map(|w| {
+                let multiply = best(&mut || floor::arithmetic_probe(w, iters).unwrap_or(0.0))
+                    / (iters * floor::arithmetic_probe_multiplies(w)) as f64;
+                let per_mode = best(&mut || {
+                    let mut c = 0.0;
+                    for _ in 0..passes {
+                        c += stream.run(w).unwrap_or(0.0);
+                    }
+                    c
+                }) / (passes * stream.modes()) as f64;
+                (w, multiply * 1e9, per_mode * 1e9)
+            })
+            .collect();
         let chain = 2_000_000;
         let mut lat = [0.0; 4];
         for (l, op) in lat.iter_mut().zip([
@@ -407,20 +425,14 @@ impl Floor {
             *l = best(&mut || floor::latency_probe(op, chain)) / chain as f64 * 1e9;
         }
         lat[3] = (lat[3] - lat[0]).max(0.0); // the probe's sin_cos chain has one add per link
-        let mut stream = floor::StreamProbe::new(modes);
-        let passes = 2000;
-        let per_mode = best(&mut || {
-            let mut c = 0.0;
-            for _ in 0..passes {
-                c += stream.run();
-            }
-            c
-        }) / (passes * stream.modes()) as f64;
-        // The written state is part of what is read: the working set is the bytes read.
+                                             // The written state is part of what is read: the working set is the bytes read.
         let bytes = floor::FRICTIONLESS.bytes_read as usize * modes;
+        let min =
+            |f: fn(&(usize, f64, f64)) -> f64| widths.iter().map(f).fold(f64::INFINITY, f64::min);
         Floor {
-            multiply_ns: multiply * 1e9,
-            memory_ns: per_mode * 1e9,
+            multiply_ns: min(|w| w.1),
+            memory_ns: min(|w| w.2),
+            widths,
             latency_ns: lat,
             working_set_kib: bytes as f64 / 1024.0,
         }
@@ -469,12 +481,22 @@ fn per_mode_step(
         pcs_sim::build::plant(&mb, cat.clone())?,
     ];
     let mut cpu = vec![Vec::new(); 5];
+    // The modal kernel alone with each build of the pass this CPU runs (the same bits; the
+    // rows above use the widest, the default).
+    let builds = KernelBuild::available();
+    let mut by_build = vec![[Vec::new(), Vec::new()]; builds.len()];
     for _ in 0..n {
         cpu[0].push(kernel_alone(cat, &base, false, steps));
         cpu[1].push(kernel_alone(cat, &base, true, steps));
         for (i, p) in plants.iter().enumerate() {
             cpu[2 + i].push(plant_steps(p, steps)?);
         }
+        for (&b, t) in builds.iter().zip(by_build.iter_mut()) {
+            use_kernel_build(Some(b)).map_err(|e| CliError::Input(e.to_string()))?;
+            t[0].push(kernel_alone(cat, &base, false, steps));
+            t[1].push(kernel_alone(cat, &base, true, steps));
+        }
+        use_kernel_build(None).map_err(|e| CliError::Input(e.to_string()))?;
     }
     let floor = Floor::probe(modes, n);
     let fastest = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
@@ -513,6 +535,15 @@ fn per_mode_step(
         f_rate,
     );
     prow("plant steps, multibody", per(fastest(&cpu[4])), f_mb);
+    for (&b, t) in builds.iter().zip(&by_build) {
+        let name = format!("modal kernel alone, {} build", b.name());
+        prow(
+            &format!("{name}, frictionless"),
+            per(fastest(&t[0])),
+            f_plain,
+        );
+        prow(&format!("{name}, damping"), per(fastest(&t[1])), f_rate);
+    }
     if let Some(w) = run_walls {
         prow(
             "time loop of a run, lumped dsa250 (wall)",
@@ -547,6 +578,15 @@ fn per_mode_step(
         ),
         format!("{:.3}", floor.memory_ns),
     );
+    for &(w, mul, mem) in &floor.widths {
+        row(
+            &format!(
+                "    {:>3}-bit vectors: multiply / memory per mode, ns",
+                64 * w
+            ),
+            format!("{mul:.4}/{mem:.3}"),
+        );
+    }
     let [add, div, sqrt, sc] = floor.latency_ns;
     row(
         "  latency add / div / sqrt / sin_cos, ns",
