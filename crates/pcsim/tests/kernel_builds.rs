@@ -60,7 +60,10 @@ fn whole_runs_are_the_same_bits_with_every_build() {
             assert!(runs[0].len() > 1000 && runs[0].iter().any(|&x| f64::from_bits(x) != 0.0));
             for (b, r) in builds.iter().zip(&runs).skip(1) {
                 let first = runs[0].iter().zip(r).position(|(x, y)| x != y);
-                assert_eq!(first, None, "{b:?} differs from scalar: {case:?}, {modes:?} modes");
+                assert_eq!(
+                    first, None,
+                    "{b:?} differs from scalar: {case:?}, {modes:?} modes"
+                );
             }
         }
     }

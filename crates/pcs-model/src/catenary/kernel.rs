@@ -999,3 +999,79 @@ mod tests {
         );
     }
 }
+
+/// The pass's cost per mode-step with each build on synthetic data (275 modes, the element
+/// changing every 38 steps), thread CPU time, fastest of 7:
+/// `cargo test --release -p pcs-model --lib kernel::cost -- --ignored --nocapture`.
+#[cfg(all(test, unix))]
+mod cost {
+    use super::*;
+
+    fn cpu_s() -> f64 {
+        let mut t = libc::timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        };
+        // SAFETY: `t` is a valid, writable timespec for the duration of the call.
+        unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) };
+        t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9
+    }
+
+    #[test]
+    #[ignore]
+    fn pass_cost() {
+        let nm: usize = 275;
+        let c: Vec<CoeffBlock> = (0..nm.div_ceil(LANES))
+            .map(|_| CoeffBlock {
+                p11: [0.999; LANES],
+                p12: [1e-4; LANES],
+                p21: [-0.5; LANES],
+                p22: [0.998; LANES],
+                g0q: [1e-8; LANES],
+                g0v: [1e-5; LANES],
+                g1q: [1e-8; LANES],
+                g1v: [1e-5; LANES],
+            })
+            .collect();
+        let mat: Vec<Vec<f64>> = (0..40)
+            .map(|r| (0..nm).map(|m| ((r * 7 + m) % 13) as f64 * 0.01).collect())
+            .collect();
+        let steps = 20_000;
+        for b in KernelBuild::available() {
+            for rate in [false, true] {
+                let mut best = f64::INFINITY;
+                for _ in 0..7 {
+                    let mut free = vec![FreeBlock::default(); nm.div_ceil(LANES)];
+                    let (mut f, mut acc) = (100.0, 0.0);
+                    let t0 = cpu_s();
+                    for k in 0..steps {
+                        let e = (k / 38) % 36;
+                        let rows = Rows {
+                            wi: &mat[e],
+                            ti: &mat[e + 1],
+                            wj: &mat[e + 2],
+                            tj: &mat[e + 3],
+                        };
+                        let t = (k % 38) as f64 / 38.0;
+                        let at = Contact {
+                            n: [1.0 - t, 0.3 * t, t, -0.2 * t],
+                            rate: rate.then_some(([-1.5, 0.7, 1.5, -0.4], 55.6)),
+                        };
+                        let start = Start::Implicit { f };
+                        let nm = check(&c, &rows, &start, &free);
+                        let out = predict_with(b, &c, &rows, &at, start, &mut free, nm);
+                        f = 100.0 + 1e-3 * out[0].clamp(-1.0, 1.0);
+                        acc += out[1] + out[3];
+                    }
+                    best = best.min(cpu_s() - t0);
+                    std::hint::black_box(acc);
+                }
+                let ns = best / (steps * nm) as f64 * 1e9;
+                println!(
+                    "{:>7} damping {rate:<5}: {ns:.3} ns per mode-step",
+                    b.name()
+                );
+            }
+        }
+    }
+}
