@@ -403,6 +403,10 @@ macro_rules! width_probes {
                         );
                     }
                 }
+                // The moves leave the upper halves of the vector registers dirty, which the
+                // compiler does not know; clear them, or the scalar SSE code after the probe
+                // (the latency probes) runs slower, each add a cycle longer.
+                _mm256_zeroupper();
             }
         }
     };
