@@ -475,32 +475,16 @@ impl Windows {
         let (mv, rest) = rest.split_at_mut(nd);
         let (q, rest) = rest.split_at_mut(nm);
         let qd = &mut rest[..nm];
-        u.fill(0.0);
-        v.fill(0.0);
-        let nm_old = old.modes();
-        let row = |i: usize| &old.phi[i * nm_old..(i + 1) * nm_old];
-        let xo = &old.mesh.x;
-        let mut prev: Option<(usize, usize)> = None;
-        for (k, &xk) in new.mesh.x.iter().enumerate() {
-            let xa = xk + o_new;
-            // The old node at the same position; the second node of an expansion joint takes
-            // the second old node there.
-            let j = match prev {
-                Some((pk, pj)) if new.mesh.x[pk] == xk => pj + 1,
-                _ => xo.partition_point(|&x| x + o_old < xa - SAME_NODE_M),
-            };
-            if j >= xo.len() || (xo[j] + o_old - xa).abs() > SAME_NODE_M {
-                prev = None;
-                continue;
-            }
-            prev = Some((k, j));
-            if let (Some(i), Some(io)) = (new.dofs.w[k], old.dofs.w[j]) {
-                [u[i], v[i]] = dot2(row(io), &s.q, &s.v);
-            }
-            let (i, io) = (new.dofs.th[k], old.dofs.th[j]);
-            [u[i], v[i]] = dot2(row(io), &s.q, &s.v);
+        let (from, onto) = ((&**old, o_old), (&**new, o_new));
+        // The same operations in the same order either way (no fused multiply–add), so the
+        // same bits: the AVX2 build of the two passes takes a quarter of the instructions.
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: AVX2 is available on this processor (checked just above).
+            unsafe { map_project_avx2(from, onto, (&s.q, &s.v), u, v, mu, mv, q, qd) };
+            return (scratch, 4 * nd);
         }
-        project2(new, u, v, mu, mv, q, qd);
+        map_project(from, onto, (&s.q, &s.v), u, v, mu, mv, q, qd);
         (scratch, 4 * nd)
     }
 
@@ -515,6 +499,82 @@ impl Windows {
         }
         let nb = nm.div_ceil(kernel::LANES);
         s.free.reserve(nb.saturating_sub(s.free.len()));
+    }
+}
+
+/// The modal state `q` (displacements `q.0`, velocities `q.1`) of window model `old` (origin
+/// `o_old`) moved onto window model `new`: [`map_nodes`], then [`project2`] into `qn`, `qdn`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn map_project(
+    old: (&Catenary, f64),
+    new: (&Catenary, f64),
+    q: (&[f64], &[f64]),
+    u: &mut [f64],
+    v: &mut [f64],
+    mu: &mut [f64],
+    mv: &mut [f64],
+    qn: &mut [f64],
+    qdn: &mut [f64],
+) {
+    map_nodes(old, new, q.0, q.1, u, v);
+    project2(new.0, u, v, mu, mv, qn, qdn);
+}
+
+/// [`map_project`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
+fn map_project_avx2(
+    old: (&Catenary, f64),
+    new: (&Catenary, f64),
+    q: (&[f64], &[f64]),
+    u: &mut [f64],
+    v: &mut [f64],
+    mu: &mut [f64],
+    mv: &mut [f64],
+    qn: &mut [f64],
+    qdn: &mut [f64],
+) {
+    map_project(old, new, q, u, v, mu, mv, qn, qdn)
+}
+
+/// The nodal displacement `u` and velocity `v` (dofs of `new`, zero elsewhere) of the modal
+/// state `q`, `qv` of `old` at the nodes of `new` (window origins `o_old`, `o_new`) that are
+/// also nodes of `old`, mapped by position: one pass over the rows of those nodes.
+#[inline(always)]
+fn map_nodes(
+    (old, o_old): (&Catenary, f64),
+    (new, o_new): (&Catenary, f64),
+    q: &[f64],
+    qv: &[f64],
+    u: &mut [f64],
+    v: &mut [f64],
+) {
+    u.fill(0.0);
+    v.fill(0.0);
+    let nm_old = old.modes();
+    let row = |i: usize| &old.phi[i * nm_old..(i + 1) * nm_old];
+    let xo = &old.mesh.x;
+    let mut prev: Option<(usize, usize)> = None;
+    for (k, &xk) in new.mesh.x.iter().enumerate() {
+        let xa = xk + o_new;
+        // The old node at the same position; the second node of an expansion joint takes
+        // the second old node there.
+        let j = match prev {
+            Some((pk, pj)) if new.mesh.x[pk] == xk => pj + 1,
+            _ => xo.partition_point(|&x| x + o_old < xa - SAME_NODE_M),
+        };
+        if j >= xo.len() || (xo[j] + o_old - xa).abs() > SAME_NODE_M {
+            prev = None;
+            continue;
+        }
+        prev = Some((k, j));
+        if let (Some(i), Some(io)) = (new.dofs.w[k], old.dofs.w[j]) {
+            [u[i], v[i]] = dot2(row(io), q, qv);
+        }
+        let (i, io) = (new.dofs.th[k], old.dofs.th[j]);
+        [u[i], v[i]] = dot2(row(io), q, qv);
     }
 }
 
@@ -534,6 +594,7 @@ fn install(s: &mut CatenaryState, q: &[f64], qd: &[f64]) {
 
 /// `[row · q, row · v]`: one dof's displacement and velocity from the modal state, in four
 /// partial sums by mode index modulo 4 (a fixed order).
+#[inline(always)]
 fn dot2(row: &[f64], q: &[f64], v: &[f64]) -> [f64; 2] {
     let (mut a, mut b) = ([0.0f64; 4], [0.0f64; 4]);
     let n4 = row.len() / 4 * 4;
@@ -558,6 +619,7 @@ fn dot2(row: &[f64], q: &[f64], v: &[f64]) -> [f64; 2] {
 /// (M-orthonormal modes), in one pass over the mode matrix (the pass is bound by reading it);
 /// `mu`, `mv` are work space of the dofs' length.
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 fn project2(
     c: &Catenary,
     u: &[f64],
@@ -954,6 +1016,62 @@ mod tests {
         assert_eq!(shifts, cat.window_count() - 1);
     }
 
+    /// The hand-over's AVX2 build gives the plain build's bits: every shift of a run along a
+    /// line with odd mode counts (tails of the four-lane sums), from a state that moved.
+    #[test]
+    fn the_avx2_hand_over_is_the_plain_one_to_the_bit() {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if !std::arch::is_x86_feature_detected!("avx2") {
+                return;
+            }
+            let cat = Catenary::try_new(params(36, 6, 10, ModeSelection::CutoffHz(61.0))).unwrap();
+            let w = cat.windows.as_ref().unwrap();
+            let (dt, v, f) = (5e-4, 55.6, 120.0);
+            let integ = cat.integrator(dt);
+            let mut s = cat.state_under_static_force(2.0, f);
+            let (mut shifts, mut step) = (0, 0u64);
+            loop {
+                step += 1;
+                let x = 2.0 + v * dt * step as f64;
+                if x >= cat.length_m() - 1.0 {
+                    break;
+                }
+                let to = w.window_for(x);
+                if to != s.window {
+                    let (old, o_old, _) = w.window(s.window);
+                    let (new, o_new, _) = w.window(to);
+                    let (nd, nm) = (new.dofs.n, new.modes());
+                    let run = |avx2: bool| {
+                        let mut b = vec![f64::NAN; 4 * nd + 2 * nm];
+                        let (u, r) = b.split_at_mut(nd);
+                        let (vv, r) = r.split_at_mut(nd);
+                        let (mu, r) = r.split_at_mut(nd);
+                        let (mv, r) = r.split_at_mut(nd);
+                        let (q, qd) = r.split_at_mut(nm);
+                        let a = ((&**old, o_old), (&**new, o_new), (&s.q[..], &s.v[..]));
+                        if avx2 {
+                            // SAFETY: AVX2 was detected above.
+                            unsafe { map_project_avx2(a.0, a.1, a.2, u, vv, mu, mv, q, qd) };
+                        } else {
+                            map_project(a.0, a.1, a.2, u, vv, mu, mv, q, qd);
+                        }
+                        b.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+                    };
+                    let plain = run(false);
+                    assert!(plain.iter().any(|&b| b != 0 && b != f64::NAN.to_bits()));
+                    assert_eq!(run(true), plain, "shift {shifts}");
+                    shifts += 1;
+                    w.hand_over(&mut s, to);
+                }
+                integ.predict(&cat, &mut s, x, v, false);
+                integ.commit(&mut s, f);
+            }
+            assert_eq!(shifts, cat.window_count() - 1);
+            assert!(w.models().iter().any(|m| m.modes() % 4 != 0));
+        }
+    }
+
     /// Windows of the same relative layout share one model: a line without joints builds one
     /// interior model whatever its length; with the 12 m joints over 51 m sections (three spans
     /// of 8.5 m: 51 = 4 · 12 + 3), the pattern repeats every four sections.
@@ -1147,6 +1265,14 @@ mod tests {
             let neg: Vec<f64> = row(a, a.dofs.th[r]).iter().map(|v| -v).collect();
             assert_eq!(row(b, b.dofs.th[k]), neg, "slope at node {k}");
         }
+        // The reflected model has its mirror's frequencies and damping, to the bit: its
+        // integrator is that one's coefficients, shared, and equal to its own discretisation.
+        let dt = 5e-4;
+        let integ = exact.integrator(dt);
+        let w = integ.windows.as_ref().unwrap();
+        assert!(w[1].shares_coefficients(&w[0]));
+        assert_eq!(w[1], b.integrator(dt));
+        assert!(!w[1].shares_coefficients(&b.integrator(dt)));
         let near = build(5e-10);
         assert_eq!(near.window_models().len(), 2);
         let (a, b) = (&near.window_models()[0], &near.window_models()[1]);
