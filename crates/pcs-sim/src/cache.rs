@@ -52,6 +52,7 @@ use pcs_control::ilc::{SafeguardAction, TripReport};
 use pcs_control::line_maps::LineMaps;
 use pcs_control::repetitive::ResponsePoint;
 use pcs_model::catenary::store::ModeStore;
+use std::io::{BufRead, BufReader, Read};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
@@ -64,7 +65,8 @@ const MAGIC: &str = "pcsim cache 1";
 pub const DEFAULT_MAX_BYTES: u64 = 256 << 20;
 
 /// A 64-bit hash of bytes (word-wise multiply–rotate, then a final mix): names the cache files
-/// and checks payloads. Not cryptographic; a hit is decided by comparing the whole key text.
+/// and identifies a build ([`build_id_of`]); payloads are checked by their CRC-32. Not
+/// cryptographic; a hit is decided by comparing the whole key text.
 pub fn hash64(bytes: &[u8]) -> u64 {
     const K: u64 = 0x9E37_79B9_7F4A_7C15;
     let mut h: u64 = 0xCBF2_9CE4_8422_2325 ^ (bytes.len() as u64).wrapping_mul(K);
@@ -357,62 +359,136 @@ impl DiskCache {
         self.dir.join(format!("{kind}-{:016x}.{ext}", hash64(key)))
     }
 
-    /// The payload of the entry file `path` if it is the entry `(kind, key)` of this build.
-    fn read(&self, path: &Path, kind: &str, key: &[u8]) -> Result<Vec<u8>, Miss> {
-        let mut bytes = match std::fs::read(path) {
-            Ok(b) => b,
+    /// The entry file `path` opened past its header and key, if it is the entry `(kind, key)`
+    /// of this build: the reader at its payload, and the payload's length and checksum.
+    fn open(&self, path: &Path, kind: &str, key: &[u8]) -> Result<Opened, Miss> {
+        let unreadable = |e: std::io::Error| Miss::Corrupt(format!("cannot be read ({e})"));
+        let file = match std::fs::File::open(path) {
+            Ok(f) => f,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Err(Miss::Absent),
             // No such file where the directory cannot be reached: absent (a write says why).
             Err(_) if !path.is_file() => return Err(Miss::Absent),
-            Err(e) => return Err(Miss::Corrupt(format!("cannot be read ({e})"))),
+            Err(e) => return Err(unreadable(e)),
         };
+        let file_len = file.metadata().map_err(unreadable)?.len();
         let corrupt = |w: &str| Miss::Corrupt(w.to_string());
-        let mut rest = bytes.as_slice();
-        if take_line(&mut rest)? != MAGIC {
+        let mut r = BufReader::with_capacity(64 << 10, file);
+        if read_line(&mut r)? != MAGIC {
             return Err(corrupt("not a pcsim cache entry"));
         }
-        let build = take_line(&mut rest)?
+        let build = read_line(&mut r)?;
+        let build = build
             .strip_prefix("build ")
             .ok_or_else(|| corrupt("no build id"))?;
-        let file_kind = take_line(&mut rest)?
+        let file_kind = read_line(&mut r)?;
+        let file_kind = file_kind
             .strip_prefix("kind ")
             .ok_or_else(|| corrupt("no kind"))?;
-        let key_len: usize = take_line(&mut rest)?
+        let key_len: u64 = read_line(&mut r)?
             .strip_prefix("key ")
             .and_then(|n| n.parse().ok())
             .ok_or_else(|| corrupt("no key length"))?;
-        if build != self.build || file_kind != kind {
+        if build != self.build || file_kind != kind || key_len != key.len() as u64 {
             return Err(Miss::Foreign);
         }
-        if rest.len() < key_len {
-            return Err(corrupt("truncated key"));
+        // The key compared as it is read, a buffer at a time.
+        let mut buf = [0u8; 8 << 10];
+        for want in key.chunks(buf.len()) {
+            let got = &mut buf[..want.len()];
+            r.read_exact(got).map_err(|_| corrupt("truncated key"))?;
+            if got != want {
+                return Err(Miss::Foreign);
+            }
         }
-        let (k, r) = rest.split_at(key_len);
-        if k != key {
-            return Err(Miss::Foreign);
+        let mut end = [0u8];
+        if r.read_exact(&mut end).is_err() || end != *b"\n" {
+            return Err(corrupt("no end of key"));
         }
-        rest = r
-            .strip_prefix(b"\n")
-            .ok_or_else(|| corrupt("no end of key"))?;
-        let head = take_line(&mut rest)?;
+        let head = read_line(&mut r)?;
         let mut h = head.split(' ');
         let (Some("payload"), Some(len), Some(sum), None) =
             (h.next(), h.next(), h.next(), h.next())
         else {
             return Err(corrupt("no payload header"));
         };
-        let len: usize = len.parse().map_err(|_| corrupt("bad payload length"))?;
-        let sum = sum.to_string();
-        if rest.len() != len {
+        let len: u64 = len.parse().map_err(|_| corrupt("bad payload length"))?;
+        if len > file_len {
             return Err(corrupt("truncated payload"));
         }
-        if format!("{:016x}", hash64(rest)) != sum {
-            return Err(corrupt("checksum mismatch"));
+        Ok(Opened {
+            checked: Checked {
+                r,
+                left: len,
+                crc: crc32fast::Hasher::new(),
+            },
+            len,
+            sum: sum.to_string(),
+            file_len,
+        })
+    }
+
+    /// The payload of the entry file `path`, if it is the entry `(kind, key)` of this build,
+    /// handed to `read` ([`ModeStore::get_with`]) as it is read and checked: whether `read`
+    /// took it and it was intact (its checksum, its length). A hit refreshes the file's
+    /// modification time; a corrupt file, or a payload `read` cannot use, is a warning.
+    fn read_with(
+        &self,
+        path: &Path,
+        kind: &str,
+        key: &[u8],
+        read: &mut dyn FnMut(&mut dyn Read, u64) -> bool,
+    ) -> bool {
+        let took = self.open(path, kind, key).and_then(|mut o| {
+            let took = read(&mut o.checked, o.len);
+            let c = &mut o.checked;
+            // Whatever `read` left of the payload goes through the check too.
+            let rest = std::io::copy(c, &mut std::io::sink());
+            let corrupt = |w: &str| Miss::Corrupt(w.to_string());
+            let mut more = [0u8];
+            if rest.is_err() || c.left > 0 {
+                return Err(corrupt("truncated payload"));
+            }
+            if !matches!(c.r.read(&mut more), Ok(0)) {
+                return Err(corrupt("longer than its payload"));
+            }
+            if format!("{:08x}", c.crc.clone().finalize()) != o.sum {
+                return Err(corrupt("checksum mismatch"));
+            }
+            Ok((took, o.file_len))
+        });
+        match took {
+            Ok((true, len)) => {
+                self.hits.fetch_add(1, Ordering::Relaxed);
+                self.note_used(path, len);
+                // Used now: the last to go when the cache is trimmed (best effort).
+                if let Ok(f) = std::fs::File::options().append(true).open(path) {
+                    let _ = f.set_modified(std::time::SystemTime::now());
+                }
+                true
+            }
+            Ok((false, _)) => {
+                self.misses.fetch_add(1, Ordering::Relaxed);
+                self.warn(format!(
+                    "cache file {} ignored and rebuilt: its values cannot be read",
+                    path.display()
+                ));
+                false
+            }
+            Err(m) => {
+                self.misses.fetch_add(1, Ordering::Relaxed);
+                match m {
+                    Miss::Absent => {}
+                    Miss::Foreign => {
+                        self.replaced.fetch_add(1, Ordering::Relaxed);
+                    }
+                    Miss::Corrupt(why) => self.warn(format!(
+                        "cache file {} ignored and rebuilt: {why}",
+                        path.display()
+                    )),
+                }
+                false
+            }
         }
-        // The payload moved to the front of the file's buffer (no second buffer of its size).
-        let start = bytes.len() - rest.len();
-        bytes.drain(..start);
-        Ok(bytes)
     }
 
     /// The payload of the entry `(kind, key)`, or `None` (absent, of another build, corrupt: a
@@ -446,33 +522,14 @@ impl DiskCache {
     }
 
     fn get_at(&self, path: &Path, kind: &str, key: &[u8]) -> Option<Vec<u8>> {
-        match self.read(path, kind, key) {
-            Ok(p) => {
-                self.hits.fetch_add(1, Ordering::Relaxed);
-                if let Ok(meta) = std::fs::metadata(path) {
-                    self.note_used(path, meta.len());
-                }
-                // Used now: the last to go when the cache is trimmed (best effort).
-                if let Ok(f) = std::fs::File::options().append(true).open(path) {
-                    let _ = f.set_modified(std::time::SystemTime::now());
-                }
-                Some(p)
-            }
-            Err(m) => {
-                self.misses.fetch_add(1, Ordering::Relaxed);
-                match m {
-                    Miss::Absent => {}
-                    Miss::Foreign => {
-                        self.replaced.fetch_add(1, Ordering::Relaxed);
-                    }
-                    Miss::Corrupt(why) => self.warn(format!(
-                        "cache file {} ignored and rebuilt: {why}",
-                        path.display()
-                    )),
-                }
-                None
-            }
-        }
+        let mut payload = None;
+        // `len` is at most the file's length (`open`).
+        let took = self.read_with(path, kind, key, &mut |r, len| {
+            let mut v = Vec::with_capacity(len as usize);
+            payload = r.read_to_end(&mut v).ok().map(|_| v);
+            payload.is_some()
+        });
+        payload.filter(|_| took)
     }
 
     /// Writes the entry `(kind, key)` atomically (a failure is a warning).
@@ -490,7 +547,7 @@ impl DiskCache {
     /// The size of the file of an entry of `kind` with a key and a payload of these lengths.
     fn entry_file_len(&self, kind: &str, key_len: usize, payload_len: usize) -> u64 {
         let head = format!(
-            "{MAGIC}\nbuild {}\nkind {kind}\nkey {key_len}\n\npayload {payload_len} {:016x}\n",
+            "{MAGIC}\nbuild {}\nkind {kind}\nkey {key_len}\n\npayload {payload_len} {:08x}\n",
             self.build, 0
         );
         (head.len() + key_len + payload_len) as u64
@@ -505,7 +562,7 @@ impl DiskCache {
         .into_bytes();
         bytes.extend_from_slice(key);
         bytes.extend_from_slice(
-            format!("\npayload {} {:016x}\n", payload.len(), hash64(payload)).as_bytes(),
+            format!("\npayload {} {:08x}\n", payload.len(), crc32(payload)).as_bytes(),
         );
         bytes.extend_from_slice(payload);
         match write_atomic(&self.dir, path, &bytes) {
@@ -623,6 +680,10 @@ impl ModeStore for DiskCache {
         self.get_bytes(MODES_KIND, key)
     }
 
+    fn get_with(&self, key: &[u8], read: &mut dyn FnMut(&mut dyn Read, u64) -> bool) -> bool {
+        self.read_with(&self.path_of(MODES_KIND, key, "bin"), MODES_KIND, key, read)
+    }
+
     fn put(&self, key: &[u8], value: &[u8]) {
         // An entry that does not fit beside the entries this command has used (and so will
         // use again in the same order next time) is not written: it would push them out of
@@ -690,16 +751,58 @@ pub fn mode_store_if_made() -> Option<Arc<DiskCache>> {
     }
 }
 
-/// The header line at the start of `rest` (as text), `rest` moved past it.
-fn take_line<'a>(rest: &mut &'a [u8]) -> Result<&'a str, Miss> {
+/// The next header line of `r` (as text, at most 4 KiB), `r` moved past it.
+fn read_line(r: &mut impl BufRead) -> Result<String, Miss> {
     let corrupt = |w: &str| Miss::Corrupt(w.to_string());
-    let i = rest
-        .iter()
-        .position(|&b| b == b'\n')
-        .ok_or_else(|| corrupt("truncated"))?;
-    let l = std::str::from_utf8(&rest[..i]).map_err(|_| corrupt("not UTF-8 text"))?;
-    *rest = &rest[i + 1..];
-    Ok(l)
+    let mut line = Vec::new();
+    r.take(4 << 10)
+        .read_until(b'\n', &mut line)
+        .map_err(|e| Miss::Corrupt(format!("cannot be read ({e})")))?;
+    if line.pop() != Some(b'\n') {
+        return Err(corrupt("truncated"));
+    }
+    String::from_utf8(line).map_err(|_| corrupt("not UTF-8 text"))
+}
+
+/// The CRC-32 of `bytes`: the checksum of every entry's payload, which any change of one byte
+/// (indeed of any 32 consecutive bits) always changes.
+fn crc32(bytes: &[u8]) -> u32 {
+    let mut h = crc32fast::Hasher::new();
+    h.update(bytes);
+    h.finalize()
+}
+
+/// An entry file opened at its payload ([`DiskCache::open`]).
+struct Opened {
+    checked: Checked,
+    /// The payload's length, bytes.
+    len: u64,
+    /// The payload's checksum as the header gives it.
+    sum: String,
+    /// The file's length, bytes.
+    file_len: u64,
+}
+
+/// The payload of an opened entry as a reader: at most its length, each piece read added to
+/// its CRC-32 while it is still in the cache (pieces of at most 128 KiB).
+struct Checked {
+    r: BufReader<std::fs::File>,
+    left: u64,
+    crc: crc32fast::Hasher,
+}
+
+impl Read for Checked {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = buf.len().min(128 << 10);
+        let n = usize::try_from(self.left).map_or(n, |l| n.min(l));
+        if n == 0 {
+            return Ok(0);
+        }
+        let got = self.r.read(&mut buf[..n])?;
+        self.crc.update(&buf[..got]);
+        self.left -= got as u64;
+        Ok(got)
+    }
 }
 
 /// Removes the entry file `path`: `Ok(false)` when it is already gone (another command
@@ -1216,6 +1319,59 @@ mod tests {
             assert_eq!(w.len(), 1, "{w:?}");
             assert!(w[0].contains("ignored and rebuilt"), "{w:?}");
         }
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    /// A binary entry read by `get_with` straight into its final storage: one byte changed
+    /// anywhere in the file (header, key, payload), or the file cut short or made longer, is
+    /// never a hit; a change in the payload is a warning.
+    #[test]
+    fn a_byte_changed_anywhere_in_a_modes_entry_is_never_a_hit() {
+        let d = temp_dir("flip");
+        let c = DiskCache::new(&d, "b");
+        let key: Vec<u8> = (0..300u32).map(|i| (i * 7) as u8).collect();
+        let payload: Vec<u8> = (0..1000u32).map(|i| (i * 13 + 5) as u8).collect();
+        c.put_bytes(MODES_KIND, &key, &payload);
+        let path = c.path_of(MODES_KIND, &key, "bin");
+        let full = std::fs::read(&path).unwrap();
+        let payload_at = full.len() - payload.len();
+        let read = |c: &DiskCache| {
+            let mut got = Vec::new();
+            let took = ModeStore::get_with(c, &key, &mut |r, len| {
+                assert_eq!(len, 1000);
+                // Read in odd pieces, as a decoder of its own layout would.
+                let mut piece = [0u8; 37];
+                while let Ok(n @ 1..) = r.read(&mut piece) {
+                    got.extend_from_slice(&piece[..n]);
+                }
+                true
+            });
+            took.then_some(got)
+        };
+        assert_eq!(read(&c).as_deref(), Some(&payload[..]));
+        assert_eq!(ModeStore::get(&c, &key).as_deref(), Some(&payload[..]));
+        assert!(c.take_warnings().is_empty());
+        for at in 0..full.len() {
+            for flip in [0x01u8, 0x80, 0xff] {
+                let mut bad = full.clone();
+                bad[at] ^= flip;
+                std::fs::write(&path, &bad).unwrap();
+                assert_eq!(read(&c), None, "byte {at} ^ {flip:#x}");
+                assert_eq!(ModeStore::get(&c, &key), None, "byte {at} ^ {flip:#x}");
+                let w = c.take_warnings();
+                if at >= payload_at {
+                    assert_eq!(w.len(), 2, "byte {at}: {w:?}");
+                    assert!(w[0].contains("checksum mismatch"), "{w:?}");
+                }
+            }
+        }
+        for bad in [&full[..full.len() - 1], &[&full[..], b"x"].concat()[..]] {
+            std::fs::write(&path, bad).unwrap();
+            assert_eq!(read(&c), None);
+            assert_eq!(c.take_warnings().len(), 1);
+        }
+        std::fs::write(&path, &full).unwrap();
+        assert_eq!(read(&c).as_deref(), Some(&payload[..]));
         let _ = std::fs::remove_dir_all(&d);
     }
 

@@ -946,7 +946,7 @@ impl Catenary {
             return None;
         }
         let len = self.mesh.x[nodes - 1];
-        let mut rows = vec![0.0; (dofs.n + 1) * nm];
+        let mut rows = store::fresh_f64s((dofs.n + 1) * nm);
         for k in 0..nodes {
             let r = nodes - 1 - k;
             if (mesh.x[k] - (len - self.mesh.x[r])).abs() > 1e-7 {
@@ -1030,9 +1030,7 @@ impl Catenary {
         let key = store.map(|_| store::solve_key(&k, &m, count, 1, opt, &dofs.key_words()));
         let residual_len = 16 * (mesh.x.len() - 1);
         let stored = match (store, &key) {
-            (Some(s), Some(key)) => s
-                .get(key)
-                .and_then(|b| store::decode_model(&b, dofs.n, 1, residual_len)),
+            (Some(s), Some(key)) => store::get_model(s, key, dofs.n, 1, residual_len),
             _ => None,
         };
         let (eig, stored_residual) = match (reflected, stored) {
@@ -1752,10 +1750,27 @@ impl Catenary {
     /// The per-step transition coefficients for step `dt` (s), computed.
     fn compute_integrator(&self, dt: f64) -> CatenaryIntegrator {
         if let Some(w) = &self.windows {
+            // A window model with the same frequencies and damping, to the bit, as one before
+            // it (a reflected one: the eigenvalues of its mirror) shares that one's
+            // coefficients, a pure function of them and the step, instead of discretising
+            // every mode again.
+            let models = w.models();
+            let bits = |m: &Catenary| -> Vec<u64> {
+                m.omega.iter().chain(&m.zeta).map(|x| x.to_bits()).collect()
+            };
+            let keys: Vec<Vec<u64>> = models.iter().map(|m| bits(m)).collect();
+            let mut each: Vec<CatenaryIntegrator> = Vec::with_capacity(models.len());
+            for (i, m) in models.iter().enumerate() {
+                let integ = match keys[..i].iter().position(|k| *k == keys[i]) {
+                    Some(j) => each[j].clone(),
+                    None => m.integrator(dt),
+                };
+                each.push(integ);
+            }
             return CatenaryIntegrator {
                 blocks: Vec::new().into(),
                 dt,
-                windows: Some(w.models().iter().map(|m| m.integrator(dt)).collect()),
+                windows: Some(each.into()),
             };
         }
         let nm = self.modes();

@@ -12,6 +12,7 @@
 //! program build may read them) is the store's business.
 
 use super::banded::{EigenRows, SolveOptions, SymBand};
+use std::io::Read;
 
 /// A store of bytes by key bytes, supplied by the caller of [`super::Catenary::try_new_with`].
 ///
@@ -23,6 +24,17 @@ pub trait ModeStore: Send + Sync {
     fn get(&self, key: &[u8]) -> Option<Vec<u8>>;
     /// Keeps `value` under `key`.
     fn put(&self, key: &[u8], value: &[u8]);
+    /// The value kept under `key` handed to `read` as a reader of its bytes and their count,
+    /// so that it can be read straight into its final storage; `true` when there was one,
+    /// `read` took it (returned `true`) and the store found it intact once read (a store that
+    /// checks its values after reading them returns `false` for one that fails the check, and
+    /// the caller drops what `read` made of it). The default reads [`ModeStore::get`]'s bytes.
+    fn get_with(&self, key: &[u8], read: &mut dyn FnMut(&mut dyn Read, u64) -> bool) -> bool {
+        match self.get(key) {
+            Some(v) => read(&mut v.as_slice(), v.len() as u64),
+            None => false,
+        }
+    }
 }
 
 /// The version of the key and value layout (a change of layout misses every old entry).
@@ -101,25 +113,97 @@ pub fn decode_model(
     extra_rows: usize,
     residual_len: usize,
 ) -> Option<(EigenRows, Vec<f64>)> {
-    if !bytes.len().is_multiple_of(8) {
-        return None;
-    }
-    let mut words = bytes
-        .chunks_exact(8)
-        .map(|c| u64::from_le_bytes(c.try_into().expect("chunks of 8 bytes")));
-    let mut len = || usize::try_from(words.next()?).ok();
-    let (nm, nr, nres) = (len()?, len()?, len()?);
+    read_model(
+        &mut &bytes[..],
+        bytes.len() as u64,
+        n,
+        extra_rows,
+        residual_len,
+    )
+}
+
+/// The modal model kept in `store` under `key` ([`decode_model`]'s shape check), read straight
+/// into its vectors ([`ModeStore::get_with`]); `None` when the store has none of this shape or
+/// the value it had failed the store's check.
+pub fn get_model(
+    store: &dyn ModeStore,
+    key: &[u8],
+    n: usize,
+    extra_rows: usize,
+    residual_len: usize,
+) -> Option<(EigenRows, Vec<f64>)> {
+    let mut model = None;
+    let ok = store.get_with(key, &mut |r, len| {
+        model = read_model(r, len, n, extra_rows, residual_len);
+        model.is_some()
+    });
+    model.filter(|_| ok)
+}
+
+/// [`decode_model`] of the `len` bytes `r` gives: the three lengths, then each part read
+/// straight into its vector (no buffer of the bytes, no pass converting them).
+fn read_model(
+    r: &mut dyn Read,
+    len: u64,
+    n: usize,
+    extra_rows: usize,
+    residual_len: usize,
+) -> Option<(EigenRows, Vec<f64>)> {
+    let head = read_f64s(r, 3)?;
+    let mut lens = head.iter().map(|x| usize::try_from(x.to_bits()).ok());
+    let (nm, nr, nres) = (lens.next()??, lens.next()??, lens.next()??);
+    let words = 3usize.checked_add(nm)?.checked_add(nr)?.checked_add(nres)?;
     if nr != (n + extra_rows).checked_mul(nm)?
         || nres != residual_len
-        || bytes.len() / 8 != 3 + nm + nr + nres
+        || len != (words as u64).checked_mul(8)?
     {
         return None;
     }
-    let mut take = |k: usize| -> Vec<f64> { words.by_ref().take(k).map(f64::from_bits).collect() };
-    let values = take(nm);
-    let rows = take(nr);
-    let residual = take(nres);
+    let values = read_f64s(r, nm)?;
+    let rows = read_f64s(r, nr)?;
+    let residual = read_f64s(r, nres)?;
     Some((EigenRows { values, rows }, residual))
+}
+
+/// `count` values read from `r` as the little-endian bits of each `f64`, into a vector of
+/// their own (its memory, fresh from the allocator, is not written twice: the bytes are read
+/// into it as they come).
+fn read_f64s(r: &mut dyn Read, count: usize) -> Option<Vec<f64>> {
+    let mut v = fresh_f64s(count);
+    // SAFETY: the bytes of `v`'s initialised `f64`s, as long as `v` lives, borrowed mutably
+    // once; every bit pattern is a valid `f64` and `u8` has no alignment requirement.
+    let bytes = unsafe { std::slice::from_raw_parts_mut(v.as_mut_ptr().cast::<u8>(), 8 * v.len()) };
+    r.read_exact(bytes).ok()?;
+    if cfg!(target_endian = "big") {
+        for x in &mut v {
+            *x = f64::from_bits(u64::from_le(x.to_bits()));
+        }
+    }
+    Some(v)
+}
+
+/// `count` zeros in memory fresh from the allocator, for values about to be written over them.
+/// On Linux, the whole 2 MiB pages inside a vector of at least 4 MiB are asked to be backed by
+/// transparent huge pages (`madvise(MADV_HUGEPAGE)`, a hint the kernel may ignore): a mode
+/// matrix of 14 MB is then paged in by a few faults instead of 3 500 as it is first written.
+/// The values are the same either way.
+pub(crate) fn fresh_f64s(count: usize) -> Vec<f64> {
+    let v = vec![0.0f64; count];
+    #[cfg(target_os = "linux")]
+    if count >= (4 << 20) / 8 {
+        const HUGE: usize = 2 << 20;
+        let start = v.as_ptr() as usize;
+        let (a, b) = (
+            start.next_multiple_of(HUGE),
+            (start + 8 * count) / HUGE * HUGE,
+        );
+        if b > a {
+            // SAFETY: advice on whole pages inside `v`'s own allocation: it changes how they
+            // are backed, never what they hold; the result (advice refused) does not matter.
+            unsafe { libc::madvise(a as *mut libc::c_void, b - a, libc::MADV_HUGEPAGE) };
+        }
+    }
+    v
 }
 
 #[cfg(test)]

@@ -43,7 +43,8 @@ pub struct BenchArgs {
     pub study_only: bool,
     /// Only the line-length table: the default scenario on lines of these lengths, km (e.g.
     /// `2,20`), as one beam and cut into sections, each run a child process `pcsim run --trace
-    /// none` on one core (one thread); mode build, time loop, CPU time and memory, per km.
+    /// none` on one core (one thread); mode build, time loop, CPU time and memory, per km: of
+    /// the run with the median CPU time of `--repeat` runs of each row, with their CPU range.
     #[arg(long, value_delimiter = ',', conflicts_with_all = ["per_mode_step", "study_only"])]
     pub line_km: Option<Vec<f64>>,
     /// With --line-km: lines up to this length are also run as one beam, km (its cost grows
@@ -143,16 +144,23 @@ fn wait_with_usage(mut child: std::process::Child) -> Result<(bool, f64, f64), C
 
 /// The line-length table (`--line-km`): the default scenario on lines of `kms` km (spans of
 /// the default 8.5 m), statistics from span 40 to 8 spans before the end, as one beam (up to
-/// `one_beam_max_km`) and in sections of `section_spans` spans; one child run per row.
-fn line_lengths(kms: &[f64], one_beam_max_km: f64, section_spans: u32) -> Result<(), CliError> {
+/// `one_beam_max_km`) and in sections of `section_spans` spans; `repeat` child runs per row, the
+/// one of median CPU time shown, with the range of their CPU times.
+fn line_lengths(
+    kms: &[f64],
+    one_beam_max_km: f64,
+    section_spans: u32,
+    repeat: usize,
+) -> Result<(), CliError> {
     let span_m = scenario(&[])?.catenary_values().properties.span_m;
     println!(
         "pcsim bench --line-km: `pcsim run --trace none --set catenary.spans=N \
          --set stats.skip_start_spans=40 --set stats.skip_end_spans=8` [--set \
-         catenary.section_spans={section_spans}], one thread, a child process each"
+         catenary.section_spans={section_spans}], one thread, a child process each; per row \
+         the run of median CPU time of {repeat}, and the CPU range"
     );
     println!(
-        "{:>7} {:>6} {:>12} {:>6} {:>9} {:>9} {:>8} {:>8} {:>8} {:>9} {:>9}",
+        "{:>7} {:>6} {:>12} {:>6} {:>9} {:>9} {:>8} {:>8} {:>13} {:>8} {:>9} {:>9}",
         "line km",
         "spans",
         "model",
@@ -161,6 +169,7 @@ fn line_lengths(kms: &[f64], one_beam_max_km: f64, section_spans: u32) -> Result
         "loop s",
         "wall s",
         "CPU s",
+        "CPU range s",
         "RSS MB",
         "CPU s/km",
         "σ N"
@@ -192,9 +201,14 @@ fn line_lengths(kms: &[f64], one_beam_max_km: f64, section_spans: u32) -> Result
                 println!("{len_km:>7.2} {spans:>6} {name:>12}   not run: {e}");
                 continue;
             }
-            let r = line_run(&sets)?;
+            let mut runs = (0..repeat.max(1))
+                .map(|_| line_run(&sets))
+                .collect::<Result<Vec<_>, _>>()?;
+            runs.sort_by(|a, b| a.cpu_s.total_cmp(&b.cpu_s));
+            let range = format!("{:.3}–{:.3}", runs[0].cpu_s, runs[runs.len() - 1].cpu_s);
+            let r = &runs[runs.len() / 2];
             println!(
-                "{:>7.2} {:>6} {:>12} {:>6} {:>9.3} {:>9.3} {:>8.3} {:>8.3} {:>8.0} {:>9.4} {:>9.4}",
+                "{:>7.2} {:>6} {:>12} {:>6} {:>9.3} {:>9.3} {:>8.3} {:>8.3} {:>13} {:>8.0} {:>9.4} {:>9.4}",
                 len_km,
                 spans,
                 name,
@@ -203,6 +217,7 @@ fn line_lengths(kms: &[f64], one_beam_max_km: f64, section_spans: u32) -> Result
                 r.loop_s,
                 r.wall_s,
                 r.cpu_s,
+                range,
                 r.max_rss_mb,
                 r.cpu_s / len_km,
                 r.std_n
@@ -567,7 +582,7 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
         return study_times(args.study.max(1));
     }
     if let Some(kms) = &args.line_km {
-        return line_lengths(kms, args.one_beam_max_km, args.section_spans);
+        return line_lengths(kms, args.one_beam_max_km, args.section_spans, n);
     }
     if args.per_mode_step {
         let modes = args.modes.map(|m| m.to_string());
