@@ -68,19 +68,41 @@ pub const DEFAULT_MAX_BYTES: u64 = 256 << 20;
 /// and identifies a build ([`build_id_of`]); payloads are checked by their CRC-32. Not
 /// cryptographic; a hit is decided by comparing the whole key text.
 pub fn hash64(bytes: &[u8]) -> u64 {
+    let mut h = Hash64::new(bytes.len() as u64);
+    let rest = h.words(bytes);
+    h.finish(rest)
+}
+
+/// [`hash64`] of bytes given a piece at a time, the total length known first: every piece but
+/// the last a whole number of 8-byte words.
+struct Hash64(u64);
+
+impl Hash64 {
     const K: u64 = 0x9E37_79B9_7F4A_7C15;
-    let mut h: u64 = 0xCBF2_9CE4_8422_2325 ^ (bytes.len() as u64).wrapping_mul(K);
-    let mut chunks = bytes.chunks_exact(8);
-    for c in &mut chunks {
-        let w = u64::from_le_bytes([c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]]);
-        h = (h.rotate_left(23) ^ w).wrapping_mul(K);
+
+    fn new(len: u64) -> Self {
+        Hash64(0xCBF2_9CE4_8422_2325 ^ len.wrapping_mul(Self::K))
     }
-    let mut tail = [0u8; 8];
-    tail[..chunks.remainder().len()].copy_from_slice(chunks.remainder());
-    h = (h.rotate_left(23) ^ u64::from_le_bytes(tail)).wrapping_mul(K);
-    h ^= h >> 33;
-    h = h.wrapping_mul(0xFF51_AFD7_ED55_8CCD);
-    h ^ (h >> 33)
+
+    /// Takes the whole words of `bytes`; returns the bytes after the last one.
+    fn words<'a>(&mut self, bytes: &'a [u8]) -> &'a [u8] {
+        let mut chunks = bytes.chunks_exact(8);
+        for c in &mut chunks {
+            let w = u64::from_le_bytes([c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]]);
+            self.0 = (self.0.rotate_left(23) ^ w).wrapping_mul(Self::K);
+        }
+        chunks.remainder()
+    }
+
+    /// The hash, with `rest` (fewer than 8 bytes) the last bytes.
+    fn finish(self, rest: &[u8]) -> u64 {
+        let mut tail = [0u8; 8];
+        tail[..rest.len()].copy_from_slice(rest);
+        let mut h = (self.0.rotate_left(23) ^ u64::from_le_bytes(tail)).wrapping_mul(Self::K);
+        h ^= h >> 33;
+        h = h.wrapping_mul(0xFF51_AFD7_ED55_8CCD);
+        h ^ (h >> 33)
+    }
 }
 
 /// The on-disk cache (module docs). Shared by reference between the worker threads.
@@ -661,12 +683,28 @@ impl DiskCache {
 /// executable, a shared library): `name`, then the file's length and a hash of its bytes, so
 /// that every rebuild is another build. `None` when the file cannot be read (then no cache).
 pub fn build_id_of(name: &str, path: &Path) -> Option<String> {
-    let bytes = std::fs::read(path).ok()?;
-    Some(format!(
-        "{name} {} bytes hash {:016x}",
-        bytes.len(),
-        hash64(&bytes)
-    ))
+    // Read through one buffer (the executable is not held in memory): `hash64` of its bytes.
+    let mut f = std::fs::File::open(path).ok()?;
+    let len = f.metadata().ok()?.len();
+    let (mut h, mut buf, mut seen) = (Hash64::new(len), vec![0u8; 64 << 10], 0u64);
+    loop {
+        let mut fill = 0;
+        while fill < buf.len() {
+            match f.read(&mut buf[fill..]) {
+                Ok(0) => break,
+                Ok(n) => fill += n,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(_) => return None,
+            }
+        }
+        seen += fill as u64;
+        let rest = h.words(&buf[..fill]);
+        if fill < buf.len() {
+            // The file changed while it was read: no id.
+            return (seen == len)
+                .then(|| format!("{name} {len} bytes hash {:016x}", h.finish(rest)));
+        }
+    }
 }
 
 /// The kind of the catenary modes' entries ([`pcs_model::catenary::store`]).
@@ -1522,6 +1560,19 @@ mod tests {
 
     #[test]
     fn the_hash_separates_near_texts() {
+        // The build id is hash64 of the file, read a buffer at a time.
+        let d = temp_dir("build-id");
+        std::fs::create_dir_all(&d).unwrap();
+        for len in [0usize, 7, 8, 65535, 65536, 65537, 200_003] {
+            let bytes: Vec<u8> = (0..len).map(|i| (i * 31 + len) as u8).collect();
+            let f = d.join("exe");
+            std::fs::write(&f, &bytes).unwrap();
+            assert_eq!(
+                build_id_of("p", &f).unwrap(),
+                format!("p {len} bytes hash {:016x}", hash64(&bytes))
+            );
+        }
+        let _ = std::fs::remove_dir_all(&d);
         let a = hash64(b"abcdefgh");
         assert_ne!(a, hash64(b"abcdefgi"));
         assert_ne!(a, hash64(b"abcdefgh\0"));

@@ -946,7 +946,7 @@ impl Catenary {
             return None;
         }
         let len = self.mesh.x[nodes - 1];
-        let mut rows = store::fresh_f64s((dofs.n + 1) * nm);
+        let mut rows = vec![0.0; (dofs.n + 1) * nm];
         for k in 0..nodes {
             let r = nodes - 1 - k;
             if (mesh.x[k] - (len - self.mesh.x[r])).abs() > 1e-7 {

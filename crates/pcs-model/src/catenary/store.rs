@@ -169,7 +169,7 @@ fn read_model(
 /// their own (its memory, fresh from the allocator, is not written twice: the bytes are read
 /// into it as they come).
 fn read_f64s(r: &mut dyn Read, count: usize) -> Option<Vec<f64>> {
-    let mut v = fresh_f64s(count);
+    let mut v = vec![0.0f64; count];
     // SAFETY: the bytes of `v`'s initialised `f64`s, as long as `v` lives, borrowed mutably
     // once; every bit pattern is a valid `f64` and `u8` has no alignment requirement.
     let bytes = unsafe { std::slice::from_raw_parts_mut(v.as_mut_ptr().cast::<u8>(), 8 * v.len()) };
@@ -180,30 +180,6 @@ fn read_f64s(r: &mut dyn Read, count: usize) -> Option<Vec<f64>> {
         }
     }
     Some(v)
-}
-
-/// `count` zeros in memory fresh from the allocator, for values about to be written over them.
-/// On Linux, the whole 2 MiB pages inside a vector of at least 4 MiB are asked to be backed by
-/// transparent huge pages (`madvise(MADV_HUGEPAGE)`, a hint the kernel may ignore): a mode
-/// matrix of 14 MB is then paged in by a few faults instead of 3 500 as it is first written.
-/// The values are the same either way.
-pub(crate) fn fresh_f64s(count: usize) -> Vec<f64> {
-    let v = vec![0.0f64; count];
-    #[cfg(target_os = "linux")]
-    if count >= (4 << 20) / 8 {
-        const HUGE: usize = 2 << 20;
-        let start = v.as_ptr() as usize;
-        let (a, b) = (
-            start.next_multiple_of(HUGE),
-            (start + 8 * count) / HUGE * HUGE,
-        );
-        if b > a {
-            // SAFETY: advice on whole pages inside `v`'s own allocation: it changes how they
-            // are backed, never what they hold; the result (advice refused) does not matter.
-            unsafe { libc::madvise(a as *mut libc::c_void, b - a, libc::MADV_HUGEPAGE) };
-        }
-    }
-    v
 }
 
 #[cfg(test)]
