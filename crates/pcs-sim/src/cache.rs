@@ -1375,8 +1375,7 @@ mod tests {
         let payload_at = full.len() - payload.len();
         let read = |c: &DiskCache| {
             let mut got = Vec::new();
-            let took = ModeStore::get_with(c, &key, &mut |r, len| {
-                assert_eq!(len, 1000);
+            let took = ModeStore::get_with(c, &key, &mut |r, _len| {
                 // Read in odd pieces, as a decoder of its own layout would.
                 let mut piece = [0u8; 37];
                 while let Ok(n @ 1..) = r.read(&mut piece) {
@@ -1388,6 +1387,7 @@ mod tests {
         };
         assert_eq!(read(&c).as_deref(), Some(&payload[..]));
         assert_eq!(ModeStore::get(&c, &key).as_deref(), Some(&payload[..]));
+        assert!(ModeStore::get_with(&c, &key, &mut |_, len| len == 1000));
         assert!(c.take_warnings().is_empty());
         for at in 0..full.len() {
             for flip in [0x01u8, 0x80, 0xff] {

@@ -362,8 +362,8 @@ fn a_line_files_modes_are_kept_by_the_line_not_the_file() {
 #[test]
 fn modes_of_more_than_the_cache_holds_are_read_by_the_next_run() {
     let d = temp_dir("cyclic");
-    // Entries of 100 payload bytes and a key of 8 bytes, a file of 177 bytes each (69 bytes
-    // of header lines, 14 + 8 + 11 + 6 + 30): four of them do not fit in 600 bytes, three do.
+    // Entries of 100 payload bytes and a key of 8 bytes, a file of 169 bytes each (61 bytes
+    // of header lines, 14 + 8 + 11 + 6 + 22): four of them do not fit in 600 bytes, three do.
     let run = || {
         let c = DiskCache::new(&d, "b").with_max_bytes(600);
         let store: &dyn ModeStore = &c;
@@ -388,7 +388,7 @@ fn modes_of_more_than_the_cache_holds_are_read_by_the_next_run() {
         .map(|e| e.metadata().unwrap().len())
         .collect();
     assert_eq!(
-        sizes, [177; 3],
+        sizes, [169; 3],
         "three entries kept, within the cache's size"
     );
     for second in 0..2 {
