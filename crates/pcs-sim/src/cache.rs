@@ -52,6 +52,7 @@ use pcs_control::ilc::{SafeguardAction, TripReport};
 use pcs_control::line_maps::LineMaps;
 use pcs_control::repetitive::ResponsePoint;
 use pcs_model::catenary::store::ModeStore;
+use std::io::{BufRead, BufReader, Read};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
@@ -64,21 +65,44 @@ const MAGIC: &str = "pcsim cache 1";
 pub const DEFAULT_MAX_BYTES: u64 = 256 << 20;
 
 /// A 64-bit hash of bytes (word-wise multiply–rotate, then a final mix): names the cache files
-/// and checks payloads. Not cryptographic; a hit is decided by comparing the whole key text.
+/// and identifies a build ([`build_id_of`]); payloads are checked by their CRC-32. Not
+/// cryptographic; a hit is decided by comparing the whole key text.
 pub fn hash64(bytes: &[u8]) -> u64 {
+    let mut h = Hash64::new(bytes.len() as u64);
+    let rest = h.words(bytes);
+    h.finish(rest)
+}
+
+/// [`hash64`] of bytes given a piece at a time, the total length known first: every piece but
+/// the last a whole number of 8-byte words.
+struct Hash64(u64);
+
+impl Hash64 {
     const K: u64 = 0x9E37_79B9_7F4A_7C15;
-    let mut h: u64 = 0xCBF2_9CE4_8422_2325 ^ (bytes.len() as u64).wrapping_mul(K);
-    let mut chunks = bytes.chunks_exact(8);
-    for c in &mut chunks {
-        let w = u64::from_le_bytes([c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]]);
-        h = (h.rotate_left(23) ^ w).wrapping_mul(K);
+
+    fn new(len: u64) -> Self {
+        Hash64(0xCBF2_9CE4_8422_2325 ^ len.wrapping_mul(Self::K))
     }
-    let mut tail = [0u8; 8];
-    tail[..chunks.remainder().len()].copy_from_slice(chunks.remainder());
-    h = (h.rotate_left(23) ^ u64::from_le_bytes(tail)).wrapping_mul(K);
-    h ^= h >> 33;
-    h = h.wrapping_mul(0xFF51_AFD7_ED55_8CCD);
-    h ^ (h >> 33)
+
+    /// Takes the whole words of `bytes`; returns the bytes after the last one.
+    fn words<'a>(&mut self, bytes: &'a [u8]) -> &'a [u8] {
+        let mut chunks = bytes.chunks_exact(8);
+        for c in &mut chunks {
+            let w = u64::from_le_bytes([c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]]);
+            self.0 = (self.0.rotate_left(23) ^ w).wrapping_mul(Self::K);
+        }
+        chunks.remainder()
+    }
+
+    /// The hash, with `rest` (fewer than 8 bytes) the last bytes.
+    fn finish(self, rest: &[u8]) -> u64 {
+        let mut tail = [0u8; 8];
+        tail[..rest.len()].copy_from_slice(rest);
+        let mut h = (self.0.rotate_left(23) ^ u64::from_le_bytes(tail)).wrapping_mul(Self::K);
+        h ^= h >> 33;
+        h = h.wrapping_mul(0xFF51_AFD7_ED55_8CCD);
+        h ^ (h >> 33)
+    }
 }
 
 /// The on-disk cache (module docs). Shared by reference between the worker threads.
@@ -357,62 +381,136 @@ impl DiskCache {
         self.dir.join(format!("{kind}-{:016x}.{ext}", hash64(key)))
     }
 
-    /// The payload of the entry file `path` if it is the entry `(kind, key)` of this build.
-    fn read(&self, path: &Path, kind: &str, key: &[u8]) -> Result<Vec<u8>, Miss> {
-        let mut bytes = match std::fs::read(path) {
-            Ok(b) => b,
+    /// The entry file `path` opened past its header and key, if it is the entry `(kind, key)`
+    /// of this build: the reader at its payload, and the payload's length and checksum.
+    fn open(&self, path: &Path, kind: &str, key: &[u8]) -> Result<Opened, Miss> {
+        let unreadable = |e: std::io::Error| Miss::Corrupt(format!("cannot be read ({e})"));
+        let file = match std::fs::File::open(path) {
+            Ok(f) => f,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Err(Miss::Absent),
             // No such file where the directory cannot be reached: absent (a write says why).
             Err(_) if !path.is_file() => return Err(Miss::Absent),
-            Err(e) => return Err(Miss::Corrupt(format!("cannot be read ({e})"))),
+            Err(e) => return Err(unreadable(e)),
         };
+        let file_len = file.metadata().map_err(unreadable)?.len();
         let corrupt = |w: &str| Miss::Corrupt(w.to_string());
-        let mut rest = bytes.as_slice();
-        if take_line(&mut rest)? != MAGIC {
+        let mut r = BufReader::with_capacity(64 << 10, file);
+        if read_line(&mut r)? != MAGIC {
             return Err(corrupt("not a pcsim cache entry"));
         }
-        let build = take_line(&mut rest)?
+        let build = read_line(&mut r)?;
+        let build = build
             .strip_prefix("build ")
             .ok_or_else(|| corrupt("no build id"))?;
-        let file_kind = take_line(&mut rest)?
+        let file_kind = read_line(&mut r)?;
+        let file_kind = file_kind
             .strip_prefix("kind ")
             .ok_or_else(|| corrupt("no kind"))?;
-        let key_len: usize = take_line(&mut rest)?
+        let key_len: u64 = read_line(&mut r)?
             .strip_prefix("key ")
             .and_then(|n| n.parse().ok())
             .ok_or_else(|| corrupt("no key length"))?;
-        if build != self.build || file_kind != kind {
+        if build != self.build || file_kind != kind || key_len != key.len() as u64 {
             return Err(Miss::Foreign);
         }
-        if rest.len() < key_len {
-            return Err(corrupt("truncated key"));
+        // The key compared as it is read, a buffer at a time.
+        let mut buf = [0u8; 8 << 10];
+        for want in key.chunks(buf.len()) {
+            let got = &mut buf[..want.len()];
+            r.read_exact(got).map_err(|_| corrupt("truncated key"))?;
+            if got != want {
+                return Err(Miss::Foreign);
+            }
         }
-        let (k, r) = rest.split_at(key_len);
-        if k != key {
-            return Err(Miss::Foreign);
+        let mut end = [0u8];
+        if r.read_exact(&mut end).is_err() || end != *b"\n" {
+            return Err(corrupt("no end of key"));
         }
-        rest = r
-            .strip_prefix(b"\n")
-            .ok_or_else(|| corrupt("no end of key"))?;
-        let head = take_line(&mut rest)?;
+        let head = read_line(&mut r)?;
         let mut h = head.split(' ');
         let (Some("payload"), Some(len), Some(sum), None) =
             (h.next(), h.next(), h.next(), h.next())
         else {
             return Err(corrupt("no payload header"));
         };
-        let len: usize = len.parse().map_err(|_| corrupt("bad payload length"))?;
-        let sum = sum.to_string();
-        if rest.len() != len {
+        let len: u64 = len.parse().map_err(|_| corrupt("bad payload length"))?;
+        if len > file_len {
             return Err(corrupt("truncated payload"));
         }
-        if format!("{:016x}", hash64(rest)) != sum {
-            return Err(corrupt("checksum mismatch"));
+        Ok(Opened {
+            checked: Checked {
+                r,
+                left: len,
+                crc: crc32fast::Hasher::new(),
+            },
+            len,
+            sum: sum.to_string(),
+            file_len,
+        })
+    }
+
+    /// The payload of the entry file `path`, if it is the entry `(kind, key)` of this build,
+    /// handed to `read` ([`ModeStore::get_with`]) as it is read and checked: whether `read`
+    /// took it and it was intact (its checksum, its length). A hit refreshes the file's
+    /// modification time; a corrupt file, or a payload `read` cannot use, is a warning.
+    fn read_with(
+        &self,
+        path: &Path,
+        kind: &str,
+        key: &[u8],
+        read: &mut dyn FnMut(&mut dyn Read, u64) -> bool,
+    ) -> bool {
+        let took = self.open(path, kind, key).and_then(|mut o| {
+            let took = read(&mut o.checked, o.len);
+            let c = &mut o.checked;
+            // Whatever `read` left of the payload goes through the check too.
+            let rest = std::io::copy(c, &mut std::io::sink());
+            let corrupt = |w: &str| Miss::Corrupt(w.to_string());
+            let mut more = [0u8];
+            if rest.is_err() || c.left > 0 {
+                return Err(corrupt("truncated payload"));
+            }
+            if !matches!(c.r.read(&mut more), Ok(0)) {
+                return Err(corrupt("longer than its payload"));
+            }
+            if format!("{:08x}", c.crc.clone().finalize()) != o.sum {
+                return Err(corrupt("checksum mismatch"));
+            }
+            Ok((took, o.file_len))
+        });
+        match took {
+            Ok((true, len)) => {
+                self.hits.fetch_add(1, Ordering::Relaxed);
+                self.note_used(path, len);
+                // Used now: the last to go when the cache is trimmed (best effort).
+                if let Ok(f) = std::fs::File::options().append(true).open(path) {
+                    let _ = f.set_modified(std::time::SystemTime::now());
+                }
+                true
+            }
+            Ok((false, _)) => {
+                self.misses.fetch_add(1, Ordering::Relaxed);
+                self.warn(format!(
+                    "cache file {} ignored and rebuilt: its values cannot be read",
+                    path.display()
+                ));
+                false
+            }
+            Err(m) => {
+                self.misses.fetch_add(1, Ordering::Relaxed);
+                match m {
+                    Miss::Absent => {}
+                    Miss::Foreign => {
+                        self.replaced.fetch_add(1, Ordering::Relaxed);
+                    }
+                    Miss::Corrupt(why) => self.warn(format!(
+                        "cache file {} ignored and rebuilt: {why}",
+                        path.display()
+                    )),
+                }
+                false
+            }
         }
-        // The payload moved to the front of the file's buffer (no second buffer of its size).
-        let start = bytes.len() - rest.len();
-        bytes.drain(..start);
-        Ok(bytes)
     }
 
     /// The payload of the entry `(kind, key)`, or `None` (absent, of another build, corrupt: a
@@ -446,33 +544,14 @@ impl DiskCache {
     }
 
     fn get_at(&self, path: &Path, kind: &str, key: &[u8]) -> Option<Vec<u8>> {
-        match self.read(path, kind, key) {
-            Ok(p) => {
-                self.hits.fetch_add(1, Ordering::Relaxed);
-                if let Ok(meta) = std::fs::metadata(path) {
-                    self.note_used(path, meta.len());
-                }
-                // Used now: the last to go when the cache is trimmed (best effort).
-                if let Ok(f) = std::fs::File::options().append(true).open(path) {
-                    let _ = f.set_modified(std::time::SystemTime::now());
-                }
-                Some(p)
-            }
-            Err(m) => {
-                self.misses.fetch_add(1, Ordering::Relaxed);
-                match m {
-                    Miss::Absent => {}
-                    Miss::Foreign => {
-                        self.replaced.fetch_add(1, Ordering::Relaxed);
-                    }
-                    Miss::Corrupt(why) => self.warn(format!(
-                        "cache file {} ignored and rebuilt: {why}",
-                        path.display()
-                    )),
-                }
-                None
-            }
-        }
+        let mut payload = None;
+        // `len` is at most the file's length (`open`).
+        let took = self.read_with(path, kind, key, &mut |r, len| {
+            let mut v = Vec::with_capacity(len as usize);
+            payload = r.read_to_end(&mut v).ok().map(|_| v);
+            payload.is_some()
+        });
+        payload.filter(|_| took)
     }
 
     /// Writes the entry `(kind, key)` atomically (a failure is a warning).
@@ -490,7 +569,7 @@ impl DiskCache {
     /// The size of the file of an entry of `kind` with a key and a payload of these lengths.
     fn entry_file_len(&self, kind: &str, key_len: usize, payload_len: usize) -> u64 {
         let head = format!(
-            "{MAGIC}\nbuild {}\nkind {kind}\nkey {key_len}\n\npayload {payload_len} {:016x}\n",
+            "{MAGIC}\nbuild {}\nkind {kind}\nkey {key_len}\n\npayload {payload_len} {:08x}\n",
             self.build, 0
         );
         (head.len() + key_len + payload_len) as u64
@@ -505,7 +584,7 @@ impl DiskCache {
         .into_bytes();
         bytes.extend_from_slice(key);
         bytes.extend_from_slice(
-            format!("\npayload {} {:016x}\n", payload.len(), hash64(payload)).as_bytes(),
+            format!("\npayload {} {:08x}\n", payload.len(), crc32(payload)).as_bytes(),
         );
         bytes.extend_from_slice(payload);
         match write_atomic(&self.dir, path, &bytes) {
@@ -604,12 +683,28 @@ impl DiskCache {
 /// executable, a shared library): `name`, then the file's length and a hash of its bytes, so
 /// that every rebuild is another build. `None` when the file cannot be read (then no cache).
 pub fn build_id_of(name: &str, path: &Path) -> Option<String> {
-    let bytes = std::fs::read(path).ok()?;
-    Some(format!(
-        "{name} {} bytes hash {:016x}",
-        bytes.len(),
-        hash64(&bytes)
-    ))
+    // Read through one buffer (the executable is not held in memory): `hash64` of its bytes.
+    let mut f = std::fs::File::open(path).ok()?;
+    let len = f.metadata().ok()?.len();
+    let (mut h, mut buf, mut seen) = (Hash64::new(len), vec![0u8; 64 << 10], 0u64);
+    loop {
+        let mut fill = 0;
+        while fill < buf.len() {
+            match f.read(&mut buf[fill..]) {
+                Ok(0) => break,
+                Ok(n) => fill += n,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(_) => return None,
+            }
+        }
+        seen += fill as u64;
+        let rest = h.words(&buf[..fill]);
+        if fill < buf.len() {
+            // The file changed while it was read: no id.
+            return (seen == len)
+                .then(|| format!("{name} {len} bytes hash {:016x}", h.finish(rest)));
+        }
+    }
 }
 
 /// The kind of the catenary modes' entries ([`pcs_model::catenary::store`]).
@@ -621,6 +716,10 @@ pub const MODES_KIND: &str = "modes";
 impl ModeStore for DiskCache {
     fn get(&self, key: &[u8]) -> Option<Vec<u8>> {
         self.get_bytes(MODES_KIND, key)
+    }
+
+    fn get_with(&self, key: &[u8], read: &mut dyn FnMut(&mut dyn Read, u64) -> bool) -> bool {
+        self.read_with(&self.path_of(MODES_KIND, key, "bin"), MODES_KIND, key, read)
     }
 
     fn put(&self, key: &[u8], value: &[u8]) {
@@ -690,16 +789,58 @@ pub fn mode_store_if_made() -> Option<Arc<DiskCache>> {
     }
 }
 
-/// The header line at the start of `rest` (as text), `rest` moved past it.
-fn take_line<'a>(rest: &mut &'a [u8]) -> Result<&'a str, Miss> {
+/// The next header line of `r` (as text, at most 4 KiB), `r` moved past it.
+fn read_line(r: &mut impl BufRead) -> Result<String, Miss> {
     let corrupt = |w: &str| Miss::Corrupt(w.to_string());
-    let i = rest
-        .iter()
-        .position(|&b| b == b'\n')
-        .ok_or_else(|| corrupt("truncated"))?;
-    let l = std::str::from_utf8(&rest[..i]).map_err(|_| corrupt("not UTF-8 text"))?;
-    *rest = &rest[i + 1..];
-    Ok(l)
+    let mut line = Vec::new();
+    r.take(4 << 10)
+        .read_until(b'\n', &mut line)
+        .map_err(|e| Miss::Corrupt(format!("cannot be read ({e})")))?;
+    if line.pop() != Some(b'\n') {
+        return Err(corrupt("truncated"));
+    }
+    String::from_utf8(line).map_err(|_| corrupt("not UTF-8 text"))
+}
+
+/// The CRC-32 of `bytes`: the checksum of every entry's payload, which any change of one byte
+/// (indeed of any 32 consecutive bits) always changes.
+fn crc32(bytes: &[u8]) -> u32 {
+    let mut h = crc32fast::Hasher::new();
+    h.update(bytes);
+    h.finalize()
+}
+
+/// An entry file opened at its payload ([`DiskCache::open`]).
+struct Opened {
+    checked: Checked,
+    /// The payload's length, bytes.
+    len: u64,
+    /// The payload's checksum as the header gives it.
+    sum: String,
+    /// The file's length, bytes.
+    file_len: u64,
+}
+
+/// The payload of an opened entry as a reader: at most its length, each piece read added to
+/// its CRC-32 while it is still in the cache (pieces of at most 128 KiB).
+struct Checked {
+    r: BufReader<std::fs::File>,
+    left: u64,
+    crc: crc32fast::Hasher,
+}
+
+impl Read for Checked {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = buf.len().min(128 << 10);
+        let n = usize::try_from(self.left).map_or(n, |l| n.min(l));
+        if n == 0 {
+            return Ok(0);
+        }
+        let got = self.r.read(&mut buf[..n])?;
+        self.crc.update(&buf[..got]);
+        self.left -= got as u64;
+        Ok(got)
+    }
 }
 
 /// Removes the entry file `path`: `Ok(false)` when it is already gone (another command
@@ -1219,6 +1360,59 @@ mod tests {
         let _ = std::fs::remove_dir_all(&d);
     }
 
+    /// A binary entry read by `get_with` straight into its final storage: one byte changed
+    /// anywhere in the file (header, key, payload), or the file cut short or made longer, is
+    /// never a hit; a change in the payload is a warning.
+    #[test]
+    fn a_byte_changed_anywhere_in_a_modes_entry_is_never_a_hit() {
+        let d = temp_dir("flip");
+        let c = DiskCache::new(&d, "b");
+        let key: Vec<u8> = (0..300u32).map(|i| (i * 7) as u8).collect();
+        let payload: Vec<u8> = (0..1000u32).map(|i| (i * 13 + 5) as u8).collect();
+        c.put_bytes(MODES_KIND, &key, &payload);
+        let path = c.path_of(MODES_KIND, &key, "bin");
+        let full = std::fs::read(&path).unwrap();
+        let payload_at = full.len() - payload.len();
+        let read = |c: &DiskCache| {
+            let mut got = Vec::new();
+            let took = ModeStore::get_with(c, &key, &mut |r, _len| {
+                // Read in odd pieces, as a decoder of its own layout would.
+                let mut piece = [0u8; 37];
+                while let Ok(n @ 1..) = r.read(&mut piece) {
+                    got.extend_from_slice(&piece[..n]);
+                }
+                true
+            });
+            took.then_some(got)
+        };
+        assert_eq!(read(&c).as_deref(), Some(&payload[..]));
+        assert_eq!(ModeStore::get(&c, &key).as_deref(), Some(&payload[..]));
+        assert!(ModeStore::get_with(&c, &key, &mut |_, len| len == 1000));
+        assert!(c.take_warnings().is_empty());
+        for at in 0..full.len() {
+            for flip in [0x01u8, 0x80, 0xff] {
+                let mut bad = full.clone();
+                bad[at] ^= flip;
+                std::fs::write(&path, &bad).unwrap();
+                assert_eq!(read(&c), None, "byte {at} ^ {flip:#x}");
+                assert_eq!(ModeStore::get(&c, &key), None, "byte {at} ^ {flip:#x}");
+                let w = c.take_warnings();
+                if at >= payload_at {
+                    assert_eq!(w.len(), 2, "byte {at}: {w:?}");
+                    assert!(w[0].contains("checksum mismatch"), "{w:?}");
+                }
+            }
+        }
+        for bad in [&full[..full.len() - 1], &[&full[..], b"x"].concat()[..]] {
+            std::fs::write(&path, bad).unwrap();
+            assert_eq!(read(&c), None);
+            assert_eq!(c.take_warnings().len(), 1);
+        }
+        std::fs::write(&path, &full).unwrap();
+        assert_eq!(read(&c).as_deref(), Some(&payload[..]));
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
     #[test]
     fn trimming_removes_the_least_recently_used_entries_and_nothing_else() {
         use std::time::{Duration, SystemTime};
@@ -1366,6 +1560,19 @@ mod tests {
 
     #[test]
     fn the_hash_separates_near_texts() {
+        // The build id is hash64 of the file, read a buffer at a time.
+        let d = temp_dir("build-id");
+        std::fs::create_dir_all(&d).unwrap();
+        for len in [0usize, 7, 8, 65535, 65536, 65537, 200_003] {
+            let bytes: Vec<u8> = (0..len).map(|i| (i * 31 + len) as u8).collect();
+            let f = d.join("exe");
+            std::fs::write(&f, &bytes).unwrap();
+            assert_eq!(
+                build_id_of("p", &f).unwrap(),
+                format!("p {len} bytes hash {:016x}", hash64(&bytes))
+            );
+        }
+        let _ = std::fs::remove_dir_all(&d);
         let a = hash64(b"abcdefgh");
         assert_ne!(a, hash64(b"abcdefgi"));
         assert_ne!(a, hash64(b"abcdefgh\0"));
