@@ -2,13 +2,17 @@
 //! with the static uplift, the contact force and the control force (the torque over a lever) on
 //! it:
 //!
-//! `m ÿ + c ẏ + k y = (F_up − F) + τ / lever`,
+//! `m ÿ + c ẏ + k y = (F_up − F) + τ / lever + (k r + c ṙ)`,
 //!
-//! `y` the head's height about its static contact (where `F = F_up`). The step is exact for a
-//! contact force linear over the step and a torque held over it (the transition of the
-//! underdamped oscillator in closed form), so the free and forced responses are those of the
-//! textbook oscillator to rounding; the model is discretised for one step, like the lumped chain.
+//! `y` the head's height about its static contact (where `F = F_up`), `r` the car roof's
+//! vertical motion (optional, [`OneMassPantograph::with_roof`]: it moves the foot of the spring
+//! and the damper, so it drives the head by `k r + c ṙ`; `y` stays absolute). The step is exact
+//! for a contact force and a roof force linear over the step and a torque held over it (the
+//! transition of the underdamped oscillator in closed form), so the free and forced responses
+//! are those of the textbook oscillator to rounding; the model is discretised for one step, like
+//! the lumped chain, which takes the roof's force in the same first-order hold.
 
+use super::lumped::RoofMotion;
 use super::{Linearisation, PantographModel, MAX_DOF};
 use crate::contact::{Affine, ContactLaw};
 use crate::ModelError;
@@ -63,6 +67,8 @@ pub struct OneMassPantograph {
     held: [f64; 2],
     /// Response of `(y, ẏ)` to a unit force rising linearly from 0 to 1 over the step.
     ramp: [f64; 2],
+    /// The car roof's vertical motion, if any.
+    roof: Option<Box<RoofMotion>>,
 }
 
 /// The state of a one-mass pantograph (plain data).
@@ -76,6 +82,11 @@ pub struct OneMassState {
     pub head_static_m: f64,
     /// Net force `F_up − F` at the start of the step, N.
     pub head_input_n: f64,
+    /// Steps taken (the roof motion's clock).
+    pub steps: u64,
+    /// The roof's force on the head at the start of the step, `k r + c ṙ`, N (0 without roof
+    /// motion).
+    pub roof_input_n: f64,
 }
 
 impl OneMassPantograph {
@@ -132,7 +143,23 @@ impl OneMassPantograph {
             phi,
             held,
             ramp,
+            roof: None,
         })
+    }
+
+    /// The same pantograph on a roof that moves by `motion`: the roof's force on the head,
+    /// `k r + c ṙ`, enters the step as the contact force does, linear over the step (its value
+    /// at the start and at the end of each step, through the same closed-form responses).
+    pub fn with_roof(mut self, motion: RoofMotion) -> Self {
+        self.roof = Some(Box::new(motion));
+        self
+    }
+
+    /// The roof's force on the head at time `t` (s), N.
+    fn roof_force_n(&self, roof: &RoofMotion, t: f64) -> f64 {
+        let (r, v) = roof.at(t);
+        let d = &self.p.design;
+        d.stiffness_n_per_m * r + d.damping_n_s_per_m * v
     }
 
     /// The natural angular frequency ω0, the decay rate σ = c / 2m and the damped angular
@@ -167,6 +194,11 @@ impl PantographModel for OneMassPantograph {
                 v_m_s: 0.0,
                 head_static_m: head,
                 head_input_n: 0.0,
+                steps: 0,
+                roof_input_n: match &self.roof {
+                    Some(r) => self.roof_force_n(r, 0.0),
+                    None => 0.0,
+                },
             },
             f,
         ))
@@ -187,12 +219,24 @@ impl PantographModel for OneMassPantograph {
         let h0 = s.head_input_n;
         // All but the end-of-step net force h1: its weight is the ramp's, the start value's the
         // held force's less the ramp's.
-        let pred = [0, 1].map(|i| {
+        let mut pred = [0, 1].map(|i| {
             self.phi[i][0] * s.y_m
                 + self.phi[i][1] * s.v_m_s
                 + (self.held[i] - self.ramp[i]) * h0
                 + self.held[i] * u
         });
+        if let Some(roof) = &self.roof {
+            // The roof's force linear from its start value g0 to g1 over the step, as h is.
+            let (g0, g1) = (
+                s.roof_input_n,
+                self.roof_force_n(roof, (s.steps + 1) as f64 * self.dt),
+            );
+            for (i, p) in pred.iter_mut().enumerate() {
+                *p += (self.held[i] - self.ramp[i]) * g0 + self.ramp[i] * g1;
+            }
+            s.roof_input_n = g1;
+        }
+        s.steps += 1;
         let up = self.p.uplift_n;
         let head = Affine {
             height0: s.head_static_m + pred[0] + self.ramp[0] * up,
@@ -346,6 +390,112 @@ mod tests {
         assert!(worst < 1e-12, "{worst:e}");
     }
 
+    /// On a roof moving as r = a sin ωt with the contact force held at the uplift (no net
+    /// force on the head), the steady response is the textbook base-excited oscillator's:
+    /// y = a |H| sin(ωt + arg H) with H = (k + icω) / (k − mω² + icω). Below, at and above the
+    /// natural frequency (5.3 Hz), a damper that lets the start's transient die within 3 s.
+    /// What is left is the first-order hold of the roof's force (linear within each step): a
+    /// sine's chord falls short of its arc by (ω dt)² / 12 of the amplitude on average, so the
+    /// error must be below twice that (4.7e-6 at 12 Hz; 1e-13 with a force linear in time, the
+    /// tests above).
+    #[test]
+    fn a_sine_roof_gives_the_base_excited_oscillators_steady_response() {
+        let design = OneMassDesign {
+            damping_n_s_per_m: 300.0,
+            ..OneMassDesign::default()
+        };
+        let (m, k, c) = (
+            design.mass_kg,
+            design.stiffness_n_per_m,
+            design.damping_n_s_per_m,
+        );
+        let up = 100.0;
+        let a = 2e-3;
+        for f_hz in [2.0, (k / m).sqrt() / std::f64::consts::TAU, 12.0] {
+            let mut worst: f64 = 0.0;
+            let w = std::f64::consts::TAU * f_hz;
+            let p = OneMassPantograph::try_new(
+                OneMassParams {
+                    design: design.clone(),
+                    uplift_n: up,
+                    lever_m_per_rad: 1.5,
+                },
+                DT,
+            )
+            .unwrap()
+            .with_roof(RoofMotion::new(vec![(a, w, 0.0)]));
+            let (mut s, _) = p.equilibrium(0.0, 0.0, &ContactLaw::default()).unwrap();
+            // H = (k + icω) / (k − mω² + icω) as magnitude and phase.
+            let (nr, ni, dr, di) = (k, c * w, k - m * w * w, c * w);
+            let gain = ((nr * nr + ni * ni) / (dr * dr + di * di)).sqrt();
+            let phase = ni.atan2(nr) - di.atan2(dr);
+            let mut amplitude: f64 = 0.0;
+            drive(
+                &p,
+                &mut s,
+                40_000,
+                0.0,
+                |_| up,
+                |t, s| {
+                    if t > 3.0 {
+                        let y = a * gain * (w * t + phase).sin();
+                        let v = a * gain * w * (w * t + phase).cos();
+                        worst = worst
+                            .max((s.y_m - y).abs() / (a * gain))
+                            .max((s.v_m_s - v).abs() / (a * gain * w));
+                        amplitude = amplitude.max(s.y_m.abs());
+                    }
+                },
+            );
+            let hold = (w * DT).powi(2) / 12.0;
+            eprintln!(
+                "roof sine {f_hz:.3} Hz: amplitude {amplitude:.6e} m, textbook {:.6e} m, \
+                 worst relative error {worst:.3e} (the hold's (ω dt)²/12 = {hold:.3e})",
+                a * gain
+            );
+            assert!(worst < 2.0 * hold, "{f_hz} Hz: {worst:e}");
+        }
+    }
+
+    /// The roof's force takes the same first-order hold as the lumped chain's: a one-mass
+    /// pantograph and a lumped chain of one mass with the same spring and damper, on the same
+    /// roof, move alike to rounding (two discretisations, closed form against the matrix
+    /// exponential).
+    #[test]
+    fn on_a_moving_roof_it_is_the_lumped_chain_of_one_mass() {
+        use super::super::lumped::{LumpedParams, LumpedPantograph};
+        let d = OneMassDesign::default();
+        let motion = RoofMotion::flat_band(2e-3, 0.5, 20.0, 16, 3);
+        let p = model(100.0).with_roof(motion.clone());
+        let l = LumpedPantograph::try_new(
+            LumpedParams {
+                masses_kg: vec![d.mass_kg],
+                stiffness_n_per_m: vec![d.stiffness_n_per_m],
+                damping_n_s_per_m: vec![d.damping_n_s_per_m],
+                uplift_n: 100.0,
+                control_mass: 0,
+                lever_m_per_rad: 1.5,
+            },
+            DT,
+        )
+        .unwrap()
+        .with_roof(motion);
+        let law = ContactLaw::default();
+        let (mut s, _) = p.equilibrium(0.0, 0.0, &law).unwrap();
+        let (mut ls, _) = l.equilibrium(0.0, 0.0, &law).unwrap();
+        let mut worst: f64 = 0.0;
+        let mut largest: f64 = 0.0;
+        for n in 1..=20_000 {
+            let f = 100.0 + 20.0 * (n as f64 * DT * 9.0).sin();
+            p.step_with(&mut s, DT, 2.0, |_| f).unwrap();
+            l.step_with(&mut ls, DT, 2.0, |_| f).unwrap();
+            worst = worst.max((s.y_m - ls.x[0]).abs());
+            largest = largest.max(s.y_m.abs());
+        }
+        eprintln!("largest {largest:e} m, worst difference {worst:e} m");
+        assert!(largest > 1e-4 && worst < 1e-12, "{largest:e} {worst:e}");
+    }
+
     /// `exp(a t)` of a small matrix by its Taylor series after halving `t` until `|a t| < 1/8`,
     /// then squaring back: independent of the closed form the model uses.
     fn expm<const N: usize>(a: [[f64; N]; N], t: f64) -> [[f64; N]; N] {
@@ -429,6 +579,8 @@ mod tests {
                     v_m_s: v,
                     head_static_m: 5.3,
                     head_input_n: h0,
+                    steps: 0,
+                    roof_input_n: 0.0,
                 };
                 let f = p.step_with(&mut s, DT, tau, |_| f1).unwrap();
                 assert_eq!(f, f1);
