@@ -293,7 +293,7 @@ impl Plant {
                     &key,
                     t.offset_m,
                     &format!(
-                        "the moving window of sections follows the leading pantograph and holds only {reach:.1} m behind it on this line: raise catenary.sections_behind (or the section length) so that the window holds every pantograph"
+                        "must be at most {reach:.1} m on this line: the moving window of sections follows the leading pantograph and holds only that much behind it where it enters a section; raise catenary.sections_behind (or use longer sections) so that the window holds every pantograph"
                     ),
                 ));
             }

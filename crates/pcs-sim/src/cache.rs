@@ -94,8 +94,8 @@ pub struct DiskCache {
     unwritten: Mutex<(usize, String)>,
     max_bytes: u64,
     /// The entry files this cache has read or written, and their sizes: the command's own
-    /// working set, trimmed last.
-    used: Mutex<std::collections::HashMap<PathBuf, u64>>,
+    /// working set, trimmed last (shared with the caches of [`DiskCache::sharing_own_entries_with`]).
+    used: Arc<Mutex<std::collections::HashMap<PathBuf, u64>>>,
 }
 
 /// Why an entry was not used.
@@ -121,8 +121,17 @@ impl DiskCache {
             warnings: Mutex::new(Vec::new()),
             unwritten: Mutex::new((0, String::new())),
             max_bytes: DEFAULT_MAX_BYTES,
-            used: Mutex::new(std::collections::HashMap::new()),
+            used: Arc::new(Mutex::new(std::collections::HashMap::new())),
         }
+    }
+
+    /// The same cache with `other`'s own entries (read or written) as its own, and its own as
+    /// `other`'s, from now on: one command's working set for two instances on one directory
+    /// (`pcsim reproduce`'s study entries and the store of catenary modes), so that neither's
+    /// trim removes the other's entries first. Its own entries so far are no longer its own.
+    pub fn sharing_own_entries_with(mut self, other: &DiskCache) -> Self {
+        self.used = Arc::clone(&other.used);
+        self
     }
 
     /// The same cache trimmed to `max_bytes` by [`DiskCache::trim`].
@@ -1217,6 +1226,60 @@ mod tests {
             assert!(w[0].contains("ignored and rebuilt"), "{w:?}");
         }
         let _ = std::fs::remove_dir_all(&d);
+    }
+
+    /// Two caches on one directory sharing their own entries (`pcsim reproduce`'s study cache
+    /// and its store of catenary modes): a modes entry written with room for two entries trims
+    /// another command's newer entry, not the study's older one; and the study's trim keeps
+    /// the modes entry. Without the sharing the study's entry, the oldest and not the modes
+    /// store's own, is the one removed.
+    #[test]
+    fn caches_sharing_their_own_entries_trim_neither_ones_first() {
+        use std::time::{Duration, SystemTime};
+        for share in [true, false] {
+            let d = temp_dir(if share { "share" } else { "apart" });
+            let payload = "x".repeat(1000);
+            let other = DiskCache::new(&d, "b");
+            other.put("k", "other", &payload);
+            let modes = DiskCache::new(&d, "b");
+            let study = DiskCache::new(&d, "b");
+            let study = if share {
+                study.sharing_own_entries_with(&modes)
+            } else {
+                study
+            };
+            study.put("k", "mine", &payload);
+            let age = |path: &Path, s: u64| {
+                let f = std::fs::File::options().append(true).open(path).unwrap();
+                f.set_modified(SystemTime::now() - Duration::from_secs(s))
+                    .unwrap();
+            };
+            // The study's entry the oldest, the other command's newer.
+            age(&study.path("k", "mine"), 2000);
+            age(&other.path("k", "other"), 1000);
+            let len = |p: PathBuf| std::fs::metadata(p).unwrap().len();
+            let (mine, theirs) = (len(study.path("k", "mine")), len(other.path("k", "other")));
+            let key = b"a line's eigen-problem";
+            let value = vec![7u8; 900];
+            let mode_len = modes.entry_file_len(MODES_KIND, key.len(), value.len());
+            // Room for the study's entry and the modes entry, not for the third.
+            let max = mine + mode_len + theirs / 2;
+            let modes = modes.with_max_bytes(max);
+            ModeStore::put(&modes, key, &value);
+            let mode_path = modes.path_of(MODES_KIND, key, "bin");
+            assert!(mode_path.exists());
+            let (kept, gone) = (study.path("k", "mine"), other.path("k", "other"));
+            if share {
+                assert!(kept.exists() && !gone.exists(), "the study's entry was trimmed");
+                // The study's trim keeps the modes entry (its own too).
+                let study = study.with_max_bytes(max);
+                assert_eq!(study.trim(), 0);
+                assert!(kept.exists() && mode_path.exists());
+            } else {
+                assert!(!kept.exists() && gone.exists());
+            }
+            let _ = std::fs::remove_dir_all(&d);
+        }
     }
 
     #[test]

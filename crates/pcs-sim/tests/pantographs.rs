@@ -501,8 +501,8 @@ fn the_moving_window_holds_every_pantograph() {
         ("catenary.sections_behind", "0"),
         ("catenary.sections_ahead", "2"),
     ]);
-    let s = load(&two, &sets).unwrap();
-    let e = build::plant(&s, build::catenary(&s).unwrap()).unwrap_err();
+    // Refused when the scenario is read, before any catenary is built.
+    let e = load(&two, &sets).unwrap_err();
     println!("{e}");
     let m = e.to_string();
     assert!(

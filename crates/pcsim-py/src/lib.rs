@@ -177,7 +177,9 @@ fn presets_json() -> (String, String) {
         .iter()
         .map(|&p| {
             let mut o = serde_json::json!({
-                "model": p.model(),
+                // The model as the scenario and `pcsim presets` spell names ("one-mass"), not
+                // its module's name in the pantograph table ("one_mass").
+                "model": p.model().replace('_', "-"),
                 "default": p == PantographPreset::default(),
                 "source": p.source(),
             });

@@ -160,7 +160,9 @@ def test_scenario_and_presets_mirror_the_cli(pcsim_bin):
     # Each preset names its own model, not "lumped or else multibody".
     models = {name: v["model"] for name, v in p["pantograph"].items()}
     assert models["dsa250"] == "lumped" and models["multibody"] == "multibody"
-    assert models["one-mass"] == "one_mass"
+    # Spelt as the scenario and `pcsim presets` spell names, with a hyphen.
+    assert models["one-mass"] == "one-mass"
+    assert all("_" not in m for m in models.values()), models
     # A resolved scenario reads back to the same run.
     text = pcsim.scenario(overrides=SMALL, commented=False)
     assert bits(pcsim.run(text, trace=False).std_n) == bits(pcsim.run(overrides=SMALL, trace=False).std_n)

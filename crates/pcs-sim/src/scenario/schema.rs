@@ -369,8 +369,8 @@ const SECTIONS_BEFORE_CONTROLLERS: &[Section] = &[
         "Vertical motion of the car roof under the pantograph (off by default): a flat displacement \
          spectrum of RMS rms_mm between f_min_hz and f_max_hz or the spectrum of a measured PSD \
          (psd_file), 64 sines with seeded phases, or a measured series (series_file), taken \
-         relative to the roof's position at the start; it drives a lumped pantograph's lowest stage through its spring and damper to \
-         the roof.",
+         relative to the roof's position at the start; it drives the lowest stage of a lumped pantograph or of \
+         \"one-mass\" through its spring and damper to the roof (not the multibody frame).",
     ),
     (
         "contact",
@@ -695,7 +695,7 @@ const FIELDS_BEFORE_CONTROLLERS: &[Field] = &[
         Some(|s| s.train.speed_kmh.into())),
     req_field!(train.roof.rms_mm, Ty::Float, "mm", closed(0.0, crate::roof::RMS_MAX_MM),
         "RMS of the roof's vertical displacement (0: off).",
-        "a lumped pantograph preset only"),
+        "a lumped preset or \"one-mass\" only"),
     req_field!(train.roof.f_min_hz, Ty::Float, "Hz", closed(0.01, 1000.0),
         "Lowest frequency of the roof motion's spectrum.", "below train.roof.f_max_hz"),
     req_field!(train.roof.f_max_hz, Ty::Float, "Hz", closed(0.01, 1000.0),
@@ -711,7 +711,7 @@ const FIELDS_BEFORE_CONTROLLERS: &[Field] = &[
          seed; empty: the flat band of rms_mm. A relative path is relative to the scenario file's \
          directory.",
         "train.roof.rms_mm = 0; its last frequency at most 1 / (20 × solver.dt_s); its RMS \
-         √(∫ PSD df) at most 50 mm (as rms_mm); a lumped pantograph preset only",
+         √(∫ PSD df) at most 50 mm (as rms_mm); a lumped preset or \"one-mass\" only",
         |s| s.train.roof.psd_file.as_str().into()),
     req("train.roof.series_file", Ty::Text, "", Range::Any,
         "A measured time series of the roof's displacement instead of the flat band or a PSD: a \
@@ -720,7 +720,7 @@ const FIELDS_BEFORE_CONTROLLERS: &[Field] = &[
          relative to its value at 0 s; the same for every pantograph. Empty: none. A relative \
          path is relative to the scenario file's directory.",
         "from 0 s or earlier to the end of the run or later; train.roof.rms_mm = 0 and no \
-         train.roof.psd_file; a lumped pantograph preset only",
+         train.roof.psd_file; a lumped preset or \"one-mass\" only",
         |s| s.train.roof.series_file.as_str().into()),
     // [contact]
     req("contact.stiffness_n_per_m", Ty::Float, "N/m", closed(KC_MIN, KC_MAX),

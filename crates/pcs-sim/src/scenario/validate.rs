@@ -222,6 +222,14 @@ pub fn parse_rule_table(field: &str, rows: &[String]) -> Result<RuleTable, Scena
 }
 
 impl Scenario {
+    /// Whether the preset's pantograph stands on the roof through a spring and a damper that a
+    /// roof motion (`train.roof`) drives: the lumped chains and the one-mass head, not the
+    /// multibody frame.
+    pub fn takes_roof_motion(&self) -> bool {
+        self.lumped_values().is_some()
+            || self.pantograph.preset == super::pantographs::PantographPreset::OneMass
+    }
+
     /// Checks every range a user can get wrong. The first failure is returned; it names the
     /// dotted key, the value and the valid range.
     pub fn validate(&self) -> Result<(), ScenarioError> {
@@ -314,6 +322,7 @@ impl Scenario {
             }
             prev = d;
         }
+        self.validate_window_reach()?;
         if list.len() > 1 {
             let allowed = super::PER_PANTOGRAPH_CONTROLLERS;
             let names = allowed
@@ -342,13 +351,13 @@ impl Scenario {
             for i in 1..list.len() {
                 if list[i].preset.is_some() {
                     let one = self.for_pantograph(i);
-                    if self.train.roof.moves() && one.lumped_values().is_none() {
+                    if self.train.roof.moves() && !one.takes_roof_motion() {
                         return Err(ScenarioError::field(
                             &format!("train.pantographs[{i}].preset"),
                             format!("\"{}\"", one.pantograph.preset.name()),
-                            "a lumped preset, or a roof at rest (train.roof.rms_mm = 0, no train.roof.psd_file): the roof motion drives a \
-                             lumped pantograph's lowest stage, and the base motion of the other \
-                             models is not modelled",
+                            "a lumped preset or \"one-mass\", or a roof at rest (train.roof.rms_mm = 0, no train.roof.psd_file or train.roof.series_file): the roof motion drives the \
+                             pantograph's lowest stage through its spring and damper to the roof, \
+                             and the multibody frame's base motion is not modelled",
                         ));
                     }
                     one.validate_pantograph()
@@ -521,6 +530,159 @@ impl Scenario {
         Ok(())
     }
 
+    /// The shortest distance (m) that the moving window keeps behind the leading pantograph
+    /// over its travel from `train.start_m`, with `behind` sections kept behind its section, on
+    /// a sectioned line without overlap spans (`None`: one beam, or a line with overlaps, whose
+    /// sections begin where the overlap before them ends and which the plant checks): for each
+    /// section the pantograph enters, from where it enters it back to the start of the window's
+    /// first section (infinite when every window starts at the line's start).
+    fn window_reach_m(&self, behind: u32) -> Option<f64> {
+        if self.line_file().is_some_and(|f| !f.overlaps.is_empty()) {
+            return None;
+        }
+        let ends = self.section_ends();
+        if ends.is_empty() {
+            return None;
+        }
+        let x = self.support_positions();
+        let entries: Vec<f64> = std::iter::once(x[0])
+            .chain(ends.iter().map(|&k| x[k]))
+            .collect();
+        let (_, ahead) = self.section_window();
+        let (n, width) = (entries.len(), (behind + 1 + ahead) as usize);
+        let (from, end) = (self.train.start_m, x[x.len() - 1]);
+        let mut reach = f64::INFINITY;
+        for sec in 0..n {
+            if entries.get(sec + 1).copied().unwrap_or(end) <= from {
+                continue;
+            }
+            let first = sec
+                .saturating_sub(behind as usize)
+                .min(n.saturating_sub(width));
+            if first > 0 {
+                reach = reach.min(entries[sec].max(from) - entries[first]);
+            }
+        }
+        Some(reach)
+    }
+
+    /// Every trailing pantograph inside the moving window of a sectioned line, which follows the
+    /// leading one ([`Scenario::window_reach_m`]; the plant checks the same on every line).
+    fn validate_window_reach(&self) -> R {
+        let Some(last) = self.train.pantographs.last().filter(|_| self.train.pantographs.len() > 1)
+        else {
+            return Ok(());
+        };
+        let (behind, ahead) = self.section_window();
+        let Some(reach) = self.window_reach_m(behind) else {
+            return Ok(());
+        };
+        let d = last.offset_m;
+        if d <= reach {
+            return Ok(());
+        }
+        let i = self.train.pantographs.len() - 1;
+        let sections = self.section_ends().len() as u32 + 1;
+        let how = match self.catenary.sections_behind {
+            Some(_) => "set",
+            None => "unset: the default for this line's sections",
+        };
+        let enough = (behind + 1..=pcs_model::catenary::sections::MAX_WINDOW_SIDE as u32)
+            .take_while(|b| b + 1 + ahead <= sections)
+            .find(|&b| self.window_reach_m(b).is_some_and(|r| d <= r));
+        let fix = match enough {
+            Some(b) => format!("set catenary.sections_behind = {b} or more"),
+            None => format!(
+                "no window of this line's {sections} sections holds it (catenary.sections_behind \
+                 + 1 + catenary.sections_ahead at most {sections}, catenary.sections_ahead = \
+                 {ahead}): use longer sections, fewer pantographs or a smaller offset"
+            ),
+        };
+        Err(ScenarioError::field(
+            &format!("train.pantographs[{i}].offset_m"),
+            show(d),
+            format!(
+                "must be at most {reach} m on this line: the moving window of sections follows \
+                 the leading pantograph and keeps {behind} sections behind the leading \
+                 pantograph's section (catenary.sections_behind = {behind}, {how}), which hold \
+                 only {reach} m behind it where it enters a section; {fix}",
+                reach = show((reach * 10.0).floor() / 10.0)
+            ),
+        ))
+    }
+
+    /// The error of a line file whose `section_ends_m` gives fewer sections than the moving
+    /// window (`behind` + 1 + `ahead`, each side a key's value or its default): at the file's
+    /// line of `section_ends_m`, with how each side comes about and the settings that fit.
+    fn window_too_large(
+        &self,
+        f: &crate::line_file::LineFile,
+        sections: u32,
+        (behind, ahead): (u32, u32),
+    ) -> ScenarioError {
+        let c = &self.catenary;
+        let v = self.catenary_values();
+        let len = v.length_m();
+        let reach_m = if f.expansion_joints.is_empty() {
+            super::WINDOW_REACH_M
+        } else {
+            super::WINDOW_REACH_EXPANSION_M
+        };
+        let side = |key: &str, set: Option<u32>, n: u32| match set {
+            Some(_) => format!("catenary.{key} = {n} (set)"),
+            None => format!(
+                "catenary.{key} = {n} (unset: the fewest sections of the file's mean section, \
+                 {} m, that reach {} m{})",
+                show(len / sections as f64),
+                show(reach_m),
+                if f.expansion_joints.is_empty() {
+                    ""
+                } else {
+                    ", as on a line with expansion joints"
+                }
+            ),
+        };
+        let ends = f
+            .section_ends_m
+            .iter()
+            .map(|&x| show(x))
+            .collect::<Vec<_>>()
+            .join(", ");
+        // Equal sections: the fewest that hold the window that their own length gives.
+        let fits = |n: u32| {
+            let side = |set: Option<u32>| {
+                set.unwrap_or_else(|| ((reach_m * n as f64 / len).ceil() as u32).max(1))
+            };
+            n >= side(c.sections_behind) + 1 + side(c.sections_ahead)
+        };
+        let more = match (2..=v.spans as u32).find(|&n| fits(n)) {
+            Some(n) => format!(
+                "cut the line into at least {n} sections ({} ends in section_ends_m, about \
+                 every {:.1} m), or ",
+                n - 1,
+                len / n as f64
+            ),
+            None => String::new(),
+        };
+        let (b, a) = ((sections - 1) / 2, sections / 2);
+        ScenarioError::LineFile {
+            path: f.path.clone(),
+            line: f.section_ends_line,
+            message: format!(
+                "`section_ends_m` = [{ends}] cuts the line of {} m into {sections} sections, fewer \
+                 than the moving window of {} sections (catenary.sections_behind + 1 + \
+                 catenary.sections_ahead, with {} and {}): the window must be at most \
+                 {sections} sections: {more}set catenary.sections_behind and \
+                 catenary.sections_ahead (e.g. catenary.sections_behind = {b} and \
+                 catenary.sections_ahead = {a}), or leave section_ends_m out for one beam",
+                show(len),
+                behind + 1 + ahead,
+                side("sections_behind", c.sections_behind, behind),
+                side("sections_ahead", c.sections_ahead, ahead),
+            ),
+        }
+    }
+
     /// A line file: read from the path the key names, no key that it replaces, its layout in
     /// range (errors at the file and line of the entry), its measured profile covering the
     /// pantograph's travel, its supports carrying the rail and the rail spanning between them.
@@ -576,15 +738,7 @@ impl Scenario {
             let w = behind + 1 + ahead;
             let sections = ends.len() as u32 + 1;
             if w > sections {
-                return Err(ScenarioError::field(
-                    "catenary.sections_behind",
-                    behind,
-                    format!(
-                        "the moving window (catenary.sections_behind + 1 + \
-                         catenary.sections_ahead = {w} sections) is larger than the line file's \
-                         {sections} sections: the window must be at most {sections} sections"
-                    ),
-                ));
+                return Err(self.window_too_large(f, sections, (behind, ahead)));
             }
         }
         let ne = self.solver.elements_per_span;
@@ -817,19 +971,22 @@ impl Scenario {
             ));
         }
         let roof = &self.train.roof;
-        // Every roof motion drives a lumped pantograph's lowest stage.
-        let lumped_only = |key: &str, value: String, unset: &str| match self.lumped_values() {
-            Some(_) => Ok(()),
-            None => Err(ScenarioError::field(
+        // Every roof motion drives the pantograph's lowest stage through its spring and damper.
+        let lumped_only = |key: &str, value: String, unset: &str| {
+            if self.takes_roof_motion() {
+                return Ok(());
+            }
+            Err(ScenarioError::field(
                 key,
                 value,
                 format!(
-                    "the roof motion drives a lumped pantograph's lowest stage; the base motion \
+                    "the roof motion drives the pantograph's lowest stage through its spring and \
+                     damper to the roof (a lumped preset's, or \"one-mass\"'s); the base motion \
                      of pantograph.preset = \"{}\" is not modelled: {unset} with it, or choose \
-                     a lumped preset",
+                     a lumped preset or \"one-mass\"",
                     self.pantograph.preset.name()
                 ),
-            )),
+            ))
         };
         if !roof.series_file.is_empty() {
             if roof.rms_mm > 0.0 || !roof.psd_file.is_empty() {

@@ -174,7 +174,8 @@ def scenario(
 def presets() -> Dict[str, Dict[str, Dict[str, Any]]]:
     """Every preset with its values and source, as ``pcsim presets`` lists them:
     ``{"catenary": {name: {...}}, "pantograph": {name: {...}}}`` (values in SI units with the
-    unit in the key; ``default`` marks the default preset)."""
+    unit in the key; ``default`` marks the default preset; a pantograph's ``model`` is its
+    model's name, spelt as the presets are: ``"lumped"``, ``"multibody"``, ``"one-mass"``)."""
     text, _ = _pcsim.presets_json()
     return json.loads(text)
 

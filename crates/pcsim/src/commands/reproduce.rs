@@ -227,8 +227,13 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
     } else {
         match crate::commands::cache::build_id() {
             None => (None, "this executable cannot be read to identify its build"),
+            // The store of catenary modes is a cache on the same directory: the command's own
+            // entries are both caches', so that trimming either keeps them all.
             Some(id) => match pcs_sim::cache::DiskCache::from_env(id) {
-                Some(c) => (Some(c), ""),
+                Some(c) => match pcs_sim::cache::mode_store() {
+                    Some(modes) => (Some(c.sharing_own_entries_with(&modes)), ""),
+                    None => (Some(c), ""),
+                },
                 None => (None, "no cache directory: set PCSIM_CACHE_DIR or HOME"),
             },
         }

@@ -1,7 +1,8 @@
 //! The one-mass pantograph's scenario face (`pcs_model::pantograph::one_mass`): the head on a
 //! spring and a damper to the roof, its preset `one-mass` with its source, the keys of
 //! `[pantograph.one_mass]` (the model's own design type, `OneMassDesign`, behind `pcs-model`'s
-//! `serde` feature), its check (damping below critical) and the builder.
+//! `serde` feature), its check (damping below critical) and the builder (with the car roof's
+//! motion, `train.roof`, which drives the head through the spring and the damper).
 
 use super::{ModelEntry, PantographPreset};
 use crate::scenario::schema::{closed, open_closed, req_field, Field, Ty};
@@ -43,7 +44,8 @@ impl ModelEntry for Entry {
         "pantograph.one_mass",
         "A one-mass pantograph, with pantograph.preset = \"one-mass\" only (the leading \
          pantograph's or a train.pantographs entry's): the head on a spring and a damper to the \
-         roof, the static uplift and the control force (torque / lever_m) on it. \
+         roof, the static uplift and the control force (torque / lever_m) on it; a moving roof \
+         (train.roof) drives it through the spring and the damper. \
          Defaults: the dsa250 head on its head spring with a light damper.",
     )];
 
@@ -86,7 +88,12 @@ impl ModelEntry for Entry {
         if s.control.lever_m.is_none() {
             crate::build::default_lever_m_per_rad()?;
         }
-        Ok(Pantograph::OneMass(model(s)?))
+        let mut p = model(s)?;
+        let r = &s.train.roof;
+        if let Some(m) = crate::roof::motion(r, r.seed)? {
+            p = p.with_roof(m);
+        }
+        Ok(Pantograph::OneMass(p))
     }
 }
 
@@ -148,9 +155,23 @@ mod tests {
         .unwrap_err();
         assert_eq!(e.key(), Some("pantograph.one_mass.damping_n_s_per_m"), "{e}");
         assert!(e.to_string().contains("train.pantographs[1]"), "{e}");
-        // Behind a lumped one under a moving roof, it is refused (its base motion is not
-        // modelled).
-        let e = Scenario::from_toml_with_overrides(None, &[train, ("train.roof.rms_mm", "1")])
+        // Behind a lumped one under a moving roof, it takes the roof's motion (the multibody
+        // frame, whose base motion is not modelled, is refused).
+        let s = Scenario::from_toml_with_overrides(None, &[train, ("train.roof.rms_mm", "1")])
+            .unwrap();
+        let moving = crate::build::pantograph(&s.for_pantograph(1)).unwrap();
+        let still = crate::build::pantograph(
+            &Scenario::from_toml_with_overrides(None, &[train])
+                .unwrap()
+                .for_pantograph(1),
+        )
+        .unwrap();
+        assert_ne!(format!("{moving:?}"), format!("{still:?}"));
+        let frame = (
+            "train.pantographs",
+            "[{offset_m = 0}, {offset_m = 31, preset = \"multibody\"}]",
+        );
+        let e = Scenario::from_toml_with_overrides(None, &[frame, ("train.roof.rms_mm", "1")])
             .unwrap_err();
         assert_eq!(e.key(), Some("train.pantographs[1].preset"), "{e}");
         let other = (
