@@ -113,7 +113,7 @@ fn a_trailing_pantograph_beyond_the_window_is_refused_at_validation() {
     assert!(
         m.contains("= 31 ")
             && m.contains("must be at most 0 m")
-            && m.contains("catenary.sections_behind = 0 (set)")
+            && m.contains("(catenary.sections_behind = 0, set)")
             && m.contains("set catenary.sections_behind = 1 or more"),
         "{m}"
     );
@@ -138,5 +138,10 @@ fn a_trailing_pantograph_beyond_the_window_is_refused_at_validation() {
         bad.push(("train.pantographs", &beyond));
         let e = with(&bad).unwrap_err();
         assert_eq!(e.key(), Some("train.pantographs[1].offset_m"), "{e}");
+        let want = match behind {
+            Some(b) => format!("(catenary.sections_behind = {b}, set)"),
+            None => "(catenary.sections_behind = 2, unset: the default".to_string(),
+        };
+        assert!(e.to_string().contains(&want), "{want:?} not in: {e}");
     }
 }

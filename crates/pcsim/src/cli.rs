@@ -546,7 +546,7 @@ fn cmd_identify(args: &ScenarioArgs, out: &Path) -> Result<(), CliError> {
     let cat = pcs_sim::build::catenary(&s)?;
     let plant = pcs_sim::build::plant(&s, cat)?;
     let sr = pcs_sim::identify::step_response(&s, &plant)?;
-    io::ensure_dir(out)?;
+    io::ensure_dir(out).with_context(|| format!("creating {}", out.display()))?;
     let svg = crate::figures::fuzzy::step_response(
         &sr,
         "Identified DMC step response: contact force per unit hinge-torque step",
@@ -573,7 +573,7 @@ fn cmd_surface(n: usize, out: &Path) -> Result<(), CliError> {
             "--n = {n} is out of range: must be an integer in 2..=401"
         )));
     }
-    io::ensure_dir(out)?;
+    io::ensure_dir(out).with_context(|| format!("creating {}", out.display()))?;
     for (name, rules) in [
         ("traditional", RuleBase::traditional()),
         ("improved", RuleBase::improved()),

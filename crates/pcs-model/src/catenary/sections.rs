@@ -113,7 +113,7 @@ impl SectionParams {
                 "catenary.sections_behind",
                 self.behind,
                 &format!(
-                    "the window (catenary.sections_behind + 1 + catenary.sections_ahead = {w} sections) is larger than the line's {} sections: cut the line into more sections or make the window smaller",
+                    "the window (catenary.sections_behind + 1 + catenary.sections_ahead = {w} sections, each side its key's value or, when unset, the fewest sections that reach the default distance) is larger than the line's {} sections (cut by catenary.section_spans or the line file's section_ends_m): cut the line into more sections or set catenary.sections_behind and catenary.sections_ahead to a window of at most that many",
                     self.sections()
                 ),
             ));

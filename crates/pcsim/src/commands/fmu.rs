@@ -89,7 +89,7 @@ pub fn fmu(a: &FmuArgs) -> Result<(), CliError> {
         s.to_commented_toml()
     );
     if let Some(dir) = a.out.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        crate::io::ensure_dir(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
     crate::io::atomic_write_with(&a.out, |w| {
         let mut zip = StoredZip::new(w, false);

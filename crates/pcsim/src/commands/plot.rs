@@ -12,6 +12,7 @@
 use crate::charts::LineMarks;
 use crate::common::CliError;
 use crate::io;
+use anyhow::Context;
 use pcs_sim::scenario::Scenario;
 use std::path::{Path, PathBuf};
 
@@ -108,7 +109,7 @@ pub fn plot(a: &PlotArgs) -> Result<(), CliError> {
             eprintln!("note: no supports drawn (no readable summary.json next to the traces, or the traces ran on different lines)");
         }
         if let Some(dir) = a.out.parent() {
-            io::ensure_dir(dir)?;
+            io::ensure_dir(dir).with_context(|| format!("creating {}", dir.display()))?;
         }
         let svg = crate::figures::sweep::traces(&a.x, &a.column, series, marks);
         io::atomic_write(&a.out, svg.as_bytes())?;

@@ -455,6 +455,9 @@ pub fn readings(args: &ReadingsArgs) -> Result<(), CliError> {
         }
         list.truncate(n);
     }
+    // The output directory first: an --out that cannot be made is said before the runs.
+    let out =
+        io::OutputDir::new(&args.out).map_err(|e| fail(format!("{}: {e}", args.out.display())))?;
     let total = list.len();
     eprintln!(
         "pcsim readings: {total} readings × the paper's study (77 runs each) on {} threads",
@@ -492,8 +495,6 @@ pub fn readings(args: &ReadingsArgs) -> Result<(), CliError> {
     order.sort_by_key(|&i| (results[i].rank_key(), i));
     let wall_s = t0.elapsed().as_secs_f64();
 
-    let out =
-        io::OutputDir::new(&args.out).map_err(|e| fail(format!("{}: {e}", args.out.display())))?;
     let h = header();
     let hr: Vec<&str> = h.iter().map(|s| s.as_str()).collect();
     let rows: Vec<Vec<String>> = results
