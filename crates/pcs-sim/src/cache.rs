@@ -1270,7 +1270,10 @@ mod tests {
             assert!(mode_path.exists());
             let (kept, gone) = (study.path("k", "mine"), other.path("k", "other"));
             if share {
-                assert!(kept.exists() && !gone.exists(), "the study's entry was trimmed");
+                assert!(
+                    kept.exists() && !gone.exists(),
+                    "the study's entry was trimmed"
+                );
                 // The study's trim keeps the modes entry (its own too).
                 let study = study.with_max_bytes(max);
                 assert_eq!(study.trim(), 0);

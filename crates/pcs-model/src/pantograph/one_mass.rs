@@ -463,7 +463,7 @@ mod tests {
     /// exponential).
     #[test]
     fn on_a_moving_roof_it_is_the_lumped_chain_of_one_mass() {
-        use super::super::lumped::{LumpedParams, LumpedPantograph};
+        use super::super::lumped::{LumpedPantograph, LumpedParams};
         let d = OneMassDesign::default();
         let motion = RoofMotion::flat_band(2e-3, 0.5, 20.0, 16, 3);
         let p = model(100.0).with_roof(motion.clone());

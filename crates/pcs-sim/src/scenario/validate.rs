@@ -569,7 +569,11 @@ impl Scenario {
     /// Every trailing pantograph inside the moving window of a sectioned line, which follows the
     /// leading one ([`Scenario::window_reach_m`]; the plant checks the same on every line).
     fn validate_window_reach(&self) -> R {
-        let Some(last) = self.train.pantographs.last().filter(|_| self.train.pantographs.len() > 1)
+        let Some(last) = self
+            .train
+            .pantographs
+            .last()
+            .filter(|_| self.train.pantographs.len() > 1)
         else {
             return Ok(());
         };
