@@ -40,9 +40,10 @@ pub struct BeyondArgs {
     /// `control.ilc.trips`) and of the single-map learning-trip figures (default 8).
     #[arg(long)]
     pub trips: Option<u32>,
-    /// Runs of the Nelder–Mead PID search per delay case (quick: 16).
-    #[arg(long = "pid-budget", default_value_t = 40)]
-    pub pid_budget: usize,
+    /// Runs of the Nelder–Mead PID search per delay case, 1 or more [default: 40; with --quick
+    /// 16, which it does not take].
+    #[arg(long = "pid-budget")]
+    pub pid_budget: Option<usize>,
 }
 
 fn f3(v: f64) -> String {
@@ -89,6 +90,27 @@ fn interrupted(out: &Path, done: &str) -> CliError {
 /// running cases), with the files of the finished steps written and exit code 130.
 pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
     let out = &args.out;
+    match (args.pid_budget, args.quick) {
+        (Some(0), _) => {
+            return Err(CliError::Input(
+                "--pid-budget = 0 is out of range: must be 1 or more runs of the PID search".into(),
+            ))
+        }
+        (Some(n), true) => {
+            return Err(CliError::Input(format!(
+                "--pid-budget = {n} is not used with --quick (which searches with 16 runs): \
+                 leave one of them out"
+            )))
+        }
+        _ => {}
+    }
+    let t = args.torque_limit_nm;
+    if !(t.is_finite() && t > 0.0) {
+        return Err(CliError::Input(format!(
+            "--torque-limit-nm = {t} is out of range: must be finite and > 0 N m \
+             (control.torque_limit_nm, at most 1e6)"
+        )));
+    }
     io::ensure_dir(out).with_context(|| format!("creating {}", out.display()))?;
     crate::signal::install();
     let quick = args.quick;
@@ -99,7 +121,9 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
         quick,
         torque_limit_nm: args.torque_limit_nm,
         trips: args.trips,
-        pid_budget: args.pid_budget,
+        pid_budget: args
+            .pid_budget
+            .unwrap_or(beyond::BeyondOptions::default().pid_budget),
     })?;
     let (base, cat, ilc, trips) = (&plan.base, &plan.catenary, &plan.ilc, plan.trips);
     let resp = plan.response();

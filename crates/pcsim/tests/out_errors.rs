@@ -1,0 +1,90 @@
+//! An `--out` that cannot be made is refused naming it, before any work (exit code 1, nothing
+//! computed first), and `pcsim beyond`'s own options are checked with their value and range.
+
+mod common;
+
+use std::time::Instant;
+
+/// `--out` under a file: every command names the directory it cannot make (identify, surface
+/// and plot said only "Not a directory"; fmu said "File exists"); readings says so before its
+/// runs (it ran the whole grid first).
+#[test]
+fn an_out_under_a_file_is_named() {
+    let d = common::scratch("under-a-file");
+    let file = d.join("afile");
+    std::fs::write(&file, "not a directory").unwrap();
+    let under = file.join("x");
+    let under = under.to_string_lossy().into_owned();
+    let fmu = format!("{under}.fmu");
+    let svg = file.join("x").join("p.svg").to_string_lossy().into_owned();
+    let trace = common::write(
+        &d,
+        "trace.csv",
+        "position_m,contact_force_filtered_n\n0,1\n1,2\n",
+    );
+    let trace = trace.to_string_lossy().into_owned();
+    let cases: Vec<(Vec<&str>, String)> = vec![
+        (
+            [&["identify"], &common::SIX_SPANS[..], &["--out", &under]].concat(),
+            format!("creating {under}"),
+        ),
+        (
+            vec!["surface", "--out", &under],
+            format!("creating {under}"),
+        ),
+        (
+            vec!["plot", "--trace", &trace, "--out", &svg],
+            format!("creating {under}"),
+        ),
+        (
+            vec!["fmu", "--out", &fmu],
+            format!("{} exists and is not a directory", file.display()),
+        ),
+        (
+            vec!["readings", "--quick", "--out", &under],
+            format!("{under}: Not a directory"),
+        ),
+    ];
+    for (args, want) in cases {
+        let t0 = Instant::now();
+        let o = common::pcsim(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        println!("pcsim {}: {}", args[0], err.trim());
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
+        assert!(err.contains(&want), "{args:?}: {want:?} not in {err}");
+        // Refused before the work: the readings' grid takes minutes.
+        assert!(t0.elapsed().as_secs() < 60, "{args:?} worked first");
+    }
+}
+
+/// `--pid-budget 0` (a search of no runs) and `--pid-budget` with `--quick` (which searches with
+/// its own 16 runs: the budget was silently not used) are refused, as is a torque limit that is
+/// not a positive number (it was said to come from a `--set` the user never wrote).
+#[test]
+fn beyond_options_are_checked() {
+    let d = common::scratch("beyond");
+    let out = d.join("out").to_string_lossy().into_owned();
+    for (args, want) in [
+        (
+            vec!["beyond", "--pid-budget", "0"],
+            "--pid-budget = 0 is out of range: must be 1 or more",
+        ),
+        (
+            vec!["beyond", "--quick", "--pid-budget", "30"],
+            "--pid-budget = 30 is not used with --quick",
+        ),
+        (
+            vec!["beyond", "--torque-limit-nm", "nan"],
+            "--torque-limit-nm = NaN is out of range: must be finite and > 0 N m",
+        ),
+    ] {
+        let mut a = args.clone();
+        a.extend(["--out", &out]);
+        let o = common::pcsim(&a);
+        let err = String::from_utf8_lossy(&o.stderr);
+        println!("pcsim {}: {}", args[1..].join(" "), err.trim());
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(want), "{want:?} not in {err}");
+        assert!(!std::path::Path::new(&out).exists(), "{args:?} made --out");
+    }
+}
