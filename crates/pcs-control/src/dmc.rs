@@ -153,14 +153,6 @@ pub struct Dmc {
     last_move: f64,
 }
 
-fn finite_nonneg(name: &str, v: f64) -> Result<(), ControlError> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(())
-    } else {
-        Err(ControlError::out_of_range(name, v, "finite and >= 0"))
-    }
-}
-
 impl Dmc {
     /// Validates the parameters, builds `A` (Eq. 9), `Q` (Eq. 11) and `R`, and computes the first
     /// row of the gain `(AᵀQA + R)⁻¹AᵀQ` (Eq. 12) by a Cholesky factorisation.
@@ -175,101 +167,95 @@ impl Dmc {
     pub fn try_new(params: DmcParams) -> Result<Dmc, ControlError> {
         let a = &params.step_response;
         let n = a.len();
-        if n == 0 {
-            return Err(ControlError::out_of_range(
-                "control.dmc.step_response",
-                "[] (length 0)",
-                "at least one coefficient",
-            ));
-        }
-        if let Some((i, v)) = a.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-            return Err(ControlError::out_of_range(
-                &format!("control.dmc.step_response[{i}]"),
+        ControlError::check(
+            n > 0,
+            "control.dmc.step_response",
+            "[] (length 0)",
+            "at least one coefficient",
+        )?;
+        for (i, v) in a.iter().enumerate() {
+            ControlError::check(
+                v.is_finite(),
+                format_args!("control.dmc.step_response[{i}]"),
                 v,
                 "finite",
-            ));
+            )?;
         }
         let p = params.prediction_horizon;
         let m = params.control_horizon;
         let dly = params.delay_samples;
-        if p <= dly {
-            return Err(ControlError::out_of_range(
-                "control.dmc.prediction_horizon",
-                p,
-                &format!("> delay_samples = {dly} (Eq. 11: P > tau/T)"),
-            ));
-        }
-        if p > n {
-            return Err(ControlError::out_of_range(
-                "control.dmc.prediction_horizon",
-                p,
-                &format!("<= model length N = step_response.len() = {n}"),
-            ));
-        }
-        if m == 0 || m > p {
-            return Err(ControlError::out_of_range(
-                "control.dmc.control_horizon",
-                m,
-                &format!("1 ..= prediction_horizon = {p}"),
-            ));
-        }
-        if a[dly..p].iter().all(|&v| v == 0.0) {
-            return Err(ControlError::out_of_range(
-                "control.dmc.step_response",
-                "all zero after the delay",
-                &format!("a nonzero a_i for {} <= i <= P = {p}", dly + 1),
-            ));
-        }
+        ControlError::check(
+            p > dly,
+            "control.dmc.prediction_horizon",
+            p,
+            format_args!("> delay_samples = {dly} (Eq. 11: P > tau/T)"),
+        )?;
+        ControlError::check(
+            p <= n,
+            "control.dmc.prediction_horizon",
+            p,
+            format_args!("<= model length N = step_response.len() = {n}"),
+        )?;
+        ControlError::check(
+            (1..=p).contains(&m),
+            "control.dmc.control_horizon",
+            m,
+            format_args!("1 ..= prediction_horizon = {p}"),
+        )?;
+        ControlError::check(
+            a[dly..p].iter().any(|&v| v != 0.0),
+            "control.dmc.step_response",
+            "all zero after the delay",
+            format_args!("a nonzero a_i for {} <= i <= P = {p}", dly + 1),
+        )?;
         let h = match &params.error_weights {
             None => vec![1.0; n],
             Some(h) => {
-                if h.len() != n {
-                    return Err(ControlError::out_of_range(
-                        "control.dmc.error_weights",
-                        format!("{} entries", h.len()),
-                        &format!("exactly N = step_response.len() = {n} entries"),
-                    ));
-                }
-                if let Some((i, v)) = h.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-                    return Err(ControlError::out_of_range(
-                        &format!("control.dmc.error_weights[{i}]"),
+                ControlError::check(
+                    h.len() == n,
+                    "control.dmc.error_weights",
+                    format_args!("{} entries", h.len()),
+                    format_args!("exactly N = step_response.len() = {n} entries"),
+                )?;
+                for (i, v) in h.iter().enumerate() {
+                    ControlError::check(
+                        v.is_finite(),
+                        format_args!("control.dmc.error_weights[{i}]"),
                         v,
                         "finite",
-                    ));
+                    )?;
                 }
                 h.clone()
             }
         };
         if let Some(lim) = params.output_limit_nm {
-            if !(lim.is_finite() && lim > 0.0) {
-                return Err(ControlError::out_of_range(
-                    "control.dmc.output_limit_nm",
-                    lim,
-                    "finite and > 0 N m",
-                ));
-            }
+            ControlError::check(
+                lim.is_finite() && lim > 0.0,
+                "control.dmc.output_limit_nm",
+                lim,
+                "finite and > 0 N m",
+            )?;
         }
         // Q-weighted energy of the step response over the horizon = (AᵀQA)_11.
         let energy: f64 = a[dly..p].iter().map(|v| v * v).sum();
         let r: Vec<f64> = match &params.control_weight {
             ControlWeight::Relative(rho) => {
-                finite_nonneg("control.dmc.control_weight", *rho)?;
+                ControlError::check_nonneg("control.dmc.control_weight", *rho)?;
                 vec![rho * energy; m]
             }
             ControlWeight::Uniform(r) => {
-                finite_nonneg("control.dmc.control_weight", *r)?;
+                ControlError::check_nonneg("control.dmc.control_weight", *r)?;
                 vec![*r; m]
             }
             ControlWeight::PerMove(rs) => {
-                if rs.len() != m {
-                    return Err(ControlError::out_of_range(
-                        "control.dmc.control_weight",
-                        format!("{} entries", rs.len()),
-                        &format!("exactly control_horizon = {m} entries"),
-                    ));
-                }
+                ControlError::check(
+                    rs.len() == m,
+                    "control.dmc.control_weight",
+                    format_args!("{} entries", rs.len()),
+                    format_args!("exactly control_horizon = {m} entries"),
+                )?;
                 for (i, &v) in rs.iter().enumerate() {
-                    finite_nonneg(&format!("control.dmc.control_weight[{i}]"), v)?;
+                    ControlError::check_nonneg(&format!("control.dmc.control_weight[{i}]"), v)?;
                 }
                 rs.clone()
             }
@@ -278,7 +264,7 @@ impl Dmc {
             ControlError::out_of_range(
                 "control.dmc.control_weight",
                 format!("{:?}", params.control_weight),
-                &format!(
+                format!(
                     "large enough that A^T Q A + R is positive definite \
                      (needs r > 0 when M = {m} > P - delay = {})",
                     p - dly

@@ -82,13 +82,12 @@ impl DmcFuzzyPid {
         let static_gain = *dmc.params().step_response.last().unwrap_or(&0.0);
         if wiring == DmcFuzzyWiring::Literal {
             let sum_d: f64 = dmc.gain_row().iter().sum();
-            if static_gain * sum_d <= 0.0 {
-                return Err(ControlError::out_of_range(
-                    "control.dmc.step_response",
-                    format!("a_N = {static_gain}"),
-                    "a settled, nonzero a_N of the same sign as the DMC gain (Literal wiring)",
-                ));
-            }
+            ControlError::check(
+                static_gain * sum_d > 0.0,
+                "control.dmc.step_response",
+                format_args!("a_N = {static_gain}"),
+                "a settled, nonzero a_N of the same sign as the DMC gain (Literal wiring)",
+            )?;
         }
         Ok(DmcFuzzyPid {
             dmc,

@@ -99,28 +99,25 @@ impl Butterworth {
         cutoff_hz: f64,
         sample_rate_hz: f64,
     ) -> Result<Self, ControlError> {
-        if !(1..=MAX_ORDER).contains(&order) {
-            return Err(ControlError::out_of_range(
-                &format!("{prefix}.filter_order"),
-                order,
-                "must be an integer in 1..=12",
-            ));
-        }
-        if !(sample_rate_hz.is_finite() && sample_rate_hz > 0.0) {
-            return Err(ControlError::out_of_range(
-                &format!("{prefix}.sample_rate_hz"),
-                sample_rate_hz,
-                "must be finite and > 0 Hz",
-            ));
-        }
+        ControlError::check(
+            (1..=MAX_ORDER).contains(&order),
+            format_args!("{prefix}.filter_order"),
+            order,
+            "must be an integer in 1..=12",
+        )?;
+        ControlError::check(
+            sample_rate_hz.is_finite() && sample_rate_hz > 0.0,
+            format_args!("{prefix}.sample_rate_hz"),
+            sample_rate_hz,
+            "must be finite and > 0 Hz",
+        )?;
         let nyquist = 0.5 * sample_rate_hz;
-        if !(cutoff_hz.is_finite() && cutoff_hz > 0.0 && cutoff_hz < nyquist) {
-            return Err(ControlError::out_of_range(
-                &format!("{prefix}.cutoff_hz"),
-                cutoff_hz,
-                &format!("must be > 0 Hz and < fs/2 = {nyquist} Hz"),
-            ));
-        }
+        ControlError::check(
+            cutoff_hz.is_finite() && cutoff_hz > 0.0 && cutoff_hz < nyquist,
+            format_args!("{prefix}.cutoff_hz"),
+            cutoff_hz,
+            format_args!("must be > 0 Hz and < fs/2 = {nyquist} Hz"),
+        )?;
 
         let k = (std::f64::consts::PI * cutoff_hz / sample_rate_hz).tan();
         let k2 = k * k;

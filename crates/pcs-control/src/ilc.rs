@@ -244,60 +244,51 @@ impl IlcParams {
         let f = |name: &str| format!("control.ilc.{name}");
         let pos = |name: &str, v: f64, max: f64| ControlError::check_positive(&f(name), v, max);
         pos("sample_time_s", self.sample_time_s, 10.0)?;
-        if !self.start_m.is_finite() {
-            return Err(ControlError::out_of_range(
-                &f("start_m"),
-                self.start_m,
-                "finite",
-            ));
-        }
+        ControlError::check(
+            self.start_m.is_finite(),
+            f("start_m"),
+            self.start_m,
+            "finite",
+        )?;
         pos("length_m", self.length_m, 1.0e7)?;
         pos("grid_m", self.grid_m, 10.0)?;
-        if self.nodes() > MAX_MAP_NODES {
-            return Err(ControlError::out_of_range(
-                &f("grid_m"),
-                self.grid_m,
-                &format!(
-                    "at least length_m / {} = {} m",
-                    MAX_MAP_NODES - 1,
-                    self.length_m / (MAX_MAP_NODES - 1) as f64
-                ),
-            ));
-        }
+        ControlError::check(
+            self.nodes() <= MAX_MAP_NODES,
+            f("grid_m"),
+            self.grid_m,
+            format_args!(
+                "at least length_m / {} = {} m",
+                MAX_MAP_NODES - 1,
+                self.length_m / (MAX_MAP_NODES - 1) as f64
+            ),
+        )?;
         pos("learning_gain", self.learning_gain, 2.0)?;
         pos("pass_hz", self.pass_hz, 1.0e4)?;
-        if !(self.stop_hz.is_finite() && self.stop_hz > self.pass_hz && self.stop_hz <= 1.0e4) {
-            return Err(ControlError::out_of_range(
-                &f("stop_hz"),
-                self.stop_hz,
-                &format!("> pass_hz = {} and <= 10000", self.pass_hz),
-            ));
-        }
-        if !(self.low_cut_hz.is_finite()
-            && self.low_cut_hz >= 0.0
-            && self.low_cut_hz < self.pass_hz)
-        {
-            return Err(ControlError::out_of_range(
-                &f("low_cut_hz"),
-                self.low_cut_hz,
-                &format!(">= 0 and < pass_hz = {}", self.pass_hz),
-            ));
-        }
-        if self.notches_hz.len() > MAX_NOTCHES {
-            return Err(ControlError::out_of_range(
-                &f("notches_hz"),
-                format!("{} bands", self.notches_hz.len()),
-                "at most 16 bands",
-            ));
-        }
+        ControlError::check(
+            self.stop_hz.is_finite() && self.stop_hz > self.pass_hz && self.stop_hz <= 1.0e4,
+            f("stop_hz"),
+            self.stop_hz,
+            format_args!("> pass_hz = {} and <= 10000", self.pass_hz),
+        )?;
+        ControlError::check(
+            self.low_cut_hz.is_finite() && self.low_cut_hz >= 0.0 && self.low_cut_hz < self.pass_hz,
+            f("low_cut_hz"),
+            self.low_cut_hz,
+            format_args!(">= 0 and < pass_hz = {}", self.pass_hz),
+        )?;
+        ControlError::check(
+            self.notches_hz.len() <= MAX_NOTCHES,
+            f("notches_hz"),
+            format_args!("{} bands", self.notches_hz.len()),
+            "at most 16 bands",
+        )?;
         for (i, &(a, b)) in self.notches_hz.iter().enumerate() {
-            if !(a.is_finite() && b.is_finite() && a >= 0.0 && b > a) {
-                return Err(ControlError::out_of_range(
-                    &format!("control.ilc.notches_hz[{i}]"),
-                    format!("[{a}, {b}]"),
-                    "0 <= from < to, finite",
-                ));
-            }
+            ControlError::check(
+                a.is_finite() && b.is_finite() && a >= 0.0 && b > a,
+                format_args!("control.ilc.notches_hz[{i}]"),
+                format_args!("[{a}, {b}]"),
+                "0 <= from < to, finite",
+            )?;
         }
         ControlError::check_lead_s(&f("sensor_lag_s"), self.sensor_lag_s)?;
         ControlError::check_lead_s(&f("output_lead_s"), self.output_lead_s)?;
@@ -312,63 +303,49 @@ impl IlcParams {
                 range,
             },
         })?;
-        if let Some(l) = self.output_limit_nm {
-            if !(l.is_finite() && l > 0.0) {
-                return Err(ControlError::out_of_range(
-                    "control.torque_limit_nm",
-                    l,
-                    "finite and > 0",
-                ));
-            }
-        }
+        ControlError::check_torque_limit(self.output_limit_nm)?;
         if let Some(g) = self.phase_guard_deg {
-            if !(g.is_finite() && g > 0.0 && g < 180.0) {
-                return Err(ControlError::out_of_range(
-                    &f("phase_guard_deg"),
-                    g,
-                    "> 0 and < 180 degrees",
-                ));
-            }
+            ControlError::check(
+                g.is_finite() && g > 0.0 && g < 180.0,
+                f("phase_guard_deg"),
+                g,
+                "> 0 and < 180 degrees",
+            )?;
         }
         if let Some(g) = self.trip_guard {
-            if !(g.window_s.is_finite() && g.window_s > 0.0 && g.window_s <= 10.0) {
-                return Err(ControlError::out_of_range(
-                    &f("trip_guard_window_s"),
-                    g.window_s,
-                    "> 0 and <= 10 s",
-                ));
-            }
-            if !(g.tolerance.is_finite() && (0.0..=1.0).contains(&g.tolerance)) {
-                return Err(ControlError::out_of_range(
-                    &f("trip_guard_tolerance"),
-                    g.tolerance,
-                    "0..=1 (a fraction)",
-                ));
-            }
+            ControlError::check(
+                g.window_s.is_finite() && g.window_s > 0.0 && g.window_s <= 10.0,
+                f("trip_guard_window_s"),
+                g.window_s,
+                "> 0 and <= 10 s",
+            )?;
+            ControlError::check(
+                g.tolerance.is_finite() && (0.0..=1.0).contains(&g.tolerance),
+                f("trip_guard_tolerance"),
+                g.tolerance,
+                "0..=1 (a fraction)",
+            )?;
             let nyq = 0.5 / self.sample_time_s;
-            if !(g.cutoff_hz.is_finite() && g.cutoff_hz > 0.0 && g.cutoff_hz < nyq) {
-                return Err(ControlError::out_of_range(
-                    &f("trip_guard_cutoff_hz"),
-                    g.cutoff_hz,
-                    &format!("> 0 and below half the sample rate, {nyq} Hz"),
-                ));
-            }
+            ControlError::check(
+                g.cutoff_hz.is_finite() && g.cutoff_hz > 0.0 && g.cutoff_hz < nyq,
+                f("trip_guard_cutoff_hz"),
+                g.cutoff_hz,
+                format_args!("> 0 and below half the sample rate, {nyq} Hz"),
+            )?;
         }
         if let Some(sg) = self.safeguard {
-            if !(sg.tolerance.is_finite() && (0.0..=1.0).contains(&sg.tolerance)) {
-                return Err(ControlError::out_of_range(
-                    &f("safeguard_tolerance"),
-                    sg.tolerance,
-                    "0..=1 (a fraction)",
-                ));
-            }
-            if sg.max_halvings > 20 {
-                return Err(ControlError::out_of_range(
-                    &f("safeguard_halvings"),
-                    sg.max_halvings,
-                    "0..=20",
-                ));
-            }
+            ControlError::check(
+                sg.tolerance.is_finite() && (0.0..=1.0).contains(&sg.tolerance),
+                f("safeguard_tolerance"),
+                sg.tolerance,
+                "0..=1 (a fraction)",
+            )?;
+            ControlError::check(
+                sg.max_halvings <= 20,
+                f("safeguard_halvings"),
+                sg.max_halvings,
+                "0..=20",
+            )?;
         }
         Ok(())
     }
@@ -606,13 +583,12 @@ impl Ilc {
     /// Builds the controller with a given map (N m per node, [`IlcParams::nodes`] values).
     pub fn with_map(params: IlcParams, map: &[f64]) -> Result<Self, ControlError> {
         let mut c = Ilc::try_new(params)?;
-        if map.len() != c.map.len() || map.iter().any(|v| !v.is_finite()) {
-            return Err(ControlError::out_of_range(
-                "control.ilc.map",
-                format!("{} values", map.len()),
-                &format!("{} finite values (one per node)", c.map.len()),
-            ));
-        }
+        ControlError::check(
+            map.len() == c.map.len() && map.iter().all(|v| v.is_finite()),
+            "control.ilc.map",
+            format_args!("{} values", map.len()),
+            format_args!("{} finite values (one per node)", c.map.len()),
+        )?;
         c.map.copy_from_slice(map);
         Ok(c)
     }

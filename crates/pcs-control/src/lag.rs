@@ -26,20 +26,18 @@ impl FirstOrderLag {
     /// Errors name the scenario keys `control.actuator_tau_ms` and `control.actuator_dt_ms`
     /// (values reported in ms).
     pub fn try_new(tau_s: f64, dt_s: f64, y0: f64) -> Result<Self, ControlError> {
-        if !(tau_s.is_finite() && tau_s >= 0.0) {
-            return Err(ControlError::out_of_range(
-                "control.actuator_tau_ms",
-                tau_s * 1e3,
-                "finite and >= 0",
-            ));
-        }
-        if !(dt_s.is_finite() && dt_s > 0.0) {
-            return Err(ControlError::out_of_range(
-                "control.actuator_dt_ms",
-                dt_s * 1e3,
-                "finite and > 0",
-            ));
-        }
+        ControlError::check(
+            tau_s.is_finite() && tau_s >= 0.0,
+            "control.actuator_tau_ms",
+            tau_s * 1e3,
+            "finite and >= 0",
+        )?;
+        ControlError::check(
+            dt_s.is_finite() && dt_s > 0.0,
+            "control.actuator_dt_ms",
+            dt_s * 1e3,
+            "finite and > 0",
+        )?;
         let alpha = if tau_s == 0.0 {
             1.0
         } else {

@@ -60,45 +60,28 @@ impl LeadLag {
     /// Checks the parameters and computes the discrete coefficients.
     pub fn try_new(p: LeadLagParams) -> Result<Self, ControlError> {
         let ts = p.sample_time_s;
-        if !(ts.is_finite() && ts > 0.0) {
-            return Err(ControlError::out_of_range(
-                "control.sample_time_ms",
-                ts * 1e3,
-                "> 0",
-            ));
-        }
-        if !(p.gain.is_finite() && p.gain >= 0.0) {
-            return Err(ControlError::out_of_range(
-                "control.lead_lag.gain",
-                p.gain,
-                "finite and >= 0",
-            ));
-        }
+        ControlError::check(
+            ts.is_finite() && ts > 0.0,
+            "control.sample_time_ms",
+            ts * 1e3,
+            "> 0",
+        )?;
+        ControlError::check_nonneg("control.lead_lag.gain", p.gain)?;
         let nyquist = 0.5 / ts;
-        if !(p.design_freq_hz.is_finite() && p.design_freq_hz > 0.0 && p.design_freq_hz < nyquist) {
-            return Err(ControlError::out_of_range(
-                "control.lead_lag.design_freq_hz",
-                p.design_freq_hz,
-                &format!("above 0 and below the Nyquist frequency {nyquist} Hz"),
-            ));
-        }
-        if !(p.phase_deg.is_finite() && p.phase_deg.abs() < 90.0) {
-            return Err(ControlError::out_of_range(
-                "control.lead_lag.phase_deg",
-                p.phase_deg,
-                "-90 < phase < 90",
-            ));
-        }
+        ControlError::check(
+            p.design_freq_hz.is_finite() && p.design_freq_hz > 0.0 && p.design_freq_hz < nyquist,
+            "control.lead_lag.design_freq_hz",
+            p.design_freq_hz,
+            format_args!("above 0 and below the Nyquist frequency {nyquist} Hz"),
+        )?;
+        ControlError::check(
+            p.phase_deg.is_finite() && p.phase_deg.abs() < 90.0,
+            "control.lead_lag.phase_deg",
+            p.phase_deg,
+            "-90 < phase < 90",
+        )?;
         check_gain_scale(p.gain_scale)?;
-        if let Some(l) = p.output_limit_nm {
-            if !(l.is_finite() && l > 0.0) {
-                return Err(ControlError::out_of_range(
-                    "control.torque_limit_nm",
-                    l,
-                    "finite and > 0",
-                ));
-            }
-        }
+        ControlError::check_torque_limit(p.output_limit_nm)?;
         let wc = 2.0 * std::f64::consts::PI * p.design_freq_hz;
         let sin = p.phase_deg.to_radians().sin();
         let sqrt_alpha = ((1.0 + sin) / (1.0 - sin)).sqrt();

@@ -79,7 +79,11 @@ pub enum ControlError {
 
 impl ControlError {
     /// Shorthand for [`ControlError::OutOfRange`].
-    pub fn out_of_range(name: &str, value: impl std::fmt::Display, range: &str) -> Self {
+    pub fn out_of_range(
+        name: impl std::fmt::Display,
+        value: impl std::fmt::Display,
+        range: impl std::fmt::Display,
+    ) -> Self {
         ControlError::OutOfRange {
             name: name.to_string(),
             value: value.to_string(),
@@ -87,21 +91,54 @@ impl ControlError {
         }
     }
 
-    /// `Ok` when `v` is finite, `> 0` and `<= max`; else the error for `name`.
-    pub(crate) fn check_positive(name: &str, v: f64, max: f64) -> Result<(), Self> {
-        if v.is_finite() && v > 0.0 && v <= max {
+    /// The range check every parameter goes through: `Ok` when `ok` holds, else the error naming
+    /// the parameter `name`, its `value` and the valid `range` in words. Nothing is formatted
+    /// unless the check fails (pass `format_args!` for a name or range built from values).
+    pub fn check(
+        ok: bool,
+        name: impl std::fmt::Display,
+        value: impl std::fmt::Display,
+        range: impl std::fmt::Display,
+    ) -> Result<(), Self> {
+        if ok {
             Ok(())
         } else {
-            Err(Self::out_of_range(name, v, &format!("> 0 and <= {max}")))
+            Err(Self::out_of_range(name, value, range))
         }
+    }
+
+    /// `Ok` when `v` is finite, `> 0` and `<= max`; else the error for `name`.
+    pub(crate) fn check_positive(name: &str, v: f64, max: f64) -> Result<(), Self> {
+        let ok = v.is_finite() && v > 0.0 && v <= max;
+        Self::check(ok, name, v, format_args!("> 0 and <= {max}"))
+    }
+
+    /// `Ok` when `v` is finite and `>= 0`; else the error for `name`.
+    pub(crate) fn check_nonneg(name: &str, v: f64) -> Result<(), Self> {
+        Self::check(v.is_finite() && v >= 0.0, name, v, "finite and >= 0")
     }
 
     /// `Ok` when the time `v` (s) is finite and in `0..=10`; else the error for `name`.
     pub(crate) fn check_lead_s(name: &str, v: f64) -> Result<(), Self> {
-        if v.is_finite() && (0.0..=10.0).contains(&v) {
-            Ok(())
-        } else {
-            Err(Self::out_of_range(name, v, "0..=10 s"))
+        Self::check(
+            v.is_finite() && (0.0..=10.0).contains(&v),
+            name,
+            v,
+            "0..=10 s",
+        )
+    }
+
+    /// `Ok` when the torque limit `limit` (N m) is absent, or finite and `> 0`; else the error
+    /// naming `control.torque_limit_nm`.
+    pub(crate) fn check_torque_limit(limit: Option<f64>) -> Result<(), Self> {
+        match limit {
+            Some(l) => Self::check(
+                l.is_finite() && l > 0.0,
+                "control.torque_limit_nm",
+                l,
+                "finite and > 0",
+            ),
+            None => Ok(()),
         }
     }
 }
@@ -131,3 +168,28 @@ pub mod pid;
 pub mod repetitive;
 #[cfg(test)]
 mod test_rng;
+
+#[cfg(test)]
+mod tests {
+    use super::ControlError;
+
+    #[test]
+    fn a_failed_check_names_field_value_and_range() {
+        assert_eq!(ControlError::check(true, "x", 1, "never shown"), Ok(()));
+        let err = ControlError::check(false, format_args!("a[{}]", 2), 1.5, "> 2").unwrap_err();
+        assert_eq!(err.to_string(), "a[2] = 1.5 is out of range: > 2");
+        let err = ControlError::check_positive("b", 0.0, 3.0).unwrap_err();
+        assert_eq!(err.to_string(), "b = 0 is out of range: > 0 and <= 3");
+        assert!(ControlError::check_positive("b", 3.0, 3.0).is_ok());
+        assert!(ControlError::check_nonneg("c", 0.0).is_ok());
+        assert!(ControlError::check_nonneg("c", f64::INFINITY).is_err());
+        assert!(ControlError::check_torque_limit(None).is_ok());
+        for bad in [0.0, -1.0, f64::NAN] {
+            let err = ControlError::check_torque_limit(Some(bad)).unwrap_err();
+            assert_eq!(
+                err.to_string(),
+                format!("control.torque_limit_nm = {bad} is out of range: finite and > 0")
+            );
+        }
+    }
+}

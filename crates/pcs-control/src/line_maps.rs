@@ -70,20 +70,18 @@ impl RampBands {
         rising: Option<LineMaps>,
         falling: Option<LineMaps>,
     ) -> Result<Self, ControlError> {
-        if !(accel_m_s2.is_finite() && accel_m_s2 > 0.0) {
-            return Err(ControlError::out_of_range(
-                "control.ilc.ramp_accel_m_s2",
-                accel_m_s2,
-                "finite and > 0 (0: no ramp bands)",
-            ));
-        }
-        if rising.is_none() && falling.is_none() {
-            return Err(ControlError::out_of_range(
-                "control.ilc.ramp_accel_m_s2",
-                accel_m_s2,
-                "ramp bands of at least one direction",
-            ));
-        }
+        ControlError::check(
+            accel_m_s2.is_finite() && accel_m_s2 > 0.0,
+            "control.ilc.ramp_accel_m_s2",
+            accel_m_s2,
+            "finite and > 0 (0: no ramp bands)",
+        )?;
+        ControlError::check(
+            rising.is_some() || falling.is_some(),
+            "control.ilc.ramp_accel_m_s2",
+            accel_m_s2,
+            "ramp bands of at least one direction",
+        )?;
         let rising = rising.map(|m| LineMaps { ramps: None, ..m });
         let falling = falling.map(|m| LineMaps { ramps: None, ..m });
         Ok(RampBands {
@@ -119,53 +117,42 @@ impl LineMaps {
         speeds_kmh: Vec<f64>,
         maps: Vec<Vec<f64>>,
     ) -> Result<Self, ControlError> {
-        if !start_m.is_finite() {
-            return Err(ControlError::out_of_range(
-                "line maps start_m",
-                start_m,
-                "finite",
-            ));
-        }
-        if !(grid_m.is_finite() && grid_m > 0.0 && grid_m <= 10.0) {
-            return Err(ControlError::out_of_range(
-                "control.ilc.grid_m",
-                grid_m,
-                "> 0 and <= 10 m",
-            ));
-        }
+        ControlError::check(start_m.is_finite(), "line maps start_m", start_m, "finite")?;
+        ControlError::check(
+            grid_m.is_finite() && grid_m > 0.0 && grid_m <= 10.0,
+            "control.ilc.grid_m",
+            grid_m,
+            "> 0 and <= 10 m",
+        )?;
         let n = speeds_kmh.len();
-        if !(1..=MAX_SPEED_BANDS).contains(&n) {
-            return Err(ControlError::out_of_range(
-                "line maps speed bands",
-                format!("{n} bands"),
-                "1..=256 bands",
-            ));
-        }
+        ControlError::check(
+            (1..=MAX_SPEED_BANDS).contains(&n),
+            "line maps speed bands",
+            format_args!("{n} bands"),
+            "1..=256 bands",
+        )?;
         for (i, &v) in speeds_kmh.iter().enumerate() {
-            if !(v.is_finite() && v > 0.0 && (i == 0 || v > speeds_kmh[i - 1])) {
-                return Err(ControlError::out_of_range(
-                    &format!("line maps speed band {i}"),
-                    format!("{v} km/h"),
-                    "finite, > 0 and strictly increasing",
-                ));
-            }
+            ControlError::check(
+                v.is_finite() && v > 0.0 && (i == 0 || v > speeds_kmh[i - 1]),
+                format_args!("line maps speed band {i}"),
+                format_args!("{v} km/h"),
+                "finite, > 0 and strictly increasing",
+            )?;
         }
-        if maps.len() != n {
-            return Err(ControlError::out_of_range(
-                "line maps",
-                format!("{} maps", maps.len()),
-                &format!("one map per speed band ({n})"),
-            ));
-        }
+        ControlError::check(
+            maps.len() == n,
+            "line maps",
+            format_args!("{} maps", maps.len()),
+            format_args!("one map per speed band ({n})"),
+        )?;
         let nodes = maps[0].len();
         for (k, m) in maps.iter().enumerate() {
-            if m.len() != nodes || nodes < 2 || m.iter().any(|u| !u.is_finite()) {
-                return Err(ControlError::out_of_range(
-                    &format!("line map of the {} km/h band", speeds_kmh[k]),
-                    format!("{} values", m.len()),
-                    &format!("{nodes} finite values (at least 2), as many as every other band"),
-                ));
-            }
+            ControlError::check(
+                m.len() == nodes && nodes >= 2 && m.iter().all(|u| u.is_finite()),
+                format_args!("line map of the {} km/h band", speeds_kmh[k]),
+                format_args!("{} values", m.len()),
+                format_args!("{nodes} finite values (at least 2), as many as every other band"),
+            )?;
         }
         Ok(LineMaps {
             start_m,
@@ -180,23 +167,22 @@ impl LineMaps {
     /// must be this one (the same start, spacing and number of nodes).
     pub fn with_ramps(mut self, ramps: RampBands) -> Result<Self, ControlError> {
         for m in [&ramps.rising, &ramps.falling].into_iter().flatten() {
-            if m.start_m != self.start_m || m.grid_m != self.grid_m || m.nodes() != self.nodes() {
-                return Err(ControlError::out_of_range(
-                    "line maps ramp bands",
-                    format!(
-                        "{} nodes from {} m every {} m",
-                        m.nodes(),
-                        m.start_m,
-                        m.grid_m
-                    ),
-                    &format!(
-                        "the grid of the constant-speed bands: {} nodes from {} m every {} m",
-                        self.nodes(),
-                        self.start_m,
-                        self.grid_m
-                    ),
-                ));
-            }
+            ControlError::check(
+                m.start_m == self.start_m && m.grid_m == self.grid_m && m.nodes() == self.nodes(),
+                "line maps ramp bands",
+                format_args!(
+                    "{} nodes from {} m every {} m",
+                    m.nodes(),
+                    m.start_m,
+                    m.grid_m
+                ),
+                format_args!(
+                    "the grid of the constant-speed bands: {} nodes from {} m every {} m",
+                    self.nodes(),
+                    self.start_m,
+                    self.grid_m
+                ),
+            )?;
         }
         self.ramps = Some(Arc::new(ramps));
         Ok(self)
@@ -377,46 +363,32 @@ pub enum Interpolation {
 impl ScheduledMapsParams {
     /// Checks every field; the errors name the scenario keys.
     pub fn validate(&self) -> Result<(), ControlError> {
-        if !(self.sample_time_s.is_finite()
-            && self.sample_time_s > 0.0
-            && self.sample_time_s <= 10.0)
-        {
-            return Err(ControlError::out_of_range(
-                "control.sample_time_ms",
-                self.sample_time_s * 1e3,
-                "> 0 and <= 10000 ms",
-            ));
-        }
+        ControlError::check(
+            self.sample_time_s.is_finite()
+                && self.sample_time_s > 0.0
+                && self.sample_time_s <= 10.0,
+            "control.sample_time_ms",
+            self.sample_time_s * 1e3,
+            "> 0 and <= 10000 ms",
+        )?;
         delay_in_range("control.actuator_delay_ms", self.output_lead_s)?;
-        if let Some(l) = self.output_limit_nm {
-            if !(l.is_finite() && l > 0.0) {
-                return Err(ControlError::out_of_range(
-                    "control.torque_limit_nm",
-                    l,
-                    "finite and > 0",
-                ));
-            }
-        }
-        if (self.schedule == Schedule::AveragedSpeed || self.averaged_hz.is_some())
-            && !(self.average_time_s.is_finite()
-                && self.average_time_s > 0.0
-                && self.average_time_s <= 1000.0)
-        {
-            return Err(ControlError::out_of_range(
-                "control.ilc.speed_average_s",
-                self.average_time_s,
-                "> 0 and <= 1000 s",
-            ));
-        }
+        ControlError::check_torque_limit(self.output_limit_nm)?;
+        let averages = self.schedule == Schedule::AveragedSpeed || self.averaged_hz.is_some();
+        let t = self.average_time_s;
+        ControlError::check(
+            !averages || (t.is_finite() && t > 0.0 && t <= 1000.0),
+            "control.ilc.speed_average_s",
+            self.average_time_s,
+            "> 0 and <= 1000 s",
+        )?;
         if let Some((a, b)) = self.averaged_hz {
             band_in_order("control.ilc.averaged_band_hz", (a, b))?;
-            if self.time_locked_hz.is_some() {
-                return Err(ControlError::out_of_range(
-                    "control.ilc.averaged_band_hz",
-                    format!("[{a}, {b}]"),
-                    "empty when control.ilc.time_locked_hz is set",
-                ));
-            }
+            ControlError::check(
+                self.time_locked_hz.is_none(),
+                "control.ilc.averaged_band_hz",
+                format_args!("[{a}, {b}]"),
+                "empty when control.ilc.time_locked_hz is set",
+            )?;
         }
         if let Some(band) = self.time_locked_hz {
             band_in_order("control.ilc.time_locked_hz", band)?;
@@ -427,21 +399,23 @@ impl ScheduledMapsParams {
 
 /// A delay `s` (s) finite and in 0..=10 s; the error names the key `key` in ms.
 fn delay_in_range(key: &str, s: f64) -> Result<(), ControlError> {
-    if !(s.is_finite() && (0.0..=10.0).contains(&s)) {
-        return Err(ControlError::out_of_range(key, s * 1e3, "0..=10000 ms"));
-    }
+    ControlError::check(
+        s.is_finite() && (0.0..=10.0).contains(&s),
+        key,
+        s * 1e3,
+        "0..=10000 ms",
+    )?;
     Ok(())
 }
 
 /// A band `(from, to)` in Hz, finite with 0 <= from < to; the error names `key`.
 fn band_in_order(key: &str, (a, b): (f64, f64)) -> Result<(), ControlError> {
-    if !(a.is_finite() && b.is_finite() && a >= 0.0 && b > a) {
-        return Err(ControlError::out_of_range(
-            key,
-            format!("[{a}, {b}]"),
-            "0 <= from < to, finite (Hz)",
-        ));
-    }
+    ControlError::check(
+        a.is_finite() && b.is_finite() && a >= 0.0 && b > a,
+        key,
+        format_args!("[{a}, {b}]"),
+        "0 <= from < to, finite (Hz)",
+    )?;
     Ok(())
 }
 
@@ -1004,62 +978,54 @@ impl SpeedTrimParams {
 
     /// Checks every field; the errors name the scenario keys.
     pub fn validate(&self) -> Result<(), ControlError> {
-        if !(self.range.is_finite() && self.range > 0.0 && self.range <= 0.2) {
-            return Err(ControlError::out_of_range(
-                "control.ilc.speed_trim_range_pct",
-                self.range * 100.0,
-                "> 0 and <= 20 %",
-            ));
-        }
+        ControlError::check(
+            self.range.is_finite() && self.range > 0.0 && self.range <= 0.2,
+            "control.ilc.speed_trim_range_pct",
+            self.range * 100.0,
+            "> 0 and <= 20 %",
+        )?;
         // At most 1 001 candidates: each estimate evaluates every one, and their responses are
         // kept per node.
-        if !(self.step.is_finite()
-            && self.step > 0.0
-            && self.step <= self.range
-            && self.step * 500.0 >= self.range)
-        {
-            return Err(ControlError::out_of_range(
-                "control.ilc.speed_trim_step_pct",
-                self.step * 100.0,
-                "> 0, <= speed_trim_range_pct and >= speed_trim_range_pct / 500",
-            ));
-        }
-        if !(self.min_gain.is_finite() && (0.0..1.0).contains(&self.min_gain)) {
-            return Err(ControlError::out_of_range(
-                "control.ilc.speed_trim_threshold_pct",
-                self.min_gain * 100.0,
-                "0 <= threshold < 100 %",
-            ));
-        }
-        if !(self.max_speed_change > 0.0) {
-            return Err(ControlError::out_of_range(
-                "control.ilc.speed_trim_max_change_kmh",
-                self.max_speed_change * 3.6,
-                "> 0 km/h",
-            ));
-        }
-        if !(self.cost_cutoff_hz > 0.0) {
-            return Err(ControlError::out_of_range(
-                "control.ilc.speed_trim_cutoff_hz",
-                self.cost_cutoff_hz,
-                "> 0 Hz",
-            ));
-        }
-        if !(self.record_from_s.is_finite() && self.record_from_s >= 0.0) {
-            return Err(ControlError::out_of_range(
-                "control.ilc.speed_trim_record_from_s",
-                self.record_from_s,
-                "finite and >= 0 s",
-            ));
-        }
+        ControlError::check(
+            self.step.is_finite()
+                && self.step > 0.0
+                && self.step <= self.range
+                && self.step * 500.0 >= self.range,
+            "control.ilc.speed_trim_step_pct",
+            self.step * 100.0,
+            "> 0, <= speed_trim_range_pct and >= speed_trim_range_pct / 500",
+        )?;
+        ControlError::check(
+            self.min_gain.is_finite() && (0.0..1.0).contains(&self.min_gain),
+            "control.ilc.speed_trim_threshold_pct",
+            self.min_gain * 100.0,
+            "0 <= threshold < 100 %",
+        )?;
+        ControlError::check(
+            self.max_speed_change > 0.0,
+            "control.ilc.speed_trim_max_change_kmh",
+            self.max_speed_change * 3.6,
+            "> 0 km/h",
+        )?;
+        ControlError::check(
+            self.cost_cutoff_hz > 0.0,
+            "control.ilc.speed_trim_cutoff_hz",
+            self.cost_cutoff_hz,
+            "> 0 Hz",
+        )?;
+        ControlError::check(
+            self.record_from_s.is_finite() && self.record_from_s >= 0.0,
+            "control.ilc.speed_trim_record_from_s",
+            self.record_from_s,
+            "finite and >= 0 s",
+        )?;
         for (k, v) in [("first_s", self.first_s), ("every_s", self.every_s)] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(ControlError::out_of_range(
-                    &format!("control.ilc.speed_trim_{k}"),
-                    v,
-                    "finite and > 0 s",
-                ));
-            }
+            ControlError::check(
+                v.is_finite() && v > 0.0,
+                format_args!("control.ilc.speed_trim_{k}"),
+                v,
+                "finite and > 0 s",
+            )?;
         }
         delay_in_range("control.sensor_delay_ms", self.sensor_lag_s)?;
         Ok(())
@@ -1143,14 +1109,13 @@ impl SpeedTrim {
                 },
             ));
         }
-        if resp.iter().flatten().any(|r| !r.is_finite()) {
-            return Err(ControlError::out_of_range(
-                "control.ilc.speed_trim",
-                "true",
-                "needs a plant response that is finite at every frequency of the maps (the \
+        ControlError::check(
+            resp.iter().flatten().all(|r| r.is_finite()),
+            "control.ilc.speed_trim",
+            "true",
+            "needs a plant response that is finite at every frequency of the maps (the \
                  identified response or the narrow-band feedback's closed loop is not)",
-            ));
-        }
+        )?;
         let resp = LineMaps::try_new(maps.start_m, maps.grid_m, maps.speeds_kmh.clone(), resp)?;
         let resp_blend = (interpolation == Interpolation::Phase).then(|| PhaseBlend::new(&resp));
         let candidates = 2 * p.candidate_steps() as usize + 1;
@@ -1368,22 +1333,13 @@ impl Parallel {
         parts: Vec<Box<dyn Controller>>,
         output_limit_nm: Option<f64>,
     ) -> Result<Self, ControlError> {
-        if parts.is_empty() {
-            return Err(ControlError::out_of_range(
-                "control.controller",
-                "no part",
-                "at least one controller",
-            ));
-        }
-        if let Some(l) = output_limit_nm {
-            if !(l.is_finite() && l > 0.0) {
-                return Err(ControlError::out_of_range(
-                    "control.torque_limit_nm",
-                    l,
-                    "finite and > 0",
-                ));
-            }
-        }
+        ControlError::check(
+            !parts.is_empty(),
+            "control.controller",
+            "no part",
+            "at least one controller",
+        )?;
+        ControlError::check_torque_limit(output_limit_nm)?;
         Ok(Parallel {
             parts,
             output_limit_nm,

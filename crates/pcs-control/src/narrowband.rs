@@ -49,45 +49,34 @@ impl NarrowbandParams {
     /// Checks every field; the errors name `control.ilc.feedback_<field>`.
     pub fn validate(&self) -> Result<(), ControlError> {
         let ts = self.sample_time_s;
-        if !(ts.is_finite() && ts > 0.0 && ts <= 10.0) {
-            return Err(ControlError::out_of_range(
-                "control.sample_time_ms",
-                ts * 1e3,
-                "> 0 and <= 10000 ms",
-            ));
-        }
+        ControlError::check(
+            ts.is_finite() && ts > 0.0 && ts <= 10.0,
+            "control.sample_time_ms",
+            ts * 1e3,
+            "> 0 and <= 10000 ms",
+        )?;
         let nyq = 0.5 / ts;
-        if !(self.centre_hz.is_finite() && self.centre_hz > 0.0 && self.centre_hz < nyq) {
-            return Err(ControlError::out_of_range(
-                "control.ilc.feedback_hz",
-                self.centre_hz,
-                &format!("> 0 and below the Nyquist frequency {nyq} Hz"),
-            ));
-        }
-        if !(self.bandwidth_hz.is_finite()
-            && self.bandwidth_hz > 0.0
-            && self.bandwidth_hz <= self.centre_hz)
-        {
-            return Err(ControlError::out_of_range(
-                "control.ilc.feedback_bandwidth_hz",
-                self.bandwidth_hz,
-                &format!("> 0 and <= feedback_hz = {}", self.centre_hz),
-            ));
-        }
-        if !(self.gain_nm_per_n.is_finite() && self.gain_nm_per_n >= 0.0) {
-            return Err(ControlError::out_of_range(
-                "control.ilc.feedback_gain_nm_per_n",
-                self.gain_nm_per_n,
-                "finite and >= 0",
-            ));
-        }
-        if !self.phase_deg.is_finite() {
-            return Err(ControlError::out_of_range(
-                "control.ilc.feedback_phase_deg",
-                self.phase_deg,
-                "finite",
-            ));
-        }
+        ControlError::check(
+            self.centre_hz.is_finite() && self.centre_hz > 0.0 && self.centre_hz < nyq,
+            "control.ilc.feedback_hz",
+            self.centre_hz,
+            format_args!("> 0 and below the Nyquist frequency {nyq} Hz"),
+        )?;
+        ControlError::check(
+            self.bandwidth_hz.is_finite()
+                && self.bandwidth_hz > 0.0
+                && self.bandwidth_hz <= self.centre_hz,
+            "control.ilc.feedback_bandwidth_hz",
+            self.bandwidth_hz,
+            format_args!("> 0 and <= feedback_hz = {}", self.centre_hz),
+        )?;
+        ControlError::check_nonneg("control.ilc.feedback_gain_nm_per_n", self.gain_nm_per_n)?;
+        ControlError::check(
+            self.phase_deg.is_finite(),
+            "control.ilc.feedback_phase_deg",
+            self.phase_deg,
+            "finite",
+        )?;
         Ok(())
     }
 }
@@ -131,13 +120,12 @@ pub fn closed_loop_response_of(
         .iter()
         .map(|p| NarrowbandFeedback::try_new(*p))
         .collect::<Result<_, _>>()?;
-    if fbs.is_empty() {
-        return Err(ControlError::out_of_range(
-            "control.ilc.feedback_gain_nm_per_n",
-            "no feedback",
-            "at least one narrow-band feedback",
-        ));
-    }
+    ControlError::check(
+        !fbs.is_empty(),
+        "control.ilc.feedback_gain_nm_per_n",
+        "no feedback",
+        "at least one narrow-band feedback",
+    )?;
     let mut out: Vec<ResponsePoint> = Vec::with_capacity(response.len());
     for r in response {
         let ph = r.phase_deg.to_radians();

@@ -77,17 +77,9 @@ impl PidParams {
     }
 }
 
-fn check_gain(name: &str, v: f64) -> Result<(), ControlError> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(())
-    } else {
-        Err(ControlError::out_of_range(name, v, "finite and >= 0"))
-    }
-}
-
 /// Checks a `gain_scale`-like factor: finite and `>= 0`.
 pub(crate) fn check_gain_scale(v: f64) -> Result<(), ControlError> {
-    check_gain("control.gain_scale", v)
+    ControlError::check_nonneg("control.gain_scale", v)
 }
 
 /// The PID states and the discrete update, shared by [`Pid`] and the fuzzy PID (which feeds it
@@ -116,28 +108,25 @@ impl PidCore {
         derivative_filter_s: f64,
         output_limit_nm: Option<f64>,
     ) -> Result<Self, ControlError> {
-        if !(sample_time_s.is_finite() && sample_time_s > 0.0) {
-            return Err(ControlError::out_of_range(
-                "control.sample_time_ms",
-                sample_time_s * 1e3,
-                "finite and > 0",
-            ));
-        }
-        if !(derivative_filter_s.is_finite() && derivative_filter_s >= 0.0) {
-            return Err(ControlError::out_of_range(
-                "control.derivative_filter_ms",
-                derivative_filter_s * 1e3,
-                "finite and >= 0",
-            ));
-        }
+        ControlError::check(
+            sample_time_s.is_finite() && sample_time_s > 0.0,
+            "control.sample_time_ms",
+            sample_time_s * 1e3,
+            "finite and > 0",
+        )?;
+        ControlError::check(
+            derivative_filter_s.is_finite() && derivative_filter_s >= 0.0,
+            "control.derivative_filter_ms",
+            derivative_filter_s * 1e3,
+            "finite and >= 0",
+        )?;
         if let Some(l) = output_limit_nm {
-            if !(l.is_finite() && l > 0.0) {
-                return Err(ControlError::out_of_range(
-                    "control.output_limit_nm",
-                    l,
-                    "finite and > 0 (or absent for no limit)",
-                ));
-            }
+            ControlError::check(
+                l.is_finite() && l > 0.0,
+                "control.output_limit_nm",
+                l,
+                "finite and > 0 (or absent for no limit)",
+            )?;
         }
         Ok(PidCore {
             ts: sample_time_s,
@@ -218,9 +207,9 @@ impl Pid {
             params.derivative_filter_s,
             params.output_limit_nm,
         )?;
-        check_gain("control.kp", params.kp)?;
-        check_gain("control.ki", params.ki)?;
-        check_gain("control.kd", params.kd)?;
+        ControlError::check_nonneg("control.kp", params.kp)?;
+        ControlError::check_nonneg("control.ki", params.ki)?;
+        ControlError::check_nonneg("control.kd", params.kd)?;
         check_gain_scale(params.gain_scale)?;
         Ok(Pid {
             params,

@@ -124,74 +124,54 @@ impl RepetitiveParams {
         if let Some(p) = self.second_period_m {
             pos("second_period_m", p, 10_000.0)?;
         }
-        if !(1..=MAX_HARMONICS).contains(&self.harmonics) {
-            return Err(ControlError::out_of_range(
-                &f("harmonics"),
-                self.harmonics,
-                "1..=4096",
-            ));
-        }
+        ControlError::check(
+            (1..=MAX_HARMONICS).contains(&self.harmonics),
+            f("harmonics"),
+            self.harmonics,
+            "1..=4096",
+        )?;
         pos("max_freq_hz", self.max_freq_hz, 1.0e4)?;
         pos("learning_gain", self.learning_gain, 2.0)?;
-        if !(self.forgetting.is_finite() && (0.0..1.0).contains(&self.forgetting)) {
-            return Err(ControlError::out_of_range(
-                &f("forgetting"),
-                self.forgetting,
-                "0 <= λ < 1",
-            ));
-        }
+        ControlError::check(
+            self.forgetting.is_finite() && (0.0..1.0).contains(&self.forgetting),
+            f("forgetting"),
+            self.forgetting,
+            "0 <= λ < 1",
+        )?;
         ControlError::check_lead_s(&f("learning_lead_s"), self.learning_lead_s)?;
         ControlError::check_lead_s(&f("output_lead_s"), self.output_lead_s)?;
         let n = self.response.len();
-        if !(1..=MAX_RESPONSE_POINTS).contains(&n) {
-            return Err(ControlError::out_of_range(
-                &f("response"),
-                format!("{n} points"),
-                "1..=256 points",
-            ));
-        }
+        ControlError::check(
+            (1..=MAX_RESPONSE_POINTS).contains(&n),
+            f("response"),
+            format_args!("{n} points"),
+            "1..=256 points",
+        )?;
         for (i, p) in self.response.iter().enumerate() {
             let ok_f = p.freq_hz.is_finite()
                 && p.freq_hz >= 0.0
                 && (i == 0 || p.freq_hz > self.response[i - 1].freq_hz);
-            if !ok_f {
-                return Err(ControlError::out_of_range(
-                    &format!("control.repetitive.response[{i}].freq_hz"),
-                    p.freq_hz,
-                    ">= 0 and strictly increasing",
-                ));
-            }
-            if !(p.gain_n_per_nm.is_finite() && p.gain_n_per_nm > 0.0) {
-                return Err(ControlError::out_of_range(
-                    &format!("control.repetitive.response[{i}].gain_n_per_nm"),
-                    p.gain_n_per_nm,
-                    "finite and > 0",
-                ));
-            }
-            if !p.phase_deg.is_finite() {
-                return Err(ControlError::out_of_range(
-                    &format!("control.repetitive.response[{i}].phase_deg"),
-                    p.phase_deg,
-                    "finite",
-                ));
-            }
+            ControlError::check(
+                ok_f,
+                format_args!("control.repetitive.response[{i}].freq_hz"),
+                p.freq_hz,
+                ">= 0 and strictly increasing",
+            )?;
+            ControlError::check(
+                p.gain_n_per_nm.is_finite() && p.gain_n_per_nm > 0.0,
+                format_args!("control.repetitive.response[{i}].gain_n_per_nm"),
+                p.gain_n_per_nm,
+                "finite and > 0",
+            )?;
+            ControlError::check(
+                p.phase_deg.is_finite(),
+                format_args!("control.repetitive.response[{i}].phase_deg"),
+                p.phase_deg,
+                "finite",
+            )?;
         }
-        if !(self.feedback_gain.is_finite() && self.feedback_gain >= 0.0) {
-            return Err(ControlError::out_of_range(
-                &f("feedback_gain"),
-                self.feedback_gain,
-                "finite and >= 0",
-            ));
-        }
-        if let Some(l) = self.output_limit_nm {
-            if !(l.is_finite() && l > 0.0) {
-                return Err(ControlError::out_of_range(
-                    "control.torque_limit_nm",
-                    l,
-                    "finite and > 0",
-                ));
-            }
-        }
+        ControlError::check_nonneg(&f("feedback_gain"), self.feedback_gain)?;
+        ControlError::check_torque_limit(self.output_limit_nm)?;
         Ok(())
     }
 

@@ -121,9 +121,7 @@ impl FuzzyPidConfig {
             ("control.kec", self.kec),
         ];
         for (name, v) in nonneg {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(ControlError::out_of_range(name, v, "finite and >= 0"));
-            }
+            ControlError::check_nonneg(name, v)?;
         }
         check_gain_scale(self.gain_scale)
     }

@@ -24,13 +24,12 @@ impl QueryTable {
     /// Samples `scheduler` on an `n × n` grid (`2 <= n <= 1001`; error names
     /// `control.query_table_n`).
     pub fn build(scheduler: &FuzzyScheduler, n: usize) -> Result<Self, ControlError> {
-        if !(2..=MAX_QUERY_TABLE_N).contains(&n) {
-            return Err(ControlError::out_of_range(
-                "control.query_table_n",
-                n,
-                "2 ..= 1001",
-            ));
-        }
+        ControlError::check(
+            (2..=MAX_QUERY_TABLE_N).contains(&n),
+            "control.query_table_n",
+            n,
+            "2 ..= 1001",
+        )?;
         let mut data = Vec::with_capacity(n * n);
         for i in 0..n {
             let e = grid_point(i, n);

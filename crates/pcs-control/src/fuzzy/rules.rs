@@ -91,27 +91,25 @@ pub fn parse_rule_table(name: &str, text: &str) -> Result<RuleTable, ControlErro
 /// Parses a table from seven row strings of seven terms each (rows E = NB..PB).
 /// An error names the row and column (as `name[E=NM][EC=PS]`), the token and the valid terms.
 pub fn parse_rule_rows<S: AsRef<str>>(name: &str, rows: &[S]) -> Result<RuleTable, ControlError> {
-    if rows.len() != 7 {
-        return Err(ControlError::out_of_range(
-            &format!("{name} (number of rows)"),
-            rows.len(),
-            "exactly 7 rows (E = NB..PB)",
-        ));
-    }
+    ControlError::check(
+        rows.len() == 7,
+        format_args!("{name} (number of rows)"),
+        rows.len(),
+        "exactly 7 rows (E = NB..PB)",
+    )?;
     let mut t = [[Term::ZO; 7]; 7];
     for (r, row) in rows.iter().enumerate() {
         let tokens: Vec<&str> = row.as_ref().split_whitespace().collect();
-        if tokens.len() != 7 {
-            return Err(ControlError::out_of_range(
-                &format!("{name}[E={}] (number of columns)", Term::ALL[r]),
-                tokens.len(),
-                "exactly 7 terms per row (EC = NB..PB)",
-            ));
-        }
+        ControlError::check(
+            tokens.len() == 7,
+            format_args!("{name}[E={}] (number of columns)", Term::ALL[r]),
+            tokens.len(),
+            "exactly 7 terms per row (EC = NB..PB)",
+        )?;
         for (c, tok) in tokens.iter().enumerate() {
             t[r][c] = Term::parse(tok).ok_or_else(|| {
                 ControlError::out_of_range(
-                    &format!(
+                    format!(
                         "{name}[E={}][EC={}] (row {}, column {})",
                         Term::ALL[r],
                         Term::ALL[c],
