@@ -1,8 +1,11 @@
 //! The line file (`catenary.line_file`, docs/lines.md): the uniform line spelled out equals the
 //! scenario keys to the bit; an unequal span, a measured profile and bad files.
 
+mod common;
+
+use common::{assert_same_trace, run};
 use pcs_sim::build;
-use pcs_sim::run::{self, Models, Recording, RunOutput};
+use pcs_sim::run::Recording;
 use pcs_sim::scenario::{Scenario, ScenarioError};
 use std::path::PathBuf;
 
@@ -33,11 +36,6 @@ fn with(sets: &[(&str, &str)], more: &[(&str, &str)]) -> Result<Scenario, Scenar
     Scenario::from_toml_with_overrides(None, &all)
 }
 
-fn run(s: &Scenario) -> RunOutput {
-    let cat = build::catenary(s).unwrap();
-    run::attempt(s, cat, Recording::Full, &Models::default()).unwrap()
-}
-
 /// The line of the scenario keys, every value spelled out: supports at k·span with the
 /// scenario's stiffness and mass, joints every joint spacing with their mass.
 fn spelled_out(s: &Scenario) -> String {
@@ -65,10 +63,6 @@ fn spelled_out(s: &Scenario) -> String {
     t
 }
 
-fn same_bits(a: &[f64], b: &[f64]) -> bool {
-    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
-}
-
 #[test]
 fn a_file_spelling_out_the_uniform_line_gives_the_same_bits() {
     let d = dir("uniform");
@@ -77,29 +71,14 @@ fn a_file_spelling_out_the_uniform_line_gives_the_same_bits() {
     let file = with(SHORT, &[("catenary.line_file", &path)]).unwrap();
     assert_eq!(file.catenary_values().spans, 20);
     assert_eq!(file.stats_window_m(), keys.stats_window_m());
-    let (a, b) = (run(&keys), run(&file));
+    let (a, b) = (run(&keys, Recording::Full), run(&file, Recording::Full));
     assert_eq!(a.stats.std_n.to_bits(), b.stats.std_n.to_bits());
     assert_eq!(a.stats.mean_n.to_bits(), b.stats.mean_n.to_bits());
     assert_eq!(
         a.max_support_uplift_mm.to_bits(),
         b.max_support_uplift_mm.to_bits()
     );
-    assert!(same_bits(
-        &a.trace.pantograph.contact_force_n,
-        &b.trace.pantograph.contact_force_n
-    ));
-    assert!(same_bits(
-        &a.trace.pantograph.position_m,
-        &b.trace.pantograph.position_m
-    ));
-    assert!(same_bits(
-        &a.trace.pantograph.wire_displacement_m,
-        &b.trace.pantograph.wire_displacement_m
-    ));
-    assert!(same_bits(
-        &a.trace.pantograph.head_displacement_m,
-        &b.trace.pantograph.head_displacement_m
-    ));
+    assert_same_trace(&a, &b);
     // The same with the values left to the scenario and the supports from a CSV table.
     let mut csv = String::from("# the default line\nx_m\n");
     for k in 0..=20 {
@@ -113,12 +92,12 @@ fn a_file_spelling_out_the_uniform_line_gives_the_same_bits() {
         x += 12.0;
     }
     let path = write(&d, "short.toml", &t);
-    let c = run(&with(SHORT, &[("catenary.line_file", &path)]).unwrap());
+    let c = run(
+        &with(SHORT, &[("catenary.line_file", &path)]).unwrap(),
+        Recording::Full,
+    );
     assert_eq!(a.stats.std_n.to_bits(), c.stats.std_n.to_bits());
-    assert!(same_bits(
-        &a.trace.pantograph.contact_force_n,
-        &c.trace.pantograph.contact_force_n
-    ));
+    assert_same_trace(&a, &c);
 }
 
 /// A line file named in a scenario file is relative to that file's directory.
@@ -178,8 +157,8 @@ fn one_longer_span_changes_the_sag_near_it_only() {
     assert!((ends(2) - 1.0).abs() < 1e-3 && (ends(18) - 1.0).abs() < 1e-3);
     // The run goes through and the window follows the support positions.
     assert_eq!(s.stats_window_m(), (4.0 * 8.5, 18.0 * 8.5 + 0.5));
-    let r = run(&s);
-    let k = run(&keys);
+    let r = run(&s, Recording::Full);
+    let k = run(&keys, Recording::Full);
     println!(
         "σ with the longer span {:.4} N, uniform {:.4} N",
         r.stats.std_n, k.stats.std_n
@@ -232,7 +211,7 @@ fn a_measured_sine_profile_equals_the_wear_key() {
     }
     println!("profile vs wear: worst height difference {worst:.3e} m, bound {bound:.3e} m");
     assert!(worst <= bound * (1.0 + 1e-6) + 1e-15, "{worst} > {bound}");
-    let (rw, rm) = (run(&wear), run(&measured));
+    let (rw, rm) = (run(&wear, Recording::Full), run(&measured, Recording::Full));
     let rel = (rm.stats.std_n - rw.stats.std_n).abs() / rw.stats.std_n;
     println!(
         "σ wear key {:.5} N, measured profile {:.5} N, relative difference {rel:.2e}",
@@ -429,7 +408,7 @@ fn the_documented_example_runs() {
         lens.iter().any(|&l| (l - lens[0]).abs() > 0.1),
         "spans differ"
     );
-    let r = run(&s);
+    let r = run(&s, Recording::Full);
     assert!(r.failure.is_none() && r.stats.std_n.is_finite());
     println!(
         "example line: σ = {:.3} N over {} spans",
@@ -449,8 +428,11 @@ fn expansion_joints_run_and_stiff_ones_are_the_continuous_line() {
         "{base}\n[[expansion_joints]]\nx_m = 90.0\nvertical_stiffness_n_per_m = 1e12\nrotational_stiffness_n_m_per_rad = 1e12\nmass_kg = 0.0\n"
     );
     let p = write(&d, "stiff.toml", &stiff);
-    let a = run(&with(SHORT, &[("catenary.line_file", &p)]).unwrap());
-    let k = run(&keys);
+    let a = run(
+        &with(SHORT, &[("catenary.line_file", &p)]).unwrap(),
+        Recording::Full,
+    );
+    let k = run(&keys, Recording::Full);
     let rel = (a.stats.std_n - k.stats.std_n).abs() / k.stats.std_n;
     println!(
         "stiff expansion joint: σ {:.5} N, continuous {:.5} N, relative {rel:.2e}",
@@ -467,7 +449,7 @@ fn expansion_joints_run_and_stiff_ones_are_the_continuous_line() {
     assert_eq!(e.vertical_n_per_m, 1.0e9);
     assert_eq!(e.rotational_n_m_per_rad, 2.7e5);
     assert_eq!(e.mass_kg, 2.84);
-    let b = run(&s);
+    let b = run(&s, Recording::Full);
     println!(
         "default expansion joint at 90 m: σ {:.5} N (continuous {:.5} N)",
         b.stats.std_n, k.stats.std_n
@@ -520,8 +502,8 @@ fn seeded_joint_steps_and_kinks_are_the_line_files_joint_shapes() {
     }
     let path = write(&d, "drawn.toml", &t);
     let file = with(SHORT, &[("catenary.line_file", &path)]).unwrap();
-    let (a, b) = (run(&keys), run(&file));
-    let plain = run(&with(SHORT, &[]).unwrap());
+    let (a, b) = (run(&keys, Recording::Full), run(&file, Recording::Full));
+    let plain = run(&with(SHORT, &[]).unwrap(), Recording::Full);
     assert!(
         (a.stats.std_n - plain.stats.std_n).abs() > 0.1,
         "the joints change the force: {} against {}",

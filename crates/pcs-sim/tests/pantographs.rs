@@ -6,6 +6,9 @@
 //!
 //! Figures: `cargo test --release -p pcs-sim --test pantographs -- --nocapture`.
 
+mod common;
+
+use common::{assert_same_trace, run};
 use pcs_model::rng::SplitMix64;
 use pcs_sim::build;
 use pcs_sim::run::{self, Models, Recording, RunOutput};
@@ -14,15 +17,6 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 
 fn load(text: &str, sets: &[(&str, &str)]) -> Result<Scenario, ScenarioError> {
     Scenario::from_toml_with_overrides(Some(text), sets)
-}
-
-fn run(s: &Scenario, rec: Recording) -> RunOutput {
-    let cat = build::catenary(s).unwrap();
-    run::attempt(s, cat, rec, &Models::default()).unwrap()
-}
-
-fn same_bits(a: &[f64], b: &[f64]) -> bool {
-    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
 /// `[[train.pantographs]]` entries with these offsets (and optional extra lines per entry).
@@ -46,22 +40,7 @@ fn a_one_entry_table_is_the_default_run_to_the_bit() {
     assert_eq!(s.pantograph_count(), 1);
     let b = run(&s, Recording::Full);
     assert!(b.pantographs.is_empty());
-    for (x, y) in [
-        (
-            &a.trace.pantograph.contact_force_n,
-            &b.trace.pantograph.contact_force_n,
-        ),
-        (
-            &a.trace.pantograph.wire_displacement_m,
-            &b.trace.pantograph.wire_displacement_m,
-        ),
-        (
-            &a.trace.pantograph.head_displacement_m,
-            &b.trace.pantograph.head_displacement_m,
-        ),
-    ] {
-        assert!(same_bits(x, y));
-    }
+    assert_same_trace(&a, &b);
     assert_eq!(a.stats.std_n.to_bits(), b.stats.std_n.to_bits());
     assert_eq!(
         a.max_support_uplift_mm.to_bits(),

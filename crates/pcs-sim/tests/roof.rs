@@ -6,9 +6,8 @@
 
 mod common;
 
-use common::scratch;
-use pcs_sim::build;
-use pcs_sim::run::{self, Models, Recording, RunOutput};
+use common::{run, scratch};
+use pcs_sim::run::Recording;
 use pcs_sim::scenario::Scenario;
 use std::path::PathBuf;
 
@@ -18,11 +17,6 @@ const LINE: &[(&str, &str)] = &[
     ("stats.skip_end_spans", "4"),
     ("train.start_m", "30"),
 ];
-
-fn run(s: &Scenario) -> RunOutput {
-    let cat = build::catenary(s).unwrap();
-    run::attempt(s, cat, Recording::Minimal, &Models::default()).unwrap()
-}
 
 /// The scenario of the overrides `sets` is refused with a message that holds every one of
 /// `words`.
@@ -59,7 +53,11 @@ fn a_flat_psd_runs_as_the_flat_band() {
     sets.push(("train.roof.rms_mm", "2"));
     let band = Scenario::from_toml_with_overrides(None, &sets).unwrap();
     let rest = Scenario::from_toml_with_overrides(None, LINE).unwrap();
-    let (a, b, c) = (run(&from_psd), run(&band), run(&rest));
+    let (a, b, c) = (
+        run(&from_psd, Recording::Minimal),
+        run(&band, Recording::Minimal),
+        run(&rest, Recording::Minimal),
+    );
     let rel = |x: f64, y: f64| (x - y).abs() / y.abs();
     println!(
         "flat PSD: σ {:.6} N, flat band {:.6} N, roof at rest {:.6} N",
@@ -197,7 +195,10 @@ fn a_measured_series_runs_as_the_motion_it_samples() {
     let mut sets = LINE.to_vec();
     sets.push(("train.roof.series_file", path.as_str()));
     let series = Scenario::from_toml_with_overrides(None, &sets).unwrap();
-    let (a, b) = (run(&series), run(&band));
+    let (a, b) = (
+        run(&series, Recording::Minimal),
+        run(&band, Recording::Minimal),
+    );
     let rel = |x: f64, y: f64| (x - y).abs() / y.abs();
     println!(
         "roof series of the flat band: σ {:.6} N against {:.6} N ({:.1e}), max {:.3} / {:.3} N, min {:.3} / {:.3} N",

@@ -338,16 +338,13 @@ fn commented_toml_parses_back_to_the_same_scenario() {
         ("output.trace_every", "10"),
     ])
     .unwrap();
-    let text = full.to_commented_toml();
-    assert_eq!(Scenario::from_toml_str(&text).unwrap(), full);
+    let (text, mut schema) = echo_and_keys(&full);
     assert_eq!(full.catenary_values().properties.m_eq_kg, 0.0);
     assert_eq!(full.sensor_delay_samples(), 10);
     assert_eq!(full.actuator_delay_samples(), 5);
     assert_eq!(full.steps_per_sample(), 40);
 
     // Every key the schema has appears in the commented output, each after a comment.
-    let mut schema = BTreeSet::new();
-    collect_keys(&toml::Value::try_from(&full).unwrap(), "", &mut schema);
     // `catenary.line_file` is serialized only when set (so that a scenario without one echoes
     // as before); the template prints it with its default "".
     schema.insert("catenary.line_file".to_string());
@@ -364,10 +361,7 @@ fn commented_toml_parses_back_to_the_same_scenario() {
         ("pantograph.multibody.push_rod_mass_kg", "3.2"),
     ])
     .unwrap();
-    let mtext = multibody.to_commented_toml();
-    assert_eq!(Scenario::from_toml_str(&mtext).unwrap(), multibody);
-    let mut mkeys = BTreeSet::new();
-    collect_keys(&toml::Value::try_from(&multibody).unwrap(), "", &mut mkeys);
+    let (_, mkeys) = echo_and_keys(&multibody);
     schema.extend(
         mkeys
             .into_iter()
@@ -380,6 +374,15 @@ fn commented_toml_parses_back_to_the_same_scenario() {
     for line in text.lines() {
         assert!(line.chars().count() <= 100, "long line: {line}");
     }
+}
+
+/// The commented TOML of `s` (checked to read back as `s`) and the keys its serialization has.
+fn echo_and_keys(s: &Scenario) -> (String, BTreeSet<String>) {
+    let text = s.to_commented_toml();
+    assert_eq!(&Scenario::from_toml_str(&text).unwrap(), s);
+    let mut keys = BTreeSet::new();
+    collect_keys(&toml::Value::try_from(s).unwrap(), "", &mut keys);
+    (text, keys)
 }
 
 fn collect_keys(v: &toml::Value, prefix: &str, out: &mut BTreeSet<String>) {

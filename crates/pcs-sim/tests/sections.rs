@@ -2,6 +2,9 @@
 //! `section_ends_m`, docs/catenary.md "Sections"): one section is today's beam to the bit, the
 //! window's error on the statistics of a long line, a file's cut equals the keys' cut, bad input.
 
+mod common;
+
+use common::{assert_same_trace, run};
 use pcs_sim::build;
 use pcs_sim::run::{self, Models, Recording, RunOutput};
 use pcs_sim::scenario::{Scenario, ScenarioError};
@@ -9,11 +12,6 @@ use std::path::PathBuf;
 
 fn with(sets: &[(&str, &str)]) -> Result<Scenario, ScenarioError> {
     Scenario::from_toml_with_overrides(None, sets)
-}
-
-fn run(s: &Scenario, rec: Recording) -> RunOutput {
-    let cat = build::catenary(s).unwrap();
-    run::attempt(s, cat, rec, &Models::default()).unwrap()
 }
 
 /// The relative changes of σ, of the largest and of the smallest force from `a` to `b`.
@@ -24,10 +22,6 @@ fn rel_stats(a: &RunOutput, b: &RunOutput) -> (f64, f64, f64) {
         rel(a.stats.max_n, b.stats.max_n),
         rel(a.stats.min_n, b.stats.min_n),
     )
-}
-
-fn same_bits(a: &[f64], b: &[f64]) -> bool {
-    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
 /// The default scenario's line made four times longer (288 spans, 2.4 km), judged from span 40
@@ -53,14 +47,7 @@ fn one_section_is_the_one_beam_to_the_bit() {
         let s = with(&sets).unwrap();
         assert!(!build::catenary(&s).unwrap().is_sectioned());
         let b = run(&s, Recording::Full);
-        assert!(same_bits(
-            &a.trace.pantograph.contact_force_n,
-            &b.trace.pantograph.contact_force_n
-        ));
-        assert!(same_bits(
-            &a.trace.pantograph.wire_displacement_m,
-            &b.trace.pantograph.wire_displacement_m
-        ));
+        assert_same_trace(&a, &b);
         assert_eq!(a.stats.std_n.to_bits(), b.stats.std_n.to_bits());
     }
 }
@@ -133,10 +120,7 @@ fn a_files_section_ends_are_the_keys_cut() {
     let file = with(&fsets).unwrap();
     assert_eq!(file.section_ends(), keys.section_ends());
     let (a, b) = (run(&keys, Recording::Full), run(&file, Recording::Full));
-    assert!(same_bits(
-        &a.trace.pantograph.contact_force_n,
-        &b.trace.pantograph.contact_force_n
-    ));
+    assert_same_trace(&a, &b);
     assert_eq!(a.stats.std_n.to_bits(), b.stats.std_n.to_bits());
     // Ends that are not supports, or not ascending, are refused at their line.
     for (ends, what) in [

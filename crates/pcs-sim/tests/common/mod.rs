@@ -92,3 +92,39 @@ pub fn scratch(name: &str) -> std::path::PathBuf {
     std::fs::create_dir_all(&d).expect("scratch dir");
     d
 }
+
+/// The run of `s` on its own catenary with the default models, recording `rec`.
+#[allow(dead_code)]
+pub fn run(s: &Scenario, rec: Recording) -> RunOutput {
+    let cat = pcs_sim::build::catenary(s).unwrap();
+    run::attempt(s, cat, rec, &run::Models::default()).unwrap()
+}
+
+/// Whether `a` and `b` hold the same values to the bit.
+#[allow(dead_code)]
+pub fn same_bits(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
+/// Asserts that the pantograph traces of `a` and `b` (contact force, position, head and wire
+/// displacement) are the same to the bit; the message names the first column that differs.
+#[allow(dead_code)]
+pub fn assert_same_trace(a: &RunOutput, b: &RunOutput) {
+    let (x, y) = (&a.trace.pantograph, &b.trace.pantograph);
+    for (name, u, v) in [
+        ("contact_force_n", &x.contact_force_n, &y.contact_force_n),
+        ("position_m", &x.position_m, &y.position_m),
+        (
+            "head_displacement_m",
+            &x.head_displacement_m,
+            &y.head_displacement_m,
+        ),
+        (
+            "wire_displacement_m",
+            &x.wire_displacement_m,
+            &y.wire_displacement_m,
+        ),
+    ] {
+        assert!(same_bits(u, v), "trace column {name} differs");
+    }
+}
