@@ -307,19 +307,23 @@ pub fn stop_time_s(s: &Scenario) -> f64 {
     (steps / sps) as f64 * s.sample_time_s()
 }
 
-fn xml_escape(s: &str) -> String {
-    let mut o = String::with_capacity(s.len());
+/// Escapes `& < > " '` for XML text and attribute values; drops control characters other than
+/// tab and newline (not allowed in XML 1.0). The one escape of the workspace: the model
+/// description here, and the charts and the report of the command line.
+pub fn xml_escape(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
     for c in s.chars() {
         match c {
-            '&' => o.push_str("&amp;"),
-            '<' => o.push_str("&lt;"),
-            '>' => o.push_str("&gt;"),
-            '"' => o.push_str("&quot;"),
-            '\'' => o.push_str("&apos;"),
-            c => o.push(c),
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&apos;"),
+            c if (c as u32) < 0x20 && c != '\t' && c != '\n' => {}
+            c => out.push(c),
         }
     }
-    o
+    out
 }
 
 /// A float as the model description writes it (the shortest text that reads back to the same
@@ -468,6 +472,15 @@ pub const LOG_CATEGORIES: &[(&str, &str)] = &[
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn xml_escape_escapes_markup_and_drops_control_characters() {
+        assert_eq!(
+            xml_escape("a<b & \"c\"'>"),
+            "a&lt;b &amp; &quot;c&quot;&apos;&gt;"
+        );
+        assert_eq!(xml_escape("t\tn\nr\r\u{1}x\u{7f}é"), "t\tn\nrx\u{7f}é");
+    }
 
     #[test]
     fn value_references_and_names_are_unique_and_units_defined() {

@@ -1,7 +1,8 @@
-//! Text: XML escaping, number formatting for labels, and a conservative estimate of the width
-//! a string takes when rendered, from the advance widths of DejaVu Sans (the first font the
-//! charts ask for, and among the widest common sans-serif fonts: Arial and Helvetica, the
-//! fallbacks, are narrower, so an estimate made for DejaVu Sans holds for them too).
+//! Text: XML escaping (the workspace's one escape, from the FMU crate), number formatting for
+//! labels, and a conservative estimate of the width a string takes when rendered, from the
+//! advance widths of DejaVu Sans (the first font the charts ask for, and among the widest common
+//! sans-serif fonts: Arial and Helvetica, the fallbacks, are narrower, so an estimate made for
+//! DejaVu Sans holds for them too).
 
 /// The font list every text element asks for.
 pub const FONT_FAMILY: &str = "DejaVu Sans, Arial, Helvetica, sans-serif";
@@ -11,23 +12,7 @@ pub const ASCENT_EM: f64 = 0.93;
 /// Descent of DejaVu Sans below the baseline, em (hhea descender 483/2048, rounded up).
 pub const DESCENT_EM: f64 = 0.24;
 
-/// Escapes `& < > " '` for XML text and attribute values; drops control characters other than
-/// tab and newline (not allowed in XML 1.0).
-pub fn xml_escape(s: &str) -> String {
-    let mut out = String::with_capacity(s.len());
-    for c in s.chars() {
-        match c {
-            '&' => out.push_str("&amp;"),
-            '<' => out.push_str("&lt;"),
-            '>' => out.push_str("&gt;"),
-            '"' => out.push_str("&quot;"),
-            '\'' => out.push_str("&apos;"),
-            c if (c as u32) < 0x20 && c != '\t' && c != '\n' => {}
-            c => out.push(c),
-        }
-    }
-    out
-}
+pub use pcsim_fmu::model::xml_escape;
 
 /// Advance width of one character in em, regular or bold. Characters outside the table count
 /// as 1.0 em (1.1 em bold), wider than any ASCII glyph of the font; combining marks count 0.
