@@ -112,12 +112,7 @@ impl Butterworth {
             "must be finite and > 0 Hz",
         )?;
         let nyquist = 0.5 * sample_rate_hz;
-        ControlError::check(
-            cutoff_hz.is_finite() && cutoff_hz > 0.0 && cutoff_hz < nyquist,
-            format_args!("{prefix}.cutoff_hz"),
-            cutoff_hz,
-            format_args!("must be > 0 Hz and < fs/2 = {nyquist} Hz"),
-        )?;
+        ControlError::check_below_nyquist(format_args!("{prefix}.cutoff_hz"), cutoff_hz, nyquist)?;
 
         let k = (std::f64::consts::PI * cutoff_hz / sample_rate_hz).tan();
         let k2 = k * k;

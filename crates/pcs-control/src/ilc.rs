@@ -326,12 +326,7 @@ impl IlcParams {
                 "0..=1 (a fraction)",
             )?;
             let nyq = 0.5 / self.sample_time_s;
-            ControlError::check(
-                g.cutoff_hz.is_finite() && g.cutoff_hz > 0.0 && g.cutoff_hz < nyq,
-                f("trip_guard_cutoff_hz"),
-                g.cutoff_hz,
-                format_args!("> 0 and below half the sample rate, {nyq} Hz"),
-            )?;
+            ControlError::check_below_nyquist(f("trip_guard_cutoff_hz"), g.cutoff_hz, nyq)?;
         }
         if let Some(sg) = self.safeguard {
             ControlError::check(

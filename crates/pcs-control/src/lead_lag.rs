@@ -60,19 +60,13 @@ impl LeadLag {
     /// Checks the parameters and computes the discrete coefficients.
     pub fn try_new(p: LeadLagParams) -> Result<Self, ControlError> {
         let ts = p.sample_time_s;
-        ControlError::check(
-            ts.is_finite() && ts > 0.0,
-            "control.sample_time_ms",
-            ts * 1e3,
-            "> 0",
-        )?;
+        ControlError::check_sample_time(ts)?;
         ControlError::check_nonneg("control.lead_lag.gain", p.gain)?;
         let nyquist = 0.5 / ts;
-        ControlError::check(
-            p.design_freq_hz.is_finite() && p.design_freq_hz > 0.0 && p.design_freq_hz < nyquist,
+        ControlError::check_below_nyquist(
             "control.lead_lag.design_freq_hz",
             p.design_freq_hz,
-            format_args!("above 0 and below the Nyquist frequency {nyquist} Hz"),
+            nyquist,
         )?;
         ControlError::check(
             p.phase_deg.is_finite() && p.phase_deg.abs() < 90.0,

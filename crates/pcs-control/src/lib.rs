@@ -128,6 +128,31 @@ impl ControlError {
         )
     }
 
+    /// `Ok` when the sample time `ts` (s) is finite, `> 0` and at most 10 s; else the error
+    /// naming `control.sample_time_ms` (in ms, as the scenario writes it).
+    pub(crate) fn check_sample_time(ts: f64) -> Result<(), Self> {
+        let ok = ts.is_finite() && ts > 0.0 && ts <= 10.0;
+        Self::check(
+            ok,
+            "control.sample_time_ms",
+            ts * 1e3,
+            "> 0 and <= 10000 ms",
+        )
+    }
+
+    /// `Ok` when the frequency `f` (Hz) is finite, `> 0` and below `nyquist` (Hz); else the
+    /// error for `name`.
+    pub(crate) fn check_below_nyquist(
+        name: impl std::fmt::Display,
+        f: f64,
+        nyquist: f64,
+    ) -> Result<(), Self> {
+        let ok = f.is_finite() && f > 0.0 && f < nyquist;
+        let range =
+            format_args!("> 0 and below the Nyquist frequency (half the sample rate) {nyquist} Hz");
+        Self::check(ok, name, f, range)
+    }
+
     /// `Ok` when the torque limit `limit` (N m) is absent, or finite and `> 0`; else the error
     /// naming `control.torque_limit_nm`.
     pub(crate) fn check_torque_limit(limit: Option<f64>) -> Result<(), Self> {
@@ -183,6 +208,18 @@ mod tests {
         assert!(ControlError::check_positive("b", 3.0, 3.0).is_ok());
         assert!(ControlError::check_nonneg("c", 0.0).is_ok());
         assert!(ControlError::check_nonneg("c", f64::INFINITY).is_err());
+        let err = ControlError::check_below_nyquist("f", 250.0, 250.0).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "f = 250 is out of range: > 0 and below the Nyquist frequency (half the sample rate) \
+             250 Hz"
+        );
+        assert!(ControlError::check_below_nyquist("f", 249.9, 250.0).is_ok());
+        let err = ControlError::check_sample_time(10.5).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "control.sample_time_ms = 10500 is out of range: > 0 and <= 10000 ms"
+        );
         assert!(ControlError::check_torque_limit(None).is_ok());
         for bad in [0.0, -1.0, f64::NAN] {
             let err = ControlError::check_torque_limit(Some(bad)).unwrap_err();

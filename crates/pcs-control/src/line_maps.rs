@@ -363,14 +363,7 @@ pub enum Interpolation {
 impl ScheduledMapsParams {
     /// Checks every field; the errors name the scenario keys.
     pub fn validate(&self) -> Result<(), ControlError> {
-        ControlError::check(
-            self.sample_time_s.is_finite()
-                && self.sample_time_s > 0.0
-                && self.sample_time_s <= 10.0,
-            "control.sample_time_ms",
-            self.sample_time_s * 1e3,
-            "> 0 and <= 10000 ms",
-        )?;
+        ControlError::check_sample_time(self.sample_time_s)?;
         delay_in_range("control.actuator_delay_ms", self.output_lead_s)?;
         ControlError::check_torque_limit(self.output_limit_nm)?;
         let averages = self.schedule == Schedule::AveragedSpeed || self.averaged_hz.is_some();

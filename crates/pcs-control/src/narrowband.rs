@@ -49,19 +49,9 @@ impl NarrowbandParams {
     /// Checks every field; the errors name `control.ilc.feedback_<field>`.
     pub fn validate(&self) -> Result<(), ControlError> {
         let ts = self.sample_time_s;
-        ControlError::check(
-            ts.is_finite() && ts > 0.0 && ts <= 10.0,
-            "control.sample_time_ms",
-            ts * 1e3,
-            "> 0 and <= 10000 ms",
-        )?;
+        ControlError::check_sample_time(ts)?;
         let nyq = 0.5 / ts;
-        ControlError::check(
-            self.centre_hz.is_finite() && self.centre_hz > 0.0 && self.centre_hz < nyq,
-            "control.ilc.feedback_hz",
-            self.centre_hz,
-            format_args!("> 0 and below the Nyquist frequency {nyq} Hz"),
-        )?;
+        ControlError::check_below_nyquist("control.ilc.feedback_hz", self.centre_hz, nyq)?;
         ControlError::check(
             self.bandwidth_hz.is_finite()
                 && self.bandwidth_hz > 0.0

@@ -108,12 +108,7 @@ impl PidCore {
         derivative_filter_s: f64,
         output_limit_nm: Option<f64>,
     ) -> Result<Self, ControlError> {
-        ControlError::check(
-            sample_time_s.is_finite() && sample_time_s > 0.0,
-            "control.sample_time_ms",
-            sample_time_s * 1e3,
-            "finite and > 0",
-        )?;
+        ControlError::check_sample_time(sample_time_s)?;
         ControlError::check(
             derivative_filter_s.is_finite() && derivative_filter_s >= 0.0,
             "control.derivative_filter_ms",
