@@ -254,27 +254,10 @@ impl FuzzyScheduler {
             let mut buf = [[MaybeUninit::<f64>::uninit(); CENTROID_POINTS]; 3];
             let [b0, b1, b2] = &mut buf;
             let r = lo_all..hi_all;
-            let m0 = aggregate(
-                &mut b0[r.clone()],
-                lo_all,
-                &w[0],
-                &self.support,
-                &self.samples,
-            );
-            let m1 = aggregate(
-                &mut b1[r.clone()],
-                lo_all,
-                &w[1],
-                &self.support,
-                &self.samples,
-            );
-            let m2 = aggregate(
-                &mut b2[r.clone()],
-                lo_all,
-                &w[2],
-                &self.support,
-                &self.samples,
-            );
+            let (sup, smp) = (&self.support, &self.samples);
+            let m0 = aggregate(&mut b0[r.clone()], lo_all, &w[0], sup, smp);
+            let m1 = aggregate(&mut b1[r.clone()], lo_all, &w[1], sup, smp);
+            let m2 = aggregate(&mut b2[r.clone()], lo_all, &w[2], sup, smp);
             for (((&y, &a), &b), &c) in self.ys[r].iter().zip(&*m0).zip(&*m1).zip(&*m2) {
                 num[0] += y * a;
                 den[0] += a;
