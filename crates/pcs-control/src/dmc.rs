@@ -264,7 +264,7 @@ impl Dmc {
             ControlError::out_of_range(
                 "control.dmc.control_weight",
                 format!("{:?}", params.control_weight),
-                format!(
+                &format!(
                     "large enough that A^T Q A + R is positive definite \
                      (needs r > 0 when M = {m} > P - delay = {})",
                     p - dly

@@ -79,11 +79,7 @@ pub enum ControlError {
 
 impl ControlError {
     /// Shorthand for [`ControlError::OutOfRange`].
-    pub fn out_of_range(
-        name: impl std::fmt::Display,
-        value: impl std::fmt::Display,
-        range: impl std::fmt::Display,
-    ) -> Self {
+    pub fn out_of_range(name: &str, value: impl std::fmt::Display, range: &str) -> Self {
         ControlError::OutOfRange {
             name: name.to_string(),
             value: value.to_string(),
@@ -103,7 +99,11 @@ impl ControlError {
         if ok {
             Ok(())
         } else {
-            Err(Self::out_of_range(name, value, range))
+            Err(Self::out_of_range(
+                &name.to_string(),
+                value,
+                &range.to_string(),
+            ))
         }
     }
 

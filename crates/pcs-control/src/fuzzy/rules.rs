@@ -109,7 +109,7 @@ pub fn parse_rule_rows<S: AsRef<str>>(name: &str, rows: &[S]) -> Result<RuleTabl
         for (c, tok) in tokens.iter().enumerate() {
             t[r][c] = Term::parse(tok).ok_or_else(|| {
                 ControlError::out_of_range(
-                    format!(
+                    &format!(
                         "{name}[E={}][EC={}] (row {}, column {})",
                         Term::ALL[r],
                         Term::ALL[c],
