@@ -58,8 +58,9 @@ fn an_out_under_a_file_is_named() {
 }
 
 /// `--pid-budget 0` (a search of no runs) and `--pid-budget` with `--quick` (which searches with
-/// its own 16 runs: the budget was silently not used) are refused, as is a torque limit that is
-/// not a positive number (it was said to come from a `--set` the user never wrote).
+/// its own 16 runs: the budget was silently not used) are refused, as are a torque limit that is
+/// not a positive number or above 1e6 N m and more than 1000 learning trips (they were said to
+/// come from a `--set` the user never wrote, after the plant's response was measured).
 #[test]
 fn beyond_options_are_checked() {
     let d = common::scratch("beyond");
@@ -75,7 +76,15 @@ fn beyond_options_are_checked() {
         ),
         (
             vec!["beyond", "--torque-limit-nm", "nan"],
-            "--torque-limit-nm = NaN is out of range: must be finite and > 0 N m",
+            "--torque-limit-nm = NaN is out of range: must be finite, > 0 and <= 1e6 N m",
+        ),
+        (
+            vec!["beyond", "--torque-limit-nm", "2e6"],
+            "--torque-limit-nm = 2000000 is out of range: must be finite, > 0 and <= 1e6 N m",
+        ),
+        (
+            vec!["beyond", "--trips", "1001"],
+            "--trips = 1001 is out of range: must be an integer in 0..=1000",
         ),
     ] {
         let mut a = args.clone();

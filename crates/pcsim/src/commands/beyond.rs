@@ -105,10 +105,16 @@ pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
         _ => {}
     }
     let t = args.torque_limit_nm;
-    if !(t.is_finite() && t > 0.0) {
+    if !(t.is_finite() && t > 0.0 && t <= 1e6) {
         return Err(CliError::Input(format!(
-            "--torque-limit-nm = {t} is out of range: must be finite and > 0 N m \
-             (control.torque_limit_nm, at most 1e6)"
+            "--torque-limit-nm = {t} is out of range: must be finite, > 0 and <= 1e6 N m \
+             (as control.torque_limit_nm)"
+        )));
+    }
+    if let Some(n) = args.trips.filter(|&n| n > 1000) {
+        return Err(CliError::Input(format!(
+            "--trips = {n} is out of range: must be an integer in 0..=1000 (as \
+             control.ilc.trips)"
         )));
     }
     io::ensure_dir(out).with_context(|| format!("creating {}", out.display()))?;
