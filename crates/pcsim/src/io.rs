@@ -84,15 +84,23 @@ pub fn atomic_write(path: &Path, bytes: &[u8]) -> io::Result<()> {
     atomic_write_with(path, |w| w.write_all(bytes))
 }
 
-/// Creates `path` and its parents if needed; an error if it exists and is not a directory.
+/// Creates `path` and its parents if needed; an error if it or one of its parents exists and
+/// is not a directory (naming that one: the system's error says only "Not a directory").
 pub fn ensure_dir(path: &Path) -> io::Result<()> {
-    if path.exists() && !path.is_dir() {
+    let not_a_dir = |p: &Path| p.exists() && !p.is_dir();
+    if not_a_dir(path) {
         return Err(io::Error::new(
             io::ErrorKind::AlreadyExists,
             format!("{} exists and is not a directory", path.display()),
         ));
     }
-    fs::create_dir_all(path)
+    fs::create_dir_all(path).map_err(|e| match path.ancestors().skip(1).find(|p| not_a_dir(p)) {
+        Some(file) => io::Error::new(
+            e.kind(),
+            format!("{} exists and is not a directory", file.display()),
+        ),
+        None => e,
+    })
 }
 
 /// A CSV writer of the `csv` crate with this program's conventions: a field is quoted only

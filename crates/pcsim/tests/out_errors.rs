@@ -5,9 +5,10 @@ mod common;
 
 use std::time::Instant;
 
-/// `--out` under a file: every command names the directory it cannot make (identify, surface
-/// and plot said only "Not a directory"; fmu said "File exists"); readings says so before its
-/// runs (it ran the whole grid first).
+/// `--out` under a file: every command names the directory it cannot make and the file in its
+/// way (identify, surface and plot said only "Not a directory", and run, analyze, reproduce,
+/// beyond and readings named no file; fmu said "File exists"); readings says so before its runs
+/// (it ran the whole grid first).
 #[test]
 fn an_out_under_a_file_is_named() {
     let d = common::scratch("under-a-file");
@@ -23,27 +24,37 @@ fn an_out_under_a_file_is_named() {
         "position_m,contact_force_filtered_n\n0,1\n1,2\n",
     );
     let trace = trace.to_string_lossy().into_owned();
+    // Every command names the file that stands where a directory must be made.
+    let named = format!(
+        "creating {under}: {} exists and is not a directory",
+        file.display()
+    );
+    let is_file = format!("{} exists and is not a directory", file.display());
     let cases: Vec<(Vec<&str>, String)> = vec![
         (
-            [&["identify"], &common::SIX_SPANS[..], &["--out", &under]].concat(),
-            format!("creating {under}"),
+            [&["run"], &common::SIX_SPANS[..], &["--out", &under]].concat(),
+            named.clone(),
         ),
         (
-            vec!["surface", "--out", &under],
-            format!("creating {under}"),
+            [&["analyze"], &common::SIX_SPANS[..], &["--out", &under]].concat(),
+            named.clone(),
         ),
+        (
+            [&["identify"], &common::SIX_SPANS[..], &["--out", &under]].concat(),
+            named.clone(),
+        ),
+        (vec!["surface", "--out", &under], named.clone()),
         (
             vec!["plot", "--trace", &trace, "--out", &svg],
-            format!("creating {under}"),
+            format!("creating {under}: {is_file}"),
         ),
-        (
-            vec!["fmu", "--out", &fmu],
-            format!("{} exists and is not a directory", file.display()),
-        ),
+        (vec!["fmu", "--out", &fmu], is_file.clone()),
         (
             vec!["readings", "--quick", "--out", &under],
-            format!("{under}: Not a directory"),
+            format!("{under}: {is_file}"),
         ),
+        (vec!["reproduce", "--quick", "--out", &under], named.clone()),
+        (vec!["beyond", "--quick", "--out", &under], named.clone()),
     ];
     for (args, want) in cases {
         let t0 = Instant::now();
