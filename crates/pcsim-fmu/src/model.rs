@@ -308,8 +308,10 @@ pub fn stop_time_s(s: &Scenario) -> f64 {
 }
 
 /// Escapes `& < > " '` for XML text and attribute values; drops control characters other than
-/// tab and newline (not allowed in XML 1.0). The one escape of the workspace: the model
-/// description here, and the charts and the report of the command line.
+/// tab and newline (the others are not allowed in XML 1.0; a carriage return is, but a parser
+/// reads it as a newline or a space anyway) and the non-characters U+FFFE and U+FFFF (not
+/// allowed either). The one escape of the workspace: the model description here, and the charts
+/// and the report of the command line.
 pub fn xml_escape(s: &str) -> String {
     let mut out = String::with_capacity(s.len());
     for c in s.chars() {
@@ -320,6 +322,7 @@ pub fn xml_escape(s: &str) -> String {
             '"' => out.push_str("&quot;"),
             '\'' => out.push_str("&apos;"),
             c if (c as u32) < 0x20 && c != '\t' && c != '\n' => {}
+            '\u{fffe}' | '\u{ffff}' => {}
             c => out.push(c),
         }
     }
@@ -480,6 +483,11 @@ mod tests {
             "a&lt;b &amp; &quot;c&quot;&apos;&gt;"
         );
         assert_eq!(xml_escape("t\tn\nr\r\u{1}x\u{7f}é"), "t\tn\nrx\u{7f}é");
+        // U+FFFE and U+FFFF are not XML 1.0 characters either; U+FFFD and U+10000 are.
+        assert_eq!(
+            xml_escape("a\u{fffe}b\u{ffff}c\u{fffd}\u{10000}"),
+            "abc\u{fffd}\u{10000}"
+        );
     }
 
     #[test]
