@@ -143,5 +143,11 @@ fn a_trailing_pantograph_beyond_the_window_is_refused_at_validation() {
             None => "(catenary.sections_behind = 2, unset: the default".to_string(),
         };
         assert!(e.to_string().contains(&want), "{want:?} not in: {e}");
+        let kept = if behind == Some("1") {
+            "keeps 1 section behind"
+        } else {
+            "keeps 2 sections behind"
+        };
+        assert!(e.to_string().contains(kept), "{kept:?} not in: {e}");
     }
 }

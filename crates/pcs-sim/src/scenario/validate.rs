@@ -607,10 +607,12 @@ impl Scenario {
             show(d),
             format!(
                 "must be at most {reach} m on this line: the moving window of sections follows \
-                 the leading pantograph and keeps {behind} sections behind the leading \
-                 pantograph's section (catenary.sections_behind = {behind}, {how}), which hold \
-                 only {reach} m behind it where it enters a section; {fix}",
-                reach = show((reach * 10.0).floor() / 10.0)
+                 the leading pantograph and keeps {behind} {sections_word} behind the leading \
+                 pantograph's section (catenary.sections_behind = {behind}, {how}), which \
+                 {hold} only {reach} m behind it where it enters a section; {fix}",
+                reach = show((reach * 10.0).floor() / 10.0),
+                sections_word = if behind == 1 { "section" } else { "sections" },
+                hold = if behind == 1 { "holds" } else { "hold" }
             ),
         ))
     }
