@@ -126,7 +126,7 @@ pub struct DiskCache {
 enum Miss {
     /// No file.
     Absent,
-    /// Written by another build, or (a hash collision) for another key.
+    /// Written by another build.
     Foreign,
     /// Not readable as an entry.
     Corrupt(String),
@@ -419,8 +419,14 @@ impl DiskCache {
             .strip_prefix("key ")
             .and_then(|n| n.parse().ok())
             .ok_or_else(|| corrupt("no key length"))?;
-        if build != self.build || file_kind != kind || key_len != key.len() as u64 {
+        if build != self.build {
             return Err(Miss::Foreign);
+        }
+        // The file is named by its kind and its key's hash: another kind or key in it is a
+        // changed file (or, never seen, a collision of the 64-bit hash), not another build's.
+        let not_its_key = || corrupt("its kind or key is not the one its name is made from");
+        if file_kind != kind || key_len != key.len() as u64 {
+            return Err(not_its_key());
         }
         // The key compared as it is read, a buffer at a time.
         let mut buf = [0u8; 8 << 10];
@@ -428,7 +434,7 @@ impl DiskCache {
             let got = &mut buf[..want.len()];
             r.read_exact(got).map_err(|_| corrupt("truncated key"))?;
             if got != want {
-                return Err(Miss::Foreign);
+                return Err(not_its_key());
             }
         }
         let mut end = [0u8];
@@ -1371,7 +1377,7 @@ mod tests {
 
     /// A binary entry read by `get_with` straight into its final storage: one byte changed
     /// anywhere in the file (header, key, payload), or the file cut short or made longer, is
-    /// never a hit; a change in the payload is a warning.
+    /// never a hit; a change anywhere but in the build id is a warning.
     #[test]
     fn a_byte_changed_anywhere_in_a_modes_entry_is_never_a_hit() {
         let d = temp_dir("flip");
@@ -1382,6 +1388,10 @@ mod tests {
         let path = c.path_of(MODES_KIND, &key, "bin");
         let full = std::fs::read(&path).unwrap();
         let payload_at = full.len() - payload.len();
+        // The build id's bytes and the end of its line.
+        let build_at = format!("{MAGIC}\nbuild ").len();
+        let build_id = build_at..=build_at + 1;
+        assert_eq!(&full[build_at..build_at + 2], b"b\n");
         let read = |c: &DiskCache| {
             let mut got = Vec::new();
             let took = ModeStore::get_with(c, &key, &mut |r, _len| {
@@ -1409,6 +1419,10 @@ mod tests {
                 if at >= payload_at {
                     assert_eq!(w.len(), 2, "byte {at}: {w:?}");
                     assert!(w[0].contains("checksum mismatch"), "{w:?}");
+                } else if !build_id.contains(&at) {
+                    // Only a changed build id reads as another build's entry (replaced
+                    // without a warning); any other change is a corrupt file.
+                    assert_eq!(w.len(), 2, "byte {at} ^ {flip:#x}: {w:?}");
                 }
             }
         }
