@@ -993,7 +993,20 @@ pub const MAX_GAP_M: f64 = 1.0;
 fn left_range(t: f64, f: f64, gap: f64) -> ModelError {
     let (what, advice) = if !f.is_finite() || !gap.is_finite() {
         (
-            format!("the contact force ({f:e} N) or the head-to-wire gap ({gap:e} m) is no longer a finite number"),
+            match (f.is_finite(), gap.is_finite()) {
+                (false, false) => format!(
+                    "the contact force ({f:e} N) and the head-to-wire gap ({gap:e} m) are no \
+                     longer finite numbers"
+                ),
+                (false, true) => format!(
+                    "the contact force is no longer a finite number ({f:e} N; the head-to-wire \
+                     gap {gap:e} m)"
+                ),
+                _ => format!(
+                    "the head-to-wire gap is no longer a finite number ({gap:e} m; the contact \
+                     force {f:e} N)"
+                ),
+            },
             "the integration blew up: reduce solver.dt_s; with a controller, lower its gains \
              (control.gain_scale, control.kp, control.ki, control.kd) or bound its torque \
              (control.torque_limit_nm)",
@@ -1086,4 +1099,31 @@ fn step_on_two_rails(
         }
     })?;
     Ok((f, split, settled))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The error of a step that left the finite numbers names the quantity that did, not a
+    /// finite one beside it.
+    #[test]
+    fn a_non_finite_step_names_what_is_not_finite() {
+        let what = |f: f64, gap: f64| match left_range(1.0, f, gap) {
+            ModelError::Numerical { what, .. } => what,
+            e => panic!("{e}"),
+        };
+        let w = what(0.0, f64::NAN);
+        assert!(
+            w.starts_with("the head-to-wire gap is no longer a finite number (NaN m"),
+            "{w}"
+        );
+        let w = what(f64::INFINITY, 1e-3);
+        assert!(
+            w.starts_with("the contact force is no longer a finite number (inf N"),
+            "{w}"
+        );
+        let w = what(f64::NAN, f64::NAN);
+        assert!(w.contains("are no longer finite numbers"), "{w}");
+    }
 }
