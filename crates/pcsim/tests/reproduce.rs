@@ -725,8 +725,8 @@ fn a_readme_without_markers_is_refused_before_any_run() {
 }
 
 /// The full study (not run by default): `cargo test --release -p pcsim --test reproduce --
-/// --ignored --nocapture`, output in `$PCSIM_REPRODUCE_OUT` (default: a temporary directory).
-/// Until `pcsim reproduce` is wired into the CLI this is how the full grid is timed.
+/// --ignored --nocapture`, output in `$PCSIM_REPRODUCE_OUT` (default: a temporary directory):
+/// the full grid through the library, as `pcsim reproduce` runs it.
 #[test]
 #[ignore]
 fn full_study() {
