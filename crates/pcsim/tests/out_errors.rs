@@ -68,7 +68,8 @@ fn an_out_under_a_file_is_named() {
     }
 }
 
-/// `--pid-budget 0` (a search of no runs) and `--pid-budget` with `--quick` (which searches with
+/// `--pid-budget 0` (a search of no runs) or above 1000 (a search that would not end in a day),
+/// and `--pid-budget` with `--quick` (which searches with
 /// its own 16 runs: the budget was silently not used) are refused, as are a torque limit that is
 /// not a positive number or above 1e6 N m and more than 1000 learning trips (they were said to
 /// come from a `--set` the user never wrote, after the plant's response was measured).
@@ -79,7 +80,11 @@ fn beyond_options_are_checked() {
     for (args, want) in [
         (
             vec!["beyond", "--pid-budget", "0"],
-            "--pid-budget = 0 is out of range: must be 1 or more",
+            "--pid-budget = 0 is out of range: must be 1 to 1000 runs",
+        ),
+        (
+            vec!["beyond", "--pid-budget", "100000000000000"],
+            "--pid-budget = 100000000000000 is out of range: must be 1 to 1000 runs",
         ),
         (
             vec!["beyond", "--quick", "--pid-budget", "30"],

@@ -40,11 +40,14 @@ pub struct BeyondArgs {
     /// `control.ilc.trips`) and of the single-map learning-trip figures (default 8).
     #[arg(long)]
     pub trips: Option<u32>,
-    /// Runs of the Nelder–Mead PID search per delay case, 1 or more [default: 40; with --quick
+    /// Runs of the Nelder–Mead PID search per delay case, 1 to 1000 [default: 40; with --quick
     /// 16, which it does not take].
     #[arg(long = "pid-budget")]
     pub pid_budget: Option<usize>,
 }
+
+/// The most runs of the PID search per delay case `--pid-budget` takes (25 times the default).
+const MAX_PID_BUDGET: usize = 1000;
 
 fn f3(v: f64) -> String {
     if v.is_finite() {
@@ -91,10 +94,11 @@ fn interrupted(out: &Path, done: &str) -> CliError {
 pub fn beyond(args: &BeyondArgs) -> Result<(), CliError> {
     let out = &args.out;
     match (args.pid_budget, args.quick) {
-        (Some(0), _) => {
-            return Err(CliError::Input(
-                "--pid-budget = 0 is out of range: must be 1 or more runs of the PID search".into(),
-            ))
+        (Some(n), _) if n == 0 || n > MAX_PID_BUDGET => {
+            return Err(CliError::Input(format!(
+                "--pid-budget = {n} is out of range: must be 1 to {MAX_PID_BUDGET} runs of the \
+                 PID search per delay case"
+            )))
         }
         (Some(n), true) => {
             return Err(CliError::Input(format!(
