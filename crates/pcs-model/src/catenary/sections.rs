@@ -332,8 +332,7 @@ impl Windows {
             .sections
             .partition_point(|s| s.model.0 <= span)
             .saturating_sub(1);
-        sec.saturating_sub(self.behind)
-            .min(self.sections.len() - self.width)
+        window_start(sec, self.sections.len(), self.behind, self.width)
     }
 
     /// The model and origin (m) of window `w`, and the model's index.
@@ -439,22 +438,10 @@ impl Windows {
     /// coordinate of a line position on the rail the window follows there (the ending rail's
     /// over a span).
     pub(crate) fn reach_behind(&self, from_m: f64, model: impl Fn(f64) -> f64) -> f64 {
-        let mut reach = f64::INFINITY;
-        for (sec, s) in self.sections.iter().enumerate() {
-            let end = self
-                .sections
-                .get(sec + 1)
-                .map_or(self.line_end_m, |n| n.entry_m);
-            if end <= from_m {
-                continue;
-            }
-            let x = s.entry_m.max(from_m);
-            let ws = self.window_for(model(x));
-            if ws > 0 {
-                reach = reach.min(x - self.sections[ws].entry_m);
-            }
-        }
-        reach
+        let entries: Vec<f64> = self.sections.iter().map(|s| s.entry_m).collect();
+        reach_behind_of(&entries, self.line_end_m, from_m, |_, x| {
+            self.window_for(model(x))
+        })
     }
 
     /// The nodal displacement and velocity of the explicit state `s` (of its window) on the
@@ -779,6 +766,40 @@ pub(super) fn same_layout(a: &LineLayout, b: &LineLayout) -> bool {
                     && s.rotational_n_m_per_rad == t.rotational_n_m_per_rad
                     && s.mass_kg == t.mass_kg
             })
+}
+
+/// The first section of the moving window of a pantograph in section `sec` of a line of `n`
+/// sections: `behind` sections behind it, clamped so that the window's `width` sections lie on
+/// the line.
+pub fn window_start(sec: usize, n: usize, behind: usize, width: usize) -> usize {
+    sec.saturating_sub(behind).min(n.saturating_sub(width))
+}
+
+/// The shortest distance behind a pantograph at or after `from_m` that its window holds on
+/// every section it reaches (m; infinite when every such window starts at the line's start),
+/// for sections entered at `entries` (ascending, m on the line) on a line ending at
+/// `line_end_m`: `window_of(sec, x)` is the first section of the window of a pantograph
+/// entering section `sec` at `x`. Shared by the windows of a built line and by the scenario's
+/// check before any catenary is built, so that both walk the line alike.
+pub fn reach_behind_of(
+    entries: &[f64],
+    line_end_m: f64,
+    from_m: f64,
+    window_of: impl Fn(usize, f64) -> usize,
+) -> f64 {
+    let mut reach = f64::INFINITY;
+    for (sec, &entry) in entries.iter().enumerate() {
+        let end = entries.get(sec + 1).copied().unwrap_or(line_end_m);
+        if end <= from_m {
+            continue;
+        }
+        let x = entry.max(from_m);
+        let ws = window_of(sec, x);
+        if ws > 0 {
+            reach = reach.min(x - entries[ws]);
+        }
+    }
+    reach
 }
 
 #[cfg(test)]

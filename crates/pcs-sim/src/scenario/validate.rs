@@ -550,20 +550,13 @@ impl Scenario {
             .collect();
         let (_, ahead) = self.section_window();
         let (n, width) = (entries.len(), (behind + 1 + ahead) as usize);
-        let (from, end) = (self.train.start_m, x[x.len() - 1]);
-        let mut reach = f64::INFINITY;
-        for sec in 0..n {
-            if entries.get(sec + 1).copied().unwrap_or(end) <= from {
-                continue;
-            }
-            let first = sec
-                .saturating_sub(behind as usize)
-                .min(n.saturating_sub(width));
-            if first > 0 {
-                reach = reach.min(entries[sec].max(from) - entries[first]);
-            }
-        }
-        Some(reach)
+        use pcs_model::catenary::sections::{reach_behind_of, window_start};
+        Some(reach_behind_of(
+            &entries,
+            x[x.len() - 1],
+            self.train.start_m,
+            |sec, _| window_start(sec, n, behind as usize, width),
+        ))
     }
 
     /// Every trailing pantograph inside the moving window of a sectioned line, which follows the
